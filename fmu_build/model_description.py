@@ -1,0 +1,121 @@
+"""Generates modelDescription.xml from the variable table and the probed structure."""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+
+from model import Variable, VariableTable
+
+# SI base-unit exponents of every unit the table uses.
+UNITS = {
+    "m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
+    "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "rad/s2": {"rad": 1, "s": -2},
+    "kg": {"kg": 1}, "kg/m3": {"kg": 1, "m": -3}, "m2": {"m": 2}, "N": {"kg": 1, "m": 1, "s": -2},
+    "1": {},
+}
+
+
+def _number(x: float) -> str:
+    return repr(float(x))
+
+
+def _start_text(v: Variable, start) -> str:
+    if v.type == "Boolean":
+        return "true" if start else "false"
+    if v.type == "Integer":
+        return str(int(start))
+    return _number(start)
+
+
+def initial_unknowns(table: VariableTable) -> list[Variable]:
+    """Variables computed at initialization: outputs, derivatives, equilibrium angles."""
+    return [v for v in table.variables
+            if v.kind in ("output", "derivative") or (v.kind == "state" and v.start == "equilibrium")]
+
+
+def _initial(v: Variable) -> str | None:
+    if v.kind == "state":
+        return "approx" if v.start == "equilibrium" else "exact"
+    return None
+
+
+def model_description(
+    table: VariableTable,
+    guid: str,
+    model_identifier: str,
+    source_files: list[str],
+    starts: dict[str, float],
+    dependencies: dict[str, list[str]],
+    initial_dependencies: dict[str, list[str]],
+) -> bytes:
+    """The XML document. `dependencies` maps each output and derivative to the states
+    and inputs it depends on in continuous-time mode; `initial_dependencies` maps each
+    initial unknown to the knowns (inputs, exact states, parameters) it depends on."""
+    root = ET.Element(
+        "fmiModelDescription",
+        fmiVersion="2.0", modelName=table.model["name"], guid=guid,
+        description=f"{table.model['description']}; {table.n} links",
+        generationTool="TowCable fmu_build", variableNamingConvention="structured",
+        numberOfEventIndicators="0",
+    )
+    me = ET.SubElement(
+        root, "ModelExchange",
+        modelIdentifier=model_identifier, needsExecutionTool="false",
+        completedIntegratorStepNotNeeded="true", canBeInstantiatedOnlyOncePerProcess="false",
+        canNotUseMemoryManagementFunctions="false", canGetAndSetFMUstate="true",
+        canSerializeFMUstate="true", providesDirectionalDerivative="true",
+    )
+    files = ET.SubElement(me, "SourceFiles")
+    for name in source_files:
+        ET.SubElement(files, "File", name=name)
+
+    units = ET.SubElement(root, "UnitDefinitions")
+    for name in sorted({v.unit for v in table.variables if v.unit}):
+        unit = ET.SubElement(units, "Unit", name=name)
+        ET.SubElement(unit, "BaseUnit", **{k: str(e) for k, e in UNITS[name].items()})
+
+    cats = ET.SubElement(root, "LogCategories")
+    ET.SubElement(cats, "Category", name="logStatusError", description="Errors, always reported")
+    ET.SubElement(cats, "Category", name="logAll", description="Informational messages when debug logging is on")
+    ET.SubElement(root, "DefaultExperiment", startTime="0.0", stopTime="30.0", tolerance="1e-08")
+
+    index = {v.name: i + 1 for i, v in enumerate(table.variables)}
+    mv = ET.SubElement(root, "ModelVariables")
+    for v in table.variables:
+        attrs = {"name": v.name, "valueReference": str(v.vr), "description": v.description,
+                 "causality": v.causality, "variability": v.variability}
+        initial = _initial(v)
+        if initial:
+            attrs["initial"] = initial
+        sv = ET.SubElement(mv, "ScalarVariable", **attrs)
+        t = {}
+        if v.type == "Real":
+            if v.unit:
+                t["unit"] = v.unit
+            if v.kind == "state":
+                t["nominal"] = _number(v.nominal)
+            if v.kind == "derivative":
+                t["derivative"] = str(index[v.state])
+        if v.type != "Boolean":
+            if math.isfinite(v.range.lower):
+                t["min"] = _start_text(v, v.range.lower)
+            if math.isfinite(v.range.upper):
+                t["max"] = _start_text(v, v.range.upper)
+        if v.kind in ("parameter", "state", "input"):
+            t["start"] = _start_text(v, starts.get(v.name, v.start))
+        ET.SubElement(sv, v.type, **t)
+
+    ms = ET.SubElement(root, "ModelStructure")
+
+    def unknowns(parent: str, names: list[str], deps: dict[str, list[str]]) -> None:
+        el = ET.SubElement(ms, parent)
+        for name in sorted(names, key=index.__getitem__):
+            ET.SubElement(el, "Unknown", index=str(index[name]),
+                          dependencies=" ".join(str(i) for i in sorted(index[d] for d in deps[name])))
+
+    unknowns("Outputs", [v.name for v in table.outputs], dependencies)
+    unknowns("Derivatives", [v.name for v in table.derivatives], dependencies)
+    unknowns("InitialUnknowns", list(initial_dependencies), initial_dependencies)
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"

@@ -1,0 +1,327 @@
+/* Equations of motion of the towed cable by Kane's method, written over dual
+ * numbers so one pass gives the model and its exact directional derivative.
+ *
+ * Derivation (see cable.h for the conventions). With e_j = (sin th_j, cos th_j),
+ * e'_j = (cos th_j, -sin th_j), link lengths L_j and the tow point r_0:
+ *   r_i = r_0 - sum_{j<=i} L_j e_j
+ *   a_i = c_i - sum_{j<=i} L_j e'_j th''_j,
+ *   c_i = a_0 - sum_{j<=i} (L''_j e_j + 2 L'_j w_j e'_j - L_j w_j^2 e_j)
+ * The partial velocity of mass i along w_k is -L_k e'_k (i >= k), so Kane's
+ * equations sum_{i>=k} (F_i - m_i a_i) . e'_k = 0 give M th'' = B with
+ *   M_kj = (sum_{i>=max(j,k)} m_i) L_j L_k cos(th_j - th_k)
+ *   B_k  = L_k e'_k . S_k,  S_k = sum_{i>=k} (m_i c_i - F_i). */
+#include "cable.h"
+#include "dual.h"
+
+#include <math.h>
+#include <string.h>
+
+#define PI 3.14159265358979323846
+
+const char *cable_params_problem(const CableParams *p)
+{
+    int i;
+    if (p->n < 1 || p->n > CABLE_MAX_LINKS) return "n: the number of links must be in [1, 64]";
+    if (p->wind_pulse_A != 0.0 && !(p->wind_pulse_x1 > p->wind_pulse_x0))
+        return "wind_pulse_x1: must be greater than wind_pulse_x0 when wind_pulse_A is not 0";
+    if (p->wind_table_n < 0 || p->wind_table_n > CABLE_WIND_TABLE_MAX)
+        return "wind_table_n: must be in [0, 64]";
+    for (i = 1; i < p->wind_table_n; i++)
+        if (!(p->wind_table_x[i] > p->wind_table_x[i - 1]))
+            return "wind_table_x: must be strictly increasing over its first wind_table_n entries";
+    return NULL;
+}
+
+double cable_wind(const CableParams *p, double x, double *slope)
+{
+    double w = p->wind_speed, dw = 0.0;
+    if (p->wind_pulse_A != 0.0 && x >= p->wind_pulse_x0 && x <= p->wind_pulse_x1) {
+        double k = PI / (p->wind_pulse_x1 - p->wind_pulse_x0);
+        w += p->wind_pulse_A * sin(k * (x - p->wind_pulse_x0));
+        dw += p->wind_pulse_A * k * cos(k * (x - p->wind_pulse_x0));
+    }
+    if (p->wind_table_n > 0) {
+        const double *tx = p->wind_table_x, *tv = p->wind_table_v;
+        int m = p->wind_table_n;
+        if (x <= tx[0]) {
+            w += tv[0];
+        } else if (x >= tx[m - 1]) {
+            w += tv[m - 1];
+        } else {
+            int lo = 0, hi = m - 1;
+            while (hi - lo > 1) {
+                int mid = (lo + hi) / 2;
+                if (tx[mid] <= x) lo = mid; else hi = mid;
+            }
+            double s = (tv[hi] - tv[lo]) / (tx[hi] - tx[lo]);
+            w += tv[lo] + s * (x - tx[lo]);
+            dw += s;
+        }
+    }
+    if (slope) *slope = dw;
+    return w;
+}
+
+static dual wind_at(const CableParams *p, dual x)
+{
+    double slope;
+    double w = cable_wind(p, x.v, &slope);
+    return d_make(w, slope * x.t);
+}
+
+/* Solve M z = b in place (b -> z) by Cholesky; M is overwritten by its factor. */
+static int cholesky_solve(int n, dual M[][CABLE_MAX_LINKS], dual *b)
+{
+    int i, j, k;
+    for (j = 0; j < n; j++) {
+        dual s = M[j][j];
+        for (k = 0; k < j; k++) s = d_sub(s, d_mul(M[j][k], M[j][k]));
+        if (!(s.v > 0.0)) return 0;
+        M[j][j] = d_sqrt(s);
+        for (i = j + 1; i < n; i++) {
+            dual t = M[i][j];
+            for (k = 0; k < j; k++) t = d_sub(t, d_mul(M[i][k], M[j][k]));
+            M[i][j] = d_div(t, M[j][j]);
+        }
+    }
+    for (i = 0; i < n; i++) {
+        for (k = 0; k < i; k++) b[i] = d_sub(b[i], d_mul(M[i][k], b[k]));
+        b[i] = d_div(b[i], M[i][i]);
+    }
+    for (i = n - 1; i >= 0; i--) {
+        for (k = i + 1; k < n; k++) b[i] = d_sub(b[i], d_mul(M[k][i], b[k]));
+        b[i] = d_div(b[i], M[i][i]);
+    }
+    return 1;
+}
+
+/* Aerodynamic force on a cylinder of length L, diameter d, at air-relative
+ * velocity v along a unit axis e: cross-flow drag of the normal velocity
+ * component plus skin friction along -v. Equals eqs (36)-(43) (drag + lift,
+ * with the lift direction of the vector form) and is smooth in v. */
+static dvec link_aero(const CableParams *p, dual L, dvec v, dvec e, dual *alpha)
+{
+    dual vt = v_dot(v, e);
+    dvec vn = v_sub(v, v_mul(e, vt));
+    dual speed = v_norm(v);
+    dual q = d_scale(L, -0.5 * p->rho_air * p->d);
+    dvec f = v_add(v_mul(vn, d_scale(v_norm(vn), p->CD_basic)),
+                   v_mul(v, d_scale(speed, p->CD_f)));
+    *alpha = speed.v > 0.0 ? d_acos(d_div(vt, speed)) : d_const(0.5 * PI);
+    return v_mul(f, q);
+}
+
+CableStatus cable_eval(const CableParams *p, const double *x, const double *u,
+                       const double *dx, const double *du,
+                       CableOutputs *y, CableOutputs *dy)
+{
+    const int n = p->n, nx = CABLE_NX(n);
+    dual X[CABLE_MAX_NX], U[CABLE_NU];
+    dual L[CABLE_MAX_LINKS], m[CABLE_MAX_LINKS], mtail[CABLE_MAX_LINKS + 1];
+    dvec e[CABLE_MAX_LINKS], ep[CABLE_MAX_LINKS];
+    dvec r[CABLE_MAX_LINKS + 1], v[CABLE_MAX_LINKS + 1], c[CABLE_MAX_LINKS + 1];
+    dvec va[CABLE_MAX_LINKS + 1], F[CABLE_MAX_LINKS], S[CABLE_MAX_LINKS + 1];
+    dual M[CABLE_MAX_LINKS][CABLE_MAX_LINKS], acc[CABLE_MAX_LINKS], alpha[CABLE_MAX_LINKS];
+    dual xdot[CABLE_MAX_NX];
+    int i, j, k;
+
+    for (i = 0; i < nx; i++) {
+        X[i] = d_make(x[i], dx ? dx[i] : 0.0);
+        if (!isfinite(x[i])) return CABLE_BAD_INPUT;
+    }
+    for (i = 0; i < CABLE_NU; i++) {
+        U[i] = d_make(u[i], du ? du[i] : 0.0);
+        if (!isfinite(u[i])) return CABLE_BAD_INPUT;
+    }
+    if (!(x[CABLE_L1(n)] > 0.0)) return CABLE_BAD_INPUT;
+
+    const dual *th = &X[CABLE_THETA], *om = &X[CABLE_OMEGA(n)];
+    const dual l1 = X[CABLE_L1(n)], l1d = X[CABLE_L1_DOT(n)];
+    const double mu = p->rho_cable * PI * p->d * p->d / 4.0; /* kg/m */
+
+    for (j = 0; j < n; j++) {
+        L[j] = j == 0 ? l1 : d_const(p->l);
+        e[j] = v_make(d_sin(th[j]), d_cos(th[j]));
+        ep[j] = v_make(e[j].h, d_neg(e[j].x));
+    }
+    /* Cable mass lumped half to each end of every link; the tip carries the body. */
+    for (j = 0; j < n; j++) {
+        m[j] = d_scale(L[j], 0.5 * mu);
+        if (j + 1 < n) m[j] = d_add(m[j], d_scale(L[j + 1], 0.5 * mu));
+        else m[j] = d_add(m[j], d_const(p->m_end));
+    }
+    mtail[n] = d_const(0.0);
+    for (j = n - 1; j >= 0; j--) mtail[j] = d_add(mtail[j + 1], m[j]);
+
+    /* Kinematics; index 0 is the tow point, i = 1..n the masses. */
+    r[0] = v_make(X[CABLE_X_A], X[CABLE_H_A]);
+    v[0] = v_make(X[CABLE_VX_A], X[CABLE_VH_A]);
+    c[0] = v_make(U[CABLE_AX_A], U[CABLE_AH_A]);
+    for (j = 0; j < n; j++) {
+        dual Ld = j == 0 ? l1d : d_const(0.0);
+        dual Ldd = j == 0 ? U[CABLE_U_REEL] : d_const(0.0);
+        dual w = om[j];
+        r[j + 1] = v_sub(r[j], v_mul(e[j], L[j]));
+        v[j + 1] = v_sub(v[j], v_add(v_mul(e[j], Ld), v_mul(ep[j], d_mul(L[j], w))));
+        c[j + 1] = v_sub(c[j], v_add(v_mul(e[j], d_sub(Ldd, d_mul(L[j], d_mul(w, w)))),
+                                     v_mul(ep[j], d_scale(d_mul(Ld, w), 2.0))));
+    }
+    for (j = 0; j <= n; j++) va[j] = v_sub(v[j], v_make(wind_at(p, r[j].x), d_const(0.0)));
+
+    /* External forces on the masses: gravity, half of each adjacent link's
+     * aerodynamic force (link 1's upper half acts on the aircraft), body drag. */
+    for (j = 0; j < n; j++) F[j] = v_make(d_const(0.0), d_scale(m[j], -p->g));
+    for (j = 0; j < n; j++) {
+        dvec vc = v_scale(v_add(va[j], va[j + 1]), 0.5);
+        dvec half = v_scale(link_aero(p, L[j], vc, e[j], &alpha[j]), 0.5);
+        F[j] = v_add(F[j], half);
+        if (j > 0) F[j - 1] = v_add(F[j - 1], half);
+    }
+    {
+        dvec vb = va[n];
+        dual s = d_scale(v_norm(vb), -0.5 * p->rho_air * p->CD_end * p->A_end);
+        F[n - 1] = v_add(F[n - 1], v_mul(vb, s));
+    }
+
+    S[n] = v_make(d_const(0.0), d_const(0.0));
+    for (j = n - 1; j >= 0; j--) S[j] = v_add(S[j + 1], v_sub(v_mul(c[j + 1], m[j]), F[j]));
+
+    for (k = 0; k < n; k++) {
+        acc[k] = d_mul(L[k], v_dot(ep[k], S[k]));
+        for (j = 0; j <= k; j++)
+            M[k][j] = d_mul(d_mul(mtail[k], d_mul(L[j], L[k])), d_cos(d_sub(th[j], th[k])));
+    }
+    if (!cholesky_solve(n, M, acc)) return CABLE_SINGULAR;
+
+    xdot[CABLE_X_A] = X[CABLE_VX_A];
+    xdot[CABLE_H_A] = X[CABLE_VH_A];
+    xdot[CABLE_VX_A] = U[CABLE_AX_A];
+    xdot[CABLE_VH_A] = U[CABLE_AH_A];
+    for (j = 0; j < n; j++) {
+        xdot[CABLE_THETA + j] = om[j];
+        xdot[CABLE_OMEGA(n) + j] = acc[j];
+    }
+    xdot[CABLE_L1(n)] = l1d;
+    xdot[CABLE_L1_DOT(n)] = U[CABLE_U_REEL];
+
+    /* Tow force on the chain: Newton's law on all masses, T = sum (m_i a_i - F_i);
+     * its component along link 1 is the tension (it is along link 1 by the first
+     * Kane equation). */
+    dvec T = S[0];
+    for (j = 0; j < n; j++) T = v_sub(T, v_mul(ep[j], d_mul(d_mul(mtail[j], L[j]), acc[j])));
+    dual tension = v_dot(T, e[0]);
+
+    /* Largest distance of a mass from the straight line tow point -> tip. */
+    dvec chord = v_sub(r[n], r[0]);
+    dual clen = v_norm(chord), defl = d_const(0.0);
+    if (clen.v > 0.0) {
+        for (j = 1; j < n; j++) {
+            dual dist = d_abs(d_div(v_cross(v_sub(r[j], r[0]), chord), clen));
+            if (dist.v > defl.v) defl = dist;
+        }
+    }
+
+    if (y) {
+        for (i = 0; i < nx; i++) y->xdot[i] = xdot[i].v;
+        y->x_tip = r[n].x.v; y->h_tip = r[n].h.v;
+        y->vx_tip = v[n].x.v; y->vh_tip = v[n].h.v;
+        for (j = 0; j < n; j++) {
+            y->x[j] = r[j + 1].x.v; y->h[j] = r[j + 1].h.v; y->alpha[j] = alpha[j].v;
+        }
+        y->tension = tension.v;
+        y->deflection_max = defl.v;
+    }
+    if (dy) {
+        for (i = 0; i < nx; i++) dy->xdot[i] = xdot[i].t;
+        dy->x_tip = r[n].x.t; dy->h_tip = r[n].h.t;
+        dy->vx_tip = v[n].x.t; dy->vh_tip = v[n].h.t;
+        for (j = 0; j < n; j++) {
+            dy->x[j] = r[j + 1].x.t; dy->h[j] = r[j + 1].h.t; dy->alpha[j] = alpha[j].t;
+        }
+        dy->tension = tension.t;
+        dy->deflection_max = defl.t;
+    }
+    for (i = 0; i < nx; i++)
+        if (!isfinite(xdot[i].v) || !isfinite(xdot[i].t)) return CABLE_BAD_INPUT;
+    return CABLE_OK;
+}
+
+/* LU solve with partial pivoting of a small dense system, A (n x n) overwritten. */
+static int lu_solve(int n, double A[][CABLE_MAX_LINKS], double *b)
+{
+    int i, j, k;
+    for (k = 0; k < n; k++) {
+        int piv = k;
+        for (i = k + 1; i < n; i++) if (fabs(A[i][k]) > fabs(A[piv][k])) piv = i;
+        if (A[piv][k] == 0.0) return 0;
+        if (piv != k) {
+            double t;
+            for (j = 0; j < n; j++) { t = A[k][j]; A[k][j] = A[piv][j]; A[piv][j] = t; }
+            t = b[k]; b[k] = b[piv]; b[piv] = t;
+        }
+        for (i = k + 1; i < n; i++) {
+            double f = A[i][k] / A[k][k];
+            for (j = k; j < n; j++) A[i][j] -= f * A[k][j];
+            b[i] -= f * b[k];
+        }
+    }
+    for (i = n - 1; i >= 0; i--) {
+        for (j = i + 1; j < n; j++) b[i] -= A[i][j] * b[j];
+        b[i] /= A[i][i];
+    }
+    return 1;
+}
+
+static double angular_residual(const CableParams *p, const double *x, const double *u, double *acc)
+{
+    CableOutputs y;
+    int j;
+    double worst = 0.0;
+    if (cable_eval(p, x, u, NULL, NULL, &y, NULL) != CABLE_OK) return INFINITY;
+    for (j = 0; j < p->n; j++) {
+        acc[j] = y.xdot[CABLE_OMEGA(p->n) + j];
+        if (fabs(acc[j]) > worst) worst = fabs(acc[j]);
+    }
+    return worst;
+}
+
+CableStatus cable_equilibrium(const CableParams *p, double *x, const double *u,
+                              int *iterations, double *residual)
+{
+    const int n = p->n, nx = CABLE_NX(n);
+    double acc[CABLE_MAX_LINKS], trial[CABLE_MAX_NX], seed[CABLE_MAX_NX] = {0};
+    double J[CABLE_MAX_LINKS][CABLE_MAX_LINKS], step[CABLE_MAX_LINKS];
+    CableOutputs y, dy;
+    int it, i, j;
+    double res = angular_residual(p, x, u, acc);
+
+    if (!isfinite(res)) {
+        /* Start from a gently trailing straight cable if the given angles fail. */
+        for (j = 0; j < n; j++) x[CABLE_THETA + j] = 0.5;
+        res = angular_residual(p, x, u, acc);
+        if (!isfinite(res)) return CABLE_BAD_INPUT;
+    }
+    for (it = 0; it < 100 && res > 1e-13; it++) {
+        for (j = 0; j < n; j++) {
+            seed[CABLE_THETA + j] = 1.0;
+            if (cable_eval(p, x, u, seed, NULL, &y, &dy) != CABLE_OK) return CABLE_BAD_INPUT;
+            seed[CABLE_THETA + j] = 0.0;
+            for (i = 0; i < n; i++) J[i][j] = dy.xdot[CABLE_OMEGA(n) + i];
+        }
+        for (i = 0; i < n; i++) step[i] = -acc[i];
+        if (!lu_solve(n, J, step)) return CABLE_SINGULAR;
+        double lambda = 1.0, res_trial = INFINITY;
+        for (; lambda > 1e-6; lambda *= 0.5) {
+            memcpy(trial, x, sizeof(double) * nx);
+            for (j = 0; j < n; j++) trial[CABLE_THETA + j] += lambda * step[j];
+            res_trial = angular_residual(p, trial, u, acc);
+            if (res_trial < res) break;
+        }
+        if (!(res_trial < res)) break; /* no further decrease: at round-off level */
+        memcpy(x, trial, sizeof(double) * nx);
+        res = res_trial;
+    }
+    if (iterations) *iterations = it;
+    if (residual) *residual = res;
+    return res < 1e-9 ? CABLE_OK : CABLE_NO_CONVERGENCE;
+}

@@ -1,0 +1,93 @@
+/* Lumped-mass model of an aircraft-towed cable (Williams, Sgarioto, Trivailo 2006).
+ *
+ * n point masses joined by rigid links; link j has angle theta_j from the downward
+ * vertical, positive when its lower end trails behind its upper end. Link 1 is reeled
+ * (length l1, control u_reel = l1''), links 2..n have the fixed length l. The aircraft
+ * tow point is a state driven by its accelerations, so the equations are autonomous.
+ *
+ * State layout (nx = 2n + 6):
+ *   x_a, h_a, vx_a, vh_a, theta[1..n], omega[1..n], l1, l1_dot
+ * Input layout (nu = 3):
+ *   u_reel, ax_a, ah_a
+ * SI units throughout. This module knows nothing of FMI. */
+#ifndef TOWCABLE_CABLE_H
+#define TOWCABLE_CABLE_H
+
+#include <stddef.h>
+
+#define CABLE_MAX_LINKS 64
+#define CABLE_WIND_TABLE_MAX 64
+#define CABLE_NX(n) (2 * (n) + 6)
+#define CABLE_MAX_NX CABLE_NX(CABLE_MAX_LINKS)
+#define CABLE_NU 3
+
+enum { CABLE_X_A = 0, CABLE_H_A = 1, CABLE_VX_A = 2, CABLE_VH_A = 3, CABLE_THETA = 4 };
+#define CABLE_OMEGA(n) (4 + (n))
+#define CABLE_L1(n) (4 + 2 * (n))
+#define CABLE_L1_DOT(n) (5 + 2 * (n))
+enum { CABLE_U_REEL = 0, CABLE_AX_A = 1, CABLE_AH_A = 2 };
+
+typedef struct {
+    int n;            /* number of links (= masses) */
+    double m_end;     /* towed body plus payload mass, kg */
+    double d;         /* cable diameter, m */
+    double rho_cable; /* cable material density, kg/m^3 */
+    double A_end;     /* towed body projected area, m^2 */
+    double CD_end;    /* towed body drag coefficient */
+    double rho_air;   /* air density, kg/m^3 */
+    double g;         /* gravitational acceleration, m/s^2 */
+    double l;         /* length of links 2..n, m */
+    double CD_f;      /* skin-friction drag coefficient of the cable */
+    double CD_basic;  /* cross-flow drag coefficient of the cable */
+    /* Horizontal wind along +x (tail wind positive), the sum of three profiles: */
+    double wind_speed;    /* constant part, m/s */
+    double wind_pulse_A;  /* half-sine pulse amplitude, m/s ... */
+    double wind_pulse_x0; /* ... between x0 ... */
+    double wind_pulse_x1; /* ... and x1, m */
+    int wind_table_n;     /* tabulated profile: number of points (0 = none) */
+    double wind_table_x[CABLE_WIND_TABLE_MAX]; /* strictly increasing, m */
+    double wind_table_v[CABLE_WIND_TABLE_MAX]; /* m/s, held constant outside the table */
+} CableParams;
+
+/* Everything the model computes at one state. */
+typedef struct {
+    double xdot[CABLE_MAX_NX];   /* state derivatives, same layout as the state */
+    double x_tip, h_tip;         /* towed body position, m */
+    double vx_tip, vh_tip;       /* towed body velocity, m/s */
+    double x[CABLE_MAX_LINKS];   /* mass positions, m */
+    double h[CABLE_MAX_LINKS];
+    double tension;              /* tension of link 1 at the tow point, N */
+    double deflection_max;       /* largest distance of a mass from the tow point-tip line, m */
+    double alpha[CABLE_MAX_LINKS]; /* angle of attack of each link, rad */
+} CableOutputs;
+
+typedef enum {
+    CABLE_OK = 0,
+    CABLE_BAD_INPUT,   /* non-finite state or input, or l1 <= 0 */
+    CABLE_SINGULAR,    /* mass matrix not positive definite */
+    CABLE_NO_CONVERGENCE
+} CableStatus;
+
+/* Problems a parameter set can have beyond simple ranges (which the caller checks):
+ * returns NULL when consistent, else a message naming the parameter. */
+const char *cable_params_problem(const CableParams *p);
+
+/* Horizontal wind speed at x (m/s) and its slope dw/dx (1/s, may be NULL). */
+double cable_wind(const CableParams *p, double x, double *slope);
+
+/* Evaluate the model at state x and input u. With dx/du (either may be NULL = zero)
+ * and dy non-NULL, also returns in dy the exact directional derivative of every
+ * output and state derivative along (dx, du). */
+CableStatus cable_eval(const CableParams *p, const double *x, const double *u,
+                       const double *dx, const double *du,
+                       CableOutputs *y, CableOutputs *dy);
+
+/* Towed equilibrium: replaces the angles in x by those at which every angular
+ * acceleration vanishes for the other states and inputs as given (omega = 0,
+ * l1_dot = 0 and u = 0 give the steady towed configuration in the aircraft frame).
+ * Damped Newton with the exact Jacobian, starting from the angles in x.
+ * On return *residual is max |theta''| (rad/s^2). */
+CableStatus cable_equilibrium(const CableParams *p, double *x, const double *u,
+                              int *iterations, double *residual);
+
+#endif

@@ -1,0 +1,177 @@
+"""The model's variables, expanded from variables.toml for a given number of links.
+
+Everything that names a variable (modelDescription.xml, the generated C header,
+the Python wrappers) goes through VariableTable, so the names, value references,
+units and ranges are written down once, in variables.toml."""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+TABLE_PATH = Path(__file__).with_name("variables.toml")
+
+# Unit of the time derivative of a state, by the state's unit.
+_DERIVATIVE_UNITS = {"m": "m/s", "m/s": "m/s2", "rad": "rad/s", "rad/s": "rad/s2"}
+_RANGE = re.compile(r"^\s*([\[(])\s*(\S+)\s*,\s*(\S+)\s*([\])])\s*$")
+
+
+@dataclass(frozen=True)
+class Range:
+    """An interval of allowed values; open ends are excluded."""
+
+    lower: float = -math.inf
+    upper: float = math.inf
+    lower_open: bool = True
+    upper_open: bool = True
+
+    @classmethod
+    def parse(cls, text: str | None) -> "Range":
+        if text is None:
+            return cls()
+        m = _RANGE.match(text)
+        if not m:
+            raise ValueError(f"bad range {text!r}: expected interval notation like '(0, inf)'")
+        return cls(float(m.group(2)), float(m.group(3)), m.group(1) == "(", m.group(4) == ")")
+
+    def contains(self, value: float) -> bool:
+        if not math.isfinite(value):
+            return False
+        above = value > self.lower if self.lower_open else value >= self.lower
+        below = value < self.upper if self.upper_open else value <= self.upper
+        return above and below
+
+    def __str__(self) -> str:
+        def end(v: float) -> str:
+            return "inf" if v == math.inf else "-inf" if v == -math.inf else f"{v:g}"
+
+        return f"{'(' if self.lower_open else '['}{end(self.lower)}, {end(self.upper)}{')' if self.upper_open else ']'}"
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One scalar variable of the FMU."""
+
+    name: str  # FMI name, e.g. "theta[3]" or "der(l1)"
+    base: str  # table entry it comes from, e.g. "theta"
+    index: int | None  # 1-based array index, None for scalars
+    kind: str  # parameter | state | derivative | input | output
+    type: str  # Real | Integer | Boolean
+    vr: int  # value reference, unique within its type
+    unit: str | None
+    description: str
+    start: float | int | bool | None
+    range: Range
+    tunable: bool = False
+    nominal: float = 1.0
+    state: str | None = None  # for a derivative: the state it belongs to
+
+    @property
+    def causality(self) -> str:
+        return {"parameter": "parameter", "input": "input", "output": "output"}.get(self.kind, "local")
+
+    @property
+    def variability(self) -> str:
+        if self.kind == "parameter":
+            return "tunable" if self.tunable else "fixed"
+        return "continuous"
+
+
+class VariableTable:
+    """The variables of the model built for n links, in modelDescription order."""
+
+    def __init__(self, n: int, table_path: Path = TABLE_PATH):
+        if not 1 <= n <= 64:
+            raise ValueError(f"n_links = {n}: the number of links must be in [1, 64]")
+        self.n = n
+        with open(table_path, "rb") as f:
+            raw = tomllib.load(f)
+        self.model = raw["model"]
+        counters = {"Real": 0, "Integer": 0, "Boolean": 0}
+        variables: list[Variable] = []
+
+        def add(entry: dict, kind: str, **extra) -> list[Variable]:
+            vtype = entry.get("type", "Real")
+            size = entry.get("size")
+            count = n if size == "n" else size
+            indices = [None] if count is None else list(range(1, count + 1))
+            made = []
+            for i in indices:
+                name = entry["name"] if i is None else f"{entry['name']}[{i}]"
+                start = entry.get("start")
+                made.append(
+                    Variable(
+                        name=name, base=entry["name"], index=i, kind=kind, type=vtype,
+                        vr=counters[vtype], unit=entry.get("unit"),
+                        description=entry["description"], start=start,
+                        range=Range.parse(entry.get("range")),
+                        tunable=entry.get("variability") == "tunable",
+                        nominal=float(entry.get("nominal", 1.0)), **extra,
+                    )
+                )
+                counters[vtype] += 1
+            variables.extend(made)
+            return made
+
+        for entry in raw["parameter"]:
+            add(entry, "parameter")
+        states = [v for entry in raw["state"] for v in add(entry, "state")]
+        for s in states:
+            add(
+                {
+                    "name": f"der({s.name})", "unit": _DERIVATIVE_UNITS[s.unit],
+                    "description": f"Time derivative of {s.name}",
+                },
+                "derivative", state=s.name,
+            )
+        for entry in raw["input"]:
+            add(entry, "input")
+        for entry in raw["output"]:
+            add(entry, "output")
+
+        self.variables = variables
+        self.by_name = {v.name: v for v in variables}
+        self.counts = dict(counters)
+
+    def of_kind(self, kind: str) -> list[Variable]:
+        return [v for v in self.variables if v.kind == kind]
+
+    @property
+    def states(self) -> list[Variable]:
+        return self.of_kind("state")
+
+    @property
+    def derivatives(self) -> list[Variable]:
+        return self.of_kind("derivative")
+
+    @property
+    def inputs(self) -> list[Variable]:
+        return self.of_kind("input")
+
+    @property
+    def outputs(self) -> list[Variable]:
+        return self.of_kind("output")
+
+    @property
+    def parameters(self) -> list[Variable]:
+        return self.of_kind("parameter")
+
+    @property
+    def state_names(self) -> list[str]:
+        return [v.name for v in self.states]
+
+    def __getitem__(self, name: str) -> Variable:
+        try:
+            return self.by_name[name]
+        except KeyError:
+            raise KeyError(f"the model has no variable {name!r}") from None
+
+    def vr(self, name: str) -> int:
+        return self[name].vr
+
+    def array(self, base: str) -> list[Variable]:
+        """The scalar variables of a table entry, in index order."""
+        return [v for v in self.variables if v.base == base]
