@@ -83,8 +83,9 @@ CableStatus cable_eval(const CableParams *p, const double *x, const double *u,
                        CableOutputs *y, CableOutputs *dy);
 
 /* Towed equilibrium: replaces the angles in x by those at which every angular
- * acceleration vanishes for the other states and inputs as given (omega = 0,
- * l1_dot = 0 and u = 0 give the steady towed configuration in the aircraft frame).
+ * acceleration vanishes for the other states and the inputs u as given (with
+ * omega = 0, l1_dot = 0 and u = 0 this is the steady towed configuration in the
+ * aircraft frame; the FMU calls it so at initialization).
  * Damped Newton with the exact Jacobian, starting from the angles in x.
  * On return *residual is max |theta''| (rad/s^2). */
 CableStatus cable_equilibrium(const CableParams *p, double *x, const double *u,

@@ -264,7 +264,8 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp)
     if (c->data.b[VR_start_at_equilibrium]) {
         int iterations;
         double residual;
-        CableStatus s = cable_equilibrium(&p, &c->data.r[VR_STATES], &c->data.r[VR_INPUTS], &iterations, &residual);
+        const double at_rest[CABLE_NU] = {0.0, 0.0, 0.0}; /* no reel or aircraft acceleration */
+        CableStatus s = cable_equilibrium(&p, &c->data.r[VR_STATES], at_rest, &iterations, &residual);
         if (s != CABLE_OK)
             return fail(c, "no towed equilibrium found (max |theta''| = %g rad/s^2 after %d Newton steps)", residual,
                         iterations);

@@ -1,0 +1,133 @@
+"""The `towcable` command."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from towcable import scenario as scn
+
+PAPER_TRAIL_M = 405.60  # the paper's initial horizontal trail of the tip behind the aircraft
+PAPER_ALTITUDE_ERROR_M = 122.29  # and its altitude above the first target
+
+
+def _fmu_for(s: dict) -> Path:
+    from fmu_build import build_fmu
+
+    return build_fmu(s["cable"]["n_links"])
+
+
+def cmd_build_fmu(args) -> int:
+    from fmpy.validation import validate_fmu
+
+    from fmu_build import build_fmu
+
+    path = build_fmu(args.links, out=args.out, force=args.force)
+    problems = validate_fmu(str(path))
+    if problems:
+        print("the FMU does not validate:\n" + "\n".join(problems), file=sys.stderr)
+        return 1
+    print(f"FMU for {args.links} links (validated): {path}")
+    return 0
+
+
+def cmd_equilibrium(args) -> int:
+    from towcable.equilibrium import towed_equilibrium
+    from towcable.fmu import CableFMU
+
+    s = scn.load(args.scenario)
+    with CableFMU(_fmu_for(s), scn.fmu_parameters(s), scn.fmu_start(s)) as fmu:
+        eq = towed_equilibrium(fmu)
+    x_a, h_a = eq.x[0], eq.x[1]
+    print(f"Towed equilibrium of '{s['name']}' ({s['cable']['n_links']} links, "
+          f"l1 = {s['cable']['l1_initial']:g} m, {s['aircraft']['speed']:g} m/s)")
+    print(f"{'mass':>5} {'x (m)':>10} {'h (m)':>10} {'theta (deg)':>12}")
+    for j, (x, h) in enumerate(eq.positions, start=1):
+        print(f"{j:>5} {x:>10.3f} {h:>10.3f} {np.degrees(eq.x[3 + j]):>12.3f}")
+    target = s["pickup"][0]
+    dx, dh = eq.tip_offset
+    print(f"tension at the tow point: {eq.tension:.2f} N")
+    print(f"tip relative to the tow point: dx = {dx:.2f} m, dh = {dh:.2f} m")
+    print(f"tip trail behind the aircraft: {eq.trail:.2f} m   (paper: {PAPER_TRAIL_M:.2f} m)")
+    print(f"tip relative to the first target: dx = {eq.positions[-1, 0] - target['x']:.2f} m, "
+          f"altitude error = {eq.positions[-1, 1] - target['h']:.2f} m   (paper: {PAPER_ALTITUDE_ERROR_M:.2f} m)")
+    print(f"residual max |theta''| = {eq.residual:.2e} rad/s^2 (tow point at x = {x_a:g} m, h = {h_a:g} m)")
+    return 0
+
+
+def cmd_simulate(args) -> int:
+    from towcable import plots
+    from towcable.simulate import reel_profile_from_csv, simulate, write_csv
+
+    s = scn.load(args.scenario)
+    if args.profile:
+        t, u = reel_profile_from_csv(args.profile)
+        stop = args.duration or float(t[-1])
+    else:
+        stop = args.duration or 30.0
+        t, u = np.array([0.0, stop]), np.array([args.u_reel, args.u_reel])
+    if not stop > 0:
+        raise ValueError(f"--duration = {stop}: must be > 0 s")
+    n = s["cable"]["n_links"]
+    result = simulate(_fmu_for(s), n, {**scn.fmu_parameters(s), **scn.fmu_start(s)}, t, u, stop,
+                      output_interval=args.interval)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv(result, out / "simulation.csv")
+    tow = np.column_stack([result["x_a"], result["h_a"]])
+    masses = np.stack([np.column_stack([result[f"x[{j}]"], result[f"h[{j}]"]]) for j in range(1, n + 1)], axis=1)
+    fig = plots.cable_shapes(result["time"], tow, masses, out / "cable_shapes.png",
+                             f"Cable shapes every 2 s, '{s['name']}'",
+                             targets=[(p["x"], p["h"]) for p in s["pickup"]])
+    print(f"simulated {stop:g} s: tip from ({masses[0, -1, 0]:.2f}, {masses[0, -1, 1]:.2f}) m "
+          f"to ({masses[-1, -1, 0]:.2f}, {masses[-1, -1, 1]:.2f}) m, l1 {result['l1'][-1]:.2f} m")
+    print(f"wrote {out / 'simulation.csv'} and {fig}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="towcable", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+
+    b = sub.add_parser("build-fmu", help="build and validate the cable FMU for N links")
+    b.add_argument("--links", type=int, default=6, help="number of links n (1..64)")
+    b.add_argument("--out", help="also copy the FMU to this path or folder")
+    b.add_argument("--force", action="store_true", help="rebuild even if an identical build is cached")
+    b.set_defaults(func=cmd_build_fmu)
+
+    e = sub.add_parser("equilibrium", help="the steady towed configuration of a scenario")
+    e.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's case)")
+    e.set_defaults(func=cmd_equilibrium)
+
+    s = sub.add_parser("simulate", help="simulate a reel-acceleration profile from equilibrium")
+    s.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's case)")
+    g = s.add_mutually_exclusive_group()
+    g.add_argument("--u-reel", type=float, default=0.0, help="constant reel acceleration, m/s^2")
+    g.add_argument("--profile", help="CSV of time (s), u_reel (m/s^2), linear in between")
+    s.add_argument("--duration", type=float, help="s (default: the profile's end, or 30 s)")
+    s.add_argument("--interval", type=float, default=0.1, help="output interval, s")
+    s.add_argument("--out", default="out/simulate", help="folder for the CSV and the figure")
+    s.set_defaults(func=cmd_simulate)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    from fmu_build.build import BuildError
+    from towcable.fmu import FMUError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (scn.ScenarioError, FMUError, BuildError, ValueError, FileNotFoundError) as e:
+        print(f"towcable {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"towcable {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
