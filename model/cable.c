@@ -285,23 +285,49 @@ static double angular_residual(const CableParams *p, const double *x, const doub
     return worst;
 }
 
+static CableStatus newton(const CableParams *p, double *x, const double *u, int *iterations, double *residual);
+
 CableStatus cable_equilibrium(const CableParams *p, double *x, const double *u,
                               int *iterations, double *residual)
+{
+    const int n = p->n;
+    int j;
+    /* First guesses after the angles given: hanging, then ever more trailing. */
+    static const double guesses[] = {0.0, 0.5, 1.0, 1.3};
+    double given[CABLE_MAX_LINKS];
+    int attempt, total = 0;
+    CableStatus status = CABLE_NO_CONVERGENCE;
+    double res = INFINITY;
+
+    for (j = 0; j < n; j++) given[j] = x[CABLE_THETA + j];
+    for (attempt = 0; attempt <= (int)(sizeof guesses / sizeof guesses[0]); attempt++) {
+        int it;
+        for (j = 0; j < n; j++) x[CABLE_THETA + j] = attempt == 0 ? given[j] : guesses[attempt - 1];
+        status = newton(p, x, u, &it, &res);
+        total += it;
+        if (status == CABLE_OK) break;
+    }
+    if (status != CABLE_OK)
+        for (j = 0; j < n; j++) x[CABLE_THETA + j] = given[j];
+    if (iterations) *iterations = total;
+    if (residual) *residual = res;
+    return status;
+}
+
+/* Damped Newton on the angles from the angles in x, with the exact Jacobian. */
+static CableStatus newton(const CableParams *p, double *x, const double *u, int *iterations, double *residual)
 {
     const int n = p->n, nx = CABLE_NX(n);
     double acc[CABLE_MAX_LINKS], trial[CABLE_MAX_NX], seed[CABLE_MAX_NX] = {0};
     double J[CABLE_MAX_LINKS][CABLE_MAX_LINKS], step[CABLE_MAX_LINKS];
     CableOutputs y, dy;
-    int it, i, j;
+    int it = 0, i, j;
     double res = angular_residual(p, x, u, acc);
 
-    if (!isfinite(res)) {
-        /* Start from a gently trailing straight cable if the given angles fail. */
-        for (j = 0; j < n; j++) x[CABLE_THETA + j] = 0.5;
-        res = angular_residual(p, x, u, acc);
-        if (!isfinite(res)) return CABLE_BAD_INPUT;
-    }
-    for (it = 0; it < 100 && res > 1e-13; it++) {
+    *iterations = 0;
+    *residual = res;
+    if (!isfinite(res)) return CABLE_BAD_INPUT;
+    for (it = 0; it < 60 && res > 1e-13; it++) {
         for (j = 0; j < n; j++) {
             seed[CABLE_THETA + j] = 1.0;
             if (cable_eval(p, x, u, seed, NULL, &y, &dy) != CABLE_OK) return CABLE_BAD_INPUT;
@@ -321,7 +347,7 @@ CableStatus cable_equilibrium(const CableParams *p, double *x, const double *u,
         memcpy(x, trial, sizeof(double) * nx);
         res = res_trial;
     }
-    if (iterations) *iterations = it;
-    if (residual) *residual = res;
+    *iterations = it;
+    *residual = res;
     return res < 1e-9 ? CABLE_OK : CABLE_NO_CONVERGENCE;
 }

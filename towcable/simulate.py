@@ -9,6 +9,7 @@ import numpy as np
 from fmpy import simulate_fmu
 
 from model import VariableTable
+from towcable.fmu import FMUError
 
 
 def reel_profile_from_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
@@ -41,12 +42,24 @@ def simulate(fmu_path: str | Path, n_links: int, values: dict, t: np.ndarray, u_
     start_at_equilibrium is False), with u_reel(t) linear between the given points.
     Returns fmpy's structured result holding every state and output."""
     table = VariableTable(n_links)
+    messages: list[str] = []
+
+    def logger(component, instance, status, category, message):
+        if status > 1:
+            messages.append(message.decode("utf-8", "replace"))
+
     zero = np.zeros_like(t)
     signals = np.array(list(zip(t, u_reel, zero, zero)),
                        dtype=[("time", float), ("u_reel", float), ("ax_a", float), ("ah_a", float)])
-    return simulate_fmu(str(fmu_path), fmi_type="ModelExchange", solver="CVode", start_values=values,
-                        input=signals, output=[v.name for v in table.states + table.outputs],
-                        stop_time=stop_time, relative_tolerance=rtol, output_interval=output_interval)
+    try:
+        return simulate_fmu(str(fmu_path), fmi_type="ModelExchange", solver="CVode", start_values=values,
+                            input=signals, output=[v.name for v in table.states + table.outputs],
+                            stop_time=stop_time, relative_tolerance=rtol, output_interval=output_interval,
+                            logger=logger)
+    except Exception as e:
+        if not messages:
+            raise
+        raise FMUError(f"simulation stopped: {messages[-1]}") from e
 
 
 def write_csv(result: np.ndarray, path: str | Path) -> None:
