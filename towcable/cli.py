@@ -117,11 +117,12 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     from fmu_build.build import BuildError
     from towcable.fmu import FMUError
+    from towcable.simulate import SimulationError
 
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (scn.ScenarioError, FMUError, BuildError, ValueError, FileNotFoundError) as e:
+    except (scn.ScenarioError, FMUError, BuildError, SimulationError, ValueError, FileNotFoundError) as e:
         print(f"towcable {args.command}: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -9,7 +9,10 @@ import numpy as np
 from fmpy import simulate_fmu
 
 from model import VariableTable
-from towcable.fmu import FMUError
+
+
+class SimulationError(RuntimeError):
+    """The simulation could not be completed; the message says where and why."""
 
 
 def reel_profile_from_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
@@ -57,9 +60,8 @@ def simulate(fmu_path: str | Path, n_links: int, values: dict, t: np.ndarray, u_
                             stop_time=stop_time, relative_tolerance=rtol, output_interval=output_interval,
                             logger=logger)
     except Exception as e:
-        if not messages:
-            raise
-        raise FMUError(f"simulation stopped: {messages[-1]}") from e
+        reason = messages[-1] if messages else str(e)
+        raise SimulationError(f"simulation stopped: {reason}") from e
 
 
 def write_csv(result: np.ndarray, path: str | Path) -> None:

@@ -1,0 +1,89 @@
+"""The FMU is a standard one: it validates, runs in fmpy's own simulator, keeps and
+restores its state, and rebuilds from the sources it carries."""
+
+import ctypes
+import shutil
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.build import build_platform_binary
+from fmpy.validation import validate_fmu
+
+from fmu_build import build_fmu
+from towcable.fmu import CableFMU
+
+
+@pytest.mark.parametrize("n", [1, 6, 30])
+def test_fmu_validates_and_declares_its_capabilities(fmu_path, n):
+    path = fmu_path(n)
+    assert validate_fmu(str(path)) == []
+    md = read_model_description(str(path))
+    me = md.modelExchange
+    assert me.providesDirectionalDerivative and me.canGetAndSetFMUstate
+    assert not me.canBeInstantiatedOnlyOncePerProcess
+    names = [v.name for v in md.modelVariables if v.causality == "local" and v.derivative is None]
+    assert names[:4] == ["x_a", "h_a", "vx_a", "vh_a"] and names[-2:] == ["l1", "l1_dot"]
+    with zipfile.ZipFile(path) as z:
+        files = set(z.namelist())
+    assert {"sources/cable.c", "sources/fmi2.c", "sources/towcable_variables.h"} <= files
+    assert any(f.startswith("binaries/linux64/") for f in files)
+
+
+def test_build_is_skipped_when_nothing_changed(fmu_path):
+    first = fmu_path(6)
+    stamp = first.stat().st_mtime_ns
+    assert build_fmu(6) == first and first.stat().st_mtime_ns == stamp
+
+
+def test_fmpy_cvode_simulation_with_an_input_table(fmu_path):
+    steps = [(0.0, 0.0), (5.0, 0.0), (5.0, 1.0), (10.0, 1.0), (10.0, -1.0), (15.0, -1.0)]
+    signals = np.array(steps, dtype=[("time", float), ("u_reel", float)])
+    r = simulate_fmu(str(fmu_path(6)), fmi_type="ModelExchange", solver="CVode", input=signals,
+                     stop_time=15.0, output=["l1", "l1_dot", "x_tip", "h_tip"], relative_tolerance=1e-10,
+                     output_interval=0.05)
+    # u_reel = +1 on (5, 10), -1 on (10, 15): l1_dot peaks at 5 m/s and l1 grows by 25 m.
+    for t, expected in [(5.0, 0.0), (10.0, 5.0), (15.0, 0.0)]:
+        assert np.interp(t, r["time"], r["l1_dot"]) == pytest.approx(expected, abs=1e-9)
+    assert r["l1"][-1] == pytest.approx(125.0, abs=1e-7)
+    assert r["h_tip"][0] == pytest.approx(124.29, abs=0.01)
+    assert r["h_tip"][-1] < r["h_tip"][0] - 5.0  # more cable out: the tip has sunk
+
+
+def test_fmu_state_round_trip_restores_the_model(cable):
+    fmu = cable(6)
+    f = fmu.fmu
+    x = fmu.x0.copy()
+    before = fmu.derivatives(x, np.zeros(3))
+    state = f.getFMUstate()
+    blob = f.serializeFMUstate(state)
+    f.freeFMUstate(state)
+    x[5] += 0.1
+    changed = fmu.derivatives(x, np.array([1.0, 0.0, 0.0]))
+    assert not np.allclose(before, changed)
+    restored = f.deSerializeFMUstate(blob)
+    f.setFMUstate(restored)
+    f.freeFMUstate(restored)
+    out = np.zeros(fmu.nx)
+    f.getDerivatives(out.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), fmu.nx)
+    assert np.array_equal(out, before)
+
+
+@pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake is needed by fmpy's build")
+def test_fmu_rebuilds_from_its_own_sources(fmu_path, tmp_path):
+    unzipped = extract(str(fmu_path(4)), unzipdir=str(tmp_path / "fmu"))
+    shutil.rmtree(tmp_path / "fmu" / "binaries")
+    (tmp_path / "build").mkdir()
+    build_platform_binary(unzipped, build_dir=str(tmp_path / "build"))
+    rebuilt = tmp_path / "rebuilt.fmu"
+    with zipfile.ZipFile(rebuilt, "w") as z:
+        for f in sorted((tmp_path / "fmu").rglob("*")):
+            if f.is_file():
+                z.write(f, f.relative_to(tmp_path / "fmu").as_posix())
+    with CableFMU(fmu_path(4)) as original, CableFMU(rebuilt) as copy:
+        x = original.x0.copy()
+        x[9] = 0.05
+        u = np.array([0.3, 0.0, 0.0])
+        assert copy.x0 == pytest.approx(original.x0, rel=1e-13)
+        assert copy.derivatives(x, u) == pytest.approx(original.derivatives(x, u), rel=1e-13, abs=1e-15)
