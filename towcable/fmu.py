@@ -187,20 +187,33 @@ class CableFMU:
                    _doubles(self._jv_seed), _doubles(self._column))
         return self._column.copy()
 
-    def jacobian(self, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """f(x, u) with its exact Jacobians A = df/dx (nx, nx) and B = df/du (nx, nu)."""
+    def jacobian(self, x: np.ndarray, u: np.ndarray, inputs: list[str] | None = None,
+                 outputs: list[str] | tuple = ()) -> tuple[np.ndarray, ...]:
+        """f(x, u) with its exact Jacobians A = df/dx (nx, nx) and B = df/du (nx, nu), one
+        directional-derivative call per state and input. With `inputs`, B has only those
+        columns; with `outputs`, also returns their values y, C = dy/dx and D = dy/du."""
         self.set_point(x, u)
         self._call("fmi2GetDerivatives", _doubles(self._xdot), self.nx)
-        J = np.empty((self.nx + self.nu, self.nx))
-        unknowns = self._vr_derivatives.ctypes.data_as(POINTER(c_uint))
+        input_vrs = self._vr_inputs if inputs is None else _vrs([self.table[n].vr for n in inputs])
+        output_vrs = _vrs([self.table[n].vr for n in outputs])
+        knowns = np.concatenate([self._vr_states, input_vrs])
+        unknowns = _vrs(np.concatenate([self._vr_derivatives, output_vrs]))
+        nk, nun = len(knowns), len(unknowns)
+        J = np.empty((nk, nun))
+        p_unknowns = unknowns.ctypes.data_as(POINTER(c_uint))
         one = self._one_vr.ctypes.data_as(POINTER(c_uint))
         seed = _doubles(self._seed)
         self._seed[0] = 1.0
         f = self._raw["fmi2GetDirectionalDerivative"]
-        for k, vr in enumerate(self._vr_knowns):
+        for k, vr in enumerate(knowns):
             self._one_vr[0] = vr
-            self._check("fmi2GetDirectionalDerivative", f(self._c, unknowns, self.nx, one, 1, seed, _doubles(J[k])))
-        return self._xdot.copy(), J[: self.nx].T.copy(), J[self.nx:].T.copy()
+            self._check("fmi2GetDirectionalDerivative", f(self._c, p_unknowns, nun, one, 1, seed, _doubles(J[k])))
+        JT = J.T
+        A, B = JT[: self.nx, : self.nx].copy(), JT[: self.nx, self.nx:].copy()
+        if not len(outputs):
+            return self._xdot.copy(), A, B
+        y = self.get(list(outputs))
+        return self._xdot.copy(), A, B, y, JT[self.nx:, : self.nx].copy(), JT[self.nx:, self.nx:].copy()
 
     def directional(self, unknowns: list[str], knowns: list[str], seed: np.ndarray) -> np.ndarray:
         """Directional derivative of the named unknowns along `seed` on the named knowns."""

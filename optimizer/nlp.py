@@ -1,0 +1,117 @@
+"""The transcription as a cyipopt problem, with progress reporting and clean interruption."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import cyipopt
+import numpy as np
+
+from optimizer.transcription import Transcription
+
+
+@dataclass
+class IterationRecord:
+    iteration: int
+    objective: float
+    inf_pr: float
+    inf_du: float
+    mu: float
+    d_norm: float
+    regularization: float
+    alpha_du: float
+    alpha_pr: float
+    ls_trials: int
+    restoration: bool
+    elapsed_s: float
+
+
+@dataclass
+class SolveResult:
+    z: np.ndarray
+    status: int
+    status_message: str
+    iterations: int
+    wall_s: float
+    multipliers_g: np.ndarray
+    multipliers_lower: np.ndarray
+    multipliers_upper: np.ndarray
+    history: list[IterationRecord] = field(default_factory=list)
+
+    @property
+    def converged(self) -> bool:
+        return self.status in (0, 1)  # solved, or solved to acceptable level
+
+
+class _Callbacks:
+    def __init__(self, tr: Transcription, on_iteration: Callable[[IterationRecord], None] | None):
+        self.tr = tr
+        self.on_iteration = on_iteration
+        self.history: list[IterationRecord] = []
+        self.t0 = time.perf_counter()
+        self.interrupted = False
+
+    def objective(self, z):
+        return self.tr.objective(z)
+
+    def gradient(self, z):
+        return self.tr.gradient(z)
+
+    def constraints(self, z):
+        self.tr.evaluate(z)
+        return self.tr.g
+
+    def jacobian(self, z):
+        self.tr.evaluate(z)
+        return self.tr.jac
+
+    def jacobianstructure(self):
+        return self.tr.rows, self.tr.cols
+
+    def intermediate(self, alg_mod, iter_count, obj_value, inf_pr, inf_du, mu, d_norm, regularization_size,
+                     alpha_du, alpha_pr, ls_trials):
+        rec = IterationRecord(int(iter_count), float(obj_value), float(inf_pr), float(inf_du), float(mu),
+                              float(d_norm), float(regularization_size), float(alpha_du), float(alpha_pr),
+                              int(ls_trials), alg_mod == 1, time.perf_counter() - self.t0)
+        self.history.append(rec)
+        if self.on_iteration:
+            self.on_iteration(rec)
+        return not self.interrupted
+
+
+def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterations: int = 300,
+          hessian: str = "limited-memory", on_iteration: Callable[[IterationRecord], None] | None = None,
+          print_level: int = 0, warm: dict | None = None) -> SolveResult:
+    """Runs IPOPT from z0. Ctrl-C stops it cleanly after the current iteration."""
+    lb, ub, cl, cu = tr.bounds()
+    cb = _Callbacks(tr, on_iteration)
+    nlp = cyipopt.Problem(n=tr.n, m=tr.m, problem_obj=cb, lb=lb, ub=ub, cl=cl, cu=cu)
+    xs, gs = tr.scaling()
+    nlp.set_problem_scaling(obj_scaling=1.0, x_scaling=xs, g_scaling=gs)
+    nlp.add_option("nlp_scaling_method", "user-scaling")
+    nlp.add_option("hessian_approximation", hessian)
+    nlp.add_option("tol", tolerance)
+    nlp.add_option("max_iter", max_iterations)
+    nlp.add_option("print_level", print_level)
+    nlp.add_option("mu_strategy", "adaptive")
+    if warm:
+        nlp.add_option("warm_start_init_point", "yes")
+        nlp.add_option("warm_start_bound_push", 1e-9)
+        nlp.add_option("warm_start_mult_bound_push", 1e-9)
+        nlp.add_option("mu_init", 1e-6)
+    t0 = time.perf_counter()
+    kwargs = {}
+    if warm:
+        kwargs = dict(lagrange=warm["lambda"], zl=warm["zl"], zu=warm["zu"])
+    try:
+        z, info = nlp.solve(z0, **kwargs)
+    except KeyboardInterrupt:
+        cb.interrupted = True
+        raise
+    return SolveResult(z=z, status=int(info["status"]), status_message=info["status_msg"].decode()
+                       if isinstance(info["status_msg"], bytes) else str(info["status_msg"]),
+                       iterations=len(cb.history) - 1 if cb.history else 0, wall_s=time.perf_counter() - t0,
+                       multipliers_g=np.asarray(info["mult_g"]), multipliers_lower=np.asarray(info["mult_x_L"]),
+                       multipliers_upper=np.asarray(info["mult_x_U"]), history=cb.history)

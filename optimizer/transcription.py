@@ -1,0 +1,332 @@
+"""Multiple-shooting transcription of a multi-phase optimal control problem on an FMU.
+
+Decision variables: the state at every shooting node (phases share their boundary
+node, so states are continuous across events), the control at every node of every
+phase (so it may jump at an event), and each phase's duration. Constraints: the
+shooting defects, path constraints at the nodes and at every internal RK4 step end,
+and terminal constraints at each phase end. The cost is the integral of the control
+squared, exact for the control parameterisation."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from optimizer.shooting import Interval
+
+
+@dataclass
+class Constraint:
+    """lower <= g(signals) <= upper, with g returning (value, d value / d signals)."""
+
+    name: str
+    signals: list[str]
+    g: Callable[[np.ndarray], tuple[float, np.ndarray]]
+    lower: float = 0.0
+    upper: float = 0.0
+    scale: float = 1.0
+
+
+@dataclass
+class Phase:
+    intervals: int
+    duration_guess: float
+    duration_bounds: tuple[float, float]
+    tunables: dict = field(default_factory=dict)  # FMU tunable parameters during the phase
+    terminal: list[Constraint] = field(default_factory=list)
+
+
+@dataclass
+class OCP:
+    """The problem statement the transcription works from."""
+
+    fmu: object
+    control: str
+    x_initial: np.ndarray
+    phases: list[Phase]
+    path: list[Constraint] = field(default_factory=list)
+    control_kind: str = "linear"  # or "constant"
+    control_bounds: tuple[float, float] = (-np.inf, np.inf)
+    state_bounds: dict = field(default_factory=dict)  # state name -> (lower, upper) at the nodes
+    steps_per_interval: int = 4
+    reinitialize: Callable[[], None] | None = None  # restores the FMU after a failed evaluation
+
+
+class Transcription:
+    def __init__(self, ocp: OCP):
+        self.ocp = ocp
+        fmu = ocp.fmu
+        self.nx = nx = fmu.nx
+        self.P = len(ocp.phases)
+        self.N = [ph.intervals for ph in ocp.phases]
+        self.node0 = np.concatenate([[0], np.cumsum(self.N)])  # first node of each phase
+        self.n_nodes = int(self.node0[-1]) + 1
+        linear = ocp.control_kind == "linear"
+        self.nu_phase = [n + 1 if linear else n for n in self.N]
+        self.u0 = self.n_nodes * nx + np.concatenate([[0], np.cumsum(self.nu_phase)])
+        self.T0 = int(self.u0[-1])
+        self.n = self.T0 + self.P
+        self.signals = sorted({s for c in ocp.path for s in c.signals} | {s for ph in ocp.phases for c in ph.terminal for s in c.signals})
+        self.sig_index = {s: i for i, s in enumerate(self.signals)}
+        self.interval = Interval(fmu, ocp.control, self.signals, ocp.steps_per_interval, 1)
+        self._build_rows()
+        self._cache_x = None
+
+    # ------------------------------------------------------------ layout
+
+    def node_slice(self, g: int) -> slice:
+        return slice(g * self.nx, (g + 1) * self.nx)
+
+    def control_columns(self, p: int, k: int) -> tuple[int, int]:
+        """Columns of u_a, u_b for interval k of phase p (equal for constant control)."""
+        base = int(self.u0[p])
+        return (base + k, base + k + 1) if self.ocp.control_kind == "linear" else (base + k, base + k)
+
+    def controls(self, z: np.ndarray, p: int, k: int) -> tuple[float, float]:
+        a, b = self.control_columns(p, k)
+        return z[a], z[b]
+
+    def _node_control(self, p: int, k: int) -> int:
+        """Column of the control acting at node k of phase p (k = N: the phase's last value)."""
+        base = int(self.u0[p])
+        if self.ocp.control_kind == "linear":
+            return base + k
+        return base + min(k, self.N[p] - 1)
+
+    def _build_rows(self) -> None:
+        ocp, nx = self.ocp, self.nx
+        rows, cols = [], []
+        r = 0
+        self.defect_rows = []
+        self.internal_rows = []
+        self.node_rows = []
+        self.terminal_rows = []
+        M = ocp.steps_per_interval
+        npath = len(ocp.path)
+        for p in range(self.P):
+            for k in range(self.N[p]):
+                g = int(self.node0[p]) + k
+                a, b = self.control_columns(p, k)
+                zcols = list(range(g * nx, (g + 1) * nx)) + [a, b, self.T0 + p]
+                self.defect_rows.append((r, p, k, zcols))
+                for i in range(nx):
+                    rows += [r + i] * (nx + 3 + 1)
+                    cols += zcols + [(g + 1) * nx + i]
+                r += nx
+                if npath and M > 1:
+                    self.internal_rows.append((r, p, k, zcols))
+                    for _ in range((M - 1) * npath):
+                        rows += [r] * (nx + 3)
+                        cols += zcols
+                        r += 1
+        for g in range(self.n_nodes):
+            p = min(int(np.searchsorted(self.node0, g, side="right")) - 1, self.P - 1)
+            k = g - int(self.node0[p])
+            zcols = list(range(g * nx, (g + 1) * nx)) + [self._node_control(p, k)]
+            self.node_rows.append((r, g, p, k, zcols))
+            for _ in range(npath):
+                rows += [r] * (nx + 1)
+                cols += zcols
+                r += 1
+        for p, ph in enumerate(ocp.phases):
+            g = int(self.node0[p + 1])
+            zcols = list(range(g * nx, (g + 1) * nx)) + [self._node_control(p, self.N[p])]
+            self.terminal_rows.append((r, p, g, zcols))
+            for _ in ph.terminal:
+                rows += [r] * (nx + 1)
+                cols += zcols
+                r += 1
+        self.m = r
+        self.rows, self.cols = np.array(rows), np.array(cols)
+
+    # ------------------------------------------------------------ bounds and guess
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        ocp, nx = self.ocp, self.nx
+        lb, ub = np.full(self.n, -np.inf), np.full(self.n, np.inf)
+        names = self.ocp.fmu.state_names
+        for name, (lo, hi) in ocp.state_bounds.items():
+            i = names.index(name)
+            lb[i:self.n_nodes * nx:nx] = lo
+            ub[i:self.n_nodes * nx:nx] = hi
+        lb[:nx] = ub[:nx] = ocp.x_initial
+        lb[self.n_nodes * nx:self.T0] = ocp.control_bounds[0]
+        ub[self.n_nodes * nx:self.T0] = ocp.control_bounds[1]
+        for p, ph in enumerate(ocp.phases):
+            lb[self.T0 + p], ub[self.T0 + p] = ph.duration_bounds
+        cl, cu = np.zeros(self.m), np.zeros(self.m)
+        for r, *_ in self.internal_rows:
+            M = ocp.steps_per_interval
+            for j in range(M - 1):
+                for c_i, c in enumerate(ocp.path):
+                    cl[r + j * len(ocp.path) + c_i], cu[r + j * len(ocp.path) + c_i] = c.lower, c.upper
+        for r, *_ in self.node_rows:
+            for c_i, c in enumerate(ocp.path):
+                cl[r + c_i], cu[r + c_i] = c.lower, c.upper
+        for (r, p, _, _), ph in zip(self.terminal_rows, ocp.phases):
+            for c_i, c in enumerate(ph.terminal):
+                cl[r + c_i], cu[r + c_i] = c.lower, c.upper
+        return lb, ub, cl, cu
+
+    def scaling(self) -> tuple[np.ndarray, np.ndarray]:
+        """Variable and constraint scale factors (IPOPT multiplies by these)."""
+        nom = np.array([v.nominal for v in self.ocp.fmu.table.states])
+        xs = np.ones(self.n)
+        xs[: self.n_nodes * self.nx] = np.tile(1.0 / nom, self.n_nodes)
+        xs[self.T0:] = 0.1
+        gs = np.ones(self.m)
+        for r, *_ in self.defect_rows:
+            gs[r:r + self.nx] = 1.0 / nom
+        for r, *_ in self.internal_rows:
+            for j in range(self.ocp.steps_per_interval - 1):
+                for c_i, c in enumerate(self.ocp.path):
+                    gs[r + j * len(self.ocp.path) + c_i] = 1.0 / c.scale
+        for r, *_ in self.node_rows:
+            for c_i, c in enumerate(self.ocp.path):
+                gs[r + c_i] = 1.0 / c.scale
+        for (r, *_), ph in zip(self.terminal_rows, self.ocp.phases):
+            for c_i, c in enumerate(ph.terminal):
+                gs[r + c_i] = 1.0 / c.scale
+        return xs, gs
+
+    def guess(self) -> np.ndarray:
+        """Zero control, phase durations as given, states from integrating that control."""
+        z = np.zeros(self.n)
+        x = np.array(self.ocp.x_initial, dtype=float)
+        z[self.node_slice(0)] = x
+        for p, ph in enumerate(self.ocp.phases):
+            z[self.T0 + p] = ph.duration_guess
+            self._set_phase(p)
+            for k in range(self.N[p]):
+                x = self.interval.propagate(x, 0.0, 0.0, ph.duration_guess / self.N[p])
+                z[self.node_slice(int(self.node0[p]) + k + 1)] = x
+        return z
+
+    # ------------------------------------------------------------ evaluation
+
+    def _set_phase(self, p: int) -> None:
+        tun = self.ocp.phases[p].tunables
+        if tun:
+            self.ocp.fmu.set_tunable(tun)
+
+    def _constraint_rows(self, constraints: list[Constraint], y: np.ndarray, dy: np.ndarray):
+        """Values and gradients (wrt whatever dy is wrt) of constraints on signals."""
+        vals, grads = [], []
+        for c in constraints:
+            idx = [self.sig_index[s] for s in c.signals]
+            v, dg = c.g(y[idx])
+            vals.append(v)
+            grads.append(np.asarray(dg) @ dy[idx])
+        return vals, grads
+
+    def evaluate(self, z: np.ndarray) -> None:
+        """Computes constraints and Jacobian values at z (cached)."""
+        if self._cache_x is not None and np.array_equal(z, self._cache_x):
+            return
+        try:
+            self._evaluate(z)
+        except Exception as e:  # noqa: BLE001 - any model failure makes the point unusable
+            from towcable.fmu import FMUError
+            if not isinstance(e, (FMUError, FloatingPointError, np.linalg.LinAlgError)):
+                raise
+            if self.ocp.reinitialize:
+                self.ocp.reinitialize()
+            self.g = np.full(self.m, np.nan)
+            self.jac = np.zeros(len(self.rows))
+        self._cache_x = z.copy()
+
+    def _evaluate(self, z: np.ndarray) -> None:
+        ocp, nx = self.ocp, self.nx
+        g = np.zeros(self.m)
+        jac = []
+        npath = len(ocp.path)
+        M = ocp.steps_per_interval
+        for p in range(self.P):
+            self._set_phase(p)
+            T = z[self.T0 + p]
+            for k in range(self.N[p]):
+                gnode = int(self.node0[p]) + k
+                ua, ub = self.controls(z, p, k)
+                res = self.interval.integrate(z[self.node_slice(gnode)], ua, ub, T / self.N[p])
+                dz = res.dx_end.copy()
+                dz[:, nx + 2] /= self.N[p]
+                if ocp.control_kind == "constant":
+                    dz[:, nx] += dz[:, nx + 1]
+                    dz[:, nx + 1] = 0.0
+                g_def = z[self.node_slice(gnode + 1)] - res.x_end
+                idx = self._defect_index(p, k)
+                r = self.defect_rows[idx][0]
+                g[r:r + nx] = g_def
+                block = np.hstack([-dz, np.ones((nx, 1))])
+                jac.append(block.reshape(-1))
+                if npath and M > 1:
+                    r = self.internal_rows[idx][0]
+                    for j in range(M - 1):
+                        ds = res.dsignals[j].copy()
+                        ds[:, nx + 2] /= self.N[p]
+                        if ocp.control_kind == "constant":
+                            ds[:, nx] += ds[:, nx + 1]
+                            ds[:, nx + 1] = 0.0
+                        vals, grads = self._constraint_rows(ocp.path, res.signals[j], ds)
+                        g[r + j * npath:r + (j + 1) * npath] = vals
+                        jac.extend(grads)
+        node_jac = []
+        u = np.zeros(ocp.fmu.nu)
+        ci = [v.name for v in ocp.fmu.table.inputs].index(ocp.control)
+        node_values = {}
+        for r, gn, p, k, zcols in self.node_rows:
+            self._set_phase(p)
+            u[ci] = z[zcols[-1]]
+            _, _, _, y, C, D = ocp.fmu.jacobian(z[self.node_slice(gn)], u, inputs=[ocp.control], outputs=self.signals)
+            dy = np.hstack([C, D])
+            node_values[(gn, p)] = (y, dy)
+            if npath:
+                vals, grads = self._constraint_rows(ocp.path, y, dy)
+                g[r:r + npath] = vals
+                node_jac.extend(grads)
+        term_jac = []
+        for (r, p, gn, zcols), ph in zip(self.terminal_rows, ocp.phases):
+            if ph.terminal:
+                self._set_phase(p)
+                u[ci] = z[zcols[-1]]
+                _, _, _, y, C, D = ocp.fmu.jacobian(z[self.node_slice(gn)], u, inputs=[ocp.control], outputs=self.signals)
+                vals, grads = self._constraint_rows(ph.terminal, y, np.hstack([C, D]))
+                g[r:r + len(vals)] = vals
+                term_jac.extend(grads)
+        self.g = g
+        self.jac = np.concatenate([np.concatenate(jac)] + [np.concatenate(x) for x in (node_jac, term_jac) if x])
+        if not np.all(np.isfinite(self.g)):
+            raise FloatingPointError("non-finite constraint value")
+
+    def _defect_index(self, p: int, k: int) -> int:
+        return int(self.node0[p]) + k
+
+    # ------------------------------------------------------------ cost
+
+    def objective(self, z: np.ndarray) -> float:
+        J = 0.0
+        for p in range(self.P):
+            h = z[self.T0 + p] / self.N[p]
+            for k in range(self.N[p]):
+                a, b = self.controls(z, p, k)
+                J += h * ((a * a + a * b + b * b) / 3.0 if self.ocp.control_kind == "linear" else a * a)
+        return J
+
+    def gradient(self, z: np.ndarray) -> np.ndarray:
+        grad = np.zeros(self.n)
+        for p in range(self.P):
+            N = self.N[p]
+            h = z[self.T0 + p] / N
+            for k in range(N):
+                ca, cb = self.control_columns(p, k)
+                a, b = z[ca], z[cb]
+                if self.ocp.control_kind == "linear":
+                    grad[ca] += h * (2 * a + b) / 3.0
+                    grad[cb] += h * (a + 2 * b) / 3.0
+                    grad[self.T0 + p] += (a * a + a * b + b * b) / 3.0 / N
+                else:
+                    grad[ca] += 2 * h * a
+                    grad[self.T0 + p] += a * a / N
+        return grad

@@ -1,0 +1,113 @@
+"""The paper's snatch-pickup problem, built from a scenario, solved and verified.
+
+One phase per pickup, free durations; at each phase end the tip is on the target with
+zero reel rate; the payload is added to the tip mass at the event; the tip stays above
+terrain + clearance at every node and RK4 step end; l1 >= l1_min."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from fmu_build import build_fmu
+from optimizer.nlp import solve
+from optimizer.transcription import OCP, Constraint, Phase, Transcription
+from towcable import scenario as scn
+from towcable.fmu import CableFMU
+from towcable.terrain import terrain_function
+
+MAX_STEP_S = 0.1  # RK4 step bound when the scenario leaves steps_per_interval to us
+
+
+def _equal(signal: str, target: float, scale: float) -> Constraint:
+    return Constraint(f"{signal} = {target:g}", [signal], lambda y: (y[0] - target, np.ones(1)), 0.0, 0.0, scale)
+
+
+def build(s: dict, fmu: CableFMU | None = None) -> tuple[Transcription, CableFMU]:
+    params = scn.fmu_parameters(s)
+    start = scn.fmu_start(s)
+    if fmu is None:
+        fmu = CableFMU(build_fmu(s["cable"]["n_links"]), params, start)
+    x0 = fmu.x0.copy()
+    solver = s["solver"]
+    V = s["aircraft"]["speed"]
+    tip_x = fmu.outputs_at(x0, np.zeros(fmu.nu), ["x_tip"])[0]
+    phases = []
+    mass = s["body"]["mass"]
+    prev_x = tip_x
+    for pk in s["pickup"]:
+        guess = max((pk["x"] - prev_x) / V, solver["phase_duration_min"] * 1.5)
+        guess = min(guess, solver["phase_duration_max"] * 0.9)
+        terminal = [_equal("x_tip", pk["x"], 10.0), _equal("h_tip", pk["h"], 10.0), _equal("l1_dot", 0.0, 1.0)]
+        phases.append(Phase(solver["intervals_per_phase"], guess,
+                            (solver["phase_duration_min"], solver["phase_duration_max"]), {"m_end": mass}, terminal))
+        mass += pk["payload_mass"]
+        prev_x = pk["x"]
+    ground = terrain_function(s["terrain"])
+    clearance = s["terrain"]["clearance"]
+
+    def above_ground(y):
+        h, slope = ground(y[0])
+        return y[1] - h, np.array([-slope, 1.0])
+
+    path = [Constraint("tip above terrain", ["x_tip", "h_tip"], above_ground, clearance, math.inf, 10.0),
+            Constraint("l1 >= l1_min", ["l1"], lambda y: (y[0], np.ones(1)), solver["l1_min"], math.inf, 10.0)]
+    if math.isfinite(solver["tension_min"]):
+        path.append(Constraint("tension >= min", ["tension"], lambda y: (y[0], np.ones(1)),
+                               solver["tension_min"], math.inf, 100.0))
+    steps = solver["steps_per_interval"]
+    if steps == 0:
+        longest = max(ph.duration_guess for ph in phases) / solver["intervals_per_phase"]
+        steps = max(2, math.ceil(longest / MAX_STEP_S))
+    bounds = {"l1": (solver["l1_min"], math.inf)}
+    if math.isfinite(solver["l1_dot_max"]):
+        bounds["l1_dot"] = (-solver["l1_dot_max"], solver["l1_dot_max"])
+
+    def reinitialize():
+        fmu.initialize(params, start)
+
+    ocp = OCP(fmu=fmu, control="u_reel", x_initial=x0, phases=phases, path=path,
+              control_kind=solver["control"], control_bounds=(-solver["u_reel_max"], solver["u_reel_max"]),
+              state_bounds=bounds, steps_per_interval=steps, reinitialize=reinitialize)
+    return Transcription(ocp), fmu
+
+
+def phase_grids(tr: Transcription, z: np.ndarray) -> list[dict]:
+    """Per phase: node times (s), node states, control values at the nodes."""
+    out, t = [], 0.0
+    for p in range(tr.P):
+        T = z[tr.T0 + p]
+        N = tr.N[p]
+        g0 = int(tr.node0[p])
+        times = t + np.linspace(0.0, T, N + 1)
+        states = np.array([z[tr.node_slice(g0 + k)] for k in range(N + 1)])
+        u = z[int(tr.u0[p]):int(tr.u0[p]) + tr.nu_phase[p]]
+        out.append({"t": times, "x": states, "u": u, "duration": T})
+        t += T
+    return out
+
+
+def control_samples(grids: list[dict], kind: str, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The control on a fine grid (times, values), each phase separately appended."""
+    ts, us = [], []
+    for ph in grids:
+        t = np.arange(ph["t"][0], ph["t"][-1], dt)
+        if kind == "linear":
+            u = np.interp(t, ph["t"], ph["u"])
+        else:
+            u = ph["u"][np.minimum(((t - ph["t"][0]) / (ph["t"][1] - ph["t"][0])).astype(int), len(ph["u"]) - 1)]
+        ts.append(t)
+        us.append(u)
+    return np.concatenate(ts), np.concatenate(us)
+
+
+def solve_scenario(s: dict, on_iteration=None, print_level: int = 0) -> dict:
+    tr, fmu = build(s)
+    z0 = tr.guess()
+    t0 = time.perf_counter()
+    result = solve(tr, z0, s["solver"]["tolerance"], s["solver"]["max_iterations"], s["solver"]["hessian"],
+                   on_iteration, print_level)
+    wall = time.perf_counter() - t0
+    return {"transcription": tr, "fmu": fmu, "result": result, "wall_s": wall}
