@@ -88,6 +88,23 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+def cmd_solve(args) -> int:
+    from towcable.solve import run
+
+    overrides = {}
+    if args.terrain_height is not None:
+        overrides["terrain.height"] = args.terrain_height
+        overrides["terrain.kind"] = "hill"
+    if args.gust is not None:
+        overrides.update({"wind.pulse_amplitude": args.gust, "wind.pulse_x0": 200.0, "wind.pulse_x1": 400.0})
+    if args.wind_speed is not None:
+        overrides.update({"wind.pulse_amplitude": args.wind_speed, "wind.pulse_x0": 0.0, "wind.pulse_x1": 800.0})
+    if args.gust is not None and args.wind_speed is not None:
+        raise ValueError("--gust and --wind-speed both set the wind pulse: give one")
+    s = scn.load(args.scenario, overrides)
+    return run(s, Path(args.json) if args.json else None, Path(args.out))
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="towcable", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -111,6 +128,15 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--interval", type=float, default=0.1, help="output interval, s")
     s.add_argument("--out", default="out/simulate", help="folder for the CSV and the figure")
     s.set_defaults(func=cmd_simulate)
+
+    o = sub.add_parser("solve", help="plan the reel control of a scenario, verify it, report and draw it")
+    o.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's case)")
+    o.add_argument("--terrain-height", type=float, help="hill height h_t of eq 67, m")
+    o.add_argument("--gust", type=float, help="gust amplitude of eq 68 between x = 200 and 400 m, m/s (head < 0)")
+    o.add_argument("--wind-speed", type=float, help="wind amplitude v_w of eq 69 over 0..800 m, m/s (head < 0)")
+    o.add_argument("--json", help="path of the summary JSON (default: OUT/summary.json)")
+    o.add_argument("--out", default="out/solve", help="folder for the summary and the figures")
+    o.set_defaults(func=cmd_solve)
     return p
 
 

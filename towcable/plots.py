@@ -38,3 +38,55 @@ def cable_shapes(time: np.ndarray, tow: np.ndarray, masses: np.ndarray, path: st
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def solve_figures(traj: np.ndarray, grids: list[dict], s: dict, out: Path, kind: str) -> list[Path]:
+    """The paper's Figs. 4, 6 and 7 for one solve: controls, reel rate and l1, tip path
+    over the terrain, tow-point tension, and cable shapes."""
+    from towcable.terrain import profile
+
+    out = Path(out)
+    paths = []
+    t = traj["time"]
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    for ph in grids:
+        if kind == "linear":
+            axes[0].plot(ph["t"], ph["u"], "-", color="tab:blue")
+        else:
+            axes[0].step(ph["t"][:-1], ph["u"], where="post", color="tab:blue")
+    axes[0].set_ylabel("reel acceleration (m/s$^2$)")
+    axes[1].plot(t, traj["l1_dot"], color="tab:green")
+    axes[1].set_ylabel("reel rate (m/s)")
+    axes[2].plot(t, traj["l1"], color="tab:purple")
+    axes[2].set_ylabel("$l_1$ (m)")
+    axes[2].set_xlabel("time (s)")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        for ph in grids[:-1]:
+            ax.axvline(ph["t"][-1], color="0.5", ls=":")
+    axes[0].set_title(f"Reel control, '{s['name']}' (h_t = {s['terrain']['height']:g} m)")
+    fig.tight_layout()
+    paths.append(out / "controls.png")
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(9, 4))
+    ax.plot(t, traj["tension"], color="tab:red")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("tension at the aircraft (N)")
+    ax.set_title("Tow-point tension")
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    paths.append(out / "tension.png")
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+
+    xs = np.linspace(min(traj["x_tip"].min(), 0), traj["x_a"].max(), 600)
+    n = s["cable"]["n_links"]
+    tow = np.column_stack([traj["x_a"], traj["h_a"]])
+    masses = np.stack([np.column_stack([traj[f"x[{j}]"], traj[f"h[{j}]"]]) for j in range(1, n + 1)], axis=1)
+    paths.append(cable_shapes(t, tow, masses, out / "cable_shapes.png",
+                              f"Cable shapes every 2 s, '{s['name']}' (h_t = {s['terrain']['height']:g} m)",
+                              terrain=(xs, profile(s["terrain"], xs)),
+                              targets=[(p["x"], p["h"]) for p in s["pickup"]]))
+    return paths

@@ -1,0 +1,77 @@
+"""`towcable solve`: plan, verify independently, report, draw."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from fmu_build import build_fmu
+from optimizer.nlp import solve
+from towcable import plots
+from towcable.pickup import build, phase_grids
+from towcable.verify import resimulate
+
+
+def summary(s: dict, tr, res, check: dict, wall_s: float) -> dict:
+    grids = phase_grids(tr, res.z)
+    return {
+        "scenario": s["name"],
+        "status": "converged" if res.converged else "failed",
+        "ipopt_status": res.status,
+        "ipopt_message": res.status_message,
+        "verified": bool(res.converged and check["verified"]),
+        "J": float(tr.objective(res.z)),
+        "event_times": [float(g["t"][-1]) for g in grids],
+        "iterations": res.iterations,
+        "wall_s": wall_s,
+        "miss_m": check["miss_m"],
+        "min_clearance_m": check["min_clearance_m"],
+        "peak_tension_N": check["peak_tension_N"],
+        "min_tension_N": check["min_tension_N"],
+        "max_deflection_m": check["max_deflection_m"],
+        "intervals_per_phase": tr.N,
+        "rk4_steps_per_interval": tr.ocp.steps_per_interval,
+    }
+
+
+def run(s: dict, json_path: Path | None, out_dir: Path, quiet: bool = False) -> int:
+    import time
+
+    tr, fmu = build(s)
+    z0 = tr.guess()
+
+    def progress(r):
+        if not quiet:
+            print(f"  iter {r.iteration:4d}  J {r.objective:12.5f}  inf_pr {r.inf_pr:9.2e}  inf_du {r.inf_du:9.2e}"
+                  f"  mu {r.mu:8.1e}  {r.elapsed_s:7.1f} s", flush=True)
+
+    print(f"solving '{s['name']}': {tr.P} phases x {tr.N[0]} intervals, {tr.ocp.steps_per_interval} RK4 steps each,"
+          f" {tr.n} variables, {tr.m} constraints")
+    t0 = time.perf_counter()
+    res = solve(tr, z0, s["solver"]["tolerance"], s["solver"]["max_iterations"], s["solver"]["hessian"], progress)
+    wall = time.perf_counter() - t0
+    check = resimulate(build_fmu(s["cable"]["n_links"]), s, phase_grids(tr, res.z), s["solver"]["control"],
+                       tr.ocp.x_initial)
+    out = summary(s, tr, res, check, wall)
+    fmu.close()
+    print(f"IPOPT: {res.status_message} ({res.iterations} iterations, {wall:.1f} s)")
+    print(f"J = {out['J']:.4f} m^2/s^3; pickups at " + ", ".join(f"{t:.3f} s" for t in out["event_times"]))
+    print("re-simulated with CVode: miss " + ", ".join(f"{m:.4f} m" for m in out["miss_m"])
+          + f"; min clearance {out['min_clearance_m']:.3f} m")
+    print(f"peak tension {out['peak_tension_N']:.1f} N (min {out['min_tension_N']:.1f} N); "
+          f"max deflection {out['max_deflection_m']:.1f} m")
+    print("VERIFIED" if out["verified"] else "NOT VERIFIED: the plan failed to converge or missed a target / the clearance")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    json_path = json_path or out_dir / "summary.json"
+    json_path.parent.mkdir(parents=True, exist_ok=True)
+    json_path.write_text(json.dumps(out, indent=2))
+    figs = plots.solve_figures(check["trajectory"], phase_grids(tr, res.z), s, out_dir, s["solver"]["control"])
+    print(f"wrote {json_path} and {', '.join(str(f) for f in figs)}")
+    sys.stdout.flush()
+    return 0 if out["verified"] else 1
+
+
+__all__ = ["run", "summary", "np"]
