@@ -15,9 +15,8 @@ $(STAMP): pyproject.toml
 setup: $(STAMP)
 
 paper: $(STAMP)
-	$(BIN)/towcable build-fmu --links 6
 	$(BIN)/towcable equilibrium
-	$(BIN)/towcable simulate --u-reel 0.5 --duration 20 --out out/paper
+	$(BIN)/towcable solve --out out/paper
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
