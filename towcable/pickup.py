@@ -7,12 +7,10 @@ terrain + clearance at every node and RK4 step end; l1 >= l1_min."""
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
 from fmu_build import build_fmu
-from optimizer.nlp import solve
 from optimizer.transcription import OCP, Constraint, Phase, Transcription
 from towcable import scenario as scn
 from towcable.fmu import CableFMU
@@ -101,13 +99,3 @@ def control_samples(grids: list[dict], kind: str, dt: float) -> tuple[np.ndarray
         ts.append(t)
         us.append(u)
     return np.concatenate(ts), np.concatenate(us)
-
-
-def solve_scenario(s: dict, on_iteration=None, print_level: int = 0) -> dict:
-    tr, fmu = build(s)
-    z0 = tr.guess()
-    t0 = time.perf_counter()
-    result = solve(tr, z0, s["solver"]["tolerance"], s["solver"]["max_iterations"], s["solver"]["hessian"],
-                   on_iteration, print_level)
-    wall = time.perf_counter() - t0
-    return {"transcription": tr, "fmu": fmu, "result": result, "wall_s": wall}

@@ -6,8 +6,6 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from fmu_build import build_fmu
 from optimizer.nlp import solve
 from towcable import plots
@@ -73,5 +71,3 @@ def run(s: dict, json_path: Path | None, out_dir: Path, quiet: bool = False) -> 
     sys.stdout.flush()
     return 0 if out["verified"] else 1
 
-
-__all__ = ["run", "summary", "np"]
