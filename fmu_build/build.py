@@ -18,6 +18,7 @@ import fmpy
 from fmpy.validation import validate_fmu
 
 import model
+import towcable.fmu
 from fmu_build.c_header import c_header
 from fmu_build.model_description import initial_unknowns, model_description
 from model import VariableTable
@@ -55,7 +56,7 @@ def build_key(n_links: int) -> str:
         raise BuildError(f"no working C compiler ({' '.join(_compiler())}): {e}") from e
     files = [model.SOURCE_DIR / f for f in (*model.C_SOURCES, *model.C_HEADERS, "variables.toml", "variables.py")]
     files += sorted(Path(__file__).parent.glob("*.py"))
-    files.append(Path(model.SOURCE_DIR).parent / "towcable" / "fmu.py")
+    files.append(Path(towcable.fmu.__file__))  # the probing wrapper shapes the derived data
     for f in files:
         h.update(f.name.encode())
         h.update(f.read_bytes())

@@ -250,11 +250,7 @@ class Transcription:
                 gnode = int(self.node0[p]) + k
                 ua, ub = self.controls(z, p, k)
                 res = self.interval.integrate(z[self.node_slice(gnode)], ua, ub, T / self.N[p])
-                dz = res.dx_end.copy()
-                dz[:, nx + 2] /= self.N[p]
-                if ocp.control_kind == "constant":
-                    dz[:, nx] += dz[:, nx + 1]
-                    dz[:, nx + 1] = 0.0
+                dz = self._to_variables(res.dx_end, p)
                 g_def = z[self.node_slice(gnode + 1)] - res.x_end
                 idx = self._defect_index(p, k)
                 r = self.defect_rows[idx][0]
@@ -264,24 +260,18 @@ class Transcription:
                 if npath and M > 1:
                     r = self.internal_rows[idx][0]
                     for j in range(M - 1):
-                        ds = res.dsignals[j].copy()
-                        ds[:, nx + 2] /= self.N[p]
-                        if ocp.control_kind == "constant":
-                            ds[:, nx] += ds[:, nx + 1]
-                            ds[:, nx + 1] = 0.0
+                        ds = self._to_variables(res.dsignals[j], p)
                         vals, grads = self._constraint_rows(ocp.path, res.signals[j], ds)
                         g[r + j * npath:r + (j + 1) * npath] = vals
                         jac.extend(grads)
         node_jac = []
         u = np.zeros(ocp.fmu.nu)
         ci = [v.name for v in ocp.fmu.table.inputs].index(ocp.control)
-        node_values = {}
         for r, gn, p, k, zcols in self.node_rows:
             self._set_phase(p)
             u[ci] = z[zcols[-1]]
             _, _, _, y, C, D = ocp.fmu.jacobian(z[self.node_slice(gn)], u, inputs=[ocp.control], outputs=self.signals)
             dy = np.hstack([C, D])
-            node_values[(gn, p)] = (y, dy)
             if npath:
                 vals, grads = self._constraint_rows(ocp.path, y, dy)
                 g[r:r + npath] = vals
@@ -299,6 +289,17 @@ class Transcription:
         self.jac = np.concatenate([np.concatenate(jac)] + [np.concatenate(x) for x in (node_jac, term_jac) if x])
         if not np.all(np.isfinite(self.g)):
             raise FloatingPointError("non-finite constraint value")
+
+    def _to_variables(self, d: np.ndarray, p: int) -> np.ndarray:
+        """Derivatives wrt (x0, u_a, u_b, h) -> wrt the decision variables (x0, u_a, u_b, T_p);
+        a constant control has u_a = u_b, so its two columns add up."""
+        nx = self.nx
+        d = d.copy()
+        d[:, nx + 2] /= self.N[p]
+        if self.ocp.control_kind == "constant":
+            d[:, nx] += d[:, nx + 1]
+            d[:, nx + 1] = 0.0
+        return d
 
     def _defect_index(self, p: int, k: int) -> int:
         return int(self.node0[p]) + k

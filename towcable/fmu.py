@@ -87,6 +87,7 @@ class CableFMU:
         self._column = np.zeros(self.nx)
         self._jv_seed = np.zeros(self.nx + self.nu)
         self._one_vr = np.zeros(1, dtype=np.uint32)
+        self._vr_cache: dict[tuple, np.ndarray] = {}
         self.initialize(parameters, start, equilibrium)
 
     # ------------------------------------------------------------ lifecycle
@@ -163,6 +164,14 @@ class CableFMU:
 
     # ------------------------------------------------------------ evaluation
 
+    def value_references(self, names) -> np.ndarray:
+        """Value references of Real variables by name, looked up once per list."""
+        key = tuple(names)
+        vrs = self._vr_cache.get(key)
+        if vrs is None:
+            vrs = self._vr_cache[key] = _vrs([self.table[name].vr for name in key])
+        return vrs
+
     def set_point(self, x: np.ndarray, u: np.ndarray) -> None:
         """Sets the continuous states and the inputs."""
         self._x[:] = x
@@ -194,8 +203,8 @@ class CableFMU:
         columns; with `outputs`, also returns their values y, C = dy/dx and D = dy/du."""
         self.set_point(x, u)
         self._call("fmi2GetDerivatives", _doubles(self._xdot), self.nx)
-        input_vrs = self._vr_inputs if inputs is None else _vrs([self.table[n].vr for n in inputs])
-        output_vrs = _vrs([self.table[n].vr for n in outputs])
+        input_vrs = self._vr_inputs if inputs is None else self.value_references(inputs)
+        output_vrs = self.value_references(outputs)
         knowns = np.concatenate([self._vr_states, input_vrs])
         unknowns = _vrs(np.concatenate([self._vr_derivatives, output_vrs]))
         nk, nun = len(knowns), len(unknowns)
@@ -217,8 +226,8 @@ class CableFMU:
 
     def directional(self, unknowns: list[str], knowns: list[str], seed: np.ndarray) -> np.ndarray:
         """Directional derivative of the named unknowns along `seed` on the named knowns."""
-        vu = _vrs([self.table[name].vr for name in unknowns])
-        vk = _vrs([self.table[name].vr for name in knowns])
+        vu = self.value_references(unknowns)
+        vk = self.value_references(knowns)
         seed = np.ascontiguousarray(seed, dtype=float)
         out = np.zeros(len(unknowns))
         self._call("fmi2GetDirectionalDerivative", vu.ctypes.data_as(POINTER(c_uint)), len(vu),
@@ -227,7 +236,7 @@ class CableFMU:
 
     def get(self, names: list[str]) -> np.ndarray:
         """Current values of Real variables (outputs are computed at the last set point)."""
-        vrs = _vrs([self.table[name].vr for name in names])
+        vrs = self.value_references(names)
         out = np.zeros(len(names))
         self._call("fmi2GetReal", vrs.ctypes.data_as(POINTER(c_uint)), len(names), _doubles(out))
         return out
