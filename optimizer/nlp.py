@@ -82,7 +82,7 @@ class _Callbacks:
 
 
 def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterations: int = 300,
-          hessian: str = "limited-memory", on_iteration: Callable[[IterationRecord], None] | None = None,
+          lbfgs_history: int = 6, on_iteration: Callable[[IterationRecord], None] | None = None,
           print_level: int = 0, warm: dict | None = None) -> SolveResult:
     """Runs IPOPT from z0. Ctrl-C stops it cleanly after the current iteration."""
     lb, ub, cl, cu = tr.bounds()
@@ -91,7 +91,9 @@ def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterat
     xs, gs = tr.scaling()
     nlp.set_problem_scaling(obj_scaling=1.0, x_scaling=xs, g_scaling=gs)
     nlp.add_option("nlp_scaling_method", "user-scaling")
-    nlp.add_option("hessian_approximation", hessian)
+    # The FMU gives first derivatives only, so the Hessian is IPOPT's limited-memory BFGS.
+    nlp.add_option("hessian_approximation", "limited-memory")
+    nlp.add_option("limited_memory_max_history", lbfgs_history)
     nlp.add_option("tol", tolerance)
     nlp.add_option("max_iter", max_iterations)
     nlp.add_option("print_level", print_level)

@@ -4,8 +4,8 @@ The interval runs for h = T / N seconds (T the phase duration, N its intervals) 
 the control linear from u_a to u_b. The variational equations are integrated by the
 same RK4 stages, so the sensitivities are the exact derivatives of the numerical
 map x_end(x0, u_a, u_b, T): the Jacobian handed to the NLP solver matches its
-constraints to round-off. Signals (FMU outputs or states) are also returned at the
-internal step ends, with their derivatives, for path constraints."""
+constraints to round-off. Signals (FMU outputs or states) are also returned at every
+step end, with their derivatives, for path constraints."""
 
 from __future__ import annotations
 
@@ -18,8 +18,8 @@ import numpy as np
 class IntervalResult:
     x_end: np.ndarray  # (nx,)
     dx_end: np.ndarray  # (nx, nx + 3): d x_end / d (x0, u_a, u_b, T)
-    signals: np.ndarray  # (steps - 1, ns): signals at the internal step ends
-    dsignals: np.ndarray  # (steps - 1, ns, nx + 3)
+    signals: np.ndarray  # (steps + 1, ns): signals at every step end, the interval's ends included
+    dsignals: np.ndarray  # (steps + 1, ns, nx + 3)
 
 
 class Interval:
@@ -56,8 +56,9 @@ class Interval:
         x = np.array(x0, dtype=float)
         X = np.zeros((nx, nz))
         X[:, :nx] = np.eye(nx)
-        sig = np.zeros((M - 1, len(self.signals)))
-        dsig = np.zeros((M - 1, len(self.signals), nz))
+        ns = len(self.signals)
+        sig = np.zeros((M + 1, ns))
+        dsig = np.zeros((M + 1, ns, nz))
 
         def du(tau: float) -> np.ndarray:
             d = np.zeros(nz)
@@ -80,22 +81,26 @@ class Interval:
                 else:
                     xs = x + cs[s] * dt * k_prev
                     dXs = X + cs[s] * (dt * dk_prev + np.outer(k_prev, ddt))
-                want = s == 0 and j > 0 and len(self.signals) > 0
+                want = s == 0 and ns > 0
                 f, A, b, y, C, d = self._eval(xs, uc, want)
                 if want:
-                    sig[j - 1] = y
-                    dsig[j - 1] = C @ dXs + np.outer(d, du(tau))
+                    sig[j] = y
+                    dsig[j] = C @ dXs + np.outer(d, du(tau))
                 dk = A @ dXs + np.outer(b, du(tau))
                 ksum += weights[s] * f
                 dksum += weights[s] * dk
                 k_prev, dk_prev = f, dk
             x = x + dt / 6.0 * ksum
             X = X + dt / 6.0 * dksum + np.outer(ksum / 6.0, ddt)
+        if ns:
+            _, _, _, y, C, d = self._eval(x, u_b, True)
+            sig[M] = y
+            dsig[M] = C @ X + np.outer(d, du(1.0))
         return IntervalResult(x, X, sig, dsig)
 
-    def propagate(self, x0: np.ndarray, u_a: float, u_b: float, T: float) -> np.ndarray:
-        """x_end only, without sensitivities (for checks and guesses)."""
-        nx, M = self.nx, self.steps
+    def propagate(self, x0: np.ndarray, u_a: float, u_b: float, T: float, steps: int | None = None) -> np.ndarray:
+        """x_end only, without sensitivities (for guesses and accuracy checks)."""
+        nx, M = self.nx, steps or self.steps
         dt = T / (self.N * M)
         x = np.array(x0, dtype=float)
         for j in range(M):

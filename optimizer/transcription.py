@@ -4,8 +4,10 @@ Decision variables: the state at every shooting node (phases share their boundar
 node, so states are continuous across events), the control at every node of every
 phase (so it may jump at an event), and each phase's duration. Constraints: the
 shooting defects, path constraints at the nodes and at every internal RK4 step end,
-and terminal constraints at each phase end. The cost is the integral of the control
-squared, exact for the control parameterisation."""
+and terminal constraints at each phase end. Between step ends, path constraints are
+also held at every step's midpoint, where a signal with a known rate (OCP.rates) is
+estimated by cubic Hermite interpolation and any other linearly. The cost is the
+integral of the control squared, exact for the control parameterisation."""
 
 from __future__ import annotations
 
@@ -51,6 +53,7 @@ class OCP:
     control_bounds: tuple[float, float] = (-np.inf, np.inf)
     state_bounds: dict = field(default_factory=dict)  # state name -> (lower, upper) at the nodes
     steps_per_interval: int = 4
+    rates: dict = field(default_factory=dict)  # signal -> signal that is its time derivative
     reinitialize: Callable[[], None] | None = None  # restores the FMU after a failed evaluation
 
 
@@ -68,7 +71,11 @@ class Transcription:
         self.u0 = self.n_nodes * nx + np.concatenate([[0], np.cumsum(self.nu_phase)])
         self.T0 = int(self.u0[-1])
         self.n = self.T0 + self.P
-        self.signals = sorted({s for c in ocp.path for s in c.signals} | {s for ph in ocp.phases for c in ph.terminal for s in c.signals})
+        path_signals = {s for c in ocp.path for s in c.signals}
+        path_signals |= {ocp.rates[s] for s in path_signals if s in ocp.rates}
+        self.signals = sorted(path_signals | {s for ph in ocp.phases for c in ph.terminal for s in c.signals})
+        M = ocp.steps_per_interval
+        self.n_internal = 2 * M - 1  # step midpoints and internal step ends, per interval
         self.sig_index = {s: i for i, s in enumerate(self.signals)}
         self.interval = Interval(fmu, ocp.control, self.signals, ocp.steps_per_interval, 1)
         self._build_rows()
@@ -103,7 +110,6 @@ class Transcription:
         self.internal_rows = []
         self.node_rows = []
         self.terminal_rows = []
-        M = ocp.steps_per_interval
         npath = len(ocp.path)
         for p in range(self.P):
             for k in range(self.N[p]):
@@ -115,9 +121,9 @@ class Transcription:
                     rows += [r + i] * (nx + 3 + 1)
                     cols += zcols + [(g + 1) * nx + i]
                 r += nx
-                if npath and M > 1:
+                if npath:
                     self.internal_rows.append((r, p, k, zcols))
-                    for _ in range((M - 1) * npath):
+                    for _ in range(self.n_internal * npath):
                         rows += [r] * (nx + 3)
                         cols += zcols
                         r += 1
@@ -158,8 +164,7 @@ class Transcription:
             lb[self.T0 + p], ub[self.T0 + p] = ph.duration_bounds
         cl, cu = np.zeros(self.m), np.zeros(self.m)
         for r, *_ in self.internal_rows:
-            M = ocp.steps_per_interval
-            for j in range(M - 1):
+            for j in range(self.n_internal):
                 for c_i, c in enumerate(ocp.path):
                     cl[r + j * len(ocp.path) + c_i], cu[r + j * len(ocp.path) + c_i] = c.lower, c.upper
         for r, *_ in self.node_rows:
@@ -180,7 +185,7 @@ class Transcription:
         for r, *_ in self.defect_rows:
             gs[r:r + self.nx] = 1.0 / nom
         for r, *_ in self.internal_rows:
-            for j in range(self.ocp.steps_per_interval - 1):
+            for j in range(self.n_internal):
                 for c_i, c in enumerate(self.ocp.path):
                     gs[r + j * len(self.ocp.path) + c_i] = 1.0 / c.scale
         for r, *_ in self.node_rows:
@@ -242,14 +247,14 @@ class Transcription:
         g = np.zeros(self.m)
         jac = []
         npath = len(ocp.path)
-        M = ocp.steps_per_interval
         for p in range(self.P):
             self._set_phase(p)
             T = z[self.T0 + p]
             for k in range(self.N[p]):
                 gnode = int(self.node0[p]) + k
                 ua, ub = self.controls(z, p, k)
-                res = self.interval.integrate(z[self.node_slice(gnode)], ua, ub, T / self.N[p])
+                h = T / self.N[p]
+                res = self.interval.integrate(z[self.node_slice(gnode)], ua, ub, h)
                 dz = self._to_variables(res.dx_end, p)
                 g_def = z[self.node_slice(gnode + 1)] - res.x_end
                 idx = self._defect_index(p, k)
@@ -257,11 +262,11 @@ class Transcription:
                 g[r:r + nx] = g_def
                 block = np.hstack([-dz, np.ones((nx, 1))])
                 jac.append(block.reshape(-1))
-                if npath and M > 1:
+                if npath:
                     r = self.internal_rows[idx][0]
-                    for j in range(M - 1):
-                        ds = self._to_variables(res.dsignals[j], p)
-                        vals, grads = self._constraint_rows(ocp.path, res.signals[j], ds)
+                    sig, dsig = self._internal_signals(res, h)
+                    for j in range(self.n_internal):
+                        vals, grads = self._constraint_rows(ocp.path, sig[j], self._to_variables(dsig[j], p))
                         g[r + j * npath:r + (j + 1) * npath] = vals
                         jac.extend(grads)
         node_jac = []
@@ -290,6 +295,26 @@ class Transcription:
         if not np.all(np.isfinite(self.g)):
             raise FloatingPointError("non-finite constraint value")
 
+    def _internal_signals(self, res, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """Signals at each step midpoint and internal step end, in that order, with their
+        derivatives wrt (x0, u_a, u_b, h) of an interval of length h."""
+        M, nx = self.ocp.steps_per_interval, self.nx
+        s, ds = res.signals, res.dsignals
+        mid = 0.5 * (s[:-1] + s[1:])
+        dmid = 0.5 * (ds[:-1] + ds[1:])
+        for name, rate in self.ocp.rates.items():
+            if name in self.sig_index and rate in self.sig_index:
+                i, q = self.sig_index[name], self.sig_index[rate]
+                dt = h / M
+                mid[:, i] += dt / 8.0 * (s[:-1, q] - s[1:, q])
+                dmid[:, i] += dt / 8.0 * (ds[:-1, q] - ds[1:, q])
+                dmid[:, i, nx + 2] += (s[:-1, q] - s[1:, q]) / (8.0 * M)
+        sig = np.empty((self.n_internal,) + s.shape[1:])
+        dsig = np.empty((self.n_internal,) + ds.shape[1:])
+        sig[0::2], dsig[0::2] = mid, dmid
+        sig[1::2], dsig[1::2] = s[1:-1], ds[1:-1]
+        return sig, dsig
+
     def _to_variables(self, d: np.ndarray, p: int) -> np.ndarray:
         """Derivatives wrt (x0, u_a, u_b, h) -> wrt the decision variables (x0, u_a, u_b, T_p);
         a constant control has u_a = u_b, so its two columns add up."""
@@ -303,6 +328,23 @@ class Transcription:
 
     def _defect_index(self, p: int, k: int) -> int:
         return int(self.node0[p]) + k
+
+    def integration_error(self, z: np.ndarray, signals: list[str]) -> float:
+        """Largest change of the named outputs at any interval end when each interval is
+        integrated with twice the RK4 steps: an estimate of the shooting integrator's error."""
+        worst = 0.0
+        u = np.zeros(self.ocp.fmu.nu)
+        for p in range(self.P):
+            self._set_phase(p)
+            h = z[self.T0 + p] / self.N[p]
+            for k in range(self.N[p]):
+                x0 = z[self.node_slice(int(self.node0[p]) + k)]
+                ua, ub = self.controls(z, p, k)
+                coarse = self.interval.propagate(x0, ua, ub, h)
+                fine = self.interval.propagate(x0, ua, ub, h, 2 * self.ocp.steps_per_interval)
+                diff = self.ocp.fmu.outputs_at(coarse, u, signals) - self.ocp.fmu.outputs_at(fine, u, signals)
+                worst = max(worst, float(np.max(np.abs(diff))))
+        return worst
 
     # ------------------------------------------------------------ cost
 

@@ -16,14 +16,15 @@ from towcable import scenario as scn
 from towcable.fmu import CableFMU
 from towcable.terrain import terrain_function
 
-MAX_STEP_S = 0.1  # RK4 step bound when the scenario leaves steps_per_interval to us
+MAX_STEP_S = 0.25  # first RK4 step bound when the scenario leaves steps_per_interval to us
 
 
 def _equal(signal: str, target: float, scale: float) -> Constraint:
     return Constraint(f"{signal} = {target:g}", [signal], lambda y: (y[0] - target, np.ones(1)), 0.0, 0.0, scale)
 
 
-def build(s: dict, fmu: CableFMU | None = None) -> tuple[Transcription, CableFMU]:
+def build(s: dict, fmu: CableFMU | None = None, steps: int | None = None) -> tuple[Transcription, CableFMU]:
+    """The transcription of scenario s; `steps` overrides the RK4 steps per interval."""
     params = scn.fmu_parameters(s)
     start = scn.fmu_start(s)
     if fmu is None:
@@ -55,7 +56,7 @@ def build(s: dict, fmu: CableFMU | None = None) -> tuple[Transcription, CableFMU
     if math.isfinite(solver["tension_min"]):
         path.append(Constraint("tension >= min", ["tension"], lambda y: (y[0], np.ones(1)),
                                solver["tension_min"], math.inf, 100.0))
-    steps = solver["steps_per_interval"]
+    steps = steps or solver["steps_per_interval"]
     if steps == 0:
         longest = max(ph.duration_guess for ph in phases) / solver["intervals_per_phase"]
         steps = max(2, math.ceil(longest / MAX_STEP_S))
@@ -68,7 +69,8 @@ def build(s: dict, fmu: CableFMU | None = None) -> tuple[Transcription, CableFMU
 
     ocp = OCP(fmu=fmu, control="u_reel", x_initial=x0, phases=phases, path=path,
               control_kind=solver["control"], control_bounds=(-solver["u_reel_max"], solver["u_reel_max"]),
-              state_bounds=bounds, steps_per_interval=steps, reinitialize=reinitialize)
+              state_bounds=bounds, steps_per_interval=steps, reinitialize=reinitialize,
+              rates={"x_tip": "vx_tip", "h_tip": "vh_tip", "l1": "l1_dot"})
     return Transcription(ocp), fmu
 
 

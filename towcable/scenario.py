@@ -78,7 +78,9 @@ SPEC: dict[str, dict[str, Field]] = {
         "tolerance": Field(float, 1e-7, "(0, 1)", doc="IPOPT tolerance"),
         "max_iterations": Field(int, 300, "[1, 100000]"),
         "steps_per_interval": Field(int, 0, "[0, 10000]", doc="RK4 steps per interval (0: chosen by accuracy)"),
-        "integration_tolerance": Field(float, 1e-6, "(0, 1)", doc="m, tip-position accuracy of the shooting integrator"),
+        "integration_tolerance": Field(float, 1e-3, "(0, 1)",
+                                       doc="m, largest tip-position error of the shooting integrator "
+                                           "(step-doubling estimate); steps are doubled until met"),
         "l1_min": Field(float, 1.0, "(0, inf)", doc="m, lower bound of l1"),
         "l1_dot_max": Field(float, math.inf, "(0, inf]", doc="m/s, bound on |reel rate|"),
         "u_reel_max": Field(float, math.inf, "(0, inf]", doc="m/s^2, bound on |reel acceleration|"),
@@ -86,7 +88,7 @@ SPEC: dict[str, dict[str, Field]] = {
         "phase_duration_min": Field(float, 1.0, "(0, inf)", doc="s"),
         "phase_duration_max": Field(float, 120.0, "(0, inf)", doc="s"),
         "path_points_per_interval": Field(int, 4, "[1, 100]", doc="terrain checks inside each interval"),
-        "hessian": Field(str, "limited-memory", choices=("limited-memory", "exact")),
+        "lbfgs_history": Field(int, 6, "[1, 100]", doc="pairs kept by IPOPT's limited-memory Hessian"),
         "workers": Field(int, 1, "[1, 64]", doc="processes integrating shooting intervals"),
     },
 }

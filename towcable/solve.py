@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+import time
 from pathlib import Path
 
 from fmu_build import build_fmu
@@ -32,25 +33,48 @@ def summary(s: dict, tr, res, check: dict, wall_s: float) -> dict:
         "max_deflection_m": check["max_deflection_m"],
         "intervals_per_phase": tr.N,
         "rk4_steps_per_interval": tr.ocp.steps_per_interval,
+        "integration_error_m": tr.integration_error(res.z, ["x_tip", "h_tip"]),
     }
 
 
-def run(s: dict, json_path: Path | None, out_dir: Path, quiet: bool = False) -> int:
-    import time
+MAX_STEPS = 64
 
+
+def plan(s: dict, progress=None, say=print):
+    """Solves scenario s; while the shooting integrator's error estimate exceeds
+    solver.integration_tolerance, doubles the RK4 steps and solves again from the last
+    solution. Returns the transcription, the IPOPT result and the wall time (s)."""
+    t0 = time.perf_counter()
     tr, fmu = build(s)
     z0 = tr.guess()
+    iterations = 0
+    while True:
+        say(f"solving '{s['name']}': {tr.P} phases x {tr.N[0]} intervals, {tr.ocp.steps_per_interval} RK4 steps "
+            f"each, {tr.n} variables, {tr.m} constraints")
+        res = solve(tr, z0, s["solver"]["tolerance"], s["solver"]["max_iterations"],
+                    s["solver"]["lbfgs_history"], progress)
+        iterations += res.iterations
+        steps = tr.ocp.steps_per_interval
+        if not res.converged or s["solver"]["steps_per_interval"] or 2 * steps > MAX_STEPS:
+            break
+        error = tr.integration_error(res.z, ["x_tip", "h_tip"])
+        if error <= s["solver"]["integration_tolerance"]:
+            break
+        say(f"integration error estimate {error:.1e} m > {s['solver']['integration_tolerance']:g} m: "
+            f"{2 * steps} RK4 steps per interval")
+        z0 = res.z
+        tr, fmu = build(s, fmu, 2 * steps)
+    res.iterations = iterations
+    return tr, fmu, res, time.perf_counter() - t0
 
+
+def run(s: dict, json_path: Path | None, out_dir: Path, quiet: bool = False) -> int:
     def progress(r):
         if not quiet:
             print(f"  iter {r.iteration:4d}  J {r.objective:12.5f}  inf_pr {r.inf_pr:9.2e}  inf_du {r.inf_du:9.2e}"
                   f"  mu {r.mu:8.1e}  {r.elapsed_s:7.1f} s", flush=True)
 
-    print(f"solving '{s['name']}': {tr.P} phases x {tr.N[0]} intervals, {tr.ocp.steps_per_interval} RK4 steps each,"
-          f" {tr.n} variables, {tr.m} constraints")
-    t0 = time.perf_counter()
-    res = solve(tr, z0, s["solver"]["tolerance"], s["solver"]["max_iterations"], s["solver"]["hessian"], progress)
-    wall = time.perf_counter() - t0
+    tr, fmu, res, wall = plan(s, progress)
     check = resimulate(build_fmu(s["cable"]["n_links"]), s, phase_grids(tr, res.z), s["solver"]["control"],
                        tr.ocp.x_initial)
     out = summary(s, tr, res, check, wall)
@@ -59,6 +83,8 @@ def run(s: dict, json_path: Path | None, out_dir: Path, quiet: bool = False) -> 
     print(f"J = {out['J']:.4f} m^2/s^3; pickups at " + ", ".join(f"{t:.3f} s" for t in out["event_times"]))
     print("re-simulated with CVode: miss " + ", ".join(f"{m:.4f} m" for m in out["miss_m"])
           + f"; min clearance {out['min_clearance_m']:.3f} m")
+    print(f"shooting integrator: {tr.ocp.steps_per_interval} RK4 steps per interval, tip error estimate "
+          f"{out['integration_error_m']:.1e} m (step doubling)")
     print(f"peak tension {out['peak_tension_N']:.1f} N (min {out['min_tension_N']:.1f} N); "
           f"max deflection {out['max_deflection_m']:.1f} m")
     print("VERIFIED" if out["verified"] else "NOT VERIFIED: the plan failed to converge or missed a target / the clearance")
