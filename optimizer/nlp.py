@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import signal
+import threading
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -44,6 +46,10 @@ class SolveResult:
     def converged(self) -> bool:
         return self.status in (0, 1)  # solved, or solved to acceptable level
 
+    @property
+    def interrupted(self) -> bool:
+        return self.status == 5  # user requested stop
+
 
 class _Callbacks:
     def __init__(self, tr: Transcription, on_iteration: Callable[[IterationRecord], None] | None):
@@ -84,7 +90,8 @@ class _Callbacks:
 def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterations: int = 300,
           lbfgs_history: int = 6, on_iteration: Callable[[IterationRecord], None] | None = None,
           print_level: int = 0, warm: dict | None = None) -> SolveResult:
-    """Runs IPOPT from z0. Ctrl-C stops it cleanly after the current iteration."""
+    """Runs IPOPT from z0. Ctrl-C (SIGINT) stops it cleanly after the current iteration
+    and the result says so (status 5, `interrupted`)."""
     lb, ub, cl, cu = tr.bounds()
     cb = _Callbacks(tr, on_iteration)
     nlp = cyipopt.Problem(n=tr.n, m=tr.m, problem_obj=cb, lb=lb, ub=ub, cl=cl, cu=cu)
@@ -107,11 +114,16 @@ def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterat
     kwargs = {}
     if warm:
         kwargs = dict(lagrange=warm["lambda"], zl=warm["zl"], zu=warm["zu"])
+    def stop(signum, frame):
+        cb.interrupted = True
+
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, stop) if main else None
     try:
         z, info = nlp.solve(z0, **kwargs)
-    except KeyboardInterrupt:
-        cb.interrupted = True
-        raise
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, previous)
     return SolveResult(z=z, status=int(info["status"]), status_message=info["status_msg"].decode()
                        if isinstance(info["status_msg"], bytes) else str(info["status_msg"]),
                        iterations=len(cb.history) - 1 if cb.history else 0, wall_s=time.perf_counter() - t0,

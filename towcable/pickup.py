@@ -53,6 +53,9 @@ def build(s: dict, fmu: CableFMU | None = None, steps: int | None = None) -> tup
 
     path = [Constraint("tip above terrain", ["x_tip", "h_tip"], above_ground, clearance, math.inf, 10.0),
             Constraint("l1 >= l1_min", ["l1"], lambda y: (y[0], np.ones(1)), solver["l1_min"], math.inf, 10.0)]
+    if math.isfinite(solver["l1_dot_max"]):
+        path.append(Constraint("|l1_dot| <= max", ["l1_dot"], lambda y: (y[0], np.ones(1)),
+                               -solver["l1_dot_max"], solver["l1_dot_max"], 1.0))
     if math.isfinite(solver["tension_min"]):
         path.append(Constraint("tension >= min", ["tension"], lambda y: (y[0], np.ones(1)),
                                solver["tension_min"], math.inf, 100.0))
@@ -70,7 +73,7 @@ def build(s: dict, fmu: CableFMU | None = None, steps: int | None = None) -> tup
     ocp = OCP(fmu=fmu, control="u_reel", x_initial=x0, phases=phases, path=path,
               control_kind=solver["control"], control_bounds=(-solver["u_reel_max"], solver["u_reel_max"]),
               state_bounds=bounds, steps_per_interval=steps, reinitialize=reinitialize,
-              rates={"x_tip": "vx_tip", "h_tip": "vh_tip", "l1": "l1_dot"})
+              rates={"x_tip": "vx_tip", "h_tip": "vh_tip", "l1": "l1_dot", "l1_dot": "u_reel"})
     return Transcription(ocp), fmu
 
 

@@ -84,7 +84,7 @@ SPEC: dict[str, dict[str, Field]] = {
         "l1_min": Field(float, 1.0, "(0, inf)", doc="m, lower bound of l1"),
         "l1_dot_max": Field(float, math.inf, "(0, inf]", doc="m/s, bound on |reel rate|"),
         "u_reel_max": Field(float, math.inf, "(0, inf]", doc="m/s^2, bound on |reel acceleration|"),
-        "tension_min": Field(float, -math.inf, doc="N, lower bound on the tow-point tension"),
+        "tension_min": Field(float, -math.inf, "[-inf, inf)", doc="N, lower bound on the tow-point tension"),
         "phase_duration_min": Field(float, 1.0, "(0, inf)", doc="s"),
         "phase_duration_max": Field(float, 120.0, "(0, inf)", doc="s"),
         "path_points_per_interval": Field(int, 4, "[1, 100]", doc="terrain checks inside each interval"),
@@ -99,15 +99,24 @@ PICKUP_SPEC = {
 }
 
 
+def _in_range(value: float, text: str) -> bool:
+    """Range membership; an infinite value is allowed only at a closed infinite end ("inf]")."""
+    r = Range.parse(text)
+    if math.isinf(value):
+        return (value == r.upper and not r.upper_open) or (value == r.lower and not r.lower_open)
+    return r.contains(value)
+
+
 def _check(path: str, value: Any, field: Field) -> Any:
     kinds = field.kind if isinstance(field.kind, tuple) else (field.kind,)
     if float in kinds and isinstance(value, int) and not isinstance(value, bool):
         value = float(value)
     if isinstance(value, bool) or not isinstance(value, kinds):
         raise ScenarioError(f"{path}: expected {' or '.join(k.__name__ for k in kinds)}, got {value!r}")
-    if field.range and not Range.parse(field.range).contains(value) and not (
-            isinstance(value, float) and math.isinf(value) and field.range.endswith("inf]")):
-        raise ScenarioError(f"{path} = {value!r} is out of range: allowed {field.range}")
+    if isinstance(value, (int, float)):
+        allowed = field.range or "(-inf, inf)"
+        if not _in_range(value, allowed):
+            raise ScenarioError(f"{path} = {value!r} is out of range: allowed {allowed}")
     if field.choices and value not in field.choices:
         raise ScenarioError(f"{path} = {value!r}: allowed values are {', '.join(field.choices)}")
     return value

@@ -11,6 +11,7 @@ from fmu_build import build_fmu
 from optimizer.nlp import solve
 from towcable import plots
 from towcable.pickup import build, phase_grids
+from towcable.simulate import SimulationError
 from towcable.verify import resimulate
 
 
@@ -18,7 +19,7 @@ def summary(s: dict, tr, res, check: dict, wall_s: float) -> dict:
     grids = phase_grids(tr, res.z)
     return {
         "scenario": s["name"],
-        "status": "converged" if res.converged else "failed",
+        "status": "converged" if res.converged else "interrupted" if res.interrupted else "failed",
         "ipopt_status": res.status,
         "ipopt_message": res.status_message,
         "verified": bool(res.converged and check["verified"]),
@@ -38,6 +39,17 @@ def summary(s: dict, tr, res, check: dict, wall_s: float) -> dict:
 
 
 MAX_STEPS = 64
+
+
+def _json_safe(value):
+    """NaN and infinities become null, so the summary is strict JSON."""
+    if isinstance(value, float):
+        return value if value == value and abs(value) != float("inf") else None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_json_safe(v) for v in value]
+    return value
 
 
 def plan(s: dict, progress=None, say=print):
@@ -75,8 +87,15 @@ def run(s: dict, json_path: Path | None, out_dir: Path, quiet: bool = False) -> 
                   f"  mu {r.mu:8.1e}  {r.elapsed_s:7.1f} s", flush=True)
 
     tr, fmu, res, wall = plan(s, progress)
-    check = resimulate(build_fmu(s["cable"]["n_links"]), s, phase_grids(tr, res.z), s["solver"]["control"],
-                       tr.ocp.x_initial)
+    try:
+        check = resimulate(build_fmu(s["cable"]["n_links"]), s, phase_grids(tr, res.z), s["solver"]["control"],
+                           tr.ocp.x_initial)
+    except SimulationError as e:
+        print(f"the re-simulation of the plan failed: {e}")
+        nan = float("nan")
+        check = {"trajectory": None, "miss_m": [nan] * len(s["pickup"]), "min_clearance_m": nan,
+                 "verified": False, "peak_tension_N": nan, "min_tension_N": nan, "max_deflection_m": nan,
+                 "resimulation_error": str(e)}
     out = summary(s, tr, res, check, wall)
     fmu.close()
     print(f"IPOPT: {res.status_message} ({res.iterations} iterations, {wall:.1f} s)")
@@ -87,13 +106,20 @@ def run(s: dict, json_path: Path | None, out_dir: Path, quiet: bool = False) -> 
           f"{out['integration_error_m']:.1e} m (step doubling)")
     print(f"peak tension {out['peak_tension_N']:.1f} N (min {out['min_tension_N']:.1f} N); "
           f"max deflection {out['max_deflection_m']:.1f} m")
-    print("VERIFIED" if out["verified"] else "NOT VERIFIED: the plan failed to converge or missed a target / the clearance")
+    if out["verified"]:
+        print("VERIFIED")
+    elif not res.converged:
+        print(f"NOT VERIFIED: IPOPT did not converge ({out['status']}: {res.status_message})")
+    else:
+        print("NOT VERIFIED: the re-simulated plan misses a target or the terrain clearance")
     out_dir.mkdir(parents=True, exist_ok=True)
     json_path = json_path or out_dir / "summary.json"
     json_path.parent.mkdir(parents=True, exist_ok=True)
-    json_path.write_text(json.dumps(out, indent=2))
-    figs = plots.solve_figures(check["trajectory"], phase_grids(tr, res.z), s, out_dir, s["solver"]["control"])
-    print(f"wrote {json_path} and {', '.join(str(f) for f in figs)}")
+    json_path.write_text(json.dumps(_json_safe(out), indent=2))
+    figs = []
+    if check["trajectory"] is not None:
+        figs = plots.solve_figures(check["trajectory"], phase_grids(tr, res.z), s, out_dir, s["solver"]["control"])
+    print(f"wrote {', '.join(str(f) for f in [json_path, *figs])}")
     sys.stdout.flush()
-    return 0 if out["verified"] else 1
+    return 0 if out["verified"] else 130 if res.interrupted else 1
 
