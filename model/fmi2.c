@@ -152,8 +152,8 @@ static fmi2Status eval_failed(Instance *c, CableStatus s)
         return fail(c, "the model equations gave a non-finite result at t = %g (l1 = %g m)", c->data.time,
                     c->data.r[VR_l1]);
     case CABLE_SINGULAR:
-        return fail(c, "the mass matrix is not positive definite at t = %g (l1 = %g m must be > 0)",
-                    c->data.time, c->data.r[VR_l1]);
+        return fail(c, "the mass matrix is not positive definite at t = %g (l1 = %g m): the state has "
+                    "diverged or l1 is too small", c->data.time, c->data.r[VR_l1]);
     default:
         return fail(c, "the model could not be evaluated at t = %g", c->data.time);
     }

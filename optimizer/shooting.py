@@ -9,6 +9,7 @@ step end, with their derivatives, for path constraints."""
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,14 +39,19 @@ class Interval:
         self.control_index = names.index(control)
         self.control = control
         self.u = np.zeros(fmu.nu)
+        self.fmu_seconds = 0.0  # time spent in FMU calls, for profiling
 
     def _eval(self, x: np.ndarray, uc: float, need_signals: bool):
         self.u[self.control_index] = uc
-        if need_signals:
-            f, A, B, y, C, D = self.fmu.jacobian(x, self.u, inputs=[self.control], outputs=self.signals)
-            return f, A, B[:, 0], y, C, D[:, 0]
-        f, A, B = self.fmu.jacobian(x, self.u, inputs=[self.control])
-        return f, A, B[:, 0], None, None, None
+        t0 = time.perf_counter()
+        try:
+            if need_signals:
+                f, A, B, y, C, D = self.fmu.jacobian(x, self.u, inputs=[self.control], outputs=self.signals)
+                return f, A, B[:, 0], y, C, D[:, 0]
+            f, A, B = self.fmu.jacobian(x, self.u, inputs=[self.control])
+            return f, A, B[:, 0], None, None, None
+        finally:
+            self.fmu_seconds += time.perf_counter() - t0
 
     def integrate(self, x0: np.ndarray, u_a: float, u_b: float, T: float) -> IntervalResult:
         nx, M = self.nx, self.steps

@@ -11,11 +11,13 @@ integral of the control squared, exact for the control parameterisation."""
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
+from optimizer.parallel import IntegrationFailed, ProcessIntegrator, SerialIntegrator, Task
 from optimizer.shooting import Interval
 
 
@@ -54,6 +56,7 @@ class OCP:
     state_bounds: dict = field(default_factory=dict)  # state name -> (lower, upper) at the nodes
     steps_per_interval: int = 4
     rates: dict = field(default_factory=dict)  # signal -> signal that is its time derivative
+    workers: int = 1  # processes integrating the shooting intervals
     reinitialize: Callable[[], None] | None = None  # restores the FMU after a failed evaluation
 
 
@@ -78,8 +81,11 @@ class Transcription:
         self.n_internal = 2 * M - 1  # step midpoints and internal step ends, per interval
         self.sig_index = {s: i for i, s in enumerate(self.signals)}
         self.interval = Interval(fmu, ocp.control, self.signals, ocp.steps_per_interval, 1)
+        self.integrator = (ProcessIntegrator(self.interval, ocp.workers) if ocp.workers > 1
+                           else SerialIntegrator(self.interval))
         self._build_rows()
         self._cache_x = None
+        self.timing = {"evaluations": 0, "intervals_s": 0.0, "assembly_s": 0.0}
 
     # ------------------------------------------------------------ layout
 
@@ -234,7 +240,7 @@ class Transcription:
             self._evaluate(z)
         except Exception as e:  # noqa: BLE001 - any model failure makes the point unusable
             from towcable.fmu import FMUError
-            if not isinstance(e, (FMUError, FloatingPointError, np.linalg.LinAlgError)):
+            if not isinstance(e, (FMUError, IntegrationFailed, FloatingPointError, np.linalg.LinAlgError)):
                 raise
             if self.ocp.reinitialize:
                 self.ocp.reinitialize()
@@ -247,28 +253,34 @@ class Transcription:
         g = np.zeros(self.m)
         jac = []
         npath = len(ocp.path)
-        for p in range(self.P):
-            self._set_phase(p)
-            T = z[self.T0 + p]
+        where, tasks = [], []
+        for p, ph in enumerate(ocp.phases):
+            h = z[self.T0 + p] / self.N[p]
             for k in range(self.N[p]):
-                gnode = int(self.node0[p]) + k
                 ua, ub = self.controls(z, p, k)
-                h = T / self.N[p]
-                res = self.interval.integrate(z[self.node_slice(gnode)], ua, ub, h)
-                dz = self._to_variables(res.dx_end, p)
-                g_def = z[self.node_slice(gnode + 1)] - res.x_end
-                idx = self._defect_index(p, k)
-                r = self.defect_rows[idx][0]
-                g[r:r + nx] = g_def
-                block = np.hstack([-dz, np.ones((nx, 1))])
-                jac.append(block.reshape(-1))
-                if npath:
-                    r = self.internal_rows[idx][0]
-                    sig, dsig = self._internal_signals(res, h)
-                    for j in range(self.n_internal):
-                        vals, grads = self._constraint_rows(ocp.path, sig[j], self._to_variables(dsig[j], p))
-                        g[r + j * npath:r + (j + 1) * npath] = vals
-                        jac.extend(grads)
+                where.append((p, k, h))
+                tasks.append(Task(ph.tunables, z[self.node_slice(int(self.node0[p]) + k)], ua, ub, h))
+        t0 = time.perf_counter()
+        results = self.integrator.map(tasks)
+        t1 = time.perf_counter()
+        self.timing["evaluations"] += 1
+        self.timing["intervals_s"] += t1 - t0
+        for (p, k, h), res in zip(where, results):
+            gnode = int(self.node0[p]) + k
+            dz = self._to_variables(res.dx_end, p)
+            g_def = z[self.node_slice(gnode + 1)] - res.x_end
+            idx = self._defect_index(p, k)
+            r = self.defect_rows[idx][0]
+            g[r:r + nx] = g_def
+            block = np.hstack([-dz, np.ones((nx, 1))])
+            jac.append(block.reshape(-1))
+            if npath:
+                r = self.internal_rows[idx][0]
+                sig, dsig = self._internal_signals(res, h)
+                for j in range(self.n_internal):
+                    vals, grads = self._constraint_rows(ocp.path, sig[j], self._to_variables(dsig[j], p))
+                    g[r + j * npath:r + (j + 1) * npath] = vals
+                    jac.extend(grads)
         node_jac = []
         u = np.zeros(ocp.fmu.nu)
         ci = [v.name for v in ocp.fmu.table.inputs].index(ocp.control)
@@ -290,10 +302,15 @@ class Transcription:
                 vals, grads = self._constraint_rows(ph.terminal, y, np.hstack([C, D]))
                 g[r:r + len(vals)] = vals
                 term_jac.extend(grads)
+        self.timing["assembly_s"] += time.perf_counter() - t1
         self.g = g
         self.jac = np.concatenate([np.concatenate(jac)] + [np.concatenate(x) for x in (node_jac, term_jac) if x])
         if not np.all(np.isfinite(self.g)):
             raise FloatingPointError("non-finite constraint value")
+
+    def close(self) -> None:
+        """Stops the worker processes, if any."""
+        self.integrator.close()
 
     def _internal_signals(self, res, h: float) -> tuple[np.ndarray, np.ndarray]:
         """Signals at each step midpoint and internal step end, in that order, with their

@@ -96,3 +96,19 @@ def test_default_mesh_is_fine_enough():
         costs.append(tr.objective(res.z))
         fmu.close()
     assert abs(costs[1] - costs[0]) <= 0.01 * costs[0]
+
+
+def test_worker_processes_give_the_serial_constraints_and_jacobian():
+    s = scenario.load(overrides={"terrain.height": 40.0, "solver.intervals_per_phase": 5, "solver.workers": 1})
+    serial, fmu = build(s)
+    parallel, fmu2 = build(scenario.load(overrides={"terrain.height": 40.0, "solver.intervals_per_phase": 5,
+                                                    "solver.workers": 2}))
+    z = serial.guess()
+    z[serial.n_nodes * serial.nx:serial.T0] = np.linspace(-1.0, 1.0, serial.T0 - serial.n_nodes * serial.nx)
+    serial.evaluate(z)
+    parallel.evaluate(z)
+    assert np.array_equal(serial.g, parallel.g)
+    assert np.array_equal(serial.jac, parallel.jac)
+    parallel.close()
+    fmu.close()
+    fmu2.close()

@@ -117,6 +117,8 @@ class CableFMU:
 
     def initialize(self, parameters: dict | None = None, start: dict | None = None, equilibrium: bool = True) -> None:
         """(Re)initializes the instance with these parameters and start values."""
+        self.init_args = (dict(parameters or {}), dict(start or {}), equilibrium)
+        self._tunables: dict = {}
         self._call("fmi2Reset")
         self.messages.clear()
         self.set_values(dict(parameters or {}))
@@ -137,9 +139,14 @@ class CableFMU:
         self._call("fmi2EnterContinuousTimeMode")
 
     def set_tunable(self, values: dict) -> None:
-        """Changes tunable parameters (m_end at a pickup) through an event."""
+        """Changes tunable parameters (m_end at a pickup) through an event; values already
+        in force are not set again."""
+        changed = {k: v for k, v in values.items() if self._tunables.get(k) != v}
+        if not changed:
+            return
         self._call("fmi2EnterEventMode")
-        self.set_values(values)
+        self.set_values(changed)
+        self._tunables.update(changed)
         self._enter_continuous()
 
     def close(self) -> None:

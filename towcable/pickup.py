@@ -7,6 +7,7 @@ terrain + clearance at every node and RK4 step end; l1 >= l1_min."""
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 
@@ -17,6 +18,9 @@ from towcable.fmu import CableFMU
 from towcable.terrain import terrain_function
 
 MAX_STEP_S = 0.25  # first RK4 step bound when the scenario leaves steps_per_interval to us
+# RK4 is stable for |dt lambda| up to about 2.8 on the imaginary axis; the margin covers the
+# faster swing of a shortened first link.
+STABLE_DT_LAMBDA = 1.5
 
 
 def _equal(signal: str, target: float, scale: float) -> Constraint:
@@ -62,7 +66,9 @@ def build(s: dict, fmu: CableFMU | None = None, steps: int | None = None) -> tup
     steps = steps or solver["steps_per_interval"]
     if steps == 0:
         longest = max(ph.duration_guess for ph in phases) / solver["intervals_per_phase"]
-        steps = max(2, math.ceil(longest / MAX_STEP_S))
+        fastest = float(np.max(np.abs(np.linalg.eigvals(fmu.jacobian(x0, np.zeros(fmu.nu))[1]))))
+        dt = min(MAX_STEP_S, STABLE_DT_LAMBDA / fastest) if fastest > 0 else MAX_STEP_S
+        steps = max(2, math.ceil(longest / dt))
     bounds = {"l1": (solver["l1_min"], math.inf)}
     if math.isfinite(solver["l1_dot_max"]):
         bounds["l1_dot"] = (-solver["l1_dot_max"], solver["l1_dot_max"])
@@ -73,7 +79,8 @@ def build(s: dict, fmu: CableFMU | None = None, steps: int | None = None) -> tup
     ocp = OCP(fmu=fmu, control="u_reel", x_initial=x0, phases=phases, path=path,
               control_kind=solver["control"], control_bounds=(-solver["u_reel_max"], solver["u_reel_max"]),
               state_bounds=bounds, steps_per_interval=steps, reinitialize=reinitialize,
-              rates={"x_tip": "vx_tip", "h_tip": "vh_tip", "l1": "l1_dot", "l1_dot": "u_reel"})
+              rates={"x_tip": "vx_tip", "h_tip": "vh_tip", "l1": "l1_dot", "l1_dot": "u_reel"},
+              workers=solver["workers"] or min(4, os.cpu_count() or 1))
     return Transcription(ocp), fmu
 
 

@@ -89,7 +89,7 @@ SPEC: dict[str, dict[str, Field]] = {
         "phase_duration_max": Field(float, 120.0, "(0, inf)", doc="s"),
         "path_points_per_interval": Field(int, 4, "[1, 100]", doc="terrain checks inside each interval"),
         "lbfgs_history": Field(int, 6, "[1, 100]", doc="pairs kept by IPOPT's limited-memory Hessian"),
-        "workers": Field(int, 1, "[1, 64]", doc="processes integrating shooting intervals"),
+        "workers": Field(int, 0, "[0, 64]", doc="processes integrating shooting intervals (0: one per core, at most 4)"),
     },
 }
 PICKUP_SPEC = {

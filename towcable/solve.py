@@ -75,6 +75,7 @@ def plan(s: dict, progress=None, say=print):
         say(f"integration error estimate {error:.1e} m > {s['solver']['integration_tolerance']:g} m: "
             f"{2 * steps} RK4 steps per interval")
         z0 = res.z
+        tr.close()
         tr, fmu = build(s, fmu, 2 * steps)
     res.iterations = iterations
     return tr, fmu, res, time.perf_counter() - t0
@@ -97,6 +98,7 @@ def run(s: dict, json_path: Path | None, out_dir: Path, quiet: bool = False) -> 
                  "verified": False, "peak_tension_N": nan, "min_tension_N": nan, "max_deflection_m": nan,
                  "resimulation_error": str(e)}
     out = summary(s, tr, res, check, wall)
+    tr.close()
     fmu.close()
     print(f"IPOPT: {res.status_message} ({res.iterations} iterations, {wall:.1f} s)")
     print(f"J = {out['J']:.4f} m^2/s^3; pickups at " + ", ".join(f"{t:.3f} s" for t in out["event_times"]))

@@ -1,0 +1,94 @@
+"""Integration of many shooting intervals, in this process or in worker processes.
+
+Each worker holds its own FMU instance, initialized exactly as the main one, and
+integrates a contiguous block of the intervals an NLP evaluation needs; the results
+(end states, sensitivities, signals) come back in order."""
+
+from __future__ import annotations
+
+import multiprocessing
+from dataclasses import dataclass
+
+import numpy as np
+
+from optimizer.shooting import Interval, IntervalResult
+
+
+@dataclass
+class Task:
+    tunables: dict  # FMU tunable parameters of the interval's phase
+    x0: np.ndarray
+    u_a: float
+    u_b: float
+    h: float  # interval length, s
+
+
+class IntegrationFailed(RuntimeError):
+    """The model could not be evaluated along some interval (e.g. l1 <= 0)."""
+
+
+class SerialIntegrator:
+    def __init__(self, interval: Interval):
+        self.interval = interval
+
+    def map(self, tasks: list[Task]) -> list[IntervalResult]:
+        out = []
+        for t in tasks:
+            self.interval.fmu.set_tunable(t.tunables)
+            out.append(self.interval.integrate(t.x0, t.u_a, t.u_b, t.h))
+        return out
+
+    def close(self) -> None:
+        pass
+
+
+_worker: Interval | None = None
+
+
+def _start_worker(path, init_args, control, signals, steps) -> None:
+    from towcable.fmu import CableFMU
+
+    global _worker
+    parameters, start, equilibrium = init_args
+    fmu = CableFMU(path, parameters, start, equilibrium, instance_name="towcable-worker")
+    _worker = Interval(fmu, control, signals, steps, 1)
+
+
+def _integrate_block(tasks: list[Task]):
+    from towcable.fmu import FMUError
+
+    fmu = _worker.fmu
+    out = []
+    for t in tasks:
+        try:
+            fmu.set_tunable(t.tunables)
+            out.append(_worker.integrate(t.x0, t.u_a, t.u_b, t.h))
+        except (FMUError, FloatingPointError) as e:
+            fmu.initialize(*fmu.init_args)
+            return str(e)
+    return out
+
+
+class ProcessIntegrator:
+    """A pool of `workers` processes, each with its own FMU instance."""
+
+    def __init__(self, interval: Interval, workers: int):
+        fmu = interval.fmu
+        ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
+        self.workers = workers
+        self.pool = ctx.Pool(workers, _start_worker,
+                             (str(fmu.path), fmu.init_args, interval.control, interval.signals, interval.steps))
+
+    def map(self, tasks: list[Task]) -> list[IntervalResult]:
+        size = -(-len(tasks) // self.workers)
+        blocks = [tasks[i:i + size] for i in range(0, len(tasks), size)]
+        out = []
+        for result in self.pool.map(_integrate_block, blocks):
+            if isinstance(result, str):
+                raise IntegrationFailed(result)
+            out.extend(result)
+        return out
+
+    def close(self) -> None:
+        self.pool.terminate()
+        self.pool.join()
