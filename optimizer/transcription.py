@@ -108,8 +108,77 @@ class Transcription:
             return base + k
         return base + min(k, self.N[p] - 1)
 
+    def _dependency_masks(self) -> None:
+        """Structural sparsity from the FMU's declared dependencies: a state at an interval's
+        end depends on whatever its derivative's dependency graph reaches from it."""
+        fmu, nx = self.ocp.fmu, self.nx
+        md = fmu.model_description
+        states = fmu.state_names
+        sindex = {name: i for i, name in enumerate(states)}
+        control = self.ocp.control
+        Dx = np.zeros((nx, nx), dtype=bool)
+        Du = np.zeros(nx, dtype=bool)
+        changing = np.zeros(nx, dtype=bool)  # derivative not identically zero (any dependency)
+        for unknown in md.derivatives:
+            i = sindex[unknown.variable.derivative.name]
+            deps = unknown.dependencies
+            changing[i] = deps is None or len(deps) > 0
+            names = states + [control] if deps is None else [d.name for d in deps]
+            for name in names:
+                if name in sindex:
+                    Dx[i, sindex[name]] = True
+                elif name == control:
+                    Du[i] = True
+        R = np.eye(nx, dtype=bool)
+        while True:
+            reach = R | ((Dx.astype(int) @ R.astype(int)) > 0)
+            if np.array_equal(reach, R):
+                break
+            R = reach
+        via_u = (R.astype(int) @ Du.astype(int)) > 0
+        moves = (R.astype(int) @ changing.astype(int)) > 0
+        self.defect_mask = np.column_stack([R, via_u, via_u, moves])
+        if self.ocp.control_kind == "constant":
+            self.defect_mask[:, nx + 1] = False  # u_b is u_a: folded into its column
+        outputs = {u.variable.name: u.dependencies for u in md.outputs}
+        ns = len(self.signals)
+        Yx = np.zeros((ns, nx), dtype=bool)
+        Yu = np.zeros(ns, dtype=bool)
+        for k, name in enumerate(self.signals):
+            if name in sindex:
+                Yx[k, sindex[name]] = True
+                continue
+            if name == control:
+                Yu[k] = True
+                continue
+            deps = outputs[name]
+            for d in (states + [control]) if deps is None else [d.name for d in deps]:
+                if d in sindex:
+                    Yx[k, sindex[d]] = True
+                elif d == control:
+                    Yu[k] = True
+        through = (Yx.astype(int) @ R.astype(int)) > 0
+        sig_u = Yu | ((Yx.astype(int) @ via_u.astype(int)) > 0)
+        sig_T = (Yx.astype(int) @ moves.astype(int)) > 0
+        self.interval_signal_mask = np.column_stack([through, sig_u, sig_u, sig_T])
+        if self.ocp.control_kind == "constant":
+            self.interval_signal_mask[:, nx + 1] = False
+        self.node_signal_mask = np.column_stack([Yx, Yu])
+
+    def _constraint_mask(self, c: Constraint, signal_mask: np.ndarray) -> np.ndarray:
+        """Columns a constraint can depend on: those of its signals and of their rates."""
+        names = set(c.signals) | {self.ocp.rates[n] for n in c.signals if n in self.ocp.rates}
+        names &= set(self.sig_index)
+        return np.any([signal_mask[self.sig_index[n]] for n in names], axis=0)
+
     def _build_rows(self) -> None:
         ocp, nx = self.ocp, self.nx
+        self._dependency_masks()
+        self.defect_mask_ext = np.column_stack([self.defect_mask, np.ones(nx, dtype=bool)])
+        self.path_internal_masks = [self._constraint_mask(c, self.interval_signal_mask) for c in ocp.path]
+        self.path_node_masks = [self._constraint_mask(c, self.node_signal_mask) for c in ocp.path]
+        self.terminal_masks = [[self._constraint_mask(c, self.node_signal_mask) for c in ph.terminal]
+                               for ph in ocp.phases]
         rows, cols = [], []
         r = 0
         self.defect_rows = []
@@ -124,31 +193,36 @@ class Transcription:
                 zcols = list(range(g * nx, (g + 1) * nx)) + [a, b, self.T0 + p]
                 self.defect_rows.append((r, p, k, zcols))
                 for i in range(nx):
-                    rows += [r + i] * (nx + 3 + 1)
-                    cols += zcols + [(g + 1) * nx + i]
+                    row_cols = np.array(zcols + [(g + 1) * nx + i])[self.defect_mask_ext[i]]
+                    rows += [r + i] * len(row_cols)
+                    cols += list(row_cols)
                 r += nx
                 if npath:
                     self.internal_rows.append((r, p, k, zcols))
-                    for _ in range(self.n_internal * npath):
-                        rows += [r] * (nx + 3)
-                        cols += zcols
-                        r += 1
+                    for _ in range(self.n_internal):
+                        for mask in self.path_internal_masks:
+                            row_cols = np.array(zcols)[mask]
+                            rows += [r] * len(row_cols)
+                            cols += list(row_cols)
+                            r += 1
         for g in range(self.n_nodes):
             p = min(int(np.searchsorted(self.node0, g, side="right")) - 1, self.P - 1)
             k = g - int(self.node0[p])
             zcols = list(range(g * nx, (g + 1) * nx)) + [self._node_control(p, k)]
             self.node_rows.append((r, g, p, k, zcols))
-            for _ in range(npath):
-                rows += [r] * (nx + 1)
-                cols += zcols
+            for mask in self.path_node_masks:
+                row_cols = np.array(zcols)[mask]
+                rows += [r] * len(row_cols)
+                cols += list(row_cols)
                 r += 1
         for p, ph in enumerate(ocp.phases):
             g = int(self.node0[p + 1])
             zcols = list(range(g * nx, (g + 1) * nx)) + [self._node_control(p, self.N[p])]
             self.terminal_rows.append((r, p, g, zcols))
-            for _ in ph.terminal:
-                rows += [r] * (nx + 1)
-                cols += zcols
+            for mask in self.terminal_masks[p]:
+                row_cols = np.array(zcols)[mask]
+                rows += [r] * len(row_cols)
+                cols += list(row_cols)
                 r += 1
         self.m = r
         self.rows, self.cols = np.array(rows), np.array(cols)
@@ -272,15 +346,14 @@ class Transcription:
             idx = self._defect_index(p, k)
             r = self.defect_rows[idx][0]
             g[r:r + nx] = g_def
-            block = np.hstack([-dz, np.ones((nx, 1))])
-            jac.append(block.reshape(-1))
+            jac.append(np.hstack([-dz, np.ones((nx, 1))])[self.defect_mask_ext])
             if npath:
                 r = self.internal_rows[idx][0]
                 sig, dsig = self._internal_signals(res, h)
                 for j in range(self.n_internal):
                     vals, grads = self._constraint_rows(ocp.path, sig[j], self._to_variables(dsig[j], p))
                     g[r + j * npath:r + (j + 1) * npath] = vals
-                    jac.extend(grads)
+                    jac.extend(grad[mask] for grad, mask in zip(grads, self.path_internal_masks))
         node_jac = []
         u = np.zeros(ocp.fmu.nu)
         ci = [v.name for v in ocp.fmu.table.inputs].index(ocp.control)
@@ -292,7 +365,7 @@ class Transcription:
             if npath:
                 vals, grads = self._constraint_rows(ocp.path, y, dy)
                 g[r:r + npath] = vals
-                node_jac.extend(grads)
+                node_jac.extend(grad[mask] for grad, mask in zip(grads, self.path_node_masks))
         term_jac = []
         for (r, p, gn, zcols), ph in zip(self.terminal_rows, ocp.phases):
             if ph.terminal:
@@ -301,7 +374,7 @@ class Transcription:
                 _, _, _, y, C, D = ocp.fmu.jacobian(z[self.node_slice(gn)], u, inputs=[ocp.control], outputs=self.signals)
                 vals, grads = self._constraint_rows(ph.terminal, y, np.hstack([C, D]))
                 g[r:r + len(vals)] = vals
-                term_jac.extend(grads)
+                term_jac.extend(grad[mask] for grad, mask in zip(grads, self.terminal_masks[p]))
         self.timing["assembly_s"] += time.perf_counter() - t1
         self.g = g
         self.jac = np.concatenate([np.concatenate(jac)] + [np.concatenate(x) for x in (node_jac, term_jac) if x])
