@@ -23,3 +23,4 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/fmu_calls.py
+	$(BIN)/python benchmarks/solve.py
