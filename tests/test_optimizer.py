@@ -14,14 +14,15 @@ from towcable.solve import run
 from towcable.verify import resimulate
 
 
-def small_instance():
-    s = scenario.load(overrides={"cable.n_links": 2, "solver.intervals_per_phase": 3,
-                                 "terrain.height": 40.0, "cable.l1_initial": 100.0})
+def small_instance(control="linear"):
+    s = scenario.load(overrides={"cable.n_links": 2, "solver.intervals_per_phase": 3, "solver.control": control,
+                                 "terrain.height": 40.0, "cable.l1_initial": 100.0, "solver.workers": 1})
     return build(s)
 
 
-def test_nlp_gradient_and_constraint_jacobian_match_finite_differences():
-    tr, fmu = small_instance()
+@pytest.mark.parametrize("control", ["linear", "constant"])
+def test_nlp_gradient_and_constraint_jacobian_match_finite_differences(control):
+    tr, fmu = small_instance(control)
     rng = np.random.default_rng(0)
     z = tr.guess()
     z[tr.n_nodes * tr.nx:tr.T0] = rng.uniform(-0.5, 0.5, tr.T0 - tr.n_nodes * tr.nx)
@@ -83,7 +84,13 @@ def test_paper_scenario_converges_and_verifies(tmp_path, height):
         assert (tmp_path / name).stat().st_size > 10_000
 
 
-@pytest.mark.slow
+def test_piecewise_constant_control_plan_verifies(tmp_path):
+    s = scenario.load(overrides={"solver.control": "constant"})
+    assert run(s, tmp_path / "summary.json", tmp_path, quiet=True) == 0
+    out = json.loads((tmp_path / "summary.json").read_text())
+    assert out["verified"] and max(out["miss_m"]) < 0.1
+
+
 def test_default_mesh_is_fine_enough():
     costs = []
     for intervals in (20, 40):
