@@ -101,8 +101,47 @@ def cmd_solve(args) -> int:
         overrides.update({"wind.pulse_amplitude": args.wind_speed, "wind.pulse_x0": 0.0, "wind.pulse_x1": 800.0})
     if args.gust is not None and args.wind_speed is not None:
         raise ValueError("--gust and --wind-speed both set the wind pulse: give one")
-    s = scn.load(args.scenario, overrides)
-    return run(s, Path(args.json) if args.json else None, Path(args.out))
+    given = scn.read_raw(args.scenario, overrides)
+    s = scn.resolve(given)
+    return run(s, Path(args.json) if args.json else None, Path(args.out),
+               log_dir=None if args.no_log else Path(args.log_dir), given=given,
+               warm_start=Path(args.warm_start) if args.warm_start else None)
+
+
+def cmd_replay(args) -> int:
+    from towcable import replay
+
+    paths = [Path(p) for p in args.logs]
+    for p in paths:
+        if not p.is_file():
+            raise FileNotFoundError(f"no log at {p}")
+    if args.compare:
+        if len(paths) != 2:
+            raise ValueError("--compare needs exactly two logs")
+        replay.compare(paths[0], paths[1], Path(args.out) if args.out else paths[0].with_name("compare"))
+        return 0
+    if len(paths) != 1:
+        raise ValueError("give one log (or two with --compare)")
+    log, _ = replay.replay(paths[0], Path(args.out) if args.out else None)
+    if args.resimulate:
+        return 0 if replay.resimulate(paths[0]) < replay.RESIMULATION_MATCH_M else 1
+    return 0 if log.state == "complete" else 3
+
+
+def cmd_logs(args) -> int:
+    from towcable import replay
+
+    folder = Path(args.folder)
+    if not folder.is_dir():
+        raise FileNotFoundError(f"no folder {folder}")
+    rows = replay.table(folder)
+    print(f"{'log':<58} {'scenario':<10} {'h_t':>5} {'wind':>6} {'J':>10} {'status':<12} {'verified':<8} {'wall s':>7}")
+    for r in rows:
+        num = lambda v, f: "-" if v is None else format(v, f)  # noqa: E731
+        print(f"{r['log']:<58} {r['scenario']:<10} {num(r['h_t'], '5g'):>5} {num(r['wind'], '+6g'):>6} "
+              f"{num(r['J'], '10.3f'):>10} {r['status']:<12} {str(r['verified']):<8} {num(r['wall_s'], '7.1f'):>7}")
+    print(f"{len(rows)} run(s) in {folder}")
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -136,19 +175,37 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument("--wind-speed", type=float, help="wind amplitude v_w of eq 69 over 0..800 m, m/s (head < 0)")
     o.add_argument("--json", help="path of the summary JSON (default: OUT/summary.json)")
     o.add_argument("--out", default="out/solve", help="folder for the summary and the figures")
+    o.add_argument("--log-dir", default="logs", help="folder for the run's MCAP log (default: logs)")
+    o.add_argument("--no-log", action="store_true", help="do not write a log")
+    o.add_argument("--warm-start", metavar="LOG", help="start IPOPT from the solution logged in LOG")
     o.set_defaults(func=cmd_solve)
+
+    r = sub.add_parser("replay", help="a run from its log alone: summary and figures (or re-simulate, compare)")
+    r.add_argument("logs", nargs="+", metavar="LOG", help="an MCAP run log (two with --compare)")
+    r.add_argument("--out", help="folder for the figures (default: beside the log)")
+    r.add_argument("--resimulate", action="store_true",
+                   help="re-run the logged control through CVode and compare with the logged trajectory")
+    r.add_argument("--compare", action="store_true", help="overlay two runs")
+    r.set_defaults(func=cmd_replay)
+
+    g = sub.add_parser("logs", help="a table of the runs logged in a folder")
+    g.add_argument("folder", nargs="?", default="logs")
+    g.set_defaults(func=cmd_logs)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     from fmu_build.build import BuildError
     from towcable.fmu import FMUError
+    from towcable.replay import LogError
+    from towcable.runlog import NotAnMcapFile
     from towcable.simulate import SimulationError
 
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (scn.ScenarioError, FMUError, BuildError, SimulationError, ValueError, FileNotFoundError) as e:
+    except (scn.ScenarioError, FMUError, BuildError, SimulationError, LogError, NotAnMcapFile, ValueError,
+            FileNotFoundError) as e:
         print(f"towcable {args.command}: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -90,3 +90,49 @@ def solve_figures(traj: np.ndarray, grids: list[dict], s: dict, out: Path, kind:
                               terrain=(xs, profile(s["terrain"], xs)),
                               targets=[(p["x"], p["h"]) for p in s["pickup"]]))
     return paths
+
+
+def convergence(iterations: list[dict], path: Path, title: str) -> Path:
+    """Objective and primal/dual infeasibility per IPOPT iteration."""
+    it = [m["iteration"] for m in iterations]
+    fig, (a, b) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    a.plot(it, [m["objective"] for m in iterations], "-o", ms=3)
+    a.set_ylabel("J (m$^2$/s$^3$)")
+    b.semilogy(it, [max(m["inf_pr"], 1e-16) for m in iterations], "-o", ms=3, label="primal infeasibility")
+    b.semilogy(it, [max(m["inf_du"], 1e-16) for m in iterations], "-s", ms=3, label="dual infeasibility")
+    b.set_xlabel("IPOPT iteration")
+    b.legend()
+    for ax in (a, b):
+        ax.grid(True, alpha=0.3)
+    a.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def compare(runs: list[tuple], path: Path) -> Path:
+    """Two or more runs overlaid: reel acceleration and tip path. runs: (label, grids, trajectory, scenario)."""
+    from towcable.terrain import profile
+
+    fig, (a, b) = plt.subplots(2, 1, figsize=(10, 8))
+    for k, (label, grids, traj, s) in enumerate(runs):
+        color = f"C{k}"
+        for p, g in enumerate(grids):
+            ts = g["t"] if len(g["u"]) == len(g["t"]) else g["t"][:-1]
+            a.plot(ts, g["u"], "-", color=color, label=label if p == 0 else None)
+        b.plot(traj["x_tip"], traj["h_tip"], "-", color=color, label=label)
+        xs = np.linspace(traj["x_tip"].min(), traj["x_tip"].max(), 400)
+        b.plot(xs, profile(s["terrain"], xs), ":", color=color)
+    a.set_xlabel("time (s)")
+    a.set_ylabel("reel acceleration (m/s$^2$)")
+    b.set_xlabel("x (m)")
+    b.set_ylabel("tip altitude h (m)")
+    for ax in (a, b):
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    a.set_title("Runs compared")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)

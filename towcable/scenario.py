@@ -188,9 +188,9 @@ def paper_path() -> Path:
     return Path(str(resources.files("towcable") / "scenarios" / "paper.toml"))
 
 
-def load(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> dict:
-    """Reads and resolves a scenario file (None: the paper's case); `overrides`
-    maps dotted keys such as "terrain.height" to values applied before checking."""
+def read_raw(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> dict:
+    """The scenario as given: the file's tables (None: the paper's case) with `overrides`
+    (dotted keys such as "terrain.height") applied, not yet checked."""
     path = Path(path) if path is not None else paper_path()
     try:
         with open(path, "rb") as f:
@@ -204,7 +204,12 @@ def load(path: str | Path | None = None, overrides: dict[str, Any] | None = None
         if section not in SPEC or not name:
             raise ScenarioError(f"{key}: unknown key (expected section.key, sections: {', '.join(SPEC)})")
         raw.setdefault(section, {})[name] = value
-    return resolve(raw)
+    return raw
+
+
+def load(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> dict:
+    """Reads and resolves a scenario file (None: the paper's case) with `overrides`."""
+    return resolve(read_raw(path, overrides))
 
 
 def fmu_parameters(s: dict) -> dict[str, float]:

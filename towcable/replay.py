@@ -1,0 +1,144 @@
+"""Replaying runs from their logs alone: summary, figures, re-simulation, comparison."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from towcable import plots, record, runlog
+
+RESIMULATION_MATCH_M = 1e-3  # two CVode runs at rtol 1e-10 of the same control agree far better
+
+
+class LogError(ValueError):
+    """The log cannot be used for what was asked; the message says why."""
+
+
+def describe(log: runlog.RunLog) -> str:
+    counts = ", ".join(f"{len(v)} {k}" for k, v in sorted(log.messages.items()))
+    text = f"{log.path}: {log.state} ({counts or 'no messages'})"
+    for p in log.problems:
+        text += f"\n  - {p}"
+    return text
+
+
+def _scenario(log: runlog.RunLog) -> dict:
+    ident = log.first("/run/identity")
+    if ident is None:
+        raise LogError(f"{log.path} has no run identity message: it is not a towcable run log")
+    return ident["scenario"]
+
+
+def _trajectory(log: runlog.RunLog) -> np.ndarray | None:
+    samples = log.all("/trajectory")
+    if not samples:
+        return None
+    ident = log.first("/run/identity")
+    return record.trajectory_array(samples, ident["state_names"], ident["n_links"])
+
+
+def replay(path: Path, out_dir: Path | None = None) -> tuple[runlog.RunLog, list[Path]]:
+    """Prints what the log holds and redraws its figures (from the log alone)."""
+    from towcable.solve import report
+
+    log = runlog.read(path)
+    print(describe(log))
+    s = _scenario(log)
+    iterations = log.all("/solver/iteration")
+    summary = log.first("/summary")
+    out_dir = out_dir or path.with_name(path.stem + "_replay")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    figs = []
+    if iterations:
+        figs.append(plots.convergence(iterations, out_dir / "convergence.png", f"IPOPT progress, {path.name}"))
+    if summary is not None:
+        report(summary)
+    else:
+        last = iterations[-1] if iterations else None
+        print(f"no summary: the run stopped after {len(iterations)} logged iterations"
+              + (f" (last: J = {last['objective']:.5f}, inf_pr = {last['inf_pr']:.2e})" if last else ""))
+    solution = log.first("/solution")
+    traj = _trajectory(log)
+    if solution is not None and traj is not None:
+        figs += plots.solve_figures(traj, record.grids_from(solution), s, out_dir, solution["shape"]["control"])
+    print(f"figures in {out_dir}: {', '.join(f.name for f in figs) or 'none (nothing to draw)'}")
+    return log, figs
+
+
+def resimulate(path: Path) -> float:
+    """Re-runs the logged control through CVode and returns the largest difference (m)
+    of the tip position from the logged trajectory."""
+    from fmu_build import build_fmu
+    from fmpy import read_model_description
+    from towcable.verify import resimulate as run_cvode
+
+    log = runlog.read(path)
+    s = _scenario(log)
+    ident = log.first("/run/identity")
+    solution = log.first("/solution")
+    logged = _trajectory(log)
+    if solution is None or logged is None:
+        raise LogError(f"{path} has no solution and trajectory to re-simulate ({log.state})")
+    fmu_path = build_fmu(ident["n_links"])
+    guid = read_model_description(str(fmu_path)).guid
+    if guid != ident["fmu_guid"]:
+        print(f"note: the model built now ({guid}) differs from the logged one ({ident['fmu_guid']})")
+    grids = record.grids_from(solution)
+    check = run_cvode(fmu_path, s, grids, solution["shape"]["control"], grids[0]["x"][0])
+    new = check["trajectory"]
+    worst = 0.0
+    for name in ("x_tip", "h_tip"):
+        worst = max(worst, float(np.max(np.abs(np.interp(logged["time"], new["time"], new[name]) - logged[name]))))
+    print(f"re-simulated {path.name}: largest tip-position difference from the log {worst:.2e} m "
+          f"({'matches' if worst < RESIMULATION_MATCH_M else 'DOES NOT match'} within {RESIMULATION_MATCH_M:g} m)")
+    return worst
+
+
+def compare(a: Path, b: Path, out_dir: Path) -> Path:
+    """Overlays two runs' controls and tip paths and prints their summaries side by side."""
+    logs = [runlog.read(a), runlog.read(b)]
+    rows = [("J (m^2/s^3)", "J"), ("status", "status"), ("verified", "verified"), ("iterations", "iterations"),
+            ("wall (s)", "wall_s"), ("peak tension (N)", "peak_tension_N"), ("max deflection (m)", "max_deflection_m"),
+            ("min clearance (m)", "min_clearance_m")]
+    sums = [log.first("/summary") or {} for log in logs]
+    print(f"{'':<22}{a.name[:40]:>42}{b.name[:40]:>42}")
+    for label, key in rows:
+        print(f"{label:<22}" + "".join(f"{_fmt(sm.get(key)):>42}" for sm in sums))
+    print(f"{'event times (s)':<22}" + "".join(f"{', '.join(f'{t:.3f}' for t in sm.get('event_times', [])):>42}"
+                                           for sm in sums))
+    runs = []
+    for path, log in zip((a, b), logs):
+        solution = log.first("/solution")
+        traj = _trajectory(log)
+        if solution is None or traj is None:
+            raise LogError(f"{path} has no solution and trajectory to compare ({log.state})")
+        runs.append((path.stem, record.grids_from(solution), traj, _scenario(log)))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    fig = plots.compare(runs, out_dir / "compare.png")
+    print(f"wrote {fig}")
+    return fig
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return "-" if v is None else str(v)
+
+
+def table(folder: Path) -> list[dict]:
+    """One row per log in a folder: scenario, key parameters, results."""
+    rows = []
+    for path in sorted(folder.glob("*.mcap")):
+        try:
+            log = runlog.read(path)
+            s = log.first("/run/identity")["scenario"]
+            sm = log.first("/summary") or {}
+            rows.append({"log": path.name, "scenario": s["name"], "h_t": s["terrain"]["height"],
+                         "wind": s["wind"]["pulse_amplitude"] or s["wind"]["speed"], "J": sm.get("J"),
+                         "status": sm.get("status", log.state), "verified": sm.get("verified", False),
+                         "wall_s": sm.get("wall_s")})
+        except (runlog.NotAnMcapFile, TypeError, KeyError):
+            rows.append({"log": path.name, "scenario": "?", "h_t": None, "wind": None, "J": None,
+                         "status": "unreadable", "verified": False, "wall_s": None})
+    return rows
