@@ -80,8 +80,11 @@ class RunLogWriter:
 
     def write(self, topic: str, message: dict, sim_time_s: float = 0.0, flush: bool = False) -> None:
         ns = int(round(sim_time_s * 1e9))
-        self._writer.add_message(self._channels[topic], log_time=ns, publish_time=time.time_ns(),
-                                 data=json.dumps(json_safe(message), separators=(",", ":")).encode())
+        try:
+            data = json.dumps(message, separators=(",", ":"), allow_nan=False)
+        except ValueError:  # a NaN or infinity somewhere: written as null
+            data = json.dumps(json_safe(message), separators=(",", ":"))
+        self._writer.add_message(self._channels[topic], log_time=ns, publish_time=time.time_ns(), data=data.encode())
         if flush:
             self._writer.flush()
 

@@ -1,0 +1,185 @@
+"""Run logs: written as the run goes, valid against their schemas, replayable alone,
+and read back as far as possible when damaged."""
+
+import hashlib
+import json
+import shutil
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import jsonschema
+import numpy as np
+import pytest
+
+from conftest import SHARED
+from towcable import replay, runlog, scenario
+from towcable.solve import run
+
+FAST = {"solver.intervals_per_phase": 10, "terrain.height": 40.0}
+
+
+@pytest.fixture(scope="module")
+def logged_run(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("run")
+    s = scenario.load(overrides=FAST)
+    assert run(s, folder / "summary.json", folder, quiet=True, log_dir=folder / "logs") == 0
+    (log,) = (folder / "logs").glob("*.mcap")
+    return log, json.loads((folder / "summary.json").read_text())
+
+
+def sha(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def test_round_trip_rebuilds_summary_and_solution_and_warm_starts(logged_run, tmp_path):
+    path, summary = logged_run
+    log = runlog.read(path)
+    assert log.state == "complete" and log.problems == []
+    logged = log.first("/summary")
+    for key in ("J", "event_times", "iterations", "miss_m", "verified", "peak_tension_N", "max_deflection_m"):
+        assert logged[key] == summary[key]
+    solution = log.first("/solution")
+    assert len(solution["z"]) == solution["shape"]["n"] and len(solution["lambda"]) == solution["shape"]["m"]
+    assert [len(p["t"]) for p in solution["phases"]] == [11, 11]
+    assert len(log.all("/solver/iteration")) == summary["iterations"] + 1  # iteration 0 included
+    assert np.isclose(log.all("/trajectory")[-1]["t"], solution["event_times"][-1], atol=0.05)
+    s = scenario.load(overrides=FAST)
+    assert run(s, tmp_path / "warm.json", tmp_path, quiet=True, log_dir=tmp_path, warm_start=path) == 0
+    warm = json.loads((tmp_path / "warm.json").read_text())
+    assert warm["iterations"] <= 3 < summary["iterations"]
+    assert warm["J"] == pytest.approx(summary["J"], rel=1e-6)
+
+
+def test_warm_start_onto_a_finer_mesh_interpolates(logged_run, tmp_path):
+    path, summary = logged_run
+    s = scenario.load(overrides={**FAST, "solver.intervals_per_phase": 20})
+    assert run(s, tmp_path / "fine.json", tmp_path, quiet=True, log_dir=None, warm_start=path) == 0
+    fine = json.loads((tmp_path / "fine.json").read_text())
+    assert fine["verified"] and fine["J"] == pytest.approx(summary["J"], rel=0.02)
+
+
+def test_every_message_validates_against_its_schema_and_foxglove_scene_update(logged_run):
+    path, _ = logged_run
+    log = runlog.read(path)
+    for topic, filename in runlog.TOPICS.items():
+        schema = json.loads(runlog.schema_text(filename))
+        assert log.all(topic), topic
+        for message in log.all(topic)[:50]:
+            jsonschema.validate(message, schema)
+    foxglove = json.loads((SHARED / "schemas" / "foxglove" / "SceneUpdate.json").read_text())
+    scenes = log.all("/scene")
+    for message in scenes[:: max(1, len(scenes) // 20)]:
+        jsonschema.validate(message, foxglove)
+    times = [t for t, _ in log.messages["/scene"]]
+    assert times == sorted(times) and times[-1] / 1e9 == pytest.approx(log.first("/summary")["event_times"][-1], abs=0.05)
+
+
+def test_replay_redraws_every_figure_from_the_log_alone(logged_run, tmp_path):
+    path, _ = logged_run
+    copy = tmp_path / path.name
+    shutil.copy(path, copy)
+    _, figs = replay.replay(copy, tmp_path / "figs")
+    assert {f.name for f in figs} == {"convergence.png", "controls.png", "tension.png", "cable_shapes.png"}
+    assert all(f.stat().st_size > 10_000 for f in figs)
+
+
+def test_resimulation_from_the_log_matches_the_logged_trajectory(logged_run):
+    path, _ = logged_run
+    assert replay.resimulate(path) < replay.RESIMULATION_MATCH_M
+
+
+def test_logs_table_and_compare(logged_run, tmp_path):
+    path, summary = logged_run
+    rows = replay.table(path.parent)
+    assert rows[0]["J"] == summary["J"] and rows[0]["verified"] is True and rows[0]["h_t"] == 40.0
+    fig = replay.compare(path, path, tmp_path)
+    assert fig.stat().st_size > 10_000
+
+
+def test_killed_solve_leaves_every_printed_iteration_in_its_log(tmp_path):
+    proc = subprocess.Popen([sys.executable, "-u", "-m", "towcable.cli", "solve", "--terrain-height", "110",
+                             "--log-dir", str(tmp_path), "--out", str(tmp_path)],
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    printed = []
+    for line in proc.stdout:
+        if line.strip().startswith("iter"):
+            printed.append(int(line.split()[1]))
+            if len(printed) == 6:
+                proc.send_signal(signal.SIGKILL)
+                break
+    proc.wait(timeout=60)
+    (path,) = tmp_path.glob("*.mcap")
+    log = runlog.read(path)
+    assert log.state == "truncated"
+    logged = [m["iteration"] for m in log.all("/solver/iteration")]
+    assert logged[:len(printed)] == printed and len(logged) - len(printed) <= 1
+    assert log.first("/run/identity")["scenario"]["terrain"]["height"] == 110.0
+
+
+def test_truncated_log_is_reported_and_read_up_to_the_cut(logged_run, tmp_path):
+    path, _ = logged_run
+    cut = tmp_path / "cut.mcap"
+    data = path.read_bytes()
+    cut.write_bytes(data[: len(data) * 2 // 3])
+    before = sha(cut)
+    log = runlog.read(cut)
+    assert log.state == "truncated" and "cut off" in " ".join(log.problems)
+    assert log.first("/run/identity") is not None and len(log.all("/solver/iteration")) > 5
+    assert sha(cut) == before
+
+
+def test_damaged_chunk_is_skipped_and_the_rest_is_read(logged_run, tmp_path):
+    from mcap.reader import make_reader
+
+    path, _ = logged_run
+    with open(path, "rb") as f:
+        chunks = make_reader(f).get_summary().chunk_indexes
+    victim = chunks[len(chunks) // 2]
+    data = bytearray(path.read_bytes())
+    middle = victim.chunk_start_offset + victim.chunk_length // 2
+    for k in range(middle, middle + 16):
+        data[k] ^= 0xFF
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    before = sha(bad)
+    log = runlog.read(bad)
+    complete = runlog.read(path)
+    assert log.state == "damaged"
+    assert f"chunk {len(chunks) // 2 + 1} is damaged and was skipped" in " ".join(log.problems)
+    lost = sum(len(v) for v in complete.messages.values()) - sum(len(v) for v in log.messages.values())
+    assert 0 < lost <= 1000
+    assert log.first("/summary") == complete.first("/summary")  # messages after the damage are read too
+    assert sha(bad) == before
+    r = subprocess.run([sys.executable, "-m", "towcable.cli", "replay", str(bad), "--out", str(tmp_path / "r")],
+                       capture_output=True, text=True)
+    assert r.returncode == 3 and "damaged" in r.stdout and "Traceback" not in r.stderr
+
+
+def test_file_that_is_not_mcap_is_named_so(tmp_path):
+    f = tmp_path / "notes.mcap"
+    f.write_text("not a log")
+    r = subprocess.run([sys.executable, "-m", "towcable.cli", "replay", str(f)], capture_output=True, text=True)
+    assert r.returncode == 2 and "is not an MCAP file" in r.stderr and "Traceback" not in r.stderr
+    assert f.read_text() == "not a log"
+
+
+def test_log_with_an_older_schema_version_is_reported_and_read(tmp_path):
+    path = tmp_path / "old.mcap"
+    # a writer from an older release: same messages, schema version 0
+    from mcap.writer import Writer
+
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start()
+        text = json.loads(runlog.schema_text("summary.json"))
+        text["version"] = 0
+        sid = w.register_schema("towcable.Summary", "jsonschema", json.dumps(text).encode())
+        cid = w.register_channel("/summary", "json", sid)
+        w.add_message(cid, log_time=0, publish_time=0, data=json.dumps({"J": 1.0}).encode())
+        w.finish()
+    log = runlog.read(path)
+    assert log.state == "old-schema"
+    assert "towcable.Summary is written with schema version 0" in " ".join(log.problems)
+    assert log.first("/summary") == {"J": 1.0}
