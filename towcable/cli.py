@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -144,6 +145,56 @@ def cmd_logs(args) -> int:
     return 0
 
 
+def cmd_study(args) -> int:
+    import time
+
+    from towcable import study, study_report
+    from towcable.equilibrium import towed_equilibrium
+    from towcable.fmu import CableFMU
+
+    if args.name == "custom":
+        if not args.scenario or not args.sweep:
+            raise ValueError("a custom study needs a SCENARIO and at least one --sweep KEY=SPEC")
+        cases = study.custom_cases(args.sweep)
+    else:
+        if args.sweep:
+            raise ValueError(f"--sweep is for custom studies; '{args.name}' has its own cases")
+        cases = study.paper_cases(args.name)
+    scn.load(args.scenario)  # a bad scenario is reported before any case runs
+    out = Path(args.out) / args.name
+    print(f"study '{args.name}': {len(cases)} cases, results in {out}")
+    t0 = time.perf_counter()
+    outcomes = study.run_study(cases, out, Path(args.scenario) if args.scenario else None)
+    wall = time.perf_counter() - t0
+    tables = study.write_tables(outcomes, out, args.name)
+    data = [study_report.CaseData(o) for o in outcomes]
+    figures = {"terrain": study_report.terrain_figures, "gust": study_report.gust_figures,
+               "wind": study_report.wind_figures}
+    if args.name in figures:
+        figs = figures[args.name](data, out)
+    else:
+        figs = study_report.custom_figures(data, out, [study.parse_sweep(x)[0] for x in args.sweep])
+    solved = [o for o in outcomes if not o.skipped]
+    retried = sum(len(o.attempts) > 1 for o in solved)
+    timing = (f"Measured on this machine ({os.cpu_count()} cores): {len(solved)} cases solved in {wall:.0f} s "
+              f"({60 * len(solved) / wall if wall > 0 else 0:.1f} cases per minute), {retried} needed a retry, "
+              f"{len(outcomes) - len(solved)} resumed from existing logs; "
+              f"{sum(o.verified for o in outcomes)}/{len(outcomes)} verified.\n")
+    if args.name in ("terrain", "gust", "wind"):
+        section = {"gust": study_report.gust_section, "wind": study_report.wind_section}
+        if args.name == "terrain":
+            s = scn.load(args.scenario)
+            with CableFMU(_fmu_for(s), scn.fmu_parameters(s), scn.fmu_start(s)) as fmu:
+                text = study_report.terrain_section(data, towed_equilibrium(fmu))
+        else:
+            text = section[args.name](data)
+        repro = study_report.write_reproduction(Path(args.out), {args.name: text}, {args.name: timing})
+        print(f"wrote {repro}")
+    print(timing.strip())
+    print(f"wrote {tables[0]}, {tables[1]} and {len(figs)} figure files in {out}")
+    return 0 if all(o.verified for o in outcomes) else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="towcable", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -187,6 +238,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="re-run the logged control through CVode and compare with the logged trajectory")
     r.add_argument("--compare", action="store_true", help="overlay two runs")
     r.set_defaults(func=cmd_replay)
+
+    t = sub.add_parser("study", help="a sweep of solves: the paper's terrain, gust and wind studies, or your own")
+    t.add_argument("name", choices=["terrain", "gust", "wind", "custom"])
+    t.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's case)")
+    t.add_argument("--sweep", action="append", metavar="KEY=SPEC",
+                   help="custom studies: a scenario key over start:stop:step or v1,v2,... (twice for a grid)")
+    t.add_argument("--out", default="out/study", help="folder for the studies (one subfolder each)")
+    t.set_defaults(func=cmd_study)
 
     g = sub.add_parser("logs", help="a table of the runs logged in a folder")
     g.add_argument("folder", nargs="?", default="logs")

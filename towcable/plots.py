@@ -11,12 +11,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 
-def cable_shapes(time: np.ndarray, tow: np.ndarray, masses: np.ndarray, path: str | Path,
-                 title: str, every_s: float = 2.0, terrain: tuple[np.ndarray, np.ndarray] | None = None,
-                 targets: list[tuple[float, float]] | None = None) -> Path:
-    """Cable shape (tow point and masses, ground frame) at regular instants, with the
-    tip's path. tow: (T, 2) tow point x, h; masses: (T, n, 2)."""
-    fig, ax = plt.subplots(figsize=(10, 5))
+def draw_shapes(ax, time: np.ndarray, tow: np.ndarray, masses: np.ndarray, every_s: float = 2.0,
+                terrain: tuple[np.ndarray, np.ndarray] | None = None,
+                targets: list[tuple[float, float]] | None = None) -> None:
+    """Cable shape (tow point and masses, ground frame) at regular instants on ax, with
+    the tip's path. tow: (T, 2) tow point x, h; masses: (T, n, 2)."""
     picks = np.unique(np.searchsorted(time, np.arange(time[0], time[-1] + 1e-9, every_s)).clip(0, len(time) - 1))
     for k in picks:
         xs = np.concatenate([[tow[k, 0]], masses[k, :, 0]])
@@ -29,9 +28,17 @@ def cable_shapes(time: np.ndarray, tow: np.ndarray, masses: np.ndarray, path: st
         ax.plot([x], [h], "kx", ms=8, mew=2, label="targets" if i == 0 else None)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("h (m)")
-    ax.set_title(title)
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
+
+
+def cable_shapes(time: np.ndarray, tow: np.ndarray, masses: np.ndarray, path: str | Path,
+                 title: str, every_s: float = 2.0, terrain: tuple[np.ndarray, np.ndarray] | None = None,
+                 targets: list[tuple[float, float]] | None = None) -> Path:
+    """One figure of draw_shapes."""
+    fig, ax = plt.subplots(figsize=(10, 5))
+    draw_shapes(ax, time, tow, masses, every_s, terrain, targets)
+    ax.set_title(title)
     ax.legend(loc="upper right")
     fig.tight_layout()
     path = Path(path)

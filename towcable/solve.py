@@ -108,9 +108,10 @@ def plan(s: dict, progress=None, say=print, warm_from: dict | None = None):
 
 
 def run(s: dict, json_path: Path | None, out_dir: Path, quiet: bool = False, log_dir: Path | None = Path("logs"),
-        given: dict | None = None, warm_start: Path | None = None) -> int:
+        given: dict | None = None, warm_start: Path | None = None, log_path: Path | None = None) -> int:
     """Plans, verifies, reports and draws scenario s, logging the run to an MCAP file
-    in log_dir (None: no log). Returns the exit code: 0 verified, 1 not, 130 interrupted."""
+    in log_dir (None: no log) or at log_path. Returns the exit code: 0 verified, 1 not,
+    130 interrupted."""
     n = s["cable"]["n_links"]
     fmu_path = build_fmu(n)
     warm_from = None
@@ -119,7 +120,9 @@ def run(s: dict, json_path: Path | None, out_dir: Path, quiet: bool = False, log
         warm_from = logged.first("/solution")
         if warm_from is None:
             raise ValueError(f"{warm_start} holds no solution to warm-start from ({logged.state})")
-    log = runlog.RunLogWriter(Path(log_dir) / runlog.log_name(s)) if log_dir is not None else None
+    if log_path is None and log_dir is not None:
+        log_path = Path(log_dir) / runlog.log_name(s)
+    log = runlog.RunLogWriter(log_path) if log_path is not None else None
     if log:
         log.write("/run/identity", record.identity(given or s, s, fmu_path, build_key(n)), flush=True)
 

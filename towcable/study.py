@@ -1,0 +1,215 @@
+"""Parameter sweeps: one logged, verified solve per case, by continuation.
+
+Cases are solved in sweep order; each warm-starts from the nearest case already
+verified. A case that fails is retried from its other solved neighbours, then from the
+equilibrium guess, then with twice the intervals, before it is reported failed. A case
+whose verified log exists is skipped, so an interrupted sweep resumes where it stopped."""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import itertools
+import json
+import re
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from towcable import runlog, scenario as scn
+from towcable.solve import run
+
+GUST_X = (200.0, 400.0)  # eq 68
+WIND_X = (0.0, 800.0)  # eq 69
+
+
+@dataclass
+class Case:
+    label: str
+    overrides: dict  # dotted scenario keys -> values
+    coords: tuple  # position in the sweep, for the nearest-neighbour continuation
+    chain: str = ""  # cases of one chain warm-start only from each other
+
+
+@dataclass
+class Outcome:
+    case: Case
+    summary: dict | None
+    log: Path
+    attempts: list[str] = field(default_factory=list)
+    skipped: bool = False
+
+    @property
+    def verified(self) -> bool:
+        return bool(self.summary and self.summary.get("verified"))
+
+
+def case_id(case: Case) -> str:
+    return re.sub(r"[^A-Za-z0-9_.+-]", "_", case.label)
+
+
+def parse_sweep(text: str) -> tuple[str, list[float]]:
+    """'terrain.height=0:110:10' (inclusive range) or 'wind.speed=-5,0,5'."""
+    key, sep, values = text.partition("=")
+    if not sep or "." not in key:
+        raise ValueError(f"--sweep {text!r}: expected section.key=start:stop:step or section.key=v1,v2,...")
+    try:
+        if ":" in values:
+            start, stop, step = (float(v) for v in values.split(":"))
+            if step <= 0 or stop < start:
+                raise ValueError
+            vals = list(np.round(np.arange(start, stop + step / 2, step), 10))
+        else:
+            vals = [float(v) for v in values.split(",")]
+    except ValueError:
+        raise ValueError(f"--sweep {text!r}: the values must be start:stop:step with step > 0, or a list of numbers") from None
+    section, _, name = key.partition(".")
+    field = scn.SPEC.get(section, {}).get(name)
+    if field is None:
+        raise ValueError(f"--sweep {text!r}: {key} is not a scenario key")
+    if field.kind is int:
+        if any(v != int(v) for v in vals):
+            raise ValueError(f"--sweep {text!r}: {key} takes whole numbers")
+        vals = [int(v) for v in vals]
+    return key, vals
+
+
+def paper_cases(name: str) -> list[Case]:
+    heights = [float(h) for h in range(0, 120, 10)]
+    hill = lambda h: {"terrain.kind": "hill", "terrain.height": h}  # noqa: E731
+    if name == "terrain":
+        return [Case(f"terrain_ht{h:g}", hill(h), (h,)) for h in heights]
+    if name == "gust":
+        cases = []
+        for chain, A in (("none", 0.0), ("head", -10.0), ("tail", 10.0)):
+            gust = {"wind.pulse_amplitude": A, "wind.pulse_x0": GUST_X[0], "wind.pulse_x1": GUST_X[1]}
+            cases += [Case(f"gust_{chain}_ht{h:g}", {**hill(h), **gust}, (h,), chain) for h in heights]
+        return cases
+    if name == "wind":
+        speeds = [0.0] + [float(v) for v in range(1, 20, 2)] + [float(-v) for v in range(1, 20, 2)]
+        return [Case(f"wind_vw{v:+g}", {"terrain.kind": "hill", "terrain.height": 0.0, "wind.pulse_amplitude": v,
+                                        "wind.pulse_x0": WIND_X[0], "wind.pulse_x1": WIND_X[1]}, (v,))
+                for v in speeds]
+    raise ValueError(f"unknown study {name!r}: terrain, gust, wind or custom")
+
+
+def custom_cases(sweeps: list[str]) -> list[Case]:
+    if not 1 <= len(sweeps) <= 2:
+        raise ValueError("a custom study needs one or two --sweep options")
+    axes = [parse_sweep(s) for s in sweeps]
+    cases = []
+    for combo in itertools.product(*[vals for _, vals in axes]):
+        label = "_".join(f"{k.split('.')[-1]}{v:g}" for (k, _), v in zip(axes, combo))
+        cases.append(Case(label, {k: v for (k, _), v in zip(axes, combo)}, tuple(float(v) for v in combo)))
+    return cases
+
+
+def _distance(a: Case, b: Case, scale: np.ndarray) -> float:
+    return float(np.linalg.norm((np.array(a.coords) - np.array(b.coords)) / scale))
+
+
+def run_study(cases: list[Case], out: Path, scenario_path: Path | None = None, base_overrides: dict | None = None,
+              say=print) -> list[Outcome]:
+    """Solves every case (continuation, retries, resume); returns their outcomes in order."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "logs").mkdir(exist_ok=True)
+    coords = np.array([c.coords for c in cases], dtype=float)
+    scale = np.where(np.ptp(coords, axis=0) > 0, np.ptp(coords, axis=0), 1.0)
+    outcomes: list[Outcome] = []
+    t0 = time.perf_counter()
+    solved_time = []
+    for k, case in enumerate(cases, start=1):
+        log = out / "logs" / f"{case_id(case)}.mcap"
+        done = _verified_summary(log)
+        if done is not None:
+            outcomes.append(Outcome(case, done, log, skipped=True))
+            say(f"[{k}/{len(cases)}] {case.label}: verified log exists, skipped")
+            continue
+        given = scn.read_raw(scenario_path, {**(base_overrides or {}), **case.overrides})
+        s = scn.resolve(given)
+        s["name"] = case_id(case)
+        neighbours = sorted((o for o in outcomes if o.verified and o.case.chain == case.chain),
+                            key=lambda o: _distance(o.case, case, scale))
+        attempts = [(f"warm from {o.case.label}", o.log, s) for o in neighbours[:3]]
+        attempts.append(("from the equilibrium guess", None, s))
+        finer = scn.resolve({**given, "solver": {**given.get("solver", {}),
+                                                "intervals_per_phase": 2 * s["solver"]["intervals_per_phase"]}})
+        finer["name"] = s["name"]
+        attempts.append(("with twice the intervals", neighbours[0].log if neighbours else None, finer))
+        outcome = Outcome(case, None, log)
+        start = time.perf_counter()
+        for how, warm, sc in attempts:
+            outcome.attempts.append(how)
+            case_dir = out / "cases" / case_id(case)
+            buf = io.StringIO()
+            with contextlib.redirect_stdout(buf):
+                code = run(sc, case_dir / "summary.json", case_dir, quiet=True, given=given, warm_start=warm,
+                           log_path=log)
+            (case_dir / "solve.txt").write_text(buf.getvalue())
+            if code == 130:
+                raise KeyboardInterrupt
+            outcome.summary = json.loads((case_dir / "summary.json").read_text())
+            if outcome.verified:
+                break
+        outcomes.append(outcome)
+        solved_time.append(time.perf_counter() - start)
+        left = (len(cases) - k) * float(np.mean(solved_time))
+        sm = outcome.summary or {}
+        say(f"[{k}/{len(cases)}] {case.label}: {'verified' if outcome.verified else 'FAILED'} "
+            f"J = {sm.get('J', float('nan')):.3f} ({outcome.attempts[-1]}, {solved_time[-1]:.1f} s); "
+            f"about {left:.0f} s left")
+    say(f"{sum(o.verified for o in outcomes)}/{len(cases)} verified in {time.perf_counter() - t0:.0f} s")
+    return outcomes
+
+
+def _verified_summary(log: Path) -> dict | None:
+    if not log.is_file():
+        return None
+    try:
+        summary = runlog.read(log).first("/summary")
+    except runlog.NotAnMcapFile:
+        return None
+    return summary if summary and summary.get("verified") else None
+
+
+COLUMNS = ["case", "status", "verified", "J", "event_times", "final_time", "iterations", "wall_s", "miss_m",
+           "min_clearance_m", "peak_tension_N", "min_tension_N", "max_deflection_m", "attempts"]
+
+
+def results_rows(outcomes: list[Outcome]) -> list[dict]:
+    rows = []
+    for o in outcomes:
+        sm = o.summary or {}
+        times = sm.get("event_times", [])
+        rows.append({"case": o.case.label, "status": sm.get("status", "not run"), "verified": o.verified,
+                     "J": sm.get("J"), "event_times": times, "final_time": times[-1] if times else None,
+                     "iterations": sm.get("iterations"), "wall_s": sm.get("wall_s"), "miss_m": sm.get("miss_m"),
+                     "min_clearance_m": sm.get("min_clearance_m"), "peak_tension_N": sm.get("peak_tension_N"),
+                     "min_tension_N": sm.get("min_tension_N"), "max_deflection_m": sm.get("max_deflection_m"),
+                     "attempts": "skipped (resumed)" if o.skipped else "; ".join(o.attempts)})
+    return rows
+
+
+def _cell(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    if isinstance(v, list):
+        return " ".join(_cell(x) for x in v)
+    return "" if v is None else str(v)
+
+
+def write_tables(outcomes: list[Outcome], out: Path, name: str) -> tuple[Path, Path]:
+    rows = results_rows(outcomes)
+    csv_path, md_path = out / f"{name}_results.csv", out / f"{name}_results.md"
+    with open(csv_path, "w", newline="") as f:
+        w = csv.DictWriter(f, COLUMNS)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: _cell(r[k]) for k in COLUMNS})
+    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    lines += ["| " + " | ".join(_cell(r[k]) for k in COLUMNS) + " |" for r in rows]
+    md_path.write_text(f"# Study '{name}'\n\n" + "\n".join(lines) + "\n")
+    return csv_path, md_path
