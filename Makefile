@@ -1,4 +1,4 @@
-# Two entry points: `make paper` (set up, then the paper's scenario) and `make test`.
+# Two entry points: `make paper` (set up, then the paper's terrain study) and `make test`.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -16,7 +16,7 @@ setup: $(STAMP)
 
 paper: $(STAMP)
 	$(BIN)/towcable equilibrium
-	$(BIN)/towcable solve --out out/paper
+	$(BIN)/towcable study terrain
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

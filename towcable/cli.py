@@ -164,7 +164,8 @@ def cmd_study(args) -> int:
     out = Path(args.out) / args.name
     print(f"study '{args.name}': {len(cases)} cases, results in {out}")
     t0 = time.perf_counter()
-    outcomes = study.run_study(cases, out, Path(args.scenario) if args.scenario else None)
+    outcomes = study.run_study(cases, out, Path(args.scenario) if args.scenario else None,
+                               log_dir=Path(args.log_dir) / args.name)
     wall = time.perf_counter() - t0
     tables = study.write_tables(outcomes, out, args.name)
     data = [study_report.CaseData(o) for o in outcomes]
@@ -245,6 +246,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--sweep", action="append", metavar="KEY=SPEC",
                    help="custom studies: a scenario key over start:stop:step or v1,v2,... (twice for a grid)")
     t.add_argument("--out", default="out/study", help="folder for the studies (one subfolder each)")
+    t.add_argument("--log-dir", default="logs", help="folder for the cases' MCAP logs (one subfolder per study)")
     t.set_defaults(func=cmd_study)
 
     g = sub.add_parser("logs", help="a table of the runs logged in a folder")

@@ -112,25 +112,27 @@ def _distance(a: Case, b: Case, scale: np.ndarray) -> float:
 
 
 def run_study(cases: list[Case], out: Path, scenario_path: Path | None = None, base_overrides: dict | None = None,
-              say=print) -> list[Outcome]:
-    """Solves every case (continuation, retries, resume); returns their outcomes in order."""
+              say=print, log_dir: Path | None = None) -> list[Outcome]:
+    """Solves every case (continuation, retries, resume); returns their outcomes in order.
+    Each case's run is logged in log_dir (default: out/logs) under a time-first name."""
     out.mkdir(parents=True, exist_ok=True)
-    (out / "logs").mkdir(exist_ok=True)
+    log_dir = Path(log_dir) if log_dir is not None else out / "logs"
+    log_dir.mkdir(parents=True, exist_ok=True)
     coords = np.array([c.coords for c in cases], dtype=float)
     scale = np.where(np.ptp(coords, axis=0) > 0, np.ptp(coords, axis=0), 1.0)
     outcomes: list[Outcome] = []
     t0 = time.perf_counter()
     solved_time = []
     for k, case in enumerate(cases, start=1):
-        log = out / "logs" / f"{case_id(case)}.mcap"
-        done = _verified_summary(log)
+        done = _verified_log(log_dir, case)
         if done is not None:
-            outcomes.append(Outcome(case, done, log, skipped=True))
+            outcomes.append(Outcome(case, done[1], done[0], skipped=True))
             say(f"[{k}/{len(cases)}] {case.label}: verified log exists, skipped")
             continue
         given = scn.read_raw(scenario_path, {**(base_overrides or {}), **case.overrides})
         s = scn.resolve(given)
         s["name"] = case_id(case)
+        log = log_dir / runlog.log_name(s)
         neighbours = sorted((o for o in outcomes if o.verified and o.case.chain == case.chain),
                             key=lambda o: _distance(o.case, case, scale))
         attempts = [(f"warm from {o.case.label}", o.log, s) for o in neighbours[:3]]
@@ -165,14 +167,16 @@ def run_study(cases: list[Case], out: Path, scenario_path: Path | None = None, b
     return outcomes
 
 
-def _verified_summary(log: Path) -> dict | None:
-    if not log.is_file():
-        return None
-    try:
-        summary = runlog.read(log).first("/summary")
-    except runlog.NotAnMcapFile:
-        return None
-    return summary if summary and summary.get("verified") else None
+def _verified_log(log_dir: Path, case: Case) -> tuple[Path, dict] | None:
+    """The newest log of this case with a verified summary, if any."""
+    for log in sorted(log_dir.glob(f"*_{case_id(case)}_*.mcap"), reverse=True):
+        try:
+            summary = runlog.read(log).first("/summary")
+        except runlog.NotAnMcapFile:
+            continue
+        if summary and summary.get("verified"):
+            return log, summary
+    return None
 
 
 COLUMNS = ["case", "status", "verified", "J", "event_times", "final_time", "iterations", "wall_s", "miss_m",

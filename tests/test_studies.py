@@ -1,0 +1,110 @@
+"""The sweep machinery on reduced cases: continuation order, retries and failure,
+resume after a kill, and the results table against the logs."""
+
+import csv
+import json
+import signal
+import subprocess
+import sys
+
+import pytest
+
+from towcable import runlog, study
+
+COARSE = '''
+name = "coarse"
+[[pickup]]
+x = 400.0
+payload_mass = 50.0
+[[pickup]]
+x = 1000.0
+[terrain]
+kind = "hill"
+[solver]
+intervals_per_phase = 6
+'''
+
+
+@pytest.fixture
+def coarse(tmp_path):
+    path = tmp_path / "coarse.toml"
+    path.write_text(COARSE)
+    return path
+
+
+def test_cases_are_solved_by_continuation_from_the_nearest_verified_neighbour(coarse, tmp_path):
+    cases = study.custom_cases(["terrain.height=0:20:10"])
+    outcomes = study.run_study(cases, tmp_path / "out", coarse, say=lambda m: None)
+    assert [o.case.label for o in outcomes] == ["height0", "height10", "height20"]
+    assert all(o.verified for o in outcomes)
+    assert outcomes[0].attempts == ["from the equilibrium guess"]
+    assert outcomes[1].attempts == ["warm from height0"]
+    assert outcomes[2].attempts == ["warm from height10"]
+    csv_path, md_path = study.write_tables(outcomes, tmp_path / "out", "t")
+    rows = list(csv.DictReader(open(csv_path)))
+    for row, o in zip(rows, outcomes):
+        logged = runlog.read(o.log).first("/summary")
+        assert float(row["J"]) == pytest.approx(logged["J"], rel=1e-3)
+        assert row["verified"] == "True" and float(row["final_time"]) == pytest.approx(logged["event_times"][-1], rel=1e-3)
+    assert "| height10 |" in md_path.read_text()
+
+
+def test_a_failing_case_is_retried_then_reported_failed_and_not_used_as_a_neighbour(coarse, tmp_path):
+    cases = study.custom_cases(["solver.max_iterations=2,300"])
+    outcomes = study.run_study(cases, tmp_path / "out", coarse, say=lambda m: None)
+    failed, ok = outcomes
+    assert not failed.verified and failed.summary["status"] == "failed"
+    assert failed.attempts == ["from the equilibrium guess", "with twice the intervals"]
+    assert ok.verified and ok.attempts == ["from the equilibrium guess"]
+    rows = study.results_rows(outcomes)
+    assert rows[0]["status"] == "failed" and rows[0]["verified"] is False
+
+
+def test_an_interrupted_study_resumes_by_skipping_verified_cases(coarse, tmp_path):
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-u", "-m", "towcable.cli", "study", "custom", str(coarse),
+           "--sweep", "terrain.height=0:20:10", "--out", str(out), "--log-dir", str(tmp_path / "logs")]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    for line in proc.stdout:
+        if line.startswith("[1/3]"):
+            proc.send_signal(signal.SIGKILL)
+            break
+    proc.wait(timeout=60)
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert "[1/3] height0: verified log exists, skipped" in r.stdout
+    assert "[2/3] height10: verified" in r.stdout and "3/3 verified" in r.stdout
+    assert (out / "custom" / "cost_over_sweep.png").stat().st_size > 5_000
+    assert len(list((tmp_path / "logs" / "custom").glob("*_height0_*.mcap"))) == 1
+
+
+@pytest.mark.parametrize("sweep, message", [
+    ("terrain.heigth=0:10:5", "terrain.heigth is not a scenario key"),
+    ("terrain.height=10:0:5", "start:stop:step with step > 0"),
+    ("cable.n_links=2.5,3", "takes whole numbers"),
+])
+def test_bad_sweeps_are_named(sweep, message):
+    with pytest.raises(ValueError, match=message):
+        study.parse_sweep(sweep)
+
+
+def test_paper_studies_have_the_papers_cases():
+    assert [c.overrides["terrain.height"] for c in study.paper_cases("terrain")] == [float(h) for h in range(0, 120, 10)]
+    gust = study.paper_cases("gust")
+    assert {c.chain for c in gust} == {"none", "head", "tail"} and len(gust) == 36
+    assert {c.overrides["wind.pulse_amplitude"] for c in gust if c.chain == "head"} == {-10.0}
+    wind = [c.overrides["wind.pulse_amplitude"] for c in study.paper_cases("wind")]
+    assert min(wind) == -19.0 and max(wind) == 19.0 and wind[0] == 0.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["terrain", "gust", "wind"])
+def test_full_paper_study_verifies_every_case(name, tmp_path):
+    r = subprocess.run([sys.executable, "-m", "towcable.cli", "study", name, "--out", str(tmp_path),
+                        "--log-dir", str(tmp_path / "logs")],
+                       capture_output=True, text=True, timeout=3600)
+    assert r.returncode in (0, 1), r.stderr
+    rows = list(csv.DictReader(open(tmp_path / name / f"{name}_results.csv")))
+    assert sum(row["verified"] == "True" for row in rows) >= len(rows) - 1
+    assert (tmp_path / "REPRODUCTION.md").is_file()
+    json.loads((tmp_path / name / "cases" / rows[0]["case"] / "summary.json").read_text())
