@@ -42,13 +42,24 @@ class SolveResult:
     multipliers_upper: np.ndarray
     history: list[IterationRecord] = field(default_factory=list)
 
+    stalled: bool = False  # stopped because cost and feasibility no longer changed
+
     @property
     def converged(self) -> bool:
-        return self.status in (0, 1)  # solved, or solved to acceptable level
+        return self.status in (0, 1) or self.stalled  # solved, acceptable, or settled
 
     @property
     def interrupted(self) -> bool:
-        return self.status == 5  # user requested stop
+        return self.status == 5 and not self.stalled  # user requested stop
+
+
+# A nonsmooth problem (the paper's gust has slope jumps in x) can leave IPOPT's dual
+# infeasibility oscillating at a feasible point whose cost no longer moves: after this many
+# iterations with the constraint violation below SETTLED_INF_PR and the cost within
+# SETTLED_COST_REL, the solve stops as settled (and its plan is still re-simulated).
+SETTLED_WINDOW = 20
+SETTLED_INF_PR = 1e-4
+SETTLED_COST_REL = 1e-6
 
 
 class _Callbacks:
@@ -58,6 +69,14 @@ class _Callbacks:
         self.history: list[IterationRecord] = []
         self.t0 = time.perf_counter()
         self.interrupted = False
+        self.stalled = False
+
+    def _settled(self) -> bool:
+        last = self.history[-SETTLED_WINDOW:]
+        if len(last) < SETTLED_WINDOW or any(r.inf_pr > SETTLED_INF_PR or r.restoration for r in last):
+            return False
+        costs = [r.objective for r in last]
+        return max(costs) - min(costs) <= SETTLED_COST_REL * max(abs(costs[-1]), 1e-12)
 
     def objective(self, z):
         return self.tr.objective(z)
@@ -84,7 +103,9 @@ class _Callbacks:
         self.history.append(rec)
         if self.on_iteration:
             self.on_iteration(rec)
-        return not self.interrupted
+        if self._settled():
+            self.stalled = True
+        return not (self.interrupted or self.stalled)
 
 
 def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterations: int = 300,
@@ -105,6 +126,14 @@ def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterat
     nlp.add_option("max_iter", max_iterations)
     nlp.add_option("print_level", print_level)
     nlp.add_option("mu_strategy", "adaptive")
+    # Near a degenerate optimum the limited-memory Hessian can leave the dual infeasibility
+    # stalled for hundreds of iterations: accept after 10 iterations that are feasible to
+    # 1e-8, optimal to 1e-3 and no longer change the cost (relative 1e-8). The plan is
+    # still checked by an independent re-simulation.
+    nlp.add_option("acceptable_tol", 1e-3)
+    nlp.add_option("acceptable_iter", 10)
+    nlp.add_option("acceptable_constr_viol_tol", 1e-8)
+    nlp.add_option("acceptable_obj_change_tol", 1e-8)
     if warm:
         nlp.add_option("warm_start_init_point", "yes")
         nlp.add_option("warm_start_bound_push", 1e-9)
@@ -124,8 +153,11 @@ def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterat
     finally:
         if main:
             signal.signal(signal.SIGINT, previous)
-    return SolveResult(z=z, status=int(info["status"]), status_message=info["status_msg"].decode()
-                       if isinstance(info["status_msg"], bytes) else str(info["status_msg"]),
+    message = info["status_msg"].decode() if isinstance(info["status_msg"], bytes) else str(info["status_msg"])
+    if cb.stalled:
+        message = (f"settled: cost within {SETTLED_COST_REL:g} and constraint violation below {SETTLED_INF_PR:g} "
+                   f"over {SETTLED_WINDOW} iterations")
+    return SolveResult(z=z, status=int(info["status"]), status_message=message, stalled=cb.stalled,
                        iterations=len(cb.history) - 1 if cb.history else 0, wall_s=time.perf_counter() - t0,
                        multipliers_g=np.asarray(info["mult_g"]), multipliers_lower=np.asarray(info["mult_x_L"]),
                        multipliers_upper=np.asarray(info["mult_x_U"]), history=cb.history)

@@ -78,6 +78,18 @@ def test_an_interrupted_study_resumes_by_skipping_verified_cases(coarse, tmp_pat
     assert len(list((tmp_path / "logs" / "custom").glob("*_height0_*.mcap"))) == 1
 
 
+def test_independent_chains_run_in_parallel_and_keep_their_continuation(coarse, tmp_path):
+    cases = [study.Case("up0", {"terrain.height": 0.0}, (0.0,), "up"),
+             study.Case("up10", {"terrain.height": 10.0}, (10.0,), "up"),
+             study.Case("down30", {"terrain.height": 30.0}, (30.0,), "down"),
+             study.Case("down20", {"terrain.height": 20.0}, (20.0,), "down")]
+    outcomes = study.run_study(cases, tmp_path / "out", coarse, say=lambda m: None, jobs=2)
+    assert [o.case.label for o in outcomes] == ["up0", "up10", "down30", "down20"]
+    assert all(o.verified for o in outcomes)
+    assert [o.attempts[0] for o in outcomes] == ["from the equilibrium guess", "warm from up0",
+                                                 "from the equilibrium guess", "warm from down30"]
+
+
 @pytest.mark.parametrize("sweep, message", [
     ("terrain.heigth=0:10:5", "terrain.heigth is not a scenario key"),
     ("terrain.height=10:0:5", "start:stop:step with step > 0"),
@@ -89,7 +101,10 @@ def test_bad_sweeps_are_named(sweep, message):
 
 
 def test_paper_studies_have_the_papers_cases():
-    assert [c.overrides["terrain.height"] for c in study.paper_cases("terrain")] == [float(h) for h in range(0, 120, 10)]
+    terrain = study.paper_cases("terrain")
+    assert sorted(c.overrides["terrain.height"] for c in terrain) == [float(h) for h in range(0, 120, 10)]
+    assert [c.overrides["terrain.height"] for c in terrain if c.chain == "up"] == [0.0, 10.0, 20.0, 30.0, 40.0, 50.0]
+    assert [c.overrides["terrain.height"] for c in terrain if c.chain == "down"] == [110.0, 100.0, 90.0, 80.0, 70.0, 60.0]
     gust = study.paper_cases("gust")
     assert {c.chain for c in gust} == {"none", "head", "tail"} and len(gust) == 36
     assert {c.overrides["wind.pulse_amplitude"] for c in gust if c.chain == "head"} == {-10.0}

@@ -164,8 +164,9 @@ def cmd_study(args) -> int:
     out = Path(args.out) / args.name
     print(f"study '{args.name}': {len(cases)} cases, results in {out}")
     t0 = time.perf_counter()
+    jobs = args.jobs or min(os.cpu_count() or 1, 2)
     outcomes = study.run_study(cases, out, Path(args.scenario) if args.scenario else None,
-                               log_dir=Path(args.log_dir) / args.name)
+                               log_dir=Path(args.log_dir) / args.name, jobs=jobs)
     wall = time.perf_counter() - t0
     tables = study.write_tables(outcomes, out, args.name)
     data = [study_report.CaseData(o) for o in outcomes]
@@ -247,6 +248,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="custom studies: a scenario key over start:stop:step or v1,v2,... (twice for a grid)")
     t.add_argument("--out", default="out/study", help="folder for the studies (one subfolder each)")
     t.add_argument("--log-dir", default="logs", help="folder for the cases' MCAP logs (one subfolder per study)")
+    t.add_argument("--jobs", type=int, default=0,
+                   help="continuation chains solved at once, each in its own process (0: one per core, at most 2)")
     t.set_defaults(func=cmd_study)
 
     g = sub.add_parser("logs", help="a table of the runs logged in a folder")

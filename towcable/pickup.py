@@ -15,7 +15,7 @@ from fmu_build import build_fmu
 from optimizer.transcription import OCP, Constraint, Phase, Transcription
 from towcable import scenario as scn
 from towcable.fmu import CableFMU
-from towcable.terrain import terrain_function
+from towcable.terrain import smooth_pieces
 
 MAX_STEP_S = 0.25  # first RK4 step bound when the scenario leaves steps_per_interval to us
 # RK4 is stable for |dt lambda| up to about 2.8 on the imaginary axis; the margin covers the
@@ -48,15 +48,17 @@ def build(s: dict, fmu: CableFMU | None = None, steps: int | None = None) -> tup
                             (solver["phase_duration_min"], solver["phase_duration_max"]), {"m_end": mass}, terminal))
         mass += pk["payload_mass"]
         prev_x = pk["x"]
-    ground = terrain_function(s["terrain"])
     clearance = s["terrain"]["clearance"]
 
-    def above_ground(y):
-        h, slope = ground(y[0])
-        return y[1] - h, np.array([-slope, 1.0])
+    def above(piece):
+        def g(y):
+            h, slope = piece(y[0])
+            return y[1] - h, np.array([-slope, 1.0])
+        return g
 
-    path = [Constraint("tip above terrain", ["x_tip", "h_tip"], above_ground, clearance, math.inf, 10.0),
-            Constraint("l1 >= l1_min", ["l1"], lambda y: (y[0], np.ones(1)), solver["l1_min"], math.inf, 10.0)]
+    path = [Constraint(f"tip above terrain ({i + 1})", ["x_tip", "h_tip"], above(piece), clearance, math.inf, 10.0)
+            for i, piece in enumerate(smooth_pieces(s["terrain"]))]
+    path.append(Constraint("l1 >= l1_min", ["l1"], lambda y: (y[0], np.ones(1)), solver["l1_min"], math.inf, 10.0))
     if math.isfinite(solver["l1_dot_max"]):
         path.append(Constraint("|l1_dot| <= max", ["l1_dot"], lambda y: (y[0], np.ones(1)),
                                -solver["l1_dot_max"], solver["l1_dot_max"], 1.0))

@@ -18,11 +18,18 @@ from towcable.simulate import SimulationError
 from towcable.verify import resimulate
 
 
+def _status(res) -> str:
+    """converged, settled (cost and feasibility stopped changing), interrupted or failed."""
+    if res.converged:
+        return "settled" if res.stalled else "converged"
+    return "interrupted" if res.interrupted else "failed"
+
+
 def summary(s: dict, tr, res, check: dict, wall_s: float) -> dict:
     grids = phase_grids(tr, res.z)
     return {
         "scenario": s["name"],
-        "status": "converged" if res.converged else "interrupted" if res.interrupted else "failed",
+        "status": _status(res),
         "ipopt_status": res.status,
         "ipopt_message": res.status_message,
         "verified": bool(res.converged and check["verified"]),
@@ -189,7 +196,7 @@ def report(out: dict) -> None:
           f"max deflection {_num(out['max_deflection_m'], '.1f')} m")
     if out["verified"]:
         print("VERIFIED")
-    elif out["status"] != "converged":
+    elif out["status"] in ("failed", "interrupted"):
         print(f"NOT VERIFIED: IPOPT did not converge ({out['status']}: {out['ipopt_message']})")
     else:
         print("NOT VERIFIED: the re-simulated plan misses a target or the terrain clearance")

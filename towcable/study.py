@@ -1,17 +1,19 @@
 """Parameter sweeps: one logged, verified solve per case, by continuation.
 
-Cases are solved in sweep order; each warm-starts from the nearest case already
-verified. A case that fails is retried from its other solved neighbours, then from the
+Cases are solved in sweep order along chains; each warm-starts from the nearest case
+of its chain already verified, and independent chains may run in parallel processes. A case that fails is retried from its other solved neighbours, then from the
 equilibrium guess, then with twice the intervals, before it is reported failed. A case
 whose verified log exists is skipped, so an interrupted sweep resumes where it stopped."""
 
 from __future__ import annotations
 
+import concurrent.futures
 import contextlib
 import csv
 import io
 import itertools
 import json
+import multiprocessing
 import re
 import time
 from dataclasses import dataclass, field
@@ -80,8 +82,9 @@ def parse_sweep(text: str) -> tuple[str, list[float]]:
 def paper_cases(name: str) -> list[Case]:
     heights = [float(h) for h in range(0, 120, 10)]
     hill = lambda h: {"terrain.kind": "hill", "terrain.height": h}  # noqa: E731
-    if name == "terrain":
-        return [Case(f"terrain_ht{h:g}", hill(h), (h,)) for h in heights]
+    if name == "terrain":  # two chains: up from flat ground, down from the highest hill
+        return ([Case(f"terrain_ht{h:g}", hill(h), (h,), "up") for h in heights if h <= 50]
+                + [Case(f"terrain_ht{h:g}", hill(h), (h,), "down") for h in reversed(heights) if h > 50])
     if name == "gust":
         cases = []
         for chain, A in (("none", 0.0), ("head", -10.0), ("tail", 10.0)):
@@ -91,7 +94,8 @@ def paper_cases(name: str) -> list[Case]:
     if name == "wind":
         speeds = [0.0] + [float(v) for v in range(1, 20, 2)] + [float(-v) for v in range(1, 20, 2)]
         return [Case(f"wind_vw{v:+g}", {"terrain.kind": "hill", "terrain.height": 0.0, "wind.pulse_amplitude": v,
-                                        "wind.pulse_x0": WIND_X[0], "wind.pulse_x1": WIND_X[1]}, (v,))
+                                        "wind.pulse_x0": WIND_X[0], "wind.pulse_x1": WIND_X[1]}, (v,),
+                     "head" if v < 0 else "tail")
                 for v in speeds]
     raise ValueError(f"unknown study {name!r}: terrain, gust, wind or custom")
 
@@ -112,59 +116,97 @@ def _distance(a: Case, b: Case, scale: np.ndarray) -> float:
 
 
 def run_study(cases: list[Case], out: Path, scenario_path: Path | None = None, base_overrides: dict | None = None,
-              say=print, log_dir: Path | None = None) -> list[Outcome]:
-    """Solves every case (continuation, retries, resume); returns their outcomes in order.
-    Each case's run is logged in log_dir (default: out/logs) under a time-first name."""
+              say=print, log_dir: Path | None = None, jobs: int = 1) -> list[Outcome]:
+    """Solves every case (continuation, retries, resume); returns their outcomes in case
+    order. Each case's run is logged in log_dir (default: out/logs) under a time-first
+    name. With jobs > 1, independent chains run in that many processes at once (each
+    solve then single-process)."""
     out.mkdir(parents=True, exist_ok=True)
     log_dir = Path(log_dir) if log_dir is not None else out / "logs"
     log_dir.mkdir(parents=True, exist_ok=True)
     coords = np.array([c.coords for c in cases], dtype=float)
     scale = np.where(np.ptp(coords, axis=0) > 0, np.ptp(coords, axis=0), 1.0)
-    outcomes: list[Outcome] = []
-    t0 = time.perf_counter()
-    solved_time = []
+    chains: dict[str, list[tuple[int, Case]]] = {}
     for k, case in enumerate(cases, start=1):
-        done = _verified_log(log_dir, case)
-        if done is not None:
-            outcomes.append(Outcome(case, done[1], done[0], skipped=True))
-            say(f"[{k}/{len(cases)}] {case.label}: verified log exists, skipped")
-            continue
-        given = scn.read_raw(scenario_path, {**(base_overrides or {}), **case.overrides})
-        s = scn.resolve(given)
-        s["name"] = case_id(case)
-        log = log_dir / runlog.log_name(s)
-        neighbours = sorted((o for o in outcomes if o.verified and o.case.chain == case.chain),
-                            key=lambda o: _distance(o.case, case, scale))
-        attempts = [(f"warm from {o.case.label}", o.log, s) for o in neighbours[:3]]
-        attempts.append(("from the equilibrium guess", None, s))
-        finer = scn.resolve({**given, "solver": {**given.get("solver", {}),
-                                                "intervals_per_phase": 2 * s["solver"]["intervals_per_phase"]}})
-        finer["name"] = s["name"]
-        attempts.append(("with twice the intervals", neighbours[0].log if neighbours else None, finer))
-        outcome = Outcome(case, None, log)
-        start = time.perf_counter()
-        for how, warm, sc in attempts:
-            outcome.attempts.append(how)
-            case_dir = out / "cases" / case_id(case)
-            buf = io.StringIO()
-            with contextlib.redirect_stdout(buf):
-                code = run(sc, case_dir / "summary.json", case_dir, quiet=True, given=given, warm_start=warm,
-                           log_path=log)
-            (case_dir / "solve.txt").write_text(buf.getvalue())
-            if code == 130:
-                raise KeyboardInterrupt
-            outcome.summary = json.loads((case_dir / "summary.json").read_text())
-            if outcome.verified:
-                break
-        outcomes.append(outcome)
-        solved_time.append(time.perf_counter() - start)
-        left = (len(cases) - k) * float(np.mean(solved_time))
-        sm = outcome.summary or {}
-        say(f"[{k}/{len(cases)}] {case.label}: {'verified' if outcome.verified else 'FAILED'} "
-            f"J = {sm.get('J', float('nan')):.3f} ({outcome.attempts[-1]}, {solved_time[-1]:.1f} s); "
-            f"about {left:.0f} s left")
+        chains.setdefault(case.chain, []).append((k, case))
+    jobs = max(1, min(jobs, len(chains)))
+    overrides = dict(base_overrides or {})
+    if jobs > 1:
+        overrides.setdefault("solver.workers", 1)
+    ctx = _Context(out, log_dir, scenario_path, overrides, scale, len(cases))
+    t0 = time.perf_counter()
+    results: dict[int, Outcome] = {}
+    if jobs == 1:
+        for chain in chains.values():
+            results.update(_run_chain(ctx, chain, say))
+    else:
+        mp = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
+        with concurrent.futures.ProcessPoolExecutor(jobs, mp_context=mp) as pool:
+            for done in pool.map(_run_chain, [ctx] * len(chains), list(chains.values()), [print] * len(chains)):
+                results.update(done)
+    outcomes = [results[k] for k in sorted(results)]
     say(f"{sum(o.verified for o in outcomes)}/{len(cases)} verified in {time.perf_counter() - t0:.0f} s")
     return outcomes
+
+
+@dataclass
+class _Context:
+    out: Path
+    log_dir: Path
+    scenario_path: Path | None
+    overrides: dict
+    scale: np.ndarray
+    total: int
+
+
+def _run_chain(ctx: _Context, chain: list[tuple[int, Case]], say) -> dict[int, Outcome]:
+    """Solves one chain's cases in order, each from its nearest verified predecessor."""
+    done: dict[int, Outcome] = {}
+    times = []
+    for position, (k, case) in enumerate(chain):
+        found = _verified_log(ctx.log_dir, case)
+        if found is not None:
+            done[k] = Outcome(case, found[1], found[0], skipped=True)
+            say(f"[{k}/{ctx.total}] {case.label}: verified log exists, skipped")
+            continue
+        start = time.perf_counter()
+        done[k] = outcome = _solve_case(ctx, case, [o for o in done.values() if o.verified])
+        times.append(time.perf_counter() - start)
+        left = (len(chain) - position - 1) * float(np.mean(times))
+        sm = outcome.summary or {}
+        say(f"[{k}/{ctx.total}] {case.label}: {'verified' if outcome.verified else 'FAILED'} "
+            f"J = {sm.get('J', float('nan')):.3f} ({outcome.attempts[-1]}, {times[-1]:.1f} s); "
+            f"about {left:.0f} s left in this chain")
+    return done
+
+
+def _solve_case(ctx: _Context, case: Case, solved: list[Outcome]) -> Outcome:
+    given = scn.read_raw(ctx.scenario_path, {**ctx.overrides, **case.overrides})
+    s = scn.resolve(given)
+    s["name"] = case_id(case)
+    log = ctx.log_dir / runlog.log_name(s)
+    neighbours = sorted(solved, key=lambda o: _distance(o.case, case, ctx.scale))
+    attempts = [(f"warm from {o.case.label}", o.log, s) for o in neighbours[:3]]
+    attempts.append(("from the equilibrium guess", None, s))
+    finer = scn.resolve({**given, "solver": {**given.get("solver", {}),
+                                            "intervals_per_phase": 2 * s["solver"]["intervals_per_phase"]}})
+    finer["name"] = s["name"]
+    attempts.append(("with twice the intervals", neighbours[0].log if neighbours else None, finer))
+    outcome = Outcome(case, None, log)
+    case_dir = ctx.out / "cases" / case_id(case)
+    for how, warm, sc in attempts:
+        outcome.attempts.append(how)
+        buf = io.StringIO()
+        with contextlib.redirect_stdout(buf):
+            code = run(sc, case_dir / "summary.json", case_dir, quiet=True, given=given, warm_start=warm,
+                       log_path=log)
+        (case_dir / "solve.txt").write_text(buf.getvalue())
+        if code == 130:
+            raise KeyboardInterrupt
+        outcome.summary = json.loads((case_dir / "summary.json").read_text())
+        if outcome.verified:
+            break
+    return outcome
 
 
 def _verified_log(log_dir: Path, case: Case) -> tuple[Path, dict] | None:

@@ -31,6 +31,27 @@ def terrain_function(t: dict):
     return lambda x: (0.0, 0.0)
 
 
+def smooth_pieces(t: dict):
+    """Functions whose maximum is the terrain height, each smooth where the tip can meet it.
+
+    The hill of eq 67 has corners where it meets the ground; it equals max(0, hill(x))
+    with the sine continued one hill-width beyond each end (its negative lobes), so
+    "above the terrain" is exactly "above the ground and above the continued hill", two
+    constraints without corners near the hill. Other terrains are returned whole."""
+    if t["kind"] == "hill" and t["height"] > 0:
+        ht, x0, x1 = t["height"], t["x0"], t["x1"]
+        width = x1 - x0
+        k = np.pi / width
+
+        def continued_hill(x: float) -> tuple[float, float]:
+            if x0 - width <= x <= x1 + width:
+                return ht * np.sin(k * (x - x0)), ht * k * np.cos(k * (x - x0))
+            return 0.0, 0.0
+
+        return [lambda x: (0.0, 0.0), continued_hill]
+    return [terrain_function(t)]
+
+
 def profile(t: dict, x: np.ndarray) -> np.ndarray:
     f = terrain_function(t)
     return np.array([f(xi)[0] for xi in x])
