@@ -178,10 +178,12 @@ def cmd_study(args) -> int:
         figs = study_report.custom_figures(data, out, [study.parse_sweep(x)[0] for x in args.sweep])
     solved = [o for o in outcomes if not o.skipped]
     retried = sum(len(o.attempts) > 1 for o in solved)
-    timing = (f"Measured on this machine ({os.cpu_count()} cores): {len(solved)} cases solved in {wall:.0f} s "
-              f"({60 * len(solved) / wall if wall > 0 else 0:.1f} cases per minute), {retried} needed a retry, "
-              f"{len(outcomes) - len(solved)} resumed from existing logs; "
-              f"{sum(o.verified for o in outcomes)}/{len(outcomes)} verified.\n")
+    logged = sum(o.summary.get("wall_s") or 0.0 for o in outcomes if o.summary)
+    rate = f"{60 * len(solved) / wall:.1f} cases per minute" if solved and wall > 0 else "no case solved"
+    timing = (f"Measured on this machine ({os.cpu_count()} cores, {jobs} chain(s) at once): this run solved "
+              f"{len(solved)} cases in {wall:.0f} s ({rate}), {retried} needed a retry, "
+              f"{len(outcomes) - len(solved)} resumed from existing logs; the cases' IPOPT solves took "
+              f"{logged:.0f} s in all (from their logs); {sum(o.verified for o in outcomes)}/{len(outcomes)} verified.\n")
     if args.name in ("terrain", "gust", "wind"):
         section = {"gust": study_report.gust_section, "wind": study_report.wind_section}
         if args.name == "terrain":
