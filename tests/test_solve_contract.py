@@ -17,7 +17,7 @@ from towcable.verify import resimulate
 
 def solve_and_resimulate(overrides):
     s = scenario.load(overrides={"terrain.height": 40.0, **overrides})
-    tr, fmu, res, _ = plan(s, say=lambda message: None)
+    tr, fmu, res, _, _ = plan(s, say=lambda message: None)
     check = resimulate(fmu.path, s, phase_grids(tr, res.z), "linear", tr.ocp.x_initial)
     fmu.close()
     return tr, res, check

@@ -101,15 +101,11 @@ def phase_grids(tr: Transcription, z: np.ndarray) -> list[dict]:
     return out
 
 
-def control_samples(grids: list[dict], kind: str, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """The control on a fine grid (times, values), each phase separately appended."""
-    ts, us = [], []
-    for ph in grids:
-        t = np.arange(ph["t"][0], ph["t"][-1], dt)
-        if kind == "linear":
-            u = np.interp(t, ph["t"], ph["u"])
-        else:
-            u = ph["u"][np.minimum(((t - ph["t"][0]) / (ph["t"][1] - ph["t"][0])).astype(int), len(ph["u"]) - 1)]
-        ts.append(t)
-        us.append(u)
-    return np.concatenate(ts), np.concatenate(us)
+def control_function(phase: dict, kind: str):
+    """u_reel(t) of one phase of a plan (vectorized over t): linear between the node
+    values, or constant over each interval."""
+    t_nodes, u = np.asarray(phase["t"]), np.asarray(phase["u"])
+    if kind == "linear":
+        return lambda t: np.interp(t, t_nodes, u)
+    h = t_nodes[1] - t_nodes[0]
+    return lambda t: u[np.clip(((np.asarray(t) - t_nodes[0]) / h).astype(int), 0, len(u) - 1)]

@@ -12,6 +12,7 @@ import numpy as np
 
 import towcable
 from model import VariableTable
+from towcable.pickup import control_function
 from towcable.terrain import profile
 
 TRAJECTORY_RATE_HZ = 20.0
@@ -51,13 +52,8 @@ def solution(tr, res, grids: list[dict]) -> dict:
 
 def control_at(grids: list[dict], kind: str, t: float) -> tuple[int, float]:
     """(phase index, u_reel) at time t of a plan."""
-    for p, g in enumerate(grids):
-        if t <= g["t"][-1] or p == len(grids) - 1:
-            if kind == "linear":
-                return p, float(np.interp(t, g["t"], g["u"]))
-            k = min(int((t - g["t"][0]) / (g["t"][1] - g["t"][0])), len(g["u"]) - 1)
-            return p, float(g["u"][max(k, 0)])
-    raise ValueError("empty plan")
+    p = next((p for p, g in enumerate(grids) if t <= g["t"][-1]), len(grids) - 1)
+    return p, float(control_function(grids[p], kind)(t))
 
 
 def _time(t: float) -> dict:

@@ -25,7 +25,7 @@ def _status(res) -> str:
     return "interrupted" if res.interrupted else "failed"
 
 
-def summary(s: dict, tr, res, check: dict, wall_s: float) -> dict:
+def summary(s: dict, tr, res, check: dict, wall_s: float, integration_error: float) -> dict:
     grids = phase_grids(tr, res.z)
     return {
         "scenario": s["name"],
@@ -44,7 +44,7 @@ def summary(s: dict, tr, res, check: dict, wall_s: float) -> dict:
         "max_deflection_m": check["max_deflection_m"],
         "intervals_per_phase": tr.N,
         "rk4_steps_per_interval": tr.ocp.steps_per_interval,
-        "integration_error_m": tr.integration_error(res.z, ["x_tip", "h_tip"]),
+        "integration_error_m": integration_error,
     }
 
 
@@ -88,7 +88,7 @@ def plan(s: dict, progress=None, say=print, warm_from: dict | None = None):
     """Solves scenario s (from a logged solution if given); while the shooting
     integrator's error estimate exceeds solver.integration_tolerance, doubles the RK4
     steps and solves again from the last solution. Returns the transcription, the FMU,
-    the IPOPT result and the wall time (s)."""
+    the IPOPT result, the wall time (s) and the integrator's tip-error estimate (m)."""
     t0 = time.perf_counter()
     tr, fmu = build(s)
     z0, warm = warm_start_point(tr, warm_from) if warm_from else (tr.guess(), None)
@@ -100,10 +100,9 @@ def plan(s: dict, progress=None, say=print, warm_from: dict | None = None):
                     s["solver"]["lbfgs_history"], progress, warm=warm)
         iterations += res.iterations
         steps = tr.ocp.steps_per_interval
-        if not res.converged or s["solver"]["steps_per_interval"] or 2 * steps > MAX_STEPS:
-            break
         error = tr.integration_error(res.z, ["x_tip", "h_tip"])
-        if error <= s["solver"]["integration_tolerance"]:
+        if (not res.converged or s["solver"]["steps_per_interval"] or 2 * steps > MAX_STEPS
+                or error <= s["solver"]["integration_tolerance"]):
             break
         say(f"integration error estimate {error:.1e} m > {s['solver']['integration_tolerance']:g} m: "
             f"{2 * steps} RK4 steps per interval")
@@ -111,7 +110,7 @@ def plan(s: dict, progress=None, say=print, warm_from: dict | None = None):
         tr.close()
         tr, fmu = build(s, fmu, 2 * steps)
     res.iterations = iterations
-    return tr, fmu, res, time.perf_counter() - t0
+    return tr, fmu, res, time.perf_counter() - t0, error
 
 
 def run(s: dict, json_path: Path | None, out_dir: Path, quiet: bool = False, log_dir: Path | None = Path("logs"),
@@ -148,7 +147,7 @@ def run(s: dict, json_path: Path | None, out_dir: Path, quiet: bool = False, log
 
 
 def _run(s, json_path, out_dir, log, progress, fmu_path, warm_from) -> int:
-    tr, fmu, res, wall = plan(s, progress, warm_from=warm_from)
+    tr, fmu, res, wall, error = plan(s, progress, warm_from=warm_from)
     grids = phase_grids(tr, res.z)
     try:
         check = resimulate(fmu_path, s, grids, s["solver"]["control"], tr.ocp.x_initial)
@@ -158,7 +157,7 @@ def _run(s, json_path, out_dir, log, progress, fmu_path, warm_from) -> int:
         check = {"trajectory": None, "miss_m": [nan] * len(s["pickup"]), "min_clearance_m": nan,
                  "verified": False, "peak_tension_N": nan, "min_tension_N": nan, "max_deflection_m": nan,
                  "resimulation_error": str(e)}
-    out = summary(s, tr, res, check, wall)
+    out = summary(s, tr, res, check, wall, error)
     if log:
         out["log"] = str(log.path)
         log.write("/solution", record.solution(tr, res, grids))

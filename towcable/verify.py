@@ -8,6 +8,7 @@ import numpy as np
 
 from model import VariableTable
 from towcable import scenario as scn
+from towcable.pickup import control_function
 from towcable.simulate import simulate
 from towcable.terrain import profile
 
@@ -35,14 +36,7 @@ def resimulate(fmu_path, s: dict, grids: list[dict], kind: str, x0: np.ndarray) 
     pieces = []
     t_offset = 0.0
     for ph, pk in zip(grids, s["pickup"]):
-        if kind == "linear":
-            def u_of_t(t, ph=ph):
-                return np.interp(t, ph["t"], ph["u"])
-        else:
-            def u_of_t(t, ph=ph):
-                h = ph["t"][1] - ph["t"][0]
-                return ph["u"][np.minimum(((t - ph["t"][0]) / h).astype(int), len(ph["u"]) - 1)]
-        t, u = _staircase(ph["t"][0], ph["t"][-1], u_of_t)
+        t, u = _staircase(ph["t"][0], ph["t"][-1], control_function(ph, kind))
         values = dict(params)
         values["m_end"] = mass
         values["start_at_equilibrium"] = False
