@@ -9,8 +9,8 @@ import time
 
 import numpy as np
 
-from fmu_build import build_fmu
-from towcable.fmu import CableFMU
+from towcable.fmu_build import build_fmu
+from towcable.model.cable_fmu import CableFMU
 
 
 def best_us(fn, number: int, repeat: int = 5) -> float:

@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from optimizer.nlp import solve
+from towcable.optimizer.nlp import solve
 from towcable import scenario
 from towcable.pickup import build
 

@@ -17,11 +17,11 @@ from pathlib import Path
 import fmpy
 from fmpy.validation import validate_fmu
 
-import model
-import towcable.fmu
-from fmu_build.c_header import c_header
-from fmu_build.model_description import initial_unknowns, model_description
-from model import VariableTable
+from towcable import model
+from towcable import fmi
+from towcable.fmu_build.c_header import c_header
+from towcable.fmu_build.model_description import initial_unknowns, model_description
+from towcable.model import VariableTable
 
 CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra"]
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
@@ -56,7 +56,7 @@ def build_key(n_links: int) -> str:
         raise BuildError(f"no working C compiler ({' '.join(_compiler())}): {e}") from e
     files = [model.SOURCE_DIR / f for f in (*model.C_SOURCES, *model.C_HEADERS, "variables.toml", "variables.py")]
     files += sorted(Path(__file__).parent.glob("*.py"))
-    files.append(Path(towcable.fmu.__file__))  # the probing wrapper shapes the derived data
+    files += sorted(Path(fmi.__file__).parent.glob("*.py"))  # the probing runtime shapes the derived data
     for f in files:
         h.update(f.name.encode())
         h.update(f.read_bytes())
@@ -98,8 +98,7 @@ def _stage(staging: Path, table: VariableTable, guid: str, ident: str, starts: d
 def build_fmu(n_links: int = 6, out: str | Path | None = None, force: bool = False) -> Path:
     """Path of the FMU for n_links links, building it unless an identical build is cached;
     with `out`, a copy is also placed there."""
-    from fmu_build.structure import continuous_dependencies, initial_dependencies
-    from towcable.fmu import CableFMU
+    from towcable.fmu_build.structure import continuous_dependencies, initial_dependencies
 
     table = VariableTable(n_links)
     key = build_key(n_links)
@@ -115,10 +114,11 @@ def build_fmu(n_links: int = 6, out: str | Path | None = None, force: bool = Fal
             guess = {v.name: FIRST_GUESS_THETA for v in table.array("theta")}
             _stage(probe, table, guid, ident, guess, empty, {v.name: [] for v in initial_unknowns(table)})
             _zip(probe, tmp / "probe.fmu")
-            with CableFMU(tmp / "probe.fmu") as fmu:
+            with fmi.FMUInstance(tmp / "probe.fmu", "towcable-probe") as fmu:
+                fmu.initialize()
                 theta = {name: float(x) for name, x in zip(table.state_names, fmu.x0) if name.startswith("theta[")}
-                deps = continuous_dependencies(fmu)
-                init_deps = initial_dependencies(fmu)
+                deps = continuous_dependencies(fmu, table)
+                init_deps = initial_dependencies(fmu, table)
             final = tmp / "final"
             _stage(final, table, guid, ident, theta, deps, init_deps)
             _zip(final, tmp / f"{ident}.fmu")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from model import VariableTable
+from towcable.model import VariableTable
 
 _KINDS = ("parameter", "state", "derivative", "input", "output")
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 
-from model import Variable, VariableTable
+from towcable.model import Variable, VariableTable
 
 # SI base-unit exponents of every unit the table uses.
 UNITS = {

@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from fmu_build.model_description import initial_unknowns
-from towcable.fmu import CableFMU
+from towcable.fmi import FMUInstance
+from towcable.fmu_build.model_description import initial_unknowns
+from towcable.model import VariableTable
 
 # Every wind profile active over the whole cable, so that x-dependence shows.
 PROBE_PARAMETERS = {
@@ -23,9 +24,9 @@ PROBE_PARAMETERS = {
 }
 
 
-def continuous_dependencies(fmu: CableFMU, points: int = 3, seed: int = 1) -> dict[str, list[str]]:
+def continuous_dependencies(fmu: FMUInstance, table: VariableTable, points: int = 3,
+                            seed: int = 1) -> dict[str, list[str]]:
     """Outputs and derivatives -> the states and inputs they depend on."""
-    table = fmu.table
     rng = np.random.default_rng(seed)
     unknowns = [v.name for v in table.derivatives + table.outputs]
     knowns = [v.name for v in table.states + table.inputs]
@@ -58,9 +59,8 @@ def _perturbed(v, value):
     return value * (1.0 + 1e-3) + 1e-3
 
 
-def initial_dependencies(fmu: CableFMU) -> dict[str, list[str]]:
+def initial_dependencies(fmu: FMUInstance, table: VariableTable) -> dict[str, list[str]]:
     """Initial unknowns (outputs, derivatives, equilibrium angles) -> the knowns they depend on."""
-    table = fmu.table
     unknowns = [v.name for v in initial_unknowns(table)]
     base = {v.name: v.start for v in table.parameters}
     base.update(PROBE_PARAMETERS)
@@ -69,8 +69,8 @@ def initial_dependencies(fmu: CableFMU) -> dict[str, list[str]]:
     inputs = {v.name: 0.1 for v in table.inputs}
 
     def evaluate(params: dict, states: dict, ins: dict) -> np.ndarray:
-        fmu.initialize({k: params[k] for k in params if k != "start_at_equilibrium"}, {**states, **ins},
-                       equilibrium=params["start_at_equilibrium"])
+        fmu.initialize({**{k: params[k] for k in params if k != "start_at_equilibrium"}, **states, **ins,
+                        "start_at_equilibrium": params["start_at_equilibrium"]})
         return fmu.get(unknowns)
 
     reference = evaluate(base, start, inputs)

@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from model.variables import Variable, VariableTable
+from towcable.model.variables import Variable, VariableTable
 
 SOURCE_DIR = Path(__file__).parent
 """Folder with the C sources (cable.c physics, fmi2.c FMI glue) and variables.toml."""

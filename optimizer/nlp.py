@@ -11,7 +11,7 @@ from typing import Callable
 import cyipopt
 import numpy as np
 
-from optimizer.transcription import Transcription
+from towcable.optimizer.transcription import Transcription
 
 
 @dataclass

@@ -11,7 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from optimizer.shooting import Interval, IntervalResult
+from towcable.fmi import FMUDiscard, FMUError
+from towcable.optimizer.shooting import Interval, IntervalResult
 
 
 @dataclass
@@ -45,18 +46,12 @@ class SerialIntegrator:
 _worker: Interval | None = None
 
 
-def _start_worker(path, init_args, control, signals, steps) -> None:
-    from towcable.fmu import CableFMU
-
+def _start_worker(factory, control, signals, steps) -> None:
     global _worker
-    parameters, start, equilibrium = init_args
-    fmu = CableFMU(path, parameters, start, equilibrium, instance_name="towcable-worker")
-    _worker = Interval(fmu, control, signals, steps, 1)
+    _worker = Interval(factory(), control, signals, steps, 1)
 
 
 def _integrate_block(tasks: list[Task]):
-    from towcable.fmu import FMUError
-
     fmu = _worker.fmu
     out = []
     for t in tasks:
@@ -64,7 +59,8 @@ def _integrate_block(tasks: list[Task]):
             fmu.set_tunable(t.tunables)
             out.append(_worker.integrate(t.x0, t.u_a, t.u_b, t.h))
         except (FMUError, FloatingPointError) as e:
-            fmu.initialize(*fmu.init_args)
+            if not isinstance(e, FMUDiscard):
+                fmu.initialize(fmu.start_values)
             return str(e)
     return out
 
@@ -77,7 +73,7 @@ class ProcessIntegrator:
         ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
         self.workers = workers
         self.pool = ctx.Pool(workers, _start_worker,
-                             (str(fmu.path), fmu.init_args, interval.control, interval.signals, interval.steps))
+                             (fmu.factory("towcable-worker"), interval.control, interval.signals, interval.steps))
 
     def map(self, tasks: list[Task]) -> list[IntervalResult]:
         size = -(-len(tasks) // self.workers)

@@ -35,8 +35,7 @@ class Interval:
         self.signals = list(signals)
         self.steps = steps
         self.N = intervals_per_phase
-        names = [v.name for v in fmu.table.inputs]
-        self.control_index = names.index(control)
+        self.control_index = fmu.input_names.index(control)
         self.control = control
         self.u = np.zeros(fmu.nu)
         self.fmu_seconds = 0.0  # time spent in FMU calls, for profiling

@@ -17,8 +17,9 @@ from typing import Callable
 
 import numpy as np
 
-from optimizer.parallel import IntegrationFailed, ProcessIntegrator, SerialIntegrator, Task
-from optimizer.shooting import Interval
+from towcable.fmi import FMUDiscard, FMUError
+from towcable.optimizer.parallel import IntegrationFailed, ProcessIntegrator, SerialIntegrator, Task
+from towcable.optimizer.shooting import Interval
 
 
 @dataclass
@@ -57,7 +58,6 @@ class OCP:
     steps_per_interval: int = 4
     rates: dict = field(default_factory=dict)  # signal -> signal that is its time derivative
     workers: int = 1  # processes integrating the shooting intervals
-    reinitialize: Callable[[], None] | None = None  # restores the FMU after a failed evaluation
 
 
 class Transcription:
@@ -257,7 +257,7 @@ class Transcription:
 
     def scaling(self) -> tuple[np.ndarray, np.ndarray]:
         """Variable and constraint scale factors (IPOPT multiplies by these)."""
-        nom = np.array([v.nominal for v in self.ocp.fmu.table.states])
+        nom = self.ocp.fmu.nominals
         xs = np.ones(self.n)
         xs[: self.n_nodes * self.nx] = np.tile(1.0 / nom, self.n_nodes)
         xs[self.T0:] = 0.1
@@ -313,11 +313,10 @@ class Transcription:
         try:
             self._evaluate(z)
         except Exception as e:  # noqa: BLE001 - any model failure makes the point unusable
-            from towcable.fmu import FMUError
             if not isinstance(e, (FMUError, IntegrationFailed, FloatingPointError, np.linalg.LinAlgError)):
                 raise
-            if self.ocp.reinitialize:
-                self.ocp.reinitialize()
+            if isinstance(e, FMUError) and not isinstance(e, FMUDiscard):
+                self.ocp.fmu.initialize(self.ocp.fmu.start_values)
             self.g = np.full(self.m, np.nan)
             self.jac = np.zeros(len(self.rows))
         self._cache_x = z.copy()
@@ -356,7 +355,7 @@ class Transcription:
                     jac.extend(grad[mask] for grad, mask in zip(grads, self.path_internal_masks))
         node_jac = []
         u = np.zeros(ocp.fmu.nu)
-        ci = [v.name for v in ocp.fmu.table.inputs].index(ocp.control)
+        ci = ocp.fmu.input_names.index(ocp.control)
         for r, gn, p, k, zcols in self.node_rows:
             self._set_phase(p)
             u[ci] = z[zcols[-1]]

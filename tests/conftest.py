@@ -5,10 +5,9 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from fmu_build import build_fmu  # noqa: E402
-from towcable.fmu import CableFMU  # noqa: E402
+from towcable.fmu_build import build_fmu  # noqa: E402
+from towcable.model.cable_fmu import CableFMU  # noqa: E402
 
-SHARED = Path(__file__).resolve().parents[1].parent / "shared"
 
 
 @pytest.fixture(scope="session")

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from towcable import scenario
-from towcable.fmu import CableFMU, FMUError
+from towcable.fmi import FMUError
+from towcable.model.cable_fmu import CableFMU
 from towcable.simulate import SimulationError, simulate
 
 

@@ -11,8 +11,8 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.build import build_platform_binary
 from fmpy.validation import validate_fmu
 
-from fmu_build import build_fmu
-from towcable.fmu import CableFMU
+from towcable.fmu_build import build_fmu
+from towcable.model.cable_fmu import CableFMU
 
 
 @pytest.mark.parametrize("n", [1, 6, 30])

@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from optimizer.nlp import solve
-from optimizer.transcription import OCP, Constraint, Phase, Transcription
+from towcable.optimizer.nlp import solve
+from towcable.optimizer.transcription import OCP, Constraint, Phase, Transcription
 from towcable import scenario
 from towcable.pickup import build, phase_grids
 from towcable.solve import run
@@ -48,7 +48,7 @@ def test_nlp_gradient_and_constraint_jacobian_match_finite_differences(control):
 
 def test_reel_double_integrator_reaches_the_closed_form_optimum(fmu_path):
     """l1'' = u: moving l1 by D in fixed time T at rest at both ends costs 12 D^2 / T^3."""
-    from towcable.fmu import CableFMU
+    from towcable.model.cable_fmu import CableFMU
 
     fmu = CableFMU(fmu_path(1))
     x0 = fmu.x0.copy()

@@ -13,7 +13,6 @@ import jsonschema
 import numpy as np
 import pytest
 
-from conftest import SHARED
 from towcable import replay, runlog, scenario
 from towcable.solve import run
 
@@ -68,7 +67,7 @@ def test_every_message_validates_against_its_schema_and_foxglove_scene_update(lo
         assert log.all(topic), topic
         for message in log.all(topic)[:50]:
             jsonschema.validate(message, schema)
-    foxglove = json.loads((SHARED / "schemas" / "foxglove" / "SceneUpdate.json").read_text())
+    foxglove = json.loads((Path(__file__).parent / "data" / "foxglove" / "SceneUpdate.json").read_text())
     scenes = log.all("/scene")
     for message in scenes[:: max(1, len(scenes) // 20)]:
         jsonschema.validate(message, foxglove)

@@ -16,7 +16,7 @@ PAPER_ALTITUDE_ERROR_M = 122.29  # and its altitude above the first target
 
 
 def _fmu_for(s: dict) -> Path:
-    from fmu_build import build_fmu
+    from towcable.fmu_build import build_fmu
 
     return build_fmu(s["cable"]["n_links"])
 
@@ -24,7 +24,7 @@ def _fmu_for(s: dict) -> Path:
 def cmd_build_fmu(args) -> int:
     from fmpy.validation import validate_fmu
 
-    from fmu_build import build_fmu
+    from towcable.fmu_build import build_fmu
 
     path = build_fmu(args.links, out=args.out, force=args.force)
     problems = validate_fmu(str(path))
@@ -37,7 +37,7 @@ def cmd_build_fmu(args) -> int:
 
 def cmd_equilibrium(args) -> int:
     from towcable.equilibrium import towed_equilibrium
-    from towcable.fmu import CableFMU
+    from towcable.model.cable_fmu import CableFMU
 
     s = scn.load(args.scenario)
     with CableFMU(_fmu_for(s), scn.fmu_parameters(s), scn.fmu_start(s)) as fmu:
@@ -150,7 +150,7 @@ def cmd_study(args) -> int:
 
     from towcable import study, study_report
     from towcable.equilibrium import towed_equilibrium
-    from towcable.fmu import CableFMU
+    from towcable.model.cable_fmu import CableFMU
 
     if args.name == "custom":
         if not args.scenario or not args.sweep:
@@ -261,8 +261,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from fmu_build.build import BuildError
-    from towcable.fmu import FMUError
+    from towcable.fmu_build.build import BuildError
+    from towcable.fmi import FMUError
     from towcable.replay import LogError
     from towcable.runlog import NotAnMcapFile
     from towcable.simulate import SimulationError

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from towcable.fmu import CableFMU
+from towcable.model.cable_fmu import CableFMU
 
 
 @dataclass

@@ -11,10 +11,10 @@ import os
 
 import numpy as np
 
-from fmu_build import build_fmu
-from optimizer.transcription import OCP, Constraint, Phase, Transcription
+from towcable.fmu_build import build_fmu
+from towcable.optimizer.transcription import OCP, Constraint, Phase, Transcription
 from towcable import scenario as scn
-from towcable.fmu import CableFMU
+from towcable.model.cable_fmu import CableFMU
 from towcable.terrain import smooth_pieces
 
 MAX_STEP_S = 0.25  # first RK4 step bound when the scenario leaves steps_per_interval to us
@@ -75,12 +75,9 @@ def build(s: dict, fmu: CableFMU | None = None, steps: int | None = None) -> tup
     if math.isfinite(solver["l1_dot_max"]):
         bounds["l1_dot"] = (-solver["l1_dot_max"], solver["l1_dot_max"])
 
-    def reinitialize():
-        fmu.initialize(params, start)
-
     ocp = OCP(fmu=fmu, control="u_reel", x_initial=x0, phases=phases, path=path,
               control_kind=solver["control"], control_bounds=(-solver["u_reel_max"], solver["u_reel_max"]),
-              state_bounds=bounds, steps_per_interval=steps, reinitialize=reinitialize,
+              state_bounds=bounds, steps_per_interval=steps,
               rates={"x_tip": "vx_tip", "h_tip": "vh_tip", "l1": "l1_dot", "l1_dot": "u_reel"},
               workers=solver["workers"] or min(4, os.cpu_count() or 1))
     return Transcription(ocp), fmu

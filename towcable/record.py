@@ -11,7 +11,7 @@ import fmpy
 import numpy as np
 
 import towcable
-from model import VariableTable
+from towcable.model import VariableTable
 from towcable.pickup import control_function
 from towcable.terrain import profile
 

@@ -69,7 +69,7 @@ def replay(path: Path, out_dir: Path | None = None) -> tuple[runlog.RunLog, list
 def resimulate(path: Path) -> float:
     """Re-runs the logged control through CVode and returns the largest difference (m)
     of the tip position from the logged trajectory."""
-    from fmu_build import build_fmu
+    from towcable.fmu_build import build_fmu
     from fmpy import read_model_description
     from towcable.verify import resimulate as run_cvode
 

@@ -14,7 +14,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from model.variables import Range
+from towcable.model.variables import Range
 
 REQUIRED = object()
 

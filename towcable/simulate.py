@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 from fmpy import simulate_fmu
 
-from model import VariableTable
+from towcable.model import VariableTable
 
 
 class SimulationError(RuntimeError):

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from fmu_build import build_fmu
-from fmu_build.build import build_key
-from optimizer.nlp import solve
+from towcable.fmu_build import build_fmu
+from towcable.fmu_build.build import build_key
+from towcable.optimizer.nlp import solve
 from towcable import plots, record, runlog
 from towcable.pickup import build, phase_grids
 from towcable.simulate import SimulationError

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from model import VariableTable
+from towcable.model import VariableTable
 from towcable import scenario as scn
 from towcable.pickup import control_function
 from towcable.simulate import simulate

@@ -1,18 +1,22 @@
-"""Python handle on one instance of the cable FMU, through fmpy's raw fmi2 calls.
+"""One Model-Exchange instance of any FMI 2.0 FMU, driven through fmpy's raw fmi2 calls.
 
-The hot paths (derivatives, Jacobians) reuse preallocated buffers and call the
-FMU's C functions directly; every call's status is checked and a failure raises
-FMUError carrying the messages the FMU logged."""
+Names, value references, types and nominal values come from the FMU's own
+modelDescription.xml, so nothing here knows what the model is. The hot paths
+(derivatives, Jacobians) reuse preallocated buffers and call the C functions
+directly; every call's status is checked, and a failure raises FMUError (FMUDiscard
+for fmi2Discard, after which the instance is still usable) carrying the messages the
+FMU logged."""
 
 from __future__ import annotations
 
 import shutil
 import tempfile
-from ctypes import POINTER, byref, c_double, c_int, c_uint
+from ctypes import POINTER, byref, c_double, c_int, c_uint, c_void_p
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from fmpy import extract, read_model_description
+from fmpy import calloc, extract, free, read_model_description
 from fmpy.fmi2 import (
     FMU2Model,
     fmi2CallbackAllocateMemoryTYPE,
@@ -21,48 +25,69 @@ from fmpy.fmi2 import (
     fmi2CallbackLoggerTYPE,
     fmi2EventInfo,
 )
-from fmpy import calloc, free
 from fmpy.logging import addLoggerProxy
 
-from model import VariableTable
-
 _STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
+_DISCARD = 2
 
 
 class FMUError(RuntimeError):
     """An FMI call failed; the message includes what the FMU logged."""
 
 
+class FMUDiscard(FMUError):
+    """The FMU discarded a call (e.g. a state outside the model's domain); the instance
+    stays usable, and the caller may retry elsewhere."""
+
+
 def _doubles(a: np.ndarray):
     return a.ctypes.data_as(POINTER(c_double))
+
+
+def _uints(a: np.ndarray):
+    return a.ctypes.data_as(POINTER(c_uint))
 
 
 def _vrs(values) -> np.ndarray:
     return np.ascontiguousarray(values, dtype=np.uint32)
 
 
-class CableFMU:
-    """A cable FMU instance held in continuous-time mode, ready for evaluation.
+@dataclass(frozen=True)
+class FMUFactory:
+    """A picklable recipe for an initialized instance: worker processes rebuild their own
+    from it (no ctypes object crosses a process boundary)."""
 
-    parameters: values by FMI name (e.g. {"m_end": 150.0, "wind_speed": -5.0}).
-    start: start values of states by name (before the equilibrium solve).
-    equilibrium: solve for the towed equilibrium angles at initialization."""
+    path: str
+    start_values: dict = field(default_factory=dict)
+    instance_name: str = "instance"
 
-    def __init__(self, fmu_path: str | Path, parameters: dict | None = None, start: dict | None = None,
-                 equilibrium: bool = True, instance_name: str = "towcable"):
-        self.path = Path(fmu_path)
+    def __call__(self) -> "FMUInstance":
+        fmu = FMUInstance(self.path, self.instance_name)
+        fmu.initialize(self.start_values)
+        return fmu
+
+
+class FMUInstance:
+    """A Model-Exchange instance held in continuous-time mode, ready for evaluation.
+
+    States are in the order of the modelDescription's derivatives, inputs in the order
+    of its input variables."""
+
+    def __init__(self, path: str | Path, instance_name: str = "instance"):
+        self.path = Path(path)
         if not self.path.is_file():
             raise FileNotFoundError(f"no FMU at {self.path}")
         self.model_description = md = read_model_description(str(self.path))
-        self.n = sum(1 for v in md.modelVariables if v.name.startswith("theta["))
-        self.table = table = VariableTable(self.n)
-        by_name = {v.name: v for v in md.modelVariables}
-        for v in table.variables:
-            if v.name not in by_name or by_name[v.name].valueReference != v.vr:
-                raise FMUError(f"{self.path} does not match the model table (variable {v.name})")
+        if md.modelExchange is None:
+            raise FMUError(f"{self.path} has no Model-Exchange interface")
         self.guid = md.guid
-        self.nx, self.nu = 2 * self.n + 6, len(table.inputs)
-        self.state_names = table.state_names
+        self._variables = {v.name: v for v in md.modelVariables}
+        self.state_names = [d.variable.derivative.name for d in md.derivatives]
+        self.derivative_names = [d.variable.name for d in md.derivatives]
+        self.input_names = [v.name for v in md.modelVariables if v.causality == "input"]
+        self.output_names = [o.variable.name for o in md.outputs]
+        self.nominals = np.array([float(self._variables[s].nominal or 1.0) for s in self.state_names])
+        self.nx, self.nu = len(self.state_names), len(self.input_names)
         self.messages: list[str] = []
         self._unzipdir = extract(str(self.path), unzipdir=tempfile.mkdtemp(prefix="towcable-fmu-"))
         self._callbacks = fmi2CallbackFunctions()
@@ -75,20 +100,21 @@ class CableFMU:
         self._raw = self.fmu._functions
         self.fmu.instantiate(callbacks=self._callbacks)
         self._c = self.fmu.component
-
-        self._vr_states = _vrs([v.vr for v in table.states])
-        self._vr_derivatives = _vrs([v.vr for v in table.derivatives])
-        self._vr_inputs = _vrs([v.vr for v in table.inputs])
+        self.start_values: dict = {}
+        self._tunables: dict = {}
+        self._vr_cache: dict[tuple, np.ndarray] = {}
+        self._vr_states = self.value_references(self.state_names)
+        self._vr_derivatives = self.value_references(self.derivative_names)
+        self._vr_inputs = self.value_references(self.input_names)
         self._vr_knowns = _vrs(np.concatenate([self._vr_states, self._vr_inputs]))
         self._x = np.zeros(self.nx)
         self._u = np.zeros(self.nu)
         self._xdot = np.zeros(self.nx)
-        self._seed = np.zeros(1)
+        self._seed = np.ones(1)
         self._column = np.zeros(self.nx)
         self._jv_seed = np.zeros(self.nx + self.nu)
         self._one_vr = np.zeros(1, dtype=np.uint32)
-        self._vr_cache: dict[tuple, np.ndarray] = {}
-        self.initialize(parameters, start, equilibrium)
+        self.x0 = np.zeros(self.nx)
 
     # ------------------------------------------------------------ lifecycle
 
@@ -98,38 +124,51 @@ class CableFMU:
     def _check(self, function: str, status: int) -> None:
         if status > 1:
             detail = "; ".join(self.messages[-3:]) or "no message"
-            raise FMUError(f"{function} failed ({_STATUS[status] if status < 6 else status}): {detail}")
+            kind = FMUDiscard if status == _DISCARD else FMUError
+            raise kind(f"{function} failed ({_STATUS[status] if status < 6 else status}): {detail}")
 
     def _call(self, function: str, *args) -> None:
         self._check(function, self._raw[function](self._c, *args))
 
+    def variable(self, name: str):
+        """The modelDescription's variable of that name."""
+        try:
+            return self._variables[name]
+        except KeyError:
+            raise KeyError(f"the FMU {self.path.name} has no variable {name!r}") from None
+
     def set_values(self, values: dict) -> None:
-        """Sets variables by FMI name, each through the setter of its type."""
+        """Sets variables by name, each through the setter of its type."""
         for name, value in values.items():
-            v = self.table[name]
-            vr = (c_uint * 1)(v.vr)
+            v = self.variable(name)
+            vr = (c_uint * 1)(v.valueReference)
             if v.type == "Real":
                 self._call("fmi2SetReal", vr, 1, (c_double * 1)(float(value)))
             elif v.type == "Integer":
                 self._call("fmi2SetInteger", vr, 1, (c_int * 1)(int(value)))
-            else:
+            elif v.type == "Boolean":
                 self._call("fmi2SetBoolean", vr, 1, (c_int * 1)(1 if value else 0))
+            else:
+                raise FMUError(f"{name}: variables of type {v.type} cannot be set here")
 
-    def initialize(self, parameters: dict | None = None, start: dict | None = None, equilibrium: bool = True) -> None:
-        """(Re)initializes the instance with these parameters and start values."""
-        self.init_args = (dict(parameters or {}), dict(start or {}), equilibrium)
-        self._tunables: dict = {}
+    def initialize(self, start_values: dict | None = None) -> None:
+        """(Re)initializes the instance with these start and parameter values (in order),
+        through initialization mode and the event iteration into continuous-time mode."""
+        self.start_values = dict(start_values or {})
+        self._tunables = {}
         self._call("fmi2Reset")
         self.messages.clear()
-        self.set_values(dict(parameters or {}))
-        self.set_values(dict(start or {}))
-        self.set_values({"start_at_equilibrium": equilibrium})
+        self.set_values(self.start_values)
         self._call("fmi2SetupExperiment", 0, 0.0, 0.0, 0, 0.0)
         self._call("fmi2EnterInitializationMode")
         self._call("fmi2ExitInitializationMode")
         self._enter_continuous()
         self._call("fmi2GetContinuousStates", _doubles(self._x), self.nx)
         self.x0 = self._x.copy()
+
+    def factory(self, instance_name: str = "worker") -> FMUFactory:
+        """A picklable recipe for an instance initialized as this one is."""
+        return FMUFactory(str(self.path), dict(self.start_values), instance_name)
 
     def _enter_continuous(self) -> None:
         info = fmi2EventInfo()
@@ -139,8 +178,8 @@ class CableFMU:
         self._call("fmi2EnterContinuousTimeMode")
 
     def set_tunable(self, values: dict) -> None:
-        """Changes tunable parameters (m_end at a pickup) through an event; values already
-        in force are not set again."""
+        """Changes tunable parameters through an event; values already in force are not
+        set again."""
         changed = {k: v for k, v in values.items() if self._tunables.get(k) != v}
         if not changed:
             return
@@ -148,6 +187,18 @@ class CableFMU:
         self.set_values(changed)
         self._tunables.update(changed)
         self._enter_continuous()
+
+    def get_state(self) -> c_void_p:
+        """A snapshot of the whole instance (fmi2GetFMUstate); free it with free_state."""
+        state = c_void_p()
+        self._call("fmi2GetFMUstate", byref(state))
+        return state
+
+    def set_state(self, state: c_void_p) -> None:
+        self._call("fmi2SetFMUstate", state)
+
+    def free_state(self, state: c_void_p) -> None:
+        self._call("fmi2FreeFMUstate", byref(state))
 
     def close(self) -> None:
         if getattr(self, "_c", None):
@@ -157,7 +208,7 @@ class CableFMU:
             shutil.rmtree(self._unzipdir, ignore_errors=True)
             self._unzipdir = None
 
-    def __enter__(self) -> "CableFMU":
+    def __enter__(self):
         return self
 
     def __exit__(self, *exc) -> None:
@@ -172,11 +223,11 @@ class CableFMU:
     # ------------------------------------------------------------ evaluation
 
     def value_references(self, names) -> np.ndarray:
-        """Value references of Real variables by name, looked up once per list."""
+        """Value references by name, looked up once per list."""
         key = tuple(names)
         vrs = self._vr_cache.get(key)
         if vrs is None:
-            vrs = self._vr_cache[key] = _vrs([self.table[name].vr for name in key])
+            vrs = self._vr_cache[key] = _vrs([self.variable(name).valueReference for name in key])
         return vrs
 
     def set_point(self, x: np.ndarray, u: np.ndarray) -> None:
@@ -184,7 +235,7 @@ class CableFMU:
         self._x[:] = x
         self._u[:] = u
         self._call("fmi2SetContinuousStates", _doubles(self._x), self.nx)
-        self._call("fmi2SetReal", self._vr_inputs.ctypes.data_as(POINTER(c_uint)), self.nu, _doubles(self._u))
+        self._call("fmi2SetReal", _uints(self._vr_inputs), self.nu, _doubles(self._u))
 
     def derivatives(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """State derivatives f(x, u)."""
@@ -197,10 +248,8 @@ class CableFMU:
         self.set_point(x, u)
         self._jv_seed[: self.nx] = dx
         self._jv_seed[self.nx:] = du
-        self._call("fmi2GetDirectionalDerivative",
-                   self._vr_derivatives.ctypes.data_as(POINTER(c_uint)), self.nx,
-                   self._vr_knowns.ctypes.data_as(POINTER(c_uint)), self.nx + self.nu,
-                   _doubles(self._jv_seed), _doubles(self._column))
+        self._call("fmi2GetDirectionalDerivative", _uints(self._vr_derivatives), self.nx,
+                   _uints(self._vr_knowns), self.nx + self.nu, _doubles(self._jv_seed), _doubles(self._column))
         return self._column.copy()
 
     def jacobian(self, x: np.ndarray, u: np.ndarray, inputs: list[str] | None = None,
@@ -216,10 +265,9 @@ class CableFMU:
         unknowns = _vrs(np.concatenate([self._vr_derivatives, output_vrs]))
         nk, nun = len(knowns), len(unknowns)
         J = np.empty((nk, nun))
-        p_unknowns = unknowns.ctypes.data_as(POINTER(c_uint))
-        one = self._one_vr.ctypes.data_as(POINTER(c_uint))
+        p_unknowns = _uints(unknowns)
+        one = _uints(self._one_vr)
         seed = _doubles(self._seed)
-        self._seed[0] = 1.0
         f = self._raw["fmi2GetDirectionalDerivative"]
         for k, vr in enumerate(knowns):
             self._one_vr[0] = vr
@@ -237,15 +285,15 @@ class CableFMU:
         vk = self.value_references(knowns)
         seed = np.ascontiguousarray(seed, dtype=float)
         out = np.zeros(len(unknowns))
-        self._call("fmi2GetDirectionalDerivative", vu.ctypes.data_as(POINTER(c_uint)), len(vu),
-                   vk.ctypes.data_as(POINTER(c_uint)), len(vk), _doubles(seed), _doubles(out))
+        self._call("fmi2GetDirectionalDerivative", _uints(vu), len(vu), _uints(vk), len(vk), _doubles(seed),
+                   _doubles(out))
         return out
 
     def get(self, names: list[str]) -> np.ndarray:
         """Current values of Real variables (outputs are computed at the last set point)."""
         vrs = self.value_references(names)
         out = np.zeros(len(names))
-        self._call("fmi2GetReal", vrs.ctypes.data_as(POINTER(c_uint)), len(names), _doubles(out))
+        self._call("fmi2GetReal", _uints(vrs), len(names), _doubles(out))
         return out
 
     def outputs_at(self, x: np.ndarray, u: np.ndarray, names: list[str]) -> np.ndarray:
