@@ -68,6 +68,13 @@ class Variable:
     tunable: bool = False
     nominal: float = 1.0
     state: str | None = None  # for a derivative: the state it belongs to
+    plan_range: Range | None = None  # narrower range a scenario may plan in (None: range)
+    plan_why: str = ""  # why plan_range is what it is
+
+    @property
+    def scenario_range(self) -> Range:
+        """The range a scenario value of this variable must lie in."""
+        return self.plan_range or self.range
 
     @property
     def causality(self) -> str:
@@ -109,7 +116,9 @@ class VariableTable:
                         description=entry["description"], start=start,
                         range=Range.parse(entry.get("range")),
                         tunable=entry.get("variability") == "tunable",
-                        nominal=float(entry.get("nominal", 1.0)), **extra,
+                        nominal=float(entry.get("nominal", 1.0)),
+                        plan_range=Range.parse(entry["plan_range"]) if "plan_range" in entry else None,
+                        plan_why=entry.get("plan_why", ""), **extra,
                     )
                 )
                 counters[vtype] += 1
