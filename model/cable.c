@@ -111,138 +111,211 @@ static dvec link_aero(const CableParams *p, dual L, dvec v, dvec e, dual *alpha)
     return v_mul(f, q);
 }
 
+/* The working values of one evaluation, over dual numbers. In r, v, c and va index 0
+ * is the tow point and index i = 1..n mass i; the other arrays are per link j = 0..n-1. */
+typedef struct {
+    int n;
+    dual X[CABLE_MAX_NX], U[CABLE_NU];   /* state and input, with the seed direction */
+    dual L[CABLE_MAX_LINKS];              /* link lengths */
+    dvec e[CABLE_MAX_LINKS];              /* link directions, tow point -> tip */
+    dvec ep[CABLE_MAX_LINKS];             /* their derivatives by the link angle */
+    dual m[CABLE_MAX_LINKS];              /* lumped masses */
+    dual mtail[CABLE_MAX_LINKS + 1];      /* sum of the masses from each one to the tip */
+    dvec r[CABLE_MAX_LINKS + 1];          /* positions */
+    dvec v[CABLE_MAX_LINKS + 1];          /* velocities */
+    dvec c[CABLE_MAX_LINKS + 1];          /* accelerations without the angular-acceleration terms */
+    dvec va[CABLE_MAX_LINKS + 1];         /* velocities relative to the air */
+    dvec F[CABLE_MAX_LINKS];              /* external forces on the masses */
+    dual alpha[CABLE_MAX_LINKS];          /* angles of attack of the links */
+    dvec S[CABLE_MAX_LINKS + 1];          /* S_k of the derivation above */
+    dual M[CABLE_MAX_LINKS][CABLE_MAX_LINKS]; /* mass matrix, lower triangle */
+    dual acc[CABLE_MAX_LINKS];            /* B, then the angular accelerations M^-1 B */
+    dual xdot[CABLE_MAX_NX];
+    dual tension, deflection;
+} Chain;
+
+/* Loads the state and input with their seeds; refuses points outside the model's domain. */
+static CableStatus seed_point(Chain *k, int n, const double *x, const double *u, const double *dx,
+                              const double *du)
+{
+    int i;
+    k->n = n;
+    for (i = 0; i < CABLE_NX(n); i++) {
+        k->X[i] = d_make(x[i], dx ? dx[i] : 0.0);
+        if (!isfinite(x[i])) return CABLE_BAD_INPUT;
+    }
+    for (i = 0; i < CABLE_NU; i++) {
+        k->U[i] = d_make(u[i], du ? du[i] : 0.0);
+        if (!isfinite(u[i])) return CABLE_BAD_INPUT;
+    }
+    if (!(x[CABLE_L1(n)] > 0.0)) return CABLE_BAD_INPUT;
+    return CABLE_OK;
+}
+
+/* Link lengths and directions, and the cable mass lumped half to each end of every
+ * link; the tip mass also carries the towed body. */
+static void links(const CableParams *p, Chain *k)
+{
+    const int n = k->n;
+    const double mu = p->rho_cable * PI * p->d * p->d / 4.0; /* kg/m */
+    int j;
+    for (j = 0; j < n; j++) {
+        dual th = k->X[CABLE_THETA + j];
+        k->L[j] = j == 0 ? k->X[CABLE_L1(n)] : d_const(p->l);
+        k->e[j] = v_make(d_sin(th), d_cos(th));
+        k->ep[j] = v_make(k->e[j].h, d_neg(k->e[j].x));
+    }
+    for (j = 0; j < n; j++) {
+        k->m[j] = d_scale(k->L[j], 0.5 * mu);
+        if (j + 1 < n) k->m[j] = d_add(k->m[j], d_scale(k->L[j + 1], 0.5 * mu));
+        else k->m[j] = d_add(k->m[j], d_const(p->m_end));
+    }
+    k->mtail[n] = d_const(0.0);
+    for (j = n - 1; j >= 0; j--) k->mtail[j] = d_add(k->mtail[j + 1], k->m[j]);
+}
+
+/* Positions, velocities and accelerations (less the angular-acceleration terms) from
+ * the tow point down the chain, and the velocities relative to the air. */
+static void kinematics(const CableParams *p, Chain *k)
+{
+    const int n = k->n;
+    const dual *X = k->X, *U = k->U;
+    int j;
+    k->r[0] = v_make(X[CABLE_X_A], X[CABLE_H_A]);
+    k->v[0] = v_make(X[CABLE_VX_A], X[CABLE_VH_A]);
+    k->c[0] = v_make(U[CABLE_AX_A], U[CABLE_AH_A]);
+    for (j = 0; j < n; j++) {
+        dual Ld = j == 0 ? X[CABLE_L1_DOT(n)] : d_const(0.0);
+        dual Ldd = j == 0 ? U[CABLE_U_REEL] : d_const(0.0);
+        dual w = X[CABLE_OMEGA(n) + j];
+        dual L = k->L[j];
+        dvec e = k->e[j], ep = k->ep[j];
+        k->r[j + 1] = v_sub(k->r[j], v_mul(e, L));
+        k->v[j + 1] = v_sub(k->v[j], v_add(v_mul(e, Ld), v_mul(ep, d_mul(L, w))));
+        k->c[j + 1] = v_sub(k->c[j], v_add(v_mul(e, d_sub(Ldd, d_mul(L, d_mul(w, w)))),
+                                           v_mul(ep, d_scale(d_mul(Ld, w), 2.0))));
+    }
+    for (j = 0; j <= n; j++) k->va[j] = v_sub(k->v[j], v_make(wind_at(p, k->r[j].x), d_const(0.0)));
+}
+
+/* External forces on the masses: gravity, half of each adjacent link's aerodynamic
+ * force (link 1's upper half acts on the aircraft), and the towed body's drag. */
+static void forces(const CableParams *p, Chain *k)
+{
+    const int n = k->n;
+    dvec vb = k->va[n];
+    dual s;
+    int j;
+    for (j = 0; j < n; j++) k->F[j] = v_make(d_const(0.0), d_scale(k->m[j], -p->g));
+    for (j = 0; j < n; j++) {
+        dvec vc = v_scale(v_add(k->va[j], k->va[j + 1]), 0.5);
+        dvec half = v_scale(link_aero(p, k->L[j], vc, k->e[j], &k->alpha[j]), 0.5);
+        k->F[j] = v_add(k->F[j], half);
+        if (j > 0) k->F[j - 1] = v_add(k->F[j - 1], half);
+    }
+    s = d_scale(v_norm(vb), -0.5 * p->rho_air * p->CD_end * p->A_end);
+    k->F[n - 1] = v_add(k->F[n - 1], v_mul(vb, s));
+}
+
+/* Kane's equations M th'' = B: S_k, B (into acc) and the lower triangle of M. */
+static void mass_matrix(Chain *k)
+{
+    const int n = k->n;
+    const dual *th = &k->X[CABLE_THETA];
+    int j, i;
+    k->S[n] = v_make(d_const(0.0), d_const(0.0));
+    for (j = n - 1; j >= 0; j--) k->S[j] = v_add(k->S[j + 1], v_sub(v_mul(k->c[j + 1], k->m[j]), k->F[j]));
+    for (i = 0; i < n; i++) {
+        k->acc[i] = d_mul(k->L[i], v_dot(k->ep[i], k->S[i]));
+        for (j = 0; j <= i; j++)
+            k->M[i][j] = d_mul(d_mul(k->mtail[i], d_mul(k->L[j], k->L[i])), d_cos(d_sub(th[j], th[i])));
+    }
+}
+
+/* The state derivatives, in the state layout, once th'' is known. */
+static void state_derivatives(Chain *k)
+{
+    const int n = k->n;
+    const dual *X = k->X, *U = k->U;
+    int j;
+    k->xdot[CABLE_X_A] = X[CABLE_VX_A];
+    k->xdot[CABLE_H_A] = X[CABLE_VH_A];
+    k->xdot[CABLE_VX_A] = U[CABLE_AX_A];
+    k->xdot[CABLE_VH_A] = U[CABLE_AH_A];
+    for (j = 0; j < n; j++) {
+        k->xdot[CABLE_THETA + j] = X[CABLE_OMEGA(n) + j];
+        k->xdot[CABLE_OMEGA(n) + j] = k->acc[j];
+    }
+    k->xdot[CABLE_L1(n)] = X[CABLE_L1_DOT(n)];
+    k->xdot[CABLE_L1_DOT(n)] = U[CABLE_U_REEL];
+}
+
+/* Tow force on the chain by Newton's law on all masses, T = sum (m_i a_i - F_i); the
+ * tension is its component along link 1 (it is along link 1 by the first Kane equation). */
+static void tow_tension(Chain *k)
+{
+    dvec T = k->S[0];
+    int j;
+    for (j = 0; j < k->n; j++)
+        T = v_sub(T, v_mul(k->ep[j], d_mul(d_mul(k->mtail[j], k->L[j]), k->acc[j])));
+    k->tension = v_dot(T, k->e[0]);
+}
+
+/* Largest distance of a mass from the straight line tow point -> tip. */
+static void largest_deflection(Chain *k)
+{
+    dvec chord = v_sub(k->r[k->n], k->r[0]);
+    dual clen = v_norm(chord);
+    int j;
+    k->deflection = d_const(0.0);
+    if (!(clen.v > 0.0)) return;
+    for (j = 1; j < k->n; j++) {
+        dual dist = d_abs(d_div(v_cross(v_sub(k->r[j], k->r[0]), chord), clen));
+        if (dist.v > k->deflection.v) k->deflection = dist;
+    }
+}
+
+/* The values (tangent = 0) or the tangents (tangent = 1) of the results. */
+static double part(dual a, int tangent) { return tangent ? a.t : a.v; }
+
+static void store(const Chain *k, int tangent, CableOutputs *y)
+{
+    const int n = k->n;
+    int i, j;
+    for (i = 0; i < CABLE_NX(n); i++) y->xdot[i] = part(k->xdot[i], tangent);
+    y->x_tip = part(k->r[n].x, tangent);
+    y->h_tip = part(k->r[n].h, tangent);
+    y->vx_tip = part(k->v[n].x, tangent);
+    y->vh_tip = part(k->v[n].h, tangent);
+    for (j = 0; j < n; j++) {
+        y->x[j] = part(k->r[j + 1].x, tangent);
+        y->h[j] = part(k->r[j + 1].h, tangent);
+        y->alpha[j] = part(k->alpha[j], tangent);
+    }
+    y->tension = part(k->tension, tangent);
+    y->deflection_max = part(k->deflection, tangent);
+}
+
 CableStatus cable_eval(const CableParams *p, const double *x, const double *u,
                        const double *dx, const double *du,
                        CableOutputs *y, CableOutputs *dy)
 {
-    const int n = p->n, nx = CABLE_NX(n);
-    dual X[CABLE_MAX_NX], U[CABLE_NU];
-    dual L[CABLE_MAX_LINKS], m[CABLE_MAX_LINKS], mtail[CABLE_MAX_LINKS + 1];
-    dvec e[CABLE_MAX_LINKS], ep[CABLE_MAX_LINKS];
-    dvec r[CABLE_MAX_LINKS + 1], v[CABLE_MAX_LINKS + 1], c[CABLE_MAX_LINKS + 1];
-    dvec va[CABLE_MAX_LINKS + 1], F[CABLE_MAX_LINKS], S[CABLE_MAX_LINKS + 1];
-    dual M[CABLE_MAX_LINKS][CABLE_MAX_LINKS], acc[CABLE_MAX_LINKS], alpha[CABLE_MAX_LINKS];
-    dual xdot[CABLE_MAX_NX];
-    int i, j, k;
-
-    for (i = 0; i < nx; i++) {
-        X[i] = d_make(x[i], dx ? dx[i] : 0.0);
-        if (!isfinite(x[i])) return CABLE_BAD_INPUT;
-    }
-    for (i = 0; i < CABLE_NU; i++) {
-        U[i] = d_make(u[i], du ? du[i] : 0.0);
-        if (!isfinite(u[i])) return CABLE_BAD_INPUT;
-    }
-    if (!(x[CABLE_L1(n)] > 0.0)) return CABLE_BAD_INPUT;
-
-    const dual *th = &X[CABLE_THETA], *om = &X[CABLE_OMEGA(n)];
-    const dual l1 = X[CABLE_L1(n)], l1d = X[CABLE_L1_DOT(n)];
-    const double mu = p->rho_cable * PI * p->d * p->d / 4.0; /* kg/m */
-
-    for (j = 0; j < n; j++) {
-        L[j] = j == 0 ? l1 : d_const(p->l);
-        e[j] = v_make(d_sin(th[j]), d_cos(th[j]));
-        ep[j] = v_make(e[j].h, d_neg(e[j].x));
-    }
-    /* Cable mass lumped half to each end of every link; the tip carries the body. */
-    for (j = 0; j < n; j++) {
-        m[j] = d_scale(L[j], 0.5 * mu);
-        if (j + 1 < n) m[j] = d_add(m[j], d_scale(L[j + 1], 0.5 * mu));
-        else m[j] = d_add(m[j], d_const(p->m_end));
-    }
-    mtail[n] = d_const(0.0);
-    for (j = n - 1; j >= 0; j--) mtail[j] = d_add(mtail[j + 1], m[j]);
-
-    /* Kinematics; index 0 is the tow point, i = 1..n the masses. */
-    r[0] = v_make(X[CABLE_X_A], X[CABLE_H_A]);
-    v[0] = v_make(X[CABLE_VX_A], X[CABLE_VH_A]);
-    c[0] = v_make(U[CABLE_AX_A], U[CABLE_AH_A]);
-    for (j = 0; j < n; j++) {
-        dual Ld = j == 0 ? l1d : d_const(0.0);
-        dual Ldd = j == 0 ? U[CABLE_U_REEL] : d_const(0.0);
-        dual w = om[j];
-        r[j + 1] = v_sub(r[j], v_mul(e[j], L[j]));
-        v[j + 1] = v_sub(v[j], v_add(v_mul(e[j], Ld), v_mul(ep[j], d_mul(L[j], w))));
-        c[j + 1] = v_sub(c[j], v_add(v_mul(e[j], d_sub(Ldd, d_mul(L[j], d_mul(w, w)))),
-                                     v_mul(ep[j], d_scale(d_mul(Ld, w), 2.0))));
-    }
-    for (j = 0; j <= n; j++) va[j] = v_sub(v[j], v_make(wind_at(p, r[j].x), d_const(0.0)));
-
-    /* External forces on the masses: gravity, half of each adjacent link's
-     * aerodynamic force (link 1's upper half acts on the aircraft), body drag. */
-    for (j = 0; j < n; j++) F[j] = v_make(d_const(0.0), d_scale(m[j], -p->g));
-    for (j = 0; j < n; j++) {
-        dvec vc = v_scale(v_add(va[j], va[j + 1]), 0.5);
-        dvec half = v_scale(link_aero(p, L[j], vc, e[j], &alpha[j]), 0.5);
-        F[j] = v_add(F[j], half);
-        if (j > 0) F[j - 1] = v_add(F[j - 1], half);
-    }
-    {
-        dvec vb = va[n];
-        dual s = d_scale(v_norm(vb), -0.5 * p->rho_air * p->CD_end * p->A_end);
-        F[n - 1] = v_add(F[n - 1], v_mul(vb, s));
-    }
-
-    S[n] = v_make(d_const(0.0), d_const(0.0));
-    for (j = n - 1; j >= 0; j--) S[j] = v_add(S[j + 1], v_sub(v_mul(c[j + 1], m[j]), F[j]));
-
-    for (k = 0; k < n; k++) {
-        acc[k] = d_mul(L[k], v_dot(ep[k], S[k]));
-        for (j = 0; j <= k; j++)
-            M[k][j] = d_mul(d_mul(mtail[k], d_mul(L[j], L[k])), d_cos(d_sub(th[j], th[k])));
-    }
-    if (!cholesky_solve(n, M, acc)) return CABLE_SINGULAR;
-
-    xdot[CABLE_X_A] = X[CABLE_VX_A];
-    xdot[CABLE_H_A] = X[CABLE_VH_A];
-    xdot[CABLE_VX_A] = U[CABLE_AX_A];
-    xdot[CABLE_VH_A] = U[CABLE_AH_A];
-    for (j = 0; j < n; j++) {
-        xdot[CABLE_THETA + j] = om[j];
-        xdot[CABLE_OMEGA(n) + j] = acc[j];
-    }
-    xdot[CABLE_L1(n)] = l1d;
-    xdot[CABLE_L1_DOT(n)] = U[CABLE_U_REEL];
-
-    /* Tow force on the chain: Newton's law on all masses, T = sum (m_i a_i - F_i);
-     * its component along link 1 is the tension (it is along link 1 by the first
-     * Kane equation). */
-    dvec T = S[0];
-    for (j = 0; j < n; j++) T = v_sub(T, v_mul(ep[j], d_mul(d_mul(mtail[j], L[j]), acc[j])));
-    dual tension = v_dot(T, e[0]);
-
-    /* Largest distance of a mass from the straight line tow point -> tip. */
-    dvec chord = v_sub(r[n], r[0]);
-    dual clen = v_norm(chord), defl = d_const(0.0);
-    if (clen.v > 0.0) {
-        for (j = 1; j < n; j++) {
-            dual dist = d_abs(d_div(v_cross(v_sub(r[j], r[0]), chord), clen));
-            if (dist.v > defl.v) defl = dist;
-        }
-    }
-
-    if (y) {
-        for (i = 0; i < nx; i++) y->xdot[i] = xdot[i].v;
-        y->x_tip = r[n].x.v; y->h_tip = r[n].h.v;
-        y->vx_tip = v[n].x.v; y->vh_tip = v[n].h.v;
-        for (j = 0; j < n; j++) {
-            y->x[j] = r[j + 1].x.v; y->h[j] = r[j + 1].h.v; y->alpha[j] = alpha[j].v;
-        }
-        y->tension = tension.v;
-        y->deflection_max = defl.v;
-    }
-    if (dy) {
-        for (i = 0; i < nx; i++) dy->xdot[i] = xdot[i].t;
-        dy->x_tip = r[n].x.t; dy->h_tip = r[n].h.t;
-        dy->vx_tip = v[n].x.t; dy->vh_tip = v[n].h.t;
-        for (j = 0; j < n; j++) {
-            dy->x[j] = r[j + 1].x.t; dy->h[j] = r[j + 1].h.t; dy->alpha[j] = alpha[j].t;
-        }
-        dy->tension = tension.t;
-        dy->deflection_max = defl.t;
-    }
-    for (i = 0; i < nx; i++)
-        if (!isfinite(xdot[i].v) || !isfinite(xdot[i].t)) return CABLE_BAD_INPUT;
+    Chain k;
+    int i;
+    CableStatus status = seed_point(&k, p->n, x, u, dx, du);
+    if (status != CABLE_OK) return status;
+    links(p, &k);
+    kinematics(p, &k);
+    forces(p, &k);
+    mass_matrix(&k);
+    if (!cholesky_solve(k.n, k.M, k.acc)) return CABLE_SINGULAR;
+    state_derivatives(&k);
+    tow_tension(&k);
+    largest_deflection(&k);
+    if (y) store(&k, 0, y);
+    if (dy) store(&k, 1, dy);
+    for (i = 0; i < CABLE_NX(k.n); i++)
+        if (!isfinite(k.xdot[i].v) || !isfinite(k.xdot[i].t)) return CABLE_BAD_INPUT;
     return CABLE_OK;
 }
 
