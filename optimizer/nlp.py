@@ -43,6 +43,7 @@ class SolveResult:
     history: list[IterationRecord] = field(default_factory=list)
 
     stalled: bool = False  # stopped because cost and feasibility no longer changed
+    timed_out: bool = False  # stopped at the wall-time cap
 
     @property
     def converged(self) -> bool:
@@ -50,7 +51,7 @@ class SolveResult:
 
     @property
     def interrupted(self) -> bool:
-        return self.status == 5 and not self.stalled  # user requested stop
+        return self.status == 5 and not (self.stalled or self.timed_out)  # user requested stop
 
 
 # A nonsmooth problem (the paper's gust has slope jumps in x) can leave IPOPT's dual
@@ -63,13 +64,16 @@ SETTLED_COST_REL = 1e-6
 
 
 class _Callbacks:
-    def __init__(self, tr: Transcription, on_iteration: Callable[[IterationRecord], None] | None):
+    def __init__(self, tr: Transcription, on_iteration: Callable[[IterationRecord], None] | None,
+                 deadline: float):
         self.tr = tr
         self.on_iteration = on_iteration
         self.history: list[IterationRecord] = []
         self.t0 = time.perf_counter()
+        self.deadline = deadline
         self.interrupted = False
         self.stalled = False
+        self.timed_out = False
 
     def _settled(self) -> bool:
         last = self.history[-SETTLED_WINDOW:]
@@ -105,16 +109,19 @@ class _Callbacks:
             self.on_iteration(rec)
         if self._settled():
             self.stalled = True
-        return not (self.interrupted or self.stalled)
+        if time.perf_counter() > self.deadline:
+            self.timed_out = True
+        return not (self.interrupted or self.stalled or self.timed_out)
 
 
 def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterations: int = 300,
           lbfgs_history: int = 6, on_iteration: Callable[[IterationRecord], None] | None = None,
-          print_level: int = 0, warm: dict | None = None) -> SolveResult:
-    """Runs IPOPT from z0. Ctrl-C (SIGINT) stops it cleanly after the current iteration
-    and the result says so (status 5, `interrupted`)."""
+          print_level: int = 0, warm: dict | None = None, max_wall_s: float = float("inf")) -> SolveResult:
+    """Runs IPOPT from z0, for at most max_iterations and about max_wall_s (checked after
+    every iteration). Ctrl-C (SIGINT) stops it cleanly after the current iteration and
+    the result says so (status 5, `interrupted`)."""
     lb, ub, cl, cu = tr.bounds()
-    cb = _Callbacks(tr, on_iteration)
+    cb = _Callbacks(tr, on_iteration, time.perf_counter() + max_wall_s)
     nlp = cyipopt.Problem(n=tr.n, m=tr.m, problem_obj=cb, lb=lb, ub=ub, cl=cl, cu=cu)
     xs, gs = tr.scaling()
     nlp.set_problem_scaling(obj_scaling=1.0, x_scaling=xs, g_scaling=gs)
@@ -157,7 +164,12 @@ def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterat
     if cb.stalled:
         message = (f"settled: cost within {SETTLED_COST_REL:g} and constraint violation below {SETTLED_INF_PR:g} "
                    f"over {SETTLED_WINDOW} iterations")
+    elif cb.timed_out:
+        message = f"not solved: stopped at the wall-time cap of {max_wall_s:g} s"
+    if int(info["status"]) not in (0, 1) and not cb.stalled and cb.history:
+        message += f" (after {len(cb.history) - 1} iterations, constraint violation {cb.history[-1].inf_pr:.2e})"
     return SolveResult(z=z, status=int(info["status"]), status_message=message, stalled=cb.stalled,
+                       timed_out=cb.timed_out,
                        iterations=len(cb.history) - 1 if cb.history else 0, wall_s=time.perf_counter() - t0,
                        multipliers_g=np.asarray(info["mult_g"]), multipliers_lower=np.asarray(info["mult_x_L"]),
                        multipliers_upper=np.asarray(info["mult_x_U"]), history=cb.history)

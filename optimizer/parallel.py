@@ -46,9 +46,9 @@ class SerialIntegrator:
 _worker: Interval | None = None
 
 
-def _start_worker(factory, control, signals, steps) -> None:
+def _start_worker(factory, control, signals, steps, inputs) -> None:
     global _worker
-    _worker = Interval(factory(), control, signals, steps, 1)
+    _worker = Interval(factory(), control, signals, steps, 1, inputs)
 
 
 def _integrate_block(tasks: list[Task]):
@@ -73,7 +73,8 @@ class ProcessIntegrator:
         ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
         self.workers = workers
         self.pool = ctx.Pool(workers, _start_worker,
-                             (fmu.factory("towcable-worker"), interval.control, interval.signals, interval.steps))
+                             (fmu.factory("towcable-worker"), interval.control, interval.signals, interval.steps,
+                              interval.u.copy()))
 
     def map(self, tasks: list[Task]) -> list[IntervalResult]:
         size = -(-len(tasks) // self.workers)

@@ -26,10 +26,12 @@ class IntervalResult:
 class Interval:
     """Integrates intervals of a model given as an FMU handle with `jacobian`.
 
-    control: name of the FMU input that is the control; fixed_inputs: the other inputs'
-    values; signals: names of outputs whose values are needed at internal step ends."""
+    control: name of the FMU input that is the control; inputs: every input's value (the
+    control's is overwritten); signals: names of outputs whose values are needed at
+    internal step ends."""
 
-    def __init__(self, fmu, control: str, signals: list[str], steps: int, intervals_per_phase: int):
+    def __init__(self, fmu, control: str, signals: list[str], steps: int, intervals_per_phase: int,
+                 inputs: np.ndarray | None = None):
         self.fmu = fmu
         self.nx = fmu.nx
         self.signals = list(signals)
@@ -37,7 +39,7 @@ class Interval:
         self.N = intervals_per_phase
         self.control_index = fmu.input_names.index(control)
         self.control = control
-        self.u = np.zeros(fmu.nu)
+        self.u = np.zeros(fmu.nu) if inputs is None else np.array(inputs, dtype=float)
         self.fmu_seconds = 0.0  # time spent in FMU calls, for profiling
 
     def _eval(self, x: np.ndarray, uc: float, need_signals: bool):

@@ -12,64 +12,34 @@ integral of the control squared, exact for the control parameterisation."""
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
 from towcable.fmi import FMUDiscard, FMUError
 from towcable.optimizer.parallel import IntegrationFailed, ProcessIntegrator, SerialIntegrator, Task
+from towcable.optimizer.plan import NLPPoint, PhasePlan, Plan
+from towcable.optimizer.problem import OCP, Constraint, Discretisation
 from towcable.optimizer.shooting import Interval
 
 
-@dataclass
-class Constraint:
-    """lower <= g(signals) <= upper, with g returning (value, d value / d signals)."""
-
-    name: str
-    signals: list[str]
-    g: Callable[[np.ndarray], tuple[float, np.ndarray]]
-    lower: float = 0.0
-    upper: float = 0.0
-    scale: float = 1.0
-
-
-@dataclass
-class Phase:
-    intervals: int
-    duration_guess: float
-    duration_bounds: tuple[float, float]
-    tunables: dict = field(default_factory=dict)  # FMU tunable parameters during the phase
-    terminal: list[Constraint] = field(default_factory=list)
-
-
-@dataclass
-class OCP:
-    """The problem statement the transcription works from."""
-
-    fmu: object
-    control: str
-    x_initial: np.ndarray
-    phases: list[Phase]
-    path: list[Constraint] = field(default_factory=list)
-    control_kind: str = "linear"  # or "constant"
-    control_bounds: tuple[float, float] = (-np.inf, np.inf)
-    state_bounds: dict = field(default_factory=dict)  # state name -> (lower, upper) at the nodes
-    steps_per_interval: int = 4
-    rates: dict = field(default_factory=dict)  # signal -> signal that is its time derivative
-    workers: int = 1  # processes integrating the shooting intervals
-
-
 class Transcription:
-    def __init__(self, ocp: OCP):
+    """The NLP of an OCP on a discretisation with `steps` RK4 steps per interval."""
+
+    def __init__(self, ocp: OCP, disc: Discretisation, steps: int):
+        if len(disc.intervals) != len(ocp.phases):
+            raise ValueError(f"the discretisation has intervals for {len(disc.intervals)} phases; "
+                             f"the problem has {len(ocp.phases)}")
         self.ocp = ocp
-        fmu = ocp.fmu
+        self.disc = disc
+        self.kind = disc.control_kind
+        self.steps = steps
+        fmu = ocp.model
         self.nx = nx = fmu.nx
         self.P = len(ocp.phases)
-        self.N = [ph.intervals for ph in ocp.phases]
+        self.N = list(disc.intervals)
         self.node0 = np.concatenate([[0], np.cumsum(self.N)])  # first node of each phase
         self.n_nodes = int(self.node0[-1]) + 1
-        linear = ocp.control_kind == "linear"
+        linear = self.kind == "linear"
         self.nu_phase = [n + 1 if linear else n for n in self.N]
         self.u0 = self.n_nodes * nx + np.concatenate([[0], np.cumsum(self.nu_phase)])
         self.T0 = int(self.u0[-1])
@@ -77,11 +47,11 @@ class Transcription:
         path_signals = {s for c in ocp.path for s in c.signals}
         path_signals |= {ocp.rates[s] for s in path_signals if s in ocp.rates}
         self.signals = sorted(path_signals | {s for ph in ocp.phases for c in ph.terminal for s in c.signals})
-        M = ocp.steps_per_interval
-        self.n_internal = 2 * M - 1  # step midpoints and internal step ends, per interval
+        self.n_internal = 2 * steps - 1  # step midpoints and internal step ends, per interval
         self.sig_index = {s: i for i, s in enumerate(self.signals)}
-        self.interval = Interval(fmu, ocp.control, self.signals, ocp.steps_per_interval, 1)
-        self.integrator = (ProcessIntegrator(self.interval, ocp.workers) if ocp.workers > 1
+        self.u_base = ocp.input_vector()
+        self.interval = Interval(fmu, ocp.control, self.signals, steps, 1, self.u_base)
+        self.integrator = (ProcessIntegrator(self.interval, disc.workers) if disc.workers > 1
                            else SerialIntegrator(self.interval))
         self._build_rows()
         self._cache_x = None
@@ -95,7 +65,7 @@ class Transcription:
     def control_columns(self, p: int, k: int) -> tuple[int, int]:
         """Columns of u_a, u_b for interval k of phase p (equal for constant control)."""
         base = int(self.u0[p])
-        return (base + k, base + k + 1) if self.ocp.control_kind == "linear" else (base + k, base + k)
+        return (base + k, base + k + 1) if self.kind == "linear" else (base + k, base + k)
 
     def controls(self, z: np.ndarray, p: int, k: int) -> tuple[float, float]:
         a, b = self.control_columns(p, k)
@@ -104,14 +74,14 @@ class Transcription:
     def _node_control(self, p: int, k: int) -> int:
         """Column of the control acting at node k of phase p (k = N: the phase's last value)."""
         base = int(self.u0[p])
-        if self.ocp.control_kind == "linear":
+        if self.kind == "linear":
             return base + k
         return base + min(k, self.N[p] - 1)
 
     def _dependency_masks(self) -> None:
         """Structural sparsity from the FMU's declared dependencies: a state at an interval's
         end depends on whatever its derivative's dependency graph reaches from it."""
-        fmu, nx = self.ocp.fmu, self.nx
+        fmu, nx = self.ocp.model, self.nx
         md = fmu.model_description
         states = fmu.state_names
         sindex = {name: i for i, name in enumerate(states)}
@@ -138,7 +108,7 @@ class Transcription:
         via_u = (R.astype(int) @ Du.astype(int)) > 0
         moves = (R.astype(int) @ changing.astype(int)) > 0
         self.defect_mask = np.column_stack([R, via_u, via_u, moves])
-        if self.ocp.control_kind == "constant":
+        if self.kind == "constant":
             self.defect_mask[:, nx + 1] = False  # u_b is u_a: folded into its column
         outputs = {u.variable.name: u.dependencies for u in md.outputs}
         ns = len(self.signals)
@@ -161,7 +131,7 @@ class Transcription:
         sig_u = Yu | ((Yx.astype(int) @ via_u.astype(int)) > 0)
         sig_T = (Yx.astype(int) @ moves.astype(int)) > 0
         self.interval_signal_mask = np.column_stack([through, sig_u, sig_u, sig_T])
-        if self.ocp.control_kind == "constant":
+        if self.kind == "constant":
             self.interval_signal_mask[:, nx + 1] = False
         self.node_signal_mask = np.column_stack([Yx, Yu])
 
@@ -232,7 +202,7 @@ class Transcription:
     def bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         ocp, nx = self.ocp, self.nx
         lb, ub = np.full(self.n, -np.inf), np.full(self.n, np.inf)
-        names = self.ocp.fmu.state_names
+        names = self.ocp.model.state_names
         for name, (lo, hi) in ocp.state_bounds.items():
             i = names.index(name)
             lb[i:self.n_nodes * nx:nx] = lo
@@ -257,7 +227,7 @@ class Transcription:
 
     def scaling(self) -> tuple[np.ndarray, np.ndarray]:
         """Variable and constraint scale factors (IPOPT multiplies by these)."""
-        nom = self.ocp.fmu.nominals
+        nom = self.ocp.model.nominals
         xs = np.ones(self.n)
         xs[: self.n_nodes * self.nx] = np.tile(1.0 / nom, self.n_nodes)
         xs[self.T0:] = 0.1
@@ -294,7 +264,7 @@ class Transcription:
     def _set_phase(self, p: int) -> None:
         tun = self.ocp.phases[p].tunables
         if tun:
-            self.ocp.fmu.set_tunable(tun)
+            self.ocp.model.set_tunable(tun)
 
     def _constraint_rows(self, constraints: list[Constraint], y: np.ndarray, dy: np.ndarray):
         """Values and gradients (wrt whatever dy is wrt) of constraints on signals."""
@@ -316,7 +286,7 @@ class Transcription:
             if not isinstance(e, (FMUError, IntegrationFailed, FloatingPointError, np.linalg.LinAlgError)):
                 raise
             if isinstance(e, FMUError) and not isinstance(e, FMUDiscard):
-                self.ocp.fmu.initialize(self.ocp.fmu.start_values)
+                self.ocp.model.initialize(self.ocp.model.start_values)
             self.g = np.full(self.m, np.nan)
             self.jac = np.zeros(len(self.rows))
         self._cache_x = z.copy()
@@ -354,12 +324,12 @@ class Transcription:
                     g[r + j * npath:r + (j + 1) * npath] = vals
                     jac.extend(grad[mask] for grad, mask in zip(grads, self.path_internal_masks))
         node_jac = []
-        u = np.zeros(ocp.fmu.nu)
-        ci = ocp.fmu.input_names.index(ocp.control)
+        u = self.u_base.copy()
+        ci = ocp.model.input_names.index(ocp.control)
         for r, gn, p, k, zcols in self.node_rows:
             self._set_phase(p)
             u[ci] = z[zcols[-1]]
-            _, _, _, y, C, D = ocp.fmu.jacobian(z[self.node_slice(gn)], u, inputs=[ocp.control], outputs=self.signals)
+            _, _, _, y, C, D = ocp.model.jacobian(z[self.node_slice(gn)], u, inputs=[ocp.control], outputs=self.signals)
             dy = np.hstack([C, D])
             if npath:
                 vals, grads = self._constraint_rows(ocp.path, y, dy)
@@ -370,7 +340,7 @@ class Transcription:
             if ph.terminal:
                 self._set_phase(p)
                 u[ci] = z[zcols[-1]]
-                _, _, _, y, C, D = ocp.fmu.jacobian(z[self.node_slice(gn)], u, inputs=[ocp.control], outputs=self.signals)
+                _, _, _, y, C, D = ocp.model.jacobian(z[self.node_slice(gn)], u, inputs=[ocp.control], outputs=self.signals)
                 vals, grads = self._constraint_rows(ph.terminal, y, np.hstack([C, D]))
                 g[r:r + len(vals)] = vals
                 term_jac.extend(grad[mask] for grad, mask in zip(grads, self.terminal_masks[p]))
@@ -387,7 +357,7 @@ class Transcription:
     def _internal_signals(self, res, h: float) -> tuple[np.ndarray, np.ndarray]:
         """Signals at each step midpoint and internal step end, in that order, with their
         derivatives wrt (x0, u_a, u_b, h) of an interval of length h."""
-        M, nx = self.ocp.steps_per_interval, self.nx
+        M, nx = self.steps, self.nx
         s, ds = res.signals, res.dsignals
         mid = 0.5 * (s[:-1] + s[1:])
         dmid = 0.5 * (ds[:-1] + ds[1:])
@@ -410,7 +380,7 @@ class Transcription:
         nx = self.nx
         d = d.copy()
         d[:, nx + 2] /= self.N[p]
-        if self.ocp.control_kind == "constant":
+        if self.kind == "constant":
             d[:, nx] += d[:, nx + 1]
             d[:, nx + 1] = 0.0
         return d
@@ -422,7 +392,7 @@ class Transcription:
         """Largest change of the named outputs at any interval end when each interval is
         integrated with twice the RK4 steps: an estimate of the shooting integrator's error."""
         worst = 0.0
-        u = np.zeros(self.ocp.fmu.nu)
+        u = self.u_base
         for p in range(self.P):
             self._set_phase(p)
             h = z[self.T0 + p] / self.N[p]
@@ -430,35 +400,76 @@ class Transcription:
                 x0 = z[self.node_slice(int(self.node0[p]) + k)]
                 ua, ub = self.controls(z, p, k)
                 coarse = self.interval.propagate(x0, ua, ub, h)
-                fine = self.interval.propagate(x0, ua, ub, h, 2 * self.ocp.steps_per_interval)
-                diff = self.ocp.fmu.outputs_at(coarse, u, signals) - self.ocp.fmu.outputs_at(fine, u, signals)
+                fine = self.interval.propagate(x0, ua, ub, h, 2 * self.steps)
+                diff = self.ocp.model.outputs_at(coarse, u, signals) - self.ocp.model.outputs_at(fine, u, signals)
                 worst = max(worst, float(np.max(np.abs(diff))))
         return worst
 
     # ------------------------------------------------------------ cost
 
-    def objective(self, z: np.ndarray) -> float:
-        J = 0.0
+    def _cost_terms(self, z: np.ndarray):
+        """Per interval: its control columns, its phase and the cost with its derivatives."""
+        ca, cb, phase = [], [], []
         for p in range(self.P):
-            h = z[self.T0 + p] / self.N[p]
             for k in range(self.N[p]):
-                a, b = self.controls(z, p, k)
-                J += h * ((a * a + a * b + b * b) / 3.0 if self.ocp.control_kind == "linear" else a * a)
-        return J
+                a, b = self.control_columns(p, k)
+                ca.append(a)
+                cb.append(b)
+                phase.append(p)
+        ca, cb, phase = np.array(ca), np.array(cb), np.array(phase)
+        h = z[self.T0 + phase] / np.array(self.N)[phase]
+        return ca, cb, phase, self.ocp.cost.intervals(z[ca], z[cb], h)
+
+    def objective(self, z: np.ndarray) -> float:
+        return float(np.sum(self._cost_terms(z)[3][0]))
 
     def gradient(self, z: np.ndarray) -> np.ndarray:
+        ca, cb, phase, (_, da, db, dh) = self._cost_terms(z)
         grad = np.zeros(self.n)
-        for p in range(self.P):
-            N = self.N[p]
-            h = z[self.T0 + p] / N
-            for k in range(N):
-                ca, cb = self.control_columns(p, k)
-                a, b = z[ca], z[cb]
-                if self.ocp.control_kind == "linear":
-                    grad[ca] += h * (2 * a + b) / 3.0
-                    grad[cb] += h * (a + 2 * b) / 3.0
-                    grad[self.T0 + p] += (a * a + a * b + b * b) / 3.0 / N
-                else:
-                    grad[ca] += 2 * h * a
-                    grad[self.T0 + p] += a * a / N
+        np.add.at(grad, ca, da)
+        np.add.at(grad, cb, db)
+        np.add.at(grad, self.T0 + phase, dh / np.array(self.N)[phase])
         return grad
+
+    # ------------------------------------------------------------ results
+
+    def plan(self, z: np.ndarray, result=None) -> Plan:
+        """The plan at z: per phase node times (s), node states and control values; with
+        the IPOPT result, also its NLP point (for an exact warm start)."""
+        phases, t = [], 0.0
+        for p in range(self.P):
+            T, N, g0 = z[self.T0 + p], self.N[p], int(self.node0[p])
+            times = t + np.linspace(0.0, T, N + 1)
+            states = np.array([z[self.node_slice(g0 + k)] for k in range(N + 1)])
+            u = z[int(self.u0[p]):int(self.u0[p]) + self.nu_phase[p]].copy()
+            phases.append(PhasePlan(times, states, u))
+            t += T
+        point = None
+        if result is not None:
+            point = NLPPoint(result.z.copy(), result.multipliers_g, result.multipliers_lower, result.multipliers_upper,
+                             self.n, self.m, self.steps)
+        return Plan(tuple(phases), self.kind, point)
+
+    def point_from(self, plan: Plan) -> tuple[np.ndarray, dict | None]:
+        """Initial point from a plan: exactly, with its multipliers, when it solved an NLP of
+        this shape; otherwise its states, controls and durations interpolated onto this
+        mesh (primal only)."""
+        pt = plan.point
+        if pt is not None and (pt.n, pt.m, plan.intervals, plan.control_kind) == (self.n, self.m, tuple(self.N),
+                                                                                    self.kind):
+            return pt.z.copy(), {"lambda": pt.multipliers_g, "zl": pt.multipliers_lower, "zu": pt.multipliers_upper}
+        if len(plan.phases) != self.P or plan.phases[0].x.shape[1] != self.nx:
+            raise ValueError("the plan has other phases or states than this problem: cannot warm-start from it")
+        z = np.zeros(self.n)
+        for p, ph in enumerate(plan.phases):
+            tau_old = (ph.t - ph.t[0]) / (ph.t[-1] - ph.t[0])
+            tau = np.linspace(0.0, 1.0, self.N[p] + 1)
+            for k in range(self.N[p] + 1):
+                z[self.node_slice(int(self.node0[p]) + k)] = [np.interp(tau[k], tau_old, ph.x[:, i])
+                                                              for i in range(self.nx)]
+            at = tau if self.kind == "linear" else 0.5 * (tau[:-1] + tau[1:])
+            z[int(self.u0[p]):int(self.u0[p]) + self.nu_phase[p]] = ph.control(ph.t[0] + at * ph.duration,
+                                                                                plan.control_kind)
+            z[self.T0 + p] = ph.duration
+        z[self.node_slice(0)] = self.ocp.x_initial
+        return z, None

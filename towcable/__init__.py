@@ -1,3 +1,38 @@
-"""TowCable: reel planning for an aircraft-towed flexible cable that snatches payloads."""
+"""TowCable: reel planning for an aircraft-towed flexible cable that snatches payloads.
+
+The Python API (imported on first use, so that the lower layers, towcable.fmi,
+towcable.model, towcable.fmu_build and towcable.optimizer, import without the
+application):
+
+    load_scenario(name_or_path="paper", overrides=None) -> Scenario
+    solve(scenario, *, warm_start=None, log_dir=None, verify=True) -> RunResult
+    Plan, RunResult, Scenario, ScenarioError
+"""
+
+from __future__ import annotations
+
+from importlib import import_module
+from typing import TYPE_CHECKING
 
 __version__ = "0.1.0"
+
+_API = {
+    "load_scenario": "towcable.scenario",
+    "Scenario": "towcable.scenario",
+    "ScenarioError": "towcable.scenario",
+    "solve": "towcable.solve",
+    "RunResult": "towcable.solve",
+    "Plan": "towcable.optimizer.plan",
+}
+__all__ = [*_API, "__version__"]
+
+if TYPE_CHECKING:
+    from towcable.optimizer.plan import Plan
+    from towcable.scenario import Scenario, ScenarioError, load_scenario
+    from towcable.solve import RunResult, solve
+
+
+def __getattr__(name: str):
+    if name in _API:
+        return getattr(import_module(_API[name]), name)
+    raise AttributeError(f"module 'towcable' has no attribute {name!r}")

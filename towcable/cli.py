@@ -3,22 +3,28 @@
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from towcable import scenario as scn
-
-PAPER_TRAIL_M = 405.60  # the paper's initial horizontal trail of the tip behind the aircraft
-PAPER_ALTITUDE_ERROR_M = 122.29  # and its altitude above the first target
+from towcable import paper, scenario as scn
 
 
-def _fmu_for(s: dict) -> Path:
+def _fmu_for(s: scn.Scenario) -> Path:
     from towcable.fmu_build import build_fmu
 
-    return build_fmu(s["cable"]["n_links"])
+    return build_fmu(s.cable.n_links)
+
+
+def _equilibrium(s: scn.Scenario):
+    from towcable.equilibrium import towed_equilibrium
+    from towcable.model.cable_fmu import CableFMU
+
+    with CableFMU(_fmu_for(s), s.fmu_parameters(), s.fmu_start()) as fmu:
+        return towed_equilibrium(fmu)
 
 
 def cmd_build_fmu(args) -> int:
@@ -36,25 +42,21 @@ def cmd_build_fmu(args) -> int:
 
 
 def cmd_equilibrium(args) -> int:
-    from towcable.equilibrium import towed_equilibrium
-    from towcable.model.cable_fmu import CableFMU
-
-    s = scn.load(args.scenario)
-    with CableFMU(_fmu_for(s), scn.fmu_parameters(s), scn.fmu_start(s)) as fmu:
-        eq = towed_equilibrium(fmu)
+    s = scn.load_scenario(args.scenario or "paper")
+    eq = _equilibrium(s)
     x_a, h_a = eq.x[0], eq.x[1]
-    print(f"Towed equilibrium of '{s['name']}' ({s['cable']['n_links']} links, "
-          f"l1 = {s['cable']['l1_initial']:g} m, {s['aircraft']['speed']:g} m/s)")
+    print(f"Towed equilibrium of '{s.name}' ({s.cable.n_links} links, "
+          f"l1 = {s.cable.l1_initial:g} m, {s.aircraft.speed:g} m/s)")
     print(f"{'mass':>5} {'x (m)':>10} {'h (m)':>10} {'theta (deg)':>12}")
     for j, (x, h) in enumerate(eq.positions, start=1):
         print(f"{j:>5} {x:>10.3f} {h:>10.3f} {np.degrees(eq.x[3 + j]):>12.3f}")
-    target = s["pickup"][0]
+    target = s.pickup[0]
     dx, dh = eq.tip_offset
     print(f"tension at the tow point: {eq.tension:.2f} N")
     print(f"tip relative to the tow point: dx = {dx:.2f} m, dh = {dh:.2f} m")
-    print(f"tip trail behind the aircraft: {eq.trail:.2f} m   (paper: {PAPER_TRAIL_M:.2f} m)")
-    print(f"tip relative to the first target: dx = {eq.positions[-1, 0] - target['x']:.2f} m, "
-          f"altitude error = {eq.positions[-1, 1] - target['h']:.2f} m   (paper: {PAPER_ALTITUDE_ERROR_M:.2f} m)")
+    print(f"tip trail behind the aircraft: {eq.trail:.2f} m   (paper: {paper.TRAIL_M:.2f} m)")
+    print(f"tip relative to the first target: dx = {eq.positions[-1, 0] - target.x:.2f} m, "
+          f"altitude error = {eq.positions[-1, 1] - target.h:.2f} m   (paper: {paper.ALTITUDE_ERROR_M:.2f} m)")
     print(f"residual max |theta''| = {eq.residual:.2e} rad/s^2 (tow point at x = {x_a:g} m, h = {h_a:g} m)")
     return 0
 
@@ -63,7 +65,7 @@ def cmd_simulate(args) -> int:
     from towcable import plots
     from towcable.simulate import reel_profile_from_csv, simulate, write_csv
 
-    s = scn.load(args.scenario)
+    s = scn.load_scenario(args.scenario or "paper")
     if args.profile:
         t, u = reel_profile_from_csv(args.profile)
         stop = args.duration or float(t[-1])
@@ -72,8 +74,8 @@ def cmd_simulate(args) -> int:
         t, u = np.array([0.0, stop]), np.array([args.u_reel, args.u_reel])
     if not stop > 0:
         raise ValueError(f"--duration = {stop}: must be > 0 s")
-    n = s["cable"]["n_links"]
-    result = simulate(_fmu_for(s), n, {**scn.fmu_parameters(s), **scn.fmu_start(s)}, t, u, stop,
+    n = s.cable.n_links
+    result = simulate(_fmu_for(s), n, {**s.fmu_parameters(), **s.fmu_start()}, t, u, stop,
                       output_interval=args.interval)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -81,8 +83,7 @@ def cmd_simulate(args) -> int:
     tow = np.column_stack([result["x_a"], result["h_a"]])
     masses = np.stack([np.column_stack([result[f"x[{j}]"], result[f"h[{j}]"]]) for j in range(1, n + 1)], axis=1)
     fig = plots.cable_shapes(result["time"], tow, masses, out / "cable_shapes.png",
-                             f"Cable shapes every 2 s, '{s['name']}'",
-                             targets=[(p["x"], p["h"]) for p in s["pickup"]])
+                             f"Cable shapes every 2 s, '{s.name}'", targets=[(p.x, p.h) for p in s.pickup])
     print(f"simulated {stop:g} s: tip from ({masses[0, -1, 0]:.2f}, {masses[0, -1, 1]:.2f}) m "
           f"to ({masses[-1, -1, 0]:.2f}, {masses[-1, -1, 1]:.2f}) m, l1 {result['l1'][-1]:.2f} m")
     print(f"wrote {out / 'simulation.csv'} and {fig}")
@@ -90,23 +91,35 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_solve(args) -> int:
-    from towcable.solve import run
+    from towcable import plots, runlog
+    from towcable.report import iteration_text, summary_text
+    from towcable.solve import solve
 
     overrides = {}
+    if args.gust is not None and args.wind_speed is not None:
+        raise ValueError("--gust and --wind-speed both set the wind pulse: give one")
     if args.terrain_height is not None:
-        overrides["terrain.height"] = args.terrain_height
-        overrides["terrain.kind"] = "hill"
+        overrides.update({"terrain.height": args.terrain_height, "terrain.kind": "hill"})
     if args.gust is not None:
         overrides.update({"wind.pulse_amplitude": args.gust, "wind.pulse_x0": 200.0, "wind.pulse_x1": 400.0})
     if args.wind_speed is not None:
         overrides.update({"wind.pulse_amplitude": args.wind_speed, "wind.pulse_x0": 0.0, "wind.pulse_x1": 800.0})
-    if args.gust is not None and args.wind_speed is not None:
-        raise ValueError("--gust and --wind-speed both set the wind pulse: give one")
-    given = scn.read_raw(args.scenario, overrides)
-    s = scn.resolve(given)
-    return run(s, Path(args.json) if args.json else None, Path(args.out),
-               log_dir=None if args.no_log else Path(args.log_dir), given=given,
-               warm_start=Path(args.warm_start) if args.warm_start else None)
+    given = scn.read_raw(args.scenario or "paper", overrides)
+    s = scn.Scenario.from_dict(given)
+    print(f"solving '{s.name}': {len(s.pickup)} phases x {s.solver.intervals_per_phase} intervals"
+          + (f" (warm start from {args.warm_start})" if args.warm_start else ""), flush=True)
+    result = solve(s, warm_start=args.warm_start, log_dir=None if args.no_log else args.log_dir, given=given,
+                   on_iteration=lambda r: print(iteration_text(r), flush=True))
+    print(summary_text(result.summary))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    json_path = Path(args.json) if args.json else out / "summary.json"
+    json_path.parent.mkdir(parents=True, exist_ok=True)
+    json_path.write_text(json.dumps(runlog.json_safe(result.summary), indent=2))
+    figs = plots.solve_figures(result.trajectory, result.plan, s, out) if result.trajectory is not None else []
+    print(f"wrote {', '.join(str(f) for f in [json_path, *figs])}"
+          + (f"; log {result.log_path}" if result.log_path else ""))
+    return 0 if result.verified else 130 if result.interrupted else 1
 
 
 def cmd_replay(args) -> int:
@@ -148,9 +161,7 @@ def cmd_logs(args) -> int:
 def cmd_study(args) -> int:
     import time
 
-    from towcable import study, study_report
-    from towcable.equilibrium import towed_equilibrium
-    from towcable.model.cable_fmu import CableFMU
+    from towcable import reproduction, study, study_figures
 
     if args.name == "custom":
         if not args.scenario or not args.sweep:
@@ -160,7 +171,7 @@ def cmd_study(args) -> int:
         if args.sweep:
             raise ValueError(f"--sweep is for custom studies; '{args.name}' has its own cases")
         cases = study.paper_cases(args.name)
-    scn.load(args.scenario)  # a bad scenario is reported before any case runs
+    s = scn.load_scenario(args.scenario or "paper")  # a bad scenario is reported before any case runs
     out = Path(args.out) / args.name
     print(f"study '{args.name}': {len(cases)} cases, results in {out}")
     t0 = time.perf_counter()
@@ -169,13 +180,13 @@ def cmd_study(args) -> int:
                                log_dir=Path(args.log_dir) / args.name, jobs=jobs)
     wall = time.perf_counter() - t0
     tables = study.write_tables(outcomes, out, args.name)
-    data = [study_report.CaseData(o) for o in outcomes]
-    figures = {"terrain": study_report.terrain_figures, "gust": study_report.gust_figures,
-               "wind": study_report.wind_figures}
+    data = [study_figures.CaseData(o) for o in outcomes]
+    figures = {"terrain": study_figures.terrain_figures, "gust": study_figures.gust_figures,
+               "wind": study_figures.wind_figures}
     if args.name in figures:
         figs = figures[args.name](data, out)
     else:
-        figs = study_report.custom_figures(data, out, [study.parse_sweep(x)[0] for x in args.sweep])
+        figs = study_figures.custom_figures(data, out, [study.parse_sweep(x)[0] for x in args.sweep])
     solved = [o for o in outcomes if not o.skipped]
     retried = sum(len(o.attempts) > 1 for o in solved)
     logged = sum(o.summary.get("wall_s") or 0.0 for o in outcomes if o.summary)
@@ -185,14 +196,12 @@ def cmd_study(args) -> int:
               f"{len(outcomes) - len(solved)} resumed from existing logs; the cases' IPOPT solves took "
               f"{logged:.0f} s in all (from their logs); {sum(o.verified for o in outcomes)}/{len(outcomes)} verified.\n")
     if args.name in ("terrain", "gust", "wind"):
-        section = {"gust": study_report.gust_section, "wind": study_report.wind_section}
+        section = {"gust": reproduction.gust_section, "wind": reproduction.wind_section}
         if args.name == "terrain":
-            s = scn.load(args.scenario)
-            with CableFMU(_fmu_for(s), scn.fmu_parameters(s), scn.fmu_start(s)) as fmu:
-                text = study_report.terrain_section(data, towed_equilibrium(fmu))
+            text = reproduction.terrain_section(data, _equilibrium(s))
         else:
             text = section[args.name](data)
-        repro = study_report.write_reproduction(Path(args.out), {args.name: text}, {args.name: timing})
+        repro = reproduction.write_reproduction(Path(args.out), {args.name: text}, {args.name: timing})
         print(f"wrote {repro}")
     print(timing.strip())
     print(f"wrote {tables[0]}, {tables[1]} and {len(figs)} figure files in {out}")

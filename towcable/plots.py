@@ -47,7 +47,17 @@ def cable_shapes(time: np.ndarray, tow: np.ndarray, masses: np.ndarray, path: st
     return path
 
 
-def solve_figures(traj: np.ndarray, grids: list[dict], s: dict, out: Path, kind: str) -> list[Path]:
+def draw_control(ax, plan, **style) -> None:
+    """The plan's control against time, phase by phase (steps for a constant control)."""
+    for p, ph in enumerate(plan.phases):
+        kw = dict(style, label=style.get("label") if p == 0 else None)
+        if plan.control_kind == "linear":
+            ax.plot(ph.t, ph.u, "-", **kw)
+        else:
+            ax.step(ph.t, np.append(ph.u, ph.u[-1]), where="post", **kw)
+
+
+def solve_figures(traj: np.ndarray, plan, s, out: Path) -> list[Path]:
     """The paper's Figs. 4, 6 and 7 for one solve: controls, reel rate and l1, tip path
     over the terrain, tow-point tension, and cable shapes."""
     from towcable.terrain import profile
@@ -56,11 +66,7 @@ def solve_figures(traj: np.ndarray, grids: list[dict], s: dict, out: Path, kind:
     paths = []
     t = traj["time"]
     fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
-    for ph in grids:
-        if kind == "linear":
-            axes[0].plot(ph["t"], ph["u"], "-", color="tab:blue")
-        else:
-            axes[0].step(ph["t"][:-1], ph["u"], where="post", color="tab:blue")
+    draw_control(axes[0], plan, color="tab:blue")
     axes[0].set_ylabel("reel acceleration (m/s$^2$)")
     axes[1].plot(t, traj["l1_dot"], color="tab:green")
     axes[1].set_ylabel("reel rate (m/s)")
@@ -69,9 +75,9 @@ def solve_figures(traj: np.ndarray, grids: list[dict], s: dict, out: Path, kind:
     axes[2].set_xlabel("time (s)")
     for ax in axes:
         ax.grid(True, alpha=0.3)
-        for ph in grids[:-1]:
-            ax.axvline(ph["t"][-1], color="0.5", ls=":")
-    axes[0].set_title(f"Reel control, '{s['name']}' (h_t = {s['terrain']['height']:g} m)")
+        for t_event in plan.event_times[:-1]:
+            ax.axvline(t_event, color="0.5", ls=":")
+    axes[0].set_title(f"Reel control, '{s.name}' (h_t = {s.terrain.height:g} m)")
     fig.tight_layout()
     paths.append(out / "controls.png")
     fig.savefig(paths[-1], dpi=120)
@@ -89,13 +95,12 @@ def solve_figures(traj: np.ndarray, grids: list[dict], s: dict, out: Path, kind:
     plt.close(fig)
 
     xs = np.linspace(min(traj["x_tip"].min(), 0), traj["x_a"].max(), 600)
-    n = s["cable"]["n_links"]
+    n = s.cable.n_links
     tow = np.column_stack([traj["x_a"], traj["h_a"]])
     masses = np.stack([np.column_stack([traj[f"x[{j}]"], traj[f"h[{j}]"]]) for j in range(1, n + 1)], axis=1)
     paths.append(cable_shapes(t, tow, masses, out / "cable_shapes.png",
-                              f"Cable shapes every 2 s, '{s['name']}' (h_t = {s['terrain']['height']:g} m)",
-                              terrain=(xs, profile(s["terrain"], xs)),
-                              targets=[(p["x"], p["h"]) for p in s["pickup"]]))
+                              f"Cable shapes every 2 s, '{s.name}' (h_t = {s.terrain.height:g} m)",
+                              terrain=(xs, profile(s.terrain, xs)), targets=[(p.x, p.h) for p in s.pickup]))
     return paths
 
 
@@ -119,18 +124,16 @@ def convergence(iterations: list[dict], path: Path, title: str) -> Path:
 
 
 def compare(runs: list[tuple], path: Path) -> Path:
-    """Two or more runs overlaid: reel acceleration and tip path. runs: (label, grids, trajectory, scenario)."""
+    """Two or more runs overlaid: reel acceleration and tip path. runs: (label, plan, trajectory, scenario)."""
     from towcable.terrain import profile
 
     fig, (a, b) = plt.subplots(2, 1, figsize=(10, 8))
-    for k, (label, grids, traj, s) in enumerate(runs):
+    for k, (label, plan, traj, s) in enumerate(runs):
         color = f"C{k}"
-        for p, g in enumerate(grids):
-            ts = g["t"] if len(g["u"]) == len(g["t"]) else g["t"][:-1]
-            a.plot(ts, g["u"], "-", color=color, label=label if p == 0 else None)
+        draw_control(a, plan, color=color, label=label)
         b.plot(traj["x_tip"], traj["h_tip"], "-", color=color, label=label)
         xs = np.linspace(traj["x_tip"].min(), traj["x_tip"].max(), 400)
-        b.plot(xs, profile(s["terrain"], xs), ":", color=color)
+        b.plot(xs, profile(s.terrain, xs), ":", color=color)
     a.set_xlabel("time (s)")
     a.set_ylabel("reel acceleration (m/s$^2$)")
     b.set_xlabel("x (m)")

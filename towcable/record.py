@@ -12,7 +12,8 @@ import numpy as np
 
 import towcable
 from towcable.model import VariableTable
-from towcable.pickup import control_function
+from towcable.optimizer.plan import Plan
+from towcable.scenario import Scenario
 from towcable.terrain import profile
 
 TRAJECTORY_RATE_HZ = 20.0
@@ -36,24 +37,6 @@ def iteration(rec) -> dict:
             "mu": rec.mu, "d_norm": rec.d_norm, "regularization": rec.regularization, "alpha_du": rec.alpha_du,
             "alpha_pr": rec.alpha_pr, "ls_trials": rec.ls_trials, "restoration": rec.restoration,
             "elapsed_s": rec.elapsed_s}
-
-
-def solution(tr, res, grids: list[dict]) -> dict:
-    return {
-        "z": res.z.tolist(), "lambda": res.multipliers_g.tolist(), "zl": res.multipliers_lower.tolist(),
-        "zu": res.multipliers_upper.tolist(),
-        "shape": {"n": tr.n, "m": tr.m, "intervals": list(tr.N), "control": tr.ocp.control_kind,
-                  "steps_per_interval": tr.ocp.steps_per_interval, "n_states": tr.nx},
-        "phases": [{"t": g["t"].tolist(), "x": g["x"].tolist(), "u": np.asarray(g["u"]).tolist(),
-                    "duration": float(g["duration"])} for g in grids],
-        "event_times": [float(g["t"][-1]) for g in grids],
-    }
-
-
-def control_at(grids: list[dict], kind: str, t: float) -> tuple[int, float]:
-    """(phase index, u_reel) at time t of a plan."""
-    p = next((p for p, g in enumerate(grids) if t <= g["t"][-1]), len(grids) - 1)
-    return p, float(control_function(grids[p], kind)(t))
 
 
 def _time(t: float) -> dict:
@@ -81,21 +64,23 @@ def _sphere(x, h, size, color) -> dict:
             "size": {"x": size, "y": size, "z": size}, "color": dict(zip("rgba", color))}
 
 
-def samples(traj: np.ndarray, grids: list[dict], s: dict, kind: str, n: int, state_names: list[str]):
+def samples(traj: np.ndarray, plan: Plan, s: Scenario):
     """Trajectory and scene messages at TRAJECTORY_RATE_HZ: (t, trajectory message, SceneUpdate)."""
+    n = s.cable.n_links
+    state_names = VariableTable(n).state_names
     t_all = traj["time"]
     times = np.arange(t_all[0], t_all[-1] + 1e-9, 1.0 / TRAJECTORY_RATE_HZ)
     idx = np.unique(np.clip(np.searchsorted(t_all, times - 1e-9), 0, len(t_all) - 1))
     xs = np.linspace(min(traj["x_tip"].min(), traj["x_a"].min()) - 50, traj["x_a"].max() + 50, 80)
-    ground = list(zip(xs, profile(s["terrain"], xs)))
-    targets = [_sphere(p["x"], p["h"], 8.0, (0.9, 0.1, 0.1, 1.0)) for p in s["pickup"]]
+    ground = list(zip(xs, profile(s.terrain, xs)))
+    targets = [_sphere(p.x, p.h, 8.0, (0.9, 0.1, 0.1, 1.0)) for p in s.pickup]
     for i in idx:
         row = traj[i]
         t = float(row["time"])
-        phase, u = control_at(grids, kind, t)
+        phase, u = int(plan.phase_index(t)), float(plan.control(t))
         xm = [float(row[f"x[{j}]"]) for j in range(1, n + 1)]
         hm = [float(row[f"h[{j}]"]) for j in range(1, n + 1)]
-        ground_h = profile(s["terrain"], np.array([row["x_tip"]]))[0]
+        ground_h = profile(s.terrain, np.array([row["x_tip"]]))[0]
         msg = {"t": t, "phase": phase, "u_reel": u, "x_tip": float(row["x_tip"]), "h_tip": float(row["h_tip"]),
                "tension": float(row["tension"]), "deflection_max": float(row["deflection_max"]),
                "l1": float(row["l1"]), "l1_dot": float(row["l1_dot"]), "clearance": float(row["h_tip"] - ground_h),
@@ -125,8 +110,3 @@ def trajectory_array(messages: list[dict], state_names: list[str], n: int) -> np
             out[f"x[{j + 1}]"][k] = m["x"][j]
             out[f"h[{j + 1}]"][k] = m["h"][j]
     return out
-
-
-def grids_from(solution_msg: dict) -> list[dict]:
-    return [{"t": np.array(p["t"]), "x": np.array(p["x"]), "u": np.array(p["u"]), "duration": p["duration"]}
-            for p in solution_msg["phases"]]

@@ -7,6 +7,9 @@ from pathlib import Path
 import numpy as np
 
 from towcable import plots, record, runlog
+from towcable.optimizer.plan import Plan
+from towcable.report import summary_text
+from towcable.scenario import Scenario
 
 RESIMULATION_MATCH_M = 1e-3  # two CVode runs at rtol 1e-10 of the same control agree far better
 
@@ -23,11 +26,11 @@ def describe(log: runlog.RunLog) -> str:
     return text
 
 
-def _scenario(log: runlog.RunLog) -> dict:
+def _scenario(log: runlog.RunLog) -> Scenario:
     ident = log.first("/run/identity")
     if ident is None:
         raise LogError(f"{log.path} has no run identity message: it is not a towcable run log")
-    return ident["scenario"]
+    return Scenario.from_dict(ident["scenario"])
 
 
 def _trajectory(log: runlog.RunLog) -> np.ndarray | None:
@@ -40,8 +43,6 @@ def _trajectory(log: runlog.RunLog) -> np.ndarray | None:
 
 def replay(path: Path, out_dir: Path | None = None) -> tuple[runlog.RunLog, list[Path]]:
     """Prints what the log holds and redraws its figures (from the log alone)."""
-    from towcable.solve import report
-
     log = runlog.read(path)
     print(describe(log))
     s = _scenario(log)
@@ -53,7 +54,7 @@ def replay(path: Path, out_dir: Path | None = None) -> tuple[runlog.RunLog, list
     if iterations:
         figs.append(plots.convergence(iterations, out_dir / "convergence.png", f"IPOPT progress, {path.name}"))
     if summary is not None:
-        report(summary)
+        print(summary_text(summary))
     else:
         last = iterations[-1] if iterations else None
         print(f"no summary: the run stopped after {len(iterations)} logged iterations"
@@ -61,7 +62,7 @@ def replay(path: Path, out_dir: Path | None = None) -> tuple[runlog.RunLog, list
     solution = log.first("/solution")
     traj = _trajectory(log)
     if solution is not None and traj is not None:
-        figs += plots.solve_figures(traj, record.grids_from(solution), s, out_dir, solution["shape"]["control"])
+        figs += plots.solve_figures(traj, Plan.from_dict(solution), s, out_dir)
     print(f"figures in {out_dir}: {', '.join(f.name for f in figs) or 'none (nothing to draw)'}")
     return log, figs
 
@@ -69,8 +70,9 @@ def replay(path: Path, out_dir: Path | None = None) -> tuple[runlog.RunLog, list
 def resimulate(path: Path) -> float:
     """Re-runs the logged control through CVode and returns the largest difference (m)
     of the tip position from the logged trajectory."""
-    from towcable.fmu_build import build_fmu
     from fmpy import read_model_description
+
+    from towcable.fmu_build import build_fmu
     from towcable.verify import resimulate as run_cvode
 
     log = runlog.read(path)
@@ -84,9 +86,10 @@ def resimulate(path: Path) -> float:
     guid = read_model_description(str(fmu_path)).guid
     if guid != ident["fmu_guid"]:
         print(f"note: the model built now ({guid}) differs from the logged one ({ident['fmu_guid']})")
-    grids = record.grids_from(solution)
-    check = run_cvode(fmu_path, s, grids, solution["shape"]["control"], grids[0]["x"][0])
-    new = check["trajectory"]
+    check = run_cvode(fmu_path, s, Plan.from_dict(solution))
+    if check.trajectory is None:
+        raise LogError(f"the logged plan could not be re-simulated: {check.error}")
+    new = check.trajectory
     worst = 0.0
     for name in ("x_tip", "h_tip"):
         worst = max(worst, float(np.max(np.abs(np.interp(logged["time"], new["time"], new[name]) - logged[name]))))
@@ -113,7 +116,7 @@ def compare(a: Path, b: Path, out_dir: Path) -> Path:
         traj = _trajectory(log)
         if solution is None or traj is None:
             raise LogError(f"{path} has no solution and trajectory to compare ({log.state})")
-        runs.append((path.stem, record.grids_from(solution), traj, _scenario(log)))
+        runs.append((path.stem, Plan.from_dict(solution), traj, _scenario(log)))
     out_dir.mkdir(parents=True, exist_ok=True)
     fig = plots.compare(runs, out_dir / "compare.png")
     print(f"wrote {fig}")

@@ -22,6 +22,8 @@ from mcap.records import Channel, Chunk, Footer, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 
+from towcable.scenario import Scenario
+
 SCHEMA_VERSION = 1
 KNOWN_VERSIONS = {1}
 TOPICS = {
@@ -38,15 +40,15 @@ def schema_text(filename: str) -> str:
     return (resources.files("towcable") / "schemas" / filename).read_text()
 
 
-def log_name(scenario: dict, when: datetime | None = None) -> str:
+def log_name(scenario: Scenario, when: datetime | None = None) -> str:
     """<UTC time>_<scenario>_<key parameters>.mcap: sorts by time, says what was run."""
     when = when or datetime.now(timezone.utc)
-    t, w = scenario["terrain"], scenario["wind"]
-    parts = [when.strftime("%Y%m%dT%H%M%S.%fZ"), scenario["name"], f"ht{t['height']:g}"]
-    if w["pulse_amplitude"]:
-        parts.append(f"wind{w['pulse_amplitude']:+g}at{w['pulse_x0']:g}-{w['pulse_x1']:g}")
-    if w["speed"]:
-        parts.append(f"w{w['speed']:+g}")
+    t, w = scenario.terrain, scenario.wind
+    parts = [when.strftime("%Y%m%dT%H%M%S.%fZ"), scenario.name, f"ht{t.height:g}"]
+    if w.pulse_amplitude:
+        parts.append(f"wind{w.pulse_amplitude:+g}at{w.pulse_x0:g}-{w.pulse_x1:g}")
+    if w.speed:
+        parts.append(f"w{w.speed:+g}")
     return re.sub(r"[^A-Za-z0-9_.+-]", "-", "_".join(parts)) + ".mcap"
 
 

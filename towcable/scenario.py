@@ -1,102 +1,201 @@
-"""A problem statement as data: the scenario TOML file, checked and resolved.
+"""A problem statement as data: the scenario, a frozen dataclass tree read from TOML.
 
-Every field has a type, a default (or is required) and an allowed range; a file
-with an unknown key, a missing field or a value out of range is rejected with a
-ScenarioError naming the key."""
+Every field has a type, a default and an allowed range. Fields that are FMU
+parameters or state start values take their default, range and FMI name from
+model/variables.toml (its `plan_range` where the model's own range is wider than a
+pickup can use); the others are declared here. A file with an unknown key, a missing
+field, a value out of range or a geometry that cannot be a pickup is rejected with a
+ScenarioError naming the key and why."""
 
 from __future__ import annotations
 
-import copy
+import dataclasses
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from towcable.model.variables import Range
+from towcable.model.variables import Range, VariableTable
 
-REQUIRED = object()
+_TABLE = VariableTable(1)  # parameters and scalar states do not depend on the number of links
+MAX_CABLE_LENGTH_M = 10_000.0  # the whole cable: beyond it, no tow aircraft carries it
+WIND_TABLE_MAX = 64
 
 
 class ScenarioError(ValueError):
     """The scenario is not valid; the message names the offending key."""
 
 
+def _fmu(name: str, doc: str = "") -> Any:
+    """A field that is the FMU variable `name` (parameter or state start value)."""
+    v = _TABLE[name]
+    return field(default=v.start, metadata={"fmu": name, "range": str(v.scenario_range), "why": v.plan_why,
+                                            "unit": v.unit or "", "doc": doc or v.description})
+
+
+def _opt(default: Any, range: str | None = None, doc: str = "", choices: tuple = (), why: str = "") -> Any:
+    """A field of the scenario's own (not an FMU variable)."""
+    return field(default=default, metadata={"range": range, "doc": doc, "choices": choices, "why": why})
+
+
 @dataclass(frozen=True)
-class Field:
-    kind: type | tuple
-    default: Any = REQUIRED
-    range: str | None = None
-    choices: tuple | None = None
-    doc: str = ""
+class Aircraft:
+    speed: float = _fmu("vx_a", "m/s, straight and level")
+    altitude: float = _fmu("h_a", "m, of the tow point")
+    x0: float = _fmu("x_a", "m, initial position of the tow point")
 
 
-# Section -> field -> specification. Units are SI.
-SPEC: dict[str, dict[str, Field]] = {
-    "aircraft": {
-        "speed": Field(float, 45.0, "(0, inf)", doc="m/s, straight and level"),
-        "altitude": Field(float, 550.0, "(0, inf)", doc="m, of the tow point"),
-        "x0": Field(float, 0.0, doc="m, initial position of the tow point"),
-    },
-    "cable": {
-        "n_links": Field(int, 6, "[1, 30]", doc="number of links (one FMU per value)"),
-        "link_length": Field(float, 100.0, "(0, inf)", doc="m, links 2..n"),
-        "l1_initial": Field(float, 100.0, "(0, inf)", doc="m, initial length of the reeled link 1"),
-        "diameter": Field(float, 0.002, "(0, inf)", doc="m"),
-        "density": Field(float, 7850.0, "(0, inf)", doc="kg/m^3"),
-        "CD_f": Field(float, 0.022, "[0, inf)", doc="skin-friction drag coefficient"),
-        "CD_basic": Field(float, 1.1, "[0, inf)", doc="cross-flow drag coefficient"),
-    },
-    "body": {
-        "mass": Field(float, 100.0, "(0, inf)", doc="kg, towed body"),
-        "area": Field(float, 0.5, "[0, inf)", doc="m^2, projected area"),
-        "CD": Field(float, 0.5, "[0, inf)", doc="drag coefficient"),
-    },
-    "environment": {
-        "rho_air": Field(float, 1.225, "[0, inf)", doc="kg/m^3"),
-        "g": Field(float, 9.81, "[0, inf)", doc="m/s^2"),
-    },
-    "terrain": {
-        "kind": Field(str, "none", choices=("none", "hill", "table")),
-        "height": Field(float, 0.0, "[0, inf)", doc="m, hill height h_t (eq 67)"),
-        "x0": Field(float, 500.0, doc="m, hill start"),
-        "x1": Field(float, 900.0, doc="m, hill end"),
-        "points": Field(list, [], doc="[[x, height], ...] in m, x increasing"),
-        "clearance": Field(float, 1.0, "[0, inf)", doc="m, safety margin y_tol of the tip above the terrain"),
-    },
-    "wind": {
-        "speed": Field(float, 0.0, doc="m/s, constant wind along +x (negative: head wind)"),
-        "pulse_amplitude": Field(float, 0.0, doc="m/s, half-sine pulse (eqs 68-69)"),
-        "pulse_x0": Field(float, 0.0, doc="m, pulse start"),
-        "pulse_x1": Field(float, 1.0, doc="m, pulse end"),
-        "points": Field(list, [], doc="[[x, wind], ...] in m and m/s, x increasing, up to 64"),
-    },
-    "solver": {
-        "intervals_per_phase": Field(int, 20, "[1, 1000]"),
-        "control": Field(str, "linear", choices=("linear", "constant")),
-        "tolerance": Field(float, 1e-7, "(0, 1)", doc="IPOPT tolerance"),
-        "max_iterations": Field(int, 300, "[1, 100000]"),
-        "steps_per_interval": Field(int, 0, "[0, 10000]", doc="RK4 steps per interval (0: chosen by accuracy)"),
-        "integration_tolerance": Field(float, 1e-3, "(0, 1)",
-                                       doc="m, largest tip-position error of the shooting integrator "
-                                           "(step-doubling estimate); steps are doubled until met"),
-        "l1_min": Field(float, 1.0, "(0, inf)", doc="m, lower bound of l1"),
-        "l1_dot_max": Field(float, math.inf, "(0, inf]", doc="m/s, bound on |reel rate|"),
-        "u_reel_max": Field(float, math.inf, "(0, inf]", doc="m/s^2, bound on |reel acceleration|"),
-        "tension_min": Field(float, -math.inf, "[-inf, inf)", doc="N, lower bound on the tow-point tension"),
-        "phase_duration_min": Field(float, 1.0, "(0, inf)", doc="s"),
-        "phase_duration_max": Field(float, 120.0, "(0, inf)", doc="s"),
-        "path_points_per_interval": Field(int, 4, "[1, 100]", doc="terrain checks inside each interval"),
-        "lbfgs_history": Field(int, 6, "[1, 100]", doc="pairs kept by IPOPT's limited-memory Hessian"),
-        "workers": Field(int, 0, "[0, 64]", doc="processes integrating shooting intervals (0: one per core, at most 4)"),
-    },
-}
-PICKUP_SPEC = {
-    "x": Field(float, doc="m, target position"),
-    "h": Field(float, 2.0, doc="m, target altitude"),
-    "payload_mass": Field(float, 0.0, "[0, inf)", doc="kg, added to the tip at the pickup"),
-}
+@dataclass(frozen=True)
+class Cable:
+    n_links: int = _opt(6, "[1, 30]", "number of links (one FMU per value)",
+                        why="the optimiser's cost grows with the square of the links; 30 resolve any cable shape seen")
+    link_length: float = _fmu("l", "m, links 2..n")
+    l1_initial: float = _fmu("l1", "m, initial length of the reeled link 1")
+    diameter: float = _fmu("d", "m")
+    density: float = _fmu("rho_cable", "kg/m^3")
+    CD_f: float = _fmu("CD_f", "skin-friction drag coefficient")
+    CD_basic: float = _fmu("CD_basic", "cross-flow drag coefficient")
+
+    @property
+    def length(self) -> float:
+        """Deployed length at the start, m."""
+        return self.l1_initial + (self.n_links - 1) * self.link_length
+
+
+@dataclass(frozen=True)
+class Body:
+    mass: float = _fmu("m_end", "kg, towed body")
+    area: float = _fmu("A_end", "m^2, projected area")
+    CD: float = _fmu("CD_end", "drag coefficient")
+
+
+@dataclass(frozen=True)
+class Environment:
+    rho_air: float = _fmu("rho_air", "kg/m^3")
+    g: float = _fmu("g", "m/s^2")
+
+
+@dataclass(frozen=True)
+class Terrain:
+    kind: str = _opt("none", choices=("none", "hill", "table"))
+    height: float = _opt(0.0, "[0, 2000]", "m, hill height h_t (eq 67)", why="hills below the tow altitude")
+    x0: float = _opt(500.0, doc="m, hill start")
+    x1: float = _opt(900.0, doc="m, hill end")
+    points: tuple = _opt((), doc="[[x, height], ...] in m, x increasing")
+    clearance: float = _opt(1.0, "[0, 100]", "m, safety margin y_tol of the tip above the terrain")
+
+    def height_at(self, x: float) -> float:
+        """Ground height at x, m."""
+        from towcable.terrain import terrain_function
+
+        return terrain_function(self)(x)[0]
+
+
+@dataclass(frozen=True)
+class Wind:
+    speed: float = _fmu("wind_speed", "m/s, constant wind along +x (negative: head wind)")
+    pulse_amplitude: float = _fmu("wind_pulse_A", "m/s, half-sine pulse (eqs 68-69)")
+    pulse_x0: float = _fmu("wind_pulse_x0", "m, pulse start")
+    pulse_x1: float = _fmu("wind_pulse_x1", "m, pulse end")
+    points: tuple = _opt((), doc=f"[[x, wind], ...] in m and m/s, x increasing, up to {WIND_TABLE_MAX}")
+
+
+@dataclass(frozen=True)
+class Solver:
+    intervals_per_phase: int = _opt(20, "[1, 1000]")
+    control: str = _opt("linear", choices=("linear", "constant"))
+    tolerance: float = _opt(1e-7, "(0, 1)", "IPOPT tolerance")
+    max_iterations: int = _opt(300, "[1, 10000]", "IPOPT iterations in all, over every refinement pass")
+    max_wall_s: float = _opt(600.0, "(0, 86400]", "s, wall time of the whole solve; it stops as failed beyond")
+    steps_per_interval: int = _opt(0, "[0, 10000]", "RK4 steps per interval (0: chosen by accuracy)")
+    integration_tolerance: float = _opt(1e-3, "(0, 1)", "m, largest tip-position error of the shooting "
+                                        "integrator (step-doubling estimate); steps are doubled until met")
+    l1_min: float = _opt(1.0, "(0, inf)", "m, lower bound of l1")
+    l1_dot_max: float = _opt(math.inf, "(0, inf]", "m/s, bound on |reel rate|")
+    u_reel_max: float = _opt(math.inf, "(0, inf]", "m/s^2, bound on |reel acceleration|")
+    tension_min: float = _opt(-math.inf, "[-inf, inf)", "N, lower bound on the tow-point tension")
+    phase_duration_min: float = _opt(1.0, "(0, inf)", "s")
+    phase_duration_max: float = _opt(120.0, "(0, inf)", "s")
+    path_points_per_interval: int = _opt(4, "[1, 100]", "terrain checks inside each interval")
+    lbfgs_history: int = _opt(6, "[1, 100]", "pairs kept by IPOPT's limited-memory Hessian")
+    workers: int = _opt(0, "[0, 64]", "processes integrating shooting intervals (0: one per core, at most 4)")
+
+
+@dataclass(frozen=True)
+class Pickup:
+    x: float = _opt(None, doc="m, target position")
+    h: float = _opt(2.0, doc="m, target altitude")
+    payload_mass: float = _opt(0.0, "[0, 10000]", "kg, added to the tip at the pickup")
+
+
+SECTIONS = {"aircraft": Aircraft, "cable": Cable, "body": Body, "environment": Environment, "terrain": Terrain,
+            "wind": Wind, "solver": Solver}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A whole problem: the system, its environment, the targets and the solver options."""
+
+    name: str = "scenario"
+    description: str = ""
+    aircraft: Aircraft = field(default_factory=Aircraft)
+    cable: Cable = field(default_factory=Cable)
+    body: Body = field(default_factory=Body)
+    environment: Environment = field(default_factory=Environment)
+    terrain: Terrain = field(default_factory=Terrain)
+    wind: Wind = field(default_factory=Wind)
+    solver: Solver = field(default_factory=Solver)
+    pickup: tuple[Pickup, ...] = ()
+
+    def to_dict(self) -> dict:
+        """The scenario as TOML-shaped tables (what logs store)."""
+        out: dict[str, Any] = {"name": self.name, "description": self.description}
+        for section in SECTIONS:
+            out[section] = _plain(dataclasses.asdict(getattr(self, section)))
+        out["pickup"] = [dataclasses.asdict(p) for p in self.pickup]
+        return out
+
+    @classmethod
+    def from_dict(cls, raw: dict) -> "Scenario":
+        """Checks TOML-shaped tables and fills in every default."""
+        return _resolve(raw)
+
+    def replace(self, overrides: dict[str, Any]) -> "Scenario":
+        """A copy with dotted keys ("terrain.height", "pickup.0.x") set, checked again."""
+        return _resolve(_apply(self.to_dict(), overrides))
+
+    def fmu_parameters(self) -> dict[str, float]:
+        """FMU parameter values (the tip mass is the body's, before any pickup)."""
+        values: dict[str, float] = {}
+        for section in SECTIONS:
+            for f in dataclasses.fields(SECTIONS[section]):
+                name = f.metadata.get("fmu")
+                if name and _TABLE[name].kind == "parameter":
+                    values[name] = getattr(getattr(self, section), f.name)
+        values["wind_table_n"] = len(self.wind.points)
+        for i, (x, v) in enumerate(self.wind.points):
+            values[f"wind_table_x[{i + 1}]"] = x
+            values[f"wind_table_v[{i + 1}]"] = v
+        return values
+
+    def fmu_start(self) -> dict[str, float]:
+        """Start values of the FMU's states (the angles come from the equilibrium)."""
+        values = {"vh_a": 0.0, "l1_dot": 0.0}
+        for section in SECTIONS:
+            for f in dataclasses.fields(SECTIONS[section]):
+                name = f.metadata.get("fmu")
+                if name and _TABLE[name].kind == "state":
+                    values[name] = getattr(getattr(self, section), f.name)
+        return values
+
+
+def _plain(d: dict) -> dict:
+    return {k: [list(p) for p in v] if isinstance(v, tuple) else v for k, v in d.items()}
+
+
+# ---------------------------------------------------------------- checking
 
 
 def _in_range(value: float, text: str) -> bool:
@@ -107,80 +206,118 @@ def _in_range(value: float, text: str) -> bool:
     return r.contains(value)
 
 
-def _check(path: str, value: Any, field: Field) -> Any:
-    kinds = field.kind if isinstance(field.kind, tuple) else (field.kind,)
-    if float in kinds and isinstance(value, int) and not isinstance(value, bool):
+def _check(path: str, value: Any, f: dataclasses.Field) -> Any:
+    kind = {"float": float, "int": int, "str": str, "tuple": list}[str(f.type).split("[")[0]]
+    if kind is float and isinstance(value, int) and not isinstance(value, bool):
         value = float(value)
-    if isinstance(value, bool) or not isinstance(value, kinds):
-        raise ScenarioError(f"{path}: expected {' or '.join(k.__name__ for k in kinds)}, got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, kind):
+        raise ScenarioError(f"{path}: expected {'a list' if kind is list else kind.__name__}, got {value!r}")
     if isinstance(value, (int, float)):
-        allowed = field.range or "(-inf, inf)"
+        if not math.isfinite(value) and not (f.metadata.get("range") and math.isinf(value)):
+            raise ScenarioError(f"{path} = {value!r}: must be a finite number")
+        allowed = f.metadata.get("range") or "(-inf, inf)"
         if not _in_range(value, allowed):
-            raise ScenarioError(f"{path} = {value!r} is out of range: allowed {allowed}")
-    if field.choices and value not in field.choices:
-        raise ScenarioError(f"{path} = {value!r}: allowed values are {', '.join(field.choices)}")
+            why = f.metadata.get("why")
+            raise ScenarioError(f"{path} = {value!r} is out of range: allowed {allowed}" + (f" ({why})" if why else ""))
+    if f.metadata.get("choices") and value not in f.metadata["choices"]:
+        raise ScenarioError(f"{path} = {value!r}: allowed values are {', '.join(f.metadata['choices'])}")
     return value
 
 
-def _section(path: str, given: dict, spec: dict[str, Field]) -> dict:
-    if not isinstance(given, dict):
-        raise ScenarioError(f"{path}: expected a table")
-    unknown = sorted(set(given) - set(spec))
-    if unknown:
-        raise ScenarioError(f"{path}.{unknown[0]}: unknown key (known: {', '.join(spec)})")
-    out = {}
-    for key, field in spec.items():
-        if key in given:
-            out[key] = _check(f"{path}.{key}", given[key], field)
-        elif field.default is REQUIRED:
-            raise ScenarioError(f"{path}.{key}: missing (required)")
-        else:
-            out[key] = copy.deepcopy(field.default)
-    return out
-
-
-def _points(path: str, points: list, limit: int) -> list[list[float]]:
+def _points(path: str, points: list, limit: int) -> tuple:
     if len(points) > limit:
         raise ScenarioError(f"{path}: at most {limit} points allowed, got {len(points)}")
-    out = []
+    out: list[tuple[float, float]] = []
     for i, p in enumerate(points):
-        if not (isinstance(p, list) and len(p) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                                                             and math.isfinite(v) for v in p)):
+        if not (isinstance(p, (list, tuple)) and len(p) == 2
+                and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in p)):
             raise ScenarioError(f"{path}[{i}]: expected a pair [x, value] of finite numbers, got {p!r}")
         if out and not p[0] > out[-1][0]:
             raise ScenarioError(f"{path}[{i}]: x must be strictly increasing")
-        out.append([float(p[0]), float(p[1])])
-    return out
+        out.append((float(p[0]), float(p[1])))
+    return tuple(out)
 
 
-def resolve(raw: dict) -> dict:
-    """The scenario with every default filled in, checked."""
-    unknown = sorted(set(raw) - set(SPEC) - {"pickup", "name", "description"})
+def _section(path: str, given: Any, cls: type) -> Any:
+    if not isinstance(given, dict):
+        raise ScenarioError(f"{path}: expected a table")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(given) - set(fields))
     if unknown:
-        raise ScenarioError(f"{unknown[0]}: unknown section (known: {', '.join([*SPEC, 'pickup'])})")
-    out: dict[str, Any] = {"name": str(raw.get("name", "scenario")), "description": str(raw.get("description", ""))}
-    for section, spec in SPEC.items():
-        out[section] = _section(section, raw.get(section, {}), spec)
+        raise ScenarioError(f"{path}.{unknown[0]}: unknown key (known: {', '.join(fields)})")
+    values = {}
+    for key, f in fields.items():
+        if key in given:
+            values[key] = _check(f"{path}.{key}", given[key], f)
+        elif f.default is None:
+            raise ScenarioError(f"{path}.{key}: missing (required)")
+    if "points" in values:
+        values["points"] = _points(f"{path}.points", values["points"], 10_000 if cls is Terrain else WIND_TABLE_MAX)
+    return cls(**values)
+
+
+def _resolve(raw: dict) -> Scenario:
+    if not isinstance(raw, dict):
+        raise ScenarioError("the scenario must be a table")
+    unknown = sorted(set(raw) - set(SECTIONS) - {"pickup", "name", "description"})
+    if unknown:
+        raise ScenarioError(f"{unknown[0]}: unknown section (known: {', '.join([*SECTIONS, 'pickup'])})")
+    sections = {name: _section(name, raw.get(name, {}), cls) for name, cls in SECTIONS.items()}
     pickups = raw.get("pickup")
     if not isinstance(pickups, list) or not pickups:
         raise ScenarioError("pickup: at least one [[pickup]] is required")
-    out["pickup"] = [_section(f"pickup[{i}]", p, PICKUP_SPEC) for i, p in enumerate(pickups)]
-    out["terrain"]["points"] = _points("terrain.points", out["terrain"]["points"], 10000)
-    out["wind"]["points"] = _points("wind.points", out["wind"]["points"], 64)
-    t = out["terrain"]
-    if t["kind"] == "hill" and not t["x1"] > t["x0"]:
+    s = Scenario(name=str(raw.get("name", "scenario")), description=str(raw.get("description", "")),
+                 pickup=tuple(_section(f"pickup[{i}]", p, Pickup) for i, p in enumerate(pickups)), **sections)
+    _check_consistency(s)
+    _check_geometry(s)
+    return s
+
+
+def _check_consistency(s: Scenario) -> None:
+    t, w, sv = s.terrain, s.wind, s.solver
+    if t.kind == "hill" and not t.x1 > t.x0:
         raise ScenarioError("terrain.x1: must be greater than terrain.x0")
-    if t["kind"] == "table" and len(t["points"]) < 2:
+    if t.kind == "table" and len(t.points) < 2:
         raise ScenarioError("terrain.points: a table terrain needs at least 2 points")
-    w = out["wind"]
-    if w["pulse_amplitude"] != 0.0 and not w["pulse_x1"] > w["pulse_x0"]:
+    if w.pulse_amplitude != 0.0 and not w.pulse_x1 > w.pulse_x0:
         raise ScenarioError("wind.pulse_x1: must be greater than wind.pulse_x0")
-    s = out["solver"]
-    if not s["phase_duration_max"] > s["phase_duration_min"]:
+    if any(abs(v) > 40.0 for _, v in w.points):
+        raise ScenarioError("wind.points: wind values must be in [-40, 40] m/s, as wind.speed")
+    if not sv.phase_duration_max > sv.phase_duration_min:
         raise ScenarioError("solver.phase_duration_max: must be greater than solver.phase_duration_min")
-    if out["cable"]["l1_initial"] < s["l1_min"]:
+    if s.cable.l1_initial < sv.l1_min:
         raise ScenarioError("cable.l1_initial: must be at least solver.l1_min")
-    return out
+    if s.cable.length > MAX_CABLE_LENGTH_M:
+        raise ScenarioError(f"cable.l1_initial: the whole cable (l1_initial + (n_links - 1) link_length = "
+                            f"{s.cable.length:g} m) must be at most {MAX_CABLE_LENGTH_M:g} m")
+
+
+def _check_geometry(s: Scenario) -> None:
+    """Targets that no reel plan can reach are rejected before any solve."""
+    reach = s.aircraft.altitude - s.cable.length
+    for i, p in enumerate(s.pickup):
+        ground = s.terrain.height_at(p.x)
+        if p.h < ground + s.terrain.clearance:
+            raise ScenarioError(f"pickup[{i}].h = {p.h:g} m: the target is below the ground or inside the terrain "
+                                f"(ground {ground:g} m at x = {p.x:g} m, plus terrain.clearance = "
+                                f"{s.terrain.clearance:g} m)")
+        if p.h >= s.aircraft.altitude:
+            raise ScenarioError(f"pickup[{i}].h = {p.h:g} m: the target must be below the aircraft "
+                                f"(aircraft.altitude = {s.aircraft.altitude:g} m)")
+        if p.h < reach:
+            raise ScenarioError(f"pickup[{i}].h = {p.h:g} m: the cable ({s.cable.length:g} m) cannot reach below "
+                                f"{reach:g} m from aircraft.altitude = {s.aircraft.altitude:g} m")
+        if i > 0 and not p.x > s.pickup[i - 1].x:
+            raise ScenarioError(f"pickup[{i}].x = {p.x:g} m: targets must be in flight order (x increasing; "
+                                f"pickup[{i - 1}].x = {s.pickup[i - 1].x:g} m)")
+    first = s.pickup[0]
+    if first.x <= s.aircraft.x0 - s.cable.length:
+        raise ScenarioError(f"pickup[0].x = {first.x:g} m: the target is behind the tip's starting position (the tip "
+                            f"starts within {s.cable.length:g} m behind aircraft.x0 = {s.aircraft.x0:g} m, "
+                            "and only moves forward)")
+
+
+# ---------------------------------------------------------------- reading
 
 
 def paper_path() -> Path:
@@ -188,49 +325,64 @@ def paper_path() -> Path:
     return Path(str(resources.files("towcable") / "scenarios" / "paper.toml"))
 
 
-def read_raw(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> dict:
-    """The scenario as given: the file's tables (None: the paper's case) with `overrides`
-    (dotted keys such as "terrain.height") applied, not yet checked."""
-    path = Path(path) if path is not None else paper_path()
+def _scenario_path(name_or_path: str | Path | None) -> Path:
+    if name_or_path is None:
+        return paper_path()
+    packaged = Path(str(resources.files("towcable") / "scenarios" / f"{name_or_path}.toml"))
+    if isinstance(name_or_path, str) and "/" not in name_or_path and packaged.is_file():
+        return packaged
+    return Path(name_or_path)
+
+
+def _apply(raw: dict, overrides: dict[str, Any] | None) -> dict:
+    """Dotted keys ("terrain.height", "pickup.1.x") set in TOML-shaped tables."""
+    raw = {k: (dict(v) if isinstance(v, dict) else [dict(p) for p in v] if k == "pickup" and isinstance(v, list)
+               else v) for k, v in raw.items()}
+    for key, value in (overrides or {}).items():
+        parts = key.split(".")
+        if len(parts) == 3 and parts[0] == "pickup" and parts[1].isdigit():
+            pickups = raw.get("pickup") or []
+            if int(parts[1]) >= len(pickups) or not isinstance(pickups[int(parts[1])], dict):
+                raise ScenarioError(f"{key}: there is no pickup {parts[1]} (the scenario has {len(pickups)})")
+            pickups[int(parts[1])][parts[2]] = value
+            continue
+        if len(parts) != 2 or parts[0] not in SECTIONS:
+            raise ScenarioError(f"{key}: unknown key (expected section.key or pickup.<i>.key, "
+                                f"sections: {', '.join(SECTIONS)})")
+        section = raw.setdefault(parts[0], {})
+        if not isinstance(section, dict):
+            raise ScenarioError(f"{parts[0]}: expected a table")
+        section[parts[1]] = value
+    return raw
+
+
+def read_raw(name_or_path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> dict:
+    """The scenario as given: the file's tables with `overrides` applied, not yet checked."""
+    path = _scenario_path(name_or_path)
     try:
         with open(path, "rb") as f:
             raw = tomllib.load(f)
     except FileNotFoundError:
-        raise ScenarioError(f"no scenario file at {path}") from None
+        raise ScenarioError(f"no scenario file at {path} (give a path or a packaged name such as 'paper')") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"{path} is a folder, not a scenario file") from None
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError(f"{path}: not valid TOML ({e})") from None
-    for key, value in (overrides or {}).items():
-        section, _, name = key.partition(".")
-        if section not in SPEC or not name:
-            raise ScenarioError(f"{key}: unknown key (expected section.key, sections: {', '.join(SPEC)})")
-        raw.setdefault(section, {})[name] = value
-    return raw
+    return _apply(raw, overrides)
 
 
-def load(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> dict:
-    """Reads and resolves a scenario file (None: the paper's case) with `overrides`."""
-    return resolve(read_raw(path, overrides))
+def load_scenario(name_or_path: str | Path = "paper", overrides: dict[str, Any] | None = None) -> Scenario:
+    """Reads and checks a scenario: a packaged name ("paper") or a TOML file, with
+    `overrides` as dotted keys, e.g. {"terrain.height": 40}."""
+    return _resolve(read_raw(name_or_path, overrides))
 
 
-def fmu_parameters(s: dict) -> dict[str, float]:
-    """FMU parameter and start values of a resolved scenario."""
-    c, b, e, w = s["cable"], s["body"], s["environment"], s["wind"]
-    values = {
-        "m_end": b["mass"], "d": c["diameter"], "rho_cable": c["density"], "A_end": b["area"],
-        "CD_end": b["CD"], "rho_air": e["rho_air"], "g": e["g"], "l": c["link_length"],
-        "CD_f": c["CD_f"], "CD_basic": c["CD_basic"],
-        "wind_speed": w["speed"], "wind_pulse_A": w["pulse_amplitude"],
-        "wind_pulse_x0": w["pulse_x0"], "wind_pulse_x1": w["pulse_x1"],
-        "wind_table_n": len(w["points"]),
-    }
-    for i, (x, v) in enumerate(w["points"]):
-        values[f"wind_table_x[{i + 1}]"] = x
-        values[f"wind_table_v[{i + 1}]"] = v
-    return values
-
-
-def fmu_start(s: dict) -> dict[str, float]:
-    """Start values of the FMU's states (the angles come from the equilibrium)."""
-    a = s["aircraft"]
-    return {"x_a": a["x0"], "h_a": a["altitude"], "vx_a": a["speed"], "vh_a": 0.0,
-            "l1": s["cable"]["l1_initial"], "l1_dot": 0.0}
+def reference() -> list[tuple[str, str, str, str, str]]:
+    """(key, default, allowed, unit or note, why) of every scenario field, for the README."""
+    rows = []
+    for section, cls in [*SECTIONS.items(), ("pickup", Pickup)]:
+        for f in dataclasses.fields(cls):
+            default = "required" if f.default is None else repr(f.default)
+            allowed = f.metadata.get("range") or (" / ".join(f.metadata["choices"]) if f.metadata.get("choices") else "")
+            rows.append((f"{section}.{f.name}", default, allowed, f.metadata.get("doc", ""), f.metadata.get("why", "")))
+    return rows

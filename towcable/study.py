@@ -8,11 +8,9 @@ whose verified log exists is skipped, so an interrupted sweep resumes where it s
 from __future__ import annotations
 
 import concurrent.futures
-import contextlib
 import csv
-import io
+import dataclasses
 import itertools
-import json
 import multiprocessing
 import re
 import time
@@ -22,7 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from towcable import runlog, scenario as scn
-from towcable.solve import run
+from towcable.optimizer.plan import Plan
+from towcable.solve import solve
 
 GUST_X = (200.0, 400.0)  # eq 68
 WIND_X = (0.0, 800.0)  # eq 69
@@ -43,6 +42,12 @@ class Outcome:
     log: Path
     attempts: list[str] = field(default_factory=list)
     skipped: bool = False
+    plan: Plan | None = None  # the solved plan, for neighbours to warm-start from
+
+    @property
+    def warm_start(self) -> Plan | Path:
+        """What a neighbour warm-starts from: the plan in memory, else the case's log."""
+        return self.plan if self.plan is not None else self.log
 
     @property
     def verified(self) -> bool:
@@ -69,10 +74,10 @@ def parse_sweep(text: str) -> tuple[str, list[float]]:
     except ValueError:
         raise ValueError(f"--sweep {text!r}: the values must be start:stop:step with step > 0, or a list of numbers") from None
     section, _, name = key.partition(".")
-    field = scn.SPEC.get(section, {}).get(name)
-    if field is None:
+    fields = {f.name: f for f in dataclasses.fields(scn.SECTIONS[section])} if section in scn.SECTIONS else {}
+    if name not in fields:
         raise ValueError(f"--sweep {text!r}: {key} is not a scenario key")
-    if field.kind is int:
+    if fields[name].type == "int":
         if any(v != int(v) for v in vals):
             raise ValueError(f"--sweep {text!r}: {key} takes whole numbers")
         vals = [int(v) for v in vals]
@@ -182,28 +187,20 @@ def _run_chain(ctx: _Context, chain: list[tuple[int, Case]], say) -> dict[int, O
 
 def _solve_case(ctx: _Context, case: Case, solved: list[Outcome]) -> Outcome:
     given = scn.read_raw(ctx.scenario_path, {**ctx.overrides, **case.overrides})
-    s = scn.resolve(given)
-    s["name"] = case_id(case)
+    s = dataclasses.replace(scn.Scenario.from_dict(given), name=case_id(case))
     log = ctx.log_dir / runlog.log_name(s)
     neighbours = sorted(solved, key=lambda o: _distance(o.case, case, ctx.scale))
-    attempts = [(f"warm from {o.case.label}", o.log, s) for o in neighbours[:3]]
+    attempts = [(f"warm from {o.case.label}", o.warm_start, s) for o in neighbours[:3]]
     attempts.append(("from the equilibrium guess", None, s))
-    finer = scn.resolve({**given, "solver": {**given.get("solver", {}),
-                                            "intervals_per_phase": 2 * s["solver"]["intervals_per_phase"]}})
-    finer["name"] = s["name"]
-    attempts.append(("with twice the intervals", neighbours[0].log if neighbours else None, finer))
+    finer = s.replace({"solver.intervals_per_phase": 2 * s.solver.intervals_per_phase})
+    attempts.append(("with twice the intervals", neighbours[0].warm_start if neighbours else None, finer))
     outcome = Outcome(case, None, log)
-    case_dir = ctx.out / "cases" / case_id(case)
     for how, warm, sc in attempts:
         outcome.attempts.append(how)
-        buf = io.StringIO()
-        with contextlib.redirect_stdout(buf):
-            code = run(sc, case_dir / "summary.json", case_dir, quiet=True, given=given, warm_start=warm,
-                       log_path=log)
-        (case_dir / "solve.txt").write_text(buf.getvalue())
-        if code == 130:
+        result = solve(sc, warm_start=warm, log_path=log, given=given)
+        if result.interrupted:
             raise KeyboardInterrupt
-        outcome.summary = json.loads((case_dir / "summary.json").read_text())
+        outcome.summary, outcome.plan = result.summary, result.plan
         if outcome.verified:
             break
     return outcome

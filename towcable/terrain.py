@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
+if TYPE_CHECKING:
+    from towcable.scenario import Terrain
 
-def terrain_function(t: dict):
-    """Returns height(x) -> (h m, dh/dx) for a resolved scenario's terrain section."""
-    if t["kind"] == "hill" and t["height"] > 0:
-        ht, x0, x1 = t["height"], t["x0"], t["x1"]
+
+def terrain_function(t: Terrain):
+    """Returns height(x) -> (h m, dh/dx) for a scenario's terrain."""
+    if t.kind == "hill" and t.height > 0:
+        ht, x0, x1 = t.height, t.x0, t.x1
         k = np.pi / (x1 - x0)
 
         def hill(x: float) -> tuple[float, float]:
@@ -17,8 +22,8 @@ def terrain_function(t: dict):
             return 0.0, 0.0
 
         return hill
-    if t["kind"] == "table":
-        px, ph = np.array(t["points"]).T
+    if t.kind == "table":
+        px, ph = np.array(t.points).T
 
         def table(x: float) -> tuple[float, float]:
             if x <= px[0] or x >= px[-1]:
@@ -31,15 +36,15 @@ def terrain_function(t: dict):
     return lambda x: (0.0, 0.0)
 
 
-def smooth_pieces(t: dict):
+def smooth_pieces(t: Terrain):
     """Functions whose maximum is the terrain height, each smooth where the tip can meet it.
 
     The hill of eq 67 has corners where it meets the ground; it equals max(0, hill(x))
     with the sine continued one hill-width beyond each end (its negative lobes), so
     "above the terrain" is exactly "above the ground and above the continued hill", two
     constraints without corners near the hill. Other terrains are returned whole."""
-    if t["kind"] == "hill" and t["height"] > 0:
-        ht, x0, x1 = t["height"], t["x0"], t["x1"]
+    if t.kind == "hill" and t.height > 0:
+        ht, x0, x1 = t.height, t.x0, t.x1
         width = x1 - x0
         k = np.pi / width
 
@@ -52,6 +57,7 @@ def smooth_pieces(t: dict):
     return [terrain_function(t)]
 
 
-def profile(t: dict, x: np.ndarray) -> np.ndarray:
+def profile(t: Terrain, x: np.ndarray) -> np.ndarray:
+    """Ground height at every x, m."""
     f = terrain_function(t)
     return np.array([f(xi)[0] for xi in x])

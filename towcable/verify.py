@@ -4,17 +4,39 @@ each target and the clearance over the terrain along the whole path."""
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass, field
+
 import numpy as np
 
 from towcable.model import VariableTable
-from towcable import scenario as scn
-from towcable.pickup import control_function
-from towcable.simulate import simulate
+from towcable.optimizer.plan import Plan
+from towcable.scenario import Scenario
+from towcable.simulate import SimulationError, simulate
 from towcable.terrain import profile
 
 SAMPLE_S = 0.005  # the control is handed to fmpy as a staircase of its averages over steps this long
 MISS_LIMIT_M = 0.1
 CLEARANCE_SLACK_M = 0.01
+RTOL = 1e-10
+
+
+@dataclass(frozen=True)
+class Verification:
+    """What the re-simulation found; trajectory is None when it could not be run."""
+
+    trajectory: np.ndarray | None
+    miss_m: list = field(default_factory=list)  # per target, m
+    min_clearance_m: float = math.nan
+    verified: bool = False
+    peak_tension_N: float = math.nan
+    min_tension_N: float = math.nan
+    max_deflection_m: float = math.nan
+    error: str | None = None  # why the re-simulation failed
+
+    @classmethod
+    def not_run(cls, targets: int, error: str | None = None) -> "Verification":
+        return cls(None, [math.nan] * targets, error=error)
 
 
 def _staircase(t0: float, t1: float, u_of_t) -> tuple[np.ndarray, np.ndarray]:
@@ -27,32 +49,35 @@ def _staircase(t0: float, t1: float, u_of_t) -> tuple[np.ndarray, np.ndarray]:
     return t - t0, u
 
 
-def resimulate(fmu_path, s: dict, grids: list[dict], kind: str, x0: np.ndarray) -> dict:
-    n = s["cable"]["n_links"]
-    table = VariableTable(n)
-    params = scn.fmu_parameters(s)
-    mass = s["body"]["mass"]
-    x = x0.copy()
-    pieces = []
-    t_offset = 0.0
-    for ph, pk in zip(grids, s["pickup"]):
-        t, u = _staircase(ph["t"][0], ph["t"][-1], control_function(ph, kind))
-        values = dict(params)
-        values["m_end"] = mass
-        values["start_at_equilibrium"] = False
+def _phases(fmu_path, s: Scenario, plan: Plan) -> list[np.ndarray]:
+    table = VariableTable(s.cable.n_links)
+    params = s.fmu_parameters()
+    mass = s.body.mass
+    x = plan.phases[0].x[0].copy()
+    pieces, t_offset = [], 0.0
+    for ph, pk in zip(plan.phases, s.pickup):
+        t, u = _staircase(ph.t[0], ph.t[-1], lambda tt: ph.control(tt, plan.control_kind))
+        values = {**params, "m_end": mass, "start_at_equilibrium": False}
         values.update({name: float(v) for name, v in zip(table.state_names, x)})
-        r = simulate(fmu_path, n, values, t, u, ph["duration"], output_interval=0.02, rtol=1e-10)
+        r = simulate(fmu_path, s.cable.n_links, values, t, u, ph.duration, output_interval=0.02, rtol=RTOL).copy()
         x = np.array([r[name][-1] for name in table.state_names])
-        r = r.copy()
         r["time"] += t_offset
         pieces.append(r)
-        t_offset += ph["duration"]
-        mass += pk["payload_mass"]
-    misses = [float(np.hypot(p["x_tip"][-1] - pk["x"], p["h_tip"][-1] - pk["h"])) for p, pk in zip(pieces, s["pickup"])]
+        t_offset += ph.duration
+        mass += pk.payload_mass
+    return pieces
+
+
+def resimulate(fmu_path, s: Scenario, plan: Plan) -> Verification:
+    """Re-runs the plan's control from its initial state; a failed simulation is reported,
+    not raised."""
+    try:
+        pieces = _phases(fmu_path, s, plan)
+    except SimulationError as e:
+        return Verification.not_run(len(s.pickup), str(e))
+    misses = [float(np.hypot(p["x_tip"][-1] - pk.x, p["h_tip"][-1] - pk.h)) for p, pk in zip(pieces, s.pickup)]
     traj = np.concatenate(pieces)
-    clearance = traj["h_tip"] - profile(s["terrain"], traj["x_tip"])
-    min_clear = float(np.min(clearance))
-    verified = all(m < MISS_LIMIT_M for m in misses) and min_clear >= s["terrain"]["clearance"] - CLEARANCE_SLACK_M
-    return {"trajectory": traj, "miss_m": misses, "min_clearance_m": min_clear, "verified": bool(verified),
-            "peak_tension_N": float(np.max(traj["tension"])), "min_tension_N": float(np.min(traj["tension"])),
-            "max_deflection_m": float(np.max(traj["deflection_max"]))}
+    min_clear = float(np.min(traj["h_tip"] - profile(s.terrain, traj["x_tip"])))
+    verified = all(m < MISS_LIMIT_M for m in misses) and min_clear >= s.terrain.clearance - CLEARANCE_SLACK_M
+    return Verification(traj, misses, min_clear, bool(verified), float(np.max(traj["tension"])),
+                        float(np.min(traj["tension"])), float(np.max(traj["deflection_max"])))

@@ -1,0 +1,123 @@
+"""A solved plan: per phase the node times, states and controls, and the NLP point it
+came from (to warm-start a neighbouring problem exactly)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+CONTROL_KINDS = ("linear", "constant")
+
+
+@dataclass(frozen=True)
+class NLPPoint:
+    """The decision vector with its multipliers, and the shape of the NLP it solves."""
+
+    z: np.ndarray
+    multipliers_g: np.ndarray
+    multipliers_lower: np.ndarray
+    multipliers_upper: np.ndarray
+    n: int
+    m: int
+    steps_per_interval: int
+
+
+@dataclass(frozen=True)
+class PhasePlan:
+    """One phase: node times t (s, absolute), node states x (N+1, nx) and the control u:
+    its node values (N+1,) for a linear control, its interval values (N,) for a constant one."""
+
+    t: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0])
+
+    @property
+    def intervals(self) -> int:
+        return len(self.t) - 1
+
+    def control(self, t: np.ndarray, kind: str) -> np.ndarray:
+        """u(t) inside this phase (vectorised): linear between node values, or constant
+        over each interval (an interval owns its start, the last one also its end)."""
+        t = np.asarray(t, dtype=float)
+        if kind == "linear":
+            return np.interp(t, self.t, self.u)
+        k = np.searchsorted(self.t, t, side="right") - 1
+        return self.u[np.clip(k, 0, len(self.u) - 1)]
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A multi-phase plan of one control."""
+
+    phases: tuple[PhasePlan, ...]
+    control_kind: str
+    point: NLPPoint | None = None
+
+    def __post_init__(self):
+        if self.control_kind not in CONTROL_KINDS:
+            raise ValueError(f"control_kind = {self.control_kind!r}: allowed values are {', '.join(CONTROL_KINDS)}")
+        for p, ph in enumerate(self.phases):
+            expected = ph.intervals + 1 if self.control_kind == "linear" else ph.intervals
+            if len(ph.u) != expected:
+                raise ValueError(f"phase {p}: a {self.control_kind} control over {ph.intervals} intervals has "
+                                 f"{expected} values, got {len(ph.u)}")
+
+    @property
+    def event_times(self) -> tuple[float, ...]:
+        """End time of every phase, s (the last is the final time)."""
+        return tuple(float(ph.t[-1]) for ph in self.phases)
+
+    @property
+    def intervals(self) -> tuple[int, ...]:
+        return tuple(ph.intervals for ph in self.phases)
+
+    def phase_index(self, t: np.ndarray) -> np.ndarray:
+        """The phase each time falls in (an event time belongs to the phase it ends)."""
+        ends = np.array(self.event_times)
+        return np.minimum(np.searchsorted(ends, np.asarray(t, dtype=float), side="left"), len(ends) - 1)
+
+    def control(self, t) -> np.ndarray | float:
+        """The control at time(s) t, s, for linear and constant control alike."""
+        scalar = np.ndim(t) == 0
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        out = np.empty_like(t)
+        which = self.phase_index(t)
+        for p, ph in enumerate(self.phases):
+            mask = which == p
+            if mask.any():
+                out[mask] = ph.control(t[mask], self.control_kind)
+        return float(out[0]) if scalar else out
+
+    def to_dict(self) -> dict:
+        """What a run log stores (the /solution message)."""
+        out = {
+            "shape": {"intervals": list(self.intervals), "control": self.control_kind,
+                      "n_states": int(self.phases[0].x.shape[1])},
+            "phases": [{"t": ph.t.tolist(), "x": ph.x.tolist(), "u": ph.u.tolist(), "duration": ph.duration}
+                       for ph in self.phases],
+            "event_times": list(self.event_times),
+        }
+        if self.point is not None:
+            pt = self.point
+            out.update({"z": pt.z.tolist(), "lambda": pt.multipliers_g.tolist(), "zl": pt.multipliers_lower.tolist(),
+                        "zu": pt.multipliers_upper.tolist()})
+            out["shape"].update({"n": pt.n, "m": pt.m, "steps_per_interval": pt.steps_per_interval})
+        return out
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Plan":
+        """A plan from its dict (a log's /solution message)."""
+        shape = d["shape"]
+        phases = tuple(PhasePlan(np.array(p["t"], dtype=float), np.array(p["x"], dtype=float),
+                                 np.array(p["u"], dtype=float)) for p in d["phases"])
+        point = None
+        if "z" in d:
+            point = NLPPoint(np.array(d["z"], dtype=float), np.array(d["lambda"], dtype=float),
+                             np.array(d["zl"], dtype=float), np.array(d["zu"], dtype=float),
+                             int(shape["n"]), int(shape["m"]), int(shape["steps_per_interval"]))
+        return cls(phases, shape["control"], point)

@@ -1,0 +1,88 @@
+"""Solving an OCP: transcribe, run IPOPT, and refine the shooting integrator until its
+step-doubling error estimate meets the discretisation's tolerance."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from towcable.optimizer.nlp import IterationRecord, SolveResult, solve
+from towcable.optimizer.plan import Plan
+from towcable.optimizer.problem import OCP, Discretisation
+from towcable.optimizer.transcription import Transcription
+
+# RK4 is stable for |dt lambda| up to about 2.8 on the imaginary axis; the margin covers
+# modes that speed up along the path (e.g. a shortened reeled link).
+STABLE_DT_LAMBDA = 1.5
+
+
+@dataclass(frozen=True)
+class IPOPTOptions:
+    tolerance: float = 1e-7
+    max_iterations: int = 300  # over every refinement pass
+    max_wall_s: float = math.inf  # over every refinement pass
+    lbfgs_history: int = 6
+
+
+@dataclass
+class OCPResult:
+    """The plan found, how IPOPT ended, and the discretisation it ended on."""
+
+    plan: Plan
+    J: float
+    ipopt: SolveResult  # of the last pass; iterations and wall time are over all passes
+    steps_per_interval: int
+    integration_error: float  # step-doubling estimate of the error signals, in their units
+    n: int  # NLP variables
+    m: int  # NLP constraints
+    timing: dict  # evaluations, intervals_s, assembly_s of the last pass
+
+
+def initial_steps(ocp: OCP, disc: Discretisation) -> int:
+    """RK4 steps per interval: the discretisation's, or enough for stability at the fastest
+    linearised mode at the start, and at most disc.max_step_s long."""
+    if disc.steps_per_interval:
+        return disc.steps_per_interval
+    model = ocp.model
+    model.set_tunable(ocp.phases[0].tunables)
+    longest = max(ph.duration_guess / n for ph, n in zip(ocp.phases, disc.intervals))
+    fastest = float(np.max(np.abs(np.linalg.eigvals(model.jacobian(ocp.x_initial, ocp.input_vector())[1]))))
+    dt = min(disc.max_step_s, STABLE_DT_LAMBDA / fastest) if fastest > 0 else disc.max_step_s
+    return max(2, math.ceil(longest / dt))
+
+
+def solve_ocp(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(), start: Plan | None = None,
+              on_iteration: Callable[[IterationRecord], None] | None = None,
+              on_pass: Callable[[Transcription], None] | None = None) -> OCPResult:
+    """Solves from `start` (a plan of this or another mesh; None: zero control from x_initial).
+    While the integrator's error estimate exceeds disc.integration_tolerance, doubles the
+    RK4 steps (up to disc.max_steps) and solves again from the last solution."""
+    t0 = time.perf_counter()
+    steps = initial_steps(ocp, disc)
+    tr = Transcription(ocp, disc, steps)
+    try:
+        z0, warm = tr.point_from(start) if start is not None else (tr.guess(), None)
+        iterations = 0
+        while True:
+            if on_pass:
+                on_pass(tr)
+            res = solve(tr, z0, options.tolerance, max(1, options.max_iterations - iterations), options.lbfgs_history,
+                        on_iteration, warm=warm, max_wall_s=max(0.0, options.max_wall_s - (time.perf_counter() - t0)))
+            iterations += res.iterations
+            error = tr.integration_error(res.z, list(disc.error_signals)) if disc.error_signals else 0.0
+            if (not res.converged or disc.steps_per_interval or 2 * steps > disc.max_steps
+                    or error <= disc.integration_tolerance or iterations >= options.max_iterations):
+                break
+            steps *= 2
+            z0, warm = res.z, None
+            tr.close()
+            tr = Transcription(ocp, disc, steps)
+        res.iterations = iterations
+        res.wall_s = time.perf_counter() - t0
+        return OCPResult(tr.plan(res.z, res), tr.objective(res.z), res, steps, error, tr.n, tr.m, dict(tr.timing))
+    finally:
+        tr.close()

@@ -1,0 +1,34 @@
+"""Text of a run's summary, as the CLI and replay print it."""
+
+from __future__ import annotations
+
+
+def _num(value, fmt: str) -> str:
+    return "-" if value is None or value != value else format(value, fmt)
+
+
+def summary_text(out: dict) -> str:
+    """A run's summary in a few lines, ending with its verdict."""
+    lines = [
+        f"IPOPT: {out['ipopt_message']} ({out['iterations']} iterations, {out['wall_s']:.1f} s)",
+        f"J = {out['J']:.4f} m^2/s^3; pickups at " + ", ".join(f"{t:.3f} s" for t in out["event_times"]),
+        "re-simulated with CVode: miss " + ", ".join(_num(m, ".4f") + " m" for m in out["miss_m"])
+        + f"; min clearance {_num(out['min_clearance_m'], '.3f')} m",
+        f"shooting integrator: {out['rk4_steps_per_interval']} RK4 steps per interval, tip error estimate "
+        f"{_num(out['integration_error_m'], '.1e')} m (step doubling)",
+        f"peak tension {_num(out['peak_tension_N'], '.1f')} N (min {_num(out['min_tension_N'], '.1f')} N); "
+        f"max deflection {_num(out['max_deflection_m'], '.1f')} m",
+    ]
+    if out["verified"]:
+        lines.append("VERIFIED")
+    elif out["status"] in ("failed", "interrupted"):
+        lines.append(f"NOT VERIFIED: IPOPT did not converge ({out['status']}: {out['ipopt_message']})")
+    else:
+        lines.append("NOT VERIFIED: the re-simulated plan misses a target or the terrain clearance")
+    return "\n".join(lines)
+
+
+def iteration_text(r) -> str:
+    """One IPOPT iteration, as progress."""
+    return (f"  iter {r.iteration:4d}  J {r.objective:12.5f}  inf_pr {r.inf_pr:9.2e}  inf_du {r.inf_du:9.2e}"
+            f"  mu {r.mu:8.1e}  {r.elapsed_s:7.1f} s")

@@ -1,0 +1,192 @@
+"""Figures of the studies (the paper's Figs. 3-13 and custom sweeps), drawn from the cases' logs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from towcable import paper, plots, record, runlog  # noqa: E402
+from towcable.optimizer.plan import Plan  # noqa: E402
+from towcable.scenario import Scenario  # noqa: E402
+from towcable.terrain import profile  # noqa: E402
+
+
+
+class CaseData:
+    """What the figures need of one case, read from its log."""
+
+    def __init__(self, outcome):
+        self.outcome = outcome
+        self.summary = outcome.summary or {}
+        log = runlog.read(outcome.log) if outcome.log.is_file() else None
+        self.ok = bool(outcome.verified and log and log.first("/solution") and log.all("/trajectory"))
+        if self.ok:
+            ident = log.first("/run/identity")
+            self.s = Scenario.from_dict(ident["scenario"])
+            self.plan = Plan.from_dict(log.first("/solution"))
+            self.traj = record.trajectory_array(log.all("/trajectory"), ident["state_names"], ident["n_links"])
+            self.n = ident["n_links"]
+
+    def control(self):
+        """(t, u_reel) of the plan, sampled finely enough to show a constant control's steps."""
+        t = np.linspace(0.0, self.plan.event_times[-1], 1000)
+        return t, self.plan.control(t)
+
+
+def _save(fig, out: Path, stem: str) -> list[Path]:
+    fig.tight_layout()
+    paths = [out / f"{stem}.png", out / f"{stem}.svg"]
+    for p in paths:
+        fig.savefig(p, dpi=130)
+    plt.close(fig)
+    return paths
+
+
+def _style(ax, xlabel, ylabel, title=None):
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, color="0.85")
+    if title:
+        ax.set_title(title)
+
+
+def _series(cases, param, key):
+    pts = [(param(c), c.summary.get(key)) for c in cases if c.ok]
+    return np.array([p for p, _ in pts]), np.array([v for _, v in pts], dtype=float)
+
+
+def _controls(ax, cases, label):
+    cmap = plt.get_cmap("viridis")
+    vals = [label(c) for c in cases if c.ok]
+    lo, hi = (min(vals), max(vals)) if vals else (0, 1)
+    for c in cases:
+        if c.ok:
+            t, u = c.control()
+            ax.plot(t, u, color=cmap((label(c) - lo) / ((hi - lo) or 1)), lw=1.0, label=f"{label(c):g}")
+    ax.legend(fontsize=6, ncol=2)
+
+
+def _shapes(ax, c, title):
+    tr = c.traj
+    tow = np.column_stack([tr["x_a"], tr["h_a"]])
+    masses = np.stack([np.column_stack([tr[f"x[{j}]"], tr[f"h[{j}]"]]) for j in range(1, c.n + 1)], axis=1)
+    xs = np.linspace(tr["x_tip"].min() - 20, tr["x_a"].max(), 400)
+    plots.draw_shapes(ax, tr["time"], tow, masses, 2.0, (xs, profile(c.s.terrain, xs)),
+                      [(p.x, p.h) for p in c.s.pickup])
+    ax.set_title(title)
+
+
+def terrain_figures(cases: list[CaseData], out: Path) -> list[Path]:
+    h = lambda c: c.s.terrain.height  # noqa: E731
+    paths = []
+    x, J = _series(cases, h, "J")
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(x, J, "ko-", ms=4, label="optimal cost")
+    if len(x) >= 3:
+        a, b = np.polyfit(x ** 2, J, 1)
+        xf = np.linspace(0, x.max(), 100)
+        ax.plot(xf, a * xf ** 2 + b, "k--", lw=0.8, label="fit J0 + c h_t^2")
+    ax.legend()
+    _style(ax, "terrain height h_t (m)", "J (m$^2$/s$^3$)", "Fig. 3: cost vs terrain height")
+    paths += _save(fig, out, "fig03_cost_vs_terrain")
+    fig, ax = plt.subplots(figsize=(7, 4))
+    _controls(ax, cases, h)
+    _style(ax, "time (s)", "reel acceleration (m/s$^2$)", "Fig. 4: control for increasing terrain height")
+    paths += _save(fig, out, "fig04_controls")
+    x, t1 = np.array([h(c) for c in cases if c.ok]), np.array([c.summary["event_times"][0] for c in cases if c.ok])
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(x, t1, "ko-", ms=4)
+    _style(ax, "terrain height h_t (m)", "time of first pickup (s)", "Fig. 5: first pickup vs terrain height")
+    paths += _save(fig, out, "fig05_first_pickup")
+    fig, ax = plt.subplots(figsize=(7, 4))
+    cmap = plt.get_cmap("viridis")
+    for c in cases:
+        if c.ok:
+            ax.plot(c.traj["time"], c.traj["tension"], color=cmap(h(c) / 110.0), lw=1.0, label=f"{h(c):g} m")
+    ax.axhline(0.0, color="r", lw=0.8, ls=":")
+    ax.legend(fontsize=6, ncol=2)
+    _style(ax, "time (s)", "tension at the aircraft (N)", "Fig. 6: tow-point tension")
+    paths += _save(fig, out, "fig06_tension")
+    for number, heights in (("07", (0.0, 40.0)), ("08", (70.0, 110.0))):
+        picks = sorted((c for c in cases if c.ok and h(c) in heights), key=h)
+        if picks:
+            fig, axes = plt.subplots(len(picks), 1, figsize=(9, 3.4 * len(picks)))
+            for ax, c, panel in zip(np.atleast_1d(axes), picks, "ab"):
+                _shapes(ax, c, f"{panel}) h_t = {h(c):g} m")
+            fig.suptitle(f"Fig. {int(number)}: cable orientation during the multiple pickup")
+            paths += _save(fig, out, f"fig{number}_cable_shapes")
+    x, d = _series(cases, h, "max_deflection_m")
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(x, d, "ko-", ms=4, label="this model")
+    ax.plot(list(paper.DEFLECTION_M), list(paper.DEFLECTION_M.values()), "rs", label="paper")
+    ax.legend()
+    _style(ax, "terrain height h_t (m)", "maximum lateral deflection (m)", "Maximum cable deflection")
+    paths += _save(fig, out, "deflection_vs_terrain")
+    return paths
+
+
+def gust_figures(cases: list[CaseData], out: Path) -> list[Path]:
+    h = lambda c: c.s.terrain.height  # noqa: E731
+    paths = []
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for chain, style in (("none", "ko-"), ("head", "bs-"), ("tail", "r^-")):
+        sub = [c for c in cases if c.outcome.case.chain == chain]
+        x, J = _series(sub, h, "J")
+        ax.plot(x, J, style, ms=4, label={"none": "no gust", "head": "head gust", "tail": "tail gust"}[chain])
+    ax.legend()
+    _style(ax, "terrain height h_t (m)", "J (m$^2$/s$^3$)", "Fig. 9: cost with head and tail gusts")
+    paths += _save(fig, out, "fig09_cost_gust")
+    fig, axes = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
+    for ax, chain in zip(axes, ("tail", "head")):
+        _controls(ax, [c for c in cases if c.outcome.case.chain == chain], h)
+        _style(ax, "time (s)", "reel acceleration (m/s$^2$)", f"Fig. 10: control, {chain} gust")
+    paths += _save(fig, out, "fig10_controls_gust")
+    return paths
+
+
+def wind_figures(cases: list[CaseData], out: Path) -> list[Path]:
+    v = lambda c: c.s.wind.pulse_amplitude  # noqa: E731
+    paths = []
+    x, J = _series(cases, v, "J")
+    order = np.argsort(x)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(x[order], J[order], "ko-", ms=4)
+    _style(ax, "maximum wind speed v_w (m/s, head < 0)", "J (m$^2$/s$^3$)", "Fig. 11: cost vs wind strength")
+    paths += _save(fig, out, "fig11_cost_vs_wind")
+    fig, axes = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
+    for ax, (name, sel) in zip(axes, (("head winds", lambda c: v(c) < 0), ("tail winds", lambda c: v(c) > 0))):
+        _controls(ax, [c for c in cases if c.ok and sel(c)], v)
+        _style(ax, "time (s)", "reel acceleration (m/s$^2$)", f"Fig. 12: control, {name}")
+    paths += _save(fig, out, "fig12_controls_wind")
+    picks = [c for c in cases if c.ok and abs(v(c)) == paper.STRONGEST_WIND_M_S]
+    if picks:
+        fig, axes = plt.subplots(len(picks), 1, figsize=(9, 3.4 * len(picks)))
+        for ax, c in zip(np.atleast_1d(axes), sorted(picks, key=lambda c: -v(c))):
+            _shapes(ax, c, f"v_w = {v(c):+g} m/s ({'tail' if v(c) > 0 else 'head'} wind)")
+        fig.suptitle(f"Fig. 13: cable orientation at {paper.STRONGEST_WIND_M_S:g} m/s tail and head wind")
+        paths += _save(fig, out, "fig13_cable_shapes_wind")
+    return paths
+
+
+def custom_figures(cases: list[CaseData], out: Path, keys: list[str]) -> list[Path]:
+    """Cost against the swept key (a line for one key, a map for two)."""
+    pts = [(c.outcome.case.coords, c.summary["J"]) for c in cases if c.ok]
+    if not pts:
+        return []
+    fig, ax = plt.subplots(figsize=(6, 4))
+    if len(keys) == 1:
+        x = np.array([p[0][0] for p in pts])
+        J = np.array([p[1] for p in pts])
+        order = np.argsort(x)
+        ax.plot(x[order], J[order], "ko-", ms=4)
+        _style(ax, keys[0], "J (m$^2$/s$^3$)", "Cost over the sweep")
+    else:
+        sc = ax.scatter([p[0][0] for p in pts], [p[0][1] for p in pts], c=[p[1] for p in pts], s=80, cmap="viridis")
+        fig.colorbar(sc, ax=ax, label="J (m$^2$/s$^3$)")
+        _style(ax, keys[0], keys[1], "Cost over the sweep")
+    return _save(fig, out, "cost_over_sweep")
