@@ -5,9 +5,9 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
+import towcable  # noqa: E402
 from towcable.fmu_build import build_fmu  # noqa: E402
 from towcable.model.cable_fmu import CableFMU  # noqa: E402
-
 
 
 @pytest.fixture(scope="session")
@@ -36,3 +36,18 @@ def cable(fmu_path):
     yield make
     for fmu in made:
         fmu.close()
+
+
+@pytest.fixture(scope="session")
+def paper_run(tmp_path_factory):
+    """The paper's case at hill height h_t (m), solved and logged once per test session,
+    for the tests that only read it."""
+    runs = {}
+
+    def get(height: float = 40.0) -> towcable.RunResult:
+        if height not in runs:
+            s = towcable.load_scenario("paper", {"terrain.height": height})
+            runs[height] = towcable.solve(s, log_dir=tmp_path_factory.mktemp(f"paper_ht{height:g}"))
+        return runs[height]
+
+    return get

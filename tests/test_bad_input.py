@@ -7,6 +7,7 @@ from ctypes import c_double
 import numpy as np
 import pytest
 
+import towcable
 from towcable import scenario
 from towcable.fmi import FMUError
 from towcable.model.cable_fmu import CableFMU
@@ -91,14 +92,48 @@ def test_tunable_mass_can_change_at_an_event(cable):
 ])
 def test_bad_scenario_names_the_key(overrides, message):
     with pytest.raises(scenario.ScenarioError, match=message):
-        scenario.load(overrides=overrides)
+        scenario.load_scenario(overrides=overrides)
+
+
+@pytest.mark.parametrize("overrides, message", [
+    ({"environment.g": 0.0}, r"environment.g = 0.0 is out of range: allowed \[1, 30\] \(a pickup needs gravity"),
+    ({"cable.l1_initial": 1e9}, r"cable.l1_initial = 1000000000.0 is out of range: allowed \(0, 5000\]"),
+    ({"aircraft.speed": 400.0}, r"aircraft.speed = 400.0 is out of range: allowed \(0, 150\]"),
+    ({"cable.n_links": 30, "cable.link_length": 400.0}, r"the whole cable .* = 11700 m\) must be at most 10000 m"),
+    ({"solver.max_wall_s": 0.0}, r"solver.max_wall_s = 0.0 is out of range"),
+    ({"terrain.height": float("nan")}, "terrain.height = nan: must be a finite number"),
+])
+def test_unphysical_values_are_refused_with_the_allowed_range_and_why(overrides, message):
+    with pytest.raises(scenario.ScenarioError, match=message):
+        scenario.load_scenario(overrides=overrides)
+
+
+@pytest.mark.parametrize("overrides, message", [
+    ({"pickup.0.h": -1.0}, r"pickup\[0\].h = -1 m: the target is below the ground or inside the terrain"),
+    ({"terrain.height": 40.0, "terrain.x0": 300.0, "pickup.0.h": 5.0},
+     r"pickup\[0\].h = 5 m: the target is below the ground or inside the terrain \(ground 28.3 m"),
+    ({"pickup.1.x": 300.0}, r"pickup\[1\].x = 300 m: targets must be in flight order"),
+    ({"pickup.0.x": -700.0}, r"pickup\[0\].x = -700 m: the target is behind the tip's starting position"),
+    ({"aircraft.altitude": 900.0}, r"pickup\[0\].h = 2 m: the cable \(600 m\) cannot reach below 300 m"),
+    ({"pickup.0.h": 600.0}, r"pickup\[0\].h = 600 m: the target must be below the aircraft"),
+    ({"pickup.2.x": 1.0}, "pickup.2.x: there is no pickup 2"),
+])
+def test_geometry_that_cannot_be_a_pickup_is_refused_when_read(overrides, message):
+    with pytest.raises(scenario.ScenarioError, match=message):
+        scenario.load_scenario(overrides=overrides)
+
+
+def test_target_behind_the_tip_at_equilibrium_is_refused_before_the_solve():
+    s = scenario.load_scenario(overrides={"pickup.0.x": -500.0})  # within the cable's reach of x0, behind the tip
+    with pytest.raises(scenario.ScenarioError, match=r"behind the tip's starting position \(x = -405.60 m\)"):
+        towcable.solve(s)
 
 
 def test_missing_pickup_field_names_the_key(tmp_path):
     f = tmp_path / "s.toml"
     f.write_text("[[pickup]]\nh = 2.0\n")
     with pytest.raises(scenario.ScenarioError, match=r"pickup\[0\].x: missing"):
-        scenario.load(f)
+        scenario.load_scenario(f)
 
 
 def test_cli_reports_bad_input_without_a_traceback(tmp_path):

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from test_cable_dynamics import WIND, random_state
+from cable_states import WIND, random_state
 
 OUTPUTS = ["x_tip", "h_tip", "vx_tip", "vh_tip", "tension", "deflection_max", "alpha[2]", "x[3]", "h[5]"]
 
@@ -34,7 +34,7 @@ def test_output_derivatives_match_central_differences(cable):
     rng = np.random.default_rng(7)
     x = random_state(rng, n, fmu.x0)
     u = rng.uniform(-1, 1, 3)
-    knowns = fmu.state_names + [v.name for v in fmu.table.inputs]
+    knowns = fmu.state_names + fmu.input_names
     z = np.concatenate([x, u])
     exact = np.zeros((len(OUTPUTS), len(knowns)))
     fd = np.zeros_like(exact)
@@ -65,10 +65,9 @@ def test_declared_dependencies_cover_every_nonzero_partial(cable):
     """modelDescription's dependencies, checked at points the build did not probe."""
     fmu = cable(6, WIND)
     md = fmu.model_description
-    index = {i + 1: v.name for i, v in enumerate(md.modelVariables)}
     declared = {u.variable.name: {d.name for d in (u.dependencies or [])} for u in md.derivatives + md.outputs}
     rng = np.random.default_rng(99)
-    knowns = fmu.state_names + [v.name for v in fmu.table.inputs]
+    knowns = fmu.state_names + fmu.input_names
     unknowns = list(declared)
     for _ in range(2):
         x = random_state(rng, 6, fmu.x0)
@@ -78,7 +77,6 @@ def test_declared_dependencies_cover_every_nonzero_partial(cable):
             for name, value in zip(unknowns, d):
                 if value != 0.0:
                     assert known in declared[name], f"{name} depends on {known} but does not declare it"
-    assert index  # the model has variables
     assert declared["der(x_a)"] == {"vx_a"}
     assert declared["der(omega[3])"] >= {"x_a", "theta[1]", "omega[6]", "l1", "l1_dot", "u_reel"}
     assert "h_a" not in declared["der(omega[3])"]

@@ -8,8 +8,8 @@ from towcable.equilibrium import towed_equilibrium
 
 
 def test_paper_equilibrium_trail_and_altitude_error(cable):
-    s = scenario.load()
-    eq = towed_equilibrium(cable(6, scenario.fmu_parameters(s), scenario.fmu_start(s)))
+    s = scenario.load_scenario()
+    eq = towed_equilibrium(cable(6, s.fmu_parameters(), s.fmu_start()))
     assert eq.trail == pytest.approx(405.60, abs=0.05)
     assert eq.positions[-1, 1] - s["pickup"][0]["h"] == pytest.approx(122.29, abs=0.05)
 

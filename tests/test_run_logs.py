@@ -10,22 +10,19 @@ import sys
 from pathlib import Path
 
 import jsonschema
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from towcable import replay, runlog, scenario
-from towcable.solve import run
+import towcable
+from towcable import plots, replay, runlog
 
-FAST = {"solver.intervals_per_phase": 10, "terrain.height": 40.0}
-
-
-@pytest.fixture(scope="module")
-def logged_run(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("run")
-    s = scenario.load(overrides=FAST)
-    assert run(s, folder / "summary.json", folder, quiet=True, log_dir=folder / "logs") == 0
-    (log,) = (folder / "logs").glob("*.mcap")
-    return log, json.loads((folder / "summary.json").read_text())
+@pytest.fixture
+def logged_run(paper_run):
+    """The log of the paper's case at h_t = 40 m and its summary."""
+    run = paper_run(40.0)
+    assert run.verified
+    return run.log_path, run.summary
 
 
 def sha(path: Path) -> str:
@@ -41,22 +38,20 @@ def test_round_trip_rebuilds_summary_and_solution_and_warm_starts(logged_run, tm
         assert logged[key] == summary[key]
     solution = log.first("/solution")
     assert len(solution["z"]) == solution["shape"]["n"] and len(solution["lambda"]) == solution["shape"]["m"]
-    assert [len(p["t"]) for p in solution["phases"]] == [11, 11]
+    assert [len(p["t"]) for p in solution["phases"]] == [21, 21]
     assert len(log.all("/solver/iteration")) == summary["iterations"] + 1  # iteration 0 included
     assert np.isclose(log.all("/trajectory")[-1]["t"], solution["event_times"][-1], atol=0.05)
-    s = scenario.load(overrides=FAST)
-    assert run(s, tmp_path / "warm.json", tmp_path, quiet=True, log_dir=tmp_path, warm_start=path) == 0
-    warm = json.loads((tmp_path / "warm.json").read_text())
-    assert warm["iterations"] <= 3 < summary["iterations"]
-    assert warm["J"] == pytest.approx(summary["J"], rel=1e-6)
+    warm = towcable.solve(towcable.load_scenario("paper", {"terrain.height": 40.0}), warm_start=path, verify=False)
+    assert warm.summary["iterations"] <= 3 < summary["iterations"]
+    assert warm.J == pytest.approx(summary["J"], rel=1e-6)
 
 
-def test_warm_start_onto_a_finer_mesh_interpolates(logged_run, tmp_path):
+def test_warm_start_onto_another_mesh_interpolates(logged_run):
     path, summary = logged_run
-    s = scenario.load(overrides={**FAST, "solver.intervals_per_phase": 20})
-    assert run(s, tmp_path / "fine.json", tmp_path, quiet=True, log_dir=None, warm_start=path) == 0
-    fine = json.loads((tmp_path / "fine.json").read_text())
-    assert fine["verified"] and fine["J"] == pytest.approx(summary["J"], rel=0.02)
+    coarse = towcable.solve(towcable.load_scenario("paper", {"terrain.height": 40.0,
+                                                             "solver.intervals_per_phase": 10}), warm_start=path)
+    assert coarse.verified and coarse.J == pytest.approx(summary["J"], rel=0.02)
+    assert coarse.plan.intervals == (10, 10)
 
 
 def test_every_message_validates_against_its_schema_and_foxglove_scene_update(logged_run):
@@ -81,7 +76,7 @@ def test_replay_redraws_every_figure_from_the_log_alone(logged_run, tmp_path):
     shutil.copy(path, copy)
     _, figs = replay.replay(copy, tmp_path / "figs")
     assert {f.name for f in figs} == {"convergence.png", "controls.png", "tension.png", "cable_shapes.png"}
-    assert all(f.stat().st_size > 10_000 for f in figs)
+    assert all(plt.imread(f).ndim == 3 for f in figs)
 
 
 def test_resimulation_from_the_log_matches_the_logged_trajectory(logged_run):
@@ -94,7 +89,26 @@ def test_logs_table_and_compare(logged_run, tmp_path):
     rows = replay.table(path.parent)
     assert rows[0]["J"] == summary["J"] and rows[0]["verified"] is True and rows[0]["h_t"] == 40.0
     fig = replay.compare(path, path, tmp_path)
-    assert fig.stat().st_size > 10_000
+    assert plt.imread(fig).shape[2] == 4  # a real RGBA image
+
+
+def test_figures_draw_the_plan_and_its_resimulation(paper_run):
+    run = paper_run(40.0)
+    fig = plots.control_figure(run.trajectory, run.plan, run.scenario)
+    control, rate, l1 = fig.axes
+    assert control.get_ylabel() == "reel acceleration (m/s$^2$)" and l1.get_xlabel() == "time (s)"
+    assert len(control.get_lines()) == 2 + 1  # one line per phase, one event marker
+    t, u = control.get_lines()[0].get_data()
+    assert np.array_equal(u, run.plan.phases[0].u) and np.array_equal(t, run.plan.phases[0].t)
+    assert np.array_equal(rate.get_lines()[0].get_ydata(), run.trajectory["l1_dot"])
+    shapes = plots.shapes_figure(run.trajectory, run.scenario).axes[0]
+    tip = [line for line in shapes.get_lines() if line.get_label() == "tip path"][0]
+    assert np.array_equal(tip.get_xdata(), run.trajectory["x_tip"])
+    assert [line.get_label() for line in shapes.get_lines()].count("targets") == 1
+    both = plots.compare_figure([("a", run.plan, run.trajectory, run.scenario)] * 2).axes
+    assert len(both[1].get_lines()) == 2 * 2  # tip path and terrain, per run
+    for f in (fig, both[0].figure):
+        plt.close(f)
 
 
 def test_killed_solve_leaves_every_printed_iteration_in_its_log(tmp_path):

@@ -9,51 +9,59 @@ import sys
 import numpy as np
 import pytest
 
-from towcable import scenario
-from towcable.pickup import phase_grids
-from towcable.solve import plan, run
-from towcable.verify import resimulate
+import towcable
 
 
-def solve_and_resimulate(overrides):
-    s = scenario.load(overrides={"terrain.height": 40.0, **overrides})
-    tr, fmu, res, _, _ = plan(s, say=lambda message: None)
-    check = resimulate(fmu.path, s, phase_grids(tr, res.z), "linear", tr.ocp.x_initial)
-    fmu.close()
-    return tr, res, check
+def solve_bounded(overrides):
+    return towcable.solve(towcable.load_scenario("paper", {"terrain.height": 40.0, **overrides}))
 
 
 def test_reel_acceleration_bound_holds():
-    tr, res, check = solve_and_resimulate({"solver.u_reel_max": 7.0})  # unbounded plan peaks near 8.6
-    assert res.converged and check["verified"]
-    assert np.max(np.abs(res.z[tr.n_nodes * tr.nx:tr.T0])) <= 7.0 + 1e-6
+    run = solve_bounded({"solver.u_reel_max": 7.0})  # unbounded plan peaks near 8.6
+    assert run.verified
+    assert max(np.max(np.abs(ph.u)) for ph in run.plan.phases) <= 7.0 + 1e-6
 
 
 def test_reel_rate_bound_holds_between_nodes():
-    _, res, check = solve_and_resimulate({"solver.l1_dot_max": 10.0})  # unbounded plan peaks near 12.6
-    assert res.converged and check["verified"]
-    assert np.max(np.abs(check["trajectory"]["l1_dot"])) <= 10.0 + 1e-3
+    run = solve_bounded({"solver.l1_dot_max": 10.0})  # unbounded plan peaks near 12.6
+    assert run.verified
+    assert np.max(np.abs(run.trajectory["l1_dot"])) <= 10.0 + 1e-3
 
 
 def test_minimum_tension_bound_holds():
-    _, res, check = solve_and_resimulate({"solver.tension_min": 950.0})  # unbounded plan dips to 921 N
-    assert res.converged and check["verified"]
+    run = solve_bounded({"solver.tension_min": 950.0})  # unbounded plan dips to 921 N
+    assert run.verified
     # held at every node and step end; between samples the tension is not interpolated
-    assert check["min_tension_N"] >= 950.0 * (1 - 1e-3)
+    assert run.summary["min_tension_N"] >= 950.0 * (1 - 1e-3)
 
 
-def test_failed_solve_says_so_exits_nonzero_and_writes_its_summary(tmp_path):
-    s = scenario.load(overrides={"solver.max_iterations": 3})
-    code = run(s, tmp_path / "summary.json", tmp_path, quiet=True)
+def test_iteration_cap_ends_as_failed_with_the_last_infeasibility():
+    run = towcable.solve(towcable.load_scenario("paper", {"solver.max_iterations": 3}))
+    assert run.status == "failed" and not run.verified
+    assert run.summary["iterations"] == 3
+    assert "after 3 iterations, constraint violation" in run.summary["ipopt_message"]
+
+
+def test_wall_time_cap_ends_as_failed_with_the_last_infeasibility():
+    run = towcable.solve(towcable.load_scenario("paper", {"terrain.height": 110.0, "solver.max_wall_s": 0.5}))
+    assert run.status == "failed" and not run.verified
+    assert "wall-time cap of 0.5 s" in run.summary["ipopt_message"]
+    assert "constraint violation" in run.summary["ipopt_message"]
+    assert run.timings["solve_s"] < 10.0
+
+
+def test_failed_solve_exits_nonzero_and_writes_its_summary(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "towcable.cli", "solve", "--out", str(tmp_path), "--no-log",
+                        "--max-iterations", "3"], capture_output=True, text=True)
+    assert r.returncode == 1, r.stderr
     out = json.loads((tmp_path / "summary.json").read_text())
-    assert code == 1
-    assert out["status"] == "failed" and out["verified"] is False
-    assert out["iterations"] == 3
+    assert out["status"] == "failed" and out["verified"] is False and out["iterations"] == 3
+    assert "Traceback" not in r.stderr
 
 
 def test_interrupted_solve_stops_cleanly_and_writes_its_summary(tmp_path):
     proc = subprocess.Popen([sys.executable, "-u", "-m", "towcable.cli", "solve", "--terrain-height", "110",
-                             "--out", str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             "--out", str(tmp_path), "--no-log"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     seen = []
     for line in proc.stdout:
         seen.append(line)

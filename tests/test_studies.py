@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 
+import matplotlib.pyplot as plt
 import pytest
 
 from towcable import runlog, study
@@ -74,7 +75,7 @@ def test_an_interrupted_study_resumes_by_skipping_verified_cases(coarse, tmp_pat
     assert r.returncode == 0, r.stderr
     assert "[1/3] height0: verified log exists, skipped" in r.stdout
     assert "[2/3] height10: verified" in r.stdout and "3/3 verified" in r.stdout
-    assert (out / "custom" / "cost_over_sweep.png").stat().st_size > 5_000
+    assert plt.imread(out / "custom" / "cost_over_sweep.png").ndim == 3
     assert len(list((tmp_path / "logs" / "custom").glob("*_height0_*.mcap"))) == 1
 
 

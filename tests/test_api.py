@@ -1,0 +1,95 @@
+"""The Python API is the contract scripts rely on: README's example runs, plans and
+results round-trip through their dicts, and the lower layers stand without the application."""
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import towcable
+from towcable.optimizer.plan import PhasePlan, Plan
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def readme_example() -> str:
+    text = README.read_text()
+    section = text[text.index("## Scripting"):]
+    section = section[:section.index("\n## ", 1)]
+    return "\n".join(re.findall(r"```python\n(.*?)```", section, re.S))
+
+
+def test_readme_scripting_example_runs_and_warm_starts_its_neighbour():
+    namespace: dict = {}
+    exec(compile(readme_example(), "README.md", "exec"), namespace)
+    run, neighbour = namespace["run"], namespace["neighbour"]
+    assert run.verified and neighbour.verified
+    assert neighbour.scenario.terrain.height == 50.0
+    assert neighbour.summary["iterations"] < run.summary["iterations"]
+    assert neighbour.J > run.J  # a higher hill costs more (Fig. 3)
+
+
+def two_phase_plan(kind: str) -> Plan:
+    u0 = np.array([1.0, -1.0, 2.0]) if kind == "linear" else np.array([1.0, -1.0])
+    u1 = np.array([5.0, 3.0, 0.0]) if kind == "linear" else np.array([5.0, 3.0])
+    x = np.zeros((3, 4))
+    return Plan((PhasePlan(np.array([0.0, 1.0, 2.0]), x, u0), PhasePlan(np.array([2.0, 3.0, 5.0]), x, u1)), kind)
+
+
+def test_plan_control_is_vectorised_for_linear_and_constant_control():
+    linear = two_phase_plan("linear")
+    assert linear.control([0.0, 0.5, 2.0, 2.5, 4.0, 5.0]) == pytest.approx([1.0, 0.0, 2.0, 4.0, 1.5, 0.0])
+    assert linear.control(2.0) == 2.0  # an event belongs to the phase it ends
+    constant = two_phase_plan("constant")
+    assert constant.control([0.0, 0.99, 1.0, 2.0, 2.01, 3.5, 5.0]) == pytest.approx([1, 1, -1, -1, 5, 3, 3])
+    assert linear.event_times == (2.0, 5.0) and constant.intervals == (2, 2)
+
+
+def test_plan_rejects_controls_that_do_not_fit_its_mesh():
+    with pytest.raises(ValueError, match="phase 0: a linear control over 2 intervals has 3 values, got 2"):
+        Plan((two_phase_plan("constant").phases[0],), "linear")
+
+
+def test_plan_and_run_result_round_trip_through_their_dicts(paper_run):
+    run = paper_run(40.0)
+    plan = Plan.from_dict(run.plan.to_dict())
+    t = np.linspace(0.0, run.plan.event_times[-1], 301)
+    assert np.array_equal(plan.control(t), run.plan.control(t))
+    assert np.array_equal(plan.point.z, run.plan.point.z)
+    again = towcable.RunResult.from_dict(run.to_dict())
+    assert again.summary == run.summary and again.scenario == run.scenario
+    assert np.array_equal(again.trajectory["x_tip"], run.trajectory["x_tip"])
+
+
+def test_scenario_round_trips_and_overrides_are_checked():
+    s = towcable.load_scenario("paper", {"terrain.height": 40, "pickup.1.payload_mass": 20.0})
+    assert s.terrain.height == 40.0 and s.pickup[1].payload_mass == 20.0
+    assert towcable.Scenario.from_dict(s.to_dict()) == s
+    with pytest.raises(towcable.ScenarioError, match="terrain.height = -5.0 is out of range"):
+        s.replace({"terrain.height": -5})
+    with pytest.raises(AttributeError):
+        s.terrain.height = 3.0  # frozen
+
+
+def run_python(code: str, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=cwd)
+
+
+def test_folders_install_as_towcable_subpackages_only(tmp_path):
+    for name in ("model", "optimizer", "fmu_build", "fmi"):
+        r = run_python(f"import {name}", tmp_path)
+        assert r.returncode != 0 and "No module named" in r.stderr, name
+        assert run_python(f"import towcable.{name}", tmp_path).returncode == 0, name
+
+
+def test_lower_layers_import_without_the_application(tmp_path):
+    code = ("import sys, towcable.optimizer.solve, towcable.fmu_build, towcable.model.cable_fmu; "
+            "print(sorted(m for m in sys.modules if m.startswith('towcable.')))")
+    r = run_python(code, tmp_path)
+    assert r.returncode == 0, r.stderr
+    loaded = eval(r.stdout)
+    lower = ("towcable.fmi", "towcable.model", "towcable.fmu_build", "towcable.optimizer")
+    assert all(m.startswith(lower) for m in loaded), loaded
