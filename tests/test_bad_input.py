@@ -111,7 +111,7 @@ def test_unphysical_values_are_refused_with_the_allowed_range_and_why(overrides,
 @pytest.mark.parametrize("overrides, message", [
     ({"pickup.0.h": -1.0}, r"pickup\[0\].h = -1 m: the target is below the ground or inside the terrain"),
     ({"terrain.height": 40.0, "terrain.x0": 300.0, "pickup.0.h": 5.0},
-     r"pickup\[0\].h = 5 m: the target is below the ground or inside the terrain \(ground 28.3 m"),
+     r"pickup\[0\].h = 5 m: the target is below the ground or inside the terrain \(ground 20 m at x = 400 m"),
     ({"pickup.1.x": 300.0}, r"pickup\[1\].x = 300 m: targets must be in flight order"),
     ({"pickup.0.x": -700.0}, r"pickup\[0\].x = -700 m: the target is behind the tip's starting position"),
     ({"aircraft.altitude": 900.0}, r"pickup\[0\].h = 2 m: the cable \(600 m\) cannot reach below 300 m"),

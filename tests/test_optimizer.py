@@ -30,7 +30,8 @@ def close(tr: Transcription) -> None:
 
 @pytest.mark.parametrize("control", ["linear", "constant"])
 def test_nlp_gradient_and_constraint_jacobian_match_finite_differences(control):
-    tr = transcription({"cable.n_links": 2, "solver.intervals_per_phase": 3, "solver.control": control,
+    tr = transcription({"cable.n_links": 2, "cable.link_length": 300.0, "cable.l1_initial": 300.0,
+                        "solver.intervals_per_phase": 3, "solver.control": control,
                         "terrain.height": 40.0, "solver.workers": 1})
     rng = np.random.default_rng(0)
     z = tr.guess()

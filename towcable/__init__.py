@@ -20,8 +20,8 @@ _API = {
     "load_scenario": "towcable.scenario",
     "Scenario": "towcable.scenario",
     "ScenarioError": "towcable.scenario",
-    "solve": "towcable.solve",
-    "RunResult": "towcable.solve",
+    "solve": "towcable.run",
+    "RunResult": "towcable.run",
     "Plan": "towcable.optimizer.plan",
 }
 __all__ = [*_API, "__version__"]
@@ -29,7 +29,7 @@ __all__ = [*_API, "__version__"]
 if TYPE_CHECKING:
     from towcable.optimizer.plan import Plan
     from towcable.scenario import Scenario, ScenarioError, load_scenario
-    from towcable.solve import RunResult, solve
+    from towcable.run import RunResult, solve
 
 
 def __getattr__(name: str):

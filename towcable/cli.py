@@ -93,7 +93,7 @@ def cmd_simulate(args) -> int:
 def cmd_solve(args) -> int:
     from towcable import plots, runlog
     from towcable.report import iteration_text, summary_text
-    from towcable.solve import solve
+    from towcable.run import solve
 
     overrides = {}
     if args.gust is not None and args.wind_speed is not None:
@@ -104,6 +104,10 @@ def cmd_solve(args) -> int:
         overrides.update({"wind.pulse_amplitude": args.gust, "wind.pulse_x0": 200.0, "wind.pulse_x1": 400.0})
     if args.wind_speed is not None:
         overrides.update({"wind.pulse_amplitude": args.wind_speed, "wind.pulse_x0": 0.0, "wind.pulse_x1": 800.0})
+    if args.max_iterations is not None:
+        overrides["solver.max_iterations"] = args.max_iterations
+    if args.max_wall_s is not None:
+        overrides["solver.max_wall_s"] = args.max_wall_s
     given = scn.read_raw(args.scenario or "paper", overrides)
     s = scn.Scenario.from_dict(given)
     print(f"solving '{s.name}': {len(s.pickup)} phases x {s.solver.intervals_per_phase} intervals"
@@ -237,6 +241,8 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument("--terrain-height", type=float, help="hill height h_t of eq 67, m")
     o.add_argument("--gust", type=float, help="gust amplitude of eq 68 between x = 200 and 400 m, m/s (head < 0)")
     o.add_argument("--wind-speed", type=float, help="wind amplitude v_w of eq 69 over 0..800 m, m/s (head < 0)")
+    o.add_argument("--max-iterations", type=int, help="IPOPT iterations at most (solver.max_iterations)")
+    o.add_argument("--max-wall-s", type=float, help="wall time of the solve at most, s (solver.max_wall_s)")
     o.add_argument("--json", help="path of the summary JSON (default: OUT/summary.json)")
     o.add_argument("--out", default="out/solve", help="folder for the summary and the figures")
     o.add_argument("--log-dir", default="logs", help="folder for the run's MCAP log (default: logs)")

@@ -57,13 +57,16 @@ def draw_control(ax, plan, **style) -> None:
             ax.step(ph.t, np.append(ph.u, ph.u[-1]), where="post", **kw)
 
 
-def solve_figures(traj: np.ndarray, plan, s, out: Path) -> list[Path]:
-    """The paper's Figs. 4, 6 and 7 for one solve: controls, reel rate and l1, tip path
-    over the terrain, tow-point tension, and cable shapes."""
-    from towcable.terrain import profile
+def save(fig, path: Path) -> Path:
+    """Writes a figure and closes it."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
 
-    out = Path(out)
-    paths = []
+
+def control_figure(traj: np.ndarray, plan, s):
+    """The paper's Fig. 4 for one solve: reel acceleration, reel rate and l1 against time."""
     t = traj["time"]
     fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
     draw_control(axes[0], plan, color="tab:blue")
@@ -78,30 +81,40 @@ def solve_figures(traj: np.ndarray, plan, s, out: Path) -> list[Path]:
         for t_event in plan.event_times[:-1]:
             ax.axvline(t_event, color="0.5", ls=":")
     axes[0].set_title(f"Reel control, '{s.name}' (h_t = {s.terrain.height:g} m)")
-    fig.tight_layout()
-    paths.append(out / "controls.png")
-    fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
+    return fig
 
+
+def tension_figure(traj: np.ndarray):
+    """The paper's Fig. 6 for one solve: tension at the tow point against time."""
     fig, ax = plt.subplots(figsize=(9, 4))
-    ax.plot(t, traj["tension"], color="tab:red")
+    ax.plot(traj["time"], traj["tension"], color="tab:red")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("tension at the aircraft (N)")
     ax.set_title("Tow-point tension")
     ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    paths.append(out / "tension.png")
-    fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
+    return fig
+
+
+def shapes_figure(traj: np.ndarray, s):
+    """The paper's Fig. 7 for one solve: cable shapes every 2 s over the terrain."""
+    from towcable.terrain import profile
 
     xs = np.linspace(min(traj["x_tip"].min(), 0), traj["x_a"].max(), 600)
     n = s.cable.n_links
     tow = np.column_stack([traj["x_a"], traj["h_a"]])
     masses = np.stack([np.column_stack([traj[f"x[{j}]"], traj[f"h[{j}]"]]) for j in range(1, n + 1)], axis=1)
-    paths.append(cable_shapes(t, tow, masses, out / "cable_shapes.png",
-                              f"Cable shapes every 2 s, '{s.name}' (h_t = {s.terrain.height:g} m)",
-                              terrain=(xs, profile(s.terrain, xs)), targets=[(p.x, p.h) for p in s.pickup]))
-    return paths
+    fig, ax = plt.subplots(figsize=(10, 5))
+    draw_shapes(ax, traj["time"], tow, masses, 2.0, (xs, profile(s.terrain, xs)), [(p.x, p.h) for p in s.pickup])
+    ax.set_title(f"Cable shapes every 2 s, '{s.name}' (h_t = {s.terrain.height:g} m)")
+    ax.legend(loc="upper right")
+    return fig
+
+
+def solve_figures(traj: np.ndarray, plan, s, out: Path) -> list[Path]:
+    """Figs. 4, 6 and 7 of one solve, as PNG files in out."""
+    out = Path(out)
+    return [save(control_figure(traj, plan, s), out / "controls.png"), save(tension_figure(traj), out / "tension.png"),
+            save(shapes_figure(traj, s), out / "cable_shapes.png")]
 
 
 def convergence(iterations: list[dict], path: Path, title: str) -> Path:
@@ -123,7 +136,7 @@ def convergence(iterations: list[dict], path: Path, title: str) -> Path:
     return Path(path)
 
 
-def compare(runs: list[tuple], path: Path) -> Path:
+def compare_figure(runs: list[tuple]):
     """Two or more runs overlaid: reel acceleration and tip path. runs: (label, plan, trajectory, scenario)."""
     from towcable.terrain import profile
 
@@ -142,7 +155,4 @@ def compare(runs: list[tuple], path: Path) -> Path:
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
     a.set_title("Runs compared")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return fig

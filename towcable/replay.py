@@ -118,7 +118,7 @@ def compare(a: Path, b: Path, out_dir: Path) -> Path:
             raise LogError(f"{path} has no solution and trajectory to compare ({log.state})")
         runs.append((path.stem, Plan.from_dict(solution), traj, _scenario(log)))
     out_dir.mkdir(parents=True, exist_ok=True)
-    fig = plots.compare(runs, out_dir / "compare.png")
+    fig = plots.save(plots.compare_figure(runs), out_dir / "compare.png")
     print(f"wrote {fig}")
     return fig
 

@@ -21,7 +21,7 @@ import numpy as np
 
 from towcable import runlog, scenario as scn
 from towcable.optimizer.plan import Plan
-from towcable.solve import solve
+from towcable.run import solve
 
 GUST_X = (200.0, 400.0)  # eq 68
 WIND_X = (0.0, 800.0)  # eq 69
