@@ -1,5 +1,6 @@
-"""Builds the cable model into an FMI 2.0 Model-Exchange FMU."""
+"""Builds FMI 2.0 Model-Exchange FMUs: the cable's for n links, and any model's from its folder."""
 
 from towcable.fmu_build.build import BuildError, build_fmu
+from towcable.fmu_build.package import build_model_fmu
 
-__all__ = ["BuildError", "build_fmu"]
+__all__ = ["BuildError", "build_fmu", "build_model_fmu"]

@@ -1,4 +1,4 @@
-"""Generates modelDescription.xml from the variable table and the probed structure."""
+"""Generates modelDescription.xml from a model's variable table and its probed structure."""
 
 from __future__ import annotations
 
@@ -12,8 +12,15 @@ UNITS = {
     "m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
     "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "rad/s2": {"rad": 1, "s": -2},
     "kg": {"kg": 1}, "kg/m3": {"kg": 1, "m": -3}, "m2": {"m": 2}, "N": {"kg": 1, "m": 1, "s": -2},
-    "1": {},
+    "1/s2": {"s": -2}, "m2/s2": {"m": 2, "s": -2}, "1": {},
 }
+
+
+def _base_unit(name: str) -> dict[str, int]:
+    try:
+        return UNITS[name]
+    except KeyError:
+        raise ValueError(f"unit {name!r}: add its SI base-unit exponents to UNITS in {__name__}") from None
 
 
 def _number(x: float) -> str:
@@ -29,7 +36,8 @@ def _start_text(v: Variable, start) -> str:
 
 
 def initial_unknowns(table: VariableTable) -> list[Variable]:
-    """Variables computed at initialization: outputs, derivatives, equilibrium angles."""
+    """Variables computed at initialization: outputs, derivatives, and the states whose
+    start is "equilibrium" (solved for by the model)."""
     return [v for v in table.variables
             if v.kind in ("output", "derivative") or (v.kind == "state" and v.start == "equilibrium")]
 
@@ -44,6 +52,7 @@ def model_description(
     table: VariableTable,
     guid: str,
     model_identifier: str,
+    description: str,
     source_files: list[str],
     starts: dict[str, float],
     dependencies: dict[str, list[str]],
@@ -54,8 +63,7 @@ def model_description(
     initial unknown to the knowns (inputs, exact states, parameters) it depends on."""
     root = ET.Element(
         "fmiModelDescription",
-        fmiVersion="2.0", modelName=table.model["name"], guid=guid,
-        description=f"{table.model['description']}; {table.n} links",
+        fmiVersion="2.0", modelName=table.model["name"], guid=guid, description=description,
         generationTool="TowCable fmu_build", variableNamingConvention="structured",
         numberOfEventIndicators="0",
     )
@@ -73,9 +81,11 @@ def model_description(
     units = ET.SubElement(root, "UnitDefinitions")
     for name in sorted({v.unit for v in table.variables if v.unit}):
         unit = ET.SubElement(units, "Unit", name=name)
-        ET.SubElement(unit, "BaseUnit", **{k: str(e) for k, e in UNITS[name].items()})
+        ET.SubElement(unit, "BaseUnit", **{k: str(e) for k, e in _base_unit(name).items()})
 
     cats = ET.SubElement(root, "LogCategories")
+    ET.SubElement(cats, "Category", name="logStatusDiscard",
+                  description="Points outside the model's domain, always reported; the instance stays usable")
     ET.SubElement(cats, "Category", name="logStatusError", description="Errors, always reported")
     ET.SubElement(cats, "Category", name="logAll", description="Informational messages when debug logging is on")
     ET.SubElement(root, "DefaultExperiment", startTime="0.0", stopTime="30.0", tolerance="1e-08")

@@ -1,13 +1,16 @@
-"""Finds the FMU's true variable dependencies by probing a compiled instance.
+"""Finds an FMU's true variable dependencies by probing a compiled instance.
 
 Continuous-time dependencies come from the exact directional derivatives (an
 entry that is structurally zero is exactly 0.0 in forward mode), at several
-random points with every wind profile active so that no dependency hides.
-Initialization dependencies come from perturbing each known (inputs, exact
-states, parameters; array parameters as one group) and re-initializing: a
-structurally independent unknown comes out bit-identical."""
+random points. Initialization dependencies come from perturbing each known
+(inputs, exact states, parameters; array parameters as one group) and
+re-initializing: a structurally independent unknown comes out bit-identical.
+A Probe says where to look, so that no dependency hides behind a zero."""
 
 from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
@@ -15,38 +18,35 @@ from towcable.fmi import FMUInstance
 from towcable.fmu_build.model_description import initial_unknowns
 from towcable.model import VariableTable
 
-# Every wind profile active over the whole cable, so that x-dependence shows.
-PROBE_PARAMETERS = {
-    "wind_speed": 2.0, "wind_pulse_A": 4.0, "wind_pulse_x0": -3000.0, "wind_pulse_x1": 5000.0,
-    "wind_table_n": 5,
-    **{f"wind_table_x[{i + 1}]": x for i, x in enumerate([-3000.0, -1000.0, 0.0, 1000.0, 3000.0])},
-    **{f"wind_table_v[{i + 1}]": v for i, v in enumerate([1.0, -2.0, 3.0, -1.0, 2.0])},
-}
+Sampler = Callable[[np.random.Generator, FMUInstance], tuple[np.ndarray, np.ndarray]]
 
 
-def continuous_dependencies(fmu: FMUInstance, table: VariableTable, points: int = 3,
+def around_start(rng: np.random.Generator, fmu: FMUInstance) -> tuple[np.ndarray, np.ndarray]:
+    """A state within half a nominal value of the start, inputs in [-1, 1]."""
+    return fmu.x0 + fmu.nominals * rng.uniform(-0.5, 0.5, fmu.nx), rng.uniform(-1.0, 1.0, fmu.nu)
+
+
+@dataclass(frozen=True)
+class Probe:
+    """Where to probe a model's dependencies."""
+
+    parameters: dict = field(default_factory=dict)  # parameter values with every effect active
+    starts: dict = field(default_factory=dict)  # state start values for the initialization probe
+    sample: Sampler = around_start  # the random points of the continuous-time probe
+
+
+def continuous_dependencies(fmu: FMUInstance, table: VariableTable, probe: Probe = Probe(), points: int = 3,
                             seed: int = 1) -> dict[str, list[str]]:
     """Outputs and derivatives -> the states and inputs they depend on."""
     rng = np.random.default_rng(seed)
     unknowns = [v.name for v in table.derivatives + table.outputs]
     knowns = [v.name for v in table.states + table.inputs]
     nonzero = np.zeros((len(unknowns), len(knowns)), dtype=bool)
-    n = table.n
-    fmu.initialize(PROBE_PARAMETERS)
+    fmu.initialize(probe.parameters)
     for _ in range(points):
-        x = fmu.x0.copy()
-        x[0] += rng.uniform(-500.0, 500.0)
-        x[2:4] += rng.uniform(-5.0, 5.0, 2)
-        x[4:4 + n] += rng.uniform(-0.3, 0.3, n)
-        x[4 + n:4 + 2 * n] = rng.uniform(-0.1, 0.1, n)
-        x[4 + 2 * n] = rng.uniform(50.0, 150.0)
-        x[5 + 2 * n] = rng.uniform(-3.0, 3.0)
-        u = rng.uniform(-1.0, 1.0, fmu.nu)
-        fmu.set_point(x, u)
+        fmu.set_point(*probe.sample(rng, fmu))
         for k, known in enumerate(knowns):
-            e = np.zeros(1)
-            e[0] = 1.0
-            nonzero[:, k] |= fmu.directional(unknowns, [known], e) != 0.0
+            nonzero[:, k] |= fmu.directional(unknowns, [known], np.ones(1)) != 0.0
     fmu.initialize()
     return {u: [knowns[k] for k in np.flatnonzero(nonzero[i])] for i, u in enumerate(unknowns)}
 
@@ -59,18 +59,18 @@ def _perturbed(v, value):
     return value * (1.0 + 1e-3) + 1e-3
 
 
-def initial_dependencies(fmu: FMUInstance, table: VariableTable) -> dict[str, list[str]]:
-    """Initial unknowns (outputs, derivatives, equilibrium angles) -> the knowns they depend on."""
+def initial_dependencies(fmu: FMUInstance, table: VariableTable, probe: Probe = Probe()) -> dict[str, list[str]]:
+    """Initial unknowns (outputs, derivatives, states computed at initialization) -> the
+    knowns they depend on."""
     unknowns = [v.name for v in initial_unknowns(table)]
     base = {v.name: v.start for v in table.parameters}
-    base.update(PROBE_PARAMETERS)
+    base.update(probe.parameters)
     start = {v.name: v.start for v in table.states if v.start != "equilibrium"}
-    start.update({"l1_dot": 0.5})
+    start.update(probe.starts)
     inputs = {v.name: 0.1 for v in table.inputs}
 
     def evaluate(params: dict, states: dict, ins: dict) -> np.ndarray:
-        fmu.initialize({**{k: params[k] for k in params if k != "start_at_equilibrium"}, **states, **ins,
-                        "start_at_equilibrium": params["start_at_equilibrium"]})
+        fmu.initialize({**params, **states, **ins})
         return fmu.get(unknowns)
 
     reference = evaluate(base, start, inputs)
@@ -84,9 +84,6 @@ def initial_dependencies(fmu: FMUInstance, table: VariableTable) -> dict[str, li
             v = table[name]
             target = params if v.kind == "parameter" else states if v.kind == "state" else ins
             target[name] = _perturbed(v, target[name])
-        if "wind_table_x[1]" in members:  # keep the table increasing: shift it as a whole
-            for name in members:
-                params[name] = base[name] + 1.0
         changed = evaluate(params, states, ins) != reference
         for i in np.flatnonzero(changed):
             depends[unknowns[i]].extend(members)

@@ -1,13 +1,23 @@
-"""The cable model: its C sources and the table that describes its variables."""
+"""The cable model: its C sources and the table that describes its variables; and the
+model-agnostic FMI 2.0 glue that fmu_build compiles with any model."""
 
 from pathlib import Path
 
-from towcable.model.variables import Variable, VariableTable
+from towcable.model.variables import TABLE_PATH, Variable, VariableTable
 
 SOURCE_DIR = Path(__file__).parent
-"""Folder with the C sources (cable.c physics, fmi2.c FMI glue) and variables.toml."""
+"""Folder with the C sources and variables.toml."""
 
-C_SOURCES = ("cable.c", "fmi2.c")
-C_HEADERS = ("cable.h", "dual.h")
+GLUE_SOURCES = ("fmi2.c",)
+GLUE_HEADERS = ("fmi2_adapter.h",)
+"""The generic FMI glue, and the adapter interface a model implements for it."""
 
-__all__ = ["SOURCE_DIR", "C_SOURCES", "C_HEADERS", "Variable", "VariableTable"]
+C_SOURCES = ("cable.c", "cable_adapter.c", *GLUE_SOURCES)
+C_HEADERS = ("cable.h", "dual.h", *GLUE_HEADERS)
+"""Everything the cable FMU is compiled from, besides the headers fmu_build generates."""
+
+ADAPTER_SETTINGS = ("start_at_equilibrium",)
+"""Parameters the cable adapter reads itself rather than as CableParams fields."""
+
+__all__ = ["SOURCE_DIR", "TABLE_PATH", "GLUE_SOURCES", "GLUE_HEADERS", "C_SOURCES", "C_HEADERS",
+           "ADAPTER_SETTINGS", "Variable", "VariableTable"]

@@ -1,19 +1,24 @@
-/* FMI 2.0 Model Exchange interface of the cable model.
+/* FMI 2.0 Model Exchange for any model behind the adapter interface of fmi2_adapter.h.
  *
- * This file only adapts cable.c to the FMI calling conventions: the instance
- * state machine, value references, range checks and logging. The variables,
- * their value references and ranges come from the generated towcable_variables.h
- * (made from model/variables.toml by fmu_build). */
+ * Here is everything FMI: the instance state machine, argument checks, get and set
+ * of each type with range checks, FMU states, directional derivatives and logging.
+ * What the model computes comes from its adapter. The variables, their value
+ * references and ranges come from the generated towcable_variables.h (made from the
+ * model's variables.toml by fmu_build).
+ *
+ * Failures are of two kinds. A point outside the model's domain (a state or an input
+ * given outside its range or not finite while running, or an evaluation the adapter
+ * discards) returns fmi2Discard and leaves the instance as it was, so an importer may
+ * retry, e.g. with a smaller step. Misuse (a call in the wrong mode, an unknown value
+ * reference, a null pointer, parameters or start values that cannot be used) returns
+ * fmi2Error and puts the instance in the error state. */
 #include "fmi2Functions.h"
-#include "towcable_variables.h"
-#include "cable.h"
+#include "fmi2_adapter.h"
 
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
-
-#define NX CABLE_NX(TOWCABLE_N_LINKS)
 
 typedef enum {
     MODE_INSTANTIATED = 1 << 0,
@@ -27,15 +32,14 @@ typedef enum {
 #define MODES_ANY (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_EVENT | MODE_CONTINUOUS | MODE_TERMINATED | MODE_ERROR)
 #define MODES_GET (MODE_INITIALIZATION | MODE_EVENT | MODE_CONTINUOUS | MODE_TERMINATED | MODE_ERROR)
 #define MODES_RUNNING (MODE_EVENT | MODE_CONTINUOUS)
+#define MODES_SET (MODE_INSTANTIATED | MODE_INITIALIZATION | MODES_RUNNING)
 
 /* Everything an FMU state snapshot has to hold. */
 typedef struct {
     Mode mode;
     double time;
-    double r[N_REALS];
-    fmi2Integer i[N_INTEGERS];
-    fmi2Boolean b[N_BOOLEANS];
-    int valid;          /* outputs and derivatives in r[] are up to date */
+    Values v;
+    int valid; /* outputs and derivatives in v.r are up to date */
 } Data;
 
 typedef struct {
@@ -52,6 +56,8 @@ typedef struct {
     Data data;
 } Snapshot;
 
+/* ---------------------------------------------------------------- logging */
+
 static void log_message(Instance *c, fmi2Status status, const char *category, const char *fmt, ...)
 {
     char buf[1024];
@@ -64,6 +70,7 @@ static void log_message(Instance *c, fmi2Status status, const char *category, co
     c->cb.logger(c->cb.componentEnvironment, c->name, status, category, "%s", buf);
 }
 
+/* Misuse: logged, and the instance goes to the error state. */
 static fmi2Status fail(Instance *c, const char *fmt, ...)
 {
     char buf[1024];
@@ -76,6 +83,20 @@ static fmi2Status fail(Instance *c, const char *fmt, ...)
     return fmi2Error;
 }
 
+/* A point outside the model's domain: logged with the time, the instance unchanged. */
+static fmi2Status discard(Instance *c, const char *fmt, ...)
+{
+    char buf[1024];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(buf, sizeof buf, fmt, ap);
+    va_end(ap);
+    log_message(c, fmi2Discard, "logStatusDiscard", "at t = %g: %s", c->data.time, buf);
+    return fmi2Discard;
+}
+
+/* ---------------------------------------------------------------- checks */
+
 /* Checks the call is allowed in the current mode; logs and refuses if not. */
 static int allowed(Instance *c, const char *function, int modes)
 {
@@ -86,90 +107,80 @@ static int allowed(Instance *c, const char *function, int modes)
     return 0;
 }
 
+static int bad_vr(Instance *c, const char *function, fmi2ValueReference vr, size_t count)
+{
+    if (vr < count) return 0;
+    fail(c, "%s: value reference %u does not exist", function, (unsigned)vr);
+    return 1;
+}
+
 static void range_text(const VarInfo *v, char *buf, size_t len)
 {
     snprintf(buf, len, "%c%g, %g%c", v->lo_open ? '(' : '[', v->lo, v->hi, v->hi_open ? ')' : ']');
 }
 
-/* Non-finite values and values outside the variable's range are refused. */
+/* Non-finite values and values outside the variable's range are refused: a state or
+ * an input while running is outside the model's domain, anything else is misuse. */
 static fmi2Status check_value(Instance *c, const VarInfo *v, double value)
 {
-    char range[96];
+    char range[96], why[512];
     int below = v->lo_open ? !(value > v->lo) : !(value >= v->lo);
     int above = v->hi_open ? !(value < v->hi) : !(value <= v->hi);
+    int running = (c->data.mode & MODES_RUNNING) != 0;
     if (isfinite(value) && !below && !above) return fmi2OK;
     range_text(v, range, sizeof range);
-    return fail(c, "%s = %g is not allowed: %s must be finite and in %s%s%s", v->name, value, v->name,
-                range, v->unit[0] ? " " : "", v->unit);
+    snprintf(why, sizeof why, "%s = %g is not allowed: %s must be finite and in %s%s%s", v->name, value, v->name,
+             range, v->unit[0] ? " " : "", v->unit);
+    if (running && (v->kind == KIND_STATE || v->kind == KIND_INPUT)) return discard(c, "%s", why);
+    return fail(c, "%s", why);
 }
 
-static void load_params(const Data *d, CableParams *p)
+/* May a variable of this kind be set in the instance's current mode? */
+static int settable(const Instance *c, const VarInfo *v)
 {
-    int k;
-    p->n = TOWCABLE_N_LINKS;
-    p->m_end = d->r[VR_m_end];
-    p->d = d->r[VR_d];
-    p->rho_cable = d->r[VR_rho_cable];
-    p->A_end = d->r[VR_A_end];
-    p->CD_end = d->r[VR_CD_end];
-    p->rho_air = d->r[VR_rho_air];
-    p->g = d->r[VR_g];
-    p->l = d->r[VR_l];
-    p->CD_f = d->r[VR_CD_f];
-    p->CD_basic = d->r[VR_CD_basic];
-    p->wind_speed = d->r[VR_wind_speed];
-    p->wind_pulse_A = d->r[VR_wind_pulse_A];
-    p->wind_pulse_x0 = d->r[VR_wind_pulse_x0];
-    p->wind_pulse_x1 = d->r[VR_wind_pulse_x1];
-    p->wind_table_n = d->i[VR_wind_table_n];
-    for (k = 0; k < CABLE_WIND_TABLE_MAX; k++) {
-        p->wind_table_x[k] = d->r[VR_wind_table_x + k];
-        p->wind_table_v[k] = d->r[VR_wind_table_v + k];
-    }
-}
-
-static void store_outputs(double *r, const CableOutputs *y)
-{
-    int j;
-    memcpy(&r[VR_DERIVATIVES], y->xdot, sizeof(double) * NX);
-    r[VR_x_tip] = y->x_tip;
-    r[VR_h_tip] = y->h_tip;
-    r[VR_vx_tip] = y->vx_tip;
-    r[VR_vh_tip] = y->vh_tip;
-    for (j = 0; j < TOWCABLE_N_LINKS; j++) {
-        r[VR_x + j] = y->x[j];
-        r[VR_h + j] = y->h[j];
-        r[VR_alpha + j] = y->alpha[j];
-    }
-    r[VR_tension] = y->tension;
-    r[VR_deflection_max] = y->deflection_max;
-}
-
-static fmi2Status eval_failed(Instance *c, CableStatus s)
-{
-    switch (s) {
-    case CABLE_BAD_INPUT:
-        return fail(c, "the model equations gave a non-finite result at t = %g (l1 = %g m)", c->data.time,
-                    c->data.r[VR_l1]);
-    case CABLE_SINGULAR:
-        return fail(c, "the mass matrix is not positive definite at t = %g (l1 = %g m): the state has "
-                    "diverged or l1 is too small", c->data.time, c->data.r[VR_l1]);
+    Mode m = c->data.mode;
+    switch (v->kind) {
+    case KIND_INPUT:
+        return (m & MODES_SET) != 0;
+    case KIND_PARAMETER:
+        return (m & (MODE_INSTANTIATED | MODE_INITIALIZATION)) || (v->tunable && m == MODE_EVENT);
+    case KIND_STATE:
+        return (m & (MODE_INSTANTIATED | MODE_INITIALIZATION)) != 0;
     default:
-        return fail(c, "the model could not be evaluated at t = %g", c->data.time);
+        return 0;
     }
+}
+
+/* Checks one value of a set call before anything is set; value NULL: no range. */
+static fmi2Status check_set(Instance *c, const char *function, const VarInfo *vars, size_t count,
+                            fmi2ValueReference vr, const double *value)
+{
+    const VarInfo *v;
+    if (bad_vr(c, function, vr, count)) return fmi2Error;
+    v = &vars[vr];
+    if (!settable(c, v)) {
+        if (v->kind == KIND_OUTPUT || v->kind == KIND_DERIVATIVE)
+            return fail(c, "%s is computed by the model and cannot be set", v->name);
+        return fail(c, "%s cannot be set in the current state of the instance", v->name);
+    }
+    return value ? check_value(c, v, *value) : fmi2OK;
+}
+
+/* ---------------------------------------------------------------- the model */
+
+static fmi2Status refused(Instance *c, AdapterStatus s, const char *why)
+{
+    return s == ADAPTER_DISCARD ? discard(c, "%s", why) : fail(c, "%s", why);
 }
 
 /* Brings derivatives and outputs up to date with the current states and inputs. */
 static fmi2Status update(Instance *c)
 {
-    CableParams p;
-    CableOutputs y;
-    CableStatus s;
+    char why[ADAPTER_MESSAGE_SIZE] = "";
+    AdapterStatus s;
     if (c->data.valid) return fmi2OK;
-    load_params(&c->data, &p);
-    s = cable_eval(&p, &c->data.r[VR_STATES], &c->data.r[VR_INPUTS], NULL, NULL, &y, NULL);
-    if (s != CABLE_OK) return eval_failed(c, s);
-    store_outputs(c->data.r, &y);
+    s = adapter_evaluate(&c->data.v, c->data.time, NULL, why);
+    if (s != ADAPTER_OK) return refused(c, s, why);
     c->data.valid = 1;
     return fmi2OK;
 }
@@ -178,9 +189,9 @@ static void set_defaults(Data *d)
 {
     int k;
     memset(d, 0, sizeof *d);
-    for (k = 0; k < N_REALS; k++) d->r[k] = REAL_VARS[k].start;
-    for (k = 0; k < N_INTEGERS; k++) d->i[k] = (fmi2Integer)INTEGER_VARS[k].start;
-    for (k = 0; k < N_BOOLEANS; k++) d->b[k] = BOOLEAN_VARS[k].start != 0.0;
+    for (k = 0; k < N_REALS; k++) d->v.r[k] = REAL_VARS[k].start;
+    for (k = 0; k < N_INTEGERS; k++) d->v.i[k] = (fmi2Integer)INTEGER_VARS[k].start;
+    for (k = 0; k < N_BOOLEANS; k++) d->v.b[k] = BOOLEAN_VARS[k].start != 0.0;
     d->mode = MODE_INSTANTIATED;
 }
 
@@ -208,7 +219,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     (void)resourceLocation;
     (void)visible;
     if (!functions || !functions->allocateMemory || !functions->freeMemory) return NULL;
-    if (fmuType != fmi2ModelExchange || !fmuGUID || strcmp(fmuGUID, TOWCABLE_GUID) != 0) {
+    if (fmuType != fmi2ModelExchange || !fmuGUID || strcmp(fmuGUID, MODEL_GUID) != 0) {
         if (functions->logger)
             functions->logger(functions->componentEnvironment, instanceName ? instanceName : "", fmi2Error,
                               "logStatusError",
@@ -252,28 +263,22 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component comp)
     return fmi2OK;
 }
 
+/* The adapter completes the start values; a model that cannot be evaluated there is
+ * an unusable setup, not a point to retry. */
 fmi2Status fmi2ExitInitializationMode(fmi2Component comp)
 {
     Instance *c = (Instance *)comp;
-    CableParams p;
-    const char *problem;
+    char note[ADAPTER_MESSAGE_SIZE] = "";
+    AdapterStatus s;
+    fmi2Status status;
     if (!allowed(c, "fmi2ExitInitializationMode", MODE_INITIALIZATION)) return fmi2Error;
-    load_params(&c->data, &p);
-    problem = cable_params_problem(&p);
-    if (problem) return fail(c, "%s", problem);
-    if (c->data.b[VR_start_at_equilibrium]) {
-        int iterations;
-        double residual;
-        const double at_rest[CABLE_NU] = {0.0, 0.0, 0.0}; /* no reel or aircraft acceleration */
-        CableStatus s = cable_equilibrium(&p, &c->data.r[VR_STATES], at_rest, &iterations, &residual);
-        if (s != CABLE_OK)
-            return fail(c, "no towed equilibrium found (max |theta''| = %g rad/s^2 after %d Newton steps)", residual,
-                        iterations);
-        log_message(c, fmi2OK, "logAll", "towed equilibrium in %d Newton steps, max |theta''| = %g rad/s^2",
-                    iterations, residual);
-        c->data.valid = 0;
-    }
-    if (update(c) != fmi2OK) return fmi2Error;
+    s = adapter_initialize(&c->data.v, note);
+    if (s != ADAPTER_OK) return fail(c, "%s", note);
+    if (note[0]) log_message(c, fmi2OK, "logAll", "%s", note);
+    c->data.valid = 0;
+    status = update(c);
+    if (status == fmi2Discard) return fail(c, "the model cannot be evaluated at the start values");
+    if (status != fmi2OK) return status;
     c->data.mode = MODE_EVENT;
     return fmi2OK;
 }
@@ -294,14 +299,7 @@ fmi2Status fmi2Reset(fmi2Component comp)
     return fmi2OK;
 }
 
-/* ---------------------------------------------------------------- get/set */
-
-static int bad_vr(Instance *c, const char *function, fmi2ValueReference vr, size_t count)
-{
-    if (vr < count) return 0;
-    fail(c, "%s: value reference %u does not exist", function, (unsigned)vr);
-    return 1;
-}
+/* ---------------------------------------------------------------- get */
 
 fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
@@ -311,10 +309,11 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     if (nvr > 0 && (!vr || !value)) return fail(c, "fmi2GetReal: null argument");
     for (k = 0; k < nvr; k++) {
         int kind;
+        fmi2Status s;
         if (bad_vr(c, "fmi2GetReal", vr[k], N_REALS)) return fmi2Error;
         kind = REAL_VARS[vr[k]].kind;
-        if ((kind == KIND_OUTPUT || kind == KIND_DERIVATIVE) && update(c) != fmi2OK) return fmi2Error;
-        value[k] = c->data.r[vr[k]];
+        if ((kind == KIND_OUTPUT || kind == KIND_DERIVATIVE) && (s = update(c)) != fmi2OK) return s;
+        value[k] = c->data.v.r[vr[k]];
     }
     return fmi2OK;
 }
@@ -327,7 +326,7 @@ fmi2Status fmi2GetInteger(fmi2Component comp, const fmi2ValueReference vr[], siz
     if (nvr > 0 && (!vr || !value)) return fail(c, "fmi2GetInteger: null argument");
     for (k = 0; k < nvr; k++) {
         if (bad_vr(c, "fmi2GetInteger", vr[k], N_INTEGERS)) return fmi2Error;
-        value[k] = c->data.i[vr[k]];
+        value[k] = c->data.v.i[vr[k]];
     }
     return fmi2OK;
 }
@@ -340,7 +339,7 @@ fmi2Status fmi2GetBoolean(fmi2Component comp, const fmi2ValueReference vr[], siz
     if (nvr > 0 && (!vr || !value)) return fail(c, "fmi2GetBoolean: null argument");
     for (k = 0; k < nvr; k++) {
         if (bad_vr(c, "fmi2GetBoolean", vr[k], N_BOOLEANS)) return fmi2Error;
-        value[k] = c->data.b[vr[k]];
+        value[k] = c->data.v.b[vr[k]];
     }
     return fmi2OK;
 }
@@ -355,43 +354,21 @@ fmi2Status fmi2GetString(fmi2Component comp, const fmi2ValueReference vr[], size
     return fmi2OK;
 }
 
-/* May a variable of this kind be set in the instance's current mode? */
-static int settable(const Instance *c, const VarInfo *v)
-{
-    Mode m = c->data.mode;
-    switch (v->kind) {
-    case KIND_INPUT:
-        return (m & (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_EVENT | MODE_CONTINUOUS)) != 0;
-    case KIND_PARAMETER:
-        return (m & (MODE_INSTANTIATED | MODE_INITIALIZATION)) || (v->tunable && m == MODE_EVENT);
-    case KIND_STATE:
-        return (m & (MODE_INSTANTIATED | MODE_INITIALIZATION)) != 0;
-    default:
-        return 0;
-    }
-}
+/* ---------------------------------------------------------------- set */
 
-static fmi2Status refuse_set(Instance *c, const VarInfo *v)
-{
-    if (v->kind == KIND_OUTPUT || v->kind == KIND_DERIVATIVE)
-        return fail(c, "%s is computed by the model and cannot be set", v->name);
-    return fail(c, "%s cannot be set in the current state of the instance", v->name);
-}
+/* Every value of a set call is checked before any is set, so a refused call leaves
+ * the instance as it was. */
 
 fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
 {
     Instance *c = (Instance *)comp;
     size_t k;
-    if (!allowed(c, "fmi2SetReal", MODE_INSTANTIATED | MODE_INITIALIZATION | MODES_RUNNING)) return fmi2Error;
+    fmi2Status s;
+    if (!allowed(c, "fmi2SetReal", MODES_SET)) return fmi2Error;
     if (nvr > 0 && (!vr || !value)) return fail(c, "fmi2SetReal: null argument");
-    for (k = 0; k < nvr; k++) {
-        const VarInfo *v;
-        if (bad_vr(c, "fmi2SetReal", vr[k], N_REALS)) return fmi2Error;
-        v = &REAL_VARS[vr[k]];
-        if (!settable(c, v)) return refuse_set(c, v);
-        if (check_value(c, v, value[k]) != fmi2OK) return fmi2Error;
-        c->data.r[vr[k]] = value[k];
-    }
+    for (k = 0; k < nvr; k++)
+        if ((s = check_set(c, "fmi2SetReal", REAL_VARS, N_REALS, vr[k], &value[k])) != fmi2OK) return s;
+    for (k = 0; k < nvr; k++) c->data.v.r[vr[k]] = value[k];
     c->data.valid = 0;
     return fmi2OK;
 }
@@ -400,16 +377,14 @@ fmi2Status fmi2SetInteger(fmi2Component comp, const fmi2ValueReference vr[], siz
 {
     Instance *c = (Instance *)comp;
     size_t k;
-    if (!allowed(c, "fmi2SetInteger", MODE_INSTANTIATED | MODE_INITIALIZATION | MODES_RUNNING)) return fmi2Error;
+    fmi2Status s;
+    if (!allowed(c, "fmi2SetInteger", MODES_SET)) return fmi2Error;
     if (nvr > 0 && (!vr || !value)) return fail(c, "fmi2SetInteger: null argument");
     for (k = 0; k < nvr; k++) {
-        const VarInfo *v;
-        if (bad_vr(c, "fmi2SetInteger", vr[k], N_INTEGERS)) return fmi2Error;
-        v = &INTEGER_VARS[vr[k]];
-        if (!settable(c, v)) return refuse_set(c, v);
-        if (check_value(c, v, (double)value[k]) != fmi2OK) return fmi2Error;
-        c->data.i[vr[k]] = value[k];
+        double x = (double)value[k];
+        if ((s = check_set(c, "fmi2SetInteger", INTEGER_VARS, N_INTEGERS, vr[k], &x)) != fmi2OK) return s;
     }
+    for (k = 0; k < nvr; k++) c->data.v.i[vr[k]] = value[k];
     c->data.valid = 0;
     return fmi2OK;
 }
@@ -418,15 +393,12 @@ fmi2Status fmi2SetBoolean(fmi2Component comp, const fmi2ValueReference vr[], siz
 {
     Instance *c = (Instance *)comp;
     size_t k;
-    if (!allowed(c, "fmi2SetBoolean", MODE_INSTANTIATED | MODE_INITIALIZATION | MODES_RUNNING)) return fmi2Error;
+    fmi2Status s;
+    if (!allowed(c, "fmi2SetBoolean", MODES_SET)) return fmi2Error;
     if (nvr > 0 && (!vr || !value)) return fail(c, "fmi2SetBoolean: null argument");
-    for (k = 0; k < nvr; k++) {
-        const VarInfo *v;
-        if (bad_vr(c, "fmi2SetBoolean", vr[k], N_BOOLEANS)) return fmi2Error;
-        v = &BOOLEAN_VARS[vr[k]];
-        if (!settable(c, v)) return refuse_set(c, v);
-        c->data.b[vr[k]] = value[k] != fmi2False;
-    }
+    for (k = 0; k < nvr; k++)
+        if ((s = check_set(c, "fmi2SetBoolean", BOOLEAN_VARS, N_BOOLEANS, vr[k], NULL)) != fmi2OK) return s;
+    for (k = 0; k < nvr; k++) c->data.v.b[vr[k]] = value[k] != fmi2False;
     c->data.valid = 0;
     return fmi2OK;
 }
@@ -436,7 +408,7 @@ fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size
     Instance *c = (Instance *)comp;
     (void)vr;
     (void)value;
-    if (!allowed(c, "fmi2SetString", MODE_INSTANTIATED | MODE_INITIALIZATION | MODES_RUNNING)) return fmi2Error;
+    if (!allowed(c, "fmi2SetString", MODES_SET)) return fmi2Error;
     if (nvr > 0) return fail(c, "fmi2SetString: this FMU has no String variables");
     return fmi2OK;
 }
@@ -523,15 +495,17 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte serialized
 
 /* ---------------------------------------------------------------- derivatives */
 
+/* The direction is laid out like the Real variables: the seeds at the states and
+ * inputs given, and after the evaluation the directional derivatives of the
+ * derivatives and outputs; an unknown that is a state or an input is its seed. */
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueReference vUnknown_ref[],
                                         size_t nUnknown, const fmi2ValueReference vKnown_ref[], size_t nKnown,
                                         const fmi2Real dvKnown[], fmi2Real dvUnknown[])
 {
     Instance *c = (Instance *)comp;
-    double dx[NX] = {0}, du[CABLE_NU] = {0}, dr[N_REALS] = {0};
-    CableParams p;
-    CableOutputs y, dy;
-    CableStatus s;
+    double tangent[N_REALS] = {0};
+    char why[ADAPTER_MESSAGE_SIZE] = "";
+    AdapterStatus s;
     size_t k;
     if (!allowed(c, "fmi2GetDirectionalDerivative", MODES_GET)) return fmi2Error;
     if ((nKnown > 0 && (!vKnown_ref || !dvKnown)) || (nUnknown > 0 && (!vUnknown_ref || !dvUnknown)))
@@ -539,24 +513,19 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
     for (k = 0; k < nKnown; k++) {
         fmi2ValueReference v = vKnown_ref[k];
         if (bad_vr(c, "fmi2GetDirectionalDerivative", v, N_REALS)) return fmi2Error;
-        if (REAL_VARS[v].kind == KIND_STATE) dx[v - VR_STATES] += dvKnown[k];
-        else if (REAL_VARS[v].kind == KIND_INPUT) du[v - VR_INPUTS] += dvKnown[k];
-        else return fail(c, "fmi2GetDirectionalDerivative: %s is not a state or an input", REAL_VARS[v].name);
+        if (REAL_VARS[v].kind != KIND_STATE && REAL_VARS[v].kind != KIND_INPUT)
+            return fail(c, "fmi2GetDirectionalDerivative: %s is not a state or an input", REAL_VARS[v].name);
+        tangent[v] += dvKnown[k];
     }
-    load_params(&c->data, &p);
-    s = cable_eval(&p, &c->data.r[VR_STATES], &c->data.r[VR_INPUTS], dx, du, &y, &dy);
-    if (s != CABLE_OK) return eval_failed(c, s);
-    store_outputs(c->data.r, &y);
+    s = adapter_evaluate(&c->data.v, c->data.time, tangent, why);
+    if (s != ADAPTER_OK) return refused(c, s, why);
     c->data.valid = 1;
-    store_outputs(dr, &dy);
-    memcpy(&dr[VR_STATES], dx, sizeof dx);
-    memcpy(&dr[VR_INPUTS], du, sizeof du);
     for (k = 0; k < nUnknown; k++) {
         fmi2ValueReference v = vUnknown_ref[k];
         if (bad_vr(c, "fmi2GetDirectionalDerivative", v, N_REALS)) return fmi2Error;
         if (REAL_VARS[v].kind == KIND_PARAMETER)
             return fail(c, "fmi2GetDirectionalDerivative: %s is a parameter, not an unknown", REAL_VARS[v].name);
-        dvUnknown[k] = dr[v];
+        dvUnknown[k] = tangent[v];
     }
     return fmi2OK;
 }
@@ -610,6 +579,7 @@ fmi2Status fmi2SetTime(fmi2Component comp, fmi2Real time)
     Instance *c = (Instance *)comp;
     if (!allowed(c, "fmi2SetTime", MODES_RUNNING)) return fmi2Error;
     if (!isfinite(time)) return fail(c, "fmi2SetTime: time = %g is not finite", time);
+    if (time != c->data.time) c->data.valid = 0; /* the adapter may depend on time */
     c->data.time = time;
     return fmi2OK;
 }
@@ -618,11 +588,12 @@ fmi2Status fmi2SetContinuousStates(fmi2Component comp, const fmi2Real x[], size_
 {
     Instance *c = (Instance *)comp;
     size_t k;
+    fmi2Status s;
     if (!allowed(c, "fmi2SetContinuousStates", MODES_RUNNING)) return fmi2Error;
     if (nx != NX || !x) return fail(c, "fmi2SetContinuousStates: expected %d states, got %u", NX, (unsigned)nx);
     for (k = 0; k < nx; k++)
-        if (check_value(c, &REAL_VARS[VR_STATES + k], x[k]) != fmi2OK) return fmi2Error;
-    memcpy(&c->data.r[VR_STATES], x, sizeof(double) * NX);
+        if ((s = check_value(c, &REAL_VARS[VR_STATES + k], x[k])) != fmi2OK) return s;
+    memcpy(&c->data.v.r[VR_STATES], x, sizeof(double) * NX);
     c->data.valid = 0;
     return fmi2OK;
 }
@@ -630,10 +601,11 @@ fmi2Status fmi2SetContinuousStates(fmi2Component comp, const fmi2Real x[], size_
 fmi2Status fmi2GetDerivatives(fmi2Component comp, fmi2Real derivatives[], size_t nx)
 {
     Instance *c = (Instance *)comp;
+    fmi2Status s;
     if (!allowed(c, "fmi2GetDerivatives", MODES_GET)) return fmi2Error;
     if (nx != NX || !derivatives) return fail(c, "fmi2GetDerivatives: expected %d derivatives, got %u", NX, (unsigned)nx);
-    if (update(c) != fmi2OK) return fmi2Error;
-    memcpy(derivatives, &c->data.r[VR_DERIVATIVES], sizeof(double) * NX);
+    if ((s = update(c)) != fmi2OK) return s;
+    memcpy(derivatives, &c->data.v.r[VR_DERIVATIVES], sizeof(double) * NX);
     return fmi2OK;
 }
 
@@ -651,7 +623,7 @@ fmi2Status fmi2GetContinuousStates(fmi2Component comp, fmi2Real x[], size_t nx)
     Instance *c = (Instance *)comp;
     if (!allowed(c, "fmi2GetContinuousStates", MODES_GET)) return fmi2Error;
     if (nx != NX || !x) return fail(c, "fmi2GetContinuousStates: expected %d states, got %u", NX, (unsigned)nx);
-    memcpy(x, &c->data.r[VR_STATES], sizeof(double) * NX);
+    memcpy(x, &c->data.v.r[VR_STATES], sizeof(double) * NX);
     return fmi2OK;
 }
 

@@ -1,0 +1,206 @@
+"""Builds an FMI 2.0 Model-Exchange FMU for any model behind the generic FMI glue:
+generate, compile, probe, package, validate.
+
+A model is a folder with its variables.toml and its C sources: a header <name>.h with
+the parameter and output structs and the layout macros (see c_tables.py), the model
+itself and an adapter implementing fmi2_adapter.h. The glue (model/fmi2.c) and the
+generated headers are added here. The result is cached under a key of everything that
+goes into it (sources, table, generators, compiler and flags), so a build with nothing
+changed is skipped."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import uuid
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import fmpy
+from fmpy.validation import validate_fmu
+
+from towcable import fmi, model
+from towcable.fmu_build.c_header import c_header
+from towcable.fmu_build.c_tables import c_tables
+from towcable.fmu_build.model_description import initial_unknowns, model_description
+from towcable.fmu_build.structure import Probe, continuous_dependencies, initial_dependencies
+from towcable.model import VariableTable
+
+CFLAGS = ["-std=c11", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra"]
+FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+HEADER_NAME = "towcable_variables.h"
+
+
+class BuildError(RuntimeError):
+    """The FMU could not be built or did not validate."""
+
+
+@dataclass(frozen=True)
+class ModelSources:
+    """What goes into one model's FMU."""
+
+    c_name: str  # "cable": cable.h, CableParams, CableOutputs, CABLE_* layout macros
+    table_path: Path  # its variables.toml
+    c_files: tuple[Path, ...]  # compiled, the glue's among them
+    h_files: tuple[Path, ...]
+    n: int = 1  # length of the table's arrays of size "n"
+    settings: tuple[str, ...] = ()  # parameters the adapter reads itself, not through its struct
+    description: str = ""  # of the model in modelDescription.xml; "" for the table's
+
+    @classmethod
+    def from_folder(cls, folder: str | Path, n: int = 1, settings: tuple[str, ...] = ()) -> "ModelSources":
+        """A model folder's variables.toml and C files, with the glue; its C name is the folder's."""
+        folder = Path(folder)
+        return cls(
+            c_name=folder.name, table_path=folder / "variables.toml",
+            c_files=(*sorted(folder.glob("*.c")), *(model.SOURCE_DIR / f for f in model.GLUE_SOURCES)),
+            h_files=(*sorted(folder.glob("*.h")), *(model.SOURCE_DIR / f for f in model.GLUE_HEADERS)),
+            n=n, settings=tuple(settings),
+        )
+
+    def table(self) -> VariableTable:
+        return VariableTable(self.n, self.table_path)
+
+
+@dataclass(frozen=True)
+class Initialization:
+    """How the first (probing) build's initialization gives start values to the final one:
+    `guesses` are start values of the probing build, and `computed` reads start values
+    off its initialized instance (e.g. the states the model solves for)."""
+
+    guesses: dict = field(default_factory=dict)
+    computed: Callable[[fmi.FMUInstance], dict] = lambda fmu: {}
+
+
+def cache_dir() -> Path:
+    root = os.environ.get("TOWCABLE_CACHE") or os.path.join(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache", "towcable")
+    return Path(root) / "fmus"
+
+
+def _compiler() -> list[str]:
+    return [os.environ.get("CC", "cc")]
+
+
+def source_key(sources: ModelSources, identifier: str) -> str:
+    """Hash of everything the FMU is made from."""
+    h = hashlib.sha256()
+    h.update(f"id={identifier};c={sources.c_name};n={sources.n};settings={','.join(sources.settings)};"
+             f"description={sources.description};flags={' '.join(CFLAGS)};fmpy={fmpy.__version__}".encode())
+    try:
+        h.update(subprocess.run(_compiler() + ["--version"], capture_output=True, check=True).stdout)
+    except (OSError, subprocess.CalledProcessError) as e:
+        raise BuildError(f"no working C compiler ({' '.join(_compiler())}): {e}") from e
+    files = [*sources.c_files, *sources.h_files, sources.table_path, model.SOURCE_DIR / "variables.py"]
+    files += sorted(Path(__file__).parent.glob("*.py"))
+    files += sorted(Path(fmi.__file__).parent.glob("*.py"))  # the probing runtime shapes the derived data
+    for f in files:
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def _compile(staging: Path, sources: ModelSources, ident: str) -> None:
+    out = staging / "binaries" / fmpy.platform / f"{ident}{fmpy.sharedLibraryExtension}"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    src = staging / "sources"
+    cmd = _compiler() + CFLAGS + ["-I", str(src), "-o", str(out), *(str(src / f.name) for f in sources.c_files), "-lm"]
+    result = subprocess.run(cmd, capture_output=True, text=True)
+    if result.returncode != 0:
+        raise BuildError(f"compiling the model failed:\n{' '.join(cmd)}\n{result.stderr}")
+
+
+def _zip(staging: Path, target: Path) -> None:
+    with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as z:
+        for f in sorted(staging.rglob("*")):
+            if f.is_file():
+                z.write(f, f.relative_to(staging).as_posix())
+
+
+def _stage(staging: Path, sources: ModelSources, table: VariableTable, guid: str, ident: str, starts: dict,
+           deps: dict, init_deps: dict) -> Path:
+    """Writes and compiles the FMU's tree in staging; returns the zipped FMU."""
+    src = staging / "sources"
+    src.mkdir(parents=True, exist_ok=True)
+    for f in (*sources.c_files, *sources.h_files):
+        shutil.copy(f, src / f.name)
+    fmi_headers = Path(fmpy.__file__).parent / "c-code"
+    for name in FMI_HEADERS:
+        shutil.copy(fmi_headers / name, src / name)
+    (src / HEADER_NAME).write_text(c_header(table, guid, starts))
+    try:
+        (src / f"{sources.c_name}_tables.h").write_text(
+            c_tables(table, sources.table_path, sources.c_name, sources.settings))
+        description = sources.description or table.model["description"]
+        (staging / "modelDescription.xml").write_bytes(model_description(
+            table, guid, ident, description, [f.name for f in sources.c_files], starts, deps, init_deps))
+    except ValueError as e:
+        raise BuildError(f"{sources.table_path}: {e}") from e
+    _compile(staging, sources, ident)
+    fmu = staging.with_suffix(".fmu")
+    _zip(staging, fmu)
+    return fmu
+
+
+def _probe(fmu_path: Path, table: VariableTable, probe: Probe,
+           initialization: Initialization) -> tuple[dict, dict, dict]:
+    """Start values computed at initialization, and the continuous-time and initial dependencies."""
+    with fmi.FMUInstance(fmu_path, "towcable-probe") as fmu:
+        fmu.initialize()
+        starts = initialization.computed(fmu)
+        deps = continuous_dependencies(fmu, table, probe)
+        init_deps = initial_dependencies(fmu, table, probe)
+    return starts, deps, init_deps
+
+
+def _deliver(target: Path, out: str | Path | None) -> Path:
+    if out is None:
+        return target
+    out = Path(out)
+    if out.is_dir():
+        out = out / target.name
+    out.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copy(target, out)
+    return out
+
+
+def build(sources: ModelSources, identifier: str, probe: Probe = Probe(),
+          initialization: Initialization = Initialization(), out: str | Path | None = None,
+          force: bool = False) -> Path:
+    """Path of the model's FMU, building it unless an identical build is cached; with
+    `out`, a copy is also placed there. Built twice: a first FMU without the derived data
+    is probed for it (computed start values, dependencies), then the final one is made."""
+    table = sources.table()
+    key = source_key(sources, identifier)
+    target = cache_dir() / f"{identifier}-{key[:16]}" / f"{identifier}.fmu"
+    if force or not target.is_file():
+        guid = "{" + str(uuid.UUID(key[:32])) + "}"
+        with tempfile.TemporaryDirectory(prefix="towcable-build-") as tmp:
+            tmp = Path(tmp)
+            empty = {v.name: [] for v in table.outputs + table.derivatives}
+            no_init = {v.name: [] for v in initial_unknowns(table)}
+            first = _stage(tmp / "probe", sources, table, guid, identifier, initialization.guesses, empty, no_init)
+            try:
+                starts, deps, init_deps = _probe(first, table, probe, initialization)
+            except fmi.FMUError as e:
+                raise BuildError(f"probing the model failed: {e}") from e
+            final = _stage(tmp / identifier, sources, table, guid, identifier, starts, deps, init_deps)
+            problems = validate_fmu(str(final))
+            if problems:
+                raise BuildError("the FMU does not validate:\n" + "\n".join(problems))
+            target.parent.mkdir(parents=True, exist_ok=True)
+            partial = target.with_suffix(".partial")
+            shutil.copy(final, partial)
+            os.replace(partial, target)
+    return _deliver(target, out)
+
+
+def build_model_fmu(source_dir: str | Path, identifier: str, out: str | Path | None = None, *, n: int = 1,
+                    settings: tuple[str, ...] = (), force: bool = False) -> Path:
+    """The FMU of the model in source_dir (its variables.toml and C files, C name the
+    folder's name) with this modelIdentifier; see ModelSources for n and settings."""
+    return build(ModelSources.from_folder(source_dir, n, settings), identifier, out=out, force=force)

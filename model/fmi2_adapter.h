@@ -1,0 +1,81 @@
+/* The contract between the model-agnostic FMI 2.0 Model-Exchange glue (fmi2.c) and
+ * one model, whose adapter (e.g. cable_adapter.c) implements the two functions below.
+ *
+ * The glue owns everything FMI: the instance and its modes, the values of all
+ * variables, argument and range checks, FMU states and logging. It keeps the values
+ * in one array per type, indexed by value reference, as laid out by the generated
+ * towcable_variables.h: the states, their derivatives and the inputs are contiguous
+ * runs of Reals from VR_STATES, VR_DERIVATIVES and VR_INPUTS, in the order of the
+ * model's variables.toml. The adapter moves values between these arrays and the
+ * model's own structs through the field tables fmu_build generates for it. */
+#ifndef FMI2_ADAPTER_H
+#define FMI2_ADAPTER_H
+
+#include "fmi2TypesPlatform.h"
+#include "towcable_variables.h"
+
+#include <stddef.h>
+#include <string.h>
+
+/* ISO C has no empty arrays; a model may have no Integer or no Boolean variables. */
+#define AT_LEAST_ONE(n) ((n) > 0 ? (n) : 1)
+
+/* The values of every variable, by type, indexed by value reference. */
+typedef struct {
+    fmi2Real r[AT_LEAST_ONE(N_REALS)];
+    fmi2Integer i[AT_LEAST_ONE(N_INTEGERS)];
+    fmi2Boolean b[AT_LEAST_ONE(N_BOOLEANS)];
+} Values;
+
+typedef enum {
+    ADAPTER_OK,
+    ADAPTER_DISCARD, /* the point is outside the model's domain; nothing was written */
+    ADAPTER_ERROR    /* the parameters or start values cannot be used */
+} AdapterStatus;
+
+/* Size of the message buffer the glue passes to the adapter. */
+#define ADAPTER_MESSAGE_SIZE 512
+
+/* At the end of initialization: checks the parameters beyond their ranges (the glue
+ * has checked those) and completes the start values, e.g. by solving for states in
+ * v->r. Unless it returns ADAPTER_OK, says why in message; on ADAPTER_OK it may leave
+ * a note there for the debug log. */
+AdapterStatus adapter_initialize(Values *v, char message[ADAPTER_MESSAGE_SIZE]);
+
+/* Computes the derivatives and outputs at time t and the states and inputs in v, and
+ * writes them into v->r. With tangent non-NULL (N_REALS entries), a direction is given
+ * at the state and input value references of tangent; the adapter also writes there,
+ * at the derivative and output value references, their exact directional derivatives
+ * along it. Unless it returns ADAPTER_OK, says why in message and writes nothing. */
+AdapterStatus adapter_evaluate(Values *v, double t, double *tangent, char message[ADAPTER_MESSAGE_SIZE]);
+
+/* One row of a generated field table: `count` consecutive variables of one type from
+ * value reference `vr`, and the field at `offset` in one of the model's structs that
+ * holds them. A row with count 0 ends the table. */
+typedef enum { FIELD_REAL, FIELD_INTEGER, FIELD_BOOLEAN } FieldType;
+
+typedef struct {
+    FieldType type;
+    fmi2ValueReference vr;
+    size_t count;
+    size_t offset;
+} FieldMap;
+
+/* Copies the variables of each row into the fields of the struct s. */
+static inline void fields_load(void *s, const FieldMap *t, const Values *v)
+{
+    for (; t->count; t++) {
+        char *field = (char *)s + t->offset;
+        if (t->type == FIELD_REAL) memcpy(field, &v->r[t->vr], t->count * sizeof(fmi2Real));
+        else if (t->type == FIELD_INTEGER) memcpy(field, &v->i[t->vr], t->count * sizeof(fmi2Integer));
+        else memcpy(field, &v->b[t->vr], t->count * sizeof(fmi2Boolean));
+    }
+}
+
+/* Copies the fields of the struct s into the Real variables r of each row. */
+static inline void fields_store(fmi2Real *r, const FieldMap *t, const void *s)
+{
+    for (; t->count; t++) memcpy(&r[t->vr], (const char *)s + t->offset, t->count * sizeof(fmi2Real));
+}
+
+#endif
