@@ -86,16 +86,17 @@ def _layout_checks(table: VariableTable, kind: str, prefix: str, count: str, hea
     def macro(name: str, by_n: bool) -> tuple[str, str]:  # (as written in the header, evaluated here)
         return (f"{name}(n)", f"{name}({n})") if by_n else (name, name)
 
+    for_n = f" (n = {n})" if sized_by_n else ""
     shown, value = macro(f"{prefix}_{count}", any(e[0].base in sized_by_n for e in entries))
     total = sum(len(e) for e in entries)
     checks = [_assert(f"{value} == {total}", f"{header}: {shown} is not {total}, the number of {kind}s in "
-                                             f"variables.toml (n = {n})")]
+                                             f"variables.toml{for_n}")]
     index, after_n = 0, False
     for entry in entries:
         v = entry[0]
         shown, value = macro(f"{prefix}_{v.base.upper()}", after_n)
         checks.append(_assert(f"{value} == {index}", f"{header}: {shown} is not {index}, the index of {kind} "
-                                                     f"{v.name} in variables.toml (n = {n})"))
+                                                     f"{v.name} in variables.toml{for_n}"))
         index += len(entry)
         after_n = after_n or v.base in sized_by_n
     return checks

@@ -183,11 +183,14 @@ def build(sources: ModelSources, identifier: str, probe: Probe = Probe(),
             tmp = Path(tmp)
             empty = {v.name: [] for v in table.outputs + table.derivatives}
             no_init = {v.name: [] for v in initial_unknowns(table)}
-            first = _stage(tmp / "probe", sources, table, guid, identifier, initialization.guesses, empty, no_init)
+            unsolved = {v.name: 0.0 for v in table.states if v.start == "equilibrium"}
+            guesses = {**unsolved, **initialization.guesses}
+            first = _stage(tmp / "probe", sources, table, guid, identifier, guesses, empty, no_init)
             try:
-                starts, deps, init_deps = _probe(first, table, probe, initialization)
+                computed, deps, init_deps = _probe(first, table, probe, initialization)
             except fmi.FMUError as e:
                 raise BuildError(f"probing the model failed: {e}") from e
+            starts = {**guesses, **computed}
             final = _stage(tmp / identifier, sources, table, guid, identifier, starts, deps, init_deps)
             problems = validate_fmu(str(final))
             if problems:
