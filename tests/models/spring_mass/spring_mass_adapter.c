@@ -1,0 +1,36 @@
+/* The spring-mass model behind the generic FMI glue (fmi2_adapter.h). Its field
+ * tables and layout checks are generated into spring_mass_tables.h by fmu_build. */
+#include "fmi2_adapter.h"
+#include "spring_mass.h"
+#include "spring_mass_tables.h"
+
+#include <stdio.h>
+
+/* Nothing to solve for: every start value is given, and the glue has checked k's range. */
+AdapterStatus adapter_initialize(Values *v, char message[ADAPTER_MESSAGE_SIZE])
+{
+    (void)v;
+    (void)message;
+    return ADAPTER_OK;
+}
+
+AdapterStatus adapter_evaluate(Values *v, double t, double *tangent, char message[ADAPTER_MESSAGE_SIZE])
+{
+    SpringMassParams p;
+    SpringMassOutputs y, dy;
+    int ok;
+    (void)t; /* the equations are autonomous */
+    fields_load(&p, SPRING_MASS_PARAMETERS, v);
+    if (tangent)
+        ok = spring_mass_eval(&p, &v->r[VR_STATES], &v->r[VR_INPUTS], &tangent[VR_STATES], &tangent[VR_INPUTS],
+                              &y, &dy);
+    else
+        ok = spring_mass_eval(&p, &v->r[VR_STATES], &v->r[VR_INPUTS], NULL, NULL, &y, NULL);
+    if (!ok) {
+        snprintf(message, ADAPTER_MESSAGE_SIZE, "the equations gave a non-finite result");
+        return ADAPTER_DISCARD;
+    }
+    fields_store(v->r, SPRING_MASS_OUTPUTS, &y);
+    if (tangent) fields_store(tangent, SPRING_MASS_OUTPUTS, &dy);
+    return ADAPTER_OK;
+}
