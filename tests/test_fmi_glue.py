@@ -1,0 +1,80 @@
+"""The generic FMI glue tells a point outside the model's domain (fmi2Discard: the
+instance stays usable, the importer may retry) from misuse (fmi2Error: the instance
+goes to the error state)."""
+
+from ctypes import c_double, c_uint
+
+import numpy as np
+import pytest
+
+from towcable.fmi import FMUDiscard, FMUError
+from towcable.model.cable_fmu import CableFMU
+
+
+def _state(fmu, x, name, value):
+    x = x.copy()
+    x[fmu.state_names.index(name)] = value
+    return x
+
+
+@pytest.mark.parametrize("l1, message", [
+    (-1.0, r"at t = 0: l1 = -1 is not allowed: l1 must be finite and in \(0, inf\) m"),
+    (1e-200, r"at t = 0: the mass matrix is not positive definite \(l1 = 1e-200 m\)"),
+])
+def test_an_evaluation_outside_the_domain_is_discarded_and_the_instance_stays_usable(cable, l1, message):
+    fmu = cable(6)
+    x, u = fmu.x0.copy(), np.zeros(3)
+    before = fmu.derivatives(x, u)
+    with pytest.raises(FMUDiscard, match=message):
+        fmu.derivatives(_state(fmu, x, "l1", l1), u)
+    assert fmu.messages[-1].startswith("[discard]")
+    assert fmu.derivatives(x, u).tobytes() == before.tobytes()
+    assert np.all(np.isfinite(fmu.jvp(x, u, np.ones(fmu.nx), np.ones(3))))
+
+
+def test_a_refused_state_leaves_the_instance_as_it_was(cable):
+    fmu = cable(6)
+    x = fmu.x0.copy()
+    with pytest.raises(FMUDiscard, match=r"theta\[2\] = nan is not allowed"):
+        fmu.set_point(_state(fmu, x, "theta[2]", np.nan), np.zeros(3))
+    assert fmu.get(fmu.state_names).tobytes() == x.tobytes()
+
+
+def test_a_nonfinite_input_is_discarded(cable):
+    fmu = cable(6)
+    with pytest.raises(FMUDiscard, match="u_reel = inf is not allowed"):
+        fmu.derivatives(fmu.x0, np.array([np.inf, 0.0, 0.0]))
+    assert np.all(np.isfinite(fmu.derivatives(fmu.x0, np.zeros(3))))
+
+
+def test_directional_derivatives_are_discarded_outside_the_domain(cable):
+    fmu = cable(6)
+    x, u = fmu.x0.copy(), np.zeros(3)
+    fmu.set_point(_state(fmu, x, "l1", 1e-200), u)
+    with pytest.raises(FMUDiscard, match="mass matrix is not positive definite"):
+        fmu.directional(["der(omega[1])"], ["theta[1]"], np.ones(1))
+    assert np.all(np.isfinite(fmu.jvp(x, u, np.ones(fmu.nx), np.zeros(3))))
+
+
+@pytest.mark.parametrize("values, message", [
+    ({"d": -0.002}, r"d = -0.002 is not allowed"),
+    ({"l1": -5.0}, r"l1 = -5 is not allowed"),
+    ({"wind_table_n": 2, "wind_table_x[1]": 1.0, "wind_table_x[2]": 0.0}, "wind_table_x: must be strictly increasing"),
+])
+def test_unusable_parameters_or_start_values_are_an_error(fmu_path, values, message):
+    with pytest.raises(FMUError, match=message) as e:
+        CableFMU(fmu_path(6), values)
+    assert type(e.value) is FMUError
+
+
+def test_misuse_is_an_error_and_puts_the_instance_in_the_error_state(cable):
+    fmu = cable(6)
+    with pytest.raises(FMUError, match="value reference 99999 does not exist") as e:
+        fmu._call("fmi2GetReal", (c_uint * 1)(99999), 1, (c_double * 1)())
+    assert type(e.value) is FMUError
+    with pytest.raises(FMUError, match="fmi2SetContinuousStates: not allowed in the current state"):
+        fmu.derivatives(fmu.x0, np.zeros(3))
+    fmu.initialize()
+    with pytest.raises(FMUError, match="expected 18 derivatives, got 17") as e:
+        fmu._call("fmi2GetDerivatives", (c_double * 17)(), 17)
+    assert type(e.value) is FMUError
