@@ -7,23 +7,29 @@ from __future__ import annotations
 import argparse
 import time
 
+from towcable import load_scenario
+from towcable.fmu_build import build_fmu
+from towcable.model.cable_fmu import CableFMU
 from towcable.optimizer.nlp import solve
-from towcable import scenario
-from towcable.pickup import build
+from towcable.optimizer.solve import initial_steps
+from towcable.optimizer.transcription import Transcription
+from towcable.problem import discretisation, pickup_ocp
 
 
-def timed_solve(overrides: dict, z0=None, warm=None):
-    s = scenario.load(overrides=overrides)
-    tr, fmu = build(s)
-    start = tr.guess() if z0 is None else z0
-    t0 = time.perf_counter()
-    res = solve(tr, start, s["solver"]["tolerance"], s["solver"]["max_iterations"], s["solver"]["lbfgs_history"],
-                warm=warm)
-    wall = time.perf_counter() - t0
-    out = {"wall": wall, "iterations": res.iterations, "status": res.status, "J": tr.objective(res.z),
-           "res": res, "timing": dict(tr.timing), "fmu_s": tr.interval.fmu_seconds, "steps": tr.ocp.steps_per_interval}
-    tr.close()
-    fmu.close()
+def timed_solve(overrides: dict, start=None):
+    """One IPOPT solve (no step-doubling pass), from `start` (a Plan) or the equilibrium guess."""
+    s = load_scenario("paper", overrides)
+    with CableFMU(build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start()) as fmu:
+        ocp, disc = pickup_ocp(s, fmu), discretisation(s)
+        tr = Transcription(ocp, disc, initial_steps(ocp, disc))
+        z0, warm = tr.point_from(start) if start is not None else (tr.guess(), None)
+        t0 = time.perf_counter()
+        res = solve(tr, z0, s.solver.tolerance, s.solver.max_iterations, s.solver.lbfgs_history, warm=warm)
+        wall = time.perf_counter() - t0
+        out = {"wall": wall, "iterations": res.iterations, "status": res.status, "J": tr.objective(res.z),
+               "plan": tr.plan(res.z, res), "timing": dict(tr.timing), "fmu_s": tr.interval.fmu_seconds,
+               "steps": tr.steps}
+        tr.close()
     return out
 
 
@@ -65,11 +71,7 @@ def main() -> None:
     print(f"{'h_t (m)':>7} {'iters':>5} {'wall (s)':>8} {'J':>10} {'status':>6}")
     previous = None
     for h in range(0, 120, 10):
-        warm = None
-        if previous is not None:
-            res = previous["res"]
-            warm = {"lambda": res.multipliers_g, "zl": res.multipliers_lower, "zu": res.multipliers_upper}
-        r = timed_solve({"terrain.height": float(h)}, None if previous is None else previous["res"].z, warm)
+        r = timed_solve({"terrain.height": float(h)}, None if previous is None else previous["plan"])
         print(f"{h:>7} {r['iterations']:>5} {r['wall']:>8.2f} {r['J']:>10.3f} {r['status']:>6}", flush=True)
         previous = r
 

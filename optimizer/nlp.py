@@ -116,12 +116,14 @@ class _Callbacks:
 
 def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterations: int = 300,
           lbfgs_history: int = 6, on_iteration: Callable[[IterationRecord], None] | None = None,
-          print_level: int = 0, warm: dict | None = None, max_wall_s: float = float("inf")) -> SolveResult:
-    """Runs IPOPT from z0, for at most max_iterations and about max_wall_s (checked after
-    every iteration). Ctrl-C (SIGINT) stops it cleanly after the current iteration and
-    the result says so (status 5, `interrupted`)."""
+          print_level: int = 0, warm: dict | None = None, max_wall_s: float = float("inf"),
+          started: float | None = None) -> SolveResult:
+    """Runs IPOPT from z0, for at most max_iterations and until max_wall_s after `started`
+    (a time.perf_counter() reading, default now), checked after every iteration.
+    Ctrl-C (SIGINT) stops it cleanly after the current iteration and the result says so
+    (status 5, `interrupted`)."""
     lb, ub, cl, cu = tr.bounds()
-    cb = _Callbacks(tr, on_iteration, time.perf_counter() + max_wall_s)
+    cb = _Callbacks(tr, on_iteration, (time.perf_counter() if started is None else started) + max_wall_s)
     nlp = cyipopt.Problem(n=tr.n, m=tr.m, problem_obj=cb, lb=lb, ub=ub, cl=cl, cu=cu)
     xs, gs = tr.scaling()
     nlp.set_problem_scaling(obj_scaling=1.0, x_scaling=xs, g_scaling=gs)

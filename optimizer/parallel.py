@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from towcable.fmi import FMUDiscard, FMUError
+from towcable.fmi import FMUDiscard
 from towcable.optimizer.shooting import Interval, IntervalResult
 
 
@@ -19,8 +19,8 @@ from towcable.optimizer.shooting import Interval, IntervalResult
 class Task:
     tunables: dict  # FMU tunable parameters of the interval's phase
     x0: np.ndarray
-    u_a: float
-    u_b: float
+    u_a: np.ndarray  # controls at the interval start
+    u_b: np.ndarray  # and at its end
     h: float  # interval length, s
 
 
@@ -46,9 +46,9 @@ class SerialIntegrator:
 _worker: Interval | None = None
 
 
-def _start_worker(factory, control, signals, steps, inputs) -> None:
+def _start_worker(factory, controls, signals, steps, inputs) -> None:
     global _worker
-    _worker = Interval(factory(), control, signals, steps, 1, inputs)
+    _worker = Interval(factory(), controls, signals, steps, 1, inputs)
 
 
 def _integrate_block(tasks: list[Task]):
@@ -58,9 +58,7 @@ def _integrate_block(tasks: list[Task]):
         try:
             fmu.set_tunable(t.tunables)
             out.append(_worker.integrate(t.x0, t.u_a, t.u_b, t.h))
-        except (FMUError, FloatingPointError) as e:
-            if not isinstance(e, FMUDiscard):
-                fmu.initialize(fmu.start_values)
+        except (FMUDiscard, FloatingPointError) as e:  # outside the model's domain
             return str(e)
     return out
 
@@ -73,7 +71,7 @@ class ProcessIntegrator:
         ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
         self.workers = workers
         self.pool = ctx.Pool(workers, _start_worker,
-                             (fmu.factory("towcable-worker"), interval.control, interval.signals, interval.steps,
+                             (fmu.factory("towcable-worker"), interval.controls, interval.signals, interval.steps,
                               interval.u.copy()))
 
     def map(self, tasks: list[Task]) -> list[IntervalResult]:

@@ -45,18 +45,21 @@ class PhasePlan:
         over each interval (an interval owns its start, the last one also its end)."""
         t = np.asarray(t, dtype=float)
         if kind == "linear":
-            return np.interp(t, self.t, self.u)
+            if self.u.ndim == 1:
+                return np.interp(t, self.t, self.u)
+            return np.column_stack([np.interp(t, self.t, col) for col in self.u.T])
         k = np.searchsorted(self.t, t, side="right") - 1
         return self.u[np.clip(k, 0, len(self.u) - 1)]
 
 
 @dataclass(frozen=True)
 class Plan:
-    """A multi-phase plan of one control."""
+    """A multi-phase plan: one control has values u of shape (values,), several (values, nc)."""
 
     phases: tuple[PhasePlan, ...]
     control_kind: str
     point: NLPPoint | None = None
+    controls: tuple[str, ...] = ()  # the controls' names, in the order of u's columns
 
     def __post_init__(self):
         if self.control_kind not in CONTROL_KINDS:
@@ -82,16 +85,17 @@ class Plan:
         return np.minimum(np.searchsorted(ends, np.asarray(t, dtype=float), side="left"), len(ends) - 1)
 
     def control(self, t) -> np.ndarray | float:
-        """The control at time(s) t, s, for linear and constant control alike."""
+        """The control at time(s) t, s, for linear and constant control alike: shape
+        t.shape for one control, (len(t), nc) for several."""
         scalar = np.ndim(t) == 0
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        out = np.empty_like(t)
+        out = np.empty((len(t),) + self.phases[0].u.shape[1:])
         which = self.phase_index(t)
         for p, ph in enumerate(self.phases):
             mask = which == p
             if mask.any():
                 out[mask] = ph.control(t[mask], self.control_kind)
-        return float(out[0]) if scalar else out
+        return (float(out[0]) if out.ndim == 1 else out[0]) if scalar else out
 
     def to_dict(self) -> dict:
         """What a run log stores (the /solution message)."""
@@ -101,6 +105,7 @@ class Plan:
             "phases": [{"t": ph.t.tolist(), "x": ph.x.tolist(), "u": ph.u.tolist(), "duration": ph.duration}
                        for ph in self.phases],
             "event_times": list(self.event_times),
+            "controls": list(self.controls),
         }
         if self.point is not None:
             pt = self.point
@@ -120,4 +125,4 @@ class Plan:
             point = NLPPoint(np.array(d["z"], dtype=float), np.array(d["lambda"], dtype=float),
                              np.array(d["zl"], dtype=float), np.array(d["zu"], dtype=float),
                              int(shape["n"]), int(shape["m"]), int(shape["steps_per_interval"]))
-        return cls(phases, shape["control"], point)
+        return cls(phases, shape["control"], point, tuple(d.get("controls", ())))

@@ -2,10 +2,10 @@
 the options of its transcription.
 
 The model is any FMU instance with the runtime's interface (towcable.fmi.FMUInstance):
-states, inputs, outputs and exact directional derivatives. One input is the control;
-the others are held at fixed values. Each phase has a free duration within bounds, FMU
+states, inputs, outputs and exact directional derivatives. One or more inputs are the
+controls; the others are held at fixed values. Each phase has a free duration within bounds, FMU
 tunable parameters that hold during it, and terminal constraints at its end; path
-constraints hold throughout. The cost is the integral of a function of the control."""
+constraints hold throughout. The cost is the integral of a function of the controls."""
 
 from __future__ import annotations
 
@@ -36,24 +36,27 @@ class Constraint:
 
 @dataclass(frozen=True)
 class IntegralCost:
-    """J = integral of L(u(t)) dt; `integrand` returns (L(u), dL/du) for an array of u.
-    Integrated by Gauss-Legendre over each interval: exact when L is a polynomial of
-    degree up to 5 in a linear control."""
+    """J = integral of L(u(t)) dt over every phase. `integrand` maps controls u of shape
+    (..., nc) to (L(u) of shape (...), dL/du of shape (..., nc)). Integrated by
+    Gauss-Legendre over each interval: exact when L is a polynomial of degree up to 5 in
+    linear controls."""
 
     integrand: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 
     def intervals(self, a: np.ndarray, b: np.ndarray, h: np.ndarray):
-        """Cost of intervals of lengths h with the control from a to b, and its
-        derivatives wrt a, b and h."""
-        u = a[:, None] * (1.0 - _GL_TAU) + b[:, None] * _GL_TAU
-        L, dL = self.integrand(u)
-        J = h * (L @ _GL_W)
-        return J, h * ((dL * (1.0 - _GL_TAU)) @ _GL_W), h * ((dL * _GL_TAU) @ _GL_W), L @ _GL_W
+        """Cost of intervals of lengths h (n,) with the controls going from a to b (n, nc),
+        and its derivatives wrt a, b (n, nc) and h (n,)."""
+        wa, wb = (1.0 - _GL_TAU)[:, None], _GL_TAU[:, None]
+        L, dL = self.integrand(a[:, None, :] * wa + b[:, None, :] * wb)
+        return (h * (L @ _GL_W), h[:, None] * np.einsum("q,nqc->nc", _GL_W * (1.0 - _GL_TAU), dL),
+                h[:, None] * np.einsum("q,nqc->nc", _GL_W * _GL_TAU, dL), L @ _GL_W)
 
 
-def control_effort(weight: float = 1.0) -> IntegralCost:
-    """The integral of weight * u^2: the paper's minimum reel-acceleration cost."""
-    return IntegralCost(lambda u: (weight * u * u, 2.0 * weight * u))
+def control_effort(weights: float | tuple[float, ...] = 1.0) -> IntegralCost:
+    """The integral of sum_c w_c u_c^2: with one control and w = 1, the paper's minimum
+    reel-acceleration cost."""
+    w = np.asarray(weights, dtype=float)
+    return IntegralCost(lambda u: (np.sum(w * u * u, axis=-1), 2.0 * w * u))
 
 
 @dataclass(frozen=True)
@@ -69,23 +72,26 @@ class OCP:
     """The problem statement the transcription works from."""
 
     model: Any  # an FMU instance with the runtime's interface
-    control: str  # the input that is optimised
+    controls: tuple[str, ...]  # the inputs that are optimised
     x_initial: np.ndarray  # state at t = 0
     phases: list[Phase]
     cost: IntegralCost = field(default_factory=control_effort)
     fixed_inputs: dict = field(default_factory=dict)  # the other inputs' values
     path: list[Constraint] = field(default_factory=list)
-    control_bounds: tuple[float, float] = (-np.inf, np.inf)
+    control_bounds: dict = field(default_factory=dict)  # control name -> (lower, upper)
     state_bounds: dict = field(default_factory=dict)  # state name -> (lower, upper) at the nodes
     rates: dict = field(default_factory=dict)  # signal -> signal that is its time derivative
 
     def __post_init__(self):
-        if self.control not in self.model.input_names:
-            raise ValueError(f"control {self.control!r} is not an input of the model "
-                             f"(inputs: {', '.join(self.model.input_names)})")
-        unknown = set(self.fixed_inputs) - set(self.model.input_names)
-        if unknown:
-            raise ValueError(f"fixed input {sorted(unknown)[0]!r} is not an input of the model")
+        inputs = self.model.input_names
+        if not self.controls:
+            raise ValueError("an OCP needs at least one control")
+        for name in (*self.controls, *self.fixed_inputs, *self.control_bounds):
+            if name not in inputs:
+                raise ValueError(f"{name!r} is not an input of the model (inputs: {', '.join(inputs)})")
+        both = set(self.controls) & set(self.fixed_inputs)
+        if both:
+            raise ValueError(f"{sorted(both)[0]!r} cannot be both a control and a fixed input")
         if len(self.x_initial) != self.model.nx:
             raise ValueError(f"x_initial has {len(self.x_initial)} values; the model has {self.model.nx} states")
 

@@ -71,7 +71,7 @@ def solve_ocp(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptio
             if on_pass:
                 on_pass(tr)
             res = solve(tr, z0, options.tolerance, max(1, options.max_iterations - iterations), options.lbfgs_history,
-                        on_iteration, warm=warm, max_wall_s=max(0.0, options.max_wall_s - (time.perf_counter() - t0)))
+                        on_iteration, warm=warm, max_wall_s=options.max_wall_s, started=t0)
             iterations += res.iterations
             error = tr.integration_error(res.z, list(disc.error_signals)) if disc.error_signals else 0.0
             if (not res.converged or disc.steps_per_interval or 2 * steps > disc.max_steps

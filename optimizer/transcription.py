@@ -2,12 +2,15 @@
 
 Decision variables: the state at every shooting node (phases share their boundary
 node, so states are continuous across events), the control at every node of every
-phase (so it may jump at an event), and each phase's duration. Constraints: the
+phase (so they may jump at an event), and each phase's duration. Constraints: the
 shooting defects, path constraints at the nodes and at every internal RK4 step end,
 and terminal constraints at each phase end. Between step ends, path constraints are
 also held at every step's midpoint, where a signal with a known rate (OCP.rates) is
 estimated by cubic Hermite interpolation and any other linearly. The cost is the
-integral of the control squared, exact for the control parameterisation."""
+OCP's integral of the controls, by Gauss-Legendre over each interval.
+
+Layout of the decision vector: the node states, then per phase the controls (node by
+node, the controls of one node together), then the phase durations."""
 
 from __future__ import annotations
 
@@ -15,7 +18,7 @@ import time
 
 import numpy as np
 
-from towcable.fmi import FMUDiscard, FMUError
+from towcable.fmi import FMUDiscard
 from towcable.optimizer.parallel import IntegrationFailed, ProcessIntegrator, SerialIntegrator, Task
 from towcable.optimizer.plan import NLPPoint, PhasePlan, Plan
 from towcable.optimizer.problem import OCP, Constraint, Discretisation
@@ -35,13 +38,14 @@ class Transcription:
         self.steps = steps
         fmu = ocp.model
         self.nx = nx = fmu.nx
+        self.nc = len(ocp.controls)
         self.P = len(ocp.phases)
         self.N = list(disc.intervals)
         self.node0 = np.concatenate([[0], np.cumsum(self.N)])  # first node of each phase
         self.n_nodes = int(self.node0[-1]) + 1
         linear = self.kind == "linear"
-        self.nu_phase = [n + 1 if linear else n for n in self.N]
-        self.u0 = self.n_nodes * nx + np.concatenate([[0], np.cumsum(self.nu_phase)])
+        self.nu_phase = [n + 1 if linear else n for n in self.N]  # control values per control
+        self.u0 = self.n_nodes * nx + self.nc * np.concatenate([[0], np.cumsum(self.nu_phase)])
         self.T0 = int(self.u0[-1])
         self.n = self.T0 + self.P
         path_signals = {s for c in ocp.path for s in c.signals}
@@ -50,7 +54,7 @@ class Transcription:
         self.n_internal = 2 * steps - 1  # step midpoints and internal step ends, per interval
         self.sig_index = {s: i for i, s in enumerate(self.signals)}
         self.u_base = ocp.input_vector()
-        self.interval = Interval(fmu, ocp.control, self.signals, steps, 1, self.u_base)
+        self.interval = Interval(fmu, ocp.controls, self.signals, steps, 1, self.u_base)
         self.integrator = (ProcessIntegrator(self.interval, disc.workers) if disc.workers > 1
                            else SerialIntegrator(self.interval))
         self._build_rows()
@@ -62,21 +66,24 @@ class Transcription:
     def node_slice(self, g: int) -> slice:
         return slice(g * self.nx, (g + 1) * self.nx)
 
-    def control_columns(self, p: int, k: int) -> tuple[int, int]:
-        """Columns of u_a, u_b for interval k of phase p (equal for constant control)."""
-        base = int(self.u0[p])
-        return (base + k, base + k + 1) if self.kind == "linear" else (base + k, base + k)
+    def _control_value_columns(self, p: int, j: int) -> list[int]:
+        """Columns of the controls' j-th value in phase p."""
+        base = int(self.u0[p]) + j * self.nc
+        return list(range(base, base + self.nc))
 
-    def controls(self, z: np.ndarray, p: int, k: int) -> tuple[float, float]:
+    def control_columns(self, p: int, k: int) -> tuple[list[int], list[int]]:
+        """Columns of u_a, u_b for interval k of phase p (equal for constant control)."""
+        if self.kind == "linear":
+            return self._control_value_columns(p, k), self._control_value_columns(p, k + 1)
+        return self._control_value_columns(p, k), self._control_value_columns(p, k)
+
+    def controls(self, z: np.ndarray, p: int, k: int) -> tuple[np.ndarray, np.ndarray]:
         a, b = self.control_columns(p, k)
         return z[a], z[b]
 
-    def _node_control(self, p: int, k: int) -> int:
-        """Column of the control acting at node k of phase p (k = N: the phase's last value)."""
-        base = int(self.u0[p])
-        if self.kind == "linear":
-            return base + k
-        return base + min(k, self.N[p] - 1)
+    def _node_control(self, p: int, k: int) -> list[int]:
+        """Columns of the controls acting at node k of phase p (k = N: the phase's last values)."""
+        return self._control_value_columns(p, k if self.kind == "linear" else min(k, self.N[p] - 1))
 
     def _dependency_masks(self) -> None:
         """Structural sparsity from the FMU's declared dependencies: a state at an interval's
@@ -85,20 +92,22 @@ class Transcription:
         md = fmu.model_description
         states = fmu.state_names
         sindex = {name: i for i, name in enumerate(states)}
-        control = self.ocp.control
+        controls = list(self.ocp.controls)
+        cindex = {name: c for c, name in enumerate(controls)}
+        nc = self.nc
         Dx = np.zeros((nx, nx), dtype=bool)
-        Du = np.zeros(nx, dtype=bool)
+        Du = np.zeros((nx, nc), dtype=bool)
         changing = np.zeros(nx, dtype=bool)  # derivative not identically zero (any dependency)
         for unknown in md.derivatives:
             i = sindex[unknown.variable.derivative.name]
             deps = unknown.dependencies
             changing[i] = deps is None or len(deps) > 0
-            names = states + [control] if deps is None else [d.name for d in deps]
+            names = states + controls if deps is None else [d.name for d in deps]
             for name in names:
                 if name in sindex:
                     Dx[i, sindex[name]] = True
-                elif name == control:
-                    Du[i] = True
+                elif name in cindex:
+                    Du[i, cindex[name]] = True
         R = np.eye(nx, dtype=bool)
         while True:
             reach = R | ((Dx.astype(int) @ R.astype(int)) > 0)
@@ -109,30 +118,30 @@ class Transcription:
         moves = (R.astype(int) @ changing.astype(int)) > 0
         self.defect_mask = np.column_stack([R, via_u, via_u, moves])
         if self.kind == "constant":
-            self.defect_mask[:, nx + 1] = False  # u_b is u_a: folded into its column
+            self.defect_mask[:, nx + nc:nx + 2 * nc] = False  # u_b is u_a: folded into its columns
         outputs = {u.variable.name: u.dependencies for u in md.outputs}
         ns = len(self.signals)
         Yx = np.zeros((ns, nx), dtype=bool)
-        Yu = np.zeros(ns, dtype=bool)
+        Yu = np.zeros((ns, nc), dtype=bool)
         for k, name in enumerate(self.signals):
             if name in sindex:
                 Yx[k, sindex[name]] = True
                 continue
-            if name == control:
-                Yu[k] = True
+            if name in cindex:
+                Yu[k, cindex[name]] = True
                 continue
             deps = outputs[name]
-            for d in (states + [control]) if deps is None else [d.name for d in deps]:
+            for d in (states + controls) if deps is None else [d.name for d in deps]:
                 if d in sindex:
                     Yx[k, sindex[d]] = True
-                elif d == control:
-                    Yu[k] = True
+                elif d in cindex:
+                    Yu[k, cindex[d]] = True
         through = (Yx.astype(int) @ R.astype(int)) > 0
         sig_u = Yu | ((Yx.astype(int) @ via_u.astype(int)) > 0)
         sig_T = (Yx.astype(int) @ moves.astype(int)) > 0
         self.interval_signal_mask = np.column_stack([through, sig_u, sig_u, sig_T])
         if self.kind == "constant":
-            self.interval_signal_mask[:, nx + 1] = False
+            self.interval_signal_mask[:, nx + nc:nx + 2 * nc] = False
         self.node_signal_mask = np.column_stack([Yx, Yu])
 
     def _constraint_mask(self, c: Constraint, signal_mask: np.ndarray) -> np.ndarray:
@@ -160,7 +169,7 @@ class Transcription:
             for k in range(self.N[p]):
                 g = int(self.node0[p]) + k
                 a, b = self.control_columns(p, k)
-                zcols = list(range(g * nx, (g + 1) * nx)) + [a, b, self.T0 + p]
+                zcols = list(range(g * nx, (g + 1) * nx)) + a + b + [self.T0 + p]
                 self.defect_rows.append((r, p, k, zcols))
                 for i in range(nx):
                     row_cols = np.array(zcols + [(g + 1) * nx + i])[self.defect_mask_ext[i]]
@@ -178,7 +187,7 @@ class Transcription:
         for g in range(self.n_nodes):
             p = min(int(np.searchsorted(self.node0, g, side="right")) - 1, self.P - 1)
             k = g - int(self.node0[p])
-            zcols = list(range(g * nx, (g + 1) * nx)) + [self._node_control(p, k)]
+            zcols = list(range(g * nx, (g + 1) * nx)) + self._node_control(p, k)
             self.node_rows.append((r, g, p, k, zcols))
             for mask in self.path_node_masks:
                 row_cols = np.array(zcols)[mask]
@@ -187,7 +196,7 @@ class Transcription:
                 r += 1
         for p, ph in enumerate(ocp.phases):
             g = int(self.node0[p + 1])
-            zcols = list(range(g * nx, (g + 1) * nx)) + [self._node_control(p, self.N[p])]
+            zcols = list(range(g * nx, (g + 1) * nx)) + self._node_control(p, self.N[p])
             self.terminal_rows.append((r, p, g, zcols))
             for mask in self.terminal_masks[p]:
                 row_cols = np.array(zcols)[mask]
@@ -208,8 +217,10 @@ class Transcription:
             lb[i:self.n_nodes * nx:nx] = lo
             ub[i:self.n_nodes * nx:nx] = hi
         lb[:nx] = ub[:nx] = ocp.x_initial
-        lb[self.n_nodes * nx:self.T0] = ocp.control_bounds[0]
-        ub[self.n_nodes * nx:self.T0] = ocp.control_bounds[1]
+        for c, name in enumerate(ocp.controls):
+            lo, hi = ocp.control_bounds.get(name, (-np.inf, np.inf))
+            lb[self.n_nodes * nx + c:self.T0:self.nc] = lo
+            ub[self.n_nodes * nx + c:self.T0:self.nc] = hi
         for p, ph in enumerate(ocp.phases):
             lb[self.T0 + p], ub[self.T0 + p] = ph.duration_bounds
         cl, cu = np.zeros(self.m), np.zeros(self.m)
@@ -255,7 +266,7 @@ class Transcription:
             z[self.T0 + p] = ph.duration_guess
             self._set_phase(p)
             for k in range(self.N[p]):
-                x = self.interval.propagate(x, 0.0, 0.0, ph.duration_guess / self.N[p])
+                x = self.interval.propagate(x, np.zeros(self.nc), np.zeros(self.nc), ph.duration_guess / self.N[p])
                 z[self.node_slice(int(self.node0[p]) + k + 1)] = x
         return z
 
@@ -282,11 +293,8 @@ class Transcription:
             return
         try:
             self._evaluate(z)
-        except Exception as e:  # noqa: BLE001 - any model failure makes the point unusable
-            if not isinstance(e, (FMUError, IntegrationFailed, FloatingPointError, np.linalg.LinAlgError)):
-                raise
-            if isinstance(e, FMUError) and not isinstance(e, FMUDiscard):
-                self.ocp.model.initialize(self.ocp.model.start_values)
+        except (FMUDiscard, IntegrationFailed, FloatingPointError, np.linalg.LinAlgError):
+            # outside the model's domain: IPOPT backtracks from a point it cannot evaluate
             self.g = np.full(self.m, np.nan)
             self.jac = np.zeros(len(self.rows))
         self._cache_x = z.copy()
@@ -325,11 +333,12 @@ class Transcription:
                     jac.extend(grad[mask] for grad, mask in zip(grads, self.path_internal_masks))
         node_jac = []
         u = self.u_base.copy()
-        ci = ocp.model.input_names.index(ocp.control)
+        ci = self.interval.control_index
+        controls = list(ocp.controls)
         for r, gn, p, k, zcols in self.node_rows:
             self._set_phase(p)
-            u[ci] = z[zcols[-1]]
-            _, _, _, y, C, D = ocp.model.jacobian(z[self.node_slice(gn)], u, inputs=[ocp.control], outputs=self.signals)
+            u[ci] = z[zcols[nx:]]
+            _, _, _, y, C, D = ocp.model.jacobian(z[self.node_slice(gn)], u, inputs=controls, outputs=self.signals)
             dy = np.hstack([C, D])
             if npath:
                 vals, grads = self._constraint_rows(ocp.path, y, dy)
@@ -339,8 +348,8 @@ class Transcription:
         for (r, p, gn, zcols), ph in zip(self.terminal_rows, ocp.phases):
             if ph.terminal:
                 self._set_phase(p)
-                u[ci] = z[zcols[-1]]
-                _, _, _, y, C, D = ocp.model.jacobian(z[self.node_slice(gn)], u, inputs=[ocp.control], outputs=self.signals)
+                u[ci] = z[zcols[nx:]]
+                _, _, _, y, C, D = ocp.model.jacobian(z[self.node_slice(gn)], u, inputs=controls, outputs=self.signals)
                 vals, grads = self._constraint_rows(ph.terminal, y, np.hstack([C, D]))
                 g[r:r + len(vals)] = vals
                 term_jac.extend(grad[mask] for grad, mask in zip(grads, self.terminal_masks[p]))
@@ -367,7 +376,7 @@ class Transcription:
                 dt = h / M
                 mid[:, i] += dt / 8.0 * (s[:-1, q] - s[1:, q])
                 dmid[:, i] += dt / 8.0 * (ds[:-1, q] - ds[1:, q])
-                dmid[:, i, nx + 2] += (s[:-1, q] - s[1:, q]) / (8.0 * M)
+                dmid[:, i, nx + 2 * self.nc] += (s[:-1, q] - s[1:, q]) / (8.0 * M)
         sig = np.empty((self.n_internal,) + s.shape[1:])
         dsig = np.empty((self.n_internal,) + ds.shape[1:])
         sig[0::2], dsig[0::2] = mid, dmid
@@ -376,13 +385,13 @@ class Transcription:
 
     def _to_variables(self, d: np.ndarray, p: int) -> np.ndarray:
         """Derivatives wrt (x0, u_a, u_b, h) -> wrt the decision variables (x0, u_a, u_b, T_p);
-        a constant control has u_a = u_b, so its two columns add up."""
-        nx = self.nx
+        a constant control has u_a = u_b, so their columns add up."""
+        nx, nc = self.nx, self.nc
         d = d.copy()
-        d[:, nx + 2] /= self.N[p]
+        d[:, nx + 2 * nc] /= self.N[p]
         if self.kind == "constant":
-            d[:, nx] += d[:, nx + 1]
-            d[:, nx + 1] = 0.0
+            d[:, nx:nx + nc] += d[:, nx + nc:nx + 2 * nc]
+            d[:, nx + nc:nx + 2 * nc] = 0.0
         return d
 
     def _defect_index(self, p: int, k: int) -> int:
@@ -416,7 +425,7 @@ class Transcription:
                 ca.append(a)
                 cb.append(b)
                 phase.append(p)
-        ca, cb, phase = np.array(ca), np.array(cb), np.array(phase)
+        ca, cb, phase = np.array(ca), np.array(cb), np.array(phase)  # (intervals, nc), (intervals,)
         h = z[self.T0 + phase] / np.array(self.N)[phase]
         return ca, cb, phase, self.ocp.cost.intervals(z[ca], z[cb], h)
 
@@ -441,14 +450,14 @@ class Transcription:
             T, N, g0 = z[self.T0 + p], self.N[p], int(self.node0[p])
             times = t + np.linspace(0.0, T, N + 1)
             states = np.array([z[self.node_slice(g0 + k)] for k in range(N + 1)])
-            u = z[int(self.u0[p]):int(self.u0[p]) + self.nu_phase[p]].copy()
-            phases.append(PhasePlan(times, states, u))
+            u = z[int(self.u0[p]):int(self.u0[p + 1])].reshape(self.nu_phase[p], self.nc)
+            phases.append(PhasePlan(times, states, u[:, 0].copy() if self.nc == 1 else u.copy()))
             t += T
         point = None
         if result is not None:
             point = NLPPoint(result.z.copy(), result.multipliers_g, result.multipliers_lower, result.multipliers_upper,
                              self.n, self.m, self.steps)
-        return Plan(tuple(phases), self.kind, point)
+        return Plan(tuple(phases), self.kind, point, tuple(self.ocp.controls))
 
     def point_from(self, plan: Plan) -> tuple[np.ndarray, dict | None]:
         """Initial point from a plan: exactly, with its multipliers, when it solved an NLP of
@@ -458,8 +467,10 @@ class Transcription:
         if pt is not None and (pt.n, pt.m, plan.intervals, plan.control_kind) == (self.n, self.m, tuple(self.N),
                                                                                     self.kind):
             return pt.z.copy(), {"lambda": pt.multipliers_g, "zl": pt.multipliers_lower, "zu": pt.multipliers_upper}
-        if len(plan.phases) != self.P or plan.phases[0].x.shape[1] != self.nx:
-            raise ValueError("the plan has other phases or states than this problem: cannot warm-start from it")
+        nc = 1 if plan.phases[0].u.ndim == 1 else plan.phases[0].u.shape[1]
+        if len(plan.phases) != self.P or plan.phases[0].x.shape[1] != self.nx or nc != self.nc:
+            raise ValueError("the plan has other phases, states or controls than this problem: "
+                             "cannot warm-start from it")
         z = np.zeros(self.n)
         for p, ph in enumerate(plan.phases):
             tau_old = (ph.t - ph.t[0]) / (ph.t[-1] - ph.t[0])
@@ -468,8 +479,8 @@ class Transcription:
                 z[self.node_slice(int(self.node0[p]) + k)] = [np.interp(tau[k], tau_old, ph.x[:, i])
                                                               for i in range(self.nx)]
             at = tau if self.kind == "linear" else 0.5 * (tau[:-1] + tau[1:])
-            z[int(self.u0[p]):int(self.u0[p]) + self.nu_phase[p]] = ph.control(ph.t[0] + at * ph.duration,
-                                                                                plan.control_kind)
+            u = ph.control(ph.t[0] + at * ph.duration, plan.control_kind)
+            z[int(self.u0[p]):int(self.u0[p + 1])] = np.ravel(u)
             z[self.T0 + p] = ph.duration
         z[self.node_slice(0)] = self.ocp.x_initial
         return z, None

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import towcable
+import towcable.scenario
 from towcable.optimizer.plan import PhasePlan, Plan
 
 README = Path(__file__).resolve().parents[1] / "README.md"
@@ -93,3 +94,7 @@ def test_lower_layers_import_without_the_application(tmp_path):
     loaded = eval(r.stdout)
     lower = ("towcable.fmi", "towcable.model", "towcable.fmu_build", "towcable.optimizer")
     assert all(m.startswith(lower) for m in loaded), loaded
+
+
+def test_readme_scenario_reference_is_the_scenario_definition():
+    assert towcable.scenario.reference_table() in README.read_text()

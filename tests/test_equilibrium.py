@@ -11,7 +11,7 @@ def test_paper_equilibrium_trail_and_altitude_error(cable):
     s = scenario.load_scenario()
     eq = towed_equilibrium(cable(6, s.fmu_parameters(), s.fmu_start()))
     assert eq.trail == pytest.approx(405.60, abs=0.05)
-    assert eq.positions[-1, 1] - s["pickup"][0]["h"] == pytest.approx(122.29, abs=0.05)
+    assert eq.positions[-1, 1] - s.pickup[0].h == pytest.approx(122.29, abs=0.05)
 
 
 @pytest.mark.parametrize("params", [{}, {"wind_speed": -10.0}, {"m_end": 20.0, "rho_air": 0.9}])

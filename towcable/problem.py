@@ -69,9 +69,9 @@ def pickup_ocp(s: Scenario, fmu: CableFMU, x_initial: np.ndarray | None = None) 
     bounds = {"l1": (s.solver.l1_min, math.inf)}
     if math.isfinite(s.solver.l1_dot_max):
         bounds["l1_dot"] = (-s.solver.l1_dot_max, s.solver.l1_dot_max)
-    return OCP(model=fmu, control="u_reel", x_initial=x0, phases=_phases(s, tip_x), cost=control_effort(),
+    return OCP(model=fmu, controls=("u_reel",), x_initial=x0, phases=_phases(s, tip_x), cost=control_effort(),
                fixed_inputs={"ax_a": 0.0, "ah_a": 0.0}, path=_path(s),
-               control_bounds=(-s.solver.u_reel_max, s.solver.u_reel_max), state_bounds=bounds,
+               control_bounds={"u_reel": (-s.solver.u_reel_max, s.solver.u_reel_max)}, state_bounds=bounds,
                rates={"x_tip": "vx_tip", "h_tip": "vh_tip", "l1": "l1_dot", "l1_dot": "u_reel"})
 
 

@@ -118,7 +118,6 @@ class Solver:
     tension_min: float = _opt(-math.inf, "[-inf, inf)", "N, lower bound on the tow-point tension")
     phase_duration_min: float = _opt(1.0, "(0, inf)", "s")
     phase_duration_max: float = _opt(120.0, "(0, inf)", "s")
-    path_points_per_interval: int = _opt(4, "[1, 100]", "terrain checks inside each interval")
     lbfgs_history: int = _opt(6, "[1, 100]", "pairs kept by IPOPT's limited-memory Hessian")
     workers: int = _opt(0, "[0, 64]", "processes integrating shooting intervals (0: one per core, at most 4)")
 
@@ -206,8 +205,18 @@ def _in_range(value: float, text: str) -> bool:
     return r.contains(value)
 
 
+def _unbounded(f: dataclasses.Field) -> float | None:
+    """The infinite value a field allows (a bound left open), if any: JSON, and so a run
+    log, writes it as null."""
+    r = Range.parse(f.metadata.get("range"))
+    return r.upper if r.upper == math.inf and not r.upper_open else (
+        r.lower if r.lower == -math.inf and not r.lower_open else None)
+
+
 def _check(path: str, value: Any, f: dataclasses.Field) -> Any:
     kind = {"float": float, "int": int, "str": str, "tuple": list}[str(f.type).split("[")[0]]
+    if value is None and f.metadata.get("range") and _unbounded(f) is not None:
+        value = _unbounded(f)
     if kind is float and isinstance(value, int) and not isinstance(value, bool):
         value = float(value)
     if isinstance(value, bool) or not isinstance(value, kind):
@@ -377,12 +386,14 @@ def load_scenario(name_or_path: str | Path = "paper", overrides: dict[str, Any] 
     return _resolve(read_raw(name_or_path, overrides))
 
 
-def reference() -> list[tuple[str, str, str, str, str]]:
-    """(key, default, allowed, unit or note, why) of every scenario field, for the README."""
-    rows = []
+def reference_table() -> str:
+    """Every scenario key with its default, allowed values, meaning and the reason for its
+    range, as the Markdown table README shows."""
+    rows = ["| key | default | allowed | meaning | why this range |", "|---|---|---|---|---|"]
     for section, cls in [*SECTIONS.items(), ("pickup", Pickup)]:
         for f in dataclasses.fields(cls):
-            default = "required" if f.default is None else repr(f.default)
-            allowed = f.metadata.get("range") or (" / ".join(f.metadata["choices"]) if f.metadata.get("choices") else "")
-            rows.append((f"{section}.{f.name}", default, allowed, f.metadata.get("doc", ""), f.metadata.get("why", "")))
-    return rows
+            default = "required" if f.default is None else "[]" if f.default == () else repr(f.default)
+            allowed = f.metadata.get("range") or " / ".join(f.metadata.get("choices") or ())
+            rows.append(f"| `{section}.{f.name}` | {default} | {allowed} | {f.metadata.get('doc', '')} | "
+                        f"{f.metadata.get('why', '')} |")
+    return "\n".join(rows) + "\n"

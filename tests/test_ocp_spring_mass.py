@@ -1,0 +1,90 @@
+"""The optimizer on a second, non-cable FMU: a planar point mass on a linear spring
+(x'' = -k x + ux, y'' = -k y + uy - a_g), two controls, gravity as a fixed input and the
+stiffness k as a phase tunable. Steering it to rest at the origin in two phases of fixed
+length at least cost integral (ux^2 + uy^2) dt has a closed-form optimum: with the
+controllability Gramian W of the whole manoeuvre and the state d the controls must
+add to the free motion, J* = d' W^-1 d and u*(t) = B' Phi(t_f, t)' W^-1 d."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from towcable.fmi import FMUInstance
+from towcable.fmu_build import build_model_fmu
+from towcable.optimizer.problem import OCP, Constraint, Discretisation, Phase, control_effort
+from towcable.optimizer.solve import IPOPTOptions, solve_ocp
+
+MODEL = Path(__file__).parent / "models" / "spring_mass"
+G = 9.81
+X0 = np.array([1.0, 0.5, 0.0, 0.2])  # x, y, vx, vy
+PHASES = ((0.5, 2.0), (4.0, 3.0))  # (k 1/s^2, duration s) of each phase
+B = np.vstack([np.zeros((2, 2)), np.eye(2)])
+E = np.array([0.0, 0.0, 0.0, -G])  # the fixed input's contribution
+
+
+def system(k: float) -> np.ndarray:
+    return np.block([[np.zeros((2, 2)), np.eye(2)], [-k * np.eye(2), np.zeros((2, 2))]])
+
+
+def closed_form():
+    """J*, the optimal controls as a function of t, from the exact phase maps."""
+    Phi, W, drift = [], [], []
+    for k, T in PHASES:
+        A = system(k)
+        Phi.append(expm(A * T))
+        gram = expm(np.block([[-A, B @ B.T], [np.zeros((4, 4)), A.T]]) * T)  # Van Loan
+        W.append(gram[4:, 4:].T @ gram[:4, 4:])
+        drift.append(expm(np.block([[A, E[:, None]], [np.zeros((1, 5))]]) * T)[:4, 4])
+    free = Phi[1] @ (Phi[0] @ X0 + drift[0]) + drift[1]
+    W_total = Phi[1] @ W[0] @ Phi[1].T + W[1]
+    lam = np.linalg.solve(W_total, -free)  # the controls must cancel the free motion
+    T1 = PHASES[0][1]
+
+    def u(t: float, phase: int) -> np.ndarray:
+        k, T = PHASES[phase]
+        to_end = expm(system(k).T * ((T1 if phase == 0 else T1 + T) - t))  # Phi(end of phase, t)'
+        if phase == 0:
+            to_end = to_end @ Phi[1].T
+        return B.T @ to_end @ lam
+
+    return float(-free @ lam), u
+
+
+@pytest.fixture(scope="module")
+def spring_mass():
+    with FMUInstance(build_model_fmu(MODEL, "SpringMass")) as fmu:
+        fmu.initialize()
+        yield fmu
+
+
+def solve(fmu: FMUInstance, intervals: int):
+    at_rest = [Constraint(f"{s} = 0", [s], lambda y: (y[0], np.ones(1))) for s in ("x", "y", "vx", "vy")]
+    phases = [Phase(T, (T, T), {"k": k}, [] if p == 0 else at_rest) for p, (k, T) in enumerate(PHASES)]
+    ocp = OCP(model=fmu, controls=("ux", "uy"), x_initial=X0, phases=phases, cost=control_effort((1.0, 1.0)),
+              fixed_inputs={"a_g": G})
+    disc = Discretisation((intervals, intervals), steps_per_interval=4)
+    return solve_ocp(ocp, disc, IPOPTOptions(tolerance=1e-12))
+
+
+def test_two_control_two_phase_optimum_matches_the_closed_form(spring_mass):
+    J_star, u_star = closed_form()
+    out = solve(spring_mass, 20)
+    assert out.ipopt.converged
+    assert out.J == pytest.approx(J_star, rel=1e-4)
+    plan = out.plan
+    assert plan.controls == ("ux", "uy") and plan.phases[0].u.shape == (21, 2)
+    for p, ph in enumerate(plan.phases):
+        expected = np.array([u_star(t, p) for t in ph.t])
+        assert np.max(np.abs(ph.u - expected)) <= 1e-2 * np.max(np.abs(expected))
+    end = plan.phases[-1].x[-1]
+    assert end == pytest.approx(np.zeros(4), abs=1e-8)
+
+
+def test_cost_converges_to_the_closed_form_as_the_mesh_is_refined(spring_mass):
+    J_star, _ = closed_form()
+    errors = [solve(spring_mass, n).J - J_star for n in (5, 10, 20)]
+    assert all(e > -1e-9 * J_star for e in errors)  # a restricted control space cannot beat the optimum
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(orders > 3.5), orders  # piecewise-linear controls: J error of order h^4
