@@ -48,8 +48,10 @@ def main() -> None:
             if workers == 1:
                 it = max(r["iterations"], 1)
                 t = r["timing"]
-                line += (f"   {'':>22}{r['fmu_s'] / it * 1e3:>7.1f}ms {(t['intervals_s'] - r['fmu_s']) / it * 1e3:>6.1f}ms"
-                         f" {t['assembly_s'] / it * 1e3:>6.1f}ms {(r['wall'] - t['intervals_s'] - t['assembly_s']) / it * 1e3:>8.1f}ms")
+                rest = r["wall"] - t["intervals_s"] - t["assembly_s"]
+                line += (f"   {'':>22}{r['fmu_s'] / it * 1e3:>7.1f}ms"
+                         f" {(t['intervals_s'] - r['fmu_s']) / it * 1e3:>6.1f}ms"
+                         f" {t['assembly_s'] / it * 1e3:>6.1f}ms {rest / it * 1e3:>8.1f}ms")
             print(line, flush=True)
 
     print("\nGrowth with the number of links (h_t = 40 m, default workers)")

@@ -73,7 +73,8 @@ def _output_rows(table: VariableTable, struct: str) -> tuple[list[str], list[str
             raise ValueError(f"output {v.base}: outputs must be Real, not {v.type}")
         rows.append(f"    {{FIELD_REAL, VR_{v.base}, {count}, offsetof({struct}, {v.base})}},")
         checks.append(_assert(f"sizeof((({struct} *)0)->{v.base}) >= {count} * sizeof(fmi2Real)",
-                              f"{struct}.{v.base} cannot hold the {_count_of(count)} of output {v.base} in variables.toml"))
+                              f"{struct}.{v.base} cannot hold the {_count_of(count)} of output {v.base} "
+                              "in variables.toml"))
     return rows, checks
 
 

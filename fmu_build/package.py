@@ -78,7 +78,9 @@ class Initialization:
 
 
 def cache_dir() -> Path:
-    root = os.environ.get("TOWCABLE_CACHE") or os.path.join(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache", "towcable")
+    """Where built FMUs are kept: $TOWCABLE_CACHE, else the user's cache folder."""
+    cache = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    root = os.environ.get("TOWCABLE_CACHE") or os.path.join(cache, "towcable")
     return Path(root) / "fmus"
 
 

@@ -1,7 +1,5 @@
 """Test helpers: a wind field with every profile active, and random cable states."""
 
-import numpy as np
-
 WIND = {"wind_speed": 3.0, "wind_pulse_A": -6.0, "wind_pulse_x0": -900.0, "wind_pulse_x1": 700.0,
         "wind_table_n": 3, "wind_table_x[1]": -800.0, "wind_table_x[2]": -100.0, "wind_table_x[3]": 400.0,
         "wind_table_v[1]": 2.0, "wind_table_v[2]": -4.0, "wind_table_v[3]": 1.0}

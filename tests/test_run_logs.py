@@ -67,7 +67,8 @@ def test_every_message_validates_against_its_schema_and_foxglove_scene_update(lo
     for message in scenes[:: max(1, len(scenes) // 20)]:
         jsonschema.validate(message, foxglove)
     times = [t for t, _ in log.messages["/scene"]]
-    assert times == sorted(times) and times[-1] / 1e9 == pytest.approx(log.first("/summary")["event_times"][-1], abs=0.05)
+    final = log.first("/summary")["event_times"][-1]
+    assert times == sorted(times) and times[-1] / 1e9 == pytest.approx(final, abs=0.05)
 
 
 def test_replay_redraws_every_figure_from_the_log_alone(logged_run, tmp_path):

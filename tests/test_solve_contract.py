@@ -61,7 +61,8 @@ def test_failed_solve_exits_nonzero_and_writes_its_summary(tmp_path):
 
 def test_interrupted_solve_stops_cleanly_and_writes_its_summary(tmp_path):
     proc = subprocess.Popen([sys.executable, "-u", "-m", "towcable.cli", "solve", "--terrain-height", "110",
-                             "--out", str(tmp_path), "--no-log"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             "--out", str(tmp_path), "--no-log"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     seen = []
     for line in proc.stdout:
         seen.append(line)

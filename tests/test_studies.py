@@ -2,7 +2,6 @@
 resume after a kill, and the results table against the logs."""
 
 import csv
-import json
 import signal
 import subprocess
 import sys
@@ -46,7 +45,8 @@ def test_cases_are_solved_by_continuation_from_the_nearest_verified_neighbour(co
     for row, o in zip(rows, outcomes):
         logged = runlog.read(o.log).first("/summary")
         assert float(row["J"]) == pytest.approx(logged["J"], rel=1e-3)
-        assert row["verified"] == "True" and float(row["final_time"]) == pytest.approx(logged["event_times"][-1], rel=1e-3)
+        assert row["verified"] == "True"
+        assert float(row["final_time"]) == pytest.approx(logged["event_times"][-1], rel=1e-3)
     assert "| height10 |" in md_path.read_text()
 
 
@@ -105,7 +105,8 @@ def test_paper_studies_have_the_papers_cases():
     terrain = study.paper_cases("terrain")
     assert sorted(c.overrides["terrain.height"] for c in terrain) == [float(h) for h in range(0, 120, 10)]
     assert [c.overrides["terrain.height"] for c in terrain if c.chain == "up"] == [0.0, 10.0, 20.0, 30.0, 40.0, 50.0]
-    assert [c.overrides["terrain.height"] for c in terrain if c.chain == "down"] == [110.0, 100.0, 90.0, 80.0, 70.0, 60.0]
+    down = [c.overrides["terrain.height"] for c in terrain if c.chain == "down"]
+    assert down == [110.0, 100.0, 90.0, 80.0, 70.0, 60.0]
     gust = study.paper_cases("gust")
     assert {c.chain for c in gust} == {"none", "head", "tail"} and len(gust) == 36
     assert {c.overrides["wind.pulse_amplitude"] for c in gust if c.chain == "head"} == {-10.0}
@@ -119,8 +120,8 @@ def test_full_paper_study_verifies_every_case(name, tmp_path):
     r = subprocess.run([sys.executable, "-m", "towcable.cli", "study", name, "--out", str(tmp_path),
                         "--log-dir", str(tmp_path / "logs")],
                        capture_output=True, text=True, timeout=3600)
-    assert r.returncode in (0, 1), r.stderr
+    assert r.returncode == 0, r.stderr
     rows = list(csv.DictReader(open(tmp_path / name / f"{name}_results.csv")))
-    assert sum(row["verified"] == "True" for row in rows) >= len(rows) - 1
-    assert (tmp_path / "REPRODUCTION.md").is_file()
-    json.loads((tmp_path / name / "cases" / rows[0]["case"] / "summary.json").read_text())
+    assert len(rows) == len(study.paper_cases(name)) and all(row["verified"] == "True" for row in rows)
+    assert f"{len(rows)}/{len(rows)} verified" in r.stdout
+    assert "| paper | ours | verdict |" in (tmp_path / "REPRODUCTION.md").read_text()

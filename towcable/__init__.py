@@ -24,7 +24,7 @@ _API = {
     "RunResult": "towcable.run",
     "Plan": "towcable.optimizer.plan",
 }
-__all__ = [*_API, "__version__"]
+__all__ = ["load_scenario", "Scenario", "ScenarioError", "solve", "RunResult", "Plan", "__version__"]
 
 if TYPE_CHECKING:
     from towcable.optimizer.plan import Plan

@@ -198,7 +198,8 @@ def cmd_study(args) -> int:
     timing = (f"Measured on this machine ({os.cpu_count()} cores, {jobs} chain(s) at once): this run solved "
               f"{len(solved)} cases in {wall:.0f} s ({rate}), {retried} needed a retry, "
               f"{len(outcomes) - len(solved)} resumed from existing logs; the cases' IPOPT solves took "
-              f"{logged:.0f} s in all (from their logs); {sum(o.verified for o in outcomes)}/{len(outcomes)} verified.\n")
+              f"{logged:.0f} s in all (from their logs); "
+              f"{sum(o.verified for o in outcomes)}/{len(outcomes)} verified.\n")
     if args.name in ("terrain", "gust", "wind"):
         section = {"gust": reproduction.gust_section, "wind": reproduction.wind_section}
         if args.name == "terrain":

@@ -82,14 +82,16 @@ def gust_section(cases: list[CaseData]) -> str:
             ours += ("; " if ours else "") + ("opposite at " + ", ".join(f"{h:g} m ({100 * v:+.0f} %)"
                                                                        for h, v in against.items()))
         verdict = "matched" if not against else (f"matched for {len(agree)} of {len(r)} heights, differing at "
-                                                 f"the lowest terrain, where the no-gust cost is small and the gust's own push must be countered")
+                                                 "the lowest terrain, where the no-gust cost is small and the gust's "
+                                                 "own push must be countered")
         lines.append(f"| {claim} | {ours} | {verdict} |")
     tail110 = [c for c in cases if c.outcome.case.chain == "tail" and c.outcome.case.coords == (110.0,)]
     if tail110:
         o = tail110[0].outcome
         ours = f"solved and verified, J = {o.summary['J']:.1f}" if o.verified else "not solved"
         verdict = "differing (the l1 >= 1 m bound keeps the first link positive)" if o.verified else "matched"
-        lines.append(f"| the tail-gust case with h_t = 110 m could not be solved (l1 went negative) | {ours} | {verdict} |")
+        lines.append(f"| the tail-gust case with h_t = 110 m could not be solved (l1 went negative) | {ours} "
+                     f"| {verdict} |")
     return "\n".join(lines) + "\n"
 
 
@@ -101,12 +103,14 @@ def wind_section(cases: list[CaseData]) -> str:
         small_tail = [v for v in by if 0 < v <= 5 and by[v].summary["J"] < J0]
         big_tail = [v for v in by if v >= 15 and by[v].summary["J"] > J0]
         lines.append(f"| small tail winds improve the manoeuvre slightly, large ones raise the cost (Fig. 11) | "
-                     f"lower cost at tail winds {sorted(small_tail) or 'none'}; higher at {sorted(big_tail) or 'none'} | "
+                     f"lower cost at tail winds {sorted(small_tail) or 'none'}; "
+                     f"higher at {sorted(big_tail) or 'none'} | "
                      f"{_mark(bool(small_tail) and bool(big_tail))} |")
         strongest = -paper.STRONGEST_WIND_M_S
         if strongest in by:
             dT = by[strongest].summary["event_times"][-1] - T0
-            lines.append(f"| the manoeuvre takes about {paper.HEAD_WIND_EXTRA_S:g} s longer in head winds | {dT:+.1f} s "
+            lines.append(f"| the manoeuvre takes about {paper.HEAD_WIND_EXTRA_S:g} s longer in head winds "
+                         f"| {dT:+.1f} s "
                          f"at v_w = {strongest:g} m/s | {_mark(abs(dT - paper.HEAD_WIND_EXTRA_S) <= 2.0)} |")
     return "\n".join(lines) + "\n"
 

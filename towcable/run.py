@@ -54,7 +54,9 @@ class RunResult:
         return self.status == "interrupted"
 
     def to_dict(self) -> dict:
-        traj = None if self.trajectory is None else {k: self.trajectory[k].tolist() for k in self.trajectory.dtype.names}
+        traj = None
+        if self.trajectory is not None:
+            traj = {k: self.trajectory[k].tolist() for k in self.trajectory.dtype.names}
         return {"scenario": self.scenario.to_dict(), "plan": self.plan.to_dict(), "summary": dict(self.summary),
                 "trajectory": traj, "timings": dict(self.timings),
                 "log_path": None if self.log_path is None else str(self.log_path)}

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from towcable.model.variables import Range, VariableTable
+from towcable.terrain import terrain_function
 
 _TABLE = VariableTable(1)  # parameters and scalar states do not depend on the number of links
 MAX_CABLE_LENGTH_M = 10_000.0  # the whole cable: beyond it, no tow aircraft carries it
@@ -88,8 +89,6 @@ class Terrain:
 
     def height_at(self, x: float) -> float:
         """Ground height at x, m."""
-        from towcable.terrain import terrain_function
-
         return terrain_function(self)(x)[0]
 
 

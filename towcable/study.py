@@ -1,7 +1,8 @@
 """Parameter sweeps: one logged, verified solve per case, by continuation.
 
 Cases are solved in sweep order along chains; each warm-starts from the nearest case
-of its chain already verified, and independent chains may run in parallel processes. A case that fails is retried from its other solved neighbours, then from the
+of its chain already verified, and independent chains may run in parallel processes.
+A case that fails is retried from its other solved neighbours, then from the
 equilibrium guess, then with twice the intervals, before it is reported failed. A case
 whose verified log exists is skipped, so an interrupted sweep resumes where it stopped."""
 
@@ -72,7 +73,8 @@ def parse_sweep(text: str) -> tuple[str, list[float]]:
         else:
             vals = [float(v) for v in values.split(",")]
     except ValueError:
-        raise ValueError(f"--sweep {text!r}: the values must be start:stop:step with step > 0, or a list of numbers") from None
+        raise ValueError(f"--sweep {text!r}: the values must be start:stop:step with step > 0, "
+                         "or a list of numbers") from None
     section, _, name = key.partition(".")
     fields = {f.name: f for f in dataclasses.fields(scn.SECTIONS[section])} if section in scn.SECTIONS else {}
     if name not in fields:

@@ -2,16 +2,12 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
-if TYPE_CHECKING:
-    from towcable.scenario import Terrain
 
-
-def terrain_function(t: Terrain):
-    """Returns height(x) -> (h m, dh/dx) for a scenario's terrain."""
+def terrain_function(t):
+    """Returns height(x) -> (h m, dh/dx) for a scenario's terrain section (its kind,
+    height, x0, x1 and points)."""
     if t.kind == "hill" and t.height > 0:
         ht, x0, x1 = t.height, t.x0, t.x1
         k = np.pi / (x1 - x0)
@@ -36,7 +32,7 @@ def terrain_function(t: Terrain):
     return lambda x: (0.0, 0.0)
 
 
-def smooth_pieces(t: Terrain):
+def smooth_pieces(t):
     """Functions whose maximum is the terrain height, each smooth where the tip can meet it.
 
     The hill of eq 67 has corners where it meets the ground; it equals max(0, hill(x))
@@ -57,7 +53,7 @@ def smooth_pieces(t: Terrain):
     return [terrain_function(t)]
 
 
-def profile(t: Terrain, x: np.ndarray) -> np.ndarray:
+def profile(t, x: np.ndarray) -> np.ndarray:
     """Ground height at every x, m."""
     f = terrain_function(t)
     return np.array([f(xi)[0] for xi in x])
