@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import shutil
 import tempfile
-from ctypes import POINTER, byref, c_double, c_int, c_uint, c_void_p
+from ctypes import POINTER, byref, c_double, c_int, c_uint, c_void_p, cast
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -29,6 +29,7 @@ from fmpy.logging import addLoggerProxy
 
 _STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
 _DISCARD = 2
+FD_STEP = 1e-6  # central-difference step, relative to max(1, |value|), where the FMU has no derivatives
 
 
 class FMUError(RuntimeError):
@@ -50,6 +51,10 @@ def _uints(a: np.ndarray):
 
 def _vrs(values) -> np.ndarray:
     return np.ascontiguousarray(values, dtype=np.uint32)
+
+
+def ctypes_address(function) -> int:
+    return cast(function, c_void_p).value
 
 
 @dataclass(frozen=True)
@@ -87,6 +92,7 @@ class FMUInstance:
         self.input_names = [v.name for v in md.modelVariables if v.causality == "input"]
         self.output_names = [o.variable.name for o in md.outputs]
         self.nominals = np.array([float(self._variables[s].nominal or 1.0) for s in self.state_names])
+        self.provides_directional_derivatives = bool(md.modelExchange.providesDirectionalDerivative)
         self.nx, self.nu = len(self.state_names), len(self.input_names)
         self.messages: list[str] = []
         self._unzipdir = extract(str(self.path), unzipdir=tempfile.mkdtemp(prefix="towcable-fmu-"))
@@ -121,14 +127,15 @@ class FMUInstance:
     def _log(self, env, instance, status, category, message):
         self.messages.append(f"[{_STATUS[status] if 0 <= status < 6 else status}] {message.decode('utf-8', 'replace')}")
 
-    def _check(self, function: str, status: int) -> None:
+    def check(self, function: str, status: int) -> None:
+        """Raises for a status worse than warning, with what the FMU logged."""
         if status > 1:
             detail = "; ".join(self.messages[-3:]) or "no message"
             kind = FMUDiscard if status == _DISCARD else FMUError
             raise kind(f"{function} failed ({_STATUS[status] if status < 6 else status}): {detail}")
 
     def _call(self, function: str, *args) -> None:
-        self._check(function, self._raw[function](self._c, *args))
+        self.check(function, self._raw[function](self._c, *args))
 
     def variable(self, name: str):
         """The modelDescription's variable of that name."""
@@ -165,6 +172,15 @@ class FMUInstance:
         self._enter_continuous()
         self._call("fmi2GetContinuousStates", _doubles(self._x), self.nx)
         self.x0 = self._x.copy()
+
+    @property
+    def component(self) -> int:
+        """The fmi2Component of the instance, for compiled code that calls the FMU."""
+        return self._c.value if hasattr(self._c, "value") else int(self._c)
+
+    def function_address(self, name: str) -> int:
+        """Address of one of the FMU's fmi2 functions, for compiled code that calls it."""
+        return ctypes_address(self._raw[name])
 
     def factory(self, instance_name: str = "worker") -> FMUFactory:
         """A picklable recipe for an instance initialized as this one is."""
@@ -257,6 +273,8 @@ class FMUInstance:
         """f(x, u) with its exact Jacobians A = df/dx (nx, nx) and B = df/du (nx, nu), one
         directional-derivative call per state and input. With `inputs`, B has only those
         columns; with `outputs`, also returns their values y, C = dy/dx and D = dy/du."""
+        if not self.provides_directional_derivatives:
+            return self._jacobian_by_differences(x, u, inputs, outputs)
         self.set_point(x, u)
         self._call("fmi2GetDerivatives", _doubles(self._xdot), self.nx)
         input_vrs = self._vr_inputs if inputs is None else self.value_references(inputs)
@@ -271,13 +289,39 @@ class FMUInstance:
         f = self._raw["fmi2GetDirectionalDerivative"]
         for k, vr in enumerate(knowns):
             self._one_vr[0] = vr
-            self._check("fmi2GetDirectionalDerivative", f(self._c, p_unknowns, nun, one, 1, seed, _doubles(J[k])))
+            self.check("fmi2GetDirectionalDerivative", f(self._c, p_unknowns, nun, one, 1, seed, _doubles(J[k])))
         JT = J.T
         A, B = JT[: self.nx, : self.nx].copy(), JT[: self.nx, self.nx:].copy()
         if not len(outputs):
             return self._xdot.copy(), A, B
         y = self.get(list(outputs))
         return self._xdot.copy(), A, B, y, JT[self.nx:, : self.nx].copy(), JT[self.nx:, self.nx:].copy()
+
+    def _jacobian_by_differences(self, x, u, inputs, outputs) -> tuple[np.ndarray, ...]:
+        """jacobian() by central differences, for an FMU without directional derivatives."""
+        x, u = np.array(x, dtype=float), np.array(u, dtype=float)
+        columns = [self.input_names.index(name) for name in (self.input_names if inputs is None else inputs)]
+        f = self.derivatives(x, u)
+        y = self.get(list(outputs)) if len(outputs) else np.zeros(0)
+        J = np.empty((self.nx + len(y), self.nx + len(columns)))
+        for k in range(self.nx + len(columns)):
+            value = x[k] if k < self.nx else u[columns[k - self.nx]]
+            h = FD_STEP * max(1.0, abs(value))
+            ends = []
+            for shifted in (value + h, value - h):
+                xp, up = x.copy(), u.copy()
+                if k < self.nx:
+                    xp[k] = shifted
+                else:
+                    up[columns[k - self.nx]] = shifted
+                fk = self.derivatives(xp, up)
+                ends.append(np.concatenate([fk, self.get(list(outputs))]) if len(outputs) else fk)
+            J[:, k] = (ends[0] - ends[1]) / (2.0 * h)
+        self.set_point(x, u)
+        A, B = J[: self.nx, : self.nx].copy(), J[: self.nx, self.nx:].copy()
+        if not len(outputs):
+            return f, A, B
+        return f, A, B, y, J[self.nx:, : self.nx].copy(), J[self.nx:, self.nx:].copy()
 
     def directional(self, unknowns: list[str], knowns: list[str], seed: np.ndarray) -> np.ndarray:
         """Directional derivative of the named unknowns along `seed` on the named knowns."""

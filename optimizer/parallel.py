@@ -46,9 +46,18 @@ class SerialIntegrator:
 _worker: Interval | None = None
 
 
-def _start_worker(factory, controls, signals, steps, inputs) -> None:
+def interval_class(backend: str) -> type[Interval]:
+    """The Interval that integrates in the compiled kernel, or in Python."""
+    if backend == "compiled":
+        from towcable.optimizer.native import CompiledInterval
+
+        return CompiledInterval
+    return Interval
+
+
+def _start_worker(factory, backend, controls, signals, steps, inputs) -> None:
     global _worker
-    _worker = Interval(factory(), controls, signals, steps, 1, inputs)
+    _worker = interval_class(backend)(factory(), controls, signals, steps, 1, inputs)
 
 
 def _integrate_block(tasks: list[Task]):
@@ -66,12 +75,12 @@ def _integrate_block(tasks: list[Task]):
 class ProcessIntegrator:
     """A pool of `workers` processes, each with its own FMU instance."""
 
-    def __init__(self, interval: Interval, workers: int):
+    def __init__(self, interval: Interval, workers: int, backend: str):
         fmu = interval.fmu
         ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
         self.workers = workers
         self.pool = ctx.Pool(workers, _start_worker,
-                             (fmu.factory("towcable-worker"), interval.controls, interval.signals, interval.steps,
+                             (fmu.factory("towcable-worker"), backend, interval.controls, interval.signals, interval.steps,
                               interval.u.copy()))
 
     def map(self, tasks: list[Task]) -> list[IntervalResult]:

@@ -20,6 +20,7 @@ from towcable.optimizer.plan import CONTROL_KINDS
 # integral of any quadratic function of a piecewise-linear control is exact.
 _GL_TAU = 0.5 + 0.5 * np.array([-np.sqrt(0.6), 0.0, np.sqrt(0.6)])
 _GL_W = np.array([5.0, 8.0, 5.0]) / 18.0
+BACKENDS = ("compiled", "python")  # where the shooting intervals are integrated
 
 
 @dataclass(frozen=True)
@@ -118,8 +119,11 @@ class Discretisation:
     max_steps: int = 64
     max_step_s: float = 0.25  # first step bound when the steps are chosen here
     workers: int = 1
+    backend: str = "compiled"  # RK4 stages in the compiled kernel, or "python"
 
     def __post_init__(self):
+        if self.backend not in BACKENDS:
+            raise ValueError(f"backend = {self.backend!r}: allowed values are {', '.join(BACKENDS)}")
         if self.control_kind not in CONTROL_KINDS:
             raise ValueError(f"control_kind = {self.control_kind!r}: allowed values are {', '.join(CONTROL_KINDS)}")
         if not self.intervals or min(self.intervals) < 1:

@@ -22,7 +22,7 @@ from towcable.fmi import FMUDiscard
 from towcable.optimizer.parallel import IntegrationFailed, ProcessIntegrator, SerialIntegrator, Task
 from towcable.optimizer.plan import NLPPoint, PhasePlan, Plan
 from towcable.optimizer.problem import OCP, Constraint, Discretisation
-from towcable.optimizer.shooting import Interval
+from towcable.optimizer.parallel import interval_class
 
 
 class Transcription:
@@ -54,8 +54,8 @@ class Transcription:
         self.n_internal = 2 * steps - 1  # step midpoints and internal step ends, per interval
         self.sig_index = {s: i for i, s in enumerate(self.signals)}
         self.u_base = ocp.input_vector()
-        self.interval = Interval(fmu, ocp.controls, self.signals, steps, 1, self.u_base)
-        self.integrator = (ProcessIntegrator(self.interval, disc.workers) if disc.workers > 1
+        self.interval = interval_class(disc.backend)(fmu, ocp.controls, self.signals, steps, 1, self.u_base)
+        self.integrator = (ProcessIntegrator(self.interval, disc.workers, disc.backend) if disc.workers > 1
                            else SerialIntegrator(self.interval))
         self._build_rows()
         self._cache_x = None

@@ -81,4 +81,5 @@ def discretisation(s: Scenario, intervals: int | None = None) -> Discretisation:
     n = intervals or sv.intervals_per_phase
     return Discretisation(intervals=(n,) * len(s.pickup), control_kind=sv.control,
                           steps_per_interval=sv.steps_per_interval, integration_tolerance=sv.integration_tolerance,
-                          error_signals=TIP_SIGNALS, workers=sv.workers or min(4, os.cpu_count() or 1))
+                          error_signals=TIP_SIGNALS, workers=sv.workers or min(4, os.cpu_count() or 1),
+                          backend=sv.backend)

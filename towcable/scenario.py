@@ -119,6 +119,8 @@ class Solver:
     phase_duration_max: float = _opt(120.0, "(0, inf)", "s")
     lbfgs_history: int = _opt(6, "[1, 100]", "pairs kept by IPOPT's limited-memory Hessian")
     workers: int = _opt(0, "[0, 64]", "processes integrating shooting intervals (0: one per core, at most 4)")
+    backend: str = _opt("compiled", doc="where the RK4 stages run: the compiled kernel or Python",
+                        choices=("compiled", "python"))
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,137 @@
+"""The compiled shooting kernel (native/shooting.c): built with the machine's C compiler
+on first use, cached under a key of its sources, compiler and flags, and driven through
+ctypes. It calls the FMU through the FMU's own fmi2 function pointers, so it works on
+any Model-Exchange FMU, and on one without directional derivatives by central
+differences, as the Python path does."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import tempfile
+from ctypes import CDLL, POINTER, Structure, c_char, c_double, c_int, c_uint, c_void_p
+from functools import lru_cache
+from pathlib import Path
+
+import fmpy
+import numpy as np
+
+from towcable.fmi import FMUInstance
+from towcable.optimizer.shooting import Interval, IntervalResult
+
+SOURCES = ("shooting.c", "shooting.h")
+CFLAGS = ["-std=c11", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra"]
+MESSAGE_SIZE = 256
+
+
+class KernelBuildError(RuntimeError):
+    """The compiled kernel could not be built."""
+
+
+def _compiler() -> list[str]:
+    return [os.environ.get("CC", "cc")]
+
+
+def _key() -> str:
+    h = hashlib.sha256(" ".join(_compiler() + CFLAGS).encode())
+    try:
+        h.update(subprocess.run(_compiler() + ["--version"], capture_output=True, check=True).stdout)
+    except (OSError, subprocess.CalledProcessError) as e:
+        raise KernelBuildError(f"no working C compiler ({' '.join(_compiler())}): {e}") from e
+    for name in SOURCES:
+        h.update((Path(__file__).parent / "native" / name).read_bytes())
+    h.update((Path(fmpy.__file__).parent / "c-code" / "fmi2FunctionTypes.h").read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _cache_dir() -> Path:
+    root = os.environ.get("TOWCABLE_CACHE") or Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "towcable"
+    return Path(root) / "kernels"
+
+
+@lru_cache(maxsize=1)
+def library() -> CDLL:
+    """The kernel, built unless an identical build is cached."""
+    target = _cache_dir() / f"shooting-{_key()}.so"
+    if not target.is_file():
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(prefix="towcable-kernel-") as tmp:
+            out = Path(tmp) / target.name
+            cmd = _compiler() + CFLAGS + ["-I", str(Path(fmpy.__file__).parent / "c-code"),
+                                          "-o", str(out), str(Path(__file__).parent / "native" / "shooting.c"), "-lm"]
+            result = subprocess.run(cmd, capture_output=True, text=True)
+            if result.returncode != 0:
+                raise KernelBuildError(f"compiling the shooting kernel failed:\n{' '.join(cmd)}\n{result.stderr}")
+            os.replace(out, target)
+    lib = CDLL(str(target))
+    args = [POINTER(_Model), POINTER(c_double), POINTER(c_double), POINTER(c_double), c_double, c_int, c_int]
+    lib.shooting_integrate.argtypes = args + [POINTER(c_double)] * 4 + [POINTER(c_char), c_int]
+    lib.shooting_propagate.argtypes = args + [POINTER(c_double), POINTER(c_char), c_int]
+    lib.shooting_integrate.restype = lib.shooting_propagate.restype = c_int
+    return lib
+
+
+class _Model(Structure):
+    _fields_ = [("component", c_void_p), ("set_states", c_void_p), ("set_real", c_void_p),
+                ("get_derivatives", c_void_p), ("get_dd", c_void_p), ("get_real", c_void_p),
+                ("nx", c_int), ("nu", c_int), ("nc", c_int), ("ns", c_int), ("fd", c_int),
+                ("vr_states", POINTER(c_uint)), ("vr_derivatives", POINTER(c_uint)), ("vr_inputs", POINTER(c_uint)),
+                ("vr_signals", POINTER(c_uint)), ("control_index", POINTER(c_int)), ("inputs", POINTER(c_double))]
+
+
+def _ptr(a: np.ndarray, kind):
+    return a.ctypes.data_as(POINTER(kind))
+
+
+class CompiledInterval(Interval):
+    """An Interval whose RK4 stages and sensitivities run in the compiled kernel."""
+
+    def __init__(self, fmu: FMUInstance, controls: tuple[str, ...], signals: list[str], steps: int,
+                 intervals_per_phase: int, inputs: np.ndarray | None = None):
+        super().__init__(fmu, controls, signals, steps, intervals_per_phase, inputs)
+        self._lib = library()
+        self._arrays = {"vr_states": fmu.value_references(fmu.state_names),
+                        "vr_derivatives": fmu.value_references(fmu.derivative_names),
+                        "vr_inputs": fmu.value_references(fmu.input_names),
+                        "vr_signals": fmu.value_references(self.signals),
+                        "control_index": np.ascontiguousarray(self.control_index, dtype=np.int32)}
+        a = self._arrays
+        self._model = _Model(
+            fmu.component, fmu.function_address("fmi2SetContinuousStates"), fmu.function_address("fmi2SetReal"),
+            fmu.function_address("fmi2GetDerivatives"), fmu.function_address("fmi2GetDirectionalDerivative"),
+            fmu.function_address("fmi2GetReal"), fmu.nx, fmu.nu, self.nc, len(self.signals),
+            0 if fmu.provides_directional_derivatives else 1,
+            _ptr(a["vr_states"], c_uint), _ptr(a["vr_derivatives"], c_uint), _ptr(a["vr_inputs"], c_uint),
+            _ptr(a["vr_signals"], c_uint), _ptr(a["control_index"], c_int), _ptr(self.u, c_double))
+        self._message = (c_char * MESSAGE_SIZE)()
+
+    def _controls(self, u_a, u_b) -> tuple[np.ndarray, np.ndarray]:
+        return (np.ascontiguousarray(np.atleast_1d(u_a), dtype=float),
+                np.ascontiguousarray(np.atleast_1d(u_b), dtype=float))
+
+    def _raise(self, status: int) -> None:
+        self.fmu.check(f"the shooting kernel ({self._message.value.decode()})", status)
+
+    def integrate(self, x0: np.ndarray, u_a, u_b, T: float) -> IntervalResult:
+        nx, M, ns = self.nx, self.steps, len(self.signals)
+        nz = nx + 2 * self.nc + 1
+        x0 = np.ascontiguousarray(x0, dtype=float)
+        ua, ub = self._controls(u_a, u_b)
+        x, X = np.empty(nx), np.empty((nx, nz))
+        sig, dsig = np.zeros((M + 1, ns)), np.zeros((M + 1, ns, nz))
+        status = self._lib.shooting_integrate(self._model, _ptr(x0, c_double), _ptr(ua, c_double), _ptr(ub, c_double),
+                                              float(T), M, self.N, _ptr(x, c_double), _ptr(X, c_double),
+                                              _ptr(sig, c_double), _ptr(dsig, c_double), self._message, MESSAGE_SIZE)
+        self._raise(status)
+        return IntervalResult(x, X, sig, dsig)
+
+    def propagate(self, x0: np.ndarray, u_a, u_b, T: float, steps: int | None = None) -> np.ndarray:
+        x0 = np.ascontiguousarray(x0, dtype=float)
+        ua, ub = self._controls(u_a, u_b)
+        x = np.empty(self.nx)
+        status = self._lib.shooting_propagate(self._model, _ptr(x0, c_double), _ptr(ua, c_double), _ptr(ub, c_double),
+                                              float(T), steps or self.steps, self.N, _ptr(x, c_double), self._message,
+                                              MESSAGE_SIZE)
+        self._raise(status)
+        return x

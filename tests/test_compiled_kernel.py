@@ -1,0 +1,71 @@
+"""The compiled shooting kernel against the Python path: the same defects, path
+constraints and Jacobian to round-off, with directional derivatives and without them
+(central differences through the same FMU calls)."""
+
+import numpy as np
+import pytest
+
+import towcable
+import towcable.fmi
+from towcable.fmu_build import build_fmu
+from towcable.model.cable_fmu import CableFMU
+from towcable.optimizer.native import CompiledInterval
+from towcable.optimizer.solve import initial_steps
+from towcable.optimizer.transcription import Transcription
+from towcable.problem import discretisation, pickup_ocp
+
+
+def transcription(backend: str, differences: bool = False) -> Transcription:
+    s = towcable.load_scenario("paper", {"terrain.height": 40.0, "solver.intervals_per_phase": 4,
+                                         "solver.workers": 1, "solver.backend": backend})
+    fmu = CableFMU(build_fmu(6), s.fmu_parameters(), s.fmu_start())
+    fmu.provides_directional_derivatives = not differences
+    ocp, disc = pickup_ocp(s, fmu), discretisation(s)
+    return Transcription(ocp, disc, initial_steps(ocp, disc))
+
+
+def evaluated(tr: Transcription, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    tr.evaluate(z)
+    g, jac = tr.g.copy(), tr.jac.copy()
+    tr.close()
+    tr.ocp.model.close()
+    return g, jac
+
+
+def perturbed_guess(tr: Transcription) -> np.ndarray:
+    z = tr.guess()
+    rng = np.random.default_rng(3)
+    z[tr.n_nodes * tr.nx:tr.T0] = rng.uniform(-1.0, 1.0, tr.T0 - tr.n_nodes * tr.nx)
+    z[tr.nx:tr.n_nodes * tr.nx] *= 1.0 + 1e-3 * rng.standard_normal(tr.n_nodes * tr.nx - tr.nx)
+    return z
+
+
+@pytest.mark.parametrize("differences", [False, True])
+def test_compiled_and_python_paths_give_the_same_nlp(differences):
+    python = transcription("python", differences)
+    compiled = transcription("compiled", differences)
+    assert isinstance(compiled.interval, CompiledInterval) and not isinstance(python.interval, CompiledInterval)
+    z = perturbed_guess(python)
+    g_py, jac_py = evaluated(python, z)
+    g_c, jac_c = evaluated(compiled, z)
+    assert np.all(np.isfinite(g_c))
+    assert np.max(np.abs(g_c - g_py)) <= 1e-9 * max(1.0, np.max(np.abs(g_py)))
+    assert np.max(np.abs(jac_c - jac_py)) <= 1e-9 * np.max(np.abs(jac_py))
+
+
+def test_differences_approximate_the_exact_jacobian():
+    z = perturbed_guess(transcription("compiled"))
+    _, exact = evaluated(transcription("compiled"), z)
+    _, approx = evaluated(transcription("compiled", differences=True), z)
+    assert np.max(np.abs(approx - exact)) <= 1e-5 * np.max(np.abs(exact))
+
+
+def test_compiled_kernel_reports_a_point_outside_the_domain(fmu_path):
+    with CableFMU(fmu_path(2)) as fmu:
+        interval = CompiledInterval(fmu, ("u_reel",), [], 2, 1)
+        x = fmu.x0.copy()
+        x[-2] = 0.5  # l1 = 0.5 m, reeled in at 10 m/s for a second: l1 goes negative
+        x[-1] = -10.0
+        with pytest.raises(towcable.fmi.FMUDiscard, match="shooting kernel"):
+            interval.integrate(x, np.zeros(1), np.zeros(1), 1.0)
+        assert interval.propagate(fmu.x0, np.zeros(1), np.zeros(1), 1.0).shape == (fmu.nx,)
