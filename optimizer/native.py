@@ -68,7 +68,8 @@ def library() -> CDLL:
     args = [POINTER(_Model), POINTER(c_double), POINTER(c_double), POINTER(c_double), c_double, c_int, c_int]
     lib.shooting_integrate.argtypes = args + [POINTER(c_double)] * 4 + [POINTER(c_char), c_int]
     lib.shooting_propagate.argtypes = args + [POINTER(c_double), POINTER(c_char), c_int]
-    lib.shooting_integrate.restype = lib.shooting_propagate.restype = c_int
+    lib.shooting_signals.argtypes = [POINTER(_Model)] + [POINTER(c_double)] * 5 + [POINTER(c_char), c_int]
+    lib.shooting_integrate.restype = lib.shooting_propagate.restype = lib.shooting_signals.restype = c_int
     return lib
 
 
@@ -125,6 +126,17 @@ class CompiledInterval(Interval):
                                               _ptr(sig, c_double), _ptr(dsig, c_double), self._message, MESSAGE_SIZE)
         self._raise(status)
         return IntervalResult(x, X, sig, dsig)
+
+    def signals_at(self, x: np.ndarray, uc) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        ns = len(self.signals)
+        x = np.ascontiguousarray(x, dtype=float)
+        uc, _ = self._controls(uc, uc)
+        y, C, D = np.empty(ns), np.empty((ns, self.nx)), np.empty((ns, self.nc))
+        if ns:
+            status = self._lib.shooting_signals(self._model, _ptr(x, c_double), _ptr(uc, c_double), _ptr(y, c_double),
+                                                _ptr(C, c_double), _ptr(D, c_double), self._message, MESSAGE_SIZE)
+            self._raise(status)
+        return y, C, D
 
     def propagate(self, x0: np.ndarray, u_a, u_b, T: float, steps: int | None = None) -> np.ndarray:
         x0 = np.ascontiguousarray(x0, dtype=float)

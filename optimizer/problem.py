@@ -25,7 +25,9 @@ BACKENDS = ("compiled", "python")  # where the shooting intervals are integrated
 
 @dataclass(frozen=True)
 class Constraint:
-    """lower <= g(signals) <= upper, with g returning (value, d value / d signals)."""
+    """lower <= g(signals) <= upper at every point where it is held. g is vectorised: for
+    the signals at k points, y of shape (k, len(signals)), it returns the values (k,) and
+    their derivatives wrt the signals (k, len(signals))."""
 
     name: str
     signals: list[str]

@@ -108,6 +108,13 @@ class Interval:
             dsig[M] = C @ X + D @ self._control_seed(1.0)
         return IntervalResult(x, X, sig, dsig)
 
+    def signals_at(self, x: np.ndarray, uc: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The signals at state x with controls uc, and their Jacobians wrt x and the controls."""
+        if not self.signals:
+            return np.zeros(0), np.zeros((0, self.nx)), np.zeros((0, self.nc))
+        _, _, _, y, C, D = self._eval(x, np.atleast_1d(uc), True)
+        return y, C, D
+
     def propagate(self, x0: np.ndarray, u_a: np.ndarray, u_b: np.ndarray, T: float,
                   steps: int | None = None) -> np.ndarray:
         """x_end only, without sensitivities (for guesses and accuracy checks)."""

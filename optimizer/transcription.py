@@ -165,12 +165,15 @@ class Transcription:
         self.node_rows = []
         self.terminal_rows = []
         npath = len(ocp.path)
+        # where each block's rows and Jacobian entries go: (first row, first entry) per interval and node
+        starts = {"defect": [], "internal": [], "node": []}
         for p in range(self.P):
             for k in range(self.N[p]):
                 g = int(self.node0[p]) + k
                 a, b = self.control_columns(p, k)
                 zcols = list(range(g * nx, (g + 1) * nx)) + a + b + [self.T0 + p]
                 self.defect_rows.append((r, p, k, zcols))
+                starts["defect"].append((r, len(cols)))
                 for i in range(nx):
                     row_cols = np.array(zcols + [(g + 1) * nx + i])[self.defect_mask_ext[i]]
                     rows += [r + i] * len(row_cols)
@@ -178,6 +181,7 @@ class Transcription:
                 r += nx
                 if npath:
                     self.internal_rows.append((r, p, k, zcols))
+                    starts["internal"].append((r, len(cols)))
                     for _ in range(self.n_internal):
                         for mask in self.path_internal_masks:
                             row_cols = np.array(zcols)[mask]
@@ -189,6 +193,7 @@ class Transcription:
             k = g - int(self.node0[p])
             zcols = list(range(g * nx, (g + 1) * nx)) + self._node_control(p, k)
             self.node_rows.append((r, g, p, k, zcols))
+            starts["node"].append((r, len(cols)))
             for mask in self.path_node_masks:
                 row_cols = np.array(zcols)[mask]
                 rows += [r] * len(row_cols)
@@ -205,6 +210,32 @@ class Transcription:
                 r += 1
         self.m = r
         self.rows, self.cols = np.array(rows), np.array(cols)
+        self._index_maps(starts)
+
+    def _index_maps(self, starts: dict) -> None:
+        """Constraint rows and Jacobian entries of every interval, internal point and node, as
+        index arrays, so that an evaluation fills them without a loop over entries."""
+        nx, Q = self.nx, self.n_internal
+        defect = np.array(starts["defect"])
+        per_defect = int(self.defect_mask_ext.sum())
+        self.defect_g = defect[:, :1] + np.arange(nx)
+        self.defect_jac = defect[:, 1:] + np.arange(per_defect)
+        counts = [int(m.sum()) for m in self.path_internal_masks]
+        offsets = np.concatenate([[0], np.cumsum(counts)]).astype(int)
+        self.internal_g, self.internal_jac = [], []
+        if self.ocp.path:
+            internal = np.array(starts["internal"])
+            npath = len(self.ocp.path)
+            for c, count in enumerate(counts):
+                self.internal_g.append(internal[:, :1] + np.arange(Q) * npath + c)
+                first = internal[:, 1, None] + np.arange(Q) * offsets[-1] + offsets[c]
+                self.internal_jac.append(first[:, :, None] + np.arange(count))
+        node = np.array(starts["node"])
+        counts = [int(m.sum()) for m in self.path_node_masks]
+        offsets = np.concatenate([[0], np.cumsum(counts)]).astype(int)
+        self.node_g = [node[:, 0] + c for c in range(len(counts))]
+        self.node_jac = [node[:, 1, None] + offsets[c] + np.arange(count) for c, count in enumerate(counts)]
+        self.interval_phase = np.repeat(np.arange(self.P), self.N)
 
     # ------------------------------------------------------------ bounds and guess
 
@@ -277,15 +308,12 @@ class Transcription:
         if tun:
             self.ocp.model.set_tunable(tun)
 
-    def _constraint_rows(self, constraints: list[Constraint], y: np.ndarray, dy: np.ndarray):
-        """Values and gradients (wrt whatever dy is wrt) of constraints on signals."""
-        vals, grads = [], []
-        for c in constraints:
-            idx = [self.sig_index[s] for s in c.signals]
-            v, dg = c.g(y[idx])
-            vals.append(v)
-            grads.append(np.asarray(dg) @ dy[idx])
-        return vals, grads
+    def _constraint_values(self, c: Constraint, y: np.ndarray, dy: np.ndarray):
+        """A constraint at many points: values (k,) and gradients (k, ...) from signals y (k, ns)
+        and their derivatives dy (k, ns, ...)."""
+        idx = [self.sig_index[s] for s in c.signals]
+        v, dg = c.g(y[:, idx])
+        return v, np.einsum("ps,ps...->p...", dg, dy[:, idx])
 
     def evaluate(self, z: np.ndarray) -> None:
         """Computes constraints and Jacobian values at z (cached)."""
@@ -300,102 +328,106 @@ class Transcription:
         self._cache_x = z.copy()
 
     def _evaluate(self, z: np.ndarray) -> None:
-        ocp, nx = self.ocp, self.nx
-        g = np.zeros(self.m)
-        jac = []
-        npath = len(ocp.path)
-        where, tasks = [], []
-        for p, ph in enumerate(ocp.phases):
-            h = z[self.T0 + p] / self.N[p]
-            for k in range(self.N[p]):
-                ua, ub = self.controls(z, p, k)
-                where.append((p, k, h))
-                tasks.append(Task(ph.tunables, z[self.node_slice(int(self.node0[p]) + k)], ua, ub, h))
+        ocp = self.ocp
+        self.g = np.zeros(self.m)
+        self.jac = np.zeros(len(self.rows))
+        h = z[self.T0 + self.interval_phase] / np.array(self.N)[self.interval_phase]
+        tasks = []
+        for i, (_, p, k, _) in enumerate(self.defect_rows):
+            ua, ub = self.controls(z, p, k)
+            tasks.append(Task(ocp.phases[p].tunables, z[self.node_slice(int(self.node0[p]) + k)], ua, ub, h[i]))
         t0 = time.perf_counter()
         results = self.integrator.map(tasks)
         t1 = time.perf_counter()
         self.timing["evaluations"] += 1
         self.timing["intervals_s"] += t1 - t0
-        for (p, k, h), res in zip(where, results):
-            gnode = int(self.node0[p]) + k
-            dz = self._to_variables(res.dx_end, p)
-            g_def = z[self.node_slice(gnode + 1)] - res.x_end
-            idx = self._defect_index(p, k)
-            r = self.defect_rows[idx][0]
-            g[r:r + nx] = g_def
-            jac.append(np.hstack([-dz, np.ones((nx, 1))])[self.defect_mask_ext])
-            if npath:
-                r = self.internal_rows[idx][0]
-                sig, dsig = self._internal_signals(res, h)
-                for j in range(self.n_internal):
-                    vals, grads = self._constraint_rows(ocp.path, sig[j], self._to_variables(dsig[j], p))
-                    g[r + j * npath:r + (j + 1) * npath] = vals
-                    jac.extend(grad[mask] for grad, mask in zip(grads, self.path_internal_masks))
-        node_jac = []
-        u = self.u_base.copy()
-        ci = self.interval.control_index
-        controls = list(ocp.controls)
-        for r, gn, p, k, zcols in self.node_rows:
-            self._set_phase(p)
-            u[ci] = z[zcols[nx:]]
-            _, _, _, y, C, D = ocp.model.jacobian(z[self.node_slice(gn)], u, inputs=controls, outputs=self.signals)
-            dy = np.hstack([C, D])
-            if npath:
-                vals, grads = self._constraint_rows(ocp.path, y, dy)
-                g[r:r + npath] = vals
-                node_jac.extend(grad[mask] for grad, mask in zip(grads, self.path_node_masks))
-        term_jac = []
-        for (r, p, gn, zcols), ph in zip(self.terminal_rows, ocp.phases):
-            if ph.terminal:
-                self._set_phase(p)
-                u[ci] = z[zcols[nx:]]
-                _, _, _, y, C, D = ocp.model.jacobian(z[self.node_slice(gn)], u, inputs=controls, outputs=self.signals)
-                vals, grads = self._constraint_rows(ph.terminal, y, np.hstack([C, D]))
-                g[r:r + len(vals)] = vals
-                term_jac.extend(grad[mask] for grad, mask in zip(grads, self.terminal_masks[p]))
+        self._defects(z, results)
+        if ocp.path:
+            self._internal(results, h)
+        self._nodes(z)
         self.timing["assembly_s"] += time.perf_counter() - t1
-        self.g = g
-        self.jac = np.concatenate([np.concatenate(jac)] + [np.concatenate(x) for x in (node_jac, term_jac) if x])
         if not np.all(np.isfinite(self.g)):
             raise FloatingPointError("non-finite constraint value")
+
+    def _defects(self, z: np.ndarray, results) -> None:
+        """Shooting defects x_{k+1} - x_end(x_k, u, T) and their Jacobian, all intervals at once."""
+        nx = self.nx
+        x_end = np.array([res.x_end for res in results])
+        dz = self._to_variables(np.array([res.dx_end for res in results]))
+        following = (np.array([int(self.node0[p]) + k + 1 for _, p, k, _ in self.defect_rows])[:, None] * nx
+                     + np.arange(nx))
+        self.g[self.defect_g] = z[following] - x_end
+        ext = np.concatenate([-dz, np.ones((len(results), nx, 1))], axis=2)
+        self.jac[self.defect_jac] = ext[:, self.defect_mask_ext]
+
+    def _internal(self, results, h: np.ndarray) -> None:
+        """Path constraints at every step midpoint and internal step end of every interval."""
+        sig, dsig = self._internal_signals(results, h)
+        n, Q = sig.shape[:2]
+        flat_sig, flat_dsig = sig.reshape(n * Q, -1), self._to_variables(dsig).reshape(n * Q, *dsig.shape[2:])
+        for c, (con, mask) in enumerate(zip(self.ocp.path, self.path_internal_masks)):
+            vals, grads = self._constraint_values(con, flat_sig, flat_dsig)
+            self.g[self.internal_g[c]] = vals.reshape(n, Q)
+            self.jac[self.internal_jac[c]] = grads.reshape(n, Q, -1)[:, :, mask]
+
+    def _nodes(self, z: np.ndarray) -> None:
+        """Path constraints at every node and terminal constraints at every phase end."""
+        nx = self.nx
+        y, dy = [], []
+        for _, gn, p, _, zcols in self.node_rows:
+            self._set_phase(p)
+            yk, C, D = self.interval.signals_at(z[self.node_slice(gn)], z[zcols[nx:]])
+            y.append(yk)
+            dy.append(np.hstack([C, D]))
+        y, dy = np.array(y), np.array(dy)
+        for c, (con, mask) in enumerate(zip(self.ocp.path, self.path_node_masks)):
+            vals, grads = self._constraint_values(con, y, dy)
+            self.g[self.node_g[c]] = vals
+            self.jac[self.node_jac[c]] = grads[:, mask]
+        entry = len(self.rows) - sum(int(m.sum()) for masks in self.terminal_masks for m in masks)
+        for (r, p, gn, _), ph in zip(self.terminal_rows, self.ocp.phases):
+            for c_i, (con, mask) in enumerate(zip(ph.terminal, self.terminal_masks[p])):
+                vals, grads = self._constraint_values(con, y[gn:gn + 1], dy[gn:gn + 1])
+                self.g[r + c_i] = vals[0]
+                count = int(mask.sum())
+                self.jac[entry:entry + count] = grads[0, mask]
+                entry += count
 
     def close(self) -> None:
         """Stops the worker processes, if any."""
         self.integrator.close()
 
-    def _internal_signals(self, res, h: float) -> tuple[np.ndarray, np.ndarray]:
-        """Signals at each step midpoint and internal step end, in that order, with their
-        derivatives wrt (x0, u_a, u_b, h) of an interval of length h."""
-        M, nx = self.steps, self.nx
-        s, ds = res.signals, res.dsignals
-        mid = 0.5 * (s[:-1] + s[1:])
-        dmid = 0.5 * (ds[:-1] + ds[1:])
+    def _internal_signals(self, results, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Signals at each step midpoint and internal step end of every interval, in that
+        order, with their derivatives wrt (x0, u_a, u_b, h): (intervals, 2M - 1, ns[, nz])."""
+        M, T_col = self.steps, self.nx + 2 * self.nc
+        s = np.array([res.signals for res in results])
+        ds = np.array([res.dsignals for res in results])
+        mid = 0.5 * (s[:, :-1] + s[:, 1:])
+        dmid = 0.5 * (ds[:, :-1] + ds[:, 1:])
         for name, rate in self.ocp.rates.items():
             if name in self.sig_index and rate in self.sig_index:
                 i, q = self.sig_index[name], self.sig_index[rate]
-                dt = h / M
-                mid[:, i] += dt / 8.0 * (s[:-1, q] - s[1:, q])
-                dmid[:, i] += dt / 8.0 * (ds[:-1, q] - ds[1:, q])
-                dmid[:, i, nx + 2 * self.nc] += (s[:-1, q] - s[1:, q]) / (8.0 * M)
-        sig = np.empty((self.n_internal,) + s.shape[1:])
-        dsig = np.empty((self.n_internal,) + ds.shape[1:])
-        sig[0::2], dsig[0::2] = mid, dmid
-        sig[1::2], dsig[1::2] = s[1:-1], ds[1:-1]
+                dt = (h / M)[:, None]
+                mid[:, :, i] += dt / 8.0 * (s[:, :-1, q] - s[:, 1:, q])
+                dmid[:, :, i] += dt[:, :, None] / 8.0 * (ds[:, :-1, q] - ds[:, 1:, q])
+                dmid[:, :, i, T_col] += (s[:, :-1, q] - s[:, 1:, q]) / (8.0 * M)
+        sig = np.empty((len(results), self.n_internal) + s.shape[2:])
+        dsig = np.empty((len(results), self.n_internal) + ds.shape[2:])
+        sig[:, 0::2], dsig[:, 0::2] = mid, dmid
+        sig[:, 1::2], dsig[:, 1::2] = s[:, 1:-1], ds[:, 1:-1]
         return sig, dsig
 
-    def _to_variables(self, d: np.ndarray, p: int) -> np.ndarray:
-        """Derivatives wrt (x0, u_a, u_b, h) -> wrt the decision variables (x0, u_a, u_b, T_p);
-        a constant control has u_a = u_b, so their columns add up."""
+    def _to_variables(self, d: np.ndarray) -> np.ndarray:
+        """Derivatives wrt (x0, u_a, u_b, h) of every interval (first axis) -> wrt the decision
+        variables (x0, u_a, u_b, T_p); a constant control has u_a = u_b, so their columns add up."""
         nx, nc = self.nx, self.nc
         d = d.copy()
-        d[:, nx + 2 * nc] /= self.N[p]
+        d[..., nx + 2 * nc] /= np.array(self.N)[self.interval_phase].reshape((-1,) + (1,) * (d.ndim - 2))
         if self.kind == "constant":
-            d[:, nx:nx + nc] += d[:, nx + nc:nx + 2 * nc]
-            d[:, nx + nc:nx + 2 * nc] = 0.0
+            d[..., nx:nx + nc] += d[..., nx + nc:nx + 2 * nc]
+            d[..., nx + nc:nx + 2 * nc] = 0.0
         return d
-
-    def _defect_index(self, p: int, k: int) -> int:
-        return int(self.node0[p]) + k
 
     def integration_error(self, z: np.ndarray, signals: list[str]) -> float:
         """Largest change of the named outputs at any interval end when each interval is

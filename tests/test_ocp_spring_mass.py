@@ -60,7 +60,7 @@ def spring_mass():
 
 
 def solve(fmu: FMUInstance, intervals: int):
-    at_rest = [Constraint(f"{s} = 0", [s], lambda y: (y[0], np.ones(1))) for s in ("x", "y", "vx", "vy")]
+    at_rest = [Constraint(f"{s} = 0", [s], lambda y: (y[:, 0], np.ones_like(y))) for s in ("x", "y", "vx", "vy")]
     phases = [Phase(T, (T, T), {"k": k}, [] if p == 0 else at_rest) for p, (k, T) in enumerate(PHASES)]
     ocp = OCP(model=fmu, controls=("ux", "uy"), x_initial=X0, phases=phases, cost=control_effort((1.0, 1.0)),
               fixed_inputs={"a_g": G})

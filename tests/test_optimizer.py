@@ -60,8 +60,8 @@ def test_reel_double_integrator_reaches_the_closed_form_optimum(fmu_path):
         x0 = fmu.x0.copy()
         D, T = 20.0, 10.0
         target = x0[-2] + D
-        phase = Phase(T, (T, T), {}, [Constraint("l1", ["l1"], lambda y: (y[0] - target, np.ones(1))),
-                                      Constraint("l1_dot", ["l1_dot"], lambda y: (y[0], np.ones(1)))])
+        phase = Phase(T, (T, T), {}, [Constraint("l1", ["l1"], lambda y: (y[:, 0] - target, np.ones_like(y))),
+                                      Constraint("l1_dot", ["l1_dot"], lambda y: (y[:, 0], np.ones_like(y)))])
         tr = Transcription(OCP(model=fmu, controls=("u_reel",), x_initial=x0, phases=[phase]), Discretisation((4,)), 2)
         res = solve(tr, tr.guess(), tolerance=1e-10)
         assert res.converged

@@ -20,14 +20,20 @@ from towcable.terrain import smooth_pieces
 TIP_SIGNALS = ("x_tip", "h_tip")  # whose integration error the step doubling bounds
 
 
+def _identity(y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return y[:, 0], np.ones_like(y)
+
+
 def _equal(signal: str, target: float, scale: float) -> Constraint:
-    return Constraint(f"{signal} = {target:g}", [signal], lambda y: (y[0] - target, np.ones(1)), 0.0, 0.0, scale)
+    return Constraint(f"{signal} = {target:g}", [signal], lambda y: (y[:, 0] - target, np.ones_like(y)), 0.0, 0.0,
+                      scale)
 
 
 def _above(piece):
+    """h_tip - height(x_tip) for the signals (x_tip, h_tip) at many points."""
     def g(y):
-        h, slope = piece(y[0])
-        return y[1] - h, np.array([-slope, 1.0])
+        h, slope = piece(y[:, 0])
+        return y[:, 1] - h, np.column_stack([-slope, np.ones(len(y))])
     return g
 
 
@@ -48,13 +54,11 @@ def _path(s: Scenario) -> list[Constraint]:
     sv = s.solver
     path = [Constraint(f"tip above terrain ({i + 1})", ["x_tip", "h_tip"], _above(piece), s.terrain.clearance,
                        math.inf, 10.0) for i, piece in enumerate(smooth_pieces(s.terrain))]
-    path.append(Constraint("l1 >= l1_min", ["l1"], lambda y: (y[0], np.ones(1)), sv.l1_min, math.inf, 10.0))
+    path.append(Constraint("l1 >= l1_min", ["l1"], _identity, sv.l1_min, math.inf, 10.0))
     if math.isfinite(sv.l1_dot_max):
-        path.append(Constraint("|l1_dot| <= max", ["l1_dot"], lambda y: (y[0], np.ones(1)),
-                               -sv.l1_dot_max, sv.l1_dot_max, 1.0))
+        path.append(Constraint("|l1_dot| <= max", ["l1_dot"], _identity, -sv.l1_dot_max, sv.l1_dot_max, 1.0))
     if math.isfinite(sv.tension_min):
-        path.append(Constraint("tension >= min", ["tension"], lambda y: (y[0], np.ones(1)),
-                               sv.tension_min, math.inf, 100.0))
+        path.append(Constraint("tension >= min", ["tension"], _identity, sv.tension_min, math.inf, 100.0))
     return path
 
 
@@ -81,5 +85,12 @@ def discretisation(s: Scenario, intervals: int | None = None) -> Discretisation:
     n = intervals or sv.intervals_per_phase
     return Discretisation(intervals=(n,) * len(s.pickup), control_kind=sv.control,
                           steps_per_interval=sv.steps_per_interval, integration_tolerance=sv.integration_tolerance,
-                          error_signals=TIP_SIGNALS, workers=sv.workers or min(4, os.cpu_count() or 1),
+                          error_signals=TIP_SIGNALS, workers=sv.workers or default_workers(sv.backend),
                           backend=sv.backend)
+
+
+def default_workers(backend: str) -> int:
+    """Worker processes where they pay: with the compiled kernel an evaluation is too short
+    for a process pool to gain (measured on 2 cores: 1.67 s cold solve with one process,
+    1.94 s with two); the Python path gains from one per core."""
+    return 1 if backend == "compiled" else min(4, os.cpu_count() or 1)

@@ -89,7 +89,7 @@ class Terrain:
 
     def height_at(self, x: float) -> float:
         """Ground height at x, m."""
-        return terrain_function(self)(x)[0]
+        return float(terrain_function(self)(x)[0])
 
 
 @dataclass(frozen=True)
@@ -118,7 +118,8 @@ class Solver:
     phase_duration_min: float = _opt(1.0, "(0, inf)", "s")
     phase_duration_max: float = _opt(120.0, "(0, inf)", "s")
     lbfgs_history: int = _opt(6, "[1, 100]", "pairs kept by IPOPT's limited-memory Hessian")
-    workers: int = _opt(0, "[0, 64]", "processes integrating shooting intervals (0: one per core, at most 4)")
+    workers: int = _opt(0, "[0, 64]", "processes integrating shooting intervals (0: where they pay, 1 for the "
+                        "compiled backend, one per core up to 4 for the Python one)")
     backend: str = _opt("compiled", doc="where the RK4 stages run: the compiled kernel or Python",
                         choices=("compiled", "python"))
 

@@ -1,35 +1,50 @@
-"""Ground height along x, with its slope, for the scenario's terrain."""
+"""Ground height along x, with its slope, for the scenario's terrain (vectorised over x)."""
 
 from __future__ import annotations
 
 import numpy as np
 
 
+def _sine(ht: float, x0: float, x1: float, lo: float, hi: float):
+    """ht sin(pi (x - x0) / (x1 - x0)) on [lo, hi], 0 elsewhere, with its slope."""
+    k = np.pi / (x1 - x0)
+
+    def height(x):
+        x = np.asarray(x, dtype=float)
+        inside = (x >= lo) & (x <= hi)
+        return (np.where(inside, ht * np.sin(k * (x - x0)), 0.0),
+                np.where(inside, ht * k * np.cos(k * (x - x0)), 0.0))
+
+    return height
+
+
+def _flat(x):
+    x = np.asarray(x, dtype=float)
+    return np.zeros_like(x), np.zeros_like(x)
+
+
+def _table(points):
+    px, ph = np.array(points).T
+    slopes = np.diff(ph) / np.diff(px)
+
+    def height(x):
+        x = np.asarray(x, dtype=float)
+        i = np.clip(np.searchsorted(px, x, side="right") - 1, 0, len(px) - 2)
+        inside = (x > px[0]) & (x < px[-1])
+        h = np.where(inside, ph[i] + slopes[i] * (x - px[i]), np.where(x <= px[0], ph[0], ph[-1]))
+        return h, np.where(inside, slopes[i], 0.0)
+
+    return height
+
+
 def terrain_function(t):
-    """Returns height(x) -> (h m, dh/dx) for a scenario's terrain section (its kind,
-    height, x0, x1 and points)."""
+    """height(x) -> (h m, dh/dx) for a scenario's terrain section (its kind, height, x0,
+    x1 and points), x a number or an array."""
     if t.kind == "hill" and t.height > 0:
-        ht, x0, x1 = t.height, t.x0, t.x1
-        k = np.pi / (x1 - x0)
-
-        def hill(x: float) -> tuple[float, float]:
-            if x0 <= x <= x1:
-                return ht * np.sin(k * (x - x0)), ht * k * np.cos(k * (x - x0))
-            return 0.0, 0.0
-
-        return hill
+        return _sine(t.height, t.x0, t.x1, t.x0, t.x1)
     if t.kind == "table":
-        px, ph = np.array(t.points).T
-
-        def table(x: float) -> tuple[float, float]:
-            if x <= px[0] or x >= px[-1]:
-                return float(ph[0] if x <= px[0] else ph[-1]), 0.0
-            i = int(np.searchsorted(px, x, side="right")) - 1
-            s = (ph[i + 1] - ph[i]) / (px[i + 1] - px[i])
-            return float(ph[i] + s * (x - px[i])), float(s)
-
-        return table
-    return lambda x: (0.0, 0.0)
+        return _table(t.points)
+    return _flat
 
 
 def smooth_pieces(t):
@@ -40,20 +55,11 @@ def smooth_pieces(t):
     "above the terrain" is exactly "above the ground and above the continued hill", two
     constraints without corners near the hill. Other terrains are returned whole."""
     if t.kind == "hill" and t.height > 0:
-        ht, x0, x1 = t.height, t.x0, t.x1
-        width = x1 - x0
-        k = np.pi / width
-
-        def continued_hill(x: float) -> tuple[float, float]:
-            if x0 - width <= x <= x1 + width:
-                return ht * np.sin(k * (x - x0)), ht * k * np.cos(k * (x - x0))
-            return 0.0, 0.0
-
-        return [lambda x: (0.0, 0.0), continued_hill]
+        width = t.x1 - t.x0
+        return [_flat, _sine(t.height, t.x0, t.x1, t.x0 - width, t.x1 + width)]
     return [terrain_function(t)]
 
 
 def profile(t, x: np.ndarray) -> np.ndarray:
     """Ground height at every x, m."""
-    f = terrain_function(t)
-    return np.array([f(xi)[0] for xi in x])
+    return terrain_function(t)(x)[0]

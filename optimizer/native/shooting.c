@@ -302,3 +302,20 @@ done:
     free(xs);
     return r;
 }
+
+int shooting_signals(const ShootingModel *m, const double *x, const double *uc, double *y, double *C, double *D,
+                     char *message, int size)
+{
+    Work *w = work_new(m);
+    int r;
+    if (!w) return fail(m, fmi2Fatal, "allocation", message, size);
+    set_controls(m, w, uc, uc, 0.0);
+    r = jacobian(m, w, x, 1, message, size);
+    if (!r) {
+        memcpy(y, w->y, sizeof(double) * (size_t)m->ns);
+        memcpy(C, w->C, sizeof(double) * (size_t)(m->ns * m->nx));
+        memcpy(D, w->D, sizeof(double) * (size_t)(m->ns * m->nc));
+    }
+    work_free(w);
+    return r;
+}

@@ -28,6 +28,11 @@ int shooting_integrate(const ShootingModel *m, const double *x0, const double *u
                        int steps, int N, double *x_end, double *dx_end, double *sig, double *dsig, char *message,
                        int size);
 
+/* The signals y (ns) at state x with controls uc, and their Jacobians C (ns x nx) wrt
+ * the states and D (ns x nc) wrt the controls. */
+int shooting_signals(const ShootingModel *m, const double *x, const double *uc, double *y, double *C, double *D,
+                     char *message, int size);
+
 /* x_end only, without sensitivities. */
 int shooting_propagate(const ShootingModel *m, const double *x0, const double *ua, const double *ub, double T,
                        int steps, int N, double *x_end, char *message, int size);
