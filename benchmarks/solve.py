@@ -1,81 +1,154 @@
-"""Solve-time figures for the paper's scenario: cold solves at three hill heights with
-the time split (serial run), the effect of worker processes, growth with the number of
-links and of intervals, and a warm-started terrain sweep. Prints tables."""
+"""Solve-time figures for the paper's scenario, each beside a baseline measured in the same
+run: the per-iteration split and the cold solve (compiled kernel against the Python
+path, one and two processes), the warm step h_t = 30 -> 40 m, re-plans from a perturbed
+mid-flight state, the verification of one plan (against fmpy's CVode), and the growth
+of cold-solve time with links and intervals. Prints tables with the machine load."""
 
 from __future__ import annotations
 
 import argparse
+import os
+import statistics
 import time
 
+import numpy as np
+
 from towcable import load_scenario
+from towcable.fmi.integrator import ControlTable, integrate
 from towcable.fmu_build import build_fmu
+from towcable.model import VariableTable
 from towcable.model.cable_fmu import CableFMU
-from towcable.optimizer.nlp import solve
-from towcable.optimizer.solve import initial_steps
-from towcable.optimizer.transcription import Transcription
+from towcable.optimizer.solve import IPOPTOptions, solve_ocp
 from towcable.problem import discretisation, pickup_ocp
+from towcable.simulate import simulate
+from towcable.verify import resimulate
+
+GUST_M_S = 2.0  # the wind the planner does not know, over the 0.5 s before each re-plan
+REPLAN_EVERY_S = 0.5
 
 
-def timed_solve(overrides: dict, start=None):
-    """One IPOPT solve (no step-doubling pass), from `start` (a Plan) or the equilibrium guess."""
+def load() -> str:
+    return "load average " + ", ".join(f"{v:.2f}" for v in os.getloadavg())
+
+
+def cold(overrides: dict, start=None, x_initial=None):
+    """One solve of the paper's case (with its step-doubling passes), timed in-process."""
     s = load_scenario("paper", overrides)
     with CableFMU(build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start()) as fmu:
-        ocp, disc = pickup_ocp(s, fmu), discretisation(s)
-        tr = Transcription(ocp, disc, initial_steps(ocp, disc))
-        z0, warm = tr.point_from(start) if start is not None else (tr.guess(), None)
+        ocp = pickup_ocp(s, fmu, x_initial)
+        options = IPOPTOptions(s.solver.tolerance, s.solver.max_iterations, s.solver.max_wall_s, s.solver.lbfgs_history)
         t0 = time.perf_counter()
-        res = solve(tr, z0, s.solver.tolerance, s.solver.max_iterations, s.solver.lbfgs_history, warm=warm)
-        wall = time.perf_counter() - t0
-        out = {"wall": wall, "iterations": res.iterations, "status": res.status, "J": tr.objective(res.z),
-               "plan": tr.plan(res.z, res), "timing": dict(tr.timing), "fmu_s": tr.interval.fmu_seconds,
-               "steps": tr.steps}
-        tr.close()
-    return out
+        out = solve_ocp(ocp, discretisation(s), options, start=start)
+        return out, time.perf_counter() - t0
+
+
+def split_row(label: str, out, wall: float) -> str:
+    it = max(out.ipopt.iterations, 1)
+    t = out.timing
+    rest = wall - t["intervals_s"] - t["assembly_s"]
+    return (f"{label:<22} {out.ipopt.iterations:>5} {wall:>8.2f} {wall / it * 1e3:>8.1f}"
+            f" {t['intervals_s'] / it * 1e3:>9.1f} {t['assembly_s'] / it * 1e3:>9.1f} {rest / it * 1e3:>9.1f}"
+            f" {out.J:>12.6f}")
+
+
+def cold_solves() -> None:
+    print(f"\nCold solve, h_t = 40 m ({load()}); per iteration in ms (the split is of the last pass)")
+    print(f"{'backend, processes':<22} {'iters':>5} {'wall s':>8} {'per it':>8} {'model':>9} {'assembly':>9}"
+          f" {'IPOPT+':>9} {'J':>12}")
+    for backend in ("python", "compiled"):
+        for workers in (1, 2):
+            out, wall = cold({"terrain.height": 40.0, "solver.backend": backend, "solver.workers": workers})
+            print(split_row(f"{backend}, {workers}", out, wall), flush=True)
+
+
+def warm_step() -> None:
+    print(f"\nWarm step h_t = 30 -> 40 m from the solved neighbour ({load()})")
+    for backend in ("python", "compiled"):
+        neighbour, _ = cold({"terrain.height": 30.0, "solver.backend": backend})
+        out, wall = cold({"terrain.height": 40.0, "solver.backend": backend}, start=neighbour.plan)
+        print(f"{backend:<10} {out.ipopt.iterations:>3} iterations {wall:>6.2f} s  J {out.J:.6f}", flush=True)
+
+
+def perturbed_state(s, plan, t: float) -> np.ndarray:
+    """The state at t after flying the plan's control from its start, the last
+    REPLAN_EVERY_S of it through a gust the planner does not know (t within phase 1)."""
+    first = plan.phases[0]
+    table = ControlTable(("u_reel",), first.t, first.u, plan.control_kind == "constant")
+    x = first.x[0]
+    for wind, (t0, t1) in ((0.0, (0.0, t - REPLAN_EVERY_S)), (GUST_M_S, (t - REPLAN_EVERY_S, t))):
+        with CableFMU(build_fmu(s.cable.n_links), {**s.fmu_parameters(), "wind_speed": wind}, s.fmu_start(),
+                      equilibrium=False) as fmu:
+            x = integrate(fmu, x, np.array([t0, t1]), table, np.zeros(fmu.nu), 1e-10)[0][-1]
+    return x
+
+
+def replans(count: int) -> None:
+    print(f"\nRe-plans along the h_t = 40 m manoeuvre, every {REPLAN_EVERY_S} s, after a {GUST_M_S:g} m/s gust over "
+          f"the last {REPLAN_EVERY_S} s, warm from the rest of the nominal plan ({load()})")
+    s = load_scenario("paper", {"terrain.height": 40.0})
+    nominal, _ = cold({"terrain.height": 40.0})
+    walls, iterations = [], []
+    for k in range(1, count + 1):
+        t = k * REPLAN_EVERY_S
+        x = perturbed_state(s, nominal.plan, t)
+        out, wall = cold({"terrain.height": 40.0}, start=nominal.plan.after(t), x_initial=x)
+        walls.append(wall)
+        iterations.append(out.ipopt.iterations)
+        print(f"  t = {t:4.1f} s: {out.ipopt.iterations:3d} iterations, {wall:5.2f} s, {out.ipopt.status_message}",
+              flush=True)
+    print(f"median {statistics.median(walls):.2f} s (min {min(walls):.2f}, max {max(walls):.2f}); "
+          f"median {statistics.median(iterations):.0f} iterations")
+
+
+def staircase(ph, kind: str, step: float = 0.005):
+    edges = np.linspace(ph.t[0], ph.t[-1], int(np.ceil(ph.duration / step)) + 1)
+    mids = ph.control(0.5 * (edges[:-1] + edges[1:]), kind)
+    return np.repeat(edges, 2)[1:-1] - ph.t[0], np.repeat(mids, 2)
+
+
+def verification() -> None:
+    print(f"\nVerification of the h_t = 40 m plan ({load()})")
+    s = load_scenario("paper", {"terrain.height": 40.0})
+    out, _ = cold({"terrain.height": 40.0})
+    t0 = time.perf_counter()
+    check = resimulate(s, out.plan)
+    ours = time.perf_counter() - t0
+    table, x, mass = VariableTable(6), out.plan.phases[0].x[0], s.body.mass
+    t0 = time.perf_counter()
+    for ph, pk in zip(out.plan.phases, s.pickup):
+        values = {**s.fmu_parameters(), "m_end": mass, "start_at_equilibrium": False,
+                  **dict(zip(table.state_names, map(float, x)))}
+        r = simulate(build_fmu(6), 6, values, *staircase(ph, out.plan.control_kind), ph.duration,
+                     output_interval=0.02, rtol=1e-10)
+        x = np.array([r[name][-1] for name in table.state_names])
+        mass += pk.payload_mass
+    cvode = time.perf_counter() - t0
+    print(f"compiled Dormand-Prince, rtol 1e-10: {ours:.3f} s (misses {', '.join(f'{m:.1e}' for m in check.miss_m)} m)")
+    print(f"fmpy CVode, rtol 1e-10, input table: {cvode:.3f} s")
+
+
+def growth(quick: bool) -> None:
+    print(f"\nCold solve against links, h_t = 40 m, 600 m of cable ({load()})")
+    for n in (4, 6, 10) if quick else (4, 6, 10, 20, 30):
+        out, wall = cold({"terrain.height": 40.0, "cable.n_links": n, "cable.link_length": 600.0 / n,
+                          "cable.l1_initial": 600.0 / n})
+        print(f"n = {n:>2}: {out.ipopt.iterations:>3} iterations {wall:>7.2f} s  J {out.J:.4f}", flush=True)
+    print(f"\nCold solve against intervals per phase, h_t = 40 m ({load()})")
+    for N in (10, 20, 40) if quick else (10, 20, 40, 80):
+        out, wall = cold({"terrain.height": 40.0, "solver.intervals_per_phase": N})
+        print(f"N = {N:>2}: {out.ipopt.iterations:>3} iterations {wall:>7.2f} s  J {out.J:.4f}", flush=True)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--quick", action="store_true", help="skip the n = 20 and sweep rows")
+    parser.add_argument("--quick", action="store_true", help="fewer re-plans, no n = 20, 30 or N = 80")
     args = parser.parse_args()
-
-    print("Cold solves from the equilibrium guess (20 intervals per phase, 4 RK4 steps)")
-    print(f"{'h_t (m)':>7} {'workers':>7} {'iters':>5} {'wall (s)':>8} {'J':>10}   per iteration (serial): "
-          f"{'FMU calls':>9} {'RK4+sens':>8} {'assembly':>8} {'IPOPT+rest':>10}")
-    for h in (0.0, 40.0, 110.0):
-        for workers in (1, 2):
-            r = timed_solve({"terrain.height": h, "solver.workers": workers})
-            line = f"{h:>7.0f} {workers:>7} {r['iterations']:>5} {r['wall']:>8.2f} {r['J']:>10.3f}"
-            if workers == 1:
-                it = max(r["iterations"], 1)
-                t = r["timing"]
-                rest = r["wall"] - t["intervals_s"] - t["assembly_s"]
-                line += (f"   {'':>22}{r['fmu_s'] / it * 1e3:>7.1f}ms"
-                         f" {(t['intervals_s'] - r['fmu_s']) / it * 1e3:>6.1f}ms"
-                         f" {t['assembly_s'] / it * 1e3:>6.1f}ms {rest / it * 1e3:>8.1f}ms")
-            print(line, flush=True)
-
-    print("\nGrowth with the number of links (h_t = 40 m, default workers)")
-    print(f"{'n':>3} {'iters':>5} {'wall (s)':>8} {'J':>10}")
-    for n in (4, 6, 10) if args.quick else (4, 6, 10, 20):
-        r = timed_solve({"terrain.height": 40.0, "cable.n_links": n, "cable.link_length": 600.0 / n,
-                         "cable.l1_initial": 600.0 / n})
-        print(f"{n:>3} {r['iterations']:>5} {r['wall']:>8.2f} {r['J']:>10.3f}", flush=True)
-
-    print("\nGrowth with the number of intervals per phase (h_t = 40 m)")
-    print(f"{'N':>3} {'iters':>5} {'wall (s)':>8} {'J':>10}")
-    for N in (10, 20, 40):
-        r = timed_solve({"terrain.height": 40.0, "solver.intervals_per_phase": N})
-        print(f"{N:>3} {r['iterations']:>5} {r['wall']:>8.2f} {r['J']:>10.3f}", flush=True)
-
-    if args.quick:
-        return
-    print("\nTerrain sweep h_t = 0..110 m, each case warm-started from the previous solution")
-    print(f"{'h_t (m)':>7} {'iters':>5} {'wall (s)':>8} {'J':>10} {'status':>6}")
-    previous = None
-    for h in range(0, 120, 10):
-        r = timed_solve({"terrain.height": float(h)}, None if previous is None else previous["plan"])
-        print(f"{h:>7} {r['iterations']:>5} {r['wall']:>8.2f} {r['J']:>10.3f} {r['status']:>6}", flush=True)
-        previous = r
+    print(f"{os.cpu_count()} cores, {load()}")
+    cold_solves()
+    warm_step()
+    replans(5 if args.quick else 20)
+    verification()
+    growth(args.quick)
 
 
 if __name__ == "__main__":

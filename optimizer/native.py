@@ -1,70 +1,26 @@
-"""The compiled shooting kernel (native/shooting.c): built with the machine's C compiler
-on first use, cached under a key of its sources, compiler and flags, and driven through
-ctypes. It calls the FMU through the FMU's own fmi2 function pointers, so it works on
-any Model-Exchange FMU, and on one without directional derivatives by central
-differences, as the Python path does."""
+"""The compiled shooting kernel (native/shooting.c), driven through ctypes. It calls the
+FMU through the FMU's own fmi2 function pointers, so it works on any Model-Exchange FMU,
+and on one without directional derivatives by central differences, as the Python path
+does."""
 
 from __future__ import annotations
 
-import hashlib
-import os
-import subprocess
-import tempfile
 from ctypes import CDLL, POINTER, Structure, c_char, c_double, c_int, c_uint, c_void_p
-from functools import lru_cache
 from pathlib import Path
 
-import fmpy
 import numpy as np
 
 from towcable.fmi import FMUInstance
+from towcable.fmi.native import load
 from towcable.optimizer.shooting import Interval, IntervalResult
 
-SOURCES = ("shooting.c", "shooting.h")
-CFLAGS = ["-std=c11", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra"]
+NATIVE = Path(__file__).parent / "native"
 MESSAGE_SIZE = 256
 
 
-class KernelBuildError(RuntimeError):
-    """The compiled kernel could not be built."""
-
-
-def _compiler() -> list[str]:
-    return [os.environ.get("CC", "cc")]
-
-
-def _key() -> str:
-    h = hashlib.sha256(" ".join(_compiler() + CFLAGS).encode())
-    try:
-        h.update(subprocess.run(_compiler() + ["--version"], capture_output=True, check=True).stdout)
-    except (OSError, subprocess.CalledProcessError) as e:
-        raise KernelBuildError(f"no working C compiler ({' '.join(_compiler())}): {e}") from e
-    for name in SOURCES:
-        h.update((Path(__file__).parent / "native" / name).read_bytes())
-    h.update((Path(fmpy.__file__).parent / "c-code" / "fmi2FunctionTypes.h").read_bytes())
-    return h.hexdigest()[:16]
-
-
-def _cache_dir() -> Path:
-    root = os.environ.get("TOWCABLE_CACHE") or Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "towcable"
-    return Path(root) / "kernels"
-
-
-@lru_cache(maxsize=1)
 def library() -> CDLL:
     """The kernel, built unless an identical build is cached."""
-    target = _cache_dir() / f"shooting-{_key()}.so"
-    if not target.is_file():
-        target.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(prefix="towcable-kernel-") as tmp:
-            out = Path(tmp) / target.name
-            cmd = _compiler() + CFLAGS + ["-I", str(Path(fmpy.__file__).parent / "c-code"),
-                                          "-o", str(out), str(Path(__file__).parent / "native" / "shooting.c"), "-lm"]
-            result = subprocess.run(cmd, capture_output=True, text=True)
-            if result.returncode != 0:
-                raise KernelBuildError(f"compiling the shooting kernel failed:\n{' '.join(cmd)}\n{result.stderr}")
-            os.replace(out, target)
-    lib = CDLL(str(target))
+    lib = load(NATIVE / "shooting.c", (NATIVE / "shooting.h",))
     args = [POINTER(_Model), POINTER(c_double), POINTER(c_double), POINTER(c_double), c_double, c_int, c_int]
     lib.shooting_integrate.argtypes = args + [POINTER(c_double)] * 4 + [POINTER(c_char), c_int]
     lib.shooting_propagate.argtypes = args + [POINTER(c_double), POINTER(c_char), c_int]

@@ -79,9 +79,8 @@ class ProcessIntegrator:
         fmu = interval.fmu
         ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
         self.workers = workers
-        self.pool = ctx.Pool(workers, _start_worker,
-                             (fmu.factory("towcable-worker"), backend, interval.controls, interval.signals, interval.steps,
-                              interval.u.copy()))
+        self.pool = ctx.Pool(workers, _start_worker, (fmu.factory("towcable-worker"), backend, interval.controls,
+                                                      interval.signals, interval.steps, interval.u.copy()))
 
     def map(self, tasks: list[Task]) -> list[IntervalResult]:
         size = -(-len(tasks) // self.workers)

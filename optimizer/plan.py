@@ -97,6 +97,21 @@ class Plan:
                 out[mask] = ph.control(t[mask], self.control_kind)
         return (float(out[0]) if out.ndim == 1 else out[0]) if scalar else out
 
+    def after(self, t: float) -> "Plan":
+        """The rest of the plan from time t (s): the phases not yet ended, the current one cut
+        at t (its state and control interpolated there). It has no NLP point: it is the
+        start of another problem, the re-plan from t."""
+        p = int(self.phase_index(t))
+        ph = self.phases[p]
+        keep = ph.t > t
+        x_t = np.array([np.interp(t, ph.t, col) for col in ph.x.T])
+        if self.control_kind == "linear":
+            u = np.concatenate([np.atleast_1d(ph.control(np.array([t]), "linear")), ph.u[keep]])
+        else:
+            u = ph.u[np.searchsorted(ph.t, t, side="right") - 1:]
+        cut = PhasePlan(np.concatenate([[t], ph.t[keep]]), np.vstack([x_t, ph.x[keep]]), u)
+        return Plan((cut, *self.phases[p + 1:]), self.control_kind, None, self.controls)
+
     def to_dict(self) -> dict:
         """What a run log stores (the /solution message)."""
         out = {

@@ -98,3 +98,14 @@ def test_lower_layers_import_without_the_application(tmp_path):
 
 def test_readme_scenario_reference_is_the_scenario_definition():
     assert towcable.scenario.reference_table() in README.read_text()
+
+
+@pytest.mark.parametrize("kind", ["linear", "constant"])
+def test_the_rest_of_a_plan_keeps_its_control_and_states(kind):
+    plan = two_phase_plan(kind)
+    rest = plan.after(0.5)
+    assert rest.event_times == plan.event_times and rest.phases[0].t[0] == 0.5
+    t = np.linspace(0.5, 5.0, 46)
+    assert rest.control(t) == pytest.approx(plan.control(t))
+    later = plan.after(2.5)
+    assert len(later.phases) == 1 and later.control(4.0) == plan.control(4.0)

@@ -11,7 +11,7 @@ from towcable.optimizer.plan import Plan
 from towcable.report import summary_text
 from towcable.scenario import Scenario
 
-RESIMULATION_MATCH_M = 1e-3  # two CVode runs at rtol 1e-10 of the same control agree far better
+RESIMULATION_MATCH_M = 1e-3  # two runs of the verifier at rtol 1e-10 on the same control agree far better
 
 
 class LogError(ValueError):
@@ -68,12 +68,12 @@ def replay(path: Path, out_dir: Path | None = None) -> tuple[runlog.RunLog, list
 
 
 def resimulate(path: Path) -> float:
-    """Re-runs the logged control through CVode and returns the largest difference (m)
-    of the tip position from the logged trajectory."""
+    """Re-runs the logged control through the verifier's integrator and returns the largest
+    difference (m) of the tip position from the logged trajectory."""
     from fmpy import read_model_description
 
     from towcable.fmu_build import build_fmu
-    from towcable.verify import resimulate as run_cvode
+    from towcable.verify import resimulate as verify
 
     log = runlog.read(path)
     s = _scenario(log)
@@ -86,7 +86,7 @@ def resimulate(path: Path) -> float:
     guid = read_model_description(str(fmu_path)).guid
     if guid != ident["fmu_guid"]:
         print(f"note: the model built now ({guid}) differs from the logged one ({ident['fmu_guid']})")
-    check = run_cvode(fmu_path, s, Plan.from_dict(solution))
+    check = verify(s, Plan.from_dict(solution))
     if check.trajectory is None:
         raise LogError(f"the logged plan could not be re-simulated: {check.error}")
     new = check.trajectory

@@ -167,7 +167,7 @@ def _plan_and_verify(s: Scenario, fmu_path: Path, start: Plan | None, progress, 
         out = solve_ocp(ocp, discretisation(s), options, start=start, on_iteration=progress)
     t1 = time.perf_counter()
     if verify and math.isfinite(out.J):
-        check = resimulate(fmu_path, s, out.plan)
+        check = resimulate(s, out.plan)
     else:
         check = Verification.not_run(len(s.pickup))
     return out, check, t1 - t0, time.perf_counter() - t1

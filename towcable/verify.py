@@ -1,6 +1,7 @@
-"""Independent check of a plan: re-simulate its control with fmpy's CVode at tight
-tolerance, phase by phase (the payload added between phases), and measure the miss at
-each target and the clearance over the terrain along the whole path."""
+"""Independent check of a plan: re-simulate its control with an adaptive integrator at
+tight tolerance (Dormand-Prince 5(4) in compiled code, stepping to every control node),
+phase by phase with the payload added between phases, and measure the miss at each
+target and the clearance over the terrain along the whole path."""
 
 from __future__ import annotations
 
@@ -9,16 +10,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from towcable.model import VariableTable
+from towcable.fmi import FMUError
+from towcable.fmi.integrator import ControlTable, integrate
+from towcable.fmu_build import build_fmu
+from towcable.model.cable_fmu import CableFMU
 from towcable.optimizer.plan import Plan
 from towcable.scenario import Scenario
-from towcable.simulate import SimulationError, simulate
 from towcable.terrain import profile
 
-SAMPLE_S = 0.005  # the control is handed to fmpy as a staircase of its averages over steps this long
+SAMPLE_S = 0.02  # the trajectory's output interval
 MISS_LIMIT_M = 0.1
 CLEARANCE_SLACK_M = 0.01
-RTOL = 1e-10
+RTOL = 1e-10  # relative tolerance; the absolute one is RTOL times each state's nominal value
 
 
 @dataclass(frozen=True)
@@ -39,42 +42,47 @@ class Verification:
         return cls(None, [math.nan] * targets, error=error)
 
 
-def _staircase(t0: float, t1: float, u_of_t) -> tuple[np.ndarray, np.ndarray]:
-    """Piecewise-constant input whose steps carry the mean of u over each step (midpoint
-    value, exact for a linear control), so fmpy's step handling reproduces it closely."""
-    edges = np.linspace(t0, t1, max(2, int(np.ceil((t1 - t0) / SAMPLE_S)) + 1))
-    mids = u_of_t(0.5 * (edges[:-1] + edges[1:]))
-    t = np.repeat(edges, 2)[1:-1]
-    u = np.repeat(mids, 2)
-    return t - t0, u
+def _samples(fmu: CableFMU, t: np.ndarray, x: np.ndarray, plan: Plan, phase: int) -> np.ndarray:
+    """Every state and output at the sample times, as a structured array with "time"."""
+    names = fmu.table.state_names + [v.name for v in fmu.table.outputs]
+    outputs = [v.name for v in fmu.table.outputs]
+    out = np.zeros(len(t), dtype=[("time", float)] + [(name, float) for name in names])
+    out["time"] = t
+    u = np.zeros(fmu.nu)
+    reel = fmu.input_names.index("u_reel")
+    control = plan.phases[phase].control(t, plan.control_kind)
+    for k in range(len(t)):
+        u[reel] = control[k]
+        y = fmu.outputs_at(x[k], u, outputs)
+        for name, value in zip(fmu.table.state_names, x[k]):
+            out[name][k] = value
+        for name, value in zip(outputs, y):
+            out[name][k] = value
+    return out
 
 
-def _phases(fmu_path, s: Scenario, plan: Plan) -> list[np.ndarray]:
-    table = VariableTable(s.cable.n_links)
-    params = s.fmu_parameters()
-    mass = s.body.mass
+def _phases(fmu: CableFMU, s: Scenario, plan: Plan) -> list[np.ndarray]:
     x = plan.phases[0].x[0].copy()
-    pieces, t_offset = [], 0.0
-    for ph, pk in zip(plan.phases, s.pickup):
-        t, u = _staircase(ph.t[0], ph.t[-1], lambda tt: ph.control(tt, plan.control_kind))
-        values = {**params, "m_end": mass, "start_at_equilibrium": False}
-        values.update({name: float(v) for name, v in zip(table.state_names, x)})
-        r = simulate(fmu_path, s.cable.n_links, values, t, u, ph.duration, output_interval=0.02, rtol=RTOL).copy()
-        x = np.array([r[name][-1] for name in table.state_names])
-        r["time"] += t_offset
-        pieces.append(r)
-        t_offset += ph.duration
+    mass, pieces = s.body.mass, []
+    for p, (ph, pk) in enumerate(zip(plan.phases, s.pickup)):
+        fmu.set_tunable({"m_end": mass})
+        t = np.append(np.arange(ph.t[0], ph.t[-1], SAMPLE_S), ph.t[-1])
+        table = ControlTable(("u_reel",), ph.t, ph.u, plan.control_kind == "constant")
+        states, _ = integrate(fmu, x, t, table, np.zeros(fmu.nu), RTOL)
+        pieces.append(_samples(fmu, t, states, plan, p))
+        x = states[-1]
         mass += pk.payload_mass
     return pieces
 
 
-def resimulate(fmu_path, s: Scenario, plan: Plan) -> Verification:
-    """Re-runs the plan's control from its initial state; a failed simulation is reported,
-    not raised."""
-    try:
-        pieces = _phases(fmu_path, s, plan)
-    except SimulationError as e:
-        return Verification.not_run(len(s.pickup), str(e))
+def resimulate(s: Scenario, plan: Plan) -> Verification:
+    """Re-runs the plan's control from its initial state on an instance of its own; a
+    failed simulation is reported, not raised."""
+    with CableFMU(build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start(), equilibrium=False) as fmu:
+        try:
+            pieces = _phases(fmu, s, plan)
+        except FMUError as e:
+            return Verification.not_run(len(s.pickup), str(e))
     misses = [float(np.hypot(p["x_tip"][-1] - pk.x, p["h_tip"][-1] - pk.h)) for p, pk in zip(pieces, s.pickup)]
     traj = np.concatenate(pieces)
     min_clear = float(np.min(traj["h_tip"] - profile(s.terrain, traj["x_tip"])))

@@ -1,0 +1,75 @@
+"""Adaptive integration of an FMU instance in compiled code (native/integrate.c, the
+Dormand-Prince 5(4) pair with error control), with some inputs following a table over
+node times, linear or constant between the nodes, and the others held fixed."""
+
+from __future__ import annotations
+
+from ctypes import POINTER, Structure, c_char, c_double, c_int, c_long, c_uint, c_void_p
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from towcable.fmi.instance import FMUInstance
+from towcable.fmi.native import load
+
+MAX_STEPS = 1_000_000  # per call: a cap that no sound integration of a manoeuvre reaches
+MESSAGE_SIZE = 256
+
+
+class _Model(Structure):
+    _fields_ = [("component", c_void_p), ("set_time", c_void_p), ("set_states", c_void_p), ("set_real", c_void_p),
+                ("get_derivatives", c_void_p), ("nx", c_int), ("nu", c_int), ("nc", c_int),
+                ("vr_inputs", POINTER(c_uint)), ("control_index", POINTER(c_int)), ("inputs", POINTER(c_double)),
+                ("n_nodes", c_int), ("t_nodes", POINTER(c_double)), ("u_nodes", POINTER(c_double)),
+                ("constant", c_int)]
+
+
+def _library():
+    lib = load(Path(__file__).parent / "native" / "integrate.c")
+    lib.integrate.argtypes = [POINTER(_Model), POINTER(c_double), c_int, POINTER(c_double), c_double,
+                              POINTER(c_double), c_long, POINTER(c_double), POINTER(c_long), POINTER(c_char), c_int]
+    lib.integrate.restype = c_int
+    return lib
+
+
+def _ptr(a: np.ndarray, kind):
+    return a.ctypes.data_as(POINTER(kind))
+
+
+@dataclass(frozen=True)
+class ControlTable:
+    """Inputs over time: values u at node times t, linear in between, or (constant) one
+    row per interval between nodes."""
+
+    names: tuple[str, ...]
+    t: np.ndarray  # (nodes,), s, increasing
+    u: np.ndarray  # (nodes, nc) linear, (nodes - 1, nc) constant
+    constant: bool = False
+
+
+def integrate(fmu: FMUInstance, x0: np.ndarray, t_out: np.ndarray, table: ControlTable, inputs: np.ndarray,
+              rtol: float) -> tuple[np.ndarray, int]:
+    """The states at every output time t_out (from t_out[0], where the state is x0), and the
+    number of right-hand-side evaluations. Absolute tolerances are rtol times the states'
+    nominal values. Raises FMUError (FMUDiscard outside the model's domain) on failure."""
+    lib = _library()
+    vr_inputs = fmu.value_references(fmu.input_names)
+    control_index = np.ascontiguousarray([fmu.input_names.index(n) for n in table.names], dtype=np.int32)
+    inputs = np.ascontiguousarray(inputs, dtype=float)
+    t_nodes = np.ascontiguousarray(table.t, dtype=float)
+    u_nodes = np.ascontiguousarray(np.reshape(table.u, (len(table.u), len(table.names))), dtype=float)
+    model = _Model(fmu.component, fmu.function_address("fmi2SetTime"), fmu.function_address("fmi2SetContinuousStates"),
+                   fmu.function_address("fmi2SetReal"), fmu.function_address("fmi2GetDerivatives"), fmu.nx, fmu.nu,
+                   len(table.names), _ptr(vr_inputs, c_uint), _ptr(control_index, c_int), _ptr(inputs, c_double),
+                   len(t_nodes), _ptr(t_nodes, c_double), _ptr(u_nodes, c_double), int(table.constant))
+    x0 = np.ascontiguousarray(x0, dtype=float)
+    t_out = np.ascontiguousarray(t_out, dtype=float)
+    atol = np.ascontiguousarray(rtol * fmu.nominals, dtype=float)
+    x_out = np.empty((len(t_out), fmu.nx))
+    evaluations = c_long(0)
+    message = (c_char * MESSAGE_SIZE)()
+    status = lib.integrate(model, _ptr(x0, c_double), len(t_out), _ptr(t_out, c_double), rtol, _ptr(atol, c_double),
+                           MAX_STEPS, _ptr(x_out, c_double), evaluations, message, MESSAGE_SIZE)
+    fmu.check(f"the integrator ({message.value.decode()})", status)
+    return x_out, evaluations.value

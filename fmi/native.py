@@ -1,0 +1,61 @@
+"""Compiled helpers that call an FMU through its own fmi2 function pointers: each is one
+C file, built with the machine's C compiler against FMI 2.0's headers on first use and
+cached under a key of its sources, the compiler and the flags."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import tempfile
+from ctypes import CDLL
+from functools import lru_cache
+from pathlib import Path
+
+import fmpy
+
+CFLAGS = ["-std=c11", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra"]
+FMI_HEADERS = Path(fmpy.__file__).parent / "c-code"
+
+
+class NativeBuildError(RuntimeError):
+    """A compiled helper could not be built."""
+
+
+def _compiler() -> list[str]:
+    return [os.environ.get("CC", "cc")]
+
+
+def cache_root() -> Path:
+    """$TOWCABLE_CACHE, else the user's cache folder."""
+    cache = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(os.environ.get("TOWCABLE_CACHE") or Path(cache) / "towcable")
+
+
+def _key(sources: tuple[Path, ...]) -> str:
+    h = hashlib.sha256(" ".join(_compiler() + CFLAGS).encode())
+    try:
+        h.update(subprocess.run(_compiler() + ["--version"], capture_output=True, check=True).stdout)
+    except (OSError, subprocess.CalledProcessError) as e:
+        raise NativeBuildError(f"no working C compiler ({' '.join(_compiler())}): {e}") from e
+    for path in (*sources, FMI_HEADERS / "fmi2FunctionTypes.h"):
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+@lru_cache(maxsize=None)
+def load(source: Path, headers: tuple[Path, ...] = ()) -> CDLL:
+    """The shared library of one C source (with the headers it includes, for the cache key)."""
+    target = cache_root() / "native" / f"{source.stem}-{_key((source, *headers))}.so"
+    if not target.is_file():
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(prefix="towcable-native-") as tmp:
+            out = Path(tmp) / target.name
+            cmd = _compiler() + CFLAGS + ["-I", str(FMI_HEADERS), "-I", str(source.parent), "-o", str(out),
+                                          str(source), "-lm"]
+            result = subprocess.run(cmd, capture_output=True, text=True)
+            if result.returncode != 0:
+                raise NativeBuildError(f"compiling {source.name} failed:\n{' '.join(cmd)}\n{result.stderr}")
+            os.replace(out, target)
+    return CDLL(str(target))

@@ -1,0 +1,75 @@
+"""The verifier's compiled adaptive integrator: exact on an oscillator with a known
+solution, and in agreement with fmpy's CVode (the FMI tool of record) on a paper plan."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from towcable.fmi import FMUError, FMUInstance
+from towcable.fmi.integrator import ControlTable, integrate
+from towcable.fmu_build import build_fmu, build_model_fmu
+from towcable.model import VariableTable
+from towcable.model.cable_fmu import CableFMU
+from towcable.simulate import simulate
+
+SPRING_MASS = Path(__file__).parent / "models" / "spring_mass"
+
+
+def test_oscillator_with_a_linear_control_follows_its_closed_form():
+    """x'' = -k x + ux with ux = a + b t (linear between two nodes, a kink at the middle one):
+    x(t) = (a + b t) / k + c1 cos(w t) + c2 sin(w t) on each piece."""
+    k, a, b = 0.5, 0.3, -0.2
+    w = np.sqrt(k)
+    with FMUInstance(build_model_fmu(SPRING_MASS, "SpringMass")) as fmu:
+        fmu.initialize({"k": k})
+        x0 = np.array([1.0, 0.0, 0.0, 0.0])
+        t = np.linspace(0.0, 6.0, 31)
+        table = ControlTable(("ux", "uy"), np.array([0.0, 6.0, 12.0]), np.array([[a, 0.0], [a + 6 * b, 0.0],
+                                                                               [0.0, 0.0]]))
+        inputs = np.zeros(fmu.nu)
+        inputs[fmu.input_names.index("a_g")] = 0.0
+        states, evaluations = integrate(fmu, x0, t, table, inputs, 1e-12)
+    c1 = x0[0] - a / k
+    c2 = (x0[2] - b / k) / w
+    exact = (a + b * t) / k + c1 * np.cos(w * t) + c2 * np.sin(w * t)
+    assert states[:, 0] == pytest.approx(exact, abs=1e-9)
+    assert states[:, 1] == pytest.approx(0.0, abs=1e-12)
+    assert 0 < evaluations < 20_000
+
+
+def staircase(ph, kind: str, step: float = 0.005) -> tuple[np.ndarray, np.ndarray]:
+    """The control as fmpy's input table: steps carrying its mean over each 5 ms (the
+    midpoint value, exact for a linear control), times from the phase start."""
+    edges = np.linspace(ph.t[0], ph.t[-1], int(np.ceil(ph.duration / step)) + 1)
+    mids = ph.control(0.5 * (edges[:-1] + edges[1:]), kind)
+    return np.repeat(edges, 2)[1:-1] - ph.t[0], np.repeat(mids, 2)
+
+
+def test_verifier_agrees_with_fmpy_cvode_on_a_paper_plan(paper_run):
+    run = paper_run(40.0)
+    s, plan, ours = run.scenario, run.plan, run.trajectory
+    table = VariableTable(6)
+    x = plan.phases[0].x[0]
+    mass = s.body.mass
+    for p, (ph, pk) in enumerate(zip(plan.phases, s.pickup)):
+        values = {**s.fmu_parameters(), "m_end": mass, "start_at_equilibrium": False,
+                  **dict(zip(table.state_names, map(float, x)))}
+        cvode = simulate(build_fmu(6), 6, values, *staircase(ph, plan.control_kind), ph.duration,
+                         output_interval=0.02, rtol=1e-10)
+        mine = ours[(ours["time"] >= ph.t[0] - 1e-9) & (ours["time"] <= ph.t[-1] + 1e-9)]
+        mine = mine[np.r_[True, np.diff(mine["time"]) > 0]]  # the phase's own samples, once each
+        for name in ("x_tip", "h_tip"):
+            assert np.max(np.abs(np.interp(cvode["time"] + ph.t[0], mine["time"], mine[name]) - cvode[name])) < 1e-3
+        x = np.array([cvode[name][-1] for name in table.state_names])
+        mass += pk.payload_mass
+
+
+def test_a_plan_that_reels_in_the_whole_link_stops_where_the_link_vanishes(fmu_path):
+    """l1 = 100 m - 2.5 m/s^2 t^2 reaches 0 at t = sqrt(40) s = 6.3246 s: the integrator
+    stops there with a message naming the time, never past it."""
+    with CableFMU(fmu_path(2)) as fmu:
+        x0 = fmu.x0.copy()
+        table = ControlTable(("u_reel",), np.array([0.0, 20.0]), np.array([[-5.0], [-5.0]]))
+        with pytest.raises(FMUError, match=r"the integrator \(.* at t = 6\.32"):
+            integrate(fmu, x0, np.linspace(0.0, 20.0, 11), table, np.zeros(fmu.nu), 1e-10)
