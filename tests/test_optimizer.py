@@ -122,5 +122,5 @@ def test_step_doubling_refines_until_the_tip_error_meets_the_tolerance():
     assert out.integration_error <= 1e-5 and len(passes) >= 2
     assert passes == [passes[0] * 2 ** k for k in range(len(passes))]
     assert out.steps_per_interval == passes[-1]
-    check = resimulate(towcable.fmu_build.build_fmu(6), s, out.plan)
+    check = resimulate(s, out.plan)
     assert check.verified
