@@ -1,5 +1,5 @@
 /* Equations of motion of the towed cable by Kane's method, written over dual
- * numbers so one pass gives the model and its exact directional derivative.
+ * numbers so one pass gives the model and its exact directional derivatives.
  *
  * Derivation (see cable.h for the conventions). With e_j = (sin th_j, cos th_j),
  * e'_j = (cos th_j, -sin th_j), link lengths L_j and the tow point r_0:
@@ -9,8 +9,17 @@
  * The partial velocity of mass i along w_k is -L_k e'_k (i >= k), so Kane's
  * equations sum_{i>=k} (F_i - m_i a_i) . e'_k = 0 give M th'' = B with
  *   M_kj = (sum_{i>=max(j,k)} m_i) L_j L_k cos(th_j - th_k)
- *   B_k  = L_k e'_k . S_k,  S_k = sum_{i>=k} (m_i c_i - F_i). */
+ *   B_k  = L_k e'_k . S_k,  S_k = sum_{i>=k} (m_i c_i - F_i).
+ *
+ * Compiled on its own, this file gives the functions of cable.h, over one tangent.
+ * Included after defining CABLE_JACOBIAN_TANGENTS (see cable.h), it gives instead the
+ * same equations over that many tangents, each the derivatives by one state or input:
+ * a Jacobian in passes of that many columns. */
 #include "cable.h"
+
+#ifdef CABLE_JACOBIAN_TANGENTS
+#define DUAL_TANGENTS CABLE_JACOBIAN_TANGENTS
+#endif
 #include "dual.h"
 
 #include <math.h>
@@ -18,55 +27,11 @@
 
 #define PI 3.14159265358979323846
 
-const char *cable_params_problem(const CableParams *p)
-{
-    int i;
-    if (p->n < 1 || p->n > CABLE_MAX_LINKS) return "n: the number of links must be in [1, 64]";
-    if (p->wind_pulse_A != 0.0 && !(p->wind_pulse_x1 > p->wind_pulse_x0))
-        return "wind_pulse_x1: must be greater than wind_pulse_x0 when wind_pulse_A is not 0";
-    if (p->wind_table_n < 0 || p->wind_table_n > CABLE_WIND_TABLE_MAX)
-        return "wind_table_n: must be in [0, 64]";
-    for (i = 1; i < p->wind_table_n; i++)
-        if (!(p->wind_table_x[i] > p->wind_table_x[i - 1]))
-            return "wind_table_x: must be strictly increasing over its first wind_table_n entries";
-    return NULL;
-}
-
-double cable_wind(const CableParams *p, double x, double *slope)
-{
-    double w = p->wind_speed, dw = 0.0;
-    if (p->wind_pulse_A != 0.0 && x >= p->wind_pulse_x0 && x <= p->wind_pulse_x1) {
-        double k = PI / (p->wind_pulse_x1 - p->wind_pulse_x0);
-        w += p->wind_pulse_A * sin(k * (x - p->wind_pulse_x0));
-        dw += p->wind_pulse_A * k * cos(k * (x - p->wind_pulse_x0));
-    }
-    if (p->wind_table_n > 0) {
-        const double *tx = p->wind_table_x, *tv = p->wind_table_v;
-        int m = p->wind_table_n;
-        if (x <= tx[0]) {
-            w += tv[0];
-        } else if (x >= tx[m - 1]) {
-            w += tv[m - 1];
-        } else {
-            int lo = 0, hi = m - 1;
-            while (hi - lo > 1) {
-                int mid = (lo + hi) / 2;
-                if (tx[mid] <= x) lo = mid; else hi = mid;
-            }
-            double s = (tv[hi] - tv[lo]) / (tx[hi] - tx[lo]);
-            w += tv[lo] + s * (x - tx[lo]);
-            dw += s;
-        }
-    }
-    if (slope) *slope = dw;
-    return w;
-}
-
 static dual wind_at(const CableParams *p, dual x)
 {
     double slope;
     double w = cable_wind(p, x.v, &slope);
-    return d_make(w, slope * x.t);
+    return d_chain(w, slope, x);
 }
 
 /* Solve M z = b in place (b -> z) by Cholesky; M is overwritten by its factor. */
@@ -115,7 +80,7 @@ static dvec link_aero(const CableParams *p, dual L, dvec v, dvec e, dual *alpha)
  * is the tow point and index i = 1..n mass i; the other arrays are per link j = 0..n-1. */
 typedef struct {
     int n;
-    dual X[CABLE_MAX_NX], U[CABLE_NU];   /* state and input, with the seed direction */
+    dual X[CABLE_MAX_NX], U[CABLE_NU];   /* state and input, with the seed directions */
     dual L[CABLE_MAX_LINKS];              /* link lengths */
     dvec e[CABLE_MAX_LINKS];              /* link directions, tow point -> tip */
     dvec ep[CABLE_MAX_LINKS];             /* their derivatives by the link angle */
@@ -134,18 +99,17 @@ typedef struct {
     dual tension, deflection;
 } Chain;
 
-/* Loads the state and input with their seeds; refuses points outside the model's domain. */
-static CableStatus seed_point(Chain *k, int n, const double *x, const double *u, const double *dx,
-                              const double *du)
+/* Loads the state and input with zero tangents; refuses points outside the model's domain. */
+static CableStatus load_point(Chain *k, int n, const double *x, const double *u)
 {
     int i;
     k->n = n;
     for (i = 0; i < CABLE_NX(n); i++) {
-        k->X[i] = d_make(x[i], dx ? dx[i] : 0.0);
+        k->X[i] = d_const(x[i]);
         if (!isfinite(x[i])) return CABLE_BAD_INPUT;
     }
     for (i = 0; i < CABLE_NU; i++) {
-        k->U[i] = d_make(u[i], du ? du[i] : 0.0);
+        k->U[i] = d_const(u[i]);
         if (!isfinite(u[i])) return CABLE_BAD_INPUT;
     }
     if (!(x[CABLE_L1(n)] > 0.0)) return CABLE_BAD_INPUT;
@@ -275,25 +239,111 @@ static void largest_deflection(Chain *k)
     }
 }
 
-/* The values (tangent = 0) or the tangents (tangent = 1) of the results. */
-static double part(dual a, int tangent) { return tangent ? a.t : a.v; }
+/* The equations at the point and seeds loaded in k. */
+static CableStatus chain_eval(const CableParams *p, Chain *k)
+{
+    int i;
+    links(p, k);
+    kinematics(p, k);
+    forces(p, k);
+    mass_matrix(k);
+    if (!cholesky_solve(k->n, k->M, k->acc)) return CABLE_SINGULAR;
+    state_derivatives(k);
+    tow_tension(k);
+    largest_deflection(k);
+    for (i = 0; i < CABLE_NX(k->n); i++) {
+        if (!isfinite(k->xdot[i].v)) return CABLE_BAD_INPUT;
+        EACH_TANGENT(t) if (!isfinite(k->xdot[i].t[t])) return CABLE_BAD_INPUT;
+    }
+    return CABLE_OK;
+}
 
-static void store(const Chain *k, int tangent, CableOutputs *y)
+/* Which part of the results chain_store copies out: the values, or tangent `which`. */
+enum { CHAIN_VALUE = -1 };
+
+static double part(const dual *a, int which) { return which == CHAIN_VALUE ? a->v : a->t[which]; }
+
+static void chain_store(const Chain *k, int which, CableOutputs *y)
 {
     const int n = k->n;
     int i, j;
-    for (i = 0; i < CABLE_NX(n); i++) y->xdot[i] = part(k->xdot[i], tangent);
-    y->x_tip = part(k->r[n].x, tangent);
-    y->h_tip = part(k->r[n].h, tangent);
-    y->vx_tip = part(k->v[n].x, tangent);
-    y->vh_tip = part(k->v[n].h, tangent);
+    for (i = 0; i < CABLE_NX(n); i++) y->xdot[i] = part(&k->xdot[i], which);
+    y->x_tip = part(&k->r[n].x, which);
+    y->h_tip = part(&k->r[n].h, which);
+    y->vx_tip = part(&k->v[n].x, which);
+    y->vh_tip = part(&k->v[n].h, which);
     for (j = 0; j < n; j++) {
-        y->x[j] = part(k->r[j + 1].x, tangent);
-        y->h[j] = part(k->r[j + 1].h, tangent);
-        y->alpha[j] = part(k->alpha[j], tangent);
+        y->x[j] = part(&k->r[j + 1].x, which);
+        y->h[j] = part(&k->r[j + 1].h, which);
+        y->alpha[j] = part(&k->alpha[j], which);
     }
-    y->tension = part(k->tension, tangent);
-    y->deflection_max = part(k->deflection, tangent);
+    y->tension = part(&k->tension, which);
+    y->deflection_max = part(&k->deflection, which);
+}
+
+#ifdef CABLE_JACOBIAN_TANGENTS /* the pass for the includer (see cable.h) */
+
+/* The equations at (x, u) with a unit seed on each of the knowns first, first + 1, ...
+ * (the states, then the inputs): tangent i holds the derivatives by known first + i,
+ * and is zero past the last known. */
+static CableStatus cable_jacobian_pass(const CableParams *p, const double *x, const double *u, int first, Chain *k)
+{
+    const int nx = CABLE_NX(p->n);
+    int i;
+    CableStatus status = load_point(k, p->n, x, u);
+    if (status != CABLE_OK) return status;
+    for (i = 0; i < DUAL_TANGENTS; i++) {
+        int known = first + i;
+        if (known < nx) k->X[known].t[i] = 1.0;
+        else if (known < nx + CABLE_NU) k->U[known - nx].t[i] = 1.0;
+    }
+    return chain_eval(p, k);
+}
+
+#else /* the functions of cable.h */
+
+const char *cable_params_problem(const CableParams *p)
+{
+    int i;
+    if (p->n < 1 || p->n > CABLE_MAX_LINKS) return "n: the number of links must be in [1, 64]";
+    if (p->wind_pulse_A != 0.0 && !(p->wind_pulse_x1 > p->wind_pulse_x0))
+        return "wind_pulse_x1: must be greater than wind_pulse_x0 when wind_pulse_A is not 0";
+    if (p->wind_table_n < 0 || p->wind_table_n > CABLE_WIND_TABLE_MAX)
+        return "wind_table_n: must be in [0, 64]";
+    for (i = 1; i < p->wind_table_n; i++)
+        if (!(p->wind_table_x[i] > p->wind_table_x[i - 1]))
+            return "wind_table_x: must be strictly increasing over its first wind_table_n entries";
+    return NULL;
+}
+
+double cable_wind(const CableParams *p, double x, double *slope)
+{
+    double w = p->wind_speed, dw = 0.0;
+    if (p->wind_pulse_A != 0.0 && x >= p->wind_pulse_x0 && x <= p->wind_pulse_x1) {
+        double k = PI / (p->wind_pulse_x1 - p->wind_pulse_x0);
+        w += p->wind_pulse_A * sin(k * (x - p->wind_pulse_x0));
+        dw += p->wind_pulse_A * k * cos(k * (x - p->wind_pulse_x0));
+    }
+    if (p->wind_table_n > 0) {
+        const double *tx = p->wind_table_x, *tv = p->wind_table_v;
+        int m = p->wind_table_n;
+        if (x <= tx[0]) {
+            w += tv[0];
+        } else if (x >= tx[m - 1]) {
+            w += tv[m - 1];
+        } else {
+            int lo = 0, hi = m - 1;
+            while (hi - lo > 1) {
+                int mid = (lo + hi) / 2;
+                if (tx[mid] <= x) lo = mid; else hi = mid;
+            }
+            double s = (tv[hi] - tv[lo]) / (tx[hi] - tx[lo]);
+            w += tv[lo] + s * (x - tx[lo]);
+            dw += s;
+        }
+    }
+    if (slope) *slope = dw;
+    return w;
 }
 
 CableStatus cable_eval(const CableParams *p, const double *x, const double *u,
@@ -302,20 +352,14 @@ CableStatus cable_eval(const CableParams *p, const double *x, const double *u,
 {
     Chain k;
     int i;
-    CableStatus status = seed_point(&k, p->n, x, u, dx, du);
+    CableStatus status = load_point(&k, p->n, x, u);
     if (status != CABLE_OK) return status;
-    links(p, &k);
-    kinematics(p, &k);
-    forces(p, &k);
-    mass_matrix(&k);
-    if (!cholesky_solve(k.n, k.M, k.acc)) return CABLE_SINGULAR;
-    state_derivatives(&k);
-    tow_tension(&k);
-    largest_deflection(&k);
-    if (y) store(&k, 0, y);
-    if (dy) store(&k, 1, dy);
-    for (i = 0; i < CABLE_NX(k.n); i++)
-        if (!isfinite(k.xdot[i].v) || !isfinite(k.xdot[i].t)) return CABLE_BAD_INPUT;
+    for (i = 0; i < CABLE_NX(k.n); i++) k.X[i].t[0] = dx ? dx[i] : 0.0;
+    for (i = 0; i < CABLE_NU; i++) k.U[i].t[0] = du ? du[i] : 0.0;
+    status = chain_eval(p, &k);
+    if (status != CABLE_OK) return status;
+    if (y) chain_store(&k, CHAIN_VALUE, y);
+    if (dy) chain_store(&k, 0, dy);
     return CABLE_OK;
 }
 
@@ -424,3 +468,5 @@ static CableStatus newton(const CableParams *p, double *x, const double *u, int 
     *residual = res;
     return res < 1e-9 ? CABLE_OK : CABLE_NO_CONVERGENCE;
 }
+
+#endif /* CABLE_JACOBIAN_TANGENTS */

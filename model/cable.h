@@ -91,4 +91,16 @@ CableStatus cable_eval(const CableParams *p, const double *x, const double *u,
 CableStatus cable_equilibrium(const CableParams *p, double *x, const double *u,
                               int *iterations, double *residual);
 
+/* Jacobians, several columns per pass. A translation unit that defines
+ * CABLE_JACOBIAN_TANGENTS (the columns per pass) and then includes cable.c gets the
+ * same equations over that many tangents, as static functions:
+ *   CableStatus cable_jacobian_pass(const CableParams *p, const double *x, const double *u,
+ *                                   int first, Chain *k)
+ *     evaluates at x and u into k, with a unit seed on each of the knowns first,
+ *     first + 1, ... (the states, then the inputs); k is large: keep it off the stack;
+ *   void chain_store(const Chain *k, int which, CableOutputs *y)
+ *     copies out the values (which = CHAIN_VALUE) or the derivatives by known
+ *     first + which.
+ * Those derivatives are bit for bit what cable_eval gives for a unit seed on that known. */
+
 #endif

@@ -1,40 +1,107 @@
-/* Forward-mode automatic differentiation: a value and one tangent.
+/* Forward-mode automatic differentiation: a value and DUAL_TANGENTS tangents.
  *
- * The cable physics is written once over this type, so evaluating it yields
- * both the model equations and their exact directional derivative J*v. */
+ * The cable physics is written once over this type, so evaluating it yields both the
+ * model equations and their exact directional derivatives J*v, one per tangent. Each
+ * tangent goes through the same floating-point operations whatever their number, so
+ * tangent i of a many-tangent evaluation is bit for bit the tangent of a one-tangent
+ * evaluation seeded as tangent i was.
+ *
+ * DUAL_TANGENTS (default 1) must be defined before this header is first included. */
 #ifndef TOWCABLE_DUAL_H
 #define TOWCABLE_DUAL_H
 
 #include <math.h>
 
+#ifndef DUAL_TANGENTS
+#define DUAL_TANGENTS 1
+#endif
+
 typedef struct {
-    double v; /* value */
-    double t; /* tangent: derivative along the seed direction */
+    double v;                 /* value */
+    double t[DUAL_TANGENTS];  /* tangents: derivatives along the seed directions */
 } dual;
 
-static inline dual d_make(double v, double t) { dual r; r.v = v; r.t = t; return r; }
-static inline dual d_const(double v) { return d_make(v, 0.0); }
-static inline dual d_add(dual a, dual b) { return d_make(a.v + b.v, a.t + b.t); }
-static inline dual d_sub(dual a, dual b) { return d_make(a.v - b.v, a.t - b.t); }
-static inline dual d_neg(dual a) { return d_make(-a.v, -a.t); }
-static inline dual d_scale(dual a, double s) { return d_make(a.v * s, a.t * s); }
-static inline dual d_mul(dual a, dual b) { return d_make(a.v * b.v, a.t * b.v + a.v * b.t); }
+/* The loops over the tangents are unrolled, so that the compiler can keep a dual of a
+ * few tangents in registers rather than copy it through memory at every operation
+ * (compilers that do not know the pragma ignore it). */
+#define EACH_TANGENT(i) _Pragma("GCC unroll 16") for (int i = 0; i < DUAL_TANGENTS; i++)
+
+/* A function of a, from its value v and its slope at a: each tangent is slope times a's. */
+static inline dual d_chain(double v, double slope, dual a)
+{
+    dual r;
+    r.v = v;
+    EACH_TANGENT(i) r.t[i] = slope * a.t[i];
+    return r;
+}
+
+static inline dual d_const(double v)
+{
+    dual r;
+    r.v = v;
+    EACH_TANGENT(i) r.t[i] = 0.0;
+    return r;
+}
+
+static inline dual d_add(dual a, dual b)
+{
+    dual r;
+    r.v = a.v + b.v;
+    EACH_TANGENT(i) r.t[i] = a.t[i] + b.t[i];
+    return r;
+}
+
+static inline dual d_sub(dual a, dual b)
+{
+    dual r;
+    r.v = a.v - b.v;
+    EACH_TANGENT(i) r.t[i] = a.t[i] - b.t[i];
+    return r;
+}
+
+static inline dual d_neg(dual a)
+{
+    dual r;
+    r.v = -a.v;
+    EACH_TANGENT(i) r.t[i] = -a.t[i];
+    return r;
+}
+
+static inline dual d_scale(dual a, double s)
+{
+    dual r;
+    r.v = a.v * s;
+    EACH_TANGENT(i) r.t[i] = a.t[i] * s;
+    return r;
+}
+
+static inline dual d_mul(dual a, dual b)
+{
+    dual r;
+    r.v = a.v * b.v;
+    EACH_TANGENT(i) r.t[i] = a.t[i] * b.v + a.v * b.t[i];
+    return r;
+}
 
 static inline dual d_div(dual a, dual b)
 {
-    double q = a.v / b.v;
-    return d_make(q, (a.t - q * b.t) / b.v);
+    dual r;
+    r.v = a.v / b.v;
+    EACH_TANGENT(i) r.t[i] = (a.t[i] - r.v * b.t[i]) / b.v;
+    return r;
 }
 
-static inline dual d_sin(dual a) { return d_make(sin(a.v), cos(a.v) * a.t); }
-static inline dual d_cos(dual a) { return d_make(cos(a.v), -sin(a.v) * a.t); }
+static inline dual d_sin(dual a) { return d_chain(sin(a.v), cos(a.v), a); }
+static inline dual d_cos(dual a) { return d_chain(cos(a.v), -sin(a.v), a); }
 
 /* sqrt with a zero tangent at the origin, where callers only use it as |v|
  * multiplied by a factor that vanishes there (|v| v is differentiable). */
 static inline dual d_sqrt(dual a)
 {
-    double s = sqrt(a.v);
-    return d_make(s, s > 0.0 ? a.t / (2.0 * s) : 0.0);
+    dual r;
+    r.v = sqrt(a.v);
+    EACH_TANGENT(i) r.t[i] = r.v > 0.0 ? a.t[i] / (2.0 * r.v) : 0.0;
+    return r;
 }
 
 /* acos of a cosine clamped to [-1, 1]; the tangent is zero at the ends. */
@@ -42,7 +109,10 @@ static inline dual d_acos(dual a)
 {
     double c = a.v > 1.0 ? 1.0 : (a.v < -1.0 ? -1.0 : a.v);
     double s = sqrt(1.0 - c * c);
-    return d_make(acos(c), s > 0.0 ? -a.t / s : 0.0);
+    dual r;
+    r.v = acos(c);
+    EACH_TANGENT(i) r.t[i] = s > 0.0 ? -a.t[i] / s : 0.0;
+    return r;
 }
 
 static inline dual d_abs(dual a) { return a.v < 0.0 ? d_neg(a) : a; }
