@@ -10,6 +10,14 @@
 
 #include <stdio.h>
 
+/* The cable's equations once more, over CABLE_JACOBIAN_TANGENTS tangents: Chain,
+ * cable_jacobian_pass and chain_store for adapter_jacobian (see cable.h). Four columns
+ * a pass keep a dual in registers: the whole Jacobian then takes about 10 (n = 6) or 25
+ * (n = 20) single evaluations, where one pass of all 21 or 49 columns, copying its large
+ * duals through memory, takes about 25 or 90, more than one evaluation per column. */
+#define CABLE_JACOBIAN_TANGENTS 4
+#include "cable.c"
+
 static void load_params(const Values *v, CableParams *p)
 {
     p->n = TABLE_N;
@@ -70,5 +78,30 @@ AdapterStatus adapter_evaluate(Values *v, double t, double *tangent, char messag
     if (s != CABLE_OK) return outside_domain(s, v, message);
     fields_store(v->r, CABLE_OUTPUTS, &y);
     if (tangent) fields_store(tangent, CABLE_OUTPUTS, &dy);
+    return ADAPTER_OK;
+}
+
+size_t adapter_jacobian_workspace(void) { return sizeof(Chain); }
+
+AdapterStatus adapter_jacobian(Values *v, double t, double (*jacobian)[N_REALS], void *workspace,
+                               char message[ADAPTER_MESSAGE_SIZE])
+{
+    Chain *k = (Chain *)workspace;
+    CableParams p;
+    CableOutputs y;
+    CableStatus s;
+    int first, i;
+    (void)t; /* the cable's equations are autonomous */
+    load_params(v, &p);
+    for (first = 0; first < N_KNOWNS; first += CABLE_JACOBIAN_TANGENTS) {
+        s = cable_jacobian_pass(&p, &v->r[VR_STATES], &v->r[VR_INPUTS], first, k);
+        if (s != CABLE_OK) return outside_domain(s, v, message);
+        for (i = 0; i < CABLE_JACOBIAN_TANGENTS && first + i < N_KNOWNS; i++) {
+            chain_store(k, i, &y);
+            fields_store(jacobian[first + i], CABLE_OUTPUTS, &y);
+        }
+    }
+    chain_store(k, CHAIN_VALUE, &y);
+    fields_store(v->r, CABLE_OUTPUTS, &y);
     return ADAPTER_OK;
 }

@@ -1,10 +1,10 @@
 /* FMI 2.0 Model Exchange for any model behind the adapter interface of fmi2_adapter.h.
  *
  * Here is everything FMI: the instance state machine, argument checks, get and set
- * of each type with range checks, FMU states, directional derivatives and logging.
- * What the model computes comes from its adapter. The variables, their value
- * references and ranges come from the generated towcable_variables.h (made from the
- * model's variables.toml by fmu_build).
+ * of each type with range checks, FMU states, directional derivatives (with the
+ * Jacobian kept at the current point) and logging. What the model computes comes from
+ * its adapter. The variables, their value references and ranges come from the
+ * generated towcable_variables.h (made from the model's variables.toml by fmu_build).
  *
  * Failures are of two kinds. A point outside the model's domain (a state or an input
  * given outside its range or not finite while running, or an evaluation the adapter
@@ -42,11 +42,31 @@ typedef struct {
     int valid; /* outputs and derivatives in v.r are up to date */
 } Data;
 
+/* What is known of the Jacobian at the current point (the states, inputs, parameters
+ * and time). An importer that builds a Jacobian column by column asks one directional
+ * derivative per known at the same point; the first is one evaluation along its seed,
+ * and the second has the adapter compute every column at once (adapter_jacobian),
+ * which the later calls only multiply with their seeds. A single evaluation costs much
+ * less than all the columns, so a point where one direction is asked does not pay more. */
+typedef enum {
+    JACOBIAN_UNASKED, /* no directional derivative asked at the current point yet */
+    JACOBIAN_ASKED,   /* one asked, by a single evaluation */
+    JACOBIAN_KNOWN,   /* the columns hold the Jacobian at the current point */
+    JACOBIAN_FAILED   /* adapter_jacobian failed here: single evaluations only */
+} JacobianState;
+
+typedef struct {
+    JacobianState state;
+    double (*columns)[N_REALS]; /* N_KNOWNS columns, see adapter_jacobian; NULL until needed */
+    void *workspace;            /* the adapter's, allocated with the columns */
+} Jacobian;
+
 typedef struct {
     char name[256];
     fmi2CallbackFunctions cb;
     int logging;
     Data data;
+    Jacobian jacobian; /* not part of an FMU state: a restored state forgets it */
 } Instance;
 
 #define STATE_MAGIC 0x54434631u /* "TCF1" */
@@ -55,6 +75,25 @@ typedef struct {
     unsigned size;
     Data data;
 } Snapshot;
+
+/* ---------------------------------------------------------------- changes */
+
+/* The Jacobian is only known at the point it was computed at, and is forgotten
+ * whenever that point may have moved or the mode changes. */
+static void forget_jacobian(Instance *c) { c->jacobian.state = JACOBIAN_UNASKED; }
+
+static void enter_mode(Instance *c, Mode mode)
+{
+    c->data.mode = mode;
+    forget_jacobian(c);
+}
+
+/* A state, input, parameter or the time was set: nothing computed is up to date. */
+static void point_changed(Instance *c)
+{
+    c->data.valid = 0;
+    forget_jacobian(c);
+}
 
 /* ---------------------------------------------------------------- logging */
 
@@ -79,7 +118,7 @@ static fmi2Status fail(Instance *c, const char *fmt, ...)
     vsnprintf(buf, sizeof buf, fmt, ap);
     va_end(ap);
     log_message(c, fmi2Error, "logStatusError", "%s", buf);
-    c->data.mode = MODE_ERROR;
+    enter_mode(c, MODE_ERROR);
     return fmi2Error;
 }
 
@@ -103,7 +142,7 @@ static int allowed(Instance *c, const char *function, int modes)
     if (!c) return 0;
     if (c->data.mode & modes) return 1;
     log_message(c, fmi2Error, "logStatusError", "%s: not allowed in the current state of the instance", function);
-    c->data.mode = MODE_ERROR;
+    enter_mode(c, MODE_ERROR);
     return 0;
 }
 
@@ -233,13 +272,19 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     c->cb = *functions;
     c->logging = loggingOn;
     set_defaults(&c->data);
+    c->jacobian.state = JACOBIAN_UNASKED;
+    c->jacobian.columns = NULL;
+    c->jacobian.workspace = NULL;
     return c;
 }
 
 void fmi2FreeInstance(fmi2Component comp)
 {
     Instance *c = (Instance *)comp;
-    if (c) c->cb.freeMemory(c);
+    if (!c) return;
+    if (c->jacobian.columns) c->cb.freeMemory(c->jacobian.columns);
+    if (c->jacobian.workspace) c->cb.freeMemory(c->jacobian.workspace);
+    c->cb.freeMemory(c);
 }
 
 fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean toleranceDefined, fmi2Real tolerance,
@@ -259,7 +304,7 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component comp)
 {
     Instance *c = (Instance *)comp;
     if (!allowed(c, "fmi2EnterInitializationMode", MODE_INSTANTIATED)) return fmi2Error;
-    c->data.mode = MODE_INITIALIZATION;
+    enter_mode(c, MODE_INITIALIZATION);
     return fmi2OK;
 }
 
@@ -275,11 +320,11 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp)
     s = adapter_initialize(&c->data.v, note);
     if (s != ADAPTER_OK) return fail(c, "%s", note);
     if (note[0]) log_message(c, fmi2OK, "logAll", "%s", note);
-    c->data.valid = 0;
+    point_changed(c);
     status = update(c);
     if (status == fmi2Discard) return fail(c, "the model cannot be evaluated at the start values");
     if (status != fmi2OK) return status;
-    c->data.mode = MODE_EVENT;
+    enter_mode(c, MODE_EVENT);
     return fmi2OK;
 }
 
@@ -287,7 +332,7 @@ fmi2Status fmi2Terminate(fmi2Component comp)
 {
     Instance *c = (Instance *)comp;
     if (!allowed(c, "fmi2Terminate", MODES_RUNNING)) return fmi2Error;
-    c->data.mode = MODE_TERMINATED;
+    enter_mode(c, MODE_TERMINATED);
     return fmi2OK;
 }
 
@@ -296,6 +341,7 @@ fmi2Status fmi2Reset(fmi2Component comp)
     Instance *c = (Instance *)comp;
     if (!allowed(c, "fmi2Reset", MODES_ANY)) return fmi2Error;
     set_defaults(&c->data);
+    forget_jacobian(c);
     return fmi2OK;
 }
 
@@ -369,7 +415,7 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     for (k = 0; k < nvr; k++)
         if ((s = check_set(c, "fmi2SetReal", REAL_VARS, N_REALS, vr[k], &value[k])) != fmi2OK) return s;
     for (k = 0; k < nvr; k++) c->data.v.r[vr[k]] = value[k];
-    c->data.valid = 0;
+    point_changed(c);
     return fmi2OK;
 }
 
@@ -385,7 +431,7 @@ fmi2Status fmi2SetInteger(fmi2Component comp, const fmi2ValueReference vr[], siz
         if ((s = check_set(c, "fmi2SetInteger", INTEGER_VARS, N_INTEGERS, vr[k], &x)) != fmi2OK) return s;
     }
     for (k = 0; k < nvr; k++) c->data.v.i[vr[k]] = value[k];
-    c->data.valid = 0;
+    point_changed(c);
     return fmi2OK;
 }
 
@@ -399,7 +445,7 @@ fmi2Status fmi2SetBoolean(fmi2Component comp, const fmi2ValueReference vr[], siz
     for (k = 0; k < nvr; k++)
         if ((s = check_set(c, "fmi2SetBoolean", BOOLEAN_VARS, N_BOOLEANS, vr[k], NULL)) != fmi2OK) return s;
     for (k = 0; k < nvr; k++) c->data.v.b[vr[k]] = value[k] != fmi2False;
-    c->data.valid = 0;
+    point_changed(c);
     return fmi2OK;
 }
 
@@ -441,6 +487,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstate)
     if (!allowed(c, "fmi2SetFMUstate", MODES_ANY)) return fmi2Error;
     if (!snapshot_ok((const Snapshot *)FMUstate)) return fail(c, "fmi2SetFMUstate: not a state of this FMU");
     c->data = ((const Snapshot *)FMUstate)->data;
+    forget_jacobian(c);
     return fmi2OK;
 }
 
@@ -495,17 +542,92 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte serialized
 
 /* ---------------------------------------------------------------- derivatives */
 
-/* The direction is laid out like the Real variables: the seeds at the states and
- * inputs given, and after the evaluation the directional derivatives of the
- * derivatives and outputs; an unknown that is a state or an input is its seed. */
+/* Value reference of the k-th known, in the order of the Jacobian's columns. */
+static fmi2ValueReference known_vr(int k)
+{
+    return (fmi2ValueReference)(k < NX ? VR_STATES + k : VR_INPUTS + (k - NX));
+}
+
+static int is_known(fmi2ValueReference vr)
+{
+    return REAL_VARS[vr].kind == KIND_STATE || REAL_VARS[vr].kind == KIND_INPUT;
+}
+
+/* The columns and the adapter's workspace, allocated for the first Jacobian. */
+static int have_columns(Instance *c)
+{
+    Jacobian *j = &c->jacobian;
+    size_t work = adapter_jacobian_workspace();
+    if (!j->columns) j->columns = (double (*)[N_REALS])c->cb.allocateMemory(N_KNOWNS, sizeof *j->columns);
+    if (!j->workspace) j->workspace = c->cb.allocateMemory(1, work > 0 ? work : 1);
+    return j->columns && j->workspace;
+}
+
+/* The adapter's Jacobian at the current point. Should it fail, the directions
+ * at this point are left to single evaluations, which report why. */
+static void compute_jacobian(Instance *c)
+{
+    char why[ADAPTER_MESSAGE_SIZE] = "";
+    Jacobian *j = &c->jacobian;
+    j->state = JACOBIAN_FAILED;
+    if (!have_columns(c)) return;
+    if (adapter_jacobian(&c->data.v, c->data.time, j->columns, j->workspace, why) != ADAPTER_OK) return;
+    c->data.valid = 1;
+    j->state = JACOBIAN_KNOWN;
+}
+
+/* The directional derivative of the unknown at vr along the seeds in direction, from
+ * the columns: column * seed summed over the seeded knowns from the first one on, so
+ * that a unit seed on one known gives its column bit for bit. */
+static double from_columns(const Jacobian *j, const double *direction, const int *seeded, int n_seeded,
+                           fmi2ValueReference vr)
+{
+    double sum = 0.0;
+    int i;
+    for (i = 0; i < n_seeded; i++) {
+        double term = j->columns[seeded[i]][vr] * direction[known_vr(seeded[i])];
+        sum = i == 0 ? term : sum + term;
+    }
+    return sum;
+}
+
+/* The directional derivatives of the unknowns (a state or an input: its seed). */
+static void products(const Jacobian *j, const double *direction, const fmi2ValueReference unknown[], size_t n,
+                     fmi2Real value[])
+{
+    int seeded[N_KNOWNS], n_seeded = 0, k;
+    size_t i;
+    for (k = 0; k < N_KNOWNS; k++)
+        if (direction[known_vr(k)] != 0.0) seeded[n_seeded++] = k;
+    for (i = 0; i < n; i++) {
+        fmi2ValueReference vr = unknown[i];
+        value[i] = is_known(vr) ? direction[vr] : from_columns(j, direction, seeded, n_seeded, vr);
+    }
+}
+
+/* One evaluation along the seeds in direction, which it completes with the directional
+ * derivatives of the derivatives and outputs. */
+static fmi2Status evaluate_along(Instance *c, double *direction)
+{
+    char why[ADAPTER_MESSAGE_SIZE] = "";
+    AdapterStatus s = adapter_evaluate(&c->data.v, c->data.time, direction, why);
+    if (s != ADAPTER_OK) return refused(c, s, why);
+    c->data.valid = 1;
+    if (c->jacobian.state == JACOBIAN_UNASKED) c->jacobian.state = JACOBIAN_ASKED;
+    return fmi2OK;
+}
+
+/* The direction is laid out like the Real variables: the seeds at the states and inputs
+ * given, then the directional derivatives of the derivatives and outputs; an unknown
+ * that is a state or an input is its seed. From the second call at a point on, they
+ * come from the Jacobian there (see JacobianState). */
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueReference vUnknown_ref[],
                                         size_t nUnknown, const fmi2ValueReference vKnown_ref[], size_t nKnown,
                                         const fmi2Real dvKnown[], fmi2Real dvUnknown[])
 {
     Instance *c = (Instance *)comp;
-    double tangent[N_REALS] = {0};
-    char why[ADAPTER_MESSAGE_SIZE] = "";
-    AdapterStatus s;
+    double direction[N_REALS] = {0};
+    fmi2Status s;
     size_t k;
     if (!allowed(c, "fmi2GetDirectionalDerivative", MODES_GET)) return fmi2Error;
     if ((nKnown > 0 && (!vKnown_ref || !dvKnown)) || (nUnknown > 0 && (!vUnknown_ref || !dvUnknown)))
@@ -513,20 +635,23 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
     for (k = 0; k < nKnown; k++) {
         fmi2ValueReference v = vKnown_ref[k];
         if (bad_vr(c, "fmi2GetDirectionalDerivative", v, N_REALS)) return fmi2Error;
-        if (REAL_VARS[v].kind != KIND_STATE && REAL_VARS[v].kind != KIND_INPUT)
+        if (!is_known(v))
             return fail(c, "fmi2GetDirectionalDerivative: %s is not a state or an input", REAL_VARS[v].name);
-        tangent[v] += dvKnown[k];
+        direction[v] += dvKnown[k];
     }
-    s = adapter_evaluate(&c->data.v, c->data.time, tangent, why);
-    if (s != ADAPTER_OK) return refused(c, s, why);
-    c->data.valid = 1;
     for (k = 0; k < nUnknown; k++) {
         fmi2ValueReference v = vUnknown_ref[k];
         if (bad_vr(c, "fmi2GetDirectionalDerivative", v, N_REALS)) return fmi2Error;
         if (REAL_VARS[v].kind == KIND_PARAMETER)
             return fail(c, "fmi2GetDirectionalDerivative: %s is a parameter, not an unknown", REAL_VARS[v].name);
-        dvUnknown[k] = tangent[v];
     }
+    if (c->jacobian.state == JACOBIAN_ASKED) compute_jacobian(c);
+    if (c->jacobian.state == JACOBIAN_KNOWN) {
+        products(&c->jacobian, direction, vUnknown_ref, nUnknown, dvUnknown);
+        return fmi2OK;
+    }
+    if ((s = evaluate_along(c, direction)) != fmi2OK) return s;
+    for (k = 0; k < nUnknown; k++) dvUnknown[k] = direction[vUnknown_ref[k]];
     return fmi2OK;
 }
 
@@ -536,7 +661,7 @@ fmi2Status fmi2EnterEventMode(fmi2Component comp)
 {
     Instance *c = (Instance *)comp;
     if (!allowed(c, "fmi2EnterEventMode", MODES_RUNNING)) return fmi2Error;
-    c->data.mode = MODE_EVENT;
+    enter_mode(c, MODE_EVENT);
     return fmi2OK;
 }
 
@@ -558,7 +683,7 @@ fmi2Status fmi2EnterContinuousTimeMode(fmi2Component comp)
 {
     Instance *c = (Instance *)comp;
     if (!allowed(c, "fmi2EnterContinuousTimeMode", MODE_EVENT)) return fmi2Error;
-    c->data.mode = MODE_CONTINUOUS;
+    enter_mode(c, MODE_CONTINUOUS);
     return fmi2OK;
 }
 
@@ -579,7 +704,7 @@ fmi2Status fmi2SetTime(fmi2Component comp, fmi2Real time)
     Instance *c = (Instance *)comp;
     if (!allowed(c, "fmi2SetTime", MODES_RUNNING)) return fmi2Error;
     if (!isfinite(time)) return fail(c, "fmi2SetTime: time = %g is not finite", time);
-    if (time != c->data.time) c->data.valid = 0; /* the adapter may depend on time */
+    if (time != c->data.time) point_changed(c); /* the adapter may depend on time */
     c->data.time = time;
     return fmi2OK;
 }
@@ -594,7 +719,7 @@ fmi2Status fmi2SetContinuousStates(fmi2Component comp, const fmi2Real x[], size_
     for (k = 0; k < nx; k++)
         if ((s = check_value(c, &REAL_VARS[VR_STATES + k], x[k])) != fmi2OK) return s;
     memcpy(&c->data.v.r[VR_STATES], x, sizeof(double) * NX);
-    c->data.valid = 0;
+    point_changed(c);
     return fmi2OK;
 }
 

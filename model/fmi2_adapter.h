@@ -49,6 +49,21 @@ AdapterStatus adapter_initialize(Values *v, char message[ADAPTER_MESSAGE_SIZE]);
  * along it. Unless it returns ADAPTER_OK, says why in message and writes nothing. */
 AdapterStatus adapter_evaluate(Values *v, double t, double *tangent, char message[ADAPTER_MESSAGE_SIZE]);
 
+/* The knowns of a Jacobian, in the order of its columns: the NX states from VR_STATES,
+ * then the NU inputs from VR_INPUTS. */
+#define N_KNOWNS (NX + NU)
+
+/* Bytes of scratch memory adapter_jacobian needs; the glue allocates them per instance. */
+size_t adapter_jacobian_workspace(void);
+
+/* The Jacobian at time t and the states and inputs in v, all at once: what adapter_evaluate
+ * computes for a unit seed on each known, bit for bit. Writes the derivatives and outputs
+ * into v->r, and into jacobian[k], at the derivative and output value references, their
+ * derivatives by the k-th known. workspace holds adapter_jacobian_workspace() bytes.
+ * Unless it returns ADAPTER_OK, says why in message and writes nothing into v. */
+AdapterStatus adapter_jacobian(Values *v, double t, double (*jacobian)[N_REALS], void *workspace,
+                               char message[ADAPTER_MESSAGE_SIZE]);
+
 /* One row of a generated field table: `count` consecutive variables of one type from
  * value reference `vr`, and the field at `offset` in one of the model's structs that
  * holds them. A row with count 0 ends the table. */

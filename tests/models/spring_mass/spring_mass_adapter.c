@@ -34,3 +34,22 @@ AdapterStatus adapter_evaluate(Values *v, double t, double *tangent, char messag
     if (tangent) fields_store(tangent, SPRING_MASS_OUTPUTS, &dy);
     return ADAPTER_OK;
 }
+
+/* No faster way to the Jacobian: its columns are the evaluations along each known in turn. */
+size_t adapter_jacobian_workspace(void) { return 0; }
+
+AdapterStatus adapter_jacobian(Values *v, double t, double (*jacobian)[N_REALS], void *workspace,
+                               char message[ADAPTER_MESSAGE_SIZE])
+{
+    Values point = *v; /* v is written only once every column is known */
+    AdapterStatus s;
+    int k;
+    (void)workspace;
+    for (k = 0; k < N_KNOWNS; k++) {
+        memset(jacobian[k], 0, sizeof jacobian[k]);
+        jacobian[k][k < NX ? VR_STATES + k : VR_INPUTS + (k - NX)] = 1.0; /* a unit seed on known k */
+        if ((s = adapter_evaluate(&point, t, jacobian[k], message)) != ADAPTER_OK) return s;
+    }
+    *v = point;
+    return ADAPTER_OK;
+}
