@@ -48,7 +48,7 @@ def model_identifier(n_links: int) -> str:
     return f"TowCable_n{n_links}"
 
 
-def cable_sources(n_links: int) -> ModelSources:
+def cable_sources(n_links: int, directional_derivatives: bool = True) -> ModelSources:
     table = VariableTable(n_links)  # checks n_links
     return ModelSources(
         c_name="cable", table_path=model.TABLE_PATH,
@@ -56,6 +56,7 @@ def cable_sources(n_links: int) -> ModelSources:
         h_files=tuple(model.SOURCE_DIR / f for f in model.C_HEADERS),
         n=n_links, settings=model.ADAPTER_SETTINGS,
         description=f"{table.model['description']}; {n_links} links",
+        directional_derivatives=directional_derivatives,
     )
 
 
@@ -69,12 +70,16 @@ def _equilibrium(n_links: int) -> Initialization:
     return Initialization(guesses={name: FIRST_GUESS_THETA for name in theta}, computed=solved)
 
 
-def build_key(n_links: int) -> str:
+def build_key(n_links: int, directional_derivatives: bool = True) -> str:
     """Hash of everything the cable FMU for n_links is made from."""
-    return source_key(cable_sources(n_links), model_identifier(n_links))
+    return source_key(cable_sources(n_links, directional_derivatives), model_identifier(n_links))
 
 
-def build_fmu(n_links: int = 6, out: str | Path | None = None, force: bool = False) -> Path:
+def build_fmu(n_links: int = 6, out: str | Path | None = None, force: bool = False, *,
+              directional_derivatives: bool = True) -> Path:
     """Path of the FMU for n_links links, building it unless an identical build is cached;
-    with `out`, a copy is also placed there."""
-    return build(cable_sources(n_links), model_identifier(n_links), CABLE_PROBE, _equilibrium(n_links), out, force)
+    with `out`, a copy is also placed there. With directional_derivatives=False the FMU
+    declares providesDirectionalDerivative="false" and refuses them, so that importers'
+    finite-difference fallbacks can be tested; it is cached apart from the other."""
+    return build(cable_sources(n_links, directional_derivatives), model_identifier(n_links), CABLE_PROBE,
+                 _equilibrium(n_links), out, force)

@@ -57,10 +57,12 @@ def model_description(
     starts: dict[str, float],
     dependencies: dict[str, list[str]],
     initial_dependencies: dict[str, list[str]],
+    directional_derivatives: bool = True,
 ) -> bytes:
     """The XML document. `dependencies` maps each output and derivative to the states
     and inputs it depends on in continuous-time mode; `initial_dependencies` maps each
-    initial unknown to the knowns (inputs, exact states, parameters) it depends on."""
+    initial unknown to the knowns (inputs, exact states, parameters) it depends on;
+    `directional_derivatives` is whether the FMU provides them."""
     root = ET.Element(
         "fmiModelDescription",
         fmiVersion="2.0", modelName=table.model["name"], guid=guid, description=description,
@@ -72,7 +74,7 @@ def model_description(
         modelIdentifier=model_identifier, needsExecutionTool="false",
         completedIntegratorStepNotNeeded="true", canBeInstantiatedOnlyOncePerProcess="false",
         canNotUseMemoryManagementFunctions="false", canGetAndSetFMUstate="true",
-        canSerializeFMUstate="true", providesDirectionalDerivative="true",
+        canSerializeFMUstate="true", providesDirectionalDerivative="true" if directional_derivatives else "false",
     )
     files = ET.SubElement(me, "SourceFiles")
     for name in source_files:

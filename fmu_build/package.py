@@ -17,7 +17,7 @@ import subprocess
 import tempfile
 import uuid
 import zipfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable
 
@@ -51,6 +51,7 @@ class ModelSources:
     n: int = 1  # length of the table's arrays of size "n"
     settings: tuple[str, ...] = ()  # parameters the adapter reads itself, not through its struct
     description: str = ""  # of the model in modelDescription.xml; "" for the table's
+    directional_derivatives: bool = True  # False: an FMU that refuses them, to test importers' fallbacks
 
     @classmethod
     def from_folder(cls, folder: str | Path, n: int = 1, settings: tuple[str, ...] = ()) -> "ModelSources":
@@ -92,7 +93,8 @@ def source_key(sources: ModelSources, identifier: str) -> str:
     """Hash of everything the FMU is made from."""
     h = hashlib.sha256()
     h.update(f"id={identifier};c={sources.c_name};n={sources.n};settings={','.join(sources.settings)};"
-             f"description={sources.description};flags={' '.join(CFLAGS)};fmpy={fmpy.__version__}".encode())
+             f"description={sources.description};directional={sources.directional_derivatives};"
+             f"flags={' '.join(CFLAGS)};fmpy={fmpy.__version__}".encode())
     try:
         h.update(subprocess.run(_compiler() + ["--version"], capture_output=True, check=True).stdout)
     except (OSError, subprocess.CalledProcessError) as e:
@@ -133,13 +135,14 @@ def _stage(staging: Path, sources: ModelSources, table: VariableTable, guid: str
     fmi_headers = Path(fmpy.__file__).parent / "c-code"
     for name in FMI_HEADERS:
         shutil.copy(fmi_headers / name, src / name)
-    (src / HEADER_NAME).write_text(c_header(table, guid, starts))
+    (src / HEADER_NAME).write_text(c_header(table, guid, starts, sources.directional_derivatives))
     try:
         (src / f"{sources.c_name}_tables.h").write_text(
             c_tables(table, sources.table_path, sources.c_name, sources.settings))
         description = sources.description or table.model["description"]
         (staging / "modelDescription.xml").write_bytes(model_description(
-            table, guid, ident, description, [f.name for f in sources.c_files], starts, deps, init_deps))
+            table, guid, ident, description, [f.name for f in sources.c_files], starts, deps, init_deps,
+            sources.directional_derivatives))
     except ValueError as e:
         raise BuildError(f"{sources.table_path}: {e}") from e
     _compile(staging, sources, ident)
@@ -175,7 +178,8 @@ def build(sources: ModelSources, identifier: str, probe: Probe = Probe(),
           force: bool = False) -> Path:
     """Path of the model's FMU, building it unless an identical build is cached; with
     `out`, a copy is also placed there. Built twice: a first FMU without the derived data
-    is probed for it (computed start values, dependencies), then the final one is made."""
+    is probed for it (computed start values, dependencies; always with directional
+    derivatives, which the probe uses), then the final one is made."""
     table = sources.table()
     key = source_key(sources, identifier)
     target = cache_dir() / f"{identifier}-{key[:16]}" / f"{identifier}.fmu"
@@ -187,7 +191,8 @@ def build(sources: ModelSources, identifier: str, probe: Probe = Probe(),
             no_init = {v.name: [] for v in initial_unknowns(table)}
             unsolved = {v.name: 0.0 for v in table.states if v.start == "equilibrium"}
             guesses = {**unsolved, **initialization.guesses}
-            first = _stage(tmp / "probe", sources, table, guid, identifier, guesses, empty, no_init)
+            probing = replace(sources, directional_derivatives=True)
+            first = _stage(tmp / "probe", probing, table, guid, identifier, guesses, empty, no_init)
             try:
                 computed, deps, init_deps = _probe(first, table, probe, initialization)
             except fmi.FMUError as e:
@@ -205,7 +210,10 @@ def build(sources: ModelSources, identifier: str, probe: Probe = Probe(),
 
 
 def build_model_fmu(source_dir: str | Path, identifier: str, out: str | Path | None = None, *, n: int = 1,
-                    settings: tuple[str, ...] = (), force: bool = False) -> Path:
+                    settings: tuple[str, ...] = (), force: bool = False,
+                    directional_derivatives: bool = True) -> Path:
     """The FMU of the model in source_dir (its variables.toml and C files, C name the
-    folder's name) with this modelIdentifier; see ModelSources for n and settings."""
-    return build(ModelSources.from_folder(source_dir, n, settings), identifier, out=out, force=force)
+    folder's name) with this modelIdentifier; see ModelSources for n, settings and
+    directional_derivatives."""
+    sources = ModelSources.from_folder(source_dir, n, settings)
+    return build(replace(sources, directional_derivatives=directional_derivatives), identifier, out=out, force=force)

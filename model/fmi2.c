@@ -630,6 +630,9 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
     fmi2Status s;
     size_t k;
     if (!allowed(c, "fmi2GetDirectionalDerivative", MODES_GET)) return fmi2Error;
+    if (!PROVIDES_DIRECTIONAL_DERIVATIVE)
+        return fail(c, "fmi2GetDirectionalDerivative: this FMU does not provide directional derivatives "
+                       "(providesDirectionalDerivative=\"false\"); approximate them by finite differences");
     if ((nKnown > 0 && (!vKnown_ref || !dvKnown)) || (nUnknown > 0 && (!vUnknown_ref || !dvUnknown)))
         return fail(c, "fmi2GetDirectionalDerivative: null argument");
     for (k = 0; k < nKnown; k++) {
