@@ -1,0 +1,202 @@
+"""The FMU keeps the Jacobian at the current point: from the second directional
+derivative asked there, the answers come from every column computed at once. They are
+bit for bit the one-evaluation-per-direction values (of the FMU as it was before, and of
+the first call at a point), a general seed gives J @ seed to round-off, and anything
+that moves the point (a state, an input, a tunable parameter, a restored FMU state)
+forgets them. Built without directional derivatives, the FMU says so and refuses them."""
+
+import subprocess
+from ctypes import c_double
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+
+from cable_states import WIND, random_state
+from towcable import model
+from towcable.fmi import FMUError, FMUInstance
+from towcable.fmu_build import build_fmu, build_model_fmu
+from towcable.fmu_build.build import CABLE_PROBE
+from towcable.fmu_build.package import ModelSources, build
+from towcable.model.cable_fmu import CableFMU
+
+N = 6
+# The last commit whose FMU evaluates the model once for every directional derivative.
+ONE_EVALUATION_PER_DIRECTION = "1a52ca24bd09207f7c0b992ef06d64b7726f39ba"
+SPRING_MASS = Path(__file__).parent / "models" / "spring_mass"
+
+
+@pytest.fixture(scope="module")
+def reference_path(tmp_path_factory):
+    """The cable FMU for N links from the model sources of ONE_EVALUATION_PER_DIRECTION."""
+    folder = tmp_path_factory.mktemp("one_evaluation_per_direction")
+    names = ("cable.c", "cable_adapter.c", "fmi2.c", "cable.h", "dual.h", "fmi2_adapter.h", "variables.toml")
+    commit = ONE_EVALUATION_PER_DIRECTION
+    for name in names:
+        r = subprocess.run(["git", "-C", str(model.SOURCE_DIR), "show", f"{commit}:model/{name}"], capture_output=True,
+                           check=False)
+        if r.returncode:
+            pytest.skip(f"the model sources of {commit[:7]} are not at hand: {r.stderr.decode()}")
+        (folder / name).write_bytes(r.stdout)
+    sources = ModelSources(c_name="cable", table_path=folder / "variables.toml",
+                           c_files=tuple(folder / f for f in names[:3]), h_files=tuple(folder / f for f in names[3:6]),
+                           n=N, settings=model.ADAPTER_SETTINGS)
+    return build(sources, "TowCableOneEvaluationPerDirection", CABLE_PROBE)
+
+
+def unknowns(fmu):
+    return fmu.derivative_names + fmu.output_names
+
+
+def knowns(fmu):
+    return fmu.state_names + fmu.input_names
+
+
+def columns(fmu) -> np.ndarray:
+    """d(derivatives, outputs)/d(states, inputs) at the current point, one directional
+    derivative per known with a unit seed, as an importer builds it."""
+    return np.column_stack([fmu.directional(unknowns(fmu), [k], np.ones(1)) for k in knowns(fmu)])
+
+
+def first_calls(fmu, x, u) -> np.ndarray:
+    """The same, each column from the first directional derivative at the point."""
+    out = []
+    for k in knowns(fmu):
+        fmu.set_point(x, u)
+        out.append(fmu.directional(unknowns(fmu), [k], np.ones(1)))
+    return np.column_stack(out)
+
+
+def points(fmu, count, seed):
+    rng = np.random.default_rng(seed)
+    return [(random_state(rng, N, fmu.x0), rng.uniform(-1.0, 1.0, fmu.nu)) for _ in range(count)]
+
+
+def test_cached_columns_are_bit_for_bit_those_of_one_evaluation_per_direction(cable, reference_path):
+    fmu = cable(N, WIND)
+    with CableFMU(reference_path, WIND) as reference:
+        compared = 0
+        for x, u in points(fmu, 5, seed=21):
+            fmu.set_point(x, u)
+            reference.set_point(x, u)
+            cached, expected = columns(fmu), columns(reference)
+            assert cached.tobytes() == expected.tobytes()
+            assert first_calls(fmu, x, u).tobytes() == expected.tobytes()
+            compared += expected.size
+    assert compared == 5 * (2 * N + 6 + 3 * N + 6) * (2 * N + 6 + 3)
+
+
+def test_a_general_seed_gives_the_jacobian_times_the_seed(cable):
+    fmu = cable(N, WIND)
+    rng = np.random.default_rng(8)
+    names = knowns(fmu)
+    for x, u in points(fmu, 3, seed=22):
+        fmu.set_point(x, u)
+        J = columns(fmu)
+        for picked in (names, names[3:9] + names[-2:]):
+            seed = rng.normal(size=len(picked))
+            full = np.zeros(len(names))
+            full[[names.index(k) for k in picked]] = seed
+            got = fmu.directional(unknowns(fmu), picked, seed)
+            assert np.all(np.abs(got - J @ full) <= 1e-13 * (np.abs(J) @ np.abs(full)))
+
+
+def test_a_unit_seed_named_among_zero_seeds_still_gives_its_column_exactly(cable):
+    fmu = cable(N, WIND)
+    (x, u), = points(fmu, 1, seed=23)
+    fmu.set_point(x, u)
+    J = columns(fmu)
+    seed = np.zeros(fmu.nx + fmu.nu)
+    seed[7] = 1.0
+    assert fmu.directional(unknowns(fmu), knowns(fmu), seed).tobytes() == J[:, 7].tobytes()
+
+
+@pytest.fixture
+def moved(cable):
+    """An instance holding the Jacobian at a point, and a check that after a move its
+    columns are those of a second instance moved alike, which held none."""
+    fmu, other = cable(N, WIND), cable(N, WIND)
+    (x, u), = points(fmu, 1, seed=24)
+    fmu.set_point(x, u)
+    other.set_point(x, u)
+    before = columns(fmu)
+
+    def check(move):
+        move(fmu)
+        move(other)
+        after = columns(fmu)
+        assert after.tobytes() == columns(other).tobytes()
+        assert not np.array_equal(after, before)
+
+    return check, x, u
+
+
+def test_setting_a_state_forgets_the_jacobian(moved):
+    check, x, _ = moved
+    x = x.copy()
+    x[4 + 2] += 0.05  # theta[3]
+    check(lambda fmu: fmu.fmu.setContinuousStates((c_double * fmu.nx)(*x), fmu.nx))
+
+
+def test_setting_an_input_forgets_the_jacobian(moved):
+    check, _, u = moved
+    check(lambda fmu: fmu.set_values({"u_reel": u[0] + 0.5}))
+
+
+def test_changing_a_tunable_parameter_forgets_the_jacobian(moved):
+    check, _, _ = moved
+    check(lambda fmu: fmu.set_tunable({"m_end": 150.0}))
+
+
+def test_restoring_an_fmu_state_forgets_the_jacobian(cable):
+    fmu = cable(N, WIND)
+    (xa, ua), (xb, ub) = points(fmu, 2, seed=25)
+    fmu.set_point(xa, ua)
+    at_a = columns(fmu)
+    state = fmu.get_state()
+    fmu.set_point(xb, ub)
+    at_b = columns(fmu)
+    fmu.set_state(state)
+    fmu.free_state(state)
+    assert columns(fmu).tobytes() == at_a.tobytes()
+    assert not np.array_equal(at_a, at_b)
+
+
+def test_spring_mass_columns_are_those_of_one_evaluation_per_direction():
+    with FMUInstance(build_model_fmu(SPRING_MASS, "SpringMass"), "spring-mass") as fmu:
+        fmu.initialize({"k": 2.0})
+        x, u = np.array([0.3, -1.2, 0.7, 0.4]), np.array([1.0, -2.0, 9.81])
+        fmu.set_point(x, u)
+        assert columns(fmu).tobytes() == first_calls(fmu, x, u).tobytes()
+
+
+@pytest.fixture(scope="module")
+def without_directional_derivatives():
+    return build_fmu(N, directional_derivatives=False)
+
+
+def test_fmu_without_directional_derivatives_validates_and_says_so(fmu_path, without_directional_derivatives):
+    path = without_directional_derivatives
+    assert path != fmu_path(N)
+    assert validate_fmu(str(path)) == []
+    md, usual = read_model_description(str(path)), read_model_description(str(fmu_path(N)))
+    assert not md.modelExchange.providesDirectionalDerivative
+    assert usual.modelExchange.providesDirectionalDerivative
+
+    def dependencies(description):
+        unknowns = description.derivatives + description.outputs
+        return {u.variable.name: [d.name for d in u.dependencies] for u in unknowns}
+
+    assert dependencies(md) == dependencies(usual)
+
+
+def test_fmu_without_directional_derivatives_refuses_them(cable, without_directional_derivatives):
+    usual = cable(N, WIND)
+    with CableFMU(without_directional_derivatives, WIND) as fmu:
+        (x, u), = points(fmu, 1, seed=26)
+        assert fmu.derivatives(x, u).tobytes() == usual.derivatives(x, u).tobytes()
+        with pytest.raises(FMUError, match="this FMU does not provide directional derivatives") as e:
+            fmu.directional(["der(omega[1])"], ["theta[1]"], np.ones(1))
+        assert type(e.value) is FMUError
