@@ -1,6 +1,6 @@
 """The compiled shooting kernel against the Python path: the same defects, path
-constraints and Jacobian to round-off, with directional derivatives and without them
-(central differences through the same FMU calls)."""
+constraints and Jacobian to round-off, on the cable FMU and on the same FMU built
+without directional derivatives (central differences through the same FMU calls)."""
 
 import numpy as np
 import pytest
@@ -18,8 +18,8 @@ from towcable.problem import discretisation, pickup_ocp
 def transcription(backend: str, differences: bool = False) -> Transcription:
     s = towcable.load_scenario("paper", {"terrain.height": 40.0, "solver.intervals_per_phase": 4,
                                          "solver.workers": 1, "solver.backend": backend})
-    fmu = CableFMU(build_fmu(6), s.fmu_parameters(), s.fmu_start())
-    fmu.provides_directional_derivatives = not differences
+    fmu = CableFMU(build_fmu(6, directional_derivatives=not differences), s.fmu_parameters(), s.fmu_start())
+    assert fmu.provides_directional_derivatives is not differences
     ocp, disc = pickup_ocp(s, fmu), discretisation(s)
     return Transcription(ocp, disc, initial_steps(ocp, disc))
 
