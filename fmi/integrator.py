@@ -48,11 +48,30 @@ class ControlTable:
     constant: bool = False
 
 
+def _check_shapes(fmu: FMUInstance, x0, t_out, table: ControlTable, inputs) -> None:
+    """What the compiled code reads must be there: it is checked here, not there."""
+    t, rows = np.asarray(table.t), len(table.u)
+    problems = [
+        (len(x0) != fmu.nx, f"x0 has {len(x0)} values; the FMU has {fmu.nx} states"),
+        (len(inputs) != fmu.nu, f"inputs has {len(inputs)} values; the FMU has {fmu.nu} inputs"),
+        (len(t_out) < 1 or np.any(np.diff(t_out) < 0), "t_out must hold at least one time, not decreasing"),
+        (len(t) < 2 or np.any(np.diff(t) <= 0), "the control table needs at least two increasing node times"),
+        (rows != len(t) - (1 if table.constant else 0),
+         f"the control table has {rows} rows of values for {len(t)} nodes "
+         f"({'one per interval' if table.constant else 'one per node'} expected)"),
+        (np.size(table.u) != rows * len(table.names), "the control table needs one value per control in each row"),
+    ]
+    for bad, message in problems:
+        if bad:
+            raise ValueError(message)
+
+
 def integrate(fmu: FMUInstance, x0: np.ndarray, t_out: np.ndarray, table: ControlTable, inputs: np.ndarray,
               rtol: float) -> tuple[np.ndarray, int]:
     """The states at every output time t_out (from t_out[0], where the state is x0), and the
     number of right-hand-side evaluations. Absolute tolerances are rtol times the states'
     nominal values. Raises FMUError (FMUDiscard outside the model's domain) on failure."""
+    _check_shapes(fmu, x0, t_out, table, inputs)
     lib = _library()
     vr_inputs = fmu.value_references(fmu.input_names)
     control_index = np.ascontiguousarray([fmu.input_names.index(n) for n in table.names], dtype=np.int32)

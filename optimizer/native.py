@@ -64,8 +64,17 @@ class CompiledInterval(Interval):
         self._message = (c_char * MESSAGE_SIZE)()
 
     def _controls(self, u_a, u_b) -> tuple[np.ndarray, np.ndarray]:
-        return (np.ascontiguousarray(np.atleast_1d(u_a), dtype=float),
-                np.ascontiguousarray(np.atleast_1d(u_b), dtype=float))
+        ua = np.ascontiguousarray(np.atleast_1d(u_a), dtype=float)
+        ub = np.ascontiguousarray(np.atleast_1d(u_b), dtype=float)
+        if len(ua) != self.nc or len(ub) != self.nc:
+            raise ValueError(f"expected {self.nc} control values, got {len(ua)} and {len(ub)}")
+        return ua, ub
+
+    def _state(self, x: np.ndarray) -> np.ndarray:
+        x = np.ascontiguousarray(x, dtype=float)
+        if x.shape != (self.nx,):
+            raise ValueError(f"expected a state of {self.nx} values, got shape {x.shape}")
+        return x
 
     def _raise(self, status: int) -> None:
         self.fmu.check(f"the shooting kernel ({self._message.value.decode()})", status)
@@ -73,7 +82,7 @@ class CompiledInterval(Interval):
     def integrate(self, x0: np.ndarray, u_a, u_b, T: float) -> IntervalResult:
         nx, M, ns = self.nx, self.steps, len(self.signals)
         nz = nx + 2 * self.nc + 1
-        x0 = np.ascontiguousarray(x0, dtype=float)
+        x0 = self._state(x0)
         ua, ub = self._controls(u_a, u_b)
         x, X = np.empty(nx), np.empty((nx, nz))
         sig, dsig = np.zeros((M + 1, ns)), np.zeros((M + 1, ns, nz))
@@ -85,7 +94,7 @@ class CompiledInterval(Interval):
 
     def signals_at(self, x: np.ndarray, uc) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         ns = len(self.signals)
-        x = np.ascontiguousarray(x, dtype=float)
+        x = self._state(x)
         uc, _ = self._controls(uc, uc)
         y, C, D = np.empty(ns), np.empty((ns, self.nx)), np.empty((ns, self.nc))
         if ns:
@@ -95,7 +104,7 @@ class CompiledInterval(Interval):
         return y, C, D
 
     def propagate(self, x0: np.ndarray, u_a, u_b, T: float, steps: int | None = None) -> np.ndarray:
-        x0 = np.ascontiguousarray(x0, dtype=float)
+        x0 = self._state(x0)
         ua, ub = self._controls(u_a, u_b)
         x = np.empty(self.nx)
         status = self._lib.shooting_propagate(self._model, _ptr(x0, c_double), _ptr(ua, c_double), _ptr(ub, c_double),

@@ -7,6 +7,7 @@ integrates a contiguous block of the intervals an NLP evaluation needs; the resu
 from __future__ import annotations
 
 import multiprocessing
+import signal
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,7 +57,9 @@ def interval_class(backend: str) -> type[Interval]:
 
 
 def _start_worker(factory, backend, controls, signals, steps, inputs) -> None:
+    """A worker's start: Ctrl-C is for the parent, which stops IPOPT after the iteration."""
     global _worker
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _worker = interval_class(backend)(factory(), controls, signals, steps, 1, inputs)
 
 

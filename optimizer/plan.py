@@ -102,6 +102,8 @@ class Plan:
         at t (its state and control interpolated there). It has no NLP point: it is the
         start of another problem, the re-plan from t."""
         p = int(self.phase_index(t))
+        if t >= self.phases[p].t[-1] and p + 1 < len(self.phases):
+            p += 1  # at an event, the rest begins with the next phase
         ph = self.phases[p]
         keep = ph.t > t
         x_t = np.array([np.interp(t, ph.t, col) for col in ph.x.T])

@@ -95,6 +95,16 @@ class OCP:
         both = set(self.controls) & set(self.fixed_inputs)
         if both:
             raise ValueError(f"{sorted(both)[0]!r} cannot be both a control and a fixed input")
+        signals = set(self.model.state_names) | set(self.controls) | set(self.model.output_names)
+        used = [(c.name, s) for c in self.path for s in c.signals]
+        used += [(c.name, s) for ph in self.phases for c in ph.terminal for s in c.signals]
+        used += [("rates", s) for pair in self.rates.items() for s in pair]
+        for where, name in used:
+            if name not in signals:
+                raise ValueError(f"{where}: {name!r} is not a state, control or output of the model")
+        for name in self.state_bounds:
+            if name not in self.model.state_names:
+                raise ValueError(f"state_bounds: {name!r} is not a state of the model")
         if len(self.x_initial) != self.model.nx:
             raise ValueError(f"x_initial has {len(self.x_initial)} values; the model has {self.model.nx} states")
 

@@ -9,7 +9,6 @@ step end, with their derivatives, for path constraints."""
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,17 +40,12 @@ class Interval:
         self.controls = list(controls)
         self.control_index = [fmu.input_names.index(c) for c in controls]
         self.u = np.zeros(fmu.nu) if inputs is None else np.array(inputs, dtype=float)
-        self.fmu_seconds = 0.0  # time spent in FMU calls, for profiling
 
     def _eval(self, x: np.ndarray, uc: np.ndarray, need_signals: bool):
         self.u[self.control_index] = uc
-        t0 = time.perf_counter()
-        try:
-            if need_signals:
-                return self.fmu.jacobian(x, self.u, inputs=self.controls, outputs=self.signals)
-            return (*self.fmu.jacobian(x, self.u, inputs=self.controls), None, None, None)
-        finally:
-            self.fmu_seconds += time.perf_counter() - t0
+        if need_signals:
+            return self.fmu.jacobian(x, self.u, inputs=self.controls, outputs=self.signals)
+        return (*self.fmu.jacobian(x, self.u, inputs=self.controls), None, None, None)
 
     def _control_seed(self, tau: float) -> np.ndarray:
         """d u(tau) / d (x0, u_a, u_b, T): (nc, nz)."""

@@ -10,6 +10,7 @@ from typing import Callable
 
 import numpy as np
 
+from towcable.fmi import FMUDiscard
 from towcable.optimizer.nlp import IterationRecord, SolveResult, solve
 from towcable.optimizer.plan import Plan
 from towcable.optimizer.problem import OCP, Discretisation
@@ -55,6 +56,18 @@ def initial_steps(ocp: OCP, disc: Discretisation) -> int:
     return max(2, math.ceil(longest / dt))
 
 
+def _integration_error(tr: Transcription, res: SolveResult, disc: Discretisation) -> float:
+    """The step-doubling estimate at a solution; infinite where the point cannot be integrated."""
+    if not disc.error_signals:
+        return 0.0
+    if not res.converged:
+        return math.nan
+    try:
+        return tr.integration_error(res.z, list(disc.error_signals))
+    except FMUDiscard:
+        return math.inf
+
+
 def solve_ocp(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(), start: Plan | None = None,
               on_iteration: Callable[[IterationRecord], None] | None = None,
               on_pass: Callable[[Transcription], None] | None = None) -> OCPResult:
@@ -73,7 +86,7 @@ def solve_ocp(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptio
             res = solve(tr, z0, options.tolerance, max(1, options.max_iterations - iterations), options.lbfgs_history,
                         on_iteration, warm=warm, max_wall_s=options.max_wall_s, started=t0)
             iterations += res.iterations
-            error = tr.integration_error(res.z, list(disc.error_signals)) if disc.error_signals else 0.0
+            error = _integration_error(tr, res, disc)
             if (not res.converged or disc.steps_per_interval or 2 * steps > disc.max_steps
                     or error <= disc.integration_tolerance or iterations >= options.max_iterations):
                 break

@@ -19,10 +19,9 @@ import time
 import numpy as np
 
 from towcable.fmi import FMUDiscard
-from towcable.optimizer.parallel import IntegrationFailed, ProcessIntegrator, SerialIntegrator, Task
+from towcable.optimizer.parallel import IntegrationFailed, ProcessIntegrator, SerialIntegrator, Task, interval_class
 from towcable.optimizer.plan import NLPPoint, PhasePlan, Plan
 from towcable.optimizer.problem import OCP, Constraint, Discretisation
-from towcable.optimizer.parallel import interval_class
 
 
 class Transcription:
@@ -54,12 +53,21 @@ class Transcription:
         self.n_internal = 2 * steps - 1  # step midpoints and internal step ends, per interval
         self.sig_index = {s: i for i, s in enumerate(self.signals)}
         self.u_base = ocp.input_vector()
+        self.phase_tunables = self._complete_tunables()
         self.interval = interval_class(disc.backend)(fmu, ocp.controls, self.signals, steps, 1, self.u_base)
+        self._build_rows()
         self.integrator = (ProcessIntegrator(self.interval, disc.workers, disc.backend) if disc.workers > 1
                            else SerialIntegrator(self.interval))
-        self._build_rows()
         self._cache_x = None
         self.timing = {"evaluations": 0, "intervals_s": 0.0, "assembly_s": 0.0}
+
+    def _complete_tunables(self) -> list[dict]:
+        """Every phase's tunables, each naming every tunable any phase sets (a phase that
+        leaves one out has it at its start value), so no phase inherits another's."""
+        model = self.ocp.model
+        names = {name for ph in self.ocp.phases for name in ph.tunables}
+        start = {name: model.start_values.get(name, float(model.variable(name).start or 0.0)) for name in names}
+        return [{**start, **ph.tunables} for ph in self.ocp.phases]
 
     # ------------------------------------------------------------ layout
 
@@ -304,9 +312,8 @@ class Transcription:
     # ------------------------------------------------------------ evaluation
 
     def _set_phase(self, p: int) -> None:
-        tun = self.ocp.phases[p].tunables
-        if tun:
-            self.ocp.model.set_tunable(tun)
+        if self.phase_tunables[p]:
+            self.ocp.model.set_tunable(self.phase_tunables[p])
 
     def _constraint_values(self, c: Constraint, y: np.ndarray, dy: np.ndarray):
         """A constraint at many points: values (k,) and gradients (k, ...) from signals y (k, ns)
@@ -335,7 +342,7 @@ class Transcription:
         tasks = []
         for i, (_, p, k, _) in enumerate(self.defect_rows):
             ua, ub = self.controls(z, p, k)
-            tasks.append(Task(ocp.phases[p].tunables, z[self.node_slice(int(self.node0[p]) + k)], ua, ub, h[i]))
+            tasks.append(Task(self.phase_tunables[p], z[self.node_slice(int(self.node0[p]) + k)], ua, ub, h[i]))
         t0 = time.perf_counter()
         results = self.integrator.map(tasks)
         t1 = time.perf_counter()
@@ -385,9 +392,13 @@ class Transcription:
             self.g[self.node_g[c]] = vals
             self.jac[self.node_jac[c]] = grads[:, mask]
         entry = len(self.rows) - sum(int(m.sum()) for masks in self.terminal_masks for m in masks)
-        for (r, p, gn, _), ph in zip(self.terminal_rows, self.ocp.phases):
+        for (r, p, gn, zcols), ph in zip(self.terminal_rows, self.ocp.phases):
+            if not ph.terminal:
+                continue
+            self._set_phase(p)  # a phase's end: its own tunables and last controls
+            yk, C, D = self.interval.signals_at(z[self.node_slice(gn)], z[zcols[nx:]])
             for c_i, (con, mask) in enumerate(zip(ph.terminal, self.terminal_masks[p])):
-                vals, grads = self._constraint_values(con, y[gn:gn + 1], dy[gn:gn + 1])
+                vals, grads = self._constraint_values(con, yk[None], np.hstack([C, D])[None])
                 self.g[r + c_i] = vals[0]
                 count = int(mask.sum())
                 self.jac[entry:entry + count] = grads[0, mask]
@@ -500,7 +511,8 @@ class Transcription:
                                                                                     self.kind):
             return pt.z.copy(), {"lambda": pt.multipliers_g, "zl": pt.multipliers_lower, "zu": pt.multipliers_upper}
         nc = 1 if plan.phases[0].u.ndim == 1 else plan.phases[0].u.shape[1]
-        if len(plan.phases) != self.P or plan.phases[0].x.shape[1] != self.nx or nc != self.nc:
+        other_controls = plan.controls and tuple(plan.controls) != tuple(self.ocp.controls)
+        if len(plan.phases) != self.P or plan.phases[0].x.shape[1] != self.nx or nc != self.nc or other_controls:
             raise ValueError("the plan has other phases, states or controls than this problem: "
                              "cannot warm-start from it")
         z = np.zeros(self.n)

@@ -109,3 +109,8 @@ def test_the_rest_of_a_plan_keeps_its_control_and_states(kind):
     assert rest.control(t) == pytest.approx(plan.control(t))
     later = plan.after(2.5)
     assert len(later.phases) == 1 and later.control(4.0) == plan.control(4.0)
+
+
+def test_the_rest_of_a_plan_from_an_event_begins_with_the_next_phase():
+    rest = two_phase_plan("linear").after(2.0)
+    assert len(rest.phases) == 1 and rest.phases[0].t[0] == 2.0 and rest.phases[0].intervals == 2

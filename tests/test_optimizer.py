@@ -124,3 +124,10 @@ def test_step_doubling_refines_until_the_tip_error_meets_the_tolerance():
     assert out.steps_per_interval == passes[-1]
     check = resimulate(s, out.plan)
     assert check.verified
+
+
+def test_a_constraint_on_an_unknown_signal_is_refused_by_name(fmu_path):
+    with CableFMU(fmu_path(1)) as fmu:
+        phase = Phase(5.0, (5.0, 5.0), {}, [Constraint("tip", ["z_tip"], lambda y: (y[:, 0], np.ones_like(y)))])
+        with pytest.raises(ValueError, match="tip: 'z_tip' is not a state, control or output of the model"):
+            OCP(model=fmu, controls=("u_reel",), x_initial=fmu.x0, phases=[phase])

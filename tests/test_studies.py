@@ -79,6 +79,17 @@ def test_an_interrupted_study_resumes_by_skipping_verified_cases(coarse, tmp_pat
     assert len(list((tmp_path / "logs" / "custom").glob("*_height0_*.mcap"))) == 1
 
 
+def test_a_log_of_another_scenario_is_not_taken_for_a_verified_case(coarse, tmp_path):
+    cases = study.custom_cases(["terrain.height=0"])
+    first = study.run_study(cases, tmp_path / "out", coarse, say=lambda m: None, log_dir=tmp_path / "logs")
+    heavier = study.run_study(cases, tmp_path / "out", coarse, base_overrides={"body.mass": 120.0},
+                              say=lambda m: None, log_dir=tmp_path / "logs")
+    again = study.run_study(cases, tmp_path / "out", coarse, say=lambda m: None, log_dir=tmp_path / "logs")
+    assert first[0].verified and heavier[0].verified and not heavier[0].skipped
+    assert heavier[0].summary["J"] != first[0].summary["J"]
+    assert again[0].skipped and again[0].summary["J"] == first[0].summary["J"]
+
+
 def test_independent_chains_run_in_parallel_and_keep_their_continuation(coarse, tmp_path):
     cases = [study.Case("up0", {"terrain.height": 0.0}, (0.0,), "up"),
              study.Case("up10", {"terrain.height": 10.0}, (10.0,), "up"),

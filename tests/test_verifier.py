@@ -73,3 +73,15 @@ def test_a_plan_that_reels_in_the_whole_link_stops_where_the_link_vanishes(fmu_p
         table = ControlTable(("u_reel",), np.array([0.0, 20.0]), np.array([[-5.0], [-5.0]]))
         with pytest.raises(FMUError, match=r"the integrator \(.* at t = 6\.32"):
             integrate(fmu, x0, np.linspace(0.0, 20.0, 11), table, np.zeros(fmu.nu), 1e-10)
+
+
+def test_integrator_refuses_tables_that_do_not_fit(fmu_path):
+    with CableFMU(fmu_path(2)) as fmu:
+        good = ControlTable(("u_reel",), np.array([0.0, 1.0]), np.zeros((2, 1)))
+        with pytest.raises(ValueError, match="x0 has 3 values; the FMU has 10 states"):
+            integrate(fmu, np.zeros(3), np.array([0.0, 1.0]), good, np.zeros(fmu.nu), 1e-8)
+        bad = ControlTable(("u_reel",), np.array([0.0, 1.0]), np.zeros((2, 1)), constant=True)
+        with pytest.raises(ValueError, match="2 rows of values for 2 nodes \\(one per interval expected\\)"):
+            integrate(fmu, fmu.x0, np.array([0.0, 1.0]), bad, np.zeros(fmu.nu), 1e-8)
+        with pytest.raises(ValueError, match="t_out must hold at least one time"):
+            integrate(fmu, fmu.x0, np.array([]), good, np.zeros(fmu.nu), 1e-8)

@@ -180,7 +180,7 @@ def cmd_study(args) -> int:
     print(f"study '{args.name}': {len(cases)} cases, results in {out}")
     t0 = time.perf_counter()
     jobs = args.jobs or min(os.cpu_count() or 1, 2)
-    outcomes = study.run_study(cases, out, Path(args.scenario) if args.scenario else None,
+    outcomes = study.run_study(cases, out, args.scenario,
                                log_dir=Path(args.log_dir) / args.name, jobs=jobs)
     wall = time.perf_counter() - t0
     tables = study.write_tables(outcomes, out, args.name)
@@ -255,7 +255,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("logs", nargs="+", metavar="LOG", help="an MCAP run log (two with --compare)")
     r.add_argument("--out", help="folder for the figures (default: beside the log)")
     r.add_argument("--resimulate", action="store_true",
-                   help="re-run the logged control through CVode and compare with the logged trajectory")
+                   help="re-run the logged control through the verifier and compare with the logged trajectory")
     r.add_argument("--compare", action="store_true", help="overlay two runs")
     r.set_defaults(func=cmd_replay)
 
@@ -277,8 +277,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from towcable.fmu_build.build import BuildError
     from towcable.fmi import FMUError
+    from towcable.fmi.native import NativeBuildError
+    from towcable.fmu_build.build import BuildError
     from towcable.replay import LogError
     from towcable.runlog import NotAnMcapFile
     from towcable.simulate import SimulationError
@@ -286,8 +287,8 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (scn.ScenarioError, FMUError, BuildError, SimulationError, LogError, NotAnMcapFile, ValueError,
-            FileNotFoundError) as e:
+    except (scn.ScenarioError, FMUError, BuildError, NativeBuildError, SimulationError, LogError, NotAnMcapFile,
+            ValueError, FileNotFoundError) as e:
         print(f"towcable {args.command}: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

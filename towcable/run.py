@@ -31,7 +31,7 @@ class RunResult:
     scenario: Scenario
     plan: Plan
     summary: dict
-    trajectory: np.ndarray | None = None  # the re-simulated plan (CVode), None when not verified by simulation
+    trajectory: np.ndarray | None = None  # the re-simulated plan, None when it was not re-simulated
     timings: dict = field(default_factory=dict)  # s: build, solve, verify, log, total
     log_path: Path | None = None
 
@@ -117,7 +117,7 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
           verify: bool = True, on_iteration: Callable[[IterationRecord], None] | None = None,
           log_path: str | Path | None = None, given: dict | None = None) -> RunResult:
     """Plans the reel acceleration that puts the tip on every target with zero reel rate
-    over the terrain, and (verify) re-simulates the plan independently with CVode.
+    over the terrain, and (verify) re-simulates the plan independently.
 
     warm_start: a Plan, or the path of a run log holding one. log_dir: write the run's
     MCAP log there (log_path: at that exact path); nothing is written otherwise, and

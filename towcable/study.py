@@ -122,7 +122,7 @@ def _distance(a: Case, b: Case, scale: np.ndarray) -> float:
     return float(np.linalg.norm((np.array(a.coords) - np.array(b.coords)) / scale))
 
 
-def run_study(cases: list[Case], out: Path, scenario_path: Path | None = None, base_overrides: dict | None = None,
+def run_study(cases: list[Case], out: Path, scenario_path: str | Path | None = None, base_overrides: dict | None = None,
               say=print, log_dir: Path | None = None, jobs: int = 1) -> list[Outcome]:
     """Solves every case (continuation, retries, resume); returns their outcomes in case
     order. Each case's run is logged in log_dir (default: out/logs) under a time-first
@@ -160,7 +160,7 @@ def run_study(cases: list[Case], out: Path, scenario_path: Path | None = None, b
 class _Context:
     out: Path
     log_dir: Path
-    scenario_path: Path | None
+    scenario_path: str | Path | None  # a file or a packaged scenario's name
     overrides: dict
     scale: np.ndarray
     total: int
@@ -171,7 +171,7 @@ def _run_chain(ctx: _Context, chain: list[tuple[int, Case]], say) -> dict[int, O
     done: dict[int, Outcome] = {}
     times = []
     for position, (k, case) in enumerate(chain):
-        found = _verified_log(ctx.log_dir, case)
+        found = _verified_log(ctx.log_dir, case, _case_scenario(ctx, case)[1])
         if found is not None:
             done[k] = Outcome(case, found[1], found[0], skipped=True)
             say(f"[{k}/{ctx.total}] {case.label}: verified log exists, skipped")
@@ -187,19 +187,33 @@ def _run_chain(ctx: _Context, chain: list[tuple[int, Case]], say) -> dict[int, O
     return done
 
 
-def _solve_case(ctx: _Context, case: Case, solved: list[Outcome]) -> Outcome:
+def _case_scenario(ctx: _Context, case: Case) -> tuple[dict, scn.Scenario]:
+    """The case's scenario as given and resolved (named after the case)."""
     given = scn.read_raw(ctx.scenario_path, {**ctx.overrides, **case.overrides})
-    s = dataclasses.replace(scn.Scenario.from_dict(given), name=case_id(case))
+    return given, dataclasses.replace(scn.Scenario.from_dict(given), name=case_id(case))
+
+
+def _finer(s: scn.Scenario) -> scn.Scenario | None:
+    """The scenario with twice the intervals, if that is within the allowed range."""
+    try:
+        return s.replace({"solver.intervals_per_phase": 2 * s.solver.intervals_per_phase})
+    except scn.ScenarioError:
+        return None
+
+
+def _solve_case(ctx: _Context, case: Case, solved: list[Outcome]) -> Outcome:
+    given, s = _case_scenario(ctx, case)
     log = ctx.log_dir / runlog.log_name(s)
     neighbours = sorted(solved, key=lambda o: _distance(o.case, case, ctx.scale))
     attempts = [(f"warm from {o.case.label}", o.warm_start, s) for o in neighbours[:3]]
     attempts.append(("from the equilibrium guess", None, s))
-    finer = s.replace({"solver.intervals_per_phase": 2 * s.solver.intervals_per_phase})
-    attempts.append(("with twice the intervals", neighbours[0].warm_start if neighbours else None, finer))
+    finer = _finer(s)
+    if finer is not None:
+        attempts.append(("with twice the intervals", neighbours[0].warm_start if neighbours else None, finer))
     outcome = Outcome(case, None, log)
     for how, warm, sc in attempts:
         outcome.attempts.append(how)
-        result = solve(sc, warm_start=warm, log_path=log, given=given)
+        result = solve(sc, warm_start=warm, log_path=log, given=given if sc is s else sc.to_dict())
         if result.interrupted:
             raise KeyboardInterrupt
         outcome.summary, outcome.plan = result.summary, result.plan
@@ -208,14 +222,23 @@ def _solve_case(ctx: _Context, case: Case, solved: list[Outcome]) -> Outcome:
     return outcome
 
 
-def _verified_log(log_dir: Path, case: Case) -> tuple[Path, dict] | None:
-    """The newest log of this case with a verified summary, if any."""
+def _comparable(scenario: dict) -> dict:
+    """A logged scenario without what a retry may change (the intervals)."""
+    solver = {k: v for k, v in scenario.get("solver", {}).items() if k != "intervals_per_phase"}
+    return {**scenario, "solver": solver}
+
+
+def _verified_log(log_dir: Path, case: Case, s: scn.Scenario) -> tuple[Path, dict] | None:
+    """The newest verified log of this case, of this very scenario (a log of the same label
+    from another scenario file or other overrides does not count)."""
+    expected = _comparable(runlog.json_safe(s.to_dict()))
     for log in sorted(log_dir.glob(f"*_{case_id(case)}_*.mcap"), reverse=True):
         try:
-            summary = runlog.read(log).first("/summary")
+            read = runlog.read(log)
         except runlog.NotAnMcapFile:
             continue
-        if summary and summary.get("verified"):
+        summary, ident = read.first("/summary"), read.first("/run/identity")
+        if summary and summary.get("verified") and ident and _comparable(ident["scenario"]) == expected:
             return log, summary
     return None
 

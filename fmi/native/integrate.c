@@ -132,7 +132,7 @@ static int segment(Rhs *r, double ta, double tb, double *x, double *h, double rt
             memcpy(k[0], k[6], sizeof(double) * (size_t)nx); /* first same as last */
         }
         *h = step * fmin(5.0, fmax(0.2, 0.9 * pow(norm > 1e-300 ? norm : 1e-300, -0.2)));
-        if (*h < 1e-12 * fmax(1.0, fabs(t))) {
+        if (t < tb && *h < 1e-12 * fmax(1.0, fabs(t))) {
             snprintf(r->message, (size_t)r->size, "step size underflow at t = %.9g s", t);
             return (int)fmi2Error;
         }
