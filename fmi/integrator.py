@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from towcable.fmi.instance import FMUInstance
-from towcable.fmi.native import load
+from towcable.fmi.native import doubles, load, pointer
 
 MAX_STEPS = 1_000_000  # per call: a cap that no sound integration of a manoeuvre reaches
 MESSAGE_SIZE = 256
@@ -32,9 +32,6 @@ def _library():
     lib.integrate.restype = c_int
     return lib
 
-
-def _ptr(a: np.ndarray, kind):
-    return a.ctypes.data_as(POINTER(kind))
 
 
 @dataclass(frozen=True)
@@ -80,15 +77,15 @@ def integrate(fmu: FMUInstance, x0: np.ndarray, t_out: np.ndarray, table: Contro
     u_nodes = np.ascontiguousarray(np.reshape(table.u, (len(table.u), len(table.names))), dtype=float)
     model = _Model(fmu.component, fmu.function_address("fmi2SetTime"), fmu.function_address("fmi2SetContinuousStates"),
                    fmu.function_address("fmi2SetReal"), fmu.function_address("fmi2GetDerivatives"), fmu.nx, fmu.nu,
-                   len(table.names), _ptr(vr_inputs, c_uint), _ptr(control_index, c_int), _ptr(inputs, c_double),
-                   len(t_nodes), _ptr(t_nodes, c_double), _ptr(u_nodes, c_double), int(table.constant))
+                   len(table.names), pointer(vr_inputs, c_uint), pointer(control_index, c_int), doubles(inputs),
+                   len(t_nodes), doubles(t_nodes), doubles(u_nodes), int(table.constant))
     x0 = np.ascontiguousarray(x0, dtype=float)
     t_out = np.ascontiguousarray(t_out, dtype=float)
     atol = np.ascontiguousarray(rtol * fmu.nominals, dtype=float)
     x_out = np.empty((len(t_out), fmu.nx))
     evaluations = c_long(0)
     message = (c_char * MESSAGE_SIZE)()
-    status = lib.integrate(model, _ptr(x0, c_double), len(t_out), _ptr(t_out, c_double), rtol, _ptr(atol, c_double),
-                           MAX_STEPS, _ptr(x_out, c_double), evaluations, message, MESSAGE_SIZE)
+    status = lib.integrate(model, doubles(x0), len(t_out), doubles(t_out), rtol, doubles(atol),
+                           MAX_STEPS, doubles(x_out), evaluations, message, MESSAGE_SIZE)
     fmu.check(f"the integrator ({message.value.decode()})", status)
     return x_out, evaluations.value

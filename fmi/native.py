@@ -8,11 +8,12 @@ import hashlib
 import os
 import subprocess
 import tempfile
-from ctypes import CDLL
+from ctypes import CDLL, POINTER, c_double
 from functools import lru_cache
 from pathlib import Path
 
 import fmpy
+import numpy as np
 
 CFLAGS = ["-std=c11", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra"]
 FMI_HEADERS = Path(fmpy.__file__).parent / "c-code"
@@ -22,8 +23,19 @@ class NativeBuildError(RuntimeError):
     """A compiled helper could not be built."""
 
 
-def _compiler() -> list[str]:
+def compiler() -> list[str]:
+    """The C compiler: $CC, else cc."""
     return [os.environ.get("CC", "cc")]
+
+
+def pointer(a: np.ndarray, kind):
+    """A ctypes pointer to a contiguous array's data, for compiled code."""
+    return a.ctypes.data_as(POINTER(kind))
+
+
+def doubles(a: np.ndarray):
+    """pointer(a, c_double)."""
+    return pointer(a, c_double)
 
 
 def cache_root() -> Path:
@@ -33,11 +45,11 @@ def cache_root() -> Path:
 
 
 def _key(sources: tuple[Path, ...]) -> str:
-    h = hashlib.sha256(" ".join(_compiler() + CFLAGS).encode())
+    h = hashlib.sha256(" ".join(compiler() + CFLAGS).encode())
     try:
-        h.update(subprocess.run(_compiler() + ["--version"], capture_output=True, check=True).stdout)
+        h.update(subprocess.run(compiler() + ["--version"], capture_output=True, check=True).stdout)
     except (OSError, subprocess.CalledProcessError) as e:
-        raise NativeBuildError(f"no working C compiler ({' '.join(_compiler())}): {e}") from e
+        raise NativeBuildError(f"no working C compiler ({' '.join(compiler())}): {e}") from e
     for path in (*sources, FMI_HEADERS / "fmi2FunctionTypes.h"):
         h.update(path.name.encode())
         h.update(path.read_bytes())
@@ -52,7 +64,7 @@ def load(source: Path, headers: tuple[Path, ...] = ()) -> CDLL:
         target.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(prefix="towcable-native-") as tmp:
             out = Path(tmp) / target.name
-            cmd = _compiler() + CFLAGS + ["-I", str(FMI_HEADERS), "-I", str(source.parent), "-o", str(out),
+            cmd = compiler() + CFLAGS + ["-I", str(FMI_HEADERS), "-I", str(source.parent), "-o", str(out),
                                           str(source), "-lm"]
             result = subprocess.run(cmd, capture_output=True, text=True)
             if result.returncode != 0:

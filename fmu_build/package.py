@@ -25,6 +25,7 @@ import fmpy
 from fmpy.validation import validate_fmu
 
 from towcable import fmi, model
+from towcable.fmi.native import cache_root, compiler
 from towcable.fmu_build.c_header import c_header
 from towcable.fmu_build.c_tables import c_tables
 from towcable.fmu_build.model_description import initial_unknowns, model_description
@@ -80,13 +81,7 @@ class Initialization:
 
 def cache_dir() -> Path:
     """Where built FMUs are kept: $TOWCABLE_CACHE, else the user's cache folder."""
-    cache = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    root = os.environ.get("TOWCABLE_CACHE") or os.path.join(cache, "towcable")
-    return Path(root) / "fmus"
-
-
-def _compiler() -> list[str]:
-    return [os.environ.get("CC", "cc")]
+    return cache_root() / "fmus"
 
 
 def source_key(sources: ModelSources, identifier: str) -> str:
@@ -96,9 +91,9 @@ def source_key(sources: ModelSources, identifier: str) -> str:
              f"description={sources.description};directional={sources.directional_derivatives};"
              f"flags={' '.join(CFLAGS)};fmpy={fmpy.__version__}".encode())
     try:
-        h.update(subprocess.run(_compiler() + ["--version"], capture_output=True, check=True).stdout)
+        h.update(subprocess.run(compiler() + ["--version"], capture_output=True, check=True).stdout)
     except (OSError, subprocess.CalledProcessError) as e:
-        raise BuildError(f"no working C compiler ({' '.join(_compiler())}): {e}") from e
+        raise BuildError(f"no working C compiler ({' '.join(compiler())}): {e}") from e
     files = [*sources.c_files, *sources.h_files, sources.table_path, model.SOURCE_DIR / "variables.py"]
     files += sorted(Path(__file__).parent.glob("*.py"))
     files += sorted(Path(fmi.__file__).parent.glob("*.py"))  # the probing runtime shapes the derived data
@@ -112,7 +107,7 @@ def _compile(staging: Path, sources: ModelSources, ident: str) -> None:
     out = staging / "binaries" / fmpy.platform / f"{ident}{fmpy.sharedLibraryExtension}"
     out.parent.mkdir(parents=True, exist_ok=True)
     src = staging / "sources"
-    cmd = _compiler() + CFLAGS + ["-I", str(src), "-o", str(out), *(str(src / f.name) for f in sources.c_files), "-lm"]
+    cmd = compiler() + CFLAGS + ["-I", str(src), "-o", str(out), *(str(src / f.name) for f in sources.c_files), "-lm"]
     result = subprocess.run(cmd, capture_output=True, text=True)
     if result.returncode != 0:
         raise BuildError(f"compiling the model failed:\n{' '.join(cmd)}\n{result.stderr}")

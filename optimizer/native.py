@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from towcable.fmi import FMUInstance
-from towcable.fmi.native import load
+from towcable.fmi.native import doubles, load, pointer
 from towcable.optimizer.shooting import Interval, IntervalResult
 
 NATIVE = Path(__file__).parent / "native"
@@ -37,9 +37,6 @@ class _Model(Structure):
                 ("vr_signals", POINTER(c_uint)), ("control_index", POINTER(c_int)), ("inputs", POINTER(c_double))]
 
 
-def _ptr(a: np.ndarray, kind):
-    return a.ctypes.data_as(POINTER(kind))
-
 
 class CompiledInterval(Interval):
     """An Interval whose RK4 stages and sensitivities run in the compiled kernel."""
@@ -59,8 +56,8 @@ class CompiledInterval(Interval):
             fmu.function_address("fmi2GetDerivatives"), fmu.function_address("fmi2GetDirectionalDerivative"),
             fmu.function_address("fmi2GetReal"), fmu.nx, fmu.nu, self.nc, len(self.signals),
             0 if fmu.provides_directional_derivatives else 1,
-            _ptr(a["vr_states"], c_uint), _ptr(a["vr_derivatives"], c_uint), _ptr(a["vr_inputs"], c_uint),
-            _ptr(a["vr_signals"], c_uint), _ptr(a["control_index"], c_int), _ptr(self.u, c_double))
+            pointer(a["vr_states"], c_uint), pointer(a["vr_derivatives"], c_uint), pointer(a["vr_inputs"], c_uint),
+            pointer(a["vr_signals"], c_uint), pointer(a["control_index"], c_int), doubles(self.u))
         self._message = (c_char * MESSAGE_SIZE)()
 
     def _controls(self, u_a, u_b) -> tuple[np.ndarray, np.ndarray]:
@@ -86,9 +83,9 @@ class CompiledInterval(Interval):
         ua, ub = self._controls(u_a, u_b)
         x, X = np.empty(nx), np.empty((nx, nz))
         sig, dsig = np.zeros((M + 1, ns)), np.zeros((M + 1, ns, nz))
-        status = self._lib.shooting_integrate(self._model, _ptr(x0, c_double), _ptr(ua, c_double), _ptr(ub, c_double),
-                                              float(T), M, self.N, _ptr(x, c_double), _ptr(X, c_double),
-                                              _ptr(sig, c_double), _ptr(dsig, c_double), self._message, MESSAGE_SIZE)
+        status = self._lib.shooting_integrate(self._model, doubles(x0), doubles(ua), doubles(ub),
+                                              float(T), M, self.N, doubles(x), doubles(X),
+                                              doubles(sig), doubles(dsig), self._message, MESSAGE_SIZE)
         self._raise(status)
         return IntervalResult(x, X, sig, dsig)
 
@@ -98,8 +95,8 @@ class CompiledInterval(Interval):
         uc, _ = self._controls(uc, uc)
         y, C, D = np.empty(ns), np.empty((ns, self.nx)), np.empty((ns, self.nc))
         if ns:
-            status = self._lib.shooting_signals(self._model, _ptr(x, c_double), _ptr(uc, c_double), _ptr(y, c_double),
-                                                _ptr(C, c_double), _ptr(D, c_double), self._message, MESSAGE_SIZE)
+            status = self._lib.shooting_signals(self._model, doubles(x), doubles(uc), doubles(y),
+                                                doubles(C), doubles(D), self._message, MESSAGE_SIZE)
             self._raise(status)
         return y, C, D
 
@@ -107,8 +104,8 @@ class CompiledInterval(Interval):
         x0 = self._state(x0)
         ua, ub = self._controls(u_a, u_b)
         x = np.empty(self.nx)
-        status = self._lib.shooting_propagate(self._model, _ptr(x0, c_double), _ptr(ua, c_double), _ptr(ub, c_double),
-                                              float(T), steps or self.steps, self.N, _ptr(x, c_double), self._message,
+        status = self._lib.shooting_propagate(self._model, doubles(x0), doubles(ua), doubles(ub),
+                                              float(T), steps or self.steps, self.N, doubles(x), self._message,
                                               MESSAGE_SIZE)
         self._raise(status)
         return x

@@ -114,3 +114,10 @@ def test_the_rest_of_a_plan_keeps_its_control_and_states(kind):
 def test_the_rest_of_a_plan_from_an_event_begins_with_the_next_phase():
     rest = two_phase_plan("linear").after(2.0)
     assert len(rest.phases) == 1 and rest.phases[0].t[0] == 2.0 and rest.phases[0].intervals == 2
+
+
+def test_solve_names_what_it_was_given_instead_of_a_scenario_or_a_plan():
+    with pytest.raises(TypeError, match="scenario must be a towcable.Scenario .* got str"):
+        towcable.solve("paper")
+    with pytest.raises(TypeError, match="warm_start must be a Plan or the path of a run log, got dict"):
+        towcable.solve(towcable.load_scenario(), warm_start={})

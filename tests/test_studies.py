@@ -106,6 +106,7 @@ def test_independent_chains_run_in_parallel_and_keep_their_continuation(coarse, 
     ("terrain.heigth=0:10:5", "terrain.heigth is not a scenario key"),
     ("terrain.height=10:0:5", "start:stop:step with step > 0"),
     ("cable.n_links=2.5,3", "takes whole numbers"),
+    ("solver.backend=1,2", "solver.backend is not a number, so it cannot be swept"),
 ])
 def test_bad_sweeps_are_named(sweep, message):
     with pytest.raises(ValueError, match=message):

@@ -106,6 +106,8 @@ def summary(s: Scenario, out: OCPResult, check: Verification, wall_s: float) -> 
 def _warm_plan(warm_start: Plan | str | Path | None) -> Plan | None:
     if warm_start is None or isinstance(warm_start, Plan):
         return warm_start
+    if not isinstance(warm_start, (str, Path)):
+        raise TypeError(f"solve: warm_start must be a Plan or the path of a run log, got {type(warm_start).__name__}")
     logged = runlog.read(warm_start)
     solution = logged.first("/solution")
     if solution is None:
@@ -124,6 +126,9 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
     nothing is printed. on_iteration: called after every IPOPT iteration. given: the
     scenario as the user wrote it, for the log (default: the resolved one).
     A solve that fails or is interrupted (Ctrl-C) still returns its result."""
+    if not isinstance(scenario, Scenario):
+        raise TypeError(f"solve: scenario must be a towcable.Scenario (from towcable.load_scenario), "
+                        f"got {type(scenario).__name__}")
     t0 = time.perf_counter()
     fmu_path = build_fmu(scenario.cable.n_links)
     start = _warm_plan(warm_start)

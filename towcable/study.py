@@ -79,6 +79,8 @@ def parse_sweep(text: str) -> tuple[str, list[float]]:
     fields = {f.name: f for f in dataclasses.fields(scn.SECTIONS[section])} if section in scn.SECTIONS else {}
     if name not in fields:
         raise ValueError(f"--sweep {text!r}: {key} is not a scenario key")
+    if fields[name].type not in ("int", "float"):
+        raise ValueError(f"--sweep {text!r}: {key} is not a number, so it cannot be swept")
     if fields[name].type == "int":
         if any(v != int(v) for v in vals):
             raise ValueError(f"--sweep {text!r}: {key} takes whole numbers")
