@@ -36,7 +36,8 @@ def cold(overrides: dict, start=None, x_initial=None):
     s = load_scenario("paper", overrides)
     with CableFMU(build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start()) as fmu:
         ocp = pickup_ocp(s, fmu, x_initial)
-        options = IPOPTOptions(s.solver.tolerance, s.solver.max_iterations, s.solver.max_wall_s, s.solver.lbfgs_history)
+        options = IPOPTOptions(s.solver.tolerance, s.solver.max_iterations, s.solver.max_wall_s,
+                               s.solver.lbfgs_history, s.solver.hessian)
         t0 = time.perf_counter()
         out = solve_ocp(ocp, discretisation(s), options, start=start)
         return out, time.perf_counter() - t0

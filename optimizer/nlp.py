@@ -44,6 +44,7 @@ class SolveResult:
 
     stalled: bool = False  # stopped because cost and feasibility no longer changed
     timed_out: bool = False  # stopped at the wall-time cap
+    slow: bool = False  # stopped as converging only linearly (stop_when_slow)
 
     @property
     def converged(self) -> bool:
@@ -51,7 +52,7 @@ class SolveResult:
 
     @property
     def interrupted(self) -> bool:
-        return self.status == 5 and not (self.stalled or self.timed_out)  # user requested stop
+        return self.status == 5 and not (self.stalled or self.timed_out or self.slow)  # user requested stop
 
 
 # A nonsmooth problem (the paper's gust has slope jumps in x) can leave IPOPT's dual
@@ -62,10 +63,24 @@ SETTLED_WINDOW = 20
 SETTLED_INF_PR = 1e-4
 SETTLED_COST_REL = 1e-6
 
+# A Hessian that leaves out curvature that matters gives linear convergence: once the
+# constraint violation is below SLOW_INF_PR, a dual infeasibility that shrinks by less than
+# SLOW_RATE per iteration on average over SLOW_WINDOW iterations stops a solve asked to
+# stop when slow (the caller goes on with another Hessian).
+SLOW_INF_PR = 1e-4
+SLOW_WINDOW = 4
+SLOW_RATE = 0.5
+
+# The Hessian of the Lagrangian IPOPT works with. The FMU gives first derivatives only, so
+# the constraints' curvature is unknown; "cost" takes the cost's exact Hessian and leaves
+# that curvature out (a Gauss-Newton-type Hessian: fewer iterations than IPOPT's
+# limited-memory BFGS on every case measured, see README), "lbfgs" approximates all of it.
+HESSIANS = ("cost", "lbfgs")
+
 
 class _Callbacks:
     def __init__(self, tr: Transcription, on_iteration: Callable[[IterationRecord], None] | None,
-                 deadline: float):
+                 deadline: float, stop_when_slow: bool = False):
         self.tr = tr
         self.on_iteration = on_iteration
         self.history: list[IterationRecord] = []
@@ -74,6 +89,8 @@ class _Callbacks:
         self.interrupted = False
         self.stalled = False
         self.timed_out = False
+        self.stop_when_slow = stop_when_slow
+        self.slow = False
 
     def _settled(self) -> bool:
         last = self.history[-SETTLED_WINDOW:]
@@ -81,6 +98,12 @@ class _Callbacks:
             return False
         costs = [r.objective for r in last]
         return max(costs) - min(costs) <= SETTLED_COST_REL * max(abs(costs[-1]), 1e-12)
+
+    def _linear(self) -> bool:
+        last = self.history[-SLOW_WINDOW - 1:]
+        if len(last) <= SLOW_WINDOW or any(r.inf_pr > SLOW_INF_PR or r.restoration for r in last):
+            return False
+        return last[-1].inf_du > SLOW_RATE ** SLOW_WINDOW * last[0].inf_du
 
     def objective(self, z):
         return self.tr.objective(z)
@@ -99,6 +122,12 @@ class _Callbacks:
     def jacobianstructure(self):
         return self.tr.rows, self.tr.cols
 
+    def hessianstructure(self):
+        return self.tr.hessian_structure()
+
+    def hessian(self, z, lagrange, obj_factor):
+        return obj_factor * self.tr.cost_hessian(z)
+
     def intermediate(self, alg_mod, iter_count, obj_value, inf_pr, inf_du, mu, d_norm, regularization_size,
                      alpha_du, alpha_pr, ls_trials):
         rec = IterationRecord(int(iter_count), float(obj_value), float(inf_pr), float(inf_du), float(mu),
@@ -109,28 +138,38 @@ class _Callbacks:
             self.on_iteration(rec)
         if self._settled():
             self.stalled = True
+        elif self.stop_when_slow and self._linear():
+            self.slow = True
         if time.perf_counter() > self.deadline:
             self.timed_out = True
-        return not (self.interrupted or self.stalled or self.timed_out)
+        return not (self.interrupted or self.stalled or self.timed_out or self.slow)
 
 
 def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterations: int = 300,
           lbfgs_history: int = 6, on_iteration: Callable[[IterationRecord], None] | None = None,
           print_level: int = 0, warm: dict | None = None, max_wall_s: float = float("inf"),
-          started: float | None = None) -> SolveResult:
+          started: float | None = None, hessian: str = "cost", stop_when_slow: bool = False) -> SolveResult:
     """Runs IPOPT from z0, for at most max_iterations and until max_wall_s after `started`
     (a time.perf_counter() reading, default now), checked after every iteration.
     Ctrl-C (SIGINT) stops it cleanly after the current iteration and the result says so
-    (status 5, `interrupted`)."""
+    (status 5, `interrupted`). hessian: "cost" (the cost's exact Hessian) or "lbfgs";
+    stop_when_slow: stop as `slow` on linear convergence (see SLOW_RATE)."""
+    if hessian not in HESSIANS:
+        raise ValueError(f"hessian must be one of {HESSIANS}, not {hessian!r}")
+    if hessian == "cost" and tr.ocp.cost.curvature is None:
+        raise ValueError("hessian 'cost' needs the cost's curvature (IntegralCost.curvature); use 'lbfgs'")
     lb, ub, cl, cu = tr.bounds()
-    cb = _Callbacks(tr, on_iteration, (time.perf_counter() if started is None else started) + max_wall_s)
+    cb = _Callbacks(tr, on_iteration, (time.perf_counter() if started is None else started) + max_wall_s,
+                    stop_when_slow)
     nlp = cyipopt.Problem(n=tr.n, m=tr.m, problem_obj=cb, lb=lb, ub=ub, cl=cl, cu=cu)
     xs, gs = tr.scaling()
     nlp.set_problem_scaling(obj_scaling=1.0, x_scaling=xs, g_scaling=gs)
     nlp.add_option("nlp_scaling_method", "user-scaling")
-    # The FMU gives first derivatives only, so the Hessian is IPOPT's limited-memory BFGS.
-    nlp.add_option("hessian_approximation", "limited-memory")
-    nlp.add_option("limited_memory_max_history", lbfgs_history)
+    if hessian == "cost":
+        nlp.add_option("hessian_approximation", "exact")
+    else:
+        nlp.add_option("hessian_approximation", "limited-memory")
+        nlp.add_option("limited_memory_max_history", lbfgs_history)
     nlp.add_option("tol", tolerance)
     nlp.add_option("max_iter", max_iterations)
     nlp.add_option("print_level", print_level)
@@ -168,10 +207,13 @@ def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterat
                    f"over {SETTLED_WINDOW} iterations")
     elif cb.timed_out:
         message = f"not solved: stopped at the wall-time cap of {max_wall_s:g} s"
+    elif cb.slow:
+        message = (f"not solved: converging only linearly (dual infeasibility shrinking by less than {SLOW_RATE:g} "
+                   f"per iteration over {SLOW_WINDOW} iterations)")
     if int(info["status"]) not in (0, 1) and not cb.stalled and cb.history:
         message += f" (after {len(cb.history) - 1} iterations, constraint violation {cb.history[-1].inf_pr:.2e})"
     return SolveResult(z=z, status=int(info["status"]), status_message=message, stalled=cb.stalled,
-                       timed_out=cb.timed_out,
+                       timed_out=cb.timed_out, slow=cb.slow,
                        iterations=len(cb.history) - 1 if cb.history else 0, wall_s=time.perf_counter() - t0,
                        multipliers_g=np.asarray(info["mult_g"]), multipliers_lower=np.asarray(info["mult_x_L"]),
                        multipliers_upper=np.asarray(info["mult_x_U"]), history=cb.history)

@@ -40,26 +40,47 @@ class Constraint:
 @dataclass(frozen=True)
 class IntegralCost:
     """J = integral of L(u(t)) dt over every phase. `integrand` maps controls u of shape
-    (..., nc) to (L(u) of shape (...), dL/du of shape (..., nc)). Integrated by
-    Gauss-Legendre over each interval: exact when L is a polynomial of degree up to 5 in
-    linear controls."""
+    (..., nc) to (L(u) of shape (...), dL/du of shape (..., nc)); `curvature`, if given,
+    maps them to d2L/du2 (..., nc, nc), which gives the NLP the cost's exact Hessian.
+    Integrated by Gauss-Legendre over each interval: exact when L is a polynomial of
+    degree up to 5 in linear controls."""
 
     integrand: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+    curvature: Callable[[np.ndarray], np.ndarray] | None = None
+
+    def _points(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """The controls at the Gauss points of every interval: (n, points, nc)."""
+        return a[:, None, :] * (1.0 - _GL_TAU)[:, None] + b[:, None, :] * _GL_TAU[:, None]
 
     def intervals(self, a: np.ndarray, b: np.ndarray, h: np.ndarray):
         """Cost of intervals of lengths h (n,) with the controls going from a to b (n, nc),
         and its derivatives wrt a, b (n, nc) and h (n,)."""
-        wa, wb = (1.0 - _GL_TAU)[:, None], _GL_TAU[:, None]
-        L, dL = self.integrand(a[:, None, :] * wa + b[:, None, :] * wb)
+        L, dL = self.integrand(self._points(a, b))
         return (h * (L @ _GL_W), h[:, None] * np.einsum("q,nqc->nc", _GL_W * (1.0 - _GL_TAU), dL),
                 h[:, None] * np.einsum("q,nqc->nc", _GL_W * _GL_TAU, dL), L @ _GL_W)
+
+    def interval_hessians(self, a: np.ndarray, b: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """Second derivatives of each interval's cost wrt (a, b, h): (n, 2 nc + 1, 2 nc + 1).
+        The cost is linear in h, so the (h, h) entry is zero."""
+        n, nc = a.shape
+        u = self._points(a, b)
+        _, dL = self.integrand(u)
+        d2L = self.curvature(u)
+        basis = np.stack([1.0 - _GL_TAU, _GL_TAU])  # (2, points): du/da, du/db
+        H = np.zeros((n, 2 * nc + 1, 2 * nc + 1))
+        uu = np.einsum("q,iq,jq,nqcd->nicjd", _GL_W, basis, basis, d2L).reshape(n, 2 * nc, 2 * nc)
+        H[:, :2 * nc, :2 * nc] = h[:, None, None] * uu
+        uh = np.einsum("q,iq,nqc->nic", _GL_W, basis, dL).reshape(n, 2 * nc)
+        H[:, :2 * nc, -1] = H[:, -1, :2 * nc] = uh
+        return H
 
 
 def control_effort(weights: float | tuple[float, ...] = 1.0) -> IntegralCost:
     """The integral of sum_c w_c u_c^2: with one control and w = 1, the paper's minimum
     reel-acceleration cost."""
     w = np.asarray(weights, dtype=float)
-    return IntegralCost(lambda u: (np.sum(w * u * u, axis=-1), 2.0 * w * u))
+    return IntegralCost(lambda u: (np.sum(w * u * u, axis=-1), 2.0 * w * u),
+                        lambda u: np.broadcast_to(np.eye(u.shape[-1]) * 2.0 * w, u.shape + (u.shape[-1],)))
 
 
 @dataclass(frozen=True)

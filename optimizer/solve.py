@@ -20,6 +20,11 @@ from towcable.optimizer.transcription import Transcription
 # modes that speed up along the path (e.g. a shortened reeled link).
 STABLE_DT_LAMBDA = 1.5
 
+# With hessian "auto", a pass on the cost's Hessian that has not converged after this many
+# iterations is taken as one where the constraints' curvature matters, and goes on on
+# L-BFGS. Warm steps of the terrain study up to h_t = 80 m and re-plans converge within it.
+COST_HESSIAN_ITERATIONS = 25
+
 
 @dataclass(frozen=True)
 class IPOPTOptions:
@@ -27,6 +32,7 @@ class IPOPTOptions:
     max_iterations: int = 300  # over every refinement pass
     max_wall_s: float = math.inf  # over every refinement pass
     lbfgs_history: int = 6
+    hessian: str = "auto"  # "auto" or one of optimizer.nlp.HESSIANS; see hessian_for()
 
 
 @dataclass
@@ -41,6 +47,7 @@ class OCPResult:
     n: int  # NLP variables
     m: int  # NLP constraints
     timing: dict  # evaluations, intervals_s, assembly_s of the last pass
+    hessian: str  # the Hessian of the last pass ("cost" or "lbfgs")
 
 
 def initial_steps(ocp: OCP, disc: Discretisation) -> int:
@@ -68,34 +75,63 @@ def _integration_error(tr: Transcription, res: SolveResult, disc: Discretisation
         return math.inf
 
 
+def hessian_for(options: IPOPTOptions, ocp: OCP, start: Plan | None) -> str:
+    """The Hessian a solve starts with. "auto": the cost's exact Hessian from a plan (a warm
+    start or a re-plan, near an optimum, where the constraints' curvature left out matters
+    least; it then takes fewer iterations than L-BFGS), L-BFGS from the built-in guess
+    (far from an optimum, where it learns that curvature and the cost's Hessian alone can
+    diverge), and L-BFGS whenever the cost gives no curvature."""
+    if options.hessian != "auto":
+        return options.hessian
+    return "cost" if start is not None and ocp.cost.curvature is not None else "lbfgs"
+
+
 def solve_ocp(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(), start: Plan | None = None,
               on_iteration: Callable[[IterationRecord], None] | None = None,
               on_pass: Callable[[Transcription], None] | None = None) -> OCPResult:
     """Solves from `start` (a plan of this or another mesh; None: zero control from x_initial).
     While the integrator's error estimate exceeds disc.integration_tolerance, doubles the
-    RK4 steps (up to disc.max_steps) and solves again from the last solution."""
+    RK4 steps (up to disc.max_steps) and solves again from the last solution. With
+    options.hessian "auto", a pass on the cost's Hessian that fails, converges only linearly
+    or takes more than COST_HESSIAN_ITERATIONS goes on on L-BFGS (from where it stopped, or from its start if
+    it ended less feasible), and a refinement pass starts from a solution, so on the cost's."""
     t0 = time.perf_counter()
     steps = initial_steps(ocp, disc)
     tr = Transcription(ocp, disc, steps)
+    hessian = hessian_for(options, ocp, start)
     try:
         z0, warm = tr.point_from(start) if start is not None else (tr.guess(), None)
-        iterations = 0
+        iterations, fell_back = 0, False
         while True:
             if on_pass:
                 on_pass(tr)
-            res = solve(tr, z0, options.tolerance, max(1, options.max_iterations - iterations), options.lbfgs_history,
-                        on_iteration, warm=warm, max_wall_s=options.max_wall_s, started=t0)
+            cap = max(1, options.max_iterations - iterations)
+            trial = options.hessian == "auto" and hessian == "cost"  # on L-BFGS if it fails or is slow
+            if trial:
+                cap = min(cap, COST_HESSIAN_ITERATIONS)
+            res = solve(tr, z0, options.tolerance, cap, options.lbfgs_history, on_iteration, warm=warm,
+                        max_wall_s=options.max_wall_s, started=t0, hessian=hessian, stop_when_slow=trial)
             iterations += res.iterations
+            if trial and not res.converged and not res.interrupted and not res.timed_out \
+                    and iterations < options.max_iterations:
+                hessian, fell_back = "lbfgs", True
+                if res.history and res.history[-1].inf_pr <= res.history[0].inf_pr:  # went no worse: go on from it
+                    z0, warm = res.z, {"lambda": res.multipliers_g, "zl": res.multipliers_lower,
+                                       "zu": res.multipliers_upper}
+                continue
             error = _integration_error(tr, res, disc)
             if (not res.converged or disc.steps_per_interval or 2 * steps > disc.max_steps
                     or error <= disc.integration_tolerance or iterations >= options.max_iterations):
                 break
             steps *= 2
             z0, warm = res.z, None
+            if options.hessian == "auto" and not fell_back and ocp.cost.curvature is not None:
+                hessian = "cost"  # from a solution now
             tr.close()
             tr = Transcription(ocp, disc, steps)
         res.iterations = iterations
         res.wall_s = time.perf_counter() - t0
-        return OCPResult(tr.plan(res.z, res), tr.objective(res.z), res, steps, error, tr.n, tr.m, dict(tr.timing))
+        return OCPResult(tr.plan(res.z, res), tr.objective(res.z), res, steps, error, tr.n, tr.m, dict(tr.timing),
+                         hessian)
     finally:
         tr.close()

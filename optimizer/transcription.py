@@ -483,6 +483,35 @@ class Transcription:
         np.add.at(grad, self.T0 + phase, dh / np.array(self.N)[phase])
         return grad
 
+    def _cost_hessian_layout(self) -> None:
+        """The lower-triangle entries of the cost's Hessian (rows, cols) and, for every
+        interval's local (a, b, T) pair that lands on or below the diagonal, its entry."""
+        ca, cb, phase, _ = self._cost_terms(np.ones(self.n))
+        local = np.hstack([ca, cb, (self.T0 + phase)[:, None]])  # (intervals, 2 nc + 1)
+        gi = np.broadcast_to(local[:, :, None], local.shape + local.shape[1:2])
+        gj = np.broadcast_to(local[:, None, :], gi.shape)
+        self._hess_keep = (gi >= gj).ravel()
+        keys = gi.ravel()[self._hess_keep] * self.n + gj.ravel()[self._hess_keep]
+        unique, self._hess_entry = np.unique(keys, return_inverse=True)
+        self.hess_rows, self.hess_cols = unique // self.n, unique % self.n
+
+    def hessian_structure(self) -> tuple[np.ndarray, np.ndarray]:
+        """Rows and columns of the cost Hessian's lower triangle."""
+        if not hasattr(self, "_hess_entry"):
+            self._cost_hessian_layout()
+        return self.hess_rows, self.hess_cols
+
+    def cost_hessian(self, z: np.ndarray) -> np.ndarray:
+        """The cost's exact Hessian at z, as values on hessian_structure(): the per-interval
+        second derivatives wrt (u_a, u_b, T), T = N h, summed where intervals share a variable."""
+        self.hessian_structure()
+        ca, cb, phase, _ = self._cost_terms(z)
+        N = np.array(self.N)[phase]
+        H = self.ocp.cost.interval_hessians(z[ca], z[cb], z[self.T0 + phase] / N)
+        H[:, -1, :] /= N[:, None]
+        H[:, :, -1] /= N[:, None]
+        return np.bincount(self._hess_entry, H.reshape(-1)[self._hess_keep], len(self.hess_rows))
+
     # ------------------------------------------------------------ results
 
     def plan(self, z: np.ndarray, result=None) -> Plan:

@@ -54,6 +54,29 @@ def test_nlp_gradient_and_constraint_jacobian_match_finite_differences(control):
     close(tr)
 
 
+@pytest.mark.parametrize("control", ["linear", "constant"])
+def test_cost_hessian_matches_finite_differences_of_the_gradient(control):
+    tr = transcription({"cable.n_links": 2, "cable.link_length": 300.0, "cable.l1_initial": 300.0,
+                        "solver.intervals_per_phase": 3, "solver.control": control, "solver.workers": 1})
+    z = tr.guess()
+    z[tr.n_nodes * tr.nx:tr.T0] = np.random.default_rng(1).uniform(-0.5, 0.5, tr.T0 - tr.n_nodes * tr.nx)
+    rows, cols = tr.hessian_structure()
+    assert np.all(rows >= cols)
+    H = np.zeros((tr.n, tr.n))
+    H[rows, cols] = tr.cost_hessian(z)
+    H = H + np.tril(H, -1).T
+    fd = np.zeros_like(H)
+    for c in range(tr.n):
+        h = 1e-6 * max(1.0, abs(z[c]))
+        zp, zm = z.copy(), z.copy()
+        zp[c] += h
+        zm[c] -= h
+        fd[:, c] = (tr.gradient(zp) - tr.gradient(zm)) / (2 * h)
+    assert np.abs(fd).max() > 0.1  # the controls and durations do curve the cost
+    assert H == pytest.approx(fd, abs=1e-6 * np.abs(fd).max())
+    close(tr)
+
+
 def test_reel_double_integrator_reaches_the_closed_form_optimum(fmu_path):
     """l1'' = u: moving l1 by D in fixed time T at rest at both ends costs 12 D^2 / T^3."""
     with CableFMU(fmu_path(1)) as fmu:
@@ -97,6 +120,28 @@ def test_default_mesh_is_fine_enough(paper_run):
                           warm_start=coarse.plan)
     assert fine.verified
     assert abs(fine.J - coarse.J) <= 0.01 * coarse.J
+
+
+def test_warm_step_on_the_cost_hessian_reaches_the_l_bfgs_optimum_in_fewer_iterations(paper_run):
+    neighbour = paper_run(0.0).plan
+    s = towcable.load_scenario("paper", {"terrain.height": 10.0})
+    auto = towcable.solve(s, warm_start=neighbour)
+    lbfgs = towcable.solve(s.replace({"solver.hessian": "lbfgs"}), warm_start=neighbour)
+    assert auto.verified and lbfgs.verified
+    assert auto.summary["hessian"] == "cost" and lbfgs.summary["hessian"] == "lbfgs"
+    assert auto.J == pytest.approx(lbfgs.J, rel=1e-8)
+    assert auto.summary["iterations"] < lbfgs.summary["iterations"]
+
+
+def test_cost_hessian_that_cannot_converge_hands_over_to_l_bfgs(paper_run):
+    """From a guess at h_t = 110 m the cost's Hessian alone never converges (the terrain's
+    large multipliers curve the Lagrangian); "auto" hands over to L-BFGS and solves."""
+    s = towcable.load_scenario("paper", {"terrain.height": 110.0, "solver.max_iterations": 120})
+    cost = towcable.solve(s.replace({"solver.hessian": "cost"}), warm_start=paper_run(0.0).plan)
+    auto = towcable.solve(s, warm_start=paper_run(0.0).plan)
+    assert not cost.verified and cost.status == "failed"
+    assert auto.verified and auto.summary["hessian"] == "lbfgs"
+    assert auto.J == pytest.approx(2118.012546491, rel=1e-6)
 
 
 def test_worker_processes_give_the_serial_constraints_and_jacobian():

@@ -10,7 +10,8 @@ def _num(value, fmt: str) -> str:
 def summary_text(out: dict) -> str:
     """A run's summary in a few lines, ending with its verdict."""
     lines = [
-        f"IPOPT: {out['ipopt_message']} ({out['iterations']} iterations, {out['wall_s']:.1f} s)",
+        f"IPOPT: {out['ipopt_message']} ({out['iterations']} iterations, {out['wall_s']:.1f} s, "
+        f"{out.get('hessian', 'lbfgs')} Hessian)",
         f"J = {out['J']:.4f} m^2/s^3; pickups at " + ", ".join(f"{t:.3f} s" for t in out["event_times"]),
         "re-simulated with CVode: miss " + ", ".join(_num(m, ".4f") + " m" for m in out["miss_m"])
         + f"; min clearance {_num(out['min_clearance_m'], '.3f')} m",

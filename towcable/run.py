@@ -91,6 +91,7 @@ def summary(s: Scenario, out: OCPResult, check: Verification, wall_s: float) -> 
         "J": float(out.J),
         "event_times": list(out.plan.event_times),
         "iterations": res.iterations,
+        "hessian": out.hessian,
         "wall_s": wall_s,
         "miss_m": check.miss_m,
         "min_clearance_m": check.min_clearance_m,
@@ -168,7 +169,7 @@ def _plan_and_verify(s: Scenario, fmu_path: Path, start: Plan | None, progress, 
     with CableFMU(fmu_path, s.fmu_parameters(), s.fmu_start()) as fmu:
         ocp = pickup_ocp(s, fmu)
         options = IPOPTOptions(s.solver.tolerance, s.solver.max_iterations, s.solver.max_wall_s,
-                               s.solver.lbfgs_history)
+                               s.solver.lbfgs_history, s.solver.hessian)
         out = solve_ocp(ocp, discretisation(s), options, start=start, on_iteration=progress)
     t1 = time.perf_counter()
     if verify and math.isfinite(out.J):
