@@ -1,5 +1,6 @@
-"""A solved plan: per phase the node times, states and controls, and the NLP point it
-came from (to warm-start a neighbouring problem exactly)."""
+"""A solved plan: per phase the node times, states and controls, the NLP point it came
+from (to warm-start a neighbouring problem exactly) and its multipliers as functions of
+time (to warm-start primal and dual on another mesh or from a later time)."""
 
 from __future__ import annotations
 
@@ -23,6 +24,48 @@ class NLPPoint:
     steps_per_interval: int
 
 
+def _cut(times: np.ndarray, values: np.ndarray, t: float) -> np.ndarray:
+    """Rows of values (one per time) from time t on: interpolated at t, then those after."""
+    values = np.asarray(values, dtype=float)
+    at = np.array([np.interp(t, times, col) for col in values.reshape(len(times), -1).T])
+    return np.concatenate([at.reshape((1,) + values.shape[1:]), values[times > t]])
+
+
+@dataclass(frozen=True)
+class PhaseDuals:
+    """A phase's NLP multipliers as functions of time: the shooting defects' at the node
+    times (they approximate the costate, whatever the mesh); the path constraints' and the
+    variable bounds' as densities per second (a point's multiplier over the spacing of its
+    points, which changes with the mesh); the terminal constraints' and the duration
+    bounds' as they are."""
+
+    defect: np.ndarray  # (N+1, nx) at the node times; node 0 repeats node 1
+    path_t: np.ndarray  # (P,) s, absolute: where the path constraints are held
+    path: np.ndarray  # (P, n_path) 1/s
+    state_lower: np.ndarray  # (N+1, nx) 1/s, at the node times
+    state_upper: np.ndarray
+    control_lower: np.ndarray  # (values, nc) 1/s, at the control's times
+    control_upper: np.ndarray
+    terminal: np.ndarray  # (n_terminal,)
+    duration: np.ndarray  # (2,): lower and upper bound multipliers
+
+    def after(self, t: float, node_t: np.ndarray, control_t: np.ndarray) -> "PhaseDuals":
+        """From time t on, for a phase whose nodes and control values were at node_t and
+        control_t and now begin at t."""
+        keep = self.path_t > t
+        return PhaseDuals(_cut(node_t, self.defect, t), np.concatenate([[t], self.path_t[keep]]),
+                          _cut(self.path_t, self.path, t), _cut(node_t, self.state_lower, t),
+                          _cut(node_t, self.state_upper, t), _cut(control_t, self.control_lower, t),
+                          _cut(control_t, self.control_upper, t), self.terminal, self.duration)
+
+    def to_dict(self) -> dict:
+        return {name: np.asarray(getattr(self, name)).tolist() for name in self.__dataclass_fields__}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "PhaseDuals":
+        return cls(**{name: np.array(d[name], dtype=float) for name in cls.__dataclass_fields__})
+
+
 @dataclass(frozen=True)
 class PhasePlan:
     """One phase: node times t (s, absolute), node states x (N+1, nx) and the control u:
@@ -31,6 +74,7 @@ class PhasePlan:
     t: np.ndarray
     x: np.ndarray
     u: np.ndarray
+    duals: PhaseDuals | None = None
 
     @property
     def duration(self) -> float:
@@ -50,6 +94,10 @@ class PhasePlan:
             return np.column_stack([np.interp(t, self.t, col) for col in self.u.T])
         k = np.searchsorted(self.t, t, side="right") - 1
         return self.u[np.clip(k, 0, len(self.u) - 1)]
+
+    def control_times(self, kind: str) -> np.ndarray:
+        """Where the control's values sit: the nodes (linear) or the interval midpoints."""
+        return self.t if kind == "linear" else 0.5 * (self.t[:-1] + self.t[1:])
 
 
 @dataclass(frozen=True)
@@ -99,19 +147,22 @@ class Plan:
 
     def after(self, t: float) -> "Plan":
         """The rest of the plan from time t (s): the phases not yet ended, the current one cut
-        at t (its state and control interpolated there). It has no NLP point: it is the
-        start of another problem, the re-plan from t."""
+        at t (its state, control and multipliers interpolated there). It has no NLP point: it
+        is the start of another problem, the re-plan from t."""
         p = int(self.phase_index(t))
         if t >= self.phases[p].t[-1] and p + 1 < len(self.phases):
             p += 1  # at an event, the rest begins with the next phase
         ph = self.phases[p]
         keep = ph.t > t
-        x_t = np.array([np.interp(t, ph.t, col) for col in ph.x.T])
+        times = np.concatenate([[t], ph.t[keep]])
         if self.control_kind == "linear":
-            u = np.concatenate([np.atleast_1d(ph.control(np.array([t]), "linear")), ph.u[keep]])
+            u = _cut(ph.t, ph.u, t)
         else:
             u = ph.u[np.searchsorted(ph.t, t, side="right") - 1:]
-        cut = PhasePlan(np.concatenate([[t], ph.t[keep]]), np.vstack([x_t, ph.x[keep]]), u)
+        duals = None
+        if ph.duals is not None:
+            duals = ph.duals.after(t, ph.t, ph.control_times(self.control_kind))
+        cut = PhasePlan(times, _cut(ph.t, ph.x, t), u, duals)
         return Plan((cut, *self.phases[p + 1:]), self.control_kind, None, self.controls)
 
     def to_dict(self) -> dict:
@@ -119,7 +170,8 @@ class Plan:
         out = {
             "shape": {"intervals": list(self.intervals), "control": self.control_kind,
                       "n_states": int(self.phases[0].x.shape[1])},
-            "phases": [{"t": ph.t.tolist(), "x": ph.x.tolist(), "u": ph.u.tolist(), "duration": ph.duration}
+            "phases": [{"t": ph.t.tolist(), "x": ph.x.tolist(), "u": ph.u.tolist(), "duration": ph.duration,
+                        **({"duals": ph.duals.to_dict()} if ph.duals is not None else {})}
                        for ph in self.phases],
             "event_times": list(self.event_times),
             "controls": list(self.controls),
@@ -136,7 +188,8 @@ class Plan:
         """A plan from its dict (a log's /solution message)."""
         shape = d["shape"]
         phases = tuple(PhasePlan(np.array(p["t"], dtype=float), np.array(p["x"], dtype=float),
-                                 np.array(p["u"], dtype=float)) for p in d["phases"])
+                                 np.array(p["u"], dtype=float),
+                                 PhaseDuals.from_dict(p["duals"]) if "duals" in p else None) for p in d["phases"])
         point = None
         if "z" in d:
             point = NLPPoint(np.array(d["z"], dtype=float), np.array(d["lambda"], dtype=float),

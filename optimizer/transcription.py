@@ -20,7 +20,7 @@ import numpy as np
 
 from towcable.fmi import FMUDiscard
 from towcable.optimizer.parallel import IntegrationFailed, ProcessIntegrator, SerialIntegrator, Task, interval_class
-from towcable.optimizer.plan import NLPPoint, PhasePlan, Plan
+from towcable.optimizer.plan import NLPPoint, PhaseDuals, PhasePlan, Plan
 from towcable.optimizer.problem import OCP, Constraint, Discretisation
 
 
@@ -516,14 +516,16 @@ class Transcription:
 
     def plan(self, z: np.ndarray, result=None) -> Plan:
         """The plan at z: per phase node times (s), node states and control values; with
-        the IPOPT result, also its NLP point (for an exact warm start)."""
+        the IPOPT result, also its NLP point (for an exact warm start) and its multipliers
+        as functions of time (for a warm start on another mesh or from a later time)."""
         phases, t = [], 0.0
         for p in range(self.P):
             T, N, g0 = z[self.T0 + p], self.N[p], int(self.node0[p])
             times = t + np.linspace(0.0, T, N + 1)
             states = np.array([z[self.node_slice(g0 + k)] for k in range(N + 1)])
             u = z[int(self.u0[p]):int(self.u0[p + 1])].reshape(self.nu_phase[p], self.nc)
-            phases.append(PhasePlan(times, states, u[:, 0].copy() if self.nc == 1 else u.copy()))
+            duals = self._phase_duals(p, times, result) if result is not None else None
+            phases.append(PhasePlan(times, states, u[:, 0].copy() if self.nc == 1 else u.copy(), duals))
             t += T
         point = None
         if result is not None:
@@ -531,10 +533,95 @@ class Transcription:
                              self.n, self.m, self.steps)
         return Plan(tuple(phases), self.kind, point, tuple(self.ocp.controls))
 
+    # ------------------------------------------------------------ multipliers on a time axis
+
+    def _phase_intervals(self, p: int) -> np.ndarray:
+        """Indices of phase p's intervals among all intervals."""
+        return np.flatnonzero(self.interval_phase == p)
+
+    def _path_points(self, p: int, times: np.ndarray):
+        """Phase p's path-constraint points in time order: their times (s) and their rows
+        (points, n_path). Within each interval: its start node, then its internal points;
+        the phase's last node only in the last phase (an event node opens the next phase)."""
+        npath, Q = len(self.ocp.path), self.n_internal
+        h = times[1] - times[0]
+        k = np.arange(self.N[p])
+        t_int = times[k][:, None] + h * (np.arange(1, Q + 1) / (Q + 1))[None, :]
+        nodes = int(self.node0[p]) + k
+        rows_node = np.stack([self.node_g[c][nodes] for c in range(npath)], axis=-1)  # (N, npath)
+        rows_int = np.stack([self.internal_g[c][self._phase_intervals(p)] for c in range(npath)], axis=-1)
+        t_all = np.concatenate([times[:-1, None], t_int], axis=1).ravel()
+        rows = np.concatenate([rows_node[:, None, :], rows_int], axis=1).reshape(-1, npath)
+        if p == self.P - 1:
+            t_all = np.append(t_all, times[-1])
+            rows = np.vstack([rows, [self.node_g[c][self.n_nodes - 1] for c in range(npath)]])
+        return t_all, rows, h / (Q + 1)
+
+    def _phase_duals(self, p: int, times: np.ndarray, res) -> PhaseDuals:
+        """Phase p's multipliers at a solution, as functions of time (see PhaseDuals)."""
+        lam, zl, zu = res.multipliers_g, res.multipliers_lower, res.multipliers_upper
+        nx, h = self.nx, times[1] - times[0]
+        defect = lam[self.defect_g[self._phase_intervals(p)]]
+        nodes = int(self.node0[p]) + np.arange(self.N[p] + 1)
+        states = nodes[:, None] * nx + np.arange(nx)
+        if p == 0:
+            states[0] = states[1]  # node 0 is fixed: its bound multipliers are no density
+        controls = np.arange(int(self.u0[p]), int(self.u0[p + 1])).reshape(-1, self.nc)
+        if self.ocp.path:
+            path_t, rows, spacing = self._path_points(p, times)
+            path = lam[rows] / spacing
+        else:
+            path_t, path = times.copy(), np.zeros((len(times), 0))
+        r = self.terminal_rows[p][0]
+        return PhaseDuals(np.vstack([defect[:1], defect]), path_t, path, zl[states] / h, zu[states] / h,
+                          zl[controls] / h, zu[controls] / h, lam[r:r + len(self.ocp.phases[p].terminal)].copy(),
+                          np.array([zl[self.T0 + p], zu[self.T0 + p]]))
+
+    def _duals_from(self, plan: Plan) -> dict:
+        """IPOPT multipliers for this mesh from a plan's multipliers, each phase's mapped by
+        the fraction of the phase elapsed."""
+        lam, zl, zu = np.zeros(self.m), np.zeros(self.n), np.zeros(self.n)
+        nx = self.nx
+        for p, ph in enumerate(plan.phases):
+            d, T = ph.duals, ph.duration
+            times = np.linspace(0.0, T, self.N[p] + 1)
+            h = times[1] - times[0]
+            tau = times / T
+
+            def at(values, where, from_t, ph=ph):
+                """values given at plan times from_t, at fractions `where` of the phase."""
+                values = np.asarray(values, dtype=float).reshape(len(from_t), -1)
+                old = (np.asarray(from_t) - ph.t[0]) / ph.duration
+                return np.column_stack([np.interp(where, old, col) for col in values.T])
+
+            intervals = self._phase_intervals(p)
+            lam[self.defect_g[intervals]] = at(d.defect, tau[1:], ph.t)
+            if self.ocp.path:
+                path_t, rows, spacing = self._path_points(p, times)
+                lam[rows] = at(d.path, path_t / T, d.path_t) * spacing
+            r = self.terminal_rows[p][0]
+            lam[r:r + len(d.terminal)] = d.terminal
+            nodes = int(self.node0[p]) + np.arange(self.N[p] + 1)
+            states = nodes[:, None] * nx + np.arange(nx)
+            zl[states], zu[states] = at(d.state_lower, tau, ph.t) * h, at(d.state_upper, tau, ph.t) * h
+            control_tau = tau if self.kind == "linear" else 0.5 * (tau[:-1] + tau[1:])
+            controls = np.arange(int(self.u0[p]), int(self.u0[p + 1])).reshape(-1, self.nc)
+            ct = ph.control_times(plan.control_kind)
+            zl[controls] = at(d.control_lower, control_tau, ct) * h
+            zu[controls] = at(d.control_upper, control_tau, ct) * h
+            zl[self.T0 + p], zu[self.T0 + p] = d.duration
+        return {"lambda": lam, "zl": zl, "zu": zu}
+
+    def _duals_fit(self, plan: Plan) -> bool:
+        """Whether the plan's multipliers are those of a problem with these constraints."""
+        return all(ph.duals is not None and ph.duals.defect.shape[1] == self.nx
+                   and ph.duals.path.shape[1] == len(self.ocp.path) and len(ph.duals.terminal) == len(mine.terminal)
+                   for ph, mine in zip(plan.phases, self.ocp.phases))
+
     def point_from(self, plan: Plan) -> tuple[np.ndarray, dict | None]:
         """Initial point from a plan: exactly, with its multipliers, when it solved an NLP of
         this shape; otherwise its states, controls and durations interpolated onto this
-        mesh (primal only)."""
+        mesh, with its multipliers where it has them (a solved plan, or the rest of one)."""
         pt = plan.point
         if pt is not None and (pt.n, pt.m, plan.intervals, plan.control_kind) == (self.n, self.m, tuple(self.N),
                                                                                     self.kind):
@@ -556,4 +643,4 @@ class Transcription:
             z[int(self.u0[p]):int(self.u0[p + 1])] = np.ravel(u)
             z[self.T0 + p] = ph.duration
         z[self.node_slice(0)] = self.ocp.x_initial
-        return z, None
+        return z, self._duals_from(plan) if self._duals_fit(plan) else None

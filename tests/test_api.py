@@ -60,6 +60,8 @@ def test_plan_and_run_result_round_trip_through_their_dicts(paper_run):
     t = np.linspace(0.0, run.plan.event_times[-1], 301)
     assert np.array_equal(plan.control(t), run.plan.control(t))
     assert np.array_equal(plan.point.z, run.plan.point.z)
+    for mine, theirs in zip(plan.phases, run.plan.phases):
+        assert mine.duals.to_dict() == theirs.duals.to_dict()
     again = towcable.RunResult.from_dict(run.to_dict())
     assert again.summary == run.summary and again.scenario == run.scenario
     assert np.array_equal(again.trajectory["x_tip"], run.trajectory["x_tip"])

@@ -9,6 +9,7 @@ import towcable
 import towcable.fmu_build
 from towcable.model.cable_fmu import CableFMU
 from towcable.optimizer.nlp import solve
+from towcable.optimizer.plan import PhasePlan, Plan
 from towcable.optimizer.problem import OCP, Constraint, Discretisation, Phase
 from towcable.optimizer.solve import solve_ocp
 from towcable.optimizer.transcription import Transcription
@@ -142,6 +143,57 @@ def test_cost_hessian_that_cannot_converge_hands_over_to_l_bfgs(paper_run):
     assert not cost.verified and cost.status == "failed"
     assert auto.verified and auto.summary["hessian"] == "lbfgs"
     assert auto.J == pytest.approx(2118.012546491, rel=1e-6)
+
+
+def _primal_and_duals(plan: Plan) -> Plan:
+    """The plan without its NLP point: what a re-plan or another mesh starts from."""
+    return Plan(plan.phases, plan.control_kind, None, plan.controls)
+
+
+def test_multipliers_as_functions_of_time_give_back_the_nlp_multipliers_on_the_same_mesh():
+    run = towcable.solve(towcable.load_scenario("paper", {"terrain.height": 40.0, "solver.u_reel_max": 3.0}))
+    s, pt = run.scenario, run.plan.point
+    with CableFMU(towcable.fmu_build.build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start()) as fmu:
+        tr = Transcription(pickup_ocp(s, fmu), discretisation(s), pt.steps_per_interval)
+        z, warm = tr.point_from(_primal_and_duals(run.plan))
+        tr.close()
+    free = np.arange(tr.n) >= tr.nx  # node 0 is fixed: IPOPT takes it out of the problem
+    bounds = np.abs(pt.multipliers_lower[free]).max(), np.abs(pt.multipliers_upper[free]).max()
+    assert np.abs(pt.multipliers_g).max() > 1.0 and min(bounds) > 1e-3  # the reel-acceleration bound is active
+    assert np.allclose(z, pt.z, rtol=1e-12, atol=1e-12)
+    assert np.allclose(warm["lambda"], pt.multipliers_g, rtol=1e-10, atol=1e-10)
+    assert np.allclose(warm["zl"][free], pt.multipliers_lower[free], rtol=1e-10, atol=1e-14)
+    assert np.allclose(warm["zu"][free], pt.multipliers_upper[free], rtol=1e-10, atol=1e-14)
+
+
+def test_rest_of_a_plan_keeps_the_multipliers_of_what_is_left(paper_run):
+    plan = paper_run(40.0).plan
+    first = plan.phases[0]
+    t = first.t[5]
+    rest = plan.after(t).phases[0].duals
+    assert np.array_equal(rest.defect, first.duals.defect[5:])
+    assert np.array_equal(rest.state_lower, first.duals.state_lower[5:])
+    kept = first.duals.path_t >= t
+    assert np.array_equal(rest.path_t, first.duals.path_t[kept]) and np.array_equal(rest.path, first.duals.path[kept])
+    assert np.array_equal(plan.after(t).phases[1].duals.path, plan.phases[1].duals.path)
+
+
+def test_replan_warm_from_the_rest_of_a_plan_with_its_multipliers_takes_fewer_iterations(paper_run):
+    """From mid-flight, with the tip's state nudged: the same optimum from the rest of the
+    plan with or without its multipliers, fewer iterations with them."""
+    run = paper_run(40.0)
+    s = run.scenario
+    rest = run.plan.after(5.0)
+    x = rest.phases[0].x[0].copy()
+    x[s.cable.n_links:2 * s.cable.n_links] += 0.002  # link rates, rad/s
+    with CableFMU(towcable.fmu_build.build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start()) as fmu:
+        ocp = pickup_ocp(s, fmu, x)
+        with_duals = solve_ocp(ocp, discretisation(s), start=rest)
+        primal = solve_ocp(ocp, discretisation(s), start=Plan(tuple(
+            PhasePlan(ph.t, ph.x, ph.u) for ph in rest.phases), rest.control_kind, None, rest.controls))
+    assert with_duals.ipopt.converged and primal.ipopt.converged
+    assert with_duals.J == pytest.approx(primal.J, rel=1e-8)
+    assert with_duals.ipopt.iterations < primal.ipopt.iterations
 
 
 def test_worker_processes_give_the_serial_constraints_and_jacobian():
