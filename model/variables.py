@@ -6,6 +6,7 @@ units and ranges are written down once, in variables.toml."""
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 import tomllib
@@ -87,6 +88,13 @@ class Variable:
         return "continuous"
 
 
+@functools.lru_cache(maxsize=8)
+def _parsed(table_path: Path, mtime_ns: int) -> dict:
+    """The table file parsed, once per version of it (read only by VariableTable)."""
+    with open(table_path, "rb") as f:
+        return tomllib.load(f)
+
+
 class VariableTable:
     """The variables of the model built for n links, in modelDescription order."""
 
@@ -94,8 +102,7 @@ class VariableTable:
         if not 1 <= n <= 64:
             raise ValueError(f"n_links = {n}: the number of links must be in [1, 64]")
         self.n = n
-        with open(table_path, "rb") as f:
-            raw = tomllib.load(f)
+        raw = _parsed(Path(table_path), Path(table_path).stat().st_mtime_ns)
         self.model = raw["model"]
         counters = {"Real": 0, "Integer": 0, "Boolean": 0}
         variables: list[Variable] = []

@@ -12,7 +12,7 @@ import numpy as np
 
 from towcable.fmi import FMUInstance
 from towcable.fmi.native import doubles, load, pointer
-from towcable.optimizer.shooting import Interval, IntervalResult
+from towcable.optimizer.shooting import Interval, IntervalBatch, IntervalResult
 
 NATIVE = Path(__file__).parent / "native"
 MESSAGE_SIZE = 256
@@ -21,11 +21,11 @@ MESSAGE_SIZE = 256
 def library() -> CDLL:
     """The kernel, built unless an identical build is cached."""
     lib = load(NATIVE / "shooting.c", (NATIVE / "shooting.h",))
-    args = [POINTER(_Model), POINTER(c_double), POINTER(c_double), POINTER(c_double), c_double, c_int, c_int]
-    lib.shooting_integrate.argtypes = args + [POINTER(c_double)] * 4 + [POINTER(c_char), c_int]
-    lib.shooting_propagate.argtypes = args + [POINTER(c_double), POINTER(c_char), c_int]
-    lib.shooting_signals.argtypes = [POINTER(_Model)] + [POINTER(c_double)] * 5 + [POINTER(c_char), c_int]
-    lib.shooting_integrate.restype = lib.shooting_propagate.restype = lib.shooting_signals.restype = c_int
+    d = POINTER(c_double)
+    lib.shooting_integrate.argtypes = ([POINTER(_Model), c_int, d, d, d, d, c_int, c_int, c_int] + [d] * 4
+                                       + [POINTER(c_char), c_int])
+    lib.shooting_signals.argtypes = [POINTER(_Model), c_int, d, d, c_int, d, d, d, POINTER(c_char), c_int]
+    lib.shooting_integrate.restype = lib.shooting_signals.restype = c_int
     return lib
 
 
@@ -60,52 +60,59 @@ class CompiledInterval(Interval):
             pointer(a["vr_signals"], c_uint), pointer(a["control_index"], c_int), doubles(self.u))
         self._message = (c_char * MESSAGE_SIZE)()
 
-    def _controls(self, u_a, u_b) -> tuple[np.ndarray, np.ndarray]:
-        ua = np.ascontiguousarray(np.atleast_1d(u_a), dtype=float)
-        ub = np.ascontiguousarray(np.atleast_1d(u_b), dtype=float)
-        if len(ua) != self.nc or len(ub) != self.nc:
-            raise ValueError(f"expected {self.nc} control values, got {len(ua)} and {len(ub)}")
-        return ua, ub
-
-    def _state(self, x: np.ndarray) -> np.ndarray:
-        x = np.ascontiguousarray(x, dtype=float)
-        if x.shape != (self.nx,):
-            raise ValueError(f"expected a state of {self.nx} values, got shape {x.shape}")
-        return x
+    def _rows(self, a, width: int, name: str) -> np.ndarray:
+        """a as a C-contiguous (n, width) array of floats, or a clear error."""
+        a = np.ascontiguousarray(a, dtype=float)
+        if a.ndim != 2 or a.shape[1] != width:
+            raise ValueError(f"expected {name} as rows of {width} values, got shape {a.shape}")
+        return a
 
     def _raise(self, status: int) -> None:
         self.fmu.check(f"the shooting kernel ({self._message.value.decode()})", status)
 
-    def integrate(self, x0: np.ndarray, u_a, u_b, T: float) -> IntervalResult:
-        nx, M, ns = self.nx, self.steps, len(self.signals)
-        nz = nx + 2 * self.nc + 1
-        x0 = self._state(x0)
-        ua, ub = self._controls(u_a, u_b)
-        x, X = np.empty(nx), np.empty((nx, nz))
-        sig, dsig = np.zeros((M + 1, ns)), np.zeros((M + 1, ns, nz))
-        status = self._lib.shooting_integrate(self._model, doubles(x0), doubles(ua), doubles(ub),
-                                              float(T), M, self.N, doubles(x), doubles(X),
-                                              doubles(sig), doubles(dsig), self._message, MESSAGE_SIZE)
+    def _run(self, x0, u_a, u_b, T, steps: int, sensitivities: bool) -> IntervalBatch:
+        nx, nc, ns = self.nx, self.nc, len(self.signals)
+        x0, ua, ub = self._rows(x0, nx, "states"), self._rows(u_a, nc, "controls"), self._rows(u_b, nc, "controls")
+        T = np.ascontiguousarray(np.broadcast_to(np.asarray(T, dtype=float), (len(x0),)))
+        if not len(x0) == len(ua) == len(ub):
+            raise ValueError(f"{len(x0)} states for {len(ua)} and {len(ub)} control rows")
+        n, nz = len(x0), nx + 2 * nc + 1
+        x, sig = np.empty((n, nx)), np.empty((n, steps + 1, ns))
+        X = np.empty((n, nx, nz)) if sensitivities else None
+        dsig = np.empty((n, steps + 1, ns, nz)) if sensitivities else None
+        none = POINTER(c_double)()
+        status = self._lib.shooting_integrate(
+            self._model, n, doubles(x0), doubles(ua), doubles(ub), doubles(T), steps, self.N, int(sensitivities),
+            doubles(x), doubles(X) if sensitivities else none, doubles(sig), doubles(dsig) if sensitivities else none,
+            self._message, MESSAGE_SIZE)
         self._raise(status)
-        return IntervalResult(x, X, sig, dsig)
+        return IntervalBatch(x, X, sig, dsig)
 
-    def signals_at(self, x: np.ndarray, uc) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        ns = len(self.signals)
-        x = self._state(x)
-        uc, _ = self._controls(uc, uc)
-        y, C, D = np.empty(ns), np.empty((ns, self.nx)), np.empty((ns, self.nc))
-        if ns:
-            status = self._lib.shooting_signals(self._model, doubles(x), doubles(uc), doubles(y),
-                                                doubles(C), doubles(D), self._message, MESSAGE_SIZE)
+    def integrate_batch(self, x0, u_a, u_b, T, sensitivities: bool = True) -> IntervalBatch:
+        return self._run(x0, u_a, u_b, T, self.steps, sensitivities)
+
+    def integrate(self, x0: np.ndarray, u_a, u_b, T: float) -> IntervalResult:
+        b = self._run(np.atleast_2d(x0), np.atleast_2d(u_a), np.atleast_2d(u_b), T, self.steps, True)
+        return IntervalResult(b.x_end[0], b.dx_end[0], b.signals[0], b.dsignals[0])
+
+    def propagate(self, x0: np.ndarray, u_a, u_b, T: float, steps: int | None = None) -> np.ndarray:
+        return self._run(np.atleast_2d(x0), np.atleast_2d(u_a), np.atleast_2d(u_b), T, steps or self.steps,
+                         False).x_end[0]
+
+    def signals_batch(self, x, uc, derivatives: bool = True):
+        nx, nc, ns = self.nx, self.nc, len(self.signals)
+        x, uc = self._rows(x, nx, "states"), self._rows(uc, nc, "controls")
+        n = len(x)
+        y = np.empty((n, ns))
+        C, D = (np.empty((n, ns, nx)), np.empty((n, ns, nc))) if derivatives else (None, None)
+        if ns and n:
+            none = POINTER(c_double)()
+            status = self._lib.shooting_signals(self._model, n, doubles(x), doubles(uc), int(derivatives), doubles(y),
+                                                doubles(C) if derivatives else none,
+                                                doubles(D) if derivatives else none, self._message, MESSAGE_SIZE)
             self._raise(status)
         return y, C, D
 
-    def propagate(self, x0: np.ndarray, u_a, u_b, T: float, steps: int | None = None) -> np.ndarray:
-        x0 = self._state(x0)
-        ua, ub = self._controls(u_a, u_b)
-        x = np.empty(self.nx)
-        status = self._lib.shooting_propagate(self._model, doubles(x0), doubles(ua), doubles(ub),
-                                              float(T), steps or self.steps, self.N, doubles(x), self._message,
-                                              MESSAGE_SIZE)
-        self._raise(status)
-        return x
+    def signals_at(self, x: np.ndarray, uc) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        y, C, D = self.signals_batch(np.atleast_2d(x), np.atleast_2d(uc))
+        return y[0], C[0], D[0]

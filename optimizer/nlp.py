@@ -112,7 +112,7 @@ class _Callbacks:
         return self.tr.gradient(z)
 
     def constraints(self, z):
-        self.tr.evaluate(z)
+        self.tr.evaluate(z, derivatives=False)
         return self.tr.g
 
     def jacobian(self, z):

@@ -1,8 +1,9 @@
 """Integration of many shooting intervals, in this process or in worker processes.
 
-Each worker holds its own FMU instance, initialized exactly as the main one, and
-integrates a contiguous block of the intervals an NLP evaluation needs; the results
-(end states, sensitivities, signals) come back in order."""
+The intervals come in batches, one per phase (a phase's FMU tunables hold for all of
+its intervals). Each worker holds its own FMU instance, initialized exactly as the main
+one, and integrates a contiguous block of the intervals an NLP evaluation needs; the
+results (end states, signals and, when asked, sensitivities) come back in order."""
 
 from __future__ import annotations
 
@@ -13,16 +14,34 @@ from dataclasses import dataclass
 import numpy as np
 
 from towcable.fmi import FMUDiscard
-from towcable.optimizer.shooting import Interval, IntervalResult
+from towcable.optimizer.shooting import Interval, IntervalBatch
 
 
 @dataclass
-class Task:
-    tunables: dict  # FMU tunable parameters of the interval's phase
-    x0: np.ndarray
-    u_a: np.ndarray  # controls at the interval start
-    u_b: np.ndarray  # and at its end
-    h: float  # interval length, s
+class Batch:
+    """Intervals of one phase: row i starts at x0[i] with controls going from u_a[i] to u_b[i]
+    over h[i] seconds."""
+
+    tunables: dict  # FMU tunable parameters of the phase
+    x0: np.ndarray  # (n, nx)
+    u_a: np.ndarray  # (n, nc)
+    u_b: np.ndarray  # (n, nc)
+    h: np.ndarray  # (n,) s
+
+    def __len__(self) -> int:
+        return len(self.h)
+
+    def rows(self, start: int, stop: int) -> "Batch":
+        return Batch(self.tunables, self.x0[start:stop], self.u_a[start:stop], self.u_b[start:stop],
+                     self.h[start:stop])
+
+
+def _integrate(interval: Interval, batches: list[Batch], sensitivities: bool) -> IntervalBatch:
+    parts = []
+    for b in batches:
+        interval.fmu.set_tunable(b.tunables)
+        parts.append(interval.integrate_batch(b.x0, b.u_a, b.u_b, b.h, sensitivities))
+    return IntervalBatch.concatenate(parts)
 
 
 class IntegrationFailed(RuntimeError):
@@ -33,12 +52,8 @@ class SerialIntegrator:
     def __init__(self, interval: Interval):
         self.interval = interval
 
-    def map(self, tasks: list[Task]) -> list[IntervalResult]:
-        out = []
-        for t in tasks:
-            self.interval.fmu.set_tunable(t.tunables)
-            out.append(self.interval.integrate(t.x0, t.u_a, t.u_b, t.h))
-        return out
+    def integrate(self, batches: list[Batch], sensitivities: bool = True) -> IntervalBatch:
+        return _integrate(self.interval, batches, sensitivities)
 
     def close(self) -> None:
         pass
@@ -63,16 +78,11 @@ def _start_worker(factory, backend, controls, signals, steps, inputs) -> None:
     _worker = interval_class(backend)(factory(), controls, signals, steps, 1, inputs)
 
 
-def _integrate_block(tasks: list[Task]):
-    fmu = _worker.fmu
-    out = []
-    for t in tasks:
-        try:
-            fmu.set_tunable(t.tunables)
-            out.append(_worker.integrate(t.x0, t.u_a, t.u_b, t.h))
-        except (FMUDiscard, FloatingPointError) as e:  # outside the model's domain
-            return str(e)
-    return out
+def _integrate_block(block: tuple[list[Batch], bool]):
+    try:
+        return _integrate(_worker, *block)
+    except (FMUDiscard, FloatingPointError) as e:  # outside the model's domain
+        return str(e)
 
 
 class ProcessIntegrator:
@@ -85,15 +95,25 @@ class ProcessIntegrator:
         self.pool = ctx.Pool(workers, _start_worker, (fmu.factory("towcable-worker"), backend, interval.controls,
                                                       interval.signals, interval.steps, interval.u.copy()))
 
-    def map(self, tasks: list[Task]) -> list[IntervalResult]:
-        size = -(-len(tasks) // self.workers)
-        blocks = [tasks[i:i + size] for i in range(0, len(tasks), size)]
-        out = []
+    def integrate(self, batches: list[Batch], sensitivities: bool = True) -> IntervalBatch:
+        total = sum(len(b) for b in batches)
+        size = -(-total // self.workers)
+        blocks, first = [], 0  # workers' contiguous blocks of rows, cut across batches
+        while first < total:
+            block, offset = [], 0
+            for b in batches:
+                start, stop = max(first - offset, 0), min(first + size - offset, len(b))
+                if start < stop:
+                    block.append(b.rows(start, stop))
+                offset += len(b)
+            blocks.append((block, sensitivities))
+            first += size
+        parts = []
         for result in self.pool.map(_integrate_block, blocks):
             if isinstance(result, str):
                 raise IntegrationFailed(result)
-            out.extend(result)
-        return out
+            parts.append(result)
+        return IntervalBatch.concatenate(parts)
 
     def close(self) -> None:
         self.pool.terminate()

@@ -22,6 +22,25 @@ class IntervalResult:
     dsignals: np.ndarray  # (steps + 1, ns, nx + 2 nc + 1)
 
 
+@dataclass
+class IntervalBatch:
+    """Many intervals' results, stacked along a first axis; the sensitivities are None
+    when they were not asked for."""
+
+    x_end: np.ndarray  # (n, nx)
+    dx_end: np.ndarray | None  # (n, nx, nz)
+    signals: np.ndarray  # (n, steps + 1, ns)
+    dsignals: np.ndarray | None  # (n, steps + 1, ns, nz)
+
+    @classmethod
+    def concatenate(cls, parts: list["IntervalBatch"]) -> "IntervalBatch":
+        def cat(name):
+            arrays = [getattr(p, name) for p in parts]
+            return None if arrays[0] is None else np.concatenate(arrays)
+
+        return cls(cat("x_end"), cat("dx_end"), cat("signals"), cat("dsignals"))
+
+
 class Interval:
     """Integrates intervals of a model given as an FMU handle with `jacobian`.
 
@@ -101,6 +120,26 @@ class Interval:
             sig[M] = y
             dsig[M] = C @ X + D @ self._control_seed(1.0)
         return IntervalResult(x, X, sig, dsig)
+
+    def integrate_batch(self, x0: np.ndarray, u_a: np.ndarray, u_b: np.ndarray, T: np.ndarray,
+                        sensitivities: bool = True) -> IntervalBatch:
+        """Intervals i from x0[i] with controls from u_a[i] to u_b[i] (rows), for T[i]."""
+        parts = [self.integrate(x, a, b, t) for x, a, b, t in zip(x0, u_a, u_b, T)]
+        out = IntervalBatch(np.array([r.x_end for r in parts]), np.array([r.dx_end for r in parts]),
+                            np.array([r.signals for r in parts]), np.array([r.dsignals for r in parts]))
+        if not sensitivities:
+            out.dx_end = out.dsignals = None
+        return out
+
+    def signals_batch(self, x: np.ndarray, uc: np.ndarray, derivatives: bool = True):
+        """signals_at for every row of x (n, nx) and uc (n, nc): y (n, ns) and, when
+        derivatives, C (n, ns, nx) and D (n, ns, nc) (else None)."""
+        parts = [self.signals_at(xi, ui) for xi, ui in zip(x, uc)]
+        y = np.array([p[0] for p in parts]).reshape(len(x), len(self.signals))
+        if not derivatives:
+            return y, None, None
+        return (y, np.array([p[1] for p in parts]).reshape(len(x), len(self.signals), self.nx),
+                np.array([p[2] for p in parts]).reshape(len(x), len(self.signals), self.nc))
 
     def signals_at(self, x: np.ndarray, uc: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The signals at state x with controls uc, and their Jacobians wrt x and the controls."""

@@ -19,9 +19,10 @@ import time
 import numpy as np
 
 from towcable.fmi import FMUDiscard
-from towcable.optimizer.parallel import IntegrationFailed, ProcessIntegrator, SerialIntegrator, Task, interval_class
+from towcable.optimizer.parallel import Batch, IntegrationFailed, ProcessIntegrator, SerialIntegrator, interval_class
 from towcable.optimizer.plan import NLPPoint, PhaseDuals, PhasePlan, Plan
 from towcable.optimizer.problem import OCP, Constraint, Discretisation
+from towcable.optimizer.shooting import IntervalBatch
 
 
 class Transcription:
@@ -58,7 +59,7 @@ class Transcription:
         self._build_rows()
         self.integrator = (ProcessIntegrator(self.interval, disc.workers, disc.backend) if disc.workers > 1
                            else SerialIntegrator(self.interval))
-        self._cache_x = None
+        self._cache_x, self._cache_jac = None, False
         self.timing = {"evaluations": 0, "intervals_s": 0.0, "assembly_s": 0.0}
 
     def _complete_tunables(self) -> list[dict]:
@@ -315,118 +316,142 @@ class Transcription:
         if self.phase_tunables[p]:
             self.ocp.model.set_tunable(self.phase_tunables[p])
 
-    def _constraint_values(self, c: Constraint, y: np.ndarray, dy: np.ndarray):
+    def _constraint_values(self, c: Constraint, y: np.ndarray, dy: np.ndarray | None):
         """A constraint at many points: values (k,) and gradients (k, ...) from signals y (k, ns)
-        and their derivatives dy (k, ns, ...)."""
+        and their derivatives dy (k, ns, ...); gradients None without dy."""
         idx = [self.sig_index[s] for s in c.signals]
         v, dg = c.g(y[:, idx])
-        return v, np.einsum("ps,ps...->p...", dg, dy[:, idx])
+        return v, None if dy is None else np.einsum("ps,ps...->p...", dg, dy[:, idx])
 
-    def evaluate(self, z: np.ndarray) -> None:
-        """Computes constraints and Jacobian values at z (cached)."""
-        if self._cache_x is not None and np.array_equal(z, self._cache_x):
+    def evaluate(self, z: np.ndarray, derivatives: bool = True) -> None:
+        """Computes the constraints at z, and their Jacobian when derivatives (cached: the
+        values alone cost a small part of the sensitivities, and IPOPT asks for the
+        Jacobian only at the points it accepts)."""
+        if self._cache_x is not None and np.array_equal(z, self._cache_x) and (self._cache_jac or not derivatives):
             return
         try:
-            self._evaluate(z)
+            self._evaluate(z, derivatives)
         except (FMUDiscard, IntegrationFailed, FloatingPointError, np.linalg.LinAlgError):
             # outside the model's domain: IPOPT backtracks from a point it cannot evaluate
             self.g = np.full(self.m, np.nan)
             self.jac = np.zeros(len(self.rows))
-        self._cache_x = z.copy()
+        self._cache_x, self._cache_jac = z.copy(), derivatives
 
-    def _evaluate(self, z: np.ndarray) -> None:
-        ocp = self.ocp
+    def _batches(self, z: np.ndarray) -> list[Batch]:
+        """The intervals at z, one batch per phase."""
+        batches = []
+        for p in range(self.P):
+            ks = range(self.N[p])
+            nodes = int(self.node0[p]) + np.arange(self.N[p])
+            ca, cb = zip(*(self.control_columns(p, k) for k in ks))
+            h = np.full(self.N[p], z[self.T0 + p] / self.N[p])
+            batches.append(Batch(self.phase_tunables[p], z[nodes[:, None] * self.nx + np.arange(self.nx)],
+                                 z[np.array(ca)], z[np.array(cb)], h))
+        return batches
+
+    def _evaluate(self, z: np.ndarray, derivatives: bool) -> None:
         self.g = np.zeros(self.m)
         self.jac = np.zeros(len(self.rows))
-        h = z[self.T0 + self.interval_phase] / np.array(self.N)[self.interval_phase]
-        tasks = []
-        for i, (_, p, k, _) in enumerate(self.defect_rows):
-            ua, ub = self.controls(z, p, k)
-            tasks.append(Task(self.phase_tunables[p], z[self.node_slice(int(self.node0[p]) + k)], ua, ub, h[i]))
         t0 = time.perf_counter()
-        results = self.integrator.map(tasks)
+        res = self.integrator.integrate(self._batches(z), derivatives)
         t1 = time.perf_counter()
         self.timing["evaluations"] += 1
         self.timing["intervals_s"] += t1 - t0
-        self._defects(z, results)
-        if ocp.path:
-            self._internal(results, h)
-        self._nodes(z)
+        self._defects(z, res)
+        if self.ocp.path:
+            self._internal(res, z[self.T0 + self.interval_phase] / np.array(self.N)[self.interval_phase])
+        self._nodes(z, derivatives)
         self.timing["assembly_s"] += time.perf_counter() - t1
         if not np.all(np.isfinite(self.g)):
             raise FloatingPointError("non-finite constraint value")
 
-    def _defects(self, z: np.ndarray, results) -> None:
+    def _defects(self, z: np.ndarray, res: IntervalBatch) -> None:
         """Shooting defects x_{k+1} - x_end(x_k, u, T) and their Jacobian, all intervals at once."""
         nx = self.nx
-        x_end = np.array([res.x_end for res in results])
-        dz = self._to_variables(np.array([res.dx_end for res in results]))
         following = (np.array([int(self.node0[p]) + k + 1 for _, p, k, _ in self.defect_rows])[:, None] * nx
                      + np.arange(nx))
-        self.g[self.defect_g] = z[following] - x_end
-        ext = np.concatenate([-dz, np.ones((len(results), nx, 1))], axis=2)
-        self.jac[self.defect_jac] = ext[:, self.defect_mask_ext]
+        self.g[self.defect_g] = z[following] - res.x_end
+        if res.dx_end is not None:
+            dz = self._to_variables(res.dx_end)
+            ext = np.concatenate([-dz, np.ones((len(dz), nx, 1))], axis=2)
+            self.jac[self.defect_jac] = ext[:, self.defect_mask_ext]
 
-    def _internal(self, results, h: np.ndarray) -> None:
+    def _internal(self, res: IntervalBatch, h: np.ndarray) -> None:
         """Path constraints at every step midpoint and internal step end of every interval."""
-        sig, dsig = self._internal_signals(results, h)
+        sig, dsig = self._internal_signals(res, h)
         n, Q = sig.shape[:2]
-        flat_sig, flat_dsig = sig.reshape(n * Q, -1), self._to_variables(dsig).reshape(n * Q, *dsig.shape[2:])
+        flat_sig = sig.reshape(n * Q, -1)
+        flat_dsig = None if dsig is None else self._to_variables(dsig).reshape(n * Q, *dsig.shape[2:])
         for c, (con, mask) in enumerate(zip(self.ocp.path, self.path_internal_masks)):
             vals, grads = self._constraint_values(con, flat_sig, flat_dsig)
             self.g[self.internal_g[c]] = vals.reshape(n, Q)
-            self.jac[self.internal_jac[c]] = grads.reshape(n, Q, -1)[:, :, mask]
+            if grads is not None:
+                self.jac[self.internal_jac[c]] = grads.reshape(n, Q, -1)[:, :, mask]
 
-    def _nodes(self, z: np.ndarray) -> None:
+    def _signals_by_phase(self, rows: list, z: np.ndarray, derivatives: bool):
+        """Signals (k, ns) and, when derivatives, their Jacobian wrt (x, u) (k, ns, nx + nc)
+        at the nodes of `rows` (global node, phase and z columns each), a batch per phase."""
+        nx, ns = self.nx, len(self.signals)
+        y = np.zeros((len(rows), ns))
+        dy = np.zeros((len(rows), ns, nx + self.nc)) if derivatives else None
+        phases = np.array([p for _, p, _ in rows])
+        for p in np.unique(phases):
+            which = np.flatnonzero(phases == p)
+            self._set_phase(int(p))
+            x = np.array([z[self.node_slice(rows[i][0])] for i in which])
+            uc = np.array([z[rows[i][2][nx:]] for i in which])
+            yp, C, D = self.interval.signals_batch(x, uc, derivatives)
+            y[which] = yp
+            if derivatives:
+                dy[which] = np.concatenate([C, D], axis=2)
+        return y, dy
+
+    def _nodes(self, z: np.ndarray, derivatives: bool) -> None:
         """Path constraints at every node and terminal constraints at every phase end."""
-        nx = self.nx
-        y, dy = [], []
-        for _, gn, p, _, zcols in self.node_rows:
-            self._set_phase(p)
-            yk, C, D = self.interval.signals_at(z[self.node_slice(gn)], z[zcols[nx:]])
-            y.append(yk)
-            dy.append(np.hstack([C, D]))
-        y, dy = np.array(y), np.array(dy)
+        y, dy = self._signals_by_phase([(gn, p, zcols) for _, gn, p, _, zcols in self.node_rows], z, derivatives)
         for c, (con, mask) in enumerate(zip(self.ocp.path, self.path_node_masks)):
             vals, grads = self._constraint_values(con, y, dy)
             self.g[self.node_g[c]] = vals
-            self.jac[self.node_jac[c]] = grads[:, mask]
+            if grads is not None:
+                self.jac[self.node_jac[c]] = grads[:, mask]
+        ends = [(gn, p, zcols) for (_, p, gn, zcols) in self.terminal_rows]  # a phase's end: its own tunables
+        y, dy = self._signals_by_phase(ends, z, derivatives)
         entry = len(self.rows) - sum(int(m.sum()) for masks in self.terminal_masks for m in masks)
-        for (r, p, gn, zcols), ph in zip(self.terminal_rows, self.ocp.phases):
-            if not ph.terminal:
-                continue
-            self._set_phase(p)  # a phase's end: its own tunables and last controls
-            yk, C, D = self.interval.signals_at(z[self.node_slice(gn)], z[zcols[nx:]])
+        for (r, p, _, _), ph in zip(self.terminal_rows, self.ocp.phases):
             for c_i, (con, mask) in enumerate(zip(ph.terminal, self.terminal_masks[p])):
-                vals, grads = self._constraint_values(con, yk[None], np.hstack([C, D])[None])
+                vals, grads = self._constraint_values(con, y[p:p + 1], None if dy is None else dy[p:p + 1])
                 self.g[r + c_i] = vals[0]
                 count = int(mask.sum())
-                self.jac[entry:entry + count] = grads[0, mask]
+                if grads is not None:
+                    self.jac[entry:entry + count] = grads[0, mask]
                 entry += count
 
     def close(self) -> None:
         """Stops the worker processes, if any."""
         self.integrator.close()
 
-    def _internal_signals(self, results, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _internal_signals(self, res: IntervalBatch, h: np.ndarray):
         """Signals at each step midpoint and internal step end of every interval, in that
-        order, with their derivatives wrt (x0, u_a, u_b, h): (intervals, 2M - 1, ns[, nz])."""
+        order, with their derivatives wrt (x0, u_a, u_b, h) when computed:
+        (intervals, 2M - 1, ns[, nz])."""
         M, T_col = self.steps, self.nx + 2 * self.nc
-        s = np.array([res.signals for res in results])
-        ds = np.array([res.dsignals for res in results])
+        s, ds = res.signals, res.dsignals
         mid = 0.5 * (s[:, :-1] + s[:, 1:])
-        dmid = 0.5 * (ds[:, :-1] + ds[:, 1:])
+        dmid = None if ds is None else 0.5 * (ds[:, :-1] + ds[:, 1:])
         for name, rate in self.ocp.rates.items():
             if name in self.sig_index and rate in self.sig_index:
                 i, q = self.sig_index[name], self.sig_index[rate]
                 dt = (h / M)[:, None]
                 mid[:, :, i] += dt / 8.0 * (s[:, :-1, q] - s[:, 1:, q])
-                dmid[:, :, i] += dt[:, :, None] / 8.0 * (ds[:, :-1, q] - ds[:, 1:, q])
-                dmid[:, :, i, T_col] += (s[:, :-1, q] - s[:, 1:, q]) / (8.0 * M)
-        sig = np.empty((len(results), self.n_internal) + s.shape[2:])
-        dsig = np.empty((len(results), self.n_internal) + ds.shape[2:])
-        sig[:, 0::2], dsig[:, 0::2] = mid, dmid
-        sig[:, 1::2], dsig[:, 1::2] = s[:, 1:-1], ds[:, 1:-1]
+                if ds is not None:
+                    dmid[:, :, i] += dt[:, :, None] / 8.0 * (ds[:, :-1, q] - ds[:, 1:, q])
+                    dmid[:, :, i, T_col] += (s[:, :-1, q] - s[:, 1:, q]) / (8.0 * M)
+        sig = np.empty((len(s), self.n_internal) + s.shape[2:])
+        sig[:, 0::2], sig[:, 1::2] = mid, s[:, 1:-1]
+        if ds is None:
+            return sig, None
+        dsig = np.empty((len(s), self.n_internal) + ds.shape[2:])
+        dsig[:, 0::2], dsig[:, 1::2] = dmid, ds[:, 1:-1]
         return sig, dsig
 
     def _to_variables(self, d: np.ndarray) -> np.ndarray:

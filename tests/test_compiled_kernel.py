@@ -69,3 +69,16 @@ def test_compiled_kernel_reports_a_point_outside_the_domain(fmu_path):
         with pytest.raises(towcable.fmi.FMUDiscard, match="shooting kernel"):
             interval.integrate(x, np.zeros(1), np.zeros(1), 1.0)
         assert interval.propagate(fmu.x0, np.zeros(1), np.zeros(1), 1.0).shape == (fmu.nx,)
+
+
+@pytest.mark.parametrize("backend", ["compiled", "python"])
+def test_constraint_values_without_sensitivities_are_those_computed_with_them(backend):
+    tr = transcription(backend)
+    z = perturbed_guess(tr)
+    tr.evaluate(z, derivatives=False)
+    values_only = tr.g.copy()
+    assert not tr.jac.any()
+    tr.evaluate(z)
+    assert np.array_equal(tr.g, values_only) and tr.jac.any()
+    tr.close()
+    tr.ocp.model.close()

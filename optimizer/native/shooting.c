@@ -29,6 +29,8 @@ typedef struct {
     double *col; /* nx + ns: one Jacobian column */
     double *fp, *fm, *yp, *ym, *xp; /* finite differences */
     double *u;   /* nu: inputs */
+    double *xs, *k_prev, *ksum;          /* nx: RK4 stage state, last stage slope, weighted slopes */
+    double *dXs, *dk, *dk_prev, *dksum;  /* nx x nz: their sensitivities */
     fmi2ValueReference *unknowns; /* derivatives then signals */
 } Work;
 
@@ -140,7 +142,9 @@ static void set_controls(const ShootingModel *m, Work *w, const double *ua, cons
 static Work *work_new(const ShootingModel *m)
 {
     const size_t nx = (size_t)m->nx, nc = (size_t)m->nc, ns = (size_t)m->ns, nu = (size_t)m->nu;
-    size_t k, total = nx + nx * nx + nx * nc + ns + ns * nx + ns * nc + (nx + ns) + 4 * (nx + ns) + nx + nu;
+    const size_t nz = nx + 2 * nc + 1;
+    size_t k, total = nx + nx * nx + nx * nc + ns + ns * nx + ns * nc + (nx + ns) + 4 * (nx + ns) + nx + nu
+                      + 3 * nx + 4 * nx * nz;
     Work *w = calloc(1, sizeof(Work));
     double *p = calloc(total, sizeof(double));
     fmi2ValueReference *unknowns = calloc(nx + ns, sizeof(fmi2ValueReference));
@@ -162,7 +166,14 @@ static Work *work_new(const ShootingModel *m)
     w->yp = p; p += nx + ns;
     w->ym = p; p += nx + ns;
     w->xp = p; p += nx;
-    w->u = p;
+    w->u = p; p += nu;
+    w->xs = p; p += nx;
+    w->k_prev = p; p += nx;
+    w->ksum = p; p += nx;
+    w->dXs = p; p += nx * nz;
+    w->dk = p; p += nx * nz;
+    w->dk_prev = p; p += nx * nz;
+    w->dksum = p;
     memcpy(w->u, m->inputs, sizeof(double) * nu);
     for (k = 0; k < nx; k++) unknowns[k] = m->vr_derivatives[k];
     for (k = 0; k < ns; k++) unknowns[nx + k] = m->vr_signals[k];
@@ -186,135 +197,119 @@ static void store_signals(const ShootingModel *m, const Work *w, const double *X
     propagate_sensitivity(m->ns, m->nx, m->nc, nz, w->C, X, w->D, tau, dsig);
 }
 
+/* f (and y when want) at (x, u), with A, B (C, D) when sens. */
+static int stage(const ShootingModel *m, Work *w, const double *x, int want, int sens, char *message, int size)
+{
+    int r;
+    if (sens) return jacobian(m, w, x, want, message, size);
+    if ((r = set_point(m, x, w->u, message, size))) return r;
+    return values(m, w->f, w->y, want, message, size);
+}
+
+/* One interval; X and dsig (the sensitivities) are written only when sens. The states
+ * take the same arithmetic either way, so x and sig do not depend on sens. */
 static int integrate(const ShootingModel *m, Work *w, const double *x0, const double *ua, const double *ub,
-                     double T, int steps, int N, double *x, double *X, double *sig, double *dsig, char *message,
-                     int size)
+                     double T, int steps, int N, int sens, double *x, double *X, double *sig, double *dsig,
+                     char *message, int size)
 {
     static const double weights[4] = {1.0, 2.0, 2.0, 1.0}, cs[4] = {0.0, 0.5, 0.5, 1.0};
     const int nx = m->nx, nz = nx + 2 * m->nc + 1, ns = m->ns;
     const double dt = T / ((double)N * steps), ddt = dt / T;
     const size_t sx = sizeof(double) * (size_t)nx, sX = sx * (size_t)nz;
-    double *xs = malloc(sx), *dXs = malloc(sX), *k_prev = malloc(sx), *dk = malloc(sX), *dk_prev = malloc(sX);
-    double *ksum = malloc(sx), *dksum = malloc(sX);
-    int j, s, i, c, r = 0;
-    if (!xs || !dXs || !k_prev || !dk || !dk_prev || !ksum || !dksum) {
-        r = fail(m, fmi2Fatal, "allocation", message, size);
-        goto done;
-    }
+    double *xs = w->xs, *dXs = w->dXs, *k_prev = w->k_prev, *dk = w->dk, *dk_prev = w->dk_prev;
+    double *ksum = w->ksum, *dksum = w->dksum;
+    int j, s, i, c, r;
     memcpy(x, x0, sx);
-    memset(X, 0, sX);
-    for (i = 0; i < nx; i++) X[i * nz + i] = 1.0;
+    if (sens) {
+        memset(X, 0, sX);
+        for (i = 0; i < nx; i++) X[i * nz + i] = 1.0;
+    }
     for (j = 0; j < steps; j++) {
         double tau0 = (double)j / steps;
         double taus[4] = {tau0, tau0 + 0.5 / steps, tau0 + 0.5 / steps, tau0 + 1.0 / steps};
         memset(ksum, 0, sx);
-        memset(dksum, 0, sX);
+        if (sens) memset(dksum, 0, sX);
         for (s = 0; s < 4; s++) {
             int want = s == 0 && ns > 0;
-            if (s == 0) {
-                memcpy(xs, x, sx);
-                memcpy(dXs, X, sX);
-            } else {
+            for (i = 0; i < nx; i++) xs[i] = s == 0 ? x[i] : x[i] + cs[s] * dt * k_prev[i];
+            if (sens && s == 0) memcpy(dXs, X, sX);
+            if (sens && s > 0) {
                 for (i = 0; i < nx; i++) {
-                    xs[i] = x[i] + cs[s] * dt * k_prev[i];
                     for (c = 0; c < nz - 1; c++) dXs[i * nz + c] = X[i * nz + c] + cs[s] * (dt * dk_prev[i * nz + c]);
                     c = nz - 1; /* the step length depends on T */
                     dXs[i * nz + c] = X[i * nz + c] + cs[s] * (dt * dk_prev[i * nz + c] + k_prev[i] * ddt);
                 }
             }
             set_controls(m, w, ua, ub, taus[s]);
-            if ((r = jacobian(m, w, xs, want, message, size))) goto done;
-            if (want) store_signals(m, w, dXs, taus[s], nz, sig + (size_t)j * ns, dsig + (size_t)j * ns * nz);
-            propagate_sensitivity(nx, nx, m->nc, nz, w->A, dXs, w->B, taus[s], dk);
+            if ((r = stage(m, w, xs, want, sens, message, size))) return r;
+            if (want) memcpy(sig + (size_t)j * ns, w->y, sizeof(double) * (size_t)ns);
+            if (want && sens) store_signals(m, w, dXs, taus[s], nz, sig + (size_t)j * ns, dsig + (size_t)j * ns * nz);
+            if (sens) {
+                propagate_sensitivity(nx, nx, m->nc, nz, w->A, dXs, w->B, taus[s], dk);
+                for (i = 0; i < nx * nz; i++) dksum[i] += weights[s] * dk[i];
+                memcpy(dk_prev, dk, sX);
+            }
             for (i = 0; i < nx; i++) {
                 ksum[i] += weights[s] * w->f[i];
                 k_prev[i] = w->f[i];
             }
-            for (i = 0; i < nx * nz; i++) dksum[i] += weights[s] * dk[i];
-            memcpy(dk_prev, dk, sX);
         }
-        for (i = 0; i < nx; i++) {
-            x[i] = x[i] + dt / 6.0 * ksum[i];
-            for (c = 0; c < nz; c++) X[i * nz + c] = X[i * nz + c] + dt / 6.0 * dksum[i * nz + c];
-            X[i * nz + nz - 1] += ksum[i] / 6.0 * ddt;
+        for (i = 0; i < nx; i++) x[i] = x[i] + dt / 6.0 * ksum[i];
+        if (sens) {
+            for (i = 0; i < nx; i++) {
+                for (c = 0; c < nz; c++) X[i * nz + c] = X[i * nz + c] + dt / 6.0 * dksum[i * nz + c];
+                X[i * nz + nz - 1] += ksum[i] / 6.0 * ddt;
+            }
         }
     }
     if (ns) {
         set_controls(m, w, ua, ub, 1.0);
-        if ((r = jacobian(m, w, x, 1, message, size))) goto done;
-        store_signals(m, w, X, 1.0, nz, sig + (size_t)steps * ns, dsig + (size_t)steps * ns * nz);
+        if ((r = stage(m, w, x, 1, sens, message, size))) return r;
+        memcpy(sig + (size_t)steps * ns, w->y, sizeof(double) * (size_t)ns);
+        if (sens) store_signals(m, w, X, 1.0, nz, sig + (size_t)steps * ns, dsig + (size_t)steps * ns * nz);
     }
-done:
-    free(xs);
-    free(dXs);
-    free(k_prev);
-    free(dk);
-    free(dk_prev);
-    free(ksum);
-    free(dksum);
-    return r;
+    return 0;
 }
 
-int shooting_integrate(const ShootingModel *m, const double *x0, const double *ua, const double *ub, double T,
-                       int steps, int N, double *x_end, double *dx_end, double *sig, double *dsig, char *message,
-                       int size)
+int shooting_integrate(const ShootingModel *m, int count, const double *x0, const double *ua, const double *ub,
+                       const double *T, int steps, int N, int sens, double *x_end, double *dx_end, double *sig,
+                       double *dsig, char *message, int size)
 {
+    const size_t nx = (size_t)m->nx, nc = (size_t)m->nc, nz = nx + 2 * nc + 1;
+    const size_t per_sig = (size_t)(steps + 1) * (size_t)m->ns;
     Work *w = work_new(m);
-    int r;
+    int i, r = 0;
     if (!w) return fail(m, fmi2Fatal, "allocation", message, size);
-    r = integrate(m, w, x0, ua, ub, T, steps, N, x_end, dx_end, sig, dsig, message, size);
-    work_free(w);
-    return r;
-}
-
-int shooting_propagate(const ShootingModel *m, const double *x0, const double *ua, const double *ub, double T,
-                       int steps, int N, double *x_end, char *message, int size)
-{
-    static const double weights[4] = {1.0, 2.0, 2.0, 1.0}, cs[4] = {0.0, 0.5, 0.5, 1.0};
-    const int nx = m->nx;
-    const double dt = T / ((double)N * steps);
-    Work *w = work_new(m);
-    double *k = malloc(sizeof(double) * (size_t)nx), *ksum = malloc(sizeof(double) * (size_t)nx);
-    double *xs = malloc(sizeof(double) * (size_t)nx);
-    int j, s, i, r = 0;
-    if (!w || !k || !ksum || !xs) {
-        r = fail(m, fmi2Fatal, "allocation", message, size);
-        goto done;
-    }
-    memcpy(x_end, x0, sizeof(double) * (size_t)nx);
-    for (j = 0; j < steps; j++) {
-        double tau0 = (double)j / steps;
-        double taus[4] = {tau0, tau0 + 0.5 / steps, tau0 + 0.5 / steps, tau0 + 1.0 / steps};
-        memset(ksum, 0, sizeof(double) * (size_t)nx);
-        for (s = 0; s < 4; s++) {
-            for (i = 0; i < nx; i++) xs[i] = s == 0 ? x_end[i] : x_end[i] + cs[s] * dt * k[i];
-            set_controls(m, w, ua, ub, taus[s]);
-            if ((r = set_point(m, xs, w->u, message, size))) goto done;
-            if ((r = values(m, k, NULL, 0, message, size))) goto done;
-            for (i = 0; i < nx; i++) ksum[i] += weights[s] * k[i];
+    for (i = 0; i < count && !r; i++) {
+        r = integrate(m, w, x0 + i * nx, ua + i * nc, ub + i * nc, T[i], steps, N, sens, x_end + i * nx,
+                      sens ? dx_end + i * nx * nz : NULL, sig + i * per_sig, sens ? dsig + i * per_sig * nz : NULL,
+                      message, size);
+        if (r) {
+            char detail[64];
+            snprintf(detail, sizeof detail, " (interval %d of %d)", i + 1, count);
+            strncat(message, detail, (size_t)size - strlen(message) - 1);
         }
-        for (i = 0; i < nx; i++) x_end[i] = x_end[i] + dt / 6.0 * ksum[i];
     }
-done:
     work_free(w);
-    free(k);
-    free(ksum);
-    free(xs);
     return r;
 }
 
-int shooting_signals(const ShootingModel *m, const double *x, const double *uc, double *y, double *C, double *D,
-                     char *message, int size)
+int shooting_signals(const ShootingModel *m, int count, const double *x, const double *uc, int sens, double *y,
+                     double *C, double *D, char *message, int size)
 {
+    const size_t nx = (size_t)m->nx, nc = (size_t)m->nc, ns = (size_t)m->ns;
     Work *w = work_new(m);
-    int r;
+    int i, r = 0;
     if (!w) return fail(m, fmi2Fatal, "allocation", message, size);
-    set_controls(m, w, uc, uc, 0.0);
-    r = jacobian(m, w, x, 1, message, size);
-    if (!r) {
-        memcpy(y, w->y, sizeof(double) * (size_t)m->ns);
-        memcpy(C, w->C, sizeof(double) * (size_t)(m->ns * m->nx));
-        memcpy(D, w->D, sizeof(double) * (size_t)(m->ns * m->nc));
+    for (i = 0; i < count && !r; i++) {
+        set_controls(m, w, uc + i * nc, uc + i * nc, 0.0);
+        r = stage(m, w, x + i * nx, 1, sens, message, size);
+        if (r) break;
+        memcpy(y + i * ns, w->y, sizeof(double) * ns);
+        if (sens) {
+            memcpy(C + i * ns * nx, w->C, sizeof(double) * ns * nx);
+            memcpy(D + i * ns * nc, w->D, sizeof(double) * ns * nc);
+        }
     }
     work_free(w);
     return r;

@@ -20,21 +20,18 @@ typedef struct {
     const double *inputs;     /* every input's value; the controls' are overwritten */
 } ShootingModel;
 
-/* Integrates one interval of length T / N with `steps` RK4 steps. Writes x_end (nx),
- * dx_end (nx x nz), the signals at every step end sig ((steps + 1) x ns) and their
- * sensitivities dsig ((steps + 1) x ns x nz), nz = nx + 2 nc + 1. Returns 0, or the
- * fmi2Status of the call that failed, named in message. */
-int shooting_integrate(const ShootingModel *m, const double *x0, const double *ua, const double *ub, double T,
-                       int steps, int N, double *x_end, double *dx_end, double *sig, double *dsig, char *message,
-                       int size);
+/* Integrates `count` intervals, interval i from x0[i] (nx) with controls from ua[i] to
+ * ub[i] (nc) over T[i] / N with `steps` RK4 steps. Writes x_end[i] (nx) and the signals
+ * at every step end sig[i] ((steps + 1) x ns); when sens, also the sensitivities dx_end[i]
+ * (nx x nz) and dsig[i] ((steps + 1) x ns x nz), nz = nx + 2 nc + 1, wrt (x0, u_a, u_b, T).
+ * Returns 0, or the fmi2Status of the call that failed, named in message. */
+int shooting_integrate(const ShootingModel *m, int count, const double *x0, const double *ua, const double *ub,
+                       const double *T, int steps, int N, int sens, double *x_end, double *dx_end, double *sig,
+                       double *dsig, char *message, int size);
 
-/* The signals y (ns) at state x with controls uc, and their Jacobians C (ns x nx) wrt
- * the states and D (ns x nc) wrt the controls. */
-int shooting_signals(const ShootingModel *m, const double *x, const double *uc, double *y, double *C, double *D,
-                     char *message, int size);
-
-/* x_end only, without sensitivities. */
-int shooting_propagate(const ShootingModel *m, const double *x0, const double *ua, const double *ub, double T,
-                       int steps, int N, double *x_end, char *message, int size);
+/* The signals y[i] (ns) at `count` states x[i] with controls uc[i]; when sens, also their
+ * Jacobians C[i] (ns x nx) wrt the states and D[i] (ns x nc) wrt the controls. */
+int shooting_signals(const ShootingModel *m, int count, const double *x, const double *uc, int sens, double *y,
+                     double *C, double *D, char *message, int size);
 
 #endif
