@@ -18,6 +18,7 @@ from towcable.fmi.integrator import ControlTable, integrate
 from towcable.fmu_build import build_fmu
 from towcable.model import VariableTable
 from towcable.model.cable_fmu import CableFMU
+from towcable.optimizer.plan import PhasePlan, Plan
 from towcable.optimizer.solve import IPOPTOptions, solve_ocp
 from towcable.problem import discretisation, pickup_ocp
 from towcable.simulate import simulate
@@ -47,27 +48,31 @@ def split_row(label: str, out, wall: float) -> str:
     it = max(out.ipopt.iterations, 1)
     t = out.timing
     rest = wall - t["intervals_s"] - t["assembly_s"]
-    return (f"{label:<22} {out.ipopt.iterations:>5} {wall:>8.2f} {wall / it * 1e3:>8.1f}"
+    return (f"{label:<26} {out.ipopt.iterations:>5} {wall:>8.2f} {wall / it * 1e3:>8.1f}"
             f" {t['intervals_s'] / it * 1e3:>9.1f} {t['assembly_s'] / it * 1e3:>9.1f} {rest / it * 1e3:>9.1f}"
             f" {out.J:>12.6f}")
 
 
 def cold_solves() -> None:
     print(f"\nCold solve, h_t = 40 m ({load()}); per iteration in ms (the split is of the last pass)")
-    print(f"{'backend, processes':<22} {'iters':>5} {'wall s':>8} {'per it':>8} {'model':>9} {'assembly':>9}"
+    print(f"{'backend, processes':<26} {'iters':>5} {'wall s':>8} {'per it':>8} {'model':>9} {'assembly':>9}"
           f" {'IPOPT+':>9} {'J':>12}")
-    for backend in ("python", "compiled"):
-        for workers in (1, 2):
-            out, wall = cold({"terrain.height": 40.0, "solver.backend": backend, "solver.workers": workers})
-            print(split_row(f"{backend}, {workers}", out, wall), flush=True)
+    for backend, workers, hessian in (("python", 1, "auto"), ("python", 2, "auto"), ("compiled", 1, "auto"),
+                                      ("compiled", 2, "auto"), ("compiled", 1, "cost")):
+        out, wall = cold({"terrain.height": 40.0, "solver.backend": backend, "solver.workers": workers,
+                          "solver.hessian": hessian})
+        label = f"{backend}, {workers}" + (", cost Hessian" if hessian == "cost" else "")
+        print(split_row(label, out, wall), flush=True)
 
 
 def warm_step() -> None:
     print(f"\nWarm step h_t = 30 -> 40 m from the solved neighbour ({load()})")
-    for backend in ("python", "compiled"):
+    for backend, hessian in (("python", "lbfgs"), ("compiled", "lbfgs"), ("compiled", "auto")):
         neighbour, _ = cold({"terrain.height": 30.0, "solver.backend": backend})
-        out, wall = cold({"terrain.height": 40.0, "solver.backend": backend}, start=neighbour.plan)
-        print(f"{backend:<10} {out.ipopt.iterations:>3} iterations {wall:>6.2f} s  J {out.J:.6f}", flush=True)
+        out, wall = cold({"terrain.height": 40.0, "solver.backend": backend, "solver.hessian": hessian},
+                         start=neighbour.plan)
+        print(f"{backend + ', ' + hessian:<16} {out.ipopt.iterations:>3} iterations {wall:>6.2f} s  J {out.J:.9f}"
+              f"  ({out.hessian} Hessian)", flush=True)
 
 
 def perturbed_state(s, plan, t: float) -> np.ndarray:
@@ -83,22 +88,34 @@ def perturbed_state(s, plan, t: float) -> np.ndarray:
     return x
 
 
+def primal_only(plan: Plan) -> Plan:
+    """The plan without its multipliers: the re-plans' warm start before they carried over."""
+    return Plan(tuple(PhasePlan(ph.t, ph.x, ph.u) for ph in plan.phases), plan.control_kind, None, plan.controls)
+
+
 def replans(count: int) -> None:
     print(f"\nRe-plans along the h_t = 40 m manoeuvre, every {REPLAN_EVERY_S} s, after a {GUST_M_S:g} m/s gust over "
-          f"the last {REPLAN_EVERY_S} s, warm from the rest of the nominal plan ({load()})")
+          f"the last {REPLAN_EVERY_S} s, warm from the rest of the nominal plan, on one planner FMU ({load()})")
     s = load_scenario("paper", {"terrain.height": 40.0})
     nominal, _ = cold({"terrain.height": 40.0})
-    walls, iterations = [], []
-    for k in range(1, count + 1):
-        t = k * REPLAN_EVERY_S
-        x = perturbed_state(s, nominal.plan, t)
-        out, wall = cold({"terrain.height": 40.0}, start=nominal.plan.after(t), x_initial=x)
-        walls.append(wall)
-        iterations.append(out.ipopt.iterations)
-        print(f"  t = {t:4.1f} s: {out.ipopt.iterations:3d} iterations, {wall:5.2f} s, {out.ipopt.status_message}",
-              flush=True)
-    print(f"median {statistics.median(walls):.2f} s (min {min(walls):.2f}, max {max(walls):.2f}); "
-          f"median {statistics.median(iterations):.0f} iterations")
+    states = [perturbed_state(s, nominal.plan, k * REPLAN_EVERY_S) for k in range(1, count + 1)]
+    variants = (("L-BFGS, primal warm start", "lbfgs", primal_only),
+                ("auto Hessian, primal and dual warm start", "auto", lambda plan: plan))
+    with CableFMU(build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start()) as fmu:
+        for label, hessian, start in variants:
+            options = IPOPTOptions(s.solver.tolerance, s.solver.max_iterations, s.solver.max_wall_s,
+                                   s.solver.lbfgs_history, hessian)
+            walls, iterations = [], []
+            for k, x in enumerate(states, start=1):
+                t0 = time.perf_counter()
+                out = solve_ocp(pickup_ocp(s, fmu, x), discretisation(s), options,
+                                start=start(nominal.plan.after(k * REPLAN_EVERY_S)))
+                walls.append(time.perf_counter() - t0)
+                iterations.append(out.ipopt.iterations)
+                if not out.ipopt.converged:
+                    print(f"  t = {k * REPLAN_EVERY_S:4.1f} s: {out.ipopt.status_message}")
+            print(f"{label:<42} median {statistics.median(walls):.3f} s (min {min(walls):.3f}, max {max(walls):.3f}); "
+                  f"median {statistics.median(iterations):.0f} iterations (max {max(iterations)})", flush=True)
 
 
 def staircase(ph, kind: str, step: float = 0.005):

@@ -64,10 +64,12 @@ SETTLED_INF_PR = 1e-4
 SETTLED_COST_REL = 1e-6
 
 # A Hessian that leaves out curvature that matters gives linear convergence: once the
-# constraint violation is below SLOW_INF_PR, a dual infeasibility that shrinks by less than
-# SLOW_RATE per iteration on average over SLOW_WINDOW iterations stops a solve asked to
-# stop when slow (the caller goes on with another Hessian).
+# constraint violation is below SLOW_INF_PR and the barrier parameter below SLOW_MU (the
+# end game, where Newton-like steps converge fast), a dual infeasibility that shrinks by
+# less than SLOW_RATE per iteration on average over SLOW_WINDOW iterations stops a solve
+# asked to stop when slow (the caller goes on with another Hessian).
 SLOW_INF_PR = 1e-4
+SLOW_MU = 1e-3
 SLOW_WINDOW = 4
 SLOW_RATE = 0.5
 
@@ -101,7 +103,7 @@ class _Callbacks:
 
     def _linear(self) -> bool:
         last = self.history[-SLOW_WINDOW - 1:]
-        if len(last) <= SLOW_WINDOW or any(r.inf_pr > SLOW_INF_PR or r.restoration for r in last):
+        if len(last) <= SLOW_WINDOW or any(r.inf_pr > SLOW_INF_PR or r.mu > SLOW_MU or r.restoration for r in last):
             return False
         return last[-1].inf_du > SLOW_RATE ** SLOW_WINDOW * last[0].inf_du
 

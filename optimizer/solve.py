@@ -75,15 +75,14 @@ def _integration_error(tr: Transcription, res: SolveResult, disc: Discretisation
         return math.inf
 
 
-def hessian_for(options: IPOPTOptions, ocp: OCP, start: Plan | None) -> str:
-    """The Hessian a solve starts with. "auto": the cost's exact Hessian from a plan (a warm
-    start or a re-plan, near an optimum, where the constraints' curvature left out matters
-    least; it then takes fewer iterations than L-BFGS), L-BFGS from the built-in guess
-    (far from an optimum, where it learns that curvature and the cost's Hessian alone can
-    diverge), and L-BFGS whenever the cost gives no curvature."""
+def hessian_for(options: IPOPTOptions, ocp: OCP) -> str:
+    """The Hessian a solve starts with. "auto": the cost's exact Hessian wherever the cost
+    gives its curvature (fewer and cheaper iterations than IPOPT's L-BFGS while the
+    constraints' curvature it leaves out is small: the paper's cases up to h_t = 80 m and
+    every re-plan measured); solve_ocp hands over to L-BFGS where it is not."""
     if options.hessian != "auto":
         return options.hessian
-    return "cost" if start is not None and ocp.cost.curvature is not None else "lbfgs"
+    return "cost" if ocp.cost.curvature is not None else "lbfgs"
 
 
 def solve_ocp(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(), start: Plan | None = None,
@@ -91,17 +90,17 @@ def solve_ocp(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptio
               on_pass: Callable[[Transcription], None] | None = None) -> OCPResult:
     """Solves from `start` (a plan of this or another mesh; None: zero control from x_initial).
     While the integrator's error estimate exceeds disc.integration_tolerance, doubles the
-    RK4 steps (up to disc.max_steps) and solves again from the last solution. With
-    options.hessian "auto", a pass on the cost's Hessian that fails, converges only linearly
-    or takes more than COST_HESSIAN_ITERATIONS goes on on L-BFGS (from where it stopped, or from its start if
-    it ended less feasible), and a refinement pass starts from a solution, so on the cost's."""
+    RK4 steps (up to disc.max_steps) and solves again from the last solution, primal and
+    dual. With options.hessian "auto", a pass on the cost's Hessian that fails, converges
+    only linearly or takes more than COST_HESSIAN_ITERATIONS goes on on L-BFGS (from where
+    it stopped, or from its start if it ended less feasible)."""
     t0 = time.perf_counter()
     steps = initial_steps(ocp, disc)
     tr = Transcription(ocp, disc, steps)
-    hessian = hessian_for(options, ocp, start)
+    hessian = hessian_for(options, ocp)
     try:
         z0, warm = tr.point_from(start) if start is not None else (tr.guess(), None)
-        iterations, fell_back = 0, False
+        iterations = 0
         while True:
             if on_pass:
                 on_pass(tr)
@@ -114,7 +113,7 @@ def solve_ocp(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptio
             iterations += res.iterations
             if trial and not res.converged and not res.interrupted and not res.timed_out \
                     and iterations < options.max_iterations:
-                hessian, fell_back = "lbfgs", True
+                hessian = "lbfgs"
                 if res.history and res.history[-1].inf_pr <= res.history[0].inf_pr:  # went no worse: go on from it
                     z0, warm = res.z, {"lambda": res.multipliers_g, "zl": res.multipliers_lower,
                                        "zu": res.multipliers_upper}
@@ -124,11 +123,10 @@ def solve_ocp(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptio
                     or error <= disc.integration_tolerance or iterations >= options.max_iterations):
                 break
             steps *= 2
-            z0, warm = res.z, None
-            if options.hessian == "auto" and not fell_back and ocp.cost.curvature is not None:
-                hessian = "cost"  # from a solution now
+            solved = tr.plan(res.z, res)
             tr.close()
             tr = Transcription(ocp, disc, steps)
+            z0, warm = tr.point_from(solved)  # primal and dual, onto the finer internal points
         res.iterations = iterations
         res.wall_s = time.perf_counter() - t0
         return OCPResult(tr.plan(res.z, res), tr.objective(res.z), res, steps, error, tr.n, tr.m, dict(tr.timing),

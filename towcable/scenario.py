@@ -118,8 +118,8 @@ class Solver:
     phase_duration_min: float = _opt(1.0, "(0, inf)", "s")
     phase_duration_max: float = _opt(120.0, "(0, inf)", "s")
     hessian: str = _opt("auto", doc="the Hessian IPOPT works with: the cost's exact one (constraint curvature "
-                        "left out), IPOPT's limited-memory BFGS, or auto: the cost's from a plan (L-BFGS if that "
-                        "fails), L-BFGS from a guess", choices=("auto", "cost", "lbfgs"))
+                        "left out), IPOPT's limited-memory BFGS, or auto: the cost's, handing over to L-BFGS "
+                        "where it fails or converges slowly", choices=("auto", "cost", "lbfgs"))
     lbfgs_history: int = _opt(6, "[1, 100]", "pairs kept by IPOPT's limited-memory Hessian (hessian = lbfgs)")
     workers: int = _opt(0, "[0, 64]", "processes integrating shooting intervals (0: where they pay, 1 for the "
                         "compiled backend, one per core up to 4 for the Python one)")

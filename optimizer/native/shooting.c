@@ -121,10 +121,13 @@ static void propagate_sensitivity(int rows, int nx, int nc, int nz, const double
 {
     int i, j, l;
     for (i = 0; i < rows; i++) {
-        for (j = 0; j < nz; j++) {
-            double s = 0.0;
-            for (l = 0; l < nx; l++) s += M[i * nx + l] * X[l * nz + j];
-            out[i * nz + j] = s;
+        double *o = out + (size_t)i * nz;
+        memset(o, 0, sizeof(double) * (size_t)nz);
+        for (l = 0; l < nx; l++) {
+            const double a = M[i * nx + l];
+            const double *x = X + (size_t)l * nz;
+            if (a == 0.0) continue; /* a model's Jacobian is mostly zeros (kinematic rows) */
+            for (j = 0; j < nz; j++) o[j] += a * x[j];
         }
         for (l = 0; l < nc; l++) {
             out[i * nz + nx + l] += K[i * nc + l] * (1.0 - tau);
