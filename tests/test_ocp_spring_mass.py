@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.linalg import expm
 
 from towcable.fmi import FMUInstance
 from towcable.fmu_build import build_model_fmu
@@ -26,6 +25,29 @@ E = np.array([0.0, 0.0, 0.0, -G])  # the fixed input's contribution
 
 def system(k: float) -> np.ndarray:
     return np.block([[np.zeros((2, 2)), np.eye(2)], [-k * np.eye(2), np.zeros((2, 2))]])
+
+
+def expm(M: np.ndarray) -> np.ndarray:
+    """The matrix exponential by scaling and squaring of its Taylor series (to round-off for
+    the small, moderate-norm matrices here)."""
+    squarings = max(0, int(np.ceil(np.log2(max(np.linalg.norm(M, 1), 1e-300)))) + 1)
+    A = M / 2.0 ** squarings
+    term, total = np.eye(len(M)), np.eye(len(M))
+    for k in range(1, 25):
+        term = term @ A / k
+        total = total + term
+    for _ in range(squarings):
+        total = total @ total
+    return total
+
+
+def test_matrix_exponential_matches_closed_forms():
+    w, t = 1.7, 3.0
+    rotation = expm(np.array([[0.0, -w], [w, 0.0]]) * t)
+    assert rotation == pytest.approx(np.array([[np.cos(w * t), -np.sin(w * t)], [np.sin(w * t), np.cos(w * t)]]),
+                                     abs=1e-13)
+    assert expm(np.array([[0.0, 2.0], [0.0, 0.0]])) == pytest.approx(np.array([[1.0, 2.0], [0.0, 1.0]]), abs=1e-15)
+    assert expm(np.diag([-4.0, 2.5])) == pytest.approx(np.diag(np.exp([-4.0, 2.5])), rel=1e-13)
 
 
 def closed_form():
