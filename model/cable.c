@@ -8,7 +8,7 @@
  *   c_i = a_0 - sum_{j<=i} (L''_j e_j + 2 L'_j w_j e'_j - L_j w_j^2 e_j)
  * The partial velocity of mass i along w_k is -L_k e'_k (i >= k), so Kane's
  * equations sum_{i>=k} (F_i - m_i a_i) . e'_k = 0 give M th'' = B with
- *   M_kj = (sum_{i>=max(j,k)} m_i) L_j L_k cos(th_j - th_k)
+ *   M_kj = (sum_{i>=max(j,k)} m_i) L_j L_k cos(th_j - th_k),  cos(th_j - th_k) = e_j . e_k
  *   B_k  = L_k e'_k . S_k,  S_k = sum_{i>=k} (m_i c_i - F_i).
  *
  * Compiled on its own, this file gives the functions of cable.h, over one tangent.
@@ -34,29 +34,50 @@ static dual wind_at(const CableParams *p, dual x)
     return d_chain(w, slope, x);
 }
 
-/* Solve M z = b in place (b -> z) by Cholesky; M is overwritten by its factor. */
-static int cholesky_solve(int n, dual M[][CABLE_MAX_LINKS], dual *b)
+/* Solve M z = b in place (b -> z), M symmetric positive definite with its lower triangle
+ * given. The values by Cholesky (the factor into G); the tangents from the derivative of
+ * M z = b, M z' = b' - M' z, by the same factor: the factorization itself is not
+ * differentiated, which would cost a multiple of it per tangent. */
+static int cholesky_solve(int n, dual M[][CABLE_MAX_LINKS], dual *b, double G[][CABLE_MAX_LINKS])
 {
+    double z[CABLE_MAX_LINKS], r[CABLE_MAX_LINKS];
     int i, j, k;
     for (j = 0; j < n; j++) {
-        dual s = M[j][j];
-        for (k = 0; k < j; k++) s = d_sub(s, d_mul(M[j][k], M[j][k]));
-        if (!(s.v > 0.0)) return 0;
-        M[j][j] = d_sqrt(s);
+        double s = M[j][j].v;
+        for (k = 0; k < j; k++) s = s - G[j][k] * G[j][k];
+        if (!(s > 0.0)) return 0;
+        G[j][j] = sqrt(s);
         for (i = j + 1; i < n; i++) {
-            dual t = M[i][j];
-            for (k = 0; k < j; k++) t = d_sub(t, d_mul(M[i][k], M[j][k]));
-            M[i][j] = d_div(t, M[j][j]);
+            double t = M[i][j].v;
+            for (k = 0; k < j; k++) t = t - G[i][k] * G[j][k];
+            G[i][j] = t / G[j][j];
         }
     }
+    for (i = 0; i < n; i++) z[i] = b[i].v;
     for (i = 0; i < n; i++) {
-        for (k = 0; k < i; k++) b[i] = d_sub(b[i], d_mul(M[i][k], b[k]));
-        b[i] = d_div(b[i], M[i][i]);
+        for (k = 0; k < i; k++) z[i] = z[i] - G[i][k] * z[k];
+        z[i] = z[i] / G[i][i];
     }
     for (i = n - 1; i >= 0; i--) {
-        for (k = i + 1; k < n; k++) b[i] = d_sub(b[i], d_mul(M[k][i], b[k]));
-        b[i] = d_div(b[i], M[i][i]);
+        for (k = i + 1; k < n; k++) z[i] = z[i] - G[k][i] * z[k];
+        z[i] = z[i] / G[i][i];
     }
+    EACH_TANGENT(t) {
+        for (i = 0; i < n; i++) {
+            r[i] = b[i].t[t];
+            for (j = 0; j < n; j++) r[i] -= (j <= i ? M[i][j].t[t] : M[j][i].t[t]) * z[j];
+        }
+        for (i = 0; i < n; i++) {
+            for (k = 0; k < i; k++) r[i] -= G[i][k] * r[k];
+            r[i] /= G[i][i];
+        }
+        for (i = n - 1; i >= 0; i--) {
+            for (k = i + 1; k < n; k++) r[i] -= G[k][i] * r[k];
+            r[i] /= G[i][i];
+        }
+        for (i = 0; i < n; i++) b[i].t[t] = r[i];
+    }
+    for (i = 0; i < n; i++) b[i].v = z[i];
     return 1;
 }
 
@@ -94,6 +115,7 @@ typedef struct {
     dual alpha[CABLE_MAX_LINKS];          /* angles of attack of the links */
     dvec S[CABLE_MAX_LINKS + 1];          /* S_k of the derivation above */
     dual M[CABLE_MAX_LINKS][CABLE_MAX_LINKS]; /* mass matrix, lower triangle */
+    double G[CABLE_MAX_LINKS][CABLE_MAX_LINKS]; /* the Cholesky factor of its value */
     dual acc[CABLE_MAX_LINKS];            /* B, then the angular accelerations M^-1 B */
     dual xdot[CABLE_MAX_NX];
     dual tension, deflection;
@@ -185,14 +207,13 @@ static void forces(const CableParams *p, Chain *k)
 static void mass_matrix(Chain *k)
 {
     const int n = k->n;
-    const dual *th = &k->X[CABLE_THETA];
     int j, i;
     k->S[n] = v_make(d_const(0.0), d_const(0.0));
     for (j = n - 1; j >= 0; j--) k->S[j] = v_add(k->S[j + 1], v_sub(v_mul(k->c[j + 1], k->m[j]), k->F[j]));
     for (i = 0; i < n; i++) {
         k->acc[i] = d_mul(k->L[i], v_dot(k->ep[i], k->S[i]));
         for (j = 0; j <= i; j++)
-            k->M[i][j] = d_mul(d_mul(k->mtail[i], d_mul(k->L[j], k->L[i])), d_cos(d_sub(th[j], th[i])));
+            k->M[i][j] = d_mul(d_mul(k->mtail[i], d_mul(k->L[j], k->L[i])), v_dot(k->e[j], k->e[i]));
     }
 }
 
@@ -247,7 +268,7 @@ static CableStatus chain_eval(const CableParams *p, Chain *k)
     kinematics(p, k);
     forces(p, k);
     mass_matrix(k);
-    if (!cholesky_solve(k->n, k->M, k->acc)) return CABLE_SINGULAR;
+    if (!cholesky_solve(k->n, k->M, k->acc, k->G)) return CABLE_SINGULAR;
     state_derivatives(k);
     tow_tension(k);
     largest_deflection(k);

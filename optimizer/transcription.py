@@ -19,10 +19,14 @@ import time
 import numpy as np
 
 from towcable.fmi import FMUDiscard
+from towcable.fmi.integrator import ControlTable, integrate
 from towcable.optimizer.parallel import Batch, IntegrationFailed, ProcessIntegrator, SerialIntegrator, interval_class
 from towcable.optimizer.plan import NLPPoint, PhaseDuals, PhasePlan, Plan
 from towcable.optimizer.problem import OCP, Constraint, Discretisation
 from towcable.optimizer.shooting import IntervalBatch
+
+
+GUESS_RTOL = 1e-6  # relative tolerance of the zero-control trajectory of the initial guess
 
 
 class Transcription:
@@ -298,16 +302,21 @@ class Transcription:
         return xs, gs
 
     def guess(self) -> np.ndarray:
-        """Zero control, phase durations as given, states from integrating that control."""
+        """Zero control, phase durations as given, node states on the trajectory of that
+        control. Integrated adaptively: the RK4 steps are chosen for the optimum's path and
+        can be unstable along one so far from it."""
         z = np.zeros(self.n)
         x = np.array(self.ocp.x_initial, dtype=float)
         z[self.node_slice(0)] = x
         for p, ph in enumerate(self.ocp.phases):
             z[self.T0 + p] = ph.duration_guess
             self._set_phase(p)
-            for k in range(self.N[p]):
-                x = self.interval.propagate(x, np.zeros(self.nc), np.zeros(self.nc), ph.duration_guess / self.N[p])
-                z[self.node_slice(int(self.node0[p]) + k + 1)] = x
+            t = np.linspace(0.0, ph.duration_guess, self.N[p] + 1)
+            zero = ControlTable(tuple(self.ocp.controls), t[[0, -1]], np.zeros((2, self.nc)))
+            states, _ = integrate(self.ocp.model, x, t, zero, self.u_base, GUESS_RTOL)
+            nodes = int(self.node0[p]) + np.arange(1, self.N[p] + 1)
+            z[nodes[:, None] * self.nx + np.arange(self.nx)] = states[1:]
+            x = states[-1]
         return z
 
     # ------------------------------------------------------------ evaluation

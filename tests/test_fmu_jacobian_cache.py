@@ -1,7 +1,7 @@
 """The FMU keeps the Jacobian at the current point: from the second directional
 derivative asked there, the answers come from every column computed at once. They are
-bit for bit the one-evaluation-per-direction values (of the FMU as it was before, and of
-the first call at a point), a general seed gives J @ seed to round-off, and anything
+bit for bit the one-evaluation-per-direction values (of the FMI glue as it was before,
+around the same equations, and of the first call at a point), a general seed gives J @ seed to round-off, and anything
 that moves the point (a state, an input, a tunable parameter, a restored FMU state)
 forgets them. Built without directional derivatives, the FMU says so and refuses them."""
 
@@ -30,11 +30,16 @@ SPRING_MASS = Path(__file__).parent / "models" / "spring_mass"
 
 @pytest.fixture(scope="module")
 def reference_path(tmp_path_factory):
-    """The cable FMU for N links from the model sources of ONE_EVALUATION_PER_DIRECTION."""
+    """The cable FMU for N links with the FMI glue of ONE_EVALUATION_PER_DIRECTION around
+    today's equations (cable.c, cable.h, dual.h): what the cache must reproduce."""
     folder = tmp_path_factory.mktemp("one_evaluation_per_direction")
     names = ("cable.c", "cable_adapter.c", "fmi2.c", "cable.h", "dual.h", "fmi2_adapter.h", "variables.toml")
+    equations = ("cable.c", "cable.h", "dual.h")
     commit = ONE_EVALUATION_PER_DIRECTION
     for name in names:
+        if name in equations:
+            (folder / name).write_bytes((model.SOURCE_DIR / name).read_bytes())
+            continue
         r = subprocess.run(["git", "-C", str(model.SOURCE_DIR), "show", f"{commit}:model/{name}"], capture_output=True,
                            check=False)
         if r.returncode:
