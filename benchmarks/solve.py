@@ -26,22 +26,27 @@ from towcable.verify import resimulate
 
 GUST_M_S = 2.0  # the wind the planner does not know, over the 0.5 s before each re-plan
 REPLAN_EVERY_S = 0.5
+REPEATS = 3  # in-process timings of the compiled path: the median of this many identical solves
 
 
 def load() -> str:
     return "load average " + ", ".join(f"{v:.2f}" for v in os.getloadavg())
 
 
-def cold(overrides: dict, start=None, x_initial=None):
-    """One solve of the paper's case (with its step-doubling passes), timed in-process."""
+def cold(overrides: dict, start=None, x_initial=None, repeats: int = 1):
+    """A solve of the paper's case (with its step-doubling passes), timed in-process: the
+    median wall time of `repeats` identical solves, and the last one's result."""
     s = load_scenario("paper", overrides)
     with CableFMU(build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start()) as fmu:
         ocp = pickup_ocp(s, fmu, x_initial)
         options = IPOPTOptions(s.solver.tolerance, s.solver.max_iterations, s.solver.max_wall_s,
                                s.solver.lbfgs_history, s.solver.hessian)
-        t0 = time.perf_counter()
-        out = solve_ocp(ocp, discretisation(s), options, start=start)
-        return out, time.perf_counter() - t0
+        walls = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            out = solve_ocp(ocp, discretisation(s), options, start=start)
+            walls.append(time.perf_counter() - t0)
+        return out, statistics.median(walls)
 
 
 def split_row(label: str, out, wall: float) -> str:
@@ -54,23 +59,24 @@ def split_row(label: str, out, wall: float) -> str:
 
 
 def cold_solves() -> None:
-    print(f"\nCold solve, h_t = 40 m ({load()}); per iteration in ms (the split is of the last pass)")
+    print(f"\nCold solve, h_t = 40 m ({load()}); median of {REPEATS} solves (the Python path: one); per iteration "
+          f"in ms (the split is of the last pass)")
     print(f"{'backend, processes':<26} {'iters':>5} {'wall s':>8} {'per it':>8} {'model':>9} {'assembly':>9}"
           f" {'IPOPT+':>9} {'J':>12}")
     for backend, workers, hessian in (("python", 1, "auto"), ("python", 2, "auto"), ("compiled", 1, "auto"),
                                       ("compiled", 2, "auto"), ("compiled", 1, "cost")):
         out, wall = cold({"terrain.height": 40.0, "solver.backend": backend, "solver.workers": workers,
-                          "solver.hessian": hessian})
+                          "solver.hessian": hessian}, repeats=REPEATS if backend == "compiled" else 1)
         label = f"{backend}, {workers}" + (", cost Hessian" if hessian == "cost" else "")
         print(split_row(label, out, wall), flush=True)
 
 
 def warm_step() -> None:
-    print(f"\nWarm step h_t = 30 -> 40 m from the solved neighbour ({load()})")
+    print(f"\nWarm step h_t = 30 -> 40 m from the solved neighbour ({load()}); median of {REPEATS} (Python: one)")
     for backend, hessian in (("python", "lbfgs"), ("compiled", "lbfgs"), ("compiled", "auto")):
         neighbour, _ = cold({"terrain.height": 30.0, "solver.backend": backend})
         out, wall = cold({"terrain.height": 40.0, "solver.backend": backend, "solver.hessian": hessian},
-                         start=neighbour.plan)
+                         start=neighbour.plan, repeats=REPEATS if backend == "compiled" else 1)
         print(f"{backend + ', ' + hessian:<16} {out.ipopt.iterations:>3} iterations {wall:>6.2f} s  J {out.J:.9f}"
               f"  ({out.hessian} Hessian)", flush=True)
 
@@ -146,14 +152,14 @@ def verification() -> None:
 
 
 def growth(quick: bool) -> None:
-    print(f"\nCold solve against links, h_t = 40 m, 600 m of cable ({load()})")
+    print(f"\nCold solve against links, h_t = 40 m, 600 m of cable ({load()}); median of {REPEATS} up to n = 10")
     for n in (4, 6, 10) if quick else (4, 6, 10, 20, 30):
         out, wall = cold({"terrain.height": 40.0, "cable.n_links": n, "cable.link_length": 600.0 / n,
-                          "cable.l1_initial": 600.0 / n})
+                          "cable.l1_initial": 600.0 / n}, repeats=REPEATS if n <= 10 else 1)
         print(f"n = {n:>2}: {out.ipopt.iterations:>3} iterations {wall:>7.2f} s  J {out.J:.4f}", flush=True)
-    print(f"\nCold solve against intervals per phase, h_t = 40 m ({load()})")
+    print(f"\nCold solve against intervals per phase, h_t = 40 m ({load()}); median of {REPEATS} up to N = 40")
     for N in (10, 20, 40) if quick else (10, 20, 40, 80):
-        out, wall = cold({"terrain.height": 40.0, "solver.intervals_per_phase": N})
+        out, wall = cold({"terrain.height": 40.0, "solver.intervals_per_phase": N}, repeats=REPEATS if N <= 40 else 1)
         print(f"N = {N:>2}: {out.ipopt.iterations:>3} iterations {wall:>7.2f} s  J {out.J:.4f}", flush=True)
 
 
