@@ -45,6 +45,7 @@ class SolveResult:
     stalled: bool = False  # stopped because cost and feasibility no longer changed
     timed_out: bool = False  # stopped at the wall-time cap
     slow: bool = False  # stopped as converging only linearly (stop_when_slow)
+    hessian: str = "lbfgs"  # the Hessian it ran on, one of HESSIANS
 
     @property
     def converged(self) -> bool:
@@ -215,7 +216,7 @@ def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterat
     if int(info["status"]) not in (0, 1) and not cb.stalled and cb.history:
         message += f" (after {len(cb.history) - 1} iterations, constraint violation {cb.history[-1].inf_pr:.2e})"
     return SolveResult(z=z, status=int(info["status"]), status_message=message, stalled=cb.stalled,
-                       timed_out=cb.timed_out, slow=cb.slow,
+                       timed_out=cb.timed_out, slow=cb.slow, hessian=hessian,
                        iterations=len(cb.history) - 1 if cb.history else 0, wall_s=time.perf_counter() - t0,
                        multipliers_g=np.asarray(info["mult_g"]), multipliers_lower=np.asarray(info["mult_x_L"]),
                        multipliers_upper=np.asarray(info["mult_x_U"]), history=cb.history)

@@ -22,6 +22,7 @@ class NLPPoint:
     n: int
     m: int
     steps_per_interval: int
+    hessian: str = ""  # the Hessian IPOPT ended on ("cost" or "lbfgs")
 
 
 def _cut(times: np.ndarray, values: np.ndarray, t: float) -> np.ndarray:
@@ -180,7 +181,8 @@ class Plan:
             pt = self.point
             out.update({"z": pt.z.tolist(), "lambda": pt.multipliers_g.tolist(), "zl": pt.multipliers_lower.tolist(),
                         "zu": pt.multipliers_upper.tolist()})
-            out["shape"].update({"n": pt.n, "m": pt.m, "steps_per_interval": pt.steps_per_interval})
+            out["shape"].update({"n": pt.n, "m": pt.m, "steps_per_interval": pt.steps_per_interval,
+                                 "hessian": pt.hessian})
         return out
 
     @classmethod
@@ -194,5 +196,6 @@ class Plan:
         if "z" in d:
             point = NLPPoint(np.array(d["z"], dtype=float), np.array(d["lambda"], dtype=float),
                              np.array(d["zl"], dtype=float), np.array(d["zu"], dtype=float),
-                             int(shape["n"]), int(shape["m"]), int(shape["steps_per_interval"]))
+                             int(shape["n"]), int(shape["m"]), int(shape["steps_per_interval"]),
+                             shape.get("hessian", ""))
         return cls(phases, shape["control"], point, tuple(d.get("controls", ())))

@@ -75,13 +75,16 @@ def _integration_error(tr: Transcription, res: SolveResult, disc: Discretisation
         return math.inf
 
 
-def hessian_for(options: IPOPTOptions, ocp: OCP) -> str:
+def hessian_for(options: IPOPTOptions, ocp: OCP, start: Plan | None) -> str:
     """The Hessian a solve starts with. "auto": the cost's exact Hessian wherever the cost
     gives its curvature (fewer and cheaper iterations than IPOPT's L-BFGS while the
     constraints' curvature it leaves out is small: the paper's cases up to h_t = 80 m and
-    every re-plan measured); solve_ocp hands over to L-BFGS where it is not."""
+    every re-plan measured; solve_ocp hands over to L-BFGS where it is not), except from a
+    plan whose own solve ended on L-BFGS: a neighbour of a problem that needed it."""
     if options.hessian != "auto":
         return options.hessian
+    if start is not None and start.point is not None and start.point.hessian == "lbfgs":
+        return "lbfgs"
     return "cost" if ocp.cost.curvature is not None else "lbfgs"
 
 
@@ -97,7 +100,7 @@ def solve_ocp(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptio
     t0 = time.perf_counter()
     steps = initial_steps(ocp, disc)
     tr = Transcription(ocp, disc, steps)
-    hessian = hessian_for(options, ocp)
+    hessian = hessian_for(options, ocp, start)
     try:
         z0, warm = tr.point_from(start) if start is not None else (tr.guess(), None)
         iterations = 0

@@ -1,6 +1,8 @@
 """The multiple-shooting NLP: exact derivatives, known optima, the paper's cases."""
 
+import dataclasses
 import math
+import types
 
 import numpy as np
 import pytest
@@ -10,8 +12,8 @@ import towcable.fmu_build
 from towcable.model.cable_fmu import CableFMU
 from towcable.optimizer.nlp import solve
 from towcable.optimizer.plan import PhasePlan, Plan
-from towcable.optimizer.problem import OCP, Constraint, Discretisation, Phase
-from towcable.optimizer.solve import solve_ocp
+from towcable.optimizer.problem import OCP, Constraint, Discretisation, Phase, control_effort
+from towcable.optimizer.solve import IPOPTOptions, hessian_for, solve_ocp
 from towcable.optimizer.transcription import Transcription
 from towcable.problem import discretisation, pickup_ocp
 from towcable.verify import resimulate
@@ -143,6 +145,20 @@ def test_cost_hessian_that_cannot_converge_hands_over_to_l_bfgs(paper_run):
     assert not cost.verified and cost.status == "failed"
     assert auto.verified and auto.summary["hessian"] == "lbfgs"
     assert auto.J == pytest.approx(2118.012546491, rel=1e-6)
+
+
+def test_auto_hessian_starts_on_l_bfgs_only_from_a_plan_that_ended_on_it(paper_run):
+    plan = paper_run(40.0).plan
+    ocp = types.SimpleNamespace(cost=control_effort())  # all hessian_for reads of a problem
+    on = {h: Plan(plan.phases, plan.control_kind, dataclasses.replace(plan.point, hessian=h), plan.controls)
+          for h in ("cost", "lbfgs")}
+    assert plan.point.hessian == "cost"
+    assert hessian_for(IPOPTOptions(), ocp, None) == "cost"
+    assert hessian_for(IPOPTOptions(), ocp, plan.after(5.0)) == "cost"
+    assert hessian_for(IPOPTOptions(), ocp, on["cost"]) == "cost"
+    assert hessian_for(IPOPTOptions(), ocp, on["lbfgs"]) == "lbfgs"
+    assert hessian_for(IPOPTOptions(hessian="cost"), ocp, on["lbfgs"]) == "cost"
+    assert Plan.from_dict(on["lbfgs"].to_dict()).point.hessian == "lbfgs"
 
 
 def _primal_and_duals(plan: Plan) -> Plan:
