@@ -197,3 +197,13 @@ def test_log_with_an_older_schema_version_is_reported_and_read(tmp_path):
     assert log.state == "old-schema"
     assert "towcable.Summary is written with schema version 0" in " ".join(log.problems)
     assert log.first("/summary") == {"J": 1.0}
+
+
+def test_reading_some_topics_gives_their_messages_and_decodes_no_other(logged_run):
+    path, _ = logged_run
+    whole = runlog.read(path)
+    some = runlog.read(path, {"/solution", "/summary"})
+    assert set(some.messages) == {"/solution", "/summary"} and some.complete and not some.problems
+    assert some.messages["/solution"] == whole.messages["/solution"]
+    assert some.messages["/summary"] == whole.messages["/summary"]
+    assert len(whole.messages) > 2

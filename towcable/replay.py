@@ -134,7 +134,7 @@ def table(folder: Path) -> list[dict]:
     rows = []
     for path in sorted(folder.glob("*.mcap")):
         try:
-            log = runlog.read(path)
+            log = runlog.read(path, {"/run/identity", "/summary"})
             s = log.first("/run/identity")["scenario"]
             sm = log.first("/summary") or {}
             rows.append({"log": path.name, "scenario": s["name"], "h_t": s["terrain"]["height"],

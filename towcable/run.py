@@ -109,7 +109,7 @@ def _warm_plan(warm_start: Plan | str | Path | None) -> Plan | None:
         return warm_start
     if not isinstance(warm_start, (str, Path)):
         raise TypeError(f"solve: warm_start must be a Plan or the path of a run log, got {type(warm_start).__name__}")
-    logged = runlog.read(warm_start)
+    logged = runlog.read(warm_start, {"/solution"})
     solution = logged.first("/solution")
     if solution is None:
         raise ValueError(f"{warm_start} holds no solution to warm-start from ({logged.state})")

@@ -133,8 +133,9 @@ class NotAnMcapFile(ValueError):
     """The file is not an MCAP file at all."""
 
 
-def read(path: str | Path) -> RunLog:
-    """Reads every complete message; never modifies the file."""
+def read(path: str | Path, topics: set[str] | None = None) -> RunLog:
+    """Reads every complete message (of `topics` only, if given: the others are not
+    decoded); never modifies the file."""
     path = Path(path)
     log = RunLog(path)
     schemas: dict[int, Schema] = {}
@@ -181,7 +182,7 @@ def read(path: str | Path) -> RunLog:
                     channels[r.id] = r
                 elif isinstance(r, Message):
                     ch = channels.get(r.channel_id)
-                    if ch is None:
+                    if ch is None or (topics is not None and ch.topic not in topics):
                         continue
                     try:
                         log.messages.setdefault(ch.topic, []).append((r.log_time, json.loads(r.data)))

@@ -236,7 +236,7 @@ def _verified_log(log_dir: Path, case: Case, s: scn.Scenario) -> tuple[Path, dic
     expected = _comparable(runlog.json_safe(s.to_dict()))
     for log in sorted(log_dir.glob(f"*_{case_id(case)}_*.mcap"), reverse=True):
         try:
-            read = runlog.read(log)
+            read = runlog.read(log, {"/summary", "/run/identity"})
         except runlog.NotAnMcapFile:
             continue
         summary, ident = read.first("/summary"), read.first("/run/identity")

@@ -17,13 +17,16 @@ from towcable.terrain import profile  # noqa: E402
 
 
 
+FIGURE_TOPICS = {"/run/identity", "/solution", "/trajectory", "/summary"}  # not the 3-D scene
+
+
 class CaseData:
     """What the figures need of one case, read from its log."""
 
     def __init__(self, outcome):
         self.outcome = outcome
         self.summary = outcome.summary or {}
-        log = runlog.read(outcome.log) if outcome.log.is_file() else None
+        log = runlog.read(outcome.log, FIGURE_TOPICS) if outcome.log.is_file() else None
         self.ok = bool(outcome.verified and log and log.first("/solution") and log.all("/trajectory"))
         if self.ok:
             ident = log.first("/run/identity")
