@@ -13,7 +13,7 @@ def summary_text(out: dict) -> str:
         f"IPOPT: {out['ipopt_message']} ({out['iterations']} iterations, {out['wall_s']:.1f} s, "
         f"{out.get('hessian', 'lbfgs')} Hessian)",
         f"J = {out['J']:.4f} m^2/s^3; pickups at " + ", ".join(f"{t:.3f} s" for t in out["event_times"]),
-        "re-simulated with CVode: miss " + ", ".join(_num(m, ".4f") + " m" for m in out["miss_m"])
+        "re-simulated (adaptive Dormand-Prince): miss " + ", ".join(_num(m, ".4f") + " m" for m in out["miss_m"])
         + f"; min clearance {_num(out['min_clearance_m'], '.3f')} m",
         f"shooting integrator: {out['rk4_steps_per_interval']} RK4 steps per interval, tip error estimate "
         f"{_num(out['integration_error_m'], '.1e')} m (step doubling)",
