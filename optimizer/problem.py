@@ -142,7 +142,9 @@ class Discretisation:
     """How the problem is transcribed: shooting intervals per phase, the control's
     parameterisation, RK4 steps per interval (0: chosen from the model's fastest mode,
     then doubled until the step-doubling error of `error_signals` is below
-    `integration_tolerance`) and the processes that integrate the intervals."""
+    `integration_tolerance`) and the processes that integrate the intervals. `mesh` gives,
+    per phase, the intervals' lengths as fractions of the phase's (free) duration; empty:
+    equal intervals."""
 
     intervals: tuple[int, ...]
     control_kind: str = "linear"
@@ -153,6 +155,7 @@ class Discretisation:
     max_step_s: float = 0.25  # first step bound when the steps are chosen here
     workers: int = 1
     backend: str = "compiled"  # RK4 stages in the compiled kernel, or "python"
+    mesh: tuple[tuple[float, ...], ...] = ()
 
     def __post_init__(self):
         if self.backend not in BACKENDS:
@@ -161,3 +164,18 @@ class Discretisation:
             raise ValueError(f"control_kind = {self.control_kind!r}: allowed values are {', '.join(CONTROL_KINDS)}")
         if not self.intervals or min(self.intervals) < 1:
             raise ValueError(f"intervals = {self.intervals}: every phase needs at least one interval")
+        if self.mesh:
+            if [len(m) for m in self.mesh] != list(self.intervals):
+                raise ValueError(f"mesh: {[len(m) for m in self.mesh]} interval lengths per phase for intervals = "
+                                 f"{self.intervals}")
+            for p, m in enumerate(self.mesh):
+                if min(m) <= 0.0 or abs(sum(m) - 1.0) > 1e-9:
+                    raise ValueError(f"mesh, phase {p}: interval fractions must be positive and sum to 1 "
+                                     f"(sum {sum(m):.12g}, smallest {min(m):g})")
+
+    def fractions(self, p: int) -> np.ndarray:
+        """Phase p's interval lengths as fractions of its duration (summing to 1)."""
+        if not self.mesh:
+            return np.full(self.intervals[p], 1.0 / self.intervals[p])
+        f = np.asarray(self.mesh[p], dtype=float)
+        return f / f.sum()

@@ -57,7 +57,7 @@ def initial_steps(ocp: OCP, disc: Discretisation) -> int:
         return disc.steps_per_interval
     model = ocp.model
     model.set_tunable(ocp.phases[0].tunables)
-    longest = max(ph.duration_guess / n for ph, n in zip(ocp.phases, disc.intervals))
+    longest = max(ph.duration_guess * disc.fractions(p).max() for p, ph in enumerate(ocp.phases))
     fastest = float(np.max(np.abs(np.linalg.eigvals(model.jacobian(ocp.x_initial, ocp.input_vector())[1]))))
     dt = min(disc.max_step_s, STABLE_DT_LAMBDA / fastest) if fastest > 0 else disc.max_step_s
     return max(2, math.ceil(longest / dt))

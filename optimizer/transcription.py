@@ -46,6 +46,9 @@ class Transcription:
         self.P = len(ocp.phases)
         self.N = list(disc.intervals)
         self.node0 = np.concatenate([[0], np.cumsum(self.N)])  # first node of each phase
+        self.frac = [disc.fractions(p) for p in range(self.P)]  # interval lengths / phase duration
+        self.tau = [np.concatenate([[0.0], np.cumsum(f)[:-1], [1.0]]) for f in self.frac]  # node fractions
+        self.interval_frac = np.concatenate(self.frac)
         self.n_nodes = int(self.node0[-1]) + 1
         linear = self.kind == "linear"
         self.nu_phase = [n + 1 if linear else n for n in self.N]  # control values per control
@@ -311,7 +314,7 @@ class Transcription:
         for p, ph in enumerate(self.ocp.phases):
             z[self.T0 + p] = ph.duration_guess
             self._set_phase(p)
-            t = np.linspace(0.0, ph.duration_guess, self.N[p] + 1)
+            t = ph.duration_guess * self.tau[p]
             zero = ControlTable(tuple(self.ocp.controls), t[[0, -1]], np.zeros((2, self.nc)))
             states, _ = integrate(self.ocp.model, x, t, zero, self.u_base, GUESS_RTOL)
             nodes = int(self.node0[p]) + np.arange(1, self.N[p] + 1)
@@ -353,7 +356,7 @@ class Transcription:
             ks = range(self.N[p])
             nodes = int(self.node0[p]) + np.arange(self.N[p])
             ca, cb = zip(*(self.control_columns(p, k) for k in ks))
-            h = np.full(self.N[p], z[self.T0 + p] / self.N[p])
+            h = z[self.T0 + p] * self.frac[p]
             batches.append(Batch(self.phase_tunables[p], z[nodes[:, None] * self.nx + np.arange(self.nx)],
                                  z[np.array(ca)], z[np.array(cb)], h))
         return batches
@@ -368,7 +371,7 @@ class Transcription:
         self.timing["intervals_s"] += t1 - t0
         self._defects(z, res)
         if self.ocp.path:
-            self._internal(res, z[self.T0 + self.interval_phase] / np.array(self.N)[self.interval_phase])
+            self._internal(res, z[self.T0 + self.interval_phase] * self.interval_frac)
         self._nodes(z, derivatives)
         self.timing["assembly_s"] += time.perf_counter() - t1
         if not np.all(np.isfinite(self.g)):
@@ -468,7 +471,7 @@ class Transcription:
         variables (x0, u_a, u_b, T_p); a constant control has u_a = u_b, so their columns add up."""
         nx, nc = self.nx, self.nc
         d = d.copy()
-        d[..., nx + 2 * nc] /= np.array(self.N)[self.interval_phase].reshape((-1,) + (1,) * (d.ndim - 2))
+        d[..., nx + 2 * nc] *= self.interval_frac.reshape((-1,) + (1,) * (d.ndim - 2))
         if self.kind == "constant":
             d[..., nx:nx + nc] += d[..., nx + nc:nx + 2 * nc]
             d[..., nx + nc:nx + 2 * nc] = 0.0
@@ -481,8 +484,8 @@ class Transcription:
         u = self.u_base
         for p in range(self.P):
             self._set_phase(p)
-            h = z[self.T0 + p] / self.N[p]
             for k in range(self.N[p]):
+                h = z[self.T0 + p] * self.frac[p][k]
                 x0 = z[self.node_slice(int(self.node0[p]) + k)]
                 ua, ub = self.controls(z, p, k)
                 coarse = self.interval.propagate(x0, ua, ub, h)
@@ -503,7 +506,7 @@ class Transcription:
                 cb.append(b)
                 phase.append(p)
         ca, cb, phase = np.array(ca), np.array(cb), np.array(phase)  # (intervals, nc), (intervals,)
-        h = z[self.T0 + phase] / np.array(self.N)[phase]
+        h = z[self.T0 + phase] * self.interval_frac
         return ca, cb, phase, self.ocp.cost.intervals(z[ca], z[cb], h)
 
     def objective(self, z: np.ndarray) -> float:
@@ -514,7 +517,7 @@ class Transcription:
         grad = np.zeros(self.n)
         np.add.at(grad, ca, da)
         np.add.at(grad, cb, db)
-        np.add.at(grad, self.T0 + phase, dh / np.array(self.N)[phase])
+        np.add.at(grad, self.T0 + phase, dh * self.interval_frac)
         return grad
 
     def _cost_hessian_layout(self) -> None:
@@ -537,13 +540,14 @@ class Transcription:
 
     def cost_hessian(self, z: np.ndarray) -> np.ndarray:
         """The cost's exact Hessian at z, as values on hessian_structure(): the per-interval
-        second derivatives wrt (u_a, u_b, T), T = N h, summed where intervals share a variable."""
+        second derivatives wrt (u_a, u_b, T), h = f T for an interval of fraction f, summed
+        where intervals share a variable."""
         self.hessian_structure()
         ca, cb, phase, _ = self._cost_terms(z)
-        N = np.array(self.N)[phase]
-        H = self.ocp.cost.interval_hessians(z[ca], z[cb], z[self.T0 + phase] / N)
-        H[:, -1, :] /= N[:, None]
-        H[:, :, -1] /= N[:, None]
+        f = self.interval_frac
+        H = self.ocp.cost.interval_hessians(z[ca], z[cb], z[self.T0 + phase] * f)
+        H[:, -1, :] *= f[:, None]
+        H[:, :, -1] *= f[:, None]
         return np.bincount(self._hess_entry, H.reshape(-1)[self._hess_keep], len(self.hess_rows))
 
     # ------------------------------------------------------------ results
@@ -555,7 +559,7 @@ class Transcription:
         phases, t = [], 0.0
         for p in range(self.P):
             T, N, g0 = z[self.T0 + p], self.N[p], int(self.node0[p])
-            times = t + np.linspace(0.0, T, N + 1)
+            times = t + T * self.tau[p]
             states = np.array([z[self.node_slice(g0 + k)] for k in range(N + 1)])
             u = z[int(self.u0[p]):int(self.u0[p + 1])].reshape(self.nu_phase[p], self.nc)
             duals = self._phase_duals(p, times, result) if result is not None else None
@@ -574,27 +578,38 @@ class Transcription:
         return np.flatnonzero(self.interval_phase == p)
 
     def _path_points(self, p: int, times: np.ndarray):
-        """Phase p's path-constraint points in time order: their times (s) and their rows
-        (points, n_path). Within each interval: its start node, then its internal points;
-        the phase's last node only in the last phase (an event node opens the next phase)."""
+        """Phase p's path-constraint points in time order: their times (s), their rows
+        (points, n_path) and the spacing of each (s, the length of the interval it lies in
+        over the points per interval). Within each interval: its start node, then its
+        internal points; the phase's last node only in the last phase (an event node opens
+        the next phase)."""
         npath, Q = len(self.ocp.path), self.n_internal
-        h = times[1] - times[0]
-        k = np.arange(self.N[p])
-        t_int = times[k][:, None] + h * (np.arange(1, Q + 1) / (Q + 1))[None, :]
-        nodes = int(self.node0[p]) + k
+        h = np.diff(times)
+        t_int = times[:-1, None] + h[:, None] * (np.arange(1, Q + 1) / (Q + 1))[None, :]
+        nodes = int(self.node0[p]) + np.arange(self.N[p])
         rows_node = np.stack([self.node_g[c][nodes] for c in range(npath)], axis=-1)  # (N, npath)
         rows_int = np.stack([self.internal_g[c][self._phase_intervals(p)] for c in range(npath)], axis=-1)
         t_all = np.concatenate([times[:-1, None], t_int], axis=1).ravel()
         rows = np.concatenate([rows_node[:, None, :], rows_int], axis=1).reshape(-1, npath)
+        spacing = np.repeat(h / (Q + 1), Q + 1)
         if p == self.P - 1:
             t_all = np.append(t_all, times[-1])
             rows = np.vstack([rows, [self.node_g[c][self.n_nodes - 1] for c in range(npath)]])
-        return t_all, rows, h / (Q + 1)
+            spacing = np.append(spacing, h[-1] / (Q + 1))
+        return t_all, rows, spacing[:, None]
+
+    def _node_spacing(self, p: int, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """What a node's and a control value's bound multipliers are densities over (s): the
+        mean length of a node's adjacent intervals; a constant control's interval."""
+        h = np.diff(times)
+        nodes = 0.5 * (np.concatenate([h[:1], h]) + np.concatenate([h, h[-1:]]))
+        return nodes[:, None], (nodes if self.kind == "linear" else h)[:, None]
 
     def _phase_duals(self, p: int, times: np.ndarray, res) -> PhaseDuals:
         """Phase p's multipliers at a solution, as functions of time (see PhaseDuals)."""
         lam, zl, zu = res.multipliers_g, res.multipliers_lower, res.multipliers_upper
-        nx, h = self.nx, times[1] - times[0]
+        nx = self.nx
+        at_nodes, at_controls = self._node_spacing(p, times)
         defect = lam[self.defect_g[self._phase_intervals(p)]]
         nodes = int(self.node0[p]) + np.arange(self.N[p] + 1)
         states = nodes[:, None] * nx + np.arange(nx)
@@ -607,8 +622,9 @@ class Transcription:
         else:
             path_t, path = times.copy(), np.zeros((len(times), 0))
         r = self.terminal_rows[p][0]
-        return PhaseDuals(np.vstack([defect[:1], defect]), path_t, path, zl[states] / h, zu[states] / h,
-                          zl[controls] / h, zu[controls] / h, lam[r:r + len(self.ocp.phases[p].terminal)].copy(),
+        return PhaseDuals(np.vstack([defect[:1], defect]), path_t, path, zl[states] / at_nodes,
+                          zu[states] / at_nodes, zl[controls] / at_controls, zu[controls] / at_controls,
+                          lam[r:r + len(self.ocp.phases[p].terminal)].copy(),
                           np.array([zl[self.T0 + p], zu[self.T0 + p]]))
 
     def _duals_from(self, plan: Plan) -> dict:
@@ -618,9 +634,9 @@ class Transcription:
         nx = self.nx
         for p, ph in enumerate(plan.phases):
             d, T = ph.duals, ph.duration
-            times = np.linspace(0.0, T, self.N[p] + 1)
-            h = times[1] - times[0]
-            tau = times / T
+            tau = self.tau[p]
+            times = T * tau
+            at_nodes, at_controls = self._node_spacing(p, times)
 
             def at(values, where, from_t, ph=ph):
                 """values given at plan times from_t, at fractions `where` of the phase."""
@@ -637,12 +653,13 @@ class Transcription:
             lam[r:r + len(d.terminal)] = d.terminal
             nodes = int(self.node0[p]) + np.arange(self.N[p] + 1)
             states = nodes[:, None] * nx + np.arange(nx)
-            zl[states], zu[states] = at(d.state_lower, tau, ph.t) * h, at(d.state_upper, tau, ph.t) * h
+            zl[states] = at(d.state_lower, tau, ph.t) * at_nodes
+            zu[states] = at(d.state_upper, tau, ph.t) * at_nodes
             control_tau = tau if self.kind == "linear" else 0.5 * (tau[:-1] + tau[1:])
             controls = np.arange(int(self.u0[p]), int(self.u0[p + 1])).reshape(-1, self.nc)
             ct = ph.control_times(plan.control_kind)
-            zl[controls] = at(d.control_lower, control_tau, ct) * h
-            zu[controls] = at(d.control_upper, control_tau, ct) * h
+            zl[controls] = at(d.control_lower, control_tau, ct) * at_controls
+            zu[controls] = at(d.control_upper, control_tau, ct) * at_controls
             zl[self.T0 + p], zu[self.T0 + p] = d.duration
         return {"lambda": lam, "zl": zl, "zu": zu}
 
@@ -654,11 +671,13 @@ class Transcription:
 
     def point_from(self, plan: Plan) -> tuple[np.ndarray, dict | None]:
         """Initial point from a plan: exactly, with its multipliers, when it solved an NLP of
-        this shape; otherwise its states, controls and durations interpolated onto this
+        this shape and mesh; otherwise its states, controls and durations interpolated onto this
         mesh, with its multipliers where it has them (a solved plan, or the rest of one)."""
         pt = plan.point
         if pt is not None and (pt.n, pt.m, plan.intervals, plan.control_kind) == (self.n, self.m, tuple(self.N),
-                                                                                    self.kind):
+                                                                                    self.kind) \
+                and all(np.allclose((ph.t - ph.t[0]) / ph.duration, tau, rtol=0.0, atol=1e-12)
+                        for ph, tau in zip(plan.phases, self.tau)):
             return pt.z.copy(), {"lambda": pt.multipliers_g, "zl": pt.multipliers_lower, "zu": pt.multipliers_upper}
         nc = 1 if plan.phases[0].u.ndim == 1 else plan.phases[0].u.shape[1]
         other_controls = plan.controls and tuple(plan.controls) != tuple(self.ocp.controls)
@@ -668,7 +687,7 @@ class Transcription:
         z = np.zeros(self.n)
         for p, ph in enumerate(plan.phases):
             tau_old = (ph.t - ph.t[0]) / (ph.t[-1] - ph.t[0])
-            tau = np.linspace(0.0, 1.0, self.N[p] + 1)
+            tau = self.tau[p]
             for k in range(self.N[p] + 1):
                 z[self.node_slice(int(self.node0[p]) + k)] = [np.interp(tau[k], tau_old, ph.x[:, i])
                                                               for i in range(self.nx)]

@@ -19,11 +19,14 @@ from towcable.problem import discretisation, pickup_ocp
 from towcable.verify import resimulate
 
 
-def transcription(overrides: dict, steps: int = 4) -> Transcription:
+UNEVEN = (0.5, 0.2, 0.3)  # interval fractions of a phase: a mesh of unequal intervals
+
+
+def transcription(overrides: dict, steps: int = 4, mesh: tuple = ()) -> Transcription:
     """The paper's problem on a small mesh, with its own FMU instance (closed with tr.ocp.model)."""
     s = towcable.load_scenario("paper", overrides)
     fmu = CableFMU(towcable.fmu_build.build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start())
-    return Transcription(pickup_ocp(s, fmu), discretisation(s), steps)
+    return Transcription(pickup_ocp(s, fmu), dataclasses.replace(discretisation(s), mesh=mesh), steps)
 
 
 def close(tr: Transcription) -> None:
@@ -31,11 +34,12 @@ def close(tr: Transcription) -> None:
     tr.ocp.model.close()
 
 
-@pytest.mark.parametrize("control", ["linear", "constant"])
-def test_nlp_gradient_and_constraint_jacobian_match_finite_differences(control):
+@pytest.mark.parametrize("control, mesh", [("linear", ()), ("constant", ()), ("linear", (UNEVEN, UNEVEN[::-1])),
+                                           ("constant", (UNEVEN, UNEVEN))])
+def test_nlp_gradient_and_constraint_jacobian_match_finite_differences(control, mesh):
     tr = transcription({"cable.n_links": 2, "cable.link_length": 300.0, "cable.l1_initial": 300.0,
                         "solver.intervals_per_phase": 3, "solver.control": control,
-                        "terrain.height": 40.0, "solver.workers": 1})
+                        "terrain.height": 40.0, "solver.workers": 1}, mesh=mesh)
     rng = np.random.default_rng(0)
     z = tr.guess()
     z[tr.n_nodes * tr.nx:tr.T0] = rng.uniform(-0.5, 0.5, tr.T0 - tr.n_nodes * tr.nx)
@@ -57,10 +61,10 @@ def test_nlp_gradient_and_constraint_jacobian_match_finite_differences(control):
     close(tr)
 
 
-@pytest.mark.parametrize("control", ["linear", "constant"])
-def test_cost_hessian_matches_finite_differences_of_the_gradient(control):
+@pytest.mark.parametrize("control, mesh", [("linear", ()), ("constant", ()), ("linear", (UNEVEN, UNEVEN[::-1]))])
+def test_cost_hessian_matches_finite_differences_of_the_gradient(control, mesh):
     tr = transcription({"cable.n_links": 2, "cable.link_length": 300.0, "cable.l1_initial": 300.0,
-                        "solver.intervals_per_phase": 3, "solver.control": control, "solver.workers": 1})
+                        "solver.intervals_per_phase": 3, "solver.control": control, "solver.workers": 1}, mesh=mesh)
     z = tr.guess()
     z[tr.n_nodes * tr.nx:tr.T0] = np.random.default_rng(1).uniform(-0.5, 0.5, tr.T0 - tr.n_nodes * tr.nx)
     rows, cols = tr.hessian_structure()
@@ -80,20 +84,33 @@ def test_cost_hessian_matches_finite_differences_of_the_gradient(control):
     close(tr)
 
 
-def test_reel_double_integrator_reaches_the_closed_form_optimum(fmu_path):
-    """l1'' = u: moving l1 by D in fixed time T at rest at both ends costs 12 D^2 / T^3."""
+@pytest.mark.parametrize("mesh", [(), ((0.1, 0.4, 0.2, 0.3),)])
+def test_reel_double_integrator_reaches_the_closed_form_optimum(fmu_path, mesh):
+    """l1'' = u: moving l1 by D in fixed time T at rest at both ends costs 12 D^2 / T^3, with
+    the linear optimal control u = 6 D / T^2 - 12 D t / T^3, on equal intervals or not."""
     with CableFMU(fmu_path(1)) as fmu:
         x0 = fmu.x0.copy()
         D, T = 20.0, 10.0
         target = x0[-2] + D
         phase = Phase(T, (T, T), {}, [Constraint("l1", ["l1"], lambda y: (y[:, 0] - target, np.ones_like(y))),
                                       Constraint("l1_dot", ["l1_dot"], lambda y: (y[:, 0], np.ones_like(y)))])
-        tr = Transcription(OCP(model=fmu, controls=("u_reel",), x_initial=x0, phases=[phase]), Discretisation((4,)), 2)
+        tr = Transcription(OCP(model=fmu, controls=("u_reel",), x_initial=x0, phases=[phase]),
+                           Discretisation((4,), mesh=mesh), 2)
         res = solve(tr, tr.guess(), tolerance=1e-10)
         assert res.converged
         assert tr.objective(res.z) == pytest.approx(12 * D ** 2 / T ** 3, rel=1e-7)
         plan = tr.plan(res.z)
-        assert plan.phases[0].u == pytest.approx(6 * D / T ** 2 - 12 * D / T ** 3 * np.linspace(0, T, 5), abs=1e-6)
+        t = plan.phases[0].t
+        assert t == pytest.approx(T * np.concatenate([[0.0], np.cumsum(mesh[0] if mesh else [0.25] * 4)]), abs=1e-12)
+        assert plan.phases[0].u == pytest.approx(6 * D / T ** 2 - 12 * D / T ** 3 * t, abs=1e-6)
+
+
+def test_mesh_must_give_positive_fractions_summing_to_one_for_every_interval():
+    with pytest.raises(ValueError, match="mesh: \\[2\\] interval lengths per phase for intervals = \\(3,\\)"):
+        Discretisation((3,), mesh=((0.5, 0.5),))
+    with pytest.raises(ValueError, match="mesh, phase 0: interval fractions must be positive and sum to 1"):
+        Discretisation((3,), mesh=((0.5, 0.6, -0.1),))
+    assert Discretisation((2,), mesh=((0.25, 0.75),)).fractions(0) == pytest.approx([0.25, 0.75])
 
 
 @pytest.mark.parametrize("height", [0.0, 40.0])
@@ -180,6 +197,26 @@ def test_multipliers_as_functions_of_time_give_back_the_nlp_multipliers_on_the_s
     assert np.allclose(warm["lambda"], pt.multipliers_g, rtol=1e-10, atol=1e-10)
     assert np.allclose(warm["zl"][free], pt.multipliers_lower[free], rtol=1e-10, atol=1e-14)
     assert np.allclose(warm["zu"][free], pt.multipliers_upper[free], rtol=1e-10, atol=1e-14)
+
+
+def test_plan_on_unequal_intervals_verifies_and_gives_back_its_multipliers(paper_run):
+    """Warm from the equal-interval plan onto a mesh twice as fine in each phase's first
+    third: the tip on target on re-simulation, about the same J, and the multipliers of that
+    mesh back from the plan's functions of time."""
+    run = paper_run(40.0)
+    s = run.scenario
+    fine_start = (1 / 60,) * 20 + (2 / 30,) * 10
+    disc = dataclasses.replace(discretisation(s, 30), mesh=(fine_start, fine_start))
+    with CableFMU(towcable.fmu_build.build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start()) as fmu:
+        out = solve_ocp(pickup_ocp(s, fmu), disc, start=run.plan)
+        tr = Transcription(pickup_ocp(s, fmu), disc, out.steps_per_interval)
+        _, warm = tr.point_from(_primal_and_duals(out.plan))
+        tr.close()
+    assert out.ipopt.converged and np.diff(out.plan.phases[0].t)[0] < 0.4 * np.diff(out.plan.phases[0].t)[-1]
+    assert out.J == pytest.approx(run.J, rel=1e-3)
+    check = resimulate(s, out.plan)
+    assert check.verified and max(check.miss_m) < 0.1
+    assert np.allclose(warm["lambda"], out.plan.point.multipliers_g, rtol=1e-10, atol=1e-10)
 
 
 def test_rest_of_a_plan_keeps_the_multipliers_of_what_is_left(paper_run):
