@@ -3,12 +3,15 @@
 The intervals come in batches, one per phase (a phase's FMU tunables hold for all of
 its intervals). Each worker holds its own FMU instance, initialized exactly as the main
 one, and integrates a contiguous block of the intervals an NLP evaluation needs; the
-results (end states, signals and, when asked, sensitivities) come back in order."""
+results (end states, signals and, when asked, sensitivities) come back in order. The
+compiled kernel runs without Python's lock, so its workers are threads; the Python path's
+are processes."""
 
 from __future__ import annotations
 
 import multiprocessing
 import signal
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +37,24 @@ class Batch:
     def rows(self, start: int, stop: int) -> "Batch":
         return Batch(self.tunables, self.x0[start:stop], self.u_a[start:stop], self.u_b[start:stop],
                      self.h[start:stop])
+
+
+def _blocks(batches: list[Batch], workers: int) -> list[list[Batch]]:
+    """The rows of all batches in `workers` contiguous blocks of about equal size, each a
+    list of (parts of) batches."""
+    total = sum(len(b) for b in batches)
+    size = -(-total // workers)
+    blocks, first = [], 0
+    while first < total:
+        block, offset = [], 0
+        for b in batches:
+            start, stop = max(first - offset, 0), min(first + size - offset, len(b))
+            if start < stop:
+                block.append(b.rows(start, stop))
+            offset += len(b)
+        blocks.append(block)
+        first += size
+    return blocks
 
 
 def _integrate(interval: Interval, batches: list[Batch], sensitivities: bool) -> IntervalBatch:
@@ -96,19 +117,8 @@ class ProcessIntegrator:
                                                       interval.signals, interval.steps, interval.u.copy()))
 
     def integrate(self, batches: list[Batch], sensitivities: bool = True) -> IntervalBatch:
-        total = sum(len(b) for b in batches)
-        size = -(-total // self.workers)
-        blocks, first = [], 0  # workers' contiguous blocks of rows, cut across batches
-        while first < total:
-            block, offset = [], 0
-            for b in batches:
-                start, stop = max(first - offset, 0), min(first + size - offset, len(b))
-                if start < stop:
-                    block.append(b.rows(start, stop))
-                offset += len(b)
-            blocks.append((block, sensitivities))
-            first += size
         parts = []
+        blocks = [(block, sensitivities) for block in _blocks(batches, self.workers)]
         for result in self.pool.map(_integrate_block, blocks):
             if isinstance(result, str):
                 raise IntegrationFailed(result)
@@ -118,3 +128,26 @@ class ProcessIntegrator:
     def close(self) -> None:
         self.pool.terminate()
         self.pool.join()
+
+
+class ThreadIntegrator:
+    """`workers` threads, the first on the main interval, each other on an FMU instance of
+    its own initialized as the main one: for the compiled kernel, which holds no Python
+    lock while it integrates."""
+
+    def __init__(self, interval: Interval, workers: int):
+        fmu = interval.fmu
+        extra = [fmu.factory("towcable-thread")() for _ in range(workers - 1)]
+        self.intervals = [interval] + [type(interval)(f, interval.controls, interval.signals, interval.steps,
+                                                      interval.N, interval.u.copy()) for f in extra]
+        self.pool = ThreadPoolExecutor(workers, thread_name_prefix="towcable-interval")
+
+    def integrate(self, batches: list[Batch], sensitivities: bool = True) -> IntervalBatch:
+        blocks = _blocks(batches, len(self.intervals))
+        futures = [self.pool.submit(_integrate, iv, block, sensitivities) for iv, block in zip(self.intervals, blocks)]
+        return IntervalBatch.concatenate([f.result() for f in futures])
+
+    def close(self) -> None:
+        self.pool.shutdown()
+        for iv in self.intervals[1:]:
+            iv.fmu.close()

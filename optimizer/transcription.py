@@ -20,7 +20,8 @@ import numpy as np
 
 from towcable.fmi import FMUDiscard
 from towcable.fmi.integrator import ControlTable, integrate
-from towcable.optimizer.parallel import Batch, IntegrationFailed, ProcessIntegrator, SerialIntegrator, interval_class
+from towcable.optimizer.parallel import (Batch, IntegrationFailed, ProcessIntegrator, SerialIntegrator,
+                                         ThreadIntegrator, interval_class)
 from towcable.optimizer.plan import NLPPoint, PhaseDuals, PhasePlan, Plan
 from towcable.optimizer.problem import OCP, Constraint, Discretisation
 from towcable.optimizer.shooting import IntervalBatch
@@ -64,8 +65,9 @@ class Transcription:
         self.phase_tunables = self._complete_tunables()
         self.interval = interval_class(disc.backend)(fmu, ocp.controls, self.signals, steps, 1, self.u_base)
         self._build_rows()
-        self.integrator = (ProcessIntegrator(self.interval, disc.workers, disc.backend) if disc.workers > 1
-                           else SerialIntegrator(self.interval))
+        self.integrator = (SerialIntegrator(self.interval) if disc.workers <= 1
+                           else ThreadIntegrator(self.interval, disc.workers) if disc.backend == "compiled"
+                           else ProcessIntegrator(self.interval, disc.workers, disc.backend))
         self._cache_x, self._cache_jac = None, False
         self.timing = {"evaluations": 0, "intervals_s": 0.0, "assembly_s": 0.0}
 

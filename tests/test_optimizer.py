@@ -11,6 +11,7 @@ import towcable
 import towcable.fmu_build
 from towcable.model.cable_fmu import CableFMU
 from towcable.optimizer.nlp import solve
+from towcable.optimizer.parallel import ProcessIntegrator, ThreadIntegrator
 from towcable.optimizer.plan import PhasePlan, Plan
 from towcable.optimizer.problem import OCP, Constraint, Discretisation, Phase, control_effort
 from towcable.optimizer.solve import IPOPTOptions, hessian_for, solve_ocp
@@ -249,9 +250,13 @@ def test_replan_warm_from_the_rest_of_a_plan_with_its_multipliers_takes_fewer_it
     assert with_duals.ipopt.iterations < primal.ipopt.iterations
 
 
-def test_worker_processes_give_the_serial_constraints_and_jacobian():
-    serial = transcription({"terrain.height": 40.0, "solver.intervals_per_phase": 5, "solver.workers": 1})
-    parallel = transcription({"terrain.height": 40.0, "solver.intervals_per_phase": 5, "solver.workers": 2})
+@pytest.mark.parametrize("backend, kind", [("compiled", ThreadIntegrator), ("python", ProcessIntegrator)])
+def test_worker_threads_and_processes_give_the_serial_constraints_and_jacobian(backend, kind):
+    serial = transcription({"terrain.height": 40.0, "solver.intervals_per_phase": 5, "solver.workers": 1,
+                            "solver.backend": backend})
+    parallel = transcription({"terrain.height": 40.0, "solver.intervals_per_phase": 5, "solver.workers": 2,
+                              "solver.backend": backend})
+    assert isinstance(parallel.integrator, kind)
     z = serial.guess()
     z[serial.n_nodes * serial.nx:serial.T0] = np.linspace(-1.0, 1.0, serial.T0 - serial.n_nodes * serial.nx)
     serial.evaluate(z)

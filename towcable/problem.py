@@ -85,12 +85,16 @@ def discretisation(s: Scenario, intervals: int | None = None) -> Discretisation:
     n = intervals or sv.intervals_per_phase
     return Discretisation(intervals=(n,) * len(s.pickup), control_kind=sv.control,
                           steps_per_interval=sv.steps_per_interval, integration_tolerance=sv.integration_tolerance,
-                          error_signals=TIP_SIGNALS, workers=sv.workers or default_workers(sv.backend),
+                          error_signals=TIP_SIGNALS, workers=sv.workers or default_workers(sv.backend, s.cable.n_links),
                           backend=sv.backend)
 
 
-def default_workers(backend: str) -> int:
-    """Worker processes where they pay: with the compiled kernel an evaluation is too short
-    for a process pool to gain (measured on 2 cores: 1.67 s cold solve with one process,
-    1.94 s with two); the Python path gains from one per core."""
-    return 1 if backend == "compiled" else min(4, os.cpu_count() or 1)
+def default_workers(backend: str, n_links: int) -> int:
+    """Workers where they pay, as measured on 2 cores. The compiled kernel's are threads: 2
+    from 10 links on (cold solve 2.3 s against 2.65 s at 10 links, 8.6 s against 12.4 s at
+    20), 1 below, where an evaluation is too short to share (6 links: the same time). The
+    Python path's are processes, one per core up to 4."""
+    cores = os.cpu_count() or 1
+    if backend == "compiled":
+        return min(2, cores) if n_links >= 10 else 1
+    return min(4, cores)

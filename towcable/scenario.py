@@ -121,8 +121,9 @@ class Solver:
                         "left out), IPOPT's limited-memory BFGS, or auto: the cost's, handing over to L-BFGS "
                         "where it fails or converges slowly", choices=("auto", "cost", "lbfgs"))
     lbfgs_history: int = _opt(6, "[1, 100]", "pairs kept by IPOPT's limited-memory Hessian (hessian = lbfgs)")
-    workers: int = _opt(0, "[0, 64]", "processes integrating shooting intervals (0: where they pay, 1 for the "
-                        "compiled backend, one per core up to 4 for the Python one)")
+    workers: int = _opt(0, "[0, 64]", "workers integrating shooting intervals: threads for the compiled backend, "
+                        "processes for the Python one (0: where they pay: 2 threads from 10 links on, else 1; one "
+                        "process per core up to 4)")
     backend: str = _opt("compiled", doc="where the RK4 stages run: the compiled kernel or Python",
                         choices=("compiled", "python"))
 
