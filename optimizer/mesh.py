@@ -1,0 +1,112 @@
+"""Mesh refinement: the control mesh's discretisation error of J estimated by re-solving
+on the mesh with every interval halved, and the mesh split where the control needs it
+until that estimate meets a tolerance.
+
+Each pass solves on a mesh M and, warm from it, on M halved everywhere; the relative
+change of J between the two estimates M's error, and bounds the error of the finer
+result wherever J converges at least at first order (the pass returns that one). Where
+the estimate exceeds the tolerance, the next M splits the intervals of the old one in
+which the two solutions' controls differ most (at least SPLIT_SHARE of the largest
+difference), so the mesh grows where the control has structure."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from towcable.optimizer.plan import Plan
+from towcable.optimizer.problem import OCP, Discretisation
+from towcable.optimizer.solve import IPOPTOptions, OCPResult, solve_ocp
+
+SPLIT_SHARE = 0.25  # intervals whose control difference is at least this share of the largest are split
+
+
+@dataclass(frozen=True)
+class MeshOptions:
+    tolerance: float = 1e-3  # on the relative error estimate of J
+    max_intervals_per_phase: int = 160
+
+
+@dataclass(frozen=True)
+class MeshPass:
+    intervals: tuple[int, ...]  # of the coarse mesh of the pass
+    J: float  # on the coarse mesh
+    J_fine: float  # on the coarse mesh halved
+    error_rel: float  # |J - J_fine| / |J_fine|
+    iterations: int  # IPOPT's, both solves
+    wall_s: float
+
+
+@dataclass
+class MeshResult:
+    """The solve on the final (halved) mesh, its error estimate and the passes."""
+
+    result: OCPResult
+    disc: Discretisation  # the mesh of `result`
+    error_rel: float  # relative discretisation error estimate of result.J (nan: not estimated)
+    converged: bool  # the estimate met the tolerance
+    reason: str  # why the refinement stopped
+    passes: list[MeshPass] = field(default_factory=list)
+
+
+def split(disc: Discretisation, marks: list[np.ndarray]) -> Discretisation:
+    """The mesh with the marked intervals of each phase (bool per interval) halved."""
+    mesh = []
+    for p, mark in enumerate(marks):
+        f = disc.fractions(p)
+        mesh.append(tuple(float(v) for k, fk in enumerate(f) for v in ((fk / 2, fk / 2) if mark[k] else (fk,))))
+    return dataclasses.replace(disc, intervals=tuple(len(m) for m in mesh), mesh=tuple(mesh))
+
+
+def control_difference(coarse: Plan, fine: Plan) -> list[np.ndarray]:
+    """Per phase and coarse interval, the largest difference between the two plans'
+    controls at the fine plan's nodes and interval midpoints inside it."""
+    out = []
+    for cp, fp in zip(coarse.phases, fine.phases):
+        tau_c = (cp.t - cp.t[0]) / cp.duration
+        t_f = np.concatenate([fp.t, 0.5 * (fp.t[:-1] + fp.t[1:])])
+        tau_f = (t_f - fp.t[0]) / fp.duration
+        diff = np.abs(fp.control(t_f, fine.control_kind) - cp.control(cp.t[0] + tau_f * cp.duration,
+                                                                       coarse.control_kind))
+        diff = diff.reshape(len(t_f), -1).max(axis=1)
+        k = np.clip(np.searchsorted(tau_c, tau_f, side="right") - 1, 0, len(tau_c) - 2)
+        worst = np.zeros(len(tau_c) - 1)
+        np.maximum.at(worst, k, diff)
+        out.append(worst)
+    return out
+
+
+def refine(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(),
+           mesh: MeshOptions = MeshOptions(), start: Plan | None = None,
+           on_pass: Callable[[MeshPass], None] | None = None) -> MeshResult:
+    """Solves on disc, then refines it until the error estimate of J meets mesh.tolerance
+    or a halved mesh would exceed mesh.max_intervals_per_phase."""
+    t0 = time.perf_counter()
+    coarse = solve_ocp(ocp, disc, options, start=start)
+    passes: list[MeshPass] = []
+    while True:
+        if not coarse.ipopt.converged:
+            return MeshResult(coarse, disc, math.nan, False, "a solve did not converge", passes)
+        halved = split(disc, [np.ones(n, dtype=bool) for n in disc.intervals])
+        if max(halved.intervals) > mesh.max_intervals_per_phase:
+            return MeshResult(coarse, disc, passes[-1].error_rel if passes else math.nan, False,
+                              f"halving would exceed {mesh.max_intervals_per_phase} intervals per phase", passes)
+        fine = solve_ocp(ocp, halved, options, start=coarse.plan)
+        if not fine.ipopt.converged:
+            return MeshResult(coarse, disc, math.nan, False, "a solve did not converge", passes)
+        error = abs(coarse.J - fine.J) / max(abs(fine.J), 1e-300)
+        passes.append(MeshPass(disc.intervals, coarse.J, fine.J, error,
+                               coarse.ipopt.iterations + fine.ipopt.iterations, time.perf_counter() - t0))
+        if on_pass:
+            on_pass(passes[-1])
+        if error <= mesh.tolerance:
+            return MeshResult(fine, halved, error, True, "the error estimate meets the tolerance", passes)
+        differences = control_difference(coarse.plan, fine.plan)
+        largest = max(float(d.max()) for d in differences)
+        disc = split(disc, [d >= SPLIT_SHARE * largest for d in differences])
+        coarse = solve_ocp(ocp, disc, options, start=fine.plan)
