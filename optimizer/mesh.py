@@ -7,7 +7,8 @@ change of J between the two estimates M's error, and bounds the error of the fin
 result wherever J converges at least at first order (the pass returns that one). Where
 the estimate exceeds the tolerance, the next M splits the intervals of the old one in
 which the two solutions' controls differ most (at least SPLIT_SHARE of the largest
-difference), so the mesh grows where the control has structure."""
+difference), so the mesh grows where the control has structure. Every solve starts
+primal and dual from the previous one."""
 
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ from typing import Callable
 
 import numpy as np
 
+from towcable.optimizer.nlp import IterationRecord
 from towcable.optimizer.plan import Plan
 from towcable.optimizer.problem import OCP, Discretisation
 from towcable.optimizer.solve import IPOPTOptions, OCPResult, solve_ocp
@@ -30,6 +32,7 @@ SPLIT_SHARE = 0.25  # intervals whose control difference is at least this share 
 class MeshOptions:
     tolerance: float = 1e-3  # on the relative error estimate of J
     max_intervals_per_phase: int = 160
+    max_passes: int = 8
 
 
 @dataclass(frozen=True)
@@ -52,6 +55,7 @@ class MeshResult:
     converged: bool  # the estimate met the tolerance
     reason: str  # why the refinement stopped
     passes: list[MeshPass] = field(default_factory=list)
+    iterations: int = 0  # IPOPT's, over every solve
 
 
 def split(disc: Discretisation, marks: list[np.ndarray]) -> Discretisation:
@@ -83,30 +87,46 @@ def control_difference(coarse: Plan, fine: Plan) -> list[np.ndarray]:
 
 def refine(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(),
            mesh: MeshOptions = MeshOptions(), start: Plan | None = None,
-           on_pass: Callable[[MeshPass], None] | None = None) -> MeshResult:
-    """Solves on disc, then refines it until the error estimate of J meets mesh.tolerance
-    or a halved mesh would exceed mesh.max_intervals_per_phase."""
+           on_pass: Callable[[MeshPass], None] | None = None,
+           on_iteration: Callable[[IterationRecord], None] | None = None) -> MeshResult:
+    """Solves on disc, then refines it until the error estimate of J meets mesh.tolerance,
+    a halved mesh would exceed mesh.max_intervals_per_phase, mesh.max_passes are done or
+    options.max_wall_s has passed (over all the solves)."""
     t0 = time.perf_counter()
-    coarse = solve_ocp(ocp, disc, options, start=start)
+    iterations = 0
+
+    def solve(d: Discretisation, plan: Plan | None) -> OCPResult:
+        nonlocal iterations
+        left = dataclasses.replace(options, max_wall_s=options.max_wall_s - (time.perf_counter() - t0),
+                                   max_iterations=max(1, options.max_iterations - iterations))
+        out = solve_ocp(ocp, d, left, start=plan, on_iteration=on_iteration)
+        iterations += out.ipopt.iterations
+        return out
+
+    def done(result: OCPResult, d: Discretisation, error: float, converged: bool, reason: str) -> MeshResult:
+        return MeshResult(result, d, error, converged, reason, passes, iterations)
+
+    coarse = solve(disc, start)
     passes: list[MeshPass] = []
     while True:
         if not coarse.ipopt.converged:
-            return MeshResult(coarse, disc, math.nan, False, "a solve did not converge", passes)
+            return done(coarse, disc, math.nan, False, "a solve did not converge")
         halved = split(disc, [np.ones(n, dtype=bool) for n in disc.intervals])
-        if max(halved.intervals) > mesh.max_intervals_per_phase:
-            return MeshResult(coarse, disc, passes[-1].error_rel if passes else math.nan, False,
-                              f"halving would exceed {mesh.max_intervals_per_phase} intervals per phase", passes)
-        fine = solve_ocp(ocp, halved, options, start=coarse.plan)
+        if max(halved.intervals) > mesh.max_intervals_per_phase or len(passes) >= mesh.max_passes:
+            return done(coarse, disc, passes[-1].error_rel if passes else math.nan, False,
+                        f"stopped at {mesh.max_passes} passes or {mesh.max_intervals_per_phase} intervals per phase")
+        before = iterations
+        fine = solve(halved, coarse.plan)
         if not fine.ipopt.converged:
-            return MeshResult(coarse, disc, math.nan, False, "a solve did not converge", passes)
+            return done(coarse, disc, math.nan, False, "a solve did not converge")
         error = abs(coarse.J - fine.J) / max(abs(fine.J), 1e-300)
         passes.append(MeshPass(disc.intervals, coarse.J, fine.J, error,
-                               coarse.ipopt.iterations + fine.ipopt.iterations, time.perf_counter() - t0))
+                               coarse.ipopt.iterations + iterations - before, time.perf_counter() - t0))
         if on_pass:
             on_pass(passes[-1])
         if error <= mesh.tolerance:
-            return MeshResult(fine, halved, error, True, "the error estimate meets the tolerance", passes)
+            return done(fine, halved, error, True, "the error estimate meets the tolerance")
         differences = control_difference(coarse.plan, fine.plan)
         largest = max(float(d.max()) for d in differences)
         disc = split(disc, [d >= SPLIT_SHARE * largest for d in differences])
-        coarse = solve_ocp(ocp, disc, options, start=fine.plan)
+        coarse = solve(disc, fine.plan)

@@ -58,3 +58,16 @@ def test_smooth_paper_case_meets_the_default_tolerance_in_one_pass(paper_run):
     assert out.converged and len(out.passes) == 1 and out.disc.intervals == (40, 40)
     assert out.error_rel < 1e-3 and out.passes[0].J == pytest.approx(run.J, rel=1e-8)
     assert np.all(control_difference(run.plan, run.plan)[0] < 1e-12)  # a plan against itself
+
+
+def test_solve_with_a_mesh_tolerance_reports_the_estimate_and_the_final_mesh(paper_run, tmp_path):
+    s = towcable.load_scenario("paper", {"solver.mesh_tolerance": 1e-3})
+    run = towcable.solve(s, warm_start=paper_run(0.0).plan, log_dir=tmp_path)
+    out = run.summary
+    assert run.verified and out["mesh_passes"] == 1 and out["intervals_per_phase"] == [40, 40]
+    assert 0.0 < out["J_mesh_error_rel"] < 1e-3
+    assert abs(run.J - paper_run(0.0).J) <= out["J_mesh_error_rel"] * run.J
+    logged = towcable.runlog.read(run.log_path, {"/summary"}).first("/summary")
+    assert logged["J_mesh_error_rel"] == out["J_mesh_error_rel"]
+    plain = paper_run(0.0).summary
+    assert plain["mesh_passes"] == 0 and np.isnan(plain["J_mesh_error_rel"])

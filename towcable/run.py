@@ -15,6 +15,7 @@ from towcable import record, runlog
 from towcable.fmu_build import build_fmu
 from towcable.fmu_build.build import build_key
 from towcable.model.cable_fmu import CableFMU
+from towcable.optimizer.mesh import MeshOptions, MeshResult, refine
 from towcable.optimizer.nlp import IterationRecord
 from towcable.optimizer.plan import Plan
 from towcable.optimizer.solve import IPOPTOptions, OCPResult, solve_ocp
@@ -80,7 +81,8 @@ def _status(res) -> str:
     return "interrupted" if res.interrupted else "failed"
 
 
-def summary(s: Scenario, out: OCPResult, check: Verification, wall_s: float) -> dict:
+def summary(s: Scenario, out: OCPResult, check: Verification, wall_s: float,
+            mesh: MeshResult | None = None) -> dict:
     res = out.ipopt
     return {
         "scenario": s.name,
@@ -90,7 +92,7 @@ def summary(s: Scenario, out: OCPResult, check: Verification, wall_s: float) -> 
         "verified": bool(res.converged and check.verified),
         "J": float(out.J),
         "event_times": list(out.plan.event_times),
-        "iterations": res.iterations,
+        "iterations": mesh.iterations if mesh else res.iterations,
         "hessian": out.hessian,
         "wall_s": wall_s,
         "miss_m": check.miss_m,
@@ -101,6 +103,8 @@ def summary(s: Scenario, out: OCPResult, check: Verification, wall_s: float) -> 
         "intervals_per_phase": list(out.plan.intervals),
         "rk4_steps_per_interval": out.steps_per_interval,
         "integration_error_m": out.integration_error,
+        "J_mesh_error_rel": mesh.error_rel if mesh else math.nan,
+        "mesh_passes": len(mesh.passes) if mesh else 0,
     }
 
 
@@ -148,9 +152,9 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
             if on_iteration:
                 on_iteration(rec)
 
-        out, check, timings["solve_s"], timings["verify_s"] = _plan_and_verify(scenario, fmu_path, start, progress,
-                                                                               verify)
-        result_summary = summary(scenario, out, check, timings["solve_s"])
+        out, mesh, check, timings["solve_s"], timings["verify_s"] = _plan_and_verify(scenario, fmu_path, start,
+                                                                                     progress, verify)
+        result_summary = summary(scenario, out, check, timings["solve_s"], mesh)
         t_log = time.perf_counter()
         if log:
             result_summary["log"] = str(log.path)
@@ -170,13 +174,20 @@ def _plan_and_verify(s: Scenario, fmu_path: Path, start: Plan | None, progress, 
         ocp = pickup_ocp(s, fmu)
         options = IPOPTOptions(s.solver.tolerance, s.solver.max_iterations, s.solver.max_wall_s,
                                s.solver.lbfgs_history, s.solver.hessian)
-        out = solve_ocp(ocp, discretisation(s), options, start=start, on_iteration=progress)
+        mesh = None
+        if s.solver.mesh_tolerance > 0.0:
+            mesh = refine(ocp, discretisation(s), options, MeshOptions(s.solver.mesh_tolerance,
+                                                                       s.solver.max_intervals_per_phase),
+                          start=start, on_iteration=progress)
+            out = mesh.result
+        else:
+            out = solve_ocp(ocp, discretisation(s), options, start=start, on_iteration=progress)
     t1 = time.perf_counter()
     if verify and math.isfinite(out.J):
         check = resimulate(s, out.plan)
     else:
         check = Verification.not_run(len(s.pickup))
-    return out, check, t1 - t0, time.perf_counter() - t1
+    return out, mesh, check, t1 - t0, time.perf_counter() - t1
 
 
 def _log_results(log: runlog.RunLogWriter, s: Scenario, plan: Plan, result_summary: dict,

@@ -245,8 +245,9 @@ def _verified_log(log_dir: Path, case: Case, s: scn.Scenario) -> tuple[Path, dic
     return None
 
 
-COLUMNS = ["case", "status", "verified", "J", "event_times", "final_time", "iterations", "wall_s", "miss_m",
-           "min_clearance_m", "peak_tension_N", "min_tension_N", "max_deflection_m", "attempts"]
+COLUMNS = ["case", "status", "verified", "J", "J_mesh_error_rel", "intervals_per_phase", "event_times", "final_time",
+           "iterations", "wall_s", "miss_m", "min_clearance_m", "peak_tension_N", "min_tension_N", "max_deflection_m",
+           "attempts"]
 
 
 def results_rows(outcomes: list[Outcome]) -> list[dict]:
@@ -255,7 +256,9 @@ def results_rows(outcomes: list[Outcome]) -> list[dict]:
         sm = o.summary or {}
         times = sm.get("event_times", [])
         rows.append({"case": o.case.label, "status": sm.get("status", "not run"), "verified": o.verified,
-                     "J": sm.get("J"), "event_times": times, "final_time": times[-1] if times else None,
+                     "J": sm.get("J"), "J_mesh_error_rel": sm.get("J_mesh_error_rel"),
+                     "intervals_per_phase": sm.get("intervals_per_phase"), "event_times": times,
+                     "final_time": times[-1] if times else None,
                      "iterations": sm.get("iterations"), "wall_s": sm.get("wall_s"), "miss_m": sm.get("miss_m"),
                      "min_clearance_m": sm.get("min_clearance_m"), "peak_tension_N": sm.get("peak_tension_N"),
                      "min_tension_N": sm.get("min_tension_N"), "max_deflection_m": sm.get("max_deflection_m"),
