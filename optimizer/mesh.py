@@ -8,7 +8,9 @@ result wherever J converges at least at first order (the pass returns that one).
 the estimate exceeds the tolerance, the next M splits the intervals of the old one in
 which the two solutions' controls differ most (at least SPLIT_SHARE of the largest
 difference), so the mesh grows where the control has structure. Every solve starts
-primal and dual from the previous one."""
+primal and dual from the previous one. A kink of the optimal control that both solutions
+put at the same node (a bound becoming active between nodes) shows no difference, so the
+refinement can miss it and the estimate then falls below the true error."""
 
 from __future__ import annotations
 
