@@ -5,12 +5,12 @@ until that estimate meets a tolerance.
 Each pass solves on a mesh M and, warm from it, on M halved everywhere; the relative
 change of J between the two estimates M's error, and bounds the error of the finer
 result wherever J converges at least at first order (the pass returns that one). Where
-the estimate exceeds the tolerance, the next M splits the intervals of the old one in
-which the two solutions' controls differ most (at least SPLIT_SHARE of the largest
-difference), so the mesh grows where the control has structure. Every solve starts
-primal and dual from the previous one. A kink of the optimal control that both solutions
-put at the same node (a bound becoming active between nodes) shows no difference, so the
-refinement can miss it and the estimate then falls below the true error."""
+the estimate exceeds the tolerance, the next M splits the intervals of the old one that
+need it most (an indicator of at least SPLIT_SHARE of its largest value): where the two
+solutions' controls differ, and where the finer control bends (the jump of its slope, or
+of its value for a constant control, over its nodes), which finds a kink of the optimal
+control, e.g. where a bound becomes active, that both solutions put at the same node.
+Every solve starts primal and dual from the previous one."""
 
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ from towcable.optimizer.plan import Plan
 from towcable.optimizer.problem import OCP, Discretisation
 from towcable.optimizer.solve import IPOPTOptions, OCPResult, solve_ocp
 
-SPLIT_SHARE = 0.25  # intervals whose control difference is at least this share of the largest are split
+SPLIT_SHARE = 0.25  # intervals whose indicator is at least this share of its largest value are split
 
 
 @dataclass(frozen=True)
@@ -87,6 +87,39 @@ def control_difference(coarse: Plan, fine: Plan) -> list[np.ndarray]:
     return out
 
 
+def control_kinks(coarse: Plan, fine: Plan) -> list[np.ndarray]:
+    """Per phase and coarse interval, the largest bend of the fine plan's control at its
+    nodes inside it (or at its ends): the jump of the slope times the nodes' mean spacing
+    for a linear control, the jump of the value for a constant one (in the control's units)."""
+    out = []
+    for cp, fp in zip(coarse.phases, fine.phases):
+        u = fp.u.reshape(len(fp.u), -1)
+        h = np.diff(fp.t)
+        if fine.control_kind == "linear":
+            slopes = np.diff(u, axis=0) / h[:, None]
+            bend = np.abs(np.diff(slopes, axis=0)).max(axis=1) * 0.5 * (h[:-1] + h[1:])
+        else:
+            bend = np.abs(np.diff(u, axis=0)).max(axis=1)
+        nodes = fp.t[1:-1]
+        k = np.clip(np.searchsorted(cp.t, nodes, side="right") - 1, 0, len(cp.t) - 2)
+        worst = np.zeros(len(cp.t) - 1)
+        np.maximum.at(worst, k, bend)
+        on_node = np.isclose(nodes, cp.t[k], rtol=0.0, atol=1e-9 * cp.duration)  # also the interval before
+        np.maximum.at(worst, np.clip(k[on_node] - 1, 0, None), bend[on_node])
+        out.append(worst)
+    return out
+
+
+def split_marks(coarse: Plan, fine: Plan) -> list[np.ndarray]:
+    """The coarse intervals to split: those where the controls differ or the finer one
+    bends by at least SPLIT_SHARE of the largest such value."""
+    indicators = []
+    for measure in (control_difference(coarse, fine), control_kinks(coarse, fine)):
+        largest = max(float(m.max()) for m in measure)
+        indicators.append([m / largest if largest > 0.0 else np.zeros_like(m) for m in measure])
+    return [np.maximum(a, b) >= SPLIT_SHARE for a, b in zip(*indicators)]
+
+
 def refine(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(),
            mesh: MeshOptions = MeshOptions(), start: Plan | None = None,
            on_pass: Callable[[MeshPass], None] | None = None,
@@ -128,7 +161,5 @@ def refine(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(
             on_pass(passes[-1])
         if error <= mesh.tolerance:
             return done(fine, halved, error, True, "the error estimate meets the tolerance")
-        differences = control_difference(coarse.plan, fine.plan)
-        largest = max(float(d.max()) for d in differences)
-        disc = split(disc, [d >= SPLIT_SHARE * largest for d in differences])
+        disc = split(disc, split_marks(coarse.plan, fine.plan))
         coarse = solve(disc, fine.plan)

@@ -15,12 +15,12 @@ from towcable.problem import discretisation, pickup_ocp
 D, T = 20.0, 10.0  # the reel double integrator l1'' = u: move l1 by D in T s, at rest at both ends
 
 
-def reel_double_integrator(fmu) -> OCP:
+def reel_double_integrator(fmu, u_max: float = np.inf) -> OCP:
     x0 = fmu.x0.copy()
     target = x0[-2] + D
     phase = Phase(T, (T, T), {}, [Constraint("l1", ["l1"], lambda y: (y[:, 0] - target, np.ones_like(y))),
                                   Constraint("l1_dot", ["l1_dot"], lambda y: (y[:, 0], np.ones_like(y)))])
-    return OCP(model=fmu, controls=("u_reel",), x_initial=x0, phases=[phase])
+    return OCP(model=fmu, controls=("u_reel",), x_initial=x0, phases=[phase], control_bounds={"u_reel": (-u_max, u_max)})
 
 
 def test_error_estimate_bounds_the_true_error_and_j_converges_at_second_order(fmu_path):
@@ -40,6 +40,27 @@ def test_error_estimate_bounds_the_true_error_and_j_converges_at_second_order(fm
     assert len(errors) >= 3
     assert np.log2(np.array(errors[:-1]) / errors[1:]) == pytest.approx(2.0, abs=0.1)
     assert abs(out.result.J - exact) / exact <= out.error_rel
+
+
+def test_with_a_saturated_control_the_mesh_closes_in_on_its_kinks_and_the_estimate_bounds_the_error(fmu_path):
+    """|u| <= a < 6 D / T^2: the optimum is u = clip(k (T/2 - t), -a, a), kinks at T/2 -+ s
+    with s^2 = 3 (T^2/4 - D/a), and J* = a^2 (T - 4 s / 3)."""
+    a = 1.0
+    s = np.sqrt(3.0 * (T ** 2 / 4 - D / a))
+    exact = a ** 2 * (T - 4 * s / 3)
+    with CableFMU(fmu_path(1)) as fmu:
+        out = refine(reel_double_integrator(fmu, a), Discretisation((4,), steps_per_interval=2),
+                     IPOPTOptions(tolerance=1e-12), MeshOptions(tolerance=1e-6, max_intervals_per_phase=400))
+    assert out.converged and len(out.passes) >= 3
+    for p in out.passes:
+        assert p.J_fine >= exact * (1 - 1e-12)  # a discrete control is feasible for the continuous problem
+        assert p.error_rel >= (p.J_fine - exact) / exact
+    assert (out.result.J - exact) / exact <= out.error_rel <= 1e-6
+    t = out.result.plan.phases[0].t
+    h = np.diff(t)
+    for kink in (T / 2 - s, T / 2 + s):
+        k = np.searchsorted(t, kink) - 1
+        assert h[k] == h.min() <= h.max() / 8  # the interval holding each kink is among the finest
 
 
 def test_split_halves_the_marked_intervals_only():
