@@ -11,6 +11,7 @@ from towcable.optimizer.mesh import MeshOptions, control_difference, refine, spl
 from towcable.optimizer.problem import OCP, Constraint, Discretisation, Phase
 from towcable.optimizer.solve import IPOPTOptions
 from towcable.problem import discretisation, pickup_ocp
+from towcable.report import summary_text
 
 D, T = 20.0, 10.0  # the reel double integrator l1'' = u: move l1 by D in T s, at rest at both ends
 
@@ -90,5 +91,7 @@ def test_solve_with_a_mesh_tolerance_reports_the_estimate_and_the_final_mesh(pap
     assert abs(run.J - paper_run(0.0).J) <= out["J_mesh_error_rel"] * run.J
     logged = towcable.runlog.read(run.log_path, {"/summary"}).first("/summary")
     assert logged["J_mesh_error_rel"] == out["J_mesh_error_rel"]
+    assert f"control mesh: 40 and 40 intervals after 1 refinement pass(es), J error estimate" in summary_text(out)
     plain = paper_run(0.0).summary
     assert plain["mesh_passes"] == 0 and np.isnan(plain["J_mesh_error_rel"])
+    assert "control mesh" not in summary_text(plain)

@@ -20,6 +20,10 @@ def summary_text(out: dict) -> str:
         f"peak tension {_num(out['peak_tension_N'], '.1f')} N (min {_num(out['min_tension_N'], '.1f')} N); "
         f"max deflection {_num(out['max_deflection_m'], '.1f')} m",
     ]
+    if out.get("mesh_passes"):
+        lines.insert(4, f"control mesh: {' and '.join(map(str, out['intervals_per_phase']))} intervals after "
+                        f"{out['mesh_passes']} refinement pass(es), J error estimate "
+                        f"{_num(out['J_mesh_error_rel'], '.1e')} (relative)")
     if out["verified"]:
         lines.append("VERIFIED")
     elif out["status"] in ("failed", "interrupted"):
