@@ -254,6 +254,11 @@ class Transcription:
         self.node_g = [node[:, 0] + c for c in range(len(counts))]
         self.node_jac = [node[:, 1, None] + offsets[c] + np.arange(count) for c, count in enumerate(counts)]
         self.interval_phase = np.repeat(np.arange(self.P), self.N)
+        columns = [self.control_columns(p, k) for p in range(self.P) for k in range(self.N[p])]
+        self.interval_ua = np.array([a for a, _ in columns])  # (intervals, nc): z columns of u_a, u_b, x0
+        self.interval_ub = np.array([b for _, b in columns])
+        starts = np.concatenate([int(self.node0[p]) + np.arange(self.N[p]) for p in range(self.P)])
+        self.interval_x0 = starts[:, None] * self.nx + np.arange(self.nx)
 
     # ------------------------------------------------------------ bounds and guess
 
@@ -355,12 +360,9 @@ class Transcription:
         """The intervals at z, one batch per phase."""
         batches = []
         for p in range(self.P):
-            ks = range(self.N[p])
-            nodes = int(self.node0[p]) + np.arange(self.N[p])
-            ca, cb = zip(*(self.control_columns(p, k) for k in ks))
-            h = z[self.T0 + p] * self.frac[p]
-            batches.append(Batch(self.phase_tunables[p], z[nodes[:, None] * self.nx + np.arange(self.nx)],
-                                 z[np.array(ca)], z[np.array(cb)], h))
+            i = self._phase_intervals(p)
+            batches.append(Batch(self.phase_tunables[p], z[self.interval_x0[i]], z[self.interval_ua[i]],
+                                 z[self.interval_ub[i]], z[self.T0 + p] * self.frac[p]))
         return batches
 
     def _evaluate(self, z: np.ndarray, derivatives: bool) -> None:
@@ -500,14 +502,7 @@ class Transcription:
 
     def _cost_terms(self, z: np.ndarray):
         """Per interval: its control columns, its phase and the cost with its derivatives."""
-        ca, cb, phase = [], [], []
-        for p in range(self.P):
-            for k in range(self.N[p]):
-                a, b = self.control_columns(p, k)
-                ca.append(a)
-                cb.append(b)
-                phase.append(p)
-        ca, cb, phase = np.array(ca), np.array(cb), np.array(phase)  # (intervals, nc), (intervals,)
+        ca, cb, phase = self.interval_ua, self.interval_ub, self.interval_phase  # (intervals, nc), (intervals,)
         h = z[self.T0 + phase] * self.interval_frac
         return ca, cb, phase, self.ocp.cost.intervals(z[ca], z[cb], h)
 
