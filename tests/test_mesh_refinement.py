@@ -12,6 +12,7 @@ from towcable.optimizer.problem import OCP, Constraint, Discretisation, Phase
 from towcable.optimizer.solve import IPOPTOptions
 from towcable.problem import discretisation, pickup_ocp
 from towcable.report import summary_text
+from towcable.study import WIND_X
 
 D, T = 20.0, 10.0  # the reel double integrator l1'' = u: move l1 by D in T s, at rest at both ends
 
@@ -95,3 +96,14 @@ def test_solve_with_a_mesh_tolerance_reports_the_estimate_and_the_final_mesh(pap
     plain = paper_run(0.0).summary
     assert plain["mesh_passes"] == 0 and np.isnan(plain["J_mesh_error_rel"])
     assert "control mesh" not in summary_text(plain)
+
+
+def test_strong_wind_plan_refined_costs_less_with_its_estimate_below_the_tolerance():
+    s = towcable.load_scenario("paper", {"terrain.kind": "hill", "terrain.height": 0.0, "wind.pulse_amplitude": 15.0,
+                                         "wind.pulse_x0": WIND_X[0], "wind.pulse_x1": WIND_X[1]})
+    today = towcable.solve(s, verify=False)
+    refined = towcable.solve(s.replace({"solver.mesh_tolerance": 1e-3}), warm_start=today.plan)
+    assert refined.verified and refined.summary["mesh_passes"] >= 1
+    assert refined.J < today.J * (1 - 1e-3)  # the 20-interval mesh was too coarse by more than the tolerance
+    assert refined.summary["J_mesh_error_rel"] <= 1e-3
+    assert max(refined.summary["intervals_per_phase"]) > 40  # split locally beyond the first halving
