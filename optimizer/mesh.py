@@ -36,6 +36,13 @@ class MeshOptions:
     max_intervals_per_phase: int = 160
     max_passes: int = 8
 
+    def __post_init__(self):
+        if not 0.0 < self.tolerance < 1.0:
+            raise ValueError(f"tolerance = {self.tolerance!r}: allowed (0, 1), a relative error of J")
+        if self.max_intervals_per_phase < 2 or self.max_passes < 1:
+            raise ValueError(f"max_intervals_per_phase = {self.max_intervals_per_phase}, max_passes = "
+                             f"{self.max_passes}: allowed at least 2 and at least 1")
+
 
 @dataclass(frozen=True)
 class MeshPass:

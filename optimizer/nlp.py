@@ -81,6 +81,15 @@ SLOW_RATE = 0.5
 HESSIANS = ("cost", "lbfgs")
 
 
+def converging_linearly(history: list[IterationRecord]) -> bool:
+    """Whether the last SLOW_WINDOW iterations, feasible and in the end game, shrank the dual
+    infeasibility by less than SLOW_RATE per iteration on average."""
+    last = history[-SLOW_WINDOW - 1:]
+    if len(last) <= SLOW_WINDOW or any(r.inf_pr > SLOW_INF_PR or r.mu > SLOW_MU or r.restoration for r in last):
+        return False
+    return last[-1].inf_du > SLOW_RATE ** SLOW_WINDOW * last[0].inf_du
+
+
 class _Callbacks:
     def __init__(self, tr: Transcription, on_iteration: Callable[[IterationRecord], None] | None,
                  deadline: float, stop_when_slow: bool = False):
@@ -102,11 +111,6 @@ class _Callbacks:
         costs = [r.objective for r in last]
         return max(costs) - min(costs) <= SETTLED_COST_REL * max(abs(costs[-1]), 1e-12)
 
-    def _linear(self) -> bool:
-        last = self.history[-SLOW_WINDOW - 1:]
-        if len(last) <= SLOW_WINDOW or any(r.inf_pr > SLOW_INF_PR or r.mu > SLOW_MU or r.restoration for r in last):
-            return False
-        return last[-1].inf_du > SLOW_RATE ** SLOW_WINDOW * last[0].inf_du
 
     def objective(self, z):
         return self.tr.objective(z)
@@ -141,7 +145,7 @@ class _Callbacks:
             self.on_iteration(rec)
         if self._settled():
             self.stalled = True
-        elif self.stop_when_slow and self._linear():
+        elif self.stop_when_slow and converging_linearly(self.history):
             self.slow = True
         if time.perf_counter() > self.deadline:
             self.timed_out = True

@@ -11,7 +11,7 @@ from typing import Callable
 import numpy as np
 
 from towcable.fmi import FMUDiscard
-from towcable.optimizer.nlp import IterationRecord, SolveResult, solve
+from towcable.optimizer.nlp import HESSIANS, IterationRecord, SolveResult, solve
 from towcable.optimizer.plan import Plan
 from towcable.optimizer.problem import OCP, Discretisation
 from towcable.optimizer.transcription import Transcription
@@ -33,6 +33,10 @@ class IPOPTOptions:
     max_wall_s: float = math.inf  # over every refinement pass
     lbfgs_history: int = 6
     hessian: str = "auto"  # "auto" or one of optimizer.nlp.HESSIANS; see hessian_for()
+
+    def __post_init__(self):
+        if self.hessian not in ("auto", *HESSIANS):
+            raise ValueError(f"hessian = {self.hessian!r}: allowed values are {', '.join(('auto', *HESSIANS))}")
 
 
 @dataclass

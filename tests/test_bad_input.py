@@ -11,6 +11,9 @@ import towcable
 from towcable import scenario
 from towcable.fmi import FMUError
 from towcable.model.cable_fmu import CableFMU
+from towcable.optimizer.mesh import MeshOptions
+from towcable.optimizer.problem import Discretisation
+from towcable.optimizer.solve import IPOPTOptions
 from towcable.simulate import SimulationError, simulate
 
 
@@ -89,6 +92,10 @@ def test_tunable_mass_can_change_at_an_event(cable):
     ({"body.mass": "heavy"}, "body.mass: expected float"),
     ({"wind.points": [[0, 1], [0, 2]]}, r"wind.points\[1\]: x must be strictly increasing"),
     ({"terrain.kind": "mountain"}, "terrain.kind = 'mountain': allowed values are none, hill, table"),
+    ({"solver.hessian": "newton"}, "solver.hessian = 'newton': allowed values are auto, cost, lbfgs"),
+    ({"solver.mesh_tolerance": 1.0}, r"solver.mesh_tolerance = 1.0 is out of range: allowed \[0, 1\)"),
+    ({"solver.mesh_tolerance": 1e-3, "solver.max_intervals_per_phase": 30},
+     r"solver.max_intervals_per_phase = 30: with a mesh tolerance it must be at least twice"),
 ])
 def test_bad_scenario_names_the_key(overrides, message):
     with pytest.raises(scenario.ScenarioError, match=message):
@@ -143,3 +150,14 @@ def test_cli_reports_bad_input_without_a_traceback(tmp_path):
     assert r.returncode == 2
     assert "cable.diameter = -1.0 is out of range" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_bad_optimizer_options_name_the_field_and_the_allowed_values():
+    with pytest.raises(ValueError, match="hessian = 'newton': allowed values are auto, cost, lbfgs"):
+        IPOPTOptions(hessian="newton")
+    with pytest.raises(ValueError, match=r"tolerance = 0.0: allowed \(0, 1\)"):
+        MeshOptions(tolerance=0.0)
+    with pytest.raises(ValueError, match="max_intervals_per_phase = 1, max_passes = 8: allowed at least 2"):
+        MeshOptions(max_intervals_per_phase=1)
+    with pytest.raises(ValueError, match="mesh, phase 0: interval fractions must be positive and sum to 1"):
+        Discretisation((2,), mesh=((0.5, 0.4),))

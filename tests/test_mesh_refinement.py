@@ -106,4 +106,6 @@ def test_strong_wind_plan_refined_costs_less_with_its_estimate_below_the_toleran
     assert refined.verified and refined.summary["mesh_passes"] >= 1
     assert refined.J < today.J * (1 - 1e-3)  # the 20-interval mesh was too coarse by more than the tolerance
     assert refined.summary["J_mesh_error_rel"] <= 1e-3
-    assert max(refined.summary["intervals_per_phase"]) > 40  # split locally beyond the first halving
+    assert 40 < max(refined.summary["intervals_per_phase"]) < 80  # split beyond the first halving, locally
+    h = np.diff(refined.plan.phases[0].t)
+    assert h.min() < 0.75 * h.max()  # unequal intervals

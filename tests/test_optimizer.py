@@ -10,7 +10,7 @@ import pytest
 import towcable
 import towcable.fmu_build
 from towcable.model.cable_fmu import CableFMU
-from towcable.optimizer.nlp import solve
+from towcable.optimizer.nlp import IterationRecord, converging_linearly, solve
 from towcable.optimizer.parallel import ProcessIntegrator, ThreadIntegrator
 from towcable.optimizer.plan import PhasePlan, Plan
 from towcable.optimizer.problem import OCP, Constraint, Discretisation, Phase, control_effort
@@ -179,6 +179,20 @@ def test_auto_hessian_starts_on_l_bfgs_only_from_a_plan_that_ended_on_it(paper_r
     assert Plan.from_dict(on["lbfgs"].to_dict()).point.hessian == "lbfgs"
 
 
+def _history(inf_du, inf_pr: float = 1e-9, mu: float = 1e-9) -> list[IterationRecord]:
+    return [IterationRecord(k, 1.0, inf_pr, d, mu, 0.0, 0.0, 1.0, 1.0, 1, False, 0.0) for k, d in enumerate(inf_du)]
+
+
+def test_linear_convergence_is_told_from_newton_like_convergence_only_in_the_end_game():
+    linear = 0.6 ** np.arange(6)  # the dual infeasibility shrinking by 0.6 an iteration
+    fast = 0.1 ** np.arange(6)
+    assert converging_linearly(_history(linear))
+    assert not converging_linearly(_history(fast))
+    assert not converging_linearly(_history(linear, inf_pr=1e-2))  # not yet feasible
+    assert not converging_linearly(_history(linear, mu=1e-1))  # the barrier still large
+    assert not converging_linearly(_history(linear[:4]))  # too few iterations to tell
+
+
 def _primal_and_duals(plan: Plan) -> Plan:
     """The plan without its NLP point: what a re-plan or another mesh starts from."""
     return Plan(plan.phases, plan.control_kind, None, plan.controls)
@@ -218,6 +232,27 @@ def test_plan_on_unequal_intervals_verifies_and_gives_back_its_multipliers(paper
     check = resimulate(s, out.plan)
     assert check.verified and max(check.miss_m) < 0.1
     assert np.allclose(warm["lambda"], out.plan.point.multipliers_g, rtol=1e-10, atol=1e-10)
+
+
+def test_multipliers_carried_to_a_mesh_twice_as_fine_approximate_its_own(paper_run):
+    """The path constraints' multipliers are densities: their total over the manoeuvre is
+    the same on either mesh; the defects' approximate the costate at the new nodes."""
+    run = paper_run(40.0)
+    s = run.scenario
+    with CableFMU(towcable.fmu_build.build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start()) as fmu:
+        fine = solve_ocp(pickup_ocp(s, fmu), discretisation(s, 40), start=run.plan)
+        tr = Transcription(pickup_ocp(s, fmu), discretisation(s, 40), fine.steps_per_interval)
+        _, warm = tr.point_from(_primal_and_duals(run.plan))
+        tr.close()
+    own = fine.plan.point.multipliers_g
+    defects = tr.defect_g.ravel()
+    terminal = np.concatenate([np.arange(r, r + len(ph.terminal))
+                               for (r, *_), ph in zip(tr.terminal_rows, tr.ocp.phases)])
+    path = np.setdiff1d(np.arange(tr.m), np.concatenate([defects, terminal]))
+    assert abs(own[path].sum()) > 1.0  # the terrain holds the tip up
+    assert warm["lambda"][path].sum() == pytest.approx(own[path].sum(), rel=1e-3)
+    assert np.linalg.norm(warm["lambda"][defects] - own[defects]) <= 0.1 * np.linalg.norm(own[defects])
+    assert warm["lambda"][terminal] == pytest.approx(own[terminal], rel=1e-3)
 
 
 def test_rest_of_a_plan_keeps_the_multipliers_of_what_is_left(paper_run):

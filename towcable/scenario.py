@@ -304,6 +304,10 @@ def _check_consistency(s: Scenario) -> None:
         raise ScenarioError("wind.points: wind values must be in [-40, 40] m/s, as wind.speed")
     if not sv.phase_duration_max > sv.phase_duration_min:
         raise ScenarioError("solver.phase_duration_max: must be greater than solver.phase_duration_min")
+    if sv.mesh_tolerance > 0.0 and sv.max_intervals_per_phase < 2 * sv.intervals_per_phase:
+        raise ScenarioError(f"solver.max_intervals_per_phase = {sv.max_intervals_per_phase}: with a mesh tolerance it "
+                            f"must be at least twice solver.intervals_per_phase ({2 * sv.intervals_per_phase}), "
+                            "the first halving that estimates the error")
     if s.cable.l1_initial < sv.l1_min:
         raise ScenarioError("cable.l1_initial: must be at least solver.l1_min")
     if s.cable.length > MAX_CABLE_LENGTH_M:
