@@ -30,6 +30,13 @@ from towcable.optimizer.shooting import IntervalBatch
 GUESS_RTOL = 1e-6  # relative tolerance of the zero-control trajectory of the initial guess
 
 
+def _at_fractions(values, where: np.ndarray, fractions: np.ndarray) -> np.ndarray:
+    """Rows of values (one per entry of fractions, increasing), interpolated at `where`:
+    (len(where), columns)."""
+    values = np.asarray(values, dtype=float).reshape(len(fractions), -1)
+    return np.column_stack([np.interp(where, fractions, col) for col in values.T])
+
+
 class Transcription:
     """The NLP of an OCP on a discretisation with `steps` RK4 steps per interval."""
 
@@ -520,8 +527,7 @@ class Transcription:
     def _cost_hessian_layout(self) -> None:
         """The lower-triangle entries of the cost's Hessian (rows, cols) and, for every
         interval's local (a, b, T) pair that lands on or below the diagonal, its entry."""
-        ca, cb, phase, _ = self._cost_terms(np.ones(self.n))
-        local = np.hstack([ca, cb, (self.T0 + phase)[:, None]])  # (intervals, 2 nc + 1)
+        local = np.hstack([self.interval_ua, self.interval_ub, (self.T0 + self.interval_phase)[:, None]])
         gi = np.broadcast_to(local[:, :, None], local.shape + local.shape[1:2])
         gj = np.broadcast_to(local[:, None, :], gi.shape)
         self._hess_keep = (gi >= gj).ravel()
@@ -636,10 +642,7 @@ class Transcription:
             at_nodes, at_controls = self._node_spacing(p, times)
 
             def at(values, where, from_t, ph=ph):
-                """values given at plan times from_t, at fractions `where` of the phase."""
-                values = np.asarray(values, dtype=float).reshape(len(from_t), -1)
-                old = (np.asarray(from_t) - ph.t[0]) / ph.duration
-                return np.column_stack([np.interp(where, old, col) for col in values.T])
+                return _at_fractions(values, where, (np.asarray(from_t) - ph.t[0]) / ph.duration)
 
             intervals = self._phase_intervals(p)
             lam[self.defect_g[intervals]] = at(d.defect, tau[1:], ph.t)
@@ -685,9 +688,8 @@ class Transcription:
         for p, ph in enumerate(plan.phases):
             tau_old = (ph.t - ph.t[0]) / (ph.t[-1] - ph.t[0])
             tau = self.tau[p]
-            for k in range(self.N[p] + 1):
-                z[self.node_slice(int(self.node0[p]) + k)] = [np.interp(tau[k], tau_old, ph.x[:, i])
-                                                              for i in range(self.nx)]
+            nodes = int(self.node0[p]) + np.arange(self.N[p] + 1)
+            z[nodes[:, None] * self.nx + np.arange(self.nx)] = _at_fractions(ph.x, tau, tau_old)
             at = tau if self.kind == "linear" else 0.5 * (tau[:-1] + tau[1:])
             u = ph.control(ph.t[0] + at * ph.duration, plan.control_kind)
             z[int(self.u0[p]):int(self.u0[p + 1])] = np.ravel(u)
