@@ -92,7 +92,9 @@ static int jacobian(const ShootingModel *m, Work *w, const double *x, int want, 
     const fmi2Real one = 1.0;
     int k, i, r;
     if ((r = set_point(m, x, w->u, message, size))) return r;
-    if ((r = values(m, w->f, w->y, want, message, size))) return r;
+    /* with directional derivatives the values come after them: the FMU has them from its
+     * Jacobian pass then, where asking first would cost an evaluation of its own */
+    if (m->fd && (r = values(m, w->f, w->y, want, message, size))) return r;
     for (k = 0; k < nx + nc; k++) {
         if (m->fd) {
             if ((r = fd_column(m, w, x, k, want, message, size))) return r;
@@ -111,6 +113,7 @@ static int jacobian(const ShootingModel *m, Work *w, const double *x, int want, 
         }
     }
     if (m->fd && (r = set_point(m, x, w->u, message, size))) return r; /* leave the FMU at the point */
+    if (!m->fd && (r = values(m, w->f, w->y, want, message, size))) return r;
     return 0;
 }
 
