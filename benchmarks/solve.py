@@ -7,6 +7,7 @@ of cold-solve time with links and intervals. Prints tables with the machine load
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import statistics
 import time
@@ -19,8 +20,8 @@ from towcable.fmu_build import build_fmu
 from towcable.model import VariableTable
 from towcable.model.cable_fmu import CableFMU
 from towcable.optimizer.plan import PhasePlan, Plan
-from towcable.optimizer.solve import IPOPTOptions, solve_ocp
-from towcable.problem import discretisation, pickup_ocp
+from towcable.optimizer.solve import solve_ocp
+from towcable.problem import discretisation, ipopt_options, pickup_ocp
 from towcable.simulate import simulate
 from towcable.verify import resimulate
 
@@ -39,8 +40,7 @@ def cold(overrides: dict, start=None, x_initial=None, repeats: int = 1):
     s = load_scenario("paper", overrides)
     with CableFMU(build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start()) as fmu:
         ocp = pickup_ocp(s, fmu, x_initial)
-        options = IPOPTOptions(s.solver.tolerance, s.solver.max_iterations, s.solver.max_wall_s,
-                               s.solver.lbfgs_history, s.solver.hessian)
+        options = ipopt_options(s)
         walls = []
         for _ in range(repeats):
             t0 = time.perf_counter()
@@ -109,8 +109,7 @@ def replans(count: int) -> None:
                 ("auto Hessian, primal and dual warm start", "auto", lambda plan: plan))
     with CableFMU(build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start()) as fmu:
         for label, hessian, start in variants:
-            options = IPOPTOptions(s.solver.tolerance, s.solver.max_iterations, s.solver.max_wall_s,
-                                   s.solver.lbfgs_history, hessian)
+            options = dataclasses.replace(ipopt_options(s), hessian=hessian)
             walls, iterations = [], []
             for k, x in enumerate(states, start=1):
                 t0 = time.perf_counter()

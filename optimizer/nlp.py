@@ -11,6 +11,7 @@ from typing import Callable
 import cyipopt
 import numpy as np
 
+from towcable.optimizer.problem import HESSIANS
 from towcable.optimizer.transcription import Transcription
 
 
@@ -74,11 +75,6 @@ SLOW_MU = 1e-3
 SLOW_WINDOW = 4
 SLOW_RATE = 0.5
 
-# The Hessian of the Lagrangian IPOPT works with. The FMU gives first derivatives only, so
-# the constraints' curvature is unknown; "cost" takes the cost's exact Hessian and leaves
-# that curvature out (a Gauss-Newton-type Hessian: fewer iterations than IPOPT's
-# limited-memory BFGS on every case measured, see README), "lbfgs" approximates all of it.
-HESSIANS = ("cost", "lbfgs")
 
 
 def converging_linearly(history: list[IterationRecord]) -> bool:

@@ -21,6 +21,11 @@ from towcable.optimizer.plan import CONTROL_KINDS
 _GL_TAU = 0.5 + 0.5 * np.array([-np.sqrt(0.6), 0.0, np.sqrt(0.6)])
 _GL_W = np.array([5.0, 8.0, 5.0]) / 18.0
 BACKENDS = ("compiled", "python")  # where the shooting intervals are integrated
+# The Hessian of the Lagrangian IPOPT works with. The FMU gives first derivatives only, so
+# the constraints' curvature is unknown; "cost" takes the cost's exact Hessian and leaves
+# that curvature out (a Gauss-Newton-type Hessian), "lbfgs" is IPOPT's limited-memory
+# BFGS of all of it; optimizer.solve's "auto" chooses between them.
+HESSIANS = ("cost", "lbfgs")
 
 
 @dataclass(frozen=True)

@@ -11,9 +11,9 @@ from typing import Callable
 import numpy as np
 
 from towcable.fmi import FMUDiscard
-from towcable.optimizer.nlp import HESSIANS, IterationRecord, SolveResult, solve
+from towcable.optimizer.nlp import IterationRecord, SolveResult, solve
 from towcable.optimizer.plan import Plan
-from towcable.optimizer.problem import OCP, Discretisation
+from towcable.optimizer.problem import HESSIANS, OCP, Discretisation
 from towcable.optimizer.transcription import Transcription
 
 # RK4 is stable for |dt lambda| up to about 2.8 on the imaginary axis; the margin covers
@@ -32,7 +32,7 @@ class IPOPTOptions:
     max_iterations: int = 300  # over every refinement pass
     max_wall_s: float = math.inf  # over every refinement pass
     lbfgs_history: int = 6
-    hessian: str = "auto"  # "auto" or one of optimizer.nlp.HESSIANS; see hessian_for()
+    hessian: str = "auto"  # "auto" or one of optimizer.problem.HESSIANS; see hessian_for()
 
     def __post_init__(self):
         if self.hessian not in ("auto", *HESSIANS):

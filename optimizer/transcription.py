@@ -391,9 +391,7 @@ class Transcription:
     def _defects(self, z: np.ndarray, res: IntervalBatch) -> None:
         """Shooting defects x_{k+1} - x_end(x_k, u, T) and their Jacobian, all intervals at once."""
         nx = self.nx
-        following = (np.array([int(self.node0[p]) + k + 1 for _, p, k, _ in self.defect_rows])[:, None] * nx
-                     + np.arange(nx))
-        self.g[self.defect_g] = z[following] - res.x_end
+        self.g[self.defect_g] = z[self.interval_x0 + nx] - res.x_end  # the next node's state
         if res.dx_end is not None:
             dz = self._to_variables(res.dx_end)
             ext = np.concatenate([-dz, np.ones((len(dz), nx, 1))], axis=2)

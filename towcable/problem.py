@@ -14,6 +14,7 @@ import numpy as np
 
 from towcable.model.cable_fmu import CableFMU
 from towcable.optimizer.problem import OCP, Constraint, Discretisation, Phase, control_effort
+from towcable.optimizer.solve import IPOPTOptions
 from towcable.scenario import Scenario, ScenarioError
 from towcable.terrain import smooth_pieces
 
@@ -87,6 +88,12 @@ def discretisation(s: Scenario, intervals: int | None = None) -> Discretisation:
                           steps_per_interval=sv.steps_per_interval, integration_tolerance=sv.integration_tolerance,
                           error_signals=TIP_SIGNALS, workers=sv.workers or default_workers(sv.backend, s.cable.n_links),
                           backend=sv.backend)
+
+
+def ipopt_options(s: Scenario) -> IPOPTOptions:
+    """The scenario's IPOPT options."""
+    sv = s.solver
+    return IPOPTOptions(sv.tolerance, sv.max_iterations, sv.max_wall_s, sv.lbfgs_history, sv.hessian)
 
 
 def default_workers(backend: str, n_links: int) -> int:

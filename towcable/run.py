@@ -18,8 +18,8 @@ from towcable.model.cable_fmu import CableFMU
 from towcable.optimizer.mesh import MeshOptions, MeshResult, refine
 from towcable.optimizer.nlp import IterationRecord
 from towcable.optimizer.plan import Plan
-from towcable.optimizer.solve import IPOPTOptions, OCPResult, solve_ocp
-from towcable.problem import discretisation, pickup_ocp
+from towcable.optimizer.solve import OCPResult, solve_ocp
+from towcable.problem import discretisation, ipopt_options, pickup_ocp
 from towcable.scenario import Scenario
 from towcable.verify import Verification, resimulate
 
@@ -172,8 +172,7 @@ def _plan_and_verify(s: Scenario, fmu_path: Path, start: Plan | None, progress, 
     t0 = time.perf_counter()
     with CableFMU(fmu_path, s.fmu_parameters(), s.fmu_start()) as fmu:
         ocp = pickup_ocp(s, fmu)
-        options = IPOPTOptions(s.solver.tolerance, s.solver.max_iterations, s.solver.max_wall_s,
-                               s.solver.lbfgs_history, s.solver.hessian)
+        options = ipopt_options(s)
         mesh = None
         if s.solver.mesh_tolerance > 0.0:
             mesh = refine(ocp, discretisation(s), options, MeshOptions(s.solver.mesh_tolerance,

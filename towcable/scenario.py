@@ -18,6 +18,8 @@ from pathlib import Path
 from typing import Any
 
 from towcable.model.variables import Range, VariableTable
+from towcable.optimizer.plan import CONTROL_KINDS
+from towcable.optimizer.problem import BACKENDS, HESSIANS
 from towcable.terrain import terrain_function
 
 _TABLE = VariableTable(1)  # parameters and scalar states do not depend on the number of links
@@ -108,7 +110,7 @@ class Solver:
                                  "re-solve on the mesh halved and refined where the control needs it (0: no "
                                  "refinement, no estimate)")
     max_intervals_per_phase: int = _opt(160, "[1, 10000]", "the refinement's largest mesh")
-    control: str = _opt("linear", choices=("linear", "constant"))
+    control: str = _opt("linear", choices=CONTROL_KINDS)
     tolerance: float = _opt(1e-7, "(0, 1)", "IPOPT tolerance")
     max_iterations: int = _opt(300, "[1, 10000]", "IPOPT iterations in all, over every refinement pass")
     max_wall_s: float = _opt(600.0, "(0, 86400]", "s, wall time of the whole solve; it stops as failed beyond")
@@ -123,13 +125,13 @@ class Solver:
     phase_duration_max: float = _opt(120.0, "(0, inf)", "s")
     hessian: str = _opt("auto", doc="the Hessian IPOPT works with: the cost's exact one (constraint curvature "
                         "left out), IPOPT's limited-memory BFGS, or auto: the cost's, handing over to L-BFGS "
-                        "where it fails or converges slowly", choices=("auto", "cost", "lbfgs"))
+                        "where it fails or converges slowly", choices=("auto", *HESSIANS))
     lbfgs_history: int = _opt(6, "[1, 100]", "pairs kept by IPOPT's limited-memory Hessian (hessian = lbfgs)")
     workers: int = _opt(0, "[0, 64]", "workers integrating shooting intervals: threads for the compiled backend, "
                         "processes for the Python one (0: where they pay: 2 threads from 10 links on, else 1; one "
                         "process per core up to 4)")
     backend: str = _opt("compiled", doc="where the RK4 stages run: the compiled kernel or Python",
-                        choices=("compiled", "python"))
+                        choices=BACKENDS)
 
 
 @dataclass(frozen=True)
