@@ -22,7 +22,7 @@ def library() -> CDLL:
     """The kernel, built unless an identical build is cached."""
     lib = load(NATIVE / "shooting.c", (NATIVE / "shooting.h",))
     d = POINTER(c_double)
-    lib.shooting_integrate.argtypes = ([POINTER(_Model), c_int, d, d, d, d, c_int, c_int, c_int] + [d] * 4
+    lib.shooting_integrate.argtypes = ([POINTER(_Model), c_int, d, d, d, d, c_int, c_int] + [d] * 4
                                        + [POINTER(c_char), c_int])
     lib.shooting_signals.argtypes = [POINTER(_Model), c_int, d, d, c_int, d, d, d, POINTER(c_char), c_int]
     lib.shooting_integrate.restype = lib.shooting_signals.restype = c_int
@@ -42,8 +42,8 @@ class CompiledInterval(Interval):
     """An Interval whose RK4 stages and sensitivities run in the compiled kernel."""
 
     def __init__(self, fmu: FMUInstance, controls: tuple[str, ...], signals: list[str], steps: int,
-                 intervals_per_phase: int, inputs: np.ndarray | None = None):
-        super().__init__(fmu, controls, signals, steps, intervals_per_phase, inputs)
+                 inputs: np.ndarray | None = None):
+        super().__init__(fmu, controls, signals, steps, inputs)
         self._lib = library()
         self._arrays = {"vr_states": fmu.value_references(fmu.state_names),
                         "vr_derivatives": fmu.value_references(fmu.derivative_names),
@@ -70,10 +70,10 @@ class CompiledInterval(Interval):
     def _raise(self, status: int) -> None:
         self.fmu.check(f"the shooting kernel ({self._message.value.decode()})", status)
 
-    def _run(self, x0, u_a, u_b, T, steps: int, sensitivities: bool) -> IntervalBatch:
+    def _run(self, x0, u_a, u_b, h, steps: int, sensitivities: bool) -> IntervalBatch:
         nx, nc, ns = self.nx, self.nc, len(self.signals)
         x0, ua, ub = self._rows(x0, nx, "states"), self._rows(u_a, nc, "controls"), self._rows(u_b, nc, "controls")
-        T = np.ascontiguousarray(np.broadcast_to(np.asarray(T, dtype=float), (len(x0),)))
+        h = np.ascontiguousarray(np.broadcast_to(np.asarray(h, dtype=float), (len(x0),)))
         if not len(x0) == len(ua) == len(ub):
             raise ValueError(f"{len(x0)} states for {len(ua)} and {len(ub)} control rows")
         n, nz = len(x0), nx + 2 * nc + 1
@@ -82,21 +82,21 @@ class CompiledInterval(Interval):
         dsig = np.empty((n, steps + 1, ns, nz)) if sensitivities else None
         none = POINTER(c_double)()
         status = self._lib.shooting_integrate(
-            self._model, n, doubles(x0), doubles(ua), doubles(ub), doubles(T), steps, self.N, int(sensitivities),
+            self._model, n, doubles(x0), doubles(ua), doubles(ub), doubles(h), steps, int(sensitivities),
             doubles(x), doubles(X) if sensitivities else none, doubles(sig), doubles(dsig) if sensitivities else none,
             self._message, MESSAGE_SIZE)
         self._raise(status)
         return IntervalBatch(x, X, sig, dsig)
 
-    def integrate_batch(self, x0, u_a, u_b, T, sensitivities: bool = True) -> IntervalBatch:
-        return self._run(x0, u_a, u_b, T, self.steps, sensitivities)
+    def integrate_batch(self, x0, u_a, u_b, h, sensitivities: bool = True) -> IntervalBatch:
+        return self._run(x0, u_a, u_b, h, self.steps, sensitivities)
 
-    def integrate(self, x0: np.ndarray, u_a, u_b, T: float) -> IntervalResult:
-        b = self._run(np.atleast_2d(x0), np.atleast_2d(u_a), np.atleast_2d(u_b), T, self.steps, True)
+    def integrate(self, x0: np.ndarray, u_a, u_b, h: float) -> IntervalResult:
+        b = self._run(np.atleast_2d(x0), np.atleast_2d(u_a), np.atleast_2d(u_b), h, self.steps, True)
         return IntervalResult(b.x_end[0], b.dx_end[0], b.signals[0], b.dsignals[0])
 
-    def propagate(self, x0: np.ndarray, u_a, u_b, T: float, steps: int | None = None) -> np.ndarray:
-        return self._run(np.atleast_2d(x0), np.atleast_2d(u_a), np.atleast_2d(u_b), T, steps or self.steps,
+    def propagate(self, x0: np.ndarray, u_a, u_b, h: float, steps: int | None = None) -> np.ndarray:
+        return self._run(np.atleast_2d(x0), np.atleast_2d(u_a), np.atleast_2d(u_b), h, steps or self.steps,
                          False).x_end[0]
 
     def signals_batch(self, x, uc, derivatives: bool = True):

@@ -96,7 +96,7 @@ def _start_worker(factory, backend, controls, signals, steps, inputs) -> None:
     """A worker's start: Ctrl-C is for the parent, which stops IPOPT after the iteration."""
     global _worker
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _worker = interval_class(backend)(factory(), controls, signals, steps, 1, inputs)
+    _worker = interval_class(backend)(factory(), controls, signals, steps, inputs)
 
 
 def _integrate_block(block: tuple[list[Batch], bool]):
@@ -139,7 +139,7 @@ class ThreadIntegrator:
         fmu = interval.fmu
         extra = [fmu.factory("towcable-thread")() for _ in range(workers - 1)]
         self.intervals = [interval] + [type(interval)(f, interval.controls, interval.signals, interval.steps,
-                                                      interval.N, interval.u.copy()) for f in extra]
+                                                      interval.u.copy()) for f in extra]
         self.pool = ThreadPoolExecutor(workers, thread_name_prefix="towcable-interval")
 
     def integrate(self, batches: list[Batch], sensitivities: bool = True) -> IntervalBatch:

@@ -1,11 +1,10 @@
 """One shooting interval: fixed-step RK4 with its exact forward sensitivities.
 
-The interval runs for h = T / N seconds (T the phase duration, N its intervals) with
-the controls linear from u_a to u_b. The variational equations are integrated by the
-same RK4 stages, so the sensitivities are the exact derivatives of the numerical
-map x_end(x0, u_a, u_b, T): the Jacobian handed to the NLP solver matches its
-constraints to round-off. Signals (FMU outputs or states) are also returned at every
-step end, with their derivatives, for path constraints."""
+The interval runs for h seconds with the controls linear from u_a to u_b. The
+variational equations are integrated by the same RK4 stages, so the sensitivities are
+the exact derivatives of the numerical map x_end(x0, u_a, u_b, h): the Jacobian handed
+to the NLP solver matches its constraints to round-off. Signals (FMU outputs or states)
+are also returned at every step end, with their derivatives, for path constraints."""
 
 from __future__ import annotations
 
@@ -17,7 +16,7 @@ import numpy as np
 @dataclass
 class IntervalResult:
     x_end: np.ndarray  # (nx,)
-    dx_end: np.ndarray  # (nx, nx + 2 nc + 1): d x_end / d (x0, u_a, u_b, T)
+    dx_end: np.ndarray  # (nx, nx + 2 nc + 1): d x_end / d (x0, u_a, u_b, h)
     signals: np.ndarray  # (steps + 1, ns): signals at every step end, the interval's ends included
     dsignals: np.ndarray  # (steps + 1, ns, nx + 2 nc + 1)
 
@@ -48,14 +47,13 @@ class Interval:
     (the controls' are overwritten); signals: names of outputs whose values are needed
     at internal step ends."""
 
-    def __init__(self, fmu, controls: tuple[str, ...], signals: list[str], steps: int, intervals_per_phase: int,
+    def __init__(self, fmu, controls: tuple[str, ...], signals: list[str], steps: int,
                  inputs: np.ndarray | None = None):
         self.fmu = fmu
         self.nx = fmu.nx
         self.nc = len(controls)
         self.signals = list(signals)
         self.steps = steps
-        self.N = intervals_per_phase
         self.controls = list(controls)
         self.control_index = [fmu.input_names.index(c) for c in controls]
         self.u = np.zeros(fmu.nu) if inputs is None else np.array(inputs, dtype=float)
@@ -67,20 +65,20 @@ class Interval:
         return (*self.fmu.jacobian(x, self.u, inputs=self.controls), None, None, None)
 
     def _control_seed(self, tau: float) -> np.ndarray:
-        """d u(tau) / d (x0, u_a, u_b, T): (nc, nz)."""
+        """d u(tau) / d (x0, u_a, u_b, h): (nc, nz)."""
         nx, nc = self.nx, self.nc
         d = np.zeros((nc, nx + 2 * nc + 1))
         d[:, nx:nx + nc] = (1.0 - tau) * np.eye(nc)
         d[:, nx + nc:nx + 2 * nc] = tau * np.eye(nc)
         return d
 
-    def integrate(self, x0: np.ndarray, u_a: np.ndarray, u_b: np.ndarray, T: float) -> IntervalResult:
+    def integrate(self, x0: np.ndarray, u_a: np.ndarray, u_b: np.ndarray, h: float) -> IntervalResult:
         nx, M = self.nx, self.steps
         nz = nx + 2 * self.nc + 1
         u_a, u_b = np.atleast_1d(u_a), np.atleast_1d(u_b)
-        dt = T / (self.N * M)
+        dt = h / M
         ddt = np.zeros(nz)
-        ddt[nz - 1] = dt / T
+        ddt[nz - 1] = dt / h
         x = np.array(x0, dtype=float)
         X = np.zeros((nx, nz))
         X[:, :nx] = np.eye(nx)
@@ -121,10 +119,10 @@ class Interval:
             dsig[M] = C @ X + D @ self._control_seed(1.0)
         return IntervalResult(x, X, sig, dsig)
 
-    def integrate_batch(self, x0: np.ndarray, u_a: np.ndarray, u_b: np.ndarray, T: np.ndarray,
+    def integrate_batch(self, x0: np.ndarray, u_a: np.ndarray, u_b: np.ndarray, h: np.ndarray,
                         sensitivities: bool = True) -> IntervalBatch:
-        """Intervals i from x0[i] with controls from u_a[i] to u_b[i] (rows), for T[i]."""
-        parts = [self.integrate(x, a, b, t) for x, a, b, t in zip(x0, u_a, u_b, T)]
+        """Intervals i from x0[i] with controls from u_a[i] to u_b[i] (rows), for h[i]."""
+        parts = [self.integrate(x, a, b, t) for x, a, b, t in zip(x0, u_a, u_b, h)]
         out = IntervalBatch(np.array([r.x_end for r in parts]), np.array([r.dx_end for r in parts]),
                             np.array([r.signals for r in parts]), np.array([r.dsignals for r in parts]))
         if not sensitivities:
@@ -148,12 +146,12 @@ class Interval:
         _, _, _, y, C, D = self._eval(x, np.atleast_1d(uc), True)
         return y, C, D
 
-    def propagate(self, x0: np.ndarray, u_a: np.ndarray, u_b: np.ndarray, T: float,
+    def propagate(self, x0: np.ndarray, u_a: np.ndarray, u_b: np.ndarray, h: float,
                   steps: int | None = None) -> np.ndarray:
         """x_end only, without sensitivities (for guesses and accuracy checks)."""
         M = steps or self.steps
         u_a, u_b = np.atleast_1d(u_a), np.atleast_1d(u_b)
-        dt = T / (self.N * M)
+        dt = h / M
         x = np.array(x0, dtype=float)
         for j in range(M):
             tau0 = j / M

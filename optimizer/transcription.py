@@ -70,7 +70,7 @@ class Transcription:
         self.sig_index = {s: i for i, s in enumerate(self.signals)}
         self.u_base = ocp.input_vector()
         self.phase_tunables = self._complete_tunables()
-        self.interval = interval_class(disc.backend)(fmu, ocp.controls, self.signals, steps, 1, self.u_base)
+        self.interval = interval_class(disc.backend)(fmu, ocp.controls, self.signals, steps, self.u_base)
         self._build_rows()
         self.integrator = (SerialIntegrator(self.interval) if disc.workers <= 1
                            else ThreadIntegrator(self.interval, disc.workers) if disc.backend == "compiled"

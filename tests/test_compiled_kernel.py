@@ -62,7 +62,7 @@ def test_differences_approximate_the_exact_jacobian():
 
 def test_compiled_kernel_reports_a_point_outside_the_domain(fmu_path):
     with CableFMU(fmu_path(2)) as fmu:
-        interval = CompiledInterval(fmu, ("u_reel",), [], 2, 1)
+        interval = CompiledInterval(fmu, ("u_reel",), [], 2)
         x = fmu.x0.copy()
         x[-2] = 0.5  # l1 = 0.5 m, reeled in at 10 m/s for a second: l1 goes negative
         x[-1] = -10.0

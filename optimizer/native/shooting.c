@@ -7,8 +7,8 @@
  * fmi2GetDirectionalDerivative call per known with a unit seed, or, for an FMU
  * without directional derivatives, from central differences of fmi2GetDerivatives
  * and fmi2GetReal. The controls are linear over the interval from u_a to u_b.
- * Sensitivities are with respect to z = (x0, u_a, u_b, T), T the phase duration of
- * which the interval is 1/N. Matrices are row-major. */
+ * Sensitivities are with respect to z = (x0, u_a, u_b, h), h the interval's length.
+ * Matrices are row-major. */
 #include "shooting.h"
 
 #include <math.h>
@@ -215,12 +215,12 @@ static int stage(const ShootingModel *m, Work *w, const double *x, int want, int
 /* One interval; X and dsig (the sensitivities) are written only when sens. The states
  * take the same arithmetic either way, so x and sig do not depend on sens. */
 static int integrate(const ShootingModel *m, Work *w, const double *x0, const double *ua, const double *ub,
-                     double T, int steps, int N, int sens, double *x, double *X, double *sig, double *dsig,
+                     double h, int steps, int sens, double *x, double *X, double *sig, double *dsig,
                      char *message, int size)
 {
     static const double weights[4] = {1.0, 2.0, 2.0, 1.0}, cs[4] = {0.0, 0.5, 0.5, 1.0};
     const int nx = m->nx, nz = nx + 2 * m->nc + 1, ns = m->ns;
-    const double dt = T / ((double)N * steps), ddt = dt / T;
+    const double dt = h / steps, ddt = dt / h;
     const size_t sx = sizeof(double) * (size_t)nx, sX = sx * (size_t)nz;
     double *xs = w->xs, *dXs = w->dXs, *k_prev = w->k_prev, *dk = w->dk, *dk_prev = w->dk_prev;
     double *ksum = w->ksum, *dksum = w->dksum;
@@ -278,7 +278,7 @@ static int integrate(const ShootingModel *m, Work *w, const double *x0, const do
 }
 
 int shooting_integrate(const ShootingModel *m, int count, const double *x0, const double *ua, const double *ub,
-                       const double *T, int steps, int N, int sens, double *x_end, double *dx_end, double *sig,
+                       const double *h, int steps, int sens, double *x_end, double *dx_end, double *sig,
                        double *dsig, char *message, int size)
 {
     const size_t nx = (size_t)m->nx, nc = (size_t)m->nc, nz = nx + 2 * nc + 1;
@@ -287,7 +287,7 @@ int shooting_integrate(const ShootingModel *m, int count, const double *x0, cons
     int i, r = 0;
     if (!w) return fail(m, fmi2Fatal, "allocation", message, size);
     for (i = 0; i < count && !r; i++) {
-        r = integrate(m, w, x0 + i * nx, ua + i * nc, ub + i * nc, T[i], steps, N, sens, x_end + i * nx,
+        r = integrate(m, w, x0 + i * nx, ua + i * nc, ub + i * nc, h[i], steps, sens, x_end + i * nx,
                       sens ? dx_end + i * nx * nz : NULL, sig + i * per_sig, sens ? dsig + i * per_sig * nz : NULL,
                       message, size);
         if (r) {

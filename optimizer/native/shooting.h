@@ -21,12 +21,12 @@ typedef struct {
 } ShootingModel;
 
 /* Integrates `count` intervals, interval i from x0[i] (nx) with controls from ua[i] to
- * ub[i] (nc) over T[i] / N with `steps` RK4 steps. Writes x_end[i] (nx) and the signals
+ * ub[i] (nc) over h[i] seconds with `steps` RK4 steps. Writes x_end[i] (nx) and the signals
  * at every step end sig[i] ((steps + 1) x ns); when sens, also the sensitivities dx_end[i]
- * (nx x nz) and dsig[i] ((steps + 1) x ns x nz), nz = nx + 2 nc + 1, wrt (x0, u_a, u_b, T).
+ * (nx x nz) and dsig[i] ((steps + 1) x ns x nz), nz = nx + 2 nc + 1, wrt (x0, u_a, u_b, h).
  * Returns 0, or the fmi2Status of the call that failed, named in message. */
 int shooting_integrate(const ShootingModel *m, int count, const double *x0, const double *ua, const double *ub,
-                       const double *T, int steps, int N, int sens, double *x_end, double *dx_end, double *sig,
+                       const double *h, int steps, int sens, double *x_end, double *dx_end, double *sig,
                        double *dsig, char *message, int size);
 
 /* The signals y[i] (ns) at `count` states x[i] with controls uc[i]; when sens, also their
