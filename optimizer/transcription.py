@@ -261,6 +261,8 @@ class Transcription:
         self.node_g = [node[:, 0] + c for c in range(len(counts))]
         self.node_jac = [node[:, 1, None] + offsets[c] + np.arange(count) for c, count in enumerate(counts)]
         self.interval_phase = np.repeat(np.arange(self.P), self.N)
+        terminal = sum(int(m.sum()) for masks in self.terminal_masks for m in masks)
+        self.terminal_jac0 = len(self.rows) - terminal  # the terminal constraints' first Jacobian entry
         columns = [self.control_columns(p, k) for p in range(self.P) for k in range(self.N[p])]
         self.interval_ua = np.array([a for a, _ in columns])  # (intervals, nc): z columns of u_a, u_b, x0
         self.interval_ub = np.array([b for _, b in columns])
@@ -437,7 +439,7 @@ class Transcription:
                 self.jac[self.node_jac[c]] = grads[:, mask]
         ends = [(gn, p, zcols) for (_, p, gn, zcols) in self.terminal_rows]  # a phase's end: its own tunables
         y, dy = self._signals_by_phase(ends, z, derivatives)
-        entry = len(self.rows) - sum(int(m.sum()) for masks in self.terminal_masks for m in masks)
+        entry = self.terminal_jac0
         for (r, p, _, _), ph in zip(self.terminal_rows, self.ocp.phases):
             for c_i, (con, mask) in enumerate(zip(ph.terminal, self.terminal_masks[p])):
                 vals, grads = self._constraint_values(con, y[p:p + 1], None if dy is None else dy[p:p + 1])

@@ -22,7 +22,8 @@ def reel_double_integrator(fmu, u_max: float = np.inf) -> OCP:
     target = x0[-2] + D
     phase = Phase(T, (T, T), {}, [Constraint("l1", ["l1"], lambda y: (y[:, 0] - target, np.ones_like(y))),
                                   Constraint("l1_dot", ["l1_dot"], lambda y: (y[:, 0], np.ones_like(y)))])
-    return OCP(model=fmu, controls=("u_reel",), x_initial=x0, phases=[phase], control_bounds={"u_reel": (-u_max, u_max)})
+    return OCP(model=fmu, controls=("u_reel",), x_initial=x0, phases=[phase],
+               control_bounds={"u_reel": (-u_max, u_max)})
 
 
 def test_error_estimate_bounds_the_true_error_and_j_converges_at_second_order(fmu_path):
