@@ -10,7 +10,8 @@ need it most (an indicator of at least SPLIT_SHARE of its largest value): where 
 solutions' controls differ, and where the finer control bends (the jump of its slope, or
 of its value for a constant control, over its nodes), which finds a kink of the optimal
 control, e.g. where a bound becomes active, that both solutions put at the same node.
-Every solve starts primal and dual from the previous one."""
+Every solve starts primal and dual from the previous one. A first solve that fails is
+retried on its mesh halved: the control space may be too coarse for the problem."""
 
 from __future__ import annotations
 
@@ -27,6 +28,7 @@ from towcable.optimizer.plan import Plan
 from towcable.optimizer.problem import OCP, Discretisation
 from towcable.optimizer.solve import IPOPTOptions, OCPResult, solve_ocp
 
+IPOPT_ITERATION_CAP = -1  # IPOPT's status Maximum_Iterations_Exceeded
 SPLIT_SHARE = 0.25  # intervals whose indicator is at least this share of its largest value are split
 
 
@@ -74,6 +76,11 @@ def split(disc: Discretisation, marks: list[np.ndarray]) -> Discretisation:
         f = disc.fractions(p)
         mesh.append(tuple(float(v) for k, fk in enumerate(f) for v in ((fk / 2, fk / 2) if mark[k] else (fk,))))
     return dataclasses.replace(disc, intervals=tuple(len(m) for m in mesh), mesh=tuple(mesh))
+
+
+def halve(disc: Discretisation) -> Discretisation:
+    """The mesh with every interval halved."""
+    return split(disc, [np.ones(n, dtype=bool) for n in disc.intervals])
 
 
 def control_difference(coarse: Plan, fine: Plan) -> list[np.ndarray]:
@@ -133,40 +140,62 @@ def refine(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(
            on_iteration: Callable[[IterationRecord], None] | None = None) -> MeshResult:
     """Solves on disc, then refines it until the error estimate of J meets mesh.tolerance,
     a halved mesh would exceed mesh.max_intervals_per_phase, mesh.max_passes are done or
-    options.max_wall_s has passed (over all the solves)."""
+    options.max_wall_s has passed (over all the solves). A first solve that fails is
+    retried once from `start` on disc halved: a control space too coarse for the problem."""
     t0 = time.perf_counter()
     iterations = 0
 
     def solve(d: Discretisation, plan: Plan | None) -> OCPResult:
         nonlocal iterations
-        left = dataclasses.replace(options, max_wall_s=options.max_wall_s - (time.perf_counter() - t0),
-                                   max_iterations=max(1, options.max_iterations - iterations))
-        out = solve_ocp(ocp, d, left, start=plan, on_iteration=on_iteration)
+        left = dataclasses.replace(options, max_iterations=max(1, options.max_iterations - iterations))
+        out = solve_ocp(ocp, d, left, start=plan, on_iteration=on_iteration, started=t0)
         iterations += out.ipopt.iterations
         return out
+
+    def fits(d: Discretisation) -> bool:
+        return max(d.intervals) <= mesh.max_intervals_per_phase
 
     def done(result: OCPResult, d: Discretisation, error: float, converged: bool, reason: str) -> MeshResult:
         return MeshResult(result, d, error, converged, reason, passes, iterations)
 
-    coarse = solve(disc, start)
     passes: list[MeshPass] = []
+    best: tuple[OCPResult, Discretisation, float] | None = None  # the last converged result, its mesh, estimate
+
+    def stop(failed: OCPResult, d: Discretisation) -> MeshResult:
+        """After a failed solve: its result if a cap or the user ended it (they end the whole
+        refinement), else the last converged result."""
+        if best is None or _capped(failed):
+            return done(failed, d, math.nan, False, f"a solve did not converge: {failed.ipopt.status_message}")
+        return done(*best, False, "a finer solve did not converge; the last converged one stands")
+
+    coarse = solve(disc, start)
+    if not coarse.ipopt.converged and not _capped(coarse) and fits(halve(disc)):
+        disc = halve(disc)
+        coarse = solve(disc, start)
     while True:
         if not coarse.ipopt.converged:
-            return done(coarse, disc, math.nan, False, "a solve did not converge")
-        halved = split(disc, [np.ones(n, dtype=bool) for n in disc.intervals])
-        if max(halved.intervals) > mesh.max_intervals_per_phase or len(passes) >= mesh.max_passes:
-            return done(coarse, disc, passes[-1].error_rel if passes else math.nan, False,
+            return stop(coarse, disc)
+        best = best or (coarse, disc, math.nan)
+        halved = halve(disc)
+        if not fits(halved) or len(passes) >= mesh.max_passes:
+            return done(*best, False,
                         f"stopped at {mesh.max_passes} passes or {mesh.max_intervals_per_phase} intervals per phase")
         before = iterations
         fine = solve(halved, coarse.plan)
         if not fine.ipopt.converged:
-            return done(coarse, disc, math.nan, False, "a solve did not converge")
+            return stop(fine, halved)
         error = abs(coarse.J - fine.J) / max(abs(fine.J), 1e-300)
+        best = (fine, halved, error)
         passes.append(MeshPass(disc.intervals, coarse.J, fine.J, error,
                                coarse.ipopt.iterations + iterations - before, time.perf_counter() - t0))
         if on_pass:
             on_pass(passes[-1])
         if error <= mesh.tolerance:
-            return done(fine, halved, error, True, "the error estimate meets the tolerance")
+            return done(*best, True, "the error estimate meets the tolerance")
         disc = split(disc, split_marks(coarse.plan, fine.plan))
         coarse = solve(disc, fine.plan)
+
+
+def _capped(out: OCPResult) -> bool:
+    """The solve ended at the iteration or wall-time cap, or by the user."""
+    return out.ipopt.interrupted or out.ipopt.timed_out or out.ipopt.status == IPOPT_ITERATION_CAP

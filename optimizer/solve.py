@@ -94,14 +94,16 @@ def hessian_for(options: IPOPTOptions, ocp: OCP, start: Plan | None) -> str:
 
 def solve_ocp(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(), start: Plan | None = None,
               on_iteration: Callable[[IterationRecord], None] | None = None,
-              on_pass: Callable[[Transcription], None] | None = None) -> OCPResult:
-    """Solves from `start` (a plan of this or another mesh; None: zero control from x_initial).
+              on_pass: Callable[[Transcription], None] | None = None, started: float | None = None) -> OCPResult:
+    """Solves from `start` (a plan of this or another mesh; None: zero control from x_initial),
+    within options.max_wall_s of `started` (a time.perf_counter() reading; default now).
     While the integrator's error estimate exceeds disc.integration_tolerance, doubles the
     RK4 steps (up to disc.max_steps) and solves again from the last solution, primal and
     dual. With options.hessian "auto", a pass on the cost's Hessian that fails, converges
     only linearly or takes more than COST_HESSIAN_ITERATIONS goes on on L-BFGS (from where
     it stopped, or from its start if it ended less feasible)."""
     t0 = time.perf_counter()
+    started = t0 if started is None else started
     steps = initial_steps(ocp, disc)
     tr = Transcription(ocp, disc, steps)
     hessian = hessian_for(options, ocp, start)
@@ -116,7 +118,7 @@ def solve_ocp(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptio
             if trial:
                 cap = min(cap, COST_HESSIAN_ITERATIONS)
             res = solve(tr, z0, options.tolerance, cap, options.lbfgs_history, on_iteration, warm=warm,
-                        max_wall_s=options.max_wall_s, started=t0, hessian=hessian, stop_when_slow=trial)
+                        max_wall_s=options.max_wall_s, started=started, hessian=hessian, stop_when_slow=trial)
             iterations += res.iterations
             if trial and not res.converged and not res.interrupted and not res.timed_out \
                     and iterations < options.max_iterations:

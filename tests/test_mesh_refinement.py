@@ -1,6 +1,7 @@
 """Mesh refinement: the error estimate of J bounds the true error where the optimum is
-known in closed form, the refined J converges at the expected order, and a smooth case
-of the paper meets the default tolerance in one pass."""
+known in closed form, the refined J converges at the expected order, a solve too coarse to
+be feasible is retried finer, and a smooth case of the paper meets the default tolerance
+in one pass."""
 
 import numpy as np
 import pytest
@@ -74,36 +75,52 @@ def test_split_halves_the_marked_intervals_only():
     assert finer.fractions(1) == pytest.approx([0.5, 0.5])
 
 
-def test_smooth_paper_case_meets_the_default_tolerance_in_one_pass(paper_run):
+@pytest.fixture(scope="module")
+def fixed_mesh_run(paper_run):
+    """The paper's h_t = 0 m case on the starting mesh alone (no refinement, no estimate)."""
     run = paper_run(0.0)
-    s = run.scenario
-    with CableFMU(towcable.fmu_build.build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start()) as fmu:
-        out = refine(pickup_ocp(s, fmu), discretisation(s), start=run.plan)
-    assert out.converged and len(out.passes) == 1 and out.disc.intervals == (40, 40)
-    assert out.error_rel < 1e-3 and out.passes[0].J == pytest.approx(run.J, rel=1e-8)
-    assert np.all(control_difference(run.plan, run.plan)[0] < 1e-12)  # a plan against itself
+    return towcable.solve(run.scenario.replace({"solver.mesh_tolerance": 0.0}), warm_start=run.plan, verify=False)
 
 
-def test_solve_with_a_mesh_tolerance_reports_the_estimate_and_the_final_mesh(paper_run, tmp_path):
-    s = towcable.load_scenario("paper", {"solver.mesh_tolerance": 1e-3})
-    run = towcable.solve(s, warm_start=paper_run(0.0).plan, log_dir=tmp_path)
+def test_smooth_paper_case_meets_the_default_tolerance_in_one_pass(paper_run, fixed_mesh_run):
+    run = paper_run(0.0)  # the default mesh tolerance, 1e-3
     out = run.summary
     assert run.verified and out["mesh_passes"] == 1 and out["intervals_per_phase"] == [40, 40]
     assert 0.0 < out["J_mesh_error_rel"] < 1e-3
-    assert abs(run.J - paper_run(0.0).J) <= out["J_mesh_error_rel"] * run.J
-    logged = towcable.runlog.read(run.log_path, {"/summary"}).first("/summary")
-    assert logged["J_mesh_error_rel"] == out["J_mesh_error_rel"]
+    assert fixed_mesh_run.plan.intervals == (20, 20)
+    # the estimate is J's change from the starting mesh, so J is unchanged within it
+    assert abs(fixed_mesh_run.J - run.J) / run.J == pytest.approx(out["J_mesh_error_rel"], rel=1e-3)
+    assert np.all(control_difference(run.plan, run.plan)[0] < 1e-12)  # a plan against itself
+
+
+def test_solve_with_a_mesh_tolerance_reports_the_estimate_and_the_final_mesh(paper_run, fixed_mesh_run):
+    run = paper_run(0.0)
+    out = run.summary
+    logged = towcable.runlog.read(run.log_path, {"/summary", "/solution"})
+    assert logged.first("/summary")["J_mesh_error_rel"] == out["J_mesh_error_rel"]
+    assert [len(p["t"]) for p in logged.first("/solution")["phases"]] == [41, 41]
     assert f"control mesh: 40 and 40 intervals after 1 refinement pass(es), J error estimate" in summary_text(out)
-    plain = paper_run(0.0).summary
+    plain = fixed_mesh_run.summary
     assert plain["mesh_passes"] == 0 and np.isnan(plain["J_mesh_error_rel"])
     assert "control mesh" not in summary_text(plain)
+
+
+def test_a_solve_that_fails_on_a_too_coarse_mesh_is_retried_on_it_halved(fmu_path):
+    """One constant control cannot both move l1 and stop it: infeasible on one interval,
+    feasible on two."""
+    exact = 12 * D ** 2 / T ** 3
+    with CableFMU(fmu_path(1)) as fmu:
+        out = refine(reel_double_integrator(fmu), Discretisation((1,), control_kind="constant", steps_per_interval=2),
+                     IPOPTOptions(tolerance=1e-12), MeshOptions(tolerance=1e-2))
+    assert out.converged and out.passes[0].intervals == (2,)
+    assert out.passes[0].J == pytest.approx(exact * 4 / 3, rel=1e-9)
 
 
 def test_strong_wind_plan_refined_costs_less_with_its_estimate_below_the_tolerance():
     s = towcable.load_scenario("paper", {"terrain.kind": "hill", "terrain.height": 0.0, "wind.pulse_amplitude": 15.0,
                                          "wind.pulse_x0": WIND_X[0], "wind.pulse_x1": WIND_X[1]})
-    today = towcable.solve(s, verify=False)
-    refined = towcable.solve(s.replace({"solver.mesh_tolerance": 1e-3}), warm_start=today.plan)
+    today = towcable.solve(s.replace({"solver.mesh_tolerance": 0.0}), verify=False)
+    refined = towcable.solve(s, warm_start=today.plan)  # the default mesh tolerance, 1e-3
     assert refined.verified and refined.summary["mesh_passes"] >= 1
     assert refined.J < today.J * (1 - 1e-3)  # the 20-interval mesh was too coarse by more than the tolerance
     assert refined.summary["J_mesh_error_rel"] <= 1e-3

@@ -157,7 +157,8 @@ def test_warm_step_on_the_cost_hessian_reaches_the_l_bfgs_optimum_in_fewer_itera
 def test_cost_hessian_that_cannot_converge_hands_over_to_l_bfgs(paper_run):
     """From a guess at h_t = 110 m the cost's Hessian alone never converges (the terrain's
     large multipliers curve the Lagrangian); "auto" hands over to L-BFGS and solves."""
-    s = towcable.load_scenario("paper", {"terrain.height": 110.0, "solver.max_iterations": 120})
+    s = towcable.load_scenario("paper", {"terrain.height": 110.0, "solver.max_iterations": 120,
+                                         "solver.mesh_tolerance": 0.0})
     cost = towcable.solve(s.replace({"solver.hessian": "cost"}), warm_start=paper_run(0.0).plan)
     auto = towcable.solve(s, warm_start=paper_run(0.0).plan)
     assert not cost.verified and cost.status == "failed"
@@ -199,7 +200,8 @@ def _primal_and_duals(plan: Plan) -> Plan:
 
 
 def test_multipliers_as_functions_of_time_give_back_the_nlp_multipliers_on_the_same_mesh():
-    run = towcable.solve(towcable.load_scenario("paper", {"terrain.height": 40.0, "solver.u_reel_max": 3.0}))
+    run = towcable.solve(towcable.load_scenario("paper", {"terrain.height": 40.0, "solver.u_reel_max": 3.0,
+                                                          "solver.mesh_tolerance": 0.0}))
     s, pt = run.scenario, run.plan.point
     with CableFMU(towcable.fmu_build.build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start()) as fmu:
         tr = Transcription(pickup_ocp(s, fmu), discretisation(s), pt.steps_per_interval)

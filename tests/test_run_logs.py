@@ -38,18 +38,20 @@ def test_round_trip_rebuilds_summary_and_solution_and_warm_starts(logged_run, tm
         assert logged[key] == summary[key]
     solution = log.first("/solution")
     assert len(solution["z"]) == solution["shape"]["n"] and len(solution["lambda"]) == solution["shape"]["m"]
-    assert [len(p["t"]) for p in solution["phases"]] == [21, 21]
-    assert len(log.all("/solver/iteration")) == summary["iterations"] + 1  # iteration 0 included
+    assert [len(p["t"]) - 1 for p in solution["phases"]] == summary["intervals_per_phase"] == [40, 40]
+    steps = [r for r in log.all("/solver/iteration") if r["iteration"] > 0]  # each solve logs its iteration 0 too
+    assert len(steps) == summary["iterations"]
     assert np.isclose(log.all("/trajectory")[-1]["t"], solution["event_times"][-1], atol=0.05)
-    warm = towcable.solve(towcable.load_scenario("paper", {"terrain.height": 40.0}), warm_start=path, verify=False)
+    same_mesh = {"terrain.height": 40.0, "solver.intervals_per_phase": 40, "solver.mesh_tolerance": 0.0}
+    warm = towcable.solve(towcable.load_scenario("paper", same_mesh), warm_start=path, verify=False)
     assert warm.summary["iterations"] <= 3 < summary["iterations"]
     assert warm.J == pytest.approx(summary["J"], rel=1e-6)
 
 
 def test_warm_start_onto_another_mesh_interpolates(logged_run):
     path, summary = logged_run
-    coarse = towcable.solve(towcable.load_scenario("paper", {"terrain.height": 40.0,
-                                                             "solver.intervals_per_phase": 10}), warm_start=path)
+    coarse = towcable.solve(towcable.load_scenario("paper", {"terrain.height": 40.0, "solver.intervals_per_phase": 10,
+                                                             "solver.mesh_tolerance": 0.0}), warm_start=path)
     assert coarse.verified and coarse.J == pytest.approx(summary["J"], rel=0.02)
     assert coarse.plan.intervals == (10, 10)
 

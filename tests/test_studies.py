@@ -50,12 +50,12 @@ def test_cases_are_solved_by_continuation_from_the_nearest_verified_neighbour(co
     assert "| height10 |" in md_path.read_text()
 
 
-def test_a_failing_case_is_retried_then_reported_failed_and_not_used_as_a_neighbour(coarse, tmp_path):
+def test_a_failing_case_is_reported_failed_and_not_used_as_a_neighbour(coarse, tmp_path):
     cases = study.custom_cases(["solver.max_iterations=2,300"])
     outcomes = study.run_study(cases, tmp_path / "out", coarse, say=lambda m: None)
     failed, ok = outcomes
     assert not failed.verified and failed.summary["status"] == "failed"
-    assert failed.attempts == ["from the equilibrium guess", "with twice the intervals"]
+    assert failed.attempts == ["from the equilibrium guess"]  # no neighbour yet; a capped solve is not retried
     assert ok.verified and ok.attempts == ["from the equilibrium guess"]
     rows = study.results_rows(outcomes)
     assert rows[0]["status"] == "failed" and rows[0]["verified"] is False

@@ -106,7 +106,7 @@ class Wind:
 @dataclass(frozen=True)
 class Solver:
     intervals_per_phase: int = _opt(20, "[1, 1000]", "shooting intervals per phase to start from")
-    mesh_tolerance: float = _opt(0.0, "[0, 1)", "relative error of J the control mesh must meet, estimated by a "
+    mesh_tolerance: float = _opt(1e-3, "[0, 1)", "relative error of J the control mesh must meet, estimated by a "
                                  "re-solve on the mesh halved and refined where the control needs it (0: no "
                                  "refinement, no estimate)")
     max_intervals_per_phase: int = _opt(160, "[1, 10000]", "the refinement's largest mesh")

@@ -3,7 +3,8 @@
 Cases are solved in sweep order along chains; each warm-starts from the nearest case
 of its chain already verified, and independent chains may run in parallel processes.
 A case that fails is retried from its other solved neighbours, then from the
-equilibrium guess, then with twice the intervals, before it is reported failed. A case
+equilibrium guess, before it is reported failed (each solve retries itself on a finer
+control mesh, see optimizer.mesh). A case
 whose verified log exists is skipped, so an interrupted sweep resumes where it stopped."""
 
 from __future__ import annotations
@@ -195,27 +196,16 @@ def _case_scenario(ctx: _Context, case: Case) -> tuple[dict, scn.Scenario]:
     return given, dataclasses.replace(scn.Scenario.from_dict(given), name=case_id(case))
 
 
-def _finer(s: scn.Scenario) -> scn.Scenario | None:
-    """The scenario with twice the intervals, if that is within the allowed range."""
-    try:
-        return s.replace({"solver.intervals_per_phase": 2 * s.solver.intervals_per_phase})
-    except scn.ScenarioError:
-        return None
-
-
 def _solve_case(ctx: _Context, case: Case, solved: list[Outcome]) -> Outcome:
     given, s = _case_scenario(ctx, case)
     log = ctx.log_dir / runlog.log_name(s)
     neighbours = sorted(solved, key=lambda o: _distance(o.case, case, ctx.scale))
-    attempts = [(f"warm from {o.case.label}", o.warm_start, s) for o in neighbours[:3]]
-    attempts.append(("from the equilibrium guess", None, s))
-    finer = _finer(s)
-    if finer is not None:
-        attempts.append(("with twice the intervals", neighbours[0].warm_start if neighbours else None, finer))
+    attempts = [(f"warm from {o.case.label}", o.warm_start) for o in neighbours[:3]]
+    attempts.append(("from the equilibrium guess", None))
     outcome = Outcome(case, None, log)
-    for how, warm, sc in attempts:
+    for how, warm in attempts:
         outcome.attempts.append(how)
-        result = solve(sc, warm_start=warm, log_path=log, given=given if sc is s else sc.to_dict())
+        result = solve(s, warm_start=warm, log_path=log, given=given)
         if result.interrupted:
             raise KeyboardInterrupt
         outcome.summary, outcome.plan = result.summary, result.plan
@@ -224,23 +214,17 @@ def _solve_case(ctx: _Context, case: Case, solved: list[Outcome]) -> Outcome:
     return outcome
 
 
-def _comparable(scenario: dict) -> dict:
-    """A logged scenario without what a retry may change (the intervals)."""
-    solver = {k: v for k, v in scenario.get("solver", {}).items() if k != "intervals_per_phase"}
-    return {**scenario, "solver": solver}
-
-
 def _verified_log(log_dir: Path, case: Case, s: scn.Scenario) -> tuple[Path, dict] | None:
     """The newest verified log of this case, of this very scenario (a log of the same label
     from another scenario file or other overrides does not count)."""
-    expected = _comparable(runlog.json_safe(s.to_dict()))
+    expected = runlog.json_safe(s.to_dict())
     for log in sorted(log_dir.glob(f"*_{case_id(case)}_*.mcap"), reverse=True):
         try:
             read = runlog.read(log, {"/summary", "/run/identity"})
         except runlog.NotAnMcapFile:
             continue
         summary, ident = read.first("/summary"), read.first("/run/identity")
-        if summary and summary.get("verified") and ident and _comparable(ident["scenario"]) == expected:
+        if summary and summary.get("verified") and ident and ident["scenario"] == expected:
             return log, summary
     return None
 
