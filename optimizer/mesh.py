@@ -1,17 +1,19 @@
-"""Mesh refinement: the control mesh's discretisation error of J estimated by re-solving
+"""Mesh refinement: the control mesh's discretisation error of J estimated by a re-solve
 on the mesh with every interval halved, and the mesh split where the control needs it
 until that estimate meets a tolerance.
 
-Each pass solves on a mesh M and, warm from it, on M halved everywhere; the relative
-change of J between the two estimates M's error, and bounds the error of the finer
-result wherever J converges at least at first order (the pass returns that one). Where
-the estimate exceeds the tolerance, the next M splits the intervals of the old one that
-need it most (an indicator of at least SPLIT_SHARE of its largest value): where the two
-solutions' controls differ, and where the finer control bends (the jump of its slope, or
-of its value for a constant control, over its nodes), which finds a kink of the optimal
-control, e.g. where a bound becomes active, that both solutions put at the same node.
-Every solve starts primal and dual from the previous one. A first solve that fails is
-retried on its mesh halved: the control space may be too coarse for the problem."""
+Each pass solves on a mesh M and, warm from it, on M halved. Wherever J converges at least
+at first order in the interval length, J_M's error is at most ERROR_FACTOR times the
+relative change of J between the two: that is the estimate, and the pass returns M's
+solution when it meets the tolerance. The halved mesh only measures, so it is solved just
+tightly enough for its J (ESTIMATE_SHARE) with the RK4 step length of M. Where the estimate
+exceeds the tolerance, the next M splits the intervals of the old one that need it most (an
+indicator of at least SPLIT_SHARE of its largest value): where the two solutions' controls
+differ, and where the finer control bends (the jump of its slope, or of its value for a
+constant control, over its nodes), which finds a kink of the optimal control, e.g. where a
+bound becomes active, that both solutions put at the same node. Every solve starts primal
+and dual from the previous one. A first solve that fails is retried on its mesh halved:
+the control space may be too coarse for the problem."""
 
 from __future__ import annotations
 
@@ -29,7 +31,10 @@ from towcable.optimizer.problem import OCP, Discretisation
 from towcable.optimizer.solve import IPOPTOptions, OCPResult, solve_ocp
 
 IPOPT_ITERATION_CAP = -1  # IPOPT's status Maximum_Iterations_Exceeded
-SPLIT_SHARE = 0.25  # intervals whose indicator is at least this share of its largest value are split
+SPLIT_SHARE = 0.25
+ERROR_FACTOR = 2.0  # J_M - J* = C h^p gives |J_M - J*| = |J_M - J_M/2| / (1 - 2^-p) <= 2 |J_M - J_M/2| for p >= 1
+ESTIMATE_SHARE = 0.1  # the halved mesh's IPOPT tolerance as a share of the mesh tolerance (or the solve's, if tighter)
+ESTIMATE_CONSTRAINT_TOLERANCE = 1e-8  # its constraint violation at most, so its J is that of a feasible plan  # intervals whose indicator is at least this share of its largest value are split
 
 
 @dataclass(frozen=True)
@@ -51,14 +56,14 @@ class MeshPass:
     intervals: tuple[int, ...]  # of the coarse mesh of the pass
     J: float  # on the coarse mesh
     J_fine: float  # on the coarse mesh halved
-    error_rel: float  # |J - J_fine| / |J_fine|
+    error_rel: float  # ERROR_FACTOR |J - J_fine| / |J_fine|: the estimate of J's relative error
     iterations: int  # IPOPT's, both solves
     wall_s: float
 
 
 @dataclass
 class MeshResult:
-    """The solve on the final (halved) mesh, its error estimate and the passes."""
+    """The solve on the final mesh, its error estimate and the passes."""
 
     result: OCPResult
     disc: Discretisation  # the mesh of `result`
@@ -67,6 +72,7 @@ class MeshResult:
     reason: str  # why the refinement stopped
     passes: list[MeshPass] = field(default_factory=list)
     iterations: int = 0  # IPOPT's, over every solve
+    retried_finer: bool = False  # the first solve failed and was retried on its mesh halved
 
 
 def split(disc: Discretisation, marks: list[np.ndarray]) -> Discretisation:
@@ -145,18 +151,26 @@ def refine(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(
     t0 = time.perf_counter()
     iterations = 0
 
-    def solve(d: Discretisation, plan: Plan | None) -> OCPResult:
+    def solve(d: Discretisation, plan: Plan | None, o: IPOPTOptions = options) -> OCPResult:
         nonlocal iterations
-        left = dataclasses.replace(options, max_iterations=max(1, options.max_iterations - iterations))
+        left = dataclasses.replace(o, max_iterations=max(1, options.max_iterations - iterations))
         out = solve_ocp(ocp, d, left, start=plan, on_iteration=on_iteration, started=t0)
         iterations += out.ipopt.iterations
         return out
+
+    measuring = dataclasses.replace(options, tolerance=max(options.tolerance, ESTIMATE_SHARE * mesh.tolerance),
+                                    constraint_tolerance=ESTIMATE_CONSTRAINT_TOLERANCE)
+
+    def estimate(coarse: OCPResult, d: Discretisation) -> OCPResult:
+        """The solve on d halved, at M's RK4 step length, tight enough for its J."""
+        steps = max(1, math.ceil(coarse.steps_per_interval / 2))
+        return solve(dataclasses.replace(halve(d), steps_per_interval=steps), coarse.plan, measuring)
 
     def fits(d: Discretisation) -> bool:
         return max(d.intervals) <= mesh.max_intervals_per_phase
 
     def done(result: OCPResult, d: Discretisation, error: float, converged: bool, reason: str) -> MeshResult:
-        return MeshResult(result, d, error, converged, reason, passes, iterations)
+        return MeshResult(result, d, error, converged, reason, passes, iterations, retried)
 
     passes: list[MeshPass] = []
     best: tuple[OCPResult, Discretisation, float] | None = None  # the last converged result, its mesh, estimate
@@ -169,30 +183,34 @@ def refine(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(
         return done(*best, False, "a finer solve did not converge; the last converged one stands")
 
     coarse = solve(disc, start)
-    if not coarse.ipopt.converged and not _capped(coarse) and fits(halve(disc)):
+    retried = not coarse.ipopt.converged and not _capped(coarse) and fits(halve(disc))
+    if retried:
         disc = halve(disc)
         coarse = solve(disc, start)
     while True:
         if not coarse.ipopt.converged:
             return stop(coarse, disc)
-        best = best or (coarse, disc, math.nan)
-        halved = halve(disc)
-        if not fits(halved) or len(passes) >= mesh.max_passes:
-            return done(*best, False,
-                        f"stopped at {mesh.max_passes} passes or {mesh.max_intervals_per_phase} intervals per phase")
+        best = (coarse, disc, math.nan)
+        if not fits(halve(disc)):
+            return done(*best, False, f"not estimated: the mesh halved would exceed {mesh.max_intervals_per_phase} "
+                                      f"intervals per phase")
         before = iterations
-        fine = solve(halved, coarse.plan)
+        fine = estimate(coarse, disc)
         if not fine.ipopt.converged:
-            return stop(fine, halved)
-        error = abs(coarse.J - fine.J) / max(abs(fine.J), 1e-300)
-        best = (fine, halved, error)
+            return stop(fine, halve(disc))
+        error = ERROR_FACTOR * abs(coarse.J - fine.J) / max(abs(fine.J), 1e-300)
+        best = (coarse, disc, error)
         passes.append(MeshPass(disc.intervals, coarse.J, fine.J, error,
                                coarse.ipopt.iterations + iterations - before, time.perf_counter() - t0))
         if on_pass:
             on_pass(passes[-1])
         if error <= mesh.tolerance:
             return done(*best, True, "the error estimate meets the tolerance")
-        disc = split(disc, split_marks(coarse.plan, fine.plan))
+        finer = split(disc, split_marks(coarse.plan, fine.plan))
+        if len(passes) >= mesh.max_passes or not fits(halve(finer)):
+            return done(*best, False, f"the estimate is above the tolerance after {len(passes)} passes, at most "
+                                      f"{mesh.max_passes} passes or {mesh.max_intervals_per_phase} intervals per phase")
+        disc = finer
         coarse = solve(disc, fine.plan)
 
 

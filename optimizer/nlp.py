@@ -151,12 +151,14 @@ class _Callbacks:
 def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterations: int = 300,
           lbfgs_history: int = 6, on_iteration: Callable[[IterationRecord], None] | None = None,
           print_level: int = 0, warm: dict | None = None, max_wall_s: float = float("inf"),
-          started: float | None = None, hessian: str = "cost", stop_when_slow: bool = False) -> SolveResult:
+          started: float | None = None, hessian: str = "cost", stop_when_slow: bool = False,
+          constraint_tolerance: float = 1e-4) -> SolveResult:
     """Runs IPOPT from z0, for at most max_iterations and until max_wall_s after `started`
     (a time.perf_counter() reading, default now), checked after every iteration.
     Ctrl-C (SIGINT) stops it cleanly after the current iteration and the result says so
     (status 5, `interrupted`). hessian: "cost" (the cost's exact Hessian) or "lbfgs";
-    stop_when_slow: stop as `slow` on linear convergence (see SLOW_RATE)."""
+    stop_when_slow: stop as `slow` on linear convergence (see SLOW_RATE); constraint_tolerance:
+    the largest constraint violation of a solution (IPOPT's constr_viol_tol, unscaled)."""
     if hessian not in HESSIANS:
         raise ValueError(f"hessian must be one of {HESSIANS}, not {hessian!r}")
     if hessian == "cost" and tr.ocp.cost.curvature is None:
@@ -174,6 +176,7 @@ def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterat
         nlp.add_option("hessian_approximation", "limited-memory")
         nlp.add_option("limited_memory_max_history", lbfgs_history)
     nlp.add_option("tol", tolerance)
+    nlp.add_option("constr_viol_tol", constraint_tolerance)
     nlp.add_option("max_iter", max_iterations)
     nlp.add_option("print_level", print_level)
     nlp.add_option("mu_strategy", "adaptive")

@@ -33,6 +33,7 @@ class IPOPTOptions:
     max_wall_s: float = math.inf  # over every refinement pass
     lbfgs_history: int = 6
     hessian: str = "auto"  # "auto" or one of optimizer.problem.HESSIANS; see hessian_for()
+    constraint_tolerance: float = 1e-4  # IPOPT's constr_viol_tol: the largest constraint violation, unscaled
 
     def __post_init__(self):
         if self.hessian not in ("auto", *HESSIANS):
@@ -118,7 +119,8 @@ def solve_ocp(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptio
             if trial:
                 cap = min(cap, COST_HESSIAN_ITERATIONS)
             res = solve(tr, z0, options.tolerance, cap, options.lbfgs_history, on_iteration, warm=warm,
-                        max_wall_s=options.max_wall_s, started=started, hessian=hessian, stop_when_slow=trial)
+                        max_wall_s=options.max_wall_s, started=started, hessian=hessian, stop_when_slow=trial,
+                        constraint_tolerance=options.constraint_tolerance)
             iterations += res.iterations
             if trial and not res.converged and not res.interrupted and not res.timed_out \
                     and iterations < options.max_iterations:

@@ -39,7 +39,7 @@ def test_error_estimate_bounds_the_true_error_and_j_converges_at_second_order(fm
     for p in out.passes:
         n = p.intervals[0]
         assert p.J == pytest.approx(exact * n ** 2 / (n ** 2 - 1), rel=1e-9)
-        assert p.error_rel >= abs(p.J_fine - exact) / exact  # the estimate bounds the finer J's error
+        assert p.error_rel >= abs(p.J - exact) / exact  # the estimate bounds the error of J on the pass's mesh
         errors.append(p.J / exact - 1)
     assert len(errors) >= 3
     assert np.log2(np.array(errors[:-1]) / errors[1:]) == pytest.approx(2.0, abs=0.1)
@@ -57,8 +57,8 @@ def test_with_a_saturated_control_the_mesh_closes_in_on_its_kinks_and_the_estima
                      IPOPTOptions(tolerance=1e-12), MeshOptions(tolerance=1e-6, max_intervals_per_phase=400))
     assert out.converged and len(out.passes) >= 3
     for p in out.passes:
-        assert p.J_fine >= exact * (1 - 1e-12)  # a discrete control is feasible for the continuous problem
-        assert p.error_rel >= (p.J_fine - exact) / exact
+        assert p.J >= exact * (1 - 1e-12)  # a discrete control is feasible for the continuous problem
+        assert p.error_rel >= (p.J - exact) / exact
     assert (out.result.J - exact) / exact <= out.error_rel <= 1e-6
     t = out.result.plan.phases[0].t
     h = np.diff(t)
@@ -77,19 +77,16 @@ def test_split_halves_the_marked_intervals_only():
 
 @pytest.fixture(scope="module")
 def fixed_mesh_run(paper_run):
-    """The paper's h_t = 0 m case on the starting mesh alone (no refinement, no estimate)."""
-    run = paper_run(0.0)
-    return towcable.solve(run.scenario.replace({"solver.mesh_tolerance": 0.0}), warm_start=run.plan, verify=False)
+    """The paper's h_t = 0 m case on the starting mesh alone (no refinement, no estimate), cold."""
+    return towcable.solve(paper_run(0.0).scenario.replace({"solver.mesh_tolerance": 0.0}), verify=False)
 
 
-def test_smooth_paper_case_meets_the_default_tolerance_in_one_pass(paper_run, fixed_mesh_run):
+def test_smooth_paper_case_meets_the_default_tolerance_in_one_pass_and_keeps_its_plan(paper_run, fixed_mesh_run):
     run = paper_run(0.0)  # the default mesh tolerance, 1e-3
     out = run.summary
-    assert run.verified and out["mesh_passes"] == 1 and out["intervals_per_phase"] == [40, 40]
-    assert 0.0 < out["J_mesh_error_rel"] < 1e-3
-    assert fixed_mesh_run.plan.intervals == (20, 20)
-    # the estimate is J's change from the starting mesh, so J is unchanged within it
-    assert abs(fixed_mesh_run.J - run.J) / run.J == pytest.approx(out["J_mesh_error_rel"], rel=1e-3)
+    assert run.verified and out["mesh_passes"] == 1 and out["intervals_per_phase"] == [20, 20]
+    assert 0.0 < out["J_mesh_error_rel"] < 1e-4
+    assert run.J == pytest.approx(fixed_mesh_run.J, rel=1e-9)  # the estimate only measured
     assert np.all(control_difference(run.plan, run.plan)[0] < 1e-12)  # a plan against itself
 
 
@@ -98,8 +95,9 @@ def test_solve_with_a_mesh_tolerance_reports_the_estimate_and_the_final_mesh(pap
     out = run.summary
     logged = towcable.runlog.read(run.log_path, {"/summary", "/solution"})
     assert logged.first("/summary")["J_mesh_error_rel"] == out["J_mesh_error_rel"]
-    assert [len(p["t"]) for p in logged.first("/solution")["phases"]] == [41, 41]
-    assert f"control mesh: 40 and 40 intervals after 1 refinement pass(es), J error estimate" in summary_text(out)
+    assert [len(p["t"]) for p in logged.first("/solution")["phases"]] == [21, 21]
+    assert "control mesh: 20 and 20 intervals after 1 refinement pass(es), J error estimate" in summary_text(out)
+    assert "the error estimate meets the tolerance" in summary_text(out)
     plain = fixed_mesh_run.summary
     assert plain["mesh_passes"] == 0 and np.isnan(plain["J_mesh_error_rel"])
     assert "control mesh" not in summary_text(plain)
@@ -124,6 +122,6 @@ def test_strong_wind_plan_refined_costs_less_with_its_estimate_below_the_toleran
     assert refined.verified and refined.summary["mesh_passes"] >= 1
     assert refined.J < today.J * (1 - 1e-3)  # the 20-interval mesh was too coarse by more than the tolerance
     assert refined.summary["J_mesh_error_rel"] <= 1e-3
-    assert 40 < max(refined.summary["intervals_per_phase"]) < 80  # split beyond the first halving, locally
+    assert 20 < max(refined.summary["intervals_per_phase"]) < 40  # split where the control needs it
     h = np.diff(refined.plan.phases[0].t)
     assert h.min() < 0.75 * h.max()  # unequal intervals

@@ -38,11 +38,11 @@ def test_round_trip_rebuilds_summary_and_solution_and_warm_starts(logged_run, tm
         assert logged[key] == summary[key]
     solution = log.first("/solution")
     assert len(solution["z"]) == solution["shape"]["n"] and len(solution["lambda"]) == solution["shape"]["m"]
-    assert [len(p["t"]) - 1 for p in solution["phases"]] == summary["intervals_per_phase"] == [40, 40]
+    assert [len(p["t"]) - 1 for p in solution["phases"]] == summary["intervals_per_phase"] == [20, 20]
     steps = [r for r in log.all("/solver/iteration") if r["iteration"] > 0]  # each solve logs its iteration 0 too
     assert len(steps) == summary["iterations"]
     assert np.isclose(log.all("/trajectory")[-1]["t"], solution["event_times"][-1], atol=0.05)
-    same_mesh = {"terrain.height": 40.0, "solver.intervals_per_phase": 40, "solver.mesh_tolerance": 0.0}
+    same_mesh = {"terrain.height": 40.0, "solver.mesh_tolerance": 0.0}  # no estimate: the solve alone
     warm = towcable.solve(towcable.load_scenario("paper", same_mesh), warm_start=path, verify=False)
     assert warm.summary["iterations"] <= 3 < summary["iterations"]
     assert warm.J == pytest.approx(summary["J"], rel=1e-6)

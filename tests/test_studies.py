@@ -44,7 +44,7 @@ def test_cases_are_solved_by_continuation_from_the_nearest_verified_neighbour(co
     rows = list(csv.DictReader(open(csv_path)))
     for row, o in zip(rows, outcomes):
         logged = runlog.read(o.log).first("/summary")
-        assert float(row["J"]) == pytest.approx(logged["J"], rel=1e-3)
+        assert float(row["J"]) == pytest.approx(logged["J"], rel=1e-11)
         assert row["verified"] == "True"
         assert float(row["final_time"]) == pytest.approx(logged["event_times"][-1], rel=1e-3)
     assert "| height10 |" in md_path.read_text()
@@ -126,14 +126,31 @@ def test_paper_studies_have_the_papers_cases():
     assert min(wind) == -19.0 and max(wind) == 19.0 and wind[0] == 0.0
 
 
+# J on the starting mesh alone (20 intervals per phase, solver.mesh_tolerance = 0): the
+# paper's results as reproduced before the mesh was refined by default
+TERRAIN_J_20_INTERVALS = {0: 43.073215012, 10: 44.754290965, 20: 66.787581684, 30: 116.393810327,
+                          40: 196.917035789, 50: 312.861422399, 60: 470.530299535, 70: 679.046123047,
+                          80: 952.443764261, 90: 1309.307988153, 100: 1727.865131872, 110: 2118.012546491}
+STRONG_WIND_J_20_INTERVALS = {"wind_vw+19": 452.158378813, "wind_vw-19": 321.876353446,
+                              "wind_vw+15": 243.656425526, "wind_vw-15": 201.476965585}
+MESH_TOLERANCE = 1e-3  # the scenario's default
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["terrain", "gust", "wind"])
-def test_full_paper_study_verifies_every_case(name, tmp_path):
+def test_full_paper_study_verifies_every_case_on_a_mesh_within_the_tolerance(name, tmp_path):
     r = subprocess.run([sys.executable, "-m", "towcable.cli", "study", name, "--out", str(tmp_path),
                         "--log-dir", str(tmp_path / "logs")],
                        capture_output=True, text=True, timeout=3600)
     assert r.returncode == 0, r.stderr
-    rows = list(csv.DictReader(open(tmp_path / name / f"{name}_results.csv")))
-    assert len(rows) == len(study.paper_cases(name)) and all(row["verified"] == "True" for row in rows)
+    rows = {row["case"]: row for row in csv.DictReader(open(tmp_path / name / f"{name}_results.csv"))}
+    assert len(rows) == len(study.paper_cases(name)) and all(row["verified"] == "True" for row in rows.values())
+    assert all(0.0 < float(row["J_mesh_error_rel"]) <= MESH_TOLERANCE for row in rows.values())
     assert f"{len(rows)}/{len(rows)} verified" in r.stdout
     assert "| paper | ours | verdict |" in (tmp_path / "REPRODUCTION.md").read_text()
+    if name == "terrain":  # smooth: J unchanged within the tolerance
+        for h, j in TERRAIN_J_20_INTERVALS.items():
+            assert abs(float(rows[f"terrain_ht{h}"]["J"]) - j) <= MESH_TOLERANCE * j
+    if name == "wind":  # the 20-interval mesh was too coarse: the refined control costs less, beyond IPOPT's noise
+        for case, j in STRONG_WIND_J_20_INTERVALS.items():
+            assert float(rows[case]["J"]) < j * (1 - 1e-5)

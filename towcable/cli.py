@@ -6,6 +6,7 @@ import argparse
 import json
 import os
 import sys
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -61,6 +62,23 @@ def cmd_equilibrium(args) -> int:
     return 0
 
 
+SET_HELP = "a scenario key, e.g. solver.mesh_tolerance=0 (a TOML value; repeatable)"
+
+
+def _settings(items: list[str]) -> dict:
+    """--set KEY=VALUE options as scenario overrides, each value read as TOML."""
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"--set {item!r}: expected section.key=value")
+        try:
+            out[key.strip()] = tomllib.loads(f"v = {value.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key.strip()] = value.strip()  # a bare word: a string
+    return out
+
+
 def cmd_simulate(args) -> int:
     from towcable import plots
     from towcable.simulate import reel_profile_from_csv, simulate, write_csv
@@ -92,7 +110,7 @@ def cmd_simulate(args) -> int:
 
 def cmd_solve(args) -> int:
     from towcable import plots, runlog
-    from towcable.report import iteration_text, summary_text
+    from towcable.report import iteration_text, mesh_pass_text, summary_text
     from towcable.run import solve
 
     overrides = {}
@@ -108,12 +126,14 @@ def cmd_solve(args) -> int:
         overrides["solver.max_iterations"] = args.max_iterations
     if args.max_wall_s is not None:
         overrides["solver.max_wall_s"] = args.max_wall_s
+    overrides.update(_settings(args.set))
     given = scn.read_raw(args.scenario or "paper", overrides)
     s = scn.Scenario.from_dict(given)
     print(f"solving '{s.name}': {len(s.pickup)} phases x {s.solver.intervals_per_phase} intervals"
           + (f" (warm start from {args.warm_start})" if args.warm_start else ""), flush=True)
     result = solve(s, warm_start=args.warm_start, log_dir=None if args.no_log else args.log_dir, given=given,
-                   on_iteration=lambda r: print(iteration_text(r), flush=True))
+                   on_iteration=lambda r: print(iteration_text(r), flush=True),
+                   on_mesh_pass=lambda p: print(mesh_pass_text(p), flush=True))
     print(summary_text(result.summary))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -175,12 +195,13 @@ def cmd_study(args) -> int:
         if args.sweep:
             raise ValueError(f"--sweep is for custom studies; '{args.name}' has its own cases")
         cases = study.paper_cases(args.name)
-    s = scn.load_scenario(args.scenario or "paper")  # a bad scenario is reported before any case runs
+    settings = _settings(args.set)
+    s = scn.load_scenario(args.scenario or "paper", settings)  # a bad scenario is reported before any case runs
     out = Path(args.out) / args.name
     print(f"study '{args.name}': {len(cases)} cases, results in {out}")
     t0 = time.perf_counter()
     jobs = args.jobs or min(os.cpu_count() or 1, 2)
-    outcomes = study.run_study(cases, out, args.scenario,
+    outcomes = study.run_study(cases, out, args.scenario, settings,
                                log_dir=Path(args.log_dir) / args.name, jobs=jobs)
     wall = time.perf_counter() - t0
     tables = study.write_tables(outcomes, out, args.name)
@@ -249,6 +270,7 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument("--log-dir", default="logs", help="folder for the run's MCAP log (default: logs)")
     o.add_argument("--no-log", action="store_true", help="do not write a log")
     o.add_argument("--warm-start", metavar="LOG", help="start IPOPT from the solution logged in LOG")
+    o.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=SET_HELP)
     o.set_defaults(func=cmd_solve)
 
     r = sub.add_parser("replay", help="a run from its log alone: summary and figures (or re-simulate, compare)")
@@ -264,6 +286,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's case)")
     t.add_argument("--sweep", action="append", metavar="KEY=SPEC",
                    help="custom studies: a scenario key over start:stop:step or v1,v2,... (twice for a grid)")
+    t.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=SET_HELP + ", for every case")
     t.add_argument("--out", default="out/study", help="folder for the studies (one subfolder each)")
     t.add_argument("--log-dir", default="logs", help="folder for the cases' MCAP logs (one subfolder per study)")
     t.add_argument("--jobs", type=int, default=0,

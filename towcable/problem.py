@@ -93,7 +93,8 @@ def discretisation(s: Scenario, intervals: int | None = None) -> Discretisation:
 def ipopt_options(s: Scenario) -> IPOPTOptions:
     """The scenario's IPOPT options."""
     sv = s.solver
-    return IPOPTOptions(sv.tolerance, sv.max_iterations, sv.max_wall_s, sv.lbfgs_history, sv.hessian)
+    return IPOPTOptions(tolerance=sv.tolerance, max_iterations=sv.max_iterations, max_wall_s=sv.max_wall_s,
+                        lbfgs_history=sv.lbfgs_history, hessian=sv.hessian)
 
 
 def default_workers(backend: str, n_links: int) -> int:

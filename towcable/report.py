@@ -23,7 +23,7 @@ def summary_text(out: dict) -> str:
     if out.get("mesh_passes"):
         lines.insert(4, f"control mesh: {' and '.join(map(str, out['intervals_per_phase']))} intervals after "
                         f"{out['mesh_passes']} refinement pass(es), J error estimate "
-                        f"{_num(out['J_mesh_error_rel'], '.1e')} (relative)")
+                        f"{_num(out['J_mesh_error_rel'], '.1e')} (relative): {out.get('mesh_reason', '')}")
     if out["verified"]:
         lines.append("VERIFIED")
     elif out["status"] in ("failed", "interrupted"):
@@ -37,3 +37,9 @@ def iteration_text(r) -> str:
     """One IPOPT iteration, as progress."""
     return (f"  iter {r.iteration:4d}  J {r.objective:12.5f}  inf_pr {r.inf_pr:9.2e}  inf_du {r.inf_du:9.2e}"
             f"  mu {r.mu:8.1e}  {r.elapsed_s:7.1f} s")
+
+
+def mesh_pass_text(p) -> str:
+    """One refinement pass of the control mesh, as progress."""
+    return (f"  mesh pass: {' and '.join(map(str, p.intervals))} intervals, J {p.J:.6f}; halved {p.J_fine:.6f}; "
+            f"estimate {p.error_rel:.1e} (relative), {p.iterations} iterations, {p.wall_s:.1f} s")

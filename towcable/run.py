@@ -15,7 +15,7 @@ from towcable import record, runlog
 from towcable.fmu_build import build_fmu
 from towcable.fmu_build.build import build_key
 from towcable.model.cable_fmu import CableFMU
-from towcable.optimizer.mesh import MeshOptions, MeshResult, refine
+from towcable.optimizer.mesh import MeshOptions, MeshPass, MeshResult, refine
 from towcable.optimizer.nlp import IterationRecord
 from towcable.optimizer.plan import Plan
 from towcable.optimizer.solve import OCPResult, solve_ocp
@@ -105,7 +105,15 @@ def summary(s: Scenario, out: OCPResult, check: Verification, wall_s: float,
         "integration_error_m": out.integration_error,
         "J_mesh_error_rel": mesh.error_rel if mesh else math.nan,
         "mesh_passes": len(mesh.passes) if mesh else 0,
+        "mesh_reason": _mesh_reason(mesh),
     }
+
+
+def _mesh_reason(mesh: MeshResult | None) -> str:
+    """Why the refinement stopped, and whether the first solve needed a finer mesh."""
+    if mesh is None:
+        return "no refinement (solver.mesh_tolerance = 0)"
+    return mesh.reason + ("; the first solve failed and was retried on its mesh halved" if mesh.retried_finer else "")
 
 
 def _warm_plan(warm_start: Plan | str | Path | None) -> Plan | None:
@@ -122,13 +130,15 @@ def _warm_plan(warm_start: Plan | str | Path | None) -> Plan | None:
 
 def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, log_dir: str | Path | None = None,
           verify: bool = True, on_iteration: Callable[[IterationRecord], None] | None = None,
-          log_path: str | Path | None = None, given: dict | None = None) -> RunResult:
+          on_mesh_pass: Callable[[MeshPass], None] | None = None, log_path: str | Path | None = None,
+          given: dict | None = None) -> RunResult:
     """Plans the reel acceleration that puts the tip on every target with zero reel rate
     over the terrain, and (verify) re-simulates the plan independently.
 
     warm_start: a Plan, or the path of a run log holding one. log_dir: write the run's
     MCAP log there (log_path: at that exact path); nothing is written otherwise, and
-    nothing is printed. on_iteration: called after every IPOPT iteration. given: the
+    nothing is printed. on_iteration: called after every IPOPT iteration; on_mesh_pass:
+    after every refinement pass of the control mesh (solver.mesh_tolerance). given: the
     scenario as the user wrote it, for the log (default: the resolved one).
     A solve that fails or is interrupted (Ctrl-C) still returns its result."""
     if not isinstance(scenario, Scenario):
@@ -153,7 +163,7 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
                 on_iteration(rec)
 
         out, mesh, check, timings["solve_s"], timings["verify_s"] = _plan_and_verify(scenario, fmu_path, start,
-                                                                                     progress, verify)
+                                                                                     progress, on_mesh_pass, verify)
         result_summary = summary(scenario, out, check, timings["solve_s"], mesh)
         t_log = time.perf_counter()
         if log:
@@ -168,7 +178,7 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
                      Path(log_path) if log_path is not None else None)
 
 
-def _plan_and_verify(s: Scenario, fmu_path: Path, start: Plan | None, progress, verify: bool):
+def _plan_and_verify(s: Scenario, fmu_path: Path, start: Plan | None, progress, on_mesh_pass, verify: bool):
     t0 = time.perf_counter()
     with CableFMU(fmu_path, s.fmu_parameters(), s.fmu_start()) as fmu:
         ocp = pickup_ocp(s, fmu)
@@ -177,7 +187,7 @@ def _plan_and_verify(s: Scenario, fmu_path: Path, start: Plan | None, progress, 
         if s.solver.mesh_tolerance > 0.0:
             mesh = refine(ocp, discretisation(s), options, MeshOptions(s.solver.mesh_tolerance,
                                                                        s.solver.max_intervals_per_phase),
-                          start=start, on_iteration=progress)
+                          start=start, on_pass=on_mesh_pass, on_iteration=progress)
             out = mesh.result
         else:
             out = solve_ocp(ocp, discretisation(s), options, start=start, on_iteration=progress)

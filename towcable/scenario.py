@@ -107,9 +107,10 @@ class Wind:
 class Solver:
     intervals_per_phase: int = _opt(20, "[1, 1000]", "shooting intervals per phase to start from")
     mesh_tolerance: float = _opt(1e-3, "[0, 1)", "relative error of J the control mesh must meet, estimated by a "
-                                 "re-solve on the mesh halved and refined where the control needs it (0: no "
-                                 "refinement, no estimate)")
-    max_intervals_per_phase: int = _opt(160, "[1, 10000]", "the refinement's largest mesh")
+                                 "re-solve on the mesh halved; refined where the control needs it (0: the "
+                                 "starting mesh alone, no estimate)")
+    max_intervals_per_phase: int = _opt(160, "[1, 10000]", "the refinement's largest mesh, the estimate's "
+                                        "halved one included")
     control: str = _opt("linear", choices=CONTROL_KINDS)
     tolerance: float = _opt(1e-7, "(0, 1)", "IPOPT tolerance")
     max_iterations: int = _opt(300, "[1, 10000]", "IPOPT iterations in all, over every refinement pass")

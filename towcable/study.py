@@ -229,6 +229,7 @@ def _verified_log(log_dir: Path, case: Case, s: scn.Scenario) -> tuple[Path, dic
     return None
 
 
+CSV_DIGITS = 12  # the CSV keeps J to compare runs; the Markdown table is for reading
 COLUMNS = ["case", "status", "verified", "J", "J_mesh_error_rel", "intervals_per_phase", "event_times", "final_time",
            "iterations", "wall_s", "miss_m", "min_clearance_m", "peak_tension_N", "min_tension_N", "max_deflection_m",
            "attempts"]
@@ -250,11 +251,12 @@ def results_rows(outcomes: list[Outcome]) -> list[dict]:
     return rows
 
 
-def _cell(v) -> str:
+def _cell(v, digits: int = 4) -> str:
+    """A table cell: floats to `digits` significant digits, lists space-separated."""
     if isinstance(v, float):
-        return f"{v:.4g}"
+        return f"{v:.{digits}g}"
     if isinstance(v, list):
-        return " ".join(_cell(x) for x in v)
+        return " ".join(_cell(x, digits) for x in v)
     return "" if v is None else str(v)
 
 
@@ -265,7 +267,7 @@ def write_tables(outcomes: list[Outcome], out: Path, name: str) -> tuple[Path, P
         w = csv.DictWriter(f, COLUMNS)
         w.writeheader()
         for r in rows:
-            w.writerow({k: _cell(r[k]) for k in COLUMNS})
+            w.writerow({k: _cell(r[k], CSV_DIGITS) for k in COLUMNS})
     lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
     lines += ["| " + " | ".join(_cell(r[k]) for k in COLUMNS) + " |" for r in rows]
     md_path.write_text(f"# Study '{name}'\n\n" + "\n".join(lines) + "\n")
