@@ -209,3 +209,15 @@ def test_reading_some_topics_gives_their_messages_and_decodes_no_other(logged_ru
     assert some.messages["/solution"] == whole.messages["/solution"]
     assert some.messages["/summary"] == whole.messages["/summary"]
     assert len(whole.messages) > 2
+
+
+def test_convergence_figure_draws_each_solve_of_a_run_on_one_iteration_count(logged_run, tmp_path):
+    """A refined run holds several solves, each from its iteration 0: one line each, end to end."""
+    path, summary = logged_run
+    records = runlog.read(path, {"/solver/iteration"}).all("/solver/iteration")
+    solves = [r for r in records if r["iteration"] == 0]
+    assert len(solves) >= 2  # the solve and the mesh estimate's
+    count = [c for c, _ in plots._solves(records)]
+    assert len(count) == len(solves) and count[0][0] == 0
+    assert all(b[0] == a[-1] for a, b in zip(count, count[1:]))  # each goes on where the last ended
+    assert count[-1][-1] == summary["iterations"]

@@ -118,14 +118,23 @@ def solve_figures(traj: np.ndarray, plan, s, out: Path) -> list[Path]:
 
 
 def convergence(iterations: list[dict], path: Path, title: str) -> Path:
-    """Objective and primal/dual infeasibility per IPOPT iteration."""
-    it = [m["iteration"] for m in iterations]
+    """Objective and primal/dual infeasibility per IPOPT iteration, counted over every solve
+    of the run (each starts at its iteration 0: a refinement pass, a finer RK4 step, a
+    Hessian hand-over), one line per solve."""
+    solves = _solves(iterations)
     fig, (a, b) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    a.plot(it, [m["objective"] for m in iterations], "-o", ms=3)
+    for k, (count, ms) in enumerate(solves):
+        first = k == 0
+        a.plot(count, [m["objective"] for m in ms], "-o", ms=3, color="C0")
+        b.semilogy(count, [max(m["inf_pr"], 1e-16) for m in ms], "-o", ms=3, color="C0",
+                   label="primal infeasibility" if first else None)
+        b.semilogy(count, [max(m["inf_du"], 1e-16) for m in ms], "-s", ms=3, color="C1",
+                   label="dual infeasibility" if first else None)
+    for count, _ in solves[1:]:
+        for ax in (a, b):
+            ax.axvline(count[0], color="0.6", lw=0.8, ls=":")
     a.set_ylabel("J (m$^2$/s$^3$)")
-    b.semilogy(it, [max(m["inf_pr"], 1e-16) for m in iterations], "-o", ms=3, label="primal infeasibility")
-    b.semilogy(it, [max(m["inf_du"], 1e-16) for m in iterations], "-s", ms=3, label="dual infeasibility")
-    b.set_xlabel("IPOPT iteration")
+    b.set_xlabel(f"IPOPT iteration, over {len(solves)} solve(s)" if len(solves) > 1 else "IPOPT iteration")
     b.legend()
     for ax in (a, b):
         ax.grid(True, alpha=0.3)
@@ -134,6 +143,19 @@ def convergence(iterations: list[dict], path: Path, title: str) -> Path:
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return Path(path)
+
+
+def _solves(iterations: list[dict]) -> list[tuple[list[int], list[dict]]]:
+    """The iteration records split into solves (at each iteration 0), each with its
+    iterations counted on from the previous solve's last."""
+    out, done = [], 0
+    for m in iterations:
+        if m["iteration"] == 0 or not out:
+            done = out[-1][0][-1] if out else 0
+            out.append(([], []))
+        out[-1][0].append(done + m["iteration"])
+        out[-1][1].append(m)
+    return out
 
 
 def compare_figure(runs: list[tuple]):
