@@ -18,8 +18,10 @@ __all__ = ["BuildError", "build_fmu", "build_key", "model_identifier"]
 
 FIRST_GUESS_THETA = 0.5  # rad: a trailing cable, Newton's start for the equilibrium start values
 
-# Every wind profile active over the whole cable, so that x-dependence shows.
+# Every wind profile active over the whole cable, so that x-dependence shows, and a
+# capture mass, so that the capture outputs' dependencies show.
 PROBE_PARAMETERS = {
+    "m_capture": 50.0,
     "wind_speed": 2.0, "wind_pulse_A": 4.0, "wind_pulse_x0": -3000.0, "wind_pulse_x1": 5000.0,
     "wind_table_n": 5,
     **{f"wind_table_x[{i + 1}]": x for i, x in enumerate([-3000.0, -1000.0, 0.0, 1000.0, 3000.0])},

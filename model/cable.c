@@ -119,6 +119,10 @@ typedef struct {
     dual acc[CABLE_MAX_LINKS];            /* B, then the angular accelerations M^-1 B */
     dual xdot[CABLE_MAX_NX];
     dual tension, deflection;
+    dual omega_captured[CABLE_MAX_LINKS]; /* the impulsive capture of m_capture (cable.h) */
+    dual impulse_link[CABLE_MAX_LINKS];
+    dvec impulse_tow;
+    dual capture_energy_loss;
 } Chain;
 
 /* Loads the state and input with zero tangents; refuses points outside the model's domain. */
@@ -260,6 +264,66 @@ static void largest_deflection(Chain *k)
     }
 }
 
+/* Twice the kinetic energy of the masses at velocities v[1..n] in the frame moving at v0. */
+static dual twice_kinetic(const Chain *k, const dvec *v, dvec v0)
+{
+    dual e = d_const(0.0);
+    int j;
+    for (j = 0; j < k->n; j++) {
+        dvec u = v_sub(v[j + 1], v0);
+        e = d_add(e, d_mul(k->m[j], v_dot(u, u)));
+    }
+    return e;
+}
+
+/* The impulsive capture of p->m_capture at this state (cable.h). M becomes M+ and G its
+ * factor: call after the accelerations are solved. Returns 0 if M+ is singular. */
+static int capture(const CableParams *p, Chain *k)
+{
+    const int n = k->n;
+    const double mp = p->m_capture;
+    dvec vplus[CABLE_MAX_LINKS + 1], dv[CABLE_MAX_LINKS + 1], P;
+    dual *dw = k->omega_captured;
+    dual lost;
+    int i, j;
+    for (i = 0; i < n; i++) {
+        for (j = 0; j <= i; j++)
+            k->M[i][j] = d_add(k->M[i][j], d_scale(d_mul(d_mul(k->L[i], k->L[j]), v_dot(k->e[i], k->e[j])), mp));
+        dw[i] = d_scale(d_mul(k->L[i], v_dot(k->ep[i], k->v[n])), mp);
+    }
+    if (!cholesky_solve(n, k->M, dw, k->G)) return 0;
+    dv[0] = v_make(d_const(0.0), d_const(0.0));
+    vplus[0] = k->v[0];
+    for (j = 0; j < n; j++) {
+        dv[j + 1] = v_sub(dv[j], v_mul(k->ep[j], d_mul(k->L[j], dw[j])));
+        vplus[j + 1] = v_add(k->v[j + 1], dv[j + 1]);
+    }
+    P = v_scale(vplus[n], mp);
+    for (j = n - 1; j >= 0; j--) {
+        P = v_add(P, v_mul(dv[j + 1], k->m[j]));
+        k->impulse_link[j] = v_dot(k->e[j], P);
+    }
+    k->impulse_tow = P;
+    for (j = 0; j < n; j++) dw[j] = d_add(k->X[CABLE_OMEGA(n) + j], dw[j]);
+    /* in the tow point's frame the payload moves at -v0 before and v_tip+ - v0 after */
+    lost = d_sub(twice_kinetic(k, k->v, k->v[0]), twice_kinetic(k, vplus, k->v[0]));
+    lost = d_add(lost, d_scale(d_sub(v_dot(k->v[0], k->v[0]), v_dot(v_sub(vplus[n], k->v[0]), v_sub(vplus[n], k->v[0]))), mp));
+    k->capture_energy_loss = d_sub(d_scale(lost, 0.5), d_mul(k->impulse_link[0], k->X[CABLE_L1_DOT(n)]));
+    return 1;
+}
+
+/* No capture: the rates held, no impulse. */
+static void no_capture(Chain *k)
+{
+    int j;
+    for (j = 0; j < k->n; j++) {
+        k->omega_captured[j] = k->X[CABLE_OMEGA(k->n) + j];
+        k->impulse_link[j] = d_const(0.0);
+    }
+    k->impulse_tow = v_make(d_const(0.0), d_const(0.0));
+    k->capture_energy_loss = d_const(0.0);
+}
+
 /* The equations at the point and seeds loaded in k. */
 static CableStatus chain_eval(const CableParams *p, Chain *k)
 {
@@ -272,6 +336,8 @@ static CableStatus chain_eval(const CableParams *p, Chain *k)
     state_derivatives(k);
     tow_tension(k);
     largest_deflection(k);
+    if (!(p->m_capture > 0.0)) no_capture(k);
+    else if (!capture(p, k)) return CABLE_SINGULAR;
     for (i = 0; i < CABLE_NX(k->n); i++) {
         if (!isfinite(k->xdot[i].v)) return CABLE_BAD_INPUT;
         EACH_TANGENT(t) if (!isfinite(k->xdot[i].t[t])) return CABLE_BAD_INPUT;
@@ -300,6 +366,14 @@ static void chain_store(const Chain *k, int which, CableOutputs *y)
     }
     y->tension = part(&k->tension, which);
     y->deflection_max = part(&k->deflection, which);
+    for (j = 0; j < n; j++) {
+        y->omega_captured[j] = part(&k->omega_captured[j], which);
+        y->impulse_link[j] = part(&k->impulse_link[j], which);
+    }
+    y->impulse_winch = part(&k->impulse_link[0], which);
+    y->impulse_tow_x = part(&k->impulse_tow.x, which);
+    y->impulse_tow_h = part(&k->impulse_tow.h, which);
+    y->capture_energy_loss = part(&k->capture_energy_loss, which);
 }
 
 #ifdef CABLE_JACOBIAN_TANGENTS /* the pass for the includer (see cable.h) */

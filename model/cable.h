@@ -47,6 +47,7 @@ typedef struct {
     int wind_table_n;     /* tabulated profile: number of points (0 = none) */
     double wind_table_x[CABLE_WIND_TABLE_MAX]; /* strictly increasing, m */
     double wind_table_v[CABLE_WIND_TABLE_MAX]; /* m/s, held constant outside the table */
+    double m_capture;     /* payload at rest an impulsive capture joins to the tip, kg (0: none) */
 } CableParams;
 
 /* Everything the model computes at one state. */
@@ -59,6 +60,14 @@ typedef struct {
     double tension;              /* tension of link 1 at the tow point, N */
     double deflection_max;       /* largest distance of a mass from the tow point-tip line, m */
     double alpha[CABLE_MAX_LINKS]; /* angle of attack of each link, rad */
+    /* An impulsive capture of m_capture at rest by the tip at this state (all 0 and
+     * omega_captured = omega when m_capture is 0): */
+    double omega_captured[CABLE_MAX_LINKS]; /* link rates just after it, rad/s */
+    double impulse_link[CABLE_MAX_LINKS];   /* tension impulse of each link, N s */
+    double impulse_winch;                   /* the winch's: link 1's at the tow point, N s */
+    double impulse_tow_x, impulse_tow_h;    /* the tow point's on the cable, N s */
+    double capture_energy_loss;             /* kinetic energy lost in the tow point's frame plus the
+                                               winch's work on the cable, J */
 } CableOutputs;
 
 typedef enum {
@@ -71,6 +80,14 @@ typedef enum {
 /* Problems a parameter set can have beyond simple ranges (which the caller checks):
  * returns NULL when consistent, else a message naming the parameter. */
 const char *cable_params_problem(const CableParams *p);
+
+/* Impulsive capture (the capture outputs of CableOutputs). A payload m_p at rest joins
+ * the tip; the tow point's velocity and the reel rate are held (the aircraft and the
+ * winch take their impulses), and the link rates jump so that the generalised momentum
+ * conjugate to the angles is conserved with the payload joined:
+ *   M+ (omega+ - omega) = m_p [L_k e'_k . v_tip]_k,  M+ = M with m_p added to every tail mass.
+ * The payload's impulse on the tip is -m_p v_tip+, and link k carries the tension impulse
+ * e_k . (sum_{i>=k} m_i dv_i + m_p v_tip+) that changes the momentum outboard of it. */
 
 /* Horizontal wind speed at x (m/s) and its slope dw/dx (1/s, may be NULL). */
 double cable_wind(const CableParams *p, double x, double *slope);

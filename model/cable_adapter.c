@@ -20,6 +20,7 @@
 
 static void load_params(const Values *v, CableParams *p)
 {
+    *p = (CableParams){0};
     p->n = TABLE_N;
     fields_load(p, CABLE_PARAMETERS, v);
 }

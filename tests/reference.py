@@ -174,3 +174,39 @@ def energy(p: dict, x: np.ndarray) -> float:
     v = velocities(p, x)[1:] - np.array([vx, vh])
     m = masses(p, l1)
     return float(0.5 * np.sum(m * np.sum(v ** 2, axis=1)) + p["g"] * np.sum(m * r[:, 1]))
+
+
+
+def capture(p: dict, x: np.ndarray, m_p: float) -> dict:
+    """An impulsive capture of m_p at rest by the tip, by Gauss's principle for impulses
+    in Cartesian velocities: the masses' velocities after it are the nearest, in the
+    kinetic metric, to their momenta before over their masses after (the tip's shared with
+    the payload) that hold every link's length rate (link 1's at l1_dot) and the tow
+    point's velocity. The link constraints' multipliers are the tension impulses; the link
+    rates after follow from the velocities through the Jacobian dr/dtheta."""
+    n = p["n"]
+    xa, ha, vx, vh, th, om, l1, l1d = unpack(p, x)
+    r, v = positions(p, xa, ha, th, l1), velocities(p, x)
+    m = masses(p, l1)
+    mass = m.copy()
+    mass[-1] += m_p
+    target = v[1:] * (m / mass)[:, None]
+    e = (r[:-1] - r[1:]) / np.linalg.norm(r[:-1] - r[1:], axis=1)[:, None]  # lower end -> upper end
+    A = np.zeros((n, 2 * n))  # row j: (v_j - v_{j-1}) . e_j, the length rate of link j, negated
+    b = np.zeros(n)
+    for j in range(n):
+        A[j, 2 * j:2 * j + 2] = e[j]
+        if j > 0:
+            A[j, 2 * j - 2:2 * j] = -e[j]
+    b[0] = v[0] @ e[0] - l1d
+    W = np.diag(np.repeat(mass, 2))
+    K = np.block([[W, A.T], [A, np.zeros((n, n))]])
+    sol = np.linalg.solve(K, np.concatenate([W @ target.ravel(), b]))
+    v_after = sol[:2 * n].reshape(n, 2)
+    tension = sol[2 * n:]  # W (v - target) = -A^T sol: link j pulls its lower mass along e_j by -sol_j
+    J = np.stack([(positions(p, xa, ha, th + 1j * H * np.eye(n)[k], l1)[1:].imag / H).ravel() for k in range(n)],
+                 axis=1)
+    still = velocities(p, np.concatenate([x[:4 + n], np.zeros(n), x[4 + 2 * n:]]))[1:].ravel()
+    omega = np.linalg.lstsq(J, v_after.ravel() - still, rcond=None)[0]
+    return {"omega": omega, "v_before": v[1:], "v_after": v_after, "v_tow": v[0], "impulse_link": -tension,
+            "impulse_tow": -tension[0] * e[0], "masses": m}

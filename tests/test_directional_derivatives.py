@@ -63,7 +63,7 @@ def test_jacobian_vector_product_is_one_directional_call(cable):
 
 def test_declared_dependencies_cover_every_nonzero_partial(cable):
     """modelDescription's dependencies, checked at points the build did not probe."""
-    fmu = cable(6, WIND)
+    fmu = cable(6, {**WIND, "m_capture": 50.0})  # with a capture mass, the capture outputs depend on the state
     md = fmu.model_description
     declared = {u.variable.name: {d.name for d in (u.dependencies or [])} for u in md.derivatives + md.outputs}
     rng = np.random.default_rng(99)

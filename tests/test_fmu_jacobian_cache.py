@@ -5,6 +5,7 @@ around the same equations, and of the first call at a point), a general seed giv
 that moves the point (a state, an input, a tunable parameter, a restored FMU state)
 forgets them. Built without directional derivatives, the FMU says so and refuses them."""
 
+import dataclasses
 import subprocess
 from ctypes import c_double
 from pathlib import Path
@@ -44,11 +45,15 @@ def reference_path(tmp_path_factory):
                            check=False)
         if r.returncode:
             pytest.skip(f"the model sources of {commit[:7]} are not at hand: {r.stderr.decode()}")
-        (folder / name).write_bytes(r.stdout)
+        older = r.stdout.decode()
+        if name == "cable_adapter.c":  # the parameters its table does not know (the capture mass) are 0
+            older = older.replace("    p->n = TABLE_N;", "    *p = (CableParams){0};\n    p->n = TABLE_N;", 1)
+        (folder / name).write_text(older)
     sources = ModelSources(c_name="cable", table_path=folder / "variables.toml",
                            c_files=tuple(folder / f for f in names[:3]), h_files=tuple(folder / f for f in names[3:6]),
                            n=N, settings=model.ADAPTER_SETTINGS)
-    return build(sources, "TowCableOneEvaluationPerDirection", CABLE_PROBE)
+    older = {k: v for k, v in CABLE_PROBE.parameters.items() if k != "m_capture"}  # its table has no capture
+    return build(sources, "TowCableOneEvaluationPerDirection", dataclasses.replace(CABLE_PROBE, parameters=older))
 
 
 def unknowns(fmu):
@@ -59,18 +64,19 @@ def knowns(fmu):
     return fmu.state_names + fmu.input_names
 
 
-def columns(fmu) -> np.ndarray:
-    """d(derivatives, outputs)/d(states, inputs) at the current point, one directional
-    derivative per known with a unit seed, as an importer builds it."""
-    return np.column_stack([fmu.directional(unknowns(fmu), [k], np.ones(1)) for k in knowns(fmu)])
+def columns(fmu, names=None) -> np.ndarray:
+    """d(derivatives, outputs)/d(states, inputs) at the current point (of the unknowns
+    `names`, default all), one directional derivative per known with a unit seed, as an
+    importer builds it."""
+    return np.column_stack([fmu.directional(names or unknowns(fmu), [k], np.ones(1)) for k in knowns(fmu)])
 
 
-def first_calls(fmu, x, u) -> np.ndarray:
+def first_calls(fmu, x, u, names=None) -> np.ndarray:
     """The same, each column from the first directional derivative at the point."""
     out = []
     for k in knowns(fmu):
         fmu.set_point(x, u)
-        out.append(fmu.directional(unknowns(fmu), [k], np.ones(1)))
+        out.append(fmu.directional(names or unknowns(fmu), [k], np.ones(1)))
     return np.column_stack(out)
 
 
@@ -81,14 +87,16 @@ def points(fmu, count, seed):
 
 def test_cached_columns_are_bit_for_bit_those_of_one_evaluation_per_direction(cable, reference_path):
     fmu = cable(N, WIND)
-    with CableFMU(reference_path, WIND) as reference:
+    with FMUInstance(reference_path) as reference:  # its table is the older one, without the capture outputs
+        reference.initialize({**WIND, "start_at_equilibrium": True})
+        older = unknowns(reference)
         compared = 0
         for x, u in points(fmu, 5, seed=21):
             fmu.set_point(x, u)
             reference.set_point(x, u)
-            cached, expected = columns(fmu), columns(reference)
+            cached, expected = columns(fmu, older), columns(reference)
             assert cached.tobytes() == expected.tobytes()
-            assert first_calls(fmu, x, u).tobytes() == expected.tobytes()
+            assert first_calls(fmu, x, u, older).tobytes() == expected.tobytes()
             compared += expected.size
     assert compared == 5 * (2 * N + 6 + 3 * N + 6) * (2 * N + 6 + 3)
 

@@ -1,0 +1,114 @@
+"""The impulsive capture outputs of the cable FMU: against an independent Cartesian
+impulse balance, a closed form for one link, and the conservation laws of an
+inelastic capture."""
+
+import numpy as np
+import pytest
+
+import reference as ref
+from cable_states import random_state
+
+M_P = 50.0  # kg, the paper's payload
+
+
+def capture_outputs(fmu, x, n):
+    names = ([f"omega_captured[{j}]" for j in range(1, n + 1)] + [f"impulse_link[{j}]" for j in range(1, n + 1)]
+             + ["impulse_winch", "impulse_tow_x", "impulse_tow_h", "capture_energy_loss"])
+    out = fmu.outputs_at(x, np.zeros(3), names)
+    return {"omega": out[:n], "impulse_link": out[n:2 * n], "winch": out[2 * n], "tow": out[2 * n + 1:2 * n + 3],
+            "energy": out[-1]}
+
+
+@pytest.mark.parametrize("n", [1, 2, 6])
+def test_capture_matches_an_independent_cartesian_impulse_balance(cable, n):
+    fmu = cable(n, {"m_capture": M_P})
+    rng = np.random.default_rng(20 + n)
+    for _ in range(4):
+        x = random_state(rng, n, fmu.x0)
+        got, want = capture_outputs(fmu, x, n), ref.capture(ref.params(n=n), x, M_P)
+        assert got["omega"] == pytest.approx(want["omega"], rel=1e-12, abs=1e-12)
+        assert got["impulse_link"] == pytest.approx(want["impulse_link"], rel=1e-10, abs=1e-9)
+        assert got["winch"] == got["impulse_link"][0]
+        assert got["tow"] == pytest.approx(want["impulse_tow"], rel=1e-10, abs=1e-9)
+
+
+@pytest.mark.parametrize("n", [1, 6])
+def test_capture_dissipates_the_kinetic_energy_of_the_lost_velocities(cable, n):
+    """Carnot's theorem: with the winch's work counted, the energy lost in the tow point's
+    frame is the kinetic energy of the velocity jumps, payload's included: never negative."""
+    fmu = cable(n, {"m_capture": M_P})
+    rng = np.random.default_rng(30 + n)
+    for _ in range(6):
+        x = random_state(rng, n, fmu.x0)  # reeling in and out
+        want = ref.capture(ref.params(n=n), x, M_P)
+        jumps = want["v_after"] - want["v_before"]
+        carnot = 0.5 * np.sum(want["masses"][:, None] * jumps ** 2) + 0.5 * M_P * np.sum(want["v_after"][-1] ** 2)
+        energy = capture_outputs(fmu, x, n)["energy"]
+        assert energy == pytest.approx(carnot, rel=1e-10) and energy > 0.0
+
+
+def test_capture_conserves_the_momentum_conjugate_to_the_link_angles(cable):
+    n = 6
+    fmu = cable(n, {"m_capture": M_P})
+    p = ref.params(n=n)
+    x = random_state(np.random.default_rng(4), n, fmu.x0)
+    after = x.copy()
+    after[4 + n:4 + 2 * n] = capture_outputs(fmu, x, n)["omega"]
+    J = np.stack([(ref.positions(p, x[0], x[1], x[4:4 + n] + 1j * ref.H * np.eye(n)[k], x[4 + 2 * n])[1:].imag
+                   / ref.H) for k in range(n)])  # (link, mass, xy): d r_mass / d theta_link
+    m = ref.masses(p, x[4 + 2 * n])
+    with_payload = m.copy()
+    with_payload[-1] += M_P
+    before = np.einsum("kij,i,ij->k", J, m, ref.velocities(p, x)[1:])  # the payload at rest adds nothing
+    kept = np.einsum("kij,i,ij->k", J, with_payload, ref.velocities(p, after)[1:])
+    assert kept == pytest.approx(before, rel=1e-12, abs=1e-9 * np.abs(before).max())
+
+
+def test_one_link_capture_matches_its_closed_form(cable):
+    """One link, tip mass m: the velocity across the link is shared with the payload,
+    m v_perp = (m + m_p) v_perp+, and along it the payload takes the tip's, which the
+    winch holds: the tension impulse is m_p (e . v_tow - l1_dot)."""
+    fmu = cable(1, {"m_capture": M_P})
+    x = random_state(np.random.default_rng(8), 1, fmu.x0)
+    theta, omega, l1, l1_dot = x[4], x[5], x[6], x[7]
+    m = ref.masses(ref.params(n=1), l1)[0]
+    e, e_perp, v_tow = np.array([np.sin(theta), np.cos(theta)]), np.array([np.cos(theta), -np.sin(theta)]), x[2:4]
+    got = capture_outputs(fmu, x, 1)
+    assert got["omega"][0] == pytest.approx((m * l1 * omega + M_P * e_perp @ v_tow) / ((m + M_P) * l1), rel=1e-13)
+    assert got["impulse_link"][0] == pytest.approx(M_P * (e @ v_tow - l1_dot), rel=1e-12)
+
+
+def test_capture_output_derivatives_match_central_differences(cable):
+    """At towed states near a pickup's (the tip at the aircraft's speed), where the
+    impulses are large beside round-off."""
+    n = 6
+    fmu = cable(n, {"m_capture": M_P})
+    rng = np.random.default_rng(12)
+    x = fmu.x0 + fmu.nominals * rng.uniform(-0.05, 0.05, fmu.nx)
+    names = ([f"omega_captured[{j}]" for j in (1, 4, 6)] + [f"impulse_link[{j}]" for j in (1, 3, 6)]
+             + ["impulse_winch", "impulse_tow_x", "impulse_tow_h", "capture_energy_loss"])
+    u = np.zeros(3)
+    assert abs(fmu.outputs_at(x, u, ["impulse_tow_x"])[0]) > 100.0  # a snatch, not a nudge
+    exact, fd = np.zeros((len(names), fmu.nx)), np.zeros((len(names), fmu.nx))
+    for k, known in enumerate(fmu.state_names):
+        fmu.set_point(x, u)
+        exact[:, k] = fmu.directional(names, [known], np.ones(1))
+        h = 1e-4 * max(1.0, abs(x[k]))
+
+        def at(step):
+            z = x.copy()
+            z[k] += step
+            return fmu.outputs_at(z, u, names)
+
+        fd[:, k] = (8 * (at(h) - at(-h)) - (at(2 * h) - at(-2 * h))) / (12 * h)  # fourth order
+    for i, name in enumerate(names):
+        assert np.linalg.norm(exact[i] - fd[i]) <= 1e-7 * np.linalg.norm(fd[i]), name
+
+
+def test_without_a_capture_mass_nothing_jumps(cable):
+    n = 6
+    fmu = cable(n)
+    x = random_state(np.random.default_rng(2), n, fmu.x0)
+    got = capture_outputs(fmu, x, n)
+    assert np.array_equal(got["omega"], x[4 + n:4 + 2 * n])
+    assert not np.any(got["impulse_link"]) and not np.any(got["tow"]) and got["energy"] == 0.0
