@@ -6,6 +6,9 @@ import numpy as np
 import pytest
 
 import reference as ref
+import towcable
+import towcable.report
+from towcable.capture import Capture
 from cable_states import random_state
 
 M_P = 50.0  # kg, the paper's payload
@@ -112,3 +115,18 @@ def test_without_a_capture_mass_nothing_jumps(cable):
     got = capture_outputs(fmu, x, n)
     assert np.array_equal(got["omega"], x[4 + n:4 + 2 * n])
     assert not np.any(got["impulse_link"]) and not np.any(got["tow"]) and got["energy"] == 0.0
+
+
+def test_paper_capture_reports_the_impulse_its_model_ignores(paper_run):
+    """h_t = 0 m: the tip crosses the first target at about 42 m/s, so the paper's capture
+    gives the 50 kg payload about 2.1 kN s that no part of the cable carries."""
+    run = paper_run(0.0)
+    first, second = run.summary["captures"]
+    at = np.searchsorted(run.trajectory["time"], run.plan.event_times[0])
+    assert first["tip_ground_velocity_mps"] == [run.trajectory["vx_tip"][at], run.trajectory["vh_tip"][at]]
+    assert first["model"] == "paper" and first["impulse_links_Ns"] is None
+    assert first["impulse_ignored_Ns"] == pytest.approx(M_P * first["tip_ground_speed_mps"], rel=1e-12)
+    assert 2000.0 < first["impulse_ignored_Ns"] < 2200.0
+    assert second["payload_mass_kg"] == 0.0 and second["impulse_ignored_Ns"] == 0.0
+    assert Capture.from_dict(first).to_dict() == first
+    assert "capture 1 (paper, 50 kg): tip at 41.77 m/s; 2088 N s" in towcable.report.summary_text(run.summary)

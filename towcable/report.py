@@ -24,6 +24,7 @@ def summary_text(out: dict) -> str:
         lines.insert(4, f"control mesh: {' and '.join(map(str, out['intervals_per_phase']))} intervals after "
                         f"{out['mesh_passes']} refinement pass(es), J error estimate "
                         f"{_num(out['J_mesh_error_rel'], '.1e')} (relative): {out.get('mesh_reason', '')}")
+    lines += [capture_text(k, c) for k, c in enumerate(out.get("captures", []), start=1) if c["payload_mass_kg"] > 0]
     if out["verified"]:
         lines.append("VERIFIED")
     elif out["status"] in ("failed", "interrupted"):
@@ -43,3 +44,13 @@ def mesh_pass_text(p) -> str:
     """One refinement pass of the control mesh, as progress."""
     return (f"  mesh pass: {' and '.join(map(str, p.intervals))} intervals, J {p.J:.6f}; halved {p.J_fine:.6f}; "
             f"estimate {p.error_rel:.1e} (relative), {p.iterations} iterations, {p.wall_s:.1f} s")
+
+
+def capture_text(k: int, c: dict) -> str:
+    """One capture of a summary, in a line."""
+    head = f"capture {k} ({c['model']}, {c['payload_mass_kg']:g} kg): tip at {c['tip_ground_speed_mps']:.2f} m/s; "
+    if c["model"] == "paper":
+        return head + f"{c['impulse_ignored_Ns']:.0f} N s given to the payload by no part of the cable"
+    tow = (c["impulse_tow_point_Ns"][0] ** 2 + c["impulse_tow_point_Ns"][1] ** 2) ** 0.5
+    return head + (f"impulse {tow:.0f} N s at the tow point, {c['impulse_winch_Ns']:.0f} N s on the winch, up to "
+                   f"{max(c['impulse_links_Ns']):.0f} N s in a link; {c['energy_dissipated_J'] / 1e3:.1f} kJ dissipated")

@@ -106,6 +106,7 @@ def summary(s: Scenario, out: OCPResult, check: Verification, wall_s: float,
         "J_mesh_error_rel": mesh.error_rel if mesh else math.nan,
         "mesh_passes": len(mesh.passes) if mesh else 0,
         "mesh_reason": _mesh_reason(mesh),
+        "captures": [c.to_dict() for c in check.captures],
     }
 
 

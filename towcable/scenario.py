@@ -17,6 +17,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from towcable.capture import CAPTURE_MODELS
 from towcable.model.variables import Range, VariableTable
 from towcable.optimizer.plan import CONTROL_KINDS
 from towcable.optimizer.problem import BACKENDS, HESSIANS
@@ -140,6 +141,9 @@ class Pickup:
     x: float = _opt(None, doc="m, target position")
     h: float = _opt(2.0, doc="m, target altitude")
     payload_mass: float = _opt(0.0, "[0, 10000]", "kg, added to the tip at the pickup")
+    capture: str = _opt("paper", doc="how the payload joins the tip: as in the paper (the states continuous, the "
+                        "payload taken to the tip's speed for free) or impulsive (momentum conserved, the link rates "
+                        "jump, the cable carries the impulse)", choices=CAPTURE_MODELS)
 
 
 SECTIONS = {"aircraft": Aircraft, "cable": Cable, "body": Body, "environment": Environment, "terrain": Terrain,

@@ -232,7 +232,7 @@ def _verified_log(log_dir: Path, case: Case, s: scn.Scenario) -> tuple[Path, dic
 CSV_DIGITS = 12  # the CSV keeps J to compare runs; the Markdown table is for reading
 COLUMNS = ["case", "status", "verified", "J", "J_mesh_error_rel", "intervals_per_phase", "event_times", "final_time",
            "iterations", "wall_s", "miss_m", "min_clearance_m", "peak_tension_N", "min_tension_N", "max_deflection_m",
-           "attempts"]
+           "capture_speed_mps", "impulse_ignored_Ns", "impulse_tow_point_Ns", "energy_dissipated_J", "attempts"]
 
 
 def results_rows(outcomes: list[Outcome]) -> list[dict]:
@@ -247,8 +247,24 @@ def results_rows(outcomes: list[Outcome]) -> list[dict]:
                      "iterations": sm.get("iterations"), "wall_s": sm.get("wall_s"), "miss_m": sm.get("miss_m"),
                      "min_clearance_m": sm.get("min_clearance_m"), "peak_tension_N": sm.get("peak_tension_N"),
                      "min_tension_N": sm.get("min_tension_N"), "max_deflection_m": sm.get("max_deflection_m"),
+                     **_capture_columns(sm.get("captures", [])),
                      "attempts": "skipped (resumed)" if o.skipped else "; ".join(o.attempts)})
     return rows
+
+
+def _capture_columns(captures: list[dict]) -> dict:
+    """Per capture of a payload: the tip's speed, and the impulse of its model (the paper's,
+    carried by nothing, or the tow point's) and the energy it dissipates."""
+    taken = [c for c in captures if c["payload_mass_kg"] > 0]
+
+    def each(f):
+        return [f(c) for c in taken] if taken else None
+
+    return {"capture_speed_mps": each(lambda c: c["tip_ground_speed_mps"]),
+            "impulse_ignored_Ns": each(lambda c: c.get("impulse_ignored_Ns")),
+            "impulse_tow_point_Ns": each(lambda c: None if c.get("impulse_tow_point_Ns") is None
+                                         else float(np.hypot(*c["impulse_tow_point_Ns"]))),
+            "energy_dissipated_J": each(lambda c: c.get("energy_dissipated_J"))}
 
 
 def _cell(v, digits: int = 4) -> str:

@@ -1,7 +1,8 @@
 """Independent check of a plan: re-simulate its control with an adaptive integrator at
 tight tolerance (Dormand-Prince 5(4) in compiled code, stepping to every control node),
-phase by phase with the payload added between phases, and measure the miss at each
-target and the clearance over the terrain along the whole path."""
+phase by phase with the payload captured between phases (towcable.capture), and measure
+the miss at each target, the clearance over the terrain along the whole path and what
+each capture carries."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from towcable.capture import Capture, capture_at
 from towcable.fmi import FMUError
 from towcable.fmi.integrator import ControlTable, integrate
 from towcable.fmu_build import build_fmu
@@ -36,6 +38,7 @@ class Verification:
     min_tension_N: float = math.nan
     max_deflection_m: float = math.nan
     error: str | None = None  # why the re-simulation failed
+    captures: list = field(default_factory=list)  # a Capture at the end of each phase, one per target
 
     @classmethod
     def not_run(cls, targets: int, error: str | None = None) -> "Verification":
@@ -61,18 +64,20 @@ def _samples(fmu: CableFMU, t: np.ndarray, x: np.ndarray, plan: Plan, phase: int
     return out
 
 
-def _phases(fmu: CableFMU, s: Scenario, plan: Plan) -> list[np.ndarray]:
+def _phases(fmu: CableFMU, s: Scenario, plan: Plan) -> tuple[list[np.ndarray], list[Capture]]:
+    """The samples of every phase and the capture at its end (which sets the next phase's start)."""
     x = plan.phases[0].x[0].copy()
-    mass, pieces = s.body.mass, []
+    mass, pieces, captures = s.body.mass, [], []
     for p, (ph, pk) in enumerate(zip(plan.phases, s.pickup)):
         fmu.set_tunable({"m_end": mass})
         t = np.append(np.arange(ph.t[0], ph.t[-1], SAMPLE_S), ph.t[-1])
         table = ControlTable(("u_reel",), ph.t, ph.u, plan.control_kind == "constant")
         states, _ = integrate(fmu, x, t, table, np.zeros(fmu.nu), RTOL)
         pieces.append(_samples(fmu, t, states, plan, p))
-        x = states[-1]
+        capture, x = capture_at(fmu, states[-1], pk.payload_mass, pk.capture)
+        captures.append(capture)
         mass += pk.payload_mass
-    return pieces
+    return pieces, captures
 
 
 def resimulate(s: Scenario, plan: Plan) -> Verification:
@@ -80,7 +85,7 @@ def resimulate(s: Scenario, plan: Plan) -> Verification:
     failed simulation is reported, not raised."""
     with CableFMU(build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start(), equilibrium=False) as fmu:
         try:
-            pieces = _phases(fmu, s, plan)
+            pieces, captures = _phases(fmu, s, plan)
         except FMUError as e:
             return Verification.not_run(len(s.pickup), str(e))
     misses = [float(np.hypot(p["x_tip"][-1] - pk.x, p["h_tip"][-1] - pk.h)) for p, pk in zip(pieces, s.pickup)]
@@ -88,4 +93,4 @@ def resimulate(s: Scenario, plan: Plan) -> Verification:
     min_clear = float(np.min(traj["h_tip"] - profile(s.terrain, traj["x_tip"])))
     verified = all(m < MISS_LIMIT_M for m in misses) and min_clear >= s.terrain.clearance - CLEARANCE_SLACK_M
     return Verification(traj, misses, min_clear, bool(verified), float(np.max(traj["tension"])),
-                        float(np.min(traj["tension"])), float(np.max(traj["deflection_max"])))
+                        float(np.min(traj["tension"])), float(np.max(traj["deflection_max"])), captures=captures)

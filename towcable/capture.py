@@ -1,0 +1,76 @@
+"""What happens when the tip takes a payload off the ground, and what it costs the cable.
+
+"paper": the payload is added to the tip mass with every state continuous (as the paper
+does): it is taken to the tip's speed without any force, an impulse m_p |v_tip| that no
+part of the cable carries. "impulsive": an inelastic capture of the payload at rest by the
+rigid-link chain, the aircraft's motion and the reel rate held; the FMU's capture outputs
+give the link rates after it, the impulse each link, the winch and the tow point carry,
+and the energy it dissipates (cable.h)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+CAPTURE_MODELS = ("paper", "impulsive")
+
+
+@dataclass(frozen=True)
+class Capture:
+    """One capture at the state just before it. The impulse fields are those of the
+    model: None where it has none."""
+
+    model: str
+    payload_mass_kg: float
+    tip_ground_velocity_mps: tuple[float, float]  # (vx, vh)
+    relative_speed_mps: float  # of the tip to the payload at rest
+    impulse_links_Ns: tuple[float, ...] | None = None  # tension impulse of each link (impulsive)
+    impulse_winch_Ns: float | None = None
+    impulse_tow_point_Ns: tuple[float, float] | None = None  # (x, h), on the cable
+    energy_dissipated_J: float | None = None
+    impulse_ignored_Ns: float | None = None  # the paper's: m_p |v_tip|, carried by nothing
+
+    @property
+    def tip_ground_speed_mps(self) -> float:
+        return float(np.hypot(*self.tip_ground_velocity_mps))
+
+    def to_dict(self) -> dict:
+        """JSON-shaped: sequences as lists, with the ground speed."""
+        d = {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+        return {**d, "tip_ground_speed_mps": self.tip_ground_speed_mps}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Capture":
+        fields = {k: v for k, v in d.items() if k != "tip_ground_speed_mps"}
+        for key in ("tip_ground_velocity_mps", "impulse_links_Ns", "impulse_tow_point_Ns"):
+            if fields.get(key) is not None:
+                fields[key] = tuple(fields[key])
+        return cls(**fields)
+
+
+def capture_at(fmu, x: np.ndarray, payload_mass: float, model: str) -> tuple[Capture, np.ndarray]:
+    """The capture of payload_mass at rest by the tip at state x (the FMU's tip mass is the
+    one before it), and the state just after it: x itself for the paper's model, the link
+    rates jumped for the impulsive one."""
+    if model not in CAPTURE_MODELS:
+        raise ValueError(f"capture model {model!r}: allowed values are {', '.join(CAPTURE_MODELS)}")
+    n = fmu.n
+    u = np.zeros(fmu.nu)
+    vx, vh = fmu.outputs_at(x, u, ["vx_tip", "vh_tip"])
+    speed = float(np.hypot(vx, vh))
+    if model == "paper":
+        return Capture(model, payload_mass, (float(vx), float(vh)), speed,
+                       impulse_ignored_Ns=payload_mass * speed), x.copy()
+    names = ([f"omega_captured[{j}]" for j in range(1, n + 1)] + [f"impulse_link[{j}]" for j in range(1, n + 1)]
+             + ["impulse_winch", "impulse_tow_x", "impulse_tow_h", "capture_energy_loss"])
+    fmu.set_tunable({"m_capture": payload_mass})
+    try:
+        y = fmu.outputs_at(x, u, names)
+    finally:
+        fmu.set_tunable({"m_capture": 0.0})
+    after = x.copy()
+    omega = fmu.state_names.index("omega[1]")
+    after[omega:omega + n] = y[:n]
+    return Capture(model, payload_mass, (float(vx), float(vh)), speed, tuple(float(v) for v in y[n:2 * n]),
+                   float(y[2 * n]), (float(y[2 * n + 1]), float(y[2 * n + 2])), float(y[-1])), after
