@@ -90,10 +90,16 @@ def control_effort(weights: float | tuple[float, ...] = 1.0) -> IntegralCost:
 
 @dataclass(frozen=True)
 class Phase:
+    """One phase. At its end the states named in `jump` take the values of the outputs they
+    name there (evaluated with the phase's tunables and `jump_tunables`): an event map such
+    as an impulsive capture; the other states are continuous."""
+
     duration_guess: float  # s
     duration_bounds: tuple[float, float]  # s
     tunables: dict = field(default_factory=dict)  # FMU tunable parameters during the phase
     terminal: list[Constraint] = field(default_factory=list)
+    jump: dict = field(default_factory=dict)  # state name -> output name
+    jump_tunables: dict = field(default_factory=dict)  # FMU tunables of the jump's evaluation
 
 
 @dataclass(frozen=True)

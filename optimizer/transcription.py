@@ -1,8 +1,9 @@
 """Multiple-shooting transcription of a multi-phase optimal control problem on an FMU.
 
 Decision variables: the state at every shooting node (phases share their boundary
-node, so states are continuous across events), the control at every node of every
-phase (so they may jump at an event), and each phase's duration. Constraints: the
+node, which holds the state just after the event: continuous, or the phase's jump map of
+the state its last interval ends in), the control at every node of every phase (so they
+may jump at an event), and each phase's duration. Constraints: the
 shooting defects, path constraints at the nodes and at every internal RK4 step end,
 and terminal constraints at each phase end. Between step ends, path constraints are
 also held at every step's midpoint, where a signal with a known rate (OCP.rates) is
@@ -69,7 +70,10 @@ class Transcription:
         self.n_internal = 2 * steps - 1  # step midpoints and internal step ends, per interval
         self.sig_index = {s: i for i, s in enumerate(self.signals)}
         self.u_base = ocp.input_vector()
+        self.control_index = [fmu.input_names.index(name) for name in ocp.controls]
         self.phase_tunables = self._complete_tunables()
+        self.jumps = self._jumps()
+        self.jumped_states = sorted({i for _, _, states, _ in self.jumps for i in states})
         self.interval = interval_class(disc.backend)(fmu, ocp.controls, self.signals, steps, self.u_base)
         self._build_rows()
         self.integrator = (SerialIntegrator(self.interval) if disc.workers <= 1
@@ -82,9 +86,40 @@ class Transcription:
         """Every phase's tunables, each naming every tunable any phase sets (a phase that
         leaves one out has it at its start value), so no phase inherits another's."""
         model = self.ocp.model
-        names = {name for ph in self.ocp.phases for name in ph.tunables}
+        names = {name for ph in self.ocp.phases for name in (*ph.tunables, *ph.jump_tunables)}
         start = {name: model.start_values.get(name, float(model.variable(name).start or 0.0)) for name in names}
         return [{**start, **ph.tunables} for ph in self.ocp.phases]
+
+    def _jumps(self) -> list[tuple[int, int, list[int], list[str]]]:
+        """Per phase with a jump map: the phase, its last interval, the states that jump and
+        the outputs they jump to."""
+        fmu, out = self.ocp.model, []
+        last = np.cumsum(self.N) - 1
+        for p, ph in enumerate(self.ocp.phases):
+            if ph.jump:
+                unknown = [name for name in ph.jump if name not in fmu.state_names]
+                if unknown:
+                    raise ValueError(f"phase {p + 1}: jump of {', '.join(unknown)}, which are not states of the model")
+                out.append((p, int(last[p]), [fmu.state_names.index(name) for name in ph.jump], list(ph.jump.values())))
+        return out
+
+    def jump_map(self, p: int, x: np.ndarray, uc: np.ndarray, derivatives: bool):
+        """The state after phase p's event from the state x before it, with the controls uc
+        there, and (derivatives) its Jacobians wrt x (nx, nx) and uc (nx, nc)."""
+        fmu, ph = self.ocp.model, self.ocp.phases[p]
+        states = [fmu.state_names.index(name) for name in ph.jump]
+        fmu.set_tunable({**self.phase_tunables[p], **ph.jump_tunables})
+        u = self.u_base.copy()
+        u[self.control_index] = uc
+        after = np.array(x, dtype=float)
+        if not derivatives:
+            after[states] = fmu.outputs_at(x, u, list(ph.jump.values()))
+            return after, None, None
+        _, _, _, y, C, D = fmu.jacobian(x, u, list(self.ocp.controls), list(ph.jump.values()))
+        after[states] = y
+        Jx, Ju = np.eye(self.nx), np.zeros((self.nx, self.nc))
+        Jx[states], Ju[states] = C, D
+        return after, Jx, Ju
 
     # ------------------------------------------------------------ layout
 
@@ -142,6 +177,7 @@ class Transcription:
         via_u = (R.astype(int) @ Du.astype(int)) > 0
         moves = (R.astype(int) @ changing.astype(int)) > 0
         self.defect_mask = np.column_stack([R, via_u, via_u, moves])
+        self.defect_mask[self.jumped_states, :] = True  # an event map may depend on every state and the controls
         if self.kind == "constant":
             self.defect_mask[:, nx + nc:nx + 2 * nc] = False  # u_b is u_a: folded into its columns
         outputs = {u.variable.name: u.dependencies for u in md.outputs}
@@ -333,6 +369,8 @@ class Transcription:
             t = ph.duration_guess * self.tau[p]
             zero = ControlTable(tuple(self.ocp.controls), t[[0, -1]], np.zeros((2, self.nc)))
             states, _ = integrate(self.ocp.model, x, t, zero, self.u_base, GUESS_RTOL)
+            if ph.jump:
+                states[-1] = self.jump_map(p, states[-1], np.zeros(self.nc), False)[0]
             nodes = int(self.node0[p]) + np.arange(1, self.N[p] + 1)
             z[nodes[:, None] * self.nx + np.arange(self.nx)] = states[1:]
             x = states[-1]
@@ -391,11 +429,20 @@ class Transcription:
             raise FloatingPointError("non-finite constraint value")
 
     def _defects(self, z: np.ndarray, res: IntervalBatch) -> None:
-        """Shooting defects x_{k+1} - x_end(x_k, u, T) and their Jacobian, all intervals at once."""
-        nx = self.nx
-        self.g[self.defect_g] = z[self.interval_x0 + nx] - res.x_end  # the next node's state
-        if res.dx_end is not None:
-            dz = self._to_variables(res.dx_end)
+        """Shooting defects x_{k+1} - x_end(x_k, u, T) and their Jacobian, all intervals at once;
+        at a phase's event, x_{k+1} - jump(x_end)."""
+        nx, nc = self.nx, self.nc
+        x_end, dx_end = res.x_end, res.dx_end
+        if self.jumps:
+            x_end, dx_end = x_end.copy(), None if dx_end is None else dx_end.copy()
+            for p, i, _, _ in self.jumps:
+                x_end[i], Jx, Ju = self.jump_map(p, res.x_end[i], z[self.interval_ub[i]], dx_end is not None)
+                if dx_end is not None:
+                    dx_end[i] = Jx @ res.dx_end[i]
+                    dx_end[i][:, nx + nc:nx + 2 * nc] += Ju  # the controls at the event: the interval's end values
+        self.g[self.defect_g] = z[self.interval_x0 + nx] - x_end  # the next node's state
+        if dx_end is not None:
+            dz = self._to_variables(dx_end)
             ext = np.concatenate([-dz, np.ones((len(dz), nx, 1))], axis=2)
             self.jac[self.defect_jac] = ext[:, self.defect_mask_ext]
 

@@ -130,3 +130,23 @@ def test_paper_capture_reports_the_impulse_its_model_ignores(paper_run):
     assert second["payload_mass_kg"] == 0.0 and second["impulse_ignored_Ns"] == 0.0
     assert Capture.from_dict(first).to_dict() == first
     assert "capture 1 (paper, 50 kg): tip at 41.77 m/s; 2088 N s" in towcable.report.summary_text(run.summary)
+
+
+def test_plan_with_an_impulsive_capture_verifies_through_the_capture_map(paper_run):
+    """Planned through the capture's jump and re-simulated independently with it: the tip on
+    both targets, the impulses reported, and the second phase starting from the jumped rates."""
+    s = towcable.load_scenario("paper", {"terrain.height": 0.0, "pickup.capture": "impulsive"})
+    run = towcable.solve(s, warm_start=paper_run(0.0).plan)
+    assert run.verified and all(p.capture == "impulsive" for p in s.pickup)
+    first = run.summary["captures"][0]
+    assert first["model"] == "impulsive" and first["impulse_ignored_Ns"] is None
+    assert first["energy_dissipated_J"] > 0.0 and len(first["impulse_links_Ns"]) == 6
+    assert first["impulse_winch_Ns"] == first["impulse_links_Ns"][0]
+    t1, traj = run.plan.event_times[0], run.trajectory
+    pre, post = np.flatnonzero(traj["time"] == t1)  # the re-simulation's last sample of phase 1, first of phase 2
+    omega = [f"omega[{j}]" for j in range(1, 7)]
+    jump = np.array([traj[name][post] - traj[name][pre] for name in omega])
+    planned = run.plan.phases[1].x[0][10:16]  # the event node holds the state after the capture
+    assert np.max(np.abs(jump)) > 1e-2  # the rates jump
+    assert planned == pytest.approx([traj[name][post] for name in omega], abs=1e-3 * np.max(np.abs(jump)))
+    assert run.J != pytest.approx(paper_run(0.0).J, rel=1e-3)  # another problem than the paper's

@@ -15,7 +15,7 @@ from towcable.fmi import FMUError, FMUInstance
 from towcable.fmu_build import BuildError, build_model_fmu
 
 SPRING_MASS = Path(__file__).parent / "models" / "spring_mass"
-OUTPUTS = ["speed", "energy"]
+OUTPUTS = ["speed", "energy", "vx_kicked"]
 
 
 @pytest.fixture(scope="module")
@@ -26,16 +26,19 @@ def spring_mass():
 @pytest.fixture
 def instance(spring_mass):
     with FMUInstance(spring_mass, "spring-mass") as fmu:
-        fmu.initialize({"k": 2.0})
+        fmu.initialize({"k": 2.0, "kick": KICK_S})
         yield fmu
 
 
+KICK_S = 0.25
+
+
 def equations(k, x, u):
-    """The derivatives, speed and energy of the model, written out."""
+    """The derivatives, speed, energy and kicked velocity of the model, written out."""
     px, py, vx, vy = x
     ux, uy, a_g = u
     xdot = np.array([vx, vy, -k * px + ux, -k * py + uy - a_g])
-    return xdot, np.array([np.hypot(vx, vy), 0.5 * (vx**2 + vy**2) + 0.5 * k * (px**2 + py**2)])
+    return xdot, np.array([np.hypot(vx, vy), 0.5 * (vx**2 + vy**2) + 0.5 * k * (px**2 + py**2), vx + KICK_S * ux])
 
 
 def test_spring_mass_fmu_validates_with_its_variables(spring_mass):
@@ -46,7 +49,7 @@ def test_spring_mass_fmu_validates_with_its_variables(spring_mass):
     for v in md.modelVariables:
         by_causality.setdefault(v.causality, []).append(v.name)
     assert by_causality == {
-        "parameter": ["k"], "input": ["ux", "uy", "a_g"], "output": OUTPUTS,
+        "parameter": ["k", "kick"], "input": ["ux", "uy", "a_g"], "output": OUTPUTS,
         "local": ["x", "y", "vx", "vy", "der(x)", "der(y)", "der(vx)", "der(vy)"],
     }
     k = next(v for v in md.modelVariables if v.name == "k")

@@ -11,9 +11,11 @@ import numpy as np
 import pytest
 
 from towcable.fmi import FMUInstance
+from towcable.fmi.integrator import ControlTable, integrate
 from towcable.fmu_build import build_model_fmu
 from towcable.optimizer.problem import OCP, Constraint, Discretisation, Phase, control_effort
 from towcable.optimizer.solve import IPOPTOptions, solve_ocp
+from towcable.optimizer.transcription import Transcription
 
 MODEL = Path(__file__).parent / "models" / "spring_mass"
 G = 9.81
@@ -110,3 +112,49 @@ def test_cost_converges_to_the_closed_form_as_the_mesh_is_refined(spring_mass):
     assert all(e > -1e-9 * J_star for e in errors)  # a restricted control space cannot beat the optimum
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert np.all(orders > 3.5), orders  # piecewise-linear controls: J error of order h^4
+
+
+KICK_S = 0.3
+
+
+def kicked_ocp(fmu: FMUInstance) -> OCP:
+    """The two phases, with vx jumping at the event to vx + KICK_S ux: an event map of the
+    state and the control, given by an output of the FMU."""
+    at_rest = [Constraint(f"{s} = 0", [s], lambda y: (y[:, 0], np.ones_like(y))) for s in ("x", "y", "vx", "vy")]
+    phases = [Phase(T, (0.5 * T, 2.0 * T), {"k": k}, [] if p == 0 else at_rest,
+                    {"vx": "vx_kicked"} if p == 0 else {}, {"kick": KICK_S} if p == 0 else {})
+              for p, (k, T) in enumerate(PHASES)]
+    return OCP(model=fmu, controls=("ux", "uy"), x_initial=X0, phases=phases, cost=control_effort((1.0, 1.0)),
+               fixed_inputs={"a_g": G})
+
+
+def test_jump_map_of_state_and_control_has_the_exact_jacobian(spring_mass):
+    tr = Transcription(kicked_ocp(spring_mass), Discretisation((3, 3), steps_per_interval=4), 4)
+    z = tr.guess()
+    z[tr.n_nodes * tr.nx:tr.T0] = np.random.default_rng(3).uniform(-1.0, 1.0, tr.T0 - tr.n_nodes * tr.nx)
+    tr.evaluate(z)
+    J = np.zeros((tr.m, tr.n))
+    np.add.at(J, (tr.rows, tr.cols), tr.jac)
+    for c in range(tr.nx, tr.n):
+        h = 1e-6 * max(1.0, abs(z[c]))
+        zp, zm = z.copy(), z.copy()
+        zp[c] += h
+        zm[c] -= h
+        tr.evaluate(zp)
+        gp = tr.g.copy()
+        tr.evaluate(zm)
+        fd = (gp - tr.g) / (2 * h)
+        assert np.linalg.norm(J[:, c] - fd) <= 1e-7 * max(np.linalg.norm(fd), 1e-6), f"column {c}"
+    tr.close()
+
+
+def test_the_next_phase_starts_from_the_jump_of_where_the_first_ends(spring_mass):
+    out = solve_ocp(kicked_ocp(spring_mass), Discretisation((10, 10), steps_per_interval=4),
+                    IPOPTOptions(tolerance=1e-10))
+    first, second = out.plan.phases
+    spring_mass.set_tunable({"k": PHASES[0][0]})
+    table = ControlTable(("ux", "uy"), first.t, first.u)
+    end = integrate(spring_mass, X0, first.t[[0, -1]], table, np.array([0.0, 0.0, G]), 1e-12)[0][-1]
+    ux_at_event = first.u[-1, 0]
+    assert out.ipopt.converged and abs(ux_at_event) > 0.1  # the kick is used
+    assert second.x[0] == pytest.approx(end + [0.0, 0.0, KICK_S * ux_at_event, 0.0], abs=1e-6)

@@ -35,12 +35,15 @@ def close(tr: Transcription) -> None:
     tr.ocp.model.close()
 
 
-@pytest.mark.parametrize("control, mesh", [("linear", ()), ("constant", ()), ("linear", (UNEVEN, UNEVEN[::-1])),
-                                           ("constant", (UNEVEN, UNEVEN))])
-def test_nlp_gradient_and_constraint_jacobian_match_finite_differences(control, mesh):
+@pytest.mark.parametrize("control, mesh, capture", [
+    ("linear", (), "paper"), ("constant", (), "paper"), ("linear", (UNEVEN, UNEVEN[::-1]), "paper"),
+    ("constant", (UNEVEN, UNEVEN), "paper"), ("linear", (), "impulsive"), ("constant", (UNEVEN, UNEVEN), "impulsive")])
+def test_nlp_gradient_and_constraint_jacobian_match_finite_differences(control, mesh, capture):
+    """With an impulsive capture the first phase's last defect goes through the capture map."""
     tr = transcription({"cable.n_links": 2, "cable.link_length": 300.0, "cable.l1_initial": 300.0,
-                        "solver.intervals_per_phase": 3, "solver.control": control,
+                        "solver.intervals_per_phase": 3, "solver.control": control, "pickup.0.capture": capture,
                         "terrain.height": 40.0, "solver.workers": 1}, mesh=mesh)
+    assert bool(tr.jumps) == (capture == "impulsive")
     rng = np.random.default_rng(0)
     z = tr.guess()
     z[tr.n_nodes * tr.nx:tr.T0] = rng.uniform(-0.5, 0.5, tr.T0 - tr.n_nodes * tr.nx)

@@ -1,7 +1,8 @@
 """The paper's snatch-pickup problem as an OCP on the cable FMU, built from a scenario.
 
 One phase per pickup, free durations; at each phase end the tip is on the target with
-zero reel rate; the payload is added to the tip mass at the event; the tip stays above
+zero reel rate; the payload is added to the tip mass at the event (and with an impulsive
+capture the link rates jump by the FMU's capture map); the tip stays above
 terrain + clearance (at nodes, RK4 step ends and step midpoints); l1 >= l1_min; the
 cost is the integral of u_reel squared."""
 
@@ -45,7 +46,12 @@ def _phases(s: Scenario, tip_x: float) -> list[Phase]:
         guess = max((pk.x - prev_x) / s.aircraft.speed, sv.phase_duration_min * 1.5)
         guess = min(guess, sv.phase_duration_max * 0.9)
         terminal = [_equal("x_tip", pk.x, 10.0), _equal("h_tip", pk.h, 10.0), _equal("l1_dot", 0.0, 1.0)]
-        phases.append(Phase(guess, (sv.phase_duration_min, sv.phase_duration_max), {"m_end": mass}, terminal))
+        jump, jump_tunables = {}, {}
+        if pk.capture == "impulsive" and pk.payload_mass > 0.0:  # the link rates jump (towcable.capture)
+            jump = {f"omega[{j}]": f"omega_captured[{j}]" for j in range(1, s.cable.n_links + 1)}
+            jump_tunables = {"m_capture": pk.payload_mass}
+        phases.append(Phase(guess, (sv.phase_duration_min, sv.phase_duration_max), {"m_end": mass}, terminal,
+                            jump, jump_tunables))
         mass += pk.payload_mass
         prev_x = pk.x
     return phases

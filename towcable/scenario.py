@@ -365,7 +365,8 @@ def _scenario_path(name_or_path: str | Path | None) -> Path:
 
 
 def _apply(raw: dict, overrides: dict[str, Any] | None) -> dict:
-    """Dotted keys ("terrain.height", "pickup.1.x") set in TOML-shaped tables."""
+    """Dotted keys ("terrain.height", "pickup.1.x"; "pickup.capture": every pickup's) set in
+    TOML-shaped tables."""
     raw = {k: (dict(v) if isinstance(v, dict) else [dict(p) for p in v] if k == "pickup" and isinstance(v, list)
                else v) for k, v in raw.items()}
     for key, value in (overrides or {}).items():
@@ -375,6 +376,11 @@ def _apply(raw: dict, overrides: dict[str, Any] | None) -> dict:
             if int(parts[1]) >= len(pickups) or not isinstance(pickups[int(parts[1])], dict):
                 raise ScenarioError(f"{key}: there is no pickup {parts[1]} (the scenario has {len(pickups)})")
             pickups[int(parts[1])][parts[2]] = value
+            continue
+        if len(parts) == 2 and parts[0] == "pickup":
+            for pickup in raw.get("pickup") or []:
+                if isinstance(pickup, dict):
+                    pickup[parts[1]] = value
             continue
         if len(parts) != 2 or parts[0] not in SECTIONS:
             raise ScenarioError(f"{key}: unknown key (expected section.key or pickup.<i>.key, "

@@ -14,13 +14,15 @@ enum { SPRING_MASS_X = 0, SPRING_MASS_Y = 1, SPRING_MASS_VX = 2, SPRING_MASS_VY 
 enum { SPRING_MASS_UX = 0, SPRING_MASS_UY = 1, SPRING_MASS_A_G = 2 };
 
 typedef struct {
-    double k; /* spring stiffness per unit mass, 1/s^2 */
+    double k;    /* spring stiffness per unit mass, 1/s^2 */
+    double kick; /* how long a kick of the control ux lasts, s (vx_kicked) */
 } SpringMassParams;
 
 typedef struct {
     double xdot[SPRING_MASS_NX]; /* state derivatives, same layout as the state */
     double speed;                /* m/s */
     double energy;               /* kinetic plus spring energy per unit mass, m^2/s^2 */
+    double vx_kicked;            /* vx after the control ux acted alone for kick seconds, m/s */
 } SpringMassOutputs;
 
 /* Evaluates the model at state x and input u. With dx/du (either may be NULL = zero)
