@@ -47,7 +47,7 @@ class PhaseDuals:
     state_upper: np.ndarray
     control_lower: np.ndarray  # (values, nc) 1/s, at the control's times
     control_upper: np.ndarray
-    terminal: np.ndarray  # (n_terminal,)
+    terminal: np.ndarray  # (n_terminal + n_event,): the terminal constraints', then the event ones'
     duration: np.ndarray  # (2,): lower and upper bound multipliers
 
     def after(self, t: float, node_t: np.ndarray, control_t: np.ndarray) -> "PhaseDuals":

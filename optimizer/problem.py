@@ -92,7 +92,8 @@ def control_effort(weights: float | tuple[float, ...] = 1.0) -> IntegralCost:
 class Phase:
     """One phase. At its end the states named in `jump` take the values of the outputs they
     name there (evaluated with the phase's tunables and `jump_tunables`): an event map such
-    as an impulsive capture; the other states are continuous."""
+    as an impulsive capture; the other states are continuous. `terminal` constraints hold
+    at the phase's end node (after the jump), `event` ones on the state just before it."""
 
     duration_guess: float  # s
     duration_bounds: tuple[float, float]  # s
@@ -100,6 +101,7 @@ class Phase:
     terminal: list[Constraint] = field(default_factory=list)
     jump: dict = field(default_factory=dict)  # state name -> output name
     jump_tunables: dict = field(default_factory=dict)  # FMU tunables of the jump's evaluation
+    event: list[Constraint] = field(default_factory=list)  # on the state just before the jump
 
 
 @dataclass(frozen=True)

@@ -66,7 +66,8 @@ class Transcription:
         self.n = self.T0 + self.P
         path_signals = {s for c in ocp.path for s in c.signals}
         path_signals |= {ocp.rates[s] for s in path_signals if s in ocp.rates}
-        self.signals = sorted(path_signals | {s for ph in ocp.phases for c in ph.terminal for s in c.signals})
+        self.signals = sorted(path_signals | {s for ph in ocp.phases for c in (*ph.terminal, *ph.event)
+                                              for s in c.signals})
         self.n_internal = 2 * steps - 1  # step midpoints and internal step ends, per interval
         self.sig_index = {s: i for i, s in enumerate(self.signals)}
         self.u_base = ocp.input_vector()
@@ -269,6 +270,16 @@ class Transcription:
                 rows += [r] * len(row_cols)
                 cols += list(row_cols)
                 r += 1
+        self.event_rows = []
+        last = np.cumsum(self.N) - 1
+        for p, ph in enumerate(ocp.phases):
+            zcols = self.defect_rows[int(last[p])][3]  # the last interval's
+            self.event_rows.append((r, p, int(last[p]), len(rows)))
+            for c in ph.event:
+                row_cols = np.array(zcols)[self._constraint_mask(c, self.interval_signal_mask)]
+                rows += [r] * len(row_cols)
+                cols += list(row_cols)
+                r += 1
         self.m = r
         self.rows, self.cols = np.array(rows), np.array(cols)
         self._index_maps(starts)
@@ -298,7 +309,7 @@ class Transcription:
         self.node_jac = [node[:, 1, None] + offsets[c] + np.arange(count) for c, count in enumerate(counts)]
         self.interval_phase = np.repeat(np.arange(self.P), self.N)
         terminal = sum(int(m.sum()) for masks in self.terminal_masks for m in masks)
-        self.terminal_jac0 = len(self.rows) - terminal  # the terminal constraints' first Jacobian entry
+        self.terminal_jac0 = self.event_rows[0][3] - terminal  # the terminal constraints' first Jacobian entry
         columns = [self.control_columns(p, k) for p in range(self.P) for k in range(self.N[p])]
         self.interval_ua = np.array([a for a, _ in columns])  # (intervals, nc): z columns of u_a, u_b, x0
         self.interval_ub = np.array([b for _, b in columns])
@@ -333,6 +344,9 @@ class Transcription:
         for (r, p, _, _), ph in zip(self.terminal_rows, ocp.phases):
             for c_i, c in enumerate(ph.terminal):
                 cl[r + c_i], cu[r + c_i] = c.lower, c.upper
+        for (r, *_), ph in zip(self.event_rows, ocp.phases):
+            for c_i, c in enumerate(ph.event):
+                cl[r + c_i], cu[r + c_i] = c.lower, c.upper
         return lb, ub, cl, cu
 
     def scaling(self) -> tuple[np.ndarray, np.ndarray]:
@@ -351,9 +365,10 @@ class Transcription:
         for r, *_ in self.node_rows:
             for c_i, c in enumerate(self.ocp.path):
                 gs[r + c_i] = 1.0 / c.scale
-        for (r, *_), ph in zip(self.terminal_rows, self.ocp.phases):
-            for c_i, c in enumerate(ph.terminal):
-                gs[r + c_i] = 1.0 / c.scale
+        for rows, name in ((self.terminal_rows, "terminal"), (self.event_rows, "event")):
+            for (r, *_), ph in zip(rows, self.ocp.phases):
+                for c_i, c in enumerate(getattr(ph, name)):
+                    gs[r + c_i] = 1.0 / c.scale
         return xs, gs
 
     def guess(self) -> np.ndarray:
@@ -421,6 +436,7 @@ class Transcription:
         self.timing["evaluations"] += 1
         self.timing["intervals_s"] += t1 - t0
         self._defects(z, res)
+        self._events(res)
         if self.ocp.path:
             self._internal(res, z[self.T0 + self.interval_phase] * self.interval_frac)
         self._nodes(z, derivatives)
@@ -445,6 +461,21 @@ class Transcription:
             dz = self._to_variables(dx_end)
             ext = np.concatenate([-dz, np.ones((len(dz), nx, 1))], axis=2)
             self.jac[self.defect_jac] = ext[:, self.defect_mask_ext]
+
+    def _events(self, res: IntervalBatch) -> None:
+        """Event constraints on the state each phase's last interval ends in (before any jump)."""
+        for (r, p, i, entry), ph in zip(self.event_rows, self.ocp.phases):
+            if not ph.event:
+                continue
+            y = res.signals[i, -1:]
+            dy = None if res.dsignals is None else self._to_variables(res.dsignals[i, -1:], self.interval_frac[i])
+            for c_i, con in enumerate(ph.event):
+                vals, grads = self._constraint_values(con, y, dy)
+                self.g[r + c_i] = vals[0]
+                if grads is not None:
+                    mask = self._constraint_mask(con, self.interval_signal_mask)
+                    self.jac[entry:entry + int(mask.sum())] = grads[0, mask]
+                    entry += int(mask.sum())
 
     def _internal(self, res: IntervalBatch, h: np.ndarray) -> None:
         """Path constraints at every step midpoint and internal step end of every interval."""
@@ -524,12 +555,14 @@ class Transcription:
         dsig[:, 0::2], dsig[:, 1::2] = dmid, ds[:, 1:-1]
         return sig, dsig
 
-    def _to_variables(self, d: np.ndarray) -> np.ndarray:
-        """Derivatives wrt (x0, u_a, u_b, h) of every interval (first axis) -> wrt the decision
-        variables (x0, u_a, u_b, T_p); a constant control has u_a = u_b, so their columns add up."""
+    def _to_variables(self, d: np.ndarray, frac: np.ndarray | float | None = None) -> np.ndarray:
+        """Derivatives wrt (x0, u_a, u_b, h) of every interval (first axis; or of one whose
+        length is the fraction `frac` of its phase) -> wrt the decision variables (x0, u_a,
+        u_b, T_p); a constant control has u_a = u_b, so their columns add up."""
         nx, nc = self.nx, self.nc
         d = d.copy()
-        d[..., nx + 2 * nc] *= self.interval_frac.reshape((-1,) + (1,) * (d.ndim - 2))
+        frac = self.interval_frac if frac is None else np.atleast_1d(frac)
+        d[..., nx + 2 * nc] *= frac.reshape((-1,) + (1,) * (d.ndim - 2))
         if self.kind == "constant":
             d[..., nx:nx + nc] += d[..., nx + nc:nx + 2 * nc]
             d[..., nx + nc:nx + 2 * nc] = 0.0
@@ -671,11 +704,16 @@ class Transcription:
             path = lam[rows] / spacing
         else:
             path_t, path = times.copy(), np.zeros((len(times), 0))
-        r = self.terminal_rows[p][0]
         return PhaseDuals(np.vstack([defect[:1], defect]), path_t, path, zl[states] / at_nodes,
                           zu[states] / at_nodes, zl[controls] / at_controls, zu[controls] / at_controls,
-                          lam[r:r + len(self.ocp.phases[p].terminal)].copy(),
+                          self._terminal_duals(p, lam),
                           np.array([zl[self.T0 + p], zu[self.T0 + p]]))
+
+    def _terminal_duals(self, p: int, lam: np.ndarray) -> np.ndarray:
+        """Phase p's terminal constraints' multipliers, then its event constraints'."""
+        (r, *_), (e, *_) = self.terminal_rows[p], self.event_rows[p]
+        ph = self.ocp.phases[p]
+        return np.concatenate([lam[r:r + len(ph.terminal)], lam[e:e + len(ph.event)]])
 
     def _duals_from(self, plan: Plan) -> dict:
         """IPOPT multipliers for this mesh from a plan's multipliers, each phase's mapped by
@@ -697,7 +735,10 @@ class Transcription:
                 path_t, rows, spacing = self._path_points(p, times)
                 lam[rows] = at(d.path, path_t / T, d.path_t) * spacing
             r = self.terminal_rows[p][0]
-            lam[r:r + len(d.terminal)] = d.terminal
+            count = len(self.ocp.phases[p].terminal)
+            lam[r:r + count] = d.terminal[:count]
+            e = self.event_rows[p][0]
+            lam[e:e + len(d.terminal) - count] = d.terminal[count:]
             nodes = int(self.node0[p]) + np.arange(self.N[p] + 1)
             states = nodes[:, None] * nx + np.arange(nx)
             zl[states] = at(d.state_lower, tau, ph.t) * at_nodes
@@ -713,7 +754,7 @@ class Transcription:
     def _duals_fit(self, plan: Plan) -> bool:
         """Whether the plan's multipliers are those of a problem with these constraints."""
         return all(ph.duals is not None and ph.duals.defect.shape[1] == self.nx
-                   and ph.duals.path.shape[1] == len(self.ocp.path) and len(ph.duals.terminal) == len(mine.terminal)
+                   and ph.duals.path.shape[1] == len(self.ocp.path) and len(ph.duals.terminal) == len(mine.terminal) + len(mine.event)
                    for ph, mine in zip(plan.phases, self.ocp.phases))
 
     def point_from(self, plan: Plan) -> tuple[np.ndarray, dict | None]:

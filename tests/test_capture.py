@@ -2,6 +2,8 @@
 impulse balance, a closed form for one link, and the conservation laws of an
 inelastic capture."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -150,3 +152,27 @@ def test_plan_with_an_impulsive_capture_verifies_through_the_capture_map(paper_r
     assert np.max(np.abs(jump)) > 1e-2  # the rates jump
     assert planned == pytest.approx([traj[name][post] for name in omega], abs=1e-3 * np.max(np.abs(jump)))
     assert run.J != pytest.approx(paper_run(0.0).J, rel=1e-3)  # another problem than the paper's
+
+
+def test_softer_snatch_plans_keep_their_limits_in_the_re_simulation(paper_run):
+    """A capture speed limit costs reel effort; letting the winch pay out at the capture can
+    only help; the limits hold on the independently re-simulated capture."""
+    s = towcable.load_scenario("paper", {"pickup.capture": "impulsive", "pickup.0.max_capture_speed": 30.0})
+    zero = towcable.solve(s, warm_start=paper_run(0.0).plan)
+    free = towcable.solve(s.replace({"pickup.0.reel_rate_at_capture": "free"}), warm_start=zero.plan)
+    for run in (zero, free):
+        assert run.verified and run.summary["captures"][0]["tip_ground_speed_mps"] <= 30.0 * (1 + 1e-4)
+    assert zero.J > 5 * paper_run(0.0).J and free.J <= zero.J * (1 + 1e-6)
+    impulse = towcable.solve(s.replace({"pickup.0.max_capture_speed": math.inf, "pickup.0.max_impulse": 100.0}),
+                             warm_start=paper_run(0.0).plan)
+    links = impulse.summary["captures"][0]["impulse_links_Ns"]
+    assert impulse.verified and max(abs(v) for v in links) <= 100.0 * (1 + 1e-4)
+
+
+def test_tow_point_tension_limit_holds_along_the_re_simulated_plan(paper_run):
+    """h_t = 40 m, its peak tension cut by a tenth (at 0 m the peak is the towed body's own
+    weight after the pickup, which no plan can lower)."""
+    plain = paper_run(40.0)
+    limit = 0.9 * plain.summary["peak_tension_N"]
+    run = towcable.solve(plain.scenario.replace({"solver.tension_max": limit}), warm_start=plain.plan)
+    assert run.verified and run.summary["peak_tension_N"] <= limit * (1 + 1e-4) and run.J > plain.J

@@ -37,13 +37,19 @@ def close(tr: Transcription) -> None:
 
 @pytest.mark.parametrize("control, mesh, capture", [
     ("linear", (), "paper"), ("constant", (), "paper"), ("linear", (UNEVEN, UNEVEN[::-1]), "paper"),
-    ("constant", (UNEVEN, UNEVEN), "paper"), ("linear", (), "impulsive"), ("constant", (UNEVEN, UNEVEN), "impulsive")])
+    ("constant", (UNEVEN, UNEVEN), "paper"), ("linear", (), "impulsive"), ("constant", (UNEVEN, UNEVEN), "impulsive"),
+    ("linear", (), "limited")])
 def test_nlp_gradient_and_constraint_jacobian_match_finite_differences(control, mesh, capture):
-    """With an impulsive capture the first phase's last defect goes through the capture map."""
+    """With an impulsive capture the first phase's last defect goes through the capture map;
+    limited, its speed and impulses are constrained just before it, and the tension throughout."""
+    limits = {"pickup.0.max_capture_speed": 40.0, "pickup.0.max_impulse": 1000.0, "solver.tension_max": 9000.0}
     tr = transcription({"cable.n_links": 2, "cable.link_length": 300.0, "cable.l1_initial": 300.0,
-                        "solver.intervals_per_phase": 3, "solver.control": control, "pickup.0.capture": capture,
+                        "solver.intervals_per_phase": 3, "solver.control": control,
+                        "pickup.0.capture": "paper" if capture == "paper" else "impulsive",
+                        **(limits if capture == "limited" else {}),
                         "terrain.height": 40.0, "solver.workers": 1}, mesh=mesh)
-    assert bool(tr.jumps) == (capture == "impulsive")
+    assert bool(tr.jumps) == (capture != "paper")
+    assert len(tr.ocp.phases[0].event) == (3 if capture == "limited" else 0)
     rng = np.random.default_rng(0)
     z = tr.guess()
     z[tr.n_nodes * tr.nx:tr.T0] = rng.uniform(-0.5, 0.5, tr.T0 - tr.n_nodes * tr.nx)

@@ -1,8 +1,9 @@
 """The paper's snatch-pickup problem as an OCP on the cable FMU, built from a scenario.
 
 One phase per pickup, free durations; at each phase end the tip is on the target with
-zero reel rate; the payload is added to the tip mass at the event (and with an impulsive
-capture the link rates jump by the FMU's capture map); the tip stays above
+zero reel rate (or a free one); the payload is added to the tip mass at the event (and with
+an impulsive capture the link rates jump by the FMU's capture map), within the pickup's
+limits on the capture speed and impulse; the tip stays above
 terrain + clearance (at nodes, RK4 step ends and step midpoints); l1 >= l1_min; the
 cost is the integral of u_reel squared."""
 
@@ -45,16 +46,37 @@ def _phases(s: Scenario, tip_x: float) -> list[Phase]:
     for pk in s.pickup:
         guess = max((pk.x - prev_x) / s.aircraft.speed, sv.phase_duration_min * 1.5)
         guess = min(guess, sv.phase_duration_max * 0.9)
-        terminal = [_equal("x_tip", pk.x, 10.0), _equal("h_tip", pk.h, 10.0), _equal("l1_dot", 0.0, 1.0)]
-        jump, jump_tunables = {}, {}
+        terminal = [_equal("x_tip", pk.x, 10.0), _equal("h_tip", pk.h, 10.0)]
+        if pk.reel_rate_at_capture == "zero":
+            terminal.append(_equal("l1_dot", 0.0, 1.0))
+        tunables, jump, jump_tunables = {"m_end": mass}, {}, {}
         if pk.capture == "impulsive" and pk.payload_mass > 0.0:  # the link rates jump (towcable.capture)
             jump = {f"omega[{j}]": f"omega_captured[{j}]" for j in range(1, s.cable.n_links + 1)}
             jump_tunables = {"m_capture": pk.payload_mass}
-        phases.append(Phase(guess, (sv.phase_duration_min, sv.phase_duration_max), {"m_end": mass}, terminal,
-                            jump, jump_tunables))
+            if math.isfinite(pk.max_impulse):  # the capture outputs along the whole phase, for its last point
+                tunables.update(jump_tunables)
+        phases.append(Phase(guess, (sv.phase_duration_min, sv.phase_duration_max), tunables, terminal,
+                            jump, jump_tunables, _capture_limits(s, pk)))
         mass += pk.payload_mass
         prev_x = pk.x
     return phases
+
+
+def _speed_squared(y):
+    return y[:, 0] ** 2 + y[:, 1] ** 2, 2.0 * y
+
+
+def _capture_limits(s: Scenario, pk) -> list[Constraint]:
+    """Constraints on the state just before a capture: the tip's ground speed, and in an
+    impulsive capture every link's tension impulse."""
+    limits = []
+    if math.isfinite(pk.max_capture_speed):
+        limits.append(Constraint("tip ground speed at capture <= max", ["vx_tip", "vh_tip"], _speed_squared,
+                                 -math.inf, pk.max_capture_speed ** 2, 100.0))
+    if math.isfinite(pk.max_impulse) and pk.capture == "impulsive" and pk.payload_mass > 0.0:
+        limits += [Constraint(f"|link {j} impulse| <= max", [f"impulse_link[{j}]"], _identity, -pk.max_impulse,
+                              pk.max_impulse, 100.0) for j in range(1, s.cable.n_links + 1)]
+    return limits
 
 
 def _path(s: Scenario) -> list[Constraint]:
@@ -64,8 +86,8 @@ def _path(s: Scenario) -> list[Constraint]:
     path.append(Constraint("l1 >= l1_min", ["l1"], _identity, sv.l1_min, math.inf, 10.0))
     if math.isfinite(sv.l1_dot_max):
         path.append(Constraint("|l1_dot| <= max", ["l1_dot"], _identity, -sv.l1_dot_max, sv.l1_dot_max, 1.0))
-    if math.isfinite(sv.tension_min):
-        path.append(Constraint("tension >= min", ["tension"], _identity, sv.tension_min, math.inf, 100.0))
+    if math.isfinite(sv.tension_min) or math.isfinite(sv.tension_max):
+        path.append(Constraint("min <= tension <= max", ["tension"], _identity, sv.tension_min, sv.tension_max, 100.0))
     return path
 
 

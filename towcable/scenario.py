@@ -123,6 +123,7 @@ class Solver:
     l1_dot_max: float = _opt(math.inf, "(0, inf]", "m/s, bound on |reel rate|")
     u_reel_max: float = _opt(math.inf, "(0, inf]", "m/s^2, bound on |reel acceleration|")
     tension_min: float = _opt(-math.inf, "[-inf, inf)", "N, lower bound on the tow-point tension")
+    tension_max: float = _opt(math.inf, "(0, inf]", "N, upper bound on the tow-point tension")
     phase_duration_min: float = _opt(1.0, "(0, inf)", "s")
     phase_duration_max: float = _opt(120.0, "(0, inf)", "s")
     hessian: str = _opt("auto", doc="the Hessian IPOPT works with: the cost's exact one (constraint curvature "
@@ -144,6 +145,12 @@ class Pickup:
     capture: str = _opt("paper", doc="how the payload joins the tip: as in the paper (the states continuous, the "
                         "payload taken to the tip's speed for free) or impulsive (momentum conserved, the link rates "
                         "jump, the cable carries the impulse)", choices=CAPTURE_MODELS)
+    max_capture_speed: float = _opt(math.inf, "(0, inf]", "m/s, the tip's ground speed just before the capture at "
+                                    "most (a softer snatch)")
+    max_impulse: float = _opt(math.inf, "(0, inf]", "N s, every link's tension impulse in an impulsive capture at "
+                              "most (either sign)")
+    reel_rate_at_capture: str = _opt("zero", doc="the reel rate at the capture: zero, as in the paper, or free, so "
+                                     "that the winch may pay out to soften the snatch", choices=("zero", "free"))
 
 
 SECTIONS = {"aircraft": Aircraft, "cable": Cable, "body": Body, "environment": Environment, "terrain": Terrain,
@@ -315,6 +322,12 @@ def _check_consistency(s: Scenario) -> None:
         raise ScenarioError(f"solver.max_intervals_per_phase = {sv.max_intervals_per_phase}: with a mesh tolerance it "
                             f"must be at least twice solver.intervals_per_phase ({2 * sv.intervals_per_phase}), "
                             "the first halving that estimates the error")
+    for i, p in enumerate(s.pickup):
+        if math.isfinite(p.max_impulse) and p.capture != "impulsive":
+            raise ScenarioError(f"pickup.{i}.max_impulse: needs pickup.{i}.capture = impulsive (the paper's capture "
+                                "carries no impulse through the cable)")
+    if not sv.tension_max > sv.tension_min:
+        raise ScenarioError("solver.tension_max: must be greater than solver.tension_min")
     if s.cable.l1_initial < sv.l1_min:
         raise ScenarioError("cable.l1_initial: must be at least solver.l1_min")
     if s.cable.length > MAX_CABLE_LENGTH_M:
