@@ -103,7 +103,7 @@ typedef struct {
     int n;
     dual X[CABLE_MAX_NX], U[CABLE_NU];   /* state and input, with the seed directions */
     dual L[CABLE_MAX_LINKS];              /* link lengths */
-    dvec e[CABLE_MAX_LINKS];              /* link directions, tow point -> tip */
+    dvec e[CABLE_MAX_LINKS];              /* link directions, lower end -> upper end (r_j = r_j+1 + L_j e_j) */
     dvec ep[CABLE_MAX_LINKS];             /* their derivatives by the link angle */
     dual m[CABLE_MAX_LINKS];              /* lumped masses */
     dual mtail[CABLE_MAX_LINKS + 1];      /* sum of the masses from each one to the tip */

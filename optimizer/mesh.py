@@ -6,7 +6,8 @@ Each pass solves on a mesh M and, warm from it, on M halved. Wherever J converge
 at first order in the interval length, J_M's error is at most ERROR_FACTOR times the
 relative change of J between the two: that is the estimate, and the pass returns M's
 solution when it meets the tolerance. The halved mesh only measures, so it is solved just
-tightly enough for its J (ESTIMATE_SHARE) with the RK4 step length of M. Where the estimate
+tightly enough for its J (ESTIMATE_SHARE), with half M's RK4 steps per interval (M's step
+length, rounded up to whole steps). Where the estimate
 exceeds the tolerance, the next M splits the intervals of the old one that need it most (an
 indicator of at least SPLIT_SHARE of its largest value): where the two solutions' controls
 differ, and where the finer control bends (the jump of its slope, or of its value for a
@@ -31,10 +32,10 @@ from towcable.optimizer.problem import OCP, Discretisation
 from towcable.optimizer.solve import IPOPTOptions, OCPResult, solve_ocp
 
 IPOPT_ITERATION_CAP = -1  # IPOPT's status Maximum_Iterations_Exceeded
-SPLIT_SHARE = 0.25
+SPLIT_SHARE = 0.25  # intervals whose indicator is at least this share of its largest value are split
 ERROR_FACTOR = 2.0  # J_M - J* = C h^p gives |J_M - J*| = |J_M - J_M/2| / (1 - 2^-p) <= 2 |J_M - J_M/2| for p >= 1
-ESTIMATE_SHARE = 0.1  # the halved mesh's IPOPT tolerance as a share of the mesh tolerance (or the solve's, if tighter)
-ESTIMATE_CONSTRAINT_TOLERANCE = 1e-8  # its constraint violation at most, so its J is that of a feasible plan  # intervals whose indicator is at least this share of its largest value are split
+ESTIMATE_SHARE = 0.1  # the halved mesh's IPOPT tolerance as a share of the mesh tolerance (the solve's, if looser)
+ESTIMATE_CONSTRAINT_TOLERANCE = 1e-8  # its constraint violation at most, so its J is that of a feasible plan
 
 
 @dataclass(frozen=True)
@@ -73,6 +74,7 @@ class MeshResult:
     passes: list[MeshPass] = field(default_factory=list)
     iterations: int = 0  # IPOPT's, over every solve
     retried_finer: bool = False  # the first solve failed and was retried on its mesh halved
+    interrupted: bool = False  # the user stopped a later solve; `result` is the last converged one
 
 
 def split(disc: Discretisation, marks: list[np.ndarray]) -> Discretisation:
@@ -162,25 +164,28 @@ def refine(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(
                                     constraint_tolerance=ESTIMATE_CONSTRAINT_TOLERANCE)
 
     def estimate(coarse: OCPResult, d: Discretisation) -> OCPResult:
-        """The solve on d halved, at M's RK4 step length, tight enough for its J."""
+        """The solve on d halved, with half M's RK4 steps per interval, tight enough for its J."""
         steps = max(1, math.ceil(coarse.steps_per_interval / 2))
         return solve(dataclasses.replace(halve(d), steps_per_interval=steps), coarse.plan, measuring)
 
     def fits(d: Discretisation) -> bool:
         return max(d.intervals) <= mesh.max_intervals_per_phase
 
-    def done(result: OCPResult, d: Discretisation, error: float, converged: bool, reason: str) -> MeshResult:
-        return MeshResult(result, d, error, converged, reason, passes, iterations, retried)
+    def done(result: OCPResult, d: Discretisation, error: float, converged: bool, reason: str,
+             interrupted: bool = False) -> MeshResult:
+        return MeshResult(result, d, error, converged, reason, passes, iterations, retried, interrupted)
 
     passes: list[MeshPass] = []
     best: tuple[OCPResult, Discretisation, float] | None = None  # the last converged result, its mesh, estimate
 
     def stop(failed: OCPResult, d: Discretisation) -> MeshResult:
-        """After a failed solve: its result if a cap or the user ended it (they end the whole
-        refinement), else the last converged result."""
-        if best is None or _capped(failed):
+        """After a failed solve: the last converged result if there is one, else the failed one."""
+        if best is None:
             return done(failed, d, math.nan, False, f"a solve did not converge: {failed.ipopt.status_message}")
-        return done(*best, False, "a finer solve did not converge; the last converged one stands")
+        why = ("the user stopped it" if failed.ipopt.interrupted else "a cap ended it" if _capped(failed)
+               else "it did not converge")
+        return done(*best, False, f"a later solve stopped ({why}: {failed.ipopt.status_message}); the last "
+                                  "converged solution stands", interrupted=failed.ipopt.interrupted)
 
     coarse = solve(disc, start)
     retried = not coarse.ipopt.converged and not _capped(coarse) and fits(halve(disc))

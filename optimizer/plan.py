@@ -4,7 +4,7 @@ time (to warm-start primal and dual on another mesh or from a later time)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -37,8 +37,8 @@ class PhaseDuals:
     """A phase's NLP multipliers as functions of time: the shooting defects' at the node
     times (they approximate the costate, whatever the mesh); the path constraints' and the
     variable bounds' as densities per second (a point's multiplier over the spacing of its
-    points, which changes with the mesh); the terminal constraints' and the duration
-    bounds' as they are."""
+    points, which changes with the mesh); the terminal and event constraints' and the
+    duration bounds' as they are."""
 
     defect: np.ndarray  # (N+1, nx) at the node times; node 0 repeats node 1
     path_t: np.ndarray  # (P,) s, absolute: where the path constraints are held
@@ -47,8 +47,9 @@ class PhaseDuals:
     state_upper: np.ndarray
     control_lower: np.ndarray  # (values, nc) 1/s, at the control's times
     control_upper: np.ndarray
-    terminal: np.ndarray  # (n_terminal + n_event,): the terminal constraints', then the event ones'
+    terminal: np.ndarray  # (n_terminal,)
     duration: np.ndarray  # (2,): lower and upper bound multipliers
+    event: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (n_event,): the event constraints' (just before the phase's event)
 
     def after(self, t: float, node_t: np.ndarray, control_t: np.ndarray) -> "PhaseDuals":
         """From time t on, for a phase whose nodes and control values were at node_t and
@@ -57,14 +58,14 @@ class PhaseDuals:
         return PhaseDuals(_cut(node_t, self.defect, t), np.concatenate([[t], self.path_t[keep]]),
                           _cut(self.path_t, self.path, t), _cut(node_t, self.state_lower, t),
                           _cut(node_t, self.state_upper, t), _cut(control_t, self.control_lower, t),
-                          _cut(control_t, self.control_upper, t), self.terminal, self.duration)
+                          _cut(control_t, self.control_upper, t), self.terminal, self.duration, self.event)
 
     def to_dict(self) -> dict:
         return {name: np.asarray(getattr(self, name)).tolist() for name in self.__dataclass_fields__}
 
     @classmethod
     def from_dict(cls, d: dict) -> "PhaseDuals":
-        return cls(**{name: np.array(d[name], dtype=float) for name in cls.__dataclass_fields__})
+        return cls(**{name: np.array(d.get(name, []), dtype=float) for name in cls.__dataclass_fields__})
 
 
 @dataclass(frozen=True)

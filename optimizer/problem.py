@@ -131,11 +131,16 @@ class OCP:
             raise ValueError(f"{sorted(both)[0]!r} cannot be both a control and a fixed input")
         signals = set(self.model.state_names) | set(self.controls) | set(self.model.output_names)
         used = [(c.name, s) for c in self.path for s in c.signals]
-        used += [(c.name, s) for ph in self.phases for c in ph.terminal for s in c.signals]
+        used += [(c.name, s) for ph in self.phases for c in (*ph.terminal, *ph.event) for s in c.signals]
         used += [("rates", s) for pair in self.rates.items() for s in pair]
         for where, name in used:
             if name not in signals:
                 raise ValueError(f"{where}: {name!r} is not a state, control or output of the model")
+        for p, ph in enumerate(self.phases):
+            for state, output in ph.jump.items():
+                if state not in self.model.state_names or output not in self.model.output_names:
+                    raise ValueError(f"phase {p + 1} jump {state!r} -> {output!r}: a jump sets a state of the model "
+                                     "to an output of it")
         for name in self.state_bounds:
             if name not in self.model.state_names:
                 raise ValueError(f"state_bounds: {name!r} is not a state of the model")

@@ -3,10 +3,10 @@
 Decision variables: the state at every shooting node (phases share their boundary
 node, which holds the state just after the event: continuous, or the phase's jump map of
 the state its last interval ends in), the control at every node of every phase (so they
-may jump at an event), and each phase's duration. Constraints: the
-shooting defects, path constraints at the nodes and at every internal RK4 step end,
-and terminal constraints at each phase end. Between step ends, path constraints are
-also held at every step's midpoint, where a signal with a known rate (OCP.rates) is
+may jump at an event), and each phase's duration. Constraints: the shooting defects,
+path constraints at the nodes and at every internal RK4 step end, terminal constraints
+at each phase end, and event constraints on the state just before each event (its last
+interval's end). Between step ends, path constraints are also held at every step's midpoint, where a signal with a known rate (OCP.rates) is
 estimated by cubic Hermite interpolation and any other linearly. The cost is the
 OCP's integral of the controls, by Gauss-Legendre over each interval.
 
@@ -74,7 +74,7 @@ class Transcription:
         self.control_index = [fmu.input_names.index(name) for name in ocp.controls]
         self.phase_tunables = self._complete_tunables()
         self.jumps = self._jumps()
-        self.jumped_states = sorted({i for _, _, states, _ in self.jumps for i in states})
+        self.jumped_states = sorted({i for _, _, states in self.jumps for i in states})
         self.interval = interval_class(disc.backend)(fmu, ocp.controls, self.signals, steps, self.u_base)
         self._build_rows()
         self.integrator = (SerialIntegrator(self.interval) if disc.workers <= 1
@@ -91,25 +91,18 @@ class Transcription:
         start = {name: model.start_values.get(name, float(model.variable(name).start or 0.0)) for name in names}
         return [{**start, **ph.tunables} for ph in self.ocp.phases]
 
-    def _jumps(self) -> list[tuple[int, int, list[int], list[str]]]:
-        """Per phase with a jump map: the phase, its last interval, the states that jump and
-        the outputs they jump to."""
-        fmu, out = self.ocp.model, []
-        last = np.cumsum(self.N) - 1
-        for p, ph in enumerate(self.ocp.phases):
-            if ph.jump:
-                unknown = [name for name in ph.jump if name not in fmu.state_names]
-                if unknown:
-                    raise ValueError(f"phase {p + 1}: jump of {', '.join(unknown)}, which are not states of the model")
-                out.append((p, int(last[p]), [fmu.state_names.index(name) for name in ph.jump], list(ph.jump.values())))
-        return out
+    def _jumps(self) -> list[tuple[int, int, list[int]]]:
+        """Per phase with a jump map: the phase, its last interval and the states that jump."""
+        states, last = self.ocp.model.state_names, np.cumsum(self.N) - 1
+        return [(p, int(last[p]), [states.index(name) for name in ph.jump])
+                for p, ph in enumerate(self.ocp.phases) if ph.jump]
 
     def jump_map(self, p: int, x: np.ndarray, uc: np.ndarray, derivatives: bool):
         """The state after phase p's event from the state x before it, with the controls uc
         there, and (derivatives) its Jacobians wrt x (nx, nx) and uc (nx, nc)."""
         fmu, ph = self.ocp.model, self.ocp.phases[p]
         states = [fmu.state_names.index(name) for name in ph.jump]
-        fmu.set_tunable({**self.phase_tunables[p], **ph.jump_tunables})
+        fmu.set_tunable({**self.phase_tunables[p], **ph.jump_tunables})  # each phase's evaluation sets its own
         u = self.u_base.copy()
         u[self.control_index] = uc
         after = np.array(x, dtype=float)
@@ -271,12 +264,14 @@ class Transcription:
                 cols += list(row_cols)
                 r += 1
         self.event_rows = []
+        self.event_masks = [[self._constraint_mask(c, self.interval_signal_mask) for c in ph.event]
+                            for ph in ocp.phases]
         last = np.cumsum(self.N) - 1
         for p, ph in enumerate(ocp.phases):
             zcols = self.defect_rows[int(last[p])][3]  # the last interval's
             self.event_rows.append((r, p, int(last[p]), len(rows)))
-            for c in ph.event:
-                row_cols = np.array(zcols)[self._constraint_mask(c, self.interval_signal_mask)]
+            for mask in self.event_masks[p]:
+                row_cols = np.array(zcols)[mask]
                 rows += [r] * len(row_cols)
                 cols += list(row_cols)
                 r += 1
@@ -451,7 +446,7 @@ class Transcription:
         x_end, dx_end = res.x_end, res.dx_end
         if self.jumps:
             x_end, dx_end = x_end.copy(), None if dx_end is None else dx_end.copy()
-            for p, i, _, _ in self.jumps:
+            for p, i, _ in self.jumps:
                 x_end[i], Jx, Ju = self.jump_map(p, res.x_end[i], z[self.interval_ub[i]], dx_end is not None)
                 if dx_end is not None:
                     dx_end[i] = Jx @ res.dx_end[i]
@@ -469,11 +464,10 @@ class Transcription:
                 continue
             y = res.signals[i, -1:]
             dy = None if res.dsignals is None else self._to_variables(res.dsignals[i, -1:], self.interval_frac[i])
-            for c_i, con in enumerate(ph.event):
+            for c_i, (con, mask) in enumerate(zip(ph.event, self.event_masks[p])):
                 vals, grads = self._constraint_values(con, y, dy)
                 self.g[r + c_i] = vals[0]
                 if grads is not None:
-                    mask = self._constraint_mask(con, self.interval_signal_mask)
                     self.jac[entry:entry + int(mask.sum())] = grads[0, mask]
                     entry += int(mask.sum())
 
@@ -704,16 +698,11 @@ class Transcription:
             path = lam[rows] / spacing
         else:
             path_t, path = times.copy(), np.zeros((len(times), 0))
+        r, e = self.terminal_rows[p][0], self.event_rows[p][0]
         return PhaseDuals(np.vstack([defect[:1], defect]), path_t, path, zl[states] / at_nodes,
                           zu[states] / at_nodes, zl[controls] / at_controls, zu[controls] / at_controls,
-                          self._terminal_duals(p, lam),
-                          np.array([zl[self.T0 + p], zu[self.T0 + p]]))
-
-    def _terminal_duals(self, p: int, lam: np.ndarray) -> np.ndarray:
-        """Phase p's terminal constraints' multipliers, then its event constraints'."""
-        (r, *_), (e, *_) = self.terminal_rows[p], self.event_rows[p]
-        ph = self.ocp.phases[p]
-        return np.concatenate([lam[r:r + len(ph.terminal)], lam[e:e + len(ph.event)]])
+                          lam[r:r + len(self.ocp.phases[p].terminal)].copy(),
+                          np.array([zl[self.T0 + p], zu[self.T0 + p]]), lam[e:e + len(self.ocp.phases[p].event)].copy())
 
     def _duals_from(self, plan: Plan) -> dict:
         """IPOPT multipliers for this mesh from a plan's multipliers, each phase's mapped by
@@ -735,10 +724,9 @@ class Transcription:
                 path_t, rows, spacing = self._path_points(p, times)
                 lam[rows] = at(d.path, path_t / T, d.path_t) * spacing
             r = self.terminal_rows[p][0]
-            count = len(self.ocp.phases[p].terminal)
-            lam[r:r + count] = d.terminal[:count]
+            lam[r:r + len(d.terminal)] = d.terminal
             e = self.event_rows[p][0]
-            lam[e:e + len(d.terminal) - count] = d.terminal[count:]
+            lam[e:e + len(d.event)] = d.event
             nodes = int(self.node0[p]) + np.arange(self.N[p] + 1)
             states = nodes[:, None] * nx + np.arange(nx)
             zl[states] = at(d.state_lower, tau, ph.t) * at_nodes
@@ -754,7 +742,7 @@ class Transcription:
     def _duals_fit(self, plan: Plan) -> bool:
         """Whether the plan's multipliers are those of a problem with these constraints."""
         return all(ph.duals is not None and ph.duals.defect.shape[1] == self.nx
-                   and ph.duals.path.shape[1] == len(self.ocp.path) and len(ph.duals.terminal) == len(mine.terminal) + len(mine.event)
+                   and ph.duals.path.shape[1] == len(self.ocp.path) and len(ph.duals.terminal) == len(mine.terminal) and len(ph.duals.event) == len(mine.event)
                    for ph, mine in zip(plan.phases, self.ocp.phases))
 
     def point_from(self, plan: Plan) -> tuple[np.ndarray, dict | None]:
@@ -764,6 +752,7 @@ class Transcription:
         pt = plan.point
         if pt is not None and (pt.n, pt.m, plan.intervals, plan.control_kind) == (self.n, self.m, tuple(self.N),
                                                                                     self.kind) \
+                and self._duals_fit(plan) \
                 and all(np.allclose((ph.t - ph.t[0]) / ph.duration, tau, rtol=0.0, atol=1e-12)
                         for ph, tau in zip(plan.phases, self.tau)):
             return pt.z.copy(), {"lambda": pt.multipliers_g, "zl": pt.multipliers_lower, "zu": pt.multipliers_upper}

@@ -33,7 +33,7 @@ def test_capture_matches_an_independent_cartesian_impulse_balance(cable, n):
         got, want = capture_outputs(fmu, x, n), ref.capture(ref.params(n=n), x, M_P)
         assert got["omega"] == pytest.approx(want["omega"], rel=1e-12, abs=1e-12)
         assert got["impulse_link"] == pytest.approx(want["impulse_link"], rel=1e-10, abs=1e-9)
-        assert got["winch"] == got["impulse_link"][0]
+        assert got["winch"] == pytest.approx(want["impulse_link"][0], rel=1e-10, abs=1e-9)  # the reel constraint's
         assert got["tow"] == pytest.approx(want["impulse_tow"], rel=1e-10, abs=1e-9)
 
 
@@ -143,7 +143,6 @@ def test_plan_with_an_impulsive_capture_verifies_through_the_capture_map(paper_r
     first = run.summary["captures"][0]
     assert first["model"] == "impulsive" and first["impulse_ignored_Ns"] is None
     assert first["energy_dissipated_J"] > 0.0 and len(first["impulse_links_Ns"]) == 6
-    assert first["impulse_winch_Ns"] == first["impulse_links_Ns"][0]
     t1, traj = run.plan.event_times[0], run.trajectory
     pre, post = np.flatnonzero(traj["time"] == t1)  # the re-simulation's last sample of phase 1, first of phase 2
     omega = [f"omega[{j}]" for j in range(1, 7)]

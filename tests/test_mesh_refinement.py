@@ -10,7 +10,7 @@ import towcable
 from towcable.model.cable_fmu import CableFMU
 from towcable.optimizer.mesh import MeshOptions, control_difference, refine, split
 from towcable.optimizer.problem import OCP, Constraint, Discretisation, Phase
-from towcable.optimizer.solve import IPOPTOptions
+from towcable.optimizer.solve import IPOPTOptions, solve_ocp
 from towcable.problem import discretisation, pickup_ocp
 from towcable.report import summary_text
 from towcable.study import WIND_X
@@ -65,6 +65,19 @@ def test_with_a_saturated_control_the_mesh_closes_in_on_its_kinks_and_the_estima
     for kink in (T / 2 - s, T / 2 + s):
         k = np.searchsorted(t, kink) - 1
         assert h[k] == h.min() <= h.max() / 8  # the interval holding each kink is among the finest
+
+
+def test_a_cap_during_the_estimate_keeps_the_converged_solution(fmu_path):
+    """The iteration cap is over every solve: when it cuts the estimate's solve short, the
+    solution already converged stands, unestimated, and says why."""
+    disc = Discretisation((4,), steps_per_interval=2)
+    with CableFMU(fmu_path(1)) as fmu:
+        ocp = reel_double_integrator(fmu, 1.0)
+        alone = solve_ocp(ocp, disc, IPOPTOptions(tolerance=1e-10))
+        out = refine(ocp, disc, IPOPTOptions(tolerance=1e-10, max_iterations=alone.ipopt.iterations + 1))
+    assert alone.ipopt.converged and out.result.ipopt.converged and not out.converged
+    assert out.result.J == pytest.approx(alone.J, rel=1e-9) and np.isnan(out.error_rel) and not out.interrupted
+    assert "a cap ended it" in out.reason and out.iterations == alone.ipopt.iterations + 1
 
 
 def test_split_halves_the_marked_intervals_only():

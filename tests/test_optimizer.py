@@ -332,3 +332,21 @@ def test_a_constraint_on_an_unknown_signal_is_refused_by_name(fmu_path):
         phase = Phase(5.0, (5.0, 5.0), {}, [Constraint("tip", ["z_tip"], lambda y: (y[:, 0], np.ones_like(y)))])
         with pytest.raises(ValueError, match="tip: 'z_tip' is not a state, control or output of the model"):
             OCP(model=fmu, controls=("u_reel",), x_initial=fmu.x0, phases=[phase])
+
+
+def test_multipliers_carry_over_only_to_the_same_terminal_and_event_constraints(paper_run):
+    """Dropping the zero reel rate at the first capture and limiting its speed keeps the row
+    count (3 terminal constraints become 2 and 1 event constraint) but not their meaning: the
+    plan's point and multipliers must not be reused there."""
+    plan = paper_run(40.0).plan
+    same = transcription({"terrain.height": 40.0, "solver.mesh_tolerance": 0.0}, plan.point.steps_per_interval)
+    other = transcription({"terrain.height": 40.0, "solver.mesh_tolerance": 0.0,
+                           "pickup.0.reel_rate_at_capture": "free", "pickup.0.max_capture_speed": 40.0},
+                          plan.point.steps_per_interval)
+    assert (other.n, other.m) == (same.n, same.m)
+    z, warm = same.point_from(plan)
+    assert np.array_equal(z, plan.point.z) and warm is not None
+    z, warm = other.point_from(plan)
+    assert warm is None and not np.array_equal(z, plan.point.z)
+    for tr in (same, other):
+        close(tr)

@@ -12,6 +12,7 @@ from towcable.fmu_build import build_fmu, build_model_fmu
 from towcable.model import VariableTable
 from towcable.model.cable_fmu import CableFMU
 from towcable.simulate import simulate
+from towcable.verify import limits_broken, resimulate
 
 SPRING_MASS = Path(__file__).parent / "models" / "spring_mass"
 
@@ -85,3 +86,15 @@ def test_integrator_refuses_tables_that_do_not_fit(fmu_path):
             integrate(fmu, fmu.x0, np.array([0.0, 1.0]), bad, np.zeros(fmu.nu), 1e-8)
         with pytest.raises(ValueError, match="t_out must hold at least one time"):
             integrate(fmu, fmu.x0, np.array([]), good, np.zeros(fmu.nu), 1e-8)
+
+
+def test_a_plan_that_breaks_a_limit_it_was_not_made_for_is_not_verified(paper_run):
+    """The paper's plan at h_t = 0 m crosses the first target at about 42 m/s and peaks at
+    about 1.7 kN: checked against tighter limits than it was planned for, it fails them."""
+    run = paper_run(0.0)
+    check = resimulate(run.scenario, run.plan)
+    assert check.verified and not limits_broken(run.scenario, check.trajectory, check.captures)
+    tight = run.scenario.replace({"pickup.0.max_capture_speed": 40.0, "solver.tension_max": 1500.0})
+    again = resimulate(tight, run.plan)
+    assert not again.verified
+    assert limits_broken(tight, again.trajectory, again.captures) == ["solver.tension_max", "pickup.0.max_capture_speed"]

@@ -53,4 +53,4 @@ def capture_text(k: int, c: dict) -> str:
         return head + f"{c['impulse_ignored_Ns']:.0f} N s given to the payload by no part of the cable"
     tow = (c["impulse_tow_point_Ns"][0] ** 2 + c["impulse_tow_point_Ns"][1] ** 2) ** 0.5
     return head + (f"impulse {tow:.0f} N s at the tow point, {c['impulse_winch_Ns']:.0f} N s on the winch, up to "
-                   f"{max(c['impulse_links_Ns']):.0f} N s in a link; {c['energy_dissipated_J'] / 1e3:.1f} kJ dissipated")
+                   f"{max(map(abs, c['impulse_links_Ns'])):.0f} N s in a link; {c['energy_dissipated_J'] / 1e3:.1f} kJ dissipated")

@@ -86,7 +86,7 @@ def summary(s: Scenario, out: OCPResult, check: Verification, wall_s: float,
     res = out.ipopt
     return {
         "scenario": s.name,
-        "status": _status(res),
+        "status": "interrupted" if mesh and mesh.interrupted else _status(res),
         "ipopt_status": res.status,
         "ipopt_message": res.status_message,
         "verified": bool(res.converged and check.verified),

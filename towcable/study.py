@@ -3,8 +3,8 @@
 Cases are solved in sweep order along chains; each warm-starts from the nearest case
 of its chain already verified, and independent chains may run in parallel processes.
 A case that fails is retried from its other solved neighbours, then from the
-equilibrium guess, before it is reported failed (each solve retries itself on a finer
-control mesh, see optimizer.mesh). A case
+equilibrium guess, before it is reported failed (with a mesh tolerance, each solve also
+retries itself on a finer control mesh, see optimizer.mesh). A case
 whose verified log exists is skipped, so an interrupted sweep resumes where it stopped."""
 
 from __future__ import annotations

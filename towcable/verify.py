@@ -1,8 +1,8 @@
 """Independent check of a plan: re-simulate its control with an adaptive integrator at
 tight tolerance (Dormand-Prince 5(4) in compiled code, stepping to every control node),
 phase by phase with the payload captured between phases (towcable.capture), and measure
-the miss at each target, the clearance over the terrain along the whole path and what
-each capture carries."""
+the miss at each target, the clearance over the terrain along the whole path, what each
+capture carries and whether the scenario's limits on them and on the tension hold."""
 
 from __future__ import annotations
 
@@ -23,6 +23,7 @@ from towcable.terrain import profile
 SAMPLE_S = 0.02  # the trajectory's output interval
 MISS_LIMIT_M = 0.1
 CLEARANCE_SLACK_M = 0.01
+LIMIT_SLACK = 1e-3  # relative, on the tension and capture limits
 RTOL = 1e-10  # relative tolerance; the absolute one is RTOL times each state's nominal value
 
 
@@ -80,6 +81,21 @@ def _phases(fmu: CableFMU, s: Scenario, plan: Plan) -> tuple[list[np.ndarray], l
     return pieces, captures
 
 
+def limits_broken(s: Scenario, traj: np.ndarray, captures: list[Capture]) -> list[str]:
+    """The scenario's limits on the tension and the captures that the re-simulated plan
+    breaks by more than LIMIT_SLACK (relative): the constraints hold only at the points
+    where the plan enforced them."""
+    broken = []
+    if np.max(traj["tension"]) > s.solver.tension_max * (1 + LIMIT_SLACK):
+        broken.append("solver.tension_max")
+    for i, (pk, c) in enumerate(zip(s.pickup, captures)):
+        if c.tip_ground_speed_mps > pk.max_capture_speed * (1 + LIMIT_SLACK):
+            broken.append(f"pickup.{i}.max_capture_speed")
+        if c.impulse_links_Ns and max(map(abs, c.impulse_links_Ns)) > pk.max_impulse * (1 + LIMIT_SLACK):
+            broken.append(f"pickup.{i}.max_impulse")
+    return broken
+
+
 def resimulate(s: Scenario, plan: Plan) -> Verification:
     """Re-runs the plan's control from its initial state on an instance of its own; a
     failed simulation is reported, not raised."""
@@ -91,6 +107,7 @@ def resimulate(s: Scenario, plan: Plan) -> Verification:
     misses = [float(np.hypot(p["x_tip"][-1] - pk.x, p["h_tip"][-1] - pk.h)) for p, pk in zip(pieces, s.pickup)]
     traj = np.concatenate(pieces)
     min_clear = float(np.min(traj["h_tip"] - profile(s.terrain, traj["x_tip"])))
-    verified = all(m < MISS_LIMIT_M for m in misses) and min_clear >= s.terrain.clearance - CLEARANCE_SLACK_M
+    verified = (all(m < MISS_LIMIT_M for m in misses) and min_clear >= s.terrain.clearance - CLEARANCE_SLACK_M
+                and not limits_broken(s, traj, captures))
     return Verification(traj, misses, min_clear, bool(verified), float(np.max(traj["tension"])),
                         float(np.min(traj["tension"])), float(np.max(traj["deflection_max"])), captures=captures)
