@@ -113,7 +113,7 @@ def test_bad_sweeps_are_named(sweep, message):
         study.parse_sweep(sweep)
 
 
-def test_paper_studies_have_the_papers_cases():
+def test_named_studies_have_their_cases():
     terrain = study.paper_cases("terrain")
     assert sorted(c.overrides["terrain.height"] for c in terrain) == [float(h) for h in range(0, 120, 10)]
     assert [c.overrides["terrain.height"] for c in terrain if c.chain == "up"] == [0.0, 10.0, 20.0, 30.0, 40.0, 50.0]
@@ -124,6 +124,12 @@ def test_paper_studies_have_the_papers_cases():
     assert {c.overrides["wind.pulse_amplitude"] for c in gust if c.chain == "head"} == {-10.0}
     wind = [c.overrides["wind.pulse_amplitude"] for c in study.paper_cases("wind")]
     assert min(wind) == -19.0 and max(wind) == 19.0 and wind[0] == 0.0
+    snatch = study.paper_cases("snatch")
+    assert len(snatch) == 32 and {c.chain for c in snatch} == {"ht0_zero", "ht0_free", "ht50_zero", "ht50_free"}
+    assert all(c.overrides["pickup.capture"] == "impulsive" for c in snatch)
+    chain = [c for c in snatch if c.chain == "ht50_free"]  # from no limit down to 5 m/s, each from the last
+    assert [c.overrides.get("pickup.0.max_capture_speed") for c in chain] == [None, 35, 30, 25, 20, 15, 10, 5]
+    assert [c.coords[0] for c in chain] == sorted((c.coords[0] for c in chain), reverse=True)
 
 
 # J on the starting mesh alone (20 intervals per phase, solver.mesh_tolerance = 0): the

@@ -207,7 +207,7 @@ def cmd_study(args) -> int:
     tables = study.write_tables(outcomes, out, args.name)
     data = [study_figures.CaseData(o) for o in outcomes]
     figures = {"terrain": study_figures.terrain_figures, "gust": study_figures.gust_figures,
-               "wind": study_figures.wind_figures}
+               "wind": study_figures.wind_figures, "snatch": study_figures.snatch_figures}
     if args.name in figures:
         figs = figures[args.name](data, out)
     else:
@@ -282,7 +282,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_replay)
 
     t = sub.add_parser("study", help="a sweep of solves: the paper's terrain, gust and wind studies, or your own")
-    t.add_argument("name", choices=["terrain", "gust", "wind", "custom"])
+    t.add_argument("name", choices=["terrain", "gust", "wind", "snatch", "custom"])
     t.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's case)")
     t.add_argument("--sweep", action="append", metavar="KEY=SPEC",
                    help="custom studies: a scenario key over start:stop:step or v1,v2,... (twice for a grid)")

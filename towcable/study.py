@@ -27,6 +27,9 @@ from towcable.run import solve
 
 GUST_X = (200.0, 400.0)  # eq 68
 WIND_X = (0.0, 800.0)  # eq 69
+SNATCH_HEIGHTS = (0.0, 50.0)  # m, the hills of the snatch study
+SNATCH_SPEEDS = (None, 35.0, 30.0, 25.0, 20.0, 15.0, 10.0, 5.0)  # m/s, its limits on the capture speed (None: none)
+UNLIMITED_SPEED_M_S = 45.0  # where "no limit" sits among the limits, for the continuation's distances
 
 
 @dataclass
@@ -107,7 +110,18 @@ def paper_cases(name: str) -> list[Case]:
                                         "wind.pulse_x0": WIND_X[0], "wind.pulse_x1": WIND_X[1]}, (v,),
                      "head" if v < 0 else "tail")
                 for v in speeds]
-    raise ValueError(f"unknown study {name!r}: terrain, gust, wind or custom")
+    if name == "snatch":  # impulsive captures, ever softer: a chain per hill and reel-rate condition
+        return [_snatch_case(h, reel, v) for h in SNATCH_HEIGHTS for reel in ("zero", "free") for v in SNATCH_SPEEDS]
+    raise ValueError(f"unknown study {name!r}: terrain, gust, wind, snatch or custom")
+
+
+def _snatch_case(height: float, reel: str, speed: float | None) -> Case:
+    overrides = {"terrain.kind": "hill", "terrain.height": height, "pickup.capture": "impulsive",
+                 "pickup.0.reel_rate_at_capture": reel}
+    if speed is not None:
+        overrides["pickup.0.max_capture_speed"] = speed
+    label = f"snatch_ht{height:g}_{reel}_v{'none' if speed is None else f'{speed:g}'}"
+    return Case(label, overrides, (UNLIMITED_SPEED_M_S if speed is None else speed,), f"ht{height:g}_{reel}")
 
 
 def custom_cases(sweeps: list[str]) -> list[Case]:

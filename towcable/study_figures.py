@@ -176,6 +176,26 @@ def wind_figures(cases: list[CaseData], out: Path) -> list[Path]:
     return paths
 
 
+def snatch_figures(cases: list[CaseData], out: Path) -> list[Path]:
+    """The cost of a softer snatch: J and the tow point's impulse against the tip's speed at
+    the first capture, a line per hill and reel-rate condition."""
+    fig, (a, b) = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
+    for k, chain in enumerate(sorted({c.outcome.case.chain for c in cases})):
+        ok = sorted((c for c in cases if c.ok and c.outcome.case.chain == chain),
+                    key=lambda c: c.summary["captures"][0]["tip_ground_speed_mps"])
+        if not ok:
+            continue
+        first = [c.summary["captures"][0] for c in ok]
+        speed = [f["tip_ground_speed_mps"] for f in first]
+        a.plot(speed, [c.summary["J"] for c in ok], "o-", ms=4, color=f"C{k}", label=chain.replace("_", ", reel rate "))
+        b.plot(speed, [float(np.hypot(*f["impulse_tow_point_Ns"])) for f in first], "o-", ms=4, color=f"C{k}")
+    a.set_yscale("log")
+    a.legend(fontsize=8)
+    _style(a, "", "J (m$^2$/s$^3$)", "The cost of a softer snatch (impulsive capture)")
+    _style(b, "tip ground speed at the first capture (m/s)", "tow point's impulse (N s)")
+    return _save(fig, out, "snatch_cost_vs_capture_speed")
+
+
 def custom_figures(cases: list[CaseData], out: Path, keys: list[str]) -> list[Path]:
     """Cost against the swept key (a line for one key, a map for two)."""
     pts = [(c.outcome.case.coords, c.summary["J"]) for c in cases if c.ok]
