@@ -66,8 +66,8 @@ class Transcription:
         self.n = self.T0 + self.P
         path_signals = {s for c in ocp.path for s in c.signals}
         path_signals |= {ocp.rates[s] for s in path_signals if s in ocp.rates}
-        self.signals = sorted(path_signals | {s for ph in ocp.phases for c in (*ph.terminal, *ph.event)
-                                              for s in c.signals})
+        self.signals = sorted(path_signals | {s for ph in ocp.phases for c in ph.terminal for s in c.signals})
+        self.event_signals = [sorted({s for c in ph.event for s in c.signals}) for ph in ocp.phases]
         self.n_internal = 2 * steps - 1  # step midpoints and internal step ends, per interval
         self.sig_index = {s: i for i, s in enumerate(self.signals)}
         self.u_base = ocp.input_vector()
@@ -97,20 +97,42 @@ class Transcription:
         return [(p, int(last[p]), [states.index(name) for name in ph.jump])
                 for p, ph in enumerate(self.ocp.phases) if ph.jump]
 
-    def jump_map(self, p: int, x: np.ndarray, uc: np.ndarray, derivatives: bool):
-        """The state after phase p's event from the state x before it, with the controls uc
-        there, and (derivatives) its Jacobians wrt x (nx, nx) and uc (nx, nc)."""
+    def _at_event(self, p: int, x: np.ndarray, uc: np.ndarray, names: list[str], derivatives: bool):
+        """Signals (outputs, states or controls) at phase p's event, at the state x before it
+        and the controls uc there, with the phase's tunables and its jump tunables: their
+        values (k,) and (derivatives) Jacobians wrt x (k, nx) and uc (k, nc)."""
         fmu, ph = self.ocp.model, self.ocp.phases[p]
-        states = [fmu.state_names.index(name) for name in ph.jump]
         fmu.set_tunable({**self.phase_tunables[p], **ph.jump_tunables})  # each phase's evaluation sets its own
         u = self.u_base.copy()
         u[self.control_index] = uc
+        outputs = [name for name in names if name in fmu.output_names]
+        y, C, D = np.zeros(len(names)), np.zeros((len(names), self.nx)), np.zeros((len(names), self.nc))
+        if outputs and derivatives:
+            _, _, _, yo, Co, Do = fmu.jacobian(x, u, list(self.ocp.controls), outputs)
+        elif outputs:
+            yo, Co, Do = fmu.outputs_at(x, u, outputs), None, None
+        for k, name in enumerate(names):
+            if name in fmu.state_names:
+                y[k], C[k, fmu.state_names.index(name)] = x[fmu.state_names.index(name)], 1.0
+            elif name in self.ocp.controls:
+                y[k], D[k, self.ocp.controls.index(name)] = uc[self.ocp.controls.index(name)], 1.0
+            else:
+                o = outputs.index(name)
+                y[k] = yo[o]
+                if derivatives:
+                    C[k], D[k] = Co[o], Do[o]
+        return (y, C, D) if derivatives else (y, None, None)
+
+    def jump_map(self, p: int, x: np.ndarray, uc: np.ndarray, derivatives: bool):
+        """The state after phase p's event from the state x before it, with the controls uc
+        there, and (derivatives) its Jacobians wrt x (nx, nx) and uc (nx, nc)."""
+        ph = self.ocp.phases[p]
+        states = [self.ocp.model.state_names.index(name) for name in ph.jump]
+        y, C, D = self._at_event(p, x, uc, list(ph.jump.values()), derivatives)
         after = np.array(x, dtype=float)
-        if not derivatives:
-            after[states] = fmu.outputs_at(x, u, list(ph.jump.values()))
-            return after, None, None
-        _, _, _, y, C, D = fmu.jacobian(x, u, list(self.ocp.controls), list(ph.jump.values()))
         after[states] = y
+        if not derivatives:
+            return after, None, None
         Jx, Ju = np.eye(self.nx), np.zeros((self.nx, self.nc))
         Jx[states], Ju[states] = C, D
         return after, Jx, Ju
@@ -264,14 +286,15 @@ class Transcription:
                 cols += list(row_cols)
                 r += 1
         self.event_rows = []
-        self.event_masks = [[self._constraint_mask(c, self.interval_signal_mask) for c in ph.event]
-                            for ph in ocp.phases]
+        self.event_mask = np.ones(nx + 2 * self.nc + 1, dtype=bool)  # all of the last interval's columns
+        if self.kind == "constant":
+            self.event_mask[nx + self.nc:nx + 2 * self.nc] = False  # u_b is u_a
         last = np.cumsum(self.N) - 1
         for p, ph in enumerate(ocp.phases):
             zcols = self.defect_rows[int(last[p])][3]  # the last interval's
             self.event_rows.append((r, p, int(last[p]), len(rows)))
-            for mask in self.event_masks[p]:
-                row_cols = np.array(zcols)[mask]
+            for _ in ph.event:
+                row_cols = np.array(zcols)[self.event_mask]
                 rows += [r] * len(row_cols)
                 cols += list(row_cols)
                 r += 1
@@ -431,7 +454,7 @@ class Transcription:
         self.timing["evaluations"] += 1
         self.timing["intervals_s"] += t1 - t0
         self._defects(z, res)
-        self._events(res)
+        self._events(z, res)
         if self.ocp.path:
             self._internal(res, z[self.T0 + self.interval_phase] * self.interval_frac)
         self._nodes(z, derivatives)
@@ -457,19 +480,28 @@ class Transcription:
             ext = np.concatenate([-dz, np.ones((len(dz), nx, 1))], axis=2)
             self.jac[self.defect_jac] = ext[:, self.defect_mask_ext]
 
-    def _events(self, res: IntervalBatch) -> None:
-        """Event constraints on the state each phase's last interval ends in (before any jump)."""
+    def _events(self, z: np.ndarray, res: IntervalBatch) -> None:
+        """Event constraints on the state each phase's last interval ends in (before any jump),
+        evaluated as the jump is, through that state's sensitivities."""
+        nx, nc = self.nx, self.nc
+        count = int(self.event_mask.sum())
         for (r, p, i, entry), ph in zip(self.event_rows, self.ocp.phases):
             if not ph.event:
                 continue
-            y = res.signals[i, -1:]
-            dy = None if res.dsignals is None else self._to_variables(res.dsignals[i, -1:], self.interval_frac[i])
-            for c_i, (con, mask) in enumerate(zip(ph.event, self.event_masks[p])):
-                vals, grads = self._constraint_values(con, y, dy)
+            names = self.event_signals[p]
+            y, C, D = self._at_event(p, res.x_end[i], z[self.interval_ub[i]], names, res.dx_end is not None)
+            dy = None
+            if C is not None:
+                d = C @ res.dx_end[i]
+                d[:, nx + nc:nx + 2 * nc] += D  # the controls at the event: the interval's end values
+                dy = self._to_variables(d[None], self.interval_frac[i])[0]
+            for c_i, con in enumerate(ph.event):
+                idx = [names.index(name) for name in con.signals]
+                vals, dg = con.g(y[None, idx])
                 self.g[r + c_i] = vals[0]
-                if grads is not None:
-                    self.jac[entry:entry + int(mask.sum())] = grads[0, mask]
-                    entry += int(mask.sum())
+                if dy is not None:
+                    self.jac[entry:entry + count] = (dg[0] @ dy[idx])[self.event_mask]
+                    entry += count
 
     def _internal(self, res: IntervalBatch, h: np.ndarray) -> None:
         """Path constraints at every step midpoint and internal step end of every interval."""

@@ -53,8 +53,6 @@ def _phases(s: Scenario, tip_x: float) -> list[Phase]:
         if pk.capture == "impulsive" and pk.payload_mass > 0.0:  # the link rates jump (towcable.capture)
             jump = {f"omega[{j}]": f"omega_captured[{j}]" for j in range(1, s.cable.n_links + 1)}
             jump_tunables = {"m_capture": pk.payload_mass}
-            if math.isfinite(pk.max_impulse):  # the capture outputs along the whole phase, for its last point
-                tunables.update(jump_tunables)
         phases.append(Phase(guess, (sv.phase_duration_min, sv.phase_duration_max), tunables, terminal,
                             jump, jump_tunables, _capture_limits(s, pk)))
         mass += pk.payload_mass
