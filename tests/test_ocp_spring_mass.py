@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from nlp_checks import derivatives_and_differences
+
 from towcable.fmi import FMUInstance
 from towcable.fmi.integrator import ControlTable, integrate
 from towcable.fmu_build import build_model_fmu
@@ -132,19 +134,9 @@ def test_jump_map_of_state_and_control_has_the_exact_jacobian(spring_mass):
     tr = Transcription(kicked_ocp(spring_mass), Discretisation((3, 3), steps_per_interval=4), 4)
     z = tr.guess()
     z[tr.n_nodes * tr.nx:tr.T0] = np.random.default_rng(3).uniform(-1.0, 1.0, tr.T0 - tr.n_nodes * tr.nx)
-    tr.evaluate(z)
-    J = np.zeros((tr.m, tr.n))
-    np.add.at(J, (tr.rows, tr.cols), tr.jac)
+    J, fd, _, _ = derivatives_and_differences(tr, z)
     for c in range(tr.nx, tr.n):
-        h = 1e-6 * max(1.0, abs(z[c]))
-        zp, zm = z.copy(), z.copy()
-        zp[c] += h
-        zm[c] -= h
-        tr.evaluate(zp)
-        gp = tr.g.copy()
-        tr.evaluate(zm)
-        fd = (gp - tr.g) / (2 * h)
-        assert np.linalg.norm(J[:, c] - fd) <= 1e-7 * max(np.linalg.norm(fd), 1e-6), f"column {c}"
+        assert np.linalg.norm(J[:, c] - fd[:, c]) <= 1e-7 * max(np.linalg.norm(fd[:, c]), 1e-6), f"column {c}"
     tr.close()
 
 

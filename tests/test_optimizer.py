@@ -9,6 +9,7 @@ import pytest
 
 import towcable
 import towcable.fmu_build
+from nlp_checks import derivatives_and_differences
 from towcable.model.cable_fmu import CableFMU
 from towcable.optimizer.nlp import IterationRecord, converging_linearly, solve
 from towcable.optimizer.parallel import ProcessIntegrator, ThreadIntegrator
@@ -53,21 +54,10 @@ def test_nlp_gradient_and_constraint_jacobian_match_finite_differences(control, 
     rng = np.random.default_rng(0)
     z = tr.guess()
     z[tr.n_nodes * tr.nx:tr.T0] = rng.uniform(-0.5, 0.5, tr.T0 - tr.n_nodes * tr.nx)
-    tr.evaluate(z)
-    J = np.zeros((tr.m, tr.n))
-    np.add.at(J, (tr.rows, tr.cols), tr.jac)
-    grad = tr.gradient(z)
+    J, fd, grad, fd_grad = derivatives_and_differences(tr, z)
     for c in range(tr.nx, tr.n):  # the initial node is fixed
-        h = 1e-6 * max(1.0, abs(z[c]))
-        zp, zm = z.copy(), z.copy()
-        zp[c] += h
-        zm[c] -= h
-        tr.evaluate(zp)
-        gp = tr.g.copy()
-        tr.evaluate(zm)
-        fd = (gp - tr.g) / (2 * h)
-        assert np.linalg.norm(J[:, c] - fd) <= 1e-6 * max(np.linalg.norm(fd), 1e-6), f"column {c}"
-        assert grad[c] == pytest.approx((tr.objective(zp) - tr.objective(zm)) / (2 * h), rel=1e-6, abs=1e-9)
+        assert np.linalg.norm(J[:, c] - fd[:, c]) <= 1e-6 * max(np.linalg.norm(fd[:, c]), 1e-6), f"column {c}"
+        assert grad[c] == pytest.approx(fd_grad[c], rel=1e-6, abs=1e-9)
     close(tr)
 
 
