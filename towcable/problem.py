@@ -49,11 +49,11 @@ def _phases(s: Scenario, tip_x: float) -> list[Phase]:
         terminal = [_equal("x_tip", pk.x, 10.0), _equal("h_tip", pk.h, 10.0)]
         if pk.reel_rate_at_capture == "zero":
             terminal.append(_equal("l1_dot", 0.0, 1.0))
-        tunables, jump, jump_tunables = {"m_end": mass}, {}, {}
+        jump, jump_tunables = {}, {}
         if pk.capture == "impulsive" and pk.payload_mass > 0.0:  # the link rates jump (towcable.capture)
             jump = {f"omega[{j}]": f"omega_captured[{j}]" for j in range(1, s.cable.n_links + 1)}
             jump_tunables = {"m_capture": pk.payload_mass}
-        phases.append(Phase(guess, (sv.phase_duration_min, sv.phase_duration_max), tunables, terminal,
+        phases.append(Phase(guess, (sv.phase_duration_min, sv.phase_duration_max), {"m_end": mass}, terminal,
                             jump, jump_tunables, _capture_limits(s, pk)))
         mass += pk.payload_mass
         prev_x = pk.x
