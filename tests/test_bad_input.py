@@ -94,7 +94,7 @@ def test_tunable_mass_can_change_at_an_event(cable):
     ({"terrain.kind": "mountain"}, "terrain.kind = 'mountain': allowed values are none, hill, table"),
     ({"solver.hessian": "newton"}, "solver.hessian = 'newton': allowed values are auto, cost, lbfgs"),
     ({"pickup.0.max_capture_speed": -5.0}, r"pickup\[0\].max_capture_speed = -5.0 is out of range: allowed \(0, inf\]"),
-    ({"pickup.0.max_impulse": 100.0}, r"pickup.0.max_impulse: needs pickup.0.capture = impulsive"),
+    ({"pickup.0.max_impulse": 100.0}, r"pickup\[0\].max_impulse: needs pickup\[0\].capture = impulsive"),
     ({"pickup.capture": "elastic"}, r"capture = 'elastic': allowed values are paper, impulsive"),
     ({"solver.tension_max": 500.0, "solver.tension_min": 900.0}, r"solver.tension_max: must be greater than"),
     ({"solver.mesh_tolerance": 1.0}, r"solver.mesh_tolerance = 1.0 is out of range: allowed \[0, 1\)"),

@@ -143,6 +143,9 @@ def test_plan_with_an_impulsive_capture_verifies_through_the_capture_map(paper_r
     first = run.summary["captures"][0]
     assert first["model"] == "impulsive" and first["impulse_ignored_Ns"] is None
     assert first["energy_dissipated_J"] > 0.0 and len(first["impulse_links_Ns"]) == 6
+    tow = float(np.hypot(*first["impulse_tow_point_Ns"]))
+    assert (f"capture 1 (impulsive, 50 kg): tip at {first['tip_ground_speed_mps']:.2f} m/s; impulse {tow:.0f} N s "
+            "at the tow point") in towcable.report.summary_text(run.summary)
     t1, traj = run.plan.event_times[0], run.trajectory
     pre, post = np.flatnonzero(traj["time"] == t1)  # the re-simulation's last sample of phase 1, first of phase 2
     omega = [f"omega[{j}]" for j in range(1, 7)]

@@ -12,7 +12,7 @@ from towcable.optimizer.mesh import MeshOptions, control_difference, refine, spl
 from towcable.optimizer.problem import OCP, Constraint, Discretisation, Phase
 from towcable.optimizer.solve import IPOPTOptions, solve_ocp
 from towcable.problem import discretisation, pickup_ocp
-from towcable.report import summary_text
+from towcable.report import mesh_pass_text, summary_text
 from towcable.study import WIND_X
 
 D, T = 20.0, 10.0  # the reel double integrator l1'' = u: move l1 by D in T s, at rest at both ends
@@ -114,6 +114,15 @@ def test_solve_with_a_mesh_tolerance_reports_the_estimate_and_the_final_mesh(pap
     plain = fixed_mesh_run.summary
     assert plain["mesh_passes"] == 0 and np.isnan(plain["J_mesh_error_rel"])
     assert "control mesh" not in summary_text(plain)
+
+
+def test_every_refinement_pass_is_reported_as_it_ends(paper_run):
+    passes = []
+    run = towcable.solve(paper_run(0.0).scenario, warm_start=paper_run(0.0).plan, verify=False,
+                         on_mesh_pass=passes.append)
+    assert len(passes) == run.summary["mesh_passes"] == 1
+    assert passes[0].error_rel == run.summary["J_mesh_error_rel"] and passes[0].J == run.J
+    assert mesh_pass_text(passes[0]).startswith("  mesh pass: 20 and 20 intervals, J ")
 
 
 def test_a_solve_that_fails_on_a_too_coarse_mesh_is_retried_on_it_halved(fmu_path):

@@ -322,6 +322,12 @@ def test_a_constraint_on_an_unknown_signal_is_refused_by_name(fmu_path):
         phase = Phase(5.0, (5.0, 5.0), {}, [Constraint("tip", ["z_tip"], lambda y: (y[:, 0], np.ones_like(y)))])
         with pytest.raises(ValueError, match="tip: 'z_tip' is not a state, control or output of the model"):
             OCP(model=fmu, controls=("u_reel",), x_initial=fmu.x0, phases=[phase])
+        event = Phase(5.0, (5.0, 5.0), {}, [], {}, {}, [Constraint("speed", ["v_tip"], lambda y: (y[:, 0], y))])
+        with pytest.raises(ValueError, match="speed: 'v_tip' is not a state, control or output of the model"):
+            OCP(model=fmu, controls=("u_reel",), x_initial=fmu.x0, phases=[event])
+        jump = Phase(5.0, (5.0, 5.0), {}, [], {"omega[1]": "omega_after[1]"})
+        with pytest.raises(ValueError, match=r"phase 1 jump 'omega\[1\]' -> 'omega_after\[1\]': a jump sets a state"):
+            OCP(model=fmu, controls=("u_reel",), x_initial=fmu.x0, phases=[jump])
 
 
 def test_multipliers_carry_over_only_to_the_same_terminal_and_event_constraints(paper_run):

@@ -81,7 +81,19 @@ def test_interrupted_solve_stops_cleanly_and_writes_its_summary(tmp_path):
 @pytest.mark.parametrize("flag, value, message", [
     ("--terrain-height", "-1", "terrain.height = -1.0 is out of range"),
     ("--gust", "nan", "wind.pulse_amplitude"),
+    ("--set", "solver.mesh_tolerance=2", "solver.mesh_tolerance = 2.0 is out of range: allowed [0, 1)"),
+    ("--set", "solver.hessian", "--set 'solver.hessian': expected section.key=value"),
+    ("--set", "pickup.capture=elastic", "capture = 'elastic': allowed values are paper, impulsive"),
 ])
 def test_solve_rejects_bad_study_parameters(flag, value, message):
     r = subprocess.run([sys.executable, "-m", "towcable.cli", "solve", flag, value], capture_output=True, text=True)
     assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr
+
+
+def test_set_reads_its_values_as_toml():
+    from towcable.cli import _settings
+
+    assert _settings(["solver.mesh_tolerance=0", "terrain.height = 40.5", "solver.hessian=lbfgs",
+                      'pickup.capture="impulsive"', "wind.points=[[0, 1], [100, 2]]"]) == {
+        "solver.mesh_tolerance": 0, "terrain.height": 40.5, "solver.hessian": "lbfgs",
+        "pickup.capture": "impulsive", "wind.points": [[0, 1], [100, 2]]}

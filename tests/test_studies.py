@@ -47,6 +47,10 @@ def test_cases_are_solved_by_continuation_from_the_nearest_verified_neighbour(co
         assert float(row["J"]) == pytest.approx(logged["J"], rel=1e-11)
         assert row["verified"] == "True"
         assert float(row["final_time"]) == pytest.approx(logged["event_times"][-1], rel=1e-3)
+        assert float(row["capture_speed_mps"]) == pytest.approx(logged["captures"][0]["tip_ground_speed_mps"],
+                                                               rel=1e-11)  # the payload's capture only
+        assert float(row["impulse_ignored_Ns"]) == pytest.approx(logged["captures"][0]["impulse_ignored_Ns"],
+                                                                rel=1e-11)
     assert "| height10 |" in md_path.read_text()
 
 

@@ -97,4 +97,4 @@ def test_a_plan_that_breaks_a_limit_it_was_not_made_for_is_not_verified(paper_ru
     tight = run.scenario.replace({"pickup.0.max_capture_speed": 40.0, "solver.tension_max": 1500.0})
     again = resimulate(tight, run.plan)
     assert not again.verified
-    assert limits_broken(tight, again.trajectory, again.captures) == ["solver.tension_max", "pickup.0.max_capture_speed"]
+    assert limits_broken(tight, again.trajectory, again.captures) == ["solver.tension_max", "pickup[0].max_capture_speed"]

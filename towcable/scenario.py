@@ -324,7 +324,7 @@ def _check_consistency(s: Scenario) -> None:
                             "the first halving that estimates the error")
     for i, p in enumerate(s.pickup):
         if math.isfinite(p.max_impulse) and p.capture != "impulsive":
-            raise ScenarioError(f"pickup.{i}.max_impulse: needs pickup.{i}.capture = impulsive (the paper's capture "
+            raise ScenarioError(f"pickup[{i}].max_impulse: needs pickup[{i}].capture = impulsive (the paper's capture "
                                 "carries no impulse through the cable)")
     if not sv.tension_max > sv.tension_min:
         raise ScenarioError("solver.tension_max: must be greater than solver.tension_min")
@@ -396,7 +396,7 @@ def _apply(raw: dict, overrides: dict[str, Any] | None) -> dict:
                     pickup[parts[1]] = value
             continue
         if len(parts) != 2 or parts[0] not in SECTIONS:
-            raise ScenarioError(f"{key}: unknown key (expected section.key or pickup.<i>.key, "
+            raise ScenarioError(f"{key}: unknown key (expected section.key, pickup.<i>.key or pickup.key, "
                                 f"sections: {', '.join(SECTIONS)})")
         section = raw.setdefault(parts[0], {})
         if not isinstance(section, dict):
