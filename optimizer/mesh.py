@@ -31,7 +31,6 @@ from towcable.optimizer.plan import Plan
 from towcable.optimizer.problem import OCP, Discretisation
 from towcable.optimizer.solve import IPOPTOptions, OCPResult, solve_ocp
 
-IPOPT_ITERATION_CAP = -1  # IPOPT's status Maximum_Iterations_Exceeded
 SPLIT_SHARE = 0.25  # intervals whose indicator is at least this share of its largest value are split
 ERROR_FACTOR = 2.0  # J_M - J* = C h^p gives |J_M - J*| = |J_M - J_M/2| / (1 - 2^-p) <= 2 |J_M - J_M/2| for p >= 1
 ESTIMATE_SHARE = 0.1  # the halved mesh's IPOPT tolerance as a share of the mesh tolerance (the solve's, if looser)
@@ -182,13 +181,13 @@ def refine(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(
         """After a failed solve: the last converged result if there is one, else the failed one."""
         if best is None:
             return done(failed, d, math.nan, False, f"a solve did not converge: {failed.ipopt.status_message}")
-        why = ("the user stopped it" if failed.ipopt.interrupted else "a cap ended it" if _capped(failed)
+        why = ("the user stopped it" if failed.ipopt.interrupted else "a cap ended it" if failed.ipopt.capped
                else "it did not converge")
         return done(*best, False, f"a later solve stopped ({why}: {failed.ipopt.status_message}); the last "
                                   "converged solution stands", interrupted=failed.ipopt.interrupted)
 
     coarse = solve(disc, start)
-    retried = not coarse.ipopt.converged and not _capped(coarse) and fits(halve(disc))
+    retried = not coarse.ipopt.converged and not coarse.ipopt.capped and fits(halve(disc))
     if retried:
         disc = halve(disc)
         coarse = solve(disc, start)
@@ -217,8 +216,3 @@ def refine(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(
                                       f"{mesh.max_passes} passes or {mesh.max_intervals_per_phase} intervals per phase")
         disc = finer
         coarse = solve(disc, fine.plan)
-
-
-def _capped(out: OCPResult) -> bool:
-    """The solve ended at the iteration or wall-time cap, or by the user."""
-    return out.ipopt.interrupted or out.ipopt.timed_out or out.ipopt.status == IPOPT_ITERATION_CAP

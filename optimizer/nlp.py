@@ -56,6 +56,13 @@ class SolveResult:
     def interrupted(self) -> bool:
         return self.status == 5 and not (self.stalled or self.timed_out or self.slow)  # user requested stop
 
+    @property
+    def capped(self) -> bool:
+        """Ended by the iteration or wall-time cap, or by the user."""
+        return self.interrupted or self.timed_out or self.status == IPOPT_ITERATION_CAP
+
+
+IPOPT_ITERATION_CAP = -1  # IPOPT's status Maximum_Iterations_Exceeded
 
 # A nonsmooth problem (the paper's gust has slope jumps in x) can leave IPOPT's dual
 # infeasibility oscillating at a feasible point whose cost no longer moves: after this many

@@ -67,7 +67,9 @@ class Transcription:
         path_signals = {s for c in ocp.path for s in c.signals}
         path_signals |= {ocp.rates[s] for s in path_signals if s in ocp.rates}
         self.signals = sorted(path_signals | {s for ph in ocp.phases for c in ph.terminal for s in c.signals})
-        self.event_signals = [sorted({s for c in ph.event for s in c.signals}) for ph in ocp.phases]
+        # at each event: the jump's outputs, then the event constraints' other signals
+        self.event_signals = [list(dict.fromkeys([*ph.jump.values(), *(s for c in ph.event for s in c.signals)]))
+                              for ph in ocp.phases]
         self.n_internal = 2 * steps - 1  # step midpoints and internal step ends, per interval
         self.sig_index = {s: i for i, s in enumerate(self.signals)}
         self.u_base = ocp.input_vector()
@@ -98,44 +100,25 @@ class Transcription:
                 for p, ph in enumerate(self.ocp.phases) if ph.jump]
 
     def _at_event(self, p: int, x: np.ndarray, uc: np.ndarray, names: list[str], derivatives: bool):
-        """Signals (outputs, states or controls) at phase p's event, at the state x before it
-        and the controls uc there, with the phase's tunables and its jump tunables: their
-        values (k,) and (derivatives) Jacobians wrt x (k, nx) and uc (k, nc)."""
+        """Signals at phase p's event, at the state x before it and the controls uc there,
+        with the phase's tunables and its jump tunables: their values (k,) and (derivatives)
+        Jacobians wrt x (k, nx) and uc (k, nc)."""
         fmu, ph = self.ocp.model, self.ocp.phases[p]
         fmu.set_tunable({**self.phase_tunables[p], **ph.jump_tunables})  # each phase's evaluation sets its own
         u = self.u_base.copy()
         u[self.control_index] = uc
-        outputs = [name for name in names if name in fmu.output_names]
-        y, C, D = np.zeros(len(names)), np.zeros((len(names), self.nx)), np.zeros((len(names), self.nc))
-        if outputs and derivatives:
-            _, _, _, yo, Co, Do = fmu.jacobian(x, u, list(self.ocp.controls), outputs)
-        elif outputs:
-            yo, Co, Do = fmu.outputs_at(x, u, outputs), None, None
-        for k, name in enumerate(names):
-            if name in fmu.state_names:
-                y[k], C[k, fmu.state_names.index(name)] = x[fmu.state_names.index(name)], 1.0
-            elif name in self.ocp.controls:
-                y[k], D[k, self.ocp.controls.index(name)] = uc[self.ocp.controls.index(name)], 1.0
-            else:
-                o = outputs.index(name)
-                y[k] = yo[o]
-                if derivatives:
-                    C[k], D[k] = Co[o], Do[o]
-        return (y, C, D) if derivatives else (y, None, None)
-
-    def jump_map(self, p: int, x: np.ndarray, uc: np.ndarray, derivatives: bool):
-        """The state after phase p's event from the state x before it, with the controls uc
-        there, and (derivatives) its Jacobians wrt x (nx, nx) and uc (nx, nc)."""
-        ph = self.ocp.phases[p]
-        states = [self.ocp.model.state_names.index(name) for name in ph.jump]
-        y, C, D = self._at_event(p, x, uc, list(ph.jump.values()), derivatives)
-        after = np.array(x, dtype=float)
-        after[states] = y
         if not derivatives:
-            return after, None, None
-        Jx, Ju = np.eye(self.nx), np.zeros((self.nx, self.nc))
-        Jx[states], Ju[states] = C, D
-        return after, Jx, Ju
+            return fmu.outputs_at(x, u, names), None, None
+        _, _, _, y, C, D = fmu.jacobian(x, u, list(self.ocp.controls), names)
+        return y, C, D
+
+    def _jumped(self, p: int, x: np.ndarray, uc: np.ndarray) -> np.ndarray:
+        """The state after phase p's event from the state x before it."""
+        jump = self.ocp.phases[p].jump
+        after = np.array(x, dtype=float)
+        after[[self.ocp.model.state_names.index(name) for name in jump]] = \
+            self._at_event(p, x, uc, list(jump.values()), False)[0]
+        return after
 
     # ------------------------------------------------------------ layout
 
@@ -403,7 +386,7 @@ class Transcription:
             zero = ControlTable(tuple(self.ocp.controls), t[[0, -1]], np.zeros((2, self.nc)))
             states, _ = integrate(self.ocp.model, x, t, zero, self.u_base, GUESS_RTOL)
             if ph.jump:
-                states[-1] = self.jump_map(p, states[-1], np.zeros(self.nc), False)[0]
+                states[-1] = self._jumped(p, states[-1], np.zeros(self.nc))
             nodes = int(self.node0[p]) + np.arange(1, self.N[p] + 1)
             z[nodes[:, None] * self.nx + np.arange(self.nx)] = states[1:]
             x = states[-1]
@@ -453,8 +436,9 @@ class Transcription:
         t1 = time.perf_counter()
         self.timing["evaluations"] += 1
         self.timing["intervals_s"] += t1 - t0
-        self._defects(z, res)
-        self._events(z, res)
+        ends = self._at_events(z, res)
+        self._defects(z, res, ends)
+        self._events(ends)
         if self.ocp.path:
             self._internal(res, z[self.T0 + self.interval_phase] * self.interval_frac)
         self._nodes(z, derivatives)
@@ -462,39 +446,51 @@ class Transcription:
         if not np.all(np.isfinite(self.g)):
             raise FloatingPointError("non-finite constraint value")
 
-    def _defects(self, z: np.ndarray, res: IntervalBatch) -> None:
+    def _at_events(self, z: np.ndarray, res: IntervalBatch) -> dict:
+        """Per phase with a jump or event constraints: its event signals at the state its last
+        interval ends in, and (with sensitivities) their derivatives wrt that interval's
+        (x0, u_a, u_b, h)."""
+        nx, nc = self.nx, self.nc
+        last, out = np.cumsum(self.N) - 1, {}
+        for p, names in enumerate(self.event_signals):
+            if not names:
+                continue
+            i = int(last[p])
+            y, C, D = self._at_event(p, res.x_end[i], z[self.interval_ub[i]], names, res.dx_end is not None)
+            through = None
+            if C is not None:
+                through = C @ res.dx_end[i]
+                through[:, nx + nc:nx + 2 * nc] += D  # the controls at the event: the interval's end values
+            out[p] = (y, through)
+        return out
+
+    def _defects(self, z: np.ndarray, res: IntervalBatch, ends: dict) -> None:
         """Shooting defects x_{k+1} - x_end(x_k, u, T) and their Jacobian, all intervals at once;
         at a phase's event, x_{k+1} - jump(x_end)."""
-        nx, nc = self.nx, self.nc
+        nx = self.nx
         x_end, dx_end = res.x_end, res.dx_end
         if self.jumps:
             x_end, dx_end = x_end.copy(), None if dx_end is None else dx_end.copy()
-            for p, i, _ in self.jumps:
-                x_end[i], Jx, Ju = self.jump_map(p, res.x_end[i], z[self.interval_ub[i]], dx_end is not None)
+            for p, i, states in self.jumps:
+                y, through = ends[p]
+                x_end[i][states] = y[:len(states)]
                 if dx_end is not None:
-                    dx_end[i] = Jx @ res.dx_end[i]
-                    dx_end[i][:, nx + nc:nx + 2 * nc] += Ju  # the controls at the event: the interval's end values
+                    dx_end[i][states] = through[:len(states)]
         self.g[self.defect_g] = z[self.interval_x0 + nx] - x_end  # the next node's state
         if dx_end is not None:
             dz = self._to_variables(dx_end)
             ext = np.concatenate([-dz, np.ones((len(dz), nx, 1))], axis=2)
             self.jac[self.defect_jac] = ext[:, self.defect_mask_ext]
 
-    def _events(self, z: np.ndarray, res: IntervalBatch) -> None:
-        """Event constraints on the state each phase's last interval ends in (before any jump),
-        evaluated as the jump is, through that state's sensitivities."""
-        nx, nc = self.nx, self.nc
+    def _events(self, ends: dict) -> None:
+        """Event constraints on the state each phase's last interval ends in (before any jump)."""
         count = int(self.event_mask.sum())
         for (r, p, i, entry), ph in zip(self.event_rows, self.ocp.phases):
             if not ph.event:
                 continue
             names = self.event_signals[p]
-            y, C, D = self._at_event(p, res.x_end[i], z[self.interval_ub[i]], names, res.dx_end is not None)
-            dy = None
-            if C is not None:
-                d = C @ res.dx_end[i]
-                d[:, nx + nc:nx + 2 * nc] += D  # the controls at the event: the interval's end values
-                dy = self._to_variables(d[None], self.interval_frac[i])[0]
+            y, through = ends[p]
+            dy = None if through is None else self._to_variables(through[None], self.interval_frac[i])[0]
             for c_i, con in enumerate(ph.event):
                 idx = [names.index(name) for name in con.signals]
                 vals, dg = con.g(y[None, idx])

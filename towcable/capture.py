@@ -35,6 +35,16 @@ class Capture:
     def tip_ground_speed_mps(self) -> float:
         return float(np.hypot(*self.tip_ground_velocity_mps))
 
+    @property
+    def tow_point_impulse_Ns(self) -> float | None:
+        """The magnitude of the tow point's impulse (impulsive)."""
+        return None if self.impulse_tow_point_Ns is None else float(np.hypot(*self.impulse_tow_point_Ns))
+
+    @property
+    def largest_link_impulse_Ns(self) -> float | None:
+        """The largest tension impulse of any link, either sign (impulsive)."""
+        return None if self.impulse_links_Ns is None else max(map(abs, self.impulse_links_Ns))
+
     def to_dict(self) -> dict:
         """JSON-shaped: sequences as lists, with the ground speed."""
         d = {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
@@ -47,6 +57,13 @@ class Capture:
             if fields.get(key) is not None:
                 fields[key] = tuple(fields[key])
         return cls(**fields)
+
+
+def impulsive_jump(n_links: int, payload_mass: float) -> tuple[dict[str, str], dict[str, float]]:
+    """The impulsive capture as an event map of the cable FMU: the link rates that jump to
+    its capture outputs, and the tunable that makes them the capture of payload_mass."""
+    return ({f"omega[{j}]": f"omega_captured[{j}]" for j in range(1, n_links + 1)},
+            {"m_capture": payload_mass})
 
 
 def capture_at(fmu, x: np.ndarray, payload_mass: float, model: str) -> tuple[Capture, np.ndarray]:
@@ -62,15 +79,15 @@ def capture_at(fmu, x: np.ndarray, payload_mass: float, model: str) -> tuple[Cap
     if model == "paper":
         return Capture(model, payload_mass, (float(vx), float(vh)), speed,
                        impulse_ignored_Ns=payload_mass * speed), x.copy()
-    names = ([f"omega_captured[{j}]" for j in range(1, n + 1)] + [f"impulse_link[{j}]" for j in range(1, n + 1)]
+    jump, tunables = impulsive_jump(n, payload_mass)
+    names = ([*jump.values()] + [f"impulse_link[{j}]" for j in range(1, n + 1)]
              + ["impulse_winch", "impulse_tow_x", "impulse_tow_h", "capture_energy_loss"])
-    fmu.set_tunable({"m_capture": payload_mass})
+    fmu.set_tunable(tunables)
     try:
         y = fmu.outputs_at(x, u, names)
     finally:
-        fmu.set_tunable({"m_capture": 0.0})
+        fmu.set_tunable({name: 0.0 for name in tunables})
     after = x.copy()
-    omega = fmu.state_names.index("omega[1]")
-    after[omega:omega + n] = y[:n]
+    after[[fmu.state_names.index(state) for state in jump]] = y[:n]
     return Capture(model, payload_mass, (float(vx), float(vh)), speed, tuple(float(v) for v in y[n:2 * n]),
                    float(y[2 * n]), (float(y[2 * n + 1]), float(y[2 * n + 2])), float(y[-1])), after

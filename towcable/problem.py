@@ -14,7 +14,9 @@ import os
 
 import numpy as np
 
+from towcable.capture import impulsive_jump
 from towcable.model.cable_fmu import CableFMU
+from towcable.optimizer.mesh import MeshOptions
 from towcable.optimizer.problem import OCP, Constraint, Discretisation, Phase, control_effort
 from towcable.optimizer.solve import IPOPTOptions
 from towcable.scenario import Scenario, ScenarioError
@@ -49,10 +51,7 @@ def _phases(s: Scenario, tip_x: float) -> list[Phase]:
         terminal = [_equal("x_tip", pk.x, 10.0), _equal("h_tip", pk.h, 10.0)]
         if pk.reel_rate_at_capture == "zero":
             terminal.append(_equal("l1_dot", 0.0, 1.0))
-        jump, jump_tunables = {}, {}
-        if pk.capture == "impulsive" and pk.payload_mass > 0.0:  # the link rates jump (towcable.capture)
-            jump = {f"omega[{j}]": f"omega_captured[{j}]" for j in range(1, s.cable.n_links + 1)}
-            jump_tunables = {"m_capture": pk.payload_mass}
+        jump, jump_tunables = impulsive_jump(s.cable.n_links, pk.payload_mass) if _impulsive(pk) else ({}, {})
         phases.append(Phase(guess, (sv.phase_duration_min, sv.phase_duration_max), {"m_end": mass}, terminal,
                             jump, jump_tunables, _capture_limits(s, pk)))
         mass += pk.payload_mass
@@ -64,6 +63,11 @@ def _speed_squared(y):
     return y[:, 0] ** 2 + y[:, 1] ** 2, 2.0 * y
 
 
+def _impulsive(pk) -> bool:
+    """Whether the pickup's capture makes the link rates jump."""
+    return pk.capture == "impulsive" and pk.payload_mass > 0.0
+
+
 def _capture_limits(s: Scenario, pk) -> list[Constraint]:
     """Constraints on the state just before a capture: the tip's ground speed, and in an
     impulsive capture every link's tension impulse."""
@@ -71,7 +75,7 @@ def _capture_limits(s: Scenario, pk) -> list[Constraint]:
     if math.isfinite(pk.max_capture_speed):
         limits.append(Constraint("tip ground speed at capture <= max", ["vx_tip", "vh_tip"], _speed_squared,
                                  -math.inf, pk.max_capture_speed ** 2, 100.0))
-    if math.isfinite(pk.max_impulse) and pk.capture == "impulsive" and pk.payload_mass > 0.0:
+    if math.isfinite(pk.max_impulse) and _impulsive(pk):
         limits += [Constraint(f"|link {j} impulse| <= max", [f"impulse_link[{j}]"], _identity, -pk.max_impulse,
                               pk.max_impulse, 100.0) for j in range(1, s.cable.n_links + 1)]
     return limits
@@ -121,6 +125,11 @@ def ipopt_options(s: Scenario) -> IPOPTOptions:
     sv = s.solver
     return IPOPTOptions(tolerance=sv.tolerance, max_iterations=sv.max_iterations, max_wall_s=sv.max_wall_s,
                         lbfgs_history=sv.lbfgs_history, hessian=sv.hessian)
+
+
+def mesh_options(s: Scenario) -> MeshOptions:
+    """The scenario's mesh refinement options (its tolerance must be above 0)."""
+    return MeshOptions(s.solver.mesh_tolerance, s.solver.max_intervals_per_phase)
 
 
 def default_workers(backend: str, n_links: int) -> int:

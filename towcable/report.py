@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from towcable.capture import Capture
+
 
 def _num(value, fmt: str) -> str:
     return "-" if value is None or value != value else format(value, fmt)
@@ -51,6 +53,7 @@ def capture_text(k: int, c: dict) -> str:
     head = f"capture {k} ({c['model']}, {c['payload_mass_kg']:g} kg): tip at {c['tip_ground_speed_mps']:.2f} m/s; "
     if c["model"] == "paper":
         return head + f"{c['impulse_ignored_Ns']:.0f} N s given to the payload by no part of the cable"
-    tow = (c["impulse_tow_point_Ns"][0] ** 2 + c["impulse_tow_point_Ns"][1] ** 2) ** 0.5
-    return head + (f"impulse {tow:.0f} N s at the tow point, {c['impulse_winch_Ns']:.0f} N s on the winch, up to "
-                   f"{max(map(abs, c['impulse_links_Ns'])):.0f} N s in a link; {c['energy_dissipated_J'] / 1e3:.1f} kJ dissipated")
+    cap = Capture.from_dict(c)
+    return head + (f"impulse {cap.tow_point_impulse_Ns:.0f} N s at the tow point, {cap.impulse_winch_Ns:.0f} N s on "
+                   f"the winch, up to {cap.largest_link_impulse_Ns:.0f} N s in a link; "
+                   f"{cap.energy_dissipated_J / 1e3:.1f} kJ dissipated")

@@ -15,11 +15,11 @@ from towcable import record, runlog
 from towcable.fmu_build import build_fmu
 from towcable.fmu_build.build import build_key
 from towcable.model.cable_fmu import CableFMU
-from towcable.optimizer.mesh import MeshOptions, MeshPass, MeshResult, refine
+from towcable.optimizer.mesh import MeshPass, MeshResult, refine
 from towcable.optimizer.nlp import IterationRecord
 from towcable.optimizer.plan import Plan
 from towcable.optimizer.solve import OCPResult, solve_ocp
-from towcable.problem import discretisation, ipopt_options, pickup_ocp
+from towcable.problem import discretisation, ipopt_options, mesh_options, pickup_ocp
 from towcable.scenario import Scenario
 from towcable.verify import Verification, resimulate
 
@@ -186,9 +186,8 @@ def _plan_and_verify(s: Scenario, fmu_path: Path, start: Plan | None, progress, 
         options = ipopt_options(s)
         mesh = None
         if s.solver.mesh_tolerance > 0.0:
-            mesh = refine(ocp, discretisation(s), options, MeshOptions(s.solver.mesh_tolerance,
-                                                                       s.solver.max_intervals_per_phase),
-                          start=start, on_pass=on_mesh_pass, on_iteration=progress)
+            mesh = refine(ocp, discretisation(s), options, mesh_options(s), start=start, on_pass=on_mesh_pass,
+                          on_iteration=progress)
             out = mesh.result
         else:
             out = solve_ocp(ocp, discretisation(s), options, start=start, on_iteration=progress)

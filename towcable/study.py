@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from towcable import runlog, scenario as scn
+from towcable.capture import Capture
 from towcable.optimizer.plan import Plan
 from towcable.run import solve
 
@@ -269,16 +270,13 @@ def results_rows(outcomes: list[Outcome]) -> list[dict]:
 def _capture_columns(captures: list[dict]) -> dict:
     """Per capture of a payload: the tip's speed, and the impulse of its model (the paper's,
     carried by nothing, or the tow point's) and the energy it dissipates."""
-    taken = [c for c in captures if c["payload_mass_kg"] > 0]
+    taken = [Capture.from_dict(c) for c in captures if c["payload_mass_kg"] > 0]
 
-    def each(f):
-        return [f(c) for c in taken] if taken else None
+    def each(field):
+        return [getattr(c, field) for c in taken] if taken else None
 
-    return {"capture_speed_mps": each(lambda c: c["tip_ground_speed_mps"]),
-            "impulse_ignored_Ns": each(lambda c: c.get("impulse_ignored_Ns")),
-            "impulse_tow_point_Ns": each(lambda c: None if c.get("impulse_tow_point_Ns") is None
-                                         else float(np.hypot(*c["impulse_tow_point_Ns"]))),
-            "energy_dissipated_J": each(lambda c: c.get("energy_dissipated_J"))}
+    return {"capture_speed_mps": each("tip_ground_speed_mps"), "impulse_ignored_Ns": each("impulse_ignored_Ns"),
+            "impulse_tow_point_Ns": each("tow_point_impulse_Ns"), "energy_dissipated_J": each("energy_dissipated_J")}
 
 
 def _cell(v, digits: int = 4) -> str:

@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from towcable import paper, plots, record, runlog  # noqa: E402
+from towcable.capture import Capture  # noqa: E402
 from towcable.optimizer.plan import Plan  # noqa: E402
 from towcable.scenario import Scenario  # noqa: E402
 from towcable.terrain import profile  # noqa: E402
@@ -185,10 +186,10 @@ def snatch_figures(cases: list[CaseData], out: Path) -> list[Path]:
                     key=lambda c: c.summary["captures"][0]["tip_ground_speed_mps"])
         if not ok:
             continue
-        first = [c.summary["captures"][0] for c in ok]
-        speed = [f["tip_ground_speed_mps"] for f in first]
+        first = [Capture.from_dict(c.summary["captures"][0]) for c in ok]
+        speed = [f.tip_ground_speed_mps for f in first]
         a.plot(speed, [c.summary["J"] for c in ok], "o-", ms=4, color=f"C{k}", label=chain.replace("_", ", reel rate "))
-        b.plot(speed, [float(np.hypot(*f["impulse_tow_point_Ns"])) for f in first], "o-", ms=4, color=f"C{k}")
+        b.plot(speed, [f.tow_point_impulse_Ns for f in first], "o-", ms=4, color=f"C{k}")
     a.set_yscale("log")
     a.legend(fontsize=8)
     _style(a, "", "J (m$^2$/s$^3$)", "The cost of a softer snatch (impulsive capture)")

@@ -91,7 +91,7 @@ def limits_broken(s: Scenario, traj: np.ndarray, captures: list[Capture]) -> lis
     for i, (pk, c) in enumerate(zip(s.pickup, captures)):
         if c.tip_ground_speed_mps > pk.max_capture_speed * (1 + LIMIT_SLACK):
             broken.append(f"pickup[{i}].max_capture_speed")
-        if c.impulse_links_Ns and max(map(abs, c.impulse_links_Ns)) > pk.max_impulse * (1 + LIMIT_SLACK):
+        if c.impulse_links_Ns and c.largest_link_impulse_Ns > pk.max_impulse * (1 + LIMIT_SLACK):
             broken.append(f"pickup[{i}].max_impulse")
     return broken
 
