@@ -7,7 +7,7 @@ import math
 
 from towcable.model import VariableTable
 
-_KINDS = ("parameter", "state", "derivative", "input", "output")
+_KINDS = ("parameter", "state", "derivative", "input", "output", "discrete")
 
 
 def _c_double(x: float) -> str:
@@ -46,6 +46,7 @@ def c_header(table: VariableTable, guid: str, starts: dict[str, float], directio
         f"#define VR_INPUTS {_first(table, 'input')}",
         f"#define NX {len(table.states)}",
         f"#define NU {len(table.inputs)}",
+        f"#define N_EVENT_INDICATORS {table.event_indicators}",
         f"#define PROVIDES_DIRECTIONAL_DERIVATIVE {int(directional_derivatives)}",
         "",
         "enum { " + ", ".join(f"KIND_{k.upper()} = {i}" for i, k in enumerate(_KINDS)) + " };",

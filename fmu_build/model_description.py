@@ -46,7 +46,7 @@ def initial_unknowns(table: VariableTable) -> list[Variable]:
 def _initial(v: Variable) -> str | None:
     if v.kind == "state":
         return "approx" if v.start == "equilibrium" else "exact"
-    return None
+    return "exact" if v.kind == "discrete" else None
 
 
 def model_description(
@@ -68,7 +68,7 @@ def model_description(
         "fmiModelDescription",
         fmiVersion="2.0", modelName=table.model["name"], guid=guid, description=description,
         generationTool="TowCable fmu_build", variableNamingConvention="structured",
-        numberOfEventIndicators="0",
+        numberOfEventIndicators=str(table.event_indicators),
     )
     me = ET.SubElement(
         root, "ModelExchange",
@@ -115,7 +115,7 @@ def model_description(
                 t["min"] = _start_text(v, v.range.lower)
             if math.isfinite(v.range.upper):
                 t["max"] = _start_text(v, v.range.upper)
-        if v.kind in ("parameter", "state", "input"):
+        if v.kind in ("parameter", "state", "input", "discrete"):
             t["start"] = _start_text(v, starts.get(v.name, v.start))
         ET.SubElement(sv, v.type, **t)
 

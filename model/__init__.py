@@ -16,8 +16,10 @@ C_SOURCES = ("cable.c", "cable_adapter.c", *GLUE_SOURCES)
 C_HEADERS = ("cable.h", "dual.h", *GLUE_HEADERS)
 """Everything the cable FMU is compiled from, besides the headers fmu_build generates."""
 
-ADAPTER_SETTINGS = ("start_at_equilibrium",)
-"""Parameters the cable adapter reads itself rather than as CableParams fields."""
+ADAPTER_SETTINGS = ("start_at_equilibrium", "target_n", "target_x", "target_h", "target_m", "target_impulsive",
+                    "capture_radius")
+"""Parameters the cable adapter reads itself rather than as CableParams fields: its
+initialization, and the targets it captures at its events."""
 
 __all__ = ["SOURCE_DIR", "TABLE_PATH", "GLUE_SOURCES", "GLUE_HEADERS", "C_SOURCES", "C_HEADERS",
            "ADAPTER_SETTINGS", "Variable", "VariableTable"]

@@ -1,14 +1,21 @@
 /* The cable model behind the generic FMI glue (fmi2_adapter.h): parameters in,
- * outputs out, and the towed equilibrium at initialization.
+ * outputs out, the towed equilibrium at initialization, and the capture of targets.
  *
  * Which variable feeds which CableParams field, and which CableOutputs field feeds
- * which variable, come from the generated cable_tables.h; the one parameter read
- * here by name, start_at_equilibrium, is a setting of the adapter. */
+ * which variable, come from the generated cable_tables.h. The parameters read here by
+ * name (start_at_equilibrium, the targets and capture_radius) are settings of the
+ * adapter: the cable's equations know nothing of targets. The targets are taken in
+ * order; the event indicator changes sign at each closest approach of the tip to the
+ * next one, and at that event, if the tip is within capture_radius, the payload joins
+ * the tip (m_captured), with the link rates jumping as cable_eval's impulsive capture
+ * gives when the target's capture is impulsive. */
 #include "fmi2_adapter.h"
 #include "cable.h"
 #include "cable_tables.h"
 
+#include <math.h>
 #include <stdio.h>
+#include <string.h>
 
 /* The cable's equations once more, over CABLE_JACOBIAN_TANGENTS tangents: Chain,
  * cable_jacobian_pass and chain_store for adapter_jacobian (see cable.h). Four columns
@@ -18,11 +25,14 @@
 #define CABLE_JACOBIAN_TANGENTS 4
 #include "cable.c"
 
+#define REACH_SLACK_M 1e-6 /* see captures() */
+
 static void load_params(const Values *v, CableParams *p)
 {
     *p = (CableParams){0};
     p->n = TABLE_N;
     fields_load(p, CABLE_PARAMETERS, v);
+    p->m_end += v->r[VR_m_captured]; /* the payloads captured so far ride on the tip */
 }
 
 AdapterStatus adapter_initialize(Values *v, char message[ADAPTER_MESSAGE_SIZE])
@@ -104,5 +114,89 @@ AdapterStatus adapter_jacobian(Values *v, double t, double (*jacobian)[N_REALS],
     }
     chain_store(k, CHAIN_VALUE, &y);
     fields_store(v->r, CABLE_OUTPUTS, &y);
+    return ADAPTER_OK;
+}
+
+/* The tip relative to target k (0-based): its distance, m, and the rate of half its
+ * square, (r_tip - r_k) . v_tip, m^2/s, which changes sign from - to + at each closest
+ * approach. */
+static void toward_target(const Values *v, int k, const CableOutputs *y, double *distance, double *rate)
+{
+    double dx = y->x_tip - v->r[VR_target_x + k], dh = y->h_tip - v->r[VR_target_h + k];
+    *distance = hypot(dx, dh);
+    *rate = dx * y->vx_tip + dh * y->vh_tip;
+}
+
+/* Whether target k is captured at this state: the tip within capture_radius of it at its
+ * closest approach (an importer locates the event only to its tolerance, so a tip
+ * REACH_SLACK_M short of it counts). */
+static int captures(const Values *v, int k, const CableOutputs *y)
+{
+    double distance, rate;
+    toward_target(v, k, y, &distance, &rate);
+    return distance <= v->r[VR_capture_radius] && rate >= -REACH_SLACK_M * hypot(y->vx_tip, y->vh_tip);
+}
+
+AdapterStatus adapter_event_indicators(const Values *v, double t, double *z, char message[ADAPTER_MESSAGE_SIZE])
+{
+    CableParams p;
+    CableOutputs y;
+    CableStatus s;
+    double distance;
+    (void)t;
+    if (v->i[VR_captured] >= v->i[VR_target_n]) {
+        z[0] = 1.0; /* no target left: never a sign change */
+        return ADAPTER_OK;
+    }
+    load_params(v, &p);
+    s = cable_eval(&p, &v->r[VR_STATES], &v->r[VR_INPUTS], NULL, NULL, &y, NULL);
+    if (s != CABLE_OK) return outside_domain(s, v, message);
+    toward_target(v, v->i[VR_captured], &y, &distance, &z[0]);
+    return ADAPTER_OK;
+}
+
+/* Captures target k (0-based) at the state in v: its payload joins the tip, and an
+ * impulsive capture sets the link rates to those just after it. */
+static AdapterStatus capture_target(Values *v, int k, int *states_changed, char *message)
+{
+    CableParams p;
+    CableOutputs y;
+    CableStatus s;
+    load_params(v, &p);
+    if (v->b[VR_target_impulsive + k]) {
+        p.m_capture = v->r[VR_target_m + k];
+        s = cable_eval(&p, &v->r[VR_STATES], &v->r[VR_INPUTS], NULL, NULL, &y, NULL);
+        if (s != CABLE_OK) return outside_domain(s, v, message);
+        memcpy(&v->r[VR_STATES + CABLE_OMEGA(TABLE_N)], y.omega_captured, TABLE_N * sizeof(double));
+        *states_changed = 1;
+    }
+    v->r[VR_m_captured] += v->r[VR_target_m + k];
+    v->i[VR_captured] = k + 1;
+    return ADAPTER_OK;
+}
+
+AdapterStatus adapter_event(Values *v, double t, int *changed, int *states_changed,
+                            char message[ADAPTER_MESSAGE_SIZE])
+{
+    Values next = *v; /* v is written only if every capture succeeds */
+    CableParams p;
+    CableOutputs y;
+    CableStatus s;
+    int first = v->i[VR_captured];
+    (void)t;
+    *changed = *states_changed = 0;
+    while (next.i[VR_captured] < next.i[VR_target_n]) {
+        int k = next.i[VR_captured];
+        load_params(&next, &p);
+        s = cable_eval(&p, &next.r[VR_STATES], &next.r[VR_INPUTS], NULL, NULL, &y, NULL);
+        if (s != CABLE_OK) return outside_domain(s, &next, message);
+        if (!captures(&next, k, &y)) break;
+        if (capture_target(&next, k, states_changed, message) != ADAPTER_OK) return ADAPTER_DISCARD;
+    }
+    if (next.i[VR_captured] == first) return ADAPTER_OK;
+    snprintf(message, ADAPTER_MESSAGE_SIZE, "targets %d to %d captured, %g kg carried", first + 1,
+             next.i[VR_captured], next.r[VR_m_captured]);
+    *changed = 1;
+    *v = next;
     return ADAPTER_OK;
 }

@@ -672,11 +672,20 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component comp, fmi2EventInfo *info)
 {
     Instance *c = (Instance *)comp;
     if (!allowed(c, "fmi2NewDiscreteStates", MODE_EVENT)) return fmi2Error;
+    char why[ADAPTER_MESSAGE_SIZE] = "";
+    int changed = 0, states_changed = 0;
+    AdapterStatus s;
     if (!info) return fail(c, "fmi2NewDiscreteStates: null argument");
+    s = adapter_event(&c->data.v, c->data.time, &changed, &states_changed, why);
+    if (s != ADAPTER_OK) return refused(c, s, why);
+    if (changed) {
+        point_changed(c);
+        log_message(c, fmi2OK, "logAll", "event at t = %g: %s", c->data.time, why);
+    }
     info->newDiscreteStatesNeeded = fmi2False;
     info->terminateSimulation = fmi2False;
     info->nominalsOfContinuousStatesChanged = fmi2False;
-    info->valuesOfContinuousStatesChanged = fmi2False;
+    info->valuesOfContinuousStatesChanged = states_changed ? fmi2True : fmi2False;
     info->nextEventTimeDefined = fmi2False;
     info->nextEventTime = 0.0;
     return fmi2OK;
@@ -740,10 +749,16 @@ fmi2Status fmi2GetDerivatives(fmi2Component comp, fmi2Real derivatives[], size_t
 fmi2Status fmi2GetEventIndicators(fmi2Component comp, fmi2Real eventIndicators[], size_t ni)
 {
     Instance *c = (Instance *)comp;
-    (void)eventIndicators;
+    char why[ADAPTER_MESSAGE_SIZE] = "";
+    AdapterStatus s;
     if (!allowed(c, "fmi2GetEventIndicators", MODES_GET)) return fmi2Error;
-    if (ni != 0) return fail(c, "fmi2GetEventIndicators: this FMU has no event indicators");
-    return fmi2OK;
+    if (ni != N_EVENT_INDICATORS)
+        return fail(c, "fmi2GetEventIndicators: this FMU has %d event indicators, not %u", N_EVENT_INDICATORS,
+                    (unsigned)ni);
+    if (ni == 0) return fmi2OK;
+    if (!eventIndicators) return fail(c, "fmi2GetEventIndicators: null argument");
+    s = adapter_event_indicators(&c->data.v, c->data.time, eventIndicators, why);
+    return s == ADAPTER_OK ? fmi2OK : refused(c, s, why);
 }
 
 fmi2Status fmi2GetContinuousStates(fmi2Component comp, fmi2Real x[], size_t nx)

@@ -49,6 +49,17 @@ AdapterStatus adapter_initialize(Values *v, char message[ADAPTER_MESSAGE_SIZE]);
  * along it. Unless it returns ADAPTER_OK, says why in message and writes nothing. */
 AdapterStatus adapter_evaluate(Values *v, double t, double *tangent, char message[ADAPTER_MESSAGE_SIZE]);
 
+/* Writes the N_EVENT_INDICATORS event indicators at time t and the states and inputs in
+ * v into z; an event is due where one changes sign. Unless it returns ADAPTER_OK, says
+ * why in message and writes nothing. */
+AdapterStatus adapter_event_indicators(const Values *v, double t, double *z, char message[ADAPTER_MESSAGE_SIZE]);
+
+/* At an event at time t: updates the discrete variables in v and, if the event makes
+ * them jump, the states, setting *states_changed. *changed says whether anything in v
+ * changed at all. Unless it returns ADAPTER_OK, says why in message and writes nothing. */
+AdapterStatus adapter_event(Values *v, double t, int *changed, int *states_changed,
+                            char message[ADAPTER_MESSAGE_SIZE]);
+
 /* The knowns of a Jacobian, in the order of its columns: the NX states from VR_STATES,
  * then the NU inputs from VR_INPUTS. */
 #define N_KNOWNS (NX + NU)

@@ -59,7 +59,7 @@ class Variable:
     name: str  # FMI name, e.g. "theta[3]" or "der(l1)"
     base: str  # table entry it comes from, e.g. "theta"
     index: int | None  # 1-based array index, None for scalars
-    kind: str  # parameter | state | derivative | input | output
+    kind: str  # parameter | state | derivative | input | output | discrete
     type: str  # Real | Integer | Boolean
     vr: int  # value reference, unique within its type
     unit: str | None
@@ -85,7 +85,7 @@ class Variable:
     def variability(self) -> str:
         if self.kind == "parameter":
             return "tunable" if self.tunable else "fixed"
-        return "continuous"
+        return "discrete" if self.kind == "discrete" else "continuous"
 
 
 @functools.lru_cache(maxsize=8)
@@ -147,6 +147,8 @@ class VariableTable:
             add(entry, "input")
         for entry in raw["output"]:
             add(entry, "output")
+        for entry in raw.get("discrete", []):
+            add(entry, "discrete")
 
         self.variables = variables
         self.by_name = {v.name: v for v in variables}
@@ -170,6 +172,16 @@ class VariableTable:
     @property
     def outputs(self) -> list[Variable]:
         return self.of_kind("output")
+
+    @property
+    def discretes(self) -> list[Variable]:
+        """Variables the model changes only at its events."""
+        return self.of_kind("discrete")
+
+    @property
+    def event_indicators(self) -> int:
+        """Number of the model's event indicators."""
+        return int(self.model.get("event_indicators", 0))
 
     @property
     def parameters(self) -> list[Variable]:

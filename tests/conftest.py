@@ -51,3 +51,11 @@ def paper_run(tmp_path_factory):
         return runs[height]
 
     return get
+
+
+@pytest.fixture(scope="session")
+def impulsive_run(paper_run):
+    """The paper's case at h_t = 0 m with impulsive captures, solved once per test session
+    from the paper's plan, for the tests that only read it."""
+    s = towcable.load_scenario("paper", {"terrain.height": 0.0, "pickup.capture": "impulsive"})
+    return towcable.solve(s, warm_start=paper_run(0.0).plan)

@@ -134,12 +134,11 @@ def test_paper_capture_reports_the_impulse_its_model_ignores(paper_run):
     assert "capture 1 (paper, 50 kg): tip at 41.77 m/s; 2088 N s" in towcable.report.summary_text(run.summary)
 
 
-def test_plan_with_an_impulsive_capture_verifies_through_the_capture_map(paper_run):
+def test_plan_with_an_impulsive_capture_verifies_through_the_capture_map(paper_run, impulsive_run):
     """Planned through the capture's jump and re-simulated independently with it: the tip on
     both targets, the impulses reported, and the second phase starting from the jumped rates."""
-    s = towcable.load_scenario("paper", {"terrain.height": 0.0, "pickup.capture": "impulsive"})
-    run = towcable.solve(s, warm_start=paper_run(0.0).plan)
-    assert run.verified and all(p.capture == "impulsive" for p in s.pickup)
+    run = impulsive_run
+    assert run.verified and all(p.capture == "impulsive" for p in run.scenario.pickup)
     first = run.summary["captures"][0]
     assert first["model"] == "impulsive" and first["impulse_ignored_Ns"] is None
     assert first["energy_dissipated_J"] > 0.0 and len(first["impulse_links_Ns"]) == 6

@@ -51,7 +51,7 @@ def reference_path(tmp_path_factory):
         (folder / name).write_text(older)
     sources = ModelSources(c_name="cable", table_path=folder / "variables.toml",
                            c_files=tuple(folder / f for f in names[:3]), h_files=tuple(folder / f for f in names[3:6]),
-                           n=N, settings=model.ADAPTER_SETTINGS)
+                           n=N, settings=("start_at_equilibrium",))  # that commit's adapter settings
     older = {k: v for k, v in CABLE_PROBE.parameters.items() if k != "m_capture"}  # its table has no capture
     return build(sources, "TowCableOneEvaluationPerDirection", dataclasses.replace(CABLE_PROBE, parameters=older))
 

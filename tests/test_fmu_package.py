@@ -23,8 +23,12 @@ def test_fmu_validates_and_declares_its_capabilities(fmu_path, n):
     me = md.modelExchange
     assert me.providesDirectionalDerivative and me.canGetAndSetFMUstate
     assert not me.canBeInstantiatedOnlyOncePerProcess
-    names = [v.name for v in md.modelVariables if v.causality == "local" and v.derivative is None]
+    locals_ = [v for v in md.modelVariables if v.causality == "local" and v.derivative is None]
+    names = [v.name for v in locals_ if v.variability == "continuous"]
     assert names[:4] == ["x_a", "h_a", "vx_a", "vh_a"] and names[-2:] == ["l1", "l1_dot"]
+    assert md.numberOfEventIndicators == 1  # the closest approach to the next target
+    assert [(v.name, v.type) for v in locals_ if v.variability == "discrete"] == [("captured", "Integer"),
+                                                                                  ("m_captured", "Real")]
     with zipfile.ZipFile(path) as z:
         files = set(z.namelist())
     assert {"sources/cable.c", "sources/fmi2.c", "sources/towcable_variables.h"} <= files
@@ -41,7 +45,7 @@ def test_fmpy_cvode_simulation_with_an_input_table(fmu_path):
     steps = [(0.0, 0.0), (5.0, 0.0), (5.0, 1.0), (10.0, 1.0), (10.0, -1.0), (15.0, -1.0)]
     signals = np.array(steps, dtype=[("time", float), ("u_reel", float)])
     r = simulate_fmu(str(fmu_path(6)), fmi_type="ModelExchange", solver="CVode", input=signals,
-                     stop_time=15.0, output=["l1", "l1_dot", "x_tip", "h_tip"], relative_tolerance=1e-10,
+                     stop_time=15.0, output=["l1", "l1_dot", "x_tip", "h_tip"], relative_tolerance=1e-12,
                      output_interval=0.05)
     # u_reel = +1 on (5, 10), -1 on (10, 15): l1_dot peaks at 5 m/s and l1 grows by 25 m.
     for t, expected in [(5.0, 0.0), (10.0, 5.0), (15.0, 0.0)]:

@@ -39,11 +39,13 @@ def reel_profile_from_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
 
 
 def simulate(fmu_path: str | Path, n_links: int, values: dict, t: np.ndarray, u_reel: np.ndarray,
-             stop_time: float, output_interval: float = 0.1, rtol: float = 1e-8) -> np.ndarray:
+             stop_time: float, output_interval: float = 0.1, rtol: float = 1e-8,
+             extra_outputs: tuple[str, ...] = ()) -> np.ndarray:
     """Integrates with fmpy's CVode from the start values in `values` (parameters and
     states by FMI name; the angles from the towed equilibrium unless
     start_at_equilibrium is False), with u_reel(t) linear between the given points.
-    Returns fmpy's structured result holding every state and output."""
+    Returns fmpy's structured result holding every state and output (and the variables
+    named in extra_outputs), recorded also just before and after every event."""
     table = VariableTable(n_links)
     messages: list[str] = []
 
@@ -56,7 +58,7 @@ def simulate(fmu_path: str | Path, n_links: int, values: dict, t: np.ndarray, u_
                        dtype=[("time", float), ("u_reel", float), ("ax_a", float), ("ah_a", float)])
     try:
         return simulate_fmu(str(fmu_path), fmi_type="ModelExchange", solver="CVode", start_values=values,
-                            input=signals, output=[v.name for v in table.states + table.outputs],
+                            input=signals, output=[v.name for v in table.states + table.outputs] + list(extra_outputs),
                             stop_time=stop_time, relative_tolerance=rtol, output_interval=output_interval,
                             logger=logger)
     except Exception as e:
