@@ -1,6 +1,7 @@
-"""Builds the cable FMU for n links on the generic build (package.py), with what only
-the cable needs: a probe with every wind profile active, and the towed equilibrium
-angles as the start values of theta."""
+"""Builds the cable FMUs for n links on the generic build (package.py), with what only
+the cable needs: a probe with every wind profile active, and the towed equilibrium as
+the start values (the angles theta of the rigid-link model; the positions and
+velocities of the elastic one's masses)."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from towcable.fmu_build.package import BuildError, Initialization, ModelSources,
 from towcable.fmu_build.structure import Probe
 from towcable.model import VariableTable
 
-__all__ = ["BuildError", "build_fmu", "build_key", "model_identifier"]
+__all__ = ["BuildError", "build_elastic_fmu", "build_fmu", "build_key", "model_identifier"]
 
 FIRST_GUESS_THETA = 0.5  # rad: a trailing cable, Newton's start for the equilibrium start values
 
@@ -85,3 +86,47 @@ def build_fmu(n_links: int = 6, out: str | Path | None = None, force: bool = Fal
     finite-difference fallbacks can be tested; it is cached apart from the other."""
     return build(cable_sources(n_links, directional_derivatives), model_identifier(n_links), CABLE_PROBE,
                  _equilibrium(n_links), out, force)
+
+
+ELASTIC_SETTINGS = ("start_at_equilibrium",)
+ELASTIC_PROBE = Probe(parameters={k: v for k, v in PROBE_PARAMETERS.items() if k != "m_capture"},
+                      starts={"l1_dot": 0.5})
+
+
+def elastic_sources(n_links: int) -> ModelSources:
+    table = VariableTable(n_links, model.ELASTIC_TABLE_PATH)
+    return ModelSources(c_name="elastic", table_path=model.ELASTIC_TABLE_PATH, c_files=model.ELASTIC_SOURCES,
+                        h_files=model.ELASTIC_HEADERS, n=n_links, settings=ELASTIC_SETTINGS,
+                        description=f"{table.model['description']}; {n_links} links")
+
+
+def _elastic_equilibrium(n_links: int) -> Initialization:
+    """Newton starts from the unstretched cable trailing straight at FIRST_GUESS_THETA from
+    the default tow point; the solved positions and velocities become the start values."""
+    table = VariableTable(n_links, model.ELASTIC_TABLE_PATH)
+    start = {v.name: v.start for v in table.states}
+    lengths = np.full(n_links, table["l"].start)
+    lengths[0] = start["l1"]
+    reach = np.cumsum(lengths)
+    guesses = {}
+    for j in range(n_links):
+        guesses[f"x[{j + 1}]"] = start["x_a"] - reach[j] * np.sin(FIRST_GUESS_THETA)
+        guesses[f"h[{j + 1}]"] = start["h_a"] - reach[j] * np.cos(FIRST_GUESS_THETA)
+        guesses[f"vx[{j + 1}]"] = start["vx_a"]
+        guesses[f"vh[{j + 1}]"] = start["vh_a"]
+    solved_names = set(guesses)
+
+    def solved(fmu: FMUInstance) -> dict:
+        return {name: float(x) for name, x in zip(fmu.state_names, fmu.x0) if name in solved_names}
+
+    return Initialization(guesses=guesses, computed=solved)
+
+
+def elastic_model_identifier(n_links: int) -> str:
+    return f"TowCableElastic_n{n_links}"
+
+
+def build_elastic_fmu(n_links: int = 6, out: str | Path | None = None, force: bool = False) -> Path:
+    """Path of the elastic cable FMU for n_links links, built unless cached (see build_fmu)."""
+    return build(elastic_sources(n_links), elastic_model_identifier(n_links), ELASTIC_PROBE,
+                 _elastic_equilibrium(n_links), out, force)

@@ -55,10 +55,11 @@ def _parameter_rows(table: VariableTable, struct: str, settings: tuple[str, ...]
         v, count = entry[0], len(entry)
         if v.base in settings:
             continue
-        field = f"(({struct} *)0)->{v.base}"
-        rows.append(f"    {{{_FIELD_TYPES[v.type]}, VR_{v.base}, {count}, offsetof({struct}, {v.base})}},")
+        member = v.field or v.base
+        field = f"(({struct} *)0)->{member}"
+        rows.append(f"    {{{_FIELD_TYPES[v.type]}, VR_{v.base}, {count}, offsetof({struct}, {member})}},")
         checks.append(_assert(f"sizeof({field}) == {count} * sizeof(fmi2{v.type})",
-                              f"{struct}.{v.base} does not hold the {_count_of(count, v.type)} of parameter {v.base} "
+                              f"{struct}.{member} does not hold the {_count_of(count, v.type)} of parameter {v.base} "
                               f"in variables.toml"))
     return rows, checks
 

@@ -94,7 +94,7 @@ def source_key(sources: ModelSources, identifier: str) -> str:
         h.update(subprocess.run(compiler() + ["--version"], capture_output=True, check=True).stdout)
     except (OSError, subprocess.CalledProcessError) as e:
         raise BuildError(f"no working C compiler ({' '.join(compiler())}): {e}") from e
-    files = [*sources.c_files, *sources.h_files, sources.table_path, model.SOURCE_DIR / "variables.py"]
+    files = [*sources.c_files, *sources.h_files, *sources.table().source_paths, model.SOURCE_DIR / "variables.py"]
     files += sorted(Path(__file__).parent.glob("*.py"))
     files += sorted(Path(fmi.__file__).parent.glob("*.py"))  # the probing runtime shapes the derived data
     for f in files:

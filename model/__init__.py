@@ -13,13 +13,20 @@ GLUE_HEADERS = ("fmi2_adapter.h",)
 """The generic FMI glue, and the adapter interface a model implements for it."""
 
 C_SOURCES = ("cable.c", "cable_adapter.c", *GLUE_SOURCES)
-C_HEADERS = ("cable.h", "dual.h", *GLUE_HEADERS)
+C_HEADERS = ("cable.h", "cable_loads.h", "dual.h", *GLUE_HEADERS)
 """Everything the cable FMU is compiled from, besides the headers fmu_build generates."""
+
+ELASTIC_DIR = SOURCE_DIR / "elastic"
+ELASTIC_TABLE_PATH = ELASTIC_DIR / "variables.toml"
+ELASTIC_SOURCES = (ELASTIC_DIR / "elastic.c", ELASTIC_DIR / "elastic_adapter.c", SOURCE_DIR / "cable.c",
+                   *(SOURCE_DIR / f for f in GLUE_SOURCES))
+ELASTIC_HEADERS = (ELASTIC_DIR / "elastic.h", *(SOURCE_DIR / f for f in C_HEADERS))
+"""The elastic variant: its own equations and table on the rigid model's loads and parameters."""
 
 ADAPTER_SETTINGS = ("start_at_equilibrium", "target_n", "target_x", "target_h", "target_m", "target_impulsive",
                     "capture_radius")
 """Parameters the cable adapter reads itself rather than as CableParams fields: its
 initialization, and the targets it captures at its events."""
 
-__all__ = ["SOURCE_DIR", "TABLE_PATH", "GLUE_SOURCES", "GLUE_HEADERS", "C_SOURCES", "C_HEADERS",
+__all__ = ["SOURCE_DIR", "TABLE_PATH", "ELASTIC_DIR", "ELASTIC_TABLE_PATH", "ELASTIC_SOURCES", "ELASTIC_HEADERS", "GLUE_SOURCES", "GLUE_HEADERS", "C_SOURCES", "C_HEADERS",
            "ADAPTER_SETTINGS", "Variable", "VariableTable"]

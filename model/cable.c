@@ -21,18 +21,10 @@
 #define DUAL_TANGENTS CABLE_JACOBIAN_TANGENTS
 #endif
 #include "dual.h"
+#include "cable_loads.h"
 
 #include <math.h>
 #include <string.h>
-
-#define PI 3.14159265358979323846
-
-static dual wind_at(const CableParams *p, dual x)
-{
-    double slope;
-    double w = cable_wind(p, x.v, &slope);
-    return d_chain(w, slope, x);
-}
 
 /* Solve M z = b in place (b -> z), M symmetric positive definite with its lower triangle
  * given. The values by Cholesky (the factor into G); the tangents from the derivative of
@@ -79,22 +71,6 @@ static int cholesky_solve(int n, dual M[][CABLE_MAX_LINKS], dual *b, double G[][
     }
     for (i = 0; i < n; i++) b[i].v = z[i];
     return 1;
-}
-
-/* Aerodynamic force on a cylinder of length L, diameter d, at air-relative
- * velocity v along a unit axis e: cross-flow drag of the normal velocity
- * component plus skin friction along -v. Equals eqs (36)-(43) (drag + lift,
- * with the lift direction of the vector form) and is smooth in v. */
-static dvec link_aero(const CableParams *p, dual L, dvec v, dvec e, dual *alpha)
-{
-    dual vt = v_dot(v, e);
-    dvec vn = v_sub(v, v_mul(e, vt));
-    dual speed = v_norm(v);
-    dual q = d_scale(L, -0.5 * p->rho_air * p->d);
-    dvec f = v_add(v_mul(vn, d_scale(v_norm(vn), p->CD_basic)),
-                   v_mul(v, d_scale(speed, p->CD_f)));
-    *alpha = speed.v > 0.0 ? d_acos(d_div(vt, speed)) : d_const(0.5 * PI);
-    return v_mul(f, q);
 }
 
 /* The working values of one evaluation, over dual numbers. In r, v, c and va index 0
@@ -147,7 +123,6 @@ static CableStatus load_point(Chain *k, int n, const double *x, const double *u)
 static void links(const CableParams *p, Chain *k)
 {
     const int n = k->n;
-    const double mu = p->rho_cable * PI * p->d * p->d / 4.0; /* kg/m */
     int j;
     for (j = 0; j < n; j++) {
         dual th = k->X[CABLE_THETA + j];
@@ -155,11 +130,7 @@ static void links(const CableParams *p, Chain *k)
         k->e[j] = v_make(d_sin(th), d_cos(th));
         k->ep[j] = v_make(k->e[j].h, d_neg(k->e[j].x));
     }
-    for (j = 0; j < n; j++) {
-        k->m[j] = d_scale(k->L[j], 0.5 * mu);
-        if (j + 1 < n) k->m[j] = d_add(k->m[j], d_scale(k->L[j + 1], 0.5 * mu));
-        else k->m[j] = d_add(k->m[j], d_const(p->m_end));
-    }
+    cable_lumped_masses(p, n, k->L, k->m);
     k->mtail[n] = d_const(0.0);
     for (j = n - 1; j >= 0; j--) k->mtail[j] = d_add(k->mtail[j + 1], k->m[j]);
 }
@@ -185,26 +156,7 @@ static void kinematics(const CableParams *p, Chain *k)
         k->c[j + 1] = v_sub(k->c[j], v_add(v_mul(e, d_sub(Ldd, d_mul(L, d_mul(w, w)))),
                                            v_mul(ep, d_scale(d_mul(Ld, w), 2.0))));
     }
-    for (j = 0; j <= n; j++) k->va[j] = v_sub(k->v[j], v_make(wind_at(p, k->r[j].x), d_const(0.0)));
-}
-
-/* External forces on the masses: gravity, half of each adjacent link's aerodynamic
- * force (link 1's upper half acts on the aircraft), and the towed body's drag. */
-static void forces(const CableParams *p, Chain *k)
-{
-    const int n = k->n;
-    dvec vb = k->va[n];
-    dual s;
-    int j;
-    for (j = 0; j < n; j++) k->F[j] = v_make(d_const(0.0), d_scale(k->m[j], -p->g));
-    for (j = 0; j < n; j++) {
-        dvec vc = v_scale(v_add(k->va[j], k->va[j + 1]), 0.5);
-        dvec half = v_scale(link_aero(p, k->L[j], vc, k->e[j], &k->alpha[j]), 0.5);
-        k->F[j] = v_add(k->F[j], half);
-        if (j > 0) k->F[j - 1] = v_add(k->F[j - 1], half);
-    }
-    s = d_scale(v_norm(vb), -0.5 * p->rho_air * p->CD_end * p->A_end);
-    k->F[n - 1] = v_add(k->F[n - 1], v_mul(vb, s));
+    for (j = 0; j <= n; j++) k->va[j] = cable_air_velocity(p, k->r[j], k->v[j]);
 }
 
 /* Kane's equations M th'' = B: S_k, B (into acc) and the lower triangle of M. */
@@ -330,7 +282,7 @@ static CableStatus chain_eval(const CableParams *p, Chain *k)
     int i;
     links(p, k);
     kinematics(p, k);
-    forces(p, k);
+    cable_external_forces(p, k->n, k->m, k->L, k->e, k->va, k->F, k->alpha);
     mass_matrix(k);
     if (!cholesky_solve(k->n, k->M, k->acc, k->G)) return CABLE_SINGULAR;
     state_derivatives(k);

@@ -71,6 +71,7 @@ class Variable:
     state: str | None = None  # for a derivative: the state it belongs to
     plan_range: Range | None = None  # narrower range a scenario may plan in (None: range)
     plan_why: str = ""  # why plan_range is what it is
+    field: str = ""  # the C member that holds it in the model's struct ("" for its base name)
 
     @property
     def scenario_range(self) -> Range:
@@ -95,6 +96,22 @@ def _parsed(table_path: Path, mtime_ns: int) -> dict:
         return tomllib.load(f)
 
 
+def _parameter_entries(raw: dict, table_path: Path) -> list[tuple[dict, str]]:
+    """The parameters a table takes from another (`parameters_from`, a path relative to it,
+    less `parameters_excluded`), each with the struct member that holds them
+    (`parameters_field`): a variant of a model shares its parameters, described once."""
+    model = raw["model"]
+    if "parameters_from" not in model:
+        return []
+    source = (table_path.parent / model["parameters_from"]).resolve()
+    other = _parsed(source, source.stat().st_mtime_ns)
+    excluded = set(model.get("parameters_excluded", []))
+    unknown = excluded - {e["name"] for e in other["parameter"]}
+    if unknown:
+        raise ValueError(f"{table_path}: parameters_excluded {sorted(unknown)} are not parameters of {source}")
+    return [(e, model.get("parameters_field", "")) for e in other["parameter"] if e["name"] not in excluded]
+
+
 class VariableTable:
     """The variables of the model built for n links, in modelDescription order."""
 
@@ -103,6 +120,10 @@ class VariableTable:
             raise ValueError(f"n_links = {n}: the number of links must be in [1, 64]")
         self.n = n
         raw = _parsed(Path(table_path), Path(table_path).stat().st_mtime_ns)
+        inherited = _parameter_entries(raw, Path(table_path))
+        # the table files the variables come from
+        self.source_paths = (Path(table_path), *((Path(table_path).parent / raw["model"]["parameters_from"]).resolve()
+                                                 for _ in inherited[:1]))
         self.model = raw["model"]
         counters = {"Real": 0, "Integer": 0, "Boolean": 0}
         variables: list[Variable] = []
@@ -132,7 +153,9 @@ class VariableTable:
             variables.extend(made)
             return made
 
-        for entry in raw["parameter"]:
+        for entry, field in inherited:
+            add(entry, "parameter", **({"field": f"{field}.{entry['name']}"} if field else {}))
+        for entry in raw.get("parameter", []):
             add(entry, "parameter")
         states = [v for entry in raw["state"] for v in add(entry, "state")]
         for s in states:

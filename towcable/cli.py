@@ -31,14 +31,15 @@ def _equilibrium(s: scn.Scenario):
 def cmd_build_fmu(args) -> int:
     from fmpy.validation import validate_fmu
 
-    from towcable.fmu_build import build_fmu
+    from towcable.fmu_build import build_elastic_fmu, build_fmu
 
-    path = build_fmu(args.links, out=args.out, force=args.force)
+    build = build_elastic_fmu if args.elastic else build_fmu
+    path = build(args.links, out=args.out, force=args.force)
     problems = validate_fmu(str(path))
     if problems:
         print("the FMU does not validate:\n" + "\n".join(problems), file=sys.stderr)
         return 1
-    print(f"FMU for {args.links} links (validated): {path}")
+    print(f"{'elastic ' if args.elastic else ''}FMU for {args.links} links (validated): {path}")
     return 0
 
 
@@ -133,7 +134,7 @@ def cmd_solve(args) -> int:
           + (f" (warm start from {args.warm_start})" if args.warm_start else ""), flush=True)
     result = solve(s, warm_start=args.warm_start, log_dir=None if args.no_log else args.log_dir, given=given,
                    on_iteration=lambda r: print(iteration_text(r), flush=True),
-                   on_mesh_pass=lambda p: print(mesh_pass_text(p), flush=True))
+                   on_mesh_pass=lambda p: print(mesh_pass_text(p), flush=True), verify_on=args.verify_on)
     print(summary_text(result.summary))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -242,6 +243,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--links", type=int, default=6, help="number of links n (1..64)")
     b.add_argument("--out", help="also copy the FMU to this path or folder")
     b.add_argument("--force", action="store_true", help="rebuild even if an identical build is cached")
+    b.add_argument("--elastic", action="store_true",
+                   help="the elastic variant: each link an axial spring-damper carrying tension only")
     b.set_defaults(func=cmd_build_fmu)
 
     e = sub.add_parser("equilibrium", help="the steady towed configuration of a scenario")
@@ -270,6 +273,9 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument("--log-dir", default="logs", help="folder for the run's MCAP log (default: logs)")
     o.add_argument("--no-log", action="store_true", help="do not write a log")
     o.add_argument("--warm-start", metavar="LOG", help="start IPOPT from the solution logged in LOG")
+    o.add_argument("--verify-on", choices=["rigid", "elastic"], default="rigid",
+                   help="elastic: also re-simulate the plan on the elastic line (cable.EA, cable.damping_ratio) and "
+                        "report its peak snatch tension")
     o.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=SET_HELP)
     o.set_defaults(func=cmd_solve)
 

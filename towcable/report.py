@@ -27,6 +27,8 @@ def summary_text(out: dict) -> str:
                         f"{out['mesh_passes']} refinement pass(es), J error estimate "
                         f"{_num(out['J_mesh_error_rel'], '.1e')} (relative): {out.get('mesh_reason', '')}")
     lines += [capture_text(k, c) for k, c in enumerate(out.get("captures", []), start=1) if c["payload_mass_kg"] > 0]
+    if out.get("elastic"):
+        lines.append(elastic_text(out["elastic"]))
     if out["verified"]:
         lines.append("VERIFIED")
     elif out["status"] in ("failed", "interrupted"):
@@ -57,3 +59,13 @@ def capture_text(k: int, c: dict) -> str:
     return head + (f"impulse {cap.tow_point_impulse_Ns:.0f} N s at the tow point, {cap.impulse_winch_Ns:.0f} N s on "
                    f"the winch, up to {cap.largest_link_impulse_Ns:.0f} N s in a link; "
                    f"{cap.energy_dissipated_J / 1e3:.1f} kJ dissipated")
+
+
+def elastic_text(e: dict) -> str:
+    """The plan's re-simulation on the elastic line, in a line."""
+    head = f"elastic line (EA {e['EA_N']:.4g} N, damping ratio {e['damping_ratio']:g}): "
+    if e["error"]:
+        return head + f"not run: {e['error']}"
+    slack = ("links " + ", ".join(map(str, e["slack_links"])) + " went slack") if e["slack_links"] else "no link slack"
+    return head + (f"peak tension {e['peak_tension_N']:.0f} N at {e['peak_time_s']:.2f} s in link {e['peak_link']}; "
+                   f"{slack}; tip misses " + ", ".join(f"{m:.2f} m" for m in e["miss_m"]))

@@ -21,7 +21,10 @@ from towcable.optimizer.plan import Plan
 from towcable.optimizer.solve import OCPResult, solve_ocp
 from towcable.problem import discretisation, ipopt_options, mesh_options, pickup_ocp
 from towcable.scenario import Scenario
+from towcable.elastic_line import ElasticRun, resimulate_elastic
 from towcable.verify import Verification, resimulate
+
+VERIFY_ON = ("rigid", "elastic")  # the rigid line's re-simulation always; the elastic line's besides
 
 
 @dataclass(frozen=True)
@@ -82,7 +85,7 @@ def _status(res) -> str:
 
 
 def summary(s: Scenario, out: OCPResult, check: Verification, wall_s: float,
-            mesh: MeshResult | None = None) -> dict:
+            mesh: MeshResult | None = None, elastic: ElasticRun | None = None) -> dict:
     res = out.ipopt
     return {
         "scenario": s.name,
@@ -107,6 +110,7 @@ def summary(s: Scenario, out: OCPResult, check: Verification, wall_s: float,
         "mesh_passes": len(mesh.passes) if mesh else 0,
         "mesh_reason": _mesh_reason(mesh),
         "captures": [c.to_dict() for c in check.captures],
+        "elastic": elastic.to_dict() if elastic else None,
     }
 
 
@@ -132,7 +136,7 @@ def _warm_plan(warm_start: Plan | str | Path | None) -> Plan | None:
 def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, log_dir: str | Path | None = None,
           verify: bool = True, on_iteration: Callable[[IterationRecord], None] | None = None,
           on_mesh_pass: Callable[[MeshPass], None] | None = None, log_path: str | Path | None = None,
-          given: dict | None = None) -> RunResult:
+          given: dict | None = None, verify_on: str = "rigid") -> RunResult:
     """Plans the reel acceleration that puts the tip on every target with zero reel rate
     over the terrain, and (verify) re-simulates the plan independently.
 
@@ -140,11 +144,15 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
     MCAP log there (log_path: at that exact path); nothing is written otherwise, and
     nothing is printed. on_iteration: called after every IPOPT iteration; on_mesh_pass:
     after every refinement pass of the control mesh (solver.mesh_tolerance). given: the
-    scenario as the user wrote it, for the log (default: the resolved one).
+    scenario as the user wrote it, for the log (default: the resolved one). verify_on
+    "elastic": also re-simulate the plan on the elastic line of cable.EA and
+    cable.damping_ratio (summary "elastic": its peak tension, when, slack links).
     A solve that fails or is interrupted (Ctrl-C) still returns its result."""
     if not isinstance(scenario, Scenario):
         raise TypeError(f"solve: scenario must be a towcable.Scenario (from towcable.load_scenario), "
                         f"got {type(scenario).__name__}")
+    if verify_on not in VERIFY_ON:
+        raise ValueError(f"verify_on = {verify_on!r}: allowed values are {', '.join(VERIFY_ON)}")
     t0 = time.perf_counter()
     fmu_path = build_fmu(scenario.cable.n_links)
     start = _warm_plan(warm_start)
@@ -165,7 +173,12 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
 
         out, mesh, check, timings["solve_s"], timings["verify_s"] = _plan_and_verify(scenario, fmu_path, start,
                                                                                      progress, on_mesh_pass, verify)
-        result_summary = summary(scenario, out, check, timings["solve_s"], mesh)
+        elastic = None
+        if verify_on == "elastic" and verify and math.isfinite(out.J):
+            t_elastic = time.perf_counter()
+            elastic = resimulate_elastic(scenario, out.plan)
+            timings["elastic_s"] = time.perf_counter() - t_elastic
+        result_summary = summary(scenario, out, check, timings["solve_s"], mesh, elastic)
         t_log = time.perf_counter()
         if log:
             result_summary["log"] = str(log.path)

@@ -18,12 +18,14 @@ from pathlib import Path
 from typing import Any
 
 from towcable.capture import CAPTURE_MODELS
+from towcable.model import ELASTIC_TABLE_PATH
 from towcable.model.variables import Range, VariableTable
 from towcable.optimizer.plan import CONTROL_KINDS
 from towcable.optimizer.problem import BACKENDS, HESSIANS
 from towcable.terrain import terrain_function
 
 _TABLE = VariableTable(1)  # parameters and scalar states do not depend on the number of links
+_ELASTIC_TABLE = VariableTable(1, ELASTIC_TABLE_PATH)
 MAX_CABLE_LENGTH_M = 10_000.0  # the whole cable: beyond it, no tow aircraft carries it
 WIND_TABLE_MAX = 64
 
@@ -32,10 +34,12 @@ class ScenarioError(ValueError):
     """The scenario is not valid; the message names the offending key."""
 
 
-def _fmu(name: str, doc: str = "") -> Any:
-    """A field that is the FMU variable `name` (parameter or state start value)."""
-    v = _TABLE[name]
-    return field(default=v.start, metadata={"fmu": name, "range": str(v.scenario_range), "why": v.plan_why,
+def _fmu(name: str, doc: str = "", table: VariableTable = _TABLE) -> Any:
+    """A field that is the FMU variable `name` (parameter or state start value) of the
+    cable model, or of its elastic variant's own table (metadata "fmu_elastic")."""
+    v = table[name]
+    key = "fmu" if table is _TABLE else "fmu_elastic"
+    return field(default=v.start, metadata={key: name, "range": str(v.scenario_range), "why": v.plan_why,
                                             "unit": v.unit or "", "doc": doc or v.description})
 
 
@@ -61,6 +65,8 @@ class Cable:
     density: float = _fmu("rho_cable", "kg/m^3")
     CD_f: float = _fmu("CD_f", "skin-friction drag coefficient")
     CD_basic: float = _fmu("CD_basic", "cross-flow drag coefficient")
+    EA: float = _fmu("EA", "N, axial stiffness of the elastic line (solve --verify-on elastic)", _ELASTIC_TABLE)
+    damping_ratio: float = _fmu("damping_ratio", "axial damping of the elastic line's links", _ELASTIC_TABLE)
 
     @property
     def length(self) -> float:
@@ -201,6 +207,15 @@ class Scenario:
         for i, (x, v) in enumerate(self.wind.points):
             values[f"wind_table_x[{i + 1}]"] = x
             values[f"wind_table_v[{i + 1}]"] = v
+        return values
+
+    def elastic_parameters(self) -> dict[str, float]:
+        """Parameter values of the elastic cable FMU: the cable's and its own."""
+        values = self.fmu_parameters()
+        for section in SECTIONS:
+            for f in dataclasses.fields(SECTIONS[section]):
+                if "fmu_elastic" in f.metadata:
+                    values[f.metadata["fmu_elastic"]] = getattr(getattr(self, section), f.name)
         return values
 
     def fmu_start(self) -> dict[str, float]:

@@ -56,15 +56,6 @@ size_t adapter_jacobian_workspace(void) { return 0; }
 AdapterStatus adapter_jacobian(Values *v, double t, double (*jacobian)[N_REALS], void *workspace,
                                char message[ADAPTER_MESSAGE_SIZE])
 {
-    Values point = *v; /* v is written only once every column is known */
-    AdapterStatus s;
-    int k;
     (void)workspace;
-    for (k = 0; k < N_KNOWNS; k++) {
-        memset(jacobian[k], 0, sizeof jacobian[k]);
-        jacobian[k][k < NX ? VR_STATES + k : VR_INPUTS + (k - NX)] = 1.0; /* a unit seed on known k */
-        if ((s = adapter_evaluate(&point, t, jacobian[k], message)) != ADAPTER_OK) return s;
-    }
-    *v = point;
-    return ADAPTER_OK;
+    return jacobian_by_columns(v, t, jacobian, message);
 }

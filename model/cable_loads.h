@@ -1,0 +1,74 @@
+/* The loads on a lumped-mass cable, over dual numbers, shared by the rigid-link model
+ * (cable.c) and the elastic one (elastic/elastic.c) so that both carry the same physics:
+ * the cable's mass lumped to the ends of its links, the wind, each link's aerodynamic
+ * force, gravity and the towed body's drag.
+ *
+ * Arrays are per link j = 0..n-1 (link j's lower end is mass j) except the positions and
+ * velocities, whose index 0 is the tow point and i = 1..n mass i. Include after dual.h. */
+#ifndef TOWCABLE_CABLE_LOADS_H
+#define TOWCABLE_CABLE_LOADS_H
+
+#include "cable.h"
+
+#define PI 3.14159265358979323846
+
+/* The masses at the links' lower ends for link lengths L: the cable's mass lumped half to
+ * each end of every link (link 1's upper half rides on the aircraft), the towed body on
+ * the tip. */
+static inline void cable_lumped_masses(const CableParams *p, int n, const dual *L, dual *m)
+{
+    const double mu = p->rho_cable * PI * p->d * p->d / 4.0; /* kg/m */
+    int j;
+    for (j = 0; j < n; j++) {
+        m[j] = d_scale(L[j], 0.5 * mu);
+        if (j + 1 < n) m[j] = d_add(m[j], d_scale(L[j + 1], 0.5 * mu));
+        else m[j] = d_add(m[j], d_const(p->m_end));
+    }
+}
+
+/* Velocity v at position r relative to the air (the wind blows along x). */
+static inline dvec cable_air_velocity(const CableParams *p, dvec r, dvec v)
+{
+    double slope;
+    double w = cable_wind(p, r.x.v, &slope);
+    return v_sub(v, v_make(d_chain(w, slope, r.x), d_const(0.0)));
+}
+
+/* Aerodynamic force on a cylinder of length L, diameter d, at air-relative
+ * velocity v along a unit axis e: cross-flow drag of the normal velocity
+ * component plus skin friction along -v. Equals eqs (36)-(43) (drag + lift,
+ * with the lift direction of the vector form) and is smooth in v. */
+static inline dvec cable_link_aero(const CableParams *p, dual L, dvec v, dvec e, dual *alpha)
+{
+    dual vt = v_dot(v, e);
+    dvec vn = v_sub(v, v_mul(e, vt));
+    dual speed = v_norm(v);
+    dual q = d_scale(L, -0.5 * p->rho_air * p->d);
+    dvec f = v_add(v_mul(vn, d_scale(v_norm(vn), p->CD_basic)),
+                   v_mul(v, d_scale(speed, p->CD_f)));
+    *alpha = speed.v > 0.0 ? d_acos(d_div(vt, speed)) : d_const(0.5 * PI);
+    return v_mul(f, q);
+}
+
+/* External forces F on the masses m: gravity, half of each adjacent link's aerodynamic
+ * force at the air-relative velocities va of its ends (link 1's upper half acts on the
+ * aircraft), and the towed body's drag; links of lengths L along the unit vectors e
+ * (lower end -> upper end); alpha gets each link's angle of attack. */
+static inline void cable_external_forces(const CableParams *p, int n, const dual *m, const dual *L, const dvec *e,
+                                         const dvec *va, dvec *F, dual *alpha)
+{
+    dvec vb = va[n];
+    dual s;
+    int j;
+    for (j = 0; j < n; j++) F[j] = v_make(d_const(0.0), d_scale(m[j], -p->g));
+    for (j = 0; j < n; j++) {
+        dvec vc = v_scale(v_add(va[j], va[j + 1]), 0.5);
+        dvec half = v_scale(cable_link_aero(p, L[j], vc, e[j], &alpha[j]), 0.5);
+        F[j] = v_add(F[j], half);
+        if (j > 0) F[j - 1] = v_add(F[j - 1], half);
+    }
+    s = d_scale(v_norm(vb), -0.5 * p->rho_air * p->CD_end * p->A_end);
+    F[n - 1] = v_add(F[n - 1], v_mul(vb, s));
+}
+
+#endif

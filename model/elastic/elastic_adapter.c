@@ -1,0 +1,93 @@
+/* The elastic cable model behind the generic FMI glue (fmi2_adapter.h): parameters in,
+ * outputs out, the towed equilibrium at initialization; no events. Which variable feeds
+ * which ElasticParams field (the cable's own in its member cable), and which
+ * ElasticOutputs field feeds which variable, come from the generated elastic_tables.h;
+ * start_at_equilibrium is read here by name. */
+#include "fmi2_adapter.h"
+#include "elastic.h"
+#include "elastic_tables.h"
+
+#include <stdio.h>
+
+static void load_params(const Values *v, ElasticParams *p)
+{
+    *p = (ElasticParams){0};
+    p->cable.n = TABLE_N;
+    fields_load(p, ELASTIC_PARAMETERS, v);
+}
+
+AdapterStatus adapter_initialize(Values *v, char message[ADAPTER_MESSAGE_SIZE])
+{
+    static const double at_rest[ELASTIC_NU] = {0.0, 0.0, 0.0};
+    ElasticParams p;
+    const char *problem;
+    int iterations;
+    double residual;
+    load_params(v, &p);
+    problem = cable_params_problem(&p.cable);
+    if (problem) {
+        snprintf(message, ADAPTER_MESSAGE_SIZE, "%s", problem);
+        return ADAPTER_ERROR;
+    }
+    if (!v->b[VR_start_at_equilibrium]) return ADAPTER_OK;
+    if (elastic_equilibrium(&p, &v->r[VR_STATES], at_rest, &iterations, &residual) != CABLE_OK) {
+        snprintf(message, ADAPTER_MESSAGE_SIZE,
+                 "no towed equilibrium found (max |a| = %g m/s^2 after %d Newton steps): start the positions "
+                 "x, h nearer to it", residual, iterations);
+        return ADAPTER_ERROR;
+    }
+    snprintf(message, ADAPTER_MESSAGE_SIZE, "towed equilibrium in %d Newton steps, max |a| = %g m/s^2", iterations,
+             residual);
+    return ADAPTER_OK;
+}
+
+static AdapterStatus outside_domain(CableStatus s, const Values *v, char *message)
+{
+    if (s == CABLE_SINGULAR)
+        snprintf(message, ADAPTER_MESSAGE_SIZE, "two masses at one point: the state has diverged");
+    else
+        snprintf(message, ADAPTER_MESSAGE_SIZE, "the model equations gave a non-finite result (l1 = %g m)",
+                 v->r[VR_l1]);
+    return ADAPTER_DISCARD;
+}
+
+AdapterStatus adapter_evaluate(Values *v, double t, double *tangent, char message[ADAPTER_MESSAGE_SIZE])
+{
+    ElasticParams p;
+    ElasticOutputs y, dy;
+    CableStatus s;
+    (void)t; /* autonomous */
+    load_params(v, &p);
+    if (tangent)
+        s = elastic_eval(&p, &v->r[VR_STATES], &v->r[VR_INPUTS], &tangent[VR_STATES], &tangent[VR_INPUTS], &y, &dy);
+    else
+        s = elastic_eval(&p, &v->r[VR_STATES], &v->r[VR_INPUTS], NULL, NULL, &y, NULL);
+    if (s != CABLE_OK) return outside_domain(s, v, message);
+    fields_store(v->r, ELASTIC_OUTPUTS, &y);
+    if (tangent) fields_store(tangent, ELASTIC_OUTPUTS, &dy);
+    return ADAPTER_OK;
+}
+
+/* The Jacobian column by column: one evaluation along each known. */
+size_t adapter_jacobian_workspace(void) { return 0; }
+
+AdapterStatus adapter_jacobian(Values *v, double t, double (*jacobian)[N_REALS], void *workspace,
+                               char message[ADAPTER_MESSAGE_SIZE])
+{
+    (void)workspace;
+    return jacobian_by_columns(v, t, jacobian, message);
+}
+
+AdapterStatus adapter_event_indicators(const Values *v, double t, double *z, char message[ADAPTER_MESSAGE_SIZE])
+{
+    (void)v, (void)t, (void)z, (void)message;
+    return ADAPTER_OK;
+}
+
+AdapterStatus adapter_event(Values *v, double t, int *changed, int *states_changed,
+                            char message[ADAPTER_MESSAGE_SIZE])
+{
+    (void)v, (void)t, (void)message;
+    *changed = *states_changed = 0;
+    return ADAPTER_OK;
+}
