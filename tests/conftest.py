@@ -6,8 +6,9 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 
 import towcable  # noqa: E402
-from towcable.fmu_build import build_fmu  # noqa: E402
+from towcable.fmu_build import build_elastic_fmu, build_fmu  # noqa: E402
 from towcable.model.cable_fmu import CableFMU  # noqa: E402
+from towcable.model.elastic_fmu import ElasticFMU  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -30,6 +31,21 @@ def cable(fmu_path):
 
     def make(n: int = 6, parameters=None, start=None, equilibrium=True) -> CableFMU:
         fmu = CableFMU(fmu_path(n), parameters, start, equilibrium)
+        made.append(fmu)
+        return fmu
+
+    yield make
+    for fmu in made:
+        fmu.close()
+
+
+@pytest.fixture
+def elastic():
+    """A fresh instance of the elastic cable FMU for n links; closed after the test."""
+    made = []
+
+    def make(n: int = 6, parameters=None, start=None, equilibrium=True) -> ElasticFMU:
+        fmu = ElasticFMU(build_elastic_fmu(n), parameters, start, equilibrium)
         made.append(fmu)
         return fmu
 

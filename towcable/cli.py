@@ -202,8 +202,9 @@ def cmd_study(args) -> int:
     print(f"study '{args.name}': {len(cases)} cases, results in {out}")
     t0 = time.perf_counter()
     jobs = args.jobs or min(os.cpu_count() or 1, 2)
+    verify_on = args.verify_on or study.VERIFY_ON.get(args.name, "rigid")
     outcomes = study.run_study(cases, out, args.scenario, settings,
-                               log_dir=Path(args.log_dir) / args.name, jobs=jobs)
+                               log_dir=Path(args.log_dir) / args.name, jobs=jobs, verify_on=verify_on)
     wall = time.perf_counter() - t0
     tables = study.write_tables(outcomes, out, args.name)
     data = [study_figures.CaseData(o) for o in outcomes]
@@ -293,6 +294,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--sweep", action="append", metavar="KEY=SPEC",
                    help="custom studies: a scenario key over start:stop:step or v1,v2,... (twice for a grid)")
     t.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=SET_HELP + ", for every case")
+    t.add_argument("--verify-on", choices=["rigid", "elastic"],
+                   help="also re-simulate every case on the elastic line (default: elastic for snatch, else rigid)")
     t.add_argument("--out", default="out/study", help="folder for the studies (one subfolder each)")
     t.add_argument("--log-dir", default="logs", help="folder for the cases' MCAP logs (one subfolder per study)")
     t.add_argument("--jobs", type=int, default=0,

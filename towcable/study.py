@@ -30,6 +30,7 @@ GUST_X = (200.0, 400.0)  # eq 68
 WIND_X = (0.0, 800.0)  # eq 69
 SNATCH_HEIGHTS = (0.0, 50.0)  # m, the hills of the snatch study
 SNATCH_SPEEDS = (None, 35.0, 30.0, 25.0, 20.0, 15.0, 10.0, 5.0)  # m/s, its limits on the capture speed (None: none)
+VERIFY_ON = {"snatch": "elastic"}  # the studies whose plans are also re-simulated on the elastic line
 UNLIMITED_SPEED_M_S = 45.0  # where "no limit" sits among the limits, for the continuation's distances
 
 
@@ -141,11 +142,11 @@ def _distance(a: Case, b: Case, scale: np.ndarray) -> float:
 
 
 def run_study(cases: list[Case], out: Path, scenario_path: str | Path | None = None, base_overrides: dict | None = None,
-              say=print, log_dir: Path | None = None, jobs: int = 1) -> list[Outcome]:
+              say=print, log_dir: Path | None = None, jobs: int = 1, verify_on: str = "rigid") -> list[Outcome]:
     """Solves every case (continuation, retries, resume); returns their outcomes in case
     order. Each case's run is logged in log_dir (default: out/logs) under a time-first
     name. With jobs > 1, independent chains run in that many processes at once (each
-    solve then single-process)."""
+    solve then single-process). verify_on: as towcable.solve's, for every case."""
     out.mkdir(parents=True, exist_ok=True)
     log_dir = Path(log_dir) if log_dir is not None else out / "logs"
     log_dir.mkdir(parents=True, exist_ok=True)
@@ -158,7 +159,7 @@ def run_study(cases: list[Case], out: Path, scenario_path: str | Path | None = N
     overrides = dict(base_overrides or {})
     if jobs > 1:
         overrides.setdefault("solver.workers", 1)
-    ctx = _Context(out, log_dir, scenario_path, overrides, scale, len(cases))
+    ctx = _Context(out, log_dir, scenario_path, overrides, scale, len(cases), verify_on)
     t0 = time.perf_counter()
     results: dict[int, Outcome] = {}
     if jobs == 1:
@@ -182,6 +183,7 @@ class _Context:
     overrides: dict
     scale: np.ndarray
     total: int
+    verify_on: str = "rigid"
 
 
 def _run_chain(ctx: _Context, chain: list[tuple[int, Case]], say) -> dict[int, Outcome]:
@@ -189,7 +191,7 @@ def _run_chain(ctx: _Context, chain: list[tuple[int, Case]], say) -> dict[int, O
     done: dict[int, Outcome] = {}
     times = []
     for position, (k, case) in enumerate(chain):
-        found = _verified_log(ctx.log_dir, case, _case_scenario(ctx, case)[1])
+        found = _verified_log(ctx.log_dir, case, _case_scenario(ctx, case)[1], ctx.verify_on)
         if found is not None:
             done[k] = Outcome(case, found[1], found[0], skipped=True)
             say(f"[{k}/{ctx.total}] {case.label}: verified log exists, skipped")
@@ -220,7 +222,7 @@ def _solve_case(ctx: _Context, case: Case, solved: list[Outcome]) -> Outcome:
     outcome = Outcome(case, None, log)
     for how, warm in attempts:
         outcome.attempts.append(how)
-        result = solve(s, warm_start=warm, log_path=log, given=given)
+        result = solve(s, warm_start=warm, log_path=log, given=given, verify_on=ctx.verify_on)
         if result.interrupted:
             raise KeyboardInterrupt
         outcome.summary, outcome.plan = result.summary, result.plan
@@ -229,9 +231,10 @@ def _solve_case(ctx: _Context, case: Case, solved: list[Outcome]) -> Outcome:
     return outcome
 
 
-def _verified_log(log_dir: Path, case: Case, s: scn.Scenario) -> tuple[Path, dict] | None:
+def _verified_log(log_dir: Path, case: Case, s: scn.Scenario, verify_on: str) -> tuple[Path, dict] | None:
     """The newest verified log of this case, of this very scenario (a log of the same label
-    from another scenario file or other overrides does not count)."""
+    from another scenario file or other overrides does not count), re-simulated on the
+    elastic line too if verify_on asks for it."""
     expected = runlog.json_safe(s.to_dict())
     for log in sorted(log_dir.glob(f"*_{case_id(case)}_*.mcap"), reverse=True):
         try:
@@ -239,7 +242,8 @@ def _verified_log(log_dir: Path, case: Case, s: scn.Scenario) -> tuple[Path, dic
         except runlog.NotAnMcapFile:
             continue
         summary, ident = read.first("/summary"), read.first("/run/identity")
-        if summary and summary.get("verified") and ident and ident["scenario"] == expected:
+        elastic_done = verify_on != "elastic" or (summary or {}).get("elastic") is not None
+        if summary and summary.get("verified") and elastic_done and ident and ident["scenario"] == expected:
             return log, summary
     return None
 
@@ -247,7 +251,8 @@ def _verified_log(log_dir: Path, case: Case, s: scn.Scenario) -> tuple[Path, dic
 CSV_DIGITS = 12  # the CSV keeps J to compare runs; the Markdown table is for reading
 COLUMNS = ["case", "status", "verified", "J", "J_mesh_error_rel", "intervals_per_phase", "event_times", "final_time",
            "iterations", "wall_s", "miss_m", "min_clearance_m", "peak_tension_N", "min_tension_N", "max_deflection_m",
-           "capture_speed_mps", "impulse_ignored_Ns", "impulse_tow_point_Ns", "energy_dissipated_J", "attempts"]
+           "capture_speed_mps", "impulse_ignored_Ns", "impulse_tow_point_Ns", "energy_dissipated_J",
+           "elastic_peak_tension_N", "elastic_peak_time_s", "elastic_slack_links", "attempts"]
 
 
 def results_rows(outcomes: list[Outcome]) -> list[dict]:
@@ -262,7 +267,7 @@ def results_rows(outcomes: list[Outcome]) -> list[dict]:
                      "iterations": sm.get("iterations"), "wall_s": sm.get("wall_s"), "miss_m": sm.get("miss_m"),
                      "min_clearance_m": sm.get("min_clearance_m"), "peak_tension_N": sm.get("peak_tension_N"),
                      "min_tension_N": sm.get("min_tension_N"), "max_deflection_m": sm.get("max_deflection_m"),
-                     **_capture_columns(sm.get("captures", [])),
+                     **_capture_columns(sm.get("captures", [])), **_elastic_columns(sm.get("elastic")),
                      "attempts": "skipped (resumed)" if o.skipped else "; ".join(o.attempts)})
     return rows
 
@@ -277,6 +282,13 @@ def _capture_columns(captures: list[dict]) -> dict:
 
     return {"capture_speed_mps": each("tip_ground_speed_mps"), "impulse_ignored_Ns": each("impulse_ignored_Ns"),
             "impulse_tow_point_Ns": each("tow_point_impulse_Ns"), "energy_dissipated_J": each("energy_dissipated_J")}
+
+
+def _elastic_columns(elastic: dict | None) -> dict:
+    """The plan on the elastic line: its peak tension, when, and the links that went slack."""
+    e = elastic or {}
+    return {"elastic_peak_tension_N": e.get("peak_tension_N"), "elastic_peak_time_s": e.get("peak_time_s"),
+            "elastic_slack_links": e.get("slack_links")}
 
 
 def _cell(v, digits: int = 4) -> str:

@@ -178,9 +178,10 @@ def wind_figures(cases: list[CaseData], out: Path) -> list[Path]:
 
 
 def snatch_figures(cases: list[CaseData], out: Path) -> list[Path]:
-    """The cost of a softer snatch: J and the tow point's impulse against the tip's speed at
-    the first capture, a line per hill and reel-rate condition."""
-    fig, (a, b) = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
+    """The cost of a softer snatch: J, the tow point's impulse and the elastic line's peak
+    tension against the tip's speed at the first capture, a line per hill and reel-rate
+    condition."""
+    fig, (cost, impulse, tension) = plt.subplots(3, 1, figsize=(7, 9.5), sharex=True)
     for k, chain in enumerate(sorted({c.outcome.case.chain for c in cases})):
         ok = sorted((c for c in cases if c.ok and c.outcome.case.chain == chain),
                     key=lambda c: c.summary["captures"][0]["tip_ground_speed_mps"])
@@ -188,12 +189,17 @@ def snatch_figures(cases: list[CaseData], out: Path) -> list[Path]:
             continue
         first = [Capture.from_dict(c.summary["captures"][0]) for c in ok]
         speed = [f.tip_ground_speed_mps for f in first]
-        a.plot(speed, [c.summary["J"] for c in ok], "o-", ms=4, color=f"C{k}", label=chain.replace("_", ", reel rate "))
-        b.plot(speed, [f.tow_point_impulse_Ns for f in first], "o-", ms=4, color=f"C{k}")
-    a.set_yscale("log")
-    a.legend(fontsize=8)
-    _style(a, "", "J (m$^2$/s$^3$)", "The cost of a softer snatch (impulsive capture)")
-    _style(b, "tip ground speed at the first capture (m/s)", "tow point's impulse (N s)")
+        cost.plot(speed, [c.summary["J"] for c in ok], "o-", ms=4, color=f"C{k}", label=chain.replace("_", ", reel rate "))
+        impulse.plot(speed, [f.tow_point_impulse_Ns for f in first], "o-", ms=4, color=f"C{k}")
+        elastic = [(v, cd.summary["elastic"]["peak_tension_N"]) for v, cd in zip(speed, ok)
+                   if (cd.summary.get("elastic") or {}).get("peak_tension_N") is not None]
+        if elastic:
+            tension.plot(*zip(*elastic), "o-", ms=4, color=f"C{k}")
+    cost.set_yscale("log")
+    cost.legend(fontsize=8)
+    _style(cost, "", "J (m$^2$/s$^3$)", "The cost of a softer snatch (impulsive capture)")
+    _style(impulse, "", "tow point's impulse (N s)")
+    _style(tension, "tip ground speed at the first capture (m/s)", "peak tension, elastic line (N)")
     return _save(fig, out, "snatch_cost_vs_capture_speed")
 
 
