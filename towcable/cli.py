@@ -83,6 +83,7 @@ def _settings(items: list[str]) -> dict:
 def cmd_simulate(args) -> int:
     from towcable import plots
     from towcable.simulate import reel_profile_from_csv, simulate, write_csv
+    from towcable.standalone import target_parameters
 
     s = scn.load_scenario(args.scenario or "paper")
     if args.profile:
@@ -94,8 +95,8 @@ def cmd_simulate(args) -> int:
     if not stop > 0:
         raise ValueError(f"--duration = {stop}: must be > 0 s")
     n = s.cable.n_links
-    result = simulate(_fmu_for(s), n, {**s.fmu_parameters(), **s.fmu_start()}, t, u, stop,
-                      output_interval=args.interval)
+    result = simulate(_fmu_for(s), n, {**s.fmu_parameters(), **s.fmu_start(), **target_parameters(s)}, t, u, stop,
+                      output_interval=args.interval, extra_outputs=("captured", "m_captured"))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     write_csv(result, out / "simulation.csv")
@@ -104,7 +105,8 @@ def cmd_simulate(args) -> int:
     fig = plots.cable_shapes(result["time"], tow, masses, out / "cable_shapes.png",
                              f"Cable shapes every 2 s, '{s.name}'", targets=[(p.x, p.h) for p in s.pickup])
     print(f"simulated {stop:g} s: tip from ({masses[0, -1, 0]:.2f}, {masses[0, -1, 1]:.2f}) m "
-          f"to ({masses[-1, -1, 0]:.2f}, {masses[-1, -1, 1]:.2f}) m, l1 {result['l1'][-1]:.2f} m")
+          f"to ({masses[-1, -1, 0]:.2f}, {masses[-1, -1, 1]:.2f}) m, l1 {result['l1'][-1]:.2f} m; "
+          f"{int(result['captured'][-1])} of {len(s.pickup)} targets captured")
     print(f"wrote {out / 'simulation.csv'} and {fig}")
     return 0
 

@@ -12,6 +12,7 @@ from typing import Callable
 import numpy as np
 
 from towcable import record, runlog
+from towcable.columns import from_columns, to_columns
 from towcable.fmu_build import build_fmu
 from towcable.fmu_build.build import build_key
 from towcable.model.cable_fmu import CableFMU
@@ -58,21 +59,14 @@ class RunResult:
         return self.status == "interrupted"
 
     def to_dict(self) -> dict:
-        traj = None
-        if self.trajectory is not None:
-            traj = {k: self.trajectory[k].tolist() for k in self.trajectory.dtype.names}
+        traj = None if self.trajectory is None else to_columns(self.trajectory)
         return {"scenario": self.scenario.to_dict(), "plan": self.plan.to_dict(), "summary": dict(self.summary),
                 "trajectory": traj, "timings": dict(self.timings),
                 "log_path": None if self.log_path is None else str(self.log_path)}
 
     @classmethod
     def from_dict(cls, d: dict) -> "RunResult":
-        traj = None
-        if d.get("trajectory"):
-            names = list(d["trajectory"])
-            traj = np.zeros(len(d["trajectory"][names[0]]), dtype=[(k, float) for k in names])
-            for k in names:
-                traj[k] = d["trajectory"][k]
+        traj = from_columns(d["trajectory"]) if d.get("trajectory") else None
         return cls(Scenario.from_dict(d["scenario"]), Plan.from_dict(d["plan"]), dict(d["summary"]), traj,
                    dict(d.get("timings", {})), Path(d["log_path"]) if d.get("log_path") else None)
 

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from towcable.columns import from_columns, to_columns
 from towcable.fmu_build import build_fmu
 from towcable.model import VariableTable
 from towcable.optimizer.plan import Plan
@@ -60,6 +61,14 @@ class Flight:
     @property
     def all_captured(self) -> bool:
         return all(t is not None for t in self.capture_time_s)
+
+    def to_dict(self) -> dict:
+        return {"trajectory": to_columns(self.trajectory), "capture_time_s": list(self.capture_time_s),
+                "closest_approach_m": list(self.closest_approach_m)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Flight":
+        return cls(from_columns(d["trajectory"]), tuple(d["capture_time_s"]), tuple(d["closest_approach_m"]))
 
 
 def fly(s: Scenario, plan: Plan, fmu_path=None, rtol: float = 1e-10, output_interval: float = 0.02) -> Flight:
