@@ -7,7 +7,10 @@ import dataclasses
 import numpy as np
 import pytest
 
+from fmpy import extract, instantiate_fmu, read_model_description
+
 from towcable.capture import capture_at
+from towcable.optimizer.plan import PhasePlan, Plan
 from towcable.model.cable_fmu import CableFMU
 from towcable.scenario import ScenarioError
 from towcable.standalone import CAPTURE_RADIUS_M, fly, reel_table, target_parameters
@@ -80,11 +83,43 @@ def test_a_target_out_of_reach_is_not_captured_nor_any_after_it(paper_run):
     assert flight.closest_approach_m[0] == pytest.approx(0.5, abs=0.05)
 
 
-def test_reel_table_reproduces_the_plan_s_control(paper_run):
-    plan = paper_run(0.0).plan
+@pytest.mark.parametrize("kind", ["linear", "constant"])
+def test_reel_table_reproduces_the_plan_s_control(kind):
+    """fmpy interpolates the table linearly: a constant control's steps sit at repeated times."""
+    u0, u1 = (np.array([1.0, -1.0, 2.0]), np.array([5.0, 3.0, 0.0])) if kind == "linear" else (
+        np.array([1.0, -1.0]), np.array([5.0, 3.0]))
+    x = np.zeros((3, 4))
+    plan = Plan((PhasePlan(np.array([0.0, 1.0, 2.0]), x, u0), PhasePlan(np.array([2.0, 3.0, 5.0]), x, u1)), kind)
     t, u = reel_table(plan)
-    probe = np.linspace(plan.phases[0].t[0], plan.phases[-1].t[-1], 997)
+    probe = np.setdiff1d(np.linspace(0.0, 5.0, 997), [1.0, 2.0, 3.0])  # off the steps, where either side is right
     assert np.interp(probe, t, u) == pytest.approx(plan.control(probe), abs=1e-12)
+
+
+@pytest.mark.parametrize("impulsive", [True, False])
+def test_capture_event_tells_the_importer_whether_the_states_jumped(fmu_path, impulsive):
+    """Raw FMI calls, as any importer makes them: a target at the tip of the towed cable is
+    captured at the event that ends initialization; valuesOfContinuousStatesChanged is
+    set exactly when the rates jump."""
+    probe = CableFMU(fmu_path(6))
+    x_tip, h_tip = probe.outputs_at(probe.x0, np.zeros(3), ["x_tip", "h_tip"])
+    probe.close()
+    md = read_model_description(str(fmu_path(6)))
+    fmu = instantiate_fmu(extract(str(fmu_path(6))), md, fmi_type="ModelExchange")
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.setInteger([vr["target_n"]], [1])
+    fmu.setReal([vr["target_x[1]"], vr["target_h[1]"], vr["target_m[1]"]], [x_tip, h_tip, M_P])
+    fmu.setBoolean([vr["target_impulsive[1]"]], [impulsive])
+    fmu.exitInitializationMode()
+    omega = [vr[f"omega[{j}]"] for j in range(1, 7)]
+    before = fmu.getReal(omega)
+    (_, _, _, states_changed, _, _) = fmu.newDiscreteStates()
+    after = fmu.getReal(omega)
+    assert fmu.getInteger([vr["captured"]]) == [1] and fmu.getReal([vr["m_captured"]]) == [M_P]
+    assert bool(states_changed) == impulsive and (before != after) == impulsive
+    fmu.terminate()
+    fmu.freeInstance()
 
 
 def test_target_parameters_name_each_pickup_and_refuse_more_than_the_fmu_holds(paper_run):
