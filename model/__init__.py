@@ -13,7 +13,7 @@ GLUE_HEADERS = ("fmi2_adapter.h",)
 """The generic FMI glue, and the adapter interface a model implements for it."""
 
 C_SOURCES = ("cable.c", "cable_adapter.c", *GLUE_SOURCES)
-C_HEADERS = ("cable.h", "cable_loads.h", "dual.h", *GLUE_HEADERS)
+C_HEADERS = ("cable.h", "cable_loads.h", "dense_lu.h", "dual.h", *GLUE_HEADERS)
 """Everything the cable FMU is compiled from, besides the headers fmu_build generates."""
 
 ELASTIC_DIR = SOURCE_DIR / "elastic"

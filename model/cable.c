@@ -22,6 +22,7 @@
 #endif
 #include "dual.h"
 #include "cable_loads.h"
+#include "dense_lu.h"
 
 #include <math.h>
 #include <string.h>
@@ -410,32 +411,6 @@ CableStatus cable_eval(const CableParams *p, const double *x, const double *u,
     return CABLE_OK;
 }
 
-/* LU solve with partial pivoting of a small dense system, A (n x n) overwritten. */
-static int lu_solve(int n, double A[][CABLE_MAX_LINKS], double *b)
-{
-    int i, j, k;
-    for (k = 0; k < n; k++) {
-        int piv = k;
-        for (i = k + 1; i < n; i++) if (fabs(A[i][k]) > fabs(A[piv][k])) piv = i;
-        if (A[piv][k] == 0.0) return 0;
-        if (piv != k) {
-            double t;
-            for (j = 0; j < n; j++) { t = A[k][j]; A[k][j] = A[piv][j]; A[piv][j] = t; }
-            t = b[k]; b[k] = b[piv]; b[piv] = t;
-        }
-        for (i = k + 1; i < n; i++) {
-            double f = A[i][k] / A[k][k];
-            for (j = k; j < n; j++) A[i][j] -= f * A[k][j];
-            b[i] -= f * b[k];
-        }
-    }
-    for (i = n - 1; i >= 0; i--) {
-        for (j = i + 1; j < n; j++) b[i] -= A[i][j] * b[j];
-        b[i] /= A[i][i];
-    }
-    return 1;
-}
-
 static double angular_residual(const CableParams *p, const double *x, const double *u, double *acc)
 {
     CableOutputs y;
@@ -499,7 +474,7 @@ static CableStatus newton(const CableParams *p, double *x, const double *u, int 
             for (i = 0; i < n; i++) J[i][j] = dy.xdot[CABLE_OMEGA(n) + i];
         }
         for (i = 0; i < n; i++) step[i] = -acc[i];
-        if (!lu_solve(n, J, step)) return CABLE_SINGULAR;
+        if (!dense_lu_solve(n, CABLE_MAX_LINKS, &J[0][0], step)) return CABLE_SINGULAR;
         double lambda = 1.0, res_trial = INFINITY;
         for (; lambda > 1e-6; lambda *= 0.5) {
             memcpy(trial, x, sizeof(double) * nx);

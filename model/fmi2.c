@@ -672,16 +672,20 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component comp, fmi2EventInfo *info)
 {
     Instance *c = (Instance *)comp;
     if (!allowed(c, "fmi2NewDiscreteStates", MODE_EVENT)) return fmi2Error;
-    char why[ADAPTER_MESSAGE_SIZE] = "";
-    int changed = 0, states_changed = 0;
-    AdapterStatus s;
+    int states_changed = 0;
     if (!info) return fail(c, "fmi2NewDiscreteStates: null argument");
-    s = adapter_event(&c->data.v, c->data.time, &changed, &states_changed, why);
-    if (s != ADAPTER_OK) return refused(c, s, why);
-    if (changed) {
-        point_changed(c);
-        log_message(c, fmi2OK, "logAll", "event at t = %g: %s", c->data.time, why);
+#if N_EVENT_INDICATORS > 0
+    {
+        char why[ADAPTER_MESSAGE_SIZE] = "";
+        int changed = 0;
+        AdapterStatus s = adapter_event(&c->data.v, c->data.time, &changed, &states_changed, why);
+        if (s != ADAPTER_OK) return refused(c, s, why);
+        if (changed) {
+            point_changed(c);
+            log_message(c, fmi2OK, "logAll", "event at t = %g: %s", c->data.time, why);
+        }
     }
+#endif
     info->newDiscreteStatesNeeded = fmi2False;
     info->terminateSimulation = fmi2False;
     info->nominalsOfContinuousStatesChanged = fmi2False;
@@ -749,16 +753,22 @@ fmi2Status fmi2GetDerivatives(fmi2Component comp, fmi2Real derivatives[], size_t
 fmi2Status fmi2GetEventIndicators(fmi2Component comp, fmi2Real eventIndicators[], size_t ni)
 {
     Instance *c = (Instance *)comp;
-    char why[ADAPTER_MESSAGE_SIZE] = "";
-    AdapterStatus s;
     if (!allowed(c, "fmi2GetEventIndicators", MODES_GET)) return fmi2Error;
     if (ni != N_EVENT_INDICATORS)
         return fail(c, "fmi2GetEventIndicators: this FMU has %d event indicators, not %u", N_EVENT_INDICATORS,
                     (unsigned)ni);
-    if (ni == 0) return fmi2OK;
-    if (!eventIndicators) return fail(c, "fmi2GetEventIndicators: null argument");
-    s = adapter_event_indicators(&c->data.v, c->data.time, eventIndicators, why);
-    return s == ADAPTER_OK ? fmi2OK : refused(c, s, why);
+#if N_EVENT_INDICATORS > 0
+    {
+        char why[ADAPTER_MESSAGE_SIZE] = "";
+        AdapterStatus s;
+        if (!eventIndicators) return fail(c, "fmi2GetEventIndicators: null argument");
+        s = adapter_event_indicators(&c->data.v, c->data.time, eventIndicators, why);
+        if (s != ADAPTER_OK) return refused(c, s, why);
+    }
+#else
+    (void)eventIndicators;
+#endif
+    return fmi2OK;
 }
 
 fmi2Status fmi2GetContinuousStates(fmi2Component comp, fmi2Real x[], size_t nx)

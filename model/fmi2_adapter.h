@@ -49,7 +49,10 @@ AdapterStatus adapter_initialize(Values *v, char message[ADAPTER_MESSAGE_SIZE]);
  * along it. Unless it returns ADAPTER_OK, says why in message and writes nothing. */
 AdapterStatus adapter_evaluate(Values *v, double t, double *tangent, char message[ADAPTER_MESSAGE_SIZE]);
 
-/* Writes the N_EVENT_INDICATORS event indicators at time t and the states and inputs in
+/* The two event functions, which a model without event indicators (N_EVENT_INDICATORS 0,
+ * from its table's [model] event_indicators) does not define: the glue then never calls them.
+ *
+ * Writes the N_EVENT_INDICATORS event indicators at time t and the states and inputs in
  * v into z; an event is due where one changes sign. Unless it returns ADAPTER_OK, says
  * why in message and writes nothing. */
 AdapterStatus adapter_event_indicators(const Values *v, double t, double *z, char message[ADAPTER_MESSAGE_SIZE]);

@@ -24,34 +24,30 @@ def fmu_path():
     return get
 
 
-@pytest.fixture
-def cable(fmu_path):
-    """A fresh FMU instance for n links with the given parameters; closed after the test."""
+def _instances(facade, fmu_for):
+    """Makes instances of a facade (CableFMU, ElasticFMU) for n links, closed after the test."""
     made = []
 
-    def make(n: int = 6, parameters=None, start=None, equilibrium=True) -> CableFMU:
-        fmu = CableFMU(fmu_path(n), parameters, start, equilibrium)
+    def make(n: int = 6, parameters=None, start=None, equilibrium=True):
+        fmu = facade(fmu_for(n), parameters, start, equilibrium)
         made.append(fmu)
         return fmu
 
     yield make
     for fmu in made:
         fmu.close()
+
+
+@pytest.fixture
+def cable(fmu_path):
+    """A fresh FMU instance for n links with the given parameters; closed after the test."""
+    yield from _instances(CableFMU, fmu_path)
 
 
 @pytest.fixture
 def elastic():
     """A fresh instance of the elastic cable FMU for n links; closed after the test."""
-    made = []
-
-    def make(n: int = 6, parameters=None, start=None, equilibrium=True) -> ElasticFMU:
-        fmu = ElasticFMU(build_elastic_fmu(n), parameters, start, equilibrium)
-        made.append(fmu)
-        return fmu
-
-    yield make
-    for fmu in made:
-        fmu.close()
+    yield from _instances(ElasticFMU, build_elastic_fmu)
 
 
 @pytest.fixture(scope="session")

@@ -32,11 +32,11 @@ SPRING_MASS = Path(__file__).parent / "models" / "spring_mass"
 @pytest.fixture(scope="module")
 def reference_path(tmp_path_factory):
     """The cable FMU for N links with the FMI glue of ONE_EVALUATION_PER_DIRECTION around
-    today's equations (cable.c, cable.h, cable_loads.h, dual.h): what the cache must reproduce."""
+    today's equations (cable.c, cable.h, cable_loads.h, dense_lu.h, dual.h): what the cache must reproduce."""
     folder = tmp_path_factory.mktemp("one_evaluation_per_direction")
-    names = ("cable.c", "cable_adapter.c", "fmi2.c", "cable.h", "cable_loads.h", "dual.h", "fmi2_adapter.h",
-             "variables.toml")
-    equations = ("cable.c", "cable.h", "cable_loads.h", "dual.h")
+    names = ("cable.c", "cable_adapter.c", "fmi2.c", "cable.h", "cable_loads.h", "dense_lu.h", "dual.h",
+             "fmi2_adapter.h", "variables.toml")
+    equations = ("cable.c", "cable.h", "cable_loads.h", "dense_lu.h", "dual.h")
     commit = ONE_EVALUATION_PER_DIRECTION
     for name in names:
         if name in equations:
@@ -51,7 +51,7 @@ def reference_path(tmp_path_factory):
             older = older.replace("    p->n = TABLE_N;", "    *p = (CableParams){0};\n    p->n = TABLE_N;", 1)
         (folder / name).write_text(older)
     sources = ModelSources(c_name="cable", table_path=folder / "variables.toml",
-                           c_files=tuple(folder / f for f in names[:3]), h_files=tuple(folder / f for f in names[3:7]),
+                           c_files=tuple(folder / f for f in names[:3]), h_files=tuple(folder / f for f in names[3:8]),
                            n=N, settings=("start_at_equilibrium",))  # that commit's adapter settings
     older = {k: v for k, v in CABLE_PROBE.parameters.items() if k != "m_capture"}  # its table has no capture
     return build(sources, "TowCableOneEvaluationPerDirection", dataclasses.replace(CABLE_PROBE, parameters=older))

@@ -12,6 +12,7 @@
 #include "elastic.h"
 #include "dual.h"
 #include "cable_loads.h"
+#include "dense_lu.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -183,32 +184,7 @@ CableStatus elastic_eval(const ElasticParams *p, const double *x, const double *
     return CABLE_OK;
 }
 
-/* LU solve with partial pivoting of a dense system of order m, A overwritten. */
 #define EQ_MAX (2 * CABLE_MAX_LINKS)
-static int lu_solve(int m, double A[][EQ_MAX], double *b)
-{
-    int i, j, k;
-    for (k = 0; k < m; k++) {
-        int piv = k;
-        for (i = k + 1; i < m; i++) if (fabs(A[i][k]) > fabs(A[piv][k])) piv = i;
-        if (A[piv][k] == 0.0) return 0;
-        if (piv != k) {
-            double t;
-            for (j = 0; j < m; j++) { t = A[k][j]; A[k][j] = A[piv][j]; A[piv][j] = t; }
-            t = b[k]; b[k] = b[piv]; b[piv] = t;
-        }
-        for (i = k + 1; i < m; i++) {
-            double f = A[i][k] / A[k][k];
-            for (j = k; j < m; j++) A[i][j] -= f * A[k][j];
-            b[i] -= f * b[k];
-        }
-    }
-    for (i = m - 1; i >= 0; i--) {
-        for (j = i + 1; j < m; j++) b[i] -= A[i][j] * b[j];
-        b[i] /= A[i][i];
-    }
-    return 1;
-}
 
 /* The unknowns of the equilibrium: the positions x[1..n], h[1..n] (states 4 .. 4 + 2n - 1),
  * and the residual: their accelerations. */
@@ -285,7 +261,7 @@ CableStatus elastic_equilibrium(const ElasticParams *p, double *x, const double 
             for (i = 0; i < m; i++) J[i][j] = dy.xdot[ELASTIC_VX(n) + i];
         }
         for (i = 0; i < m; i++) step[i] = -acc[i];
-        if (status != CABLE_OK || !lu_solve(m, J, step)) {
+        if (status != CABLE_OK || !dense_lu_solve(m, EQ_MAX, &J[0][0], step)) {
             if (status == CABLE_OK) status = CABLE_SINGULAR;
             break;
         }

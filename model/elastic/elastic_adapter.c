@@ -77,17 +77,3 @@ AdapterStatus adapter_jacobian(Values *v, double t, double (*jacobian)[N_REALS],
     (void)workspace;
     return jacobian_by_columns(v, t, jacobian, message);
 }
-
-AdapterStatus adapter_event_indicators(const Values *v, double t, double *z, char message[ADAPTER_MESSAGE_SIZE])
-{
-    (void)v, (void)t, (void)z, (void)message;
-    return ADAPTER_OK;
-}
-
-AdapterStatus adapter_event(Values *v, double t, int *changed, int *states_changed,
-                            char message[ADAPTER_MESSAGE_SIZE])
-{
-    (void)v, (void)t, (void)message;
-    *changed = *states_changed = 0;
-    return ADAPTER_OK;
-}

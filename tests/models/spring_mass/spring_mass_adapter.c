@@ -35,21 +35,6 @@ AdapterStatus adapter_evaluate(Values *v, double t, double *tangent, char messag
     return ADAPTER_OK;
 }
 
-/* No events. */
-AdapterStatus adapter_event_indicators(const Values *v, double t, double *z, char message[ADAPTER_MESSAGE_SIZE])
-{
-    (void)v, (void)t, (void)z, (void)message;
-    return ADAPTER_OK;
-}
-
-AdapterStatus adapter_event(Values *v, double t, int *changed, int *states_changed,
-                            char message[ADAPTER_MESSAGE_SIZE])
-{
-    (void)v, (void)t, (void)message;
-    *changed = *states_changed = 0;
-    return ADAPTER_OK;
-}
-
 /* No faster way to the Jacobian: its columns are the evaluations along each known in turn. */
 size_t adapter_jacobian_workspace(void) { return 0; }
 
