@@ -28,5 +28,6 @@ ADAPTER_SETTINGS = ("start_at_equilibrium", "target_n", "target_x", "target_h", 
 """Parameters the cable adapter reads itself rather than as CableParams fields: its
 initialization, and the targets it captures at its events."""
 
-__all__ = ["SOURCE_DIR", "TABLE_PATH", "ELASTIC_DIR", "ELASTIC_TABLE_PATH", "ELASTIC_SOURCES", "ELASTIC_HEADERS", "GLUE_SOURCES", "GLUE_HEADERS", "C_SOURCES", "C_HEADERS",
+__all__ = ["SOURCE_DIR", "TABLE_PATH", "ELASTIC_DIR", "ELASTIC_TABLE_PATH", "ELASTIC_SOURCES", "ELASTIC_HEADERS",
+           "GLUE_SOURCES", "GLUE_HEADERS", "C_SOURCES", "C_HEADERS",
            "ADAPTER_SETTINGS", "Variable", "VariableTable"]

@@ -49,7 +49,8 @@ class PhaseDuals:
     control_upper: np.ndarray
     terminal: np.ndarray  # (n_terminal,)
     duration: np.ndarray  # (2,): lower and upper bound multipliers
-    event: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (n_event,): the event constraints' (just before the phase's event)
+    # (n_event,): the event constraints' (on the state just before the phase's event)
+    event: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def after(self, t: float, node_t: np.ndarray, control_t: np.ndarray) -> "PhaseDuals":
         """From time t on, for a phase whose nodes and control values were at node_t and

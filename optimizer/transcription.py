@@ -6,8 +6,9 @@ the state its last interval ends in), the control at every node of every phase (
 may jump at an event), and each phase's duration. Constraints: the shooting defects,
 path constraints at the nodes and at every internal RK4 step end, terminal constraints
 at each phase end, and event constraints on the state just before each event (its last
-interval's end). Between step ends, path constraints are also held at every step's midpoint, where a signal with a known rate (OCP.rates) is
-estimated by cubic Hermite interpolation and any other linearly. The cost is the
+interval's end). Between step ends, path constraints are also held at every step's
+midpoint, where a signal with a known rate (OCP.rates) is estimated by cubic Hermite
+interpolation and any other linearly. The cost is the
 OCP's integral of the controls, by Gauss-Legendre over each interval.
 
 Layout of the decision vector: the node states, then per phase the controls (node by
@@ -770,7 +771,8 @@ class Transcription:
     def _duals_fit(self, plan: Plan) -> bool:
         """Whether the plan's multipliers are those of a problem with these constraints."""
         return all(ph.duals is not None and ph.duals.defect.shape[1] == self.nx
-                   and ph.duals.path.shape[1] == len(self.ocp.path) and len(ph.duals.terminal) == len(mine.terminal) and len(ph.duals.event) == len(mine.event)
+                   and ph.duals.path.shape[1] == len(self.ocp.path) and len(ph.duals.terminal) == len(mine.terminal)
+                   and len(ph.duals.event) == len(mine.event)
                    for ph, mine in zip(plan.phases, self.ocp.phases))
 
     def point_from(self, plan: Plan) -> tuple[np.ndarray, dict | None]:

@@ -11,7 +11,6 @@ from towcable.model.cable_fmu import CableFMU
 from towcable.optimizer.mesh import MeshOptions, control_difference, refine, split
 from towcable.optimizer.problem import OCP, Constraint, Discretisation, Phase
 from towcable.optimizer.solve import IPOPTOptions, solve_ocp
-from towcable.problem import discretisation, pickup_ocp
 from towcable.report import mesh_pass_text, summary_text
 from towcable.study import WIND_X
 

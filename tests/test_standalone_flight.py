@@ -13,7 +13,7 @@ from towcable.capture import capture_at
 from towcable.optimizer.plan import PhasePlan, Plan
 from towcable.model.cable_fmu import CableFMU
 from towcable.scenario import ScenarioError
-from towcable.standalone import CAPTURE_RADIUS_M, fly, reel_table, target_parameters
+from towcable.standalone import CAPTURE_RADIUS_M, fly_standalone, reel_table, target_parameters
 
 RTOL = 1e-9  # CVode's; the flight's error shrinks with it (test below)
 M_P = 50.0
@@ -34,7 +34,8 @@ def test_fmu_alone_captures_both_targets_where_the_plan_does(impulsive_run):
     """Each capture at the tip's closest approach, within the capture radius, within a few
     milliseconds of the planned event; a tighter integration brings it closer."""
     run = impulsive_run
-    coarse, fine = fly(run.scenario, run.plan, rtol=RTOL), fly(run.scenario, run.plan, rtol=RTOL / 10)
+    coarse = fly_standalone(run.scenario, run.plan, rtol=RTOL)
+    fine = fly_standalone(run.scenario, run.plan, rtol=RTOL / 10)
     for flight in (coarse, fine):
         assert flight.all_captured and max(flight.closest_approach_m) < CAPTURE_RADIUS_M
         assert flight.capture_time_s == pytest.approx(run.plan.event_times, abs=2e-3)
@@ -46,7 +47,7 @@ def test_fmu_applies_the_planner_s_jump_at_its_capture_event(cable, impulsive_ru
     """The link rates after the FMU's own event are the capture map's at the state before it;
     every other state is held, and the payload rides on the tip."""
     run = impulsive_run
-    flight = fly(run.scenario, run.plan, rtol=RTOL)
+    flight = fly_standalone(run.scenario, run.plan, rtol=RTOL)
     pre, post = _event_rows(flight)
     fmu = cable(6, run.scenario.fmu_parameters(), equilibrium=False)
     x_pre, x_post = _state(flight, pre, fmu.state_names), _state(flight, post, fmu.state_names)
@@ -64,7 +65,7 @@ def test_fmu_applies_the_planner_s_jump_at_its_capture_event(cable, impulsive_ru
 
 def test_paper_capture_event_adds_the_payload_with_the_states_continuous(paper_run):
     run = paper_run(0.0)
-    flight = fly(run.scenario, run.plan, rtol=RTOL)
+    flight = fly_standalone(run.scenario, run.plan, rtol=RTOL)
     pre, post = _event_rows(flight)
     names = [n for n in flight.trajectory.dtype.names if n.startswith(("theta[", "omega[", "l1"))]
     assert np.array_equal(_state(flight, pre, names), _state(flight, post, names))
@@ -78,7 +79,7 @@ def test_a_target_out_of_reach_is_not_captured_nor_any_after_it(paper_run):
     run = paper_run(0.0)
     first = run.scenario.pickup[0]
     moved = run.scenario.replace({"pickup.0.h": first.h + 0.5})
-    flight = fly(moved, run.plan, rtol=RTOL)
+    flight = fly_standalone(moved, run.plan, rtol=RTOL)
     assert flight.capture_time_s == (None, None) and flight.trajectory["m_captured"][-1] == 0.0
     assert flight.closest_approach_m[0] == pytest.approx(0.5, abs=0.05)
 

@@ -1,18 +1,21 @@
 """The verifier's compiled adaptive integrator: exact on an oscillator with a known
-solution, and in agreement with fmpy's CVode (the FMI tool of record) on a paper plan."""
+solution, and in agreement with fmpy's CVode (the FMI tool of record) on a paper plan;
+what the verifier refuses, and the re-plan where it finds the tip below the clearance."""
 
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+import towcable
 from towcable.fmi import FMUError, FMUInstance
 from towcable.fmi.integrator import ControlTable, integrate
 from towcable.fmu_build import build_fmu, build_model_fmu
 from towcable.model import VariableTable
 from towcable.model.cable_fmu import CableFMU
+from towcable.report import summary_text
 from towcable.simulate import simulate
-from towcable.verify import limits_broken, resimulate
+from towcable.verify import below_clearance, limits_broken, resimulate
 
 SPRING_MASS = Path(__file__).parent / "models" / "spring_mass"
 
@@ -97,4 +100,19 @@ def test_a_plan_that_breaks_a_limit_it_was_not_made_for_is_not_verified(paper_ru
     tight = run.scenario.replace({"pickup.0.max_capture_speed": 40.0, "solver.tension_max": 1500.0})
     again = resimulate(tight, run.plan)
     assert not again.verified
-    assert limits_broken(tight, again.trajectory, again.captures) == ["solver.tension_max", "pickup[0].max_capture_speed"]
+    broken = limits_broken(tight, again.trajectory, again.captures)
+    assert broken == ["solver.tension_max", "pickup[0].max_capture_speed"]
+
+
+def test_a_plan_below_the_clearance_between_path_points_is_planned_again_on_more_steps():
+    """Ten intervals of two RK4 steps over the 40 m hill hold the clearance only at their
+    points: the re-simulated tip dips below between them, and the solve plans again with
+    four steps, which the re-simulation verifies."""
+    s = towcable.load_scenario("paper", {"terrain.height": 40.0, "solver.intervals_per_phase": 10,
+                                         "solver.steps_per_interval": 2, "solver.mesh_tolerance": 0.0})
+    first = towcable.solve(s, verify=False)
+    assert below_clearance(s, resimulate(s, first.plan).min_clearance_m)
+    run = towcable.solve(s, warm_start=first.plan)
+    assert run.verified and run.summary["clearance_resolves"] == 1 and run.summary["rk4_steps_per_interval"] == 4
+    assert run.summary["min_clearance_m"] >= s.terrain.clearance - 0.01
+    assert "re-planned 1 time(s) with the RK4 steps doubled" in summary_text(run.summary)

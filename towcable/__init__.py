@@ -6,8 +6,8 @@ application):
 
     load_scenario(name_or_path="paper", overrides=None) -> Scenario
     solve(scenario, *, warm_start=None, log_dir=None, verify=True, verify_on="rigid") -> RunResult
-    fly(scenario, plan) -> Flight: the plan's reel table through the FMU alone (fmpy)
-    Plan, RunResult, Scenario, ScenarioError, Flight, ElasticRun
+    fly_standalone(scenario, plan) -> StandaloneFlight: the plan's reel table through the FMU alone (fmpy)
+    Plan, RunResult, Scenario, ScenarioError, StandaloneFlight, ElasticRun
 """
 
 from __future__ import annotations
@@ -24,17 +24,17 @@ _API = {
     "solve": "towcable.run",
     "RunResult": "towcable.run",
     "Plan": "towcable.optimizer.plan",
-    "fly": "towcable.standalone",
-    "Flight": "towcable.standalone",
+    "fly_standalone": "towcable.standalone",
+    "StandaloneFlight": "towcable.standalone",
     "ElasticRun": "towcable.elastic_line",
 }
-__all__ = ["load_scenario", "Scenario", "ScenarioError", "solve", "RunResult", "Plan", "fly", "Flight", "ElasticRun",
-           "__version__"]
+__all__ = ["load_scenario", "Scenario", "ScenarioError", "solve", "RunResult", "Plan", "fly_standalone",
+           "StandaloneFlight", "ElasticRun", "__version__"]
 
 if TYPE_CHECKING:
     from towcable.elastic_line import ElasticRun
     from towcable.optimizer.plan import Plan
-    from towcable.standalone import Flight, fly
+    from towcable.standalone import StandaloneFlight, fly_standalone
     from towcable.scenario import Scenario, ScenarioError, load_scenario
     from towcable.run import RunResult, solve
 

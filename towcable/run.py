@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -23,9 +24,10 @@ from towcable.optimizer.solve import OCPResult, solve_ocp
 from towcable.problem import discretisation, ipopt_options, mesh_options, pickup_ocp
 from towcable.scenario import Scenario
 from towcable.elastic_line import ElasticRun, resimulate_elastic
-from towcable.verify import Verification, resimulate
+from towcable.verify import Verification, below_clearance, resimulate
 
 VERIFY_ON = ("rigid", "elastic")  # the rigid line's re-simulation always; the elastic line's besides
+CLEARANCE_RESOLVES = 2  # re-plans with the RK4 steps doubled when the re-simulation dips below the clearance
 
 
 @dataclass(frozen=True)
@@ -79,7 +81,7 @@ def _status(res) -> str:
 
 
 def summary(s: Scenario, out: OCPResult, check: Verification, wall_s: float,
-            mesh: MeshResult | None = None, elastic: ElasticRun | None = None) -> dict:
+            mesh: MeshResult | None = None, elastic: ElasticRun | None = None, clearance_resolves: int = 0) -> dict:
     res = out.ipopt
     return {
         "scenario": s.name,
@@ -99,6 +101,7 @@ def summary(s: Scenario, out: OCPResult, check: Verification, wall_s: float,
         "max_deflection_m": check.max_deflection_m,
         "intervals_per_phase": list(out.plan.intervals),
         "rk4_steps_per_interval": out.steps_per_interval,
+        "clearance_resolves": clearance_resolves,
         "integration_error_m": out.integration_error,
         "J_mesh_error_rel": mesh.error_rel if mesh else math.nan,
         "mesh_passes": len(mesh.passes) if mesh else 0,
@@ -165,14 +168,14 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
             if on_iteration:
                 on_iteration(rec)
 
-        out, mesh, check, timings["solve_s"], timings["verify_s"] = _plan_and_verify(scenario, fmu_path, start,
-                                                                                     progress, on_mesh_pass, verify)
+        out, mesh, check, timings["solve_s"], timings["verify_s"], resolves = _plan_and_verify(
+            scenario, fmu_path, start, progress, on_mesh_pass, verify)
         elastic = None
         if verify_on == "elastic" and verify and math.isfinite(out.J):
             t_elastic = time.perf_counter()
             elastic = resimulate_elastic(scenario, out.plan)
             timings["elastic_s"] = time.perf_counter() - t_elastic
-        result_summary = summary(scenario, out, check, timings["solve_s"], mesh, elastic)
+        result_summary = summary(scenario, out, check, timings["solve_s"], mesh, elastic, resolves)
         t_log = time.perf_counter()
         if log:
             result_summary["log"] = str(log.path)
@@ -186,24 +189,37 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
                      Path(log_path) if log_path is not None else None)
 
 
-def _plan_and_verify(s: Scenario, fmu_path: Path, start: Plan | None, progress, on_mesh_pass, verify: bool):
-    t0 = time.perf_counter()
+def _plan(s: Scenario, fmu_path: Path, disc, start: Plan | None, progress, on_mesh_pass):
+    """The optimal plan on this discretisation (refined to the mesh tolerance unless 0)."""
     with CableFMU(fmu_path, s.fmu_parameters(), s.fmu_start()) as fmu:
         ocp = pickup_ocp(s, fmu)
         options = ipopt_options(s)
-        mesh = None
         if s.solver.mesh_tolerance > 0.0:
-            mesh = refine(ocp, discretisation(s), options, mesh_options(s), start=start, on_pass=on_mesh_pass,
+            mesh = refine(ocp, disc, options, mesh_options(s), start=start, on_pass=on_mesh_pass,
                           on_iteration=progress)
-            out = mesh.result
-        else:
-            out = solve_ocp(ocp, discretisation(s), options, start=start, on_iteration=progress)
-    t1 = time.perf_counter()
-    if verify and math.isfinite(out.J):
-        check = resimulate(s, out.plan)
-    else:
-        check = Verification.not_run(len(s.pickup))
-    return out, mesh, check, t1 - t0, time.perf_counter() - t1
+            return mesh.result, mesh
+        return solve_ocp(ocp, disc, options, start=start, on_iteration=progress), None
+
+
+def _plan_and_verify(s: Scenario, fmu_path: Path, start: Plan | None, progress, on_mesh_pass, verify: bool):
+    """Plans and re-simulates; a converged plan whose re-simulated tip dips below the
+    clearance between the path constraint's points is planned again with twice the RK4
+    steps per interval (so twice the points), up to CLEARANCE_RESOLVES times."""
+    t0 = time.perf_counter()
+    disc = discretisation(s)
+    out, mesh = _plan(s, fmu_path, disc, start, progress, on_mesh_pass)
+    solve_s, verify_s, resolves = time.perf_counter() - t0, 0.0, 0
+    while True:
+        t1 = time.perf_counter()
+        check = resimulate(s, out.plan) if verify and math.isfinite(out.J) else Verification.not_run(len(s.pickup))
+        verify_s += time.perf_counter() - t1
+        if not (out.ipopt.converged and below_clearance(s, check.min_clearance_m)) or resolves == CLEARANCE_RESOLVES:
+            return out, mesh, check, solve_s, verify_s, resolves
+        t1 = time.perf_counter()
+        disc = dataclasses.replace(disc, steps_per_interval=2 * out.steps_per_interval)
+        out, mesh = _plan(s, fmu_path, disc, out.plan, progress, on_mesh_pass)
+        solve_s += time.perf_counter() - t1
+        resolves += 1
 
 
 def _log_results(log: runlog.RunLogWriter, s: Scenario, plan: Plan, result_summary: dict,

@@ -48,7 +48,7 @@ def reel_table(plan: Plan) -> tuple[np.ndarray, np.ndarray]:
 
 
 @dataclass(frozen=True)
-class Flight:
+class StandaloneFlight:
     """What the FMU did on its own: its trajectory (fmpy's result, with the rows just
     before and after every event, each closest approach to the next target among them)
     and, per target, the time it was captured (None: never) and the closest approach
@@ -67,11 +67,12 @@ class Flight:
                 "closest_approach_m": list(self.closest_approach_m)}
 
     @classmethod
-    def from_dict(cls, d: dict) -> "Flight":
+    def from_dict(cls, d: dict) -> "StandaloneFlight":
         return cls(from_columns(d["trajectory"]), tuple(d["capture_time_s"]), tuple(d["closest_approach_m"]))
 
 
-def fly(s: Scenario, plan: Plan, fmu_path=None, rtol: float = 1e-10, output_interval: float = 0.02) -> Flight:
+def fly_standalone(s: Scenario, plan: Plan, fmu_path=None, rtol: float = 1e-10,
+                   output_interval: float = 0.02) -> StandaloneFlight:
     """Flies the plan's reel table from its initial state on the FMU alone."""
     t, u = reel_table(plan)
     x0 = plan.phases[0].x[0]
@@ -84,4 +85,4 @@ def fly(s: Scenario, plan: Plan, fmu_path=None, rtol: float = 1e-10, output_inte
     times = tuple(float(result["time"][np.argmax(captured > k)]) if np.any(captured > k) else None
                   for k in range(len(s.pickup)))
     closest = tuple(float(np.min(np.hypot(result["x_tip"] - p.x, result["h_tip"] - p.h))) for p in s.pickup)
-    return Flight(result, times, closest)
+    return StandaloneFlight(result, times, closest)

@@ -189,7 +189,8 @@ def snatch_figures(cases: list[CaseData], out: Path) -> list[Path]:
             continue
         first = [Capture.from_dict(c.summary["captures"][0]) for c in ok]
         speed = [f.tip_ground_speed_mps for f in first]
-        cost.plot(speed, [c.summary["J"] for c in ok], "o-", ms=4, color=f"C{k}", label=chain.replace("_", ", reel rate "))
+        label = chain.replace("_", ", reel rate ")
+        cost.plot(speed, [c.summary["J"] for c in ok], "o-", ms=4, color=f"C{k}", label=label)
         impulse.plot(speed, [f.tow_point_impulse_Ns for f in first], "o-", ms=4, color=f"C{k}")
         elastic = [(v, cd.summary["elastic"]["peak_tension_N"]) for v, cd in zip(speed, ok)
                    if (cd.summary.get("elastic") or {}).get("peak_tension_N") is not None]

@@ -96,6 +96,12 @@ def limits_broken(s: Scenario, traj: np.ndarray, captures: list[Capture]) -> lis
     return broken
 
 
+def below_clearance(s: Scenario, min_clearance_m: float) -> bool:
+    """Whether a re-simulated tip this close to the terrain is below the clearance (by more
+    than the slack); NaN, of a re-simulation not run, is not."""
+    return min_clearance_m < s.terrain.clearance - CLEARANCE_SLACK_M
+
+
 def resimulate(s: Scenario, plan: Plan) -> Verification:
     """Re-runs the plan's control from its initial state on an instance of its own; a
     failed simulation is reported, not raised."""
@@ -107,7 +113,7 @@ def resimulate(s: Scenario, plan: Plan) -> Verification:
     misses = [float(np.hypot(p["x_tip"][-1] - pk.x, p["h_tip"][-1] - pk.h)) for p, pk in zip(pieces, s.pickup)]
     traj = np.concatenate(pieces)
     min_clear = float(np.min(traj["h_tip"] - profile(s.terrain, traj["x_tip"])))
-    verified = (all(m < MISS_LIMIT_M for m in misses) and min_clear >= s.terrain.clearance - CLEARANCE_SLACK_M
+    verified = (all(m < MISS_LIMIT_M for m in misses) and not below_clearance(s, min_clear)
                 and not limits_broken(s, traj, captures))
     return Verification(traj, misses, min_clear, bool(verified), float(np.max(traj["tension"])),
                         float(np.min(traj["tension"])), float(np.max(traj["deflection_max"])), captures=captures)
