@@ -2,6 +2,8 @@
 model's masses and loads. It must become the rigid cable as EA grows, hold the rigid
 tension at rest, carry nothing when slack, and account for every joule."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -133,6 +135,12 @@ def test_solve_verify_on_elastic_puts_the_elastic_run_in_the_summary(paper_run):
     assert paper_run(0.0).summary["elastic"] is None
     with pytest.raises(ValueError, match="verify_on = 'stretchy': allowed values are rigid, elastic"):
         towcable.solve(s, verify_on="stretchy")
+
+
+def test_a_plan_of_another_problem_is_refused_naming_it(paper_run):
+    one_pickup = dataclasses.replace(paper_run(0.0).scenario, pickup=paper_run(0.0).scenario.pickup[:1])
+    with pytest.raises(ValueError, match=r"plan: 2 phases of 18 states do not fit the scenario \(1 pickups"):
+        resimulate_elastic(one_pickup, paper_run(0.0).plan)
 
 
 @pytest.mark.parametrize("key, value", [("cable.EA", 0.0), ("cable.EA", -1e5), ("cable.damping_ratio", -0.1)])

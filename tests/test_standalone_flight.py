@@ -10,9 +10,11 @@ import pytest
 from fmpy import extract, instantiate_fmu, read_model_description
 
 from towcable.capture import capture_at
+from towcable.fmu_build import build_fmu
 from towcable.optimizer.plan import PhasePlan, Plan
 from towcable.model.cable_fmu import CableFMU
 from towcable.scenario import ScenarioError
+from towcable.simulate import SimulationError, simulate
 from towcable.standalone import CAPTURE_RADIUS_M, fly_standalone, reel_table, target_parameters
 
 RTOL = 1e-9  # CVode's; the flight's error shrinks with it (test below)
@@ -136,3 +138,19 @@ def test_target_parameters_name_each_pickup_and_refuse_more_than_the_fmu_holds(p
 def test_fmu_refuses_a_capture_radius_that_is_not_positive(fmu_path):
     with pytest.raises(Exception, match=r"capture_radius = 0 is not allowed: .* \(0, inf\)"):
         CableFMU(fmu_path(6), {"capture_radius": 0.0})
+
+
+def test_a_plan_of_another_problem_is_refused_naming_it(paper_run):
+    three_links = dataclasses.replace(paper_run(0.0).scenario, cable=dataclasses.replace(paper_run(0.0).scenario.cable,
+                                                                                         n_links=3))
+    with pytest.raises(ValueError, match=r"plan: 2 phases of 18 states do not fit the scenario \(2 pickups, 12 states "
+                                         r"for 3 links\)"):
+        fly_standalone(three_links, paper_run(0.0).plan)
+
+
+def test_a_simulation_beyond_its_wall_time_cap_stops_and_says_so(paper_run):
+    run = paper_run(0.0)
+    t, u = reel_table(run.plan)
+    start = {**run.scenario.fmu_parameters(), **run.scenario.fmu_start()}
+    with pytest.raises(SimulationError, match=r"stopped at t = .* s of 32.8 s: it took more than 0.05 s of wall time"):
+        simulate(build_fmu(6), 6, start, t, u, float(t[-1]), rtol=1e-10, max_wall_s=0.05)

@@ -17,6 +17,7 @@ from towcable.fmu_build import build_elastic_fmu, build_fmu
 from towcable.model.cable_fmu import CableFMU
 from towcable.model.elastic_fmu import ElasticFMU
 from towcable.optimizer.plan import Plan
+from towcable.problem import check_plan_fits
 from towcable.scenario import Scenario
 
 SAMPLE_S = 0.002  # output interval: a tenth of the fastest link mode's period on the paper's line
@@ -97,7 +98,8 @@ def _fly(fmu: ElasticFMU, s: Scenario, plan: Plan) -> tuple[np.ndarray, np.ndarr
 
 def resimulate_elastic(s: Scenario, plan: Plan) -> ElasticRun:
     """Re-runs the plan on the elastic line of the scenario's cable.EA and damping_ratio; a
-    failed simulation is reported, not raised."""
+    failed simulation is reported, not raised (a plan of another problem is refused)."""
+    check_plan_fits(s, plan)
     n = s.cable.n_links
     try:
         with ElasticFMU(build_elastic_fmu(n), s.elastic_parameters(), _start(s, plan)) as fmu:

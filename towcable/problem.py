@@ -15,8 +15,10 @@ import os
 import numpy as np
 
 from towcable.capture import impulsive_jump
+from towcable.model import VariableTable
 from towcable.model.cable_fmu import CableFMU
 from towcable.optimizer.mesh import MeshOptions
+from towcable.optimizer.plan import Plan
 from towcable.optimizer.problem import OCP, Constraint, Discretisation, Phase, control_effort
 from towcable.optimizer.solve import IPOPTOptions
 from towcable.scenario import Scenario, ScenarioError
@@ -141,3 +143,12 @@ def default_workers(backend: str, n_links: int) -> int:
     if backend == "compiled":
         return min(2, cores) if n_links >= 10 else 1
     return min(4, cores)
+
+
+def check_plan_fits(s: Scenario, plan: Plan) -> None:
+    """Raises ValueError unless the plan is one of this scenario's problem: a phase per
+    pickup, the states of its cable."""
+    nx = len(VariableTable(s.cable.n_links).states)
+    if len(plan.phases) != len(s.pickup) or any(ph.x.shape[1] != nx for ph in plan.phases):
+        raise ValueError(f"plan: {len(plan.phases)} phases of {plan.phases[0].x.shape[1]} states do not fit the "
+                         f"scenario ({len(s.pickup)} pickups, {nx} states for {s.cable.n_links} links)")

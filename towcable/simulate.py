@@ -38,14 +38,18 @@ def reel_profile_from_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     return t, u
 
 
+MAX_WALL_S = 600.0  # a simulation that takes longer is stopped, and says so
+
+
 def simulate(fmu_path: str | Path, n_links: int, values: dict, t: np.ndarray, u_reel: np.ndarray,
              stop_time: float, output_interval: float = 0.1, rtol: float = 1e-8,
-             extra_outputs: tuple[str, ...] = ()) -> np.ndarray:
+             extra_outputs: tuple[str, ...] = (), max_wall_s: float = MAX_WALL_S) -> np.ndarray:
     """Integrates with fmpy's CVode from the start values in `values` (parameters and
     states by FMI name; the angles from the towed equilibrium unless
     start_at_equilibrium is False), with u_reel(t) linear between the given points.
     Returns fmpy's structured result holding every state and output (and the variables
-    named in extra_outputs), recorded also just before and after every event."""
+    named in extra_outputs), recorded also just before and after every event. Raises
+    SimulationError when it fails or takes more than max_wall_s of wall time."""
     table = VariableTable(n_links)
     messages: list[str] = []
 
@@ -57,13 +61,18 @@ def simulate(fmu_path: str | Path, n_links: int, values: dict, t: np.ndarray, u_
     signals = np.array(list(zip(t, u_reel, zero, zero)),
                        dtype=[("time", float), ("u_reel", float), ("ax_a", float), ("ah_a", float)])
     try:
-        return simulate_fmu(str(fmu_path), fmi_type="ModelExchange", solver="CVode", start_values=values,
-                            input=signals, output=[v.name for v in table.states + table.outputs] + list(extra_outputs),
-                            stop_time=stop_time, relative_tolerance=rtol, output_interval=output_interval,
-                            logger=logger)
+        result = simulate_fmu(str(fmu_path), fmi_type="ModelExchange", solver="CVode", start_values=values,
+                              input=signals, output=[v.name for v in table.states + table.outputs] + list(extra_outputs),
+                              stop_time=stop_time, relative_tolerance=rtol, output_interval=output_interval,
+                              logger=logger, timeout=max_wall_s)
     except Exception as e:
         reason = messages[-1] if messages else str(e)
         raise SimulationError(f"simulation stopped: {reason}") from e
+    reached = float(result["time"][-1])
+    if reached < stop_time and not np.isclose(reached, stop_time):
+        raise SimulationError(f"simulation stopped at t = {reached:.3g} s of {stop_time:.3g} s: it took more than "
+                              f"{max_wall_s:g} s of wall time (rtol = {rtol:g})")
+    return result
 
 
 def write_csv(result: np.ndarray, path: str | Path) -> None:

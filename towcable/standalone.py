@@ -13,6 +13,7 @@ from towcable.columns import from_columns, to_columns
 from towcable.fmu_build import build_fmu
 from towcable.model import VariableTable
 from towcable.optimizer.plan import Plan
+from towcable.problem import check_plan_fits
 from towcable.scenario import Scenario, ScenarioError
 from towcable.simulate import simulate
 from towcable.verify import MISS_LIMIT_M
@@ -76,6 +77,7 @@ def fly_standalone(s: Scenario, plan: Plan, fmu_path=None, rtol: float = 1e-10,
     """Flies the plan's reel table from its initial state on the FMU alone."""
     t, u = reel_table(plan)
     x0 = plan.phases[0].x[0]
+    check_plan_fits(s, plan)
     table = VariableTable(s.cable.n_links)
     start = {**s.fmu_parameters(), **target_parameters(s), "start_at_equilibrium": False,
              **dict(zip(table.state_names, map(float, x0)))}
