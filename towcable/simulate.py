@@ -60,10 +60,10 @@ def simulate(fmu_path: str | Path, n_links: int, values: dict, t: np.ndarray, u_
     zero = np.zeros_like(t)
     signals = np.array(list(zip(t, u_reel, zero, zero)),
                        dtype=[("time", float), ("u_reel", float), ("ax_a", float), ("ah_a", float)])
+    outputs = [v.name for v in table.states + table.outputs] + list(extra_outputs)
     try:
         result = simulate_fmu(str(fmu_path), fmi_type="ModelExchange", solver="CVode", start_values=values,
-                              input=signals, output=[v.name for v in table.states + table.outputs] + list(extra_outputs),
-                              stop_time=stop_time, relative_tolerance=rtol, output_interval=output_interval,
+                              input=signals, output=outputs, stop_time=stop_time, relative_tolerance=rtol, output_interval=output_interval,
                               logger=logger, timeout=max_wall_s)
     except Exception as e:
         reason = messages[-1] if messages else str(e)
