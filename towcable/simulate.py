@@ -63,8 +63,8 @@ def simulate(fmu_path: str | Path, n_links: int, values: dict, t: np.ndarray, u_
     outputs = [v.name for v in table.states + table.outputs] + list(extra_outputs)
     try:
         result = simulate_fmu(str(fmu_path), fmi_type="ModelExchange", solver="CVode", start_values=values,
-                              input=signals, output=outputs, stop_time=stop_time, relative_tolerance=rtol, output_interval=output_interval,
-                              logger=logger, timeout=max_wall_s)
+                              input=signals, output=outputs, stop_time=stop_time, relative_tolerance=rtol,
+                              output_interval=output_interval, logger=logger, timeout=max_wall_s)
     except Exception as e:
         reason = messages[-1] if messages else str(e)
         raise SimulationError(f"simulation stopped: {reason}") from e
