@@ -88,7 +88,7 @@ def build_fmu(n_links: int = 6, out: str | Path | None = None, force: bool = Fal
                  _equilibrium(n_links), out, force)
 
 
-ELASTIC_SETTINGS = ("start_at_equilibrium",)
+ELASTIC_SETTINGS = ("start_at_equilibrium", "field_n", "field_x", "field_u", "field_w")
 ELASTIC_PROBE = Probe(parameters={k: v for k, v in PROBE_PARAMETERS.items() if k != "m_capture"},
                       starts={"l1_dot": 0.5})
 

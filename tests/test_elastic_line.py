@@ -9,7 +9,10 @@ import pytest
 
 import towcable
 from towcable.elastic_line import ElasticRun, resimulate_elastic
+from towcable.fmi import FMUError
 from towcable.fmi.integrator import ControlTable, integrate
+from towcable.fmu_build import build_elastic_fmu
+from towcable.model.elastic_fmu import ElasticFMU
 from towcable.report import summary_text
 from towcable.scenario import ScenarioError
 
@@ -88,6 +91,31 @@ def test_energy_balance_holds_with_drag_and_damping(elastic, damping_ratio):
     assert np.max(np.abs(energy - energy[0] - work)) < 1e-5 * scale
     if damping_ratio > 0.0:
         assert np.trapezoid(y[:, 2], t) > 1.0  # J: the dampers did dissipate
+
+
+def test_a_uniform_wind_field_acts_as_the_same_shift_of_every_velocity(elastic):
+    """The loads see only velocities relative to the air, and the springs only differences:
+    in a field of uniform (u, w) the accelerations are those of still air at every velocity
+    less (u, w), horizontal and vertical alike."""
+    u_wind, w_wind = 4.0, -2.5
+    field = {"field_n": 2, "field_x[1]": -1e5, "field_x[2]": 1e5, "field_u[1]": u_wind, "field_u[2]": u_wind,
+             "field_w[1]": w_wind, "field_w[2]": w_wind}
+    windy, still = elastic(3, field), elastic(3)
+    names = still.state_names
+    x = still.x0 + np.random.default_rng(5).uniform(-0.01, 0.01, still.nx)
+    shifted = x.copy()
+    for k, name in enumerate(names):
+        if name.startswith(("vx", "vh")):
+            shifted[k] -= u_wind if name.startswith("vx") else w_wind
+    rates = [k for k, name in enumerate(names) if name.startswith(("vx[", "vh["))]
+    u = np.array([0.3, 0.0, 0.0])
+    assert windy.derivatives(x, u)[rates] == pytest.approx(still.derivatives(shifted, u)[rates], rel=1e-12, abs=1e-12)
+    assert np.max(np.abs(windy.derivatives(x, u)[rates] - still.derivatives(x, u)[rates])) > 1e-2  # it blows
+
+
+def test_a_wind_field_whose_abscissae_do_not_increase_is_refused(fmu_path):
+    with pytest.raises(FMUError, match="field_x: must be strictly increasing over its first field_n entries"):
+        ElasticFMU(build_elastic_fmu(2), {"field_n": 3, "field_x[1]": 0.0, "field_x[2]": 5.0, "field_x[3]": 5.0})
 
 
 def test_outputs_derivatives_match_central_differences(elastic):

@@ -38,6 +38,31 @@ static dual spring_energy(dual f, dual k)
     return d_div(sum, d_scale(k, 4.0));
 }
 
+/* The field's wind at x, linear between its points, zero beyond them. */
+static dvec field_at(const WindField *f, dual x)
+{
+    int lo = 0, hi = f->n - 1;
+    double s, u_slope, w_slope;
+    if (f->n < 2 || x.v <= f->x[0] || x.v >= f->x[hi]) return v_make(d_const(0.0), d_const(0.0));
+    while (hi - lo > 1) {
+        int mid = (lo + hi) / 2;
+        if (f->x[mid] <= x.v) lo = mid; else hi = mid;
+    }
+    s = (x.v - f->x[lo]) / (f->x[hi] - f->x[lo]);
+    u_slope = (f->u[hi] - f->u[lo]) / (f->x[hi] - f->x[lo]);
+    w_slope = (f->w[hi] - f->w[lo]) / (f->x[hi] - f->x[lo]);
+    return v_make(d_chain(f->u[lo] + s * (f->u[hi] - f->u[lo]), u_slope, x),
+                  d_chain(f->w[lo] + s * (f->w[hi] - f->w[lo]), w_slope, x));
+}
+
+const char *elastic_field_problem(const WindField *f)
+{
+    int i;
+    for (i = 1; i < f->n; i++)
+        if (!(f->x[i] > f->x[i - 1])) return "field_x: must be strictly increasing over its first field_n entries";
+    return NULL;
+}
+
 /* The working values of one evaluation; r, v, va have index 0 for the tow point. */
 typedef struct {
     int n;
@@ -90,7 +115,8 @@ static CableStatus geometry(const ElasticParams *p, Net *k)
         if (!(k->s[j].v > 0.0)) return CABLE_SINGULAR; /* both ends of a link at one point */
         k->e[j] = v_mul(chord, d_div(d_const(1.0), k->s[j]));
     }
-    for (j = 0; j <= n; j++) k->va[j] = cable_air_velocity(&p->cable, k->r[j], k->v[j]);
+    for (j = 0; j <= n; j++)
+        k->va[j] = v_sub(cable_air_velocity(&p->cable, k->r[j], k->v[j]), field_at(&p->field, k->r[j].x));
     cable_lumped_masses(&p->cable, n, k->L, k->m);
     return CABLE_OK;
 }

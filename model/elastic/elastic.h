@@ -31,10 +31,18 @@ enum { ELASTIC_U_REEL = 0, ELASTIC_AX_A = 1, ELASTIC_AH_A = 2 };
  * stretch carries S / 2 and a slack one S^2 / (4 |T_kv|). */
 #define ELASTIC_SLACK_ROUNDING_N 1e-2
 
+/* A frozen wind field added to the cable's wind: n points at strictly increasing x, the
+ * horizontal u and vertical w wind there, linear in between and zero beyond the ends. */
+typedef struct {
+    int n;
+    const double *x, *u, *w;
+} WindField;
+
 typedef struct {
     CableParams cable;    /* the masses, loads and geometry, as the rigid model's */
     double EA;            /* axial stiffness, N */
     double damping_ratio; /* of each link's lower mass on its spring */
+    WindField field;      /* held by the caller (n = 0: none) */
 } ElasticParams;
 
 typedef struct {
@@ -48,6 +56,9 @@ typedef struct {
     double power_external;                /* of the tow point's force and the aerodynamic forces, W */
     double power_damping;                 /* dissipated by the dampers, W */
 } ElasticOutputs;
+
+/* Problems a field has (NULL when it can be used), naming its parameter. */
+const char *elastic_field_problem(const WindField *f);
 
 /* Evaluate at state x and input u; with dx/du (either may be NULL = zero) and dy
  * non-NULL, also the exact directional derivative of every output along (dx, du). */

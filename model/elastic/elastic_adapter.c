@@ -2,18 +2,20 @@
  * outputs out, the towed equilibrium at initialization; no events. Which variable feeds
  * which ElasticParams field (the cable's own in its member cable), and which
  * ElasticOutputs field feeds which variable, come from the generated elastic_tables.h;
- * start_at_equilibrium is read here by name. */
+ * start_at_equilibrium and the wind field are read here by name. */
 #include "fmi2_adapter.h"
 #include "elastic.h"
 #include "elastic_tables.h"
 
 #include <stdio.h>
 
+/* The parameters, the wind field's by reference into v (it is large: not copied). */
 static void load_params(const Values *v, ElasticParams *p)
 {
     *p = (ElasticParams){0};
     p->cable.n = TABLE_N;
     fields_load(p, ELASTIC_PARAMETERS, v);
+    p->field = (WindField){v->i[VR_field_n], &v->r[VR_field_x], &v->r[VR_field_u], &v->r[VR_field_w]};
 }
 
 AdapterStatus adapter_initialize(Values *v, char message[ADAPTER_MESSAGE_SIZE])
@@ -25,6 +27,7 @@ AdapterStatus adapter_initialize(Values *v, char message[ADAPTER_MESSAGE_SIZE])
     double residual;
     load_params(v, &p);
     problem = cable_params_problem(&p.cable);
+    if (!problem) problem = elastic_field_problem(&p.field);
     if (problem) {
         snprintf(message, ADAPTER_MESSAGE_SIZE, "%s", problem);
         return ADAPTER_ERROR;
