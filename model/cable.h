@@ -89,9 +89,6 @@ const char *cable_params_problem(const CableParams *p);
  * The payload's impulse on the tip is -m_p v_tip+, and link k carries the tension impulse
  * e_k . (sum_{i>=k} m_i dv_i + m_p v_tip+) that changes the momentum outboard of it. */
 
-/* Horizontal wind speed at x (m/s) and its slope dw/dx (1/s, may be NULL). */
-double cable_wind(const CableParams *p, double x, double *slope);
-
 /* Evaluate the model at state x and input u. With dx/du (either may be NULL = zero)
  * and dy non-NULL, also returns in dy the exact directional derivative of every
  * output and state derivative along (dx, du). */

@@ -26,6 +26,38 @@ static inline void cable_lumped_masses(const CableParams *p, int n, const dual *
     }
 }
 
+/* Horizontal wind speed at x (m/s) along +x, the sum of the constant wind, the half-sine
+ * pulse and the table (held beyond its ends), and its slope dw/dx (1/s, may be NULL). */
+static inline double cable_wind(const CableParams *p, double x, double *slope)
+{
+    double w = p->wind_speed, dw = 0.0;
+    if (p->wind_pulse_A != 0.0 && x >= p->wind_pulse_x0 && x <= p->wind_pulse_x1) {
+        double k = PI / (p->wind_pulse_x1 - p->wind_pulse_x0);
+        w += p->wind_pulse_A * sin(k * (x - p->wind_pulse_x0));
+        dw += p->wind_pulse_A * k * cos(k * (x - p->wind_pulse_x0));
+    }
+    if (p->wind_table_n > 0) {
+        const double *tx = p->wind_table_x, *tv = p->wind_table_v;
+        int m = p->wind_table_n;
+        if (x <= tx[0]) {
+            w += tv[0];
+        } else if (x >= tx[m - 1]) {
+            w += tv[m - 1];
+        } else {
+            int lo = 0, hi = m - 1;
+            while (hi - lo > 1) {
+                int mid = (lo + hi) / 2;
+                if (tx[mid] <= x) lo = mid; else hi = mid;
+            }
+            double s = (tv[hi] - tv[lo]) / (tx[hi] - tx[lo]);
+            w += tv[lo] + s * (x - tx[lo]);
+            dw += s;
+        }
+    }
+    if (slope) *slope = dw;
+    return w;
+}
+
 /* Velocity v at position r relative to the air (the wind blows along x). */
 static inline dvec cable_air_velocity(const CableParams *p, dvec r, dvec v)
 {
