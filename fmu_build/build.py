@@ -17,6 +17,7 @@ from towcable.model import VariableTable
 
 __all__ = ["BuildError", "build_elastic_fmu", "build_fmu", "build_key", "model_identifier"]
 
+DEFAULT_CABLE_M = 600.0  # the elastic FMU's default cable (the paper's), whatever its links: l defaults to its share
 FIRST_GUESS_THETA = 0.5  # rad: a trailing cable, Newton's start for the equilibrium start values
 
 # Every wind profile active over the whole cable, so that x-dependence shows, and a
@@ -89,8 +90,18 @@ def build_fmu(n_links: int = 6, out: str | Path | None = None, force: bool = Fal
 
 
 ELASTIC_SETTINGS = ("start_at_equilibrium", "field_n", "field_x", "field_u", "field_w")
-ELASTIC_PROBE = Probe(parameters={k: v for k, v in PROBE_PARAMETERS.items() if k != "m_capture"},
-                      starts={"l1_dot": 0.5})
+
+
+def default_link_length(n_links: int) -> float:
+    """The elastic FMU's default length of links 2..n, m: the default cable of
+    DEFAULT_CABLE_M shared among them, so that any number of links hangs the same cable."""
+    table = VariableTable(n_links, model.ELASTIC_TABLE_PATH)
+    return (DEFAULT_CABLE_M - table["l1"].start) / (n_links - 1) if n_links > 1 else table["l"].start
+
+
+def _elastic_probe(n_links: int) -> Probe:
+    return Probe(parameters={**{k: v for k, v in PROBE_PARAMETERS.items() if k != "m_capture"},
+                             "l": default_link_length(n_links)}, starts={"l1_dot": 0.5})
 
 
 def elastic_sources(n_links: int) -> ModelSources:
@@ -105,10 +116,11 @@ def _elastic_equilibrium(n_links: int) -> Initialization:
     the default tow point; the solved positions and velocities become the start values."""
     table = VariableTable(n_links, model.ELASTIC_TABLE_PATH)
     start = {v.name: v.start for v in table.states}
-    lengths = np.full(n_links, table["l"].start)
+    link = default_link_length(n_links)
+    lengths = np.full(n_links, link)
     lengths[0] = start["l1"]
     reach = np.cumsum(lengths)
-    guesses = {}
+    guesses = {"l": float(link)}
     for j in range(n_links):
         guesses[f"x[{j + 1}]"] = start["x_a"] - reach[j] * np.sin(FIRST_GUESS_THETA)
         guesses[f"h[{j + 1}]"] = start["h_a"] - reach[j] * np.cos(FIRST_GUESS_THETA)
@@ -128,5 +140,5 @@ def elastic_model_identifier(n_links: int) -> str:
 
 def build_elastic_fmu(n_links: int = 6, out: str | Path | None = None, force: bool = False) -> Path:
     """Path of the elastic cable FMU for n_links links, built unless cached (see build_fmu)."""
-    return build(elastic_sources(n_links), elastic_model_identifier(n_links), ELASTIC_PROBE,
+    return build(elastic_sources(n_links), elastic_model_identifier(n_links), _elastic_probe(n_links),
                  _elastic_equilibrium(n_links), out, force)

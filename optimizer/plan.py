@@ -4,7 +4,7 @@ time (to warm-start primal and dual on another mesh or from a later time)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -167,6 +167,17 @@ class Plan:
             duals = ph.duals.after(t, ph.t, ph.control_times(self.control_kind))
         cut = PhasePlan(times, _cut(ph.t, ph.x, t), u, duals)
         return Plan((cut, *self.phases[p + 1:]), self.control_kind, None, self.controls)
+
+    def shifted(self, dt: float) -> "Plan":
+        """The same plan dt seconds later (its NLP point kept: the problem is the same)."""
+        def moved(ph: PhasePlan) -> PhasePlan:
+            duals = None if ph.duals is None else replace(ph.duals, path_t=ph.duals.path_t + dt)
+            return PhasePlan(ph.t + dt, ph.x, ph.u, duals)
+        return Plan(tuple(moved(ph) for ph in self.phases), self.control_kind, self.point, self.controls)
+
+    def from_phase(self, p: int) -> "Plan":
+        """Phases p on, as the start of the problem that remains after p events."""
+        return Plan(self.phases[p:], self.control_kind, None, self.controls)
 
     def to_dict(self) -> dict:
         """What a run log stores (the /solution message)."""

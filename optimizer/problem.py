@@ -43,6 +43,18 @@ class Constraint:
 
 
 @dataclass(frozen=True)
+class Penalty:
+    """weight * r(signals)^2 added to the cost at a phase's end node: a terminal condition
+    made soft. r is vectorised as Constraint.g: for the signals at k points (k, len(signals))
+    it returns the residuals (k,) and their derivatives (k, len(signals))."""
+
+    name: str
+    signals: list[str]
+    r: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+    weight: float
+
+
+@dataclass(frozen=True)
 class IntegralCost:
     """J = integral of L(u(t)) dt over every phase. `integrand` maps controls u of shape
     (..., nc) to (L(u) of shape (...), dL/du of shape (..., nc)); `curvature`, if given,
@@ -93,7 +105,8 @@ class Phase:
     """One phase. At its end the states named in `jump` take the values of the outputs they
     name there (evaluated with the phase's tunables and `jump_tunables`): an event map such
     as an impulsive capture; the other states are continuous. `terminal` constraints hold
-    at the phase's end node (after the jump), `event` ones on the state just before it."""
+    at the phase's end node (after the jump), `event` ones on the state just before it;
+    `penalties` are added to the cost there."""
 
     duration_guess: float  # s
     duration_bounds: tuple[float, float]  # s
@@ -102,6 +115,7 @@ class Phase:
     jump: dict = field(default_factory=dict)  # state name -> output name
     jump_tunables: dict = field(default_factory=dict)  # FMU tunables of the jump's evaluation
     event: list[Constraint] = field(default_factory=list)  # on the state just before the jump
+    penalties: list[Penalty] = field(default_factory=list)  # in the cost, at the end node
 
 
 @dataclass(frozen=True)
@@ -131,7 +145,8 @@ class OCP:
             raise ValueError(f"{sorted(both)[0]!r} cannot be both a control and a fixed input")
         signals = set(self.model.state_names) | set(self.controls) | set(self.model.output_names)
         used = [(c.name, s) for c in self.path for s in c.signals]
-        used += [(c.name, s) for ph in self.phases for c in (*ph.terminal, *ph.event) for s in c.signals]
+        used += [(c.name, s) for ph in self.phases for c in (*ph.terminal, *ph.event, *ph.penalties)
+                 for s in c.signals]
         used += [("rates", s) for pair in self.rates.items() for s in pair]
         for where, name in used:
             if name not in signals:
@@ -141,6 +156,10 @@ class OCP:
                 if state not in self.model.state_names or output not in self.model.output_names:
                     raise ValueError(f"phase {p + 1} jump {state!r} -> {output!r}: a jump sets a state of the model "
                                      "to an output of it")
+        for ph in self.phases:
+            for pen in ph.penalties:
+                if not (np.isfinite(pen.weight) and pen.weight > 0):
+                    raise ValueError(f"penalty {pen.name!r}: weight = {pen.weight:g}; it must be finite and > 0")
         for name in self.state_bounds:
             if name not in self.model.state_names:
                 raise ValueError(f"state_bounds: {name!r} is not a state of the model")

@@ -67,7 +67,9 @@ class Transcription:
         self.n = self.T0 + self.P
         path_signals = {s for c in ocp.path for s in c.signals}
         path_signals |= {ocp.rates[s] for s in path_signals if s in ocp.rates}
-        self.signals = sorted(path_signals | {s for ph in ocp.phases for c in ph.terminal for s in c.signals})
+        self.signals = sorted(path_signals | {s for ph in ocp.phases for c in (*ph.terminal, *ph.penalties)
+                                              for s in c.signals})
+        self.penalised = [p for p, ph in enumerate(ocp.phases) if ph.penalties]
         # at each event: the jump's outputs, then the event constraints' other signals
         self.event_signals = [list(dict.fromkeys([*ph.jump.values(), *(s for c in ph.event for s in c.signals)]))
                               for ph in ocp.phases]
@@ -616,8 +618,22 @@ class Transcription:
         h = z[self.T0 + phase] * self.interval_frac
         return ca, cb, phase, self.ocp.cost.intervals(z[ca], z[cb], h)
 
+    def _penalty_terms(self, z: np.ndarray, derivatives: bool) -> list:
+        """Per penalty: its phase's end-node z columns, weight, residual and (derivatives)
+        the residual's gradient wrt those columns."""
+        terms = []
+        for p in self.penalised:
+            _, _, g, zcols = self.terminal_rows[p]
+            y, dy = self._signals_by_phase([(g, p, zcols)], z, derivatives)
+            for pen in self.ocp.phases[p].penalties:
+                idx = [self.sig_index[name] for name in pen.signals]
+                r, dr = pen.r(y[:, idx])
+                terms.append((zcols, pen.weight, float(r[0]), None if dy is None else dr[0] @ dy[0, idx]))
+        return terms
+
     def objective(self, z: np.ndarray) -> float:
-        return float(np.sum(self._cost_terms(z)[3][0]))
+        penalties = sum(w * r * r for _, w, r, _ in self._penalty_terms(z, False))
+        return float(np.sum(self._cost_terms(z)[3][0])) + penalties
 
     def gradient(self, z: np.ndarray) -> np.ndarray:
         ca, cb, phase, (_, da, db, dh) = self._cost_terms(z)
@@ -625,6 +641,8 @@ class Transcription:
         np.add.at(grad, ca, da)
         np.add.at(grad, cb, db)
         np.add.at(grad, self.T0 + phase, dh * self.interval_frac)
+        for zcols, w, r, dr in self._penalty_terms(z, True):
+            grad[zcols] += 2.0 * w * r * dr
         return grad
 
     def _cost_hessian_layout(self) -> None:
@@ -634,8 +652,16 @@ class Transcription:
         gi = np.broadcast_to(local[:, :, None], local.shape + local.shape[1:2])
         gj = np.broadcast_to(local[:, None, :], gi.shape)
         self._hess_keep = (gi >= gj).ravel()
-        keys = gi.ravel()[self._hess_keep] * self.n + gj.ravel()[self._hess_keep]
-        unique, self._hess_entry = np.unique(keys, return_inverse=True)
+        keys = [gi.ravel()[self._hess_keep] * self.n + gj.ravel()[self._hess_keep]]
+        self._pen_keep = []
+        for p in self.penalised:  # each penalty's Gauss-Newton block on its end node's columns
+            zcols = np.array(self.terminal_rows[p][3])
+            pi, pj = np.meshgrid(zcols, zcols, indexing="ij")
+            keep = (pi >= pj).ravel()
+            self._pen_keep.append(keep)
+            keys.append(pi.ravel()[keep] * self.n + pj.ravel()[keep])
+        unique, entry = np.unique(np.concatenate(keys), return_inverse=True)
+        self._hess_entry, self._pen_entry = entry[:len(keys[0])], entry[len(keys[0]):]
         self.hess_rows, self.hess_cols = unique // self.n, unique % self.n
 
     def hessian_structure(self) -> tuple[np.ndarray, np.ndarray]:
@@ -647,14 +673,28 @@ class Transcription:
     def cost_hessian(self, z: np.ndarray) -> np.ndarray:
         """The cost's exact Hessian at z, as values on hessian_structure(): the per-interval
         second derivatives wrt (u_a, u_b, T), h = f T for an interval of fraction f, summed
-        where intervals share a variable."""
+        where intervals share a variable, and the penalties' Gauss-Newton blocks."""
         self.hessian_structure()
         ca, cb, phase, _ = self._cost_terms(z)
         f = self.interval_frac
         H = self.ocp.cost.interval_hessians(z[ca], z[cb], z[self.T0 + phase] * f)
         H[:, -1, :] *= f[:, None]
         H[:, :, -1] *= f[:, None]
-        return np.bincount(self._hess_entry, H.reshape(-1)[self._hess_keep], len(self.hess_rows))
+        values = np.bincount(self._hess_entry, H.reshape(-1)[self._hess_keep], len(self.hess_rows))
+        return values + self._penalty_hessian(z)
+
+    def _penalty_hessian(self, z: np.ndarray) -> np.ndarray:
+        """The penalties' Gauss-Newton Hessian 2 w dr^T dr (the residuals' curvature left
+        out, as the constraints' is), as values on hessian_structure()."""
+        values, blocks = [], {}
+        for zcols, w, _, dr in self._penalty_terms(z, True):
+            key = tuple(zcols)
+            blocks[key] = blocks.get(key, 0.0) + 2.0 * w * np.outer(dr, dr)
+        for keep, block in zip(self._pen_keep, blocks.values()):
+            values.append(block.ravel()[keep])
+        if not values:
+            return 0.0
+        return np.bincount(self._pen_entry, np.concatenate(values), len(self.hess_rows))
 
     # ------------------------------------------------------------ results
 

@@ -19,12 +19,15 @@ from towcable.model import VariableTable
 from towcable.model.cable_fmu import CableFMU
 from towcable.optimizer.mesh import MeshOptions
 from towcable.optimizer.plan import Plan
-from towcable.optimizer.problem import OCP, Constraint, Discretisation, Phase, control_effort
+from towcable.optimizer.problem import OCP, Constraint, Discretisation, Penalty, Phase, control_effort
 from towcable.optimizer.solve import IPOPTOptions
 from towcable.scenario import Scenario, ScenarioError
 from towcable.terrain import smooth_pieces
 
 TIP_SIGNALS = ("x_tip", "h_tip")  # whose integration error the step doubling bounds
+# Penalty weights of soft terminal conditions, per unit squared: a 1 cm miss costs 10
+# (m^2/s^3), about 5 % of the paper's J; a reel rate of 0.1 m/s at the capture the same.
+SOFT_WEIGHTS = {"x_tip": 1e5, "h_tip": 1e5, "l1_dot": 1e3}
 
 
 def _identity(y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -44,18 +47,30 @@ def _above(piece):
     return g
 
 
-def _phases(s: Scenario, tip_x: float) -> list[Phase]:
+def _soft(c: Constraint, weight: float) -> Penalty:
+    """An equality constraint as the penalty weight * (g - its value)^2."""
+    def r(y):
+        v, dv = c.g(y)
+        return v - c.lower, dv
+    return Penalty(c.name, c.signals, r, weight)
+
+
+def _phases(s: Scenario, tip_x: float, soft_first: bool) -> list[Phase]:
     sv = s.solver
     phases, mass, prev_x = [], s.body.mass, tip_x
-    for pk in s.pickup:
+    for p, pk in enumerate(s.pickup):
         guess = max((pk.x - prev_x) / s.aircraft.speed, sv.phase_duration_min * 1.5)
         guess = min(guess, sv.phase_duration_max * 0.9)
         terminal = [_equal("x_tip", pk.x, 10.0), _equal("h_tip", pk.h, 10.0)]
         if pk.reel_rate_at_capture == "zero":
             terminal.append(_equal("l1_dot", 0.0, 1.0))
+        penalties = []
+        if soft_first and p == 0:
+            penalties = [_soft(c, SOFT_WEIGHTS[c.signals[0]]) for c in terminal]
+            terminal = []
         jump, jump_tunables = impulsive_jump(s.cable.n_links, pk.payload_mass) if _impulsive(pk) else ({}, {})
         phases.append(Phase(guess, (sv.phase_duration_min, sv.phase_duration_max), {"m_end": mass}, terminal,
-                            jump, jump_tunables, _capture_limits(s, pk)))
+                            jump, jump_tunables, _capture_limits(s, pk), penalties))
         mass += pk.payload_mass
         prev_x = pk.x
     return phases
@@ -95,9 +110,11 @@ def _path(s: Scenario) -> list[Constraint]:
     return path
 
 
-def pickup_ocp(s: Scenario, fmu: CableFMU, x_initial: np.ndarray | None = None) -> OCP:
+def pickup_ocp(s: Scenario, fmu: CableFMU, x_initial: np.ndarray | None = None, soft_first: bool = False) -> OCP:
     """The OCP of scenario s on an initialized cable FMU, from x_initial (default: the
-    FMU's start, the towed equilibrium)."""
+    FMU's start, the towed equilibrium). soft_first: the first pickup's terminal
+    conditions as penalties (SOFT_WEIGHTS) instead of constraints, for the plan that comes
+    closest when they cannot all be met."""
     x0 = fmu.x0.copy() if x_initial is None else np.asarray(x_initial, dtype=float)
     tip_x = fmu.outputs_at(x0, np.zeros(fmu.nu), ["x_tip"])[0]
     if s.pickup[0].x <= tip_x:
@@ -106,7 +123,7 @@ def pickup_ocp(s: Scenario, fmu: CableFMU, x_initial: np.ndarray | None = None) 
     bounds = {"l1": (s.solver.l1_min, math.inf)}
     if math.isfinite(s.solver.l1_dot_max):
         bounds["l1_dot"] = (-s.solver.l1_dot_max, s.solver.l1_dot_max)
-    return OCP(model=fmu, controls=("u_reel",), x_initial=x0, phases=_phases(s, tip_x), cost=control_effort(),
+    return OCP(model=fmu, controls=("u_reel",), x_initial=x0, phases=_phases(s, tip_x, soft_first), cost=control_effort(),
                fixed_inputs={"ax_a": 0.0, "ah_a": 0.0}, path=_path(s),
                control_bounds={"u_reel": (-s.solver.u_reel_max, s.solver.u_reel_max)}, state_bounds=bounds,
                rates={"x_tip": "vx_tip", "h_tip": "vh_tip", "l1": "l1_dot", "l1_dot": "u_reel"})

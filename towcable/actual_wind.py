@@ -1,0 +1,93 @@
+"""The wind a flight meets, which the planner does not know: the scenario's own wind plus
+the paper's half-sine gust (eq 68), a "1 - cosine" discrete gust and frozen Dryden
+turbulence, horizontal and vertical, as the elastic truth FMU's parameters."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from towcable.scenario import Scenario
+from towcable.turbulence import W20_KNOTS, dryden_field, one_minus_cosine
+
+PAPER_GUST_X_M = (200.0, 400.0)  # eq 68: where the paper's gust blows
+FIELD_POINTS = 512  # the elastic FMU's frozen-field table (see model/elastic/variables.toml)
+FIELD_AHEAD_S = 10.0  # the field reaches this far past the manoeuvre's planned end at the aircraft's speed
+INTENSITIES = ("none", *W20_KNOTS)
+
+
+@dataclass(frozen=True)
+class ActualWind:
+    """What blows on top of the scenario's wind. gust: the paper's eq-68 half-sine pulse of
+    that amplitude (m/s, along +x) over gust_x; cosine: (amplitude m/s, length m, start m)
+    of a 1 - cosine gust, or None; turbulence: a Dryden intensity (or "none"), frozen from
+    `seed`, at `turbulence_altitude_m` (None: half the tow altitude)."""
+
+    gust: float = 0.0
+    gust_x: tuple[float, float] = PAPER_GUST_X_M
+    cosine: tuple[float, float, float] | None = None
+    turbulence: str = "none"
+    seed: int = 0
+    turbulence_altitude_m: float | None = None
+
+    def __post_init__(self):
+        if self.turbulence not in INTENSITIES:
+            raise ValueError(f"turbulence = {self.turbulence!r}: allowed values are {', '.join(INTENSITIES)}")
+        if not math.isfinite(self.gust) or abs(self.gust) > 50.0:
+            raise ValueError(f"gust = {self.gust:g} m/s: allowed range is [-50, 50]")
+        if not self.gust_x[1] > self.gust_x[0]:
+            raise ValueError(f"gust_x = {self.gust_x}: the gust must end after it starts")
+        if self.cosine is not None:
+            amplitude, length, _ = self.cosine
+            if not (abs(amplitude) <= 50.0 and length > 0.0):
+                raise ValueError(f"cosine = {self.cosine}: need |amplitude| <= 50 m/s and length > 0 m")
+
+    @property
+    def calm(self) -> bool:
+        return self.gust == 0.0 and self.cosine is None and self.turbulence == "none"
+
+    def field(self, s: Scenario, x0_m: float, x1_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The 1 - cosine gust and the turbulence on FIELD_POINTS points over [x0, x1]:
+        x (m), u along +x and w up (m/s)."""
+        x = np.linspace(x0_m, x1_m, FIELD_POINTS)
+        u, w = np.zeros_like(x), np.zeros_like(x)
+        if self.cosine is not None:
+            u += one_minus_cosine(x, *self.cosine)
+        if self.turbulence != "none":
+            altitude = self.turbulence_altitude_m or 0.5 * s.aircraft.altitude
+            dx = (x1_m - x0_m) / (FIELD_POINTS - 1)
+            xt, ut, wt = dryden_field(self.turbulence, altitude, x0_m, x1_m - x0_m + dx, dx, self.seed)
+            u += np.interp(x, xt, ut)
+            w += np.interp(x, xt, wt)
+        return x, u, w
+
+    def parameters(self, s: Scenario, duration_s: float) -> dict:
+        """The truth FMU's wind parameters for a flight of about duration_s: the gust as the
+        model's pulse, the rest as its frozen field from a cable length behind the start to
+        FIELD_AHEAD_S past the end."""
+        values: dict = {"wind_pulse_A": self.gust, "wind_pulse_x0": self.gust_x[0], "wind_pulse_x1": self.gust_x[1]}
+        if s.wind.pulse_amplitude and self.gust:
+            raise ValueError("gust: the scenario already has a wind pulse (wind.pulse_amplitude); the actual gust "
+                             "would replace it")
+        if not self.gust:
+            values = {}
+        if self.cosine is None and self.turbulence == "none":
+            return {**values, "field_n": 0}
+        x0 = s.aircraft.x0 - s.cable.length
+        x1 = s.aircraft.x0 + s.aircraft.speed * (duration_s + FIELD_AHEAD_S)
+        x, u, w = self.field(s, x0, x1)
+        values["field_n"] = FIELD_POINTS
+        for i in range(FIELD_POINTS):
+            values.update({f"field_x[{i + 1}]": x[i], f"field_u[{i + 1}]": u[i], f"field_w[{i + 1}]": w[i]})
+        return values
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        return {**d, "gust_x": list(self.gust_x), "cosine": None if self.cosine is None else list(self.cosine)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "ActualWind":
+        cosine = d.get("cosine")
+        return cls(**{**d, "gust_x": tuple(d["gust_x"]), "cosine": None if cosine is None else tuple(cosine)})

@@ -1,0 +1,395 @@
+"""In-flight guidance: the truth plant (towcable.truth_plant) flown under the planner's
+reel control, re-planned every replan_every_s from the estimated state (towcable.estimate)
+on the planner's rigid 6-link model in the nominal wind, which knows nothing of the
+actual one.
+
+The rules of the loop:
+- A re-plan at t_k plans from the estimate at t_k predicted latency_s ahead along the
+  flown plan on the planner's model; it takes over at t_k + max(latency_s, its measured
+  wall time). Until then the previous plan goes on, and the next re-plan waits for it.
+- It solves the remaining manoeuvre (the rest of the current phase, then the next ones)
+  warm from the flown plan at that time, with the hard terminal conditions and a bounded
+  iteration budget. If that fails, the fallback solves the same problem with the current
+  phase's terminal conditions as penalties (problem.SOFT_WEIGHTS, clearance kept hard),
+  the plan that comes closest; if that fails too, the flown plan goes on and the re-plan
+  counts as failed.
+- No re-plan starts within MIN_PHASE_LEFT_S of the flown plan's next capture: the tip is
+  then committed.
+- When the tip passes a target (captured or not), the flown plan's next phases move to
+  begin there, and a re-plan follows at once."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field, replace
+from typing import Callable
+
+import numpy as np
+
+from towcable.actual_wind import ActualWind
+from towcable.estimate import planner_state
+from towcable.fmi import FMUError
+from towcable.fmi.integrator import ControlTable, integrate
+from towcable.fmu_build import build_fmu
+from towcable.model.cable_fmu import CableFMU
+from towcable.optimizer.plan import Plan
+from towcable.optimizer.solve import OCPResult, solve_ocp
+from towcable.problem import discretisation, ipopt_options, pickup_ocp
+from towcable.scenario import Scenario, ScenarioError
+from towcable.standalone import reel_table
+from towcable.terrain import terrain_function
+from towcable.truth_plant import Capture, TruthPlant, truth_parameters
+
+MIN_PHASE_LEFT_S = 0.2
+REPLAN_DURATION_MIN_S = 0.05  # a re-plan's phases may be this short
+TENSION_SAMPLE_S = 0.005  # the snatch's peak tension is sampled this finely (a sixth of the fastest link mode)
+LOG_SAMPLE_S = 0.05  # the truth trajectory as logged: 20 Hz
+AFTER_LAST_S = 5.0  # a target not passed this long after the flown plan's end is missed
+PREDICT_RTOL = 1e-8
+
+
+@dataclass(frozen=True)
+class GuidanceOptions:
+    """How the loop runs. latency_s None: half of replan_every_s."""
+
+    replan_every_s: float = 0.5
+    truth_links: int = 20
+    capture_radius_m: float = 1.5
+    open_loop: bool = False
+    latency_s: float | None = None
+    replan_iterations: int = 40  # the hard re-plan's IPOPT budget
+    fallback_iterations: int = 40  # the fallback's
+    noise_m: float = 0.0  # standard deviation of the measured positions of the truth masses, m
+    noise_mps: float = 0.0  # and of their velocities, m/s
+    noise_seed: int = 0
+
+    def __post_init__(self):
+        checks = [("replan_every_s", self.replan_every_s, 0.05, 10.0), ("truth_links", self.truth_links, 2, 30),
+                  ("capture_radius_m", self.capture_radius_m, 0.01, 50.0), ("replan_iterations",
+                  self.replan_iterations, 1, 1000), ("fallback_iterations", self.fallback_iterations, 1, 1000),
+                  ("noise_m", self.noise_m, 0.0, 100.0), ("noise_mps", self.noise_mps, 0.0, 100.0)]
+        if self.latency_s is not None:
+            checks.append(("latency_s", self.latency_s, 0.0, self.replan_every_s))
+        for name, value, lo, hi in checks:
+            if not (lo <= value <= hi):
+                raise ValueError(f"{name} = {value:g}: allowed range is [{lo:g}, {hi:g}]")
+
+    @property
+    def latency(self) -> float:
+        return 0.5 * self.replan_every_s if self.latency_s is None else self.latency_s
+
+
+@dataclass(frozen=True)
+class Replan:
+    """One re-plan: when it was asked for, when its plan took over (None: it did not), its
+    wall time, IPOPT iterations over both attempts, and how it ended: "hard" (terminal
+    conditions met), "fallback" (the closest plan) or "failed"."""
+
+    t_s: float
+    takes_over_s: float | None
+    wall_s: float
+    iterations: int
+    outcome: str
+    J: float = math.nan
+    plan: Plan | None = None
+
+    def to_dict(self) -> dict:
+        d = {k: v for k, v in asdict(self).items() if k != "plan"}
+        return {**d, "plan": None if self.plan is None else self.plan.to_dict()}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Replan":
+        return cls(**{**d, "plan": None if d.get("plan") is None else Plan.from_dict(d["plan"])})
+
+
+@dataclass(frozen=True)
+class FlightResult:
+    """A guided (or open-loop) flight: its summary (the keys of `towcable fly --json`), the
+    truth trajectory at 20 Hz and every re-plan."""
+
+    scenario: Scenario
+    wind: ActualWind
+    options: GuidanceOptions
+    summary: dict
+    trajectory: dict  # column name -> values at LOG_SAMPLE_S
+    replans: tuple[Replan, ...] = ()
+    first_plan: Plan | None = None
+
+    @property
+    def all_captured(self) -> bool:
+        return all(self.summary["captured"])
+
+    def to_dict(self) -> dict:
+        return {"scenario": self.scenario.to_dict(), "wind": self.wind.to_dict(), "options": asdict(self.options),
+                "summary": dict(self.summary), "trajectory": dict(self.trajectory),
+                "replans": [r.to_dict() for r in self.replans],
+                "first_plan": None if self.first_plan is None else self.first_plan.to_dict()}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "FlightResult":
+        return cls(Scenario.from_dict(d["scenario"]), ActualWind.from_dict(d["wind"]), GuidanceOptions(**d["options"]),
+                   dict(d["summary"]), dict(d["trajectory"]), tuple(Replan.from_dict(r) for r in d["replans"]),
+                   None if d.get("first_plan") is None else Plan.from_dict(d["first_plan"]))
+
+
+class _Planner:
+    """The planner's rigid model and its solves of the manoeuvre that remains."""
+
+    def __init__(self, s: Scenario):
+        self.s = s
+        self.fmu = CableFMU(build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start())
+
+    def remaining(self, target: int, mass: float, offset: np.ndarray) -> Scenario:
+        """The scenario of the pickups from `target` on, the tip carrying `mass`, for a model
+        whose tip is `offset` (x, h; m) from the truth's: the targets, the terrain and its
+        clearance moved by the offset, so that the model's tip on a moved target is the
+        truth's on the real one (the offset-free correction of a measured output)."""
+        s = self.s
+        dx, dh = map(float, offset)
+        raw = {**s.to_dict(), "pickup": [{**asdict(p), "x": p.x + dx, "h": p.h + dh} for p in s.pickup[target:]]}
+        raw["body"] = {**raw["body"], "mass": mass}
+        raw["solver"] = {**raw["solver"], "phase_duration_min": min(s.solver.phase_duration_min, REPLAN_DURATION_MIN_S)}
+        terrain = raw["terrain"]
+        raw["terrain"] = {**terrain, "x0": terrain["x0"] + dx, "x1": terrain["x1"] + dx,
+                          "points": [[x + dx, h] for x, h in terrain["points"]],
+                          "clearance": max(0.0, terrain["clearance"] + dh)}
+        return Scenario.from_dict(raw)
+
+    def tip(self, x: np.ndarray) -> np.ndarray:
+        """The model's tip (x, h) at state x."""
+        return self.fmu.outputs_at(x, np.zeros(self.fmu.nu), ["x_tip", "h_tip"])
+
+    def solve(self, s: Scenario, x: np.ndarray, start: Plan | None, iterations: int, max_wall_s: float,
+              soft: bool = False) -> OCPResult:
+        options = replace(ipopt_options(s), max_iterations=iterations, max_wall_s=max_wall_s)
+        return solve_ocp(pickup_ocp(s, self.fmu, x, soft_first=soft), discretisation(s), options, start=start)
+
+    def predict(self, x: np.ndarray, plan: Plan, t0: float, t1: float, mass: float) -> np.ndarray:
+        """The state at t1 from x at t0 under the plan's control, on the planner's model."""
+        if t1 <= t0:
+            return x
+        self.fmu.set_tunable({"m_end": mass})
+        t = np.linspace(t0, t1, 9)
+        table = ControlTable(("u_reel",), t, np.asarray(plan.control(t)).reshape(-1, 1))
+        u = np.zeros(self.fmu.nu)
+        return integrate(self.fmu, x, np.array([t0, t1]), table, u, PREDICT_RTOL)[0][-1]
+
+    def close(self) -> None:
+        self.fmu.close()
+
+
+def _warm_start(plan: Plan, t: float) -> Plan:
+    """The flown plan from t as the start of the re-plan there."""
+    return plan.after(t)
+
+
+class _Flight:
+    """One flight's state: the plant, the planner, the flown plan and what has been recorded."""
+
+    def __init__(self, s: Scenario, wind: ActualWind, options: GuidanceOptions,
+                 progress: Callable[[str], None] | None):
+        self.s, self.wind, self.o, self.progress = s, wind, options, progress
+        self.planner = _Planner(s)
+        self.plant = TruthPlant(s, wind, options.truth_links, capture_radius=options.capture_radius_m)
+        self.truth_l = truth_parameters(s, options.truth_links)["l"]
+        self.rng = np.random.default_rng(options.noise_seed)
+        self.ground = terrain_function(s.terrain)
+        self.replans: list[Replan] = []
+        self.pending: tuple[float, Plan] | None = None
+        self.samples: list[np.ndarray] = []
+        self.peak_tension = (0.0, math.nan, 0)  # N, s, link
+        self.closest = [math.inf] * len(s.pickup)
+        self.J_flown = 0.0
+        self.min_clearance = math.inf
+        self._u_last: tuple[float, float] | None = None
+
+    # ------------------------------------------------------------ measuring
+
+    def estimate(self) -> np.ndarray:
+        """The planner's state from the truth's, with the measurement noise."""
+        names = self.plant.fmu.state_names
+        x = self.plant.x
+        n = self.o.truth_links
+        for prefix, sigma in (("x[", self.o.noise_m), ("h[", self.o.noise_m), ("vx[", self.o.noise_mps),
+                              ("vh[", self.o.noise_mps)):
+            if sigma > 0:
+                idx = [names.index(f"{prefix}{j}]") for j in range(1, n + 1)]
+                x[idx] += self.rng.normal(0.0, sigma, n)
+        return planner_state(dict(zip(names, x)), n, self.truth_l, self.s.cable.n_links, self.s.cable.link_length,
+                             self.planner.fmu.state_names)
+
+    def _record(self, log: bool) -> None:
+        """At the plant's time: the flown cost since the last call, the peak tension, the
+        closest approach to the next target and (log) a trajectory row."""
+        p, n = self.plant, self.o.truth_links
+        u = float(p.control(p.t))
+        if self._u_last is not None:
+            t0, u0 = self._u_last
+            self.J_flown += 0.5 * (u0 * u0 + u * u) * (p.t - t0)
+        self._u_last = (p.t, u)
+        names = ["x_tip", "h_tip", "tension", *[f"tension_link[{j}]" for j in range(1, n + 1)]]
+        y = p.outputs(names)
+        link = int(np.argmax(y[3:]))
+        if y[3 + link] > self.peak_tension[0]:
+            self.peak_tension = (float(y[3 + link]), p.t, link + 1)
+        if p.target < len(self.s.pickup):
+            pk = self.s.pickup[p.target]
+            self.closest[p.target] = min(self.closest[p.target], math.hypot(y[0] - pk.x, y[1] - pk.h))
+        clearance = y[1] - float(self.ground(y[0])[0])
+        self.min_clearance = min(self.min_clearance, clearance)
+        if log:
+            self.samples.append(np.concatenate([[p.t, u, clearance, p.mass], y[:3], p.x]))
+
+    @property
+    def columns(self) -> list[str]:
+        """The trajectory's columns: time, u_reel, the tip's clearance, the tip's mass (kg)
+        with its payloads, its position, the tow-point tension and the truth's states."""
+        return ["time", "u_reel", "clearance", "mass", "x_tip", "h_tip", "tension", *self.plant.fmu.state_names]
+
+    # ------------------------------------------------------------ planning
+
+    def first_plan(self) -> Plan:
+        x_hat = self.estimate()
+        s = self.planner.remaining(0, self.plant.mass, self.planner.tip(x_hat) - self.plant.outputs(["x_tip", "h_tip"]))
+        res = self.planner.solve(s, x_hat, None, self.s.solver.max_iterations, self.s.solver.max_wall_s)
+        if not res.ipopt.converged:
+            raise RuntimeError(f"the first plan failed: {res.ipopt.status_message}")
+        return res.plan
+
+    def replan(self, flown: Plan) -> Replan:
+        """A re-plan at the plant's time (see the module's rules)."""
+        p, o = self.plant, self.o
+        t_k, t_plan = p.t, p.t + o.latency
+        event = flown.phases[0].t[-1]
+        if event - t_plan < MIN_PHASE_LEFT_S:
+            return Replan(t_k, None, 0.0, 0, "committed")
+        started = time.perf_counter()
+        x_hat = self.estimate()
+        s = self.planner.remaining(p.target, p.mass, self.planner.tip(x_hat) - p.outputs(["x_tip", "h_tip"]))
+        x = self.planner.predict(x_hat, flown, t_k, t_plan, p.mass)
+        start = _warm_start(flown, t_plan)
+        budget = o.replan_every_s
+        outcome, res, iterations = "failed", None, 0
+        for soft, cap in ((False, o.replan_iterations), (True, o.fallback_iterations)):
+            left = budget - (time.perf_counter() - started)
+            try:
+                trial = self.planner.solve(s, x, start, cap, max(left, 0.05), soft)
+            except (ScenarioError, FMUError, ValueError):
+                continue
+            iterations += trial.ipopt.iterations
+            if trial.ipopt.converged:
+                outcome, res = ("fallback" if soft else "hard"), trial
+                break
+        wall = time.perf_counter() - started
+        if res is None:
+            return Replan(t_k, None, wall, iterations, "failed")
+        plan = res.plan.shifted(t_plan)
+        return Replan(t_k, t_k + max(o.latency, wall), wall, iterations, outcome, float(res.J), plan)
+
+
+def _passed(flown: Plan, capture: Capture) -> Plan:
+    """The flown plan after the tip passed its next target: the next phases, moved to begin
+    at that time (the last phase's end control held if none is left)."""
+    if len(flown.phases) == 1:
+        return flown
+    rest = flown.from_phase(1)
+    return rest.shifted(capture.time_s - rest.phases[0].t[0])
+
+
+def _control(plan: Plan) -> Callable[[float], float]:
+    """u_reel(t) of the plan, fast for one time at a time (the plant asks at every step)."""
+    t, u = reel_table(plan)
+    return lambda at: float(np.interp(at, t, u))
+
+
+def _percentile(values: list[float], q: float) -> float:
+    return float(np.percentile(values, q)) if values else math.nan
+
+
+def _summary(f: _Flight, wall_s: float) -> dict:
+    s, p = f.s, f.plant
+    passed = {c.target: c for c in p.captures}
+    attempted = [r for r in f.replans if r.outcome != "committed"]
+    walls = [r.wall_s for r in attempted]
+    trajectory = np.array(f.samples)
+    return {
+        "scenario": s.name,
+        "open_loop": f.o.open_loop,
+        "captured": [bool(k in passed and passed[k].captured) for k in range(len(s.pickup))],
+        "miss_m": [passed[k].miss_m if k in passed else f.closest[k] for k in range(len(s.pickup))],
+        "capture_time_s": [passed[k].time_s if k in passed else None for k in range(len(s.pickup))],
+        "min_clearance_m": f.min_clearance,
+        "ground_strike": p.ground_strike_s is not None,
+        "ground_strike_s": p.ground_strike_s,
+        "J_flown": f.J_flown,
+        "peak_tension_N": f.peak_tension[0],
+        "peak_tension_s": f.peak_tension[1],
+        "peak_tension_link": f.peak_tension[2],
+        "replans": len(attempted),
+        "replan_failures": sum(r.outcome == "failed" for r in attempted),
+        "replan_fallbacks": sum(r.outcome == "fallback" for r in attempted),
+        "replan_s_median": _percentile(walls, 50),
+        "replan_s_p95": _percentile(walls, 95),
+        "replan_s_max": max(walls, default=math.nan),
+        "realtime_ok": all(w <= f.o.replan_every_s for w in walls),
+        "truth_links": f.o.truth_links,
+        "flight_s": float(trajectory[-1, 0]) if len(trajectory) else 0.0,
+        "wall_s": wall_s,
+    }
+
+
+def _fly(f: _Flight) -> Plan:
+    """Flies until every target is passed (or AFTER_LAST_S past the flown plan's end);
+    returns the first plan."""
+    o, p, targets = f.o, f.plant, len(f.s.pickup)
+    first = flown = f.first_plan()
+    p.set_control(_control(flown))
+    f._record(log=True)
+    next_replan, k = o.replan_every_s, 0
+    per_log = round(LOG_SAMPLE_S / TENSION_SAMPLE_S)
+    while p.target < targets and p.t < flown.event_times[-1] + AFTER_LAST_S:
+        t_next = (k + 1) * TENSION_SAMPLE_S
+        if f.pending is not None:
+            t_next = min(t_next, f.pending[0])
+        passed = p.advance(t_next)
+        if passed is not None:
+            flown, f.pending, next_replan = _passed(flown, passed), None, p.t
+            p.set_control(_control(flown))
+            if f.progress:
+                f.progress(f"t = {p.t:6.2f} s: target {passed.target + 1} {'captured' if passed.captured else 'missed'}"
+                           f", {passed.miss_m:.3f} m")
+        if f.pending is not None and p.t >= f.pending[0] - 1e-12:
+            flown, f.pending = f.pending[1], None
+            p.set_control(_control(flown))
+        if p.t >= t_next - 1e-12:
+            k += 1
+            f._record(log=k % per_log == 0)
+        if not o.open_loop and f.pending is None and p.target < targets and p.t >= next_replan - 1e-12:
+            r = f.replan(flown)
+            if r.outcome != "committed":
+                f.replans.append(r)
+                if f.progress:
+                    f.progress(f"t = {r.t_s:6.2f} s: re-plan {r.outcome}, {r.iterations} iterations, {r.wall_s:.3f} s")
+            if r.takes_over_s is not None:
+                f.pending = (r.takes_over_s, r.plan)
+            next_replan = r.t_s + o.replan_every_s * max(1, math.ceil(r.wall_s / o.replan_every_s - 1e-9))
+    f._record(log=True)
+    return first
+
+
+def fly(s: Scenario, wind: ActualWind = ActualWind(), options: GuidanceOptions = GuidanceOptions(),
+        progress: Callable[[str], None] | None = None) -> FlightResult:
+    """Flies the scenario's manoeuvre through the actual wind on the truth plant, guided
+    (or open loop), and measures it."""
+    started = time.perf_counter()
+    f = _Flight(s, wind, options, progress)
+    try:
+        first = _fly(f)
+    finally:
+        f.plant.close()
+        f.planner.close()
+    trajectory = np.array(f.samples)
+    columns = {name: trajectory[:, i].tolist() for i, name in enumerate(f.columns)}
+    return FlightResult(s, wind, options, _summary(f, time.perf_counter() - started), columns, tuple(f.replans),
+                        first)
