@@ -16,6 +16,7 @@ PAPER_GUST_X_M = (200.0, 400.0)  # eq 68: where the paper's gust blows
 FIELD_POINTS = 512  # the elastic FMU's frozen-field table (see model/elastic/variables.toml)
 FIELD_AHEAD_S = 10.0  # the field reaches this far past the manoeuvre's planned end at the aircraft's speed
 INTENSITIES = ("none", *W20_KNOTS)
+TURBULENCE_RAMP_M = 200.0  # the turbulence fades in over this stretch ahead of the tow point's start
 
 
 @dataclass(frozen=True)
@@ -50,7 +51,9 @@ class ActualWind:
 
     def field(self, s: Scenario, x0_m: float, x1_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The 1 - cosine gust and the turbulence on FIELD_POINTS points over [x0, x1]:
-        x (m), u along +x and w up (m/s)."""
+        x (m), u along +x and w up (m/s). The turbulence fades in over the TURBULENCE_RAMP_M
+        ahead of the tow point's start: the flight starts from the towed equilibrium in
+        calm air, which a cable in a frozen turbulent field does not have."""
         x = np.linspace(x0_m, x1_m, FIELD_POINTS)
         u, w = np.zeros_like(x), np.zeros_like(x)
         if self.cosine is not None:
@@ -59,8 +62,10 @@ class ActualWind:
             altitude = self.turbulence_altitude_m or 0.5 * s.aircraft.altitude
             dx = (x1_m - x0_m) / (FIELD_POINTS - 1)
             xt, ut, wt = dryden_field(self.turbulence, altitude, x0_m, x1_m - x0_m + dx, dx, self.seed)
-            u += np.interp(x, xt, ut)
-            w += np.interp(x, xt, wt)
+            ramp = np.clip((x - s.aircraft.x0) / TURBULENCE_RAMP_M, 0.0, 1.0)
+            ramp = 0.5 * (1.0 - np.cos(math.pi * ramp))
+            u += ramp * np.interp(x, xt, ut)
+            w += ramp * np.interp(x, xt, wt)
         return x, u, w
 
     def parameters(self, s: Scenario, duration_s: float) -> dict:

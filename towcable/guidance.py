@@ -39,7 +39,7 @@ from towcable.problem import discretisation, ipopt_options, pickup_ocp
 from towcable.scenario import Scenario, ScenarioError
 from towcable.standalone import reel_table
 from towcable.terrain import terrain_function
-from towcable.truth_plant import Capture, TruthPlant, truth_parameters
+from towcable.truth_plant import TIP, Capture, TruthPlant, truth_parameters
 
 MIN_PHASE_LEFT_S = 0.2
 REPLAN_DURATION_MIN_S = 0.05  # a re-plan's phases may be this short
@@ -47,6 +47,15 @@ TENSION_SAMPLE_S = 0.005  # the snatch's peak tension is sampled this finely (a 
 LOG_SAMPLE_S = 0.05  # the truth trajectory as logged: 20 Hz
 AFTER_LAST_S = 5.0  # a target not passed this long after the flown plan's end is missed
 PREDICT_RTOL = 1e-8
+HARD_SHARE = 0.7  # of a re-plan's wall-time budget (the latency), the hard attempt's; the fallback has the rest
+END_GAME_S = 2.0  # this close to the flown plan's capture a re-plan solves for the closest plan at once
+MIN_SOLVE_S = 0.05  # an attempt with less time left is not started
+FEASIBLE_INF_PR = 1e-4  # IPOPT's (scaled) constraint violation at most, for a stopped solve's plan to be flown
+SETUP_S = 0.03  # of an attempt, the time outside IPOPT's wall-time cap (stating and transcribing it)
+OFFSET_HORIZON_S = 2.0  # the tip offset's rate is trusted this far ahead
+WIND_STEP_MPS = 1.0  # the wind estimate's finite-difference step
+WIND_GAIN = 0.5  # the share of the last interval's wind correction taken
+WIND_MAX_MPS = 40.0  # the planner model's range of wind (variables.toml plan_range)
 
 
 @dataclass(frozen=True)
@@ -58,6 +67,7 @@ class GuidanceOptions:
     capture_radius_m: float = 1.5
     open_loop: bool = False
     latency_s: float | None = None
+    replan_intervals: int = 10  # shooting intervals per phase of a re-plan (0: the scenario's)
     replan_iterations: int = 40  # the hard re-plan's IPOPT budget
     fallback_iterations: int = 40  # the fallback's
     noise_m: float = 0.0  # standard deviation of the measured positions of the truth masses, m
@@ -84,7 +94,8 @@ class GuidanceOptions:
 class Replan:
     """One re-plan: when it was asked for, when its plan took over (None: it did not), its
     wall time, IPOPT iterations over both attempts, and how it ended: "hard" (terminal
-    conditions met), "fallback" (the closest plan) or "failed"."""
+    conditions met; "optimal" converged, "feasible" stopped by its budget at a feasible
+    point), "fallback" (the closest plan) or "failed"."""
 
     t_s: float
     takes_over_s: float | None
@@ -93,6 +104,7 @@ class Replan:
     outcome: str
     J: float = math.nan
     plan: Plan | None = None
+    message: str = ""  # IPOPT's last word
 
     def to_dict(self) -> dict:
         d = {k: v for k, v in asdict(self).items() if k != "plan"}
@@ -136,44 +148,54 @@ class FlightResult:
 class _Planner:
     """The planner's rigid model and its solves of the manoeuvre that remains."""
 
-    def __init__(self, s: Scenario):
-        self.s = s
+    def __init__(self, s: Scenario, intervals: int = 0):
+        self.s, self.intervals = s, intervals
         self.fmu = CableFMU(build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start())
 
-    def remaining(self, target: int, mass: float, offset: np.ndarray) -> Scenario:
+    def remaining(self, target: int, mass: float, at_capture: np.ndarray, now: np.ndarray,
+                  wind_mps: float = 0.0) -> Scenario:
         """The scenario of the pickups from `target` on, the tip carrying `mass`, for a model
-        whose tip is `offset` (x, h; m) from the truth's: the targets, the terrain and its
-        clearance moved by the offset, so that the model's tip on a moved target is the
-        truth's on the real one (the offset-free correction of a measured output)."""
+        whose tip is offset (x, h; m) from the truth's: `now`, and `at_capture` expected at
+        the coming capture. The targets move by the offset at the capture, so that the
+        model's tip on a moved target is the truth's on the real one (the offset-free
+        correction of a measured output); the terrain by the offset now along x, and its
+        clearance by the larger of the two heights (as far as the targets stay above it).
+        wind_mps: the estimated wind, added to the scenario's."""
         s = self.s
-        dx, dh = map(float, offset)
-        raw = {**s.to_dict(), "pickup": [{**asdict(p), "x": p.x + dx, "h": p.h + dh} for p in s.pickup[target:]]}
+        pickups = s.pickup[target:]
+        dx, dh = map(float, at_capture)
+        room = min(p.h - s.terrain.height_at(p.x) - s.terrain.clearance for p in pickups)
+        dh_terrain = min(max(dh, float(now[1])), dh + room)
+        raw = {**s.to_dict(), "pickup": [{**asdict(p), "x": p.x + dx, "h": p.h + dh} for p in pickups]}
+        dx, dh = float(now[0]), dh_terrain
         raw["body"] = {**raw["body"], "mass": mass}
-        raw["solver"] = {**raw["solver"], "phase_duration_min": min(s.solver.phase_duration_min, REPLAN_DURATION_MIN_S)}
+        raw["wind"] = {**raw["wind"], "speed": s.wind.speed + wind_mps}
+        raw["solver"] = {**raw["solver"], "phase_duration_min": min(s.solver.phase_duration_min, REPLAN_DURATION_MIN_S),
+                         "intervals_per_phase": self.intervals or s.solver.intervals_per_phase, "mesh_tolerance": 0.0}
         terrain = raw["terrain"]
         raw["terrain"] = {**terrain, "x0": terrain["x0"] + dx, "x1": terrain["x1"] + dx,
                           "points": [[x + dx, h] for x, h in terrain["points"]],
                           "clearance": max(0.0, terrain["clearance"] + dh)}
         return Scenario.from_dict(raw)
 
-    def tip(self, x: np.ndarray) -> np.ndarray:
-        """The model's tip (x, h) at state x."""
-        return self.fmu.outputs_at(x, np.zeros(self.fmu.nu), ["x_tip", "h_tip"])
+    def tip_motion(self, x: np.ndarray, mass: float) -> np.ndarray:
+        """The model's tip position and velocity (x, h, vx, vh) at state x."""
+        self.fmu.set_tunable({"m_end": mass})
+        return self.fmu.outputs_at(x, np.zeros(self.fmu.nu), list(TIP))
 
     def solve(self, s: Scenario, x: np.ndarray, start: Plan | None, iterations: int, max_wall_s: float,
               soft: bool = False) -> OCPResult:
         options = replace(ipopt_options(s), max_iterations=iterations, max_wall_s=max_wall_s)
         return solve_ocp(pickup_ocp(s, self.fmu, x, soft_first=soft), discretisation(s), options, start=start)
 
-    def predict(self, x: np.ndarray, plan: Plan, t0: float, t1: float, mass: float) -> np.ndarray:
-        """The state at t1 from x at t0 under the plan's control, on the planner's model."""
+    def predict(self, x: np.ndarray, table: ControlTable, t0: float, t1: float, mass: float,
+                wind: float) -> np.ndarray:
+        """The state at t1 from x at t0 under the control table, on the planner's model in
+        a uniform wind (m/s)."""
         if t1 <= t0:
             return x
-        self.fmu.set_tunable({"m_end": mass})
-        t = np.linspace(t0, t1, 9)
-        table = ControlTable(("u_reel",), t, np.asarray(plan.control(t)).reshape(-1, 1))
-        u = np.zeros(self.fmu.nu)
-        return integrate(self.fmu, x, np.array([t0, t1]), table, u, PREDICT_RTOL)[0][-1]
+        self.fmu.set_tunable({"m_end": mass, "wind_speed": wind})
+        return integrate(self.fmu, x, np.array([t0, t1]), table, np.zeros(self.fmu.nu), PREDICT_RTOL)[0][-1]
 
     def close(self) -> None:
         self.fmu.close()
@@ -190,7 +212,7 @@ class _Flight:
     def __init__(self, s: Scenario, wind: ActualWind, options: GuidanceOptions,
                  progress: Callable[[str], None] | None):
         self.s, self.wind, self.o, self.progress = s, wind, options, progress
-        self.planner = _Planner(s)
+        self.planner = _Planner(s, options.replan_intervals)
         self.plant = TruthPlant(s, wind, options.truth_links, capture_radius=options.capture_radius_m)
         self.truth_l = truth_parameters(s, options.truth_links)["l"]
         self.rng = np.random.default_rng(options.noise_seed)
@@ -202,6 +224,9 @@ class _Flight:
         self.closest = [math.inf] * len(s.pickup)
         self.J_flown = 0.0
         self.min_clearance = math.inf
+        self.wind_estimate = 0.0  # m/s, on top of the scenario's wind
+        self.last_estimate: tuple | None = None  # (t, estimate, target) at the last re-plan
+        self.applied: list[tuple[float, float]] = []  # (t, u_reel) flown since then
         self._u_last: tuple[float, float] | None = None
 
     # ------------------------------------------------------------ measuring
@@ -228,6 +253,7 @@ class _Flight:
             t0, u0 = self._u_last
             self.J_flown += 0.5 * (u0 * u0 + u * u) * (p.t - t0)
         self._u_last = (p.t, u)
+        self.applied.append((p.t, u))
         names = ["x_tip", "h_tip", "tension", *[f"tension_link[{j}]" for j in range(1, n + 1)]]
         y = p.outputs(names)
         link = int(np.argmax(y[3:]))
@@ -249,9 +275,40 @@ class _Flight:
 
     # ------------------------------------------------------------ planning
 
+    def _update_wind(self, x_hat: np.ndarray) -> None:
+        """The uniform wind that best explains how the estimate moved since the last
+        re-plan: the planner's prediction over that interval from the last estimate under
+        the control flown, against the estimate now (the model's tips compared, so the
+        geometric offset cancels), by least squares in the wind, moved towards by
+        WIND_GAIN. Across a capture it is left as it is."""
+        p, last, applied = self.plant, self.last_estimate, self.applied
+        self.last_estimate, self.applied = (p.t, x_hat, p.target), applied[-1:]
+        if last is None or last[2] != p.target or len(applied) < 2 or p.t - last[0] < 1e-6:
+            return
+        t, u = np.array(applied).T
+        table = ControlTable(("u_reel",), t, u[:, None])
+        w = self.wind_estimate
+        tips = [self.planner.tip_motion(self.planner.predict(last[1], table, last[0], p.t, p.mass, wind), p.mass)
+                for wind in (w, w + WIND_STEP_MPS)]
+        weight = np.array([1.0, 1.0, p.t - last[0], p.t - last[0]])
+        sensitivity = (tips[1] - tips[0]) / WIND_STEP_MPS * weight
+        innovation = (self.planner.tip_motion(x_hat, p.mass) - tips[0]) * weight
+        dw = float(sensitivity @ innovation / max(sensitivity @ sensitivity, 1e-12))
+        self.wind_estimate = float(np.clip(w + WIND_GAIN * dw, -WIND_MAX_MPS, WIND_MAX_MPS))
+
+    def _aimed(self, x_hat: np.ndarray, to_capture_s: float) -> Scenario:
+        """The remaining problem aimed for the offset between the model's tip at the
+        estimate and the truth's, extrapolated at its present rate (the tips' velocity
+        difference) to the coming capture, for at most OFFSET_HORIZON_S."""
+        self.planner.fmu.set_tunable({"wind_speed": self.s.wind.speed + self.wind_estimate})
+        model = self.planner.tip_motion(x_hat, self.plant.mass)
+        offset = model - self.plant.outputs(list(TIP))
+        ahead = offset[:2] + offset[2:] * min(max(to_capture_s, 0.0), OFFSET_HORIZON_S)
+        return self.planner.remaining(self.plant.target, self.plant.mass, ahead, offset[:2], self.wind_estimate)
+
     def first_plan(self) -> Plan:
         x_hat = self.estimate()
-        s = self.planner.remaining(0, self.plant.mass, self.planner.tip(x_hat) - self.plant.outputs(["x_tip", "h_tip"]))
+        s = self._aimed(x_hat, 0.0)
         res = self.planner.solve(s, x_hat, None, self.s.solver.max_iterations, self.s.solver.max_wall_s)
         if not res.ipopt.converged:
             raise RuntimeError(f"the first plan failed: {res.ipopt.status_message}")
@@ -266,26 +323,41 @@ class _Flight:
             return Replan(t_k, None, 0.0, 0, "committed")
         started = time.perf_counter()
         x_hat = self.estimate()
-        s = self.planner.remaining(p.target, p.mass, self.planner.tip(x_hat) - p.outputs(["x_tip", "h_tip"]))
-        x = self.planner.predict(x_hat, flown, t_k, t_plan, p.mass)
+        s = self._aimed(x_hat, event - t_k)
+        self._update_wind(x_hat)
+        ahead = np.linspace(t_k, t_plan, 9)
+        x = self.planner.predict(x_hat, ControlTable(("u_reel",), ahead, np.asarray(flown.control(ahead))[:, None]),
+                                 t_k, t_plan, p.mass, self.wind_estimate)
         start = _warm_start(flown, t_plan)
-        budget = o.replan_every_s
-        outcome, res, iterations = "failed", None, 0
-        for soft, cap in ((False, o.replan_iterations), (True, o.fallback_iterations)):
-            left = budget - (time.perf_counter() - started)
+        outcome, res, iterations, message = "failed", None, 0, ""
+        attempts = [(False, o.replan_iterations, HARD_SHARE), (True, o.fallback_iterations, 1.0)]
+        if event - t_k < END_GAME_S:
+            attempts = attempts[1:]
+        for soft, cap, share in attempts:
+            left = share * o.latency - (time.perf_counter() - started) - SETUP_S
+            if left < MIN_SOLVE_S:
+                break
             try:
-                trial = self.planner.solve(s, x, start, cap, max(left, 0.05), soft)
+                trial = self.planner.solve(s, x, start, cap, left, soft)
             except (ScenarioError, FMUError, ValueError):
                 continue
             iterations += trial.ipopt.iterations
-            if trial.ipopt.converged:
-                outcome, res = ("fallback" if soft else "hard"), trial
+            message = trial.ipopt.status_message
+            if _usable(trial):
+                outcome, res = ("fallback" if soft else "optimal" if trial.ipopt.converged else "feasible"), trial
                 break
         wall = time.perf_counter() - started
         if res is None:
-            return Replan(t_k, None, wall, iterations, "failed")
+            return Replan(t_k, None, wall, iterations, "failed", message=message)
         plan = res.plan.shifted(t_plan)
-        return Replan(t_k, t_k + max(o.latency, wall), wall, iterations, outcome, float(res.J), plan)
+        return Replan(t_k, t_k + max(o.latency, wall), wall, iterations, outcome, float(res.J), plan, message)
+
+
+def _usable(res: OCPResult) -> bool:
+    """Converged, or stopped by its budget at a feasible point (a plan that flies, if not
+    the best one)."""
+    last = res.ipopt.history[-1] if res.ipopt.history else None
+    return res.ipopt.converged or (last is not None and not last.restoration and last.inf_pr <= FEASIBLE_INF_PR)
 
 
 def _passed(flown: Plan, capture: Capture) -> Plan:
@@ -329,6 +401,7 @@ def _summary(f: _Flight, wall_s: float) -> dict:
         "replans": len(attempted),
         "replan_failures": sum(r.outcome == "failed" for r in attempted),
         "replan_fallbacks": sum(r.outcome == "fallback" for r in attempted),
+        "replan_feasible_only": sum(r.outcome == "feasible" for r in attempted),
         "replan_s_median": _percentile(walls, 50),
         "replan_s_p95": _percentile(walls, 95),
         "replan_s_max": max(walls, default=math.nan),
@@ -370,7 +443,9 @@ def _fly(f: _Flight) -> Plan:
             if r.outcome != "committed":
                 f.replans.append(r)
                 if f.progress:
-                    f.progress(f"t = {r.t_s:6.2f} s: re-plan {r.outcome}, {r.iterations} iterations, {r.wall_s:.3f} s")
+                    f.progress(f"t = {r.t_s:6.2f} s: re-plan {r.outcome}, {r.iterations} iterations, {r.wall_s:.3f} s, "
+                           f"wind {f.wind_estimate:+.2f} m/s"
+                               + ("" if r.outcome == "optimal" else f" ({r.message})"))
             if r.takes_over_s is not None:
                 f.pending = (r.takes_over_s, r.plan)
             next_replan = r.t_s + o.replan_every_s * max(1, math.ceil(r.wall_s / o.replan_every_s - 1e-9))

@@ -69,7 +69,7 @@ def _phases(s: Scenario, tip_x: float, soft_first: bool) -> list[Phase]:
             penalties = [_soft(c, SOFT_WEIGHTS[c.signals[0]]) for c in terminal]
             terminal = []
         jump, jump_tunables = impulsive_jump(s.cable.n_links, pk.payload_mass) if _impulsive(pk) else ({}, {})
-        phases.append(Phase(guess, (sv.phase_duration_min, sv.phase_duration_max), {"m_end": mass}, terminal,
+        phases.append(Phase(guess, (sv.phase_duration_min, sv.phase_duration_max), {"m_end": mass, "wind_speed": s.wind.speed}, terminal,
                             jump, jump_tunables, _capture_limits(s, pk), penalties))
         mass += pk.payload_mass
         prev_x = pk.x
