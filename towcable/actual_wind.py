@@ -68,21 +68,36 @@ class ActualWind:
             w += ramp * np.interp(x, xt, wt)
         return x, u, w
 
+    @staticmethod
+    def extent(s: Scenario, duration_s: float) -> tuple[float, float]:
+        """Where the field is laid out for a flight of about duration_s, m: from a cable
+        length behind the tow point's start to FIELD_AHEAD_S past the end."""
+        return s.aircraft.x0 - s.cable.length, s.aircraft.x0 + s.aircraft.speed * (duration_s + FIELD_AHEAD_S)
+
+    def pulse(self, x: np.ndarray) -> np.ndarray:
+        """The paper's gust (eq 68) at x, m/s."""
+        x0, x1 = self.gust_x
+        inside = (x >= x0) & (x <= x1)
+        return np.where(inside, self.gust * np.sin(math.pi * (x - x0) / (x1 - x0)), 0.0)
+
+    def profile(self, s: Scenario, duration_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """All of the actual wind on the field's points: x (m), u along +x, w up (m/s)."""
+        x, u, w = self.field(s, *self.extent(s, duration_s))
+        return x, u + self.pulse(x), w
+
     def parameters(self, s: Scenario, duration_s: float) -> dict:
         """The truth FMU's wind parameters for a flight of about duration_s: the gust as the
-        model's pulse, the rest as its frozen field from a cable length behind the start to
-        FIELD_AHEAD_S past the end."""
-        values: dict = {"wind_pulse_A": self.gust, "wind_pulse_x0": self.gust_x[0], "wind_pulse_x1": self.gust_x[1]}
+        model's pulse, the rest as its frozen field (see extent)."""
         if s.wind.pulse_amplitude and self.gust:
             raise ValueError("gust: the scenario already has a wind pulse (wind.pulse_amplitude); the actual gust "
                              "would replace it")
-        if not self.gust:
-            values = {}
+        values: dict = {"field_n": 0}
+        if self.gust:
+            values.update({"wind_pulse_A": self.gust, "wind_pulse_x0": self.gust_x[0],
+                           "wind_pulse_x1": self.gust_x[1]})
         if self.cosine is None and self.turbulence == "none":
-            return {**values, "field_n": 0}
-        x0 = s.aircraft.x0 - s.cable.length
-        x1 = s.aircraft.x0 + s.aircraft.speed * (duration_s + FIELD_AHEAD_S)
-        x, u, w = self.field(s, x0, x1)
+            return values
+        x, u, w = self.field(s, *self.extent(s, duration_s))
         values["field_n"] = FIELD_POINTS
         for i in range(FIELD_POINTS):
             values.update({f"field_x[{i + 1}]": x[i], f"field_u[{i + 1}]": u[i], f"field_w[{i + 1}]": w[i]})

@@ -238,6 +238,75 @@ def cmd_study(args) -> int:
     return 0 if all(o.verified for o in outcomes) else 1
 
 
+def _pair(text: str | None, name: str, count: int = 2) -> tuple[float, ...] | None:
+    if text is None:
+        return None
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != count:
+        raise ValueError(f"{name} = {text!r}: give {count} numbers separated by commas")
+    return values
+
+
+def _flight_wind(args):
+    from towcable.actual_wind import ActualWind
+
+    return ActualWind(gust=args.gust or 0.0, cosine=_pair(args.cosine_gust, "--cosine-gust", 3),
+                      turbulence=args.turbulence or "none", seed=args.seed)
+
+
+def cmd_fly(args) -> int:
+    from towcable import flight_figures, monte_carlo, runlog
+    from towcable.flight_log import FlightLog
+    from towcable.guidance import GuidanceOptions, fly
+    from towcable.report import flight_text
+
+    overrides = {}
+    if args.terrain_height is not None:
+        overrides.update({"terrain.height": args.terrain_height, "terrain.kind": "hill"})
+    overrides.update(_settings(args.set))
+    s = scn.load_scenario(args.scenario or "paper", overrides)
+    options = GuidanceOptions(replan_every_s=args.replan_every, truth_links=args.truth_links,
+                              capture_radius_m=args.capture_radius, open_loop=args.open_loop, noise_m=args.noise_m,
+                              noise_mps=args.noise_mps)
+    out = Path(args.out)
+    if args.monte_carlo:
+        campaign = monte_carlo.Campaign(args.monte_carlo, args.turbulence or "moderate", args.seed,
+                                        _pair(args.gust_range, "--gust-range"),
+                                        _pair(args.gust_x_range, "--gust-x-range"))
+        print(f"Monte Carlo: {campaign.flights} flights, open and closed loop, {campaign.turbulence} turbulence; "
+              f"results in {out}", flush=True)
+        records = monte_carlo.run(s, campaign, options, out, lambda line: print(line, flush=True))
+        summary, files = monte_carlo.report(s, records, options, out)
+        print(json.dumps(summary, indent=2))
+        print(f"wrote {', '.join(str(f) for f in files)}")
+        return 0
+    wind = _flight_wind(args)
+    log = None
+    if not args.no_log:
+        log = FlightLog(Path(args.log_dir) / runlog.flight_log_name(s, wind, options.open_loop), s, wind, options)
+    print(f"flying '{s.name}' ({'open loop' if options.open_loop else 'guided'}) on a {options.truth_links}-link "
+          f"elastic truth", flush=True)
+    try:
+        result = fly(s, wind, options, progress=lambda line: print(line, flush=True), observer=log)
+    except BaseException:
+        if log:
+            log.close()  # what was written stays readable
+        raise
+    if log:
+        log.finish(result)
+    print(flight_text(result.summary))
+    out.mkdir(parents=True, exist_ok=True)
+    json_path = Path(args.json) if args.json else out / "summary.json"
+    json_path.parent.mkdir(parents=True, exist_ok=True)
+    json_path.write_text(json.dumps(runlog.json_safe(result.summary), indent=2))
+    figs = flight_figures.flight_figures(result, out)
+    print(f"wrote {', '.join(str(f) for f in [json_path, *figs])}" + (f"; log {log.path}" if log else ""))
+    return 0 if result.all_captured and not result.summary["ground_strike"] else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="towcable", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -303,6 +372,31 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--jobs", type=int, default=0,
                    help="continuation chains solved at once, each in its own process (0: one per core, at most 2)")
     t.set_defaults(func=cmd_study)
+
+    f = sub.add_parser("fly", help="fly the manoeuvre through wind the planner does not know, on an elastic truth "
+                                   "cable, re-planning in flight (or open loop)")
+    f.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's case)")
+    f.add_argument("--terrain-height", type=float, help="hill height h_t of eq 67, m")
+    f.add_argument("--gust", type=float, help="the paper's gust (eq 68) over x = 200..400 m, m/s (head < 0)")
+    f.add_argument("--cosine-gust", metavar="A,L,X", help="a 1 - cosine gust: amplitude m/s, length m, start m")
+    f.add_argument("--turbulence", choices=["light", "moderate", "severe"], help="Dryden turbulence (MIL-F-8785C)")
+    f.add_argument("--seed", type=int, default=0, help="the turbulence's seed (Monte Carlo: the first flight's)")
+    f.add_argument("--truth-links", type=int, default=20, help="links of the truth cable (2..30)")
+    f.add_argument("--replan-every", type=float, default=0.5, help="re-plan interval, s")
+    f.add_argument("--capture-radius", type=float, default=1.5, help="the tip captures within this distance, m")
+    f.add_argument("--noise-m", type=float, default=0.0, help="measurement noise of the masses' positions, m")
+    f.add_argument("--noise-mps", type=float, default=0.0, help="measurement noise of their velocities, m/s")
+    f.add_argument("--open-loop", action="store_true", help="fly the first plan unchanged (the baseline)")
+    f.add_argument("--monte-carlo", type=int, metavar="N", help="N flights over seeds, open and closed loop "
+                   "(turbulence moderate unless given); resumes in --out")
+    f.add_argument("--gust-range", metavar="LO,HI", help="Monte Carlo: the paper's gust amplitude drawn in, m/s")
+    f.add_argument("--gust-x-range", metavar="LO,HI", help="Monte Carlo: where the 200 m gust starts, drawn in, m")
+    f.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=SET_HELP)
+    f.add_argument("--json", help="path of the summary JSON (default: OUT/summary.json)")
+    f.add_argument("--out", default="out/fly", help="folder for the summary and the figures")
+    f.add_argument("--log-dir", default="logs", help="folder for the flight's MCAP log (default: logs)")
+    f.add_argument("--no-log", action="store_true", help="do not write a log")
+    f.set_defaults(func=cmd_fly)
 
     g = sub.add_parser("logs", help="a table of the runs logged in a folder")
     g.add_argument("folder", nargs="?", default="logs")

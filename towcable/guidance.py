@@ -22,8 +22,8 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field, replace
-from typing import Callable
+from dataclasses import asdict, dataclass, replace
+from typing import Callable, Protocol
 
 import numpy as np
 
@@ -56,6 +56,12 @@ OFFSET_HORIZON_S = 2.0  # the tip offset's rate is trusted this far ahead
 WIND_STEP_MPS = 1.0  # the wind estimate's finite-difference step
 WIND_GAIN = 0.5  # the share of the last interval's wind correction taken
 WIND_MAX_MPS = 40.0  # the planner model's range of wind (variables.toml plan_range)
+
+
+def field_duration_s(s: Scenario) -> float:
+    """How long a flight of the scenario may last, for the extent of its wind field: the
+    tip's way to the last target at the aircraft's speed, and a margin."""
+    return (s.pickup[-1].x - s.aircraft.x0 + s.cable.length) / s.aircraft.speed + AFTER_LAST_S + 10.0
 
 
 @dataclass(frozen=True)
@@ -105,14 +111,18 @@ class Replan:
     J: float = math.nan
     plan: Plan | None = None
     message: str = ""  # IPOPT's last word
+    wind_estimate_mps: float = 0.0  # the uniform wind the planner assumed
+    tip_path: tuple = ()  # ((x, h), ...) m: the tip the plan expects at its nodes
 
     def to_dict(self) -> dict:
         d = {k: v for k, v in asdict(self).items() if k != "plan"}
-        return {**d, "plan": None if self.plan is None else self.plan.to_dict()}
+        return {**d, "plan": None if self.plan is None else self.plan.to_dict(),
+                "tip_path": [list(p) for p in self.tip_path]}
 
     @classmethod
     def from_dict(cls, d: dict) -> "Replan":
-        return cls(**{**d, "plan": None if d.get("plan") is None else Plan.from_dict(d["plan"])})
+        return cls(**{**d, "plan": None if d.get("plan") is None else Plan.from_dict(d["plan"]),
+                      "tip_path": tuple(tuple(p) for p in d.get("tip_path", ()))})
 
 
 @dataclass(frozen=True)
@@ -210,10 +220,11 @@ class _Flight:
     """One flight's state: the plant, the planner, the flown plan and what has been recorded."""
 
     def __init__(self, s: Scenario, wind: ActualWind, options: GuidanceOptions,
-                 progress: Callable[[str], None] | None):
-        self.s, self.wind, self.o, self.progress = s, wind, options, progress
+                 progress: Callable[[str], None] | None, observer: "FlightObserver | None" = None):
+        self.s, self.wind, self.o, self.progress, self.observer = s, wind, options, progress, observer
+        self.aim_offset = np.zeros(2)
         self.planner = _Planner(s, options.replan_intervals)
-        self.plant = TruthPlant(s, wind, options.truth_links, capture_radius=options.capture_radius_m)
+        self.plant = TruthPlant(s, wind, options.truth_links, field_duration_s(s), options.capture_radius_m)
         self.truth_l = truth_parameters(s, options.truth_links)["l"]
         self.rng = np.random.default_rng(options.noise_seed)
         self.ground = terrain_function(s.terrain)
@@ -266,6 +277,8 @@ class _Flight:
         self.min_clearance = min(self.min_clearance, clearance)
         if log:
             self.samples.append(np.concatenate([[p.t, u, clearance, p.mass], y[:3], p.x]))
+            if self.observer:
+                self.observer.sample(dict(zip(self.columns, map(float, self.samples[-1]))))
 
     @property
     def columns(self) -> list[str]:
@@ -304,6 +317,7 @@ class _Flight:
         model = self.planner.tip_motion(x_hat, self.plant.mass)
         offset = model - self.plant.outputs(list(TIP))
         ahead = offset[:2] + offset[2:] * min(max(to_capture_s, 0.0), OFFSET_HORIZON_S)
+        self.aim_offset = ahead
         return self.planner.remaining(self.plant.target, self.plant.mass, ahead, offset[:2], self.wind_estimate)
 
     def first_plan(self) -> Plan:
@@ -350,7 +364,24 @@ class _Flight:
         if res is None:
             return Replan(t_k, None, wall, iterations, "failed", message=message)
         plan = res.plan.shifted(t_plan)
-        return Replan(t_k, t_k + max(o.latency, wall), wall, iterations, outcome, float(res.J), plan, message)
+        return Replan(t_k, t_k + max(o.latency, wall), wall, iterations, outcome, float(res.J), plan, message,
+                      self.wind_estimate, self.tip_path(plan))
+
+    def tip_path(self, plan: Plan) -> tuple[tuple[float, float], ...]:
+        """The truth's tip as the plan expects it at its nodes: the model's, less the aim offset."""
+        path = []
+        for ph, mass in zip(plan.phases, self.masses_from(self.plant.target)):
+            self.planner.fmu.set_tunable({"m_end": mass})
+            path += [tuple(map(float, self.planner.tip_motion(x, mass)[:2] - self.aim_offset)) for x in ph.x]
+        return tuple(path)
+
+    def masses_from(self, target: int) -> list[float]:
+        """The tip's mass in each phase from `target` on, kg."""
+        masses, m = [], self.plant.mass
+        for pk in self.s.pickup[target:]:
+            masses.append(m)
+            m += pk.payload_mass
+        return masses
 
 
 def _usable(res: OCPResult) -> bool:
@@ -417,6 +448,8 @@ def _fly(f: _Flight) -> Plan:
     returns the first plan."""
     o, p, targets = f.o, f.plant, len(f.s.pickup)
     first = flown = f.first_plan()
+    if f.observer:
+        f.observer.first_plan(first, f.tip_path(first))
     p.set_control(_control(flown))
     f._record(log=True)
     next_replan, k = o.replan_every_s, 0
@@ -442,6 +475,8 @@ def _fly(f: _Flight) -> Plan:
             r = f.replan(flown)
             if r.outcome != "committed":
                 f.replans.append(r)
+                if f.observer:
+                    f.observer.replan(r)
                 if f.progress:
                     f.progress(f"t = {r.t_s:6.2f} s: re-plan {r.outcome}, {r.iterations} iterations, {r.wall_s:.3f} s, "
                            f"wind {f.wind_estimate:+.2f} m/s"
@@ -453,12 +488,23 @@ def _fly(f: _Flight) -> Plan:
     return first
 
 
+class FlightObserver(Protocol):
+    """What a flight tells as it goes (a log writer, a display)."""
+
+    def first_plan(self, plan: Plan, tip_path: tuple) -> None: ...
+
+    def sample(self, row: dict) -> None: ...
+
+    def replan(self, replan: Replan) -> None: ...
+
+
 def fly(s: Scenario, wind: ActualWind = ActualWind(), options: GuidanceOptions = GuidanceOptions(),
-        progress: Callable[[str], None] | None = None) -> FlightResult:
+        progress: Callable[[str], None] | None = None, observer: FlightObserver | None = None) -> FlightResult:
     """Flies the scenario's manoeuvre through the actual wind on the truth plant, guided
-    (or open loop), and measures it."""
+    (or open loop), and measures it; progress gets a line per event and re-plan, the
+    observer every logged sample and re-plan as they happen."""
     started = time.perf_counter()
-    f = _Flight(s, wind, options, progress)
+    f = _Flight(s, wind, options, progress, observer)
     try:
         first = _fly(f)
     finally:

@@ -69,8 +69,9 @@ def _phases(s: Scenario, tip_x: float, soft_first: bool) -> list[Phase]:
             penalties = [_soft(c, SOFT_WEIGHTS[c.signals[0]]) for c in terminal]
             terminal = []
         jump, jump_tunables = impulsive_jump(s.cable.n_links, pk.payload_mass) if _impulsive(pk) else ({}, {})
-        phases.append(Phase(guess, (sv.phase_duration_min, sv.phase_duration_max), {"m_end": mass, "wind_speed": s.wind.speed}, terminal,
-                            jump, jump_tunables, _capture_limits(s, pk), penalties))
+        tunables = {"m_end": mass, "wind_speed": s.wind.speed}
+        phases.append(Phase(guess, (sv.phase_duration_min, sv.phase_duration_max), tunables, terminal, jump,
+                            jump_tunables, _capture_limits(s, pk), penalties))
         mass += pk.payload_mass
         prev_x = pk.x
     return phases
@@ -123,8 +124,8 @@ def pickup_ocp(s: Scenario, fmu: CableFMU, x_initial: np.ndarray | None = None, 
     bounds = {"l1": (s.solver.l1_min, math.inf)}
     if math.isfinite(s.solver.l1_dot_max):
         bounds["l1_dot"] = (-s.solver.l1_dot_max, s.solver.l1_dot_max)
-    return OCP(model=fmu, controls=("u_reel",), x_initial=x0, phases=_phases(s, tip_x, soft_first), cost=control_effort(),
-               fixed_inputs={"ax_a": 0.0, "ah_a": 0.0}, path=_path(s),
+    return OCP(model=fmu, controls=("u_reel",), x_initial=x0, phases=_phases(s, tip_x, soft_first),
+               cost=control_effort(), fixed_inputs={"ax_a": 0.0, "ah_a": 0.0}, path=_path(s),
                control_bounds={"u_reel": (-s.solver.u_reel_max, s.solver.u_reel_max)}, state_bounds=bounds,
                rates={"x_tip": "vx_tip", "h_tip": "vh_tip", "l1": "l1_dot", "l1_dot": "u_reel"})
 

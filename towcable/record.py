@@ -44,7 +44,7 @@ def _time(t: float) -> dict:
     return {"sec": sec, "nsec": int(round((t - sec) * 1e9)) % 1_000_000_000}
 
 
-def _entity(t: float, ident: str, lines=(), spheres=()) -> dict:
+def entity(t: float, ident: str, lines=(), spheres=()) -> dict:
     return {"timestamp": _time(t), "frame_id": "world", "id": ident, "lifetime": _time(0.0), "frame_locked": False,
             "metadata": [], "arrows": [], "cubes": [], "spheres": list(spheres), "cylinders": [], "lines": list(lines),
             "triangles": [], "texts": [], "models": []}
@@ -53,13 +53,13 @@ def _entity(t: float, ident: str, lines=(), spheres=()) -> dict:
 _POSE = {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}
 
 
-def _line(points, color, thickness) -> dict:
+def line(points, color, thickness) -> dict:
     return {"type": 0, "pose": _POSE, "thickness": thickness, "scale_invariant": True,
             "points": [{"x": float(x), "y": 0.0, "z": float(h)} for x, h in points],
             "color": dict(zip("rgba", color)), "colors": [], "indices": []}
 
 
-def _sphere(x, h, size, color) -> dict:
+def sphere(x, h, size, color) -> dict:
     return {"pose": {"position": {"x": float(x), "y": 0.0, "z": float(h)}, "orientation": _POSE["orientation"]},
             "size": {"x": size, "y": size, "z": size}, "color": dict(zip("rgba", color))}
 
@@ -73,7 +73,7 @@ def samples(traj: np.ndarray, plan: Plan, s: Scenario):
     idx = np.unique(np.clip(np.searchsorted(t_all, times - 1e-9), 0, len(t_all) - 1))
     xs = np.linspace(min(traj["x_tip"].min(), traj["x_a"].min()) - 50, traj["x_a"].max() + 50, 80)
     ground = list(zip(xs, profile(s.terrain, xs)))
-    targets = [_sphere(p.x, p.h, 8.0, (0.9, 0.1, 0.1, 1.0)) for p in s.pickup]
+    targets = [sphere(p.x, p.h, 8.0, (0.9, 0.1, 0.1, 1.0)) for p in s.pickup]
     for i in idx:
         row = traj[i]
         t = float(row["time"])
@@ -87,10 +87,10 @@ def samples(traj: np.ndarray, plan: Plan, s: Scenario):
                "x": xm, "h": hm, "state": [float(row[name]) for name in state_names]}
         cable = [(row["x_a"], row["h_a"])] + list(zip(xm, hm))
         scene = {"deletions": [], "entities": [
-            _entity(t, "cable", lines=[_line(cable, (0.1, 0.3, 0.9, 1.0), 3.0)],
-                    spheres=[_sphere(x, h, 4.0, (0.1, 0.3, 0.9, 1.0)) for x, h in cable[1:]]),
-            _entity(t, "terrain", lines=[_line(ground, (0.4, 0.3, 0.2, 1.0), 2.0)]),
-            _entity(t, "targets", spheres=targets),
+            entity(t, "cable", lines=[line(cable, (0.1, 0.3, 0.9, 1.0), 3.0)],
+                    spheres=[sphere(x, h, 4.0, (0.1, 0.3, 0.9, 1.0)) for x, h in cable[1:]]),
+            entity(t, "terrain", lines=[line(ground, (0.4, 0.3, 0.2, 1.0), 2.0)]),
+            entity(t, "targets", spheres=targets),
         ]}
         yield t, msg, scene
 

@@ -41,9 +41,27 @@ def _trajectory(log: runlog.RunLog) -> np.ndarray | None:
     return record.trajectory_array(samples, ident["state_names"], ident["n_links"])
 
 
+def replay_flight(path: Path, out_dir: Path | None = None) -> tuple[runlog.RunLog, list[Path]]:
+    """A flight's log: its summary and figures, from the log alone."""
+    from towcable.flight_figures import flight_figures
+    from towcable.flight_log import read_flight
+    from towcable.report import flight_text
+
+    log, flight = read_flight(path)
+    print(describe(log))
+    print(flight_text(flight.summary) if flight.summary else
+          f"no summary: the flight stopped after {len(flight.replans)} logged re-plans")
+    figs = flight_figures(flight, out_dir or path.with_name(path.stem + "_replay")) if flight.trajectory else []
+    print(f"figures: {', '.join(str(f) for f in figs) or 'none (nothing to draw)'}")
+    return log, figs
+
+
 def replay(path: Path, out_dir: Path | None = None) -> tuple[runlog.RunLog, list[Path]]:
     """Prints what the log holds and redraws its figures (from the log alone)."""
     log = runlog.read(path)
+    ident = log.first("/run/identity")
+    if ident is not None and ident.get("kind") == "flight":
+        return replay_flight(path, out_dir)
     print(describe(log))
     s = _scenario(log)
     iterations = log.all("/solver/iteration")

@@ -72,3 +72,25 @@ def elastic_text(e: dict) -> str:
     slack = ("links " + ", ".join(map(str, e["slack_links"])) + " went slack") if e["slack_links"] else "no link slack"
     return head + (f"peak tension {e['peak_tension_N']:.0f} N at {e['peak_time_s']:.2f} s in link {e['peak_link']}; "
                    f"{slack}; tip misses " + ", ".join(f"{m:.2f} m" for m in e["miss_m"]))
+
+
+def flight_text(out: dict) -> str:
+    """A flight's summary in a few lines, ending with its verdict."""
+    loop = "open loop" if out["open_loop"] else "guided"
+    lines = [
+        f"{loop} flight on a {out['truth_links']}-link elastic truth, {out['flight_s']:.2f} s flown "
+        f"({out['wall_s']:.1f} s of computing)",
+        "targets: " + "; ".join(f"{k}: {'captured' if c else 'missed'}, closest {_num(m, '.3f')} m"
+                                 for k, (c, m) in enumerate(zip(out["captured"], out["miss_m"]), start=1)),
+        f"tip clearance at least {_num(out['min_clearance_m'], '.2f')} m"
+        + (f"; GROUND STRIKE at {out['ground_strike_s']:.2f} s" if out["ground_strike"] else ", no ground strike"),
+        f"J flown {out['J_flown']:.3f} m^2/s^3; peak tension {out['peak_tension_N']:.0f} N",
+    ]
+    if not out["open_loop"]:
+        lines.append(f"re-plans: {out['replans']} ({out['replan_failures']} failed, {out['replan_fallbacks']} "
+                     f"fallbacks, {out['replan_feasible_only']} feasible within their budget); wall time median "
+                     f"{_num(out['replan_s_median'], '.3f')} s, p95 {_num(out['replan_s_p95'], '.3f')} s, max "
+                     f"{_num(out['replan_s_max'], '.3f')} s; "
+                     + ("every plan ready within its interval" if out["realtime_ok"] else "NOT REAL-TIME"))
+    lines.append("ALL CAPTURED" if all(out["captured"]) and not out["ground_strike"] else "NOT ALL CAPTURED")
+    return "\n".join(lines)

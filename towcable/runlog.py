@@ -33,6 +33,10 @@ TOPICS = {
     "/summary": "summary.json",
     "/trajectory": "trajectory.json",
     "/scene": "scene_update.json",
+    "/flight/summary": "flight_summary.json",
+    "/flight/replan": "replan.json",
+    "/flight/truth": "truth_sample.json",
+    "/flight/wind": "wind_field.json",
 }
 
 
@@ -49,6 +53,20 @@ def log_name(scenario: Scenario, when: datetime | None = None) -> str:
         parts.append(f"wind{w.pulse_amplitude:+g}at{w.pulse_x0:g}-{w.pulse_x1:g}")
     if w.speed:
         parts.append(f"w{w.speed:+g}")
+    return re.sub(r"[^A-Za-z0-9_.+-]", "-", "_".join(parts)) + ".mcap"
+
+
+def flight_log_name(scenario: Scenario, wind, open_loop: bool, when: datetime | None = None) -> str:
+    """<UTC time>_fly_<scenario>_<key parameters>_<loop>.mcap."""
+    when = when or datetime.now(timezone.utc)
+    parts = [when.strftime("%Y%m%dT%H%M%S.%fZ"), "fly", scenario.name, f"ht{scenario.terrain.height:g}"]
+    if wind.gust:
+        parts.append(f"gust{wind.gust:+g}")
+    if wind.cosine:
+        parts.append(f"cos{wind.cosine[0]:+g}")
+    if wind.turbulence != "none":
+        parts.append(f"{wind.turbulence}{wind.seed}")
+    parts.append("open" if open_loop else "closed")
     return re.sub(r"[^A-Za-z0-9_.+-]", "-", "_".join(parts)) + ".mcap"
 
 

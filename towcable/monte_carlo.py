@@ -1,0 +1,151 @@
+"""Monte Carlo flights: N flights over seeds, each open loop and closed loop through its
+own wind (Dryden turbulence from the seed and, optionally, the paper's gust of an
+amplitude and a position drawn from given ranges), with a row per flight, the miss
+distribution, the tip paths of all flights and percentiles. Each flight's result is a
+file of its own, written when it ends, so an interrupted campaign resumes where it stopped."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from towcable import runlog
+from towcable.actual_wind import ActualWind
+from towcable.flight_figures import miss_figure, paths_figure
+from towcable.guidance import GuidanceOptions, fly
+from towcable.scenario import Scenario
+
+LOOPS = ("open", "closed")
+TIP_EVERY = 4  # of the 20 Hz truth samples, every this many are kept for the paths figure
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """The flights: seeds seed0 .. seed0 + flights - 1; gust_range (m/s) and gust_x_range
+    (m, where the 200 m gust starts) drawn uniformly per flight when given."""
+
+    flights: int
+    turbulence: str = "moderate"
+    seed0: int = 0
+    gust_range: tuple[float, float] | None = None
+    gust_x_range: tuple[float, float] | None = None
+
+    def __post_init__(self):
+        if not 1 <= self.flights <= 100_000:
+            raise ValueError(f"flights = {self.flights}: allowed range is [1, 100000]")
+        for name, r in (("gust_range", self.gust_range), ("gust_x_range", self.gust_x_range)):
+            if r is not None and not r[1] >= r[0]:
+                raise ValueError(f"{name} = {r}: the range must be (low, high) with high >= low")
+
+    def wind(self, k: int) -> ActualWind:
+        """Flight k's wind."""
+        seed = self.seed0 + k
+        rng = np.random.default_rng([seed, 1])
+        gust = float(rng.uniform(*self.gust_range)) if self.gust_range else 0.0
+        x0 = float(rng.uniform(*self.gust_x_range)) if self.gust_x_range else 200.0
+        return ActualWind(gust=gust, gust_x=(x0, x0 + 200.0), turbulence=self.turbulence, seed=seed)
+
+
+def _flight_path(out: Path, k: int, loop: str) -> Path:
+    return out / "flights" / f"{k:05d}_{loop}.json"
+
+
+def _write_atomically(path: Path, data: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_suffix(".partial")
+    partial.write_text(json.dumps(runlog.json_safe(data)))
+    os.replace(partial, path)
+
+
+def _claim(out: Path, settings: dict) -> None:
+    """Marks the folder as this campaign's, or checks that it is."""
+    path = out / "campaign.json"
+    settings = json.loads(json.dumps(runlog.json_safe(settings)))
+    if path.is_file():
+        if json.loads(path.read_text()) != settings:
+            raise ValueError(f"{out} holds the flights of another campaign (see {path}): give another --out")
+        return
+    _write_atomically(path, settings)
+
+
+def run(s: Scenario, campaign: Campaign, options: GuidanceOptions, out: Path,
+        progress: Callable[[str], None] = print) -> list[dict]:
+    """Flies every flight not already on file; returns the records of all. A folder that
+    holds another campaign's flights is refused."""
+    _claim(out, {"scenario": s.to_dict(), "campaign": asdict(campaign), "options": asdict(options)})
+    records, started, flown = [], time.perf_counter(), 0
+    total = campaign.flights * len(LOOPS)
+    for k in range(campaign.flights):
+        wind = campaign.wind(k)
+        for loop in LOOPS:
+            path = _flight_path(out, k, loop)
+            if path.is_file():
+                records.append(json.loads(path.read_text()))
+                continue
+            result = fly(s, wind, GuidanceOptions(**{**asdict(options), "open_loop": loop == "open"}))
+            traj = result.trajectory
+            record = {"flight": k, "seed": wind.seed, "loop": loop, "wind": wind.to_dict(), "summary": result.summary,
+                      "tip": {"x": traj["x_tip"][::TIP_EVERY], "h": traj["h_tip"][::TIP_EVERY]}}
+            _write_atomically(path, record)
+            records.append(record)
+            flown += 1
+            done = len(records)
+            left = (time.perf_counter() - started) / flown * (total - done)
+            sm = result.summary
+            progress(f"[{done}/{total}] flight {k} {loop}: captured {sum(sm['captured'])}/{len(sm['captured'])}, "
+                     f"miss {', '.join(f'{m:.2f}' for m in sm['miss_m'])} m, ground strike {sm['ground_strike']}, "
+                     f"re-plan p95 {sm['replan_s_p95']:.3f} s; about {left / 60:.0f} min left")
+    return records
+
+
+def _stats(records: list[dict], radius_m: float, replan_every_s: float) -> dict:
+    miss = np.array([r["summary"]["miss_m"] for r in records], dtype=float)
+    captured = np.array([r["summary"]["captured"] for r in records], dtype=bool)
+    p95_replan = [r["summary"]["replan_s_p95"] for r in records if r["summary"]["replan_s_p95"] is not None]
+    walls = np.array(p95_replan, dtype=float)
+    return {
+        "flights": len(records),
+        "captured_fraction": float(captured.mean()) if captured.size else math.nan,
+        "all_captured_fraction": float(captured.all(axis=1).mean()) if captured.size else math.nan,
+        "miss_m_p50": float(np.nanpercentile(miss, 50)), "miss_m_p95": float(np.nanpercentile(miss, 95)),
+        "miss_m_max": float(np.nanmax(miss)),
+        "ground_strikes": int(sum(r["summary"]["ground_strike"] for r in records)),
+        "min_clearance_m": float(min(r["summary"]["min_clearance_m"] for r in records)),
+        "replan_s_p95_of_flights_p95": float(np.percentile(walls, 95)) if walls.size else math.nan,
+        "realtime_ok_fraction": float(np.mean([r["summary"]["realtime_ok"] for r in records])),
+        "replan_failures": int(sum(r["summary"]["replan_failures"] for r in records)),
+        "capture_radius_m": radius_m, "replan_every_s": replan_every_s,
+    }
+
+
+def report(s: Scenario, records: list[dict], options: GuidanceOptions, out: Path) -> tuple[dict, list[Path]]:
+    """The table (CSV), the summary with percentiles (JSON) and the figures."""
+    out.mkdir(parents=True, exist_ok=True)
+    table = out / "flights.csv"
+    with open(table, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["flight", "seed", "loop", "gust_mps", "gust_x0_m", "captured", "miss_m", "min_clearance_m",
+                    "ground_strike", "J_flown", "peak_tension_N", "replans", "replan_failures", "replan_s_p95"])
+        for r in sorted(records, key=lambda r: (r["flight"], r["loop"])):
+            sm = r["summary"]
+            w.writerow([r["flight"], r["seed"], r["loop"], r["wind"]["gust"], r["wind"]["gust_x"][0],
+                        " ".join(str(int(c)) for c in sm["captured"]), " ".join(f"{m:.4f}" for m in sm["miss_m"]),
+                        f"{sm['min_clearance_m']:.3f}", sm["ground_strike"], f"{sm['J_flown']:.3f}",
+                        f"{sm['peak_tension_N']:.0f}", sm["replans"], sm["replan_failures"], sm["replan_s_p95"]])
+    by_loop = {loop: [r for r in records if r["loop"] == loop] for loop in LOOPS}
+    summary = {loop: _stats(rs, options.capture_radius_m, options.replan_every_s) for loop, rs in by_loop.items() if rs}
+    (out / "summary.json").write_text(json.dumps(runlog.json_safe(summary), indent=2))
+    misses = {f"{loop} loop": np.array([r["summary"]["miss_m"] for r in rs], dtype=float)
+              for loop, rs in by_loop.items() if rs}
+    figs = [miss_figure(misses, options.capture_radius_m, out / "miss_distribution.png"),
+            paths_figure(s, [(r["loop"] == "open", r["tip"]["x"], r["tip"]["h"]) for r in records],
+                         out / "tip_paths.png")]
+    return summary, [table, out / "summary.json", *figs]
