@@ -7,7 +7,10 @@ application):
     load_scenario(name_or_path="paper", overrides=None) -> Scenario
     solve(scenario, *, warm_start=None, log_dir=None, verify=True, verify_on="rigid") -> RunResult
     fly_standalone(scenario, plan) -> StandaloneFlight: the plan's reel table through the FMU alone (fmpy)
-    Plan, RunResult, Scenario, ScenarioError, StandaloneFlight, ElasticRun
+    fly(scenario, wind=ActualWind(), options=GuidanceOptions()) -> FlightResult: a guided flight
+        through wind the planner does not know, on the elastic truth cable
+    Plan, RunResult, Scenario, ScenarioError, StandaloneFlight, ElasticRun, ActualWind,
+    GuidanceOptions, FlightResult
 """
 
 from __future__ import annotations
@@ -27,12 +30,18 @@ _API = {
     "fly_standalone": "towcable.standalone",
     "StandaloneFlight": "towcable.standalone",
     "ElasticRun": "towcable.elastic_line",
+    "fly": "towcable.guidance",
+    "FlightResult": "towcable.guidance",
+    "GuidanceOptions": "towcable.guidance",
+    "ActualWind": "towcable.actual_wind",
 }
 __all__ = ["load_scenario", "Scenario", "ScenarioError", "solve", "RunResult", "Plan", "fly_standalone",
-           "StandaloneFlight", "ElasticRun", "__version__"]
+           "StandaloneFlight", "ElasticRun", "fly", "FlightResult", "GuidanceOptions", "ActualWind", "__version__"]
 
 if TYPE_CHECKING:
+    from towcable.actual_wind import ActualWind
     from towcable.elastic_line import ElasticRun
+    from towcable.guidance import FlightResult, GuidanceOptions, fly
     from towcable.optimizer.plan import Plan
     from towcable.standalone import StandaloneFlight, fly_standalone
     from towcable.scenario import Scenario, ScenarioError, load_scenario

@@ -48,10 +48,12 @@ LOG_SAMPLE_S = 0.05  # the truth trajectory as logged: 20 Hz
 AFTER_LAST_S = 5.0  # a target not passed this long after the flown plan's end is missed
 PREDICT_RTOL = 1e-8
 HARD_SHARE = 0.7  # of a re-plan's wall-time budget (the latency), the hard attempt's; the fallback has the rest
-END_GAME_S = 2.0  # this close to the flown plan's capture a re-plan solves for the closest plan at once
+END_GAME_S = 3.0  # this close to the flown plan's capture a re-plan solves the current phase alone
 MIN_SOLVE_S = 0.05  # an attempt with less time left is not started
 FEASIBLE_INF_PR = 1e-4  # IPOPT's (scaled) constraint violation at most, for a stopped solve's plan to be flown
 SETUP_S = 0.03  # of an attempt, the time outside IPOPT's wall-time cap (stating and transcribing it)
+CLEARANCE_LOOKAHEAD_S = 0.5  # see _Flight._start_clearance
+CLEARANCE_MARGIN_M = 0.05
 OFFSET_HORIZON_S = 2.0  # the tip offset's rate is trusted this far ahead
 WIND_STEP_MPS = 1.0  # the wind estimate's finite-difference step
 WIND_GAIN = 0.5  # the share of the last interval's wind correction taken
@@ -163,16 +165,17 @@ class _Planner:
         self.fmu = CableFMU(build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start())
 
     def remaining(self, target: int, mass: float, at_capture: np.ndarray, now: np.ndarray,
-                  wind_mps: float = 0.0) -> Scenario:
+                  wind_mps: float = 0.0, pickups: int | None = None, clearance_cap: float = math.inf) -> Scenario:
         """The scenario of the pickups from `target` on, the tip carrying `mass`, for a model
         whose tip is offset (x, h; m) from the truth's: `now`, and `at_capture` expected at
         the coming capture. The targets move by the offset at the capture, so that the
         model's tip on a moved target is the truth's on the real one (the offset-free
         correction of a measured output); the terrain by the offset now along x, and its
         clearance by the larger of the two heights (as far as the targets stay above it).
-        wind_mps: the estimated wind, added to the scenario's."""
+        wind_mps: the estimated wind, added to the scenario's; pickups: how many of them
+        (None: all that remain); clearance_cap: the clearance at most."""
         s = self.s
-        pickups = s.pickup[target:]
+        pickups = s.pickup[target:] if pickups is None else s.pickup[target:target + pickups]
         dx, dh = map(float, at_capture)
         room = min(p.h - s.terrain.height_at(p.x) - s.terrain.clearance for p in pickups)
         dh_terrain = min(max(dh, float(now[1])), dh + room)
@@ -185,7 +188,7 @@ class _Planner:
         terrain = raw["terrain"]
         raw["terrain"] = {**terrain, "x0": terrain["x0"] + dx, "x1": terrain["x1"] + dx,
                           "points": [[x + dx, h] for x, h in terrain["points"]],
-                          "clearance": max(0.0, terrain["clearance"] + dh)}
+                          "clearance": max(0.0, min(terrain["clearance"] + dh, clearance_cap))}
         return Scenario.from_dict(raw)
 
     def tip_motion(self, x: np.ndarray, mass: float) -> np.ndarray:
@@ -211,9 +214,14 @@ class _Planner:
         self.fmu.close()
 
 
-def _warm_start(plan: Plan, t: float) -> Plan:
-    """The flown plan from t as the start of the re-plan there."""
-    return plan.after(t)
+def _spliced(first: Plan, flown: Plan) -> Plan:
+    """A plan of the current phase alone, followed by the flown plan's next phases, moved to
+    begin where it ends."""
+    rest = flown.from_phase(1)
+    if not rest.phases:
+        return first
+    rest = rest.shifted(first.phases[0].t[-1] - rest.phases[0].t[0])
+    return Plan((first.phases[0], *rest.phases), first.control_kind, None, first.controls)
 
 
 class _Flight:
@@ -309,20 +317,32 @@ class _Flight:
         dw = float(sensitivity @ innovation / max(sensitivity @ sensitivity, 1e-12))
         self.wind_estimate = float(np.clip(w + WIND_GAIN * dw, -WIND_MAX_MPS, WIND_MAX_MPS))
 
-    def _aimed(self, x_hat: np.ndarray, to_capture_s: float) -> Scenario:
-        """The remaining problem aimed for the offset between the model's tip at the
-        estimate and the truth's, extrapolated at its present rate (the tips' velocity
-        difference) to the coming capture, for at most OFFSET_HORIZON_S."""
+    def _aimed(self, x_hat: np.ndarray, x_start: np.ndarray, to_capture_s: float,
+               pickups: int | None = None) -> Scenario:
+        """The remaining problem from x_start aimed for the offset between the model's tip
+        at the estimate and the truth's, extrapolated at its present rate (the tips'
+        velocity difference) to the coming capture, for at most OFFSET_HORIZON_S; its
+        clearance no more than the start can keep (see _start_clearance)."""
         self.planner.fmu.set_tunable({"wind_speed": self.s.wind.speed + self.wind_estimate})
         model = self.planner.tip_motion(x_hat, self.plant.mass)
         offset = model - self.plant.outputs(list(TIP))
         ahead = offset[:2] + offset[2:] * min(max(to_capture_s, 0.0), OFFSET_HORIZON_S)
         self.aim_offset = ahead
-        return self.planner.remaining(self.plant.target, self.plant.mass, ahead, offset[:2], self.wind_estimate)
+        return self.planner.remaining(self.plant.target, self.plant.mass, ahead, offset[:2], self.wind_estimate,
+                                      pickups, self._start_clearance(x_start, offset[0]))
+
+    def _start_clearance(self, x_start: np.ndarray, dx: float) -> float:
+        """The clearance the model's tip has at the start, less what it loses in
+        CLEARANCE_LOOKAHEAD_S at its present sink rate and CLEARANCE_MARGIN_M: a problem
+        that asks more is infeasible from its first point (a tip pushed down by wind the
+        planner does not know), so its clearance is lowered to this, and kept hard."""
+        x, h, _, vh = self.planner.tip_motion(x_start, self.plant.mass)
+        ground = float(self.ground(x - dx)[0])
+        return h - ground + min(vh, 0.0) * CLEARANCE_LOOKAHEAD_S - CLEARANCE_MARGIN_M
 
     def first_plan(self) -> Plan:
         x_hat = self.estimate()
-        s = self._aimed(x_hat, 0.0)
+        s = self._aimed(x_hat, x_hat, 0.0)
         res = self.planner.solve(s, x_hat, None, self.s.solver.max_iterations, self.s.solver.max_wall_s)
         if not res.ipopt.converged:
             raise RuntimeError(f"the first plan failed: {res.ipopt.status_message}")
@@ -336,17 +356,21 @@ class _Flight:
         if event - t_plan < MIN_PHASE_LEFT_S:
             return Replan(t_k, None, 0.0, 0, "committed")
         started = time.perf_counter()
+        end_game = event - t_k < END_GAME_S
         x_hat = self.estimate()
-        s = self._aimed(x_hat, event - t_k)
         self._update_wind(x_hat)
         ahead = np.linspace(t_k, t_plan, 9)
         x = self.planner.predict(x_hat, ControlTable(("u_reel",), ahead, np.asarray(flown.control(ahead))[:, None]),
                                  t_k, t_plan, p.mass, self.wind_estimate)
-        start = _warm_start(flown, t_plan)
+        try:
+            s = self._aimed(x_hat, x, event - t_k, 1 if end_game else None)
+        except ScenarioError as e:
+            return Replan(t_k, None, time.perf_counter() - started, 0, "failed", message=f"cannot aim: {e}")
+        start = flown.after(t_plan)
+        if end_game:
+            start = Plan(start.phases[:1], start.control_kind, None, start.controls)
         outcome, res, iterations, message = "failed", None, 0, ""
         attempts = [(False, o.replan_iterations, HARD_SHARE), (True, o.fallback_iterations, 1.0)]
-        if event - t_k < END_GAME_S:
-            attempts = attempts[1:]
         for soft, cap, share in attempts:
             left = share * o.latency - (time.perf_counter() - started) - SETUP_S
             if left < MIN_SOLVE_S:
@@ -364,6 +388,8 @@ class _Flight:
         if res is None:
             return Replan(t_k, None, wall, iterations, "failed", message=message)
         plan = res.plan.shifted(t_plan)
+        if end_game:
+            plan = _spliced(plan, flown)
         return Replan(t_k, t_k + max(o.latency, wall), wall, iterations, outcome, float(res.J), plan, message,
                       self.wind_estimate, self.tip_path(plan))
 

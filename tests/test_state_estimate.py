@@ -1,0 +1,64 @@
+"""The state estimate: the truth cable's positions and velocities mapped onto the planner's
+links by chords. Where the truth is the planner's own discretisation, or lies on the
+planner's chain at finer material points, the map gives the planner's state back."""
+
+import numpy as np
+import pytest
+
+from towcable.estimate import planner_state
+
+N, L = 6, 100.0
+
+
+def rigid_truth(fmu, x: np.ndarray) -> dict:
+    """The rigid cable at x as a truth of point masses: positions from the FMU, velocities
+    by central differences along its motion."""
+    u = np.zeros(fmu.nu)
+    names = [f"{c}[{j}]" for c in "xh" for j in range(1, N + 1)]
+    f, eps = fmu.derivatives(x, u), 1e-6
+    r = fmu.outputs_at(x, u, names)
+    v = (fmu.outputs_at(x + eps * f, u, names) - fmu.outputs_at(x - eps * f, u, names)) / (2 * eps)
+    truth = dict(zip(fmu.state_names, x))
+    truth.update(dict(zip(names, r)))
+    truth.update({f"v{name}": value for name, value in zip(names, v)})
+    return truth
+
+
+@pytest.fixture
+def swinging(cable):
+    """A reeling, swinging cable state away from the equilibrium."""
+    fmu = cable(N)
+    x = fmu.x0.copy()
+    names = fmu.state_names
+    rng = np.random.default_rng(3)
+    for j in range(1, N + 1):
+        x[names.index(f"theta[{j}]")] += rng.uniform(-0.2, 0.2)
+        x[names.index(f"omega[{j}]")] = rng.uniform(-0.05, 0.05)
+    x[names.index("l1_dot")] = 1.5
+    return fmu, x
+
+
+def test_the_estimate_of_a_truth_that_is_the_planners_discretisation_is_exact(swinging):
+    fmu, x = swinging
+    estimate = planner_state(rigid_truth(fmu, x), N, L, N, L, fmu.state_names)
+    assert estimate == pytest.approx(x, rel=1e-7, abs=1e-8)
+
+
+def test_a_finer_truth_lying_on_the_planners_chain_maps_back_to_its_state(swinging):
+    fmu, x = swinging
+    coarse = rigid_truth(fmu, x)
+    links, l_fine = 21, (N - 1) * L / 20  # 20 links of 25 m over the planner's five 100 m links
+    s_coarse = np.concatenate([[0.0], coarse["l1"] + L * np.arange(N)])
+    s_fine = coarse["l1"] + l_fine * np.arange(links)
+    fine = {name: coarse[name] for name in ("x_a", "h_a", "vx_a", "vh_a", "l1", "l1_dot")}
+    for c in ("x", "h", "vx", "vh"):
+        along = np.concatenate([[coarse[f"{c}_a"]], [coarse[f"{c}[{j}]"] for j in range(1, N + 1)]])
+        fine.update({f"{c}[{k + 1}]": v for k, v in enumerate(np.interp(s_fine, s_coarse, along))})
+    estimate = planner_state(fine, links, l_fine, N, L, fmu.state_names)
+    assert estimate == pytest.approx(x, rel=1e-7, abs=1e-8)
+
+
+def test_a_planner_cable_longer_than_the_truth_is_refused(swinging):
+    fmu, x = swinging
+    with pytest.raises(ValueError, match="longer than the truth"):
+        planner_state(rigid_truth(fmu, x), N, L, N, L + 1.0, fmu.state_names)
