@@ -17,7 +17,7 @@ from towcable.model import VariableTable
 
 __all__ = ["BuildError", "build_elastic_fmu", "build_fmu", "build_key", "model_identifier"]
 
-DEFAULT_CABLE_M = 600.0  # the elastic FMU's default cable (the paper's), whatever its links: l defaults to its share
+DEFAULT_CABLE_M = 600.0  # the elastic FMU's longest default cable (the paper's): see default_link_length
 FIRST_GUESS_THETA = 0.5  # rad: a trailing cable, Newton's start for the equilibrium start values
 
 # Every wind profile active over the whole cable, so that x-dependence shows, and a
@@ -93,10 +93,13 @@ ELASTIC_SETTINGS = ("start_at_equilibrium", "field_n", "field_x", "field_u", "fi
 
 
 def default_link_length(n_links: int) -> float:
-    """The elastic FMU's default length of links 2..n, m: the default cable of
-    DEFAULT_CABLE_M shared among them, so that any number of links hangs the same cable."""
+    """The elastic FMU's default length of links 2..n, m: the table's, or for more links
+    than the default cable of DEFAULT_CABLE_M holds at that length, its share of it (a
+    cable longer than the tow altitude has no towed equilibrium to start from)."""
     table = VariableTable(n_links, model.ELASTIC_TABLE_PATH)
-    return (DEFAULT_CABLE_M - table["l1"].start) / (n_links - 1) if n_links > 1 else table["l"].start
+    if n_links == 1:
+        return table["l"].start
+    return min(table["l"].start, (DEFAULT_CABLE_M - table["l1"].start) / (n_links - 1))
 
 
 def _elastic_probe(n_links: int) -> Probe:

@@ -34,6 +34,8 @@ def test_readme_scripting_example_runs_and_warm_starts_its_neighbour():
     on_steel, flight = namespace["on_steel"], namespace["flight"]
     assert on_steel.summary["elastic"]["peak_tension_N"] > run.summary["peak_tension_N"]
     assert flight.all_captured and flight.capture_time_s == pytest.approx(run.plan.event_times, abs=2e-3)
+    guided, baseline = namespace["guided"], namespace["baseline"]
+    assert guided.all_captured and not guided.summary["ground_strike"] and not baseline.all_captured
 
 
 def two_phase_plan(kind: str) -> Plan:

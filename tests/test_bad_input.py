@@ -165,3 +165,17 @@ def test_bad_optimizer_options_name_the_field_and_the_allowed_values():
         MeshOptions(max_intervals_per_phase=1)
     with pytest.raises(ValueError, match="mesh, phase 0: interval fractions must be positive and sum to 1"):
         Discretisation((2,), mesh=((0.5, 0.4),))
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--cosine-gust", "5,100"], "--cosine-gust = '5,100': give 3 numbers"),
+    (["--truth-links", "1"], "truth_links = 1: allowed range is [2, 30]"),
+    (["--replan-every", "0"], "replan_every_s = 0: allowed range"),
+    (["--gust", "90"], "gust = 90 m/s: allowed range is [-50, 50]"),
+    (["--monte-carlo", "0"], "flights = 0: allowed range"),
+])
+def test_fly_reports_bad_input_without_a_traceback(args, message, tmp_path):
+    r = subprocess.run([sys.executable, "-m", "towcable.cli", "fly", "--out", str(tmp_path), "--no-log", *args],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, r.stderr
+    assert message in r.stderr and "Traceback" not in r.stderr

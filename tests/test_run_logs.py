@@ -60,6 +60,8 @@ def test_every_message_validates_against_its_schema_and_foxglove_scene_update(lo
     path, _ = logged_run
     log = runlog.read(path)
     for topic, filename in runlog.TOPICS.items():
+        if topic.startswith("/flight/"):
+            continue  # a flight's (test_flight_log)
         schema = json.loads(runlog.schema_text(filename))
         assert log.all(topic), topic
         for message in log.all(topic)[:50]:

@@ -272,7 +272,7 @@ def cmd_fly(args) -> int:
                               capture_radius_m=args.capture_radius, open_loop=args.open_loop, noise_m=args.noise_m,
                               noise_mps=args.noise_mps)
     out = Path(args.out)
-    if args.monte_carlo:
+    if args.monte_carlo is not None:
         campaign = monte_carlo.Campaign(args.monte_carlo, args.turbulence or "moderate", args.seed,
                                         _pair(args.gust_range, "--gust-range"),
                                         _pair(args.gust_x_range, "--gust-x-range"))

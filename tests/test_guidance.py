@@ -1,0 +1,130 @@
+"""The guidance loop: its rules (a failed re-plan keeps the flown plan, a plan takes over
+only after its wall time, the fallback flies the closest plan) with the planner's solves
+stood in for, and guided flights through a gust the planner does not know."""
+
+import time
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+import towcable
+import towcable.guidance as guidance
+from towcable.actual_wind import ActualWind
+from towcable.fmi import FMUError
+from towcable.guidance import GuidanceOptions, fly
+from towcable.optimizer.plan import PhasePlan, Plan
+from towcable.scenario import Scenario
+
+
+@pytest.fixture(scope="module")
+def one_pickup():
+    """The paper's first pickup alone, at h_t = 40 m."""
+    s = towcable.load_scenario("paper", {"terrain.height": 40.0})
+    raw = s.to_dict()
+    return Scenario.from_dict({**raw, "pickup": raw["pickup"][:1]})
+
+
+def constant(plan: Plan, u: float) -> Plan:
+    """The plan with its control replaced by a constant, in its own time from 0."""
+    plan = plan.shifted(-plan.phases[0].t[0])
+    return Plan(tuple(PhasePlan(ph.t, ph.x, np.full_like(ph.u, u)) for ph in plan.phases), plan.control_kind)
+
+
+def answer(plan: Plan | None, converged: bool = True, inf_pr: float = 0.0):
+    record = SimpleNamespace(inf_pr=inf_pr, restoration=False)
+    return SimpleNamespace(plan=plan, J=1.0, ipopt=SimpleNamespace(converged=converged, iterations=1,
+                                                                    status_message="stood in", history=[record]))
+
+
+@pytest.fixture
+def stood_in(monkeypatch):
+    """Replaces every solve after the first plan's by `respond(call, start, soft)`."""
+    def install(respond):
+        real, calls = guidance._Planner.solve, []
+
+        def solve(self, s, x, start, iterations, max_wall_s, soft=False):
+            calls.append(soft)
+            if len(calls) == 1:
+                return real(self, s, x, start, iterations, max_wall_s, soft)
+            return respond(len(calls), start, soft)
+
+        monkeypatch.setattr(guidance._Planner, "solve", solve)
+        return calls
+    return install
+
+
+def test_a_re_plan_that_fails_keeps_the_flown_plan(one_pickup, stood_in):
+    options = GuidanceOptions(truth_links=6)
+    open_loop = fly(one_pickup, ActualWind(gust=5.0), GuidanceOptions(truth_links=6, open_loop=True))
+
+    def fail(call, start, soft):
+        raise FMUError("stood in: the solve fails")
+    stood_in(fail)
+    guided = fly(one_pickup, ActualWind(gust=5.0), options)
+    assert guided.summary["replans"] > 10 and guided.summary["replan_failures"] == guided.summary["replans"]
+    assert all(r.takes_over_s is None for r in guided.replans)
+    assert guided.trajectory["u_reel"] == pytest.approx(open_loop.trajectory["u_reel"], abs=1e-12)
+    assert guided.summary["miss_m"] == pytest.approx(open_loop.summary["miss_m"], abs=1e-9)
+
+
+def test_a_plan_takes_over_only_after_its_wall_time(one_pickup, stood_in):
+    delay = 0.3  # more than the latency allowed (a quarter of a second): the plan comes late
+
+    def slow(call, start, soft):
+        if call > 4:
+            raise FMUError("stood in: no more plans")
+        time.sleep(delay)
+        return answer(constant(start, 0.1 * call))
+    stood_in(slow)
+    flight = fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6))
+    taken = [r for r in flight.replans if r.takes_over_s is not None]
+    assert len(taken) == 3
+    t, u = np.array(flight.trajectory["time"]), np.array(flight.trajectory["u_reel"])
+    first = flight.first_plan
+    for k, r in enumerate(taken):
+        assert r.wall_s >= delay and r.takes_over_s == pytest.approx(r.t_s + r.wall_s)
+        before = (t > r.t_s) & (t < r.takes_over_s)
+        expected = first.control(t[before]) if k == 0 else np.full(before.sum(), 0.1 * (k + 1))
+        assert before.any() and u[before] == pytest.approx(expected, abs=1e-12)
+        until = taken[k + 1].takes_over_s if k + 1 < len(taken) else t[-1] + 1.0
+        after = (t >= r.takes_over_s) & (t < until)
+        assert after.any() and u[after] == pytest.approx(0.1 * (k + 2), abs=1e-12)
+
+
+def test_a_re_plan_that_cannot_meet_the_terminal_conditions_flies_the_closest_plan(one_pickup, stood_in):
+    def hard_fails(call, start, soft):
+        if call > 3:
+            raise FMUError("stood in: no more plans")
+        return answer(constant(start, 0.3), True) if soft else answer(None, False, inf_pr=1.0)
+    calls = stood_in(hard_fails)
+    flight = fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6))
+    assert [r.outcome for r in flight.replans[:1]] == ["fallback"]
+    assert calls[1:3] == [False, True]  # the hard problem first, then the penalised one
+    r = flight.replans[0]
+    t, u = np.array(flight.trajectory["time"]), np.array(flight.trajectory["u_reel"])
+    assert u[(t >= r.takes_over_s) & (t < r.takes_over_s + 0.4)] == pytest.approx(0.3, abs=1e-12)
+
+
+def test_a_guided_flight_through_an_unknown_gust_captures_where_open_loop_misses():
+    s = towcable.load_scenario("paper", {"terrain.height": 40.0})
+    wind = ActualWind(gust=-10.0)
+    options = GuidanceOptions(truth_links=10, replan_intervals=8)
+    guided = fly(s, wind, options)
+    open_loop = fly(s, wind, GuidanceOptions(truth_links=10, open_loop=True))
+    assert guided.all_captured and not guided.summary["ground_strike"]
+    assert max(guided.summary["miss_m"]) < 1.0
+    assert not open_loop.all_captured and min(open_loop.summary["miss_m"]) > 5 * max(guided.summary["miss_m"])
+    assert guided.summary["realtime_ok"]
+    assert all(r.takes_over_s >= r.t_s + max(options.latency, r.wall_s) - 1e-9
+               for r in guided.replans if r.takes_over_s is not None)
+    again = guidance.FlightResult.from_dict(guided.to_dict())
+    assert again.summary == guided.summary and again.replans[0].plan.event_times == guided.replans[0].plan.event_times
+
+
+@pytest.mark.parametrize("bad, match", [(dict(replan_every_s=0.0), "replan_every_s = 0"),
+                                        (dict(truth_links=1), "truth_links = 1"),
+                                        (dict(latency_s=2.0), "latency_s = 2")])
+def test_bad_guidance_options_are_refused_naming_the_field(bad, match):
+    with pytest.raises(ValueError, match=match):
+        GuidanceOptions(**bad)

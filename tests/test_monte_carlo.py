@@ -1,0 +1,76 @@
+"""Monte Carlo campaigns: every flight's wind from its seed, each flight on file when it
+ends, so a killed campaign resumes without flying a finished flight again; a folder of
+another campaign is refused; the report's percentiles are those of the flights."""
+
+import json
+
+import numpy as np
+import pytest
+
+import towcable
+from towcable import monte_carlo
+from towcable.guidance import GuidanceOptions
+
+
+@pytest.fixture
+def fake_fly(monkeypatch):
+    """fly() stood in by a flight whose miss is its seed (m) over 10, closed loop a tenth of
+    that; `kill_at` makes call number kill_at raise KeyboardInterrupt, as a Ctrl-C would."""
+    state = {"calls": [], "kill_at": None}
+
+    def fly(s, wind, options):
+        state["calls"].append((wind.seed, options.open_loop))
+        if len(state["calls"]) == state["kill_at"]:
+            raise KeyboardInterrupt
+        miss = wind.seed / 10.0 * (1.0 if options.open_loop else 0.1)
+        summary = {"captured": [miss <= options.capture_radius_m] * 2, "miss_m": [miss, miss / 2],
+                   "min_clearance_m": 1.0, "ground_strike": False, "J_flown": 1.0, "peak_tension_N": 1.0,
+                   "replans": 0, "replan_failures": 0, "replan_s_p95": 0.1, "realtime_ok": True}
+        return towcable.FlightResult(s, wind, options, summary, {"x_tip": [0.0, 1.0], "h_tip": [5.0, 2.0]})
+
+    monkeypatch.setattr(monte_carlo, "fly", fly)
+    return state
+
+
+def test_a_killed_campaign_resumes_without_flying_a_finished_flight_again(tmp_path, fake_fly):
+    s, campaign, options = towcable.load_scenario("paper"), monte_carlo.Campaign(3, seed0=10), GuidanceOptions()
+    fake_fly["kill_at"] = 4
+    with pytest.raises(KeyboardInterrupt):
+        monte_carlo.run(s, campaign, options, tmp_path, lambda line: None)
+    assert len(list((tmp_path / "flights").glob("*.json"))) == 3
+    fake_fly["calls"].clear()
+    fake_fly["kill_at"] = None
+    records = monte_carlo.run(s, campaign, options, tmp_path, lambda line: None)
+    assert fake_fly["calls"] == [(11, False), (12, True), (12, False)]
+    assert sorted((r["flight"], r["loop"]) for r in records) == [(k, loop) for k in range(3) for loop in
+                                                                  ("closed", "open")]
+    summary, files = monte_carlo.report(s, records, options, tmp_path)
+    assert all(f.is_file() for f in files)
+    closed = np.array([[seed / 100.0, seed / 200.0] for seed in (10, 11, 12)])
+    assert summary["closed"]["miss_m_p95"] == pytest.approx(np.percentile(closed, 95))
+    assert summary["open"]["miss_m_max"] == pytest.approx(1.2)
+    assert summary["open"]["captured_fraction"] == pytest.approx(1.0)
+    assert json.loads((tmp_path / "summary.json").read_text())["closed"]["flights"] == 3
+
+
+def test_a_folder_of_another_campaign_is_refused(tmp_path, fake_fly):
+    s, options = towcable.load_scenario("paper"), GuidanceOptions()
+    monte_carlo.run(s, monte_carlo.Campaign(1), options, tmp_path, lambda line: None)
+    with pytest.raises(ValueError, match="holds the flights of another campaign"):
+        monte_carlo.run(s, monte_carlo.Campaign(1, turbulence="severe"), options, tmp_path, lambda line: None)
+
+
+def test_each_flight_has_its_own_reproducible_wind():
+    campaign = monte_carlo.Campaign(5, gust_range=(-10.0, 10.0), gust_x_range=(150.0, 250.0))
+    winds = [campaign.wind(k) for k in range(5)]
+    assert winds == [campaign.wind(k) for k in range(5)]
+    assert len({w.gust for w in winds}) == 5 and all(-10 <= w.gust <= 10 for w in winds)
+    assert all(150 <= w.gust_x[0] <= 250 and w.gust_x[1] - w.gust_x[0] == pytest.approx(200.0) for w in winds)
+    assert [w.seed for w in winds] == [0, 1, 2, 3, 4] and {w.turbulence for w in winds} == {"moderate"}
+
+
+def test_a_bad_campaign_is_refused_naming_the_field():
+    with pytest.raises(ValueError, match="flights = 0"):
+        monte_carlo.Campaign(0)
+    with pytest.raises(ValueError, match="gust_range"):
+        monte_carlo.Campaign(2, gust_range=(5.0, -5.0))
