@@ -48,7 +48,7 @@ LOG_SAMPLE_S = 0.05  # the truth trajectory as logged: 20 Hz
 AFTER_LAST_S = 5.0  # a target not passed this long after the flown plan's end is missed
 PREDICT_RTOL = 1e-8
 HARD_SHARE = 0.7  # of a re-plan's wall-time budget (the latency), the hard attempt's; the fallback has the rest
-END_GAME_S = 3.0  # this close to the flown plan's capture a re-plan solves the current phase alone
+END_GAME_S = 6.0  # this close to the flown plan's capture a re-plan solves the current phase alone
 MIN_SOLVE_S = 0.05  # an attempt with less time left is not started
 FEASIBLE_INF_PR = 1e-4  # IPOPT's (scaled) constraint violation at most, for a stopped solve's plan to be flown
 SETUP_S = 0.03  # of an attempt, the time outside IPOPT's wall-time cap (stating and transcribing it)
@@ -76,6 +76,10 @@ class GuidanceOptions:
     open_loop: bool = False
     latency_s: float | None = None
     replan_intervals: int = 10  # shooting intervals per phase of a re-plan (0: the scenario's)
+    # The winch's reel acceleration at most in a re-plan, m/s^2 (or the scenario's solver.u_reel_max if
+    # smaller): near a capture, a short phase could otherwise demand any acceleration (the paper's plans
+    # stay within 5 m/s^2).
+    u_reel_max_mps2: float = 10.0
     replan_iterations: int = 40  # the hard re-plan's IPOPT budget
     fallback_iterations: int = 40  # the fallback's
     noise_m: float = 0.0  # standard deviation of the measured positions of the truth masses, m
@@ -86,7 +90,9 @@ class GuidanceOptions:
         checks = [("replan_every_s", self.replan_every_s, 0.05, 10.0), ("truth_links", self.truth_links, 2, 30),
                   ("capture_radius_m", self.capture_radius_m, 0.01, 50.0), ("replan_iterations",
                   self.replan_iterations, 1, 1000), ("fallback_iterations", self.fallback_iterations, 1, 1000),
-                  ("noise_m", self.noise_m, 0.0, 100.0), ("noise_mps", self.noise_mps, 0.0, 100.0)]
+                  ("noise_m", self.noise_m, 0.0, 100.0), ("noise_mps", self.noise_mps, 0.0, 100.0),
+                  ("u_reel_max_mps2", self.u_reel_max_mps2, 0.1, math.inf), ("replan_intervals",
+                  self.replan_intervals, 0, 1000)]
         if self.latency_s is not None:
             checks.append(("latency_s", self.latency_s, 0.0, self.replan_every_s))
         for name, value, lo, hi in checks:
@@ -160,8 +166,8 @@ class FlightResult:
 class _Planner:
     """The planner's rigid model and its solves of the manoeuvre that remains."""
 
-    def __init__(self, s: Scenario, intervals: int = 0):
-        self.s, self.intervals = s, intervals
+    def __init__(self, s: Scenario, intervals: int = 0, u_reel_max: float = math.inf):
+        self.s, self.intervals, self.u_reel_max = s, intervals, u_reel_max
         self.fmu = CableFMU(build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start())
 
     def remaining(self, target: int, mass: float, at_capture: np.ndarray, now: np.ndarray,
@@ -184,7 +190,8 @@ class _Planner:
         raw["body"] = {**raw["body"], "mass": mass}
         raw["wind"] = {**raw["wind"], "speed": s.wind.speed + wind_mps}
         raw["solver"] = {**raw["solver"], "phase_duration_min": min(s.solver.phase_duration_min, REPLAN_DURATION_MIN_S),
-                         "intervals_per_phase": self.intervals or s.solver.intervals_per_phase, "mesh_tolerance": 0.0}
+                         "intervals_per_phase": self.intervals or s.solver.intervals_per_phase, "mesh_tolerance": 0.0,
+                         "u_reel_max": min(s.solver.u_reel_max, self.u_reel_max)}
         terrain = raw["terrain"]
         raw["terrain"] = {**terrain, "x0": terrain["x0"] + dx, "x1": terrain["x1"] + dx,
                           "points": [[x + dx, h] for x, h in terrain["points"]],
@@ -231,7 +238,7 @@ class _Flight:
                  progress: Callable[[str], None] | None, observer: "FlightObserver | None" = None):
         self.s, self.wind, self.o, self.progress, self.observer = s, wind, options, progress, observer
         self.aim_offset = np.zeros(2)
-        self.planner = _Planner(s, options.replan_intervals)
+        self.planner = _Planner(s, options.replan_intervals, options.u_reel_max_mps2)
         self.plant = TruthPlant(s, wind, options.truth_links, field_duration_s(s), options.capture_radius_m)
         self.truth_l = truth_parameters(s, options.truth_links)["l"]
         self.rng = np.random.default_rng(options.noise_seed)
@@ -365,7 +372,8 @@ class _Flight:
         try:
             s = self._aimed(x_hat, x, event - t_k, 1 if end_game else None)
         except ScenarioError as e:
-            return Replan(t_k, None, time.perf_counter() - started, 0, "failed", message=f"cannot aim: {e}")
+            return Replan(t_k, None, time.perf_counter() - started, 0, "failed", message=f"cannot aim: {e}",
+                          wind_estimate_mps=self.wind_estimate)
         start = flown.after(t_plan)
         if end_game:
             start = Plan(start.phases[:1], start.control_kind, None, start.controls)
@@ -386,7 +394,7 @@ class _Flight:
                 break
         wall = time.perf_counter() - started
         if res is None:
-            return Replan(t_k, None, wall, iterations, "failed", message=message)
+            return Replan(t_k, None, wall, iterations, "failed", message=message, wind_estimate_mps=self.wind_estimate)
         plan = res.plan.shifted(t_plan)
         if end_game:
             plan = _spliced(plan, flown)

@@ -92,5 +92,6 @@ def flight_text(out: dict) -> str:
                      f"{_num(out['replan_s_median'], '.3f')} s, p95 {_num(out['replan_s_p95'], '.3f')} s, max "
                      f"{_num(out['replan_s_max'], '.3f')} s; "
                      + ("every plan ready within its interval" if out["realtime_ok"] else "NOT REAL-TIME"))
-    lines.append("ALL CAPTURED" if all(out["captured"]) and not out["ground_strike"] else "NOT ALL CAPTURED")
+    verdict = "ALL CAPTURED" if all(out["captured"]) else "NOT ALL CAPTURED"
+    lines.append(verdict + (", GROUND STRIKE" if out["ground_strike"] else ""))
     return "\n".join(lines)
