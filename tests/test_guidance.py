@@ -108,8 +108,8 @@ def test_a_re_plan_that_cannot_meet_the_terminal_conditions_flies_the_closest_pl
 
 def test_a_guided_flight_through_an_unknown_gust_captures_where_open_loop_misses():
     s = towcable.load_scenario("paper", {"terrain.height": 40.0})
-    wind = ActualWind(gust=-10.0)
-    options = GuidanceOptions(truth_links=10, replan_intervals=8)
+    wind = ActualWind(gust=10.0)  # a tail gust: open loop, the tip sinks into the ground short of the target
+    options = GuidanceOptions(truth_links=10)
     guided = fly(s, wind, options)
     open_loop = fly(s, wind, GuidanceOptions(truth_links=10, open_loop=True))
     assert guided.all_captured and not guided.summary["ground_strike"]
