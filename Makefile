@@ -24,3 +24,4 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/fmu_calls.py
 	$(BIN)/python benchmarks/solve.py
+	$(BIN)/python benchmarks/guidance.py

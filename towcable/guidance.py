@@ -1,20 +1,23 @@
 """In-flight guidance: the truth plant (towcable.truth_plant) flown under the planner's
 reel control, re-planned every replan_every_s from the estimated state (towcable.estimate)
-on the planner's rigid 6-link model in the nominal wind, which knows nothing of the
-actual one.
+on the planner's rigid model in the nominal wind, which knows nothing of the actual one.
 
-The rules of the loop:
-- A re-plan at t_k plans from the estimate at t_k predicted latency_s ahead along the
-  flown plan on the planner's model; it takes over at t_k + max(latency_s, its measured
-  wall time). Until then the previous plan goes on, and the next re-plan waits for it.
-- It solves the remaining manoeuvre (the rest of the current phase, then the next ones)
-  warm from the flown plan at that time, with the hard terminal conditions and a bounded
-  iteration budget. If that fails, the fallback solves the same problem with the current
-  phase's terminal conditions as penalties (problem.SOFT_WEIGHTS, clearance kept hard),
-  the plan that comes closest; if that fails too, the flown plan goes on and the re-plan
-  counts as failed.
-- No re-plan starts within MIN_PHASE_LEFT_S of the flown plan's next capture: the tip is
-  then committed.
+The rules of the loop (README, Guidance, says why):
+- Latency: a re-plan at t_k plans from the estimate predicted latency_s ahead along the
+  flown plan, within a wall-time budget of latency_s; it takes over at
+  t_k + max(latency_s, its measured wall time). Until then the previous plan goes on, and
+  the next re-plan waits for it.
+- It solves the remaining manoeuvre warm from the flown plan at that time, with the hard
+  terminal conditions; if that fails, the same problem with the current phase's terminal
+  conditions as penalties (problem.SOFT_WEIGHTS, clearance kept hard), the plan that comes
+  closest; a solve stopped by its budget at a feasible point is flown as it is; if both
+  fail, the flown plan goes on and the re-plan counts as failed.
+- Aiming: the targets and the terrain move by the offset of the model's tip from the
+  truth's, extrapolated to the capture; the planner's wind is the nominal one plus a
+  uniform wind fitted to how the estimate moved; the clearance asked is no more than the
+  start can keep; the reel acceleration is bounded by the winch's limit.
+- End game: within END_GAME_S of the flown plan's capture, a re-plan solves the current
+  phase alone; none starts within MIN_PHASE_LEFT_S of it (the tip is committed).
 - When the tip passes a target (captured or not), the flown plan's next phases move to
   begin there, and a re-plan follows at once."""
 
@@ -22,7 +25,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, fields, replace
 from typing import Callable, Protocol
 
 import numpy as np
@@ -107,9 +110,10 @@ class GuidanceOptions:
 @dataclass(frozen=True)
 class Replan:
     """One re-plan: when it was asked for, when its plan took over (None: it did not), its
-    wall time, IPOPT iterations over both attempts, and how it ended: "hard" (terminal
-    conditions met; "optimal" converged, "feasible" stopped by its budget at a feasible
-    point), "fallback" (the closest plan) or "failed"."""
+    wall time, IPOPT iterations over both attempts, and how it ended: with the terminal
+    conditions met, "optimal" (converged) or "feasible" (stopped by its budget at a feasible
+    point); "fallback" (the closest plan); or "failed". ("committed": none was made, the
+    tip being too near its capture; such re-plans are not recorded.)"""
 
     t_s: float
     takes_over_s: float | None
@@ -123,7 +127,7 @@ class Replan:
     tip_path: tuple = ()  # ((x, h), ...) m: the tip the plan expects at its nodes
 
     def to_dict(self) -> dict:
-        d = {k: v for k, v in asdict(self).items() if k != "plan"}
+        d = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("plan", "tip_path")}
         return {**d, "plan": None if self.plan is None else self.plan.to_dict(),
                 "tip_path": [list(p) for p in self.tip_path]}
 
@@ -171,17 +175,17 @@ class _Planner:
         self.fmu = CableFMU(build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start())
 
     def remaining(self, target: int, mass: float, at_capture: np.ndarray, now: np.ndarray,
-                  wind_mps: float = 0.0, pickups: int | None = None, clearance_cap: float = math.inf) -> Scenario:
+                  wind_mps: float = 0.0, count: int | None = None, clearance_cap: float = math.inf) -> Scenario:
         """The scenario of the pickups from `target` on, the tip carrying `mass`, for a model
         whose tip is offset (x, h; m) from the truth's: `now`, and `at_capture` expected at
         the coming capture. The targets move by the offset at the capture, so that the
         model's tip on a moved target is the truth's on the real one (the offset-free
         correction of a measured output); the terrain by the offset now along x, and its
         clearance by the larger of the two heights (as far as the targets stay above it).
-        wind_mps: the estimated wind, added to the scenario's; pickups: how many of them
-        (None: all that remain); clearance_cap: the clearance at most."""
+        wind_mps: the estimated wind, added to the scenario's; count: how many pickups (None:
+        all that remain); clearance_cap: the clearance at most."""
         s = self.s
-        pickups = s.pickup[target:] if pickups is None else s.pickup[target:target + pickups]
+        pickups = s.pickup[target:] if count is None else s.pickup[target:target + count]
         dx, dh = map(float, at_capture)
         room = min(p.h - s.terrain.height_at(p.x) - s.terrain.clearance for p in pickups)
         dh_terrain = min(max(dh, float(now[1])), dh + room)

@@ -15,6 +15,7 @@ import numpy as np
 from fmpy.sundials import CVodeSolver
 
 from towcable.actual_wind import ActualWind
+from towcable.fmi import FMUError
 from towcable.fmu_build import build_elastic_fmu
 from towcable.model.elastic_fmu import ElasticFMU
 from towcable.scenario import Scenario
@@ -139,7 +140,10 @@ class TruthPlant:
         """Integrates to t_end, recording ground strikes on the way; stops early where the
         tip passes the next target (capturing it if within the radius) and says so."""
         while self.t < t_end:
-            event, roots, t = self._solver.step(self.t, t_end)
+            try:
+                event, roots, t = self._solver.step(self.t, t_end)
+            except RuntimeError as e:  # CVode's own failure, e.g. its step cap (MAX_STEPS)
+                raise FMUError(f"the truth plant stopped at t = {self.t:.3f} s: {e}") from e
             self.t = t
             if event:
                 passed = self._event(roots)
