@@ -329,7 +329,7 @@ class _Flight:
         self.wind_estimate = float(np.clip(w + WIND_GAIN * dw, -WIND_MAX_MPS, WIND_MAX_MPS))
 
     def _aimed(self, x_hat: np.ndarray, x_start: np.ndarray, to_capture_s: float,
-               pickups: int | None = None) -> Scenario:
+               count: int | None = None) -> Scenario:
         """The remaining problem from x_start aimed for the offset between the model's tip
         at the estimate and the truth's, extrapolated at its present rate (the tips'
         velocity difference) to the coming capture, for at most OFFSET_HORIZON_S; its
@@ -340,7 +340,7 @@ class _Flight:
         ahead = offset[:2] + offset[2:] * min(max(to_capture_s, 0.0), OFFSET_HORIZON_S)
         self.aim_offset = ahead
         return self.planner.remaining(self.plant.target, self.plant.mass, ahead, offset[:2], self.wind_estimate,
-                                      pickups, self._start_clearance(x_start, offset[0]))
+                                      count, self._start_clearance(x_start, offset[0]))
 
     def _start_clearance(self, x_start: np.ndarray, dx: float) -> float:
         """The clearance the model's tip has at the start, less what it loses in
