@@ -259,6 +259,19 @@ class _Flight:
         self.applied: list[tuple[float, float]] = []  # (t, u_reel) flown since then
         self._u_last: tuple[float, float] | None = None
 
+    # ------------------------------------------------------------ telling
+
+    def tell(self, line: str) -> None:
+        if self.progress:
+            self.progress(line)
+
+    def record_replan(self, r: Replan) -> None:
+        self.replans.append(r)
+        if self.observer:
+            self.observer.replan(r)
+        self.tell(f"t = {r.t_s:6.2f} s: re-plan {r.outcome}, {r.iterations} iterations, {r.wall_s:.3f} s, wind "
+                  f"{r.wind_estimate_mps:+.2f} m/s" + ("" if r.outcome == "optimal" else f" ({r.message})"))
+
     # ------------------------------------------------------------ measuring
 
     def estimate(self) -> np.ndarray:
@@ -500,9 +513,8 @@ def _fly(f: _Flight) -> Plan:
         if passed is not None:
             flown, f.pending, next_replan = _passed(flown, passed), None, p.t
             p.set_control(_control(flown))
-            if f.progress:
-                f.progress(f"t = {p.t:6.2f} s: target {passed.target + 1} {'captured' if passed.captured else 'missed'}"
-                           f", {passed.miss_m:.3f} m")
+            f.tell(f"t = {p.t:6.2f} s: target {passed.target + 1} {'captured' if passed.captured else 'missed'}, "
+                   f"{passed.miss_m:.3f} m")
         if f.pending is not None and p.t >= f.pending[0] - 1e-12:
             flown, f.pending = f.pending[1], None
             p.set_control(_control(flown))
@@ -512,13 +524,7 @@ def _fly(f: _Flight) -> Plan:
         if not o.open_loop and f.pending is None and p.target < targets and p.t >= next_replan - 1e-12:
             r = f.replan(flown)
             if r.outcome != "committed":
-                f.replans.append(r)
-                if f.observer:
-                    f.observer.replan(r)
-                if f.progress:
-                    f.progress(f"t = {r.t_s:6.2f} s: re-plan {r.outcome}, {r.iterations} iterations, {r.wall_s:.3f} s, "
-                           f"wind {f.wind_estimate:+.2f} m/s"
-                               + ("" if r.outcome == "optimal" else f" ({r.message})"))
+                f.record_replan(r)
             if r.takes_over_s is not None:
                 f.pending = (r.takes_over_s, r.plan)
             next_replan = r.t_s + o.replan_every_s * max(1, math.ceil(r.wall_s / o.replan_every_s - 1e-9))
