@@ -111,5 +111,6 @@ def paths_figure(s, tips: list[tuple[bool, list, list]], path: Path) -> Path:
     ax.set_ylim(bottom=-5)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right")
-    ax.set_title(f"Tip paths of {len(tips)} flights")
+    opened = sum(open_loop for open_loop, _, _ in tips)
+    ax.set_title(f"Tip paths of {len(tips) - opened} closed-loop and {opened} open-loop flights")
     return save(fig, path)
