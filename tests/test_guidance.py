@@ -119,7 +119,9 @@ def test_a_guided_flight_through_an_unknown_gust_captures_where_open_loop_misses
     assert all(r.takes_over_s >= r.t_s + max(options.latency, r.wall_s) - 1e-9
                for r in guided.replans if r.takes_over_s is not None)
     again = guidance.FlightResult.from_dict(guided.to_dict())
-    assert again.summary == guided.summary and again.replans[0].plan.event_times == guided.replans[0].plan.event_times
+    k = next(k for k, r in enumerate(guided.replans) if r.plan is not None)
+    assert again.summary == guided.summary and again.replans[k].plan.event_times == guided.replans[k].plan.event_times
+    assert [r.outcome for r in again.replans] == [r.outcome for r in guided.replans]
 
 
 @pytest.mark.parametrize("bad, match", [(dict(replan_every_s=0.0), "replan_every_s = 0"),
