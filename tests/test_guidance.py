@@ -130,3 +130,8 @@ def test_a_guided_flight_through_an_unknown_gust_captures_where_open_loop_misses
 def test_bad_guidance_options_are_refused_naming_the_field(bad, match):
     with pytest.raises(ValueError, match=match):
         GuidanceOptions(**bad)
+
+
+def test_fly_names_what_it_was_given_instead_of_a_scenario():
+    with pytest.raises(TypeError, match="fly: scenario must be a towcable.Scenario, got str"):
+        fly("paper")

@@ -38,6 +38,8 @@ class ActualWind:
             raise ValueError(f"turbulence = {self.turbulence!r}: allowed values are {', '.join(INTENSITIES)}")
         if not math.isfinite(self.gust) or abs(self.gust) > 50.0:
             raise ValueError(f"gust = {self.gust:g} m/s: allowed range is [-50, 50]")
+        if not 0 <= self.seed < 2**63:
+            raise ValueError(f"seed = {self.seed}: allowed range is [0, 2^63)")
         if not self.gust_x[1] > self.gust_x[0]:
             raise ValueError(f"gust_x = {self.gust_x}: the gust must end after it starts")
         if self.cosine is not None:

@@ -96,6 +96,8 @@ class GuidanceOptions:
                   ("noise_m", self.noise_m, 0.0, 100.0), ("noise_mps", self.noise_mps, 0.0, 100.0),
                   ("u_reel_max_mps2", self.u_reel_max_mps2, 0.1, math.inf), ("replan_intervals",
                   self.replan_intervals, 0, 1000)]
+        if self.noise_seed < 0:
+            raise ValueError(f"noise_seed = {self.noise_seed}: allowed range is [0, 2^63)")
         if self.latency_s is not None:
             checks.append(("latency_s", self.latency_s, 0.0, self.replan_every_s))
         for name, value, lo, hi in checks:
@@ -547,6 +549,10 @@ def fly(s: Scenario, wind: ActualWind = ActualWind(), options: GuidanceOptions =
     """Flies the scenario's manoeuvre through the actual wind on the truth plant, guided
     (or open loop), and measures it; progress gets a line per event and re-plan, the
     observer every logged sample and re-plan as they happen."""
+    for name, value, kind in (("scenario", s, Scenario), ("wind", wind, ActualWind), ("options", options,
+                                                                                      GuidanceOptions)):
+        if not isinstance(value, kind):
+            raise TypeError(f"fly: {name} must be a towcable.{kind.__name__}, got {type(value).__name__}")
     started = time.perf_counter()
     f = _Flight(s, wind, options, progress, observer)
     try:

@@ -41,6 +41,8 @@ class Campaign:
     def __post_init__(self):
         if not 1 <= self.flights <= 100_000:
             raise ValueError(f"flights = {self.flights}: allowed range is [1, 100000]")
+        if self.seed0 < 0:
+            raise ValueError(f"seed = {self.seed0}: allowed range is [0, 2^63)")
         for name, r in (("gust_range", self.gust_range), ("gust_x_range", self.gust_x_range)):
             if r is not None and not r[1] >= r[0]:
                 raise ValueError(f"{name} = {r}: the range must be (low, high) with high >= low")
