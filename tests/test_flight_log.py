@@ -3,7 +3,6 @@ written as the flight goes so that a flight cut off keeps what it wrote, and rep
 the log alone."""
 
 import json
-import shutil
 from pathlib import Path
 
 import jsonschema
@@ -36,8 +35,9 @@ def test_every_flight_message_validates_against_its_schema_and_foxglove_scene_up
     for topic, filename in runlog.TOPICS.items():
         if topic.startswith("/flight/"):
             assert log.all(topic), topic
+            schema = json.loads(runlog.schema_text(filename))
             for message in log.all(topic)[:50]:
-                jsonschema.validate(message, json.loads(runlog.schema_text(filename)))
+                jsonschema.validate(message, schema)
     foxglove = json.loads((Path(__file__).parent / "data" / "foxglove" / "SceneUpdate.json").read_text())
     for message in log.all("/scene")[::40]:
         jsonschema.validate(message, foxglove)
@@ -48,7 +48,9 @@ def test_a_flight_read_back_from_its_log_is_the_flight(logged_flight):
     path, result = logged_flight
     _, back = read_flight(path)
     assert {k: v for k, v in back.summary.items() if k != "log"} == runlog.json_safe(result.summary)
-    assert back.trajectory["x_tip"] == pytest.approx(result.trajectory["x_tip"])
+    assert set(back.trajectory) == set(result.trajectory)
+    for name, values in result.trajectory.items():
+        assert back.trajectory[name] == pytest.approx(values, rel=1e-12, abs=1e-12), name
     assert [r.takes_over_s for r in back.replans] == [r.takes_over_s for r in result.replans]
     assert back.first_plan.event_times == result.first_plan.event_times and back.wind == result.wind
 
@@ -62,6 +64,5 @@ def test_a_flight_cut_off_keeps_its_re_plans_and_replays(logged_flight, tmp_path
     assert log.state == "truncated" and not back.summary
     assert 0 < len(back.replans) <= len(result.replans)
     assert [r.t_s for r in back.replans] == [r.t_s for r in result.replans[:len(back.replans)]]
-    shutil.copy(path, tmp_path / "whole.mcap")
-    _, figures = replay(tmp_path / "whole.mcap", tmp_path / "figures")
+    _, figures = replay(cut, tmp_path / "figures")
     assert [f.name for f in figures] == ["flight_path.png", "flight_time.png"] and all(f.is_file() for f in figures)

@@ -33,7 +33,8 @@ def fake_fly(monkeypatch):
 
 
 def test_a_killed_campaign_resumes_without_flying_a_finished_flight_again(tmp_path, fake_fly):
-    s, campaign, options = towcable.load_scenario("paper"), monte_carlo.Campaign(3, seed0=10), GuidanceOptions()
+    s, campaign = towcable.load_scenario("paper"), monte_carlo.Campaign(3, seed0=10)
+    options = GuidanceOptions(capture_radius_m=1.05)  # open loop, seeds 11 and 12 miss (1.1, 1.2 m)
     fake_fly["kill_at"] = 4
     with pytest.raises(KeyboardInterrupt):
         monte_carlo.run(s, campaign, options, tmp_path, lambda line: None)
@@ -49,7 +50,8 @@ def test_a_killed_campaign_resumes_without_flying_a_finished_flight_again(tmp_pa
     closed = np.array([[seed / 100.0, seed / 200.0] for seed in (10, 11, 12)])
     assert summary["closed"]["miss_m_p95"] == pytest.approx(np.percentile(closed, 95))
     assert summary["open"]["miss_m_max"] == pytest.approx(1.2)
-    assert summary["open"]["captured_fraction"] == pytest.approx(1.0)
+    assert summary["open"]["captured_fraction"] == pytest.approx(1 / 3)
+    assert summary["closed"]["captured_fraction"] == pytest.approx(1.0)
     assert json.loads((tmp_path / "summary.json").read_text())["closed"]["flights"] == 3
 
 

@@ -18,7 +18,7 @@ def rigid_truth(fmu, x: np.ndarray) -> dict:
     f, eps = fmu.derivatives(x, u), 1e-6
     r = fmu.outputs_at(x, u, names)
     v = (fmu.outputs_at(x + eps * f, u, names) - fmu.outputs_at(x - eps * f, u, names)) / (2 * eps)
-    truth = dict(zip(fmu.state_names, x))
+    truth = {name: value for name, value in zip(fmu.state_names, x) if not name.startswith(("theta", "omega"))}
     truth.update(dict(zip(names, r)))
     truth.update({f"v{name}": value for name, value in zip(names, v)})
     return truth

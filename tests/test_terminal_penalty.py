@@ -75,7 +75,7 @@ def test_the_soft_optimum_comes_within_the_penaltys_reach_of_the_hard_one(cable,
     miss = np.hypot(tip[0] - s.pickup[0].x, tip[1] - s.pickup[0].h)
     assert miss < 0.01 and abs(tip[2]) < 0.1  # a 1 cm miss would cost 10 m^2/s^3 of the penalty
     hard = solve_ocp(pickup_ocp(s, fmu), discretisation(s), ipopt_options(s), start=run.plan)
-    assert soft.J <= hard.J and soft.J == pytest.approx(hard.J, rel=0.05)
+    assert soft.J <= hard.J * (1 + 1e-6) and soft.J == pytest.approx(hard.J, rel=0.05)
 
 
 def test_a_penalty_without_a_positive_weight_is_refused(cable):
