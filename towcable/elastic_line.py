@@ -60,7 +60,7 @@ def _start(s: Scenario, plan: Plan) -> dict:
     return start
 
 
-def _capture(fmu: ElasticFMU, x: np.ndarray, payload_mass: float) -> np.ndarray:
+def momentum_capture(fmu: ElasticFMU, x: np.ndarray, payload_mass: float) -> np.ndarray:
     """The payload at rest joins the tip mass: its velocity drops so that the momentum of
     the tip mass with the payload is conserved; every other state is held."""
     n = fmu.n
@@ -91,7 +91,7 @@ def _fly(fmu: ElasticFMU, s: Scenario, plan: Plan) -> tuple[np.ndarray, np.ndarr
         times.append(t)
         tip = fmu.outputs_at(states[-1], u, ["x_tip", "h_tip"])
         misses.append(float(np.hypot(tip[0] - pk.x, tip[1] - pk.h)))
-        x = _capture(fmu, states[-1], pk.payload_mass)
+        x = momentum_capture(fmu, states[-1], pk.payload_mass)
         mass += pk.payload_mass
     return np.concatenate(times), np.array(values), misses
 

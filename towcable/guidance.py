@@ -42,11 +42,13 @@ from towcable.problem import discretisation, ipopt_options, pickup_ocp
 from towcable.scenario import Scenario, ScenarioError
 from towcable.standalone import reel_table
 from towcable.terrain import terrain_function
-from towcable.truth_plant import TIP, Capture, TruthPlant, truth_parameters
+from towcable.truth_plant import TIP, TargetPass, TruthPlant, truth_parameters
 
 MIN_PHASE_LEFT_S = 0.2
 REPLAN_DURATION_MIN_S = 0.05  # a re-plan's phases may be this short
-TENSION_SAMPLE_S = 0.005  # the snatch's peak tension is sampled this finely (a sixth of the fastest link mode)
+# The snatch's peak tension is sampled this finely: a third of the period of the 20-link line's
+# fastest axial mode (about 16 ms for 26 m links of 2 mm steel), so a peak may be under-read.
+TENSION_SAMPLE_S = 0.005
 LOG_SAMPLE_S = 0.05  # the truth trajectory as logged: 20 Hz
 AFTER_LAST_S = 5.0  # a target not passed this long after the flown plan's end is missed
 PREDICT_RTOL = 1e-8
@@ -260,6 +262,8 @@ class _Flight:
         self.last_estimate: tuple | None = None  # (t, estimate, target) at the last re-plan
         self.applied: list[tuple[float, float]] = []  # (t, u_reel) flown since then
         self._u_last: tuple[float, float] | None = None
+        links = range(1, options.truth_links + 1)
+        self._sampled = ["x_tip", "h_tip", "tension", *[f"tension_link[{j}]" for j in links]]  # what _record reads
 
     # ------------------------------------------------------------ telling
 
@@ -292,15 +296,14 @@ class _Flight:
     def _record(self, log: bool) -> None:
         """At the plant's time: the flown cost since the last call, the peak tension, the
         closest approach to the next target and (log) a trajectory row."""
-        p, n = self.plant, self.o.truth_links
+        p = self.plant
         u = float(p.control(p.t))
         if self._u_last is not None:
             t0, u0 = self._u_last
             self.J_flown += 0.5 * (u0 * u0 + u * u) * (p.t - t0)
         self._u_last = (p.t, u)
         self.applied.append((p.t, u))
-        names = ["x_tip", "h_tip", "tension", *[f"tension_link[{j}]" for j in range(1, n + 1)]]
-        y = p.outputs(names)
+        y = p.outputs(self._sampled)
         link = int(np.argmax(y[3:]))
         if y[3 + link] > self.peak_tension[0]:
             self.peak_tension = (float(y[3 + link]), p.t, link + 1)
@@ -349,7 +352,6 @@ class _Flight:
         at the estimate and the truth's, extrapolated at its present rate (the tips'
         velocity difference) to the coming capture, for at most OFFSET_HORIZON_S; its
         clearance no more than the start can keep (see _start_clearance)."""
-        self.planner.fmu.set_tunable({"wind_speed": self.s.wind.speed + self.wind_estimate})
         model = self.planner.tip_motion(x_hat, self.plant.mass)
         offset = model - self.plant.outputs(list(TIP))
         ahead = offset[:2] + offset[2:] * min(max(to_capture_s, 0.0), OFFSET_HORIZON_S)
@@ -444,7 +446,7 @@ def _usable(res: OCPResult) -> bool:
     return res.ipopt.converged or (last is not None and not last.restoration and last.inf_pr <= FEASIBLE_INF_PR)
 
 
-def _passed(flown: Plan, capture: Capture) -> Plan:
+def _passed(flown: Plan, capture: TargetPass) -> Plan:
     """The flown plan after the tip passed its next target: the next phases, moved to begin
     at that time (the last phase's end control held if none is left)."""
     if len(flown.phases) == 1:
@@ -466,7 +468,7 @@ def _percentile(values: list[float], q: float) -> float:
 def _summary(f: _Flight, wall_s: float) -> dict:
     s, p = f.s, f.plant
     passed = {c.target: c for c in p.captures}
-    attempted = [r for r in f.replans if r.outcome != "committed"]
+    attempted = f.replans  # every re-plan recorded was attempted ("committed" ones are not recorded)
     walls = [r.wall_s for r in attempted]
     trajectory = np.array(f.samples)
     return {

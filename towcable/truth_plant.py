@@ -15,6 +15,7 @@ import numpy as np
 from fmpy.sundials import CVodeSolver
 
 from towcable.actual_wind import ActualWind
+from towcable.elastic_line import momentum_capture
 from towcable.fmi import FMUError
 from towcable.fmu_build import build_elastic_fmu
 from towcable.model.elastic_fmu import ElasticFMU
@@ -27,7 +28,7 @@ TIP = ("x_tip", "h_tip", "vx_tip", "vh_tip")
 
 
 @dataclass(frozen=True)
-class Capture:
+class TargetPass:
     """A target passed: when the tip came closest, how close, and whether it took the payload."""
 
     target: int  # 0-based
@@ -46,13 +47,11 @@ def truth_parameters(s: Scenario, links: int) -> dict:
 
 
 class _Input:
-    """What fmpy's CVode calls before each event-function evaluation: the control at t."""
-
-    def __init__(self, plant: "TruthPlant"):
-        self.plant = plant
+    """What fmpy's CVode calls before each event-function evaluation, right after setting
+    the time, which sets the control already."""
 
     def apply(self, t: float) -> None:
-        self.plant._set_input(t)
+        pass
 
 
 class TruthPlant:
@@ -75,12 +74,11 @@ class TruthPlant:
         self.t = 0.0
         self.mass = s.body.mass
         self.target = 0  # the next target
-        self.captures: list[Capture] = []
+        self.captures: list[TargetPass] = []
         self.ground_strike_s: float | None = None
-        self.rhs_evaluations = 0
         self._solver = CVodeSolver(nx=self.fmu.nx, nz=2, get_x=self._get_x, set_x=self._set_x, get_dx=self._get_dx,
                                    get_z=self._get_z, get_nominals=self._get_nominals, set_time=self._set_time,
-                                   input=_Input(self), startTime=0.0, relativeTolerance=rtol,
+                                   input=_Input(), startTime=0.0, relativeTolerance=rtol,
                                    maxNumSteps=MAX_STEPS)
 
     # ------------------------------------------------------------ CVode's callbacks
@@ -92,7 +90,6 @@ class TruthPlant:
         self.fmu.check("fmi2SetContinuousStates", self._raw["fmi2SetContinuousStates"](self._c, x, nx))
 
     def _get_dx(self, dx, nx):
-        self.rhs_evaluations += 1
         self.fmu.check("fmi2GetDerivatives", self._raw["fmi2GetDerivatives"](self._c, dx, nx))
 
     def _get_nominals(self, x, nx):
@@ -136,7 +133,7 @@ class TruthPlant:
         self.control = control
         self._solver.reset(self.t)
 
-    def advance(self, t_end: float) -> Capture | None:
+    def advance(self, t_end: float) -> TargetPass | None:
         """Integrates to t_end, recording ground strikes on the way; stops early where the
         tip passes the next target (capturing it if within the radius) and says so."""
         while self.t < t_end:
@@ -151,13 +148,13 @@ class TruthPlant:
                     return passed
         return None
 
-    def _event(self, roots: np.ndarray) -> Capture | None:
+    def _event(self, roots: np.ndarray) -> TargetPass | None:
         x, h, _, _ = self.outputs(list(TIP))
         passed = None
         if roots[0] > 0 and self.target < len(self.s.pickup):
             pk = self.s.pickup[self.target]
             miss = math.hypot(x - pk.x, h - pk.h)
-            passed = Capture(self.target, self.t, miss, miss <= self.capture_radius)
+            passed = TargetPass(self.target, self.t, miss, miss <= self.capture_radius)
             self.captures.append(passed)
             if passed.captured:
                 self._capture(pk)
@@ -171,10 +168,7 @@ class TruthPlant:
         """The payload joins the tip: its mass at once; with an impulsive capture the tip
         mass's velocity drops so that its momentum is conserved."""
         if pk.capture == "impulsive":
-            (m_tip,) = self.outputs(["m_tip"])
-            x = self.x
-            for name in (f"vx[{self.links}]", f"vh[{self.links}]"):
-                x[self.fmu.state_names.index(name)] *= m_tip / (m_tip + pk.payload_mass)
+            x = momentum_capture(self.fmu, self.x, pk.payload_mass)
             self._set_x(x.ctypes.data_as(POINTER(c_double)), self.fmu.nx)
         self.mass += pk.payload_mass
         self.fmu.set_tunable({"m_end": self.mass})
