@@ -174,6 +174,7 @@ def test_bad_optimizer_options_name_the_field_and_the_allowed_values():
     (["--gust", "90"], "gust = 90 m/s: allowed range is [-50, 50]"),
     (["--monte-carlo", "0"], "flights = 0: allowed range"),
     (["--turbulence", "light", "--seed", "-1"], "seed = -1: allowed range is [0, 2^63)"),
+    (["--monte-carlo", "3", "--gust", "5"], "--gust: for one flight; a Monte Carlo"),
 ])
 def test_fly_reports_bad_input_without_a_traceback(args, message, tmp_path):
     r = subprocess.run([sys.executable, "-m", "towcable.cli", "fly", "--out", str(tmp_path), "--no-log", *args],

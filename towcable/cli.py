@@ -273,6 +273,11 @@ def cmd_fly(args) -> int:
                               noise_mps=args.noise_mps)
     out = Path(args.out)
     if args.monte_carlo is not None:
+        single = [flag for flag, given in (("--gust", args.gust is not None), ("--cosine-gust", args.cosine_gust),
+                                           ("--open-loop", args.open_loop), ("--json", args.json)) if given]
+        if single:
+            raise ValueError(f"{', '.join(single)}: for one flight; a Monte Carlo flies open and closed loop, draws "
+                             "its gusts with --gust-range and --gust-x-range and writes OUT/summary.json")
         campaign = monte_carlo.Campaign(args.monte_carlo, args.turbulence or "moderate", args.seed,
                                         _pair(args.gust_range, "--gust-range"),
                                         _pair(args.gust_x_range, "--gust-x-range"))

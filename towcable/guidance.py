@@ -219,10 +219,10 @@ class _Planner:
     def predict(self, x: np.ndarray, table: ControlTable, t0: float, t1: float, mass: float,
                 wind: float) -> np.ndarray:
         """The state at t1 from x at t0 under the control table, on the planner's model in
-        a uniform wind (m/s)."""
+        the scenario's wind plus a uniform one (m/s)."""
         if t1 <= t0:
             return x
-        self.fmu.set_tunable({"m_end": mass, "wind_speed": wind})
+        self.fmu.set_tunable({"m_end": mass, "wind_speed": self.s.wind.speed + wind})
         return integrate(self.fmu, x, np.array([t0, t1]), table, np.zeros(self.fmu.nu), PREDICT_RTOL)[0][-1]
 
     def close(self) -> None:

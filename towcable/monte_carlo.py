@@ -97,7 +97,7 @@ def run(s: Scenario, campaign: Campaign, options: GuidanceOptions, out: Path,
             record = {"flight": k, "seed": wind.seed, "loop": loop, "wind": wind.to_dict(), "summary": result.summary,
                       "tip": {"x": traj["x_tip"][::TIP_EVERY], "h": traj["h_tip"][::TIP_EVERY]}}
             _write_atomically(path, record)
-            records.append(record)
+            records.append(json.loads(path.read_text()))  # as a resumed campaign reads it (NaN as null)
             flown += 1
             done = len(records)
             left = (time.perf_counter() - started) / flown * (total - done)
@@ -109,7 +109,7 @@ def run(s: Scenario, campaign: Campaign, options: GuidanceOptions, out: Path,
 
 
 def _stats(records: list[dict], radius_m: float, replan_every_s: float) -> dict:
-    miss = np.array([r["summary"]["miss_m"] for r in records], dtype=float)
+    miss = np.array([[math.inf if m is None else m for m in r["summary"]["miss_m"]] for r in records], dtype=float)
     captured = np.array([r["summary"]["captured"] for r in records], dtype=bool)
     p95_replan = [r["summary"]["replan_s_p95"] for r in records if r["summary"]["replan_s_p95"] is not None]
     walls = np.array(p95_replan, dtype=float)
@@ -139,7 +139,8 @@ def report(s: Scenario, records: list[dict], options: GuidanceOptions, out: Path
         for r in sorted(records, key=lambda r: (r["flight"], r["loop"])):
             sm = r["summary"]
             w.writerow([r["flight"], r["seed"], r["loop"], r["wind"]["gust"], r["wind"]["gust_x"][0],
-                        " ".join(str(int(c)) for c in sm["captured"]), " ".join(f"{m:.4f}" for m in sm["miss_m"]),
+                        " ".join(str(int(c)) for c in sm["captured"]),
+                        " ".join("-" if m is None else f"{m:.4f}" for m in sm["miss_m"]),
                         f"{sm['min_clearance_m']:.3f}", sm["ground_strike"], f"{sm['J_flown']:.3f}",
                         f"{sm['peak_tension_N']:.0f}", sm["replans"], sm["replan_failures"], sm["replan_s_p95"]])
     by_loop = {loop: [r for r in records if r["loop"] == loop] for loop in LOOPS}
