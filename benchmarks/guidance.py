@@ -1,8 +1,9 @@
 """Guided flights against open-loop ones, h_t = 40 m, on the 20-link elastic truth: the
-paper's +-10 m/s gust (eq 68) and model mismatch alone, each closed loop `--repeats` times
-(re-plans honour their measured wall time, so a loaded machine flies differently), with
-the re-plan time distribution over every closed-loop flight. Prints a table with the
-machine load."""
+paper's +-10 m/s gust (eq 68) and model mismatch alone, each closed loop `--repeats` times,
+with the re-plan time distribution over every closed-loop flight. With --timing wall
+(default) re-plans honour their measured wall time, so a loaded machine flies differently;
+with --timing latency a re-plan takes exactly the latency and is capped by --iterations
+(the same flights on any machine). Prints a table with the machine load."""
 
 from __future__ import annotations
 
@@ -35,16 +36,20 @@ def row(label: str, loop: str, sm: dict) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=2, help="closed-loop flights per case")
+    parser.add_argument("--timing", choices=["wall", "latency"], default="wall", help="GuidanceOptions.replan_timing")
+    parser.add_argument("--iterations", type=int, default=40, help="IPOPT iterations per attempt of a re-plan")
     args = parser.parse_args()
+    closed = GuidanceOptions(replan_timing=args.timing, replan_iterations=args.iterations,
+                             fallback_iterations=args.iterations)
     s = load_scenario("paper", {"terrain.height": 40.0})
-    print(f"{os.cpu_count()} cores, {load()}")
+    print(f"{os.cpu_count()} cores, {load()}; re-plans timed by {args.timing}, {args.iterations} iterations")
     print(f"{'case':<24} {'loop':<8} {'captured':>8} {'miss m':>16} {'strike':>7} {'clear. m':>9} {'J flown':>9} "
           f"{'plan':>4} {'fail':>4} {'wall s':>7}")
     walls = []
     for label, wind in CASES:
         print(row(label, "open", fly(s, wind, GuidanceOptions(open_loop=True)).summary), flush=True)
         for _ in range(args.repeats):
-            flight = fly(s, wind, GuidanceOptions())
+            flight = fly(s, wind, closed)
             walls += [r.wall_s for r in flight.replans]
             print(row(label, "closed", flight.summary), flush=True)
     w = np.array(walls)

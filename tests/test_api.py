@@ -36,6 +36,7 @@ def test_readme_scripting_example_runs_and_warm_starts_its_neighbour():
     assert flight.all_captured and flight.capture_time_s == pytest.approx(run.plan.event_times, abs=2e-3)
     guided, baseline = namespace["guided"], namespace["baseline"]
     assert guided.all_captured and not guided.summary["ground_strike"] and not baseline.all_captured
+    assert max(guided.summary["miss_m"]) < 0.5 and min(baseline.summary["miss_m"]) > 5.0
 
 
 def two_phase_plan(kind: str) -> Plan:

@@ -98,6 +98,49 @@ def test_a_plan_takes_over_only_after_its_wall_time(one_pickup, stood_in):
         assert after.any() and u[after] == pytest.approx(0.1 * (k + 2), abs=1e-12)
 
 
+def test_with_latency_timing_a_plan_takes_over_after_the_latency_whatever_its_wall_time(one_pickup, stood_in):
+    def slow(call, start, soft):
+        if call > 4:
+            raise FMUError("stood in: no more plans")
+        time.sleep(0.3)  # more than the latency: on this machine the plan would come late
+        return answer(constant(start, 0.1 * call))
+    stood_in(slow)
+    flight = fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6, replan_timing="latency"))
+    taken = [r for r in flight.replans if r.takes_over_s is not None]
+    assert len(taken) == 3 and all(r.wall_s >= 0.3 for r in taken)
+    assert [r.takes_over_s - r.t_s for r in taken] == pytest.approx([0.25] * 3, abs=1e-12)
+    assert [b.t_s - a.t_s for a, b in zip(flight.replans, flight.replans[1:3])] == pytest.approx([0.5, 0.5])
+
+
+def test_a_re_plan_stopped_short_starts_the_next_from_where_it_stopped(one_pickup, stood_in):
+    progressed = [SimpleNamespace(inf_pr=1.0, restoration=False), SimpleNamespace(inf_pr=0.1, restoration=False)]
+    starts = []
+
+    def short(call, start, soft):
+        starts.append(np.array(start.phases[0].u, dtype=float))
+        if call > 4:
+            raise FMUError("stood in: no more plans")
+        if soft:
+            return answer(None, False, inf_pr=1.0)
+        res = answer(constant(start, 0.7), False)
+        res.ipopt.history = progressed if call == 2 else progressed[::-1]
+        return res
+    stood_in(short)
+    flight = fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6))
+    assert [r.outcome for r in flight.replans[:2]] == ["failed", "failed"]
+    assert not np.allclose(starts[0], 0.7) and starts[2] == pytest.approx(0.7, abs=1e-12)
+    assert not np.allclose(starts[4], 0.7)  # the second one went less feasible: the flown plan again
+
+
+def test_the_end_game_re_plans_twice_as_often(one_pickup, stood_in):
+    stood_in(lambda call, start, soft: answer(start.shifted(-start.phases[0].t[0])))  # the flown plan again
+    flight = fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6, replan_timing="latency"))
+    capture = flight.first_plan.event_times[0]
+    t = np.array([r.t_s for r in flight.replans])
+    early, late = t[t < capture - guidance.END_GAME_S - 0.5], t[t > capture - guidance.END_GAME_S + 0.5]
+    assert len(late) > 10 and np.diff(early) == pytest.approx(0.5) and np.diff(late) == pytest.approx(0.25)
+
+
 def test_a_re_plan_that_cannot_meet_the_terminal_conditions_flies_the_closest_plan(one_pickup, stood_in):
     def hard_fails(call, start, soft):
         if call > 3:
@@ -115,11 +158,11 @@ def test_a_re_plan_that_cannot_meet_the_terminal_conditions_flies_the_closest_pl
 def test_a_guided_flight_through_an_unknown_gust_captures_where_open_loop_misses():
     s = towcable.load_scenario("paper", {"terrain.height": 40.0})
     wind = ActualWind(gust=10.0)  # a tail gust: open loop, the tip sinks into the ground short of the target
-    options = GuidanceOptions(truth_links=10)
+    options = GuidanceOptions(truth_links=10, replan_timing="latency", replan_iterations=8, fallback_iterations=8)
     guided = fly(s, wind, options)
     open_loop = fly(s, wind, GuidanceOptions(truth_links=10, open_loop=True))
     assert guided.all_captured and not guided.summary["ground_strike"]
-    assert max(guided.summary["miss_m"]) < 1.0
+    assert max(guided.summary["miss_m"]) < 0.5
     assert not open_loop.all_captured and min(open_loop.summary["miss_m"]) > 5 * max(guided.summary["miss_m"])
     again = guidance.FlightResult.from_dict(guided.to_dict())
     k = next(k for k, r in enumerate(guided.replans) if r.plan is not None)
@@ -129,7 +172,11 @@ def test_a_guided_flight_through_an_unknown_gust_captures_where_open_loop_misses
 
 @pytest.mark.parametrize("bad, match", [(dict(replan_every_s=0.0), "replan_every_s = 0"),
                                         (dict(truth_links=1), "truth_links = 1"),
-                                        (dict(latency_s=2.0), "latency_s = 2")])
+                                        (dict(latency_s=2.0), "latency_s = 2"),
+                                        (dict(end_game_every_s=0.6), r"end_game_every_s = 0.6: allowed range is "
+                                                                     r"\[0.05, 0.5\]"),
+                                        (dict(replan_timing="cpu"), "replan_timing = 'cpu': allowed are wall, "
+                                                                    "latency")])
 def test_bad_guidance_options_are_refused_naming_the_field(bad, match):
     with pytest.raises(ValueError, match=match):
         GuidanceOptions(**bad)

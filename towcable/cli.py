@@ -270,7 +270,8 @@ def cmd_fly(args) -> int:
     s = scn.load_scenario(args.scenario or "paper", overrides)
     options = GuidanceOptions(replan_every_s=args.replan_every, truth_links=args.truth_links,
                               capture_radius_m=args.capture_radius, open_loop=args.open_loop, noise_m=args.noise_m,
-                              noise_mps=args.noise_mps)
+                              noise_mps=args.noise_mps, replan_timing=args.replan_timing,
+                              replan_iterations=args.replan_iterations, fallback_iterations=args.replan_iterations)
     out = Path(args.out)
     if args.monte_carlo is not None:
         single = [flag for flag, given in (("--gust", args.gust is not None), ("--cosine-gust", args.cosine_gust),
@@ -388,6 +389,11 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--seed", type=int, default=0, help="the turbulence's seed (Monte Carlo: the first flight's)")
     f.add_argument("--truth-links", type=int, default=20, help="links of the truth cable (2..30)")
     f.add_argument("--replan-every", type=float, default=0.5, help="re-plan interval, s")
+    f.add_argument("--replan-timing", choices=["wall", "latency"], default="wall",
+                   help="a re-plan's compute time: its wall time on this machine (wall), or the latency exactly, "
+                        "the solve capped by --replan-iterations alone (latency: the same flight on any machine)")
+    f.add_argument("--replan-iterations", type=int, default=40,
+                   help="IPOPT iterations at most per attempt of a re-plan (hard, then fallback)")
     f.add_argument("--capture-radius", type=float, default=1.5, help="the tip captures within this distance, m")
     f.add_argument("--noise-m", type=float, default=0.0, help="measurement noise of the masses' positions, m")
     f.add_argument("--noise-mps", type=float, default=0.0, help="measurement noise of their velocities, m/s")

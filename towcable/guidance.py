@@ -4,20 +4,23 @@ on the planner's rigid model in the nominal wind, which knows nothing of the act
 
 The rules of the loop (README, Guidance, says why):
 - Latency: a re-plan at t_k plans from the estimate predicted latency_s ahead along the
-  flown plan, within a wall-time budget of latency_s; it takes over at
-  t_k + max(latency_s, its measured wall time). Until then the previous plan goes on, and
-  the next re-plan waits for it.
-- It solves the remaining manoeuvre warm from the flown plan at that time, with the hard
-  terminal conditions; if that fails, the same problem with the current phase's terminal
-  conditions as penalties (problem.SOFT_WEIGHTS, clearance kept hard), the plan that comes
-  closest; a solve stopped by its budget at a feasible point is flown as it is; if both
-  fail, the flown plan goes on and the re-plan counts as failed.
+  flown plan. With replan_timing "wall" its budget is latency_s of wall time and it takes
+  over at t_k + max(latency_s, its measured wall time); with "latency" it is capped by its
+  iteration budgets alone and takes over at t_k + latency_s. Until then the previous plan
+  goes on, and the next re-plan waits for it.
+- It solves the remaining manoeuvre warm from the flown plan at that time (or from where
+  the last re-plan stopped, if that one ran out of budget having made progress), with the
+  hard terminal conditions; if that fails, the same problem with the current phase's
+  terminal conditions as penalties (problem.SOFT_WEIGHTS, clearance kept hard), the plan
+  that comes closest; a solve stopped by its budget at a feasible point is flown as it is;
+  if both fail, the flown plan goes on and the re-plan counts as failed.
 - Aiming: the targets and the terrain move by the offset of the model's tip from the
   truth's, extrapolated to the capture; the planner's wind is the nominal one plus a
   uniform wind fitted to how the estimate moved; the clearance asked is no more than the
   start can keep; the reel acceleration is bounded by the winch's limit.
 - End game: within END_GAME_S of the flown plan's capture, a re-plan solves the current
-  phase alone; none starts within MIN_PHASE_LEFT_S of it (the tip is committed).
+  phase alone, every end_game_every_s; none starts within MIN_PHASE_LEFT_S of it (the tip
+  is committed).
 - When the tip passes a target (captured or not), the flown plan's next phases move to
   begin there, and a re-plan follows at once."""
 
@@ -52,7 +55,10 @@ TENSION_SAMPLE_S = 0.005
 LOG_SAMPLE_S = 0.05  # the truth trajectory as logged: 20 Hz
 AFTER_LAST_S = 5.0  # a target not passed this long after the flown plan's end is missed
 PREDICT_RTOL = 1e-8
-HARD_SHARE = 0.7  # of a re-plan's wall-time budget (the latency), the hard attempt's; the fallback has the rest
+# Of an end-game re-plan's wall-time budget (the latency), the hard attempt's; the fallback has the rest.
+# Before the end game the hard attempt has it all (the fallback only what an infeasible one leaves):
+# there the hard conditions can be met, and a re-plan stopped short carries its progress over.
+HARD_SHARE = 0.7
 END_GAME_S = 6.0  # this close to the flown plan's capture a re-plan solves the current phase alone
 MIN_SOLVE_S = 0.05  # an attempt with less time left is not started
 FEASIBLE_INF_PR = 1e-4  # IPOPT's (scaled) constraint violation at most, for a stopped solve's plan to be flown
@@ -63,6 +69,7 @@ OFFSET_HORIZON_S = 2.0  # the tip offset's rate is trusted this far ahead
 WIND_STEP_MPS = 1.0  # the wind estimate's finite-difference step
 WIND_GAIN = 0.5  # the share of the last interval's wind correction taken
 WIND_MAX_MPS = 40.0  # the planner model's range of wind (variables.toml plan_range)
+REPLAN_TIMINGS = ("wall", "latency")
 
 
 def field_duration_s(s: Scenario) -> float:
@@ -76,6 +83,9 @@ class GuidanceOptions:
     """How the loop runs. latency_s None: half of replan_every_s."""
 
     replan_every_s: float = 0.5
+    # The re-plan interval within END_GAME_S of a capture (None: half of replan_every_s): there the
+    # wind's change shows in the miss within a second. Its latency is at most this interval.
+    end_game_every_s: float | None = None
     truth_links: int = 20
     capture_radius_m: float = 1.5
     open_loop: bool = False
@@ -90,6 +100,11 @@ class GuidanceOptions:
     noise_m: float = 0.0  # standard deviation of the measured positions of the truth masses, m
     noise_mps: float = 0.0  # and of their velocities, m/s
     noise_seed: int = 0
+    # How a re-plan's compute time is counted. "wall": as measured on this machine (the solve is
+    # capped by the latency, and its plan takes over after its wall time); "latency": as the latency
+    # exactly, the solve capped by the iteration budgets alone (a flight computer that does them in
+    # that time): the same flight on any machine, at any load.
+    replan_timing: str = "wall"
 
     def __post_init__(self):
         checks = [("replan_every_s", self.replan_every_s, 0.05, 10.0), ("truth_links", self.truth_links, 2, 30),
@@ -98,10 +113,14 @@ class GuidanceOptions:
                   ("noise_m", self.noise_m, 0.0, 100.0), ("noise_mps", self.noise_mps, 0.0, 100.0),
                   ("u_reel_max_mps2", self.u_reel_max_mps2, 0.1, math.inf), ("replan_intervals",
                   self.replan_intervals, 0, 1000)]
+        if self.replan_timing not in REPLAN_TIMINGS:
+            raise ValueError(f"replan_timing = {self.replan_timing!r}: allowed are {', '.join(REPLAN_TIMINGS)}")
         if self.noise_seed < 0:
             raise ValueError(f"noise_seed = {self.noise_seed}: allowed range is [0, 2^63)")
         if self.latency_s is not None:
             checks.append(("latency_s", self.latency_s, 0.0, self.replan_every_s))
+        if self.end_game_every_s is not None:
+            checks.append(("end_game_every_s", self.end_game_every_s, 0.05, self.replan_every_s))
         for name, value, lo, hi in checks:
             if not (lo <= value <= hi):
                 raise ValueError(f"{name} = {value:g}: allowed range is [{lo:g}, {hi:g}]")
@@ -109,6 +128,17 @@ class GuidanceOptions:
     @property
     def latency(self) -> float:
         return 0.5 * self.replan_every_s if self.latency_s is None else self.latency_s
+
+    def cadence(self, end_game: bool) -> tuple[float, float]:
+        """The re-plan interval and latency, s, in the end game or before it."""
+        if not end_game:
+            return self.replan_every_s, self.latency
+        every = 0.5 * self.replan_every_s if self.end_game_every_s is None else self.end_game_every_s
+        return every, min(self.latency, every)
+
+    def compute_s(self, wall_s: float, latency: float) -> float:
+        """The flight time a re-plan of this wall time took, s (see replan_timing)."""
+        return max(latency, wall_s) if self.replan_timing == "wall" else latency
 
 
 @dataclass(frozen=True)
@@ -253,6 +283,7 @@ class _Flight:
         self.ground = terrain_function(s.terrain)
         self.replans: list[Replan] = []
         self.pending: tuple[float, Plan] | None = None
+        self.carried: Plan | None = None  # a failed re-plan's last iterate, the next one's start (see replan)
         self.samples: list[np.ndarray] = []
         self.peak_tension = (0.0, math.nan, 0)  # N, s, link
         self.closest = [math.inf] * len(s.pickup)
@@ -379,12 +410,13 @@ class _Flight:
     def replan(self, flown: Plan) -> Replan:
         """A re-plan at the plant's time (see the module's rules)."""
         p, o = self.plant, self.o
-        t_k, t_plan = p.t, p.t + o.latency
+        end_game = self.in_end_game(flown)
+        latency = o.cadence(end_game)[1]
+        t_k, t_plan = p.t, p.t + latency
         event = flown.phases[0].t[-1]
         if event - t_plan < MIN_PHASE_LEFT_S:
             return Replan(t_k, None, 0.0, 0, "committed")
         started = time.perf_counter()
-        end_game = event - t_k < END_GAME_S
         x_hat = self.estimate()
         self._update_wind(x_hat)
         ahead = np.linspace(t_k, t_plan, 9)
@@ -395,14 +427,20 @@ class _Flight:
         except ScenarioError as e:
             return Replan(t_k, None, time.perf_counter() - started, 0, "failed", message=f"cannot aim: {e}",
                           wind_estimate_mps=self.wind_estimate)
-        start = flown.after(t_plan)
+        carried = self.carried
+        if carried is not None and (carried.event_times[0] <= t_plan or
+                                    not (end_game or len(carried.phases) == len(flown.phases))):
+            carried = None
+        start = (carried or flown).after(t_plan)
         if end_game:
             start = Plan(start.phases[:1], start.control_kind, None, start.controls)
-        outcome, res, iterations, message = "failed", None, 0, ""
-        attempts = [(False, o.replan_iterations, HARD_SHARE), (True, o.fallback_iterations, 1.0)]
+        outcome, res, iterations, message, self.carried = "failed", None, 0, "", None
+        attempts = [(False, o.replan_iterations, HARD_SHARE if end_game else 1.0), (True, o.fallback_iterations, 1.0)]
         for soft, cap, share in attempts:
-            left = share * o.latency - (time.perf_counter() - started) - SETUP_S
-            if left < MIN_SOLVE_S:
+            left = share * latency - (time.perf_counter() - started) - SETUP_S
+            if o.replan_timing == "latency":
+                left = self.s.solver.max_wall_s
+            elif left < MIN_SOLVE_S:
                 break
             try:
                 trial = self.planner.solve(s, x, start, cap, left, soft)
@@ -413,14 +451,20 @@ class _Flight:
             if _usable(trial):
                 outcome, res = ("fallback" if soft else "optimal" if trial.ipopt.converged else "feasible"), trial
                 break
+            if not soft and _progressed(trial):
+                self.carried = trial.plan.shifted(t_plan)
         wall = time.perf_counter() - started
         if res is None:
             return Replan(t_k, None, wall, iterations, "failed", message=message, wind_estimate_mps=self.wind_estimate)
         plan = res.plan.shifted(t_plan)
         if end_game:
             plan = _spliced(plan, flown)
-        return Replan(t_k, t_k + max(o.latency, wall), wall, iterations, outcome, float(res.J), plan, message,
+        return Replan(t_k, t_k + o.compute_s(wall, latency), wall, iterations, outcome, float(res.J), plan, message,
                       self.wind_estimate, self.tip_path(plan))
+
+    def in_end_game(self, flown: Plan) -> bool:
+        """Whether the flown plan's capture is within END_GAME_S."""
+        return flown.phases[0].t[-1] - self.plant.t < END_GAME_S
 
     def tip_path(self, plan: Plan) -> tuple[tuple[float, float], ...]:
         """The truth's tip as the plan expects it at its nodes: the model's, less the aim offset."""
@@ -444,6 +488,14 @@ def _usable(res: OCPResult) -> bool:
     the best one)."""
     last = res.ipopt.history[-1] if res.ipopt.history else None
     return res.ipopt.converged or (last is not None and not last.restoration and last.inf_pr <= FEASIBLE_INF_PR)
+
+
+def _progressed(res: OCPResult) -> bool:
+    """A solve stopped short that ended no less feasible than it began, outside restoration:
+    its iterate is a better start for the next re-plan than the flown plan (the work of a
+    re-plan that ran out of time is not lost)."""
+    h = res.ipopt.history
+    return len(h) > 1 and not h[-1].restoration and h[-1].inf_pr <= h[0].inf_pr
 
 
 def _passed(flown: Plan, capture: TargetPass) -> Plan:
@@ -515,7 +567,7 @@ def _fly(f: _Flight) -> Plan:
             t_next = min(t_next, f.pending[0])
         passed = p.advance(t_next)
         if passed is not None:
-            flown, f.pending, next_replan = _passed(flown, passed), None, p.t
+            flown, f.pending, f.carried, next_replan = _passed(flown, passed), None, None, p.t
             p.set_control(_control(flown))
             f.tell(f"t = {p.t:6.2f} s: target {passed.target + 1} {'captured' if passed.captured else 'missed'}, "
                    f"{passed.miss_m:.3f} m")
@@ -531,7 +583,8 @@ def _fly(f: _Flight) -> Plan:
                 f.record_replan(r)
             if r.takes_over_s is not None:
                 f.pending = (r.takes_over_s, r.plan)
-            next_replan = r.t_s + o.replan_every_s * max(1, math.ceil(r.wall_s / o.replan_every_s - 1e-9))
+            every, latency = o.cadence(f.in_end_game(flown))
+            next_replan = r.t_s + every * max(1, math.ceil(o.compute_s(r.wall_s, latency) / every - 1e-9))
     f._record(log=True)
     return first
 
