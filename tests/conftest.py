@@ -71,3 +71,25 @@ def impulsive_run(paper_run):
     from the paper's plan, for the tests that only read it."""
     s = towcable.load_scenario("paper", {"terrain.height": 0.0, "pickup.capture": "impulsive"})
     return towcable.solve(s, warm_start=paper_run(0.0).plan)
+
+
+COARSE_STUDY = """
+name = "coarse"
+[[pickup]]
+x = 400.0
+payload_mass = 50.0
+[[pickup]]
+x = 1000.0
+[terrain]
+kind = "hill"
+[solver]
+intervals_per_phase = 6
+"""
+
+
+@pytest.fixture
+def coarse(tmp_path):
+    """A scenario file of the paper's case on a coarse mesh, for quick studies."""
+    path = tmp_path / "coarse.toml"
+    path.write_text(COARSE_STUDY)
+    return path

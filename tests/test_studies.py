@@ -11,27 +11,6 @@ import pytest
 
 from towcable import runlog, study
 
-COARSE = '''
-name = "coarse"
-[[pickup]]
-x = 400.0
-payload_mass = 50.0
-[[pickup]]
-x = 1000.0
-[terrain]
-kind = "hill"
-[solver]
-intervals_per_phase = 6
-'''
-
-
-@pytest.fixture
-def coarse(tmp_path):
-    path = tmp_path / "coarse.toml"
-    path.write_text(COARSE)
-    return path
-
-
 def test_cases_are_solved_by_continuation_from_the_nearest_verified_neighbour(coarse, tmp_path):
     cases = study.custom_cases(["terrain.height=0:20:10"])
     outcomes = study.run_study(cases, tmp_path / "out", coarse, say=lambda m: None)
@@ -94,16 +73,31 @@ def test_a_log_of_another_scenario_is_not_taken_for_a_verified_case(coarse, tmp_
     assert again[0].skipped and again[0].summary["J"] == first[0].summary["J"]
 
 
-def test_independent_chains_run_in_parallel_and_keep_their_continuation(coarse, tmp_path):
+def test_independent_chains_run_at_once_keep_their_continuation_and_the_table_of_one_worker(coarse, tmp_path):
     cases = [study.Case("up0", {"terrain.height": 0.0}, (0.0,), "up"),
              study.Case("up10", {"terrain.height": 10.0}, (10.0,), "up"),
              study.Case("down30", {"terrain.height": 30.0}, (30.0,), "down"),
              study.Case("down20", {"terrain.height": 20.0}, (20.0,), "down")]
-    outcomes = study.run_study(cases, tmp_path / "out", coarse, say=lambda m: None, jobs=2)
+    outcomes = study.run_study(cases, tmp_path / "two", coarse, say=lambda m: None, workers=2)
+    alone = study.run_study(cases, tmp_path / "one", coarse, say=lambda m: None, workers=1)
     assert [o.case.label for o in outcomes] == ["up0", "up10", "down30", "down20"]
     assert all(o.verified for o in outcomes)
     assert [o.attempts[0] for o in outcomes] == ["from the equilibrium guess", "warm from up0",
                                                  "from the equilibrium guess", "warm from down30"]
+    tables = [study.results_rows(o) for o in (outcomes, alone)]
+    assert [r["J"] for r in tables[0]] == pytest.approx([r["J"] for r in tables[1]], rel=1e-9)
+    assert [r["attempts"] for r in tables[0]] == [r["attempts"] for r in tables[1]]
+
+
+def test_a_grid_continues_along_its_first_key_and_seeds_each_row_from_the_one_before(coarse, tmp_path):
+    cases = study.custom_cases(["terrain.height=0,10", "body.mass=100,110"])
+    assert [(c.label, c.chain, c.seed) for c in cases] == [
+        ("height0_mass100", "row0", ""), ("height10_mass100", "row0", ""),
+        ("height0_mass110", "row1", "height0_mass100"), ("height10_mass110", "row1", "")]
+    outcomes = study.run_study(cases, tmp_path / "out", coarse, say=lambda m: None)
+    assert all(o.verified for o in outcomes)
+    assert [o.attempts[0] for o in outcomes] == ["from the equilibrium guess", "warm from height0_mass100",
+                                                 "warm from height0_mass100", "warm from height0_mass110"]
 
 
 @pytest.mark.parametrize("sweep, message", [

@@ -185,6 +185,19 @@ def cmd_logs(args) -> int:
     return 0
 
 
+def _cluster_arguments(p: argparse.ArgumentParser, prefix: str = "") -> None:
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help=f"{prefix}run the tasks on this Dask scheduler "
+                   "(default: $TOWCABLE_SCHEDULER, else a local cluster)")
+    p.add_argument("--workers", type=int, help=f"{prefix}worker processes of the local cluster (default: one per core)")
+
+
+def _cluster_text(args) -> str:
+    from towcable import cluster
+
+    address = cluster.scheduler_address(args.scheduler)
+    return f"on the Dask scheduler {address}" if address else f"{args.workers or os.cpu_count()} local Dask workers"
+
+
 def cmd_study(args) -> int:
     import time
 
@@ -203,10 +216,9 @@ def cmd_study(args) -> int:
     out = Path(args.out) / args.name
     print(f"study '{args.name}': {len(cases)} cases, results in {out}")
     t0 = time.perf_counter()
-    jobs = args.jobs or min(os.cpu_count() or 1, 2)
     verify_on = args.verify_on or study.VERIFY_ON.get(args.name, "rigid")
-    outcomes = study.run_study(cases, out, args.scenario, settings,
-                               log_dir=Path(args.log_dir) / args.name, jobs=jobs, verify_on=verify_on)
+    outcomes = study.run_study(cases, out, args.scenario, settings, log_dir=Path(args.log_dir) / args.name,
+                               verify_on=verify_on, scheduler=args.scheduler, workers=args.workers)
     wall = time.perf_counter() - t0
     tables = study.write_tables(outcomes, out, args.name)
     data = [study_figures.CaseData(o) for o in outcomes]
@@ -220,7 +232,7 @@ def cmd_study(args) -> int:
     retried = sum(len(o.attempts) > 1 for o in solved)
     logged = sum(o.summary.get("wall_s") or 0.0 for o in outcomes if o.summary)
     rate = f"{60 * len(solved) / wall:.1f} cases per minute" if solved and wall > 0 else "no case solved"
-    timing = (f"Measured on this machine ({os.cpu_count()} cores, {jobs} chain(s) at once): this run solved "
+    timing = (f"Measured on this machine ({os.cpu_count()} cores, {_cluster_text(args)}): this run solved "
               f"{len(solved)} cases in {wall:.0f} s ({rate}), {retried} needed a retry, "
               f"{len(outcomes) - len(solved)} resumed from existing logs; the cases' IPOPT solves took "
               f"{logged:.0f} s in all (from their logs); "
@@ -284,7 +296,8 @@ def cmd_fly(args) -> int:
                                         _pair(args.gust_x_range, "--gust-x-range"))
         print(f"Monte Carlo: {campaign.flights} flights, open and closed loop, {campaign.turbulence} turbulence; "
               f"results in {out}", flush=True)
-        records = monte_carlo.run(s, campaign, options, out, lambda line: print(line, flush=True))
+        records = monte_carlo.run(s, campaign, options, out, lambda line: print(line, flush=True),
+                                  scheduler=args.scheduler, workers=args.workers)
         summary, files = monte_carlo.report(s, records, options, out)
         print(json.dumps(summary, indent=2))
         print(f"wrote {', '.join(str(f) for f in files)}")
@@ -375,8 +388,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also re-simulate every case on the elastic line (default: elastic for snatch, else rigid)")
     t.add_argument("--out", default="out/study", help="folder for the studies (one subfolder each)")
     t.add_argument("--log-dir", default="logs", help="folder for the cases' MCAP logs (one subfolder per study)")
-    t.add_argument("--jobs", type=int, default=0,
-                   help="continuation chains solved at once, each in its own process (0: one per core, at most 2)")
+    _cluster_arguments(t)
     t.set_defaults(func=cmd_study)
 
     f = sub.add_parser("fly", help="fly the manoeuvre through wind the planner does not know, on an elastic truth "
@@ -404,6 +416,7 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--gust-x-range", metavar="LO,HI", help="Monte Carlo: where the 200 m gust starts, drawn in, m")
     f.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=SET_HELP)
     f.add_argument("--json", help="path of the summary JSON (default: OUT/summary.json)")
+    _cluster_arguments(f, "Monte Carlo: ")
     f.add_argument("--out", default="out/fly", help="folder for the summary and the figures")
     f.add_argument("--log-dir", default="logs", help="folder for the flight's MCAP log (default: logs)")
     f.add_argument("--no-log", action="store_true", help="do not write a log")

@@ -1,8 +1,9 @@
 """Monte Carlo flights: N flights over seeds, each open loop and closed loop through its
 own wind (Dryden turbulence from the seed and, optionally, the paper's gust of an
 amplitude and a position drawn from given ranges), with a row per flight, the miss
-distribution, the tip paths of all flights and percentiles. Each flight's result is a
-file of its own, written when it ends, so an interrupted campaign resumes where it stopped."""
+distribution, the tip paths of all flights and percentiles. The flights are tasks on a
+Dask cluster (towcable.cluster); each one's result is a file of its own, written by the
+client when it ends, so an interrupted campaign resumes where it stopped."""
 
 from __future__ import annotations
 
@@ -16,10 +17,12 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
+from distributed import as_completed
 
-from towcable import runlog
+from towcable import cluster, runlog
 from towcable.actual_wind import ActualWind
 from towcable.flight_figures import miss_figure, paths_figure
+from towcable.fmu_build import build_elastic_fmu, build_fmu
 from towcable.guidance import GuidanceOptions, fly
 from towcable.scenario import Scenario
 
@@ -79,33 +82,53 @@ def _claim(out: Path, settings: dict) -> None:
 
 
 def run(s: Scenario, campaign: Campaign, options: GuidanceOptions, out: Path,
-        progress: Callable[[str], None] = print) -> list[dict]:
-    """Flies every flight not already on file; returns the records of all. A folder that
-    holds another campaign's flights is refused."""
+        progress: Callable[[str], None] = print, scheduler: str | None = None,
+        workers: int | None = None) -> list[dict]:
+    """Flies every flight not already on file, on the cluster (see towcable.cluster);
+    returns the records of all, in flight order. A folder that holds another campaign's
+    flights is refused."""
     _claim(out, {"scenario": s.to_dict(), "campaign": asdict(campaign), "options": asdict(options)})
-    records, started, flown = [], time.perf_counter(), 0
-    total = campaign.flights * len(LOOPS)
+    records, todo = {}, []
     for k in range(campaign.flights):
-        wind = campaign.wind(k)
         for loop in LOOPS:
             path = _flight_path(out, k, loop)
             if path.is_file():
-                records.append(json.loads(path.read_text()))
-                continue
-            result = fly(s, wind, GuidanceOptions(**{**asdict(options), "open_loop": loop == "open"}))
-            traj = result.trajectory
-            record = {"flight": k, "seed": wind.seed, "loop": loop, "wind": wind.to_dict(), "summary": result.summary,
-                      "tip": {"x": traj["x_tip"][::TIP_EVERY], "h": traj["h_tip"][::TIP_EVERY]}}
-            _write_atomically(path, record)
-            records.append(json.loads(path.read_text()))  # as a resumed campaign reads it (NaN as null)
-            flown += 1
-            done = len(records)
-            left = (time.perf_counter() - started) / flown * (total - done)
-            sm = result.summary
-            progress(f"[{done}/{total}] flight {k} {loop}: captured {sum(sm['captured'])}/{len(sm['captured'])}, "
-                     f"miss {', '.join(f'{m:.2f}' for m in sm['miss_m'])} m, ground strike {sm['ground_strike']}, "
-                     f"re-plan p95 {sm['replan_s_p95']:.3f} s; about {left / 60:.0f} min left")
-    return records
+                records[k, loop] = json.loads(path.read_text())
+            else:
+                todo.append((k, loop))
+    if todo:
+        with cluster.client(scheduler, workers) as c:
+            cluster.ship(c, [build_fmu(s.cable.n_links), build_elastic_fmu(options.truth_links), cluster.kernel_path()])
+            tasks = [c.submit(_fly, s, campaign.wind(k), options, k, loop, key=f"flight-{k}-{loop}", pure=False)
+                     for k, loop in todo]
+            _collect(tasks, records, out, campaign.flights * len(LOOPS), progress)
+    return [records[k, loop] for k in range(campaign.flights) for loop in LOOPS]
+
+
+def _fly(s: Scenario, wind: ActualWind, options: GuidanceOptions, k: int, loop: str) -> dict:
+    """One flight's task: its record."""
+    result = fly(s, wind, GuidanceOptions(**{**asdict(options), "open_loop": loop == "open"}))
+    traj = result.trajectory
+    return {"flight": k, "seed": wind.seed, "loop": loop, "wind": wind.to_dict(), "summary": result.summary,
+            "tip": {"x": traj["x_tip"][::TIP_EVERY], "h": traj["h_tip"][::TIP_EVERY]}}
+
+
+def _collect(tasks: list, records: dict, out: Path, total: int, progress: Callable[[str], None]) -> None:
+    """Writes each flight's record as its task ends, with a progress line."""
+    started, flown = time.perf_counter(), 0
+    for task in as_completed(tasks):
+        record = task.result()
+        task.release()
+        path = _flight_path(out, record["flight"], record["loop"])
+        _write_atomically(path, record)
+        records[record["flight"], record["loop"]] = json.loads(path.read_text())  # as a resume reads it (NaN as null)
+        flown += 1
+        left = (time.perf_counter() - started) / flown * (len(tasks) - flown)
+        sm = record["summary"]
+        progress(f"[{len(records)}/{total}] flight {record['flight']} {record['loop']}: captured "
+                 f"{sum(sm['captured'])}/{len(sm['captured'])}, miss {', '.join(f'{m:.2f}' for m in sm['miss_m'])} m, "
+                 f"ground strike {sm['ground_strike']}, re-plan p95 {sm['replan_s_p95']:.3f} s; "
+                 f"about {left / 60:.0f} min left")
 
 
 def _stats(records: list[dict], radius_m: float, replan_every_s: float) -> dict:

@@ -118,16 +118,21 @@ def _mesh_reason(mesh: MeshResult | None) -> str:
     return mesh.reason + ("; the first solve failed and was retried on its mesh halved" if mesh.retried_finer else "")
 
 
+def logged_plan(log: str | Path) -> Plan:
+    """The plan a run log holds."""
+    logged = runlog.read(log, {"/solution"})
+    solution = logged.first("/solution")
+    if solution is None:
+        raise ValueError(f"{log} holds no solution to warm-start from ({logged.state})")
+    return Plan.from_dict(solution)
+
+
 def _warm_plan(warm_start: Plan | str | Path | None) -> Plan | None:
     if warm_start is None or isinstance(warm_start, Plan):
         return warm_start
     if not isinstance(warm_start, (str, Path)):
         raise TypeError(f"solve: warm_start must be a Plan or the path of a run log, got {type(warm_start).__name__}")
-    logged = runlog.read(warm_start, {"/solution"})
-    solution = logged.first("/solution")
-    if solution is None:
-        raise ValueError(f"{warm_start} holds no solution to warm-start from ({logged.state})")
-    return Plan.from_dict(solution)
+    return logged_plan(warm_start)
 
 
 def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, log_dir: str | Path | None = None,

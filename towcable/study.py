@@ -1,30 +1,36 @@
-"""Parameter sweeps: one logged, verified solve per case, by continuation.
+"""Parameter sweeps: one logged, verified solve per case, by continuation, as a Dask task
+graph (towcable.cluster).
 
-Cases are solved in sweep order along chains; each warm-starts from the nearest case
-of its chain already verified, and independent chains may run in parallel processes.
-A case that fails is retried from its other solved neighbours, then from the
-equilibrium guess, before it is reported failed (with a mesh tolerance, each solve also
-retries itself on a finer control mesh, see optimizer.mesh). A case
-whose verified log exists is skipped, so an interrupted sweep resumes where it stopped."""
+Cases are solved in sweep order along chains: each case is a task that depends on the
+cases of its chain before it (and on its seed, a case of another chain: a grid's
+neighbour row), and warm-starts from the nearest of them that was verified, their plans
+travelling as data; independent chains run at once. A case that fails is retried from
+its other solved neighbours, then from the equilibrium guess, before it is reported
+failed (with a mesh tolerance, each solve also retries itself on a finer control mesh,
+see optimizer.mesh). A worker returns its case's log as bytes, which the client writes.
+A case whose verified log exists is skipped, so an interrupted sweep resumes where it
+stopped; a worker that dies loses only its task, which Dask runs again elsewhere."""
 
 from __future__ import annotations
 
-import concurrent.futures
 import csv
 import dataclasses
 import itertools
-import multiprocessing
+import os
 import re
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from distributed import as_completed
 
-from towcable import runlog, scenario as scn
+from towcable import cluster, runlog, scenario as scn
 from towcable.capture import Capture
+from towcable.fmu_build import build_elastic_fmu, build_fmu
 from towcable.optimizer.plan import Plan
-from towcable.run import solve
+from towcable.run import logged_plan, solve
 
 GUST_X = (200.0, 400.0)  # eq 68
 WIND_X = (0.0, 800.0)  # eq 69
@@ -40,6 +46,7 @@ class Case:
     overrides: dict  # dotted scenario keys -> values
     coords: tuple  # position in the sweep, for the nearest-neighbour continuation
     chain: str = ""  # cases of one chain warm-start only from each other
+    seed: str = ""  # the label of a case of another chain this one may also start from
 
 
 @dataclass
@@ -50,11 +57,7 @@ class Outcome:
     attempts: list[str] = field(default_factory=list)
     skipped: bool = False
     plan: Plan | None = None  # the solved plan, for neighbours to warm-start from
-
-    @property
-    def warm_start(self) -> Plan | Path:
-        """What a neighbour warm-starts from: the plan in memory, else the case's log."""
-        return self.plan if self.plan is not None else self.log
+    wall_s: float = 0.0  # the case's solves, retries included
 
     @property
     def verified(self) -> bool:
@@ -127,13 +130,21 @@ def _snatch_case(height: float, reel: str, speed: float | None) -> Case:
 
 
 def custom_cases(sweeps: list[str]) -> list[Case]:
+    """One key: a chain along it. Two: a grid whose rows (the second key fixed) continue
+    along the first key, each row's first case seeded by the neighbour row's."""
     if not 1 <= len(sweeps) <= 2:
         raise ValueError("a custom study needs one or two --sweep options")
     axes = [parse_sweep(s) for s in sweeps]
     cases = []
-    for combo in itertools.product(*[vals for _, vals in axes]):
-        label = "_".join(f"{k.split('.')[-1]}{v:g}" for (k, _), v in zip(axes, combo))
-        cases.append(Case(label, {k: v for (k, _), v in zip(axes, combo)}, tuple(float(v) for v in combo)))
+    rows = itertools.product(*[vals for _, vals in axes[1:]]) if len(axes) > 1 else [()]
+    for j, row in enumerate(rows):
+        for i, first in enumerate(axes[0][1]):
+            combo = (first, *row)
+            label = "_".join(f"{k.split('.')[-1]}{v:g}" for (k, _), v in zip(axes, combo))
+            seed = cases[-len(axes[0][1])].label if i == 0 and j > 0 else ""
+            chain = f"row{j}" if len(axes) > 1 else ""
+            cases.append(Case(label, {k: v for (k, _), v in zip(axes, combo)}, tuple(float(v) for v in combo),
+                              chain, seed))
     return cases
 
 
@@ -142,93 +153,138 @@ def _distance(a: Case, b: Case, scale: np.ndarray) -> float:
 
 
 def run_study(cases: list[Case], out: Path, scenario_path: str | Path | None = None, base_overrides: dict | None = None,
-              say=print, log_dir: Path | None = None, jobs: int = 1, verify_on: str = "rigid") -> list[Outcome]:
-    """Solves every case (continuation, retries, resume); returns their outcomes in case
-    order. Each case's run is logged in log_dir (default: out/logs) under a time-first
-    name. With jobs > 1, independent chains run in that many processes at once (each
-    solve then single-process). verify_on: as towcable.solve's, for every case."""
+              say=print, log_dir: Path | None = None, verify_on: str = "rigid", scheduler: str | None = None,
+              workers: int | None = None) -> list[Outcome]:
+    """Solves every case (continuation, retries, resume) on a Dask cluster (see
+    towcable.cluster: `scheduler`, else a local one of `workers` processes); returns their
+    outcomes in case order. Each case's run is logged in log_dir (default: out/logs) under a
+    time-first name. verify_on: as towcable.solve's, for every case."""
     out.mkdir(parents=True, exist_ok=True)
     log_dir = Path(log_dir) if log_dir is not None else out / "logs"
     log_dir.mkdir(parents=True, exist_ok=True)
     coords = np.array([c.coords for c in cases], dtype=float)
     scale = np.where(np.ptp(coords, axis=0) > 0, np.ptp(coords, axis=0), 1.0)
-    chains: dict[str, list[tuple[int, Case]]] = {}
-    for k, case in enumerate(cases, start=1):
-        chains.setdefault(case.chain, []).append((k, case))
-    jobs = max(1, min(jobs, len(chains)))
-    overrides = dict(base_overrides or {})
-    if jobs > 1:
-        overrides.setdefault("solver.workers", 1)
-    ctx = _Context(out, log_dir, scenario_path, overrides, scale, len(cases), verify_on)
+    overrides = {**(base_overrides or {}), "solver.workers": 1}  # a Dask worker is one thread
+    posed = {k: _case_scenario(scenario_path, overrides, case) for k, case in enumerate(cases, start=1)}
+    done = _resumed(cases, posed, log_dir, verify_on, say)
     t0 = time.perf_counter()
-    results: dict[int, Outcome] = {}
-    if jobs == 1:
-        for chain in chains.values():
-            results.update(_run_chain(ctx, chain, say))
-    else:
-        mp = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
-        with concurrent.futures.ProcessPoolExecutor(jobs, mp_context=mp) as pool:
-            for done in pool.map(_run_chain, [ctx] * len(chains), list(chains.values()), [print] * len(chains)):
-                results.update(done)
-    outcomes = [results[k] for k in sorted(results)]
+    if len(done) < len(cases):
+        with cluster.client(scheduler, workers) as c:
+            cluster.ship(c, _built_files(posed[1][1], verify_on))
+            _solve_all(c, cases, posed, done, _Context(scale, len(cases), verify_on), log_dir, say)
+    outcomes = [done[k] for k in sorted(done)]
     say(f"{sum(o.verified for o in outcomes)}/{len(cases)} verified in {time.perf_counter() - t0:.0f} s")
     return outcomes
 
 
-@dataclass
+@dataclass(frozen=True)
 class _Context:
-    out: Path
-    log_dir: Path
-    scenario_path: str | Path | None  # a file or a packaged scenario's name
-    overrides: dict
+    """What every case's task shares (no path of the client's: workers share no files)."""
+
     scale: np.ndarray
     total: int
     verify_on: str = "rigid"
 
 
-def _run_chain(ctx: _Context, chain: list[tuple[int, Case]], say) -> dict[int, Outcome]:
-    """Solves one chain's cases in order, each from its nearest verified predecessor."""
-    done: dict[int, Outcome] = {}
-    times = []
-    for position, (k, case) in enumerate(chain):
-        found = _verified_log(ctx.log_dir, case, _case_scenario(ctx, case)[1], ctx.verify_on)
+@dataclass
+class _CaseRun:
+    """A task's answer: the case's outcome and its log, as bytes, for the client to write."""
+
+    k: int
+    outcome: Outcome
+    log_name: str
+    log_bytes: bytes
+
+
+def _built_files(s: scn.Scenario, verify_on: str) -> list[Path]:
+    """The FMUs and the kernel a case's task needs, built here once, to ship to the workers."""
+    files = [build_fmu(s.cable.n_links), cluster.kernel_path()]
+    return files + [build_elastic_fmu(s.cable.n_links)] if verify_on == "elastic" else files
+
+
+def _resumed(cases: list[Case], posed: dict, log_dir: Path, verify_on: str, say) -> dict[int, Outcome]:
+    """The cases whose verified log exists, with their plans read from it."""
+    done = {}
+    for k, case in enumerate(cases, start=1):
+        found = _verified_log(log_dir, case, posed[k][1], verify_on)
         if found is not None:
-            done[k] = Outcome(case, found[1], found[0], skipped=True)
-            say(f"[{k}/{ctx.total}] {case.label}: verified log exists, skipped")
-            continue
-        start = time.perf_counter()
-        done[k] = outcome = _solve_case(ctx, case, [o for o in done.values() if o.verified])
-        times.append(time.perf_counter() - start)
-        left = (len(chain) - position - 1) * float(np.mean(times))
-        sm = outcome.summary or {}
-        say(f"[{k}/{ctx.total}] {case.label}: {'verified' if outcome.verified else 'FAILED'} "
-            f"J = {sm.get('J', float('nan')):.3f} ({outcome.attempts[-1]}, {times[-1]:.1f} s); "
-            f"about {left:.0f} s left in this chain")
+            done[k] = Outcome(case, found[1], found[0], skipped=True, plan=logged_plan(found[0]))
+            say(f"[{k}/{len(cases)}] {case.label}: verified log exists, skipped")
     return done
 
 
-def _case_scenario(ctx: _Context, case: Case) -> tuple[dict, scn.Scenario]:
+def _sources(cases: list[Case]) -> dict[int, list[int]]:
+    """Per case, the cases it may warm-start from: those of its chain before it, and its seed."""
+    index = {case.label: k for k, case in enumerate(cases, start=1)}
+    sources: dict[int, list[int]] = {}
+    for k, case in enumerate(cases, start=1):
+        earlier = [j for j in range(1, k) if cases[j - 1].chain == case.chain]
+        sources[k] = earlier + ([index[case.seed]] if case.seed else [])
+    return sources
+
+
+def _solve_all(c, cases: list[Case], posed: dict, done: dict[int, Outcome], ctx: _Context, log_dir: Path,
+               say) -> None:
+    """Submits every case not done as a task on those it may start from, and writes each
+    log as its task ends (so an interruption loses only the cases still running)."""
+    inputs: dict[int, object] = dict(done)
+    runs = []
+    for k, sources in _sources(cases).items():
+        if k in done:
+            continue
+        given, s = posed[k]
+        run = c.submit(_solve_case, k, cases[k - 1], given, s, ctx, *[inputs[j] for j in sources],
+                       key=f"case-{k}-{case_id(cases[k - 1])}", pure=False)
+        inputs[k] = c.submit(_outcome_of, run, key=f"outcome-{k}-{case_id(cases[k - 1])}", pure=False)
+        runs.append(run)
+    started, solved = time.perf_counter(), 0
+    for run in as_completed(runs):
+        r: _CaseRun = run.result()
+        run.release()
+        path = log_dir / r.log_name
+        partial = path.with_suffix(".partial")
+        partial.write_bytes(r.log_bytes)
+        os.replace(partial, path)
+        done[r.k] = outcome = dataclasses.replace(r.outcome, log=path)
+        solved += 1
+        left = (time.perf_counter() - started) / solved * (len(runs) - solved)
+        sm = outcome.summary or {}
+        say(f"[{r.k}/{ctx.total}] {outcome.case.label}: {'verified' if outcome.verified else 'FAILED'} "
+            f"J = {sm.get('J', float('nan')):.3f} ({outcome.attempts[-1]}, {outcome.wall_s:.1f} s); "
+            f"about {left:.0f} s left")
+
+
+def _outcome_of(run: _CaseRun) -> Outcome:
+    """The outcome alone, for the cases that start from it (the log stays behind)."""
+    return run.outcome
+
+
+def _case_scenario(scenario_path: str | Path | None, overrides: dict, case: Case) -> tuple[dict, scn.Scenario]:
     """The case's scenario as given and resolved (named after the case)."""
-    given = scn.read_raw(ctx.scenario_path, {**ctx.overrides, **case.overrides})
+    given = scn.read_raw(scenario_path, {**overrides, **case.overrides})
     return given, dataclasses.replace(scn.Scenario.from_dict(given), name=case_id(case))
 
 
-def _solve_case(ctx: _Context, case: Case, solved: list[Outcome]) -> Outcome:
-    given, s = _case_scenario(ctx, case)
-    log = ctx.log_dir / runlog.log_name(s)
-    neighbours = sorted(solved, key=lambda o: _distance(o.case, case, ctx.scale))
-    attempts = [(f"warm from {o.case.label}", o.warm_start) for o in neighbours[:3]]
+def _solve_case(k: int, case: Case, given: dict, s: scn.Scenario, ctx: _Context, *earlier: Outcome) -> _CaseRun:
+    """A case's task: solved from its nearest verified sources, then from the equilibrium
+    guess, logged in a folder of the worker's own."""
+    started = time.perf_counter()
+    neighbours = sorted((o for o in earlier if o.verified), key=lambda o: _distance(o.case, case, ctx.scale))
+    attempts = [(f"warm from {o.case.label}", o.plan) for o in neighbours[:3]]
     attempts.append(("from the equilibrium guess", None))
-    outcome = Outcome(case, None, log)
-    for how, warm in attempts:
-        outcome.attempts.append(how)
-        result = solve(s, warm_start=warm, log_path=log, given=given, verify_on=ctx.verify_on)
-        if result.interrupted:
-            raise KeyboardInterrupt
-        outcome.summary, outcome.plan = result.summary, result.plan
-        if outcome.verified:
-            break
-    return outcome
+    with tempfile.TemporaryDirectory(prefix="towcable-case-") as tmp:
+        log = Path(tmp) / runlog.log_name(s)
+        outcome = Outcome(case, None, Path(log.name))
+        for how, warm in attempts:
+            outcome.attempts.append(how)
+            result = solve(s, warm_start=warm, log_path=log, given=given, verify_on=ctx.verify_on)
+            if result.interrupted:
+                raise KeyboardInterrupt
+            outcome.summary, outcome.plan = result.summary, result.plan
+            if outcome.verified:
+                break
+        outcome.wall_s = time.perf_counter() - started
+        return _CaseRun(k, outcome, log.name, log.read_bytes())
 
 
 def _verified_log(log_dir: Path, case: Case, s: scn.Scenario, verify_on: str) -> tuple[Path, dict] | None:

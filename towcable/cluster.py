@@ -1,0 +1,90 @@
+"""Where studies and Monte Carlo campaigns run their tasks: on Dask, in a LocalCluster
+started in this process (one single-threaded worker process per core) by default, or on
+an existing cluster given by its scheduler's address (or $TOWCABLE_SCHEDULER).
+
+Workers share no filesystem with the client: the FMUs and the compiled kernel a task
+needs travel once to each worker, as it joins, into its own cache (a worker built from
+other sources, e.g. by another compiler, builds its own); results, logs included, come
+back as data."""
+
+from __future__ import annotations
+
+import logging
+import os
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterator
+
+from distributed import Client, LocalCluster, WorkerPlugin
+
+from towcable.fmi.native import cache_root
+from towcable.optimizer.native import library
+
+SCHEDULER_ENV = "TOWCABLE_SCHEDULER"
+CONNECT_TIMEOUT_S = 5.0
+PLUGIN_NAME = "towcable-cache"
+
+
+class ClusterError(ValueError):
+    """The cluster cannot be reached or started."""
+
+
+def scheduler_address(given: str | None = None) -> str | None:
+    """The scheduler asked for: `given`, else $TOWCABLE_SCHEDULER; None: a local cluster."""
+    return given or os.environ.get(SCHEDULER_ENV) or None
+
+
+@contextmanager
+def client(scheduler: str | None = None, workers: int | None = None) -> Iterator[Client]:
+    """A Dask client on the scheduler (see scheduler_address), or on a LocalCluster of
+    `workers` single-threaded processes (default: one per core), closed on exit."""
+    address = scheduler_address(scheduler)
+    if address is not None:
+        try:
+            c = Client(address, timeout=f"{CONNECT_TIMEOUT_S}s")
+        except (OSError, TimeoutError, ValueError) as e:
+            raise ClusterError(f"cannot reach the Dask scheduler at {address!r} within {CONNECT_TIMEOUT_S:g} s "
+                               f"({type(e).__name__}: {e}); give --scheduler tcp://HOST:PORT of a running "
+                               "scheduler, or none for a local cluster") from None
+        try:
+            yield c
+        finally:
+            c.close()
+        return
+    n = workers or os.cpu_count() or 1
+    if not 1 <= n <= 256:
+        raise ClusterError(f"workers = {n}: allowed range is [1, 256]")
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                      silence_logs=logging.ERROR) as cluster, Client(cluster) as c:
+        yield c
+
+
+class CacheFiles(WorkerPlugin):
+    """Puts the client's built files (paths relative to the cache root) into a worker's
+    cache as it joins, where an identical build would be; a file already there stays."""
+
+    def __init__(self, files: dict[str, bytes]):
+        self.files = files
+
+    def setup(self, worker) -> None:
+        root = cache_root()
+        for relative, data in self.files.items():
+            target = root / relative
+            if target.is_file():
+                continue
+            target.parent.mkdir(parents=True, exist_ok=True)
+            partial = target.with_name(f"{target.name}.{os.getpid()}.partial")
+            partial.write_bytes(data)
+            os.replace(partial, target)
+
+
+def ship(c: Client, paths: list[Path]) -> None:
+    """Sends these built files (under the cache root) to every worker, now and as it joins."""
+    root = cache_root().resolve()
+    files = {str(Path(p).resolve().relative_to(root)): Path(p).read_bytes() for p in paths}
+    c.register_plugin(CacheFiles(files), name=PLUGIN_NAME)
+
+
+def kernel_path() -> Path:
+    """The compiled shooting kernel's file, built unless cached."""
+    return Path(library()._name)
