@@ -3,25 +3,33 @@ ends, so a killed campaign resumes without flying a finished flight again; a fol
 another campaign is refused; the report's percentiles are those of the flights."""
 
 import json
+from contextlib import contextmanager
 
 import numpy as np
 import pytest
+from distributed import Client, LocalCluster
 
 import towcable
 from towcable import monte_carlo
 from towcable.guidance import GuidanceOptions
 
 
+@contextmanager
+def in_process(scheduler=None, workers=None):
+    """A cluster of one worker thread in this process, where the stood-in fly() is."""
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as lc, \
+            Client(lc) as c:
+        yield c
+
+
 @pytest.fixture
 def fake_fly(monkeypatch):
     """fly() stood in by a flight whose miss is its seed (m) over 10, closed loop a tenth of
-    that; `kill_at` makes call number kill_at raise KeyboardInterrupt, as a Ctrl-C would."""
-    state = {"calls": [], "kill_at": None}
+    that, flown on a cluster in this process."""
+    state = {"calls": []}
 
     def fly(s, wind, options):
         state["calls"].append((wind.seed, options.open_loop))
-        if len(state["calls"]) == state["kill_at"]:
-            raise KeyboardInterrupt
         miss = wind.seed / 10.0 * (1.0 if options.open_loop else 0.1)
         summary = {"captured": [miss <= options.capture_radius_m] * 2, "miss_m": [miss, miss / 2],
                    "min_clearance_m": 1.0, "ground_strike": False, "J_flown": 1.0, "peak_tension_N": 1.0,
@@ -29,20 +37,25 @@ def fake_fly(monkeypatch):
         return towcable.FlightResult(s, wind, options, summary, {"x_tip": [0.0, 1.0], "h_tip": [5.0, 2.0]})
 
     monkeypatch.setattr(monte_carlo, "fly", fly)
+    monkeypatch.setattr(monte_carlo.cluster, "client", in_process)
     return state
 
 
 def test_a_killed_campaign_resumes_without_flying_a_finished_flight_again(tmp_path, fake_fly):
     s, campaign = towcable.load_scenario("paper"), monte_carlo.Campaign(3, seed0=10)
-    options = GuidanceOptions(capture_radius_m=1.05)  # open loop, seeds 11 and 12 miss (1.1, 1.2 m)
-    fake_fly["kill_at"] = 4
+    options = GuidanceOptions(capture_radius_m=1.05, truth_links=6)  # open loop, seeds 11 and 12 miss (1.1, 1.2 m)
+
+    def ctrl_c_after_three(line: str) -> None:
+        if line.startswith("[3/6]"):
+            raise KeyboardInterrupt
     with pytest.raises(KeyboardInterrupt):
-        monte_carlo.run(s, campaign, options, tmp_path, lambda line: None)
-    assert len(list((tmp_path / "flights").glob("*.json"))) == 3
+        monte_carlo.run(s, campaign, options, tmp_path, ctrl_c_after_three)
+    on_file = {(int(f.stem[:5]), f.stem[6:]) for f in (tmp_path / "flights").glob("*.json")}
+    assert len(on_file) == 3
     fake_fly["calls"].clear()
-    fake_fly["kill_at"] = None
     records = monte_carlo.run(s, campaign, options, tmp_path, lambda line: None)
-    assert fake_fly["calls"] == [(11, False), (12, True), (12, False)]
+    flown = {(seed - 10, "open" if open_loop else "closed") for seed, open_loop in fake_fly["calls"]}
+    assert len(fake_fly["calls"]) == 3 and flown.isdisjoint(on_file)
     assert sorted((r["flight"], r["loop"]) for r in records) == [(k, loop) for k in range(3) for loop in
                                                                   ("closed", "open")]
     summary, files = monte_carlo.report(s, records, options, tmp_path)
