@@ -175,6 +175,10 @@ def test_bad_optimizer_options_name_the_field_and_the_allowed_values():
     (["--monte-carlo", "0"], "flights = 0: allowed range"),
     (["--turbulence", "light", "--seed", "-1"], "seed = -1: allowed range is [0, 2^63)"),
     (["--monte-carlo", "3", "--gust", "5"], "--gust: for one flight; a Monte Carlo"),
+    (["--workers", "2"], "--workers: for a Monte Carlo campaign (--monte-carlo N); one flight runs here"),
+    (["--monte-carlo", "1", "--workers", "0"], "workers = 0: allowed range is [1, 256]"),
+    (["--replan-timing", "cpu"], "argument --replan-timing: invalid choice: 'cpu'"),
+    (["--replan-iterations", "0"], "replan_iterations = 0: allowed range is [1, 1000]"),
 ])
 def test_fly_reports_bad_input_without_a_traceback(args, message, tmp_path):
     r = subprocess.run([sys.executable, "-m", "towcable.cli", "fly", "--out", str(tmp_path), "--no-log", *args],

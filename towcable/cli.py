@@ -302,6 +302,11 @@ def cmd_fly(args) -> int:
         print(json.dumps(summary, indent=2))
         print(f"wrote {', '.join(str(f) for f in files)}")
         return 0
+    cluster_flags = [flag for flag, given in (("--scheduler", args.scheduler), ("--workers", args.workers is not None))
+                     if given]
+    if cluster_flags:
+        raise ValueError(f"{', '.join(cluster_flags)}: for a Monte Carlo campaign (--monte-carlo N); one flight "
+                         "runs here")
     wind = _flight_wind(args)
     log = None
     if not args.no_log:

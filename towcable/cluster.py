@@ -51,7 +51,7 @@ def client(scheduler: str | None = None, workers: int | None = None) -> Iterator
         finally:
             c.close()
         return
-    n = workers or os.cpu_count() or 1
+    n = (os.cpu_count() or 1) if workers is None else workers
     if not 1 <= n <= 256:
         raise ClusterError(f"workers = {n}: allowed range is [1, 256]")
     with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
