@@ -47,7 +47,9 @@ def dask_cluster(tmp_path):
             (home / "cwd").mkdir(parents=True)
             caches.append(home / "cache")
             env = {**os.environ, "TOWCABLE_CACHE": str(home / "cache")}
+            deadline = time.monotonic() + 60.0
             while not file.is_file():
+                assert time.monotonic() < deadline, "the scheduler did not start within 60 s"
                 time.sleep(0.1)
             procs.append(subprocess.Popen([*dask_command(), "worker", "--scheduler-file", str(file), "--nthreads", "1",
                                            "--no-nanny", "--no-dashboard", "--local-directory", str(home / "cwd")],
