@@ -25,8 +25,11 @@ class _Model(Structure):
                 ("constant", c_int)]
 
 
+SOURCE = Path(__file__).parent / "native" / "integrate.c"
+
+
 def _library():
-    lib = load(Path(__file__).parent / "native" / "integrate.c")
+    lib = load(SOURCE)
     lib.integrate.argtypes = [POINTER(_Model), POINTER(c_double), c_int, POINTER(c_double), c_double,
                               POINTER(c_double), c_long, POINTER(c_double), POINTER(c_long), POINTER(c_char), c_int]
     lib.integrate.restype = c_int

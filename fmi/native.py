@@ -59,6 +59,11 @@ def _key(sources: tuple[Path, ...]) -> str:
 @lru_cache(maxsize=None)
 def load(source: Path, headers: tuple[Path, ...] = ()) -> CDLL:
     """The shared library of one C source (with the headers it includes, for the cache key)."""
+    return CDLL(str(built(source, headers)))
+
+
+def built(source: Path, headers: tuple[Path, ...] = ()) -> Path:
+    """The file of that shared library, compiled unless an identical build is cached."""
     target = cache_root() / "native" / f"{source.stem}-{_key((source, *headers))}.so"
     if not target.is_file():
         target.parent.mkdir(parents=True, exist_ok=True)
@@ -70,4 +75,4 @@ def load(source: Path, headers: tuple[Path, ...] = ()) -> CDLL:
             if result.returncode != 0:
                 raise NativeBuildError(f"compiling {source.name} failed:\n{' '.join(cmd)}\n{result.stderr}")
             os.replace(out, target)
-    return CDLL(str(target))
+    return target

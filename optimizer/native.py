@@ -15,12 +15,13 @@ from towcable.fmi.native import doubles, load, pointer
 from towcable.optimizer.shooting import Interval, IntervalBatch, IntervalResult
 
 NATIVE = Path(__file__).parent / "native"
+SOURCES = (NATIVE / "shooting.c", (NATIVE / "shooting.h",))  # the kernel's source and the headers it includes
 MESSAGE_SIZE = 256
 
 
 def library() -> CDLL:
     """The kernel, built unless an identical build is cached."""
-    lib = load(NATIVE / "shooting.c", (NATIVE / "shooting.h",))
+    lib = load(*SOURCES)
     d = POINTER(c_double)
     lib.shooting_integrate.argtypes = ([POINTER(_Model), c_int, d, d, d, d, c_int, c_int] + [d] * 4
                                        + [POINTER(c_char), c_int])

@@ -270,7 +270,7 @@ def _flight_wind(args):
 
 
 def cmd_fly(args) -> int:
-    from towcable import flight_figures, monte_carlo, runlog
+    from towcable import flight_figures, runlog
     from towcable.flight_log import FlightLog
     from towcable.guidance import GuidanceOptions, fly
     from towcable.report import flight_text
@@ -286,6 +286,8 @@ def cmd_fly(args) -> int:
                               replan_iterations=args.replan_iterations, fallback_iterations=args.replan_iterations)
     out = Path(args.out)
     if args.monte_carlo is not None:
+        from towcable import monte_carlo  # on Dask, whose import a single flight does without
+
         single = [flag for flag, given in (("--gust", args.gust is not None), ("--cosine-gust", args.cosine_gust),
                                            ("--open-loop", args.open_loop), ("--json", args.json)) if given]
         if single:

@@ -17,8 +17,9 @@ from typing import Iterator
 
 from distributed import Client, LocalCluster, WorkerPlugin
 
-from towcable.fmi.native import cache_root
-from towcable.optimizer.native import library
+from towcable.fmi import integrator
+from towcable.fmi.native import built, cache_root
+from towcable.optimizer import native
 
 SCHEDULER_ENV = "TOWCABLE_SCHEDULER"
 CONNECT_TIMEOUT_S = 5.0
@@ -85,6 +86,7 @@ def ship(c: Client, paths: list[Path]) -> None:
     c.register_plugin(CacheFiles(files), name=PLUGIN_NAME)
 
 
-def kernel_path() -> Path:
-    """The compiled shooting kernel's file, built unless cached."""
-    return Path(library()._name)
+def native_libraries() -> list[Path]:
+    """The compiled helpers' files (the shooting kernel, the verifier's integrator), built
+    unless cached."""
+    return [built(*native.SOURCES), built(integrator.SOURCE)]

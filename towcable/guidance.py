@@ -437,11 +437,12 @@ class _Flight:
         outcome, res, iterations, message, self.carried = "failed", None, 0, "", None
         attempts = [(False, o.replan_iterations, HARD_SHARE if end_game else 1.0), (True, o.fallback_iterations, 1.0)]
         for soft, cap, share in attempts:
-            left = share * latency - (time.perf_counter() - started) - SETUP_S
             if o.replan_timing == "latency":
                 left = self.s.solver.max_wall_s
-            elif left < MIN_SOLVE_S:
-                break
+            else:
+                left = share * latency - (time.perf_counter() - started) - SETUP_S
+                if left < MIN_SOLVE_S:
+                    break
             try:
                 trial = self.planner.solve(s, x, start, cap, left, soft)
             except (ScenarioError, FMUError, ValueError):

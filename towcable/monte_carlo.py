@@ -98,7 +98,8 @@ def run(s: Scenario, campaign: Campaign, options: GuidanceOptions, out: Path,
                 todo.append((k, loop))
     if todo:
         with cluster.client(scheduler, workers) as c:
-            cluster.ship(c, [build_fmu(s.cable.n_links), build_elastic_fmu(options.truth_links), cluster.kernel_path()])
+            cluster.ship(c, [build_fmu(s.cable.n_links), build_elastic_fmu(options.truth_links),
+                             *cluster.native_libraries()])
             tasks = [c.submit(_fly, s, campaign.wind(k), options, k, loop, key=f"flight-{k}-{loop}", pure=False)
                      for k, loop in todo]
             _collect(tasks, records, out, campaign.flights * len(LOOPS), progress)

@@ -170,7 +170,7 @@ def run_study(cases: list[Case], out: Path, scenario_path: str | Path | None = N
     t0 = time.perf_counter()
     if len(done) < len(cases):
         with cluster.client(scheduler, workers) as c:
-            cluster.ship(c, _built_files(posed[1][1], verify_on))
+            cluster.ship(c, _built_files([s for _, s in posed.values()], verify_on))
             _solve_all(c, cases, posed, done, _Context(scale, len(cases), verify_on), log_dir, say)
     outcomes = [done[k] for k in sorted(done)]
     say(f"{sum(o.verified for o in outcomes)}/{len(cases)} verified in {time.perf_counter() - t0:.0f} s")
@@ -196,10 +196,12 @@ class _CaseRun:
     log_bytes: bytes
 
 
-def _built_files(s: scn.Scenario, verify_on: str) -> list[Path]:
-    """The FMUs and the kernel a case's task needs, built here once, to ship to the workers."""
-    files = [build_fmu(s.cable.n_links), cluster.kernel_path()]
-    return files + [build_elastic_fmu(s.cable.n_links)] if verify_on == "elastic" else files
+def _built_files(scenarios: list[scn.Scenario], verify_on: str) -> list[Path]:
+    """The FMUs and compiled helpers the cases' tasks need, built here once, to ship to the
+    workers."""
+    links = sorted({s.cable.n_links for s in scenarios})
+    elastic = [build_elastic_fmu(n) for n in links] if verify_on == "elastic" else []
+    return [*map(build_fmu, links), *elastic, *cluster.native_libraries()]
 
 
 def _resumed(cases: list[Case], posed: dict, log_dir: Path, verify_on: str, say) -> dict[int, Outcome]:
