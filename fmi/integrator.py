@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from towcable.fmi.instance import FMUInstance
-from towcable.fmi.native import doubles, load, pointer
+from towcable.fmi.native import DOPRI5_HEADER, doubles, load, pointer
 
 MAX_STEPS = 1_000_000  # per call: a cap that no sound integration of a manoeuvre reaches
 MESSAGE_SIZE = 256
@@ -26,10 +26,11 @@ class _Model(Structure):
 
 
 SOURCE = Path(__file__).parent / "native" / "integrate.c"
+SOURCES = (SOURCE, (DOPRI5_HEADER,))  # the C file, and the headers of its cache key
 
 
 def _library():
-    lib = load(SOURCE)
+    lib = load(*SOURCES)
     lib.integrate.argtypes = [POINTER(_Model), POINTER(c_double), c_int, POINTER(c_double), c_double,
                               POINTER(c_double), c_long, POINTER(c_double), POINTER(c_long), POINTER(c_char), c_int]
     lib.integrate.restype = c_int

@@ -17,6 +17,8 @@ import numpy as np
 
 CFLAGS = ["-std=c11", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra"]
 FMI_HEADERS = Path(fmpy.__file__).parent / "c-code"
+DOPRI5_HEADER = Path(__file__).parent / "native" / "dopri5.h"
+"""The Dormand-Prince stepper, shared by the compiled integrator and the FMUs' embedded solver."""
 
 
 class NativeBuildError(RuntimeError):

@@ -89,4 +89,4 @@ def ship(c: Client, paths: list[Path]) -> None:
 def native_libraries() -> list[Path]:
     """The compiled helpers' files (the shooting kernel, the verifier's integrator), built
     unless cached."""
-    return [built(*native.SOURCES), built(integrator.SOURCE)]
+    return [built(*native.SOURCES), built(*integrator.SOURCES)]

@@ -7,6 +7,7 @@
  * The integration stops exactly at every node (where a linear control has a kink and a
  * constant one jumps) and at every output time, so the right-hand side is smooth over
  * every step. */
+#include "dopri5.h"
 #include "fmi2FunctionTypes.h"
 
 #include <math.h>
@@ -39,19 +40,6 @@ typedef struct {
     int size;
 } Rhs;
 
-/* Dormand-Prince 5(4): nodes, stages, 5th-order weights and the error weights (5th - 4th). */
-static const double C[7] = {0.0, 1.0 / 5, 3.0 / 10, 4.0 / 5, 8.0 / 9, 1.0, 1.0};
-static const double A[7][6] = {
-    {0},
-    {1.0 / 5},
-    {3.0 / 40, 9.0 / 40},
-    {44.0 / 45, -56.0 / 15, 32.0 / 9},
-    {19372.0 / 6561, -25360.0 / 2187, 64448.0 / 6561, -212.0 / 729},
-    {9017.0 / 3168, -355.0 / 33, 46732.0 / 5247, 49.0 / 176, -5103.0 / 18656},
-    {35.0 / 384, 0.0, 500.0 / 1113, 125.0 / 192, -2187.0 / 6784, 11.0 / 84}};
-static const double E[7] = {71.0 / 57600, 0.0, -71.0 / 16695, 71.0 / 1920, -17253.0 / 339200, 22.0 / 525,
-                            -1.0 / 40};
-
 static void controls_at(Rhs *r, double t)
 {
     const IntegratorModel *m = r->m;
@@ -68,8 +56,9 @@ static void controls_at(Rhs *r, double t)
     }
 }
 
-static int rhs(Rhs *r, double t, const double *x, double *f)
+static int rhs(void *context, double t, const double *x, double *f)
 {
+    Rhs *r = (Rhs *)context;
     const IntegratorModel *m = r->m;
     fmi2Status s;
     controls_at(r, t);
@@ -84,27 +73,14 @@ failed:
     return (int)s;
 }
 
-/* Weighted RMS norm of the error estimate, Hairer's way. */
-static double error_norm(int nx, const double *err, const double *x, const double *xn, double rtol,
-                         const double *atol)
-{
-    double s = 0.0;
-    int i;
-    for (i = 0; i < nx; i++) {
-        double scale = atol[i] + rtol * fmax(fabs(x[i]), fabs(xn[i]));
-        s += (err[i] / scale) * (err[i] / scale);
-    }
-    return sqrt(s / nx);
-}
-
 /* From ta to tb (the control smooth in between), adapting the step; *h is the step to try. */
 static int segment(Rhs *r, double ta, double tb, double *x, double *h, double rtol, const double *atol,
-                   long max_steps, long *steps, double *k[7], double *xs, double *err)
+                   long max_steps, long *steps, Dopri5Work *w)
 {
     const int nx = r->m->nx;
     double t = ta;
-    int i, s, j, status;
-    if ((status = rhs(r, t, x, k[0]))) return status;
+    int status;
+    if ((status = rhs(r, t, x, w->k[0]))) return status;
     while (t < tb) {
         double step = fmin(*h, tb - t), norm;
         int last = step >= tb - t;
@@ -112,26 +88,14 @@ static int segment(Rhs *r, double ta, double tb, double *x, double *h, double rt
             snprintf(r->message, (size_t)r->size, "more than %ld steps by t = %.9g s", max_steps, t);
             return (int)fmi2Error;
         }
-        for (s = 1; s < 7; s++) {
-            for (i = 0; i < nx; i++) {
-                double acc = 0.0;
-                for (j = 0; j < s; j++) acc += A[s][j] * k[j][i];
-                xs[i] = x[i] + step * acc;
-            }
-            if ((status = rhs(r, t + C[s] * step, xs, k[s]))) return status;
-        }
-        for (i = 0; i < nx; i++) {
-            double acc = 0.0;
-            for (j = 0; j < 7; j++) acc += E[j] * k[j][i];
-            err[i] = step * acc;
-        }
-        norm = error_norm(nx, err, x, xs, rtol, atol);
+        if ((status = dopri5_try(rhs, r, t, x, step, w))) return status;
+        norm = dopri5_error_norm(nx, w->err, x, w->xs, rtol, atol);
         if (norm <= 1.0) {
             t = last ? tb : t + step;
-            memcpy(x, xs, sizeof(double) * (size_t)nx);
-            memcpy(k[0], k[6], sizeof(double) * (size_t)nx); /* first same as last */
+            memcpy(x, w->xs, sizeof(double) * (size_t)nx);
+            memcpy(w->k[0], w->k[6], sizeof(double) * (size_t)nx); /* first same as last */
         }
-        *h = step * fmin(5.0, fmax(0.2, 0.9 * pow(norm > 1e-300 ? norm : 1e-300, -0.2)));
+        *h = dopri5_next_step(step, norm);
         if (t < tb && *h < 1e-12 * fmax(1.0, fabs(t))) {
             snprintf(r->message, (size_t)r->size, "step size underflow at t = %.9g s", t);
             return (int)fmi2Error;
@@ -146,7 +110,8 @@ int integrate(const IntegratorModel *m, const double *x0, int n_out, const doubl
               const double *atol, long max_steps, double *x_out, long *evaluations, char *message, int size)
 {
     const int nx = m->nx;
-    double *buf = calloc((size_t)nx * 10 + (size_t)m->nu, sizeof(double)), *k[7], *x, *xs, *err;
+    double *buf = calloc((size_t)nx * 10 + (size_t)m->nu, sizeof(double)), *x;
+    Dopri5Work w;
     double t = t_out[0], h = 1e-3 * (t_out[n_out - 1] - t_out[0] + 1.0);
     long steps = 0;
     int o = 1, status = 0, i;
@@ -155,11 +120,12 @@ int integrate(const IntegratorModel *m, const double *x0, int n_out, const doubl
         snprintf(message, (size_t)size, "out of memory");
         return (int)fmi2Fatal;
     }
-    for (i = 0; i < 7; i++) k[i] = buf + (size_t)i * nx;
+    w.nx = nx;
+    for (i = 0; i < 7; i++) w.k[i] = buf + (size_t)i * nx;
     x = buf + 7 * (size_t)nx;
-    xs = x + nx;
-    err = xs + nx;
-    r.u = err + nx;
+    w.xs = x + nx;
+    w.err = w.xs + nx;
+    r.u = w.err + nx;
     memcpy(r.u, m->inputs, sizeof(double) * (size_t)m->nu);
     memcpy(x, x0, sizeof(double) * (size_t)nx);
     memcpy(x_out, x0, sizeof(double) * (size_t)nx);
@@ -167,7 +133,7 @@ int integrate(const IntegratorModel *m, const double *x0, int n_out, const doubl
         double next = t_out[o];
         while (r.node < m->n_nodes - 2 && m->t_nodes[r.node + 1] <= t) r.node++;
         if (r.node + 1 < m->n_nodes && m->t_nodes[r.node + 1] < next) next = m->t_nodes[r.node + 1];
-        if (next > t && (status = segment(&r, t, next, x, &h, rtol, atol, max_steps, &steps, k, xs, err))) break;
+        if (next > t && (status = segment(&r, t, next, x, &h, rtol, atol, max_steps, &steps, &w))) break;
         t = next;
         if (t >= t_out[o]) memcpy(x_out + (size_t)o++ * nx, x, sizeof(double) * (size_t)nx);
     }
