@@ -53,7 +53,7 @@ def _parameter_rows(table: VariableTable, struct: str, settings: tuple[str, ...]
     rows, checks = [], []
     for entry in _entries(table, "parameter"):
         v, count = entry[0], len(entry)
-        if v.base in settings:
+        if v.base in settings or v.glue:
             continue
         member = v.field or v.base
         field = f"(({struct} *)0)->{member}"

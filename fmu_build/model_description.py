@@ -17,6 +17,10 @@ UNITS = {
 }
 
 
+# The [model] default_experiment's keys, as DefaultExperiment's attributes.
+EXPERIMENT_KEYS = {"startTime": "start", "stopTime": "stop", "tolerance": "tolerance"}
+
+
 def _base_unit(name: str) -> dict[str, int]:
     try:
         return UNITS[name]
@@ -70,16 +74,20 @@ def model_description(
         generationTool="TowCable fmu_build", variableNamingConvention="structured",
         numberOfEventIndicators=str(table.event_indicators),
     )
-    me = ET.SubElement(
-        root, "ModelExchange",
-        modelIdentifier=model_identifier, needsExecutionTool="false",
-        completedIntegratorStepNotNeeded="true", canBeInstantiatedOnlyOncePerProcess="false",
-        canNotUseMemoryManagementFunctions="false", canGetAndSetFMUstate="true",
-        canSerializeFMUstate="true", providesDirectionalDerivative="true" if directional_derivatives else "false",
-    )
-    files = ET.SubElement(me, "SourceFiles")
-    for name in source_files:
-        ET.SubElement(files, "File", name=name)
+    common = {"modelIdentifier": model_identifier, "needsExecutionTool": "false",
+              "canBeInstantiatedOnlyOncePerProcess": "false", "canNotUseMemoryManagementFunctions": "false",
+              "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true"}
+    me = ET.SubElement(root, "ModelExchange", **common, completedIntegratorStepNotNeeded="true",
+                       providesDirectionalDerivative="true" if directional_derivatives else "false")
+    # Co-Simulation: any communication step, inputs extrapolated along first derivatives,
+    # no output derivatives, no asynchronous steps, no directional derivatives.
+    cs = ET.SubElement(root, "CoSimulation", **common, canHandleVariableCommunicationStepSize="true",
+                       canInterpolateInputs="true", maxOutputDerivativeOrder="0", canRunAsynchronuously="false",
+                       providesDirectionalDerivative="false")
+    for interface in (me, cs):
+        files = ET.SubElement(interface, "SourceFiles")
+        for name in source_files:
+            ET.SubElement(files, "File", name=name)
 
     units = ET.SubElement(root, "UnitDefinitions")
     for name in sorted({v.unit for v in table.variables if v.unit}):
@@ -91,7 +99,9 @@ def model_description(
                   description="Points outside the model's domain, always reported; the instance stays usable")
     ET.SubElement(cats, "Category", name="logStatusError", description="Errors, always reported")
     ET.SubElement(cats, "Category", name="logAll", description="Informational messages when debug logging is on")
-    ET.SubElement(root, "DefaultExperiment", startTime="0.0", stopTime="30.0", tolerance="1e-08")
+    experiment = table.model.get("default_experiment")
+    if experiment:
+        ET.SubElement(root, "DefaultExperiment", **{attr: _number(experiment[key]) for attr, key in EXPERIMENT_KEYS.items()})
 
     index = {v.name: i + 1 for i, v in enumerate(table.variables)}
     mv = ET.SubElement(root, "ModelVariables")

@@ -25,7 +25,7 @@ import fmpy
 from fmpy.validation import validate_fmu
 
 from towcable import fmi, model
-from towcable.fmi.native import cache_root, compiler
+from towcable.fmi.native import DOPRI5_HEADER, cache_root, compiler
 from towcable.fmu_build.c_header import c_header
 from towcable.fmu_build.c_tables import c_tables
 from towcable.fmu_build.model_description import initial_unknowns, model_description
@@ -35,6 +35,7 @@ from towcable.model import VariableTable
 CFLAGS = ["-std=c11", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra"]
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 HEADER_NAME = "towcable_variables.h"
+SOLVER_HEADERS = (DOPRI5_HEADER,)  # the Co-Simulation glue's embedded solver steps as the compiled integrator
 
 
 class BuildError(RuntimeError):
@@ -94,7 +95,8 @@ def source_key(sources: ModelSources, identifier: str) -> str:
         h.update(subprocess.run(compiler() + ["--version"], capture_output=True, check=True).stdout)
     except (OSError, subprocess.CalledProcessError) as e:
         raise BuildError(f"no working C compiler ({' '.join(compiler())}): {e}") from e
-    files = [*sources.c_files, *sources.h_files, *sources.table().source_paths, model.SOURCE_DIR / "variables.py"]
+    files = [*sources.c_files, *sources.h_files, *SOLVER_HEADERS, *sources.table().source_paths,
+             model.SOURCE_DIR / "variables.py"]
     files += sorted(Path(__file__).parent.glob("*.py"))
     files += sorted(Path(fmi.__file__).parent.glob("*.py"))  # the probing runtime shapes the derived data
     for f in files:
@@ -125,7 +127,7 @@ def _stage(staging: Path, sources: ModelSources, table: VariableTable, guid: str
     """Writes and compiles the FMU's tree in staging; returns the zipped FMU."""
     src = staging / "sources"
     src.mkdir(parents=True, exist_ok=True)
-    for f in (*sources.c_files, *sources.h_files):
+    for f in (*sources.c_files, *sources.h_files, *SOLVER_HEADERS):
         shutil.copy(f, src / f.name)
     fmi_headers = Path(fmpy.__file__).parent / "c-code"
     for name in FMI_HEADERS:

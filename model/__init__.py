@@ -8,9 +8,10 @@ from towcable.model.variables import TABLE_PATH, Variable, VariableTable
 SOURCE_DIR = Path(__file__).parent
 """Folder with the C sources and variables.toml."""
 
-GLUE_SOURCES = ("fmi2.c",)
-GLUE_HEADERS = ("fmi2_adapter.h",)
-"""The generic FMI glue, and the adapter interface a model implements for it."""
+GLUE_SOURCES = ("fmi2.c", "fmi2_cosim.c")
+GLUE_HEADERS = ("fmi2_adapter.h", "fmi2_glue.h")
+"""The generic FMI glue (common and Model Exchange; Co-Simulation), and the adapter
+interface a model implements for it."""
 
 C_SOURCES = ("cable.c", "cable_adapter.c", *GLUE_SOURCES)
 C_HEADERS = ("cable.h", "cable_loads.h", "dense_lu.h", "dual.h", *GLUE_HEADERS)

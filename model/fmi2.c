@@ -1,6 +1,7 @@
-/* FMI 2.0 Model Exchange for any model behind the adapter interface of fmi2_adapter.h.
+/* FMI 2.0 for any model behind the adapter interface of fmi2_adapter.h: what Model
+ * Exchange and Co-Simulation share, and Model Exchange (Co-Simulation is in fmi2_cosim.c).
  *
- * Here is everything FMI: the instance state machine, argument checks, get and set
+ * Here is everything FMI: the instance state machines, argument checks, get and set
  * of each type with range checks, FMU states, directional derivatives (with the
  * Jacobian kept at the current point) and logging. What the model computes comes from
  * its adapter. The variables, their value references and ranges come from the
@@ -12,67 +13,18 @@
  * retry, e.g. with a smaller step. Misuse (a call in the wrong mode, an unknown value
  * reference, a null pointer, parameters or start values that cannot be used) returns
  * fmi2Error and puts the instance in the error state. */
-#include "fmi2Functions.h"
-#include "fmi2_adapter.h"
+#include "fmi2_glue.h"
 
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
 
-typedef enum {
-    MODE_INSTANTIATED = 1 << 0,
-    MODE_INITIALIZATION = 1 << 1,
-    MODE_EVENT = 1 << 2,
-    MODE_CONTINUOUS = 1 << 3,
-    MODE_TERMINATED = 1 << 4,
-    MODE_ERROR = 1 << 5
-} Mode;
-
-#define MODES_ANY (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_EVENT | MODE_CONTINUOUS | MODE_TERMINATED | MODE_ERROR)
-#define MODES_GET (MODE_INITIALIZATION | MODE_EVENT | MODE_CONTINUOUS | MODE_TERMINATED | MODE_ERROR)
-#define MODES_RUNNING (MODE_EVENT | MODE_CONTINUOUS)
-#define MODES_SET (MODE_INSTANTIATED | MODE_INITIALIZATION | MODES_RUNNING)
-
-/* Everything an FMU state snapshot has to hold. */
-typedef struct {
-    Mode mode;
-    double time;
-    Values v;
-    int valid; /* outputs and derivatives in v.r are up to date */
-} Data;
-
-/* What is known of the Jacobian at the current point (the states, inputs, parameters
- * and time). An importer that builds a Jacobian column by column asks one directional
- * derivative per known at the same point; the first is one evaluation along its seed,
- * and the second has the adapter compute every column at once (adapter_jacobian),
- * which the later calls only multiply with their seeds. A single evaluation costs much
- * less than all the columns, so a point where one direction is asked does not pay more. */
-typedef enum {
-    JACOBIAN_UNASKED, /* no directional derivative asked at the current point yet */
-    JACOBIAN_ASKED,   /* one asked, by a single evaluation */
-    JACOBIAN_KNOWN,   /* the columns hold the Jacobian at the current point */
-    JACOBIAN_FAILED   /* adapter_jacobian failed here: single evaluations only */
-} JacobianState;
-
-typedef struct {
-    JacobianState state;
-    double (*columns)[N_REALS]; /* N_KNOWNS columns, see adapter_jacobian; NULL until needed */
-    void *workspace;            /* the adapter's, allocated with the columns */
-} Jacobian;
-
-typedef struct {
-    char name[256];
-    fmi2CallbackFunctions cb;
-    int logging;
-    Data data;
-    Jacobian jacobian; /* not part of an FMU state: a restored state forgets it */
-} Instance;
-
 #define STATE_MAGIC 0x54434631u /* "TCF1" */
 typedef struct {
     unsigned magic;
     unsigned size;
+    fmi2Type type; /* a state is restored only into an instance of the same interface */
     Data data;
 } Snapshot;
 
@@ -82,14 +34,13 @@ typedef struct {
  * whenever that point may have moved or the mode changes. */
 static void forget_jacobian(Instance *c) { c->jacobian.state = JACOBIAN_UNASKED; }
 
-static void enter_mode(Instance *c, Mode mode)
+void enter_mode(Instance *c, Mode mode)
 {
     c->data.mode = mode;
     forget_jacobian(c);
 }
 
-/* A state, input, parameter or the time was set: nothing computed is up to date. */
-static void point_changed(Instance *c)
+void point_changed(Instance *c)
 {
     c->data.valid = 0;
     forget_jacobian(c);
@@ -97,7 +48,7 @@ static void point_changed(Instance *c)
 
 /* ---------------------------------------------------------------- logging */
 
-static void log_message(Instance *c, fmi2Status status, const char *category, const char *fmt, ...)
+void log_message(Instance *c, fmi2Status status, const char *category, const char *fmt, ...)
 {
     char buf[1024];
     va_list ap;
@@ -109,8 +60,7 @@ static void log_message(Instance *c, fmi2Status status, const char *category, co
     c->cb.logger(c->cb.componentEnvironment, c->name, status, category, "%s", buf);
 }
 
-/* Misuse: logged, and the instance goes to the error state. */
-static fmi2Status fail(Instance *c, const char *fmt, ...)
+fmi2Status fail(Instance *c, const char *fmt, ...)
 {
     char buf[1024];
     va_list ap;
@@ -122,8 +72,7 @@ static fmi2Status fail(Instance *c, const char *fmt, ...)
     return fmi2Error;
 }
 
-/* A point outside the model's domain: logged with the time, the instance unchanged. */
-static fmi2Status discard(Instance *c, const char *fmt, ...)
+fmi2Status discard(Instance *c, const char *fmt, ...)
 {
     char buf[1024];
     va_list ap;
@@ -136,14 +85,45 @@ static fmi2Status discard(Instance *c, const char *fmt, ...)
 
 /* ---------------------------------------------------------------- checks */
 
-/* Checks the call is allowed in the current mode; logs and refuses if not. */
-static int allowed(Instance *c, const char *function, int modes)
+static const char *mode_name(Mode mode)
+{
+    switch (mode) {
+    case MODE_INSTANTIATED: return "instantiated";
+    case MODE_INITIALIZATION: return "in initialization mode";
+    case MODE_EVENT: return "in event mode";
+    case MODE_CONTINUOUS: return "in continuous-time mode";
+    case MODE_STEP_COMPLETE: return "at a completed step";
+    case MODE_STEP_FAILED: return "at a failed step";
+    case MODE_TERMINATED: return "terminated";
+    default: return "in the error state";
+    }
+}
+
+int allowed(Instance *c, const char *function, int modes)
 {
     if (!c) return 0;
     if (c->data.mode & modes) return 1;
-    log_message(c, fmi2Error, "logStatusError", "%s: not allowed in the current state of the instance", function);
+    log_message(c, fmi2Error, "logStatusError", "%s: not allowed when the instance is %s", function,
+                mode_name(c->data.mode));
     enter_mode(c, MODE_ERROR);
     return 0;
+}
+
+int of_interface(Instance *c, const char *function, fmi2Type type)
+{
+    if (!c) return 0;
+    if (c->type == type) return 1;
+    log_message(c, fmi2Error, "logStatusError", "%s is a %s function; this instance is for %s", function,
+                type == fmi2ModelExchange ? "Model Exchange" : "Co-Simulation",
+                c->type == fmi2ModelExchange ? "Model Exchange" : "Co-Simulation");
+    enter_mode(c, MODE_ERROR);
+    return 0;
+}
+
+/* A Model-Exchange function's checks: the instance's interface, then its mode. */
+static int me_allowed(Instance *c, const char *function, int modes)
+{
+    return of_interface(c, function, fmi2ModelExchange) && allowed(c, function, modes);
 }
 
 static int bad_vr(Instance *c, const char *function, fmi2ValueReference vr, size_t count)
@@ -160,12 +140,12 @@ static void range_text(const VarInfo *v, char *buf, size_t len)
 
 /* Non-finite values and values outside the variable's range are refused: a state or
  * an input while running is outside the model's domain, anything else is misuse. */
-static fmi2Status check_value(Instance *c, const VarInfo *v, double value)
+fmi2Status check_value(Instance *c, const VarInfo *v, double value)
 {
     char range[96], why[512];
     int below = v->lo_open ? !(value > v->lo) : !(value >= v->lo);
     int above = v->hi_open ? !(value < v->hi) : !(value <= v->hi);
-    int running = (c->data.mode & MODES_RUNNING) != 0;
+    int running = (c->data.mode & (MODES_RUNNING | MODE_STEP_COMPLETE)) != 0;
     if (isfinite(value) && !below && !above) return fmi2OK;
     range_text(v, range, sizeof range);
     snprintf(why, sizeof why, "%s = %g is not allowed: %s must be finite and in %s%s%s", v->name, value, v->name,
@@ -182,7 +162,7 @@ static int settable(const Instance *c, const VarInfo *v)
     case KIND_INPUT:
         return (m & MODES_SET) != 0;
     case KIND_PARAMETER:
-        return (m & (MODE_INSTANTIATED | MODE_INITIALIZATION)) || (v->tunable && m == MODE_EVENT);
+        return (m & (MODE_INSTANTIATED | MODE_INITIALIZATION)) || (v->tunable && (m & (MODE_EVENT | MODE_STEP_COMPLETE)));
     case KIND_STATE:
         return (m & (MODE_INSTANTIATED | MODE_INITIALIZATION)) != 0;
     default:
@@ -212,8 +192,7 @@ static fmi2Status refused(Instance *c, AdapterStatus s, const char *why)
     return s == ADAPTER_DISCARD ? discard(c, "%s", why) : fail(c, "%s", why);
 }
 
-/* Brings derivatives and outputs up to date with the current states and inputs. */
-static fmi2Status update(Instance *c)
+fmi2Status update(Instance *c)
 {
     char why[ADAPTER_MESSAGE_SIZE] = "";
     AdapterStatus s;
@@ -258,23 +237,27 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     (void)resourceLocation;
     (void)visible;
     if (!functions || !functions->allocateMemory || !functions->freeMemory) return NULL;
-    if (fmuType != fmi2ModelExchange || !fmuGUID || strcmp(fmuGUID, MODEL_GUID) != 0) {
+    if ((fmuType != fmi2ModelExchange && fmuType != fmi2CoSimulation) || !fmuGUID ||
+        strcmp(fmuGUID, MODEL_GUID) != 0) {
         if (functions->logger)
             functions->logger(functions->componentEnvironment, instanceName ? instanceName : "", fmi2Error,
                               "logStatusError",
-                              fmuType != fmi2ModelExchange ? "this FMU supports Model Exchange only"
-                                                           : "the GUID does not match this FMU's modelDescription.xml");
+                              fmuType != fmi2ModelExchange && fmuType != fmi2CoSimulation
+                                  ? "fmuType must be fmi2ModelExchange or fmi2CoSimulation"
+                                  : "the GUID does not match this FMU's modelDescription.xml");
         return NULL;
     }
     c = (Instance *)functions->allocateMemory(1, sizeof(Instance));
     if (!c) return NULL;
     snprintf(c->name, sizeof c->name, "%s", instanceName ? instanceName : "");
+    c->type = fmuType;
     c->cb = *functions;
     c->logging = loggingOn;
     set_defaults(&c->data);
     c->jacobian.state = JACOBIAN_UNASKED;
     c->jacobian.columns = NULL;
     c->jacobian.workspace = NULL;
+    c->solver = NULL;
     return c;
 }
 
@@ -284,6 +267,7 @@ void fmi2FreeInstance(fmi2Component comp)
     if (!c) return;
     if (c->jacobian.columns) c->cb.freeMemory(c->jacobian.columns);
     if (c->jacobian.workspace) c->cb.freeMemory(c->jacobian.workspace);
+    if (c->solver) c->cb.freeMemory(c->solver);
     c->cb.freeMemory(c);
 }
 
@@ -291,12 +275,16 @@ fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean toleranceDefined,
                                fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
     Instance *c = (Instance *)comp;
-    (void)toleranceDefined;
-    (void)tolerance;
     (void)stopTimeDefined;
     (void)stopTime;
     if (!allowed(c, "fmi2SetupExperiment", MODE_INSTANTIATED)) return fmi2Error;
+    if (!isfinite(startTime)) return fail(c, "fmi2SetupExperiment: startTime = %g is not finite", startTime);
+    if (toleranceDefined && c->type == fmi2CoSimulation && !(tolerance > 0.0 && tolerance < 1.0))
+        return fail(c, "fmi2SetupExperiment: tolerance = %g is not allowed: the embedded solver's relative "
+                       "tolerance must be in (0, 1)", tolerance);
     c->data.time = startTime;
+    c->data.tolerance_defined = toleranceDefined != fmi2False;
+    c->data.tolerance = tolerance;
     return fmi2OK;
 }
 
@@ -324,14 +312,15 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp)
     status = update(c);
     if (status == fmi2Discard) return fail(c, "the model cannot be evaluated at the start values");
     if (status != fmi2OK) return status;
-    enter_mode(c, MODE_EVENT);
+    if (c->type == fmi2CoSimulation) cosim_start(c);
+    else enter_mode(c, MODE_EVENT);
     return fmi2OK;
 }
 
 fmi2Status fmi2Terminate(fmi2Component comp)
 {
     Instance *c = (Instance *)comp;
-    if (!allowed(c, "fmi2Terminate", MODES_RUNNING)) return fmi2Error;
+    if (!allowed(c, "fmi2Terminate", MODES_RUNNING | MODE_STEP_COMPLETE | MODE_STEP_FAILED)) return fmi2Error;
     enter_mode(c, MODE_TERMINATED);
     return fmi2OK;
 }
@@ -474,6 +463,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate)
     }
     s->magic = STATE_MAGIC;
     s->size = sizeof(Snapshot);
+    s->type = c->type;
     s->data = c->data;
     *FMUstate = s;
     return fmi2OK;
@@ -486,6 +476,10 @@ fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstate)
     Instance *c = (Instance *)comp;
     if (!allowed(c, "fmi2SetFMUstate", MODES_ANY)) return fmi2Error;
     if (!snapshot_ok((const Snapshot *)FMUstate)) return fail(c, "fmi2SetFMUstate: not a state of this FMU");
+    if (((const Snapshot *)FMUstate)->type != c->type)
+        return fail(c, "fmi2SetFMUstate: the state is of a %s instance, this one is for %s",
+                    c->type == fmi2ModelExchange ? "Co-Simulation" : "Model Exchange",
+                    c->type == fmi2ModelExchange ? "Model Exchange" : "Co-Simulation");
     c->data = ((const Snapshot *)FMUstate)->data;
     forget_jacobian(c);
     return fmi2OK;
@@ -630,6 +624,9 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
     fmi2Status s;
     size_t k;
     if (!allowed(c, "fmi2GetDirectionalDerivative", MODES_GET)) return fmi2Error;
+    if (c->type == fmi2CoSimulation)
+        return fail(c, "fmi2GetDirectionalDerivative: not provided in Co-Simulation "
+                       "(providesDirectionalDerivative=\"false\" there)");
     if (!PROVIDES_DIRECTIONAL_DERIVATIVE)
         return fail(c, "fmi2GetDirectionalDerivative: this FMU does not provide directional derivatives "
                        "(providesDirectionalDerivative=\"false\"); approximate them by finite differences");
@@ -663,7 +660,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
 fmi2Status fmi2EnterEventMode(fmi2Component comp)
 {
     Instance *c = (Instance *)comp;
-    if (!allowed(c, "fmi2EnterEventMode", MODES_RUNNING)) return fmi2Error;
+    if (!me_allowed(c, "fmi2EnterEventMode", MODES_RUNNING)) return fmi2Error;
     enter_mode(c, MODE_EVENT);
     return fmi2OK;
 }
@@ -671,7 +668,7 @@ fmi2Status fmi2EnterEventMode(fmi2Component comp)
 fmi2Status fmi2NewDiscreteStates(fmi2Component comp, fmi2EventInfo *info)
 {
     Instance *c = (Instance *)comp;
-    if (!allowed(c, "fmi2NewDiscreteStates", MODE_EVENT)) return fmi2Error;
+    if (!me_allowed(c, "fmi2NewDiscreteStates", MODE_EVENT)) return fmi2Error;
     int states_changed = 0;
     if (!info) return fail(c, "fmi2NewDiscreteStates: null argument");
 #if N_EVENT_INDICATORS > 0
@@ -698,7 +695,7 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component comp, fmi2EventInfo *info)
 fmi2Status fmi2EnterContinuousTimeMode(fmi2Component comp)
 {
     Instance *c = (Instance *)comp;
-    if (!allowed(c, "fmi2EnterContinuousTimeMode", MODE_EVENT)) return fmi2Error;
+    if (!me_allowed(c, "fmi2EnterContinuousTimeMode", MODE_EVENT)) return fmi2Error;
     enter_mode(c, MODE_CONTINUOUS);
     return fmi2OK;
 }
@@ -708,7 +705,7 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component comp, fmi2Boolean noSetFMUS
 {
     Instance *c = (Instance *)comp;
     (void)noSetFMUStatePriorToCurrentPoint;
-    if (!allowed(c, "fmi2CompletedIntegratorStep", MODE_CONTINUOUS)) return fmi2Error;
+    if (!me_allowed(c, "fmi2CompletedIntegratorStep", MODE_CONTINUOUS)) return fmi2Error;
     if (!enterEventMode || !terminateSimulation) return fail(c, "fmi2CompletedIntegratorStep: null argument");
     *enterEventMode = fmi2False;
     *terminateSimulation = fmi2False;
@@ -718,7 +715,7 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component comp, fmi2Boolean noSetFMUS
 fmi2Status fmi2SetTime(fmi2Component comp, fmi2Real time)
 {
     Instance *c = (Instance *)comp;
-    if (!allowed(c, "fmi2SetTime", MODES_RUNNING)) return fmi2Error;
+    if (!me_allowed(c, "fmi2SetTime", MODES_RUNNING)) return fmi2Error;
     if (!isfinite(time)) return fail(c, "fmi2SetTime: time = %g is not finite", time);
     if (time != c->data.time) point_changed(c); /* the adapter may depend on time */
     c->data.time = time;
@@ -730,7 +727,7 @@ fmi2Status fmi2SetContinuousStates(fmi2Component comp, const fmi2Real x[], size_
     Instance *c = (Instance *)comp;
     size_t k;
     fmi2Status s;
-    if (!allowed(c, "fmi2SetContinuousStates", MODES_RUNNING)) return fmi2Error;
+    if (!me_allowed(c, "fmi2SetContinuousStates", MODES_RUNNING)) return fmi2Error;
     if (nx != NX || !x) return fail(c, "fmi2SetContinuousStates: expected %d states, got %u", NX, (unsigned)nx);
     for (k = 0; k < nx; k++)
         if ((s = check_value(c, &REAL_VARS[VR_STATES + k], x[k])) != fmi2OK) return s;
@@ -743,7 +740,7 @@ fmi2Status fmi2GetDerivatives(fmi2Component comp, fmi2Real derivatives[], size_t
 {
     Instance *c = (Instance *)comp;
     fmi2Status s;
-    if (!allowed(c, "fmi2GetDerivatives", MODES_GET)) return fmi2Error;
+    if (!me_allowed(c, "fmi2GetDerivatives", MODES_GET)) return fmi2Error;
     if (nx != NX || !derivatives) return fail(c, "fmi2GetDerivatives: expected %d derivatives, got %u", NX, (unsigned)nx);
     if ((s = update(c)) != fmi2OK) return s;
     memcpy(derivatives, &c->data.v.r[VR_DERIVATIVES], sizeof(double) * NX);
@@ -753,7 +750,7 @@ fmi2Status fmi2GetDerivatives(fmi2Component comp, fmi2Real derivatives[], size_t
 fmi2Status fmi2GetEventIndicators(fmi2Component comp, fmi2Real eventIndicators[], size_t ni)
 {
     Instance *c = (Instance *)comp;
-    if (!allowed(c, "fmi2GetEventIndicators", MODES_GET)) return fmi2Error;
+    if (!me_allowed(c, "fmi2GetEventIndicators", MODES_GET)) return fmi2Error;
     if (ni != N_EVENT_INDICATORS)
         return fail(c, "fmi2GetEventIndicators: this FMU has %d event indicators, not %u", N_EVENT_INDICATORS,
                     (unsigned)ni);
@@ -774,7 +771,7 @@ fmi2Status fmi2GetEventIndicators(fmi2Component comp, fmi2Real eventIndicators[]
 fmi2Status fmi2GetContinuousStates(fmi2Component comp, fmi2Real x[], size_t nx)
 {
     Instance *c = (Instance *)comp;
-    if (!allowed(c, "fmi2GetContinuousStates", MODES_GET)) return fmi2Error;
+    if (!me_allowed(c, "fmi2GetContinuousStates", MODES_GET)) return fmi2Error;
     if (nx != NX || !x) return fail(c, "fmi2GetContinuousStates: expected %d states, got %u", NX, (unsigned)nx);
     memcpy(x, &c->data.v.r[VR_STATES], sizeof(double) * NX);
     return fmi2OK;
@@ -784,7 +781,7 @@ fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component comp, fmi2Real x_nomi
 {
     Instance *c = (Instance *)comp;
     size_t k;
-    if (!allowed(c, "fmi2GetNominalsOfContinuousStates", MODES_ANY)) return fmi2Error;
+    if (!me_allowed(c, "fmi2GetNominalsOfContinuousStates", MODES_ANY)) return fmi2Error;
     if (nx != NX || !x_nominal) return fail(c, "fmi2GetNominalsOfContinuousStates: expected %d states", NX);
     for (k = 0; k < nx; k++) x_nominal[k] = REAL_VARS[VR_STATES + k].nominal;
     return fmi2OK;

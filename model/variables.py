@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 TABLE_PATH = Path(__file__).with_name("variables.toml")
+GLUE_TABLE_PATH = Path(__file__).with_name("glue_variables.toml")
+"""The FMI glue's own variables, appended to every model's."""
 
 # Unit of the time derivative of a state, by the state's unit.
 _DERIVATIVE_UNITS = {"m": "m/s", "m/s": "m/s2", "rad": "rad/s", "rad/s": "rad/s2"}
@@ -72,6 +74,7 @@ class Variable:
     plan_range: Range | None = None  # narrower range a scenario may plan in (None: range)
     plan_why: str = ""  # why plan_range is what it is
     field: str = ""  # the C member that holds it in the model's struct ("" for its base name)
+    glue: bool = False  # the FMI glue's own (GLUE_TABLE_PATH), not the model's
 
     @property
     def scenario_range(self) -> Range:
@@ -123,7 +126,7 @@ class VariableTable:
         inherited = _parameter_entries(raw, Path(table_path))
         # the table files the variables come from
         self.source_paths = (Path(table_path), *((Path(table_path).parent / raw["model"]["parameters_from"]).resolve()
-                                                 for _ in inherited[:1]))
+                                                 for _ in inherited[:1]), GLUE_TABLE_PATH)
         self.model = raw["model"]
         counters = {"Real": 0, "Integer": 0, "Boolean": 0}
         variables: list[Variable] = []
@@ -172,6 +175,8 @@ class VariableTable:
             add(entry, "output")
         for entry in raw.get("discrete", []):
             add(entry, "discrete")
+        for entry in _parsed(GLUE_TABLE_PATH, GLUE_TABLE_PATH.stat().st_mtime_ns)["parameter"]:
+            add(entry, "parameter", glue=True)
 
         self.variables = variables
         self.by_name = {v.name: v for v in variables}

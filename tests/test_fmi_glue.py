@@ -72,7 +72,7 @@ def test_misuse_is_an_error_and_puts_the_instance_in_the_error_state(cable):
     with pytest.raises(FMUError, match="value reference 99999 does not exist") as e:
         fmu._call("fmi2GetReal", (c_uint * 1)(99999), 1, (c_double * 1)())
     assert type(e.value) is FMUError
-    with pytest.raises(FMUError, match="fmi2SetContinuousStates: not allowed in the current state"):
+    with pytest.raises(FMUError, match="fmi2SetContinuousStates: not allowed when the instance is in the error state"):
         fmu.derivatives(fmu.x0, np.zeros(3))
     fmu.initialize()
     with pytest.raises(FMUError, match="expected 18 derivatives, got 17") as e:

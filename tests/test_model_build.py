@@ -49,7 +49,7 @@ def test_spring_mass_fmu_validates_with_its_variables(spring_mass):
     for v in md.modelVariables:
         by_causality.setdefault(v.causality, []).append(v.name)
     assert by_causality == {
-        "parameter": ["k", "kick"], "input": ["ux", "uy", "a_g"], "output": OUTPUTS,
+        "parameter": ["k", "kick", "cs_tolerance", "cs_max_step"], "input": ["ux", "uy", "a_g"], "output": OUTPUTS,
         "local": ["x", "y", "vx", "vy", "der(x)", "der(y)", "der(vx)", "der(vy)"],
     }
     k = next(v for v in md.modelVariables if v.name == "k")

@@ -1,7 +1,8 @@
 """A plan flown by the FMU on its own, as any FMI importer would: the reel-acceleration
-table through fmpy's CVode, the scenario's targets as the FMU's parameters, so that the
-FMU captures each payload itself at its state event (the paper's or the impulsive
-capture, as the pickup says) with no phases of the planner."""
+table through fmpy's CVode (Model Exchange) or through the FMU's own Co-Simulation
+interface, the scenario's targets as the FMU's parameters, so that the FMU captures each
+payload itself at its state event (the paper's or the impulsive capture, as the pickup
+says) with no phases of the planner."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from towcable.model import VariableTable
 from towcable.optimizer.plan import Plan
 from towcable.problem import check_plan_fits
 from towcable.scenario import Scenario, ScenarioError
-from towcable.simulate import simulate
+from towcable.simulate import co_simulate, simulate
 from towcable.verify import MISS_LIMIT_M
 
 CAPTURE_RADIUS_M = MISS_LIMIT_M  # a tip this close to a target has it, as the verifier counts a hit
@@ -72,17 +73,31 @@ class StandaloneFlight:
         return cls(from_columns(d["trajectory"]), tuple(d["capture_time_s"]), tuple(d["closest_approach_m"]))
 
 
+INTERFACES = ("ModelExchange", "CoSimulation")
+
+
 def fly_standalone(s: Scenario, plan: Plan, fmu_path=None, rtol: float = 1e-10,
-                   output_interval: float = 0.02) -> StandaloneFlight:
-    """Flies the plan's reel table from its initial state on the FMU alone."""
+                   output_interval: float = 0.02, interface: str = "ModelExchange",
+                   input_derivatives: bool = True) -> StandaloneFlight:
+    """Flies the plan's reel table from its initial state on the FMU alone: through
+    CVode at tolerance rtol, recorded every output_interval (s), or as CoSimulation with
+    that communication step, the FMU's solver at rtol, the reel table's slope given as
+    the input derivative unless input_derivatives is False."""
+    if interface not in INTERFACES:
+        raise ValueError(f"interface = {interface!r}: must be one of {', '.join(INTERFACES)}")
     t, u = reel_table(plan)
     x0 = plan.phases[0].x[0]
     check_plan_fits(s, plan)
     table = VariableTable(s.cable.n_links)
     start = {**s.fmu_parameters(), **target_parameters(s), "start_at_equilibrium": False,
              **dict(zip(table.state_names, map(float, x0)))}
-    result = simulate(fmu_path or build_fmu(s.cable.n_links), s.cable.n_links, start, t, u, float(t[-1]) + AFTER_END_S,
-                      output_interval=output_interval, rtol=rtol, extra_outputs=("captured", "m_captured"))
+    fmu, stop, extra = fmu_path or build_fmu(s.cable.n_links), float(t[-1]) + AFTER_END_S, ("captured", "m_captured")
+    if interface == "CoSimulation":
+        result = co_simulate(fmu, s.cable.n_links, start, t, u, stop, step_s=output_interval,
+                             input_derivatives=input_derivatives, rtol=rtol, extra_outputs=extra)
+    else:
+        result = simulate(fmu, s.cable.n_links, start, t, u, stop, output_interval=output_interval, rtol=rtol,
+                          extra_outputs=extra)
     captured = result["captured"]
     times = tuple(float(result["time"][np.argmax(captured > k)]) if np.any(captured > k) else None
                   for k in range(len(s.pickup)))

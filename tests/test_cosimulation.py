@@ -1,0 +1,322 @@
+"""The FMU's Co-Simulation interface, as any FMI 2.0 master uses it: its embedded solver
+flies the paper's plan as the Model-Exchange run does, follows input derivatives, takes
+tunable parameters between steps, rolls back bit for bit, stops a step it cannot
+complete with fmi2Discard and its last successful time, and refuses every call the
+standard's state machine does not allow, with a message."""
+
+import re
+from ctypes import c_double, c_int, c_size_t, c_void_p
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import extract, instantiate_fmu, read_model_description, simulate_fmu
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import fmi2Discard, fmi2DoStepStatus, fmi2Error, fmi2LastSuccessfulTime, fmi2Terminated
+from fmpy.validation import validate_fmu
+
+from towcable.fmu_build import build_model_fmu
+from towcable.model import VariableTable
+from towcable.simulate import co_simulate
+from towcable.standalone import fly_standalone, reel_table, target_parameters
+from towcable.verify import resimulate
+
+SPRING_MASS = Path(__file__).parent / "models" / "spring_mass"
+STEP_S = 0.01  # the communication step of the issue's accuracy target
+
+
+class Slave:
+    """One instance of an FMU through fmpy, for either interface, with what it logged."""
+
+    def __init__(self, fmu_path, fmi_type: str = "CoSimulation"):
+        self.md = read_model_description(str(fmu_path))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.messages: list[str] = []
+        self.dir = extract(str(fmu_path))
+        self.fmu = instantiate_fmu(self.dir, self.md, fmi_type=fmi_type, logger=self._log)
+
+    def _log(self, component, instance, status, category, message):
+        self.messages.append(message.decode())
+
+    def start(self, values: dict | None = None, tolerance: float | None = None) -> "Slave":
+        self.fmu.setupExperiment(tolerance=tolerance, startTime=0.0)
+        self.set(values or {})
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+        return self
+
+    def set(self, values: dict) -> None:
+        for name, value in values.items():
+            vtype = next(v.type for v in self.md.modelVariables if v.name == name)
+            setter = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger, "Boolean": self.fmu.setBoolean}[vtype]
+            setter([self.vr[name]], [value])
+
+    def get(self, *names: str) -> np.ndarray:
+        return np.array(self.fmu.getReal([self.vr[n] for n in names]))
+
+    def refused(self, call, *args, match: str, status: int = fmi2Error) -> None:
+        """The call fails with that status and logs a message matching `match`."""
+        with pytest.raises(FMICallException) as e:
+            call(*args)
+        assert e.value.status == status
+        assert any(re.search(match, m) for m in self.messages), self.messages
+
+    def raw(self, name: str, argtypes: list, *args) -> int:
+        """The status of an fmi2 function called straight from the binary, whatever the
+        interface fmpy loaded the instance for."""
+        function = self.fmu.dll[name]
+        function.argtypes, function.restype = [c_void_p, *argtypes], c_int
+        return function(self.fmu.component, *args)
+
+    def close(self) -> None:
+        self.fmu.freeInstance()
+
+
+@pytest.fixture
+def slave(fmu_path):
+    """Makes instances of the 6-link cable FMU (or another FMU); freed after the test."""
+    made = []
+
+    def make(fmi_type: str = "CoSimulation", path=None) -> Slave:
+        made.append(Slave(path or fmu_path(6), fmi_type))
+        return made[-1]
+
+    yield make
+    for s in made:
+        s.close()
+
+
+@pytest.fixture(scope="module")
+def plan_flights(paper_run):
+    """The paper's plan (h_t = 40 m), its Model-Exchange CVode flight at a tight tolerance
+    and the planner's independent re-simulation."""
+    run = paper_run(40.0)
+    me = fly_standalone(run.scenario, run.plan, rtol=1e-11, output_interval=STEP_S)
+    return run, me.trajectory, resimulate(run.scenario, run.plan).trajectory
+
+
+def _state_names() -> list[str]:
+    return VariableTable(6).state_names
+
+
+def _tip_gap(a: np.ndarray, b: np.ndarray, before: float = np.inf) -> float:
+    """Largest distance between the tips of two trajectories at a's times (b interpolated,
+    its event rows dropped), up to `before` and b's end."""
+    keep = np.concatenate([np.diff(b["time"]) > 0, [True]])
+    t = a["time"][(a["time"] <= min(before, b["time"][-1]))]
+    n = len(t)
+    dx = a["x_tip"][:n] - np.interp(t, b["time"][keep], b["x_tip"][keep])
+    dh = a["h_tip"][:n] - np.interp(t, b["time"][keep], b["h_tip"][keep])
+    return float(np.max(np.hypot(dx, dh)))
+
+
+def test_cosimulation_with_input_derivatives_flies_the_plan_as_model_exchange_does(plan_flights):
+    """At 0.01 s communication steps with the reel table's slope as input derivative, the
+    tip follows the Model-Exchange CVode run within 1 cm, the FMU captures both targets
+    within a step of the plan's events, and l1 (the reel table integrated twice) is the
+    planner's re-simulation's to 0.1 mm up to the first pickup."""
+    run, me, exact = plan_flights
+    cs = fly_standalone(run.scenario, run.plan, output_interval=STEP_S, interface="CoSimulation")
+    assert _tip_gap(cs.trajectory, me) < 0.01
+    assert cs.all_captured
+    assert cs.capture_time_s == pytest.approx(run.plan.event_times, abs=STEP_S)
+    first = exact["time"] < run.plan.event_times[0]  # its samples are communication points
+    l1 = np.interp(exact["time"][first], cs.trajectory["time"], cs.trajectory["l1"])
+    assert np.max(np.abs(l1 - exact["l1"][first])) < 1e-4
+
+
+def test_cosimulation_without_input_derivatives_converges_at_first_order(plan_flights):
+    """Inputs held over each step: the tip's error up to the first pickup halves with the
+    communication step (against the run with derivatives at a 0.005 s step)."""
+    run, _, _ = plan_flights
+    first = run.plan.event_times[0]
+    fine = fly_standalone(run.scenario, run.plan, output_interval=0.005, interface="CoSimulation").trajectory
+    errors = [_tip_gap(fly_standalone(run.scenario, run.plan, output_interval=dt, interface="CoSimulation",
+                                      input_derivatives=False).trajectory, fine, before=first)
+              for dt in (0.04, 0.02, 0.01)]
+    rates = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert errors[-1] > 0.01  # held inputs cost far more than the solver's error
+    assert np.all((rates > 0.85) & (rates < 1.2)), (errors, rates)
+
+
+def test_fmpys_own_master_drives_the_cosimulation_interface(plan_flights, fmu_path):
+    """fmpy's simulate_fmu (inputs held over each step, a step ended at each jump of the
+    reel table) gives the same flight as the project's master without derivatives."""
+    run, _, _ = plan_flights
+    s, plan = run.scenario, run.plan
+    t, u = reel_table(plan)
+    start = {**s.fmu_parameters(), **target_parameters(s), "start_at_equilibrium": False,
+             **dict(zip(_state_names(), plan.phases[0].x[0]))}
+    zero = np.zeros_like(t)
+    signals = np.array(list(zip(t, u, zero, zero)), dtype=[("time", float), ("u_reel", float), ("ax_a", float),
+                                                            ("ah_a", float)])
+    stop = float(t[-1])
+    ours = co_simulate(fmu_path(6), 6, start, t, u, stop, step_s=STEP_S, input_derivatives=False,
+                       extra_outputs=("captured",))
+    theirs = simulate_fmu(str(fmu_path(6)), fmi_type="CoSimulation", start_values=start, input=signals,
+                          output=["x_tip", "h_tip", "captured"], stop_time=stop, output_interval=STEP_S)
+    assert np.array_equal(theirs["captured"], ours["captured"])
+    assert _tip_gap(theirs, ours) < 1e-6
+
+
+def test_a_master_adds_the_payload_between_steps(plan_flights, slave):
+    """With no targets of its own, the FMU flies phase 1, the master sets the tunable m_end
+    at the planned pickup, and the tip follows the planner's re-simulation within 1 cm;
+    a parameter that is not tunable cannot be set between steps."""
+    run, _, exact = plan_flights
+    s, plan = run.scenario, run.plan
+    cs = slave().start({**s.fmu_parameters(), "start_at_equilibrium": False,
+                        **dict(zip(_state_names(), plan.phases[0].x[0]))})
+    t_nodes, u_nodes = reel_table(plan)
+    times = np.unique(np.concatenate([np.arange(0.0, plan.event_times[-1], STEP_S), [plan.event_times[0]]]))
+    tips = []
+    for tc, t_next in zip(times[:-1], times[1:]):
+        if tc == plan.event_times[0]:
+            cs.set({"m_end": s.fmu_parameters()["m_end"] + s.pickup[0].payload_mass})
+        i = min(int(np.searchsorted(t_nodes, tc, side="right")) - 1, len(t_nodes) - 2)
+        slope = (u_nodes[i + 1] - u_nodes[i]) / (t_nodes[i + 1] - t_nodes[i])
+        cs.set({"u_reel": u_nodes[i] + slope * (tc - t_nodes[i])})
+        cs.fmu.setRealInputDerivatives([cs.vr["u_reel"]], [1], [slope])
+        cs.fmu.doStep(tc, t_next - tc)
+        tips.append((t_next, *cs.get("x_tip", "h_tip")))
+    flown = np.array(tips, dtype=[("time", float), ("x_tip", float), ("h_tip", float)])
+    assert _tip_gap(flown, exact) < 0.01
+    cs.refused(cs.set, {"d": 0.003}, match="d cannot be set")
+
+
+def test_rollback_and_serialized_states_repeat_a_step_bit_for_bit(slave):
+    """Get the state, step, restore, step again: identical; the same through a serialized
+    state in a second instance."""
+    a = slave().start({"u_reel": 0.5})
+    names = ("x_tip", "h_tip", "theta[6]", "omega[3]", "l1", "l1_dot", "tension")
+    a.fmu.setRealInputDerivatives([a.vr["u_reel"]], [1], [-0.2])
+    a.fmu.doStep(0.0, 1.0)
+    saved = a.fmu.getFMUstate()
+    blob = a.fmu.serializeFMUstate(saved)
+    a.fmu.doStep(1.0, 2.5)
+    first = a.get(*names)
+    a.fmu.setFMUstate(saved)
+    assert a.fmu.getRealStatus(fmi2LastSuccessfulTime) == 1.0
+    a.fmu.doStep(1.0, 2.5)
+    assert a.get(*names).tobytes() == first.tobytes()
+    b = slave().start()
+    b.fmu.setFMUstate(b.fmu.deSerializeFMUstate(blob))
+    b.fmu.doStep(1.0, 2.5)
+    assert b.get(*names).tobytes() == first.tobytes()
+    assert not np.array_equal(b.get(*names), slave().start().get(*names))
+
+
+def test_a_step_that_cannot_be_completed_is_discarded_at_the_last_point_reached(slave):
+    """A reel acceleration that pulls l1 through zero within the step: fmi2Discard, the
+    last successful time inside the step, l1 small and positive there, a message; then
+    no further step, but the master may roll back and step again."""
+    cs = slave().start()
+    saved = cs.fmu.getFMUstate()
+    cs.set({"u_reel": -1000.0})
+    cs.refused(cs.fmu.doStep, 0.0, 1.0, match=r"fmi2DoStep: stopped at t = .* short of 1 s", status=fmi2Discard)
+    reached = cs.fmu.getRealStatus(fmi2LastSuccessfulTime)
+    assert 0.3 < reached < 0.5  # l1 = 100 m - 500 t^2 m
+    assert 0.0 < cs.get("l1")[0] < 100.0 - 500.0 * 0.3**2
+    assert cs.fmu.getStatus(fmi2DoStepStatus) == fmi2Discard
+    assert cs.fmu.getBooleanStatus(fmi2Terminated) is False
+    cs.fmu.setFMUstate(saved)
+    cs.set({"u_reel": 0.0})
+    cs.fmu.doStep(0.0, 1.0)
+    assert cs.fmu.getRealStatus(fmi2LastSuccessfulTime) == 1.0
+
+
+def test_a_tunable_parameter_that_breaks_the_model_discards_the_step(slave):
+    """A wind so strong that the drag overflows: the step is discarded where it starts."""
+    cs = slave().start()
+    cs.fmu.doStep(0.0, 0.5)
+    cs.set({"wind_speed": 1e200})
+    cs.refused(cs.fmu.doStep, 0.5, 0.5, match="non-finite", status=fmi2Discard)
+    assert cs.fmu.getRealStatus(fmi2LastSuccessfulTime) == 0.5
+
+
+def test_calls_outside_the_cosimulation_state_machine_are_refused(slave):
+    """Each illegal call is an error with a message, following FMI 2.0's section 4.2.4."""
+    cs = slave()
+    cs.refused(cs.fmu.doStep, 0.0, 0.1, match="fmi2DoStep: not allowed when the instance is instantiated")
+    cs = slave()
+    cs.refused(cs.fmu.getRealStatus, fmi2LastSuccessfulTime, match="fmi2GetRealStatus: not allowed when")
+    cs = slave().start()
+    cs.refused(cs.fmu.doStep, 0.5, 0.1, match="currentCommunicationPoint = 0.5 s is not the instance's time, 0 s")
+    vr = cs.vr
+    for method, args, match in [
+        ("doStep", (0.0, 0.0), "communicationStepSize = 0 is not allowed"),
+        ("setRealInputDerivatives", ([vr["x_tip"]], [1], [1.0]), "is not a Real input"),
+        ("setRealInputDerivatives", ([vr["u_reel"]], [2], [1.0]), "order 2 of u_reel is not allowed"),
+        ("getRealOutputDerivatives", ([vr["x_tip"]], [1]), "provides no output derivatives"),
+        ("cancelStep", (), "no step is in progress"),
+        ("getDirectionalDerivative", ([vr["x_tip"]], [vr["u_reel"]], [1.0]), "not provided in Co-Simulation"),
+        ("setReal", ([vr["l1"]], [90.0]), "l1 cannot be set"),
+        ("setReal", ([vr["cs_tolerance"]], [2.0]), r"cs_tolerance = 2 is not allowed: .* in \(0, 1\)"),
+    ]:
+        fresh = slave().start()
+        fresh.refused(getattr(fresh.fmu, method), *args, match=match)
+    buffer = (c_double * 18)()
+    for name, argtypes, args in [
+        ("fmi2SetTime", [c_double], (0.0,)), ("fmi2EnterEventMode", [], ()),
+        ("fmi2EnterContinuousTimeMode", [], ()), ("fmi2GetDerivatives", [c_void_p, c_size_t], (buffer, 18)),
+        ("fmi2SetContinuousStates", [c_void_p, c_size_t], (buffer, 18)),
+        ("fmi2GetEventIndicators", [c_void_p, c_size_t], (buffer, 1)),
+    ]:
+        fresh = slave().start()
+        assert fresh.raw(name, argtypes, *args) == fmi2Error
+        assert f"{name} is a Model Exchange function; this instance is for Co-Simulation" in fresh.messages
+    done = slave().start()
+    done.fmu.terminate()
+    assert done.get("l1")[0] == 100.0  # values may be read once terminated
+    done.refused(done.fmu.doStep, 0.0, 0.1, match="fmi2DoStep: not allowed when the instance is terminated")
+
+
+def test_cosimulation_calls_are_refused_by_a_model_exchange_instance(slave):
+    for name, argtypes, args in [
+        ("fmi2DoStep", [c_double, c_double, c_int], (0.0, 0.1, 1)), ("fmi2CancelStep", [], ()),
+        ("fmi2SetRealInputDerivatives", [c_void_p, c_size_t, c_void_p, c_void_p], (None, 0, None, None)),
+        ("fmi2GetRealStatus", [c_int, c_void_p], (fmi2LastSuccessfulTime, None)),
+    ]:
+        me = slave("ModelExchange").start()
+        assert me.raw(name, argtypes, *args) == fmi2Error
+        assert f"{name} is a Co-Simulation function; this instance is for Model Exchange" in me.messages
+
+
+def test_a_state_of_one_interface_is_not_restored_into_the_other(slave):
+    cs = slave().start()
+    me = slave("ModelExchange").start()
+    state = cs.fmu.getFMUstate()
+    me.refused(me.fmu.setFMUState, state, match="the state is of a Co-Simulation instance")
+
+
+def test_the_embedded_solver_meets_its_tolerance_on_a_spring(slave):
+    """The spring-mass model (no events) against its closed-form solution: with steps
+    limited only by the tolerance, the error falls with it."""
+    spring = build_model_fmu(SPRING_MASS, "SpringMass")
+    k, a_g, t_end = 2.0, 9.81, 10.0
+    w = np.sqrt(k)
+    exact_x, exact_y = np.cos(w * t_end), -a_g / k * (1.0 - np.cos(w * t_end))
+    errors = []
+    for tol in (1e-5, 1e-8, 1e-11):
+        cs = slave(path=spring).start({"k": k, "cs_max_step": 100.0}, tolerance=tol)
+        cs.fmu.doStep(0.0, t_end)
+        x, y = cs.get("x", "y")
+        errors.append(np.hypot(x - exact_x, y - exact_y))
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[2] < 1e-8
+
+
+def test_the_model_description_carries_both_interfaces_and_validates(fmu_path):
+    """One binary for both interfaces; the capabilities declared; the default experiment
+    is the paper's manoeuvre; fmpy's checks and the FMI 2.0 schema pass."""
+    path = str(fmu_path(6))
+    assert validate_fmu(path) == []
+    md = read_model_description(path, validate=True)  # against fmpy's copy of the FMI 2.0 XSD
+    me, cs = md.modelExchange, md.coSimulation
+    assert me.modelIdentifier == cs.modelIdentifier == "TowCable_n6"
+    assert cs.canHandleVariableCommunicationStepSize and cs.canInterpolateInputs
+    assert cs.maxOutputDerivativeOrder == 0 and not cs.canRunAsynchronuously
+    assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate and not cs.providesDirectionalDerivative
+    assert me.providesDirectionalDerivative and me.canGetAndSetFMUstate
+    experiment = md.defaultExperiment
+    assert tuple(map(float, (experiment.startTime, experiment.stopTime, experiment.tolerance))) == (0.0, 33.0, 1e-10)
