@@ -413,7 +413,7 @@ fmi2Status fmi2SetInteger(fmi2Component comp, const fmi2ValueReference vr[], siz
     Instance *c = (Instance *)comp;
     size_t k;
     fmi2Status s;
-    if (!allowed(c, "fmi2SetInteger", MODES_SET)) return fmi2Error;
+    if (!allowed(c, "fmi2SetInteger", MODES_SET & ~MODE_CONTINUOUS)) return fmi2Error;
     if (nvr > 0 && (!vr || !value)) return fail(c, "fmi2SetInteger: null argument");
     for (k = 0; k < nvr; k++) {
         double x = (double)value[k];
@@ -429,7 +429,7 @@ fmi2Status fmi2SetBoolean(fmi2Component comp, const fmi2ValueReference vr[], siz
     Instance *c = (Instance *)comp;
     size_t k;
     fmi2Status s;
-    if (!allowed(c, "fmi2SetBoolean", MODES_SET)) return fmi2Error;
+    if (!allowed(c, "fmi2SetBoolean", MODES_SET & ~MODE_CONTINUOUS)) return fmi2Error;
     if (nvr > 0 && (!vr || !value)) return fail(c, "fmi2SetBoolean: null argument");
     for (k = 0; k < nvr; k++)
         if ((s = check_set(c, "fmi2SetBoolean", BOOLEAN_VARS, N_BOOLEANS, vr[k], NULL)) != fmi2OK) return s;
@@ -443,7 +443,7 @@ fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size
     Instance *c = (Instance *)comp;
     (void)vr;
     (void)value;
-    if (!allowed(c, "fmi2SetString", MODES_SET)) return fmi2Error;
+    if (!allowed(c, "fmi2SetString", MODES_SET & ~MODE_CONTINUOUS)) return fmi2Error;
     if (nvr > 0) return fail(c, "fmi2SetString: this FMU has no String variables");
     return fmi2OK;
 }
@@ -727,7 +727,7 @@ fmi2Status fmi2SetContinuousStates(fmi2Component comp, const fmi2Real x[], size_
     Instance *c = (Instance *)comp;
     size_t k;
     fmi2Status s;
-    if (!me_allowed(c, "fmi2SetContinuousStates", MODES_RUNNING)) return fmi2Error;
+    if (!me_allowed(c, "fmi2SetContinuousStates", MODE_CONTINUOUS)) return fmi2Error;
     if (nx != NX || !x) return fail(c, "fmi2SetContinuousStates: expected %d states, got %u", NX, (unsigned)nx);
     for (k = 0; k < nx; k++)
         if ((s = check_value(c, &REAL_VARS[VR_STATES + k], x[k])) != fmi2OK) return s;
@@ -740,7 +740,7 @@ fmi2Status fmi2GetDerivatives(fmi2Component comp, fmi2Real derivatives[], size_t
 {
     Instance *c = (Instance *)comp;
     fmi2Status s;
-    if (!me_allowed(c, "fmi2GetDerivatives", MODES_GET)) return fmi2Error;
+    if (!me_allowed(c, "fmi2GetDerivatives", MODES_RUNNING | MODE_TERMINATED | MODE_ERROR)) return fmi2Error;
     if (nx != NX || !derivatives) return fail(c, "fmi2GetDerivatives: expected %d derivatives, got %u", NX, (unsigned)nx);
     if ((s = update(c)) != fmi2OK) return s;
     memcpy(derivatives, &c->data.v.r[VR_DERIVATIVES], sizeof(double) * NX);
@@ -781,7 +781,7 @@ fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component comp, fmi2Real x_nomi
 {
     Instance *c = (Instance *)comp;
     size_t k;
-    if (!me_allowed(c, "fmi2GetNominalsOfContinuousStates", MODES_ANY)) return fmi2Error;
+    if (!me_allowed(c, "fmi2GetNominalsOfContinuousStates", MODES_ANY & ~MODE_INITIALIZATION)) return fmi2Error;
     if (nx != NX || !x_nominal) return fail(c, "fmi2GetNominalsOfContinuousStates: expected %d states", NX);
     for (k = 0; k < nx; k++) x_nominal[k] = REAL_VARS[VR_STATES + k].nominal;
     return fmi2OK;

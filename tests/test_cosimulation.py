@@ -5,14 +5,15 @@ complete with fmi2Discard and its last successful time, and refuses every call t
 standard's state machine does not allow, with a message."""
 
 import re
-from ctypes import c_double, c_int, c_size_t, c_void_p
+from ctypes import byref, c_double, c_int, c_size_t, c_uint, c_void_p
 from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy import extract, instantiate_fmu, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import fmi2Discard, fmi2DoStepStatus, fmi2Error, fmi2LastSuccessfulTime, fmi2Terminated
+from fmpy.fmi2 import (fmi2Discard, fmi2DoStepStatus, fmi2Error, fmi2EventInfo, fmi2LastSuccessfulTime,
+                       fmi2Terminated)
 from fmpy.validation import validate_fmu
 
 from towcable.fmu_build import build_model_fmu
@@ -319,4 +320,129 @@ def test_the_model_description_carries_both_interfaces_and_validates(fmu_path):
     assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate and not cs.providesDirectionalDerivative
     assert me.providesDirectionalDerivative and me.canGetAndSetFMUstate
     experiment = md.defaultExperiment
-    assert tuple(map(float, (experiment.startTime, experiment.stopTime, experiment.tolerance))) == (0.0, 33.0, 1e-10)
+    assert tuple(map(float, (experiment.startTime, experiment.stopTime, experiment.tolerance))) == (0.0, 34.0, 1e-10)
+
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def test_readme_fmu_example_runs_both_interfaces():
+    """README's example: l1 = 100 m + u t^2 / 2 both ways, and the plan's pickups made
+    through Co-Simulation."""
+    text = README.read_text()
+    section = text[text.index("### One FMU, two interfaces"):]
+    section = section[:section.index("\n### ", 1)]
+    namespace: dict = {}
+    exec(compile("\n".join(re.findall(r"```python\n(.*?)```", section, re.S)), "README.md", "exec"), namespace)
+    assert namespace["by_cvode"]["l1"][-1] == pytest.approx(110.0, abs=1e-6)
+    assert namespace["by_itself"]["l1"][-1] == pytest.approx(110.0, abs=1e-9)
+    assert namespace["flight"].all_captured
+
+
+def _calls(s: Slave) -> dict:
+    """Each fmi2 function with arguments that would be valid in a state that allows it."""
+    vr = (c_uint * 1)(s.vr["u_reel"])
+    one, value, flag = (c_int * 1)(1), (c_double * 1)(0.1), c_int()
+    states = (c_double * 18)()
+    return {
+        "fmi2SetupExperiment": ([c_int, c_double, c_double, c_int, c_double], (0, 0.0, 0.0, 0, 0.0)),
+        "fmi2EnterInitializationMode": ([], ()), "fmi2ExitInitializationMode": ([], ()),
+        "fmi2Terminate": ([], ()),
+        "fmi2GetReal": ([c_void_p, c_size_t, c_void_p], (vr, 1, value)),
+        "fmi2SetReal": ([c_void_p, c_size_t, c_void_p], (vr, 1, value)),
+        "fmi2DoStep": ([c_double, c_double, c_int], (0.0, 0.1, 1)),
+        "fmi2SetRealInputDerivatives": ([c_void_p, c_size_t, c_void_p, c_void_p], (vr, 1, one, value)),
+        "fmi2GetStatus": ([c_int, c_void_p], (fmi2DoStepStatus, byref(flag))),
+        "fmi2EnterEventMode": ([], ()), "fmi2EnterContinuousTimeMode": ([], ()),
+        "fmi2NewDiscreteStates": ([c_void_p], (byref(fmi2EventInfo()),)),
+        "fmi2SetTime": ([c_double], (0.0,)),
+        "fmi2SetContinuousStates": ([c_void_p, c_size_t], (states, 18)),
+        "fmi2GetDerivatives": ([c_void_p, c_size_t], (states, 18)),
+        "fmi2CompletedIntegratorStep": ([c_int, c_void_p, c_void_p], (1, byref(c_int()), byref(c_int()))),
+    }
+
+
+def _in_state(s: Slave, state: str) -> Slave:
+    """Brings an instance into a state of its interface's state machine."""
+    if state == "instantiated":
+        return s
+    s.fmu.setupExperiment(startTime=0.0)
+    s.fmu.enterInitializationMode()
+    if state == "in initialization mode":
+        return s
+    s.fmu.exitInitializationMode()
+    if state == "in continuous-time mode":
+        s.fmu.enterContinuousTimeMode()
+    elif state == "at a failed step":
+        s.set({"u_reel": -1000.0})
+        with pytest.raises(FMICallException):
+            s.fmu.doStep(0.0, 1.0)
+    elif state == "terminated":
+        s.fmu.terminate()
+    elif state == "in the error state":
+        assert s.raw("fmi2EnterInitializationMode", []) == fmi2Error
+    return s
+
+
+# FMI 2.0 sections 3.2.3 (Model Exchange) and 4.2.4 (Co-Simulation): calls the state does not allow.
+ILLEGAL = {
+    "CoSimulation": {
+        "instantiated": ["fmi2DoStep", "fmi2GetReal", "fmi2GetStatus", "fmi2ExitInitializationMode", "fmi2Terminate"],
+        "in initialization mode": ["fmi2DoStep", "fmi2SetupExperiment", "fmi2EnterInitializationMode",
+                                   "fmi2Terminate", "fmi2GetStatus"],
+        "at a completed step": ["fmi2SetupExperiment", "fmi2EnterInitializationMode", "fmi2ExitInitializationMode"],
+        "at a failed step": ["fmi2DoStep", "fmi2SetReal", "fmi2SetRealInputDerivatives", "fmi2ExitInitializationMode"],
+        "terminated": ["fmi2DoStep", "fmi2SetReal", "fmi2Terminate", "fmi2SetRealInputDerivatives"],
+        "in the error state": ["fmi2DoStep", "fmi2SetReal", "fmi2Terminate", "fmi2GetStatus"],
+    },
+    "ModelExchange": {
+        "instantiated": ["fmi2GetReal", "fmi2EnterEventMode", "fmi2SetTime", "fmi2GetDerivatives", "fmi2Terminate",
+                         "fmi2EnterContinuousTimeMode"],
+        "in initialization mode": ["fmi2EnterContinuousTimeMode", "fmi2NewDiscreteStates", "fmi2SetTime",
+                                   "fmi2SetContinuousStates", "fmi2GetDerivatives", "fmi2CompletedIntegratorStep"],
+        "in event mode": ["fmi2SetContinuousStates", "fmi2CompletedIntegratorStep", "fmi2SetupExperiment",
+                          "fmi2ExitInitializationMode"],
+        "in continuous-time mode": ["fmi2NewDiscreteStates", "fmi2EnterContinuousTimeMode",
+                                    "fmi2EnterInitializationMode"],
+        "terminated": ["fmi2SetTime", "fmi2EnterEventMode", "fmi2SetReal", "fmi2Terminate", "fmi2NewDiscreteStates"],
+        "in the error state": ["fmi2SetTime", "fmi2SetReal", "fmi2Terminate", "fmi2EnterEventMode"],
+    },
+}
+
+
+@pytest.mark.parametrize("interface, state, name", [(i, s, n) for i, states in ILLEGAL.items()
+                                                     for s, names in states.items() for n in names])
+def test_a_call_the_state_machine_does_not_allow_is_refused_with_a_message(slave, interface, state, name):
+    s = _in_state(slave(interface), state)
+    argtypes, args = _calls(s)[name]
+    assert s.raw(name, argtypes, *args) == fmi2Error
+    assert f"{name}: not allowed when the instance is {state}" in s.messages[-1]
+
+
+@pytest.mark.parametrize("interface", ["CoSimulation", "ModelExchange"])
+def test_reset_brings_an_instance_back_from_the_error_state(slave, interface):
+    s = _in_state(slave(interface), "in the error state")
+    s.fmu.reset()
+    s.start({"u_reel": 0.2})
+    assert s.get("l1")[0] == 100.0
+
+
+def test_an_impulsive_capture_inside_a_communication_step_jumps_as_in_model_exchange(slave, fmu_path):
+    """A target on the tip's path at t = 2.03 s (inside one of the solver's steps of at
+    most 0.1 s), captured impulsively within one 3-s communication step: the payload rides
+    on, and the state at 3 s is the Model-Exchange CVode run's, far from the run without
+    the capture."""
+    free = slave().start()
+    free.fmu.doStep(0.0, 2.03)
+    x, h = free.get("x_tip", "h_tip")
+    target = {"target_n": 1, "target_x[1]": x, "target_h[1]": h, "target_m[1]": 50.0,
+              "target_impulsive[1]": True, "capture_radius": 0.5}
+    names = ["x_tip", "h_tip", "omega[1]", "omega[6]", "tension"]
+    free.fmu.doStep(2.03, 0.97)
+    cs = slave().start(target)
+    cs.fmu.doStep(0.0, 3.0)
+    assert cs.fmu.getInteger([cs.vr["captured"]]) == [1] and cs.get("m_captured")[0] == 50.0
+    me = simulate_fmu(str(fmu_path(6)), fmi_type="ModelExchange", start_values=target, stop_time=3.0,
+                      relative_tolerance=1e-12, output=names)
+    assert cs.get(*names) == pytest.approx([me[n][-1] for n in names], rel=1e-6, abs=1e-6)
+    assert np.max(np.abs(cs.get("omega[1]", "omega[6]") - free.get("omega[1]", "omega[6]"))) > 1e-2

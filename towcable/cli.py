@@ -39,7 +39,8 @@ def cmd_build_fmu(args) -> int:
     if problems:
         print("the FMU does not validate:\n" + "\n".join(problems), file=sys.stderr)
         return 1
-    print(f"{'elastic ' if args.elastic else ''}FMU for {args.links} links (validated): {path}")
+    print(f"{'elastic ' if args.elastic else ''}FMU for {args.links} links, Model Exchange and Co-Simulation "
+          f"(validated): {path}")
     return 0
 
 
@@ -82,7 +83,7 @@ def _settings(items: list[str]) -> dict:
 
 def cmd_simulate(args) -> int:
     from towcable import plots
-    from towcable.simulate import reel_profile_from_csv, simulate, write_csv
+    from towcable.simulate import co_simulate, reel_profile_from_csv, simulate, write_csv
     from towcable.standalone import target_parameters
 
     s = scn.load_scenario(args.scenario or "paper")
@@ -94,9 +95,12 @@ def cmd_simulate(args) -> int:
         t, u = np.array([0.0, stop]), np.array([args.u_reel, args.u_reel])
     if not stop > 0:
         raise ValueError(f"--duration = {stop}: must be > 0 s")
-    n = s.cable.n_links
-    result = simulate(_fmu_for(s), n, {**s.fmu_parameters(), **s.fmu_start(), **target_parameters(s)}, t, u, stop,
-                      output_interval=args.interval, extra_outputs=("captured", "m_captured"))
+    n, extra = s.cable.n_links, ("captured", "m_captured")
+    values = {**s.fmu_parameters(), **s.fmu_start(), **target_parameters(s)}
+    if args.co_simulation:
+        result = co_simulate(_fmu_for(s), n, values, t, u, stop, step_s=args.interval, extra_outputs=extra)
+    else:
+        result = simulate(_fmu_for(s), n, values, t, u, stop, output_interval=args.interval, extra_outputs=extra)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     write_csv(result, out / "simulation.csv")
@@ -355,7 +359,10 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--u-reel", type=float, default=0.0, help="constant reel acceleration, m/s^2")
     g.add_argument("--profile", help="CSV of time (s), u_reel (m/s^2), linear in between")
     s.add_argument("--duration", type=float, help="s (default: the profile's end, or 30 s)")
-    s.add_argument("--interval", type=float, default=0.1, help="output interval, s")
+    s.add_argument("--interval", type=float, default=0.1,
+                   help="output interval, s (with --co-simulation: the communication step)")
+    s.add_argument("--co-simulation", action="store_true",
+                   help="through the FMU's Co-Simulation interface and its own solver, not fmpy's CVode")
     s.add_argument("--out", default="out/simulate", help="folder for the CSV and the figure")
     s.set_defaults(func=cmd_simulate)
 
