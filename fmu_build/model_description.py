@@ -101,7 +101,8 @@ def model_description(
     ET.SubElement(cats, "Category", name="logAll", description="Informational messages when debug logging is on")
     experiment = table.model.get("default_experiment")
     if experiment:
-        ET.SubElement(root, "DefaultExperiment", **{attr: _number(experiment[key]) for attr, key in EXPERIMENT_KEYS.items()})
+        attributes = {attr: _number(experiment[key]) for attr, key in EXPERIMENT_KEYS.items()}
+        ET.SubElement(root, "DefaultExperiment", **attributes)
 
     index = {v.name: i + 1 for i, v in enumerate(table.variables)}
     mv = ET.SubElement(root, "ModelVariables")

@@ -312,8 +312,14 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp)
     status = update(c);
     if (status == fmi2Discard) return fail(c, "the model cannot be evaluated at the start values");
     if (status != fmi2OK) return status;
-    if (c->type == fmi2CoSimulation) cosim_start(c);
-    else enter_mode(c, MODE_EVENT);
+    if (c->type == fmi2ModelExchange) {
+        enter_mode(c, MODE_EVENT);
+        return fmi2OK;
+    }
+    enter_mode(c, MODE_STEP_COMPLETE); /* Co-Simulation: ready for the first step, from the start time */
+    c->data.step_guess = 0.0;
+    c->data.last_successful_time = c->data.time;
+    c->data.last_step_status = fmi2OK;
     return fmi2OK;
 }
 

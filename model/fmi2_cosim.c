@@ -250,14 +250,6 @@ static int cs_allowed(Instance *c, const char *function, int modes)
     return of_interface(c, function, fmi2CoSimulation) && allowed(c, function, modes);
 }
 
-void cosim_start(Instance *c)
-{
-    enter_mode(c, MODE_STEP_COMPLETE);
-    c->data.step_guess = 0.0;
-    c->data.last_successful_time = c->data.time;
-    c->data.last_step_status = fmi2OK;
-}
-
 fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
                       fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {

@@ -92,7 +92,5 @@ GLUE_HIDDEN void enter_mode(Instance *c, Mode mode);
 GLUE_HIDDEN void point_changed(Instance *c);
 /* Brings derivatives and outputs up to date with the current states and inputs. */
 GLUE_HIDDEN fmi2Status update(Instance *c);
-/* The instance's Co-Simulation state at the end of initialization. */
-GLUE_HIDDEN void cosim_start(Instance *c);
 
 #endif

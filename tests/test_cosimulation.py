@@ -16,7 +16,7 @@ from fmpy.fmi2 import (fmi2Discard, fmi2DoStepStatus, fmi2Error, fmi2EventInfo, 
                        fmi2Terminated)
 from fmpy.validation import validate_fmu
 
-from towcable.fmu_build import build_model_fmu
+from towcable.fmu_build import build_elastic_fmu, build_model_fmu
 from towcable.model import VariableTable
 from towcable.simulate import co_simulate
 from towcable.standalone import fly_standalone, reel_table, target_parameters
@@ -186,8 +186,8 @@ def test_a_master_adds_the_payload_between_steps(plan_flights, slave):
 
 
 def test_rollback_and_serialized_states_repeat_a_step_bit_for_bit(slave):
-    """Get the state, step, restore, step again: identical; the same through a serialized
-    state in a second instance."""
+    """Get the state, step, change inputs and step on, restore, step again: identical; the
+    same through a serialized state in a second instance."""
     a = slave().start({"u_reel": 0.5})
     names = ("x_tip", "h_tip", "theta[6]", "omega[3]", "l1", "l1_dot", "tension")
     a.fmu.setRealInputDerivatives([a.vr["u_reel"]], [1], [-0.2])
@@ -196,6 +196,9 @@ def test_rollback_and_serialized_states_repeat_a_step_bit_for_bit(slave):
     blob = a.fmu.serializeFMUstate(saved)
     a.fmu.doStep(1.0, 2.5)
     first = a.get(*names)
+    a.set({"u_reel": -3.0})  # inputs, their derivatives and the solver's next step all change
+    a.fmu.setRealInputDerivatives([a.vr["u_reel"]], [1], [4.0])
+    a.fmu.doStep(3.5, 0.001)
     a.fmu.setFMUstate(saved)
     assert a.fmu.getRealStatus(fmi2LastSuccessfulTime) == 1.0
     a.fmu.doStep(1.0, 2.5)
@@ -446,3 +449,13 @@ def test_an_impulsive_capture_inside_a_communication_step_jumps_as_in_model_exch
                       relative_tolerance=1e-12, output=names)
     assert cs.get(*names) == pytest.approx([me[n][-1] for n in names], rel=1e-6, abs=1e-6)
     assert np.max(np.abs(cs.get("omega[1]", "omega[6]") - free.get("omega[1]", "omega[6]"))) > 1e-2
+
+
+def test_the_elastic_fmu_has_the_same_cosimulation_interface():
+    """The elastic line (10 links) reeling out for 5 s: Co-Simulation at 0.01 s steps and
+    fmpy's CVode agree on the tip and the tension."""
+    path = str(build_elastic_fmu(10))
+    names = ["x_tip", "h_tip", "tension"]
+    runs = [simulate_fmu(path, fmi_type=kind, start_values={"u_reel": 0.3}, stop_time=5.0, output_interval=0.01,
+                         relative_tolerance=1e-10, output=names) for kind in ("CoSimulation", "ModelExchange")]
+    assert [runs[0][n][-1] for n in names] == pytest.approx([runs[1][n][-1] for n in names], rel=1e-7)
