@@ -24,7 +24,8 @@
 typedef struct {
     unsigned magic;
     unsigned size;
-    fmi2Type type; /* a state is restored only into an instance of the same interface */
+    char guid[sizeof MODEL_GUID]; /* a state is restored only into an instance of this FMU */
+    fmi2Type type;                /* and of the same interface */
     Data data;
 } Snapshot;
 
@@ -469,13 +470,18 @@ fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate)
     }
     s->magic = STATE_MAGIC;
     s->size = sizeof(Snapshot);
+    memcpy(s->guid, MODEL_GUID, sizeof MODEL_GUID);
     s->type = c->type;
     s->data = c->data;
     *FMUstate = s;
     return fmi2OK;
 }
 
-static int snapshot_ok(const Snapshot *s) { return s && s->magic == STATE_MAGIC && s->size == sizeof(Snapshot); }
+static int snapshot_ok(const Snapshot *s)
+{
+    return s && s->magic == STATE_MAGIC && s->size == sizeof(Snapshot) &&
+           memcmp(s->guid, MODEL_GUID, sizeof MODEL_GUID) == 0;
+}
 
 fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstate)
 {

@@ -59,7 +59,9 @@ AdapterStatus adapter_event_indicators(const Values *v, double t, double *z, cha
 
 /* At an event at time t: updates the discrete variables in v and, if the event makes
  * them jump, the states, setting *states_changed. *changed says whether anything in v
- * changed at all. Unless it returns ADAPTER_OK, says why in message and writes nothing. */
+ * changed at all; after a change no indicator may be about to change sign again at the
+ * same point (the Co-Simulation solver stops a step whose events repeat at one time).
+ * Unless it returns ADAPTER_OK, says why in message and writes nothing. */
 AdapterStatus adapter_event(Values *v, double t, int *changed, int *states_changed,
                             char message[ADAPTER_MESSAGE_SIZE]);
 

@@ -23,9 +23,10 @@
 #include <string.h>
 
 #define CS_MAX_STEPS 100000L   /* internal steps a communication step may take */
-#define EVENT_TIME_TOL 1e-12  /* s per s of time: the width an event is located to */
-#define EVENT_ITERATIONS 100  /* of the Illinois method, far beyond what EVENT_TIME_TOL needs */
-#define TIME_MATCH 1e-9       /* relative: a communication point this close to the instance's time is it */
+#define EVENT_TIME_TOL 1e-12   /* s per s of time: the width an event is located to */
+#define EVENT_ITERATIONS 100   /* of the Illinois method, far beyond what EVENT_TIME_TOL needs */
+#define MAX_REPEATED_EVENTS 16 /* events at one time in a row: more means the model's events do not settle */
+#define TIME_MATCH 1e-9        /* relative: a communication point this close to the instance's time is it */
 #define NZ AT_LEAST_ONE(N_EVENT_INDICATORS)
 
 /* The solver's arrays, in the instance's scratch memory. */
@@ -193,16 +194,38 @@ static fmi2Status stop(Instance *c, Step *s, const Scratch *m, double t, double 
 
 static int underflow(double h, double t) { return h < 1e-12 * fmax(1.0, fabs(t)); }
 
-/* Integrates from the instance's time to t_end. */
-static fmi2Status advance(Instance *c, Scratch *m, double t_end)
+/* The step reached t_end: the values there, and the outputs; a step whose end cannot be
+ * evaluated has failed there. */
+static fmi2Status finish(Instance *c, Step *s, const Scratch *m, double t_end, double h)
+{
+    fmi2Status status;
+    commit(c, s, m, t_end, h);
+    status = update(c);
+    c->data.last_step_status = status;
+    if (status == fmi2Discard) enter_mode(c, MODE_STEP_FAILED);
+    return status;
+}
+
+/* The state at the event found in the accepted step from t of size `step` (at fraction
+ * theta of it), into m->x: the accepted step itself if the event is at its end, else a
+ * shorter step from t (k[0] still holds the slope there). */
+static int to_event(Step *s, Scratch *m, double t, double step, double theta)
+{
+    if (theta < 1.0 && dopri5_try(rhs, s, t, m->x, theta * step, &m->w)) return 1;
+    memcpy(m->x, m->w.xs, sizeof(double) * NX);
+    return 0;
+}
+
+/* Integrates from the instance's time, which is t0, to t_end. */
+static fmi2Status advance(Instance *c, Scratch *m, double t0, double t_end)
 {
     Step s;
-    double t = c->data.time, rtol, max_step, h, theta = 1.0, z_right = 0.0;
+    double t = t0, rtol, max_step, h, theta = 1.0, z_right = 0.0, last_event = -INFINITY;
     long steps = 0;
-    int i, which = 0, failed;
+    int i, which = 0, failed, repeats = 0;
     s.c = c;
     s.work = c->data.v;
-    s.t0 = t;
+    s.t0 = t0;
     s.why[0] = '\0';
     memcpy(s.u0, &c->data.v.r[VR_INPUTS], sizeof(double) * NU);
     memcpy(m->x, &c->data.v.r[VR_STATES], sizeof(double) * NX);
@@ -211,7 +234,10 @@ static fmi2Status advance(Instance *c, Scratch *m, double t_end)
     h = c->data.step_guess > 0.0 ? c->data.step_guess : t_end - t;
     if (rhs(&s, t, m->x, m->w.k[0]) || indicators(&s, t, m->x, m->z0)) return stop(c, &s, m, t, t_end, h, s.why);
     while (t < t_end) {
-        double step = fmin(fmin(h, max_step), t_end - t), norm, t_next;
+        const double wanted = fmin(h, max_step), step = fmin(wanted, t_end - t);
+        const double t_next = step >= t_end - t ? t_end : t + step;
+        double norm;
+        int accepted;
         if (++steps > CS_MAX_STEPS) return stop(c, &s, m, t, t_end, h, "more internal steps than CS_MAX_STEPS");
         if (dopri5_try(rhs, &s, t, m->x, step, &m->w)) {
             h = 0.25 * step; /* outside the model's domain: a shorter step may stay inside */
@@ -219,18 +245,21 @@ static fmi2Status advance(Instance *c, Scratch *m, double t_end)
             continue;
         }
         norm = dopri5_error_norm(NX, m->w.err, m->x, m->w.xs, rtol, m->atol);
-        h = dopri5_next_step(step, norm);
-        t_next = step >= t_end - t ? t_end : t + step;
-        if (norm > 1.0 || indicators(&s, t_next, m->w.xs, m->z1)) {
-            if (norm <= 1.0) h = 0.25 * step;
-            if (underflow(h, t)) return stop(c, &s, m, t, t_end, h, norm > 1.0 ? "step size underflow" : s.why);
+        accepted = norm <= 1.0; /* a NaN norm is not */
+        h = dopri5_next_step(step, isnan(norm) ? 10.0 : norm);
+        if (accepted && step < wanted) h = fmax(h, wanted); /* cut short to end on t_end: keep the step */
+        if (!accepted || indicators(&s, t_next, m->w.xs, m->z1)) {
+            if (accepted) h = 0.25 * step;
+            if (underflow(h, t)) return stop(c, &s, m, t, t_end, h, accepted ? s.why : "step size underflow");
             continue;
         }
         if (crossing(&s, m, t, step, &theta, &which, &z_right, &failed) || failed) {
-            if (failed || dopri5_try(rhs, &s, t, m->x, theta * step, &m->w)) /* the step to the event */
-                return stop(c, &s, m, t, t_end, h, s.why);
-            t = theta >= 1.0 ? t_next : t + theta * step;
-            memcpy(m->x, m->w.xs, sizeof(double) * NX);
+            if (failed || to_event(&s, m, t, step, theta)) return stop(c, &s, m, t, t_end, h, s.why);
+            t = theta >= 1.0 ? t_next : fmin(t + theta * step, t_end);
+            repeats = t - last_event <= EVENT_TIME_TOL * fmax(1.0, fabs(t)) ? repeats + 1 : 0;
+            last_event = t;
+            if (repeats > MAX_REPEATED_EVENTS)
+                return stop(c, &s, m, t, t_end, h, "the model's events repeat without time advancing");
             if (handle_event(&s, m, t, which, z_right)) return stop(c, &s, m, t, t_end, h, s.why);
             continue;
         }
@@ -239,9 +268,7 @@ static fmi2Status advance(Instance *c, Scratch *m, double t_end)
         memcpy(m->w.k[0], m->w.k[6], sizeof(double) * NX); /* first same as last */
         memcpy(m->z0, m->z1, sizeof(double) * NZ);
     }
-    commit(c, &s, m, t, h);
-    c->data.last_step_status = fmi2OK;
-    return update(c);
+    return finish(c, &s, m, t, h);
 }
 
 /* A Co-Simulation function's checks: the instance's interface, then its mode. */
@@ -265,7 +292,8 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fm
         return fail(c, "fmi2DoStep: currentCommunicationPoint = %.17g s is not the instance's time, %.17g s",
                     currentCommunicationPoint, t);
     if (!have_scratch(c, &m)) return fail(c, "fmi2DoStep: out of memory");
-    return advance(c, &m, t + communicationStepSize);
+    c->data.time = currentCommunicationPoint; /* the master's time grid */
+    return advance(c, &m, currentCommunicationPoint, currentCommunicationPoint + communicationStepSize);
 }
 
 fmi2Status fmi2CancelStep(fmi2Component comp)

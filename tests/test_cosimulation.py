@@ -16,7 +16,7 @@ from fmpy.fmi2 import (fmi2Discard, fmi2DoStepStatus, fmi2Error, fmi2EventInfo, 
                        fmi2Terminated)
 from fmpy.validation import validate_fmu
 
-from towcable.fmu_build import build_elastic_fmu, build_model_fmu
+from towcable.fmu_build import build_elastic_fmu, build_fmu, build_model_fmu
 from towcable.model import VariableTable
 from towcable.simulate import co_simulate
 from towcable.standalone import fly_standalone, reel_table, target_parameters
@@ -459,3 +459,12 @@ def test_the_elastic_fmu_has_the_same_cosimulation_interface():
     runs = [simulate_fmu(path, fmi_type=kind, start_values={"u_reel": 0.3}, stop_time=5.0, output_interval=0.01,
                          relative_tolerance=1e-10, output=names) for kind in ("CoSimulation", "ModelExchange")]
     assert [runs[0][n][-1] for n in names] == pytest.approx([runs[1][n][-1] for n in names], rel=1e-7)
+
+
+def test_a_state_of_another_fmu_is_not_restored(slave, fmu_path):
+    """The same cable built without directional derivatives has the same layout but not the
+    same GUID: its instance refuses a serialized state of the other."""
+    cable = slave().start()
+    blob = cable.fmu.serializeFMUstate(cable.fmu.getFMUstate())
+    other = slave(path=build_fmu(6, directional_derivatives=False)).start()
+    other.refused(other.fmu.deSerializeFMUstate, blob, match="not a serialized state of this FMU")
