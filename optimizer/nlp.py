@@ -115,12 +115,6 @@ class _Callbacks:
         return max(costs) - min(costs) <= SETTLED_COST_REL * max(abs(costs[-1]), 1e-12)
 
 
-    def _next_past_deadline(self) -> bool:
-        """Whether one more iteration, as long as the last, would end past the deadline: a
-        budget is kept rather than overrun by the iteration that crosses it."""
-        last = self.history[-1].elapsed_s - self.history[-2].elapsed_s if len(self.history) > 1 else 0.0
-        return time.perf_counter() + last > self.deadline
-
     def objective(self, z):
         return self.tr.objective(z)
 
@@ -156,7 +150,7 @@ class _Callbacks:
             self.stalled = True
         elif self.stop_when_slow and converging_linearly(self.history):
             self.slow = True
-        if self._next_past_deadline():
+        if time.perf_counter() > self.deadline:
             self.timed_out = True
         return not (self.interrupted or self.stalled or self.timed_out or self.slow)
 
@@ -166,9 +160,8 @@ def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterat
           print_level: int = 0, warm: dict | None = None, max_wall_s: float = float("inf"),
           started: float | None = None, hessian: str = "cost", stop_when_slow: bool = False,
           constraint_tolerance: float = 1e-4) -> SolveResult:
-    """Runs IPOPT from z0, for at most max_iterations and within max_wall_s after `started`
-    (a time.perf_counter() reading, default now): it stops after an iteration when one more
-    as long would end past that.
+    """Runs IPOPT from z0, for at most max_iterations and until max_wall_s after `started`
+    (a time.perf_counter() reading, default now), checked after every iteration.
     Ctrl-C (SIGINT) stops it cleanly after the current iteration and the result says so
     (status 5, `interrupted`). hessian: "cost" (the cost's exact Hessian) or "lbfgs";
     stop_when_slow: stop as `slow` on linear convergence (see SLOW_RATE); constraint_tolerance:

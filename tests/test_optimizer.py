@@ -346,18 +346,3 @@ def test_multipliers_carry_over_only_to_the_same_terminal_and_event_constraints(
     assert warm is None and not np.array_equal(z, plan.point.z)
     for tr in (same, other):
         close(tr)
-
-
-def test_a_wall_time_cap_stops_before_an_iteration_that_would_overrun_it(monkeypatch):
-    """With a 10 s budget, after iterations ending at 4 s and 8 s (each 4 s long) a third
-    would end at 12 s: the solve stops at 8 s; iterations of 1 s ending at 6 s go on."""
-    from towcable.optimizer import nlp
-
-    def iterate(times: list[float]) -> list[bool]:
-        clock = iter([0.0] + [t for t in times for _ in range(2)])
-        monkeypatch.setattr(nlp.time, "perf_counter", lambda: next(clock))
-        callbacks = nlp._Callbacks(tr=None, on_iteration=None, deadline=10.0)
-        return [callbacks.intermediate(0, k, 1.0, 1.0, 1.0, 0.1, 1.0, 0.0, 1.0, 1.0, 0) for k in range(len(times))]
-
-    assert iterate([4.0, 8.0]) == [True, False]
-    assert iterate([5.0, 6.0]) == [True, True]
