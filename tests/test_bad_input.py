@@ -1,5 +1,6 @@
 """Bad parameters, states and calls give a clear error naming the variable, never a crash."""
 
+import re
 import subprocess
 import sys
 from ctypes import c_double
@@ -185,3 +186,15 @@ def test_fly_reports_bad_input_without_a_traceback(args, message, tmp_path):
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2, r.stderr
     assert message in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--co-simulation", "--interval", "0"], "--interval = 0.0: must be > 0 s"),
+    (["--co-simulation", "--duration", "1", "--u-reel", "-2000"],
+     r"co-simulation stopped: at t = 0\.3.*fmi2DoStep: stopped at t = 0\.3\d* s short of"),
+])
+def test_simulate_reports_bad_input_and_a_failed_step_without_a_traceback(args, message, tmp_path):
+    r = subprocess.run([sys.executable, "-m", "towcable.cli", "simulate", "--out", str(tmp_path), *args],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, r.stderr
+    assert re.search(message, r.stderr) and "Traceback" not in r.stderr

@@ -95,6 +95,8 @@ def cmd_simulate(args) -> int:
         t, u = np.array([0.0, stop]), np.array([args.u_reel, args.u_reel])
     if not stop > 0:
         raise ValueError(f"--duration = {stop}: must be > 0 s")
+    if not args.interval > 0:
+        raise ValueError(f"--interval = {args.interval}: must be > 0 s")
     n, extra = s.cable.n_links, ("captured", "m_captured")
     values = {**s.fmu_parameters(), **s.fmu_start(), **target_parameters(s)}
     if args.co_simulation:

@@ -156,9 +156,8 @@ def co_simulate(fmu_path: str | Path, n_links: int, values: dict, t: np.ndarray,
                 raise SimulationError(f"co-simulation stopped at t = {t_next:.3g} s of {stop_time:.3g} s: it took "
                                       f"more than {max_wall_s:g} s of wall time")
     except FMICallException as e:
-        reached = _last_successful_time(fmu)
-        reason = messages[-1] if messages else str(e)
-        raise SimulationError(f"co-simulation stopped{reached}: {reason}") from e
+        reason = messages[-1] if messages else f"{e}{_last_successful_time(fmu)}"
+        raise SimulationError(f"co-simulation stopped: {reason}") from e
     finally:
         fmu.freeInstance()
         shutil.rmtree(unzipped, ignore_errors=True)
@@ -182,9 +181,9 @@ def _reader(fmu, variables: list) -> Callable[[], np.ndarray]:
 
 
 def _last_successful_time(fmu) -> str:
-    """' at t = ... s', the FMU's last successful time, if it can still say."""
+    """' (at t = ... s)', the FMU's last successful time, if it can still say."""
     try:
-        return f" at t = {fmu.getRealStatus(fmi2LastSuccessfulTime):.9g} s"
+        return f" (at t = {fmu.getRealStatus(fmi2LastSuccessfulTime):.9g} s)"
     except FMICallException:
         return ""
 
