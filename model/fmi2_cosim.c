@@ -137,8 +137,15 @@ static int crossing(Step *s, Scratch *m, double t, double h, double *theta, int 
     for (i = 0; i < N_EVENT_INDICATORS; i++) {
         double th, zr;
         if (negative(m->z0[i]) == negative(m->z1[i])) continue;
-        if (locate(s, m, i, t, h, &th, &zr)) return *failed = 1, 0;
-        if (!found || th < *theta) *theta = th, *which = i, *z_right = zr;
+        if (locate(s, m, i, t, h, &th, &zr)) {
+            *failed = 1;
+            return 0;
+        }
+        if (!found || th < *theta) {
+            *theta = th;
+            *which = i;
+            *z_right = zr;
+        }
         found = 1;
     }
     return found;

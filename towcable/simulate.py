@@ -11,6 +11,7 @@ from typing import Callable
 
 import numpy as np
 from fmpy import extract, instantiate_fmu, read_model_description, simulate_fmu
+from fmpy.simulation import apply_start_values
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2LastSuccessfulTime
 
@@ -102,29 +103,18 @@ def _linear(t: np.ndarray, u: np.ndarray, at: float) -> tuple[float, float]:
     return float(u[i] + slope * (at - t[i])), float(slope)
 
 
-def _set_values(fmu, variables: dict, values: dict) -> None:
-    """Sets start and parameter values by name, each through the setter of its type."""
-    for name, value in values.items():
-        v = variables[name]
-        if v.type == "Real":
-            fmu.setReal([v.valueReference], [float(value)])
-        elif v.type == "Integer":
-            fmu.setInteger([v.valueReference], [int(value)])
-        else:
-            fmu.setBoolean([v.valueReference], [bool(value)])
-
-
 def co_simulate(fmu_path: str | Path, n_links: int, values: dict, t: np.ndarray, u_reel: np.ndarray,
                 stop_time: float, step_s: float = 0.01, input_derivatives: bool = True,
                 rtol: float | None = None, extra_outputs: tuple[str, ...] = (),
                 max_wall_s: float = MAX_WALL_S) -> np.ndarray:
     """The FMU's Co-Simulation interface driven by a master with a fixed communication step
-    (and a shorter one to each time where u_reel jumps and to stop_time): at each communication point u_reel(t),
-    linear between the given points, and with input_derivatives its slope on the segment
-    ahead, so that the FMU follows the table exactly; without, the FMU holds u_reel over
-    each step. rtol is the FMU's embedded solver's tolerance (None: its cs_tolerance).
-    Returns the variables of simulate() at every communication point; raises
-    SimulationError when a step fails or more than max_wall_s of wall time pass."""
+    (and a shorter one to each time where u_reel jumps, and to stop_time): at each
+    communication point u_reel(t), linear between the given points, and with
+    input_derivatives its slope on the segment ahead, so that the FMU follows the table
+    exactly; without, the FMU holds u_reel over each step. rtol is the FMU's embedded
+    solver's tolerance (None: its cs_tolerance). Returns the variables of simulate() at
+    every communication point; raises SimulationError when a step fails or more than
+    max_wall_s of wall time pass."""
     if not (np.isfinite(step_s) and step_s > 0):
         raise ValueError(f"step_s = {step_s!r}: the communication step must be a positive number of seconds")
     md = read_model_description(str(fmu_path))
@@ -140,7 +130,9 @@ def co_simulate(fmu_path: str | Path, n_links: int, values: dict, t: np.ndarray,
     rows, started = [], clock.perf_counter()
     try:
         fmu.setupExperiment(tolerance=rtol, startTime=float(times[0]))
-        _set_values(fmu, variables, values)
+        unknown = apply_start_values(fmu, md, values)
+        if unknown:
+            raise ValueError(f"{', '.join(unknown)}: not variables of {Path(fmu_path).name}")
         fmu.enterInitializationMode()
         fmu.exitInitializationMode()
         read = _reader(fmu, [variables[n] for n in names])
