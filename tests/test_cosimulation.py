@@ -468,3 +468,22 @@ def test_a_state_of_another_fmu_is_not_restored(slave, fmu_path):
     blob = cable.fmu.serializeFMUstate(cable.fmu.getFMUstate())
     other = slave(path=build_fmu(6, directional_derivatives=False)).start()
     other.refused(other.fmu.deSerializeFMUstate, blob, match="not a serialized state of this FMU")
+
+
+@pytest.mark.parametrize("options, message", [
+    ({"interface": "CS"}, "interface = 'CS': must be one of ModelExchange, CoSimulation"),
+    ({"output_interval": 0.0}, "output_interval = 0.0: must be a positive number of seconds"),
+    ({"output_interval": -0.01, "interface": "CoSimulation"}, "output_interval = -0.01: must be a positive"),
+])
+def test_a_standalone_flight_refuses_bad_options_by_name(plan_flights, options, message):
+    run, _, _ = plan_flights
+    with pytest.raises(ValueError, match=re.escape(message)):
+        fly_standalone(run.scenario, run.plan, **options)
+
+
+def test_the_co_simulation_master_refuses_an_unknown_start_value(fmu_path):
+    t, u = np.array([0.0, 1.0]), np.zeros(2)
+    with pytest.raises(ValueError, match=re.escape("l2: not variables of TowCable_n6.fmu")):
+        co_simulate(fmu_path(6), 6, {"l2": 5.0}, t, u, 1.0)
+    with pytest.raises(ValueError, match=re.escape("step_s = 0.0: the communication step must be a positive")):
+        co_simulate(fmu_path(6), 6, {}, t, u, 1.0, step_s=0.0)

@@ -57,6 +57,8 @@ def simulate(fmu_path: str | Path, n_links: int, values: dict, t: np.ndarray, u_
     Returns fmpy's structured result holding every state and output (and the variables
     named in extra_outputs), recorded also just before and after every event. Raises
     SimulationError when it fails or takes more than max_wall_s of wall time."""
+    if not (np.isfinite(output_interval) and output_interval > 0):
+        raise ValueError(f"output_interval = {output_interval!r}: must be a positive number of seconds")
     messages, logger = _messages()
     zero = np.zeros_like(t)
     signals = np.array(list(zip(t, u_reel, zero, zero)),
