@@ -15,7 +15,7 @@ from pathlib import Path
 import fmpy
 import numpy as np
 
-CFLAGS = ["-std=c11", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra"]
+CFLAGS = ["-std=c11", "-O3", "-fPIC", "-shared", "-Wall", "-Wextra"]
 FMI_HEADERS = Path(fmpy.__file__).parent / "c-code"
 DOPRI5_HEADER = Path(__file__).parent / "native" / "dopri5.h"
 """The Dormand-Prince stepper, shared by the compiled integrator and the FMUs' embedded solver."""

@@ -32,7 +32,7 @@ from towcable.fmu_build.model_description import initial_unknowns, model_descrip
 from towcable.fmu_build.structure import Probe, continuous_dependencies, initial_dependencies
 from towcable.model import VariableTable
 
-CFLAGS = ["-std=c11", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra"]
+CFLAGS = ["-std=c11", "-O3", "-fPIC", "-shared", "-Wall", "-Wextra"]
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 HEADER_NAME = "towcable_variables.h"
 SOLVER_HEADERS = (DOPRI5_HEADER,)  # the Co-Simulation glue's embedded solver steps as the compiled integrator

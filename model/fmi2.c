@@ -582,58 +582,76 @@ static void compute_jacobian(Instance *c)
     j->state = JACOBIAN_KNOWN;
 }
 
-/* The directional derivative of the unknown at vr along the seeds in direction, from
- * the columns: column * seed summed over the seeded knowns from the first one on, so
- * that a unit seed on one known gives its column bit for bit. */
-static double from_columns(const Jacobian *j, const double *direction, const int *seeded, int n_seeded,
+/* Index of a known (a state or an input) among the Jacobian's columns. */
+static int known_index(fmi2ValueReference vr)
+{
+    return REAL_VARS[vr].kind == KIND_STATE ? (int)(vr - VR_STATES) : NX + (int)(vr - VR_INPUTS);
+}
+
+/* The directional derivative of the unknown at vr along the seeds (one per known), from
+ * the columns: column * seed summed over the seeded knowns in column order, so that a
+ * unit seed on one known gives its column bit for bit. */
+static double from_columns(const Jacobian *j, const double *seed, const int *seeded, int n_seeded,
                            fmi2ValueReference vr)
 {
     double sum = 0.0;
     int i;
     for (i = 0; i < n_seeded; i++) {
-        double term = j->columns[seeded[i]][vr] * direction[known_vr(seeded[i])];
+        double term = j->columns[seeded[i]][vr] * seed[seeded[i]];
         sum = i == 0 ? term : sum + term;
     }
     return sum;
 }
 
 /* The directional derivatives of the unknowns (a state or an input: its seed). */
-static void products(const Jacobian *j, const double *direction, const fmi2ValueReference unknown[], size_t n,
+static void products(const Jacobian *j, const double *seed, const fmi2ValueReference unknown[], size_t n,
                      fmi2Real value[])
 {
     int seeded[N_KNOWNS], n_seeded = 0, k;
     size_t i;
     for (k = 0; k < N_KNOWNS; k++)
-        if (direction[known_vr(k)] != 0.0) seeded[n_seeded++] = k;
+        if (seed[k] != 0.0) seeded[n_seeded++] = k;
     for (i = 0; i < n; i++) {
         fmi2ValueReference vr = unknown[i];
-        value[i] = is_known(vr) ? direction[vr] : from_columns(j, direction, seeded, n_seeded, vr);
+        value[i] = is_known(vr) ? seed[known_index(vr)] : from_columns(j, seed, seeded, n_seeded, vr);
     }
 }
 
-/* One evaluation along the seeds in direction, which it completes with the directional
- * derivatives of the derivatives and outputs. */
-static fmi2Status evaluate_along(Instance *c, double *direction)
+/* One evaluation along the seeds, which gives the directional derivatives of the
+ * derivatives and outputs. */
+static fmi2Status evaluate_along(Instance *c, const double *seed, const fmi2ValueReference unknown[], size_t n,
+                                 fmi2Real value[])
 {
     char why[ADAPTER_MESSAGE_SIZE] = "";
-    AdapterStatus s = adapter_evaluate(&c->data.v, c->data.time, direction, why);
+    double direction[N_REALS] = {0}; /* laid out like the Real variables, seeds at the knowns */
+    AdapterStatus s;
+    size_t i;
+    int k;
+    for (k = 0; k < N_KNOWNS; k++) direction[known_vr(k)] = seed[k];
+    s = adapter_evaluate(&c->data.v, c->data.time, direction, why);
     if (s != ADAPTER_OK) return refused(c, s, why);
     c->data.valid = 1;
     if (c->jacobian.state == JACOBIAN_UNASKED) c->jacobian.state = JACOBIAN_ASKED;
+    for (i = 0; i < n; i++) value[i] = direction[unknown[i]];
     return fmi2OK;
 }
 
-/* The direction is laid out like the Real variables: the seeds at the states and inputs
- * given, then the directional derivatives of the derivatives and outputs; an unknown
- * that is a state or an input is its seed. From the second call at a point on, they
- * come from the Jacobian there (see JacobianState). */
+/* A unit seed on one known: a column, as an importer that builds the Jacobian column by
+ * column asks for; the other columns will follow at this point. */
+static int asks_a_column(size_t nKnown, const fmi2Real dvKnown[])
+{
+    return nKnown == 1 && dvKnown[0] == 1.0;
+}
+
+/* An unknown that is a state or an input is its seed. The first call at a point is one
+ * evaluation along its seeds, unless it asks a column; from the second call, or a
+ * column, on, they come from the Jacobian there (see JacobianState). */
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueReference vUnknown_ref[],
                                         size_t nUnknown, const fmi2ValueReference vKnown_ref[], size_t nKnown,
                                         const fmi2Real dvKnown[], fmi2Real dvUnknown[])
 {
     Instance *c = (Instance *)comp;
-    double direction[N_REALS] = {0};
-    fmi2Status s;
+    double seed[N_KNOWNS] = {0};
     size_t k;
     if (!allowed(c, "fmi2GetDirectionalDerivative", MODES_GET)) return fmi2Error;
     if (c->type == fmi2CoSimulation)
@@ -649,7 +667,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
         if (bad_vr(c, "fmi2GetDirectionalDerivative", v, N_REALS)) return fmi2Error;
         if (!is_known(v))
             return fail(c, "fmi2GetDirectionalDerivative: %s is not a state or an input", REAL_VARS[v].name);
-        direction[v] += dvKnown[k];
+        seed[known_index(v)] += dvKnown[k];
     }
     for (k = 0; k < nUnknown; k++) {
         fmi2ValueReference v = vUnknown_ref[k];
@@ -657,14 +675,14 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
         if (REAL_VARS[v].kind == KIND_PARAMETER)
             return fail(c, "fmi2GetDirectionalDerivative: %s is a parameter, not an unknown", REAL_VARS[v].name);
     }
-    if (c->jacobian.state == JACOBIAN_ASKED) compute_jacobian(c);
+    if (c->jacobian.state == JACOBIAN_ASKED
+        || (c->jacobian.state == JACOBIAN_UNASKED && asks_a_column(nKnown, dvKnown)))
+        compute_jacobian(c);
     if (c->jacobian.state == JACOBIAN_KNOWN) {
-        products(&c->jacobian, direction, vUnknown_ref, nUnknown, dvUnknown);
+        products(&c->jacobian, seed, vUnknown_ref, nUnknown, dvUnknown);
         return fmi2OK;
     }
-    if ((s = evaluate_along(c, direction)) != fmi2OK) return s;
-    for (k = 0; k < nUnknown; k++) dvUnknown[k] = direction[vUnknown_ref[k]];
-    return fmi2OK;
+    return evaluate_along(c, seed, vUnknown_ref, nUnknown, dvUnknown);
 }
 
 /* ---------------------------------------------------------------- model exchange */

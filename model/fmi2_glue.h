@@ -48,13 +48,15 @@ typedef struct {
 
 /* What is known of the Jacobian at the current point (the states, inputs, parameters
  * and time). An importer that builds a Jacobian column by column asks one directional
- * derivative per known at the same point; the first is one evaluation along its seed,
- * and the second has the adapter compute every column at once (adapter_jacobian),
- * which the later calls only multiply with their seeds. A single evaluation costs much
- * less than all the columns, so a point where one direction is asked does not pay more. */
+ * derivative per known at the same point, each a unit seed: the first such call has the
+ * adapter compute every column at once (adapter_jacobian), which the later calls only
+ * multiply with their seeds. Any other direction asked first is one evaluation along
+ * it, and the second call at the point computes the columns: a single evaluation costs
+ * much less than all the columns, so a point where one product J v is asked does not
+ * pay more. */
 typedef enum {
     JACOBIAN_UNASKED, /* no directional derivative asked at the current point yet */
-    JACOBIAN_ASKED,   /* one asked, by a single evaluation */
+    JACOBIAN_ASKED,   /* one asked (not a column), by a single evaluation */
     JACOBIAN_KNOWN,   /* the columns hold the Jacobian at the current point */
     JACOBIAN_FAILED   /* adapter_jacobian failed here: single evaluations only */
 } JacobianState;

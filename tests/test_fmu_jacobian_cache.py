@@ -1,9 +1,10 @@
-"""The FMU keeps the Jacobian at the current point: from the second directional
-derivative asked there, the answers come from every column computed at once. They are
-bit for bit the one-evaluation-per-direction values (of the FMI glue as it was before,
-around the same equations, and of the first call at a point), a general seed gives J @ seed to round-off, and anything
-that moves the point (a state, an input, a tunable parameter, a restored FMU state)
-forgets them. Built without directional derivatives, the FMU says so and refuses them."""
+"""The FMU keeps the Jacobian at the current point: from the first column (a unit seed)
+or the second directional derivative asked there, the answers come from every column
+computed at once. They are bit for bit the one-evaluation-per-direction values (of the
+FMI glue as it was before, around the same equations), a general seed gives J @ seed to
+round-off whether asked first (one evaluation) or later, and anything that moves the
+point (a state, an input, a tunable parameter, a restored FMU state) forgets them. Built
+without directional derivatives, the FMU says so and refuses them."""
 
 import dataclasses
 import subprocess
@@ -115,6 +116,19 @@ def test_a_general_seed_gives_the_jacobian_times_the_seed(cable):
             full[[names.index(k) for k in picked]] = seed
             got = fmu.directional(unknowns(fmu), picked, seed)
             assert np.all(np.abs(got - J @ full) <= 1e-13 * (np.abs(J) @ np.abs(full)))
+
+
+def test_a_general_seed_asked_first_at_a_point_gives_the_jacobian_times_the_seed(cable):
+    fmu = cable(N, WIND)
+    rng = np.random.default_rng(9)
+    names = knowns(fmu)
+    for x, u in points(fmu, 3, seed=26):
+        fmu.set_point(x, u)
+        J = columns(fmu)
+        seed = rng.normal(size=len(names))
+        fmu.set_point(x, u)  # forgets the columns: the next call is the first at the point
+        first = fmu.directional(unknowns(fmu), names, seed)
+        assert np.all(np.abs(first - J @ seed) <= 1e-13 * (np.abs(J) @ np.abs(seed)))
 
 
 def test_a_unit_seed_named_among_zero_seeds_still_gives_its_column_exactly(cable):
