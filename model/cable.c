@@ -33,7 +33,7 @@
  * differentiated, which would cost a multiple of it per tangent. */
 static int cholesky_solve(int n, dual M[][CABLE_MAX_LINKS], dual *b, double G[][CABLE_MAX_LINKS])
 {
-    double z[CABLE_MAX_LINKS], r[CABLE_MAX_LINKS];
+    double z[CABLE_MAX_LINKS], r[CABLE_MAX_LINKS][DUAL_TANGENTS];
     int i, j, k;
     for (j = 0; j < n; j++) {
         double s = M[j][j].v;
@@ -55,22 +55,26 @@ static int cholesky_solve(int n, dual M[][CABLE_MAX_LINKS], dual *b, double G[][
         for (k = i + 1; k < n; k++) z[i] = z[i] - G[k][i] * z[k];
         z[i] = z[i] / G[i][i];
     }
-    EACH_TANGENT(t) {
-        for (i = 0; i < n; i++) {
-            r[i] = b[i].t[t];
-            for (j = 0; j < n; j++) r[i] -= (j <= i ? M[i][j].t[t] : M[j][i].t[t]) * z[j];
+    /* all tangents at once, each through the same operations as on its own */
+    for (i = 0; i < n; i++) {
+        EACH_TANGENT(t) r[i][t] = b[i].t[t];
+        for (j = 0; j < n; j++) {
+            const dual *m = j <= i ? &M[i][j] : &M[j][i];
+            EACH_TANGENT(t) r[i][t] -= m->t[t] * z[j];
         }
-        for (i = 0; i < n; i++) {
-            for (k = 0; k < i; k++) r[i] -= G[i][k] * r[k];
-            r[i] /= G[i][i];
-        }
-        for (i = n - 1; i >= 0; i--) {
-            for (k = i + 1; k < n; k++) r[i] -= G[k][i] * r[k];
-            r[i] /= G[i][i];
-        }
-        for (i = 0; i < n; i++) b[i].t[t] = r[i];
     }
-    for (i = 0; i < n; i++) b[i].v = z[i];
+    for (i = 0; i < n; i++) {
+        for (k = 0; k < i; k++) EACH_TANGENT(t) r[i][t] -= G[i][k] * r[k][t];
+        EACH_TANGENT(t) r[i][t] /= G[i][i];
+    }
+    for (i = n - 1; i >= 0; i--) {
+        for (k = i + 1; k < n; k++) EACH_TANGENT(t) r[i][t] -= G[k][i] * r[k][t];
+        EACH_TANGENT(t) r[i][t] /= G[i][i];
+    }
+    for (i = 0; i < n; i++) {
+        EACH_TANGENT(t) b[i].t[t] = r[i][t];
+        b[i].v = z[i];
+    }
     return 1;
 }
 

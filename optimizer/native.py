@@ -96,9 +96,9 @@ class CompiledInterval(Interval):
         b = self._run(np.atleast_2d(x0), np.atleast_2d(u_a), np.atleast_2d(u_b), h, self.steps, True)
         return IntervalResult(b.x_end[0], b.dx_end[0], b.signals[0], b.dsignals[0])
 
-    def propagate(self, x0: np.ndarray, u_a, u_b, h: float, steps: int | None = None) -> np.ndarray:
-        return self._run(np.atleast_2d(x0), np.atleast_2d(u_a), np.atleast_2d(u_b), h, steps or self.steps,
-                         False).x_end[0]
+    def ends(self, x0, u_a, u_b, h, steps: int) -> tuple[np.ndarray, np.ndarray]:
+        b = self._run(x0, u_a, u_b, h, steps, False)
+        return b.x_end, b.signals[:, -1]
 
     def signals_batch(self, x, uc, derivatives: bool = True):
         nx, nc, ns = self.nx, self.nc, len(self.signals)

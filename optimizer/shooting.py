@@ -146,10 +146,14 @@ class Interval:
         _, _, _, y, C, D = self._eval(x, np.atleast_1d(uc), True)
         return y, C, D
 
-    def propagate(self, x0: np.ndarray, u_a: np.ndarray, u_b: np.ndarray, h: float,
-                  steps: int | None = None) -> np.ndarray:
-        """x_end only, without sensitivities (for guesses and accuracy checks)."""
-        M = steps or self.steps
+    def ends(self, x0: np.ndarray, u_a: np.ndarray, u_b: np.ndarray, h: np.ndarray,
+             steps: int) -> tuple[np.ndarray, np.ndarray]:
+        """Intervals as integrate_batch, with `steps` RK4 steps and no sensitivities (for
+        accuracy checks): the end states (n, nx) and the signals there (n, ns)."""
+        x_end = np.array([self._propagate(x, a, b, t, steps) for x, a, b, t in zip(x0, u_a, u_b, h)])
+        return x_end, self.signals_batch(x_end, u_b, derivatives=False)[0]
+
+    def _propagate(self, x0: np.ndarray, u_a: np.ndarray, u_b: np.ndarray, h: float, M: int) -> np.ndarray:
         u_a, u_b = np.atleast_1d(u_a), np.atleast_1d(u_b)
         dt = h / M
         x = np.array(x0, dtype=float)

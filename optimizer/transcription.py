@@ -67,8 +67,8 @@ class Transcription:
         self.n = self.T0 + self.P
         path_signals = {s for c in ocp.path for s in c.signals}
         path_signals |= {ocp.rates[s] for s in path_signals if s in ocp.rates}
-        self.signals = sorted(path_signals | {s for ph in ocp.phases for c in (*ph.terminal, *ph.penalties)
-                                              for s in c.signals})
+        self.signals = sorted(path_signals | set(disc.error_signals)
+                              | {s for ph in ocp.phases for c in (*ph.terminal, *ph.penalties) for s in c.signals})
         self.penalised = [p for p, ph in enumerate(ocp.phases) if ph.penalties]
         # at each event: the jump's outputs, then the event constraints' other signals
         self.event_signals = [list(dict.fromkeys([*ph.jump.values(), *(s for c in ph.event for s in c.signals)]))
@@ -214,6 +214,10 @@ class Transcription:
         return np.any([signal_mask[self.sig_index[n]] for n in names], axis=0)
 
     def _build_rows(self) -> None:
+        """The constraint rows and the Jacobian's sparsity (rows, cols): per interval its
+        defects then its internal path points, then the path constraints at every node,
+        the terminal constraints and the event constraints; each block's entries come from
+        its z columns through the dependency masks, for all intervals (nodes) at once."""
         ocp, nx = self.ocp, self.nx
         self._dependency_masks()
         self.defect_mask_ext = np.column_stack([self.defect_mask, np.ones(nx, dtype=bool)])
@@ -221,56 +225,16 @@ class Transcription:
         self.path_node_masks = [self._constraint_mask(c, self.node_signal_mask) for c in ocp.path]
         self.terminal_masks = [[self._constraint_mask(c, self.node_signal_mask) for c in ph.terminal]
                                for ph in ocp.phases]
-        rows, cols = [], []
-        r = 0
-        self.defect_rows = []
-        self.internal_rows = []
-        self.node_rows = []
+        rows, cols, starts = [], [], {}
+        r = self._interval_rows(rows, cols, starts)
+        r = self._node_rows(r, rows, cols, starts)
         self.terminal_rows = []
-        npath = len(ocp.path)
-        # where each block's rows and Jacobian entries go: (first row, first entry) per interval and node
-        starts = {"defect": [], "internal": [], "node": []}
-        for p in range(self.P):
-            for k in range(self.N[p]):
-                g = int(self.node0[p]) + k
-                a, b = self.control_columns(p, k)
-                zcols = list(range(g * nx, (g + 1) * nx)) + a + b + [self.T0 + p]
-                self.defect_rows.append((r, p, k, zcols))
-                starts["defect"].append((r, len(cols)))
-                for i in range(nx):
-                    row_cols = np.array(zcols + [(g + 1) * nx + i])[self.defect_mask_ext[i]]
-                    rows += [r + i] * len(row_cols)
-                    cols += list(row_cols)
-                r += nx
-                if npath:
-                    self.internal_rows.append((r, p, k, zcols))
-                    starts["internal"].append((r, len(cols)))
-                    for _ in range(self.n_internal):
-                        for mask in self.path_internal_masks:
-                            row_cols = np.array(zcols)[mask]
-                            rows += [r] * len(row_cols)
-                            cols += list(row_cols)
-                            r += 1
-        for g in range(self.n_nodes):
-            p = min(int(np.searchsorted(self.node0, g, side="right")) - 1, self.P - 1)
-            k = g - int(self.node0[p])
-            zcols = list(range(g * nx, (g + 1) * nx)) + self._node_control(p, k)
-            self.node_rows.append((r, g, p, k, zcols))
-            starts["node"].append((r, len(cols)))
-            for mask in self.path_node_masks:
-                row_cols = np.array(zcols)[mask]
-                rows += [r] * len(row_cols)
-                cols += list(row_cols)
-                r += 1
         for p, ph in enumerate(ocp.phases):
             g = int(self.node0[p + 1])
             zcols = list(range(g * nx, (g + 1) * nx)) + self._node_control(p, self.N[p])
             self.terminal_rows.append((r, p, g, zcols))
             for mask in self.terminal_masks[p]:
-                row_cols = np.array(zcols)[mask]
-                rows += [r] * len(row_cols)
-                cols += list(row_cols)
-                r += 1
+                r = self._append_row(rows, cols, r, np.array(zcols)[mask])
         self.event_rows = []
         self.event_mask = np.ones(nx + 2 * self.nc + 1, dtype=bool)  # all of the last interval's columns
         if self.kind == "constant":
@@ -278,15 +242,79 @@ class Transcription:
         last = np.cumsum(self.N) - 1
         for p, ph in enumerate(ocp.phases):
             zcols = self.defect_rows[int(last[p])][3]  # the last interval's
-            self.event_rows.append((r, p, int(last[p]), len(rows)))
+            self.event_rows.append((r, p, int(last[p]), sum(len(c) for c in cols)))
             for _ in ph.event:
-                row_cols = np.array(zcols)[self.event_mask]
-                rows += [r] * len(row_cols)
-                cols += list(row_cols)
-                r += 1
+                r = self._append_row(rows, cols, r, np.array(zcols)[self.event_mask])
         self.m = r
-        self.rows, self.cols = np.array(rows), np.array(cols)
-        self._index_maps(starts)
+        self.rows, self.cols = np.concatenate(rows).astype(int), np.concatenate(cols).astype(int)
+        self._index_maps({k: np.array(v) for k, v in starts.items()})
+
+    @staticmethod
+    def _append_row(rows: list, cols: list, r: int, row_cols: np.ndarray) -> int:
+        rows.append(np.full(len(row_cols), r))
+        cols.append(row_cols)
+        return r + 1
+
+    def _interval_rows(self, rows: list, cols: list, starts: dict) -> int:
+        """Every interval's block: its nx defects (their z columns and the next node's
+        state), then at each internal point each path constraint. Returns the next row."""
+        nx, Q, npath = self.nx, self.n_internal, len(self.ocp.path)
+        self.defect_rows, self.internal_rows = [], []
+        zcols = []
+        for p in range(self.P):
+            for k in range(self.N[p]):
+                g = int(self.node0[p]) + k
+                a, b = self.control_columns(p, k)
+                zcols.append(list(range(g * nx, (g + 1) * nx)) + a + b + [self.T0 + p])
+        Z = np.array(zcols)  # (intervals, nx + 2 nc + 1)
+        n_int = len(Z)
+        nxt = Z[:, :1] + nx + np.arange(nx)  # the next node's state, a column per defect row
+        ext = np.concatenate([np.broadcast_to(Z[:, None, :], (n_int, nx, Z.shape[1])), nxt[:, :, None]], axis=2)
+        defect_i = np.nonzero(self.defect_mask_ext)[0]
+        block_cols = [ext[:, self.defect_mask_ext]]
+        block_rows = [defect_i]
+        internal = [(Z[:, mask], np.full(int(mask.sum()), nx + q * npath + c))
+                    for q in range(Q) for c, mask in enumerate(self.path_internal_masks)]
+        block_cols += [z for z, _ in internal]
+        block_rows += [o for _, o in internal]
+        C = np.concatenate(block_cols, axis=1)  # (intervals, entries per interval)
+        height = nx + Q * npath
+        first = height * np.arange(n_int)
+        rows.append((first[:, None] + np.concatenate(block_rows)).ravel())
+        cols.append(C.ravel())
+        per = C.shape[1]
+        starts["defect"] = np.column_stack([first, per * np.arange(n_int)])
+        starts["internal"] = starts["defect"] + [nx, len(defect_i)]
+        i = 0
+        for p in range(self.P):
+            for k in range(self.N[p]):
+                self.defect_rows.append((int(first[i]), p, k, zcols[i]))
+                if npath:
+                    self.internal_rows.append((int(first[i]) + nx, p, k, zcols[i]))
+                i += 1
+        return height * n_int
+
+    def _node_rows(self, r: int, rows: list, cols: list, starts: dict) -> int:
+        """Each path constraint at every node (from row r), on the node's state and the
+        controls acting there. Returns the next row."""
+        nx, npath = self.nx, len(self.ocp.path)
+        self.node_rows = []
+        zcols = []
+        for g in range(self.n_nodes):
+            p = min(int(np.searchsorted(self.node0, g, side="right")) - 1, self.P - 1)
+            k = g - int(self.node0[p])
+            zcols.append(list(range(g * nx, (g + 1) * nx)) + self._node_control(p, k))
+            self.node_rows.append((r + g * npath, g, p, k, zcols[-1]))
+        Z = np.array(zcols)
+        parts = [(Z[:, mask], np.full(int(mask.sum()), c)) for c, mask in enumerate(self.path_node_masks)]
+        C = np.concatenate([z for z, _ in parts], axis=1) if parts else np.zeros((len(Z), 0), dtype=int)
+        offsets = np.concatenate([o for _, o in parts]) if parts else np.zeros(0, dtype=int)
+        first = r + npath * np.arange(self.n_nodes)
+        rows.append((first[:, None] + offsets).ravel())
+        cols.append(C.ravel())
+        entry0 = sum(len(c) for c in cols[:-1])
+        starts["node"] = np.column_stack([first, entry0 + C.shape[1] * np.arange(self.n_nodes)])
+        return r + npath * self.n_nodes
 
     def _index_maps(self, starts: dict) -> None:
         """Constraint rows and Jacobian entries of every interval, internal point and node, as
@@ -317,8 +345,8 @@ class Transcription:
         columns = [self.control_columns(p, k) for p in range(self.P) for k in range(self.N[p])]
         self.interval_ua = np.array([a for a, _ in columns])  # (intervals, nc): z columns of u_a, u_b, x0
         self.interval_ub = np.array([b for _, b in columns])
-        starts = np.concatenate([int(self.node0[p]) + np.arange(self.N[p]) for p in range(self.P)])
-        self.interval_x0 = starts[:, None] * self.nx + np.arange(self.nx)
+        self.interval_node = np.concatenate([int(self.node0[p]) + np.arange(self.N[p]) for p in range(self.P)])
+        self.interval_x0 = self.interval_node[:, None] * self.nx + np.arange(self.nx)
 
     # ------------------------------------------------------------ bounds and guess
 
@@ -338,13 +366,9 @@ class Transcription:
         for p, ph in enumerate(ocp.phases):
             lb[self.T0 + p], ub[self.T0 + p] = ph.duration_bounds
         cl, cu = np.zeros(self.m), np.zeros(self.m)
-        for r, *_ in self.internal_rows:
-            for j in range(self.n_internal):
-                for c_i, c in enumerate(ocp.path):
-                    cl[r + j * len(ocp.path) + c_i], cu[r + j * len(ocp.path) + c_i] = c.lower, c.upper
-        for r, *_ in self.node_rows:
-            for c_i, c in enumerate(ocp.path):
-                cl[r + c_i], cu[r + c_i] = c.lower, c.upper
+        for c_i, c in enumerate(ocp.path):
+            for at in (self.internal_g[c_i], self.node_g[c_i]):
+                cl[at], cu[at] = c.lower, c.upper
         for (r, p, _, _), ph in zip(self.terminal_rows, ocp.phases):
             for c_i, c in enumerate(ph.terminal):
                 cl[r + c_i], cu[r + c_i] = c.lower, c.upper
@@ -360,15 +384,9 @@ class Transcription:
         xs[: self.n_nodes * self.nx] = np.tile(1.0 / nom, self.n_nodes)
         xs[self.T0:] = 0.1
         gs = np.ones(self.m)
-        for r, *_ in self.defect_rows:
-            gs[r:r + self.nx] = 1.0 / nom
-        for r, *_ in self.internal_rows:
-            for j in range(self.n_internal):
-                for c_i, c in enumerate(self.ocp.path):
-                    gs[r + j * len(self.ocp.path) + c_i] = 1.0 / c.scale
-        for r, *_ in self.node_rows:
-            for c_i, c in enumerate(self.ocp.path):
-                gs[r + c_i] = 1.0 / c.scale
+        gs[self.defect_g] = 1.0 / nom
+        for c_i, c in enumerate(self.ocp.path):
+            gs[self.internal_g[c_i]] = gs[self.node_g[c_i]] = 1.0 / c.scale
         for rows, name in ((self.terminal_rows, "terminal"), (self.event_rows, "event")):
             for (r, *_), ph in zip(rows, self.ocp.phases):
                 for c_i, c in enumerate(getattr(ph, name)):
@@ -444,7 +462,7 @@ class Transcription:
         self._events(ends)
         if self.ocp.path:
             self._internal(res, z[self.T0 + self.interval_phase] * self.interval_frac)
-        self._nodes(z, derivatives)
+        self._nodes(z, res)
         self.timing["assembly_s"] += time.perf_counter() - t1
         if not np.all(np.isfinite(self.g)):
             raise FloatingPointError("non-finite constraint value")
@@ -532,9 +550,28 @@ class Transcription:
                 dy[which] = np.concatenate([C, D], axis=2)
         return y, dy
 
-    def _nodes(self, z: np.ndarray, derivatives: bool) -> None:
+    def _node_signals(self, z: np.ndarray, res: IntervalBatch):
+        """Signals (n_nodes, ns) and, with the sensitivities, their Jacobian wrt the node's
+        (x, u) (n_nodes, ns, nx + nc) at every node: where an interval starts, that
+        interval's first signals (the same point, controls and tunables); at the last node,
+        evaluated there."""
+        nx, nc = self.nx, self.nc
+        derivatives = res.dsignals is not None
+        y = np.empty((self.n_nodes, len(self.signals)))
+        dy = np.empty((self.n_nodes, len(self.signals), nx + nc)) if derivatives else None
+        y[self.interval_node] = res.signals[:, 0]
+        if derivatives:
+            dy[self.interval_node] = res.dsignals[:, 0, :, :nx + nc]  # at tau = 0 u_b has no part
+        _, g, p, _, zcols = self.node_rows[-1]
+        y[g:], last = self._signals_by_phase([(g, p, zcols)], z, derivatives)
+        if derivatives:
+            dy[g:] = last
+        return y, dy
+
+    def _nodes(self, z: np.ndarray, res: IntervalBatch) -> None:
         """Path constraints at every node and terminal constraints at every phase end."""
-        y, dy = self._signals_by_phase([(gn, p, zcols) for _, gn, p, _, zcols in self.node_rows], z, derivatives)
+        derivatives = res.dsignals is not None
+        y, dy = self._node_signals(z, res)
         for c, (con, mask) in enumerate(zip(self.ocp.path, self.path_node_masks)):
             vals, grads = self._constraint_values(con, y, dy)
             self.g[self.node_g[c]] = vals
@@ -594,20 +631,16 @@ class Transcription:
         return d
 
     def integration_error(self, z: np.ndarray, signals: list[str]) -> float:
-        """Largest change of the named outputs at any interval end when each interval is
-        integrated with twice the RK4 steps: an estimate of the shooting integrator's error."""
+        """Largest change of the named signals (of the discretisation's error signals) at any
+        interval end when each interval is integrated with twice the RK4 steps: an estimate
+        of the shooting integrator's error."""
+        idx = [self.sig_index[name] for name in signals]
         worst = 0.0
-        u = self.u_base
-        for p in range(self.P):
+        for p, b in enumerate(self._batches(z)):
             self._set_phase(p)
-            for k in range(self.N[p]):
-                h = z[self.T0 + p] * self.frac[p][k]
-                x0 = z[self.node_slice(int(self.node0[p]) + k)]
-                ua, ub = self.controls(z, p, k)
-                coarse = self.interval.propagate(x0, ua, ub, h)
-                fine = self.interval.propagate(x0, ua, ub, h, 2 * self.steps)
-                diff = self.ocp.model.outputs_at(coarse, u, signals) - self.ocp.model.outputs_at(fine, u, signals)
-                worst = max(worst, float(np.max(np.abs(diff))))
+            _, coarse = self.interval.ends(b.x0, b.u_a, b.u_b, b.h, self.steps)
+            _, fine = self.interval.ends(b.x0, b.u_a, b.u_b, b.h, 2 * self.steps)
+            worst = max(worst, float(np.max(np.abs(coarse[:, idx] - fine[:, idx]))))
         return worst
 
     # ------------------------------------------------------------ cost

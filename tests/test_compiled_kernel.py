@@ -68,7 +68,7 @@ def test_compiled_kernel_reports_a_point_outside_the_domain(fmu_path):
         x[-1] = -10.0
         with pytest.raises(towcable.fmi.FMUDiscard, match="shooting kernel"):
             interval.integrate(x, np.zeros(1), np.zeros(1), 1.0)
-        assert interval.propagate(fmu.x0, np.zeros(1), np.zeros(1), 1.0).shape == (fmu.nx,)
+        assert interval.ends(fmu.x0[None], np.zeros((1, 1)), np.zeros((1, 1)), 1.0, 2)[0].shape == (1, fmu.nx)
 
 
 @pytest.mark.parametrize("backend", ["compiled", "python"])
