@@ -103,7 +103,9 @@ def test_cached_columns_are_bit_for_bit_those_of_one_evaluation_per_direction(ca
     assert compared == 5 * (2 * N + 6 + 3 * N + 6) * (2 * N + 6 + 3)
 
 
-def test_a_general_seed_gives_the_jacobian_times_the_seed(cable):
+@pytest.mark.parametrize("first", [False, True], ids=["after-the-columns", "first-at-the-point"])
+def test_a_general_seed_gives_the_jacobian_times_the_seed(cable, first):
+    """After the columns (from them), or as the first call at a point (one evaluation)."""
     fmu = cable(N, WIND)
     rng = np.random.default_rng(8)
     names = knowns(fmu)
@@ -114,21 +116,24 @@ def test_a_general_seed_gives_the_jacobian_times_the_seed(cable):
             seed = rng.normal(size=len(picked))
             full = np.zeros(len(names))
             full[[names.index(k) for k in picked]] = seed
+            if first:
+                fmu.set_point(x, u)  # forgets the columns: the next call is the first at the point
             got = fmu.directional(unknowns(fmu), picked, seed)
             assert np.all(np.abs(got - J @ full) <= 1e-13 * (np.abs(J) @ np.abs(full)))
 
 
-def test_a_general_seed_asked_first_at_a_point_gives_the_jacobian_times_the_seed(cable):
+def test_a_state_or_input_asked_as_an_unknown_is_its_seed(cable):
     fmu = cable(N, WIND)
-    rng = np.random.default_rng(9)
+    (x, u), = points(fmu, 1, seed=27)
     names = knowns(fmu)
-    for x, u in points(fmu, 3, seed=26):
+    seed = np.random.default_rng(10).normal(size=len(names))
+    for k in (2, len(names) - 1):  # a state and an input, as a column (the first call) and then from the columns
         fmu.set_point(x, u)
-        J = columns(fmu)
-        seed = rng.normal(size=len(names))
-        fmu.set_point(x, u)  # forgets the columns: the next call is the first at the point
-        first = fmu.directional(unknowns(fmu), names, seed)
-        assert np.all(np.abs(first - J @ seed) <= 1e-13 * (np.abs(J) @ np.abs(seed)))
+        for _ in range(2):
+            assert fmu.directional(names, [names[k]], np.ones(1)).tolist() == np.eye(len(names))[k].tolist()
+    assert fmu.directional(names, names, seed).tolist() == seed.tolist()
+    fmu.set_point(x, u)
+    assert fmu.directional(names, names, seed).tolist() == seed.tolist()  # the first call: one evaluation
 
 
 def test_a_unit_seed_named_among_zero_seeds_still_gives_its_column_exactly(cable):
