@@ -13,7 +13,7 @@ import pytest
 from fmpy import extract, instantiate_fmu, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (fmi2Discard, fmi2DoStepStatus, fmi2Error, fmi2EventInfo, fmi2LastSuccessfulTime,
-                       fmi2Terminated)
+                       fmi2PendingStatus, fmi2Terminated)
 from fmpy.validation import validate_fmu
 
 from towcable.fmu_build import build_elastic_fmu, build_fmu, build_model_fmu
@@ -273,6 +273,26 @@ def test_calls_outside_the_cosimulation_state_machine_are_refused(slave):
     done.fmu.terminate()
     assert done.get("l1")[0] == 100.0  # values may be read once terminated
     done.refused(done.fmu.doStep, 0.0, 0.1, match="fmi2DoStep: not allowed when the instance is terminated")
+
+
+def test_a_status_kind_not_provided_is_discarded_and_a_null_value_refused(slave):
+    """fmi2DoStep runs synchronously: only the step's status, its last successful time and
+    fmi2Terminated are answered; other kinds are fmi2Discard with a message."""
+    for name, ctype, kind in [("fmi2GetStatus", c_int, fmi2PendingStatus),
+                              ("fmi2GetRealStatus", c_double, fmi2DoStepStatus),
+                              ("fmi2GetIntegerStatus", c_int, fmi2DoStepStatus),
+                              ("fmi2GetBooleanStatus", c_int, fmi2LastSuccessfulTime),
+                              ("fmi2GetStringStatus", c_void_p, fmi2DoStepStatus)]:
+        cs = slave().start()
+        cs.fmu.doStep(0.0, 0.1)
+        value = ctype()
+        assert cs.raw(name, [c_int, c_void_p], kind, byref(value)) == fmi2Discard
+        assert any(f"{name}: status kind {kind} is not available here" in m for m in cs.messages)
+    for name in ("fmi2GetStatus", "fmi2GetRealStatus", "fmi2GetBooleanStatus"):
+        cs = slave().start()
+        cs.fmu.doStep(0.0, 0.1)
+        assert cs.raw(name, [c_int, c_void_p], fmi2DoStepStatus, None) == fmi2Error
+        assert f"{name}: null argument" in cs.messages
 
 
 def test_cosimulation_calls_are_refused_by_a_model_exchange_instance(slave):
