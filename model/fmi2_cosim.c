@@ -347,54 +347,52 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component comp, const fmi2ValueRefer
 
 #define MODES_STATUS (MODE_STEP_COMPLETE | MODE_STEP_FAILED | MODE_TERMINATED)
 
-static fmi2Status no_status(Instance *c, const char *function, int kind)
+#define NOT_PROVIDED (-1) /* a status function that answers no kind */
+
+/* What every status function checks, in this order: the mode, then (for one that
+ * answers a kind) the value to write, then the kind asked, which must be `provided`.
+ * fmi2OK: the caller writes the value. fmi2DoStep runs synchronously, so no kind but
+ * those answered is available. */
+static fmi2Status status_asked(Instance *c, const char *function, const void *value, int kind, int provided)
 {
-    return discard(c, "%s: status kind %d is not available here (fmi2DoStep runs synchronously)", function, kind);
+    if (!cs_allowed(c, function, MODES_STATUS)) return fmi2Error;
+    if (provided != NOT_PROVIDED && !value) return fail(c, "%s: null argument", function);
+    if (kind != provided)
+        return discard(c, "%s: status kind %d is not available here (fmi2DoStep runs synchronously)", function,
+                       kind);
+    return fmi2OK;
 }
 
 fmi2Status fmi2GetStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Status *value)
 {
     Instance *c = (Instance *)comp;
-    if (!cs_allowed(c, "fmi2GetStatus", MODES_STATUS)) return fmi2Error;
-    if (!value) return fail(c, "fmi2GetStatus: null argument");
-    if (s != fmi2DoStepStatus) return no_status(c, "fmi2GetStatus", s);
-    *value = c->data.last_step_status;
-    return fmi2OK;
+    fmi2Status r = status_asked(c, "fmi2GetStatus", value, s, fmi2DoStepStatus);
+    if (r == fmi2OK) *value = c->data.last_step_status;
+    return r;
 }
 
 fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Real *value)
 {
     Instance *c = (Instance *)comp;
-    if (!cs_allowed(c, "fmi2GetRealStatus", MODES_STATUS)) return fmi2Error;
-    if (!value) return fail(c, "fmi2GetRealStatus: null argument");
-    if (s != fmi2LastSuccessfulTime) return no_status(c, "fmi2GetRealStatus", s);
-    *value = c->data.last_successful_time;
-    return fmi2OK;
+    fmi2Status r = status_asked(c, "fmi2GetRealStatus", value, s, fmi2LastSuccessfulTime);
+    if (r == fmi2OK) *value = c->data.last_successful_time;
+    return r;
 }
 
 fmi2Status fmi2GetIntegerStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Integer *value)
 {
-    Instance *c = (Instance *)comp;
-    (void)value;
-    if (!cs_allowed(c, "fmi2GetIntegerStatus", MODES_STATUS)) return fmi2Error;
-    return no_status(c, "fmi2GetIntegerStatus", s);
+    return status_asked((Instance *)comp, "fmi2GetIntegerStatus", value, s, NOT_PROVIDED);
 }
 
 /* The FMU never asks to end the simulation: fmi2Terminated is false. */
 fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Boolean *value)
 {
-    Instance *c = (Instance *)comp;
-    if (!cs_allowed(c, "fmi2GetBooleanStatus", MODES_STATUS)) return fmi2Error;
-    if (!value) return fail(c, "fmi2GetBooleanStatus: null argument");
-    if (s != fmi2Terminated) return no_status(c, "fmi2GetBooleanStatus", s);
-    *value = fmi2False;
-    return fmi2OK;
+    fmi2Status r = status_asked((Instance *)comp, "fmi2GetBooleanStatus", value, s, fmi2Terminated);
+    if (r == fmi2OK) *value = fmi2False;
+    return r;
 }
 
 fmi2Status fmi2GetStringStatus(fmi2Component comp, const fmi2StatusKind s, fmi2String *value)
 {
-    Instance *c = (Instance *)comp;
-    (void)value;
-    if (!cs_allowed(c, "fmi2GetStringStatus", MODES_STATUS)) return fmi2Error;
-    return no_status(c, "fmi2GetStringStatus", s);
+    return status_asked((Instance *)comp, "fmi2GetStringStatus", value, s, NOT_PROVIDED);
 }

@@ -75,7 +75,7 @@ def _integration_error(tr: Transcription, res: SolveResult, disc: Discretisation
     if not res.converged:
         return math.nan
     try:
-        return tr.integration_error(res.z, list(disc.error_signals))
+        return tr.integration_error(res.z)
     except FMUDiscard:
         return math.inf
 

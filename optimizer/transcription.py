@@ -630,11 +630,11 @@ class Transcription:
             d[..., nx + nc:nx + 2 * nc] = 0.0
         return d
 
-    def integration_error(self, z: np.ndarray, signals: list[str]) -> float:
-        """Largest change of the named signals (of the discretisation's error signals) at any
-        interval end when each interval is integrated with twice the RK4 steps: an estimate
-        of the shooting integrator's error."""
-        idx = [self.sig_index[name] for name in signals]
+    def integration_error(self, z: np.ndarray) -> float:
+        """Largest change of the discretisation's error signals at any interval end when each
+        interval is integrated with twice the RK4 steps: an estimate of the shooting
+        integrator's error."""
+        idx = [self.sig_index[name] for name in self.disc.error_signals]
         worst = 0.0
         for p, b in enumerate(self._batches(z)):
             self._set_phase(p)
