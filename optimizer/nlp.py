@@ -82,6 +82,7 @@ SLOW_MU = 1e-3
 SLOW_WINDOW = 4
 SLOW_RATE = 0.5
 
+MUMPS_ORDERING = 2  # mumps_pivot_order: AMF (0 AMD, 4 PORD, 6 QAMD, 7 automatic)
 
 
 def converging_linearly(history: list[IterationRecord]) -> bool:
@@ -187,6 +188,9 @@ def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterat
     nlp.add_option("max_iter", max_iterations)
     nlp.add_option("print_level", print_level)
     nlp.add_option("mu_strategy", "adaptive")
+    # MUMPS's approximate minimum fill ordering of the KKT matrix: IPOPT's own time per
+    # iteration 0.9 of MUMPS's automatic choice at 6 links, 0.74 at 20, the same iterates.
+    nlp.add_option("mumps_pivot_order", MUMPS_ORDERING)
     # Near a degenerate optimum the limited-memory Hessian can leave the dual infeasibility
     # stalled for hundreds of iterations: accept after 10 iterations that are feasible to
     # 1e-8, optimal to 1e-3 and no longer change the cost (relative 1e-8). The plan is

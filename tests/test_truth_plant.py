@@ -9,7 +9,7 @@ import pytest
 
 import towcable
 from towcable.actual_wind import FIELD_POINTS, ActualWind
-from towcable.truth_plant import TIP, TruthPlant
+from towcable.truth_plant import RTOL, TIP, TruthPlant
 from towcable.turbulence import one_minus_cosine
 
 
@@ -34,13 +34,17 @@ def test_the_capture_is_at_the_tips_closest_approach(paper40):
         assert abs((x - s.pickup[0].x) * vx + (h - s.pickup[0].h) * vh) < 1e-6 * math.hypot(vx, vh)
         assert passed.miss_m == pytest.approx(math.hypot(x - s.pickup[0].x, h - s.pickup[0].h), abs=1e-9)
         assert plant.mass == s.body.mass + s.pickup[0].payload_mass
-    with flown(s, plan) as plant:  # sampled finely around it, the tip comes no closer
+    # Sampled every millisecond around it, a second flight's tip comes no closer. The two
+    # flights stop CVode at different times, so they agree only to its accuracy: a few
+    # RTOL of the cable's length (a capture 1 ms off would be 9e-4 m further here).
+    accuracy = 10 * RTOL * s.cable.length
+    with flown(s, plan) as plant:
         closest = math.inf
         for t in np.arange(passed.time_s - 0.05, passed.time_s + 0.05, 1e-3):
             plant.advance(t)
             x, h = plant.outputs(["x_tip", "h_tip"])
             closest = min(closest, math.hypot(x - s.pickup[0].x, h - s.pickup[0].h))
-        assert closest >= passed.miss_m - 1e-6
+        assert closest >= passed.miss_m - accuracy
 
 
 def test_a_target_beyond_the_capture_radius_is_passed_and_not_captured(paper40):
