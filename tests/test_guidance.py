@@ -132,13 +132,14 @@ def test_a_re_plan_stopped_short_starts_the_next_from_where_it_stopped(one_picku
     assert not np.allclose(starts[4], 0.7)  # the second one went less feasible: the flown plan again
 
 
-def test_the_end_game_re_plans_twice_as_often(one_pickup, stood_in):
+def test_the_end_game_re_plans_at_its_own_cadence(one_pickup, stood_in):
     stood_in(lambda call, start, soft: answer(start.shifted(-start.phases[0].t[0])))  # the flown plan again
     flight = fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6, replan_timing="latency"))
     capture = flight.first_plan.event_times[0]
     t = np.array([r.t_s for r in flight.replans])
     early, late = t[t < capture - guidance.END_GAME_S - 0.5], t[t > capture - guidance.END_GAME_S + 0.5]
-    assert len(late) > 10 and np.diff(early) == pytest.approx(0.5) and np.diff(late) == pytest.approx(0.25)
+    assert len(late) > 10 and np.diff(early) == pytest.approx(0.5)
+    assert np.diff(late) == pytest.approx(guidance.END_GAME_EVERY_S)
 
 
 def test_a_re_plan_that_cannot_meet_the_terminal_conditions_flies_the_closest_plan(one_pickup, stood_in):

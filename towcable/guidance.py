@@ -60,6 +60,11 @@ PREDICT_RTOL = 1e-8
 # there the hard conditions can be met, and a re-plan stopped short carries its progress over.
 HARD_SHARE = 0.7
 END_GAME_S = 6.0  # this close to the flown plan's capture a re-plan solves the current phase alone
+# The end game's default re-plan interval, s. In the paper's head gust (-10 m/s, latency timing) the
+# first miss and the lowest clearance were 0.36 and 0.22 m re-planning every 0.25 s, 0.11 and 0.21 m
+# every 0.2 s, 0.30 and 0.51 m every 0.15 s, 0.73 and 0.73 m every 0.125 s, 0.65 and 0.99 m every 0.1 s:
+# faster re-plans catch the tip's sink, but below 0.15 s more of them fall back to the closest plan.
+END_GAME_EVERY_S = 0.15
 MIN_SOLVE_S = 0.05  # an attempt with less time left is not started
 FEASIBLE_INF_PR = 1e-4  # IPOPT's (scaled) constraint violation at most, for a stopped solve's plan to be flown
 SETUP_S = 0.03  # of an attempt, the time outside IPOPT's wall-time cap (stating and transcribing it)
@@ -83,8 +88,9 @@ class GuidanceOptions:
     """How the loop runs. latency_s None: half of replan_every_s."""
 
     replan_every_s: float = 0.5
-    # The re-plan interval within END_GAME_S of a capture (None: half of replan_every_s): there the
-    # wind's change shows in the miss within a second. Its latency is at most this interval.
+    # The re-plan interval within END_GAME_S of a capture (None: END_GAME_EVERY_S, or replan_every_s
+    # if shorter): there the wind's change shows in the miss and the clearance within a second. Its
+    # latency is at most this interval.
     end_game_every_s: float | None = None
     truth_links: int = 20
     capture_radius_m: float = 1.5
@@ -133,7 +139,7 @@ class GuidanceOptions:
         """The re-plan interval and latency, s, in the end game or before it."""
         if not end_game:
             return self.replan_every_s, self.latency
-        every = 0.5 * self.replan_every_s if self.end_game_every_s is None else self.end_game_every_s
+        every = min(END_GAME_EVERY_S, self.replan_every_s) if self.end_game_every_s is None else self.end_game_every_s
         return every, min(self.latency, every)
 
     def compute_s(self, wall_s: float, latency: float) -> float:
