@@ -100,7 +100,7 @@ class _Callbacks:
         self.tr = tr
         self.on_iteration = on_iteration
         self.history: list[IterationRecord] = []
-        self.t0 = time.perf_counter()
+        self.t0 = self.last_iteration_at = time.perf_counter()
         self.deadline = deadline
         self.interrupted = False
         self.stalled = False
@@ -151,8 +151,10 @@ class _Callbacks:
             self.stalled = True
         elif self.stop_when_slow and converging_linearly(self.history):
             self.slow = True
-        if time.perf_counter() > self.deadline:
+        now = time.perf_counter()
+        if now + (now - self.last_iteration_at) > self.deadline:  # another iteration as long would pass it
             self.timed_out = True
+        self.last_iteration_at = now
         return not (self.interrupted or self.stalled or self.timed_out or self.slow)
 
 
@@ -162,7 +164,8 @@ def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterat
           started: float | None = None, hessian: str = "cost", stop_when_slow: bool = False,
           constraint_tolerance: float = 1e-4) -> SolveResult:
     """Runs IPOPT from z0, for at most max_iterations and until max_wall_s after `started`
-    (a time.perf_counter() reading, default now), checked after every iteration.
+    (a time.perf_counter() reading, default now): after every iteration it stops if one
+    more as long as the last would end past that cap.
     Ctrl-C (SIGINT) stops it cleanly after the current iteration and the result says so
     (status 5, `interrupted`). hessian: "cost" (the cost's exact Hessian) or "lbfgs";
     stop_when_slow: stop as `slow` on linear convergence (see SLOW_RATE); constraint_tolerance:
@@ -223,7 +226,7 @@ def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterat
         message = (f"settled: cost within {SETTLED_COST_REL:g} and constraint violation below {SETTLED_INF_PR:g} "
                    f"over {SETTLED_WINDOW} iterations")
     elif cb.timed_out:
-        message = f"not solved: stopped at the wall-time cap of {max_wall_s:g} s"
+        message = f"not solved: stopped short of the wall-time cap of {max_wall_s:g} s"
     elif cb.slow:
         message = (f"not solved: converging only linearly (dual infeasibility shrinking by less than {SLOW_RATE:g} "
                    f"per iteration over {SLOW_WINDOW} iterations)")

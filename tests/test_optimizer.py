@@ -11,6 +11,7 @@ import towcable
 import towcable.fmu_build
 from nlp_checks import derivatives_and_differences
 from towcable.model.cable_fmu import CableFMU
+from towcable.optimizer import nlp
 from towcable.optimizer.nlp import IterationRecord, converging_linearly, solve
 from towcable.optimizer.parallel import ProcessIntegrator, ThreadIntegrator
 from towcable.optimizer.plan import PhasePlan, Plan
@@ -191,6 +192,16 @@ def test_linear_convergence_is_told_from_newton_like_convergence_only_in_the_end
     assert not converging_linearly(_history(linear, inf_pr=1e-2))  # not yet feasible
     assert not converging_linearly(_history(linear, mu=1e-1))  # the barrier still large
     assert not converging_linearly(_history(linear[:4]))  # too few iterations to tell
+
+
+def test_a_solve_stops_when_one_more_iteration_as_long_as_the_last_would_pass_its_wall_cap(monkeypatch):
+    ends = [3.0, 6.5, 7.0, 9.5]  # four iterations after the callbacks were made at 0: when each ended
+    clock = iter([0.0, *(t for end in ends for t in (end, end))])  # an iteration reads the clock twice
+    monkeypatch.setattr(nlp.time, "perf_counter", lambda: next(clock))
+    cb = nlp._Callbacks(None, None, deadline=10.0)
+    going = [cb.intermediate(0, k, 1.0, 1.0, 1.0, 0.1, 0.0, 0.0, 1.0, 1.0, 0) for k in range(4)]
+    assert going == [True, True, True, False]  # 3 + 3 and 6.5 + 3.5 end by 10, 7 + 0.5 too; 9.5 + 2.5 would not
+    assert cb.timed_out
 
 
 def _primal_and_duals(plan: Plan) -> Plan:
