@@ -44,7 +44,7 @@ class SolveResult:
     history: list[IterationRecord] = field(default_factory=list)
 
     stalled: bool = False  # stopped because cost and feasibility no longer changed
-    timed_out: bool = False  # stopped at the wall-time cap
+    timed_out: bool = False  # stopped by the wall-time cap
     slow: bool = False  # stopped as converging only linearly (stop_when_slow)
     hessian: str = "lbfgs"  # the Hessian it ran on, one of HESSIANS
 
@@ -192,7 +192,8 @@ def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterat
     nlp.add_option("print_level", print_level)
     nlp.add_option("mu_strategy", "adaptive")
     # MUMPS's approximate minimum fill ordering of the KKT matrix: IPOPT's own time per
-    # iteration 0.9 of MUMPS's automatic choice at 6 links, 0.74 at 20, the same iterates.
+    # iteration 0.9 of MUMPS's automatic choice at 6 links, 0.74 at 20, the same iteration
+    # counts and J (AMD and QAMD are as fast or faster, but lead a marginal case astray).
     nlp.add_option("mumps_pivot_order", MUMPS_ORDERING)
     # Near a degenerate optimum the limited-memory Hessian can leave the dual infeasibility
     # stalled for hundreds of iterations: accept after 10 iterations that are feasible to
@@ -226,7 +227,7 @@ def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterat
         message = (f"settled: cost within {SETTLED_COST_REL:g} and constraint violation below {SETTLED_INF_PR:g} "
                    f"over {SETTLED_WINDOW} iterations")
     elif cb.timed_out:
-        message = f"not solved: stopped short of the wall-time cap of {max_wall_s:g} s"
+        message = f"not solved: stopped by the wall-time cap of {max_wall_s:g} s (no time for another iteration)"
     elif cb.slow:
         message = (f"not solved: converging only linearly (dual infeasibility shrinking by less than {SLOW_RATE:g} "
                    f"per iteration over {SLOW_WINDOW} iterations)")
