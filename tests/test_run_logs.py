@@ -16,6 +16,7 @@ import pytest
 
 import towcable
 from towcable import plots, replay, runlog
+from towcable.terrain import profile
 
 @pytest.fixture
 def logged_run(paper_run):
@@ -73,6 +74,27 @@ def test_every_message_validates_against_its_schema_and_foxglove_scene_update(lo
     times = [t for t, _ in log.messages["/scene"]]
     final = log.first("/summary")["event_times"][-1]
     assert times == sorted(times) and times[-1] / 1e9 == pytest.approx(final, abs=0.05)
+
+
+def test_the_scene_holds_the_terrain_and_targets_once_and_the_cable_at_every_sample(logged_run):
+    path, _ = logged_run
+    log = runlog.read(path)
+    (static_ns, static), = log.messages["/scene/static"]
+    trajectory, scenes = log.messages["/trajectory"], log.messages["/scene"]
+    assert static_ns == trajectory[0][0] == scenes[0][0]
+    assert {e["id"] for e in static["entities"]} == {"terrain", "targets"}
+    ground = [(p["x"], p["z"]) for p in static["entities"][0]["lines"][0]["points"]]
+    assert ground[0][0] < min(m["x_tip"] for _, m in trajectory)
+    xs = np.array([x for x, _ in ground])
+    heights = profile(towcable.load_scenario("paper", {"terrain.height": 40.0}).terrain, xs)
+    assert [h for _, h in ground] == pytest.approx(heights, abs=1e-12) and heights.max() > 30.0
+    assert [(s["x"], s["h"]) for s in log.first("/run/identity")["scenario"]["pickup"]] == [
+        (sp["pose"]["position"]["x"], sp["pose"]["position"]["z"]) for sp in static["entities"][1]["spheres"]]
+    assert [t for t, _ in scenes] == [t for t, _ in trajectory]
+    for (_, sample), (_, scene) in zip(trajectory[::50], scenes[::50]):
+        (cable,) = scene["entities"]
+        assert cable["id"] == "cable"
+        assert [(p["x"], p["z"]) for p in cable["lines"][0]["points"]][1:] == list(zip(sample["x"], sample["h"]))
 
 
 def test_replay_redraws_every_figure_from_the_log_alone(logged_run, tmp_path):

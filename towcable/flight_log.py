@@ -1,8 +1,8 @@
 """A flight's MCAP log, written as the flight goes (a FlightObserver): its identity and
-the actual wind first, then the first plan, every re-plan (flushed as it happens, so a
-killed flight keeps every re-plan written so far), the truth at 20 Hz with a Foxglove
-scene of the true cable, the planned tip path and the targets, and the summary at the
-end. Read back, it gives the flight for replay."""
+the actual wind first (and the Foxglove scene's terrain and targets), then the first
+plan, every re-plan (flushed as it happens, so a killed flight keeps every re-plan
+written so far), the truth at 20 Hz with a Foxglove scene of the true cable and the
+planned tip path, and the summary at the end. Read back, it gives the flight for replay."""
 
 from __future__ import annotations
 
@@ -20,9 +20,7 @@ from towcable.optimizer.plan import Plan
 from towcable.scenario import Scenario
 from towcable.terrain import profile
 
-TRUTH_COLOR = (0.1, 0.3, 0.9, 1.0)
 PLAN_COLOR = (0.1, 0.7, 0.2, 1.0)
-TARGET_COLOR = (0.9, 0.1, 0.1, 1.0)
 SAMPLED = ("time", "u_reel", "clearance", "mass", "x_tip", "h_tip", "tension")  # a truth sample's own fields
 
 
@@ -44,8 +42,10 @@ class FlightLog:
         self.writer.write("/flight/wind", {"wind": wind.to_dict(), "x": x.tolist(), "u": u.tolist(),
                                            "w": w.tolist()}, flush=True)
         self.links, self.state_names = links, truth_state_names(links)
-        xs = np.linspace(s.aircraft.x0 - s.cable.length, s.aircraft.x0 + s.aircraft.speed * duration_s, 120)
-        self.ground = list(zip(xs, profile(s.terrain, xs)))
+        if scene:
+            xs = np.linspace(s.aircraft.x0 - s.cable.length, s.aircraft.x0 + s.aircraft.speed * duration_s, 120)
+            ground = list(zip(xs.tolist(), profile(s.terrain, xs).tolist()))
+            self.writer.write("/scene/static", record.static_scene(0.0, ground, s), 0.0, flush=True)
 
     def first_plan(self, plan: Plan, tip_path: tuple) -> None:
         self.tip_path = tip_path
@@ -67,11 +67,8 @@ class FlightLog:
             self.writer.write("/scene", self._scene(t, [(row["x_a"], row["h_a"])] + list(zip(xm, hm))), t)
 
     def _scene(self, t: float, cable: list) -> dict:
-        entities = [record.entity(t, "cable", lines=[record.line(cable, TRUTH_COLOR, 3.0)],
-                                  spheres=[record.sphere(x, h, 3.0, TRUTH_COLOR) for x, h in cable[1:]]),
-                    record.entity(t, "terrain", lines=[record.line(self.ground, (0.4, 0.3, 0.2, 1.0), 2.0)]),
-                    record.entity(t, "targets", spheres=[record.sphere(p.x, p.h, 8.0, TARGET_COLOR)
-                                                         for p in self.s.pickup])]
+        entities = [record.entity(t, "cable", lines=[record.line(cable, record.CABLE_COLOR, 3.0)],
+                                  spheres=[record.sphere(x, h, 3.0, record.CABLE_COLOR) for x, h in cable[1:]])]
         if self.tip_path:
             entities.append(record.entity(t, "planned tip path", lines=[record.line(self.tip_path, PLAN_COLOR, 2.0)]))
         return {"deletions": [], "entities": entities}

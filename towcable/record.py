@@ -64,35 +64,49 @@ def sphere(x, h, size, color) -> dict:
             "size": {"x": size, "y": size, "z": size}, "color": dict(zip("rgba", color))}
 
 
+TERRAIN_COLOR = (0.4, 0.3, 0.2, 1.0)
+TARGET_COLOR = (0.9, 0.1, 0.1, 1.0)
+CABLE_COLOR = (0.1, 0.3, 0.9, 1.0)
+
+
+def static_scene(t: float, ground: list, s: Scenario) -> dict:
+    """The SceneUpdate of what does not move, the terrain line and the targets: written once,
+    on a topic of its own, which Foxglove keeps shown (it shows each topic's last message)."""
+    targets = [sphere(p.x, p.h, 8.0, TARGET_COLOR) for p in s.pickup]
+    return {"deletions": [], "entities": [entity(t, "terrain", lines=[line(ground, TERRAIN_COLOR, 2.0)]),
+                                          entity(t, "targets", spheres=targets)]}
+
+
+def trajectory_scene(traj: np.ndarray, s: Scenario) -> dict:
+    """The static scene of a trajectory, stamped at its start: the terrain 50 m either side."""
+    xs = np.linspace(min(traj["x_tip"].min(), traj["x_a"].min()) - 50, traj["x_a"].max() + 50, 80)
+    return static_scene(float(traj["time"][0]), list(zip(xs.tolist(), profile(s.terrain, xs).tolist())), s)
+
+
 def samples(traj: np.ndarray, plan: Plan, s: Scenario):
-    """Trajectory and scene messages at TRAJECTORY_RATE_HZ: (t, trajectory message, SceneUpdate)."""
+    """Trajectory and cable-scene messages at TRAJECTORY_RATE_HZ: (t, trajectory message, SceneUpdate)."""
     n = s.cable.n_links
     state_names = VariableTable(n).state_names
     t_all = traj["time"]
     times = np.arange(t_all[0], t_all[-1] + 1e-9, 1.0 / TRAJECTORY_RATE_HZ)
-    idx = np.unique(np.clip(np.searchsorted(t_all, times - 1e-9), 0, len(t_all) - 1))
-    xs = np.linspace(min(traj["x_tip"].min(), traj["x_a"].min()) - 50, traj["x_a"].max() + 50, 80)
-    ground = list(zip(xs, profile(s.terrain, xs)))
-    targets = [sphere(p.x, p.h, 8.0, (0.9, 0.1, 0.1, 1.0)) for p in s.pickup]
-    for i in idx:
-        row = traj[i]
-        t = float(row["time"])
-        phase, u = int(plan.phase_index(t)), float(plan.control(t))
-        xm = [float(row[f"x[{j}]"]) for j in range(1, n + 1)]
-        hm = [float(row[f"h[{j}]"]) for j in range(1, n + 1)]
-        ground_h = profile(s.terrain, np.array([row["x_tip"]]))[0]
-        msg = {"t": t, "phase": phase, "u_reel": u, "x_tip": float(row["x_tip"]), "h_tip": float(row["h_tip"]),
-               "tension": float(row["tension"]), "deflection_max": float(row["deflection_max"]),
-               "l1": float(row["l1"]), "l1_dot": float(row["l1_dot"]), "clearance": float(row["h_tip"] - ground_h),
-               "x": xm, "h": hm, "state": [float(row[name]) for name in state_names]}
-        cable = [(row["x_a"], row["h_a"])] + list(zip(xm, hm))
+    rows = traj[np.unique(np.clip(np.searchsorted(t_all, times - 1e-9), 0, len(t_all) - 1))]
+    named = ("x_tip", "h_tip", "tension", "deflection_max", "l1", "l1_dot")
+    t = rows["time"]
+    columns = {name: rows[name].tolist() for name in named}
+    phase, u = plan.phase_index(t).tolist(), np.asarray(plan.control(t), dtype=float).tolist()
+    clearance = (rows["h_tip"] - profile(s.terrain, rows["x_tip"])).tolist()
+    xm = np.column_stack([rows[f"x[{j}]"] for j in range(1, n + 1)]).tolist()
+    hm = np.column_stack([rows[f"h[{j}]"] for j in range(1, n + 1)]).tolist()
+    state = np.column_stack([rows[name] for name in state_names]).tolist()
+    x_a, h_a = rows["x_a"].tolist(), rows["h_a"].tolist()
+    for i, ti in enumerate(t.tolist()):
+        msg = {"t": ti, "phase": phase[i], "u_reel": u[i], **{name: columns[name][i] for name in named},
+               "clearance": clearance[i], "x": xm[i], "h": hm[i], "state": state[i]}
+        cable = [(x_a[i], h_a[i])] + list(zip(xm[i], hm[i]))
         scene = {"deletions": [], "entities": [
-            entity(t, "cable", lines=[line(cable, (0.1, 0.3, 0.9, 1.0), 3.0)],
-                    spheres=[sphere(x, h, 4.0, (0.1, 0.3, 0.9, 1.0)) for x, h in cable[1:]]),
-            entity(t, "terrain", lines=[line(ground, (0.4, 0.3, 0.2, 1.0), 2.0)]),
-            entity(t, "targets", spheres=targets),
-        ]}
-        yield t, msg, scene
+            entity(ti, "cable", lines=[line(cable, CABLE_COLOR, 3.0)],
+                   spheres=[sphere(x, h, 4.0, CABLE_COLOR) for x, h in cable[1:]])]}
+        yield ti, msg, scene
 
 
 def trajectory_array(messages: list[dict], state_names: list[str], n: int) -> np.ndarray:

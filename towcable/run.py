@@ -232,6 +232,7 @@ def _log_results(log: runlog.RunLogWriter, s: Scenario, plan: Plan, result_summa
     log.write("/solution", plan.to_dict())
     log.write("/summary", result_summary, flush=True)
     if check.trajectory is not None:
+        log.write("/scene/static", record.trajectory_scene(check.trajectory, s), float(check.trajectory["time"][0]))
         for t, msg, scene in record.samples(check.trajectory, plan, s):
             log.write("/trajectory", msg, t)
             log.write("/scene", scene, t)

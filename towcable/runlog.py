@@ -2,8 +2,8 @@
 
 Writing: the run's identity first, then one message per IPOPT iteration as it happens
 (each flushed in a chunk of its own, so a killed run keeps every iteration written so
-far), then the solution, the summary, the re-simulated trajectory and the cable scene
-(log time = simulated time), and the index at a clean end.
+far), then the solution, the summary, the scene's terrain and targets once, the re-simulated
+trajectory and the cable scene (log time = simulated time), and the index at a clean end.
 
 Reading never trusts the file: it walks the records, skips a damaged chunk, stops at a
 truncation, and reports what it found."""
@@ -33,6 +33,7 @@ TOPICS = {
     "/summary": "summary.json",
     "/trajectory": "trajectory.json",
     "/scene": "scene_update.json",
+    "/scene/static": "scene_update.json",
     "/flight/summary": "flight_summary.json",
     "/flight/replan": "replan.json",
     "/flight/truth": "truth_sample.json",
