@@ -114,9 +114,10 @@ def test_bad_sweeps_are_named(sweep, message):
 def test_named_studies_have_their_cases():
     terrain = study.paper_cases("terrain")
     assert sorted(c.overrides["terrain.height"] for c in terrain) == [float(h) for h in range(0, 120, 10)]
-    assert [c.overrides["terrain.height"] for c in terrain if c.chain == "up"] == [0.0, 10.0, 20.0, 30.0, 40.0, 50.0]
+    assert [c.overrides["terrain.height"] for c in terrain if c.chain == "up"] == [0.0, 10.0, 20.0, 30.0, 40.0, 50.0,
+                                                                                      60.0, 70.0]
     down = [c.overrides["terrain.height"] for c in terrain if c.chain == "down"]
-    assert down == [110.0, 100.0, 90.0, 80.0, 70.0, 60.0]
+    assert down == [110.0, 100.0, 90.0, 80.0]
     gust = study.paper_cases("gust")
     assert {c.chain for c in gust} == {"none", "head", "tail"} and len(gust) == 36
     assert {c.overrides["wind.pulse_amplitude"] for c in gust if c.chain == "head"} == {-10.0}

@@ -100,9 +100,11 @@ def parse_sweep(text: str) -> tuple[str, list[float]]:
 def paper_cases(name: str) -> list[Case]:
     heights = [float(h) for h in range(0, 120, 10)]
     hill = lambda h: {"terrain.kind": "hill", "terrain.height": h}  # noqa: E731
-    if name == "terrain":  # two chains: up from flat ground, down from the highest hill
-        return ([Case(f"terrain_ht{h:g}", hill(h), (h,), "up") for h in heights if h <= 50]
-                + [Case(f"terrain_ht{h:g}", hill(h), (h,), "down") for h in reversed(heights) if h > 50])
+    if name == "terrain":  # two chains, up from flat ground and down from the highest hill, split where
+        # they take about as long: the cold start at 110 m and the warm steps below it on L-BFGS
+        # cost about twice as much as the warm steps from flat ground on the cost's Hessian
+        return ([Case(f"terrain_ht{h:g}", hill(h), (h,), "up") for h in heights if h <= 70]
+                + [Case(f"terrain_ht{h:g}", hill(h), (h,), "down") for h in reversed(heights) if h > 70])
     if name == "gust":
         cases = []
         for chain, A in (("none", 0.0), ("head", -10.0), ("tail", 10.0)):
