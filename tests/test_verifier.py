@@ -105,10 +105,10 @@ def test_a_plan_that_breaks_a_limit_it_was_not_made_for_is_not_verified(paper_ru
 
 
 def test_a_plan_below_the_clearance_between_path_points_is_planned_again_on_more_steps():
-    """Ten intervals of two RK4 steps over the 40 m hill hold the clearance only at their
-    points: the re-simulated tip dips below between them, and the solve plans again with
-    four steps, which the re-simulation verifies."""
-    s = towcable.load_scenario("paper", {"terrain.height": 40.0, "solver.intervals_per_phase": 10,
+    """Twelve intervals of two RK4 steps over the 40 m hill hold the clearance only at their
+    points: the re-simulated tip dips below between them (by about 0.12 m), and the solve
+    plans again with four steps, which the re-simulation verifies."""
+    s = towcable.load_scenario("paper", {"terrain.height": 40.0, "solver.intervals_per_phase": 12,
                                          "solver.steps_per_interval": 2, "solver.mesh_tolerance": 0.0})
     first = towcable.solve(s, verify=False)
     assert below_clearance(s, resimulate(s, first.plan).min_clearance_m)
