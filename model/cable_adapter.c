@@ -94,23 +94,10 @@ AdapterStatus adapter_evaluate(Values *v, double t, double *tangent, char messag
 
 size_t adapter_jacobian_workspace(void) { return sizeof(Chain); }
 
-/* Column k of the Jacobian by one single-tangent evaluation seeded on known k: bit for
- * bit the column a pass gives (dual.h), at the cost of about one evaluation. */
-static CableStatus single_column(const CableParams *p, const Values *v, int k, double *column)
-{
-    double dx[CABLE_MAX_NX] = {0}, du[CABLE_NU] = {0};
-    CableOutputs y, dy;
-    CableStatus s;
-    if (k < NX) dx[k] = 1.0;
-    else du[k - NX] = 1.0;
-    s = cable_eval(p, &v->r[VR_STATES], &v->r[VR_INPUTS], dx, du, &y, &dy);
-    if (s == CABLE_OK) fields_store(column, CABLE_OUTPUTS, &dy);
-    return s;
-}
-
 /* Passes of CABLE_JACOBIAN_TANGENTS columns; a last column left alone (N_KNOWNS is odd, so
- * for an even number of links) by a single-tangent evaluation, which costs about half a
- * pass (a Jacobian then executes 0.93 of the instructions at n = 6, 0.97 at n = 20). */
+ * for an even number of links) by a single-tangent evaluation, bit for bit the column a
+ * pass gives (dual.h) at about half a pass's cost (a Jacobian then executes 0.94 of the
+ * instructions at n = 6, 0.97 at n = 20). */
 AdapterStatus adapter_jacobian(Values *v, double t, double (*jacobian)[N_REALS], void *workspace,
                                char message[ADAPTER_MESSAGE_SIZE])
 {
@@ -120,7 +107,6 @@ AdapterStatus adapter_jacobian(Values *v, double t, double (*jacobian)[N_REALS],
     CableOutputs y;
     CableStatus s;
     int first, i;
-    (void)t; /* the cable's equations are autonomous */
     load_params(v, &p);
     for (first = 0; first < IN_PASSES; first += CABLE_JACOBIAN_TANGENTS) {
         s = cable_jacobian_pass(&p, &v->r[VR_STATES], &v->r[VR_INPUTS], first, k);
@@ -130,8 +116,11 @@ AdapterStatus adapter_jacobian(Values *v, double t, double (*jacobian)[N_REALS],
             fields_store(jacobian[first + i], CABLE_OUTPUTS, &y);
         }
     }
-    if (IN_PASSES < N_KNOWNS && (s = single_column(&p, v, N_KNOWNS - 1, jacobian[N_KNOWNS - 1])) != CABLE_OK)
-        return outside_domain(s, v, message);
+    /* adapter_evaluate writes v only when it succeeds, with the values the passes stored */
+    if (IN_PASSES < N_KNOWNS) {
+        AdapterStatus a = jacobian_column(v, t, N_KNOWNS - 1, jacobian, message);
+        if (a != ADAPTER_OK) return a;
+    }
     chain_store(k, CHAIN_VALUE, &y);
     fields_store(v->r, CABLE_OUTPUTS, &y);
     return ADAPTER_OK;

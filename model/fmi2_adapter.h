@@ -80,19 +80,26 @@ size_t adapter_jacobian_workspace(void);
 AdapterStatus adapter_jacobian(Values *v, double t, double (*jacobian)[N_REALS], void *workspace,
                                char message[ADAPTER_MESSAGE_SIZE]);
 
-/* The Jacobian for an adapter with no faster way to it: one adapter_evaluate along a unit
- * seed on each known in turn (v is written only once every column is known). */
+/* Column k of the Jacobian by one adapter_evaluate along a unit seed on known k, into
+ * jacobian[k]; point takes the values there (adapter_evaluate writes it only if it succeeds). */
+static inline AdapterStatus jacobian_column(Values *point, double t, int k, double (*jacobian)[N_REALS],
+                                            char message[ADAPTER_MESSAGE_SIZE])
+{
+    memset(jacobian[k], 0, sizeof jacobian[k]);
+    jacobian[k][k < NX ? VR_STATES + k : VR_INPUTS + (k - NX)] = 1.0;
+    return adapter_evaluate(point, t, jacobian[k], message);
+}
+
+/* The Jacobian for an adapter with no faster way to it: jacobian_column for each known in
+ * turn (v is written only once every column is known). */
 static inline AdapterStatus jacobian_by_columns(Values *v, double t, double (*jacobian)[N_REALS],
                                                 char message[ADAPTER_MESSAGE_SIZE])
 {
     Values point = *v;
     AdapterStatus s;
     int k;
-    for (k = 0; k < N_KNOWNS; k++) {
-        memset(jacobian[k], 0, sizeof jacobian[k]);
-        jacobian[k][k < NX ? VR_STATES + k : VR_INPUTS + (k - NX)] = 1.0;
-        if ((s = adapter_evaluate(&point, t, jacobian[k], message)) != ADAPTER_OK) return s;
-    }
+    for (k = 0; k < N_KNOWNS; k++)
+        if ((s = jacobian_column(&point, t, k, jacobian, message)) != ADAPTER_OK) return s;
     *v = point;
     return ADAPTER_OK;
 }
