@@ -118,7 +118,8 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_solve(args) -> int:
-    from towcable import plots, runlog
+    from towcable import runlog
+    from towcable.figure_process import FigureProcess
     from towcable.report import iteration_text, mesh_pass_text, summary_text
     from towcable.run import solve
 
@@ -140,16 +141,18 @@ def cmd_solve(args) -> int:
     s = scn.Scenario.from_dict(given)
     print(f"solving '{s.name}': {len(s.pickup)} phases x {s.solver.intervals_per_phase} intervals"
           + (f" (warm start from {args.warm_start})" if args.warm_start else ""), flush=True)
-    result = solve(s, warm_start=args.warm_start, log_dir=None if args.no_log else args.log_dir, given=given,
-                   on_iteration=lambda r: print(iteration_text(r), flush=True),
-                   on_mesh_pass=lambda p: print(mesh_pass_text(p), flush=True), verify_on=args.verify_on)
-    print(summary_text(result.summary))
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    json_path = Path(args.json) if args.json else out / "summary.json"
-    json_path.parent.mkdir(parents=True, exist_ok=True)
-    json_path.write_text(json.dumps(runlog.json_safe(result.summary), indent=2))
-    figs = plots.solve_figures(result.trajectory, result.plan, s, out) if result.trajectory is not None else []
+    with FigureProcess() as figures:
+        result = solve(s, warm_start=args.warm_start, log_dir=None if args.no_log else args.log_dir, given=given,
+                       on_iteration=lambda r: print(iteration_text(r), flush=True),
+                       on_mesh_pass=lambda p: print(mesh_pass_text(p), flush=True), verify_on=args.verify_on)
+        print(summary_text(result.summary))
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        json_path = Path(args.json) if args.json else out / "summary.json"
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        json_path.write_text(json.dumps(runlog.json_safe(result.summary), indent=2))
+        figs = (figures.draw("towcable.plots", "solve_figures", result.trajectory, result.plan, s, out)
+                if result.trajectory is not None else [])
     print(f"wrote {', '.join(str(f) for f in [json_path, *figs])}"
           + (f"; log {result.log_path}" if result.log_path else ""))
     return 0 if result.verified else 130 if result.interrupted else 1
@@ -448,15 +451,13 @@ def main(argv: list[str] | None = None) -> int:
     from towcable.fmi import FMUError
     from towcable.fmi.native import NativeBuildError
     from towcable.fmu_build.build import BuildError
-    from towcable.replay import LogError
-    from towcable.runlog import NotAnMcapFile
     from towcable.simulate import SimulationError
 
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (scn.ScenarioError, FMUError, BuildError, NativeBuildError, SimulationError, LogError, NotAnMcapFile,
-            ValueError, FileNotFoundError) as e:
+    # a ValueError includes a ScenarioError, a replay.LogError and a runlog.NotAnMcapFile
+    except (FMUError, BuildError, NativeBuildError, SimulationError, ValueError, FileNotFoundError) as e:
         print(f"towcable {args.command}: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -1,0 +1,56 @@
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from towcable.figure_process import FigureProcess
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def _shapes_arguments(path):
+    """A straight two-link cable at three instants, for plots.cable_shapes."""
+    t = np.array([0.0, 2.0, 4.0])
+    tow = np.column_stack([40.0 * t, np.full(3, 100.0)])
+    masses = np.stack([tow + [-50.0, -20.0], tow + [-100.0, -40.0]], axis=1)
+    return t, tow, masses, path, "two links"
+
+
+def test_figures_are_drawn_in_a_process_of_their_own(tmp_path):
+    with FigureProcess() as figures:
+        assert figures.draw("os", "getpid") != os.getpid()
+        path = figures.draw("towcable.plots", "cable_shapes", *_shapes_arguments(tmp_path / "shapes.png"))
+    assert path == tmp_path / "shapes.png"
+    assert path.read_bytes().startswith(PNG_SIGNATURE)
+
+
+def test_an_error_in_the_figure_process_is_raised_in_the_caller():
+    with FigureProcess() as figures:
+        with pytest.raises(ValueError, match="math domain error"):
+            figures.draw("math", "sqrt", -1.0)
+        assert figures.draw("math", "sqrt", 4.0) == 2.0  # and the process goes on
+
+
+def test_figures_are_drawn_in_the_caller_when_the_figure_process_is_gone(tmp_path):
+    with FigureProcess() as figures:
+        figures._process.kill()
+        figures._process.wait()
+        assert figures.draw("os", "getpid") == os.getpid()
+        path = figures.draw("towcable.plots", "cable_shapes", *_shapes_arguments(tmp_path / "shapes.png"))
+    assert path.read_bytes().startswith(PNG_SIGNATURE)
+
+
+def test_the_solve_command_draws_its_figures_without_matplotlib_in_its_own_process(tmp_path):
+    script = textwrap.dedent(f"""
+        import sys
+        from towcable.cli import main
+        code = main(["solve", "--out", {str(tmp_path)!r}, "--no-log", "--max-iterations", "3"])
+        print(code, "matplotlib" in sys.modules)
+    """)
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert r.stdout.split()[-2:] == ["1", "False"], r.stderr  # a failed solve, still re-simulated and drawn
+    for name in ("controls.png", "tension.png", "cable_shapes.png"):
+        assert (tmp_path / name).read_bytes().startswith(PNG_SIGNATURE)
