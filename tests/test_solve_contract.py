@@ -42,6 +42,23 @@ def test_iteration_cap_ends_as_failed_with_the_last_infeasibility():
     assert "after 3 iterations, constraint violation" in run.summary["ipopt_message"]
 
 
+def test_on_verified_is_given_the_plan_and_its_trajectory_before_the_log_holds_them(tmp_path):
+    from towcable import runlog
+
+    seen = []
+
+    def on_verified(plan, trajectory):
+        log = runlog.read(next(tmp_path.glob("*.mcap")))
+        seen.append((plan, trajectory, log.first("/solution"), log.all("/trajectory")))
+
+    run = towcable.solve(towcable.load_scenario("paper", {"solver.max_iterations": 3}), log_dir=tmp_path,
+                         on_verified=on_verified)
+    [(plan, trajectory, logged_plan, logged_trajectory)] = seen
+    assert plan is run.plan and trajectory is run.trajectory
+    assert logged_plan is None and logged_trajectory == []
+    assert runlog.read(run.log_path).first("/solution") is not None
+
+
 def test_wall_time_cap_ends_as_failed_with_the_last_infeasibility():
     run = towcable.solve(towcable.load_scenario("paper", {"terrain.height": 110.0, "solver.max_wall_s": 0.5}))
     assert run.status == "failed" and not run.verified

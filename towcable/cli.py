@@ -141,18 +141,19 @@ def cmd_solve(args) -> int:
     s = scn.Scenario.from_dict(given)
     print(f"solving '{s.name}': {len(s.pickup)} phases x {s.solver.intervals_per_phase} intervals"
           + (f" (warm start from {args.warm_start})" if args.warm_start else ""), flush=True)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
     with FigureProcess() as figures:
         result = solve(s, warm_start=args.warm_start, log_dir=None if args.no_log else args.log_dir, given=given,
                        on_iteration=lambda r: print(iteration_text(r), flush=True),
-                       on_mesh_pass=lambda p: print(mesh_pass_text(p), flush=True), verify_on=args.verify_on)
+                       on_mesh_pass=lambda p: print(mesh_pass_text(p), flush=True), verify_on=args.verify_on,
+                       on_verified=lambda plan, traj: figures.start("towcable.plots", "solve_figures", traj, plan, s,
+                                                                    out))
         print(summary_text(result.summary))
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
         json_path = Path(args.json) if args.json else out / "summary.json"
         json_path.parent.mkdir(parents=True, exist_ok=True)
         json_path.write_text(json.dumps(runlog.json_safe(result.summary), indent=2))
-        figs = (figures.draw("towcable.plots", "solve_figures", result.trajectory, result.plan, s, out)
-                if result.trajectory is not None else [])
+        figs = figures.result() if result.trajectory is not None else []
     print(f"wrote {', '.join(str(f) for f in [json_path, *figs])}"
           + (f"; log {result.log_path}" if result.log_path else ""))
     return 0 if result.verified else 130 if result.interrupted else 1

@@ -55,26 +55,44 @@ def _serve(conn: Connection) -> None:
 
 
 class FigureProcess:
-    """One process that draws figures; use as a context manager. draw(module, name, *args)
-    calls module.name(*args) there (args picklable) and returns its result; the parent
-    need not import the module, nor so matplotlib."""
+    """One process that draws figures; use as a context manager. start(module, name,
+    *args) has module.name(*args) called there (args picklable), and result() waits for
+    the earliest started call's result; the parent need not import the module, nor so
+    matplotlib. draw() is the two in one."""
 
     def __init__(self) -> None:
         self._conn, child = multiprocessing.Pipe()
         self._process = subprocess.Popen([sys.executable, "-m", __name__, str(child.fileno())],
                                          pass_fds=(child.fileno(),), stdin=subprocess.DEVNULL)
         child.close()
+        self._pending: list[tuple] = []  # calls started, their results not yet taken
+        self._gone = False
 
-    def draw(self, module: str, name: str, *args: Any) -> Any:
+    def start(self, module: str, name: str, *args: Any) -> None:
         call = (module, name, args)
-        try:
-            self._conn.send(call)
-            status, value = self._conn.recv()
-        except (EOFError, OSError):  # the figure process is gone
+        self._pending.append(call)
+        if not self._gone:
+            try:
+                self._conn.send(call)
+            except OSError:  # the figure process is gone
+                self._gone = True
+
+    def result(self) -> Any:
+        call = self._pending.pop(0)
+        if not self._gone:
+            try:
+                status, value = self._conn.recv()
+            except (EOFError, OSError):
+                self._gone = True
+        if self._gone:
             return _call(*call)
         if status == "error":
             raise value
         return value
+
+    def draw(self, module: str, name: str, *args: Any) -> Any:
+        self.start(module, name, *args)
+        return self.result()
 
     def close(self) -> None:
         """Closes the connection and stops the process, which has nothing left to do:
