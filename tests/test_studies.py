@@ -10,6 +10,7 @@ import matplotlib.pyplot as plt
 import pytest
 
 from towcable import runlog, study
+from towcable.study_figures import FIGURES, study_figures
 
 def test_cases_are_solved_by_continuation_from_the_nearest_verified_neighbour(coarse, tmp_path):
     cases = study.custom_cases(["terrain.height=0:20:10"])
@@ -111,6 +112,15 @@ def test_bad_sweeps_are_named(sweep, message):
         study.parse_sweep(sweep)
 
 
+@pytest.mark.parametrize("name", ["terrain", "gust", "wind", "snatch"])
+def test_the_shares_of_a_studys_figures_are_disjoint_and_make_up_all_of_them(name, tmp_path):
+    whole = study_figures(name, [], tmp_path)  # no case solved: the figures without their lines
+    assert whole
+    shares = [study_figures(name, [], tmp_path, share=(i, 2)) for i in range(2)]
+    assert not set(shares[0]) & set(shares[1])
+    assert sorted(shares[0] + shares[1]) == sorted(whole)
+
+
 def test_named_studies_have_their_cases():
     terrain = study.paper_cases("terrain")
     assert sorted(c.overrides["terrain.height"] for c in terrain) == [float(h) for h in range(0, 120, 10)]
@@ -153,6 +163,8 @@ def test_full_paper_study_verifies_every_case_on_a_mesh_within_the_tolerance(nam
     assert all(0.0 < float(row["J_mesh_error_rel"]) <= MESH_TOLERANCE for row in rows.values())
     assert f"{len(rows)}/{len(rows)} verified" in r.stdout
     assert "| paper | ours | verdict |" in (tmp_path / "REPRODUCTION.md").read_text()
+    drawn = {p.name for p in (tmp_path / name).iterdir()}
+    assert {f"{f.__name__}.{ext}" for f in FIGURES[name] for ext in ("png", "svg")} <= drawn
     if name == "terrain":  # smooth: J unchanged within the tolerance
         for h, j in TERRAIN_J_20_INTERVALS.items():
             assert abs(float(rows[f"terrain_ht{h}"]["J"]) - j) <= MESH_TOLERANCE * j

@@ -208,10 +208,25 @@ def _cluster_text(args) -> str:
     return f"on the Dask scheduler {address}" if address else f"{args.workers or os.cpu_count()} local Dask workers"
 
 
+def _study_timing(args, outcomes, wall: float) -> str:
+    """The study's timing line for REPRODUCTION.md and the terminal."""
+    solved = [o for o in outcomes if not o.skipped]
+    retried = sum(len(o.attempts) > 1 for o in solved)
+    logged = sum(o.summary.get("wall_s") or 0.0 for o in outcomes if o.summary)
+    rate = f"{60 * len(solved) / wall:.1f} cases per minute" if solved and wall > 0 else "no case solved"
+    return (f"Measured on this machine ({os.cpu_count()} cores, {_cluster_text(args)}): this run solved "
+            f"{len(solved)} cases in {wall:.0f} s ({rate}), {retried} needed a retry, "
+            f"{len(outcomes) - len(solved)} resumed from existing logs; the cases' IPOPT solves took "
+            f"{logged:.0f} s in all (from their logs); "
+            f"{sum(o.verified for o in outcomes)}/{len(outcomes)} verified.\n")
+
+
 def cmd_study(args) -> int:
     import time
 
-    from towcable import reproduction, study, study_figures
+    from towcable import reproduction, study
+    from towcable.case_data import CaseData
+    from towcable.figure_process import FigureProcess
 
     if args.name == "custom":
         if not args.scenario or not args.sweep:
@@ -227,34 +242,26 @@ def cmd_study(args) -> int:
     print(f"study '{args.name}': {len(cases)} cases, results in {out}")
     t0 = time.perf_counter()
     verify_on = args.verify_on or study.VERIFY_ON.get(args.name, "rigid")
-    outcomes = study.run_study(cases, out, args.scenario, settings, log_dir=Path(args.log_dir) / args.name,
-                               verify_on=verify_on, scheduler=args.scheduler, workers=args.workers)
-    wall = time.perf_counter() - t0
-    tables = study.write_tables(outcomes, out, args.name)
-    data = [study_figures.CaseData(o) for o in outcomes]
-    figures = {"terrain": study_figures.terrain_figures, "gust": study_figures.gust_figures,
-               "wind": study_figures.wind_figures, "snatch": study_figures.snatch_figures}
-    if args.name in figures:
-        figs = figures[args.name](data, out)
-    else:
-        figs = study_figures.custom_figures(data, out, [study.parse_sweep(x)[0] for x in args.sweep])
-    solved = [o for o in outcomes if not o.skipped]
-    retried = sum(len(o.attempts) > 1 for o in solved)
-    logged = sum(o.summary.get("wall_s") or 0.0 for o in outcomes if o.summary)
-    rate = f"{60 * len(solved) / wall:.1f} cases per minute" if solved and wall > 0 else "no case solved"
-    timing = (f"Measured on this machine ({os.cpu_count()} cores, {_cluster_text(args)}): this run solved "
-              f"{len(solved)} cases in {wall:.0f} s ({rate}), {retried} needed a retry, "
-              f"{len(outcomes) - len(solved)} resumed from existing logs; the cases' IPOPT solves took "
-              f"{logged:.0f} s in all (from their logs); "
-              f"{sum(o.verified for o in outcomes)}/{len(outcomes)} verified.\n")
-    if args.name in ("terrain", "gust", "wind"):
-        section = {"gust": reproduction.gust_section, "wind": reproduction.wind_section}
-        if args.name == "terrain":
-            text = reproduction.terrain_section(data, _equilibrium(s))
-        else:
-            text = section[args.name](data)
-        repro = reproduction.write_reproduction(Path(args.out), {args.name: text}, {args.name: timing})
-        print(f"wrote {repro}")
+    keys = [study.parse_sweep(x)[0] for x in args.sweep or []]
+    # two figure processes, each to draw half the figures, started now and yielding to the cases
+    with FigureProcess(nice=10) as first, FigureProcess(nice=10) as second:
+        outcomes = study.run_study(cases, out, args.scenario, settings, log_dir=Path(args.log_dir) / args.name,
+                                   verify_on=verify_on, scheduler=args.scheduler, workers=args.workers)
+        wall = time.perf_counter() - t0
+        data = [CaseData(o) for o in outcomes]
+        for i, figures in enumerate((first, second)):
+            figures.start("towcable.study_figures", "study_figures", args.name, data, out, keys, (i, 2))
+        tables = study.write_tables(outcomes, out, args.name)
+        timing = _study_timing(args, outcomes, wall)
+        if args.name in ("terrain", "gust", "wind"):
+            section = {"gust": reproduction.gust_section, "wind": reproduction.wind_section}
+            if args.name == "terrain":
+                text = reproduction.terrain_section(data, _equilibrium(s))
+            else:
+                text = section[args.name](data)
+            repro = reproduction.write_reproduction(Path(args.out), {args.name: text}, {args.name: timing})
+            print(f"wrote {repro}")
+        figs = first.result() + second.result()
     print(timing.strip())
     print(f"wrote {tables[0]}, {tables[1]} and {len(figs)} figure files in {out}")
     return 0 if all(o.verified for o in outcomes) else 1

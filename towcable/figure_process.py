@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import io
 import multiprocessing
+import os
 import signal
 import subprocess
 import sys
@@ -37,10 +38,11 @@ def _call(module: str, name: str, args: tuple) -> Any:
     return getattr(import_module(module), name)(*args)
 
 
-def _serve(conn: Connection) -> None:
+def _serve(conn: Connection, nice: int) -> None:
     """The figure process: (module, name, args) in, ("ok", result) or ("error", exception)
     out, until the parent closes the connection. Ctrl-C is for the parent."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    os.nice(nice)
     _warm_up()
     while True:
         try:
@@ -58,11 +60,12 @@ class FigureProcess:
     """One process that draws figures; use as a context manager. start(module, name,
     *args) has module.name(*args) called there (args picklable), and result() waits for
     the earliest started call's result; the parent need not import the module, nor so
-    matplotlib. draw() is the two in one."""
+    matplotlib. draw() is the two in one. nice: the process's niceness (added to this one's),
+    for it to take a core only when the work beside it leaves one idle."""
 
-    def __init__(self) -> None:
+    def __init__(self, nice: int = 0) -> None:
         self._conn, child = multiprocessing.Pipe()
-        self._process = subprocess.Popen([sys.executable, "-m", __name__, str(child.fileno())],
+        self._process = subprocess.Popen([sys.executable, "-m", __name__, str(child.fileno()), str(nice)],
                                          pass_fds=(child.fileno(),), stdin=subprocess.DEVNULL)
         child.close()
         self._pending: list[tuple] = []  # calls started, their results not yet taken
@@ -109,4 +112,4 @@ class FigureProcess:
 
 
 if __name__ == "__main__":
-    _serve(Connection(int(sys.argv[1])))
+    _serve(Connection(int(sys.argv[1])), int(sys.argv[2]))

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from towcable import paper
-from towcable.study_figures import CaseData
+from towcable.case_data import CaseData
 
 def _mark(ok: bool | None) -> str:
     return "not comparable" if ok is None else "matched" if ok else "differing"

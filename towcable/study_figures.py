@@ -10,36 +10,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from towcable import paper, plots, record, runlog  # noqa: E402
+from towcable import paper, plots  # noqa: E402
 from towcable.capture import Capture  # noqa: E402
-from towcable.optimizer.plan import Plan  # noqa: E402
-from towcable.scenario import Scenario  # noqa: E402
+from towcable.case_data import CaseData  # noqa: E402
 from towcable.terrain import profile  # noqa: E402
-
-
-
-FIGURE_TOPICS = {"/run/identity", "/solution", "/trajectory", "/summary"}  # not the 3-D scene
-
-
-class CaseData:
-    """What the figures need of one case, read from its log."""
-
-    def __init__(self, outcome):
-        self.outcome = outcome
-        self.summary = outcome.summary or {}
-        log = runlog.read(outcome.log, FIGURE_TOPICS) if outcome.log.is_file() else None
-        self.ok = bool(outcome.verified and log and log.first("/solution") and log.all("/trajectory"))
-        if self.ok:
-            ident = log.first("/run/identity")
-            self.s = Scenario.from_dict(ident["scenario"])
-            self.plan = Plan.from_dict(log.first("/solution"))
-            self.traj = record.trajectory_array(log.all("/trajectory"), ident["state_names"], ident["n_links"])
-            self.n = ident["n_links"]
-
-    def control(self):
-        """(t, u_reel) of the plan, sampled finely enough to show a constant control's steps."""
-        t = np.linspace(0.0, self.plan.event_times[-1], 1000)
-        return t, self.plan.control(t)
 
 
 def _save(fig, out: Path, stem: str) -> list[Path]:
@@ -85,10 +59,16 @@ def _shapes(ax, c, title):
     ax.set_title(title)
 
 
-def terrain_figures(cases: list[CaseData], out: Path) -> list[Path]:
-    h = lambda c: c.s.terrain.height  # noqa: E731
-    paths = []
-    x, J = _series(cases, h, "J")
+def _height(c: CaseData) -> float:
+    return c.s.terrain.height
+
+
+def _wind(c: CaseData) -> float:
+    return c.s.wind.pulse_amplitude
+
+
+def fig03_cost_vs_terrain(cases: list[CaseData], out: Path) -> list[Path]:
+    x, J = _series(cases, _height, "J")
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(x, J, "ko-", ms=4, label="optimal cost")
     if len(x) >= 3:
@@ -97,87 +77,115 @@ def terrain_figures(cases: list[CaseData], out: Path) -> list[Path]:
         ax.plot(xf, a * xf ** 2 + b, "k--", lw=0.8, label="fit J0 + c h_t^2")
     ax.legend()
     _style(ax, "terrain height h_t (m)", "J (m$^2$/s$^3$)", "Fig. 3: cost vs terrain height")
-    paths += _save(fig, out, "fig03_cost_vs_terrain")
+    return _save(fig, out, "fig03_cost_vs_terrain")
+
+
+def fig04_controls(cases: list[CaseData], out: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(7, 4))
-    _controls(ax, cases, h)
+    _controls(ax, cases, _height)
     _style(ax, "time (s)", "reel acceleration (m/s$^2$)", "Fig. 4: control for increasing terrain height")
-    paths += _save(fig, out, "fig04_controls")
-    x, t1 = np.array([h(c) for c in cases if c.ok]), np.array([c.summary["event_times"][0] for c in cases if c.ok])
+    return _save(fig, out, "fig04_controls")
+
+
+def fig05_first_pickup(cases: list[CaseData], out: Path) -> list[Path]:
+    ok = [c for c in cases if c.ok]
+    x, t1 = np.array([_height(c) for c in ok]), np.array([c.summary["event_times"][0] for c in ok])
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(x, t1, "ko-", ms=4)
     _style(ax, "terrain height h_t (m)", "time of first pickup (s)", "Fig. 5: first pickup vs terrain height")
-    paths += _save(fig, out, "fig05_first_pickup")
+    return _save(fig, out, "fig05_first_pickup")
+
+
+def fig06_tension(cases: list[CaseData], out: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(7, 4))
     cmap = plt.get_cmap("viridis")
     for c in cases:
         if c.ok:
-            ax.plot(c.traj["time"], c.traj["tension"], color=cmap(h(c) / 110.0), lw=1.0, label=f"{h(c):g} m")
+            ax.plot(c.traj["time"], c.traj["tension"], color=cmap(_height(c) / 110.0), lw=1.0,
+                    label=f"{_height(c):g} m")
     ax.axhline(0.0, color="r", lw=0.8, ls=":")
     ax.legend(fontsize=6, ncol=2)
     _style(ax, "time (s)", "tension at the aircraft (N)", "Fig. 6: tow-point tension")
-    paths += _save(fig, out, "fig06_tension")
-    for number, heights in (("07", (0.0, 40.0)), ("08", (70.0, 110.0))):
-        picks = sorted((c for c in cases if c.ok and h(c) in heights), key=h)
-        if picks:
-            fig, axes = plt.subplots(len(picks), 1, figsize=(9, 3.4 * len(picks)))
-            for ax, c, panel in zip(np.atleast_1d(axes), picks, "ab"):
-                _shapes(ax, c, f"{panel}) h_t = {h(c):g} m")
-            fig.suptitle(f"Fig. {int(number)}: cable orientation during the multiple pickup")
-            paths += _save(fig, out, f"fig{number}_cable_shapes")
-    x, d = _series(cases, h, "max_deflection_m")
+    return _save(fig, out, "fig06_tension")
+
+
+def _terrain_shapes(cases: list[CaseData], out: Path, number: str, heights: tuple[float, float]) -> list[Path]:
+    picks = sorted((c for c in cases if c.ok and _height(c) in heights), key=_height)
+    if not picks:
+        return []
+    fig, axes = plt.subplots(len(picks), 1, figsize=(9, 3.4 * len(picks)))
+    for ax, c, panel in zip(np.atleast_1d(axes), picks, "ab"):
+        _shapes(ax, c, f"{panel}) h_t = {_height(c):g} m")
+    fig.suptitle(f"Fig. {int(number)}: cable orientation during the multiple pickup")
+    return _save(fig, out, f"fig{number}_cable_shapes")
+
+
+def fig07_cable_shapes(cases: list[CaseData], out: Path) -> list[Path]:
+    return _terrain_shapes(cases, out, "07", (0.0, 40.0))
+
+
+def fig08_cable_shapes(cases: list[CaseData], out: Path) -> list[Path]:
+    return _terrain_shapes(cases, out, "08", (70.0, 110.0))
+
+
+def deflection_vs_terrain(cases: list[CaseData], out: Path) -> list[Path]:
+    x, d = _series(cases, _height, "max_deflection_m")
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(x, d, "ko-", ms=4, label="this model")
     ax.plot(list(paper.DEFLECTION_M), list(paper.DEFLECTION_M.values()), "rs", label="paper")
     ax.legend()
     _style(ax, "terrain height h_t (m)", "maximum lateral deflection (m)", "Maximum cable deflection")
-    paths += _save(fig, out, "deflection_vs_terrain")
-    return paths
+    return _save(fig, out, "deflection_vs_terrain")
 
 
-def gust_figures(cases: list[CaseData], out: Path) -> list[Path]:
-    h = lambda c: c.s.terrain.height  # noqa: E731
-    paths = []
+def fig09_cost_gust(cases: list[CaseData], out: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(6, 4))
     for chain, style in (("none", "ko-"), ("head", "bs-"), ("tail", "r^-")):
         sub = [c for c in cases if c.outcome.case.chain == chain]
-        x, J = _series(sub, h, "J")
+        x, J = _series(sub, _height, "J")
         ax.plot(x, J, style, ms=4, label={"none": "no gust", "head": "head gust", "tail": "tail gust"}[chain])
     ax.legend()
     _style(ax, "terrain height h_t (m)", "J (m$^2$/s$^3$)", "Fig. 9: cost with head and tail gusts")
-    paths += _save(fig, out, "fig09_cost_gust")
+    return _save(fig, out, "fig09_cost_gust")
+
+
+def fig10_controls_gust(cases: list[CaseData], out: Path) -> list[Path]:
     fig, axes = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
     for ax, chain in zip(axes, ("tail", "head")):
-        _controls(ax, [c for c in cases if c.outcome.case.chain == chain], h)
+        _controls(ax, [c for c in cases if c.outcome.case.chain == chain], _height)
         _style(ax, "time (s)", "reel acceleration (m/s$^2$)", f"Fig. 10: control, {chain} gust")
-    paths += _save(fig, out, "fig10_controls_gust")
-    return paths
+    return _save(fig, out, "fig10_controls_gust")
 
 
-def wind_figures(cases: list[CaseData], out: Path) -> list[Path]:
-    v = lambda c: c.s.wind.pulse_amplitude  # noqa: E731
-    paths = []
-    x, J = _series(cases, v, "J")
+def fig11_cost_vs_wind(cases: list[CaseData], out: Path) -> list[Path]:
+    x, J = _series(cases, _wind, "J")
     order = np.argsort(x)
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(x[order], J[order], "ko-", ms=4)
     _style(ax, "maximum wind speed v_w (m/s, head < 0)", "J (m$^2$/s$^3$)", "Fig. 11: cost vs wind strength")
-    paths += _save(fig, out, "fig11_cost_vs_wind")
+    return _save(fig, out, "fig11_cost_vs_wind")
+
+
+def fig12_controls_wind(cases: list[CaseData], out: Path) -> list[Path]:
     fig, axes = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
-    for ax, (name, sel) in zip(axes, (("head winds", lambda c: v(c) < 0), ("tail winds", lambda c: v(c) > 0))):
-        _controls(ax, [c for c in cases if c.ok and sel(c)], v)
+    for ax, (name, sel) in zip(axes, (("head winds", lambda c: _wind(c) < 0), ("tail winds", lambda c: _wind(c) > 0))):
+        _controls(ax, [c for c in cases if c.ok and sel(c)], _wind)
         _style(ax, "time (s)", "reel acceleration (m/s$^2$)", f"Fig. 12: control, {name}")
-    paths += _save(fig, out, "fig12_controls_wind")
-    picks = [c for c in cases if c.ok and abs(v(c)) == paper.STRONGEST_WIND_M_S]
-    if picks:
-        fig, axes = plt.subplots(len(picks), 1, figsize=(9, 3.4 * len(picks)))
-        for ax, c in zip(np.atleast_1d(axes), sorted(picks, key=lambda c: -v(c))):
-            _shapes(ax, c, f"v_w = {v(c):+g} m/s ({'tail' if v(c) > 0 else 'head'} wind)")
-        fig.suptitle(f"Fig. 13: cable orientation at {paper.STRONGEST_WIND_M_S:g} m/s tail and head wind")
-        paths += _save(fig, out, "fig13_cable_shapes_wind")
-    return paths
+    return _save(fig, out, "fig12_controls_wind")
 
 
-def snatch_figures(cases: list[CaseData], out: Path) -> list[Path]:
+def fig13_cable_shapes_wind(cases: list[CaseData], out: Path) -> list[Path]:
+    picks = [c for c in cases if c.ok and abs(_wind(c)) == paper.STRONGEST_WIND_M_S]
+    if not picks:
+        return []
+    fig, axes = plt.subplots(len(picks), 1, figsize=(9, 3.4 * len(picks)))
+    for ax, c in zip(np.atleast_1d(axes), sorted(picks, key=lambda c: -_wind(c))):
+        _shapes(ax, c, f"v_w = {_wind(c):+g} m/s ({'tail' if _wind(c) > 0 else 'head'} wind)")
+    fig.suptitle(f"Fig. 13: cable orientation at {paper.STRONGEST_WIND_M_S:g} m/s tail and head wind")
+    return _save(fig, out, "fig13_cable_shapes_wind")
+
+
+def snatch_cost_vs_capture_speed(cases: list[CaseData], out: Path) -> list[Path]:
     """The cost of a softer snatch: J, the tow point's impulse and the elastic line's peak
     tension against the tip's speed at the first capture, a line per hill and reel-rate
     condition."""
@@ -204,7 +212,7 @@ def snatch_figures(cases: list[CaseData], out: Path) -> list[Path]:
     return _save(fig, out, "snatch_cost_vs_capture_speed")
 
 
-def custom_figures(cases: list[CaseData], out: Path, keys: list[str]) -> list[Path]:
+def cost_over_sweep(cases: list[CaseData], out: Path, keys: list[str]) -> list[Path]:
     """Cost against the swept key (a line for one key, a map for two)."""
     pts = [(c.outcome.case.coords, c.summary["J"]) for c in cases if c.ok]
     if not pts:
@@ -221,3 +229,24 @@ def custom_figures(cases: list[CaseData], out: Path, keys: list[str]) -> list[Pa
         fig.colorbar(sc, ax=ax, label="J (m$^2$/s$^3$)")
         _style(ax, keys[0], keys[1], "Cost over the sweep")
     return _save(fig, out, "cost_over_sweep")
+
+
+# Each study's figures, in an order that alternates heavy and light ones, so that every
+# other one makes shares of about equal work (the cable shapes and the controls weigh most).
+FIGURES = {
+    "terrain": (fig03_cost_vs_terrain, fig04_controls, fig07_cable_shapes, fig08_cable_shapes, fig05_first_pickup,
+                fig06_tension, deflection_vs_terrain),
+    "gust": (fig09_cost_gust, fig10_controls_gust),
+    "wind": (fig11_cost_vs_wind, fig12_controls_wind, fig13_cable_shapes_wind),
+    "snatch": (snatch_cost_vs_capture_speed,),
+}
+
+
+def study_figures(name: str, cases: list[CaseData], out: Path, keys: list[str] | None = None,
+                  share: tuple[int, int] = (0, 1)) -> list[Path]:
+    """The figure files (PNG and SVG) of study `name` (a custom one: the cost over the swept
+    `keys`); share (i, k): only the figures i, i + k, i + 2k, ..., for k processes to draw
+    one share each."""
+    figures = FIGURES.get(name, (lambda cases, out: cost_over_sweep(cases, out, keys or []),))
+    i, k = share
+    return [path for f in figures[i::k] for path in f(cases, out)]
