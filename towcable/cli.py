@@ -287,7 +287,8 @@ def _flight_wind(args):
 
 
 def cmd_fly(args) -> int:
-    from towcable import flight_figures, runlog
+    from towcable import runlog
+    from towcable.figure_process import FigureProcess
     from towcable.flight_log import FlightLog
     from towcable.guidance import GuidanceOptions, fly
     from towcable.report import flight_text
@@ -332,20 +333,22 @@ def cmd_fly(args) -> int:
         log = FlightLog(Path(args.log_dir) / runlog.flight_log_name(s, wind, options.open_loop), s, wind, options)
     print(f"flying '{s.name}' ({'open loop' if options.open_loop else 'guided'}) on a {options.truth_links}-link "
           f"elastic truth", flush=True)
-    try:
-        result = fly(s, wind, options, progress=lambda line: print(line, flush=True), observer=log)
-    except BaseException:
+    with FigureProcess(nice=10) as figures:  # yielding to the flight, whose re-plans may be timed
+        try:
+            result = fly(s, wind, options, progress=lambda line: print(line, flush=True), observer=log)
+        except BaseException:
+            if log:
+                log.close()  # what was written stays readable
+            raise
+        out.mkdir(parents=True, exist_ok=True)
+        figures.start("towcable.flight_figures", "flight_figures", result, out)
         if log:
-            log.close()  # what was written stays readable
-        raise
-    if log:
-        log.finish(result)
-    print(flight_text(result.summary))
-    out.mkdir(parents=True, exist_ok=True)
-    json_path = Path(args.json) if args.json else out / "summary.json"
-    json_path.parent.mkdir(parents=True, exist_ok=True)
-    json_path.write_text(json.dumps(runlog.json_safe(result.summary), indent=2))
-    figs = flight_figures.flight_figures(result, out)
+            log.finish(result)
+        print(flight_text(result.summary))
+        json_path = Path(args.json) if args.json else out / "summary.json"
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        json_path.write_text(json.dumps(runlog.json_safe(result.summary), indent=2))
+        figs = figures.result()
     print(f"wrote {', '.join(str(f) for f in [json_path, *figs])}" + (f"; log {log.path}" if log else ""))
     return 0 if result.all_captured and not result.summary["ground_strike"] else 1
 
