@@ -12,23 +12,13 @@ import os
 import statistics
 import time
 
-import numpy as np
-
 import towcable
-from towcable.standalone import fly_standalone
+from towcable.standalone import fly_standalone, tip_gap
 from towcable.verify import resimulate
 
 
 def load() -> str:
     return "load average " + ", ".join(f"{v:.2f}" for v in os.getloadavg())
-
-
-def tip_gap(flight: np.ndarray, exact: np.ndarray) -> float:
-    """Largest tip distance at the flight's times within the re-simulation's span (event rows dropped)."""
-    keep = np.concatenate([np.diff(flight["time"]) > 0, [True]]) & (flight["time"] <= exact["time"][-1])
-    t = flight["time"][keep]
-    return float(np.max(np.hypot(flight["x_tip"][keep] - np.interp(t, exact["time"], exact["x_tip"]),
-                                 flight["h_tip"][keep] - np.interp(t, exact["time"], exact["h_tip"]))))
 
 
 def timed(repeats: int, fly) -> tuple[float, towcable.standalone.StandaloneFlight]:

@@ -19,7 +19,7 @@ from fmpy.validation import validate_fmu
 from towcable.fmu_build import build_elastic_fmu, build_fmu, build_model_fmu
 from towcable.model import VariableTable
 from towcable.simulate import co_simulate
-from towcable.standalone import fly_standalone, reel_table, target_parameters
+from towcable.standalone import fly_standalone, reel_table, target_parameters, tip_gap
 from towcable.verify import resimulate
 
 SPRING_MASS = Path(__file__).parent / "models" / "spring_mass"
@@ -100,17 +100,6 @@ def _state_names() -> list[str]:
     return VariableTable(6).state_names
 
 
-def _tip_gap(a: np.ndarray, b: np.ndarray, before: float = np.inf) -> float:
-    """Largest distance between the tips of two trajectories at a's times (b interpolated,
-    its event rows dropped), up to `before` and b's end."""
-    keep = np.concatenate([np.diff(b["time"]) > 0, [True]])
-    t = a["time"][(a["time"] <= min(before, b["time"][-1]))]
-    n = len(t)
-    dx = a["x_tip"][:n] - np.interp(t, b["time"][keep], b["x_tip"][keep])
-    dh = a["h_tip"][:n] - np.interp(t, b["time"][keep], b["h_tip"][keep])
-    return float(np.max(np.hypot(dx, dh)))
-
-
 def test_cosimulation_with_input_derivatives_flies_the_plan_as_model_exchange_does(plan_flights):
     """At 0.01 s communication steps with the reel table's slope as input derivative, the
     tip follows the Model-Exchange CVode run within 1 cm, the FMU captures both targets
@@ -118,7 +107,7 @@ def test_cosimulation_with_input_derivatives_flies_the_plan_as_model_exchange_do
     planner's re-simulation's to 0.1 mm up to the first pickup."""
     run, me, exact = plan_flights
     cs = fly_standalone(run.scenario, run.plan, output_interval=STEP_S, interface="CoSimulation")
-    assert _tip_gap(cs.trajectory, me) < 0.01
+    assert tip_gap(cs.trajectory, me) < 0.01
     assert cs.all_captured
     assert cs.capture_time_s == pytest.approx(run.plan.event_times, abs=STEP_S)
     first = exact["time"] < run.plan.event_times[0]  # its samples are communication points
@@ -132,7 +121,7 @@ def test_cosimulation_without_input_derivatives_converges_at_first_order(plan_fl
     run, _, _ = plan_flights
     first = run.plan.event_times[0]
     fine = fly_standalone(run.scenario, run.plan, output_interval=0.005, interface="CoSimulation").trajectory
-    errors = [_tip_gap(fly_standalone(run.scenario, run.plan, output_interval=dt, interface="CoSimulation",
+    errors = [tip_gap(fly_standalone(run.scenario, run.plan, output_interval=dt, interface="CoSimulation",
                                       input_derivatives=False).trajectory, fine, before=first)
               for dt in (0.04, 0.02, 0.01)]
     rates = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
@@ -157,7 +146,7 @@ def test_fmpys_own_master_drives_the_cosimulation_interface(plan_flights, fmu_pa
     theirs = simulate_fmu(str(fmu_path(6)), fmi_type="CoSimulation", start_values=start, input=signals,
                           output=["x_tip", "h_tip", "captured"], stop_time=stop, output_interval=STEP_S)
     assert np.array_equal(theirs["captured"], ours["captured"])
-    assert _tip_gap(theirs, ours) < 1e-6
+    assert tip_gap(theirs, ours) < 1e-6
 
 
 def test_a_master_adds_the_payload_between_steps(plan_flights, slave):
@@ -181,7 +170,7 @@ def test_a_master_adds_the_payload_between_steps(plan_flights, slave):
         cs.fmu.doStep(tc, t_next - tc)
         tips.append((t_next, *cs.get("x_tip", "h_tip")))
     flown = np.array(tips, dtype=[("time", float), ("x_tip", float), ("h_tip", float)])
-    assert _tip_gap(flown, exact) < 0.01
+    assert tip_gap(flown, exact) < 0.01
     cs.refused(cs.set, {"d": 0.003}, match="d cannot be set")
 
 

@@ -15,7 +15,7 @@ from towcable.optimizer.plan import PhasePlan, Plan
 from towcable.model.cable_fmu import CableFMU
 from towcable.scenario import ScenarioError
 from towcable.simulate import SimulationError, simulate
-from towcable.standalone import CAPTURE_RADIUS_M, fly_standalone, reel_table, target_parameters
+from towcable.standalone import CAPTURE_RADIUS_M, fly_standalone, reel_table, target_parameters, tip_gap
 
 RTOL = 1e-9  # CVode's; the flight's error shrinks with it (test below)
 M_P = 50.0
@@ -154,3 +154,18 @@ def test_a_simulation_beyond_its_wall_time_cap_stops_and_says_so(paper_run):
     start = {**run.scenario.fmu_parameters(), **run.scenario.fmu_start()}
     with pytest.raises(SimulationError, match=r"stopped at t = .* s of 32.8 s: it took more than 0.05 s of wall time"):
         simulate(build_fmu(6), 6, start, t, u, float(t[-1]), rtol=1e-10, max_wall_s=0.05)
+
+
+def _tip_series(t, x, h):
+    series = np.zeros(len(t), dtype=[("time", float), ("x_tip", float), ("h_tip", float)])
+    series["time"], series["x_tip"], series["h_tip"] = t, x, h
+    return series
+
+
+def test_tip_gap_is_the_largest_tip_distance_at_the_flight_s_times_with_event_rows_once():
+    t = np.array([0.0, 1.0, 1.0, 2.0, 3.0])  # an event at 1 s: its time twice
+    reference = _tip_series(t, 40.0 * t, np.full(5, 10.0))
+    flight = _tip_series(np.array([0.5, 1.0, 1.0, 2.5, 2.9]), np.array([20.0, 40.0, 40.0, 103.0, 116.0]),
+                         np.array([10.0, 10.0, 10.0, 14.0, 10.0]))
+    assert tip_gap(flight, reference) == pytest.approx(5.0)  # at 2.5 s: 3 m ahead, 4 m above
+    assert tip_gap(flight, reference, before=2.0) == pytest.approx(0.0)

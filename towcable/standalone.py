@@ -105,3 +105,16 @@ def fly_standalone(s: Scenario, plan: Plan, fmu_path=None, rtol: float = 1e-10,
                   for k in range(len(s.pickup)))
     closest = tuple(float(np.min(np.hypot(result["x_tip"] - p.x, result["h_tip"] - p.h))) for p in s.pickup)
     return StandaloneFlight(result, times, closest)
+
+
+def tip_gap(flight: np.ndarray, reference: np.ndarray, before: float = np.inf) -> float:
+    """Largest distance (m) between the tips of a flight and a reference trajectory at the
+    flight's times up to `before` and the reference's end, the reference interpolated; the
+    event rows of both (a time repeated, before and after the event) count once."""
+    def steps(series):
+        return series[np.concatenate([np.diff(series["time"]) > 0, [True]])]
+
+    a, b = steps(flight), steps(reference)
+    a = a[a["time"] <= min(before, b["time"][-1])]
+    return float(np.max(np.hypot(a["x_tip"] - np.interp(a["time"], b["time"], b["x_tip"]),
+                                 a["h_tip"] - np.interp(a["time"], b["time"], b["h_tip"]))))
