@@ -603,7 +603,8 @@ static double from_columns(const Jacobian *j, const double *seed, const int *see
     return sum;
 }
 
-/* The directional derivatives of the unknowns (a state or an input: its seed). */
+/* The directional derivatives of the unknowns (a state or an input: its seed); for a seed
+ * on one known, its column times the seed. */
 static void products(const Jacobian *j, const double *seed, const fmi2ValueReference unknown[], size_t n,
                      fmi2Real value[])
 {
@@ -614,18 +615,6 @@ static void products(const Jacobian *j, const double *seed, const fmi2ValueRefer
     for (i = 0; i < n; i++) {
         fmi2ValueReference vr = unknown[i];
         value[i] = is_known(vr) ? seed[known_index(vr)] : from_columns(j, seed, seeded, n_seeded, vr);
-    }
-}
-
-/* The same for a seed on one known k only: its column times the seed. */
-static void column_times(const Jacobian *j, int k, double seed, const fmi2ValueReference unknown[], size_t n,
-                         fmi2Real value[])
-{
-    size_t i;
-    for (i = 0; i < n; i++) {
-        fmi2ValueReference vr = unknown[i];
-        if (is_known(vr)) value[i] = known_index(vr) == k ? seed : 0.0;
-        else value[i] = seed != 0.0 ? j->columns[k][vr] * seed : 0.0;
     }
 }
 
@@ -691,9 +680,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
         || (c->jacobian.state == JACOBIAN_UNASKED && asks_a_column(nKnown, dvKnown)))
         compute_jacobian(c);
     if (c->jacobian.state == JACOBIAN_KNOWN) {
-        if (nKnown == 1) column_times(&c->jacobian, known_index(vKnown_ref[0]), dvKnown[0], vUnknown_ref, nUnknown,
-                                      dvUnknown);
-        else products(&c->jacobian, seed, vUnknown_ref, nUnknown, dvUnknown);
+        products(&c->jacobian, seed, vUnknown_ref, nUnknown, dvUnknown);
         return fmi2OK;
     }
     return evaluate_along(c, seed, vUnknown_ref, nUnknown, dvUnknown);
