@@ -46,7 +46,8 @@ def _controls(ax, cases, label):
         if c.ok:
             t, u = c.control()
             ax.plot(t, u, color=cmap((label(c) - lo) / ((hi - lo) or 1)), lw=1.0, label=f"{label(c):g}")
-    ax.legend(fontsize=6, ncol=2)
+    if vals:
+        ax.legend(fontsize=6, ncol=2)
 
 
 def _shapes(ax, c, title):
@@ -104,7 +105,8 @@ def fig06_tension(cases: list[CaseData], out: Path) -> list[Path]:
             ax.plot(c.traj["time"], c.traj["tension"], color=cmap(_height(c) / 110.0), lw=1.0,
                     label=f"{_height(c):g} m")
     ax.axhline(0.0, color="r", lw=0.8, ls=":")
-    ax.legend(fontsize=6, ncol=2)
+    if any(c.ok for c in cases):
+        ax.legend(fontsize=6, ncol=2)
     _style(ax, "time (s)", "tension at the aircraft (N)", "Fig. 6: tow-point tension")
     return _save(fig, out, "fig06_tension")
 
@@ -205,7 +207,8 @@ def snatch_cost_vs_capture_speed(cases: list[CaseData], out: Path) -> list[Path]
         if elastic:
             tension.plot(*zip(*elastic), "o-", ms=4, color=f"C{k}")
     cost.set_yscale("log")
-    cost.legend(fontsize=8)
+    if cost.lines:
+        cost.legend(fontsize=8)
     _style(cost, "", "J (m$^2$/s$^3$)", "The cost of a softer snatch (impulsive capture)")
     _style(impulse, "", "tow point's impulse (N s)")
     _style(tension, "tip ground speed at the first capture (m/s)", "peak tension, elastic line (N)")
