@@ -191,9 +191,6 @@ def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterat
     nlp.add_option("max_iter", max_iterations)
     nlp.add_option("print_level", print_level)
     nlp.add_option("mu_strategy", "adaptive")
-    import json, os  # EXPERIMENT
-    for _k, _v in json.loads(os.environ.get("TOWCABLE_IPOPT_EXTRA", "{}")).items():  # EXPERIMENT
-        nlp.add_option(_k, _v)  # EXPERIMENT
     # MUMPS's approximate minimum fill ordering of the KKT matrix: IPOPT's own time per
     # iteration 0.9 of MUMPS's automatic choice at 6 links, 0.74 at 20, the same iteration
     # counts and J (AMD and QAMD are as fast or faster, but lead a marginal case astray).
