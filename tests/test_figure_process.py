@@ -6,7 +6,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from towcable.figure_process import FigureProcess
+from towcable.figure_process import FigureError, FigureProcess, FigureShares
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -32,6 +32,37 @@ def test_an_error_in_the_figure_process_is_raised_in_the_caller():
         with pytest.raises(ValueError, match="math domain error"):
             figures.draw("math", "sqrt", -1.0)
         assert figures.draw("math", "sqrt", 4.0) == 2.0  # and the process goes on
+
+
+def test_an_exception_that_cannot_be_sent_is_raised_as_a_figure_error_with_its_traceback():
+    with FigureProcess() as figures:
+        with pytest.raises(FigureError, match="holds a function") as raised:
+            figures.draw("figure_calls", "fail_unpicklably")
+    assert "in fail_unpicklably" in str(raised.value.__cause__)
+
+
+def test_one_call_at_a_time():
+    with FigureProcess() as figures:
+        figures.start("os", "getpid")
+        with pytest.raises(RuntimeError, match="take its result"):
+            figures.start("os", "getpid")
+        assert figures.started and figures.result() != os.getpid() and not figures.started
+
+
+def test_a_call_the_figure_process_dies_in_is_made_in_the_caller():
+    with FigureProcess() as figures:
+        figures.draw("os", "getpid")  # the process has started and serves
+        figures.start("figure_calls", "pid_after", 1.0)
+        figures._process.kill()
+        assert figures.result() == os.getpid()
+
+
+def test_shares_are_split_between_the_processes_and_joined_in_order():
+    with FigureShares(2) as figures:
+        figures.start("figure_calls", "share_of", list(range(5)))
+        taken = figures.result()
+    assert [item for item, _ in taken] == [0, 2, 4, 1, 3]
+    assert len({pid for _, pid in taken}) == 2 and os.getpid() not in {pid for _, pid in taken}
 
 
 def test_figures_are_drawn_in_the_caller_when_the_figure_process_is_gone(tmp_path):

@@ -42,17 +42,17 @@ def test_iteration_cap_ends_as_failed_with_the_last_infeasibility():
     assert "after 3 iterations, constraint violation" in run.summary["ipopt_message"]
 
 
-def test_on_verified_is_given_the_plan_and_its_trajectory_before_the_log_holds_them(tmp_path):
+def test_on_resimulated_is_given_the_plan_and_its_trajectory_before_the_log_holds_them(tmp_path):
     from towcable import runlog
 
     seen = []
 
-    def on_verified(plan, trajectory):
+    def on_resimulated(plan, trajectory):
         log = runlog.read(next(tmp_path.glob("*.mcap")))
         seen.append((plan, trajectory, log.first("/solution"), log.all("/trajectory")))
 
     run = towcable.solve(towcable.load_scenario("paper", {"solver.max_iterations": 3}), log_dir=tmp_path,
-                         on_verified=on_verified)
+                         on_resimulated=on_resimulated)
     [(plan, trajectory, logged_plan, logged_trajectory)] = seen
     assert plan is run.plan and trajectory is run.trajectory
     assert logged_plan is None and logged_trajectory == []

@@ -163,9 +163,9 @@ def _tip_series(t, x, h):
 
 
 def test_tip_gap_is_the_largest_tip_distance_at_the_flight_s_times_with_event_rows_once():
-    t = np.array([0.0, 1.0, 1.0, 2.0, 3.0])  # an event at 1 s: its time twice
-    reference = _tip_series(t, 40.0 * t, np.full(5, 10.0))
-    flight = _tip_series(np.array([0.5, 1.0, 1.0, 2.5, 2.9]), np.array([20.0, 40.0, 40.0, 103.0, 116.0]),
-                         np.array([10.0, 10.0, 10.0, 14.0, 10.0]))
+    t = np.array([0.0, 1.0, 1.0, 2.0, 3.0])  # an event at 1 s: its time twice, before and after it
+    reference = _tip_series(t, np.array([0.0, 40.0, 41.0, 81.0, 121.0]), np.full(5, 10.0))
+    flight = _tip_series(np.array([0.5, 1.0, 1.0, 2.5]), np.array([20.5, 40.0, 41.0, 104.0]),
+                         np.array([10.0, 10.0, 10.0, 14.0]))
     assert tip_gap(flight, reference) == pytest.approx(5.0)  # at 2.5 s: 3 m ahead, 4 m above
-    assert tip_gap(flight, reference, before=2.0) == pytest.approx(0.0)
+    assert tip_gap(flight, reference, before=2.0) == pytest.approx(0.0, abs=1e-12)  # the rows after the event

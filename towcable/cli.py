@@ -147,13 +147,13 @@ def cmd_solve(args) -> int:
         result = solve(s, warm_start=args.warm_start, log_dir=None if args.no_log else args.log_dir, given=given,
                        on_iteration=lambda r: print(iteration_text(r), flush=True),
                        on_mesh_pass=lambda p: print(mesh_pass_text(p), flush=True), verify_on=args.verify_on,
-                       on_verified=lambda plan, traj: figures.start("towcable.plots", "solve_figures", traj, plan, s,
+                       on_resimulated=lambda plan, traj: figures.start("towcable.plots", "solve_figures", traj, plan, s,
                                                                     out))
         print(summary_text(result.summary))
         json_path = Path(args.json) if args.json else out / "summary.json"
         json_path.parent.mkdir(parents=True, exist_ok=True)
         json_path.write_text(json.dumps(runlog.json_safe(result.summary), indent=2))
-        figs = figures.result() if result.trajectory is not None else []
+        figs = figures.result() if figures.started else []
     print(f"wrote {', '.join(str(f) for f in [json_path, *figs])}"
           + (f"; log {result.log_path}" if result.log_path else ""))
     return 0 if result.verified else 130 if result.interrupted else 1
@@ -226,7 +226,7 @@ def cmd_study(args) -> int:
 
     from towcable import reproduction, study
     from towcable.case_data import CaseData
-    from towcable.figure_process import FigureProcess
+    from towcable.figure_process import FigureShares
 
     if args.name == "custom":
         if not args.scenario or not args.sweep:
@@ -243,14 +243,12 @@ def cmd_study(args) -> int:
     t0 = time.perf_counter()
     verify_on = args.verify_on or study.VERIFY_ON.get(args.name, "rigid")
     keys = [study.parse_sweep(x)[0] for x in args.sweep or []]
-    # two figure processes, each to draw half the figures, started now and yielding to the cases
-    with FigureProcess(nice=10) as first, FigureProcess(nice=10) as second:
+    with FigureShares() as figures:  # started now, yielding to the cases
         outcomes = study.run_study(cases, out, args.scenario, settings, log_dir=Path(args.log_dir) / args.name,
                                    verify_on=verify_on, scheduler=args.scheduler, workers=args.workers)
         wall = time.perf_counter() - t0
         data = [CaseData(o) for o in outcomes]
-        for i, figures in enumerate((first, second)):
-            figures.start("towcable.study_figures", "study_figures", args.name, data, out, keys, (i, 2))
+        figures.start("towcable.study_figures", "study_figures", args.name, data, out, keys)
         tables = study.write_tables(outcomes, out, args.name)
         timing = _study_timing(args, outcomes, wall)
         if args.name in ("terrain", "gust", "wind"):
@@ -261,7 +259,7 @@ def cmd_study(args) -> int:
                 text = section[args.name](data)
             repro = reproduction.write_reproduction(Path(args.out), {args.name: text}, {args.name: timing})
             print(f"wrote {repro}")
-        figs = first.result() + second.result()
+        figs = figures.result()
     print(timing.strip())
     print(f"wrote {tables[0]}, {tables[1]} and {len(figs)} figure files in {out}")
     return 0 if all(o.verified for o in outcomes) else 1
@@ -333,7 +331,7 @@ def cmd_fly(args) -> int:
         log = FlightLog(Path(args.log_dir) / runlog.flight_log_name(s, wind, options.open_loop), s, wind, options)
     print(f"flying '{s.name}' ({'open loop' if options.open_loop else 'guided'}) on a {options.truth_links}-link "
           f"elastic truth", flush=True)
-    with FigureProcess(nice=10) as figures:  # yielding to the flight, whose re-plans may be timed
+    with FigureProcess() as figures:  # yielding to the flight, whose re-plans may be timed
         try:
             result = fly(s, wind, options, progress=lambda line: print(line, flush=True), observer=log)
         except BaseException:

@@ -1,19 +1,27 @@
-"""Figures drawn in a process of their own, started before the work whose results they
-show: matplotlib's import (about half a second) and its first draw then run on the second
-core beside that work. If that process is gone (it failed to start, or was killed), the
-figures are drawn here instead."""
+"""Figures drawn in processes of their own, started before the work whose results they
+show: matplotlib's import (about half a second) and its first draw then run beside that
+work, on a core it leaves idle, and the drawing beside what follows it (the log). If a
+figure process is gone (it failed to start, or was killed), its figures are drawn here."""
 
 from __future__ import annotations
 
 import io
 import multiprocessing
 import os
-import signal
+import pickle
 import subprocess
 import sys
+import traceback
 from importlib import import_module
 from multiprocessing.connection import Connection
 from typing import Any
+
+NICE = 10  # a figure process takes a core only when the work beside it leaves one idle
+CLOSE_WAIT_S = 30.0  # a drawing under way when the work beside it fails: the time it has to finish its files
+
+
+class FigureError(RuntimeError):
+    """A figure call failed in the figure process with an exception that could not be sent."""
 
 
 def _warm_up() -> None:
@@ -34,14 +42,24 @@ def _warm_up() -> None:
     plots.plt.close(fig)
 
 
-def _call(module: str, name: str, args: tuple) -> Any:
-    return getattr(import_module(module), name)(*args)
+def _call(module: str, name: str, args: tuple, kwargs: dict) -> Any:
+    return getattr(import_module(module), name)(*args, **kwargs)
+
+
+def _error_reply(e: Exception) -> tuple:
+    """("error", the exception, its traceback), the exception as a FigureError if it cannot
+    be pickled."""
+    trace = traceback.format_exc()
+    try:
+        pickle.loads(pickle.dumps(e))
+    except Exception:
+        e = FigureError(repr(e))
+    return "error", e, trace
 
 
 def _serve(conn: Connection, nice: int) -> None:
-    """The figure process: (module, name, args) in, ("ok", result) or ("error", exception)
-    out, until the parent closes the connection. Ctrl-C is for the parent."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    """The figure process: (module, name, args, kwargs) in, ("ok", result) or ("error",
+    exception, traceback) out, until the parent closes the connection."""
     os.nice(nice)
     _warm_up()
     while True:
@@ -51,55 +69,67 @@ def _serve(conn: Connection, nice: int) -> None:
             return
         try:
             reply = ("ok", _call(*call))
-        except Exception as e:  # the parent raises it
-            reply = ("error", e)
+        except Exception as e:  # raised in the parent
+            reply = _error_reply(e)
         conn.send(reply)
 
 
 class FigureProcess:
-    """One process that draws figures; use as a context manager. start(module, name,
-    *args) has module.name(*args) called there (args picklable), and result() waits for
-    the earliest started call's result; the parent need not import the module, nor so
-    matplotlib. draw() is the two in one. nice: the process's niceness (added to this one's),
-    for it to take a core only when the work beside it leaves one idle."""
+    """One process that draws figures; use as a context manager. start(module, name, *args,
+    **kwargs) has module.name(*args, **kwargs) called there (its arguments picklable), one
+    call at a time; result() waits for it. The parent need not import the module, nor so
+    matplotlib. draw() is the two in one."""
 
-    def __init__(self, nice: int = 0) -> None:
+    def __init__(self, nice: int = NICE) -> None:
         self._conn, child = multiprocessing.Pipe()
-        self._process = subprocess.Popen([sys.executable, "-m", __name__, str(child.fileno()), str(nice)],
-                                         pass_fds=(child.fileno(),), stdin=subprocess.DEVNULL)
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}  # the modules this one sees
+        self._process = subprocess.Popen([sys.executable, "-P", "-m", __name__, str(child.fileno()), str(nice)],
+                                         pass_fds=(child.fileno(),), stdin=subprocess.DEVNULL, env=env,
+                                         start_new_session=True)  # Ctrl-C is for this process, not for it
         child.close()
-        self._pending: list[tuple] = []  # calls started, their results not yet taken
+        self._call: tuple | None = None  # the call started, its result not yet taken
         self._gone = False
 
-    def start(self, module: str, name: str, *args: Any) -> None:
-        call = (module, name, args)
-        self._pending.append(call)
+    @property
+    def started(self) -> bool:
+        """Whether a call is started and its result not yet taken."""
+        return self._call is not None
+
+    def start(self, module: str, name: str, *args: Any, **kwargs: Any) -> None:
+        if self._call is not None:
+            raise RuntimeError("a figure call is under way: take its result() before starting another")
+        self._call = (module, name, args, kwargs)
         if not self._gone:
             try:
-                self._conn.send(call)
+                self._conn.send(self._call)
             except OSError:  # the figure process is gone
                 self._gone = True
 
     def result(self) -> Any:
-        call = self._pending.pop(0)
+        """The started call's result; its exception raised here if it failed."""
+        if self._call is None:
+            raise RuntimeError("no figure call started")
+        call, self._call = self._call, None
         if not self._gone:
             try:
-                status, value = self._conn.recv()
+                reply = self._conn.recv()
             except (EOFError, OSError):
                 self._gone = True
-        if self._gone:
+        if self._gone:  # drawn here: what a dead process could not finish
             return _call(*call)
-        if status == "error":
-            raise value
-        return value
+        if reply[0] == "error":
+            raise reply[1] from FigureError(f"in the figure process:\n{reply[2]}")
+        return reply[1]
 
-    def draw(self, module: str, name: str, *args: Any) -> Any:
-        self.start(module, name, *args)
+    def draw(self, module: str, name: str, *args: Any, **kwargs: Any) -> Any:
+        self.start(module, name, *args, **kwargs)
         return self.result()
 
     def close(self) -> None:
-        """Closes the connection and stops the process, which has nothing left to do:
-        not waiting for its interpreter to wind down (matplotlib's included)."""
+        """Stops the process, once a call still under way (the work beside it failed) has
+        finished its files or CLOSE_WAIT_S has passed."""
+        if self._call is not None and not self._gone:
+            self._conn.poll(CLOSE_WAIT_S)
         self._conn.close()
         self._process.terminate()
         self._process.wait()
@@ -111,5 +141,31 @@ class FigureProcess:
         self.close()
 
 
-if __name__ == "__main__":
-    _serve(Connection(int(sys.argv[1])), int(sys.argv[2]))
+class FigureShares:
+    """`count` figure processes that split one figure function's work: module.name(*args,
+    share=(i, count)) in the i-th."""
+
+    def __init__(self, count: int = 2) -> None:
+        self._processes = [FigureProcess() for _ in range(count)]
+
+    def start(self, module: str, name: str, *args: Any) -> None:
+        for i, process in enumerate(self._processes):
+            process.start(module, name, *args, share=(i, len(self._processes)))
+
+    def result(self) -> list:
+        """The shares' results (lists) one after the other."""
+        return [item for process in self._processes for item in process.result()]
+
+    def close(self) -> None:
+        for process in self._processes:
+            process.close()
+
+    def __enter__(self) -> FigureShares:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+if __name__ == "__main__":  # the module's own names, not __main__'s, in what the process sends
+    import_module("towcable.figure_process")._serve(Connection(int(sys.argv[1])), int(sys.argv[2]))

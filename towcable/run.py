@@ -139,7 +139,7 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
           verify: bool = True, on_iteration: Callable[[IterationRecord], None] | None = None,
           on_mesh_pass: Callable[[MeshPass], None] | None = None, log_path: str | Path | None = None,
           given: dict | None = None, verify_on: str = "rigid",
-          on_verified: Callable[[Plan, np.ndarray], None] | None = None) -> RunResult:
+          on_resimulated: Callable[[Plan, np.ndarray], None] | None = None) -> RunResult:
     """Plans the reel acceleration that puts the tip on every target with zero reel rate
     over the terrain, and (verify) re-simulates the plan independently.
 
@@ -150,7 +150,7 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
     scenario as the user wrote it, for the log (default: the resolved one). verify_on
     "elastic": also re-simulate the plan on the elastic line of cable.EA and
     cable.damping_ratio (summary "elastic": its peak tension, when, slack links).
-    on_verified: called with the plan and its re-simulated trajectory once there is one,
+    on_resimulated: called with the plan and its re-simulated trajectory once there is one,
     before the log is written (e.g. to start drawing figures beside the writing).
     A solve that fails or is interrupted (Ctrl-C) still returns its result."""
     if not isinstance(scenario, Scenario):
@@ -183,8 +183,8 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
             t_elastic = time.perf_counter()
             elastic = resimulate_elastic(scenario, out.plan)
             timings["elastic_s"] = time.perf_counter() - t_elastic
-        if on_verified and check.trajectory is not None:
-            on_verified(out.plan, check.trajectory)
+        if on_resimulated and check.trajectory is not None:
+            on_resimulated(out.plan, check.trajectory)
         result_summary = summary(scenario, out, check, timings["solve_s"], mesh, elastic, resolves)
         t_log = time.perf_counter()
         if log:
