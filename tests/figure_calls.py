@@ -10,12 +10,6 @@ def pid_after(seconds: float) -> int:
     return os.getpid()
 
 
-def share_of(items: list, share: tuple[int, int]) -> list:
-    """The share's items, each with the process that took it."""
-    i, k = share
-    return [(item, os.getpid()) for item in items[i::k]]
-
-
 class Unpicklable(Exception):
     def __init__(self):
         super().__init__("holds a function")

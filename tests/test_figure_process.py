@@ -6,7 +6,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from towcable.figure_process import FigureError, FigureProcess, FigureShares
+from towcable.figure_process import FigureError, FigureProcess
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -55,14 +55,6 @@ def test_a_call_the_figure_process_dies_in_is_made_in_the_caller():
         figures.start("figure_calls", "pid_after", 1.0)
         figures._process.kill()
         assert figures.result() == os.getpid()
-
-
-def test_shares_are_split_between_the_processes_and_joined_in_order():
-    with FigureShares(2) as figures:
-        figures.start("figure_calls", "share_of", list(range(5)))
-        taken = figures.result()
-    assert [item for item, _ in taken] == [0, 2, 4, 1, 3]
-    assert len({pid for _, pid in taken}) == 2 and os.getpid() not in {pid for _, pid in taken}
 
 
 def test_figures_are_drawn_in_the_caller_when_the_figure_process_is_gone(tmp_path):

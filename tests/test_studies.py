@@ -10,7 +10,7 @@ import matplotlib.pyplot as plt
 import pytest
 
 from towcable import runlog, study
-from towcable.study_figures import FIGURES, study_figures
+from towcable.study_figures import FIGURES
 
 def test_cases_are_solved_by_continuation_from_the_nearest_verified_neighbour(coarse, tmp_path):
     cases = study.custom_cases(["terrain.height=0:20:10"])
@@ -110,15 +110,6 @@ def test_a_grid_continues_along_its_first_key_and_seeds_each_row_from_the_one_be
 def test_bad_sweeps_are_named(sweep, message):
     with pytest.raises(ValueError, match=message):
         study.parse_sweep(sweep)
-
-
-@pytest.mark.parametrize("name", ["terrain", "gust", "wind", "snatch"])
-def test_the_shares_of_a_studys_figures_are_disjoint_and_make_up_all_of_them(name, tmp_path):
-    whole = study_figures(name, [], tmp_path)  # no case solved: the figures without their lines
-    assert whole
-    shares = [study_figures(name, [], tmp_path, share=(i, 2)) for i in range(2)]
-    assert not set(shares[0]) & set(shares[1])
-    assert sorted(shares[0] + shares[1]) == sorted(whole)
 
 
 def test_named_studies_have_their_cases():

@@ -226,7 +226,7 @@ def cmd_study(args) -> int:
 
     from towcable import reproduction, study
     from towcable.case_data import CaseData
-    from towcable.figure_process import FigureShares
+    from towcable.study_figures import study_figures
 
     if args.name == "custom":
         if not args.scenario or not args.sweep:
@@ -243,23 +243,21 @@ def cmd_study(args) -> int:
     t0 = time.perf_counter()
     verify_on = args.verify_on or study.VERIFY_ON.get(args.name, "rigid")
     keys = [study.parse_sweep(x)[0] for x in args.sweep or []]
-    with FigureShares() as figures:  # started now, yielding to the cases
-        outcomes = study.run_study(cases, out, args.scenario, settings, log_dir=Path(args.log_dir) / args.name,
-                                   verify_on=verify_on, scheduler=args.scheduler, workers=args.workers)
-        wall = time.perf_counter() - t0
-        data = [CaseData(o) for o in outcomes]
-        figures.start("towcable.study_figures", "study_figures", args.name, data, out, keys)
-        tables = study.write_tables(outcomes, out, args.name)
-        timing = _study_timing(args, outcomes, wall)
-        if args.name in ("terrain", "gust", "wind"):
-            section = {"gust": reproduction.gust_section, "wind": reproduction.wind_section}
-            if args.name == "terrain":
-                text = reproduction.terrain_section(data, _equilibrium(s))
-            else:
-                text = section[args.name](data)
-            repro = reproduction.write_reproduction(Path(args.out), {args.name: text}, {args.name: timing})
-            print(f"wrote {repro}")
-        figs = figures.result()
+    outcomes = study.run_study(cases, out, args.scenario, settings, log_dir=Path(args.log_dir) / args.name,
+                               verify_on=verify_on, scheduler=args.scheduler, workers=args.workers)
+    wall = time.perf_counter() - t0
+    data = [CaseData(o) for o in outcomes]
+    tables = study.write_tables(outcomes, out, args.name)
+    figs = study_figures(args.name, data, out, keys)
+    timing = _study_timing(args, outcomes, wall)
+    if args.name in ("terrain", "gust", "wind"):
+        section = {"gust": reproduction.gust_section, "wind": reproduction.wind_section}
+        if args.name == "terrain":
+            text = reproduction.terrain_section(data, _equilibrium(s))
+        else:
+            text = section[args.name](data)
+        repro = reproduction.write_reproduction(Path(args.out), {args.name: text}, {args.name: timing})
+        print(f"wrote {repro}")
     print(timing.strip())
     print(f"wrote {tables[0]}, {tables[1]} and {len(figs)} figure files in {out}")
     return 0 if all(o.verified for o in outcomes) else 1

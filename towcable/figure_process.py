@@ -1,6 +1,6 @@
-"""Figures drawn in processes of their own, started before the work whose results they
+"""Figures drawn in a process of their own, started before the work whose results they
 show: matplotlib's import (about half a second) and its first draw then run beside that
-work, on a core it leaves idle, and the drawing beside what follows it (the log). If a
+work, on a core it leaves idle, and the drawing beside what follows it (the log). If the
 figure process is gone (it failed to start, or was killed), its figures are drawn here."""
 
 from __future__ import annotations
@@ -135,32 +135,6 @@ class FigureProcess:
         self._process.wait()
 
     def __enter__(self) -> FigureProcess:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-
-class FigureShares:
-    """`count` figure processes that split one figure function's work: module.name(*args,
-    share=(i, count)) in the i-th."""
-
-    def __init__(self, count: int = 2) -> None:
-        self._processes = [FigureProcess() for _ in range(count)]
-
-    def start(self, module: str, name: str, *args: Any) -> None:
-        for i, process in enumerate(self._processes):
-            process.start(module, name, *args, share=(i, len(self._processes)))
-
-    def result(self) -> list:
-        """The shares' results (lists) one after the other."""
-        return [item for process in self._processes for item in process.result()]
-
-    def close(self) -> None:
-        for process in self._processes:
-            process.close()
-
-    def __enter__(self) -> FigureShares:
         return self
 
     def __exit__(self, *exc) -> None:

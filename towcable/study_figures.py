@@ -234,22 +234,18 @@ def cost_over_sweep(cases: list[CaseData], out: Path, keys: list[str]) -> list[P
     return _save(fig, out, "cost_over_sweep")
 
 
-# Each study's figures, in an order that alternates heavy and light ones, so that every
-# other one makes shares of about equal work (the cable shapes and the controls weigh most).
-FIGURES = {
-    "terrain": (fig03_cost_vs_terrain, fig04_controls, fig07_cable_shapes, fig08_cable_shapes, fig05_first_pickup,
-                fig06_tension, deflection_vs_terrain),
+FIGURES = {  # each study's figures
+    "terrain": (fig03_cost_vs_terrain, fig04_controls, fig05_first_pickup, fig06_tension, fig07_cable_shapes,
+                fig08_cable_shapes, deflection_vs_terrain),
     "gust": (fig09_cost_gust, fig10_controls_gust),
     "wind": (fig11_cost_vs_wind, fig12_controls_wind, fig13_cable_shapes_wind),
     "snatch": (snatch_cost_vs_capture_speed,),
 }
 
 
-def study_figures(name: str, cases: list[CaseData], out: Path, keys: list[str] | None = None,
-                  share: tuple[int, int] = (0, 1)) -> list[Path]:
-    """The figure files (PNG and SVG) of study `name` (a custom one: the cost over the swept
-    `keys`); share (i, k): only the figures i, i + k, i + 2k, ..., for k processes to draw
-    one share each."""
-    figures = FIGURES.get(name, (lambda cases, out: cost_over_sweep(cases, out, keys or []),))
-    i, k = share
-    return [path for f in figures[i::k] for path in f(cases, out)]
+def study_figures(name: str, cases: list[CaseData], out: Path, keys: list[str] | None = None) -> list[Path]:
+    """The figure files (PNG and SVG) of study `name`; of a custom one, the cost over the
+    swept `keys`."""
+    if name not in FIGURES:
+        return cost_over_sweep(cases, out, keys or [])
+    return [path for figure in FIGURES[name] for path in figure(cases, out)]
