@@ -102,11 +102,14 @@ def _state_names() -> list[str]:
 
 def test_cosimulation_with_input_derivatives_flies_the_plan_as_model_exchange_does(plan_flights):
     """At 0.01 s communication steps with the reel table's slope as input derivative, the
-    tip follows the Model-Exchange CVode run within 1 cm, the FMU captures both targets
-    within a step of the plan's events, and l1 (the reel table integrated twice) is the
-    planner's re-simulation's to 0.1 mm up to the first pickup."""
+    tip follows the planner's independent re-simulation within 1 mm and the Model-Exchange
+    CVode run within 1 cm (that run's own error, its reel table lagging by CVode's step,
+    is about 7 mm), the FMU captures both targets within a step of the plan's events, and
+    l1 (the reel table integrated twice) is the re-simulation's to 0.1 mm up to the first
+    pickup."""
     run, me, exact = plan_flights
     cs = fly_standalone(run.scenario, run.plan, output_interval=STEP_S, interface="CoSimulation")
+    assert tip_gap(cs.trajectory, exact) < 1e-3
     assert tip_gap(cs.trajectory, me) < 0.01
     assert cs.all_captured
     assert cs.capture_time_s == pytest.approx(run.plan.event_times, abs=STEP_S)
