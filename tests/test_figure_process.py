@@ -2,6 +2,7 @@ import os
 import subprocess
 import sys
 import textwrap
+import time
 
 import numpy as np
 import pytest
@@ -77,3 +78,29 @@ def test_the_solve_command_draws_its_figures_without_matplotlib_in_its_own_proce
     assert r.stdout.split()[-2:] == ["1", "False"], r.stderr  # a failed solve, still re-simulated and drawn
     for name in ("controls.png", "tension.png", "cable_shapes.png"):
         assert (tmp_path / name).read_bytes().startswith(PNG_SIGNATURE)
+
+
+def test_the_figure_process_ends_quietly_when_its_parent_is_killed():
+    script = textwrap.dedent("""
+        import sys, time
+        from towcable.figure_process import FigureProcess
+        figures = FigureProcess()
+        figures.draw("os", "getpid")
+        figures.start("figure_calls", "pid_after", 1.0)
+        print(figures._process.pid, flush=True)
+        time.sleep(60)
+    """)
+    parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True, env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+    child = int(parent.stdout.readline())
+    parent.kill()
+    _, err = parent.communicate(timeout=30)
+    for _ in range(100):  # it answers its call into the closed connection, then ends
+        try:
+            os.kill(child, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.1)
+    else:
+        pytest.fail("the figure process outlived its parent by 10 s")
+    assert "Traceback" not in err

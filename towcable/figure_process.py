@@ -59,19 +59,22 @@ def _error_reply(e: Exception) -> tuple:
 
 def _serve(conn: Connection, nice: int) -> None:
     """The figure process: (module, name, args, kwargs) in, ("ok", result) or ("error",
-    exception, traceback) out, until the parent closes the connection."""
+    exception, traceback) out, until the parent closes the connection or is gone."""
     os.nice(nice)
     _warm_up()
     while True:
         try:
             call = conn.recv()
-        except EOFError:
+        except (EOFError, OSError):
             return
         try:
             reply = ("ok", _call(*call))
         except Exception as e:  # raised in the parent
             reply = _error_reply(e)
-        conn.send(reply)
+        try:
+            conn.send(reply)
+        except OSError:  # the parent is gone: nobody to answer
+            return
 
 
 class FigureProcess:
