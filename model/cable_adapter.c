@@ -94,10 +94,10 @@ AdapterStatus adapter_evaluate(Values *v, double t, double *tangent, char messag
 
 size_t adapter_jacobian_workspace(void) { return sizeof(Chain); }
 
-/* Passes of CABLE_JACOBIAN_TANGENTS columns; a last column left alone (N_KNOWNS is odd, so
- * for an even number of links) by a single-tangent evaluation, bit for bit the column a
- * pass gives (dual.h) at about half a pass's cost (a Jacobian then executes 0.94 of the
- * instructions at n = 6, 0.97 at n = 20). */
+/* Passes of CABLE_JACOBIAN_TANGENTS columns; a last column left alone (N_KNOWNS one more
+ * than a multiple of CABLE_JACOBIAN_TANGENTS, as for an even number of links) by a
+ * single-tangent evaluation, bit for bit the column a pass gives (dual.h) at about half a
+ * pass's cost (a Jacobian then executes 0.94 of the instructions at n = 6, 0.97 at n = 20). */
 AdapterStatus adapter_jacobian(Values *v, double t, double (*jacobian)[N_REALS], void *workspace,
                                char message[ADAPTER_MESSAGE_SIZE])
 {

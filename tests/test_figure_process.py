@@ -12,6 +12,12 @@ from towcable.figure_process import FigureError, FigureProcess
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
+def _draw(figures, module, name, *args):
+    """A call through the figure process, waited for."""
+    figures.start(module, name, *args)
+    return figures.result()
+
+
 def _shapes_arguments(path):
     """A straight two-link cable at three instants, for plots.cable_shapes."""
     t = np.array([0.0, 2.0, 4.0])
@@ -22,8 +28,8 @@ def _shapes_arguments(path):
 
 def test_figures_are_drawn_in_a_process_of_their_own(tmp_path):
     with FigureProcess() as figures:
-        assert figures.draw("os", "getpid") != os.getpid()
-        path = figures.draw("towcable.plots", "cable_shapes", *_shapes_arguments(tmp_path / "shapes.png"))
+        assert _draw(figures, "os", "getpid") != os.getpid()
+        path = _draw(figures, "towcable.plots", "cable_shapes", *_shapes_arguments(tmp_path / "shapes.png"))
     assert path == tmp_path / "shapes.png"
     assert path.read_bytes().startswith(PNG_SIGNATURE)
 
@@ -31,14 +37,14 @@ def test_figures_are_drawn_in_a_process_of_their_own(tmp_path):
 def test_an_error_in_the_figure_process_is_raised_in_the_caller():
     with FigureProcess() as figures:
         with pytest.raises(ValueError, match="math domain error"):
-            figures.draw("math", "sqrt", -1.0)
-        assert figures.draw("math", "sqrt", 4.0) == 2.0  # and the process goes on
+            _draw(figures, "math", "sqrt", -1.0)
+        assert _draw(figures, "math", "sqrt", 4.0) == 2.0  # and the process goes on
 
 
 def test_an_exception_that_cannot_be_sent_is_raised_as_a_figure_error_with_its_traceback():
     with FigureProcess() as figures:
         with pytest.raises(FigureError, match="holds a function") as raised:
-            figures.draw("figure_calls", "fail_unpicklably")
+            _draw(figures, "figure_calls", "fail_unpicklably")
     assert "in fail_unpicklably" in str(raised.value.__cause__)
 
 
@@ -52,7 +58,7 @@ def test_one_call_at_a_time():
 
 def test_a_call_the_figure_process_dies_in_is_made_in_the_caller():
     with FigureProcess() as figures:
-        figures.draw("os", "getpid")  # the process has started and serves
+        _draw(figures, "os", "getpid")  # the process has started and serves
         figures.start("figure_calls", "pid_after", 1.0)
         figures._process.kill()
         assert figures.result() == os.getpid()
@@ -62,8 +68,8 @@ def test_figures_are_drawn_in_the_caller_when_the_figure_process_is_gone(tmp_pat
     with FigureProcess() as figures:
         figures._process.kill()
         figures._process.wait()
-        assert figures.draw("os", "getpid") == os.getpid()
-        path = figures.draw("towcable.plots", "cable_shapes", *_shapes_arguments(tmp_path / "shapes.png"))
+        assert _draw(figures, "os", "getpid") == os.getpid()
+        path = _draw(figures, "towcable.plots", "cable_shapes", *_shapes_arguments(tmp_path / "shapes.png"))
     assert path.read_bytes().startswith(PNG_SIGNATURE)
 
 
@@ -85,7 +91,8 @@ def test_the_figure_process_ends_quietly_when_its_parent_is_killed():
         import sys, time
         from towcable.figure_process import FigureProcess
         figures = FigureProcess()
-        figures.draw("os", "getpid")
+        figures.start("os", "getpid")
+        figures.result()
         figures.start("figure_calls", "pid_after", 1.0)
         print(figures._process.pid, flush=True)
         time.sleep(60)

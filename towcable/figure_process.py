@@ -81,7 +81,7 @@ class FigureProcess:
     """One process that draws figures; use as a context manager. start(module, name, *args,
     **kwargs) has module.name(*args, **kwargs) called there (its arguments picklable), one
     call at a time; result() waits for it. The parent need not import the module, nor so
-    matplotlib. draw() is the two in one."""
+    matplotlib."""
 
     def __init__(self, nice: int = NICE) -> None:
         self._conn, child = multiprocessing.Pipe()
@@ -123,10 +123,6 @@ class FigureProcess:
         if reply[0] == "error":
             raise reply[1] from FigureError(f"in the figure process:\n{reply[2]}")
         return reply[1]
-
-    def draw(self, module: str, name: str, *args: Any, **kwargs: Any) -> Any:
-        self.start(module, name, *args, **kwargs)
-        return self.result()
 
     def close(self) -> None:
         """Stops the process, once a call still under way (the work beside it failed) has
