@@ -114,3 +114,9 @@ def test_set_reads_its_values_as_toml():
                       'pickup.capture="impulsive"', "wind.points=[[0, 1], [100, 2]]"]) == {
         "solver.mesh_tolerance": 0, "terrain.height": 40.5, "solver.hessian": "lbfgs",
         "pickup.capture": "impulsive", "wind.points": [[0, 1], [100, 2]]}
+
+
+@pytest.mark.parametrize("name", ["on_iteration", "on_mesh_pass", "on_resimulated"])
+def test_a_callback_that_is_not_a_function_is_refused_by_name(name):
+    with pytest.raises(TypeError, match=f"solve: {name} must be a function or None, got int"):
+        towcable.solve(towcable.load_scenario("paper"), **{name: 1})

@@ -169,3 +169,14 @@ def test_tip_gap_is_the_largest_tip_distance_at_the_flight_s_times_with_event_ro
                          np.array([10.0, 10.0, 10.0, 14.0]))
     assert tip_gap(flight, reference) == pytest.approx(5.0)  # at 2.5 s: 3 m ahead, 4 m above
     assert tip_gap(flight, reference, before=2.0) == pytest.approx(0.0, abs=1e-12)  # the rows after the event
+
+
+def test_tip_gap_names_what_its_trajectories_lack():
+    t = np.array([0.0, 1.0])
+    good = _tip_series(t, t, t)
+    with pytest.raises(ValueError, match="the reference has no column h_tip"):
+        tip_gap(good, good[["time", "x_tip"]])
+    with pytest.raises(ValueError, match="the flight has no rows"):
+        tip_gap(good[:0], good)
+    with pytest.raises(ValueError, match="the flight has no row at or before -1 s"):
+        tip_gap(good, good, before=-1.0)

@@ -158,6 +158,10 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
                         f"got {type(scenario).__name__}")
     if verify_on not in VERIFY_ON:
         raise ValueError(f"verify_on = {verify_on!r}: allowed values are {', '.join(VERIFY_ON)}")
+    for name, callback in (("on_iteration", on_iteration), ("on_mesh_pass", on_mesh_pass),
+                           ("on_resimulated", on_resimulated)):
+        if callback is not None and not callable(callback):
+            raise TypeError(f"solve: {name} must be a function or None, got {type(callback).__name__}")
     t0 = time.perf_counter()
     fmu_path = build_fmu(scenario.cable.n_links)
     start = _warm_plan(warm_start)

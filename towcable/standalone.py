@@ -20,6 +20,7 @@ from towcable.simulate import co_simulate, simulate
 from towcable.verify import MISS_LIMIT_M
 
 CAPTURE_RADIUS_M = MISS_LIMIT_M  # a tip this close to a target has it, as the verifier counts a hit
+TIP_COLUMNS = ("time", "x_tip", "h_tip")  # what tip_gap compares
 AFTER_END_S = 0.1  # flown past the plan's end (its control held) so the last target's closest approach is passed
 
 
@@ -111,10 +112,20 @@ def tip_gap(flight: np.ndarray, reference: np.ndarray, before: float = np.inf) -
     """Largest distance (m) between the tips of a flight and a reference trajectory at the
     flight's times up to `before` and the reference's end, the reference interpolated; the
     event rows of both (a time repeated, before and after the event) count once."""
-    def steps(series):
+    def steps(series, which: str):
+        names = getattr(getattr(series, "dtype", None), "names", None) or ()
+        missing = [f for f in TIP_COLUMNS if f not in names]
+        if missing:
+            raise ValueError(f"tip_gap: the {which} has no column {', '.join(missing)} (a trajectory with the "
+                             f"columns {', '.join(TIP_COLUMNS)} is needed)")
+        if len(series) == 0:
+            raise ValueError(f"tip_gap: the {which} has no rows")
         return series[np.concatenate([np.diff(series["time"]) > 0, [True]])]
 
-    a, b = steps(flight), steps(reference)
+    a, b = steps(flight, "flight"), steps(reference, "reference")
     a = a[a["time"] <= min(before, b["time"][-1])]
+    if len(a) == 0:
+        raise ValueError(f"tip_gap: the flight has no row at or before {min(before, b['time'][-1]):g} s "
+                         "(before, or the reference's end)")
     return float(np.max(np.hypot(a["x_tip"] - np.interp(a["time"], b["time"], b["x_tip"]),
                                  a["h_tip"] - np.interp(a["time"], b["time"], b["h_tip"]))))
