@@ -96,7 +96,8 @@ def perturbed_state(s, plan, t: float) -> np.ndarray:
 
 def primal_only(plan: Plan) -> Plan:
     """The plan without its multipliers: the re-plans' warm start before they carried over."""
-    return Plan(tuple(PhasePlan(ph.t, ph.x, ph.u) for ph in plan.phases), plan.control_kind, None, plan.controls)
+    return Plan(tuple(PhasePlan(ph.t, ph.x, ph.u) for ph in plan.phases), plan.control_kind, None, plan.controls,
+                plan.steps_per_interval)
 
 
 def replans(count: int) -> None:

@@ -21,7 +21,6 @@ class NLPPoint:
     multipliers_upper: np.ndarray
     n: int
     m: int
-    steps_per_interval: int
     hessian: str = ""  # the Hessian IPOPT ended on ("cost" or "lbfgs")
 
 
@@ -111,6 +110,7 @@ class Plan:
     control_kind: str
     point: NLPPoint | None = None
     controls: tuple[str, ...] = ()  # the controls' names, in the order of u's columns
+    steps_per_interval: int = 0  # RK4 steps per interval of the NLP it solved (0: none); its rest keeps them
 
     def __post_init__(self):
         if self.control_kind not in CONTROL_KINDS:
@@ -166,24 +166,25 @@ class Plan:
         if ph.duals is not None:
             duals = ph.duals.after(t, ph.t, ph.control_times(self.control_kind))
         cut = PhasePlan(times, _cut(ph.t, ph.x, t), u, duals)
-        return Plan((cut, *self.phases[p + 1:]), self.control_kind, None, self.controls)
+        return Plan((cut, *self.phases[p + 1:]), self.control_kind, None, self.controls, self.steps_per_interval)
 
     def shifted(self, dt: float) -> "Plan":
         """The same plan dt seconds later (its NLP point kept: the problem is the same)."""
         def moved(ph: PhasePlan) -> PhasePlan:
             duals = None if ph.duals is None else replace(ph.duals, path_t=ph.duals.path_t + dt)
             return PhasePlan(ph.t + dt, ph.x, ph.u, duals)
-        return Plan(tuple(moved(ph) for ph in self.phases), self.control_kind, self.point, self.controls)
+        return Plan(tuple(moved(ph) for ph in self.phases), self.control_kind, self.point, self.controls,
+                    self.steps_per_interval)
 
     def from_phase(self, p: int) -> "Plan":
         """Phases p on, as the start of the problem that remains after p events."""
-        return Plan(self.phases[p:], self.control_kind, None, self.controls)
+        return Plan(self.phases[p:], self.control_kind, None, self.controls, self.steps_per_interval)
 
     def to_dict(self) -> dict:
         """What a run log stores (the /solution message)."""
         out = {
             "shape": {"intervals": list(self.intervals), "control": self.control_kind,
-                      "n_states": int(self.phases[0].x.shape[1])},
+                      "n_states": int(self.phases[0].x.shape[1]), "steps_per_interval": self.steps_per_interval},
             "phases": [{"t": ph.t.tolist(), "x": ph.x.tolist(), "u": ph.u.tolist(), "duration": ph.duration,
                         **({"duals": ph.duals.to_dict()} if ph.duals is not None else {})}
                        for ph in self.phases],
@@ -194,8 +195,7 @@ class Plan:
             pt = self.point
             out.update({"z": pt.z.tolist(), "lambda": pt.multipliers_g.tolist(), "zl": pt.multipliers_lower.tolist(),
                         "zu": pt.multipliers_upper.tolist()})
-            out["shape"].update({"n": pt.n, "m": pt.m, "steps_per_interval": pt.steps_per_interval,
-                                 "hessian": pt.hessian})
+            out["shape"].update({"n": pt.n, "m": pt.m, "hessian": pt.hessian})
         return out
 
     @classmethod
@@ -209,6 +209,6 @@ class Plan:
         if "z" in d:
             point = NLPPoint(np.array(d["z"], dtype=float), np.array(d["lambda"], dtype=float),
                              np.array(d["zl"], dtype=float), np.array(d["zu"], dtype=float),
-                             int(shape["n"]), int(shape["m"]), int(shape["steps_per_interval"]),
-                             shape.get("hessian", ""))
-        return cls(phases, shape["control"], point, tuple(d.get("controls", ())))
+                             int(shape["n"]), int(shape["m"]), shape.get("hessian", ""))
+        return cls(phases, shape["control"], point, tuple(d.get("controls", ())),
+                   int(shape.get("steps_per_interval", 0)))

@@ -55,6 +55,9 @@ class OCPResult:
     hessian: str  # the Hessian of the last pass ("cost" or "lbfgs")
 
 
+STEP_LENGTH_SLACK = 1e-6  # an interval this much (relative) longer than a start's steps still takes as many
+
+
 def initial_steps(ocp: OCP, disc: Discretisation) -> int:
     """RK4 steps per interval: the discretisation's, or enough for stability at the fastest
     linearised mode at the start, and at most disc.max_step_s long."""
@@ -66,6 +69,23 @@ def initial_steps(ocp: OCP, disc: Discretisation) -> int:
     fastest = float(np.max(np.abs(np.linalg.eigvals(model.jacobian(ocp.x_initial, ocp.input_vector())[1]))))
     dt = min(disc.max_step_s, STABLE_DT_LAMBDA / fastest) if fastest > 0 else disc.max_step_s
     return max(2, math.ceil(longest / dt))
+
+
+def starting_steps(ocp: OCP, disc: Discretisation, start: Plan | None) -> int:
+    """RK4 steps per interval of a solve's first pass: initial_steps(), or more so that no
+    RK4 step is longer than `start`'s were in its phase. Its path constraints were held at its
+    steps' ends and midpoints, and its multipliers with them: where the meshes agree, its
+    multipliers then sit on the same points (the rest of the paper's plan, re-planned from
+    its state at 4 steps where 3 would do, took 7 iterations instead of 10)."""
+    stable = steps = initial_steps(ocp, disc)
+    if disc.steps_per_interval or start is None or not start.steps_per_interval \
+            or len(start.phases) != len(disc.intervals):
+        return steps
+    for p, ph in enumerate(start.phases):
+        step = np.diff(ph.t).max() / start.steps_per_interval  # its longest RK4 step, s
+        longest = ph.duration * disc.fractions(p).max()  # this mesh's longest interval there, s
+        steps = max(steps, math.ceil(longest / step - STEP_LENGTH_SLACK))
+    return min(steps, max(stable, disc.max_steps))
 
 
 def _integration_error(tr: Transcription, res: SolveResult, disc: Discretisation) -> float:
@@ -105,7 +125,7 @@ def solve_ocp(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptio
     it stopped, or from its start if it ended less feasible)."""
     t0 = time.perf_counter()
     started = t0 if started is None else started
-    steps = initial_steps(ocp, disc)
+    steps = starting_steps(ocp, disc, start)
     tr = Transcription(ocp, disc, steps)
     hessian = hessian_for(options, ocp, start)
     try:

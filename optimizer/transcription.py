@@ -747,8 +747,8 @@ class Transcription:
         point = None
         if result is not None:
             point = NLPPoint(result.z.copy(), result.multipliers_g, result.multipliers_lower, result.multipliers_upper,
-                             self.n, self.m, self.steps, result.hessian)
-        return Plan(tuple(phases), self.kind, point, tuple(self.ocp.controls))
+                             self.n, self.m, result.hessian)
+        return Plan(tuple(phases), self.kind, point, tuple(self.ocp.controls), self.steps)
 
     # ------------------------------------------------------------ multipliers on a time axis
 

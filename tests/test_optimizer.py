@@ -16,7 +16,8 @@ from towcable.optimizer.nlp import IterationRecord, converging_linearly, solve
 from towcable.optimizer.parallel import ProcessIntegrator, ThreadIntegrator
 from towcable.optimizer.plan import PhasePlan, Plan
 from towcable.optimizer.problem import OCP, Constraint, Discretisation, Phase, control_effort
-from towcable.optimizer.solve import IPOPTOptions, hessian_for, solve_ocp
+from towcable.optimizer.mesh import halve
+from towcable.optimizer.solve import IPOPTOptions, hessian_for, initial_steps, solve_ocp, starting_steps
 from towcable.optimizer.transcription import Transcription
 from towcable.problem import discretisation, pickup_ocp
 from towcable.verify import resimulate
@@ -214,7 +215,7 @@ def test_multipliers_as_functions_of_time_give_back_the_nlp_multipliers_on_the_s
                                                           "solver.mesh_tolerance": 0.0}))
     s, pt = run.scenario, run.plan.point
     with CableFMU(towcable.fmu_build.build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start()) as fmu:
-        tr = Transcription(pickup_ocp(s, fmu), discretisation(s), pt.steps_per_interval)
+        tr = Transcription(pickup_ocp(s, fmu), discretisation(s), run.plan.steps_per_interval)
         z, warm = tr.point_from(_primal_and_duals(run.plan))
         tr.close()
     free = np.arange(tr.n) >= tr.nx  # node 0 is fixed: IPOPT takes it out of the problem
@@ -291,10 +292,44 @@ def test_replan_warm_from_the_rest_of_a_plan_with_its_multipliers_takes_fewer_it
         ocp = pickup_ocp(s, fmu, x)
         with_duals = solve_ocp(ocp, discretisation(s), start=rest)
         primal = solve_ocp(ocp, discretisation(s), start=Plan(tuple(
-            PhasePlan(ph.t, ph.x, ph.u) for ph in rest.phases), rest.control_kind, None, rest.controls))
+            PhasePlan(ph.t, ph.x, ph.u) for ph in rest.phases), rest.control_kind, None, rest.controls,
+            rest.steps_per_interval))  # the same NLP: only the multipliers differ
     assert with_duals.ipopt.converged and primal.ipopt.converged
     assert with_duals.J == pytest.approx(primal.J, rel=1e-8)
     assert with_duals.ipopt.iterations < primal.ipopt.iterations
+
+
+def test_a_replan_keeps_the_rk4_step_length_of_its_plan_so_its_multipliers_sit_on_the_same_points(paper_run):
+    """From 5 s on, 3 steps per interval would be stable, but the plan had 4: the re-plan takes
+    4, and the second phase's path multipliers (the terrain's, mesh unchanged there) land on
+    the very points they were found at. On the mesh halved, half the steps keep the length."""
+    run = paper_run(40.0)
+    s, plan = run.scenario, run.plan
+    rest = plan.after(5.0)
+    assert rest.steps_per_interval == plan.steps_per_interval == 4
+    with CableFMU(towcable.fmu_build.build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start()) as fmu:
+        ocp, disc = pickup_ocp(s, fmu, rest.phases[0].x[0]), discretisation(s)
+        assert initial_steps(ocp, disc) == 3 and starting_steps(ocp, disc, rest) == 4
+        assert starting_steps(ocp, halve(disc), plan) == 2
+        assert starting_steps(ocp, disc, Plan(rest.phases, rest.control_kind, None, rest.controls)) == 3
+        tr = Transcription(ocp, disc, starting_steps(ocp, disc, rest))
+        _, warm = tr.point_from(rest)
+        full = Transcription(pickup_ocp(s, fmu), disc, plan.steps_per_interval)
+        mine, theirs = tr.internal_rows[tr.N[0]:], full.internal_rows[full.N[0]:]  # the second phase's intervals
+        lam = np.concatenate([warm["lambda"][r:r + len(tr.ocp.path) * tr.n_internal] for r, *_ in mine])
+        own = np.concatenate([plan.point.multipliers_g[r:r + len(full.ocp.path) * full.n_internal]
+                              for r, *_ in theirs])
+        tr.close()
+        full.close()
+    assert np.abs(own).max() > 1.0  # the terrain holds the tip up there
+    assert np.allclose(lam, own, rtol=1e-9, atol=1e-9 * np.abs(own).max())
+
+
+def test_a_plan_keeps_its_rk4_steps_through_its_rest_and_its_log(paper_run):
+    plan = paper_run(40.0).plan
+    for derived in (plan.after(3.0), plan.after(plan.event_times[0] + 1.0), plan.from_phase(1), plan.shifted(2.0),
+                    Plan.from_dict(plan.to_dict()), Plan.from_dict(plan.after(3.0).to_dict())):
+        assert derived.steps_per_interval == plan.steps_per_interval
 
 
 @pytest.mark.parametrize("backend, kind", [("compiled", ThreadIntegrator), ("python", ProcessIntegrator)])
@@ -346,10 +381,10 @@ def test_multipliers_carry_over_only_to_the_same_terminal_and_event_constraints(
     count (3 terminal constraints become 2 and 1 event constraint) but not their meaning: the
     plan's point and multipliers must not be reused there."""
     plan = paper_run(40.0).plan
-    same = transcription({"terrain.height": 40.0, "solver.mesh_tolerance": 0.0}, plan.point.steps_per_interval)
+    same = transcription({"terrain.height": 40.0, "solver.mesh_tolerance": 0.0}, plan.steps_per_interval)
     other = transcription({"terrain.height": 40.0, "solver.mesh_tolerance": 0.0,
                            "pickup.0.reel_rate_at_capture": "free", "pickup.0.max_capture_speed": 40.0},
-                          plan.point.steps_per_interval)
+                          plan.steps_per_interval)
     assert (other.n, other.m) == (same.n, same.m)
     z, warm = same.point_from(plan)
     assert np.array_equal(z, plan.point.z) and warm is not None

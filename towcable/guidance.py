@@ -272,7 +272,8 @@ def _spliced(first: Plan, flown: Plan) -> Plan:
     if not rest.phases:
         return first
     rest = rest.shifted(first.phases[0].t[-1] - rest.phases[0].t[0])
-    return Plan((first.phases[0], *rest.phases), first.control_kind, None, first.controls)
+    return Plan((first.phases[0], *rest.phases), first.control_kind, None, first.controls,
+                first.steps_per_interval)  # the steps the next re-plan of the current phase starts from
 
 
 class _Flight:
@@ -439,7 +440,7 @@ class _Flight:
             carried = None
         start = (carried or flown).after(t_plan)
         if end_game:
-            start = Plan(start.phases[:1], start.control_kind, None, start.controls)
+            start = Plan(start.phases[:1], start.control_kind, None, start.controls, start.steps_per_interval)
         outcome, res, iterations, message, self.carried = "failed", None, 0, "", None
         attempts = [(False, o.replan_iterations, HARD_SHARE if end_game else 1.0), (True, o.fallback_iterations, 1.0)]
         for soft, cap, share in attempts:
