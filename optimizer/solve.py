@@ -55,7 +55,7 @@ class OCPResult:
     hessian: str  # the Hessian of the last pass ("cost" or "lbfgs")
 
 
-STEP_LENGTH_SLACK = 1e-6  # an interval this much (relative) longer than a start's steps still takes as many
+MESH_MATCH = 1e-9  # node fractions of a phase this close: the same mesh
 
 
 def initial_steps(ocp: OCP, disc: Discretisation) -> int:
@@ -72,20 +72,20 @@ def initial_steps(ocp: OCP, disc: Discretisation) -> int:
 
 
 def starting_steps(ocp: OCP, disc: Discretisation, start: Plan | None) -> int:
-    """RK4 steps per interval of a solve's first pass: initial_steps(), or more so that no
-    RK4 step is longer than `start`'s were in its phase. Its path constraints were held at its
-    steps' ends and midpoints, and its multipliers with them: where the meshes agree, its
-    multipliers then sit on the same points (the rest of the paper's plan, re-planned from
-    its state at 4 steps where 3 would do, took 7 iterations instead of 10)."""
-    stable = steps = initial_steps(ocp, disc)
-    if disc.steps_per_interval or start is None or not start.steps_per_interval \
-            or len(start.phases) != len(disc.intervals):
+    """RK4 steps per interval of a solve's first pass: initial_steps(), or `start`'s where
+    they are more and some phase of `start` has this phase's mesh (the rest of a plan: the
+    phases after the current one; a neighbour: all). Its path constraints were held at its
+    steps' ends and midpoints, and its multipliers with them: on the same steps they sit on
+    the same points there (the rest of the paper's plan, re-planned from its state at 4 steps
+    where 3 would do, took 7 iterations instead of 10)."""
+    steps = initial_steps(ocp, disc)
+    if disc.steps_per_interval or start is None or len(start.phases) != len(disc.intervals):
         return steps
-    for p, ph in enumerate(start.phases):
-        step = np.diff(ph.t).max() / start.steps_per_interval  # its longest RK4 step, s
-        longest = ph.duration * disc.fractions(p).max()  # this mesh's longest interval there, s
-        steps = max(steps, math.ceil(longest / step - STEP_LENGTH_SLACK))
-    return min(steps, max(stable, disc.max_steps))
+    if any(np.allclose((ph.t - ph.t[0]) / ph.duration, np.concatenate([[0.0], np.cumsum(disc.fractions(p))]),
+                       rtol=0.0, atol=MESH_MATCH)
+           for p, ph in enumerate(start.phases) if ph.intervals == disc.intervals[p]):
+        return max(steps, min(start.steps_per_interval, disc.max_steps))
+    return steps
 
 
 def _integration_error(tr: Transcription, res: SolveResult, disc: Discretisation) -> float:

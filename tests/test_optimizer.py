@@ -302,7 +302,7 @@ def test_replan_warm_from_the_rest_of_a_plan_with_its_multipliers_takes_fewer_it
 def test_a_replan_keeps_the_rk4_step_length_of_its_plan_so_its_multipliers_sit_on_the_same_points(paper_run):
     """From 5 s on, 3 steps per interval would be stable, but the plan had 4: the re-plan takes
     4, and the second phase's path multipliers (the terrain's, mesh unchanged there) land on
-    the very points they were found at. On the mesh halved, half the steps keep the length."""
+    the very points they were found at. On another mesh no point is the same: the stable count."""
     run = paper_run(40.0)
     s, plan = run.scenario, run.plan
     rest = plan.after(5.0)
@@ -310,7 +310,7 @@ def test_a_replan_keeps_the_rk4_step_length_of_its_plan_so_its_multipliers_sit_o
     with CableFMU(towcable.fmu_build.build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start()) as fmu:
         ocp, disc = pickup_ocp(s, fmu, rest.phases[0].x[0]), discretisation(s)
         assert initial_steps(ocp, disc) == 3 and starting_steps(ocp, disc, rest) == 4
-        assert starting_steps(ocp, halve(disc), plan) == 2
+        assert starting_steps(ocp, halve(disc), plan) == initial_steps(ocp, halve(disc))
         assert starting_steps(ocp, disc, Plan(rest.phases, rest.control_kind, None, rest.controls)) == 3
         tr = Transcription(ocp, disc, starting_steps(ocp, disc, rest))
         _, warm = tr.point_from(rest)
