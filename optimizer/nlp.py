@@ -82,6 +82,15 @@ SLOW_MU = 1e-3
 SLOW_WINDOW = 4
 SLOW_RATE = 0.5
 
+# The cost's Hessian leaves the constraints' curvature out, so IPOPT's own steps of the
+# multipliers end a solve converging only linearly (the dual infeasibility shrinking about
+# 15-fold an iteration while the point no longer moves). Least-squares multipliers at the
+# current point (IPOPT's recalc_y, its default on L-BFGS) end it at once; each costs a
+# factorization more, so they are taken only once the constraint violation is below this:
+# re-plans 5 iterations instead of 7, the terrain study 279 instead of 303 (at IPOPT's
+# default of 1e-6 most iterations paid for them and the study took 1.09 of the time).
+LSQ_MULTIPLIERS_INF_PR = 1e-9
+
 MUMPS_ORDERING = 2  # mumps_pivot_order: AMF (0 AMD, 4 PORD, 6 QAMD, 7 automatic)
 
 
@@ -183,6 +192,8 @@ def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterat
     nlp.add_option("nlp_scaling_method", "user-scaling")
     if hessian == "cost":
         nlp.add_option("hessian_approximation", "exact")
+        nlp.add_option("recalc_y", "yes")
+        nlp.add_option("recalc_y_feas_tol", LSQ_MULTIPLIERS_INF_PR)
     else:
         nlp.add_option("hessian_approximation", "limited-memory")
         nlp.add_option("limited_memory_max_history", lbfgs_history)

@@ -90,9 +90,12 @@ def slave(fmu_path):
 @pytest.fixture(scope="module")
 def plan_flights(paper_run):
     """The paper's plan (h_t = 40 m), its Model-Exchange CVode flight at a tight tolerance
-    and the planner's independent re-simulation."""
+    and the planner's independent re-simulation. fmpy gives CVode at most 500 steps per
+    output interval, and sets the reel table's input after each step, so the derivatives
+    jump between steps: at rtol 1e-11 some plans need more than 500 steps in 0.01 s, so the
+    flight is recorded every half communication step."""
     run = paper_run(40.0)
-    me = fly_standalone(run.scenario, run.plan, rtol=1e-11, output_interval=STEP_S)
+    me = fly_standalone(run.scenario, run.plan, rtol=1e-11, output_interval=STEP_S / 2)
     return run, me.trajectory, resimulate(run.scenario, run.plan).trajectory
 
 

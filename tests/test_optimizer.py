@@ -325,6 +325,21 @@ def test_a_replan_keeps_the_rk4_step_length_of_its_plan_so_its_multipliers_sit_o
     assert np.allclose(lam, own, rtol=1e-9, atol=1e-9 * np.abs(own).max())
 
 
+def test_a_replan_on_the_cost_hessian_ends_without_a_linear_tail(paper_run):
+    """The cost's Hessian leaves the constraints' curvature out, so IPOPT's own multiplier
+    steps shrink the dual infeasibility only linearly; their least-squares estimates, once
+    the point is feasible to 1e-9, end the solve within two iterations of that."""
+    run = paper_run(40.0)
+    s, rest = run.scenario, run.plan.after(5.0)
+    x = rest.phases[0].x[0].copy()
+    x[s.cable.n_links:2 * s.cable.n_links] += 0.002  # link rates, rad/s
+    with CableFMU(towcable.fmu_build.build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start()) as fmu:
+        out = solve_ocp(pickup_ocp(s, fmu, x), discretisation(s), start=rest)
+    assert out.ipopt.converged and out.hessian == "cost"
+    feasible = next(r.iteration for r in out.ipopt.history if r.inf_pr <= 1e-9)
+    assert out.ipopt.history[-1].iteration - feasible <= 2
+
+
 def test_a_plan_keeps_its_rk4_steps_through_its_rest_and_its_log(paper_run):
     plan = paper_run(40.0).plan
     for derived in (plan.after(3.0), plan.after(plan.event_times[0] + 1.0), plan.from_phase(1), plan.shifted(2.0),
