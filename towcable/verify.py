@@ -48,20 +48,21 @@ class Verification:
 
 def _samples(fmu: CableFMU, t: np.ndarray, x: np.ndarray, plan: Plan, phase: int) -> np.ndarray:
     """Every state and output at the sample times, as a structured array with "time"."""
-    names = fmu.table.state_names + [v.name for v in fmu.table.outputs]
+    states = fmu.table.state_names
     outputs = [v.name for v in fmu.table.outputs]
-    out = np.zeros(len(t), dtype=[("time", float)] + [(name, float) for name in names])
+    out = np.zeros(len(t), dtype=[("time", float)] + [(name, float) for name in states + outputs])
     out["time"] = t
+    for name, column in zip(states, np.asarray(x).T):
+        out[name] = column
     u = np.zeros(fmu.nu)
     reel = fmu.input_names.index("u_reel")
     control = plan.phases[phase].control(t, plan.control_kind)
+    y = np.empty((len(t), len(outputs)))
     for k in range(len(t)):
         u[reel] = control[k]
-        y = fmu.outputs_at(x[k], u, outputs)
-        for name, value in zip(fmu.table.state_names, x[k]):
-            out[name][k] = value
-        for name, value in zip(outputs, y):
-            out[name][k] = value
+        y[k] = fmu.outputs_at(x[k], u, outputs)
+    for name, column in zip(outputs, y.T):
+        out[name] = column
     return out
 
 
