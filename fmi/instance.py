@@ -13,6 +13,7 @@ import shutil
 import tempfile
 from ctypes import POINTER, byref, c_double, c_int, c_uint, c_void_p, cast
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -53,6 +54,18 @@ def _vrs(values) -> np.ndarray:
     return np.ascontiguousarray(values, dtype=np.uint32)
 
 
+def model_description(path: str | Path):
+    """The FMU's modelDescription (fmpy's), read once per version of the file: every instance
+    of an FMU reads the same one, and nothing here changes it."""
+    st = Path(path).stat()
+    return _model_description(str(Path(path).resolve()), st.st_mtime_ns, st.st_size)
+
+
+@lru_cache(maxsize=16)
+def _model_description(path: str, mtime_ns: int, size: int):
+    return read_model_description(path)
+
+
 def ctypes_address(function) -> int:
     return cast(function, c_void_p).value
 
@@ -82,7 +95,7 @@ class FMUInstance:
         self.path = Path(path)
         if not self.path.is_file():
             raise FileNotFoundError(f"no FMU at {self.path}")
-        self.model_description = md = read_model_description(str(self.path))
+        self.model_description = md = model_description(self.path)
         if md.modelExchange is None:
             raise FMUError(f"{self.path} has no Model-Exchange interface")
         self.guid = md.guid

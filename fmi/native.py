@@ -30,6 +30,17 @@ def compiler() -> list[str]:
     return [os.environ.get("CC", "cc")]
 
 
+def compiler_version() -> bytes:
+    """What the C compiler says of its version (for cache keys); raises OSError or
+    CalledProcessError if there is no working one. Asked once per compiler and process."""
+    return _version(tuple(compiler()))
+
+
+@lru_cache(maxsize=None)
+def _version(command: tuple[str, ...]) -> bytes:
+    return subprocess.run([*command, "--version"], capture_output=True, check=True).stdout
+
+
 def pointer(a: np.ndarray, kind):
     """A ctypes pointer to a contiguous array's data, for compiled code."""
     return a.ctypes.data_as(POINTER(kind))
@@ -49,7 +60,7 @@ def cache_root() -> Path:
 def _key(sources: tuple[Path, ...]) -> str:
     h = hashlib.sha256(" ".join(compiler() + CFLAGS).encode())
     try:
-        h.update(subprocess.run(compiler() + ["--version"], capture_output=True, check=True).stdout)
+        h.update(compiler_version())
     except (OSError, subprocess.CalledProcessError) as e:
         raise NativeBuildError(f"no working C compiler ({' '.join(compiler())}): {e}") from e
     for path in (*sources, FMI_HEADERS / "fmi2FunctionTypes.h"):

@@ -25,7 +25,7 @@ import fmpy
 from fmpy.validation import validate_fmu
 
 from towcable import fmi, model
-from towcable.fmi.native import DOPRI5_HEADER, cache_root, compiler
+from towcable.fmi.native import DOPRI5_HEADER, cache_root, compiler, compiler_version
 from towcable.fmu_build.c_header import c_header
 from towcable.fmu_build.c_tables import c_tables
 from towcable.fmu_build.model_description import initial_unknowns, model_description
@@ -92,7 +92,7 @@ def source_key(sources: ModelSources, identifier: str) -> str:
              f"description={sources.description};directional={sources.directional_derivatives};"
              f"flags={' '.join(CFLAGS)};fmpy={fmpy.__version__}".encode())
     try:
-        h.update(subprocess.run(compiler() + ["--version"], capture_output=True, check=True).stdout)
+        h.update(compiler_version())
     except (OSError, subprocess.CalledProcessError) as e:
         raise BuildError(f"no working C compiler ({' '.join(compiler())}): {e}") from e
     files = [*sources.c_files, *sources.h_files, *SOLVER_HEADERS, *sources.table().source_paths,

@@ -1,13 +1,16 @@
 """The generic FMI glue tells a point outside the model's domain (fmi2Discard: the
 instance stays usable, the importer may retry) from misuse (fmi2Error: the instance
-goes to the error state)."""
+goes to the error state); the runtime around it evaluates many points in one call and
+reads a model description once per version of its FMU."""
 
+import shutil
 from ctypes import c_double, c_uint
 
 import numpy as np
 import pytest
 
-from towcable.fmi import FMUDiscard, FMUError
+from towcable.fmi import FMUDiscard, FMUError, model_description
+from towcable.fmi.outputs import outputs_along
 from towcable.model.cable_fmu import CableFMU
 
 
@@ -78,3 +81,34 @@ def test_misuse_is_an_error_and_puts_the_instance_in_the_error_state(cable):
     with pytest.raises(FMUError, match="expected 18 derivatives, got 17") as e:
         fmu._call("fmi2GetDerivatives", (c_double * 17)(), 17)
     assert type(e.value) is FMUError
+
+
+def test_outputs_along_points_are_the_pointwise_outputs_and_a_refused_point_is_named(cable):
+    """One compiled call for many points gives what outputs_at gives point by point, bit for
+    bit; a point outside the domain is discarded with its index, and bad shapes are refused."""
+    fmu = cable(6)
+    rng = np.random.default_rng(3)
+    x = fmu.x0 + 1e-3 * rng.standard_normal((50, fmu.nx)) * np.abs(fmu.x0).clip(1.0)
+    u = rng.standard_normal((50, fmu.nu))
+    names = list(fmu.output_names)
+    one_by_one = np.array([fmu.outputs_at(xk, uk, names) for xk, uk in zip(x, u)])
+    assert np.array_equal(outputs_along(fmu, x, u, names), one_by_one)
+    bad = x.copy()
+    bad[17] = _state(fmu, x[17], "l1", -1.0)
+    with pytest.raises(FMUDiscard, match="point 17 of 50"):
+        outputs_along(fmu, bad, u, names)
+    assert np.array_equal(outputs_along(fmu, x[:3], u[:3], names), one_by_one[:3])  # still usable
+    with pytest.raises(ValueError, match=r"x must be \(points, 18\)"):
+        outputs_along(fmu, x[:, :5], u, names)
+    with pytest.raises(ValueError, match=r"u must be \(50, 3\)"):
+        outputs_along(fmu, x, u[:, :2], names)
+
+
+def test_a_model_description_is_read_again_once_its_fmu_changes(fmu_path, tmp_path):
+    path = tmp_path / "cable.fmu"
+    shutil.copyfile(fmu_path(6), path)
+    six = model_description(path)
+    assert model_description(path) is six  # read once
+    shutil.copyfile(fmu_path(4), path)
+    four = model_description(path)
+    assert four.guid == model_description(fmu_path(4)).guid != six.guid

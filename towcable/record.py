@@ -11,6 +11,7 @@ import fmpy
 import numpy as np
 
 import towcable
+from towcable.fmi import model_description
 from towcable.model import VariableTable
 from towcable.optimizer.plan import Plan
 from towcable.scenario import Scenario
@@ -22,7 +23,7 @@ TRAJECTORY_RATE_HZ = 20.0
 def identity(given: dict, scenario: dict, fmu_path, sources_sha256: str) -> dict:
     n = scenario["cable"]["n_links"]
     return {
-        "scenario_given": given, "scenario": scenario, "fmu_guid": fmpy.read_model_description(str(fmu_path)).guid,
+        "scenario_given": given, "scenario": scenario, "fmu_guid": model_description(fmu_path).guid,
         "fmu_sources_sha256": sources_sha256, "n_links": n, "state_names": VariableTable(n).state_names,
         "versions": {"towcable": towcable.__version__, "fmpy": fmpy.__version__, "cyipopt": cyipopt.__version__,
                      "ipopt": ".".join(str(v) for v in cyipopt.IPOPT_VERSION), "numpy": np.__version__,

@@ -14,6 +14,7 @@ import numpy as np
 from towcable.capture import Capture, capture_at
 from towcable.fmi import FMUError
 from towcable.fmi.integrator import ControlTable, integrate
+from towcable.fmi.outputs import outputs_along
 from towcable.fmu_build import build_fmu
 from towcable.model.cable_fmu import CableFMU
 from towcable.optimizer.plan import Plan
@@ -54,13 +55,9 @@ def _samples(fmu: CableFMU, t: np.ndarray, x: np.ndarray, plan: Plan, phase: int
     out["time"] = t
     for name, column in zip(states, np.asarray(x).T):
         out[name] = column
-    u = np.zeros(fmu.nu)
-    reel = fmu.input_names.index("u_reel")
-    control = plan.phases[phase].control(t, plan.control_kind)
-    y = np.empty((len(t), len(outputs)))
-    for k in range(len(t)):
-        u[reel] = control[k]
-        y[k] = fmu.outputs_at(x[k], u, outputs)
+    u = np.zeros((len(t), fmu.nu))
+    u[:, fmu.input_names.index("u_reel")] = plan.phases[phase].control(t, plan.control_kind)
+    y = outputs_along(fmu, x, u, outputs)
     for name, column in zip(outputs, y.T):
         out[name] = column
     return out
