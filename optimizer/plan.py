@@ -115,6 +115,9 @@ class Plan:
     def __post_init__(self):
         if self.control_kind not in CONTROL_KINDS:
             raise ValueError(f"control_kind = {self.control_kind!r}: allowed values are {', '.join(CONTROL_KINDS)}")
+        if not isinstance(self.steps_per_interval, (int, np.integer)) or self.steps_per_interval < 0:
+            raise ValueError(f"steps_per_interval = {self.steps_per_interval!r}: allowed values are whole numbers "
+                             f">= 0 (0: not from a solve)")
         for p, ph in enumerate(self.phases):
             expected = ph.intervals + 1 if self.control_kind == "linear" else ph.intervals
             if len(ph.u) != expected:

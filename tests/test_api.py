@@ -60,6 +60,13 @@ def test_plan_rejects_controls_that_do_not_fit_its_mesh():
         Plan((two_phase_plan("constant").phases[0],), "linear")
 
 
+@pytest.mark.parametrize("steps", [-1, 2.5])
+def test_plan_rejects_rk4_steps_that_are_not_a_count(steps):
+    plan = two_phase_plan("linear")
+    with pytest.raises(ValueError, match=r"steps_per_interval = .*: allowed values are whole numbers >= 0"):
+        Plan(plan.phases, "linear", None, (), steps)
+
+
 def test_plan_and_run_result_round_trip_through_their_dicts(paper_run):
     run = paper_run(40.0)
     plan = Plan.from_dict(run.plan.to_dict())
