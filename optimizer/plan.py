@@ -9,6 +9,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 CONTROL_KINDS = ("linear", "constant")
+MESH_MATCH = 1e-12  # node fractions of a phase this close: the same mesh
 
 
 @dataclass(frozen=True)
@@ -96,6 +97,11 @@ class PhasePlan:
             return np.column_stack([np.interp(t, self.t, col) for col in self.u.T])
         k = np.searchsorted(self.t, t, side="right") - 1
         return self.u[np.clip(k, 0, len(self.u) - 1)]
+
+    def on_mesh(self, node_fractions: np.ndarray) -> bool:
+        """Whether its nodes sit at these fractions of its duration (to MESH_MATCH)."""
+        return len(self.t) == len(node_fractions) and np.allclose(
+            (self.t - self.t[0]) / self.duration, node_fractions, rtol=0.0, atol=MESH_MATCH)
 
     def control_times(self, kind: str) -> np.ndarray:
         """Where the control's values sit: the nodes (linear) or the interval midpoints."""

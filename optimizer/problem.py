@@ -216,3 +216,7 @@ class Discretisation:
             return np.full(self.intervals[p], 1.0 / self.intervals[p])
         f = np.asarray(self.mesh[p], dtype=float)
         return f / f.sum()
+
+    def node_fractions(self, p: int) -> np.ndarray:
+        """Phase p's node times as fractions of its duration, from 0 to exactly 1."""
+        return np.concatenate([[0.0], np.cumsum(self.fractions(p))[:-1], [1.0]])

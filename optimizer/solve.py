@@ -55,9 +55,6 @@ class OCPResult:
     hessian: str  # the Hessian of the last pass ("cost" or "lbfgs")
 
 
-MESH_MATCH = 1e-9  # node fractions of a phase this close: the same mesh
-
-
 def initial_steps(ocp: OCP, disc: Discretisation) -> int:
     """RK4 steps per interval: the discretisation's, or enough for stability at the fastest
     linearised mode at the start, and at most disc.max_step_s long."""
@@ -81,9 +78,7 @@ def starting_steps(ocp: OCP, disc: Discretisation, start: Plan | None) -> int:
     steps = initial_steps(ocp, disc)
     if disc.steps_per_interval or start is None or len(start.phases) != len(disc.intervals):
         return steps
-    if any(np.allclose((ph.t - ph.t[0]) / ph.duration, np.concatenate([[0.0], np.cumsum(disc.fractions(p))]),
-                       rtol=0.0, atol=MESH_MATCH)
-           for p, ph in enumerate(start.phases) if ph.intervals == disc.intervals[p]):
+    if any(ph.on_mesh(disc.node_fractions(p)) for p, ph in enumerate(start.phases)):
         return max(steps, min(start.steps_per_interval, disc.max_steps))
     return steps
 

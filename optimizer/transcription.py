@@ -57,7 +57,7 @@ class Transcription:
         self.N = list(disc.intervals)
         self.node0 = np.concatenate([[0], np.cumsum(self.N)])  # first node of each phase
         self.frac = [disc.fractions(p) for p in range(self.P)]  # interval lengths / phase duration
-        self.tau = [np.concatenate([[0.0], np.cumsum(f)[:-1], [1.0]]) for f in self.frac]  # node fractions
+        self.tau = [disc.node_fractions(p) for p in range(self.P)]
         self.interval_frac = np.concatenate(self.frac)
         self.n_nodes = int(self.node0[-1]) + 1
         linear = self.kind == "linear"
@@ -855,9 +855,7 @@ class Transcription:
         pt = plan.point
         if pt is not None and (pt.n, pt.m, plan.intervals, plan.control_kind) == (self.n, self.m, tuple(self.N),
                                                                                     self.kind) \
-                and self._duals_fit(plan) \
-                and all(np.allclose((ph.t - ph.t[0]) / ph.duration, tau, rtol=0.0, atol=1e-12)
-                        for ph, tau in zip(plan.phases, self.tau)):
+                and self._duals_fit(plan) and all(ph.on_mesh(tau) for ph, tau in zip(plan.phases, self.tau)):
             return pt.z.copy(), {"lambda": pt.multipliers_g, "zl": pt.multipliers_lower, "zu": pt.multipliers_upper}
         nc = 1 if plan.phases[0].u.ndim == 1 else plan.phases[0].u.shape[1]
         other_controls = plan.controls and tuple(plan.controls) != tuple(self.ocp.controls)
