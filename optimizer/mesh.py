@@ -144,11 +144,14 @@ def split_marks(coarse: Plan, fine: Plan) -> list[np.ndarray]:
 def refine(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(),
            mesh: MeshOptions = MeshOptions(), start: Plan | None = None,
            on_pass: Callable[[MeshPass], None] | None = None,
-           on_iteration: Callable[[IterationRecord], None] | None = None) -> MeshResult:
+           on_iteration: Callable[[IterationRecord], None] | None = None,
+           on_converged: Callable[[OCPResult], None] | None = None) -> MeshResult:
     """Solves on disc, then refines it until the error estimate of J meets mesh.tolerance,
     a halved mesh would exceed mesh.max_intervals_per_phase, mesh.max_passes are done or
     options.max_wall_s has passed (over all the solves). A first solve that fails is
-    retried once from `start` on disc halved: a control space too coarse for the problem."""
+    retried once from `start` on disc halved: a control space too coarse for the problem.
+    on_converged: called with each converged solve of a mesh before its estimate, the
+    answer unless the estimate refines the mesh (e.g. to start work on it meanwhile)."""
     t0 = time.perf_counter()
     iterations = 0
 
@@ -195,6 +198,8 @@ def refine(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(
         if not coarse.ipopt.converged:
             return stop(coarse, disc)
         best = (coarse, disc, math.nan)
+        if on_converged:
+            on_converged(coarse)
         if not fits(halve(disc)):
             return done(*best, False, f"not estimated: the mesh halved would exceed {mesh.max_intervals_per_phase} "
                                       f"intervals per phase")

@@ -16,5 +16,10 @@ class Unpicklable(Exception):
         self.callback = lambda: None
 
 
+def received(payload) -> tuple[float, float]:
+    """When the call began here (time.time()), and the sum of what it was sent."""
+    return time.time(), float(payload.sum())
+
+
 def fail_unpicklably() -> None:
     raise Unpicklable()

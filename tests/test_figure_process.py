@@ -56,6 +56,24 @@ def test_one_call_at_a_time():
         assert figures.started and figures.result() != os.getpid() and not figures.started
 
 
+def test_arguments_larger_than_the_pipe_do_not_hold_the_caller_while_the_process_warms_up():
+    payload = np.arange(2_000_000, dtype=float)  # 16 MB, where a pipe holds 64 kB
+    with FigureProcess() as figures:  # still importing matplotlib: it reads its first call after that
+        figures.start("figure_calls", "received", payload)
+        returned = time.time()
+        began, total = figures.result()
+    assert total == payload.sum()
+    assert began - returned > 0.1  # start() returned before the process took the call in
+
+
+def test_arguments_that_cannot_be_sent_are_refused_by_start():
+    with FigureProcess() as figures:
+        with pytest.raises(AttributeError, match="local object"):
+            figures.start("os", "getpid", lambda: None)
+        assert not figures.started
+        assert _draw(figures, "os", "getpid") != os.getpid()
+
+
 def test_a_call_the_figure_process_dies_in_is_made_in_the_caller():
     with FigureProcess() as figures:
         _draw(figures, "os", "getpid")  # the process has started and serves

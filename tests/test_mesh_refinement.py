@@ -135,11 +135,42 @@ def test_a_solve_that_fails_on_a_too_coarse_mesh_is_retried_on_it_halved(fmu_pat
     assert out.passes[0].J == pytest.approx(exact * 4 / 3, rel=1e-9)
 
 
-def test_strong_wind_plan_refined_costs_less_with_its_estimate_below_the_tolerance():
+@pytest.fixture(scope="module")
+def strong_wind():
+    """The strong-wind case on the starting mesh alone, then refined from that plan (the
+    default mesh tolerance, 1e-3), with the plans handed to on_resimulated on the way."""
     s = towcable.load_scenario("paper", {"terrain.kind": "hill", "terrain.height": 0.0, "wind.pulse_amplitude": 15.0,
                                          "wind.pulse_x0": WIND_X[0], "wind.pulse_x1": WIND_X[1]})
     today = towcable.solve(s.replace({"solver.mesh_tolerance": 0.0}), verify=False)
-    refined = towcable.solve(s, warm_start=today.plan)  # the default mesh tolerance, 1e-3
+    handed = []
+    refined = towcable.solve(s, warm_start=today.plan, on_resimulated=lambda plan, traj: handed.append((plan, traj)))
+    return today, refined, handed
+
+
+def test_each_plan_that_could_be_the_answer_is_handed_over_once_and_the_answer_last(strong_wind):
+    _, refined, handed = strong_wind
+    assert refined.summary["mesh_passes"] >= 2  # the first mesh's plan was replaced
+    assert len(handed) == refined.summary["mesh_passes"]  # one plan per mesh estimated
+    assert len({id(plan) for plan, _ in handed}) == len(handed)
+    assert handed[-1][0] is refined.plan and handed[-1][1] is refined.trajectory
+    assert [len(p.t) for p in handed[0][0].phases] == [21, 21]
+
+
+def test_each_converged_mesh_is_handed_over_before_its_estimate(fmu_path):
+    events = []
+    with CableFMU(fmu_path(1)) as fmu:
+        out = refine(reel_double_integrator(fmu), Discretisation((4,), control_kind="constant", steps_per_interval=2),
+                     IPOPTOptions(tolerance=1e-12), MeshOptions(tolerance=1e-3),
+                     on_converged=lambda r: events.append(("converged", r)),
+                     on_pass=lambda p: events.append(("pass", p)))
+    assert [kind for kind, _ in events] == ["converged", "pass"] * len(out.passes)
+    for (_, result), (_, p) in zip(events[::2], events[1::2]):
+        assert result.ipopt.converged and result.J == p.J
+    assert events[-2][1] is out.result
+
+
+def test_strong_wind_plan_refined_costs_less_with_its_estimate_below_the_tolerance(strong_wind):
+    today, refined, _ = strong_wind
     assert refined.verified and refined.summary["mesh_passes"] >= 1
     assert refined.J < today.J * (1 - 1e-3)  # the 20-interval mesh was too coarse by more than the tolerance
     assert refined.summary["J_mesh_error_rel"] <= 1e-3

@@ -59,6 +59,19 @@ def test_on_resimulated_is_given_the_plan_and_its_trajectory_before_the_log_hold
     assert runlog.read(run.log_path).first("/solution") is not None
 
 
+def test_with_the_mesh_estimate_the_plan_is_handed_over_before_the_estimate_is_solved():
+    events = []
+    run = towcable.solve(towcable.load_scenario("paper", {"terrain.height": 40.0}),
+                         on_iteration=lambda r: events.append("iteration"),
+                         on_resimulated=lambda plan, trajectory: events.append((plan, trajectory)))
+    [(plan, trajectory)] = [e for e in events if e != "iteration"]
+    assert run.verified and run.summary["mesh_passes"] == 1
+    assert plan is run.plan and trajectory is run.trajectory
+    handed_at = events.index((plan, trajectory))
+    assert 0 < handed_at < len(events) - 1  # iterations of the solve before it, of its estimate after it
+    assert run.timings["verify_s"] > 0.0
+
+
 def test_wall_time_cap_ends_as_failed_with_the_last_infeasibility():
     run = towcable.solve(towcable.load_scenario("paper", {"terrain.height": 110.0, "solver.max_wall_s": 0.5}))
     assert run.status == "failed" and not run.verified

@@ -8,10 +8,10 @@ import os
 import sys
 import tomllib
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
-
-from towcable import paper, scenario as scn
+if TYPE_CHECKING:  # numpy and the scenario are imported by the commands that use them, after
+    from towcable import scenario as scn  # `solve` has started its figure process
 
 
 def _fmu_for(s: scn.Scenario) -> Path:
@@ -45,6 +45,10 @@ def cmd_build_fmu(args) -> int:
 
 
 def cmd_equilibrium(args) -> int:
+    import numpy as np
+
+    from towcable import paper, scenario as scn
+
     s = scn.load_scenario(args.scenario or "paper")
     eq = _equilibrium(s)
     x_a, h_a = eq.x[0], eq.x[1]
@@ -82,7 +86,9 @@ def _settings(items: list[str]) -> dict:
 
 
 def cmd_simulate(args) -> int:
-    from towcable import plots
+    import numpy as np
+
+    from towcable import plots, scenario as scn
     from towcable.simulate import co_simulate, reel_profile_from_csv, simulate, write_csv
     from towcable.standalone import target_parameters
 
@@ -117,12 +123,8 @@ def cmd_simulate(args) -> int:
     return 0
 
 
-def cmd_solve(args) -> int:
-    from towcable import runlog
-    from towcable.figure_process import FigureProcess
-    from towcable.report import iteration_text, mesh_pass_text, summary_text
-    from towcable.run import solve
-
+def _solve_overrides(args) -> dict:
+    """The scenario overrides that `solve`'s options stand for."""
     overrides = {}
     if args.gust is not None and args.wind_speed is not None:
         raise ValueError("--gust and --wind-speed both set the wind pulse: give one")
@@ -137,23 +139,42 @@ def cmd_solve(args) -> int:
     if args.max_wall_s is not None:
         overrides["solver.max_wall_s"] = args.max_wall_s
     overrides.update(_settings(args.set))
-    given = scn.read_raw(args.scenario or "paper", overrides)
+    return overrides
+
+
+def cmd_solve(args) -> int:
+    from towcable.figure_process import FigureProcess
+
+    with FigureProcess() as figures:  # first: matplotlib loads there beside this process's imports
+        return _solve(args, figures)
+
+
+def _solve(args, figures) -> int:
+    from towcable import runlog, scenario as scn
+    from towcable.report import iteration_text, mesh_pass_text, summary_text
+    from towcable.run import solve
+
+    given = scn.read_raw(args.scenario or "paper", _solve_overrides(args))
     s = scn.Scenario.from_dict(given)
     print(f"solving '{s.name}': {len(s.pickup)} phases x {s.solver.intervals_per_phase} intervals"
           + (f" (warm start from {args.warm_start})" if args.warm_start else ""), flush=True)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    with FigureProcess() as figures:
-        result = solve(s, warm_start=args.warm_start, log_dir=None if args.no_log else args.log_dir, given=given,
-                       on_iteration=lambda r: print(iteration_text(r), flush=True),
-                       on_mesh_pass=lambda p: print(mesh_pass_text(p), flush=True), verify_on=args.verify_on,
-                       on_resimulated=lambda plan, traj: figures.start("towcable.plots", "solve_figures", traj, plan, s,
-                                                                    out))
-        print(summary_text(result.summary))
-        json_path = Path(args.json) if args.json else out / "summary.json"
-        json_path.parent.mkdir(parents=True, exist_ok=True)
-        json_path.write_text(json.dumps(runlog.json_safe(result.summary), indent=2))
-        figs = figures.result() if figures.started else []
+
+    def draw(plan, traj) -> None:
+        if figures.started:  # the figures of a plan that a finer mesh replaced: drawn again
+            figures.result()
+        figures.start("towcable.plots", "solve_figures", traj, plan, s, out)
+
+    result = solve(s, warm_start=args.warm_start, log_dir=None if args.no_log else args.log_dir, given=given,
+                   on_iteration=lambda r: print(iteration_text(r), flush=True),
+                   on_mesh_pass=lambda p: print(mesh_pass_text(p), flush=True), verify_on=args.verify_on,
+                   on_resimulated=draw)
+    print(summary_text(result.summary))
+    json_path = Path(args.json) if args.json else out / "summary.json"
+    json_path.parent.mkdir(parents=True, exist_ok=True)
+    json_path.write_text(json.dumps(runlog.json_safe(result.summary), indent=2))
+    figs = figures.result() if figures.started else []
     print(f"wrote {', '.join(str(f) for f in [json_path, *figs])}"
           + (f"; log {result.log_path}" if result.log_path else ""))
     return 0 if result.verified else 130 if result.interrupted else 1
@@ -224,7 +245,7 @@ def _study_timing(args, outcomes, wall: float) -> str:
 def cmd_study(args) -> int:
     import time
 
-    from towcable import reproduction, study
+    from towcable import reproduction, scenario as scn, study
     from towcable.case_data import CaseData
     from towcable.study_figures import study_figures
 
@@ -283,7 +304,7 @@ def _flight_wind(args):
 
 
 def cmd_fly(args) -> int:
-    from towcable import runlog
+    from towcable import runlog, scenario as scn
     from towcable.figure_process import FigureProcess
     from towcable.flight_log import FlightLog
     from towcable.guidance import GuidanceOptions, fly
@@ -454,22 +475,30 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
+def _reported_errors() -> tuple[type[Exception], ...]:
+    """The errors a command reports in a line (imported when one is raised: the commands
+    import what they need, `solve` after starting its figure process). A ValueError
+    includes a ScenarioError, a replay.LogError and a runlog.NotAnMcapFile."""
     from towcable.fmi import FMUError
     from towcable.fmi.native import NativeBuildError
     from towcable.fmu_build.build import BuildError
     from towcable.simulate import SimulationError
 
+    return FMUError, BuildError, NativeBuildError, SimulationError, ValueError, FileNotFoundError
+
+
+def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    # a ValueError includes a ScenarioError, a replay.LogError and a runlog.NotAnMcapFile
-    except (FMUError, BuildError, NativeBuildError, SimulationError, ValueError, FileNotFoundError) as e:
-        print(f"towcable {args.command}: error: {e}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
         print(f"towcable {args.command}: interrupted", file=sys.stderr)
         return 130
+    except Exception as e:
+        if not isinstance(e, _reported_errors()):
+            raise
+        print(f"towcable {args.command}: error: {e}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

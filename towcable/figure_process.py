@@ -11,6 +11,7 @@ import os
 import pickle
 import subprocess
 import sys
+import threading
 import traceback
 from importlib import import_module
 from multiprocessing.connection import Connection
@@ -91,6 +92,7 @@ class FigureProcess:
                                          start_new_session=True)  # Ctrl-C is for this process, not for it
         child.close()
         self._call: tuple | None = None  # the call started, its result not yet taken
+        self._sending: threading.Thread | None = None
         self._gone = False
 
     @property
@@ -101,18 +103,27 @@ class FigureProcess:
     def start(self, module: str, name: str, *args: Any, **kwargs: Any) -> None:
         if self._call is not None:
             raise RuntimeError("a figure call is under way: take its result() before starting another")
-        self._call = (module, name, args, kwargs)
-        if not self._gone:
-            try:
-                self._conn.send(self._call)
-            except OSError:  # the figure process is gone
-                self._gone = True
+        call = (module, name, args, kwargs)
+        message = pickle.dumps(call)  # arguments that cannot be sent fail here
+        self._call = call
+        if not self._gone:  # written beside the caller: the pipe holds less than the arguments
+            self._sending = threading.Thread(target=self._send, args=(message,), daemon=True)
+            self._sending.start()
+
+    def _send(self, message: bytes) -> None:
+        try:
+            self._conn.send_bytes(message)
+        except OSError:  # the figure process is gone
+            self._gone = True
 
     def result(self) -> Any:
         """The started call's result; its exception raised here if it failed."""
         if self._call is None:
             raise RuntimeError("no figure call started")
         call, self._call = self._call, None
+        if self._sending is not None:
+            self._sending.join()
+            self._sending = None
         if not self._gone:
             try:
                 reply = self._conn.recv()

@@ -150,8 +150,11 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
     scenario as the user wrote it, for the log (default: the resolved one). verify_on
     "elastic": also re-simulate the plan on the elastic line of cable.EA and
     cable.damping_ratio (summary "elastic": its peak tension, when, slack links).
-    on_resimulated: called with the plan and its re-simulated trajectory once there is one,
-    before the log is written (e.g. to start drawing figures beside the writing).
+    on_resimulated: called with a plan and its re-simulated trajectory as soon as the plan
+    could be the answer (e.g. to start drawing its figures): with a mesh estimate, a
+    converged plan before its estimate is solved; should the estimate refine the mesh, it
+    is called again with the new plan. The last call is the answer's, before the log is
+    written; the same plan is never handed over twice.
     A solve that fails or is interrupted (Ctrl-C) still returns its result."""
     if not isinstance(scenario, Scenario):
         raise TypeError(f"solve: scenario must be a towcable.Scenario (from towcable.load_scenario), "
@@ -180,15 +183,16 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
             if on_iteration:
                 on_iteration(rec)
 
-        out, mesh, check, timings["solve_s"], timings["verify_s"], resolves = _plan_and_verify(
-            scenario, fmu_path, start, progress, on_mesh_pass, verify)
+        verifier = _Verifier(scenario, verify, on_resimulated)
+        out, mesh, check, timings["solve_s"], resolves = _plan_and_verify(scenario, fmu_path, start, progress,
+                                                                          on_mesh_pass, verifier)
+        timings["verify_s"] = verifier.seconds
         elastic = None
         if verify_on == "elastic" and verify and math.isfinite(out.J):
             t_elastic = time.perf_counter()
             elastic = resimulate_elastic(scenario, out.plan)
             timings["elastic_s"] = time.perf_counter() - t_elastic
-        if on_resimulated and check.trajectory is not None:
-            on_resimulated(out.plan, check.trajectory)
+        verifier.hand(out.plan, check)
         result_summary = summary(scenario, out, check, timings["solve_s"], mesh, elastic, resolves)
         t_log = time.perf_counter()
         if log:
@@ -203,36 +207,75 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
                      Path(log_path) if log_path is not None else None)
 
 
-def _plan(s: Scenario, fmu_path: Path, disc, start: Plan | None, progress, on_mesh_pass):
+class _Verifier:
+    """Re-simulates plans for a solve, each plan once, and hands each trajectory that could
+    be the answer's to on_resimulated, once: with a mesh estimate, a converged plan is
+    re-simulated and handed over before its estimate is solved, so that its figures can be
+    drawn meanwhile; it is the answer unless the estimate refines the mesh."""
+
+    def __init__(self, s: Scenario, verify: bool, on_resimulated: Callable[[Plan, np.ndarray], None] | None):
+        self.s, self.verify, self.on_resimulated = s, verify, on_resimulated
+        self.seconds = 0.0  # spent re-simulating
+        self._last: tuple[Plan, Verification] | None = None
+        self._handed: Plan | None = None
+
+    def check(self, out: OCPResult) -> Verification:
+        """The re-simulation of out's plan (none if not verifying or J is not finite)."""
+        if not (self.verify and math.isfinite(out.J)):
+            return Verification.not_run(len(self.s.pickup))
+        if self._last is None or self._last[0] is not out.plan:
+            t0 = time.perf_counter()
+            self._last = (out.plan, resimulate(self.s, out.plan))
+            self.seconds += time.perf_counter() - t0
+        return self._last[1]
+
+    def candidate(self, out: OCPResult) -> None:
+        """For refine's on_converged: re-simulated and handed over now, if it stays above
+        the clearance (otherwise it is planned again and the later plan handed over)."""
+        check = self.check(out)
+        if not below_clearance(self.s, check.min_clearance_m):
+            self.hand(out.plan, check)
+
+    def hand(self, plan: Plan, check: Verification) -> None:
+        """on_resimulated(plan, trajectory), unless that plan was handed over already."""
+        if self.on_resimulated and check.trajectory is not None and self._handed is not plan:
+            self._handed = plan
+            self.on_resimulated(plan, check.trajectory)
+
+    @property
+    def early(self) -> Callable[[OCPResult], None] | None:
+        """The on_converged for refine: only when someone waits for the trajectory."""
+        return self.candidate if self.on_resimulated and self.verify else None
+
+
+def _plan(s: Scenario, fmu_path: Path, disc, start: Plan | None, progress, on_mesh_pass, on_converged):
     """The optimal plan on this discretisation (refined to the mesh tolerance unless 0)."""
     with CableFMU(fmu_path, s.fmu_parameters(), s.fmu_start()) as fmu:
         ocp = pickup_ocp(s, fmu)
         options = ipopt_options(s)
         if s.solver.mesh_tolerance > 0.0:
             mesh = refine(ocp, disc, options, mesh_options(s), start=start, on_pass=on_mesh_pass,
-                          on_iteration=progress)
+                          on_iteration=progress, on_converged=on_converged)
             return mesh.result, mesh
         return solve_ocp(ocp, disc, options, start=start, on_iteration=progress), None
 
 
-def _plan_and_verify(s: Scenario, fmu_path: Path, start: Plan | None, progress, on_mesh_pass, verify: bool):
+def _plan_and_verify(s: Scenario, fmu_path: Path, start: Plan | None, progress, on_mesh_pass, verifier: _Verifier):
     """Plans and re-simulates; a converged plan whose re-simulated tip dips below the
     clearance between the path constraint's points is planned again with twice the RK4
-    steps per interval (so twice the points), up to CLEARANCE_RESOLVES times."""
-    t0 = time.perf_counter()
+    steps per interval (so twice the points), up to CLEARANCE_RESOLVES times. Also
+    returns the seconds spent planning, less those re-simulating."""
+    solve_s, resolves = 0.0, 0
     disc = discretisation(s)
-    out, mesh = _plan(s, fmu_path, disc, start, progress, on_mesh_pass)
-    solve_s, verify_s, resolves = time.perf_counter() - t0, 0.0, 0
     while True:
-        t1 = time.perf_counter()
-        check = resimulate(s, out.plan) if verify and math.isfinite(out.J) else Verification.not_run(len(s.pickup))
-        verify_s += time.perf_counter() - t1
+        t0, verified_s = time.perf_counter(), verifier.seconds
+        out, mesh = _plan(s, fmu_path, disc, start, progress, on_mesh_pass, verifier.early)
+        solve_s += time.perf_counter() - t0 - (verifier.seconds - verified_s)
+        check = verifier.check(out)
         if not (out.ipopt.converged and below_clearance(s, check.min_clearance_m)) or resolves == CLEARANCE_RESOLVES:
-            return out, mesh, check, solve_s, verify_s, resolves
-        t1 = time.perf_counter()
+            return out, mesh, check, solve_s, resolves
         disc = dataclasses.replace(disc, steps_per_interval=2 * out.steps_per_interval)
-        out, mesh = _plan(s, fmu_path, disc, out.plan, progress, on_mesh_pass)
-        solve_s += time.perf_counter() - t1
+        start = out.plan
         resolves += 1
 
 
