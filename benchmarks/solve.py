@@ -19,7 +19,7 @@ from towcable.fmi.integrator import ControlTable, integrate
 from towcable.fmu_build import build_fmu
 from towcable.model import VariableTable
 from towcable.model.cable_fmu import CableFMU
-from towcable.optimizer.plan import PhasePlan, Plan
+from towcable.optimizer.plan import PhasePlan, Plan, secant
 from towcable.optimizer.solve import solve_ocp
 from towcable.problem import discretisation, ipopt_options, pickup_ocp
 from towcable.simulate import simulate
@@ -79,6 +79,11 @@ def warm_step() -> None:
                          start=neighbour.plan, repeats=REPEATS if backend == "compiled" else 1)
         print(f"{backend + ', ' + hessian:<16} {out.ipopt.iterations:>3} iterations {wall:>6.2f} s  J {out.J:.9f}"
               f"  ({out.hessian} Hessian)", flush=True)
+    earlier, _ = cold({"terrain.height": 20.0})
+    neighbour, _ = cold({"terrain.height": 30.0})
+    out, wall = cold({"terrain.height": 40.0}, start=secant(earlier.plan, neighbour.plan, 1.0), repeats=REPEATS)
+    print(f"{'compiled, auto':<16} {out.ipopt.iterations:>3} iterations {wall:>6.2f} s  J {out.J:.9f}"
+          f"  ({out.hessian} Hessian), from the secant of the solved 20 and 30 m plans", flush=True)
 
 
 def perturbed_state(s, plan, t: float) -> np.ndarray:

@@ -221,3 +221,49 @@ class Plan:
                              int(shape["n"]), int(shape["m"]), shape.get("hessian", ""))
         return cls(phases, shape["control"], point, tuple(d.get("controls", ())),
                    int(shape.get("steps_per_interval", 0)))
+
+
+BOUND_DUALS = ("state_lower", "state_upper", "control_lower", "control_upper", "duration")  # >= 0, as IPOPT's z
+
+
+def _ahead(earlier: np.ndarray, later: np.ndarray, ratio: float) -> np.ndarray:
+    return later + ratio * (later - earlier)
+
+
+def _same_nlp(earlier: Plan, later: Plan) -> bool:
+    """Whether two plans solved NLPs of one shape: controls, meshes, multipliers."""
+    a, b = earlier.point, later.point
+    if a is None or b is None or (a.n, a.m) != (b.n, b.m) or earlier.intervals != later.intervals \
+            or (earlier.control_kind, earlier.controls) != (later.control_kind, later.controls):
+        return False
+    for pe, pl in zip(earlier.phases, later.phases):
+        if pe.x.shape != pl.x.shape or pe.u.shape != pl.u.shape or (pe.duals is None) != (pl.duals is None) \
+                or not pe.on_mesh((pl.t - pl.t[0]) / pl.duration):
+            return False
+        if pe.duals is not None and any(np.shape(getattr(pe.duals, f)) != np.shape(getattr(pl.duals, f))
+                                        for f in PhaseDuals.__dataclass_fields__):
+            return False
+    return True
+
+
+def secant(earlier: Plan, later: Plan, ratio: float) -> Plan | None:
+    """The secant predictor of a continuation: `later` moved on by `ratio` times the step from
+    `earlier` to it, in its NLP point (primal values and multipliers) and its phases, as the
+    start of the problem one step on (ratio: that step over the last one; negative between
+    the two). Bound multipliers stay >= 0. None unless both solved NLPs of one shape and mesh."""
+    if not (np.isfinite(ratio) and _same_nlp(earlier, later)):
+        return None
+    a, b = earlier.point, later.point
+    point = replace(b, z=_ahead(a.z, b.z, ratio), multipliers_g=_ahead(a.multipliers_g, b.multipliers_g, ratio),
+                    multipliers_lower=np.maximum(_ahead(a.multipliers_lower, b.multipliers_lower, ratio), 0.0),
+                    multipliers_upper=np.maximum(_ahead(a.multipliers_upper, b.multipliers_upper, ratio), 0.0))
+
+    def duals(de: PhaseDuals | None, dl: PhaseDuals | None) -> PhaseDuals | None:
+        if dl is None:
+            return None
+        moved = {f: _ahead(getattr(de, f), getattr(dl, f), ratio) for f in PhaseDuals.__dataclass_fields__}
+        return PhaseDuals(**{f: np.maximum(v, 0.0) if f in BOUND_DUALS else v for f, v in moved.items()})
+
+    phases = tuple(PhasePlan(_ahead(pe.t, pl.t, ratio), _ahead(pe.x, pl.x, ratio), _ahead(pe.u, pl.u, ratio),
+                             duals(pe.duals, pl.duals)) for pe, pl in zip(earlier.phases, later.phases))
+    return Plan(phases, later.control_kind, point, later.controls, later.steps_per_interval)

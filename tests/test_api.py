@@ -1,6 +1,7 @@
 """The Python API is the contract scripts rely on: README's example runs, plans and
 results round-trip through their dicts, and the lower layers stand without the application."""
 
+import dataclasses
 import re
 import subprocess
 import sys
@@ -11,7 +12,7 @@ import pytest
 
 import towcable
 import towcable.scenario
-from towcable.optimizer.plan import PhasePlan, Plan
+from towcable.optimizer.plan import PhasePlan, Plan, secant
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 
@@ -65,6 +66,38 @@ def test_plan_rejects_rk4_steps_that_are_not_a_count(steps):
     plan = two_phase_plan("linear")
     with pytest.raises(ValueError, match=r"steps_per_interval = .*: allowed values are whole numbers >= 0"):
         Plan(plan.phases, "linear", None, (), steps)
+
+
+def test_the_secant_of_two_plans_on_one_nlp_moves_the_later_on_by_the_ratio_of_their_step(paper_run):
+    later = paper_run(40.0).plan
+    pt = later.point
+    rng = np.random.default_rng(3)
+    dz, dl = rng.normal(size=pt.z.shape), rng.normal(size=pt.multipliers_g.shape)
+    earlier = dataclasses.replace(
+        later, point=dataclasses.replace(pt, z=pt.z - dz, multipliers_g=pt.multipliers_g - dl,
+                                         multipliers_lower=pt.multipliers_lower + 1.0),
+        phases=tuple(dataclasses.replace(ph, t=0.9 * ph.t, x=ph.x - 1.0,
+                                         duals=dataclasses.replace(ph.duals, state_upper=ph.duals.state_upper + 2.0))
+                     for ph in later.phases))
+    ahead = secant(earlier, later, 0.5)
+    assert np.allclose(ahead.point.z, pt.z + 0.5 * dz, rtol=0, atol=1e-12)
+    assert np.allclose(ahead.point.multipliers_g, pt.multipliers_g + 0.5 * dl, rtol=0, atol=1e-12)
+    assert np.allclose(ahead.point.multipliers_lower, np.maximum(pt.multipliers_lower - 0.5, 0.0), rtol=0, atol=1e-12)
+    for mine, theirs in zip(ahead.phases, later.phases):
+        assert np.allclose(mine.t, 1.05 * theirs.t, rtol=1e-15) and np.allclose(mine.x, theirs.x + 0.5)
+        assert np.allclose(mine.duals.state_upper, np.maximum(theirs.duals.state_upper - 1.0, 0.0), rtol=0, atol=1e-12)
+        assert np.array_equal(mine.u, theirs.u)
+    assert ahead.steps_per_interval == later.steps_per_interval and ahead.point.hessian == pt.hessian
+
+
+def test_plans_of_other_nlps_have_no_secant(paper_run):
+    later = paper_run(40.0).plan
+    first = later.phases[0]
+    bent = dataclasses.replace(first, t=first.t[0] + (first.t - first.t[0]) ** 1.1 / first.duration ** 0.1)
+    assert secant(dataclasses.replace(later, phases=(bent, *later.phases[1:])), later, 1.0) is None  # other mesh
+    assert secant(dataclasses.replace(later, point=None), later, 1.0) is None
+    assert secant(paper_run(0.0).plan, later, 1.0) is None  # no terrain constraint: other multipliers
+    assert secant(later, later, float("nan")) is None
 
 
 def test_plan_and_run_result_round_trip_through_their_dicts(paper_run):

@@ -9,6 +9,7 @@ import sys
 import matplotlib.pyplot as plt
 import pytest
 
+import towcable
 from towcable import runlog, study
 from towcable.study_figures import FIGURES
 
@@ -32,6 +33,17 @@ def test_cases_are_solved_by_continuation_from_the_nearest_verified_neighbour(co
         assert float(row["impulse_ignored_Ns"]) == pytest.approx(logged["captures"][0]["impulse_ignored_Ns"],
                                                                 rel=1e-11)
     assert "| height10 |" in md_path.read_text()
+
+
+def test_a_case_on_the_line_of_its_two_nearest_starts_from_their_secant_at_the_same_optimum(coarse, tmp_path):
+    fixed_mesh = {"solver.mesh_tolerance": 0.0}  # the cases' plans on one mesh
+    cases = study.custom_cases(["terrain.height=10:30:10"])
+    outcomes = study.run_study(cases, tmp_path / "out", coarse, fixed_mesh, say=lambda m: None)
+    assert all(o.verified for o in outcomes)
+    assert outcomes[2].attempts == ["secant from height10 and height20"]
+    alone = towcable.solve(towcable.load_scenario(coarse, {"terrain.height": 30.0, **fixed_mesh}),
+                           warm_start=outcomes[1].plan)
+    assert outcomes[2].summary["J"] == pytest.approx(alone.J, rel=1e-9)
 
 
 def test_a_failing_case_is_reported_failed_and_not_used_as_a_neighbour(coarse, tmp_path):

@@ -3,9 +3,10 @@ graph (towcable.cluster).
 
 Cases are solved in sweep order along chains: each case is a task that depends on the
 cases of its chain before it (and on its seed, a case of another chain: a grid's
-neighbour row), and warm-starts from the nearest of them that was verified, their plans
-travelling as data; independent chains run at once. A case that fails is retried from
-its other solved neighbours, then from the equilibrium guess, before it is reported
+neighbour row), and warm-starts from the secant predictor of the two nearest of them that
+were verified, when it lies on their line, else from the nearest, their plans travelling
+as data; independent chains run at once. A case that fails is retried from its nearest
+solved neighbours, then from the equilibrium guess, before it is reported
 failed (with a mesh tolerance, each solve also retries itself on a finer control mesh,
 see optimizer.mesh). A worker returns its case's log as bytes, which the client writes.
 A case whose verified log exists is skipped, so an interrupted sweep resumes where it
@@ -29,7 +30,7 @@ from distributed import as_completed
 from towcable import cluster, runlog, scenario as scn
 from towcable.capture import Capture
 from towcable.fmu_build import build_elastic_fmu, build_fmu
-from towcable.optimizer.plan import Plan
+from towcable.optimizer.plan import Plan, secant
 from towcable.run import logged_plan, solve
 
 GUST_X = (200.0, 400.0)  # eq 68
@@ -37,6 +38,7 @@ WIND_X = (0.0, 800.0)  # eq 69
 SNATCH_HEIGHTS = (0.0, 50.0)  # m, the hills of the snatch study
 SNATCH_SPEEDS = (None, 35.0, 30.0, 25.0, 20.0, 15.0, 10.0, 5.0)  # m/s, its limits on the capture speed (None: none)
 VERIFY_ON = {"snatch": "elastic"}  # the studies whose plans are also re-simulated on the elastic line
+SECANT_LINE = 1e-9  # relative to the step between a case's two nearest: off their line beyond it, or past one step
 UNLIMITED_SPEED_M_S = 45.0  # where "no limit" sits among the limits, for the continuation's distances
 
 
@@ -275,6 +277,9 @@ def _solve_case(k: int, case: Case, given: dict, s: scn.Scenario, ctx: _Context,
     started = time.perf_counter()
     neighbours = sorted((o for o in earlier if o.verified), key=lambda o: _distance(o.case, case, ctx.scale))
     attempts = [(f"warm from {o.case.label}", o.plan) for o in neighbours[:3]]
+    predicted = _secant_start(case, neighbours[:2], ctx.scale)
+    if predicted:
+        attempts.insert(0, predicted)
     attempts.append(("from the equilibrium guess", None))
     with tempfile.TemporaryDirectory(prefix="towcable-case-") as tmp:
         log = Path(tmp) / runlog.log_name(s)
@@ -289,6 +294,23 @@ def _solve_case(k: int, case: Case, given: dict, s: scn.Scenario, ctx: _Context,
                 break
         outcome.wall_s = time.perf_counter() - started
         return _CaseRun(k, outcome, log.name, log.read_bytes())
+
+
+def _secant_start(case: Case, nearest: list[Outcome], scale: np.ndarray) -> tuple[str, Plan] | None:
+    """The secant predictor from the two nearest verified cases, when this case lies on their
+    line at most one of their steps beyond the nearer one, or between them (and their plans
+    solved NLPs of one shape and mesh); else None."""
+    if len(nearest) < 2 or any(o.plan is None for o in nearest):
+        return None
+    near, far = nearest
+    c, c0, c1 = (np.asarray(o.coords, dtype=float) / scale for o in (case, near.case, far.case))
+    step = c0 - c1
+    if not np.dot(step, step) > 0.0:
+        return None
+    ratio = float(np.dot(c - c0, step) / np.dot(step, step))
+    off_line = np.linalg.norm(c - c0 - ratio * step) > SECANT_LINE * np.linalg.norm(step)
+    plan = None if off_line or not 0.0 < abs(ratio) <= 1.0 + SECANT_LINE else secant(far.plan, near.plan, ratio)
+    return None if plan is None else (f"secant from {far.case.label} and {near.case.label}", plan)
 
 
 def _verified_log(log_dir: Path, case: Case, s: scn.Scenario, verify_on: str) -> tuple[Path, dict] | None:
