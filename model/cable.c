@@ -28,14 +28,15 @@
 #include <string.h>
 
 /* Solve M z = b in place (b -> z), M symmetric positive definite with its lower triangle
- * given. The values by Cholesky (the factor into G); the tangents from the derivative of
+ * given. The values by Cholesky (the factor into G, or G as given when `factored`: M's
+ * factor, from an evaluation at the same point); the tangents from the derivative of
  * M z = b, M z' = b' - M' z, by the same factor: the factorization itself is not
  * differentiated, which would cost a multiple of it per tangent. */
-static int cholesky_solve(int n, dual M[][CABLE_MAX_LINKS], dual *b, double G[][CABLE_MAX_LINKS])
+static int cholesky_solve(int n, dual M[][CABLE_MAX_LINKS], dual *b, double G[][CABLE_MAX_LINKS], int factored)
 {
     double z[CABLE_MAX_LINKS], r[CABLE_MAX_LINKS][DUAL_TANGENTS];
     int i, j, k;
-    for (j = 0; j < n; j++) {
+    for (j = 0; j < n && !factored; j++) {
         double s = M[j][j].v;
         for (k = 0; k < j; k++) s = s - G[j][k] * G[j][k];
         if (!(s > 0.0)) return 0;
@@ -97,6 +98,8 @@ typedef struct {
     dvec S[CABLE_MAX_LINKS + 1];          /* S_k of the derivation above */
     dual M[CABLE_MAX_LINKS][CABLE_MAX_LINKS]; /* mass matrix, lower triangle */
     double G[CABLE_MAX_LINKS][CABLE_MAX_LINKS]; /* the Cholesky factor of its value */
+    double G_captured[CABLE_MAX_LINKS][CABLE_MAX_LINKS]; /* that of M+ (the capture below) */
+    int factored; /* G and G_captured are those of this point already (a Jacobian's later passes) */
     dual acc[CABLE_MAX_LINKS];            /* B, then the angular accelerations M^-1 B */
     dual xdot[CABLE_MAX_NX];
     dual tension, deflection;
@@ -233,8 +236,9 @@ static dual twice_kinetic(const Chain *k, const dvec *v, dvec v0)
     return e;
 }
 
-/* The impulsive capture of p->m_capture at this state (cable.h). M becomes M+ and G its
- * factor: call after the accelerations are solved. Returns 0 if M+ is singular. */
+/* The impulsive capture of p->m_capture at this state (cable.h). M becomes M+ and
+ * G_captured its factor: call after the accelerations are solved. Returns 0 if M+ is
+ * singular. */
 static int capture(const CableParams *p, Chain *k)
 {
     const int n = k->n;
@@ -248,7 +252,7 @@ static int capture(const CableParams *p, Chain *k)
             k->M[i][j] = d_add(k->M[i][j], d_scale(d_mul(d_mul(k->L[i], k->L[j]), v_dot(k->e[i], k->e[j])), mp));
         dw[i] = d_scale(d_mul(k->L[i], v_dot(k->ep[i], k->v[n])), mp);
     }
-    if (!cholesky_solve(n, k->M, dw, k->G)) return 0;
+    if (!cholesky_solve(n, k->M, dw, k->G_captured, k->factored)) return 0;
     dv[0] = v_make(d_const(0.0), d_const(0.0));
     vplus[0] = k->v[0];
     for (j = 0; j < n; j++) {
@@ -289,7 +293,7 @@ static CableStatus chain_eval(const CableParams *p, Chain *k)
     kinematics(p, k);
     cable_external_forces(p, k->n, k->m, k->L, k->e, k->va, k->F, k->alpha);
     mass_matrix(k);
-    if (!cholesky_solve(k->n, k->M, k->acc, k->G)) return CABLE_SINGULAR;
+    if (!cholesky_solve(k->n, k->M, k->acc, k->G, k->factored)) return CABLE_SINGULAR;
     state_derivatives(k);
     tow_tension(k);
     largest_deflection(k);
@@ -337,13 +341,16 @@ static void chain_store(const Chain *k, int which, CableOutputs *y)
 
 /* The equations at (x, u) with a unit seed on each of the knowns first, first + 1, ...
  * (the states, then the inputs): tangent i holds the derivatives by known first + i,
- * and is zero past the last known. */
-static CableStatus cable_jacobian_pass(const CableParams *p, const double *x, const double *u, int first, Chain *k)
+ * and is zero past the last known. `again`: k holds a pass at this same point, whose
+ * factors of the mass matrices this one reuses. */
+static CableStatus cable_jacobian_pass(const CableParams *p, const double *x, const double *u, int first, int again,
+                                       Chain *k)
 {
     const int nx = CABLE_NX(p->n);
     int i;
     CableStatus status = load_point(k, p->n, x, u);
     if (status != CABLE_OK) return status;
+    k->factored = again;
     for (i = 0; i < DUAL_TANGENTS; i++) {
         int known = first + i;
         if (known < nx) k->X[known].t[i] = 1.0;
@@ -376,6 +383,7 @@ CableStatus cable_eval(const CableParams *p, const double *x, const double *u,
     int i;
     CableStatus status = load_point(&k, p->n, x, u);
     if (status != CABLE_OK) return status;
+    k.factored = 0;
     for (i = 0; i < CABLE_NX(k.n); i++) k.X[i].t[0] = dx ? dx[i] : 0.0;
     for (i = 0; i < CABLE_NU; i++) k.U[i].t[0] = du ? du[i] : 0.0;
     status = chain_eval(p, &k);

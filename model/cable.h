@@ -109,9 +109,11 @@ CableStatus cable_equilibrium(const CableParams *p, double *x, const double *u,
  * CABLE_JACOBIAN_TANGENTS (the columns per pass) and then includes cable.c gets the
  * same equations over that many tangents, as static functions:
  *   CableStatus cable_jacobian_pass(const CableParams *p, const double *x, const double *u,
- *                                   int first, Chain *k)
+ *                                   int first, int again, Chain *k)
  *     evaluates at x and u into k, with a unit seed on each of the knowns first,
- *     first + 1, ... (the states, then the inputs); k is large: keep it off the stack;
+ *     first + 1, ... (the states, then the inputs); again: k holds a pass at this same
+ *     point already, whose factors of the mass matrices it reuses; k is large: keep it
+ *     off the stack;
  *   void chain_store(const Chain *k, int which, CableOutputs *y)
  *     copies out the values (which = CHAIN_VALUE) or the derivatives by known
  *     first + which.

@@ -109,7 +109,7 @@ AdapterStatus adapter_jacobian(Values *v, double t, double (*jacobian)[N_REALS],
     int first, i;
     load_params(v, &p);
     for (first = 0; first < IN_PASSES; first += CABLE_JACOBIAN_TANGENTS) {
-        s = cable_jacobian_pass(&p, &v->r[VR_STATES], &v->r[VR_INPUTS], first, k);
+        s = cable_jacobian_pass(&p, &v->r[VR_STATES], &v->r[VR_INPUTS], first, first > 0, k);
         if (s != CABLE_OK) return outside_domain(s, v, message);
         for (i = 0; i < CABLE_JACOBIAN_TANGENTS && first + i < IN_PASSES; i++) {
             chain_store(k, i, &y);

@@ -103,6 +103,22 @@ def test_cached_columns_are_bit_for_bit_those_of_one_evaluation_per_direction(ca
     assert compared == 5 * (2 * N + 6 + 3 * N + 6) * (2 * N + 6 + 3)
 
 
+def test_with_a_capture_mass_the_columns_are_those_of_one_evaluation_per_direction(cable):
+    """The Jacobian's passes at a point share the factors of M and of M+ (the capture's);
+    a seed of 2 asked first at a point is one evaluation of its own, exactly twice its column."""
+    fmu = cable(N, {**WIND, "m_capture": 50.0})
+    captured = [unknowns(fmu).index(name) for name in unknowns(fmu) if name.startswith("omega_captured")]
+    for x, u in points(fmu, 2, seed=23):
+        fmu.set_point(x, u)
+        cached = columns(fmu)
+        own = []
+        for k in knowns(fmu):
+            fmu.set_point(x, u)  # forgets the columns: the next call is the first at the point
+            own.append(fmu.directional(unknowns(fmu), [k], np.full(1, 2.0)))
+        assert np.column_stack(own).tobytes() == (2.0 * cached).tobytes()
+        assert np.count_nonzero(cached[captured]) > len(captured)
+
+
 @pytest.mark.parametrize("first", [False, True], ids=["after-the-columns", "first-at-the-point"])
 def test_a_general_seed_gives_the_jacobian_times_the_seed(cable, first):
     """After the columns (from them), or as the first call at a point (one evaluation)."""
