@@ -34,6 +34,22 @@ def test_figures_are_drawn_in_a_process_of_their_own(tmp_path):
     assert path.read_bytes().startswith(PNG_SIGNATURE)
 
 
+def test_a_figure_laid_out_is_drawn_once_per_file_it_is_saved_to(tmp_path, monkeypatch):
+    from matplotlib.figure import Figure
+
+    from towcable import plots
+    from towcable.study_figures import _save
+
+    draws = []
+    original = Figure.draw
+    monkeypatch.setattr(Figure, "draw", lambda fig, renderer: draws.append(fig) or original(fig, renderer))
+    plots.cable_shapes(*_shapes_arguments(tmp_path / "shapes.png"))
+    assert len(draws) == 1
+    fig, ax = plots.plt.subplots()
+    ax.plot([0.0, 1.0], [1.0, 0.0])
+    assert [p.suffix for p in _save(fig, tmp_path, "line")] == [".png", ".svg"] and len(draws) == 3
+
+
 def test_an_error_in_the_figure_process_is_raised_in_the_caller():
     with FigureProcess() as figures:
         with pytest.raises(ValueError, match="math domain error"):

@@ -38,8 +38,7 @@ def _warm_up() -> None:
     ax.set_ylabel("$l_1$ (m/s$^2$)")
     ax.set_title("warm-up")
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(io.BytesIO(), format="png", dpi=120)
+    plots.laid_out(fig).savefig(io.BytesIO(), format="png", dpi=120)
     plots.plt.close(fig)
 
 

@@ -40,11 +40,7 @@ def cable_shapes(time: np.ndarray, tow: np.ndarray, masses: np.ndarray, path: st
     draw_shapes(ax, time, tow, masses, every_s, terrain, targets)
     ax.set_title(title)
     ax.legend(loc="upper right")
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save(fig, Path(path))
 
 
 def draw_control(ax, plan, **style) -> None:
@@ -57,10 +53,17 @@ def draw_control(ax, plan, **style) -> None:
             ax.step(ph.t, np.append(ph.u, ph.u[-1]), where="post", **kw)
 
 
+def laid_out(fig):
+    """fig in its tight layout, without the placeholder layout engine that tight_layout
+    leaves behind, for which every savefig would draw the whole figure once more first."""
+    fig.tight_layout()
+    fig.set_layout_engine(None)
+    return fig
+
+
 def save(fig, path: Path) -> Path:
     """Writes a figure and closes it."""
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    laid_out(fig).savefig(path, dpi=120)
     plt.close(fig)
     return Path(path)
 
@@ -139,10 +142,7 @@ def convergence(iterations: list[dict], path: Path, title: str) -> Path:
     for ax in (a, b):
         ax.grid(True, alpha=0.3)
     a.set_title(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return save(fig, path)
 
 
 def _solves(iterations: list[dict]) -> list[tuple[list[int], list[dict]]]:

@@ -17,7 +17,7 @@ from towcable.terrain import profile  # noqa: E402
 
 
 def _save(fig, out: Path, stem: str) -> list[Path]:
-    fig.tight_layout()
+    plots.laid_out(fig)
     paths = [out / f"{stem}.png", out / f"{stem}.svg"]
     for p in paths:
         fig.savefig(p, dpi=130)
