@@ -53,9 +53,14 @@ def draw_control(ax, plan, **style) -> None:
             ax.step(ph.t, np.append(ph.u, ph.u[-1]), where="post", **kw)
 
 
-def laid_out(fig):
-    """fig in its tight layout, without the placeholder layout engine that tight_layout
-    leaves behind, for which every savefig would draw the whole figure once more first."""
+DPI = 120  # of the PNG files
+
+
+def laid_out(fig, dpi: float = DPI):
+    """fig in its tight layout at the dpi it is saved at (so that the layout's text metrics
+    serve the saving too), without the placeholder layout engine that tight_layout leaves
+    behind, for which every savefig would draw the whole figure once more first."""
+    fig.set_dpi(dpi)
     fig.tight_layout()
     fig.set_layout_engine(None)
     return fig
@@ -63,7 +68,7 @@ def laid_out(fig):
 
 def save(fig, path: Path) -> Path:
     """Writes a figure and closes it."""
-    laid_out(fig).savefig(path, dpi=120)
+    laid_out(fig).savefig(path, dpi=DPI)
     plt.close(fig)
     return Path(path)
 

@@ -16,11 +16,14 @@ from towcable.case_data import CaseData  # noqa: E402
 from towcable.terrain import profile  # noqa: E402
 
 
+DPI = 130  # of the studies' PNG files
+
+
 def _save(fig, out: Path, stem: str) -> list[Path]:
-    plots.laid_out(fig)
+    plots.laid_out(fig, DPI)
     paths = [out / f"{stem}.png", out / f"{stem}.svg"]
     for p in paths:
-        fig.savefig(p, dpi=130)
+        fig.savefig(p, dpi=DPI)
     plt.close(fig)
     return paths
 
