@@ -46,6 +46,18 @@ def test_a_case_on_the_line_of_its_two_nearest_starts_from_their_secant_at_the_s
     assert outcomes[2].summary["J"] == pytest.approx(alone.J, rel=1e-9)
 
 
+def test_a_figure_series_follows_its_parameter_not_the_chains_the_cases_were_solved_along():
+    from types import SimpleNamespace
+
+    from towcable.study_figures import _series
+
+    chains = [(0.0, 43.0), (10.0, 45.0), (20.0, 67.0), (40.0, 197.0), (30.0, 116.0)]  # up, then down
+    cases = [SimpleNamespace(ok=True, h=h, summary={"J": J}) for h, J in chains]
+    cases.append(SimpleNamespace(ok=False, h=50.0, summary={"J": float("nan")}))
+    x, J = _series(cases, lambda c: c.h, "J")
+    assert x.tolist() == [0.0, 10.0, 20.0, 30.0, 40.0] and J.tolist() == [43.0, 45.0, 67.0, 116.0, 197.0]
+
+
 def test_a_failing_case_is_reported_failed_and_not_used_as_a_neighbour(coarse, tmp_path):
     cases = study.custom_cases(["solver.max_iterations=2,300"])
     outcomes = study.run_study(cases, tmp_path / "out", coarse, say=lambda m: None)

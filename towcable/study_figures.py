@@ -37,7 +37,9 @@ def _style(ax, xlabel, ylabel, title=None):
 
 
 def _series(cases, param, key):
-    pts = [(param(c), c.summary.get(key)) for c in cases if c.ok]
+    """The solved cases' `key` against `param`, in the order of `param` (not of the chains
+    the cases were solved along, which a line through them would zigzag between)."""
+    pts = sorted(((param(c), c.summary.get(key)) for c in cases if c.ok), key=lambda p: p[0])
     return np.array([p for p, _ in pts]), np.array([v for _, v in pts], dtype=float)
 
 
