@@ -251,7 +251,13 @@ def secant(earlier: Plan, later: Plan, ratio: float) -> Plan | None:
     `earlier` to it, in its NLP point (primal values and multipliers) and its phases, as the
     start of the problem one step on (ratio: that step over the last one; negative between
     the two). Bound multipliers stay >= 0. None unless both solved NLPs of one shape and mesh."""
-    if not (np.isfinite(ratio) and _same_nlp(earlier, later)):
+    for name, plan in (("earlier", earlier), ("later", later)):
+        if not isinstance(plan, Plan):
+            raise TypeError(f"secant: {name} must be a Plan, got {type(plan).__name__}")
+    if isinstance(ratio, bool) or not isinstance(ratio, (int, float, np.integer, np.floating)) \
+            or not np.isfinite(ratio):
+        raise ValueError(f"secant: ratio = {ratio!r}: must be a finite number (the next step over the last)")
+    if not _same_nlp(earlier, later):
         return None
     a, b = earlier.point, later.point
     point = replace(b, z=_ahead(a.z, b.z, ratio), multipliers_g=_ahead(a.multipliers_g, b.multipliers_g, ratio),

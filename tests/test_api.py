@@ -97,7 +97,19 @@ def test_plans_of_other_nlps_have_no_secant(paper_run):
     assert secant(dataclasses.replace(later, phases=(bent, *later.phases[1:])), later, 1.0) is None  # other mesh
     assert secant(dataclasses.replace(later, point=None), later, 1.0) is None
     assert secant(paper_run(0.0).plan, later, 1.0) is None  # no terrain constraint: other multipliers
-    assert secant(later, later, float("nan")) is None
+    other_m = dataclasses.replace(later.point, m=later.point.m + 1)
+    assert secant(dataclasses.replace(later, point=other_m), later, 1.0) is None
+
+
+@pytest.mark.parametrize("earlier, ratio, message", [
+    ("a plan", 1.0, "secant: earlier must be a Plan, got str"),
+    (None, float("nan"), "secant: ratio = nan: must be a finite number"),
+    (None, "1", "secant: ratio = '1': must be a finite number"),
+])
+def test_secant_names_what_it_was_given_instead_of_plans_or_a_ratio(paper_run, earlier, ratio, message):
+    later = paper_run(40.0).plan
+    with pytest.raises((TypeError, ValueError), match=re.escape(message)):
+        secant(later if earlier is None else earlier, later, ratio)
 
 
 def test_plan_and_run_result_round_trip_through_their_dicts(paper_run):
