@@ -73,15 +73,16 @@ def cold_solves() -> None:
 
 def warm_step() -> None:
     print(f"\nWarm step h_t = 30 -> 40 m from the solved neighbour ({load()}); median of {REPEATS} (Python: one)")
+    neighbours = {backend: cold({"terrain.height": 30.0, "solver.backend": backend})[0]
+                  for backend in ("python", "compiled")}
     for backend, hessian in (("python", "lbfgs"), ("compiled", "lbfgs"), ("compiled", "auto")):
-        neighbour, _ = cold({"terrain.height": 30.0, "solver.backend": backend})
         out, wall = cold({"terrain.height": 40.0, "solver.backend": backend, "solver.hessian": hessian},
-                         start=neighbour.plan, repeats=REPEATS if backend == "compiled" else 1)
+                         start=neighbours[backend].plan, repeats=REPEATS if backend == "compiled" else 1)
         print(f"{backend + ', ' + hessian:<16} {out.ipopt.iterations:>3} iterations {wall:>6.2f} s  J {out.J:.9f}"
               f"  ({out.hessian} Hessian)", flush=True)
     earlier, _ = cold({"terrain.height": 20.0})
-    neighbour, _ = cold({"terrain.height": 30.0})
-    out, wall = cold({"terrain.height": 40.0}, start=secant(earlier.plan, neighbour.plan, 1.0), repeats=REPEATS)
+    out, wall = cold({"terrain.height": 40.0}, start=secant(earlier.plan, neighbours["compiled"].plan, 1.0),
+                     repeats=REPEATS)
     print(f"{'compiled, auto':<16} {out.ipopt.iterations:>3} iterations {wall:>6.2f} s  J {out.J:.9f}"
           f"  ({out.hessian} Hessian), from the secant of the solved 20 and 30 m plans", flush=True)
 
