@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import multiprocessing
 import signal
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, wait
 from dataclasses import dataclass
 
 import numpy as np
@@ -145,6 +145,7 @@ class ThreadIntegrator:
     def integrate(self, batches: list[Batch], sensitivities: bool = True) -> IntervalBatch:
         blocks = _blocks(batches, len(self.intervals))
         futures = [self.pool.submit(_integrate, iv, block, sensitivities) for iv, block in zip(self.intervals, blocks)]
+        wait(futures)  # a block that fails is raised once every instance is idle: the next call reuses them
         return IntervalBatch.concatenate([f.result() for f in futures])
 
     def close(self) -> None:

@@ -2,6 +2,7 @@
 
 import dataclasses
 import math
+import time
 import types
 
 import numpy as np
@@ -13,7 +14,8 @@ from nlp_checks import derivatives_and_differences
 from towcable.model.cable_fmu import CableFMU
 from towcable.optimizer import nlp
 from towcable.optimizer.nlp import IterationRecord, converging_linearly, solve
-from towcable.optimizer.parallel import ProcessIntegrator, ThreadIntegrator
+from towcable.fmi import FMUDiscard
+from towcable.optimizer.parallel import Batch, ProcessIntegrator, ThreadIntegrator
 from towcable.optimizer.plan import PhasePlan, Plan
 from towcable.optimizer.problem import OCP, Constraint, Discretisation, Phase, control_effort
 from towcable.optimizer.mesh import halve
@@ -362,6 +364,46 @@ def test_worker_threads_and_processes_give_the_serial_constraints_and_jacobian(b
     assert np.array_equal(serial.jac, parallel.jac)
     close(serial)
     close(parallel)
+
+
+class _StubFMU:
+    def __init__(self, name: str):
+        self.name = name
+
+    def factory(self, name: str):
+        return lambda: _StubFMU(name)
+
+    def set_tunable(self, values) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+class _FailingOrSlow:
+    """A shooting interval that fails at once on the main FMU instance and takes 0.3 s on the others."""
+
+    finished: list = []
+
+    def __init__(self, fmu, controls=(), signals=(), steps=1, u=np.zeros(0)):
+        self.fmu, self.controls, self.signals, self.steps, self.u = fmu, controls, signals, steps, u
+
+    def integrate_batch(self, x0, u_a, u_b, h, sensitivities=True):
+        if self.fmu.name == "main":
+            raise FMUDiscard("outside the model's domain")
+        time.sleep(0.3)
+        self.finished.append(self.fmu.name)
+
+
+def test_a_failed_block_is_raised_only_once_every_worker_thread_is_idle():
+    """The next evaluation gives each FMU instance to a thread again: one still integrating
+    the failed evaluation's block would share its instance with another thread."""
+    integrator = ThreadIntegrator(_FailingOrSlow(_StubFMU("main")), 2)
+    batch = Batch({}, np.zeros((4, 1)), np.zeros((4, 1)), np.zeros((4, 1)), np.ones(4))
+    with pytest.raises(FMUDiscard):
+        integrator.integrate([batch])
+    assert _FailingOrSlow.finished == ["towcable-thread"]
+    integrator.close()
 
 
 def test_step_doubling_refines_until_the_tip_error_meets_the_tolerance():
