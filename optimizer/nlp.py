@@ -93,6 +93,13 @@ LSQ_MULTIPLIERS_INF_PR = 1e-9
 
 MUMPS_ORDERING = 2  # mumps_pivot_order: AMF (0 AMD, 4 PORD, 6 QAMD, 7 automatic)
 
+# IPOPT asks for the Jacobian only at a trial point it accepts, after the constraints
+# there. Once an iteration's first trial point was accepted, the next one's constraints are
+# evaluated with their sensitivities (the same values): when it is accepted too, as is
+# usual near a solution, the Jacobian is then at hand without a second integration. A trial
+# point rejected costs the sensitivities in vain, so this waits for a full step first.
+FULL_STEP_TRIALS = 1
+
 
 def converging_linearly(history: list[IterationRecord]) -> bool:
     """Whether the last SLOW_WINDOW iterations, feasible and in the end game, shrank the dual
@@ -116,6 +123,7 @@ class _Callbacks:
         self.timed_out = False
         self.stop_when_slow = stop_when_slow
         self.slow = False
+        self.trial_with_jacobian = False  # the next constraints with their sensitivities
 
     def _settled(self) -> bool:
         last = self.history[-SETTLED_WINDOW:]
@@ -132,7 +140,8 @@ class _Callbacks:
         return self.tr.gradient(z)
 
     def constraints(self, z):
-        self.tr.evaluate(z, derivatives=False)
+        self.tr.evaluate(z, derivatives=self.trial_with_jacobian)
+        self.trial_with_jacobian = False  # a second trial point in a line search: its values only
         return self.tr.g
 
     def jacobian(self, z):
@@ -154,6 +163,7 @@ class _Callbacks:
                               float(d_norm), float(regularization_size), float(alpha_du), float(alpha_pr),
                               int(ls_trials), alg_mod == 1, time.perf_counter() - self.t0)
         self.history.append(rec)
+        self.trial_with_jacobian = rec.ls_trials == FULL_STEP_TRIALS and not rec.restoration
         if self.on_iteration:
             self.on_iteration(rec)
         if self._settled():

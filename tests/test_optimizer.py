@@ -366,6 +366,29 @@ def test_worker_threads_and_processes_give_the_serial_constraints_and_jacobian(b
     close(parallel)
 
 
+def _solved_counting_integrations(monkeypatch, full_step_trials: int):
+    """The paper's case solved cold in one pass, and the integrations it took."""
+    monkeypatch.setattr(nlp, "FULL_STEP_TRIALS", full_step_trials)
+    s = towcable.load_scenario("paper", {"terrain.height": 40.0, "solver.workers": 1})
+    with CableFMU(towcable.fmu_build.build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start()) as fmu:
+        out = solve_ocp(pickup_ocp(s, fmu), discretisation(s))
+    assert len({r.iteration for r in out.ipopt.history}) == out.ipopt.iterations + 1  # one pass
+    return out.ipopt, out.timing["evaluations"]
+
+
+def test_after_a_full_step_the_next_trial_points_jacobian_comes_with_its_constraints(monkeypatch):
+    """The same iterates bit for bit, and one integration fewer for each trial point that
+    followed a full step and was accepted (IPOPT then asks for its Jacobian)."""
+    fused, fused_integrations = _solved_counting_integrations(monkeypatch, nlp.FULL_STEP_TRIALS)
+    plain, plain_integrations = _solved_counting_integrations(monkeypatch, -1)  # never: ls_trials >= 0
+    assert plain.converged and np.array_equal(plain.z, fused.z) and plain.iterations == fused.iterations
+    h = fused.history
+    saved = sum(1 for before, now in zip(h, h[1:]) if before.ls_trials == 1 and not before.restoration
+                and now.ls_trials == 1)
+    assert saved >= 5
+    assert fused_integrations == plain_integrations - saved
+
+
 class _StubFMU:
     def __init__(self, name: str):
         self.name = name
