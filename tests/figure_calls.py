@@ -23,3 +23,10 @@ def received(payload) -> tuple[float, float]:
 
 def fail_unpicklably() -> None:
     raise Unpicklable()
+
+
+def imported(module: str) -> bool:
+    """Whether the module was imported here before this call."""
+    import sys
+
+    return module in sys.modules

@@ -82,6 +82,23 @@ def test_arguments_larger_than_the_pipe_do_not_hold_the_caller_while_the_process
     assert began - returned > 0.1  # start() returned before the process took the call in
 
 
+def test_the_modules_of_the_objects_a_call_will_be_given_are_imported_ahead():
+    with FigureProcess(preload=("towcable.scenario",)) as figures:
+        assert _draw(figures, "figure_calls", "imported", "towcable.scenario")
+    with FigureProcess() as figures:
+        assert not _draw(figures, "figure_calls", "imported", "towcable.scenario")
+
+
+def test_a_calls_arguments_leave_no_file_behind():
+    with FigureProcess() as figures:
+        folder = figures._folder
+        assert _draw(figures, "figure_calls", "received", np.ones(3))[1] == 3.0
+        assert os.listdir(folder) == []  # taken in and removed
+        figures.start("figure_calls", "pid_after", 5.0)  # under way when the work beside it fails
+        figures._process.kill()
+    assert not os.path.exists(folder)
+
+
 def test_arguments_that_cannot_be_sent_are_refused_by_start():
     with FigureProcess() as figures:
         with pytest.raises(AttributeError, match="local object"):
@@ -128,12 +145,13 @@ def test_the_figure_process_ends_quietly_when_its_parent_is_killed():
         figures.start("os", "getpid")
         figures.result()
         figures.start("figure_calls", "pid_after", 1.0)
-        print(figures._process.pid, flush=True)
+        print(figures._process.pid, figures._folder, flush=True)
         time.sleep(60)
     """)
     parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                               text=True, env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
-    child = int(parent.stdout.readline())
+    child, folder = parent.stdout.readline().split()
+    child = int(child)
     parent.kill()
     _, err = parent.communicate(timeout=30)
     for _ in range(100):  # it answers its call into the closed connection, then ends
@@ -145,3 +163,4 @@ def test_the_figure_process_ends_quietly_when_its_parent_is_killed():
     else:
         pytest.fail("the figure process outlived its parent by 10 s")
     assert "Traceback" not in err
+    assert not os.path.exists(folder)  # its calls' folder went with it

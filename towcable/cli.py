@@ -145,7 +145,9 @@ def _solve_overrides(args) -> dict:
 def cmd_solve(args) -> int:
     from towcable.figure_process import FigureProcess
 
-    with FigureProcess() as figures:  # first: matplotlib loads there beside this process's imports
+    # first: matplotlib loads there beside this process's imports, and the modules of the
+    # plan and the scenario it will be given
+    with FigureProcess(preload=("towcable.scenario", "towcable.optimizer.plan")) as figures:
         return _solve(args, figures)
 
 

@@ -1,7 +1,12 @@
 """Figures drawn in a process of their own, started before the work whose results they
 show: matplotlib's import (about half a second) and its first draw then run beside that
 work, on a core it leaves idle, and the drawing beside what follows it (the log). If the
-figure process is gone (it failed to start, or was killed), its figures are drawn here."""
+figure process is gone (it failed to start, or was killed), its figures are drawn here.
+
+A call's arguments (a trajectory is about 1 MB) go through a file, and only its name
+through the pipe: written into the pipe, which holds 64 kB, they would either hold the
+caller until the process reads them or, from a thread, take the caller's lock at every
+64 kB while the caller computes."""
 
 from __future__ import annotations
 
@@ -9,9 +14,10 @@ import io
 import multiprocessing
 import os
 import pickle
+import shutil
 import subprocess
 import sys
-import threading
+import tempfile
 import traceback
 from importlib import import_module
 from multiprocessing.connection import Connection
@@ -57,18 +63,38 @@ def _error_reply(e: Exception) -> tuple:
     return "error", e, trace
 
 
-def _serve(conn: Connection, nice: int) -> None:
-    """The figure process: (module, name, args, kwargs) in, ("ok", result) or ("error",
-    exception, traceback) out, until the parent closes the connection or is gone."""
+def _taken(path: str) -> tuple:
+    """The call pickled in the file at path, which is removed."""
+    try:
+        with open(path, "rb") as f:
+            return pickle.load(f)
+    finally:
+        os.remove(path)
+
+
+def _serve(conn: Connection, nice: int, folder: str, preload: list[str]) -> None:
+    """The figure process: the name of a file holding (module, name, args, kwargs) in,
+    ("ok", result) or ("error", exception, traceback) out, until the parent closes the
+    connection or is gone; then its folder of calls goes too."""
     os.nice(nice)
     _warm_up()
+    for module in preload:
+        import_module(module)
+    try:
+        _answer(conn)
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def _answer(conn: Connection) -> None:
+    """The calls answered, until the parent closes the connection or is gone."""
     while True:
         try:
-            call = conn.recv()
+            path = conn.recv_bytes().decode()
         except (EOFError, OSError):
             return
         try:
-            reply = ("ok", _call(*call))
+            reply = ("ok", _call(*_taken(path)))
         except Exception as e:  # raised in the parent
             reply = _error_reply(e)
         try:
@@ -83,15 +109,18 @@ class FigureProcess:
     call at a time; result() waits for it. The parent need not import the module, nor so
     matplotlib."""
 
-    def __init__(self, nice: int = NICE) -> None:
+    def __init__(self, nice: int = NICE, preload: tuple[str, ...] = ()) -> None:
+        """preload: modules the process imports after its warm-up, those of the objects its
+        first call will be given (so that taking the call in does not import them)."""
         self._conn, child = multiprocessing.Pipe()
+        self._folder = tempfile.mkdtemp(prefix="towcable-figures-")  # the calls' arguments
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}  # the modules this one sees
-        self._process = subprocess.Popen([sys.executable, "-P", "-m", __name__, str(child.fileno()), str(nice)],
-                                         pass_fds=(child.fileno(),), stdin=subprocess.DEVNULL, env=env,
+        self._process = subprocess.Popen([sys.executable, "-P", "-m", __name__, str(child.fileno()), str(nice),
+                                          self._folder, *preload], pass_fds=(child.fileno(),),
+                                         stdin=subprocess.DEVNULL, env=env,
                                          start_new_session=True)  # Ctrl-C is for this process, not for it
         child.close()
         self._call: tuple | None = None  # the call started, its result not yet taken
-        self._sending: threading.Thread | None = None
         self._gone = False
 
     @property
@@ -105,24 +134,20 @@ class FigureProcess:
         call = (module, name, args, kwargs)
         message = pickle.dumps(call)  # arguments that cannot be sent fail here
         self._call = call
-        if not self._gone:  # written beside the caller: the pipe holds less than the arguments
-            self._sending = threading.Thread(target=self._send, args=(message,), daemon=True)
-            self._sending.start()
-
-    def _send(self, message: bytes) -> None:
-        try:
-            self._conn.send_bytes(message)
-        except OSError:  # the figure process is gone
-            self._gone = True
+        if not self._gone:
+            fd, path = tempfile.mkstemp(suffix=".pickle", dir=self._folder)
+            with os.fdopen(fd, "wb") as f:
+                f.write(message)
+            try:
+                self._conn.send_bytes(path.encode())
+            except OSError:  # the figure process is gone
+                self._gone = True
 
     def result(self) -> Any:
         """The started call's result; its exception raised here if it failed."""
         if self._call is None:
             raise RuntimeError("no figure call started")
         call, self._call = self._call, None
-        if self._sending is not None:
-            self._sending.join()
-            self._sending = None
         if not self._gone:
             try:
                 reply = self._conn.recv()
@@ -142,6 +167,7 @@ class FigureProcess:
         self._conn.close()
         self._process.terminate()
         self._process.wait()
+        shutil.rmtree(self._folder, ignore_errors=True)
 
     def __enter__(self) -> FigureProcess:
         return self
@@ -151,4 +177,5 @@ class FigureProcess:
 
 
 if __name__ == "__main__":  # the module's own names, not __main__'s, in what the process sends
-    import_module("towcable.figure_process")._serve(Connection(int(sys.argv[1])), int(sys.argv[2]))
+    import_module("towcable.figure_process")._serve(Connection(int(sys.argv[1])), int(sys.argv[2]), sys.argv[3],
+                                                    sys.argv[4:])
