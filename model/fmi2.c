@@ -618,6 +618,23 @@ static void products(const Jacobian *j, const double *seed, const fmi2ValueRefer
     }
 }
 
+/* The column of known k for the unknowns, as products() gives it for a unit seed (a
+ * column times 1.0 is the column), checking each unknown on the way. */
+static fmi2Status column(Instance *c, int k, const fmi2ValueReference unknown[], size_t n, fmi2Real value[])
+{
+    const double *col = c->jacobian.columns[k];
+    const fmi2ValueReference known = known_vr(k);
+    size_t i;
+    for (i = 0; i < n; i++) {
+        fmi2ValueReference vr = unknown[i];
+        if (bad_vr(c, "fmi2GetDirectionalDerivative", vr, N_REALS)) return fmi2Error;
+        if (REAL_VARS[vr].kind == KIND_PARAMETER)
+            return fail(c, "fmi2GetDirectionalDerivative: %s is a parameter, not an unknown", REAL_VARS[vr].name);
+        value[i] = is_known(vr) ? (vr == known ? 1.0 : 0.0) : col[vr];
+    }
+    return fmi2OK;
+}
+
 /* One evaluation along the seeds, which gives the directional derivatives of the
  * derivatives and outputs. */
 static fmi2Status evaluate_along(Instance *c, const double *seed, const fmi2ValueReference unknown[], size_t n,
@@ -663,6 +680,11 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
                        "(providesDirectionalDerivative=\"false\"); approximate them by finite differences");
     if ((nKnown > 0 && (!vKnown_ref || !dvKnown)) || (nUnknown > 0 && (!vUnknown_ref || !dvUnknown)))
         return fail(c, "fmi2GetDirectionalDerivative: null argument");
+    if (asks_a_column(nKnown, dvKnown) && vKnown_ref[0] < N_REALS && is_known(vKnown_ref[0])) {
+        if (c->jacobian.state == JACOBIAN_UNASKED || c->jacobian.state == JACOBIAN_ASKED) compute_jacobian(c);
+        if (c->jacobian.state == JACOBIAN_KNOWN)
+            return column(c, known_index(vKnown_ref[0]), vUnknown_ref, nUnknown, dvUnknown);
+    }
     for (k = 0; k < nKnown; k++) {
         fmi2ValueReference v = vKnown_ref[k];
         if (bad_vr(c, "fmi2GetDirectionalDerivative", v, N_REALS)) return fmi2Error;

@@ -72,6 +72,9 @@ def test_calls_in_the_wrong_mode_are_refused(fmu_path):
         fmu.initialize()
         with pytest.raises(FMUError, match="is not a state or an input"):
             fmu.directional(["der(omega[1])"], ["m_end"], np.ones(1))
+        fmu.initialize()
+        with pytest.raises(FMUError, match="m_end is a parameter, not an unknown"):  # a column asked
+            fmu.directional(["der(omega[1])", "m_end"], ["theta[1]"], np.ones(1))
     finally:
         fmu.close()
 
