@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
 import sys
@@ -503,5 +504,14 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
 
+def console() -> None:
+    """The `towcable` command: main, then the process's end without the cyclic collector's last
+    walk over every object the run made (0.03 to 0.04 s of a solve's end); what a run must
+    close (logs, files, FMU instances) it closes itself before."""
+    code = main()
+    gc.freeze()
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console()
