@@ -10,6 +10,7 @@ are processes."""
 from __future__ import annotations
 
 import multiprocessing
+import multiprocessing.util
 import signal
 from concurrent.futures import ThreadPoolExecutor, wait
 from dataclasses import dataclass
@@ -93,10 +94,12 @@ def interval_class(backend: str) -> type[Interval]:
 
 
 def _start_worker(factory, backend, controls, signals, steps, inputs) -> None:
-    """A worker's start: Ctrl-C is for the parent, which stops IPOPT after the iteration."""
+    """A worker's start: Ctrl-C is for the parent, which stops IPOPT after the iteration.
+    Its FMU instance is closed (its unpacked folder removed) when the worker ends."""
     global _worker
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _worker = interval_class(backend)(factory(), controls, signals, steps, inputs)
+    multiprocessing.util.Finalize(_worker, _worker.fmu.close, exitpriority=10)
 
 
 def _integrate_block(block: tuple[list[Batch], bool]):
@@ -126,7 +129,9 @@ class ProcessIntegrator:
         return IntervalBatch.concatenate(parts)
 
     def close(self) -> None:
-        self.pool.terminate()
+        """Ends the workers once their tasks are done (an evaluation's, at most), so that
+        each closes its FMU instance; terminated, they would leave its folder behind."""
+        self.pool.close()
         self.pool.join()
 
 

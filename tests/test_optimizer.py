@@ -2,6 +2,7 @@
 
 import dataclasses
 import math
+import tempfile
 import time
 import types
 
@@ -364,6 +365,19 @@ def test_worker_threads_and_processes_give_the_serial_constraints_and_jacobian(b
     assert np.array_equal(serial.jac, parallel.jac)
     close(serial)
     close(parallel)
+
+
+def test_worker_processes_close_their_fmu_instances(monkeypatch, tmp_path):
+    """Each worker process unpacks the FMU into a folder of its own; closing the pool ends
+    the workers so that they remove it."""
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    tr = transcription({"terrain.height": 40.0, "solver.intervals_per_phase": 3, "solver.workers": 2,
+                        "solver.backend": "python"})
+    assert isinstance(tr.integrator, ProcessIntegrator)
+    tr.evaluate(tr.guess(), derivatives=False)
+    assert len(list(tmp_path.glob("towcable-fmu-*"))) == 3  # the main instance's and the two workers'
+    close(tr)
+    assert list(tmp_path.glob("towcable-fmu-*")) == []
 
 
 def _solved_counting_integrations(monkeypatch, full_step_trials: int):
