@@ -618,6 +618,16 @@ static void products(const Jacobian *j, const double *seed, const fmi2ValueRefer
     }
 }
 
+/* Whether vr cannot be an unknown of a directional derivative (then the instance says
+ * why and is in the error state). */
+static int bad_unknown(Instance *c, fmi2ValueReference vr)
+{
+    if (bad_vr(c, "fmi2GetDirectionalDerivative", vr, N_REALS)) return 1;
+    if (REAL_VARS[vr].kind != KIND_PARAMETER) return 0;
+    fail(c, "fmi2GetDirectionalDerivative: %s is a parameter, not an unknown", REAL_VARS[vr].name);
+    return 1;
+}
+
 /* The column of known k for the unknowns, as products() gives it for a unit seed (a
  * column times 1.0 is the column), checking each unknown on the way. */
 static fmi2Status column(Instance *c, int k, const fmi2ValueReference unknown[], size_t n, fmi2Real value[])
@@ -627,9 +637,7 @@ static fmi2Status column(Instance *c, int k, const fmi2ValueReference unknown[],
     size_t i;
     for (i = 0; i < n; i++) {
         fmi2ValueReference vr = unknown[i];
-        if (bad_vr(c, "fmi2GetDirectionalDerivative", vr, N_REALS)) return fmi2Error;
-        if (REAL_VARS[vr].kind == KIND_PARAMETER)
-            return fail(c, "fmi2GetDirectionalDerivative: %s is a parameter, not an unknown", REAL_VARS[vr].name);
+        if (bad_unknown(c, vr)) return fmi2Error;
         value[i] = is_known(vr) ? (vr == known ? 1.0 : 0.0) : col[vr];
     }
     return fmi2OK;
@@ -692,12 +700,8 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
             return fail(c, "fmi2GetDirectionalDerivative: %s is not a state or an input", REAL_VARS[v].name);
         seed[known_index(v)] += dvKnown[k];
     }
-    for (k = 0; k < nUnknown; k++) {
-        fmi2ValueReference v = vUnknown_ref[k];
-        if (bad_vr(c, "fmi2GetDirectionalDerivative", v, N_REALS)) return fmi2Error;
-        if (REAL_VARS[v].kind == KIND_PARAMETER)
-            return fail(c, "fmi2GetDirectionalDerivative: %s is a parameter, not an unknown", REAL_VARS[v].name);
-    }
+    for (k = 0; k < nUnknown; k++)
+        if (bad_unknown(c, vUnknown_ref[k])) return fmi2Error;
     if (c->jacobian.state == JACOBIAN_ASKED
         || (c->jacobian.state == JACOBIAN_UNASKED && asks_a_column(nKnown, dvKnown)))
         compute_jacobian(c);
