@@ -89,6 +89,13 @@ def test_the_modules_of_the_objects_a_call_will_be_given_are_imported_ahead():
         assert not _draw(figures, "figure_calls", "imported", "towcable.scenario")
 
 
+def test_a_module_to_preload_that_cannot_be_imported_leaves_the_process_serving():
+    with FigureProcess(preload=("no_such_module",)) as figures:
+        assert _draw(figures, "os", "getpid") != os.getpid()
+        with pytest.raises(ModuleNotFoundError, match="no_such_module"):
+            _draw(figures, "no_such_module", "anything")
+
+
 def test_a_calls_arguments_leave_no_file_behind():
     with FigureProcess() as figures:
         folder = figures._folder

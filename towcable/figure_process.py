@@ -79,7 +79,10 @@ def _serve(conn: Connection, nice: int, folder: str, preload: list[str]) -> None
     os.nice(nice)
     _warm_up()
     for module in preload:
-        import_module(module)
+        try:
+            import_module(module)
+        except ImportError:  # left to the call that needs it, whose error goes to the parent
+            pass
     try:
         _answer(conn)
     finally:
