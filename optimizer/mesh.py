@@ -152,6 +152,9 @@ def refine(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(
     retried once from `start` on disc halved: a control space too coarse for the problem.
     on_converged: called with each converged solve of a mesh before its estimate, the
     answer unless the estimate refines the mesh (e.g. to start work on it meanwhile)."""
+    for name, callback in (("on_pass", on_pass), ("on_iteration", on_iteration), ("on_converged", on_converged)):
+        if callback is not None and not callable(callback):
+            raise TypeError(f"refine: {name} must be a function or None, got {type(callback).__name__}")
     t0 = time.perf_counter()
     iterations = 0
 

@@ -169,6 +169,13 @@ def test_each_converged_mesh_is_handed_over_before_its_estimate(fmu_path):
     assert events[-2][1] is out.result
 
 
+@pytest.mark.parametrize("name", ["on_pass", "on_iteration", "on_converged"])
+def test_a_callback_that_is_not_a_function_is_refused_by_name_before_any_solve(fmu_path, name):
+    with CableFMU(fmu_path(1)) as fmu:
+        with pytest.raises(TypeError, match=f"refine: {name} must be a function or None, got int"):
+            refine(reel_double_integrator(fmu), Discretisation((4,)), **{name: 1})
+
+
 def test_strong_wind_plan_refined_costs_less_with_its_estimate_below_the_tolerance(strong_wind):
     today, refined, _ = strong_wind
     assert refined.verified and refined.summary["mesh_passes"] >= 1
