@@ -17,8 +17,11 @@ import numpy as np
 
 CFLAGS = ["-std=c11", "-O3", "-fPIC", "-shared", "-Wall", "-Wextra"]
 FMI_HEADERS = Path(fmpy.__file__).parent / "c-code"
-DOPRI5_HEADER = Path(__file__).parent / "native" / "dopri5.h"
+NATIVE_DIR = Path(__file__).parent / "native"
+DOPRI5_HEADER = NATIVE_DIR / "dopri5.h"
 """The Dormand-Prince stepper, shared by the compiled integrator and the FMUs' embedded solver."""
+VECTOR_CLONES_HEADER = NATIVE_DIR / "vector_clones.h"
+"""VECTOR_CLONES: a hot function compiled for AVX2 and for any CPU, shared by the kernels and the FMUs."""
 
 
 class NativeBuildError(RuntimeError):
@@ -82,8 +85,8 @@ def built(source: Path, headers: tuple[Path, ...] = ()) -> Path:
         target.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(prefix="towcable-native-") as tmp:
             out = Path(tmp) / target.name
-            cmd = compiler() + CFLAGS + ["-I", str(FMI_HEADERS), "-I", str(source.parent), "-o", str(out),
-                                          str(source), "-lm"]
+            includes = ["-I", str(FMI_HEADERS), "-I", str(NATIVE_DIR), "-I", str(source.parent)]
+            cmd = compiler() + CFLAGS + includes + ["-o", str(out), str(source), "-lm"]
             result = subprocess.run(cmd, capture_output=True, text=True)
             if result.returncode != 0:
                 raise NativeBuildError(f"compiling {source.name} failed:\n{' '.join(cmd)}\n{result.stderr}")

@@ -25,7 +25,7 @@ import fmpy
 from fmpy.validation import validate_fmu
 
 from towcable import fmi, model
-from towcable.fmi.native import DOPRI5_HEADER, cache_root, compiler, compiler_version
+from towcable.fmi.native import DOPRI5_HEADER, VECTOR_CLONES_HEADER, cache_root, compiler, compiler_version
 from towcable.fmu_build.c_header import c_header
 from towcable.fmu_build.c_tables import c_tables
 from towcable.fmu_build.model_description import initial_unknowns, model_description
@@ -35,7 +35,9 @@ from towcable.model import VariableTable
 CFLAGS = ["-std=c11", "-O3", "-fPIC", "-shared", "-Wall", "-Wextra"]
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 HEADER_NAME = "towcable_variables.h"
-SOLVER_HEADERS = (DOPRI5_HEADER,)  # the Co-Simulation glue's embedded solver steps as the compiled integrator
+# shared with the compiled helpers: the Co-Simulation glue's embedded solver steps as the compiled integrator,
+# and the Jacobian is vectorised as the shooting kernel
+SHARED_HEADERS = (DOPRI5_HEADER, VECTOR_CLONES_HEADER)
 
 
 class BuildError(RuntimeError):
@@ -95,7 +97,7 @@ def source_key(sources: ModelSources, identifier: str) -> str:
         h.update(compiler_version())
     except (OSError, subprocess.CalledProcessError) as e:
         raise BuildError(f"no working C compiler ({' '.join(compiler())}): {e}") from e
-    files = [*sources.c_files, *sources.h_files, *SOLVER_HEADERS, *sources.table().source_paths,
+    files = [*sources.c_files, *sources.h_files, *SHARED_HEADERS, *sources.table().source_paths,
              model.SOURCE_DIR / "variables.py"]
     files += sorted(Path(__file__).parent.glob("*.py"))
     files += sorted(Path(fmi.__file__).parent.glob("*.py"))  # the probing runtime shapes the derived data
@@ -106,13 +108,23 @@ def source_key(sources: ModelSources, identifier: str) -> str:
 
 
 def _compile(staging: Path, sources: ModelSources, ident: str) -> None:
+    """The C files compiled side by side (the model's Jacobian, vectorised twice, takes
+    longest), then linked into the FMU's shared library."""
     out = staging / "binaries" / fmpy.platform / f"{ident}{fmpy.sharedLibraryExtension}"
     out.parent.mkdir(parents=True, exist_ok=True)
-    src = staging / "sources"
-    cmd = compiler() + CFLAGS + ["-I", str(src), "-o", str(out), *(str(src / f.name) for f in sources.c_files), "-lm"]
-    result = subprocess.run(cmd, capture_output=True, text=True)
+    src, objects = staging / "sources", staging.with_name(f"{staging.name}-objects")  # not in the FMU
+    objects.mkdir()
+    commands = [compiler() + CFLAGS + ["-I", str(src), "-c", str(src / f.name), "-o", str(objects / f"{f.stem}.o")]
+                for f in sources.c_files]
+    running = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) for cmd in commands]
+    finished = [(cmd, *p.communicate(), p.returncode) for cmd, p in zip(commands, running)]  # all, before any raise
+    link = compiler() + CFLAGS + ["-o", str(out), *(str(objects / f"{f.stem}.o") for f in sources.c_files), "-lm"]
+    for cmd, output, _, returncode in finished:
+        if returncode != 0:
+            raise BuildError(f"compiling the model failed:\n{' '.join(cmd)}\n{output}")
+    result = subprocess.run(link, capture_output=True, text=True)
     if result.returncode != 0:
-        raise BuildError(f"compiling the model failed:\n{' '.join(cmd)}\n{result.stderr}")
+        raise BuildError(f"linking the model failed:\n{' '.join(link)}\n{result.stderr}")
 
 
 def _zip(staging: Path, target: Path) -> None:
@@ -127,7 +139,7 @@ def _stage(staging: Path, sources: ModelSources, table: VariableTable, guid: str
     """Writes and compiles the FMU's tree in staging; returns the zipped FMU."""
     src = staging / "sources"
     src.mkdir(parents=True, exist_ok=True)
-    for f in (*sources.c_files, *sources.h_files, *SOLVER_HEADERS):
+    for f in (*sources.c_files, *sources.h_files, *SHARED_HEADERS):
         shutil.copy(f, src / f.name)
     fmi_headers = Path(fmpy.__file__).parent / "c-code"
     for name in FMI_HEADERS:

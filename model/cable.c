@@ -23,6 +23,7 @@
 #include "dual.h"
 #include "cable_loads.h"
 #include "dense_lu.h"
+#include "vector_clones.h"
 
 #include <math.h>
 #include <string.h>
@@ -342,9 +343,10 @@ static void chain_store(const Chain *k, int which, CableOutputs *y)
 /* The equations at (x, u) with a unit seed on each of the knowns first, first + 1, ...
  * (the states, then the inputs): tangent i holds the derivatives by known first + i,
  * and is zero past the last known. `again`: k holds a pass at this same point, whose
- * factors of the mass matrices this one reuses. */
-static CableStatus cable_jacobian_pass(const CableParams *p, const double *x, const double *u, int first, int again,
-                                       Chain *k)
+ * factors of the mass matrices this one reuses. Its four tangents go in one AVX2 register
+ * where the CPU has it (vector_clones.h). */
+VECTOR_CLONES static CableStatus cable_jacobian_pass(const CableParams *p, const double *x, const double *u,
+                                                   int first, int again, Chain *k)
 {
     const int nx = CABLE_NX(p->n);
     int i;

@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 
 from towcable.fmi import FMUInstance
-from towcable.fmi.native import doubles, load, pointer
+from towcable.fmi.native import VECTOR_CLONES_HEADER, doubles, load, pointer
 from towcable.optimizer.shooting import Interval, IntervalBatch, IntervalResult
 
 NATIVE = Path(__file__).parent / "native"
-SOURCES = (NATIVE / "shooting.c", (NATIVE / "shooting.h",))  # the kernel's source and the headers it includes
+SOURCES = (NATIVE / "shooting.c", (NATIVE / "shooting.h", VECTOR_CLONES_HEADER))  # the source, the headers it includes
 MESSAGE_SIZE = 256
 
 

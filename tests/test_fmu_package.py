@@ -2,8 +2,10 @@
 restores its state, and rebuilds from the sources it carries."""
 
 import ctypes
+import platform
 import shutil
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -91,3 +93,13 @@ def test_fmu_rebuilds_from_its_own_sources(fmu_path, tmp_path):
         u = np.array([0.3, 0.0, 0.0])
         assert copy.x0 == pytest.approx(original.x0, rel=1e-13)
         assert copy.derivatives(x, u) == pytest.approx(original.derivatives(x, u), rel=1e-13, abs=1e-15)
+
+
+@pytest.mark.skipif(platform.machine() != "x86_64" or platform.libc_ver()[0] != "glibc",
+                    reason="clones for AVX2 on x86-64 glibc only")
+def test_fmu_jacobian_is_compiled_for_avx2_and_for_any_cpu(fmu_path, tmp_path):
+    """The loader picks the running CPU's clone; both give the same columns bit for bit
+    (test_fmu_jacobian_cache compares them with single-tangent evaluations)."""
+    unzipped = Path(extract(str(fmu_path(4)), unzipdir=str(tmp_path / "fmu")))
+    binary = next((unzipped / "binaries").rglob("*.so")).read_bytes()
+    assert b"cable_jacobian_pass.avx2\0" in binary and b"cable_jacobian_pass.default\0" in binary

@@ -130,3 +130,19 @@ def test_a_table_with_two_states_swapped_does_not_build(tmp_path):
     message = str(e.value)
     assert "cable.h: CABLE_L1(n) is not 9, the index of state l1 in variables.toml (n = 2)" in message
     assert "cable.h: CABLE_L1_DOT(n) is not 8, the index of state l1_dot in variables.toml (n = 2)" in message
+
+
+def test_a_model_that_does_not_compile_names_the_file_and_the_compilers_message(tmp_path):
+    folder = tmp_path / "cable"
+    folder.mkdir()
+    for name in (*model.C_SOURCES, *model.C_HEADERS):
+        if name not in (*model.GLUE_SOURCES, *model.GLUE_HEADERS):
+            shutil.copy(model.SOURCE_DIR / name, folder / name)
+    shutil.copy(model.TABLE_PATH, folder / "variables.toml")
+    with (folder / "cable.c").open("a") as f:
+        f.write('\n#error "a line that stops the compiler"\n')
+    with pytest.raises(BuildError) as e:
+        build_model_fmu(folder, "Broken", n=2, settings=model.ADAPTER_SETTINGS)
+    message = str(e.value)
+    assert message.startswith("compiling the model failed") and "cable.c" in message
+    assert "a line that stops the compiler" in message

@@ -10,6 +10,7 @@
  * Sensitivities are with respect to z = (x0, u_a, u_b, h), h the interval's length.
  * Matrices are row-major. */
 #include "shooting.h"
+#include "vector_clones.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -119,7 +120,7 @@ static int jacobian(const ShootingModel *m, Work *w, const double *x, int want, 
 
 /* out (rows x nz) = M (rows x nx) * X (nx x nz) + K (rows x nc) * dU(tau), where dU is the
  * derivative of the controls at tau wrt z: (1 - tau) on u_a's columns, tau on u_b's. */
-static void propagate_sensitivity(int rows, int nx, int nc, int nz, const double *M, const double *X,
+VECTOR_CLONES static void propagate_sensitivity(int rows, int nx, int nc, int nz, const double *M, const double *X,
                                   const double *K, double tau, double *out)
 {
     int i, j, l;
