@@ -216,6 +216,10 @@ def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterat
     # iteration 0.9 of MUMPS's automatic choice at 6 links, 0.74 at 20, the same iteration
     # counts and J (AMD and QAMD are as fast or faster, but lead a marginal case astray).
     nlp.add_option("mumps_pivot_order", MUMPS_ORDERING)
+    # The search direction without IPOPT's check of its residuals: MUMPS solves these KKT
+    # systems well enough (the terrain study's J within 2e-12, 273 iterations against 269),
+    # and IPOPT's own time per iteration is about 0.85 of that with the check.
+    nlp.add_option("fast_step_computation", "yes")
     # Near a degenerate optimum the limited-memory Hessian can leave the dual infeasibility
     # stalled for hundreds of iterations: accept after 10 iterations that are feasible to
     # 1e-8, optimal to 1e-3 and no longer change the cost (relative 1e-8). The plan is
