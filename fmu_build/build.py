@@ -64,7 +64,7 @@ def cable_sources(n_links: int, directional_derivatives: bool = True) -> ModelSo
     )
 
 
-def _equilibrium(n_links: int) -> Initialization:
+def cable_initialization(n_links: int) -> Initialization:
     """Newton starts from a trailing cable; the solved angles become theta's start values."""
     theta = [v.name for v in VariableTable(n_links).array("theta")]
 
@@ -86,7 +86,7 @@ def build_fmu(n_links: int = 6, out: str | Path | None = None, force: bool = Fal
     declares providesDirectionalDerivative="false" and refuses them, so that importers'
     finite-difference fallbacks can be tested; it is cached apart from the other."""
     return build(cable_sources(n_links, directional_derivatives), model_identifier(n_links), CABLE_PROBE,
-                 _equilibrium(n_links), out, force)
+                 cable_initialization(n_links), out, force)
 
 
 ELASTIC_SETTINGS = ("start_at_equilibrium", "field_n", "field_x", "field_u", "field_w")

@@ -33,6 +33,9 @@ from towcable.fmu_build.structure import Probe, continuous_dependencies, initial
 from towcable.model import VariableTable
 
 CFLAGS = ["-std=c11", "-O3", "-fPIC", "-shared", "-Wall", "-Wextra"]
+# the FMU probed for its derived data, built in a third of the time: the same arithmetic
+# (ISO C, no contraction), so the same start values bit for bit
+PROBE_CFLAGS = ["-std=c11", "-O1", "-DVECTOR_CLONES=", "-fPIC", "-shared", "-Wall", "-Wextra"]
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 HEADER_NAME = "towcable_variables.h"
 # shared with the compiled helpers: the Co-Simulation glue's embedded solver steps as the compiled integrator,
@@ -92,7 +95,7 @@ def source_key(sources: ModelSources, identifier: str) -> str:
     h = hashlib.sha256()
     h.update(f"id={identifier};c={sources.c_name};n={sources.n};settings={','.join(sources.settings)};"
              f"description={sources.description};directional={sources.directional_derivatives};"
-             f"flags={' '.join(CFLAGS)};fmpy={fmpy.__version__}".encode())
+             f"flags={' '.join(CFLAGS)};probe={' '.join(PROBE_CFLAGS)};fmpy={fmpy.__version__}".encode())
     try:
         h.update(compiler_version())
     except (OSError, subprocess.CalledProcessError) as e:
@@ -107,18 +110,18 @@ def source_key(sources: ModelSources, identifier: str) -> str:
     return h.hexdigest()
 
 
-def _compile(staging: Path, sources: ModelSources, ident: str) -> None:
+def _compile(staging: Path, sources: ModelSources, ident: str, flags: list[str]) -> None:
     """The C files compiled side by side (the model's Jacobian, vectorised twice, takes
     longest), then linked into the FMU's shared library."""
     out = staging / "binaries" / fmpy.platform / f"{ident}{fmpy.sharedLibraryExtension}"
     out.parent.mkdir(parents=True, exist_ok=True)
     src, objects = staging / "sources", staging.with_name(f"{staging.name}-objects")  # not in the FMU
     objects.mkdir()
-    commands = [compiler() + CFLAGS + ["-I", str(src), "-c", str(src / f.name), "-o", str(objects / f"{f.stem}.o")]
+    commands = [compiler() + flags + ["-I", str(src), "-c", str(src / f.name), "-o", str(objects / f"{f.stem}.o")]
                 for f in sources.c_files]
     running = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) for cmd in commands]
     finished = [(cmd, *p.communicate(), p.returncode) for cmd, p in zip(commands, running)]  # all, before any raise
-    link = compiler() + CFLAGS + ["-o", str(out), *(str(objects / f"{f.stem}.o") for f in sources.c_files), "-lm"]
+    link = compiler() + flags + ["-o", str(out), *(str(objects / f"{f.stem}.o") for f in sources.c_files), "-lm"]
     for cmd, output, _, returncode in finished:
         if returncode != 0:
             raise BuildError(f"compiling the model failed:\n{' '.join(cmd)}\n{output}")
@@ -135,7 +138,7 @@ def _zip(staging: Path, target: Path) -> None:
 
 
 def _stage(staging: Path, sources: ModelSources, table: VariableTable, guid: str, ident: str, starts: dict,
-           deps: dict, init_deps: dict) -> Path:
+           deps: dict, init_deps: dict, flags: list[str] = CFLAGS) -> Path:
     """Writes and compiles the FMU's tree in staging; returns the zipped FMU."""
     src = staging / "sources"
     src.mkdir(parents=True, exist_ok=True)
@@ -154,7 +157,7 @@ def _stage(staging: Path, sources: ModelSources, table: VariableTable, guid: str
             sources.directional_derivatives))
     except ValueError as e:
         raise BuildError(f"{sources.table_path}: {e}") from e
-    _compile(staging, sources, ident)
+    _compile(staging, sources, ident, flags)
     fmu = staging.with_suffix(".fmu")
     _zip(staging, fmu)
     return fmu
@@ -182,13 +185,31 @@ def _deliver(target: Path, out: str | Path | None) -> Path:
     return out
 
 
+def derived_data(staging: Path, sources: ModelSources, identifier: str, guid: str, probe: Probe,
+                 initialization: Initialization, flags: list[str] = PROBE_CFLAGS) -> tuple[dict, dict, dict]:
+    """The start values, continuous-time and initial dependencies of the model, from a
+    first FMU without them (always with directional derivatives, which the probe uses)
+    built in staging with `flags`."""
+    table = sources.table()
+    empty = {v.name: [] for v in table.outputs + table.derivatives}
+    no_init = {v.name: [] for v in initial_unknowns(table)}
+    unsolved = {v.name: 0.0 for v in table.states if v.start == "equilibrium"}
+    guesses = {**unsolved, **initialization.guesses}
+    probing = replace(sources, directional_derivatives=True)
+    first = _stage(staging, probing, table, guid, identifier, guesses, empty, no_init, flags)
+    try:
+        computed, deps, init_deps = _probe(first, table, probe, initialization)
+    except fmi.FMUError as e:
+        raise BuildError(f"probing the model failed: {e}") from e
+    return {**guesses, **computed}, deps, init_deps
+
+
 def build(sources: ModelSources, identifier: str, probe: Probe = Probe(),
           initialization: Initialization = Initialization(), out: str | Path | None = None,
           force: bool = False) -> Path:
     """Path of the model's FMU, building it unless an identical build is cached; with
     `out`, a copy is also placed there. Built twice: a first FMU without the derived data
-    is probed for it (computed start values, dependencies; always with directional
-    derivatives, which the probe uses), then the final one is made."""
+    is probed for it (derived_data), then the final one is made."""
     table = sources.table()
     key = source_key(sources, identifier)
     target = cache_dir() / f"{identifier}-{key[:16]}" / f"{identifier}.fmu"
@@ -196,17 +217,7 @@ def build(sources: ModelSources, identifier: str, probe: Probe = Probe(),
         guid = "{" + str(uuid.UUID(key[:32])) + "}"
         with tempfile.TemporaryDirectory(prefix="towcable-build-") as tmp:
             tmp = Path(tmp)
-            empty = {v.name: [] for v in table.outputs + table.derivatives}
-            no_init = {v.name: [] for v in initial_unknowns(table)}
-            unsolved = {v.name: 0.0 for v in table.states if v.start == "equilibrium"}
-            guesses = {**unsolved, **initialization.guesses}
-            probing = replace(sources, directional_derivatives=True)
-            first = _stage(tmp / "probe", probing, table, guid, identifier, guesses, empty, no_init)
-            try:
-                computed, deps, init_deps = _probe(first, table, probe, initialization)
-            except fmi.FMUError as e:
-                raise BuildError(f"probing the model failed: {e}") from e
-            starts = {**guesses, **computed}
+            starts, deps, init_deps = derived_data(tmp / "probe", sources, identifier, guid, probe, initialization)
             final = _stage(tmp / identifier, sources, table, guid, identifier, starts, deps, init_deps)
             problems = validate_fmu(str(final))
             if problems:

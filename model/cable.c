@@ -343,8 +343,8 @@ static void chain_store(const Chain *k, int which, CableOutputs *y)
 /* The equations at (x, u) with a unit seed on each of the knowns first, first + 1, ...
  * (the states, then the inputs): tangent i holds the derivatives by known first + i,
  * and is zero past the last known. `again`: k holds a pass at this same point, whose
- * factors of the mass matrices this one reuses. Its four tangents go in one AVX2 register
- * where the CPU has it (vector_clones.h). */
+ * factors of the mass matrices this one reuses. Compiled for AVX2 too, which takes four
+ * tangents at a time (vector_clones.h). */
 VECTOR_CLONES static CableStatus cable_jacobian_pass(const CableParams *p, const double *x, const double *u,
                                                    int first, int again, Chain *k)
 {

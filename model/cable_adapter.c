@@ -18,11 +18,12 @@
 #include <string.h>
 
 /* The cable's equations once more, over CABLE_JACOBIAN_TANGENTS tangents: Chain,
- * cable_jacobian_pass and chain_store for adapter_jacobian (see cable.h). Four columns
- * a pass keep a dual in registers: the whole Jacobian then takes about 10 (n = 6) or 25
- * (n = 20) single evaluations, where one pass of all 21 or 49 columns, copying its large
- * duals through memory, takes about 25 or 90, more than one evaluation per column. */
-#define CABLE_JACOBIAN_TANGENTS 4
+ * cable_jacobian_pass and chain_store for adapter_jacobian (see cable.h). A few columns
+ * a pass keep a dual in registers, where one pass of all 21 or 49 columns (n = 6, 20),
+ * copying its large duals through memory, takes more than one evaluation per column.
+ * Eight, two AVX2 registers (vector_clones.h), took 0.86 (n = 6) and 0.83 (n = 20) of
+ * the time of four, and twelve or sixteen no less than eight. */
+#define CABLE_JACOBIAN_TANGENTS 8
 #include "cable.c"
 
 #define REACH_SLACK_M 1e-6 /* see captures() */

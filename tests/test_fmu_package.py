@@ -14,6 +14,8 @@ from fmpy.build import build_platform_binary
 from fmpy.validation import validate_fmu
 
 from towcable.fmu_build import build_fmu
+from towcable.fmu_build.build import CABLE_PROBE, FIRST_GUESS_THETA, cable_initialization, cable_sources
+from towcable.fmu_build.package import CFLAGS, PROBE_CFLAGS, derived_data
 from towcable.model.cable_fmu import CableFMU
 
 
@@ -103,3 +105,13 @@ def test_fmu_jacobian_is_compiled_for_avx2_and_for_any_cpu(fmu_path, tmp_path):
     unzipped = Path(extract(str(fmu_path(4)), unzipdir=str(tmp_path / "fmu")))
     binary = next((unzipped / "binaries").rglob("*.so")).read_bytes()
     assert b"cable_jacobian_pass.avx2\0" in binary and b"cable_jacobian_pass.default\0" in binary
+
+
+def test_the_probe_built_for_speed_of_building_gives_the_derived_data_of_a_full_build(tmp_path):
+    """The probing FMU is built at -O1 for any CPU alone; its start values (the solved
+    equilibrium) and dependencies are those of a probe built as the FMU itself, bit for bit."""
+    sources, initialization = cable_sources(2), cable_initialization(2)
+    fast, full = (derived_data(tmp_path / name, sources, "TowCable_n2", "{0}", CABLE_PROBE, initialization, flags)
+                  for name, flags in (("fast", PROBE_CFLAGS), ("full", CFLAGS)))
+    assert fast == full
+    assert fast[0]["theta[1]"] != FIRST_GUESS_THETA and fast[1]

@@ -9,9 +9,11 @@
 
 #include <limits.h> /* defines __GLIBC__ on glibc, whose loader resolves the clones */
 
+#ifndef VECTOR_CLONES /* -DVECTOR_CLONES= builds for any CPU alone */
 #if defined(__x86_64__) && defined(__GLIBC__) && defined(__has_attribute)
 #if __has_attribute(target_clones) && __has_attribute(flatten)
 #define VECTOR_CLONES __attribute__((target_clones("avx2", "default"), flatten))
+#endif
 #endif
 #endif
 #ifndef VECTOR_CLONES
