@@ -118,12 +118,18 @@ def _swap_states(table: str, first: str, second: str) -> str:
     return "".join(blocks)
 
 
-def test_a_table_with_two_states_swapped_does_not_build(tmp_path):
+def _cable_folder(tmp_path: Path) -> Path:
+    """A model folder with the cable's own C files (the glue is added by the build)."""
     folder = tmp_path / "cable"
     folder.mkdir()
     for name in (*model.C_SOURCES, *model.C_HEADERS):
         if name not in (*model.GLUE_SOURCES, *model.GLUE_HEADERS):
             shutil.copy(model.SOURCE_DIR / name, folder / name)
+    return folder
+
+
+def test_a_table_with_two_states_swapped_does_not_build(tmp_path):
+    folder = _cable_folder(tmp_path)
     (folder / "variables.toml").write_text(_swap_states(model.TABLE_PATH.read_text(), "l1", "l1_dot"))
     with pytest.raises(BuildError) as e:
         build_model_fmu(folder, "Swapped", n=2, settings=model.ADAPTER_SETTINGS)
@@ -133,11 +139,7 @@ def test_a_table_with_two_states_swapped_does_not_build(tmp_path):
 
 
 def test_a_model_that_does_not_compile_names_the_file_and_the_compilers_message(tmp_path):
-    folder = tmp_path / "cable"
-    folder.mkdir()
-    for name in (*model.C_SOURCES, *model.C_HEADERS):
-        if name not in (*model.GLUE_SOURCES, *model.GLUE_HEADERS):
-            shutil.copy(model.SOURCE_DIR / name, folder / name)
+    folder = _cable_folder(tmp_path)
     shutil.copy(model.TABLE_PATH, folder / "variables.toml")
     with (folder / "cable.c").open("a") as f:
         f.write('\n#error "a line that stops the compiler"\n')
