@@ -63,8 +63,10 @@ def cold_solves() -> None:
           f"in ms (the split is of the last pass)")
     print(f"{'backend, processes':<26} {'iters':>5} {'wall s':>8} {'per it':>8} {'model':>9} {'assembly':>9}"
           f" {'IPOPT+':>9} {'J':>12}")
-    for backend, workers, hessian in (("python", 1, "auto"), ("python", 2, "auto"), ("compiled", 1, "auto"),
-                                      ("compiled", 2, "auto"), ("compiled", 1, "cost")):
+    # the compiled path first: just after the Python path's two worker processes this machine
+    # runs a solve about 1.25 times as long for some seconds
+    for backend, workers, hessian in (("compiled", 1, "auto"), ("compiled", 2, "auto"), ("compiled", 1, "cost"),
+                                      ("python", 1, "auto"), ("python", 2, "auto")):
         out, wall = cold({"terrain.height": 40.0, "solver.backend": backend, "solver.workers": workers,
                           "solver.hessian": hessian}, repeats=REPEATS if backend == "compiled" else 1)
         label = f"{backend}, {workers}" + (", cost Hessian" if hessian == "cost" else "")
