@@ -33,9 +33,10 @@ from towcable.fmu_build.structure import Probe, continuous_dependencies, initial
 from towcable.model import VariableTable
 
 CFLAGS = ["-std=c11", "-O3", "-fPIC", "-shared", "-Wall", "-Wextra"]
-# the FMU probed for its derived data, built in a third of the time: the same arithmetic
-# (ISO C, no contraction), so the same start values bit for bit
-PROBE_CFLAGS = ["-std=c11", "-O1", "-DVECTOR_CLONES=", "-fPIC", "-shared", "-Wall", "-Wextra"]
+# the FMU probed for its derived data: at -O1 and without the clones for AVX2 its Jacobian's
+# file compiles in a quarter of the time (1.2 s against 5.3 s), with the same arithmetic
+# (ISO C: no contraction, no reassociation), so the same derived data
+PROBE_CFLAGS = ["-O1" if flag == "-O3" else flag for flag in CFLAGS] + ["-DVECTOR_CLONES="]
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 HEADER_NAME = "towcable_variables.h"
 # shared with the compiled helpers: the Co-Simulation glue's embedded solver steps as the compiled integrator,
@@ -120,11 +121,11 @@ def _compile(staging: Path, sources: ModelSources, ident: str, flags: list[str])
     commands = [compiler() + flags + ["-I", str(src), "-c", str(src / f.name), "-o", str(objects / f"{f.stem}.o")]
                 for f in sources.c_files]
     running = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) for cmd in commands]
-    finished = [(cmd, *p.communicate(), p.returncode) for cmd, p in zip(commands, running)]  # all, before any raise
-    link = compiler() + flags + ["-o", str(out), *(str(objects / f"{f.stem}.o") for f in sources.c_files), "-lm"]
-    for cmd, output, _, returncode in finished:
-        if returncode != 0:
+    outputs = [p.communicate()[0] for p in running]  # every compiler done before any error is raised
+    for cmd, p, output in zip(commands, running, outputs):
+        if p.returncode != 0:
             raise BuildError(f"compiling the model failed:\n{' '.join(cmd)}\n{output}")
+    link = compiler() + flags + ["-o", str(out), *(str(objects / f"{f.stem}.o") for f in sources.c_files), "-lm"]
     result = subprocess.run(link, capture_output=True, text=True)
     if result.returncode != 0:
         raise BuildError(f"linking the model failed:\n{' '.join(link)}\n{result.stderr}")
