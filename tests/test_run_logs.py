@@ -225,6 +225,23 @@ def test_log_with_an_older_schema_version_is_reported_and_read(tmp_path):
     assert log.first("/summary") == {"J": 1.0}
 
 
+def test_messages_read_back_exactly_with_non_finite_numbers_as_null(tmp_path):
+    """Every double read back bit for bit, numpy's numbers as numbers, NaN and infinities
+    as null (JSON has neither), tuples as lists."""
+    rng = np.random.default_rng(3)
+    doubles = [float(v) for v in rng.standard_normal(200) * 10.0 ** rng.integers(-300, 300, 200)]
+    doubles += [1e-5, -0.0, 5e-324, 1.7976931348623157e308, 0.1 + 0.2]
+    message = {"J": np.float64(2.5), "iterations": np.int64(7), "event_times": (1.0, 2.0), "values": doubles,
+               "miss": [float("nan"), float("inf"), -float("inf")], "nested": {"x": np.array([0.5, np.nan])}}
+    log = runlog.RunLogWriter(tmp_path / "run.mcap")
+    log.write("/summary", message)
+    log.close()
+    back = runlog.read(tmp_path / "run.mcap").first("/summary")
+    assert back == {"J": 2.5, "iterations": 7, "event_times": [1.0, 2.0], "values": doubles,
+                    "miss": [None, None, None], "nested": {"x": [0.5, None]}}
+    assert [np.float64(v).tobytes() for v in back["values"]] == [np.float64(v).tobytes() for v in doubles]
+
+
 def test_reading_some_topics_gives_their_messages_and_decodes_no_other(logged_run):
     path, _ = logged_run
     whole = runlog.read(path)
