@@ -26,6 +26,17 @@ def _shapes_arguments(path):
     return t, tow, masses, path, "two links"
 
 
+def test_the_figure_process_yields_the_cpu_to_the_work_beside_it_and_ignores_its_ctrl_c():
+    """In this session (the kernel's autogroups would otherwise share the CPU between the
+    sessions whatever their nice values), at its own nice value, in a process group of its
+    own, which a terminal's Ctrl-C to this one's does not reach."""
+    with FigureProcess(nice=7) as figures:
+        child = _draw(figures, "os", "getpid")
+        assert os.getsid(child) == os.getsid(0)
+        assert os.getpgid(child) == child != os.getpgid(0)
+        assert os.getpriority(os.PRIO_PROCESS, child) == os.getpriority(os.PRIO_PROCESS, 0) + 7
+
+
 def test_figures_are_drawn_in_a_process_of_their_own(tmp_path):
     with FigureProcess() as figures:
         assert _draw(figures, "os", "getpid") != os.getpid()

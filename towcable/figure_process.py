@@ -121,7 +121,11 @@ class FigureProcess:
         self._process = subprocess.Popen([sys.executable, "-P", "-m", __name__, str(child.fileno()), str(nice),
                                           self._folder, *preload], pass_fds=(child.fileno(),),
                                          stdin=subprocess.DEVNULL, env=env,
-                                         start_new_session=True)  # Ctrl-C is for this process, not for it
+                                         # Ctrl-C is for this process, not for it; in this session still, where
+                                         # its nice value counts (the kernel's autogroups share the CPU between
+                                         # sessions regardless of nice, so in a session of its own it would take
+                                         # a core's half from the work beside it)
+                                         process_group=0)
         child.close()
         self._call: tuple | None = None  # the call started, its result not yet taken
         self._gone = False
