@@ -69,6 +69,25 @@ def test_a_failing_case_is_reported_failed_and_not_used_as_a_neighbour(coarse, t
     assert rows[0]["status"] == "failed" and rows[0]["verified"] is False
 
 
+def test_the_parts_of_a_studys_figures_drawn_apart_are_its_figures_each_once(monkeypatch, tmp_path):
+    from towcable import study_figures
+
+    def stub(name):
+        return lambda cases, out: [out / name]
+
+    monkeypatch.setattr(study_figures, "FIGURES", {name: tuple(stub(f.__name__) for f in figures)
+                                                   for name, figures in FIGURES.items()})
+    monkeypatch.setattr(study_figures, "cost_over_sweep", lambda cases, out, keys: [out / f"sweep {keys}"])
+    for name, figures in {**FIGURES, "custom": ("sweep ['terrain.height']",)}.items():
+        expected = sorted(tmp_path / getattr(f, "__name__", f) for f in figures)
+        for k in (1, 2, 3):
+            drawn = [p for i in range(k)
+                     for p in study_figures.study_figures(name, [], tmp_path, ["terrain.height"], part=(i, k))]
+            assert sorted(drawn) == expected
+    with pytest.raises(ValueError, match="0 <= i < k"):
+        study_figures.study_figures("terrain", [], tmp_path, part=(2, 2))
+
+
 def test_an_interrupted_study_resumes_by_skipping_verified_cases(coarse, tmp_path):
     out = tmp_path / "out"
     cmd = [sys.executable, "-u", "-m", "towcable.cli", "study", "custom", str(coarse),

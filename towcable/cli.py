@@ -245,12 +245,27 @@ def _study_timing(args, outcomes, wall: float) -> str:
             f"{sum(o.verified for o in outcomes)}/{len(outcomes)} verified.\n")
 
 
+FIGURE_PROCESSES = 2  # a study's figures drawn by this many processes at once (one per core)
+
+
 def cmd_study(args) -> int:
+    from contextlib import ExitStack
+
+    from towcable.figure_process import FigureProcess
+
+    # first: each loads matplotlib and the modules of the cases it will be given while the
+    # cases are solved, on what time they leave idle (the lowest priority)
+    with ExitStack() as stack:
+        figures = [stack.enter_context(FigureProcess(nice=19, preload=("towcable.study", "towcable.study_figures")))
+                   for _ in range(min(FIGURE_PROCESSES, os.cpu_count() or 1))]
+        return _study(args, figures)
+
+
+def _study(args, figures) -> int:
     import time
 
     from towcable import reproduction, scenario as scn, study
     from towcable.case_data import CaseData
-    from towcable.study_figures import study_figures
 
     if args.name == "custom":
         if not args.scenario or not args.sweep:
@@ -271,8 +286,9 @@ def cmd_study(args) -> int:
                                verify_on=verify_on, scheduler=args.scheduler, workers=args.workers)
     wall = time.perf_counter() - t0
     data = [CaseData(o) for o in outcomes]
+    for k, process in enumerate(figures):
+        process.start("towcable.study_figures", "study_figures", args.name, data, out, keys, part=(k, len(figures)))
     tables = study.write_tables(outcomes, out, args.name)
-    figs = study_figures(args.name, data, out, keys)
     timing = _study_timing(args, outcomes, wall)
     if args.name in ("terrain", "gust", "wind"):
         section = {"gust": reproduction.gust_section, "wind": reproduction.wind_section}
@@ -283,6 +299,7 @@ def cmd_study(args) -> int:
         repro = reproduction.write_reproduction(Path(args.out), {args.name: text}, {args.name: timing})
         print(f"wrote {repro}")
     print(timing.strip())
+    figs = [path for process in figures for path in process.result()]
     print(f"wrote {tables[0]}, {tables[1]} and {len(figs)} figure files in {out}")
     return 0 if all(o.verified for o in outcomes) else 1
 

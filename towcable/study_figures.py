@@ -248,9 +248,13 @@ FIGURES = {  # each study's figures
 }
 
 
-def study_figures(name: str, cases: list[CaseData], out: Path, keys: list[str] | None = None) -> list[Path]:
+def study_figures(name: str, cases: list[CaseData], out: Path, keys: list[str] | None = None,
+                  part: tuple[int, int] = (0, 1)) -> list[Path]:
     """The figure files (PNG and SVG) of study `name`; of a custom one, the cost over the
-    swept `keys`."""
-    if name not in FIGURES:
-        return cost_over_sweep(cases, out, keys or [])
-    return [path for figure in FIGURES[name] for path in figure(cases, out)]
+    swept `keys`. part (i, k): only figures i, i + k, i + 2k, ... (k processes drawing the
+    study's figures together, one part each)."""
+    i, k = part
+    if not 0 <= i < k:
+        raise ValueError(f"part = {part}: give (i, k) with 0 <= i < k")
+    figures = FIGURES.get(name, (lambda c, o: cost_over_sweep(c, o, keys or []),))
+    return [path for figure in figures[i::k] for path in figure(cases, out)]
