@@ -18,10 +18,9 @@ import csv
 import dataclasses
 import itertools
 import os
-import re
 import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +31,7 @@ from towcable.capture import Capture
 from towcable.fmu_build import build_elastic_fmu, build_fmu
 from towcable.optimizer.plan import Plan, secant
 from towcable.run import logged_plan, solve
+from towcable.study_case import Case, Outcome, case_id
 
 GUST_X = (200.0, 400.0)  # eq 68
 WIND_X = (0.0, 800.0)  # eq 69
@@ -40,34 +40,6 @@ SNATCH_SPEEDS = (None, 35.0, 30.0, 25.0, 20.0, 15.0, 10.0, 5.0)  # m/s, its limi
 VERIFY_ON = {"snatch": "elastic"}  # the studies whose plans are also re-simulated on the elastic line
 SECANT_LINE = 1e-9  # relative to the step between a case's two nearest: off their line beyond it, or past one step
 UNLIMITED_SPEED_M_S = 45.0  # where "no limit" sits among the limits, for the continuation's distances
-
-
-@dataclass
-class Case:
-    label: str
-    overrides: dict  # dotted scenario keys -> values
-    coords: tuple  # position in the sweep, for the nearest-neighbour continuation
-    chain: str = ""  # cases of one chain warm-start only from each other
-    seed: str = ""  # the label of a case of another chain this one may also start from
-
-
-@dataclass
-class Outcome:
-    case: Case
-    summary: dict | None
-    log: Path
-    attempts: list[str] = field(default_factory=list)
-    skipped: bool = False
-    plan: Plan | None = None  # the solved plan, for neighbours to warm-start from
-    wall_s: float = 0.0  # the case's solves, retries included
-
-    @property
-    def verified(self) -> bool:
-        return bool(self.summary and self.summary.get("verified"))
-
-
-def case_id(case: Case) -> str:
-    return re.sub(r"[^A-Za-z0-9_.+-]", "_", case.label)
 
 
 def parse_sweep(text: str) -> tuple[str, list[float]]:

@@ -1,0 +1,38 @@
+"""A sweep's case and its outcome, as data: what the sweep machinery (towcable.study) hands
+the figures and verdicts of its cases, which need none of it."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from towcable.optimizer.plan import Plan
+
+
+@dataclass
+class Case:
+    label: str
+    overrides: dict  # dotted scenario keys -> values
+    coords: tuple  # position in the sweep, for the nearest-neighbour continuation
+    chain: str = ""  # cases of one chain warm-start only from each other
+    seed: str = ""  # the label of a case of another chain this one may also start from
+
+
+@dataclass
+class Outcome:
+    case: Case
+    summary: dict | None
+    log: Path
+    attempts: list[str] = field(default_factory=list)
+    skipped: bool = False
+    plan: Plan | None = None  # the solved plan, for neighbours to warm-start from
+    wall_s: float = 0.0  # the case's solves, retries included
+
+    @property
+    def verified(self) -> bool:
+        return bool(self.summary and self.summary.get("verified"))
+
+
+def case_id(case: Case) -> str:
+    return re.sub(r"[^A-Za-z0-9_.+-]", "_", case.label)
