@@ -162,6 +162,8 @@ def test_named_studies_have_their_cases():
                                                                                       60.0, 70.0]
     down = [c.overrides["terrain.height"] for c in terrain if c.chain == "down"]
     assert down == [110.0, 100.0, 90.0, 80.0]
+    assert {c.overrides.get("solver.hessian", "auto") for c in terrain} == {"auto", "lbfgs"}
+    assert all(c.overrides.get("solver.hessian", "auto") == ("lbfgs" if c.chain == "down" else "auto") for c in terrain)
     gust = study.paper_cases("gust")
     assert {c.chain for c in gust} == {"none", "head", "tail"} and len(gust) == 36
     assert {c.overrides["wind.pulse_amplitude"] for c in gust if c.chain == "head"} == {-10.0}

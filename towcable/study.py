@@ -76,9 +76,12 @@ def paper_cases(name: str) -> list[Case]:
     hill = lambda h: {"terrain.kind": "hill", "terrain.height": h}  # noqa: E731
     if name == "terrain":  # two chains, up from flat ground and down from the highest hill, split where
         # they take about as long: the cold start at 110 m and the warm steps below it on L-BFGS
-        # cost about twice as much as the warm steps from flat ground on the cost's Hessian
+        # cost about twice as much as the warm steps from flat ground on the cost's Hessian. The
+        # high hills' constraint curvature matters: the cold start at 110 m on L-BFGS from the
+        # first takes 36 iterations, against 53 when it tries the cost's Hessian first.
+        lbfgs = {"solver.hessian": "lbfgs"}
         return ([Case(f"terrain_ht{h:g}", hill(h), (h,), "up") for h in heights if h <= 70]
-                + [Case(f"terrain_ht{h:g}", hill(h), (h,), "down") for h in reversed(heights) if h > 70])
+                + [Case(f"terrain_ht{h:g}", {**hill(h), **lbfgs}, (h,), "down") for h in reversed(heights) if h > 70])
     if name == "gust":
         cases = []
         for chain, A in (("none", 0.0), ("head", -10.0), ("tail", 10.0)):
