@@ -255,8 +255,9 @@ def cmd_study(args) -> int:
 
     # first: each loads matplotlib and the modules of the cases it will be given while the
     # cases are solved, on what time they leave idle (the lowest priority)
+    preload = ("towcable.study_case", "towcable.study_figures")
     with ExitStack() as stack:
-        figures = [stack.enter_context(FigureProcess(nice=19, preload=("towcable.study_case", "towcable.study_figures")))
+        figures = [stack.enter_context(FigureProcess(nice=19, preload=preload))
                    for _ in range(min(FIGURE_PROCESSES, os.cpu_count() or 1))]
         return _study(args, figures)
 
