@@ -123,8 +123,8 @@ class FigureProcess:
                                          stdin=subprocess.DEVNULL, env=env,
                                          # Ctrl-C is for this process, not for it; in this session still, where
                                          # its nice value counts (the kernel's autogroups share the CPU between
-                                         # sessions regardless of nice, so in a session of its own it would take
-                                         # a core's half from the work beside it)
+                                         # sessions whatever their nice values: in a session of its own it took as
+                                         # much of the CPU as the whole command beside it)
                                          process_group=0)
         child.close()
         self._call: tuple | None = None  # the call started, its result not yet taken

@@ -28,7 +28,7 @@ from towcable.scenario import Scenario
 SCHEMA_VERSION = 1
 KNOWN_VERSIONS = {1}
 # Messages encoded by orjson: NaN and infinities as null (as json_safe), numpy's numbers as
-# numbers, keys as strings. A solve's log (a trajectory and its scene at 10 Hz, some 1300
+# numbers, keys as strings. A solve's log (a trajectory and its scene at 20 Hz, some 1300
 # messages) in 0.13 of the time the standard library's encoder takes.
 JSON_OPTIONS = orjson.OPT_SERIALIZE_NUMPY | orjson.OPT_NON_STR_KEYS
 TOPICS = {
