@@ -25,14 +25,13 @@ import fmpy
 from fmpy.validation import validate_fmu
 
 from towcable import fmi, model
-from towcable.fmi.native import DOPRI5_HEADER, VECTOR_CLONES_HEADER, cache_root, compiler, compiler_version
+from towcable.fmi.native import CFLAGS, DOPRI5_HEADER, VECTOR_CLONES_HEADER, cache_root, compiler, compiler_version
 from towcable.fmu_build.c_header import c_header
 from towcable.fmu_build.c_tables import c_tables
 from towcable.fmu_build.model_description import initial_unknowns, model_description
 from towcable.fmu_build.structure import Probe, continuous_dependencies, initial_dependencies
 from towcable.model import VariableTable
 
-CFLAGS = ["-std=c11", "-O3", "-fPIC", "-shared", "-Wall", "-Wextra"]
 # the FMU probed for its derived data: at -O1 and without the clones for AVX2 its Jacobian's
 # file compiles in a quarter of the time (1.2 s against 5.3 s), with the same arithmetic
 # (ISO C: no contraction, no reassociation), so the same derived data

@@ -1,3 +1,4 @@
+import platform
 import sys
 from pathlib import Path
 
@@ -9,6 +10,10 @@ import towcable  # noqa: E402
 from towcable.fmu_build import build_elastic_fmu, build_fmu  # noqa: E402
 from towcable.model.cable_fmu import CableFMU  # noqa: E402
 from towcable.model.elastic_fmu import ElasticFMU  # noqa: E402
+
+# the hot functions are compiled for AVX2 and for any CPU on x86-64 glibc only (vector_clones.h)
+with_vector_clones = pytest.mark.skipif(platform.machine() != "x86_64" or platform.libc_ver()[0] != "glibc",
+                                        reason="clones for AVX2 on x86-64 glibc only")
 
 
 @pytest.fixture(scope="session")

@@ -2,7 +2,6 @@
 constraints and Jacobian to round-off, on the cable FMU and on the same FMU built
 without directional derivatives (central differences through the same FMU calls)."""
 
-import platform
 
 import numpy as np
 import pytest
@@ -16,6 +15,8 @@ from towcable.optimizer.native import SOURCES, CompiledInterval
 from towcable.optimizer.solve import initial_steps
 from towcable.optimizer.transcription import Transcription
 from towcable.problem import discretisation, pickup_ocp
+
+from conftest import with_vector_clones
 
 
 def transcription(backend: str, differences: bool = False) -> Transcription:
@@ -87,8 +88,7 @@ def test_constraint_values_without_sensitivities_are_those_computed_with_them(ba
     tr.ocp.model.close()
 
 
-@pytest.mark.skipif(platform.machine() != "x86_64" or platform.libc_ver()[0] != "glibc",
-                    reason="clones for AVX2 on x86-64 glibc only")
+@with_vector_clones
 def test_kernel_sensitivities_are_compiled_for_avx2_and_for_any_cpu():
     binary = built(*SOURCES).read_bytes()
     assert b"propagate_sensitivity.avx2\0" in binary and b"propagate_sensitivity.default\0" in binary

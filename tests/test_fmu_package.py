@@ -2,7 +2,6 @@
 restores its state, and rebuilds from the sources it carries."""
 
 import ctypes
-import platform
 import shutil
 import zipfile
 from pathlib import Path
@@ -17,6 +16,8 @@ from towcable.fmu_build import build_fmu
 from towcable.fmu_build.build import CABLE_PROBE, FIRST_GUESS_THETA, cable_initialization, cable_sources
 from towcable.fmu_build.package import CFLAGS, PROBE_CFLAGS, derived_data
 from towcable.model.cable_fmu import CableFMU
+
+from conftest import with_vector_clones
 
 
 @pytest.mark.parametrize("n", [1, 6, 30])
@@ -97,8 +98,7 @@ def test_fmu_rebuilds_from_its_own_sources(fmu_path, tmp_path):
         assert copy.derivatives(x, u) == pytest.approx(original.derivatives(x, u), rel=1e-13, abs=1e-15)
 
 
-@pytest.mark.skipif(platform.machine() != "x86_64" or platform.libc_ver()[0] != "glibc",
-                    reason="clones for AVX2 on x86-64 glibc only")
+@with_vector_clones
 def test_fmu_jacobian_is_compiled_for_avx2_and_for_any_cpu(fmu_path, tmp_path):
     """The loader picks the running CPU's clone; both give the same columns bit for bit
     (test_fmu_jacobian_cache compares them with single-tangent evaluations)."""
