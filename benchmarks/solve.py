@@ -50,19 +50,23 @@ def cold(overrides: dict, start=None, x_initial=None, repeats: int = 1):
 
 
 def split_row(label: str, out, wall: float) -> str:
+    """Per iteration: the model's integrations, the Jacobian's assembly, the rest of the NLP's
+    callbacks (Python), and the rest of the wall time: IPOPT and cyipopt (with the solve's
+    setup and its step-doubling estimate, about 0.5 ms an iteration at 6 links)."""
     it = max(out.ipopt.iterations, 1)
     t = out.timing
-    rest = wall - t["intervals_s"] - t["assembly_s"]
+    python = out.ipopt.callbacks_s - t["intervals_s"] - t["assembly_s"]
+    rest = out.ipopt.wall_s - out.ipopt.callbacks_s  # the last solve's, as the split
     return (f"{label:<26} {out.ipopt.iterations:>5} {wall:>8.2f} {wall / it * 1e3:>8.1f}"
-            f" {t['intervals_s'] / it * 1e3:>9.1f} {t['assembly_s'] / it * 1e3:>9.1f} {rest / it * 1e3:>9.1f}"
-            f" {out.J:>12.6f}")
+            f" {t['intervals_s'] / it * 1e3:>9.1f} {t['assembly_s'] / it * 1e3:>9.1f} {python / it * 1e3:>9.1f}"
+            f" {rest / it * 1e3:>9.1f} {out.J:>12.6f}")
 
 
 def cold_solves() -> None:
     print(f"\nCold solve, h_t = 40 m ({load()}); median of {REPEATS} solves (the Python path: one); per iteration "
           f"in ms (the split is of the last pass)")
     print(f"{'backend, processes':<26} {'iters':>5} {'wall s':>8} {'per it':>8} {'model':>9} {'assembly':>9}"
-          f" {'IPOPT+':>9} {'J':>12}")
+          f" {'Python':>9} {'IPOPT+':>9} {'J':>12}")
     # the compiled path first: just after the Python path's two worker processes this machine
     # runs a solve about 1.25 times as long for some seconds
     for backend, workers, hessian in (("compiled", 1, "auto"), ("compiled", 2, "auto"), ("compiled", 1, "cost"),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import signal
 import threading
 import time
@@ -47,6 +48,7 @@ class SolveResult:
     timed_out: bool = False  # stopped by the wall-time cap
     slow: bool = False  # stopped as converging only linearly (stop_when_slow)
     hessian: str = "lbfgs"  # the Hessian it ran on, one of HESSIANS
+    callbacks_s: float = 0.0  # wall time in the NLP's callbacks (the rest of the solve is IPOPT's and cyipopt's)
 
     @property
     def converged(self) -> bool:
@@ -115,6 +117,18 @@ def converging_linearly(history: list[IterationRecord]) -> bool:
     return last[-1].inf_du > SLOW_RATE ** SLOW_WINDOW * last[0].inf_du
 
 
+def _timed(callback):
+    """A callback whose wall time counts to the problem's callbacks_s."""
+    @functools.wraps(callback)
+    def timed(self, *args):
+        t0 = time.perf_counter()
+        try:
+            return callback(self, *args)
+        finally:
+            self.callbacks_s += time.perf_counter() - t0
+    return timed
+
+
 class _Callbacks:
     def __init__(self, tr: Transcription, on_iteration: Callable[[IterationRecord], None] | None,
                  deadline: float, stop_when_slow: bool = False):
@@ -129,6 +143,7 @@ class _Callbacks:
         self.stop_when_slow = stop_when_slow
         self.slow = False
         self.trial_with_jacobian = False  # the next constraints with their sensitivities
+        self.callbacks_s = 0.0
 
     def _settled(self) -> bool:
         last = self.history[-SETTLED_WINDOW:]
@@ -138,17 +153,21 @@ class _Callbacks:
         return max(costs) - min(costs) <= SETTLED_COST_REL * max(abs(costs[-1]), 1e-12)
 
 
+    @_timed
     def objective(self, z):
         return self.tr.objective(z)
 
+    @_timed
     def gradient(self, z):
         return self.tr.gradient(z)
 
+    @_timed
     def constraints(self, z):
         self.tr.evaluate(z, derivatives=self.trial_with_jacobian)
         self.trial_with_jacobian = False  # a second trial point in a line search: its values only
         return self.tr.g
 
+    @_timed
     def jacobian(self, z):
         self.tr.evaluate(z)
         return self.tr.jac
@@ -159,9 +178,11 @@ class _Callbacks:
     def hessianstructure(self):
         return self.tr.hessian_structure()
 
+    @_timed
     def hessian(self, z, lagrange, obj_factor):
         return obj_factor * self.tr.cost_hessian(z)
 
+    @_timed
     def intermediate(self, alg_mod, iter_count, obj_value, inf_pr, inf_du, mu, d_norm, regularization_size,
                      alpha_du, alpha_pr, ls_trials):
         rec = IterationRecord(int(iter_count), float(obj_value), float(inf_pr), float(inf_du), float(mu),
@@ -265,7 +286,7 @@ def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterat
     if int(info["status"]) not in (0, 1) and not cb.stalled and cb.history:
         message += f" (after {len(cb.history) - 1} iterations, constraint violation {cb.history[-1].inf_pr:.2e})"
     return SolveResult(z=z, status=int(info["status"]), status_message=message, stalled=cb.stalled,
-                       timed_out=cb.timed_out, slow=cb.slow, hessian=hessian,
+                       timed_out=cb.timed_out, slow=cb.slow, hessian=hessian, callbacks_s=cb.callbacks_s,
                        iterations=len(cb.history) - 1 if cb.history else 0, wall_s=time.perf_counter() - t0,
                        multipliers_g=np.asarray(info["mult_g"]), multipliers_lower=np.asarray(info["mult_x_L"]),
                        multipliers_upper=np.asarray(info["mult_x_U"]), history=cb.history)

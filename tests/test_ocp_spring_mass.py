@@ -150,3 +150,11 @@ def test_the_next_phase_starts_from_the_jump_of_where_the_first_ends(spring_mass
     ux_at_event = first.u[-1, 0]
     assert out.ipopt.converged and abs(ux_at_event) > 0.1  # the kick is used
     assert second.x[0] == pytest.approx(end + [0.0, 0.0, KICK_S * ux_at_event, 0.0], abs=1e-6)
+
+
+def test_the_time_in_the_callbacks_holds_the_integrations_and_lies_within_the_solve(spring_mass):
+    """benchmarks/solve.py splits an iteration by these: the integrations and the assembly
+    happen in the NLP's callbacks, and IPOPT's own time is the solve's wall time less theirs."""
+    out = solve(spring_mass, 10)
+    t = out.timing
+    assert 0.0 < t["intervals_s"] + t["assembly_s"] < out.ipopt.callbacks_s < out.ipopt.wall_s
