@@ -2,6 +2,7 @@
 only after its wall time, the fallback flies the closest plan) with the planner's solves
 stood in for, and guided flights through a gust the planner does not know."""
 
+import gc
 import math
 import time
 from types import SimpleNamespace
@@ -72,6 +73,21 @@ def test_a_re_plan_that_fails_keeps_the_flown_plan(one_pickup, stood_in):
     assert all(r.takes_over_s is None for r in guided.replans)
     assert guided.trajectory["u_reel"] == pytest.approx(open_loop.trajectory["u_reel"], abs=1e-12)
     assert guided.summary["miss_m"] == pytest.approx(open_loop.summary["miss_m"], abs=1e-9)
+
+
+def test_the_garbage_collector_is_off_while_a_re_plan_solves_and_on_again_after(one_pickup, stood_in):
+    """A full collection (tens of ms in a flight's process) never lands in a re-plan's
+    measured time."""
+    seen = []
+
+    def record(call, start, soft):
+        seen.append(gc.isenabled())
+        raise FMUError("stood in: the solve fails")
+    stood_in(record)
+    assert gc.isenabled()
+    fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6))
+    assert len(seen) > 10 and not any(seen)
+    assert gc.isenabled()
 
 
 def test_a_plan_takes_over_only_after_its_wall_time(one_pickup, stood_in):

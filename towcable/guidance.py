@@ -26,8 +26,10 @@ The rules of the loop (README, Guidance, says why):
 
 from __future__ import annotations
 
+import gc
 import math
 import time
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Callable, Protocol
 
@@ -415,7 +417,12 @@ class _Flight:
         return res.plan
 
     def replan(self, flown: Plan) -> Replan:
-        """A re-plan at the plant's time (see the module's rules)."""
+        """A re-plan at the plant's time (see the module's rules), the cyclic garbage
+        collector held off while it runs (see _collector_held)."""
+        with _collector_held():
+            return self._replan(flown)
+
+    def _replan(self, flown: Plan) -> Replan:
         p, o = self.plant, self.o
         end_game = self.in_end_game(flown)
         latency = o.cadence(end_game)[1]
@@ -606,6 +613,20 @@ class FlightObserver(Protocol):
 
     def replan(self, replan: Replan) -> None: ...
 
+
+@contextmanager
+def _collector_held():
+    """The cyclic garbage collector off for the block, on again after it (if it was on): a
+    full collection in a flight's process (70 to 90 ms with its 140 000 objects, measured)
+    would land in the measured time of whichever re-plan it fell in. It runs at the next
+    allocation after the block instead, outside the re-plans' budgets."""
+    was_on = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_on:
+            gc.enable()
 
 def fly(s: Scenario, wind: ActualWind = ActualWind(), options: GuidanceOptions = GuidanceOptions(),
         progress: Callable[[str], None] | None = None, observer: FlightObserver | None = None) -> FlightResult:
