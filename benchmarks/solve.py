@@ -51,8 +51,9 @@ def cold(overrides: dict, start=None, x_initial=None, repeats: int = 1):
 
 def split_row(label: str, out, wall: float) -> str:
     """Per iteration: the model's integrations, the Jacobian's assembly, the rest of the NLP's
-    callbacks (Python), and the rest of the wall time: IPOPT and cyipopt (with the solve's
-    setup and its step-doubling estimate, about 0.5 ms an iteration at 6 links)."""
+    evaluation callbacks (Python), and the rest of the wall time: IPOPT and cyipopt (with the
+    progress callback, the solve's setup and its step-doubling estimate, about 0.5 ms an
+    iteration at 6 links)."""
     it = max(out.ipopt.iterations, 1)
     t = out.timing
     python = out.ipopt.callbacks_s - t["intervals_s"] - t["assembly_s"]

@@ -48,7 +48,7 @@ class SolveResult:
     timed_out: bool = False  # stopped by the wall-time cap
     slow: bool = False  # stopped as converging only linearly (stop_when_slow)
     hessian: str = "lbfgs"  # the Hessian it ran on, one of HESSIANS
-    callbacks_s: float = 0.0  # wall time in the NLP's callbacks (the rest of the solve is IPOPT's and cyipopt's)
+    callbacks_s: float = 0.0  # wall time in the evaluation callbacks (the rest: IPOPT, cyipopt, progress)
 
     @property
     def converged(self) -> bool:
@@ -118,7 +118,7 @@ def converging_linearly(history: list[IterationRecord]) -> bool:
 
 
 def _timed(callback):
-    """A callback whose wall time counts to the problem's callbacks_s."""
+    """An evaluation callback whose wall time counts to the problem's callbacks_s."""
     @functools.wraps(callback)
     def timed(self, *args):
         t0 = time.perf_counter()
@@ -182,7 +182,6 @@ class _Callbacks:
     def hessian(self, z, lagrange, obj_factor):
         return obj_factor * self.tr.cost_hessian(z)
 
-    @_timed
     def intermediate(self, alg_mod, iter_count, obj_value, inf_pr, inf_du, mu, d_norm, regularization_size,
                      alpha_du, alpha_pr, ls_trials):
         rec = IterationRecord(int(iter_count), float(obj_value), float(inf_pr), float(inf_du), float(mu),
