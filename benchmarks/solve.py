@@ -9,8 +9,11 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import os
+import re
 import statistics
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -34,13 +37,14 @@ def load() -> str:
     return "load average " + ", ".join(f"{v:.2f}" for v in os.getloadavg())
 
 
-def cold(overrides: dict, start=None, x_initial=None, repeats: int = 1):
+def cold(overrides: dict, start=None, x_initial=None, repeats: int = 1, extra: tuple = ()):
     """A solve of the paper's case (with its step-doubling passes), timed in-process: the
-    median wall time of `repeats` identical solves, and the last one's result."""
+    median wall time of `repeats` identical solves, and the last one's result; extra:
+    further IPOPT options."""
     s = load_scenario("paper", overrides)
     with CableFMU(build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start()) as fmu:
         ocp = pickup_ocp(s, fmu, x_initial)
-        options = ipopt_options(s)
+        options = dataclasses.replace(ipopt_options(s), extra=extra)
         walls = []
         for _ in range(repeats):
             t0 = time.perf_counter()
@@ -49,33 +53,47 @@ def cold(overrides: dict, start=None, x_initial=None, repeats: int = 1):
         return out, statistics.median(walls)
 
 
-def split_row(label: str, out, wall: float) -> str:
-    """Per iteration: the model's integrations, the Jacobian's assembly, the rest of the NLP's
-    evaluation callbacks (Python), and the rest of the wall time: IPOPT and cyipopt (with the
-    progress callback, the solve's setup and its step-doubling estimate, about 0.5 ms an
-    iteration at 6 links)."""
+IPOPT_WALLS = re.compile(r"^ ?(OverallAlgorithm|Function Evaluations)\.+:.*wall:\s*([0-9.]+)\)", re.M)
+
+
+def timing_statistics(log: Path) -> tuple:
+    """IPOPT options that write its timing statistics into `log` (the last pass's)."""
+    return (("output_file", str(log)), ("file_print_level", 3), ("print_timing_statistics", "yes"))
+
+
+def split_row(label: str, out, wall: float, log: Path) -> str:
+    """Per iteration of the last solve, from IPOPT's timing statistics in `log` and the NLP's
+    own timings: the model's integrations, the Jacobian's assembly, the rest of the NLP's
+    evaluation callbacks (Python), cyipopt's hand-over (IPOPT's time in its function
+    evaluations less the callbacks'), IPOPT's own time, and the rest (the solve's setup and
+    its step-doubling estimate)."""
     it = max(out.ipopt.iterations, 1)
-    t = out.timing
-    python = out.ipopt.callbacks_s - t["intervals_s"] - t["assembly_s"]
-    rest = out.ipopt.wall_s - out.ipopt.callbacks_s  # the last solve's, as the split
+    t, callbacks = out.timing, out.ipopt.callbacks_s
+    walls = {name: float(value) for name, value in IPOPT_WALLS.findall(log.read_text())}
+    overall, evaluations = walls["OverallAlgorithm"], walls["Function Evaluations"]
+    parts = (t["intervals_s"], t["assembly_s"], callbacks - t["intervals_s"] - t["assembly_s"],
+             evaluations - callbacks, overall - evaluations, out.ipopt.wall_s - overall)
     return (f"{label:<26} {out.ipopt.iterations:>5} {wall:>8.2f} {wall / it * 1e3:>8.1f}"
-            f" {t['intervals_s'] / it * 1e3:>9.1f} {t['assembly_s'] / it * 1e3:>9.1f} {python / it * 1e3:>9.1f}"
-            f" {rest / it * 1e3:>9.1f} {out.J:>12.6f}")
+            + "".join(f" {v / it * 1e3:>8.1f}" for v in parts) + f" {out.J:>12.6f}")
 
 
 def cold_solves() -> None:
     print(f"\nCold solve, h_t = 40 m ({load()}); median of {REPEATS} solves (the Python path: one); per iteration "
-          f"in ms (the split is of the last pass)")
-    print(f"{'backend, processes':<26} {'iters':>5} {'wall s':>8} {'per it':>8} {'model':>9} {'assembly':>9}"
-          f" {'Python':>9} {'IPOPT+':>9} {'J':>12}")
+          f"in ms (the split is of the last solve: IPOPT's timing statistics and the NLP's own)")
+    print(f"{'backend, processes':<26} {'iters':>5} {'wall s':>8} {'per it':>8} {'model':>8} {'assembly':>8}"
+          f" {'Python':>8} {'cyipopt':>8} {'IPOPT':>8} {'rest':>8} {'J':>12}")
     # the compiled path first: just after the Python path's two worker processes this machine
     # runs a solve about 1.25 times as long for some seconds
+    log = Path(tempfile.mkdtemp(prefix="towcable-bench-")) / "ipopt.txt"
     for backend, workers, hessian in (("compiled", 1, "auto"), ("compiled", 2, "auto"), ("compiled", 1, "cost"),
                                       ("python", 1, "auto"), ("python", 2, "auto")):
         out, wall = cold({"terrain.height": 40.0, "solver.backend": backend, "solver.workers": workers,
-                          "solver.hessian": hessian}, repeats=REPEATS if backend == "compiled" else 1)
+                          "solver.hessian": hessian}, repeats=REPEATS if backend == "compiled" else 1,
+                         extra=timing_statistics(log))
         label = f"{backend}, {workers}" + (", cost Hessian" if hessian == "cost" else "")
-        print(split_row(label, out, wall), flush=True)
+        print(split_row(label, out, wall, log), flush=True)
+    log.unlink()
+    log.parent.rmdir()
 
 
 def warm_step() -> None:

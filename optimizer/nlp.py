@@ -206,14 +206,15 @@ def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterat
           lbfgs_history: int = 6, on_iteration: Callable[[IterationRecord], None] | None = None,
           print_level: int = 0, warm: dict | None = None, max_wall_s: float = float("inf"),
           started: float | None = None, hessian: str = "cost", stop_when_slow: bool = False,
-          constraint_tolerance: float = 1e-4) -> SolveResult:
+          constraint_tolerance: float = 1e-4, extra_options: tuple = ()) -> SolveResult:
     """Runs IPOPT from z0, for at most max_iterations and until max_wall_s after `started`
     (a time.perf_counter() reading, default now): after every iteration it stops if one
     more as long as the last would end past that cap.
     Ctrl-C (SIGINT) stops it cleanly after the current iteration and the result says so
     (status 5, `interrupted`). hessian: "cost" (the cost's exact Hessian) or "lbfgs";
     stop_when_slow: stop as `slow` on linear convergence (see SLOW_RATE); constraint_tolerance:
-    the largest constraint violation of a solution (IPOPT's constr_viol_tol, unscaled)."""
+    the largest constraint violation of a solution (IPOPT's constr_viol_tol, unscaled);
+    extra_options: (name, value) pairs of further IPOPT options, set last."""
     if hessian not in HESSIANS:
         raise ValueError(f"hessian must be one of {HESSIANS}, not {hessian!r}")
     if hessian == "cost" and tr.ocp.cost.curvature is None:
@@ -259,6 +260,12 @@ def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterat
         nlp.add_option("warm_start_bound_push", 1e-9)
         nlp.add_option("warm_start_mult_bound_push", 1e-9)
         nlp.add_option("mu_init", 1e-6)
+    for name, value in extra_options:
+        try:
+            nlp.add_option(name, value)
+        except TypeError:
+            raise ValueError(f"IPOPT refused the option {name} = {value!r}: not one of its options, or a value of "
+                             "another type or outside its range (IPOPT's list of options gives both)") from None
     t0 = time.perf_counter()
     kwargs = {}
     if warm:

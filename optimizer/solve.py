@@ -34,10 +34,17 @@ class IPOPTOptions:
     lbfgs_history: int = 6
     hessian: str = "auto"  # "auto" or one of optimizer.problem.HESSIANS; see hessian_for()
     constraint_tolerance: float = 1e-4  # IPOPT's constr_viol_tol: the largest constraint violation, unscaled
+    # further IPOPT options by IPOPT's own names, set after the project's (so they win), e.g.
+    # (("print_timing_statistics", "yes"), ("output_file", "ipopt.txt"))
+    extra: tuple[tuple[str, str | int | float], ...] = ()
 
     def __post_init__(self):
         if self.hessian not in ("auto", *HESSIANS):
             raise ValueError(f"hessian = {self.hessian!r}: allowed values are {', '.join(('auto', *HESSIANS))}")
+        if not all(isinstance(o, tuple) and len(o) == 2 and isinstance(o[0], str)
+                   and isinstance(o[1], (str, int, float)) and not isinstance(o[1], bool) for o in self.extra):
+            raise ValueError(f"extra = {self.extra!r}: give (name, value) pairs, the name a str and the value a "
+                             "str, int or float")
 
 
 @dataclass
@@ -135,7 +142,7 @@ def solve_ocp(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptio
                 cap = min(cap, COST_HESSIAN_ITERATIONS)
             res = solve(tr, z0, options.tolerance, cap, options.lbfgs_history, on_iteration, warm=warm,
                         max_wall_s=options.max_wall_s, started=started, hessian=hessian, stop_when_slow=trial,
-                        constraint_tolerance=options.constraint_tolerance)
+                        constraint_tolerance=options.constraint_tolerance, extra_options=options.extra)
             iterations += res.iterations
             if trial and not res.converged and not res.interrupted and not res.timed_out \
                     and iterations < options.max_iterations:

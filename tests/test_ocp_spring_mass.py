@@ -85,13 +85,13 @@ def spring_mass():
         yield fmu
 
 
-def solve(fmu: FMUInstance, intervals: int):
+def solve(fmu: FMUInstance, intervals: int, extra: tuple = ()):
     at_rest = [Constraint(f"{s} = 0", [s], lambda y: (y[:, 0], np.ones_like(y))) for s in ("x", "y", "vx", "vy")]
     phases = [Phase(T, (T, T), {"k": k}, [] if p == 0 else at_rest) for p, (k, T) in enumerate(PHASES)]
     ocp = OCP(model=fmu, controls=("ux", "uy"), x_initial=X0, phases=phases, cost=control_effort((1.0, 1.0)),
               fixed_inputs={"a_g": G})
     disc = Discretisation((intervals, intervals), steps_per_interval=4)
-    return solve_ocp(ocp, disc, IPOPTOptions(tolerance=1e-12))
+    return solve_ocp(ocp, disc, IPOPTOptions(tolerance=1e-12, extra=extra))
 
 
 def test_two_control_two_phase_optimum_matches_the_closed_form(spring_mass):
@@ -158,3 +158,17 @@ def test_the_time_in_the_callbacks_holds_the_integrations_and_lies_within_the_so
     out = solve(spring_mass, 10)
     t = out.timing
     assert 0.0 < t["intervals_s"] + t["assembly_s"] < out.ipopt.callbacks_s < out.ipopt.wall_s
+
+
+def test_further_ipopt_options_are_set_after_the_projects_and_a_refused_one_is_named(spring_mass, tmp_path):
+    log = tmp_path / "ipopt.txt"
+    out = solve(spring_mass, 10, (("max_iter", 0),))
+    assert out.ipopt.iterations == 0 and not out.ipopt.converged  # IPOPTOptions.max_iterations set it to 300
+    solve(spring_mass, 10, (("output_file", str(log)), ("file_print_level", 3), ("print_timing_statistics", "yes")))
+    assert "OverallAlgorithm" in log.read_text()
+    with pytest.raises(ValueError, match="no_such_option = 1"):
+        solve(spring_mass, 10, (("no_such_option", 1),))
+    with pytest.raises(ValueError, match="tol = 1:"):
+        solve(spring_mass, 10, (("tol", 1),))  # a number option given an int
+    with pytest.raises(ValueError, match="extra = .*name, value"):
+        IPOPTOptions(extra=(("tol",),))
