@@ -41,10 +41,19 @@ class IPOPTOptions:
     def __post_init__(self):
         if self.hessian not in ("auto", *HESSIANS):
             raise ValueError(f"hessian = {self.hessian!r}: allowed values are {', '.join(('auto', *HESSIANS))}")
-        if not all(isinstance(o, tuple) and len(o) == 2 and isinstance(o[0], str)
-                   and isinstance(o[1], (str, int, float)) and not isinstance(o[1], bool) for o in self.extra):
+        if not isinstance(self.extra, (tuple, list)) or not all(map(_is_ipopt_option, self.extra)):
             raise ValueError(f"extra = {self.extra!r}: give (name, value) pairs, the name a str and the value a "
-                             "str, int or float")
+                             "str, an int or a finite float")
+        object.__setattr__(self, "extra", tuple(tuple(o) for o in self.extra))
+
+
+def _is_ipopt_option(o) -> bool:
+    """Whether o is a (name, value) pair IPOPT could take: a str name, a str, int or finite float value."""
+    if not (isinstance(o, (tuple, list)) and len(o) == 2 and isinstance(o[0], str)):
+        return False
+    value = o[1]
+    return isinstance(value, str) or (isinstance(value, (int, float)) and not isinstance(value, bool)
+                                      and math.isfinite(value))
 
 
 @dataclass

@@ -170,5 +170,6 @@ def test_further_ipopt_options_are_set_after_the_projects_and_a_refused_one_is_n
         solve(spring_mass, 10, (("no_such_option", 1),))
     with pytest.raises(ValueError, match="tol = 1:"):
         solve(spring_mass, 10, (("tol", 1),))  # a number option given an int
-    with pytest.raises(ValueError, match="extra = .*name, value"):
-        IPOPTOptions(extra=(("tol",),))
+    for malformed in ((("tol",),), None, (("tol", float("nan")),), (("tol", True),)):
+        with pytest.raises(ValueError, match="extra = .*name, value"):
+            IPOPTOptions(extra=malformed)
