@@ -152,7 +152,6 @@ class _Callbacks:
         costs = [r.objective for r in last]
         return max(costs) - min(costs) <= SETTLED_COST_REL * max(abs(costs[-1]), 1e-12)
 
-
     @_timed
     def objective(self, z):
         return self.tr.objective(z)

@@ -617,7 +617,7 @@ class FlightObserver(Protocol):
 @contextmanager
 def _collector_held():
     """The cyclic garbage collector off for the block, on again after it (if it was on): a
-    full collection in a flight's process (70 to 90 ms with its 140 000 objects, measured)
+    full collection in a flight's process (58 to 99 ms with its 140 000 objects, measured)
     would land in the measured time of whichever re-plan it fell in. It runs at the next
     allocation after the block instead, outside the re-plans' budgets."""
     was_on = gc.isenabled()
@@ -627,6 +627,7 @@ def _collector_held():
     finally:
         if was_on:
             gc.enable()
+
 
 def fly(s: Scenario, wind: ActualWind = ActualWind(), options: GuidanceOptions = GuidanceOptions(),
         progress: Callable[[str], None] | None = None, observer: FlightObserver | None = None) -> FlightResult:
