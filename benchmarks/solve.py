@@ -82,8 +82,8 @@ def cold_solves() -> None:
           f"in ms (the split is of the last solve: IPOPT's timing statistics and the NLP's own)")
     print(f"{'backend, processes':<26} {'iters':>5} {'wall s':>8} {'per it':>8} {'model':>8} {'assembly':>8}"
           f" {'Python':>8} {'cyipopt':>8} {'IPOPT':>8} {'rest':>8} {'J':>12}")
-    # the compiled path first: just after the Python path's two worker processes this machine
-    # runs a solve about 1.25 times as long for some seconds
+    # the compiled path first: just after the Python path's two worker processes a solve runs
+    # slower for some seconds (docs/benchmarks.md, "Speed")
     log = Path(tempfile.mkdtemp(prefix="towcable-bench-")) / "ipopt.txt"
     for backend, workers, hessian in (("compiled", 1, "auto"), ("compiled", 2, "auto"), ("compiled", 1, "cost"),
                                       ("python", 1, "auto"), ("python", 2, "auto")):

@@ -54,10 +54,32 @@ def doubles(a: np.ndarray):
     return pointer(a, c_double)
 
 
+CACHE_ENV = "TOWCABLE_CACHE"
+
+
+class CacheError(ValueError):
+    """The cache cannot be written; the message names it and the variable that moves it."""
+
+
 def cache_root() -> Path:
-    """$TOWCABLE_CACHE, else the user's cache folder."""
+    """$TOWCABLE_CACHE, else the user's cache folder ($XDG_CACHE_HOME, else ~/.cache)/towcable."""
     cache = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(os.environ.get("TOWCABLE_CACHE") or Path(cache) / "towcable")
+    return Path(os.environ.get(CACHE_ENV) or Path(cache) / "towcable")
+
+
+def cache_folder(folder: Path) -> Path:
+    """`folder` of the cache, made if need be and writable; else a CacheError in one line that
+    says it is the cache, where it is and how to move it (a build would otherwise fail on a
+    bare OSError about some path)."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        if not os.access(folder, os.W_OK):
+            raise PermissionError(f"{folder} is not writable")
+    except OSError as e:
+        chosen_by = next((f"${name}" for name in (CACHE_ENV, "XDG_CACHE_HOME") if os.environ.get(name)), "default")
+        raise CacheError(f"the cache {cache_root()} ({chosen_by}) cannot be written: {e.strerror or e}; "
+                         f"set {CACHE_ENV} to a writable folder") from None
+    return folder
 
 
 def _key(sources: tuple[Path, ...]) -> str:
@@ -82,7 +104,7 @@ def built(source: Path, headers: tuple[Path, ...] = ()) -> Path:
     """The file of that shared library, compiled unless an identical build is cached."""
     target = cache_root() / "native" / f"{source.stem}-{_key((source, *headers))}.so"
     if not target.is_file():
-        target.parent.mkdir(parents=True, exist_ok=True)
+        cache_folder(target.parent)
         with tempfile.TemporaryDirectory(prefix="towcable-native-") as tmp:
             out = Path(tmp) / target.name
             includes = ["-I", str(FMI_HEADERS), "-I", str(NATIVE_DIR), "-I", str(source.parent)]

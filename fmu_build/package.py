@@ -25,7 +25,8 @@ import fmpy
 from fmpy.validation import validate_fmu
 
 from towcable import fmi, model
-from towcable.fmi.native import CFLAGS, DOPRI5_HEADER, VECTOR_CLONES_HEADER, cache_root, compiler, compiler_version
+from towcable.fmi.native import (CFLAGS, DOPRI5_HEADER, VECTOR_CLONES_HEADER, cache_folder, cache_root, compiler,
+                                 compiler_version)
 from towcable.fmu_build.c_header import c_header
 from towcable.fmu_build.c_tables import c_tables
 from towcable.fmu_build.model_description import initial_unknowns, model_description
@@ -33,8 +34,8 @@ from towcable.fmu_build.structure import Probe, continuous_dependencies, initial
 from towcable.model import VariableTable
 
 # the FMU probed for its derived data: at -O1 and without the clones for AVX2 its Jacobian's
-# file compiles in a quarter of the time (1.2 s against 5.3 s), with the same arithmetic
-# (ISO C: no contraction, no reassociation), so the same derived data
+# file compiles in a fraction of the time (docs/benchmarks.md, "The FMU"), with the same
+# arithmetic (ISO C: no contraction, no reassociation), so the same derived data
 PROBE_CFLAGS = ["-O1" if flag == "-O3" else flag for flag in CFLAGS] + ["-DVECTOR_CLONES="]
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 HEADER_NAME = "towcable_variables.h"
@@ -214,6 +215,7 @@ def build(sources: ModelSources, identifier: str, probe: Probe = Probe(),
     key = source_key(sources, identifier)
     target = cache_dir() / f"{identifier}-{key[:16]}" / f"{identifier}.fmu"
     if force or not target.is_file():
+        cache_folder(target.parent)  # before the build, which takes a while
         guid = "{" + str(uuid.UUID(key[:32])) + "}"
         with tempfile.TemporaryDirectory(prefix="towcable-build-") as tmp:
             tmp = Path(tmp)
@@ -222,7 +224,6 @@ def build(sources: ModelSources, identifier: str, probe: Probe = Probe(),
             problems = validate_fmu(str(final))
             if problems:
                 raise BuildError("the FMU does not validate:\n" + "\n".join(problems))
-            target.parent.mkdir(parents=True, exist_ok=True)
             partial = target.with_suffix(".partial")
             shutil.copy(final, partial)
             os.replace(partial, target)

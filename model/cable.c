@@ -103,7 +103,7 @@ typedef struct {
     int factored; /* G and G_captured are those of this point already (a Jacobian's later passes) */
     dual acc[CABLE_MAX_LINKS];            /* B, then the angular accelerations M^-1 B */
     dual xdot[CABLE_MAX_NX];
-    dual tension, deflection;
+    dual tension_link[CABLE_MAX_LINKS], deflection;
     dual omega_captured[CABLE_MAX_LINKS]; /* the impulsive capture of m_capture (cable.h) */
     dual impulse_link[CABLE_MAX_LINKS];
     dvec impulse_tow;
@@ -200,15 +200,25 @@ static void state_derivatives(Chain *k)
     k->xdot[CABLE_L1_DOT(n)] = U[CABLE_U_REEL];
 }
 
-/* Tow force on the chain by Newton's law on all masses, T = sum (m_i a_i - F_i); the
- * tension is its component along link 1 (it is along link 1 by the first Kane equation). */
-static void tow_tension(Chain *k)
+/* Tension of every link k by Newton's law on the masses outboard of it:
+ * T_k = sum_{j>=k} (m_j a_j - F_j), with a_j = c_j - sum_{i<=j} e'_i L_i th''_i, so
+ * T_k = S_k - sum_i e'_i L_i th''_i mtail_max(i,k); the tension is its component along the
+ * link (it is along the link by Kane's equation k). */
+static void link_tensions(Chain *k)
 {
-    dvec T = k->S[0];
+    const int n = k->n;
+    dvec inboard = v_make(d_const(0.0), d_const(0.0));  /* sum_{i<k} e'_i L_i th''_i */
+    dvec outboard = v_make(d_const(0.0), d_const(0.0)); /* sum_{i>=k} e'_i L_i th''_i mtail_i */
+    dvec q[CABLE_MAX_LINKS];
     int j;
-    for (j = 0; j < k->n; j++)
-        T = v_sub(T, v_mul(k->ep[j], d_mul(d_mul(k->mtail[j], k->L[j]), k->acc[j])));
-    k->tension = v_dot(T, k->e[0]);
+    for (j = 0; j < n; j++) q[j] = v_mul(k->ep[j], d_mul(k->L[j], k->acc[j]));
+    for (j = 0; j < n; j++) outboard = v_add(outboard, v_mul(q[j], k->mtail[j]));
+    for (j = 0; j < n; j++) {
+        dvec T = v_sub(v_sub(k->S[j], v_mul(inboard, k->mtail[j])), outboard);
+        k->tension_link[j] = v_dot(T, k->e[j]);
+        inboard = v_add(inboard, q[j]);
+        outboard = v_sub(outboard, v_mul(q[j], k->mtail[j]));
+    }
 }
 
 /* Largest distance of a mass from the straight line tow point -> tip. */
@@ -296,7 +306,7 @@ static CableStatus chain_eval(const CableParams *p, Chain *k)
     mass_matrix(k);
     if (!cholesky_solve(k->n, k->M, k->acc, k->G, k->factored)) return CABLE_SINGULAR;
     state_derivatives(k);
-    tow_tension(k);
+    link_tensions(k);
     largest_deflection(k);
     if (!(p->m_capture > 0.0)) no_capture(k);
     else if (!capture(p, k)) return CABLE_SINGULAR;
@@ -326,11 +336,12 @@ static void chain_store(const Chain *k, int which, CableOutputs *y)
         y->h[j] = part(&k->r[j + 1].h, which);
         y->alpha[j] = part(&k->alpha[j], which);
     }
-    y->tension = part(&k->tension, which);
+    y->tension = part(&k->tension_link[0], which);
     y->deflection_max = part(&k->deflection, which);
     for (j = 0; j < n; j++) {
         y->omega_captured[j] = part(&k->omega_captured[j], which);
         y->impulse_link[j] = part(&k->impulse_link[j], which);
+        y->tension_link[j] = part(&k->tension_link[j], which);
     }
     y->impulse_winch = part(&k->impulse_link[0], which);
     y->impulse_tow_x = part(&k->impulse_tow.x, which);

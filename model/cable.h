@@ -58,6 +58,7 @@ typedef struct {
     double x[CABLE_MAX_LINKS];   /* mass positions, m */
     double h[CABLE_MAX_LINKS];
     double tension;              /* tension of link 1 at the tow point, N */
+    double tension_link[CABLE_MAX_LINKS]; /* tension of each link, N (tension_link[0] = tension) */
     double deflection_max;       /* largest distance of a mass from the tow point-tip line, m */
     double alpha[CABLE_MAX_LINKS]; /* angle of attack of each link, rad */
     /* An impulsive capture of m_capture at rest by the tip at this state (all 0 and

@@ -21,8 +21,8 @@
  * cable_jacobian_pass and chain_store for adapter_jacobian (see cable.h). A few columns
  * a pass keep a dual in registers, where one pass of all 21 or 49 columns (n = 6, 20),
  * copying its large duals through memory, takes more than one evaluation per column.
- * Eight, two AVX2 registers (vector_clones.h), took 0.86 (n = 6) and 0.83 (n = 20) of
- * the time of four, and twelve or sixteen no less than eight. */
+ * Eight fill two AVX2 registers (vector_clones.h): faster than four, and twelve or
+ * sixteen are no faster than eight (docs/benchmarks.md, "The FMU"). */
 #define CABLE_JACOBIAN_TANGENTS 8
 #include "cable.c"
 
@@ -97,8 +97,8 @@ size_t adapter_jacobian_workspace(void) { return sizeof(Chain); }
 
 /* Passes of CABLE_JACOBIAN_TANGENTS columns; a last column left alone (N_KNOWNS one more
  * than a multiple of CABLE_JACOBIAN_TANGENTS, as for an even number of links) by a
- * single-tangent evaluation, bit for bit the column a pass gives (dual.h) at about half a
- * pass's cost (a Jacobian then executes 0.94 of the instructions at n = 6, 0.97 at n = 20). */
+ * single-tangent evaluation, bit for bit the column a pass gives (dual.h) at less than a
+ * pass's cost (a Jacobian then executes fewer instructions: docs/benchmarks.md, "The FMU"). */
 AdapterStatus adapter_jacobian(Values *v, double t, double (*jacobian)[N_REALS], void *workspace,
                                char message[ADAPTER_MESSAGE_SIZE])
 {

@@ -29,7 +29,7 @@ import numpy as np
 from towcable.optimizer.nlp import IterationRecord
 from towcable.optimizer.plan import Plan
 from towcable.optimizer.problem import OCP, Discretisation
-from towcable.optimizer.solve import IPOPTOptions, OCPResult, solve_ocp
+from towcable.optimizer.solve import IPOPTOptions, OCPResult, SolveStage, solve_ocp
 
 SPLIT_SHARE = 0.25  # intervals whose indicator is at least this share of its largest value are split
 ERROR_FACTOR = 2.0  # J_M - J* = C h^p gives |J_M - J*| = |J_M - J_M/2| / (1 - 2^-p) <= 2 |J_M - J_M/2| for p >= 1
@@ -45,7 +45,7 @@ class MeshOptions:
 
     def __post_init__(self):
         if not 0.0 < self.tolerance < 1.0:
-            raise ValueError(f"tolerance = {self.tolerance!r}: allowed (0, 1), a relative error of J")
+            raise ValueError(f"tolerance = {float(self.tolerance)!r}: allowed (0, 1), a relative error of J")
         if self.max_intervals_per_phase < 2 or self.max_passes < 1:
             raise ValueError(f"max_intervals_per_phase = {self.max_intervals_per_phase}, max_passes = "
                              f"{self.max_passes}: allowed at least 2 and at least 1")
@@ -74,6 +74,7 @@ class MeshResult:
     iterations: int = 0  # IPOPT's, over every solve
     retried_finer: bool = False  # the first solve failed and was retried on its mesh halved
     interrupted: bool = False  # the user stopped a later solve; `result` is the last converged one
+    stages: tuple[SolveStage, ...] = ()  # every IPOPT run of every solve, in order
 
 
 def split(disc: Discretisation, marks: list[np.ndarray]) -> Discretisation:
@@ -145,24 +146,28 @@ def refine(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(
            mesh: MeshOptions = MeshOptions(), start: Plan | None = None,
            on_pass: Callable[[MeshPass], None] | None = None,
            on_iteration: Callable[[IterationRecord], None] | None = None,
-           on_converged: Callable[[OCPResult], None] | None = None) -> MeshResult:
+           on_converged: Callable[[OCPResult], None] | None = None, stage: str = "") -> MeshResult:
     """Solves on disc, then refines it until the error estimate of J meets mesh.tolerance,
     a halved mesh would exceed mesh.max_intervals_per_phase, mesh.max_passes are done or
     options.max_wall_s has passed (over all the solves). A first solve that fails is
     retried once from `start` on disc halved: a control space too coarse for the problem.
     on_converged: called with each converged solve of a mesh before its estimate, the
-    answer unless the estimate refines the mesh (e.g. to start work on it meanwhile)."""
+    answer unless the estimate refines the mesh (e.g. to start work on it meanwhile).
+    stage: what the refinement is for, the start of its stages' names."""
     for name, callback in (("on_pass", on_pass), ("on_iteration", on_iteration), ("on_converged", on_converged)):
         if callback is not None and not callable(callback):
             raise TypeError(f"refine: {name} must be a function or None, got {type(callback).__name__}")
     t0 = time.perf_counter()
     iterations = 0
+    stages: list[SolveStage] = []
 
-    def solve(d: Discretisation, plan: Plan | None, o: IPOPTOptions = options) -> OCPResult:
+    def solve(d: Discretisation, plan: Plan | None, o: IPOPTOptions = options, purpose: str = "solve") -> OCPResult:
         nonlocal iterations
         left = dataclasses.replace(o, max_iterations=max(1, options.max_iterations - iterations))
-        out = solve_ocp(ocp, d, left, start=plan, on_iteration=on_iteration, started=t0)
+        out = solve_ocp(ocp, d, left, start=plan, on_iteration=on_iteration, started=t0,
+                        stage=f"{stage + ', ' if stage else ''}{purpose}")
         iterations += out.ipopt.iterations
+        stages.extend(out.stages)
         return out
 
     measuring = dataclasses.replace(options, tolerance=max(options.tolerance, ESTIMATE_SHARE * mesh.tolerance),
@@ -171,14 +176,16 @@ def refine(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(
     def estimate(coarse: OCPResult, d: Discretisation) -> OCPResult:
         """The solve on d halved, with half M's RK4 steps per interval, tight enough for its J."""
         steps = max(1, math.ceil(coarse.steps_per_interval / 2))
-        return solve(dataclasses.replace(halve(d), steps_per_interval=steps), coarse.plan, measuring)
+        return solve(dataclasses.replace(halve(d), steps_per_interval=steps), coarse.plan, measuring,
+                     "estimate on the mesh halved")
 
     def fits(d: Discretisation) -> bool:
         return max(d.intervals) <= mesh.max_intervals_per_phase
 
     def done(result: OCPResult, d: Discretisation, error: float, converged: bool, reason: str,
              interrupted: bool = False) -> MeshResult:
-        return MeshResult(result, d, error, converged, reason, passes, iterations, retried, interrupted)
+        return MeshResult(result, d, error, converged, reason, passes, iterations, retried, interrupted,
+                          tuple(stages))
 
     passes: list[MeshPass] = []
     best: tuple[OCPResult, Discretisation, float] | None = None  # the last converged result, its mesh, estimate
@@ -196,7 +203,7 @@ def refine(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(
     retried = not coarse.ipopt.converged and not coarse.ipopt.capped and fits(halve(disc))
     if retried:
         disc = halve(disc)
-        coarse = solve(disc, start)
+        coarse = solve(disc, start, purpose="retry on the mesh halved")
     while True:
         if not coarse.ipopt.converged:
             return stop(coarse, disc)
@@ -223,4 +230,4 @@ def refine(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(
             return done(*best, False, f"the estimate is above the tolerance after {len(passes)} passes, at most "
                                       f"{mesh.max_passes} passes or {mesh.max_intervals_per_phase} intervals per phase")
         disc = finer
-        coarse = solve(disc, fine.plan)
+        coarse = solve(disc, fine.plan, purpose="solve on the refined mesh")

@@ -30,6 +30,7 @@ class IterationRecord:
     ls_trials: int
     restoration: bool
     elapsed_s: float
+    stage: str = ""  # which IPOPT run of a solve this iteration belongs to (optimizer.solve.SolveStage)
 
 
 @dataclass
@@ -85,17 +86,17 @@ SLOW_WINDOW = 4
 SLOW_RATE = 0.5
 
 # The cost's Hessian leaves the constraints' curvature out, so IPOPT's own steps of the
-# multipliers end a solve converging only linearly (the dual infeasibility shrinking about
-# 15-fold an iteration while the point no longer moves). Least-squares multipliers at the
-# current point (IPOPT's recalc_y, its default on L-BFGS) end it at once; each costs a
-# factorization more, so they are taken only once the constraint violation is below this:
-# re-plans 5 iterations instead of 7, the terrain study 279 instead of 303 (at IPOPT's
-# default of 1e-6 most iterations paid for them and the study took 1.09 of the time).
+# multipliers end a solve converging only linearly (the dual infeasibility shrinking by a
+# steady factor an iteration while the point no longer moves). Least-squares multipliers at
+# the current point (IPOPT's recalc_y, its default on L-BFGS) end it at once, in fewer
+# iterations; each costs a factorization more, so they are taken only once the constraint
+# violation is below this (at IPOPT's default of 1e-6 most iterations paid for one, and the
+# studies took longer). Figures: docs/benchmarks.md, "Optimiser settings".
 LSQ_MULTIPLIERS_INF_PR = 1e-9
 
-# 4 rather than 10: the terrain study's L-BFGS solves (the hills from 80 m up) took 134
-# iterations instead of 150 to J within 2e-11 (relative); the cost's Hessian converges
-# before the count matters.
+# 4 rather than 10: the L-BFGS solves (the high hills) end in fewer iterations at the same J,
+# their last iterations no longer moving it; the cost's Hessian converges before the count
+# matters. Figures: docs/benchmarks.md, "Optimiser settings".
 ACCEPTABLE_ITERATIONS = 4
 
 MUMPS_ORDERING = 2  # mumps_pivot_order: AMF (0 AMD, 4 PORD, 6 QAMD, 7 automatic)
@@ -236,14 +237,16 @@ def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterat
     nlp.add_option("constr_viol_tol", constraint_tolerance)
     nlp.add_option("max_iter", max_iterations)
     nlp.add_option("print_level", print_level)
+    nlp.add_option("sb", "yes")  # without IPOPT's banner: the API prints nothing
     nlp.add_option("mu_strategy", "adaptive")
-    # MUMPS's approximate minimum fill ordering of the KKT matrix: IPOPT's own time per
-    # iteration 0.9 of MUMPS's automatic choice at 6 links, 0.74 at 20, the same iteration
-    # counts and J (AMD and QAMD are as fast or faster, but lead a marginal case astray).
+    # MUMPS's approximate minimum fill ordering of the KKT matrix: less of IPOPT's own time
+    # per iteration than MUMPS's automatic choice, the more so with more links, at the same
+    # iteration counts and J (AMD and QAMD are as fast or faster, but lead a marginal case
+    # astray). Figures: docs/benchmarks.md, "Optimiser settings".
     nlp.add_option("mumps_pivot_order", MUMPS_ORDERING)
     # The search direction without IPOPT's check of its residuals: MUMPS solves these KKT
-    # systems well enough (the terrain study's J within 2e-12, 273 iterations against 269),
-    # and IPOPT's own time per iteration is about 0.85 of that with the check.
+    # systems well enough (the same J and about the same iterations), and each iteration
+    # takes less of IPOPT's own time. Figures: docs/benchmarks.md, "Optimiser settings".
     nlp.add_option("fast_step_computation", "yes")
     # The limited-memory Hessian converges linearly, and near a degenerate optimum can leave
     # the dual infeasibility stalled for hundreds of iterations: accept after

@@ -3,6 +3,7 @@ step-doubling error estimate meets the discretisation's tolerance."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -56,6 +57,22 @@ def _is_ipopt_option(o) -> bool:
                                       and math.isfinite(value))
 
 
+@dataclass(frozen=True)
+class SolveStage:
+    """One IPOPT run of a solve: what it was (mesh, Hessian, RK4 steps, and the caller's
+    purpose such as a mesh estimate) and the iterations it took."""
+
+    name: str
+    iterations: int
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "iterations": self.iterations}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "SolveStage":
+        return cls(str(d["name"]), int(d["iterations"]))
+
+
 @dataclass
 class OCPResult:
     """The plan found, how IPOPT ended, and the discretisation it ended on."""
@@ -69,6 +86,7 @@ class OCPResult:
     m: int  # NLP constraints
     timing: dict  # evaluations, intervals_s, assembly_s of the last pass
     hessian: str  # the Hessian of the last pass ("cost" or "lbfgs")
+    stages: tuple[SolveStage, ...] = ()  # every IPOPT run, in order; their iterations add up to ipopt's
 
 
 def initial_steps(ocp: OCP, disc: Discretisation) -> int:
@@ -89,8 +107,9 @@ def starting_steps(ocp: OCP, disc: Discretisation, start: Plan | None) -> int:
     they are more and some phase of `start` has this phase's mesh (the rest of a plan: the
     phases after the current one; a neighbour: all). Its path constraints were held at its
     steps' ends and midpoints, and its multipliers with them: on the same steps they sit on
-    the same points there (the rest of the paper's plan, re-planned from its state at 4 steps
-    where 3 would do, took 7 iterations instead of 10)."""
+    the same points there, and a re-plan on its plan's steps, even where fewer would do,
+    takes fewer iterations than on the stable step count (docs/benchmarks.md, "Optimiser
+    settings")."""
     steps = initial_steps(ocp, disc)
     if disc.steps_per_interval or start is None or len(start.phases) != len(disc.intervals):
         return steps
@@ -115,7 +134,7 @@ def hessian_for(options: IPOPTOptions, ocp: OCP, start: Plan | None) -> str:
     """The Hessian a solve starts with. "auto": the cost's exact Hessian wherever the cost
     gives its curvature (fewer and cheaper iterations than IPOPT's L-BFGS while the
     constraints' curvature it leaves out is small: the paper's cases up to h_t = 80 m and
-    every re-plan measured; solve_ocp hands over to L-BFGS where it is not), except from a
+    the re-plans; solve_ocp hands over to L-BFGS where it is not), except from a
     plan whose own solve ended on L-BFGS: a neighbour of a problem that needed it."""
     if options.hessian != "auto":
         return options.hessian
@@ -124,16 +143,32 @@ def hessian_for(options: IPOPTOptions, ocp: OCP, start: Plan | None) -> str:
     return "cost" if ocp.cost.curvature is not None else "lbfgs"
 
 
+def stage_name(purpose: str, disc: Discretisation, hessian: str, steps: int) -> str:
+    """A stage's name: its purpose, mesh, Hessian and RK4 steps per interval."""
+    mesh = "+".join(map(str, disc.intervals))
+    return f"{purpose + ': ' if purpose else ''}{mesh} intervals, {hessian} Hessian, {steps} RK4 steps"
+
+
+def _staged(on_iteration: Callable[[IterationRecord], None] | None,
+            name: str) -> Callable[[IterationRecord], None] | None:
+    """on_iteration, handed each record with its stage's name."""
+    if on_iteration is None:
+        return None
+    return lambda rec: on_iteration(dataclasses.replace(rec, stage=name))
+
+
 def solve_ocp(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(), start: Plan | None = None,
               on_iteration: Callable[[IterationRecord], None] | None = None,
-              on_pass: Callable[[Transcription], None] | None = None, started: float | None = None) -> OCPResult:
+              on_pass: Callable[[Transcription], None] | None = None, started: float | None = None,
+              stage: str = "") -> OCPResult:
     """Solves from `start` (a plan of this or another mesh; None: zero control from x_initial),
     within options.max_wall_s of `started` (a time.perf_counter() reading; default now).
     While the integrator's error estimate exceeds disc.integration_tolerance, doubles the
     RK4 steps (up to disc.max_steps) and solves again from the last solution, primal and
     dual. With options.hessian "auto", a pass on the cost's Hessian that fails, converges
     only linearly or takes more than COST_HESSIAN_ITERATIONS goes on on L-BFGS (from where
-    it stopped, or from its start if it ended less feasible)."""
+    it stopped, or from its start if it ended less feasible). stage: what this solve is for,
+    the start of its stages' names (OCPResult.stages, IterationRecord.stage)."""
     t0 = time.perf_counter()
     started = t0 if started is None else started
     steps = starting_steps(ocp, disc, start)
@@ -141,18 +176,20 @@ def solve_ocp(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptio
     hessian = hessian_for(options, ocp, start)
     try:
         z0, warm = tr.point_from(start) if start is not None else (tr.guess(), None)
-        iterations = 0
+        iterations, stages = 0, []
         while True:
             if on_pass:
                 on_pass(tr)
+            name = stage_name(stage, disc, hessian, steps)
             cap = max(1, options.max_iterations - iterations)
             trial = options.hessian == "auto" and hessian == "cost"  # on L-BFGS if it fails or is slow
             if trial:
                 cap = min(cap, COST_HESSIAN_ITERATIONS)
-            res = solve(tr, z0, options.tolerance, cap, options.lbfgs_history, on_iteration, warm=warm,
+            res = solve(tr, z0, options.tolerance, cap, options.lbfgs_history, _staged(on_iteration, name), warm=warm,
                         max_wall_s=options.max_wall_s, started=started, hessian=hessian, stop_when_slow=trial,
                         constraint_tolerance=options.constraint_tolerance, extra_options=options.extra)
             iterations += res.iterations
+            stages.append(SolveStage(name, res.iterations))
             if trial and not res.converged and not res.interrupted and not res.timed_out \
                     and iterations < options.max_iterations:
                 hessian = "lbfgs"
@@ -172,6 +209,6 @@ def solve_ocp(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptio
         res.iterations = iterations
         res.wall_s = time.perf_counter() - t0
         return OCPResult(tr.plan(res.z, res), tr.objective(res.z), res, steps, error, tr.n, tr.m, dict(tr.timing),
-                         hessian)
+                         hessian, tuple(stages))
     finally:
         tr.close()

@@ -1,10 +1,22 @@
+import os
 import platform
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
+
+from towcable.fmi.native import CACHE_ENV, cache_root  # noqa: E402
+
+# The tests build their FMUs and compiled helpers into a cache of their own, set before
+# anything builds and inherited by the subprocesses and Dask workers they start: the
+# user's cache never sees the test models.
+USER_CACHE = cache_root()
+TEST_CACHE = Path(tempfile.mkdtemp(prefix="towcable-test-cache-"))
+os.environ[CACHE_ENV] = str(TEST_CACHE)
 
 import towcable  # noqa: E402
 from towcable.fmu_build import build_elastic_fmu, build_fmu  # noqa: E402
@@ -14,6 +26,13 @@ from towcable.model.elastic_fmu import ElasticFMU  # noqa: E402
 # the hot functions are compiled for AVX2 and for any CPU on x86-64 glibc only (vector_clones.h)
 with_vector_clones = pytest.mark.skipif(platform.machine() != "x86_64" or platform.libc_ver()[0] != "glibc",
                                         reason="clones for AVX2 on x86-64 glibc only")
+
+
+@pytest.fixture(scope="session", autouse=True)
+def session_cache():
+    """The session's own cache (TEST_CACHE), removed at the end of the session."""
+    yield TEST_CACHE
+    shutil.rmtree(TEST_CACHE, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")

@@ -157,14 +157,29 @@ def mass_matrix_and_forces(p: dict, x: np.ndarray, u: np.ndarray):
     return M, J.T @ rhs
 
 
-def tow_tension(p: dict, x: np.ndarray, u: np.ndarray, theta_dd: np.ndarray) -> float:
-    """Tension along link 1 from Newton's law on the whole chain."""
+def link_forces(p: dict, x: np.ndarray, u: np.ndarray, theta_dd: np.ndarray) -> np.ndarray:
+    """(n, 2) force of each link on the masses outboard of it, from Newton's law on them."""
     n = p["n"]
     J = jacobian_theta(p, x)
     a = rest_acceleration(p, x, u) + (J @ theta_dd).reshape(n, 2)
-    T = (masses(p, x[4 + 2 * n])[:, None] * a - forces(p, x)).sum(axis=0)
-    th1 = x[4]
-    return float(T @ np.array([np.sin(th1), np.cos(th1)]))
+    net = masses(p, x[4 + 2 * n])[:, None] * a - forces(p, x)
+    return np.cumsum(net[::-1], axis=0)[::-1]
+
+
+def link_directions(p: dict, x: np.ndarray) -> np.ndarray:
+    """(n, 2) unit vectors from each link's lower end up to its upper end."""
+    th = x[4:4 + p["n"]]
+    return np.column_stack([np.sin(th), np.cos(th)])
+
+
+def link_tensions(p: dict, x: np.ndarray, u: np.ndarray, theta_dd: np.ndarray) -> np.ndarray:
+    """Tension along every link from Newton's law on the masses outboard of it."""
+    return np.sum(link_forces(p, x, u, theta_dd) * link_directions(p, x), axis=1)
+
+
+def tow_tension(p: dict, x: np.ndarray, u: np.ndarray, theta_dd: np.ndarray) -> float:
+    """Tension along link 1 from Newton's law on the whole chain."""
+    return float(link_tensions(p, x, u, theta_dd)[0])
 
 
 def energy(p: dict, x: np.ndarray) -> float:

@@ -15,6 +15,7 @@ import towcable.scenario
 from towcable.optimizer.plan import PhasePlan, Plan, secant
 
 README = Path(__file__).resolve().parents[1] / "README.md"
+SCENARIOS_PAGE = Path(__file__).resolve().parents[1] / "docs" / "scenarios.md"
 
 
 def readme_example() -> str:
@@ -156,8 +157,8 @@ def test_lower_layers_import_without_the_application(tmp_path):
     assert all(m.startswith(lower) for m in loaded), loaded
 
 
-def test_readme_scenario_reference_is_the_scenario_definition():
-    assert towcable.scenario.reference_table() in README.read_text()
+def test_docs_scenario_reference_is_the_scenario_definition():
+    assert towcable.scenario.reference_table() in SCENARIOS_PAGE.read_text()
 
 
 @pytest.mark.parametrize("kind", ["linear", "constant"])

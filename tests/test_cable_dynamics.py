@@ -26,6 +26,26 @@ def test_angular_accelerations_match_independent_mass_matrix_and_forces(cable, n
         assert tension == pytest.approx(ref.tow_tension(p, x, u, theta_dd), rel=1e-10)
 
 
+@pytest.mark.parametrize("n", [1, 3, 6])
+def test_every_link_tension_matches_newton_on_the_masses_outboard(cable, n):
+    fmu = cable(n, WIND)
+    p = ref.params(n=n, wind_speed=3.0, pulse=(-6.0, -900.0, 700.0),
+                   table=(np.array([-800.0, -100.0, 400.0]), np.array([2.0, -4.0, 1.0])))
+    rng = np.random.default_rng(10 + n)
+    names = [f"tension_link[{j}]" for j in range(1, n + 1)]
+    for _ in range(4):
+        x = random_state(rng, n, fmu.x0)
+        u = rng.uniform(-2, 2, 3)
+        theta_dd = fmu.derivatives(x, u)[4 + n:4 + 2 * n]
+        tensions = fmu.get(names + ["tension"])
+        force = ref.link_forces(p, x, u, theta_dd)
+        along = np.sum(force * ref.link_directions(p, x), axis=1)
+        across = force[:, 0] * ref.link_directions(p, x)[:, 1] - force[:, 1] * ref.link_directions(p, x)[:, 0]
+        assert np.all(np.abs(across) <= 1e-8 * np.abs(along).max())  # a rigid massless link carries force along itself
+        assert tensions[:n] == pytest.approx(along, rel=1e-10, abs=1e-9 * np.abs(along).max())
+        assert tensions[n] == tensions[0]
+
+
 def test_tip_and_mass_positions_match_kinematics(cable):
     fmu = cable(6)
     rng = np.random.default_rng(3)

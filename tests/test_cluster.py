@@ -81,8 +81,8 @@ def test_a_study_on_a_remote_cluster_sends_its_logs_back_and_the_fmu_once_to_eac
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert "[2/2] height10: verified" in r.stdout and "2/2 verified" in r.stdout
-    logs = sorted((tmp_path / "logs" / "custom").glob("*.mcap"))
-    assert [log.name.split("_")[1] for log in logs] == ["height0", "height10"]
+    logs = sorted((tmp_path / "logs" / "coarse_terrain.height").glob("*.mcap"))
+    assert [log.name.split("_", 1)[1] for log in logs] == ["coarse_height0.mcap", "coarse_height10.mcap"]
     fmu = build_fmu(6)
     shipped = fmu.resolve().relative_to(cache_root().resolve())
     assert all((cache / shipped).read_bytes() == fmu.read_bytes() for cache in caches)  # not built there

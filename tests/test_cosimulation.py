@@ -341,17 +341,17 @@ def test_the_model_description_carries_both_interfaces_and_validates(fmu_path):
     assert tuple(map(float, (experiment.startTime, experiment.stopTime, experiment.tolerance))) == (0.0, 34.0, 1e-10)
 
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+FMU_PAGE = Path(__file__).resolve().parents[1] / "docs" / "fmu.md"
 
 
-def test_readme_fmu_example_runs_both_interfaces():
-    """README's example: l1 = 100 m + u t^2 / 2 both ways, and the plan's pickups made
-    through Co-Simulation."""
-    text = README.read_text()
-    section = text[text.index("### One FMU, two interfaces"):]
-    section = section[:section.index("\n### ", 1)]
+def test_docs_fmu_example_runs_both_interfaces():
+    """The FMU page's example: l1 = 100 m + u t^2 / 2 both ways, and the plan's pickups
+    made through Co-Simulation."""
+    text = FMU_PAGE.read_text()
+    section = text[text.index("## One FMU, two interfaces"):]
+    section = section[:section.index("\n## ", 1)]
     namespace: dict = {}
-    exec(compile("\n".join(re.findall(r"```python\n(.*?)```", section, re.S)), "README.md", "exec"), namespace)
+    exec(compile("\n".join(re.findall(r"```python\n(.*?)```", section, re.S)), "docs/fmu.md", "exec"), namespace)
     assert namespace["by_cvode"]["l1"][-1] == pytest.approx(110.0, abs=1e-6)
     assert namespace["by_itself"]["l1"][-1] == pytest.approx(110.0, abs=1e-9)
     assert namespace["flight"].all_captured

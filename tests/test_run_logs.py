@@ -7,6 +7,7 @@ import shutil
 import signal
 import subprocess
 import sys
+from datetime import datetime, timezone
 from pathlib import Path
 
 import jsonschema
@@ -262,3 +263,51 @@ def test_convergence_figure_draws_each_solve_of_a_run_on_one_iteration_count(log
     assert len(count) == len(solves) and count[0][0] == 0
     assert all(b[0] == a[-1] for a, b in zip(count, count[1:]))  # each goes on where the last ended
     assert count[-1][-1] == summary["iterations"]
+
+
+def test_logs_are_found_in_subfolders_and_named_by_their_path_there(logged_run, tmp_path):
+    path, summary = logged_run
+    deep = tmp_path / "logs" / "terrain" / "again"
+    deep.mkdir(parents=True)
+    shutil.copy(path, deep / path.name)
+    rows = replay.table(tmp_path / "logs")
+    assert [r["log"] for r in rows] == [f"terrain/again/{path.name}"] and rows[0]["J"] == summary["J"]
+    r = subprocess.run([sys.executable, "-m", "towcable.cli", "logs", str(tmp_path / "logs")], capture_output=True,
+                       text=True)
+    assert r.returncode == 0 and f"terrain/again/{path.name}" in r.stdout and "\n1 run(s) in" in r.stdout
+
+
+def test_replayed_figures_go_under_out_replay_not_beside_the_log(logged_run, tmp_path, monkeypatch):
+    path, _ = logged_run
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    copy = logs / path.name
+    shutil.copy(path, copy)
+    monkeypatch.chdir(tmp_path)
+    _, figs = replay.replay(copy)
+    assert figs and all(f.parent == Path("out") / "replay" / path.stem and f.is_file() for f in figs)
+    assert list(logs.iterdir()) == [copy]
+
+
+def test_log_names_and_figure_titles_say_what_was_run_each_thing_once():
+    when = datetime(2026, 1, 2, 3, 4, 5, tzinfo=timezone.utc)
+    hill = towcable.load_scenario("paper", {"terrain.height": 40.0})
+    table = towcable.load_scenario("paper", {"terrain.kind": "table", "terrain.points": [[0.0, 0.0], [3000.0, 0.0]]})
+    assert runlog.log_name(hill, when) == "20260102T030405.000000Z_paper_ht40.mcap"
+    assert runlog.log_name(table, when) == "20260102T030405.000000Z_paper.mcap"  # no hill, no h_t
+    assert runlog.log_name(hill, when, case="terrain_ht40") == "20260102T030405.000000Z_paper_terrain_ht40.mcap"
+    wind = towcable.ActualWind()
+    assert runlog.flight_log_name(table, wind, False, when) == "20260102T030405.000000Z_fly_paper_closed.mcap"
+    assert (plots._named(hill), plots._named(table)) == ("'paper' (h_t = 40 m)", "'paper'")
+
+
+def test_the_log_api_reads_what_the_run_returned(logged_run, paper_run):
+    path, summary = logged_run
+    log, run = towcable.read_log(path), paper_run(40.0)
+    assert log.scenario == run.scenario and (log.summary["J"], log.summary["verified"]) == (run.J, True)
+    assert log.plan.event_times == run.plan.event_times
+    traj = log.trajectory
+    assert traj["time"][0] == 0.0 and traj["time"][-1] == pytest.approx(run.trajectory["time"][-1], abs=0.05)
+    assert traj["x_tip"] == pytest.approx(np.interp(traj["time"], run.trajectory["time"], run.trajectory["x_tip"]),
+                                          abs=1e-6)
+    assert log.iterations[0]["iteration"] == 0 and len(log.iterations) > summary["iterations"]

@@ -2,6 +2,7 @@
 that fails or is interrupted says so, exits non-zero and still writes its summary."""
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -10,6 +11,8 @@ import numpy as np
 import pytest
 
 import towcable
+from towcable import runlog
+from towcable.report import verdict_text
 
 
 def solve_bounded(overrides):
@@ -28,11 +31,15 @@ def test_reel_rate_bound_holds_between_nodes():
     assert np.max(np.abs(run.trajectory["l1_dot"])) <= 10.0 + 1e-3
 
 
-def test_minimum_tension_bound_holds():
-    run = solve_bounded({"solver.tension_min": 950.0})  # unbounded plan dips to 921 N
-    assert run.verified
+def test_minimum_tension_bound_holds_on_every_link(paper_run):
+    """A margin 20 N above the lowest tension of any link in the plan made without it: the
+    plan made with it keeps every link above it along the independent re-simulation."""
+    plain = paper_run(40.0)
+    bound = plain.summary["min_tension_N"] + 20.0
+    run = towcable.solve(plain.scenario.replace({"solver.tension_min": bound}), warm_start=plain.plan)
+    assert run.verified and run.J > plain.J
     # held at every node and step end; between samples the tension is not interpolated
-    assert run.summary["min_tension_N"] >= 950.0 * (1 - 1e-3)
+    assert run.summary["min_tension_N"] >= bound * (1 - 1e-3)
 
 
 def test_iteration_cap_ends_as_failed_with_the_last_infeasibility():
@@ -105,7 +112,33 @@ def test_interrupted_solve_stops_cleanly_and_writes_its_summary(tmp_path):
     assert out["status"] == "interrupted" and out["verified"] is False
     assert 2 <= out["iterations"] < 10
     assert "Traceback" not in err
-    assert "did not converge (interrupted" in rest
+    assert "INTERRUPTED" in rest and "VERIFIED" not in rest.replace("INTERRUPTED", "")
+
+
+def test_a_solve_interrupted_after_a_verified_plan_is_interrupted_not_verified():
+    """Ctrl-C during the mesh estimate, with a converged plan in hand: the plan is kept,
+    the solve is not called verified, and the verdict says it was interrupted."""
+    def stop(rec):
+        if rec.stage.startswith("estimate") and rec.iteration == 1:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    run = towcable.solve(towcable.load_scenario("paper", {"terrain.height": 0.0}), on_iteration=stop)
+    assert run.status == "interrupted" and not run.verified and run.plan is not None
+    assert [st["name"].split(":")[0] for st in run.summary["stages"]][-1] == "estimate on the mesh halved"
+    assert verdict_text(run.summary).startswith("INTERRUPTED")
+
+
+def test_every_ipopt_iteration_is_counted_and_logged_with_its_stage(paper_run):
+    run = paper_run(40.0)
+    stages = run.summary["stages"]
+    assert run.summary["iterations"] == sum(st["iterations"] for st in stages) > 0
+    assert {st["name"].split(":")[0] for st in stages} >= {"solve", "estimate on the mesh halved"}
+    logged = runlog.read(run.log_path, {"/solver/iteration"}).all("/solver/iteration")
+    # IPOPT reports its starting point (iteration 0) and then every iteration, in each stage
+    for st in stages:
+        counts = [m["iteration"] for m in logged if m["stage"] == st["name"]]
+        assert counts == list(range(st["iterations"] + 1))
+    assert len(logged) == run.summary["iterations"] + len(stages)
 
 
 @pytest.mark.parametrize("flag, value, message", [

@@ -5,8 +5,11 @@ import csv
 import signal
 import subprocess
 import sys
+from pathlib import Path
+from types import SimpleNamespace
 
 import matplotlib.pyplot as plt
+import numpy as np
 import pytest
 
 import towcable
@@ -58,6 +61,184 @@ def test_a_figure_series_follows_its_parameter_not_the_chains_the_cases_were_sol
     assert x.tolist() == [0.0, 10.0, 20.0, 30.0, 40.0] and J.tolist() == [43.0, 45.0, 67.0, 116.0, 197.0]
 
 
+SOLVE_ORDER = [0.0, 10.0, 20.0, 30.0, 110.0, 100.0, 90.0, 80.0]  # two chains, up and down, as a study solves them
+T1, T_END = 20.0, 30.0  # s, the synthetic cases' pickups
+
+
+def _trajectory(t1: float, jump: float) -> np.ndarray:
+    """A synthetic two-link trajectory at 20 Hz: the tension rising by 10 N/s and jumping by
+    `jump` at the first pickup t1."""
+    t = np.round(np.arange(0.0, T_END + 1e-9, 0.05), 10)
+    names = ["time", "tension", "x_a", "h_a", "x_tip", "h_tip", "x[1]", "x[2]", "h[1]", "h[2]"]
+    traj = np.zeros(len(t), dtype=[(n, float) for n in names])
+    traj["time"], traj["tension"] = t, 1000.0 + 10.0 * t + jump * (t > t1)
+    traj["x_a"], traj["h_a"] = 45.0 * t, 550.0
+    traj["x[1]"], traj["h[1]"] = traj["x_a"] - 100.0, 300.0
+    traj["x[2]"], traj["h[2]"] = traj["x_a"] - 400.0 + 5.0 * t, 2.0
+    traj["x_tip"], traj["h_tip"] = traj["x[2]"], traj["h[2]"]
+    return traj
+
+
+def _case(h: float = 0.0, J: float = 43.0, t1: float = T1, v: float = 0.0, chain: str = "", ok: bool = True,
+          deflection: float = 73.0, jump: float = 50.0):
+    """A solved case as the studies' figures and REPRODUCTION.md read it, without a solve:
+    the paper's scenario over a hill of height h in a wind pulse of amplitude v."""
+    s = towcable.load_scenario("paper", {"terrain.height": h, "wind.pulse_amplitude": v})
+    phases = [SimpleNamespace(t=np.array([0.0, t1]), u=np.array([1.0, -2.0])),
+              SimpleNamespace(t=np.array([t1, T_END]), u=np.array([-0.5, 0.5]))]
+    summary = {"J": J, "event_times": [t1, T_END], "max_deflection_m": deflection, "peak_tension_N": 10 * J,
+               "min_tension_N": 900.0 - h, "verified": ok, "status": "converged", "captures": []}
+    t = np.linspace(0.0, T_END, 7)
+    return SimpleNamespace(ok=ok, s=s, summary=summary, traj=_trajectory(t1, jump), n=2,
+                           plan=SimpleNamespace(control_kind="linear", phases=phases),
+                           control=lambda: (t, np.sin(t) * (1 + h)),
+                           outcome=study.Outcome(study.Case(f"{chain}ht{h:g}v{v:g}", {}, (h,), chain), summary,
+                                                 Path("none.mcap")))
+
+
+def _terrain_cases() -> list:
+    return [_case(h, J=43.0 + 0.16 * h ** 2.6, t1=T1 - h / 100) for h in SOLVE_ORDER]
+
+
+@pytest.fixture
+def drawn(monkeypatch):
+    """The figures the study figures would save, kept open by name instead."""
+    from towcable import study_figures
+
+    figures = {}
+
+    def keep(fig, out, stem):
+        figures[stem] = fig
+        return []
+
+    monkeypatch.setattr(study_figures, "_save", keep)
+    yield figures
+    plt.close("all")
+
+
+def _legend(ax) -> tuple[str, list[str]]:
+    legend = ax.get_legend()
+    return legend.get_title().get_text(), [t.get_text() for t in legend.get_texts()]
+
+
+def test_the_terrain_figures_run_along_the_hill_height_and_title_their_legends_with_it(drawn, tmp_path):
+    cases = _terrain_cases()
+    for figure in FIGURES["terrain"][:4]:
+        figure(cases, tmp_path)
+    first_pickup = drawn["fig05_first_pickup"].axes[0].lines[0]
+    assert first_pickup.get_xdata().tolist() == sorted(SOLVE_ORDER)
+    assert first_pickup.get_ydata().tolist() == [T1 - h / 100 for h in sorted(SOLVE_ORDER)]
+    for stem in ("fig04_controls", "fig06_tension"):
+        assert _legend(drawn[stem].axes[0]) == ("h_t (m)", [f"{h:g}" for h in sorted(SOLVE_ORDER)])
+
+
+def test_the_gust_and_wind_figures_list_their_legends_by_the_swept_value(drawn, tmp_path):
+    from towcable import study_figures
+
+    gust = [_case(h, J=50.0 + h + v, v=v, chain=chain) for chain, v in (("none", 0.0), ("tail", 10.0), ("head", -10.0))
+            for h in (20.0, 0.0, 10.0)]
+    study_figures.fig09_cost_gust(gust, tmp_path)
+    study_figures.fig10_controls_gust(gust, tmp_path)
+    assert _legend(drawn["fig09_cost_gust"].axes[0]) == ("gust amplitude (m/s)", ["-10 (head)", "0 (none)",
+                                                                                   "10 (tail)"])
+    for ax in drawn["fig10_controls_gust"].axes:
+        assert _legend(ax) == ("h_t (m)", ["0", "10", "20"])
+    wind = [_case(0.0, J=50.0 + v, v=v, chain="head" if v < 0 else "tail") for v in (0.0, 1.0, 19.0, 3.0, -1.0, -19.0)]
+    study_figures.fig12_controls_wind(wind, tmp_path)
+    head, tail = drawn["fig12_controls_wind"].axes
+    assert _legend(head) == ("v_w (m/s)", ["-19", "-1"]) and _legend(tail) == ("v_w (m/s)", ["1", "3", "19"])
+
+
+def test_the_cable_snapshots_say_their_interval_and_name_snapshots_and_tip_path(drawn, tmp_path):
+    from towcable import study_figures
+
+    study_figures.fig07_cable_shapes([_case(0.0), _case(40.0)], tmp_path)
+    fig = drawn["fig07_cable_shapes"]
+    assert "every 2 s" in fig._suptitle.get_text()
+    for ax in fig.axes:
+        assert _legend(ax)[1][:2] == ["cable every 2 s", "tip path"]
+
+
+def test_the_cost_fit_is_a_parabola_up_from_the_measured_flat_ground_cost():
+    from towcable.reproduction import cost_fit
+
+    h = np.array(sorted(SOLVE_ORDER))
+    J = 43.07 + 0.16 * h ** 2.6  # steeper than quadratic: a free J0 + c h^2 fit has J0 < 0
+    assert np.polyfit(h ** 2, J, 1)[1] < 0
+    fit = cost_fit(h, J)
+    assert fit.J0 == 43.07 and fit(0.0) == 43.07 and fit.c > 0 and fit.power == pytest.approx(2.6, abs=0.01)
+    assert np.all(fit(np.linspace(0.0, 110.0, 50)) >= 43.07)
+    assert fit.residuals[0] == 0.0 and 0 < fit.r2 < 1
+    falling = cost_fit(h, 100.0 - h / 10)  # a cost that falls with the hill: no parabola opening down
+    assert falling.c == 0.0 and falling(110.0) == 100.0
+    assert cost_fit(h[1:], J[1:]) is None  # no flat-ground case to pin J(0) to
+
+
+def test_fig3_draws_the_fit_from_the_measured_flat_ground_cost_and_never_below_it(drawn, tmp_path):
+    from towcable import study_figures
+
+    cases = _terrain_cases()
+    study_figures.fig03_cost_vs_terrain(cases, tmp_path)
+    measured, fit = drawn["fig03_cost_vs_terrain"].axes[0].lines
+    assert measured.get_xdata().tolist() == sorted(SOLVE_ORDER)
+    assert fit.get_xdata()[0] == 0.0 and fit.get_ydata()[0] == measured.get_ydata()[0]
+    assert np.all(np.diff(fit.get_ydata()) >= 0)
+
+
+def test_the_results_table_runs_along_the_sweep_and_leaves_out_columns_no_case_fills(tmp_path):
+    outcomes = [c.outcome for c in _terrain_cases()]
+    csv_path, md_path = study.write_tables(outcomes, tmp_path, "terrain")
+    lines = [line for line in md_path.read_text().splitlines() if line.startswith("| ")]
+    head = [cell.strip() for cell in lines[0].strip("|").split("|")]
+    cells = [[cell.strip() for cell in line.strip("|").split("|")] for line in lines[1:]]
+    assert [row[0] for row in cells] == [f"ht{h:g}v0" for h in sorted(SOLVE_ORDER)]
+    assert all(any(row[k] for row in cells) for k in range(len(head)))
+    assert "J" in head and "elastic_peak_tension_N" not in head
+    assert "elastic_peak_tension_N" in next(csv.reader(open(csv_path)))  # the CSV keeps every column
+
+
+def test_tension_and_reel_jumps_at_the_pickup_are_read_across_it():
+    from towcable.reproduction import phase_costs, reel_jump, tension_jump
+
+    c = _case(t1=20.02, jump=75.0)  # the pickup between two samples
+    before, jump = tension_jump(c)
+    assert before == pytest.approx(1000.0 + 10.0 * 20.02, rel=1e-12) and jump == pytest.approx(75.0, rel=1e-9)
+    assert reel_jump(c) == 1.5
+    assert phase_costs(c) == pytest.approx([20.02 * (1 - 2 + 4) / 3, (T_END - 20.02) * (0.25 - 0.25 + 0.25) / 3])
+
+
+def test_the_terrain_section_sets_each_number_of_the_paper_beside_ours_with_the_difference():
+    from towcable import paper, reproduction
+
+    cases = _terrain_cases()
+    cases[2] = _case(50.0, J=43.0 + 0.16 * 50 ** 2.6, t1=T1 - 0.5, deflection=90.0)  # 50 m in place of 20 m
+    cases.append(_case(60.0, ok=False))
+    eq = SimpleNamespace(trail=405.6, positions=np.array([[0.0, 550.0], [-405.6, 124.0]]))
+    text = reproduction.terrain_section(cases, eq)
+    assert "| the largest lateral deflection is approximately 88.5 m at h_t = 50 m (Figs. 7-8) | 88.5 m | 90.0 m " \
+           "| +1.5 m (+1.69 %) | matched |" in text
+    assert "| the largest lateral deflection is approximately 132.4 m at h_t = 110 m (Figs. 7-8) | 132.4 m | " \
+           "73.0 m | -59.4 m (-44.86 %) | not reproduced |" in text
+    assert f"| {paper.ALTITUDE_ERROR_M:.2f} m | 122.00 m | -0.290 m (-0.24 %) | not reproduced |" in text
+    assert "partly: steeper than quadratic" in text and "Not verified, so left out: ht60v0." in text
+    rows = [line.split("|")[1].strip() for line in text.splitlines() if line.startswith("| ")]
+    heights = [float(r) for r in rows if r.replace(".", "").isdigit()]
+    assert heights == sorted(h for h in SOLVE_ORDER + [50.0] if h != 20.0)
+
+
+def test_reproduction_md_holds_each_studys_section_once_and_keeps_the_others(tmp_path):
+    from towcable.reproduction import write_reproduction
+
+    write_reproduction(tmp_path, {"terrain": "## Terrain study\n\nfirst"}, {"terrain": "took 1 s\n"})
+    write_reproduction(tmp_path, {"wind": "## Wind study\n\nwindy"}, {})
+    path = write_reproduction(tmp_path, {"terrain": "## Terrain study\n\nsecond"}, {"terrain": "took 2 s\n"})
+    text = path.read_text()
+    assert text.count("## Terrain study") == 1 and "second" in text and "first" not in text
+    assert "took 2 s" in text and "took 1 s" not in text
+    assert text.index("## Terrain study") < text.index("## Wind study") and "windy" in text
+    assert "no figure images" in text and [p.name for p in tmp_path.iterdir()] == ["REPRODUCTION.md"]
+
+
 def test_a_failing_case_is_reported_failed_and_not_used_as_a_neighbour(coarse, tmp_path):
     cases = study.custom_cases(["solver.max_iterations=2,300"])
     outcomes = study.run_study(cases, tmp_path / "out", coarse, say=lambda m: None)
@@ -102,8 +283,8 @@ def test_an_interrupted_study_resumes_by_skipping_verified_cases(coarse, tmp_pat
     assert r.returncode == 0, r.stderr
     assert "[1/3] height0: verified log exists, skipped" in r.stdout
     assert "[2/3] height10: verified" in r.stdout and "3/3 verified" in r.stdout
-    assert plt.imread(out / "custom" / "cost_over_sweep.png").ndim == 3
-    assert len(list((tmp_path / "logs" / "custom").glob("*_height0_*.mcap"))) == 1
+    assert plt.imread(out / "coarse_terrain.height" / "cost_over_sweep.png").ndim == 3
+    assert len(list((tmp_path / "logs" / "coarse_terrain.height").glob("*_coarse_height0.mcap"))) == 1
 
 
 def test_a_log_of_another_scenario_is_not_taken_for_a_verified_case(coarse, tmp_path):
@@ -122,8 +303,12 @@ def test_independent_chains_run_at_once_keep_their_continuation_and_the_table_of
              study.Case("up10", {"terrain.height": 10.0}, (10.0,), "up"),
              study.Case("down30", {"terrain.height": 30.0}, (30.0,), "down"),
              study.Case("down20", {"terrain.height": 20.0}, (20.0,), "down")]
-    outcomes = study.run_study(cases, tmp_path / "two", coarse, say=lambda m: None, workers=2)
+    lines = []
+    outcomes = study.run_study(cases, tmp_path / "two", coarse, say=lines.append, workers=2)
     alone = study.run_study(cases, tmp_path / "one", coarse, say=lambda m: None, workers=1)
+    progress = [line.partition("]")[::2] for line in lines if line.startswith("[")]
+    assert [count for count, _ in progress] == ["[1/4", "[2/4", "[3/4", "[4/4"]  # cases finished, as they finish
+    assert sorted(rest.split(":")[0].strip() for _, rest in progress) == ["down20", "down30", "up0", "up10"]
     assert [o.case.label for o in outcomes] == ["up0", "up10", "down30", "down20"]
     assert all(o.verified for o in outcomes)
     assert [o.attempts[0] for o in outcomes] == ["from the equilibrium guess", "warm from up0",
@@ -207,3 +392,58 @@ def test_full_paper_study_verifies_every_case_on_a_mesh_within_the_tolerance(nam
     if name == "wind":  # the 20-interval mesh was too coarse: the refined control costs less, beyond IPOPT's noise
         for case, j in STRONG_WIND_J_20_INTERVALS.items():
             assert float(rows[case]["J"]) < j * (1 - 1e-5)
+
+
+def test_a_sweep_takes_the_pickup_keys_that_set_takes_and_force_solves_again(coarse, tmp_path):
+    assert study.parse_sweep("pickup.0.payload_mass=40,60") == ("pickup.0.payload_mass", [40.0, 60.0])
+    assert study.parse_sweep("pickup.max_capture_speed=30")[0] == "pickup.max_capture_speed"
+    cases = study.custom_cases(["pickup.0.payload_mass=40,60"])
+    first = study.run_study(cases, tmp_path / "out", coarse, say=lambda m: None)
+    assert all(o.verified for o in first)
+    assert [o.summary["captures"][0]["payload_mass_kg"] for o in first] == [40.0, 60.0]
+    lines = []
+    again = study.run_study(cases, tmp_path / "out", coarse, say=lines.append, force=True)
+    assert all(o.verified and not o.skipped for o in again)
+    assert [line.split(":")[0] for line in lines[:2]] == ["[1/2] payload_mass40", "[2/2] payload_mass60"]
+    assert len(list((tmp_path / "out" / "logs").glob("*_coarse_payload_mass40.mcap"))) == 2
+
+
+@pytest.mark.parametrize("sweep, message", [
+    ("pickup.0.capture=1,2", "pickup.0.capture is not a number"),
+    ("pickup.x.payload_mass=1", "pickup.x.payload_mass is not a scenario key"),
+])
+def test_bad_pickup_sweeps_are_named(sweep, message):
+    with pytest.raises(ValueError, match=message):
+        study.parse_sweep(sweep)
+
+
+def test_a_swept_axis_carries_the_unit_of_its_scenario_field():
+    assert study.axis_label("terrain.height") == "terrain.height (m)"
+    assert study.axis_label("wind.speed") == "wind.speed (m/s)"  # an FMU variable's unit
+    assert study.axis_label("pickup.0.max_capture_speed") == "pickup.0.max_capture_speed (m/s)"
+    assert study.axis_label("pickup.1.max_impulse") == "pickup.1.max_impulse (N s)"
+    assert study.axis_label("solver.u_reel_max") == "solver.u_reel_max (m/s^2)"
+    assert study.axis_label("cable.n_links") == "cable.n_links"  # a count
+    assert study.axis_label("solver.mesh_tolerance") == "solver.mesh_tolerance"  # a ratio
+
+
+def test_custom_studies_go_to_folders_of_their_own_name(coarse, tmp_path, monkeypatch):
+    from towcable import cli
+
+    calls = []
+
+    def solved(cases, out, *args, log_dir, force, dashboard, **kwargs):
+        calls.append((out, log_dir, force, dashboard))
+        out.mkdir(parents=True)
+        return []
+
+    monkeypatch.setattr(study, "run_study", solved)
+    base = ["study", "custom", str(coarse), "--sweep", "pickup.0.payload_mass=40,60", "--out", str(tmp_path / "out"),
+            "--log-dir", str(tmp_path / "logs")]
+    assert cli.main(base) == 0
+    assert cli.main([*base, "--name", "heavier", "--force", "--dashboard"]) == 0
+    derived = "coarse_pickup.0.payload_mass"  # the scenario's name and the swept key
+    assert calls == [(tmp_path / "out" / derived, tmp_path / "logs" / derived, False, False),
+                     (tmp_path / "out" / "heavier", tmp_path / "logs" / "heavier", True, True)]
+    assert (tmp_path / "out" / "heavier" / "heavier_results.csv").is_file()
+    assert cli.main([*base, "--name", "../elsewhere"]) == 2 and len(calls) == 2

@@ -13,7 +13,7 @@ from towcable.fmi.integrator import ControlTable, integrate
 from towcable.fmu_build import build_fmu, build_model_fmu
 from towcable.model import VariableTable
 from towcable.model.cable_fmu import CableFMU
-from towcable.report import summary_text
+from towcable.report import summary_text, verdict_text
 from towcable.simulate import simulate
 from towcable.verify import below_clearance, limits_broken, resimulate
 
@@ -101,7 +101,37 @@ def test_a_plan_that_breaks_a_limit_it_was_not_made_for_is_not_verified(paper_ru
     again = resimulate(tight, run.plan)
     assert not again.verified
     broken = limits_broken(tight, again.trajectory, again.captures)
-    assert broken == ["solver.tension_max", "pickup[0].max_capture_speed"]
+    assert [b.split(":")[0] for b in broken] == ["solver.tension_max", "pickup.0.max_capture_speed"]
+    peak = float(np.max(again.trajectory["tension"]))
+    assert f"link 1 carries {peak:.0f} N" in broken[0] and "above 1500 N" in broken[0]
+    assert list(again.failures) == broken
+    assert "NOT VERIFIED: solver.tension_max: link 1 carries" in verdict_text({"status": "converged", "verified": False,
+                                                                               "failures": broken})
+
+
+def test_a_link_below_the_tension_margin_is_named_with_its_tension_and_time(paper_run):
+    """The verifier looks at every link along the whole re-simulated plan, not only the
+    tow point: a margin above the plan's lowest link tension fails it, naming that link."""
+    run = paper_run(0.0)
+    check = resimulate(run.scenario, run.plan)
+    tensions = np.column_stack([check.trajectory[f"tension_link[{j}]"] for j in range(1, 7)])
+    k, link = np.unravel_index(np.argmin(tensions), tensions.shape)
+    assert check.min_tension_N == tensions[k, link] > run.scenario.solver.tension_min
+    margin = float(tensions[k, link]) + 50.0
+    again = resimulate(run.scenario.replace({"solver.tension_min": margin}), run.plan)
+    assert not again.verified and len(again.failures) == 1
+    assert again.failures[0] == (f"solver.tension_min: link {link + 1} carries {tensions[k, link]:.1f} N at "
+                                 f"t = {check.trajectory['time'][k]:.2f} s, below {margin:g} N")
+
+
+def test_the_breaking_load_is_the_full_sections_unless_given_and_bounds_every_link(paper_run):
+    s = paper_run(0.0).scenario
+    assert s.cable.breaking_load_N == pytest.approx(1.77e9 * np.pi * 0.002 ** 2 / 4)  # 5.56 kN for 2 mm
+    peak = paper_run(0.0).summary["peak_tension_N"]
+    weak = s.replace({"cable.breaking_load": 0.9 * peak})
+    check = resimulate(weak, paper_run(0.0).plan)
+    assert [f.split(":")[0] for f in check.failures] == ["cable.breaking_load"]
+    assert f"carries {peak:.0f} N" in check.failures[0]
 
 
 def test_a_plan_below_the_clearance_between_path_points_is_planned_again_on_more_steps():

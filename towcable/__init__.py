@@ -9,8 +9,12 @@ application):
     fly_standalone(scenario, plan) -> StandaloneFlight: the plan's reel table through the FMU alone (fmpy)
     fly(scenario, wind=ActualWind(), options=GuidanceOptions()) -> FlightResult: a guided flight
         through wind the planner does not know, on the elastic truth cable
+    read_log(path) -> RunLog: a run's log, its scenario, summary, iterations, plan and trajectory
+    run_study(cases, out, scenario_path=None, base_overrides=None, ...) -> list[Outcome]: a sweep
+        of logged, verified solves by continuation, on Dask; its cases from custom_cases(sweeps)
+        or paper_cases(name)
     Plan, RunResult, Scenario, ScenarioError, StandaloneFlight, ElasticRun, ActualWind,
-    GuidanceOptions, FlightResult
+    GuidanceOptions, FlightResult, RunLog, Case, Outcome
 """
 
 from __future__ import annotations
@@ -34,9 +38,18 @@ _API = {
     "FlightResult": "towcable.guidance",
     "GuidanceOptions": "towcable.guidance",
     "ActualWind": "towcable.actual_wind",
+    "read_log": "towcable.runlog",
+    "RunLog": "towcable.runlog",
+    "run_study": "towcable.study",
+    "custom_cases": "towcable.study",
+    "paper_cases": "towcable.study",
+    "Case": "towcable.study_case",
+    "Outcome": "towcable.study_case",
 }
+_RENAMED = {"read_log": "read"}  # the API's name -> the module's
 __all__ = ["load_scenario", "Scenario", "ScenarioError", "solve", "RunResult", "Plan", "fly_standalone",
-           "StandaloneFlight", "ElasticRun", "fly", "FlightResult", "GuidanceOptions", "ActualWind", "__version__"]
+           "StandaloneFlight", "ElasticRun", "fly", "FlightResult", "GuidanceOptions", "ActualWind", "read_log",
+           "RunLog", "run_study", "custom_cases", "paper_cases", "Case", "Outcome", "__version__"]
 
 if TYPE_CHECKING:
     from towcable.actual_wind import ActualWind
@@ -46,9 +59,13 @@ if TYPE_CHECKING:
     from towcable.standalone import StandaloneFlight, fly_standalone
     from towcable.scenario import Scenario, ScenarioError, load_scenario
     from towcable.run import RunResult, solve
+    from towcable.runlog import RunLog
+    from towcable.runlog import read as read_log
+    from towcable.study import custom_cases, paper_cases, run_study
+    from towcable.study_case import Case, Outcome
 
 
 def __getattr__(name: str):
     if name in _API:
-        return getattr(import_module(_API[name]), name)
+        return getattr(import_module(_API[name]), _RENAMED.get(name, name))
     raise AttributeError(f"module 'towcable' has no attribute {name!r}")

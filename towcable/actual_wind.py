@@ -17,6 +17,21 @@ FIELD_POINTS = 512  # the elastic FMU's frozen-field table (see model/elastic/va
 FIELD_AHEAD_S = 10.0  # the field reaches this far past the manoeuvre's planned end at the aircraft's speed
 INTENSITIES = ("none", *W20_KNOTS)
 TURBULENCE_RAMP_M = 200.0  # the turbulence fades in over this stretch ahead of the tow point's start
+GUST_MAX_MPS = 50.0  # a gust's amplitude at most, either sign
+
+
+def numbers(values: tuple[float, ...]) -> str:
+    """Numbers as a message shows them: 8,150,nan (as the command line gives them)."""
+    return ",".join(f"{float(v):g}" for v in values)
+
+
+def check_cosine(cosine: tuple[float, ...], name: str = "cosine") -> None:
+    """Refuses, by `name`, a 1 - cosine gust (amplitude m/s, length m, start m) that could not
+    blow: each a finite number, |amplitude| at most GUST_MAX_MPS, the length positive."""
+    if not (len(cosine) == 3 and all(math.isfinite(v) for v in cosine) and abs(cosine[0]) <= GUST_MAX_MPS
+            and cosine[1] > 0.0):
+        raise ValueError(f"{name} = {numbers(cosine)}: allowed amplitude in [-{GUST_MAX_MPS:g}, {GUST_MAX_MPS:g}] "
+                         "m/s, length in (0, inf) m, start in (-inf, inf) m, each a finite number")
 
 
 @dataclass(frozen=True)
@@ -36,16 +51,21 @@ class ActualWind:
     def __post_init__(self):
         if self.turbulence not in INTENSITIES:
             raise ValueError(f"turbulence = {self.turbulence!r}: allowed values are {', '.join(INTENSITIES)}")
-        if not math.isfinite(self.gust) or abs(self.gust) > 50.0:
-            raise ValueError(f"gust = {self.gust:g} m/s: allowed range is [-50, 50]")
+        if not math.isfinite(self.gust) or abs(self.gust) > GUST_MAX_MPS:
+            raise ValueError(f"gust = {self.gust:g} m/s: allowed range is [-{GUST_MAX_MPS:g}, {GUST_MAX_MPS:g}]")
         if not 0 <= self.seed < 2**63:
             raise ValueError(f"seed = {self.seed}: allowed range is [0, 2^63)")
-        if not self.gust_x[1] > self.gust_x[0]:
-            raise ValueError(f"gust_x = {self.gust_x}: the gust must end after it starts")
+        if not (all(math.isfinite(x) for x in self.gust_x) and self.gust_x[1] > self.gust_x[0]):
+            raise ValueError(f"gust_x = {numbers(self.gust_x)}: the gust must end after it starts, both finite (m)")
         if self.cosine is not None:
-            amplitude, length, _ = self.cosine
-            if not (abs(amplitude) <= 50.0 and length > 0.0):
-                raise ValueError(f"cosine = {self.cosine}: need |amplitude| <= 50 m/s and length > 0 m")
+            check_cosine(self.cosine)
+
+    def check(self, s: Scenario) -> None:
+        """Refuses a gust that the scenario's own wind pulse would clash with (the truth FMU
+        has one pulse), before anything is flown or written."""
+        if s.wind.pulse_amplitude and self.gust:
+            raise ValueError("gust: the scenario already has a wind pulse (wind.pulse_amplitude); the actual gust "
+                             "would replace it")
 
     @property
     def calm(self) -> bool:
@@ -90,9 +110,7 @@ class ActualWind:
     def parameters(self, s: Scenario, duration_s: float) -> dict:
         """The truth FMU's wind parameters for a flight of about duration_s: the gust as the
         model's pulse, the rest as its frozen field (see extent)."""
-        if s.wind.pulse_amplitude and self.gust:
-            raise ValueError("gust: the scenario already has a wind pulse (wind.pulse_amplitude); the actual gust "
-                             "would replace it")
+        self.check(s)
         values: dict = {"field_n": 0}
         if self.gust:
             values.update({"wind_pulse_A": self.gust, "wind_pulse_x0": self.gust_x[0],

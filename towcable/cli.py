@@ -5,14 +5,19 @@ from __future__ import annotations
 import argparse
 import gc
 import json
+import math
 import os
+import re
 import sys
 import tomllib
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-if TYPE_CHECKING:  # numpy and the scenario are imported by the commands that use them, after
-    from towcable import scenario as scn  # `solve` has started its figure process
+if TYPE_CHECKING:  # numpy and the scenario are imported by the commands that use them
+    from towcable import scenario as scn
+    from towcable.actual_wind import ActualWind
+    from towcable.monte_carlo import Campaign
+    from towcable.optimizer.plan import Plan
 
 
 def _fmu_for(s: scn.Scenario) -> Path:
@@ -32,7 +37,10 @@ def _equilibrium(s: scn.Scenario):
 def cmd_build_fmu(args) -> int:
     from fmpy.validation import validate_fmu
 
+    from towcable import scenario as scn
     from towcable.fmu_build import build_elastic_fmu, build_fmu
+
+    scn.check_key("cable.n_links", args.links, "--links")  # the links a scenario may have, no other range
 
     build = build_elastic_fmu if args.elastic else build_fmu
     path = build(args.links, out=args.out, force=args.force)
@@ -72,6 +80,33 @@ def cmd_equilibrium(args) -> int:
 SET_HELP = "a scenario key, e.g. solver.mesh_tolerance=0 (a TOML value; repeatable)"
 
 
+def _input_file(option: str, path: str | None) -> None:
+    """Refuses, by its option, a file to read that is missing or a folder, before anything
+    starts or is printed."""
+    if path is None:
+        return
+    if Path(path).is_dir():
+        raise ValueError(f"{option} {path}: a folder, not a file")
+    if not Path(path).is_file():
+        raise FileNotFoundError(f"{option} {path}: no such file")
+
+
+def _output_places(args) -> None:
+    """Refuses, by its option, an output folder (--out, --log-dir) that is a file and a --json
+    that is a folder: before the run, which would find out at its end."""
+    for option, folder in (("--out", args.out), ("--log-dir", getattr(args, "log_dir", None))):
+        if folder is not None and Path(folder).exists() and not Path(folder).is_dir():
+            raise ValueError(f"{option} {folder}: a file, not a folder")
+    if getattr(args, "json", None) is not None and Path(args.json).is_dir():
+        raise ValueError(f"--json {args.json}: a folder, not a file")
+
+
+def _positive(option: str, value: float) -> None:
+    """Refuses, by its option, a time that is not a finite number of seconds > 0."""
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{option} = {value:g}: allowed (0, inf) s, a finite number")
+
+
 def _settings(items: list[str]) -> dict:
     """--set KEY=VALUE options as scenario overrides, each value read as TOML."""
     out = {}
@@ -83,6 +118,8 @@ def _settings(items: list[str]) -> dict:
             out[key.strip()] = tomllib.loads(f"v = {value.strip()}")["v"]
         except tomllib.TOMLDecodeError:
             out[key.strip()] = value.strip()  # a bare word: a string
+        except RecursionError:
+            raise ValueError(f"--set {key.strip()}: the value's arrays or tables are nested too deeply") from None
     return out
 
 
@@ -93,17 +130,22 @@ def cmd_simulate(args) -> int:
     from towcable.simulate import co_simulate, reel_profile_from_csv, simulate, write_csv
     from towcable.standalone import target_parameters
 
+    _input_file("--profile", args.profile)
+    _output_places(args)
+    _positive("--interval", args.interval)
+    if args.duration is not None:
+        _positive("--duration", args.duration)
+    if not math.isfinite(args.u_reel):
+        raise ValueError(f"--u-reel = {args.u_reel:g}: must be a finite number (m/s^2)")
     s = scn.load_scenario(args.scenario or "paper")
     if args.profile:
         t, u = reel_profile_from_csv(args.profile)
-        stop = args.duration or float(t[-1])
+        stop = float(t[-1]) if args.duration is None else args.duration
+        if not stop > 0:
+            raise ValueError(f"--profile {args.profile}: the profile ends at t = {stop:g} s; give --duration")
     else:
-        stop = args.duration or 30.0
+        stop = 30.0 if args.duration is None else args.duration
         t, u = np.array([0.0, stop]), np.array([args.u_reel, args.u_reel])
-    if not stop > 0:
-        raise ValueError(f"--duration = {stop}: must be > 0 s")
-    if not args.interval > 0:
-        raise ValueError(f"--interval = {args.interval}: must be > 0 s")
     n, extra = s.cable.n_links, ("captured", "m_captured")
     values = {**s.fmu_parameters(), **s.fmu_start(), **target_parameters(s)}
     if args.co_simulation:
@@ -144,21 +186,48 @@ def _solve_overrides(args) -> dict:
 
 
 def cmd_solve(args) -> int:
+    from towcable import scenario as scn
     from towcable.figure_process import FigureProcess
 
-    # first: matplotlib loads there beside this process's imports, and the modules of the
-    # plan and the scenario it will be given
-    with FigureProcess(preload=("towcable.scenario", "towcable.optimizer.plan")) as figures:
-        return _solve(args, figures)
-
-
-def _solve(args, figures) -> int:
-    from towcable import runlog, scenario as scn
-    from towcable.report import iteration_text, mesh_pass_text, summary_text
-    from towcable.run import solve
-
+    # the options checked before anything starts: the scenario they pose, the warm start's log
+    _output_places(args)
     given = scn.read_raw(args.scenario or "paper", _solve_overrides(args))
     s = scn.Scenario.from_dict(given)
+    start = _warm_start(args.warm_start)
+    # then: matplotlib loads there beside this process's imports, and the modules of the
+    # plan and the scenario it will be given
+    with FigureProcess(preload=("towcable.scenario", "towcable.optimizer.plan")) as figures:
+        return _solve(args, given, s, start, figures)
+
+
+def _warm_start(path: str | None) -> Plan | None:
+    """The plan logged in --warm-start's log (None without one), refused by the option."""
+    if path is None:
+        return None
+    from towcable.run import logged_plan
+
+    _input_file("--warm-start", path)
+    return logged_plan(path)
+
+
+class _IterationPrinter:
+    """Prints each IPOPT iteration as progress, under a heading for each new stage."""
+
+    def __init__(self, line, heading):
+        self.line, self.heading, self.stage = line, heading, None
+
+    def __call__(self, rec) -> None:
+        if rec.stage != self.stage:
+            self.stage = rec.stage
+            print(self.heading(rec.stage), flush=True)
+        print(self.line(rec), flush=True)
+
+
+def _solve(args, given: dict, s: scn.Scenario, start: Plan | None, figures) -> int:
+    from towcable import runlog
+    from towcable.report import iteration_text, mesh_pass_text, stage_text, summary_text
+    from towcable.run import solve
+
     print(f"solving '{s.name}': {len(s.pickup)} phases x {s.solver.intervals_per_phase} intervals"
           + (f" (warm start from {args.warm_start})" if args.warm_start else ""), flush=True)
     out = Path(args.out)
@@ -169,8 +238,8 @@ def _solve(args, figures) -> int:
             figures.result()
         figures.start("towcable.plots", "solve_figures", traj, plan, s, out)
 
-    result = solve(s, warm_start=args.warm_start, log_dir=None if args.no_log else args.log_dir, given=given,
-                   on_iteration=lambda r: print(iteration_text(r), flush=True),
+    result = solve(s, warm_start=start, log_dir=None if args.no_log else args.log_dir, given=given,
+                   on_iteration=_IterationPrinter(iteration_text, stage_text),
                    on_mesh_pass=lambda p: print(mesh_pass_text(p), flush=True), verify_on=args.verify_on,
                    on_resimulated=draw)
     print(summary_text(result.summary))
@@ -180,7 +249,7 @@ def _solve(args, figures) -> int:
     figs = figures.result() if figures.started else []
     print(f"wrote {', '.join(str(f) for f in [json_path, *figs])}"
           + (f"; log {result.log_path}" if result.log_path else ""))
-    return 0 if result.verified else 130 if result.interrupted else 1
+    return 130 if result.interrupted else 0 if result.verified else 1
 
 
 def cmd_replay(args) -> int:
@@ -193,7 +262,7 @@ def cmd_replay(args) -> int:
     if args.compare:
         if len(paths) != 2:
             raise ValueError("--compare needs exactly two logs")
-        replay.compare(paths[0], paths[1], Path(args.out) if args.out else paths[0].with_name("compare"))
+        replay.compare(paths[0], paths[1], Path(args.out) if args.out else replay.OUT / "compare")
         return 0
     if len(paths) != 1:
         raise ValueError("give one log (or two with --compare)")
@@ -210,12 +279,14 @@ def cmd_logs(args) -> int:
     if not folder.is_dir():
         raise FileNotFoundError(f"no folder {folder}")
     rows = replay.table(folder)
-    print(f"{'log':<58} {'scenario':<10} {'h_t':>5} {'wind':>6} {'J':>10} {'status':<12} {'verified':<8} {'wall s':>7}")
+    width = max([58, *(len(r["log"]) for r in rows)])  # a study's subfolder makes its names longer
+    print(f"{'log':<{width}} {'scenario':<10} {'h_t':>5} {'wind':>6} {'J':>10} {'status':<12} {'verified':<8} "
+          f"{'wall s':>7}")
     for r in rows:
         num = lambda v, f: "-" if v is None else format(v, f)  # noqa: E731
-        print(f"{r['log']:<58} {r['scenario']:<10} {num(r['h_t'], '5g'):>5} {num(r['wind'], '+6g'):>6} "
+        print(f"{r['log']:<{width}} {r['scenario']:<10} {num(r['h_t'], '5g'):>5} {num(r['wind'], '+6g'):>6} "
               f"{num(r['J'], '10.3f'):>10} {r['status']:<12} {str(r['verified']):<8} {num(r['wall_s'], '7.1f'):>7}")
-    print(f"{len(rows)} run(s) in {folder}")
+    print(f"{len(rows)} run(s) in {folder} and its subfolders")
     return 0
 
 
@@ -253,21 +324,30 @@ def cmd_study(args) -> int:
 
     from towcable.figure_process import FigureProcess
 
-    # first: each loads matplotlib and the modules of the cases it will be given while the
+    posed = _study_posed(args)
+    # then: each loads matplotlib and the modules of the cases it will be given while the
     # cases are solved, on what time they leave idle (the lowest priority)
     preload = ("towcable.study_case", "towcable.study_figures")
     with ExitStack() as stack:
         figures = [stack.enter_context(FigureProcess(nice=19, preload=preload))
                    for _ in range(min(FIGURE_PROCESSES, os.cpu_count() or 1))]
-        return _study(args, figures)
+        return _study(args, posed, figures)
 
 
-def _study(args, figures) -> int:
-    import time
+def _study_folder(name: str | None) -> str | None:
+    """--name as a folder name of its own (not a path, which would put a study elsewhere)."""
+    if name is not None and (not re.fullmatch(r"[A-Za-z0-9_.+-]+", name) or name in (".", "..")):
+        raise ValueError(f"--name {name!r}: give a folder name (letters, digits, _ . + -), not a path")
+    return name
 
-    from towcable import reproduction, scenario as scn, study
-    from towcable.case_data import CaseData
 
+def _study_posed(args) -> tuple[list, dict, scn.Scenario]:
+    """The study's cases, its --set settings and its scenario, with every case's scenario,
+    --name and --workers checked: bad input is reported before anything starts (figure
+    processes, the cluster) or is written."""
+    from towcable import cluster, scenario as scn, study
+
+    _output_places(args)
     if args.name == "custom":
         if not args.scenario or not args.sweep:
             raise ValueError("a custom study needs a SCENARIO and at least one --sweep KEY=SPEC")
@@ -277,19 +357,37 @@ def _study(args, figures) -> int:
             raise ValueError(f"--sweep is for custom studies; '{args.name}' has its own cases")
         cases = study.paper_cases(args.name)
     settings = _settings(args.set)
-    s = scn.load_scenario(args.scenario or "paper", settings)  # a bad scenario is reported before any case runs
-    out = Path(args.out) / args.name
-    print(f"study '{args.name}': {len(cases)} cases, results in {out}")
+    s = scn.load_scenario(args.scenario or "paper", settings)
+    for case in cases:
+        s.replace(case.overrides)
+    _study_folder(args.study_name)
+    if args.workers is not None and not cluster.scheduler_address(args.scheduler):
+        cluster.local_workers(args.workers)
+    return cases, settings, s
+
+
+def _study(args, posed: tuple[list, dict, scn.Scenario], figures) -> int:
+    import time
+
+    from towcable import reproduction, study
+    from towcable.case_data import CaseData
+
+    cases, settings, s = posed
+    keys = [study.parse_sweep(x)[0] for x in args.sweep or []]
+    name = _study_folder(args.study_name) or study.study_name(args.name, s.name, keys)
+    out = Path(args.out) / name
+    print(f"study '{args.name}': {len(cases)} cases, results in {out}, logs in {Path(args.log_dir) / name}")
     t0 = time.perf_counter()
     verify_on = args.verify_on or study.VERIFY_ON.get(args.name, "rigid")
-    keys = [study.parse_sweep(x)[0] for x in args.sweep or []]
-    outcomes = study.run_study(cases, out, args.scenario, settings, log_dir=Path(args.log_dir) / args.name,
-                               verify_on=verify_on, scheduler=args.scheduler, workers=args.workers)
+    outcomes = study.run_study(cases, out, args.scenario, settings, log_dir=Path(args.log_dir) / name,
+                               verify_on=verify_on, scheduler=args.scheduler, workers=args.workers,
+                               force=args.force, dashboard=args.dashboard)
     wall = time.perf_counter() - t0
     data = [CaseData(o) for o in outcomes]
+    axes = [study.axis_label(k) for k in keys]
     for k, process in enumerate(figures):
-        process.start("towcable.study_figures", "study_figures", args.name, data, out, keys, part=(k, len(figures)))
-    tables = study.write_tables(outcomes, out, args.name)
+        process.start("towcable.study_figures", "study_figures", args.name, data, out, axes, part=(k, len(figures)))
+    tables = study.write_tables(outcomes, out, name)
     timing = _study_timing(args, outcomes, wall)
     if args.name in ("terrain", "gust", "wind"):
         section = {"gust": reproduction.gust_section, "wind": reproduction.wind_section}
@@ -317,11 +415,32 @@ def _pair(text: str | None, name: str, count: int = 2) -> tuple[float, ...] | No
     return values
 
 
-def _flight_wind(args):
-    from towcable.actual_wind import ActualWind
+def _flight_wind(args, s: scn.Scenario) -> ActualWind:
+    """One flight's wind from its options, each refused by its name."""
+    from towcable.actual_wind import ActualWind, check_cosine
 
-    return ActualWind(gust=args.gust or 0.0, cosine=_pair(args.cosine_gust, "--cosine-gust", 3),
-                      turbulence=args.turbulence or "none", seed=args.seed)
+    cosine = _pair(args.cosine_gust, "--cosine-gust", 3)
+    if cosine is not None:
+        check_cosine(cosine, "--cosine-gust")
+    wind = ActualWind(gust=args.gust or 0.0, cosine=cosine, turbulence=args.turbulence or "none", seed=args.seed)
+    wind.check(s)
+    return wind
+
+
+def _campaign(args, s: scn.Scenario) -> Campaign:
+    """The Monte Carlo campaign from its options, each refused by its name, and the cluster's
+    options checked: before the cluster starts or the folder is claimed."""
+    from towcable import cluster, monte_carlo
+
+    named = {"gust_range": "--gust-range", "gust_x_range": "--gust-x-range"}
+    ranges = {field: _pair(getattr(args, field), option) for field, option in named.items()}
+    for field, option in named.items():
+        monte_carlo.check_range(field, ranges[field], option)
+    campaign = monte_carlo.Campaign(args.monte_carlo, args.turbulence or "moderate", args.seed, **ranges)
+    campaign.check(s, "--gust-range")
+    if args.workers is not None and not cluster.scheduler_address(args.scheduler):
+        cluster.local_workers(args.workers)
+    return campaign
 
 
 def cmd_fly(args) -> int:
@@ -331,6 +450,7 @@ def cmd_fly(args) -> int:
     from towcable.guidance import GuidanceOptions, fly
     from towcable.report import flight_text
 
+    _output_places(args)
     overrides = {}
     if args.terrain_height is not None:
         overrides.update({"terrain.height": args.terrain_height, "terrain.kind": "hill"})
@@ -349,9 +469,7 @@ def cmd_fly(args) -> int:
         if single:
             raise ValueError(f"{', '.join(single)}: for one flight; a Monte Carlo flies open and closed loop, draws "
                              "its gusts with --gust-range and --gust-x-range and writes OUT/summary.json")
-        campaign = monte_carlo.Campaign(args.monte_carlo, args.turbulence or "moderate", args.seed,
-                                        _pair(args.gust_range, "--gust-range"),
-                                        _pair(args.gust_x_range, "--gust-x-range"))
+        campaign = _campaign(args, s)
         print(f"Monte Carlo: {campaign.flights} flights, open and closed loop, {campaign.turbulence} turbulence; "
               f"results in {out}", flush=True)
         records = monte_carlo.run(s, campaign, options, out, lambda line: print(line, flush=True),
@@ -365,7 +483,7 @@ def cmd_fly(args) -> int:
     if cluster_flags:
         raise ValueError(f"{', '.join(cluster_flags)}: for a Monte Carlo campaign (--monte-carlo N); one flight "
                          "runs here")
-    wind = _flight_wind(args)
+    wind = _flight_wind(args, s)
     log = None
     if not args.no_log:
         log = FlightLog(Path(args.log_dir) / runlog.flight_log_name(s, wind, options.open_loop), s, wind, options)
@@ -391,27 +509,58 @@ def cmd_fly(args) -> int:
     return 0 if result.all_captured and not result.summary["ground_strike"] else 1
 
 
+DESCRIPTION = ("Reel planning for an aircraft-towed flexible cable that snatches payloads, on an FMI 2.0 model. "
+               "`towcable COMMAND --help` gives a command's options and their defaults.")
+
+
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Help that ends an option's text with its default, unless it has none worth saying
+    (None, a flag's False, an empty list) or the text says it already."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if action.default is None or action.default is False or action.default == [] or "default" in text:
+            return text
+        return super()._get_help_string(action)
+
+
+def _command(sub, name: str, summary: str, details: str) -> argparse.ArgumentParser:
+    """A subcommand listed with its summary, whose --help opens with the summary and details."""
+    return sub.add_parser(name, help=summary, description=f"{summary[0].upper()}{summary[1:]}. {details}",
+                          formatter_class=_HelpFormatter)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="towcable", description=__doc__)
+    from towcable import __version__
+
+    p = argparse.ArgumentParser(prog="towcable", description=DESCRIPTION, formatter_class=_HelpFormatter)
+    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 
-    b = sub.add_parser("build-fmu", help="build and validate the cable FMU for N links")
-    b.add_argument("--links", type=int, default=6, help="number of links n (1..64)")
-    b.add_argument("--out", help="also copy the FMU to this path or folder")
+    b = _command(sub, "build-fmu", "build and validate the cable FMU for N links",
+                 "Model Exchange and Co-Simulation, validated with fmpy; its path is printed. A build is cached "
+                 "($TOWCABLE_CACHE, else $XDG_CACHE_HOME/towcable or ~/.cache/towcable) under a key of everything "
+                 "it is made from, so an identical one is not built again.")
+    b.add_argument("--links", type=int, default=6, help="number of links n (the range of the scenario key cable.n_links)")
+    b.add_argument("--out", help="also copy the FMU to this path or folder (default: the cache only)")
     b.add_argument("--force", action="store_true", help="rebuild even if an identical build is cached")
     b.add_argument("--elastic", action="store_true",
                    help="the elastic variant: each link an axial spring-damper carrying tension only")
     b.set_defaults(func=cmd_build_fmu)
 
-    e = sub.add_parser("equilibrium", help="the steady towed configuration of a scenario")
+    e = _command(sub, "equilibrium", "the steady towed configuration of a scenario",
+                 "Each mass's position and link angle behind the aircraft, the tow-point tension and the tip's "
+                 "offset from the first target.")
     e.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's case)")
     e.set_defaults(func=cmd_equilibrium)
 
-    s = sub.add_parser("simulate", help="simulate a reel-acceleration profile from equilibrium")
+    s = _command(sub, "simulate", "simulate a reel-acceleration profile from equilibrium",
+                 "A constant reel acceleration or a profile from a CSV, through fmpy's CVode or the FMU's own "
+                 "Co-Simulation solver; writes OUT/simulation.csv and a figure of the cable's shapes.")
     s.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's case)")
     g = s.add_mutually_exclusive_group()
     g.add_argument("--u-reel", type=float, default=0.0, help="constant reel acceleration, m/s^2")
-    g.add_argument("--profile", help="CSV of time (s), u_reel (m/s^2), linear in between")
+    g.add_argument("--profile", help="CSV of time (s), u_reel (m/s^2), linear in between (default: --u-reel)")
     s.add_argument("--duration", type=float, help="s (default: the profile's end, or 30 s)")
     s.add_argument("--interval", type=float, default=0.1,
                    help="output interval, s (with --co-simulation: the communication step)")
@@ -420,52 +569,84 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default="out/simulate", help="folder for the CSV and the figure")
     s.set_defaults(func=cmd_simulate)
 
-    o = sub.add_parser("solve", help="plan the reel control of a scenario, verify it, report and draw it")
+    o = _command(sub, "solve", "plan the reel control of a scenario, verify it, report and draw it",
+                 "The reel acceleration that puts the tip on every target with zero reel rate over the terrain, "
+                 "re-simulated independently; writes OUT/summary.json, the figures and an MCAP log in LOG_DIR. "
+                 "Exits 0 if the plan is verified, 1 if not, 130 if interrupted (Ctrl-C), 2 on bad input.")
     o.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's case)")
-    o.add_argument("--terrain-height", type=float, help="hill height h_t of eq 67, m")
-    o.add_argument("--gust", type=float, help="gust amplitude of eq 68 between x = 200 and 400 m, m/s (head < 0)")
-    o.add_argument("--wind-speed", type=float, help="wind amplitude v_w of eq 69 over 0..800 m, m/s (head < 0)")
-    o.add_argument("--max-iterations", type=int, help="IPOPT iterations at most (solver.max_iterations)")
-    o.add_argument("--max-wall-s", type=float, help="wall time of the solve at most, s (solver.max_wall_s)")
+    o.add_argument("--terrain-height", type=float, help="hill height h_t of eq 67, m (default: the scenario's "
+                   "terrain)")
+    o.add_argument("--gust", type=float, help="gust amplitude of eq 68 between x = 200 and 400 m, m/s (head < 0; "
+                   "default: the scenario's wind)")
+    o.add_argument("--wind-speed", type=float, help="wind amplitude v_w of eq 69 over 0..800 m, m/s (head < 0; "
+                   "default: the scenario's wind)")
+    o.add_argument("--max-iterations", type=int, help="IPOPT iterations at most (default: the scenario's "
+                   "solver.max_iterations)")
+    o.add_argument("--max-wall-s", type=float, help="wall time of the solve at most, s (default: the scenario's "
+                   "solver.max_wall_s)")
     o.add_argument("--json", help="path of the summary JSON (default: OUT/summary.json)")
     o.add_argument("--out", default="out/solve", help="folder for the summary and the figures")
     o.add_argument("--log-dir", default="logs", help="folder for the run's MCAP log (default: logs)")
     o.add_argument("--no-log", action="store_true", help="do not write a log")
-    o.add_argument("--warm-start", metavar="LOG", help="start IPOPT from the solution logged in LOG")
+    o.add_argument("--warm-start", metavar="LOG", help="start IPOPT from the solution logged in LOG (default: from "
+                   "the equilibrium guess)")
     o.add_argument("--verify-on", choices=["rigid", "elastic"], default="rigid",
                    help="elastic: also re-simulate the plan on the elastic line (cable.EA, cable.damping_ratio) and "
                         "report its peak snatch tension")
     o.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=SET_HELP)
     o.set_defaults(func=cmd_solve)
 
-    r = sub.add_parser("replay", help="a run from its log alone: summary and figures (or re-simulate, compare)")
+    r = _command(sub, "replay", "a run from its log alone: summary and figures (or re-simulate, compare)",
+                 "Prints what the log holds and redraws its figures into OUT; --resimulate re-runs the logged "
+                 "control through the verifier and compares it with the logged trajectory (exit 1 if they differ), "
+                 "--compare overlays two runs. Exits 3 for a log that is cut off, damaged or of an unknown schema.")
     r.add_argument("logs", nargs="+", metavar="LOG", help="an MCAP run log (two with --compare)")
-    r.add_argument("--out", help="folder for the figures (default: beside the log)")
+    r.add_argument("--out", help="folder for the figures (default: out/replay/<the log's name>; with --compare, "
+                   "out/replay/compare)")
     r.add_argument("--resimulate", action="store_true",
                    help="re-run the logged control through the verifier and compare with the logged trajectory")
     r.add_argument("--compare", action="store_true", help="overlay two runs")
     r.set_defaults(func=cmd_replay)
 
-    t = sub.add_parser("study", help="a sweep of solves: the paper's terrain, gust and wind studies, or your own")
-    t.add_argument("name", choices=["terrain", "gust", "wind", "snatch", "custom"])
+    t = _command(sub, "study", "a sweep of solves: the paper's terrain, gust and wind studies, or your own",
+                 "Every case logged and verified, solved by continuation on Dask: the paper's studies, the snatch "
+                 "study, or a custom sweep of one or two scenario keys (--sweep). The results go to OUT/NAME, the "
+                 "logs to LOG_DIR/NAME. Cases already solved (a verified log of the same scenario in LOG_DIR/NAME) "
+                 "are reused, not solved again, so an interrupted study resumes; --force solves them again.")
+    t.add_argument("name", choices=["terrain", "gust", "wind", "snatch", "custom"],
+                   help="the study: the paper's terrain, gust or wind study, the snatch study, or custom (--sweep)")
     t.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's case)")
     t.add_argument("--sweep", action="append", metavar="KEY=SPEC",
                    help="custom studies: a scenario key over start:stop:step or v1,v2,... (twice for a grid)")
     t.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=SET_HELP + ", for every case")
     t.add_argument("--verify-on", choices=["rigid", "elastic"],
                    help="also re-simulate every case on the elastic line (default: elastic for snatch, else rigid)")
-    t.add_argument("--out", default="out/study", help="folder for the studies (one subfolder each)")
-    t.add_argument("--log-dir", default="logs", help="folder for the cases' MCAP logs (one subfolder per study)")
+    t.add_argument("--out", default="out/study", help="folder for the studies, a subfolder NAME each")
+    t.add_argument("--log-dir", default="logs", help="folder for the cases' MCAP logs, a subfolder NAME per study")
+    t.add_argument("--name", dest="study_name", metavar="NAME", help="the study's subfolder of OUT and LOG_DIR "
+                   "(default: the study's name; a custom study's: its scenario's name and the swept keys)")
+    t.add_argument("--force", action="store_true",
+                   help="solve every case again, even those whose verified log is in LOG_DIR/NAME")
+    t.add_argument("--dashboard", action="store_true", help="serve Dask's dashboard (local cluster: on port 8787, "
+                   "or another if it is taken, printed; default: none)")
     _cluster_arguments(t)
     t.set_defaults(func=cmd_study)
 
-    f = sub.add_parser("fly", help="fly the manoeuvre through wind the planner does not know, on an elastic truth "
-                                   "cable, re-planning in flight (or open loop)")
+    f = _command(sub, "fly", "fly the manoeuvre through wind the planner does not know, on an elastic truth "
+                             "cable, re-planning in flight (or open loop)",
+                 "The guided flight re-plans from the estimated state every --replan-every seconds; writes "
+                 "OUT/summary.json, its figures and an MCAP log in LOG_DIR. With --monte-carlo N, a campaign of "
+                 "flights on Dask, open and closed loop. A flight exits 0 if it captures every target without a "
+                 "ground strike, else 1.")
     f.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's case)")
-    f.add_argument("--terrain-height", type=float, help="hill height h_t of eq 67, m")
-    f.add_argument("--gust", type=float, help="the paper's gust (eq 68) over x = 200..400 m, m/s (head < 0)")
-    f.add_argument("--cosine-gust", metavar="A,L,X", help="a 1 - cosine gust: amplitude m/s, length m, start m")
-    f.add_argument("--turbulence", choices=["light", "moderate", "severe"], help="Dryden turbulence (MIL-F-8785C)")
+    f.add_argument("--terrain-height", type=float, help="hill height h_t of eq 67, m (default: the scenario's "
+                   "terrain)")
+    f.add_argument("--gust", type=float, help="the paper's gust (eq 68) over x = 200..400 m, m/s (head < 0; "
+                   "default: none)")
+    f.add_argument("--cosine-gust", metavar="A,L,X", help="a 1 - cosine gust: amplitude m/s, length m, start m "
+                   "(default: none)")
+    f.add_argument("--turbulence", choices=["light", "moderate", "severe"], help="Dryden turbulence (MIL-F-8785C; "
+                   "default: none, for a Monte Carlo moderate)")
     f.add_argument("--seed", type=int, default=0, help="the turbulence's seed (Monte Carlo: the first flight's)")
     f.add_argument("--truth-links", type=int, default=20, help="links of the truth cable (2..30)")
     f.add_argument("--replan-every", type=float, default=0.5, help="re-plan interval, s")
@@ -479,9 +660,11 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--noise-mps", type=float, default=0.0, help="measurement noise of their velocities, m/s")
     f.add_argument("--open-loop", action="store_true", help="fly the first plan unchanged (the baseline)")
     f.add_argument("--monte-carlo", type=int, metavar="N", help="N flights over seeds, open and closed loop "
-                   "(turbulence moderate unless given); resumes in --out")
-    f.add_argument("--gust-range", metavar="LO,HI", help="Monte Carlo: the paper's gust amplitude drawn in, m/s")
-    f.add_argument("--gust-x-range", metavar="LO,HI", help="Monte Carlo: where the 200 m gust starts, drawn in, m")
+                   "(turbulence moderate unless given); resumes in --out (default: one flight)")
+    f.add_argument("--gust-range", metavar="LO,HI", help="Monte Carlo: the paper's gust amplitude drawn in, m/s "
+                   "(default: no gust)")
+    f.add_argument("--gust-x-range", metavar="LO,HI", help="Monte Carlo: where the 200 m gust starts, drawn in, m "
+                   "(default: at 200 m)")
     f.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=SET_HELP)
     f.add_argument("--json", help="path of the summary JSON (default: OUT/summary.json)")
     _cluster_arguments(f, "Monte Carlo: ")
@@ -490,8 +673,10 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--no-log", action="store_true", help="do not write a log")
     f.set_defaults(func=cmd_fly)
 
-    g = sub.add_parser("logs", help="a table of the runs logged in a folder")
-    g.add_argument("folder", nargs="?", default="logs")
+    g = _command(sub, "logs", "a table of the runs logged in a folder",
+                 "Every MCAP log in the folder and its subfolders (a study's logs are in one of their own): its "
+                 "scenario, h_t (of a hill), wind, J, status, verdict and wall time.")
+    g.add_argument("folder", nargs="?", default="logs", help="the folder of the logs")
     g.set_defaults(func=cmd_logs)
     return p
 
@@ -508,8 +693,24 @@ def _reported_errors() -> tuple[type[Exception], ...]:
     return FMUError, BuildError, NativeBuildError, SimulationError, ValueError, FileNotFoundError
 
 
+NUMBER_LIST_OPTIONS = ("--cosine-gust", "--gust-range", "--gust-x-range")  # values such as -8,150,150
+NEGATIVE = re.compile(r"-(\.?\d|inf|nan)", re.IGNORECASE)
+
+
+def _negative_values_joined(argv: list[str]) -> list[str]:
+    """`--cosine-gust -8,150,150` as `--cosine-gust=-8,150,150`: argparse would take a value
+    that starts with a minus for an option of its own."""
+    out: list[str] = []
+    for arg in argv:
+        if out and out[-1] in NUMBER_LIST_OPTIONS and NEGATIVE.match(arg):
+            out[-1] = f"{out[-1]}={arg}"
+        else:
+            out.append(arg)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    args = build_parser().parse_args(_negative_values_joined(sys.argv[1:] if argv is None else argv))
     try:
         return args.func(args)
     except KeyboardInterrupt:
@@ -524,8 +725,9 @@ def main(argv: list[str] | None = None) -> int:
 
 def console() -> None:
     """The `towcable` command: main, then the process's end without the cyclic collector's last
-    walk over every object the run made (0.03 to 0.04 s of a solve's end); what a run must
-    close (logs, files, FMU instances) it closes itself before."""
+    walk over every object the run made (a noticeable part of a short solve's time:
+    docs/benchmarks.md, "Logs and tests"); what a run must close (logs, files, FMU
+    instances) it closes itself before."""
     code = main()
     gc.freeze()
     sys.exit(code)

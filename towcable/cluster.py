@@ -24,10 +24,21 @@ from towcable.optimizer import native
 SCHEDULER_ENV = "TOWCABLE_SCHEDULER"
 CONNECT_TIMEOUT_S = 5.0
 PLUGIN_NAME = "towcable-cache"
+DASHBOARD_ADDRESS = ":8787"  # Dask's own default (another free port if it is taken)
+ANY_PORT = ":0"  # the local scheduler's HTTP server without the dashboard
 
 
 class ClusterError(ValueError):
     """The cluster cannot be reached or started."""
+
+
+def local_workers(workers: int | None = None) -> int:
+    """The local cluster's worker processes: `workers`, else one per core; refused outside
+    [1, 256] (so that a command can check its option before anything starts)."""
+    n = (os.cpu_count() or 1) if workers is None else workers
+    if not 1 <= n <= 256:
+        raise ClusterError(f"workers = {n}: allowed range is [1, 256]")
+    return n
 
 
 def scheduler_address(given: str | None = None) -> str | None:
@@ -36,9 +47,11 @@ def scheduler_address(given: str | None = None) -> str | None:
 
 
 @contextmanager
-def client(scheduler: str | None = None, workers: int | None = None) -> Iterator[Client]:
+def client(scheduler: str | None = None, workers: int | None = None, dashboard: bool = False) -> Iterator[Client]:
     """A Dask client on the scheduler (see scheduler_address), or on a LocalCluster of
-    `workers` single-threaded processes (default: one per core), closed on exit."""
+    `workers` single-threaded processes (default: one per core), closed on exit. The local
+    cluster serves Dask's dashboard on DASHBOARD_ADDRESS only if `dashboard` asks for it
+    (else its HTTP server takes any free port, so that no warning says 8787 is taken)."""
     address = scheduler_address(scheduler)
     if address is not None:
         try:
@@ -52,11 +65,11 @@ def client(scheduler: str | None = None, workers: int | None = None) -> Iterator
         finally:
             c.close()
         return
-    n = (os.cpu_count() or 1) if workers is None else workers
-    if not 1 <= n <= 256:
-        raise ClusterError(f"workers = {n}: allowed range is [1, 256]")
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                      silence_logs=logging.ERROR) as cluster, Client(cluster) as c:
+    n = local_workers(workers)
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                      dashboard_address=DASHBOARD_ADDRESS if dashboard else ANY_PORT,
+                      scheduler_kwargs={"dashboard": dashboard}, silence_logs=logging.ERROR) as cluster, \
+            Client(cluster) as c:
         yield c
 
 

@@ -2,7 +2,7 @@
 reel control, re-planned every replan_every_s from the estimated state (towcable.estimate)
 on the planner's rigid model in the nominal wind, which knows nothing of the actual one.
 
-The rules of the loop (README, Guidance, says why):
+The rules of the loop (docs/guidance.md, "The planner and the loop's rules", says why):
 - Latency: a re-plan at t_k plans from the estimate predicted latency_s ahead along the
   flown plan. With replan_timing "wall" its budget is latency_s of wall time and it takes
   over at t_k + max(latency_s, its measured wall time); with "latency" it is capped by its
@@ -62,10 +62,9 @@ PREDICT_RTOL = 1e-8
 # there the hard conditions can be met, and a re-plan stopped short carries its progress over.
 HARD_SHARE = 0.7
 END_GAME_S = 6.0  # this close to the flown plan's capture a re-plan solves the current phase alone
-# The end game's default re-plan interval, s. In the paper's head gust (-10 m/s, latency timing) the
-# first miss and the lowest clearance were 0.36 and 0.22 m re-planning every 0.25 s, 0.11 and 0.21 m
-# every 0.2 s, 0.30 and 0.51 m every 0.15 s, 0.73 and 0.73 m every 0.125 s, 0.65 and 0.99 m every 0.1 s:
-# faster re-plans catch the tip's sink, but below 0.15 s more of them fall back to the closest plan.
+# The end game's default re-plan interval, s: in the paper's head gust faster re-plans catch the tip's
+# sink and keep it higher above the ground, but below this more of them fall back to the closest plan
+# and the first miss grows again (docs/benchmarks.md, "Guidance").
 END_GAME_EVERY_S = 0.15
 MIN_SOLVE_S = 0.05  # an attempt with less time left is not started
 FEASIBLE_INF_PR = 1e-4  # IPOPT's (scaled) constraint violation at most, for a stopped solve's plan to be flown
@@ -617,9 +616,10 @@ class FlightObserver(Protocol):
 @contextmanager
 def _collector_held():
     """The cyclic garbage collector off for the block, on again after it (if it was on): a
-    full collection in a flight's process (58 to 99 ms with its 140 000 objects, measured)
-    would land in the measured time of whichever re-plan it fell in. It runs at the next
-    allocation after the block instead, outside the re-plans' budgets."""
+    full collection in a flight's process, with its many objects, takes a good part of a
+    re-plan's budget (docs/benchmarks.md, "Guidance") and would land in the measured time of
+    whichever re-plan it fell in. It runs at the next allocation after the block instead,
+    outside the re-plans' budgets."""
     was_on = gc.isenabled()
     gc.disable()
     try:

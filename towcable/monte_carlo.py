@@ -20,7 +20,7 @@ import numpy as np
 from distributed import as_completed
 
 from towcable import cluster, runlog
-from towcable.actual_wind import ActualWind
+from towcable.actual_wind import GUST_MAX_MPS, ActualWind, numbers
 from towcable.flight_figures import miss_figure, paths_figure
 from towcable.fmu_build import build_elastic_fmu, build_fmu
 from towcable.guidance import GuidanceOptions, fly
@@ -28,6 +28,19 @@ from towcable.scenario import Scenario
 
 LOOPS = ("open", "closed")
 TIP_EVERY = 4  # of the 20 Hz truth samples, every this many are kept for the paths figure
+GUST_X_MAX_M = 1e6  # where a drawn gust may start, either side of x = 0: beyond, no flight meets it
+RANGE_BOUNDS = {"gust_range": (GUST_MAX_MPS, "m/s"), "gust_x_range": (GUST_X_MAX_M, "m")}  # |low|, |high| at most
+
+
+def check_range(field: str, r: tuple[float, ...] | None, name: str | None = None) -> None:
+    """Refuses, by `name` (default: the field's), a range of the Campaign's `field` that is not
+    (low, high) with low <= high, both finite and within RANGE_BOUNDS."""
+    if r is None:
+        return
+    bound, unit = RANGE_BOUNDS[field]
+    if not (len(r) == 2 and all(math.isfinite(v) and abs(v) <= bound for v in r) and r[0] <= r[1]):
+        raise ValueError(f"{name or field} = {numbers(r)}: allowed LO,HI with LO <= HI, both in "
+                         f"[-{bound:g}, {bound:g}] {unit}")
 
 
 @dataclass(frozen=True)
@@ -44,11 +57,18 @@ class Campaign:
     def __post_init__(self):
         if not 1 <= self.flights <= 100_000:
             raise ValueError(f"flights = {self.flights}: allowed range is [1, 100000]")
-        if self.seed0 < 0:
-            raise ValueError(f"seed = {self.seed0}: allowed range is [0, 2^63)")
-        for name, r in (("gust_range", self.gust_range), ("gust_x_range", self.gust_x_range)):
-            if r is not None and not r[1] >= r[0]:
-                raise ValueError(f"{name} = {r}: the range must be (low, high) with high >= low")
+        if not 0 <= self.seed0 <= 2**63 - self.flights:
+            raise ValueError(f"seed = {self.seed0}: allowed range is [0, 2^63 - {self.flights}] for {self.flights} "
+                             f"flights (their seeds run from seed to seed + {self.flights - 1}, each in [0, 2^63))")
+        for name in RANGE_BOUNDS:
+            check_range(name, getattr(self, name))
+
+    def check(self, s: Scenario, name: str = "gust_range") -> None:
+        """Refuses, by `name`, drawn gusts that the scenario's own wind pulse would clash with
+        (the truth FMU has one pulse), before anything is flown or written."""
+        if s.wind.pulse_amplitude and self.gust_range and any(self.gust_range):
+            raise ValueError(f"{name}: the scenario already has a wind pulse (wind.pulse_amplitude); the drawn "
+                             "gusts would replace it")
 
     def wind(self, k: int) -> ActualWind:
         """Flight k's wind."""
@@ -86,7 +106,9 @@ def run(s: Scenario, campaign: Campaign, options: GuidanceOptions, out: Path,
         workers: int | None = None) -> list[dict]:
     """Flies every flight not already on file, on the cluster (see towcable.cluster);
     returns the records of all, in flight order. A folder that holds another campaign's
-    flights is refused."""
+    flights is refused, as are gusts the scenario's wind pulse would clash with, before the
+    folder is claimed."""
+    campaign.check(s)
     _claim(out, {"scenario": s.to_dict(), "campaign": asdict(campaign), "options": asdict(options)})
     records, todo = {}, []
     for k in range(campaign.flights):

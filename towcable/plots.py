@@ -14,13 +14,14 @@ import numpy as np  # noqa: E402
 def draw_shapes(ax, time: np.ndarray, tow: np.ndarray, masses: np.ndarray, every_s: float = 2.0,
                 terrain: tuple[np.ndarray, np.ndarray] | None = None,
                 targets: list[tuple[float, float]] | None = None) -> None:
-    """Cable shape (tow point and masses, ground frame) at regular instants on ax, with
-    the tip's path. tow: (T, 2) tow point x, h; masses: (T, n, 2)."""
+    """Cable shape (tow point and masses, ground frame) every every_s seconds on ax, with
+    the tip's path, each labelled for a legend. tow: (T, 2) tow point x, h; masses: (T, n, 2)."""
     picks = np.unique(np.searchsorted(time, np.arange(time[0], time[-1] + 1e-9, every_s)).clip(0, len(time) - 1))
-    for k in picks:
+    for i, k in enumerate(picks):
         xs = np.concatenate([[tow[k, 0]], masses[k, :, 0]])
         hs = np.concatenate([[tow[k, 1]], masses[k, :, 1]])
-        ax.plot(xs, hs, "-o", color="tab:blue", lw=0.8, ms=2, alpha=0.7)
+        ax.plot(xs, hs, "-o", color="tab:blue", lw=0.8, ms=2, alpha=0.7,
+                label=f"cable every {every_s:g} s" if i == 0 else None)
     ax.plot(masses[:, -1, 0], masses[:, -1, 1], "--", color="tab:red", lw=1, label="tip path")
     if terrain is not None:
         ax.fill_between(terrain[0], terrain[1], -5, color="0.8", label="terrain")
@@ -73,6 +74,11 @@ def save(fig, path: Path) -> Path:
     return Path(path)
 
 
+def _named(s) -> str:
+    """A figure's scenario, in its title: its name, and h_t for a hill (not for a table terrain)."""
+    return f"'{s.name}'" + (f" (h_t = {s.terrain.height:g} m)" if s.terrain.kind == "hill" else "")
+
+
 def control_figure(traj: np.ndarray, plan, s):
     """The paper's Fig. 4 for one solve: reel acceleration, reel rate and l1 against time."""
     t = traj["time"]
@@ -88,7 +94,7 @@ def control_figure(traj: np.ndarray, plan, s):
         ax.grid(True, alpha=0.3)
         for t_event in plan.event_times[:-1]:
             ax.axvline(t_event, color="0.5", ls=":")
-    axes[0].set_title(f"Reel control, '{s.name}' (h_t = {s.terrain.height:g} m)")
+    axes[0].set_title(f"Reel control, {_named(s)}")
     return fig
 
 
@@ -113,7 +119,7 @@ def shapes_figure(traj: np.ndarray, s):
     masses = np.stack([np.column_stack([traj[f"x[{j}]"], traj[f"h[{j}]"]]) for j in range(1, n + 1)], axis=1)
     fig, ax = plt.subplots(figsize=(10, 5))
     draw_shapes(ax, traj["time"], tow, masses, 2.0, (xs, profile(s.terrain, xs)), [(p.x, p.h) for p in s.pickup])
-    ax.set_title(f"Cable shapes every 2 s, '{s.name}' (h_t = {s.terrain.height:g} m)")
+    ax.set_title(f"Cable shapes every 2 s, {_named(s)}")
     ax.legend(loc="upper right")
     return fig
 

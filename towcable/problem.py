@@ -28,6 +28,7 @@ TIP_SIGNALS = ("x_tip", "h_tip")  # whose integration error the step doubling bo
 # Penalty weights of soft terminal conditions, per unit squared: a 1 cm miss costs 10
 # (m^2/s^3), about 5 % of the paper's J; a reel rate of 0.1 m/s at the capture the same.
 SOFT_WEIGHTS = {"x_tip": 1e5, "h_tip": 1e5, "l1_dot": 1e3}
+KS_RHO = 0.2  # 1/N: the links' tension bounds are conservative by at most ln(n) / KS_RHO (9 N at 6 links)
 
 
 def _identity(y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -106,9 +107,28 @@ def _path(s: Scenario) -> list[Constraint]:
     path.append(Constraint("l1 >= l1_min", ["l1"], _identity, sv.l1_min, math.inf, 10.0))
     if math.isfinite(sv.l1_dot_max):
         path.append(Constraint("|l1_dot| <= max", ["l1_dot"], _identity, -sv.l1_dot_max, sv.l1_dot_max, 1.0))
-    if math.isfinite(sv.tension_min) or math.isfinite(sv.tension_max):
-        path.append(Constraint("min <= tension <= max", ["tension"], _identity, sv.tension_min, sv.tension_max, 100.0))
+    links = [f"tension_link[{j}]" for j in range(1, s.cable.n_links + 1)]
+    if math.isfinite(sv.tension_min):
+        path.append(Constraint("every link's tension >= min", links, _soft_extreme(-1.0), sv.tension_min, math.inf,
+                               100.0))
+    if math.isfinite(sv.tension_max):
+        path.append(Constraint("every link's tension <= max", links, _soft_extreme(1.0), -math.inf, sv.tension_max,
+                               100.0))
     return path
+
+
+def _soft_extreme(sign: float):
+    """The links' tensions at many points to a smooth bound of their extreme: the
+    Kreisselmeier-Steinhauser function m + sign ln(sum exp(sign KS_RHO (T_j - m))) / KS_RHO,
+    m the extreme itself. It lies beyond the extreme by at most ln(n) / KS_RHO, so bounding
+    it bounds every link, in one constraint row per point instead of one per link (many rows
+    of inequalities far from their bounds slow IPOPT's adaptive barrier)."""
+    def g(y):
+        m = np.max(sign * y, axis=1) * sign
+        e = np.exp(sign * KS_RHO * (y - m[:, None]))
+        total = np.sum(e, axis=1)
+        return m + sign * np.log(total) / KS_RHO, e / total[:, None]
+    return g
 
 
 def pickup_ocp(s: Scenario, fmu: CableFMU, x_initial: np.ndarray | None = None, soft_first: bool = False) -> OCP:
@@ -119,7 +139,7 @@ def pickup_ocp(s: Scenario, fmu: CableFMU, x_initial: np.ndarray | None = None, 
     x0 = fmu.x0.copy() if x_initial is None else np.asarray(x_initial, dtype=float)
     tip_x = fmu.outputs_at(x0, np.zeros(fmu.nu), ["x_tip"])[0]
     if s.pickup[0].x <= tip_x:
-        raise ScenarioError(f"pickup[0].x = {s.pickup[0].x:g} m: the target is behind the tip's starting position "
+        raise ScenarioError(f"pickup.0.x = {s.pickup[0].x:g} m: the target is behind the tip's starting position "
                             f"(x = {tip_x:.2f} m); the tip only moves forward")
     bounds = {"l1": (s.solver.l1_min, math.inf)}
     if math.isfinite(s.solver.l1_dot_max):
@@ -153,10 +173,10 @@ def mesh_options(s: Scenario) -> MeshOptions:
 
 
 def default_workers(backend: str, n_links: int) -> int:
-    """Workers where they pay, as measured on 2 cores. The compiled kernel's are threads: 2
-    from 10 links on (cold solve 2.3 s against 2.65 s at 10 links, 8.6 s against 12.4 s at
-    20), 1 below, where an evaluation is too short to share (6 links: the same time). The
-    Python path's are processes, one per core up to 4."""
+    """Workers where they pay. The compiled kernel's are threads: two pay from 10 links on,
+    where an evaluation is long enough to share, the more so the more links; below, one,
+    where an evaluation is too short to share (docs/benchmarks.md, "Where workers pay").
+    The Python path's are processes, one per core up to 4."""
     cores = os.cpu_count() or 1
     if backend == "compiled":
         return min(2, cores) if n_links >= 10 else 1

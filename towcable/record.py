@@ -37,7 +37,7 @@ def iteration(rec) -> dict:
     return {"iteration": rec.iteration, "objective": rec.objective, "inf_pr": rec.inf_pr, "inf_du": rec.inf_du,
             "mu": rec.mu, "d_norm": rec.d_norm, "regularization": rec.regularization, "alpha_du": rec.alpha_du,
             "alpha_pr": rec.alpha_pr, "ls_trials": rec.ls_trials, "restoration": rec.restoration,
-            "elapsed_s": rec.elapsed_s}
+            "elapsed_s": rec.elapsed_s, "stage": rec.stage}
 
 
 def _time(t: float) -> dict:

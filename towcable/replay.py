@@ -6,12 +6,12 @@ from pathlib import Path
 
 import numpy as np
 
-from towcable import plots, record, runlog
-from towcable.optimizer.plan import Plan
+from towcable import plots, runlog
 from towcable.report import summary_text
 from towcable.scenario import Scenario
 
 RESIMULATION_MATCH_M = 1e-3  # two runs of the verifier at rtol 1e-10 on the same control agree far better
+OUT = Path("out") / "replay"  # where a log's figures go by default, in a folder named after it, as other commands'
 
 
 class LogError(ValueError):
@@ -27,18 +27,15 @@ def describe(log: runlog.RunLog) -> str:
 
 
 def _scenario(log: runlog.RunLog) -> Scenario:
-    ident = log.first("/run/identity")
-    if ident is None:
+    s = log.scenario
+    if s is None:
         raise LogError(f"{log.path} has no run identity message: it is not a towcable run log")
-    return Scenario.from_dict(ident["scenario"])
+    return s
 
 
-def _trajectory(log: runlog.RunLog) -> np.ndarray | None:
-    samples = log.all("/trajectory")
-    if not samples:
-        return None
-    ident = log.first("/run/identity")
-    return record.trajectory_array(samples, ident["state_names"], ident["n_links"])
+def figures_folder(path: Path, out_dir: Path | None = None) -> Path:
+    """Where a log's replayed figures go: out_dir, else OUT/<the log's name>."""
+    return out_dir if out_dir is not None else OUT / path.stem
 
 
 def replay_flight(path: Path, out_dir: Path | None = None) -> tuple[runlog.RunLog, list[Path]]:
@@ -51,7 +48,7 @@ def replay_flight(path: Path, out_dir: Path | None = None) -> tuple[runlog.RunLo
     print(describe(log))
     print(flight_text(flight.summary) if flight.summary else
           f"no summary: the flight stopped after {len(flight.replans)} logged re-plans")
-    figs = flight_figures(flight, out_dir or path.with_name(path.stem + "_replay")) if flight.trajectory else []
+    figs = flight_figures(flight, figures_folder(path, out_dir)) if flight.trajectory else []
     print(f"figures: {', '.join(str(f) for f in figs) or 'none (nothing to draw)'}")
     return log, figs
 
@@ -66,7 +63,7 @@ def replay(path: Path, out_dir: Path | None = None) -> tuple[runlog.RunLog, list
     s = _scenario(log)
     iterations = log.all("/solver/iteration")
     summary = log.first("/summary")
-    out_dir = out_dir or path.with_name(path.stem + "_replay")
+    out_dir = figures_folder(path, out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     figs = []
     if iterations:
@@ -77,10 +74,9 @@ def replay(path: Path, out_dir: Path | None = None) -> tuple[runlog.RunLog, list
         last = iterations[-1] if iterations else None
         print(f"no summary: the run stopped after {len(iterations)} logged iterations"
               + (f" (last: J = {last['objective']:.5f}, inf_pr = {last['inf_pr']:.2e})" if last else ""))
-    solution = log.first("/solution")
-    traj = _trajectory(log)
-    if solution is not None and traj is not None:
-        figs += plots.solve_figures(traj, Plan.from_dict(solution), s, out_dir)
+    plan, traj = log.plan, log.trajectory
+    if plan is not None and traj is not None:
+        figs += plots.solve_figures(traj, plan, s, out_dir)
     print(f"figures in {out_dir}: {', '.join(f.name for f in figs) or 'none (nothing to draw)'}")
     return log, figs
 
@@ -96,15 +92,14 @@ def resimulate(path: Path) -> float:
     log = runlog.read(path)
     s = _scenario(log)
     ident = log.first("/run/identity")
-    solution = log.first("/solution")
-    logged = _trajectory(log)
-    if solution is None or logged is None:
+    plan, logged = log.plan, log.trajectory
+    if plan is None or logged is None:
         raise LogError(f"{path} has no solution and trajectory to re-simulate ({log.state})")
     fmu_path = build_fmu(ident["n_links"])
     guid = read_model_description(str(fmu_path)).guid
     if guid != ident["fmu_guid"]:
         print(f"note: the model built now ({guid}) differs from the logged one ({ident['fmu_guid']})")
-    check = verify(s, Plan.from_dict(solution))
+    check = verify(s, plan)
     if check.trajectory is None:
         raise LogError(f"the logged plan could not be re-simulated: {check.error}")
     new = check.trajectory
@@ -130,11 +125,10 @@ def compare(a: Path, b: Path, out_dir: Path) -> Path:
                                            for sm in sums))
     runs = []
     for path, log in zip((a, b), logs):
-        solution = log.first("/solution")
-        traj = _trajectory(log)
-        if solution is None or traj is None:
+        plan, traj = log.plan, log.trajectory
+        if plan is None or traj is None:
             raise LogError(f"{path} has no solution and trajectory to compare ({log.state})")
-        runs.append((path.stem, Plan.from_dict(solution), traj, _scenario(log)))
+        runs.append((path.stem, plan, traj, _scenario(log)))
     out_dir.mkdir(parents=True, exist_ok=True)
     fig = plots.save(plots.compare_figure(runs), out_dir / "compare.png")
     print(f"wrote {fig}")
@@ -148,18 +142,22 @@ def _fmt(v) -> str:
 
 
 def table(folder: Path) -> list[dict]:
-    """One row per log in a folder: scenario, key parameters, results."""
+    """One row per log in a folder and its subfolders (a study's logs are in one of their
+    own), named by its path in the folder: scenario, key parameters (h_t of a hill only),
+    results."""
     rows = []
-    for path in sorted(folder.glob("*.mcap")):
+    for path in sorted(folder.rglob("*.mcap")):
+        name = path.relative_to(folder).as_posix()
         try:
             log = runlog.read(path, {"/run/identity", "/summary"})
             s = log.first("/run/identity")["scenario"]
             sm = log.first("/summary") or {}
-            rows.append({"log": path.name, "scenario": s["name"], "h_t": s["terrain"]["height"],
+            hill = s["terrain"]["kind"] == "hill"
+            rows.append({"log": name, "scenario": s["name"], "h_t": s["terrain"]["height"] if hill else None,
                          "wind": s["wind"]["pulse_amplitude"] or s["wind"]["speed"], "J": sm.get("J"),
                          "status": sm.get("status", log.state), "verified": sm.get("verified", False),
                          "wall_s": sm.get("wall_s")})
         except (runlog.NotAnMcapFile, TypeError, KeyError):
-            rows.append({"log": path.name, "scenario": "?", "h_t": None, "wind": None, "J": None,
+            rows.append({"log": name, "scenario": "?", "h_t": None, "wind": None, "J": None,
                          "status": "unreadable", "verified": False, "wall_s": None})
     return rows

@@ -32,13 +32,25 @@ def summary_text(out: dict) -> str:
     lines += [capture_text(k, c) for k, c in enumerate(out.get("captures", []), start=1) if c["payload_mass_kg"] > 0]
     if out.get("elastic"):
         lines.append(elastic_text(out["elastic"]))
-    if out["verified"]:
-        lines.append("VERIFIED")
-    elif out["status"] in ("failed", "interrupted"):
-        lines.append(f"NOT VERIFIED: IPOPT did not converge ({out['status']}: {out['ipopt_message']})")
-    else:
-        lines.append("NOT VERIFIED: the re-simulated plan misses a target or the terrain clearance")
+    lines.append(verdict_text(out))
     return "\n".join(lines)
+
+
+def verdict_text(out: dict) -> str:
+    """The verdict line: an interrupted solve is INTERRUPTED whatever its plan; a plan not
+    verified says which checks failed and by how much."""
+    if out["status"] == "interrupted":
+        return "INTERRUPTED: the solve was stopped before it finished; its plan is not an answer"
+    if out["verified"]:
+        return "VERIFIED"
+    if out["status"] == "failed":
+        return f"NOT VERIFIED: IPOPT did not converge ({out['ipopt_message']})"
+    return "NOT VERIFIED: " + "; ".join(out.get("failures") or ["the re-simulation could not be run"])
+
+
+def stage_text(stage: str) -> str:
+    """The heading of a solve's stage (an IPOPT run), as progress."""
+    return f"  {stage}"
 
 
 def iteration_text(r) -> str:

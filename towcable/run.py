@@ -20,7 +20,7 @@ from towcable.model.cable_fmu import CableFMU
 from towcable.optimizer.mesh import MeshPass, MeshResult, refine
 from towcable.optimizer.nlp import IterationRecord
 from towcable.optimizer.plan import Plan
-from towcable.optimizer.solve import OCPResult, solve_ocp
+from towcable.optimizer.solve import OCPResult, SolveStage, solve_ocp
 from towcable.problem import discretisation, ipopt_options, mesh_options, pickup_ocp
 from towcable.scenario import Scenario
 from towcable.elastic_line import ElasticRun, resimulate_elastic
@@ -80,20 +80,24 @@ def _status(res) -> str:
     return "interrupted" if res.interrupted else "failed"
 
 
-def summary(s: Scenario, out: OCPResult, check: Verification, wall_s: float,
-            mesh: MeshResult | None = None, elastic: ElasticRun | None = None, clearance_resolves: int = 0) -> dict:
+def summary(s: Scenario, planned: _Planned, elastic: ElasticRun | None = None) -> dict:
+    out, mesh, check = planned.out, planned.mesh, planned.check
     res = out.ipopt
+    status = "interrupted" if mesh and mesh.interrupted else _status(res)
+    failed = [*check.failures, *elastic_failures(s, elastic)]
     return {
         "scenario": s.name,
-        "status": "interrupted" if mesh and mesh.interrupted else _status(res),
+        "status": status,
         "ipopt_status": res.status,
         "ipopt_message": res.status_message,
-        "verified": bool(res.converged and check.verified),
+        "verified": bool(res.converged and status != "interrupted" and not failed),
+        "failures": failed,
         "J": float(out.J),
         "event_times": list(out.plan.event_times),
-        "iterations": mesh.iterations if mesh else res.iterations,
+        "iterations": sum(st.iterations for st in planned.stages),
+        "stages": [st.to_dict() for st in planned.stages],
         "hessian": out.hessian,
-        "wall_s": wall_s,
+        "wall_s": planned.solve_s,
         "miss_m": check.miss_m,
         "min_clearance_m": check.min_clearance_m,
         "peak_tension_N": check.peak_tension_N,
@@ -101,7 +105,7 @@ def summary(s: Scenario, out: OCPResult, check: Verification, wall_s: float,
         "max_deflection_m": check.max_deflection_m,
         "intervals_per_phase": list(out.plan.intervals),
         "rk4_steps_per_interval": out.steps_per_interval,
-        "clearance_resolves": clearance_resolves,
+        "clearance_resolves": planned.resolves,
         "integration_error_m": out.integration_error,
         "J_mesh_error_rel": mesh.error_rel if mesh else math.nan,
         "mesh_passes": len(mesh.passes) if mesh else 0,
@@ -109,6 +113,20 @@ def summary(s: Scenario, out: OCPResult, check: Verification, wall_s: float,
         "captures": [c.to_dict() for c in check.captures],
         "elastic": elastic.to_dict() if elastic else None,
     }
+
+
+def elastic_failures(s: Scenario, elastic: ElasticRun | None) -> list[str]:
+    """What the elastic line's re-simulation of the plan fails: it could not be run, or a
+    link's snatch reaches the line's breaking load."""
+    if elastic is None:
+        return []
+    if elastic.error:
+        return [f"the elastic line could not be run: {elastic.error}"]
+    if elastic.peak_tension_N >= s.cable.breaking_load_N:
+        return [f"cable.breaking_load: on the elastic line link {elastic.peak_link} carries "
+                f"{elastic.peak_tension_N:.0f} N at t = {elastic.peak_time_s:.2f} s, at or above "
+                f"{s.cable.breaking_load_N:.0f} N"]
+    return []
 
 
 def _mesh_reason(mesh: MeshResult | None) -> str:
@@ -119,8 +137,13 @@ def _mesh_reason(mesh: MeshResult | None) -> str:
 
 
 def logged_plan(log: str | Path) -> Plan:
-    """The plan a run log holds."""
-    logged = runlog.read(log, {"/solution"})
+    """The plan a run log holds; a path that is no readable log is refused in a line."""
+    try:
+        logged = runlog.read(log, {"/solution"})
+    except FileNotFoundError:
+        raise FileNotFoundError(f"no run log at {log}") from None
+    except OSError as e:
+        raise ValueError(f"{log}: cannot be read as a run log ({e.strerror or e})") from None
     solution = logged.first("/solution")
     if solution is None:
         raise ValueError(f"{log} holds no solution to warm-start from ({logged.state})")
@@ -184,8 +207,8 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
                 on_iteration(rec)
 
         verifier = _Verifier(scenario, verify, on_resimulated)
-        out, mesh, check, timings["solve_s"], resolves = _plan_and_verify(scenario, fmu_path, start, progress,
-                                                                          on_mesh_pass, verifier)
+        planned = _plan_and_verify(scenario, fmu_path, start, progress, on_mesh_pass, verifier)
+        out, check, timings["solve_s"] = planned.out, planned.check, planned.solve_s
         timings["verify_s"] = verifier.seconds
         elastic = None
         if verify_on == "elastic" and verify and math.isfinite(out.J):
@@ -193,7 +216,7 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
             elastic = resimulate_elastic(scenario, out.plan)
             timings["elastic_s"] = time.perf_counter() - t_elastic
         verifier.hand(out.plan, check)
-        result_summary = summary(scenario, out, check, timings["solve_s"], mesh, elastic, resolves)
+        result_summary = summary(scenario, planned, elastic)
         t_log = time.perf_counter()
         if log:
             result_summary["log"] = str(log.path)
@@ -248,32 +271,49 @@ class _Verifier:
         return self.candidate if self.on_resimulated and self.verify else None
 
 
-def _plan(s: Scenario, fmu_path: Path, disc, start: Plan | None, progress, on_mesh_pass, on_converged):
-    """The optimal plan on this discretisation (refined to the mesh tolerance unless 0)."""
+def _plan(s: Scenario, fmu_path: Path, disc, start: Plan | None, progress, on_mesh_pass, on_converged,
+          stage: str) -> tuple[OCPResult, MeshResult | None, tuple[SolveStage, ...]]:
+    """The optimal plan on this discretisation (refined to the mesh tolerance unless 0), and
+    every IPOPT run it took."""
     with CableFMU(fmu_path, s.fmu_parameters(), s.fmu_start()) as fmu:
         ocp = pickup_ocp(s, fmu)
         options = ipopt_options(s)
         if s.solver.mesh_tolerance > 0.0:
             mesh = refine(ocp, disc, options, mesh_options(s), start=start, on_pass=on_mesh_pass,
-                          on_iteration=progress, on_converged=on_converged)
-            return mesh.result, mesh
-        return solve_ocp(ocp, disc, options, start=start, on_iteration=progress), None
+                          on_iteration=progress, on_converged=on_converged, stage=stage)
+            return mesh.result, mesh, mesh.stages
+        out = solve_ocp(ocp, disc, options, start=start, on_iteration=progress, stage=stage or "solve")
+        return out, None, out.stages
+
+
+@dataclass(frozen=True)
+class _Planned:
+    """A plan, its re-simulation and what it took: the seconds planning (less those
+    re-simulating), the re-plans for the clearance and every IPOPT run."""
+
+    out: OCPResult
+    mesh: MeshResult | None
+    check: Verification
+    solve_s: float
+    resolves: int
+    stages: tuple[SolveStage, ...]
 
 
 def _plan_and_verify(s: Scenario, fmu_path: Path, start: Plan | None, progress, on_mesh_pass, verifier: _Verifier):
     """Plans and re-simulates; a converged plan whose re-simulated tip dips below the
     clearance between the path constraint's points is planned again with twice the RK4
-    steps per interval (so twice the points), up to CLEARANCE_RESOLVES times. Also
-    returns the seconds spent planning, less those re-simulating."""
-    solve_s, resolves = 0.0, 0
+    steps per interval (so twice the points), up to CLEARANCE_RESOLVES times."""
+    solve_s, resolves, stages = 0.0, 0, ()
     disc = discretisation(s)
     while True:
         t0, verified_s = time.perf_counter(), verifier.seconds
-        out, mesh = _plan(s, fmu_path, disc, start, progress, on_mesh_pass, verifier.early)
+        stage = f"re-plan {resolves} for the clearance (RK4 steps doubled)" if resolves else ""
+        out, mesh, more = _plan(s, fmu_path, disc, start, progress, on_mesh_pass, verifier.early, stage)
         solve_s += time.perf_counter() - t0 - (verifier.seconds - verified_s)
+        stages += more
         check = verifier.check(out)
         if not (out.ipopt.converged and below_clearance(s, check.min_clearance_m)) or resolves == CLEARANCE_RESOLVES:
-            return out, mesh, check, solve_s, resolves
+            return _Planned(out, mesh, check, solve_s, resolves, stages)
         disc = dataclasses.replace(disc, steps_per_interval=2 * out.steps_per_interval)
         start = out.plan
         resolves += 1

@@ -18,18 +18,21 @@ from datetime import datetime, timezone
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
 import orjson
 from mcap.records import Channel, Chunk, Footer, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 
+from towcable.optimizer.plan import Plan
 from towcable.scenario import Scenario
 
 SCHEMA_VERSION = 1
 KNOWN_VERSIONS = {1}
 # Messages encoded by orjson: NaN and infinities as null (as json_safe), numpy's numbers as
-# numbers, keys as strings. A solve's log (a trajectory and its scene at 20 Hz, some 1300
-# messages) in 0.13 of the time the standard library's encoder takes.
+# numbers, keys as strings: a solve's log (a trajectory and its scene at 20 Hz, some 1300
+# messages) in a fraction of the time the standard library's encoder takes (docs/benchmarks.md,
+# "Logs and tests").
 JSON_OPTIONS = orjson.OPT_SERIALIZE_NUMPY | orjson.OPT_NON_STR_KEYS
 TOPICS = {
     "/run/identity": "run_identity.json",
@@ -50,22 +53,37 @@ def schema_text(filename: str) -> str:
     return (resources.files("towcable") / "schemas" / filename).read_text()
 
 
-def log_name(scenario: Scenario, when: datetime | None = None) -> str:
-    """<UTC time>_<scenario>_<key parameters>.mcap: sorts by time, says what was run."""
-    when = when or datetime.now(timezone.utc)
-    t, w = scenario.terrain, scenario.wind
-    parts = [when.strftime("%Y%m%dT%H%M%S.%fZ"), scenario.name, f"ht{t.height:g}"]
+def _file_name(parts: list[str]) -> str:
+    return re.sub(r"[^A-Za-z0-9_.+-]", "-", "_".join(parts)) + ".mcap"
+
+
+def _stamp(when: datetime | None) -> str:
+    return (when or datetime.now(timezone.utc)).strftime("%Y%m%dT%H%M%S.%fZ")
+
+
+def _hill(scenario: Scenario) -> list[str]:
+    """The hill's height, for a hill only (a table terrain's height means nothing)."""
+    return [f"ht{scenario.terrain.height:g}"] if scenario.terrain.kind == "hill" else []
+
+
+def log_name(scenario: Scenario, when: datetime | None = None, case: str = "") -> str:
+    """<UTC time>_<scenario>_<case, else its key parameters>.mcap: sorts by time and says
+    what was run, each thing once (a study's case label says what the case sets)."""
+    parts = [_stamp(when), scenario.name]
+    if case:
+        return _file_name([*parts, case])
+    w = scenario.wind
+    parts += _hill(scenario)
     if w.pulse_amplitude:
         parts.append(f"wind{w.pulse_amplitude:+g}at{w.pulse_x0:g}-{w.pulse_x1:g}")
     if w.speed:
         parts.append(f"w{w.speed:+g}")
-    return re.sub(r"[^A-Za-z0-9_.+-]", "-", "_".join(parts)) + ".mcap"
+    return _file_name(parts)
 
 
 def flight_log_name(scenario: Scenario, wind, open_loop: bool, when: datetime | None = None) -> str:
     """<UTC time>_fly_<scenario>_<key parameters>_<loop>.mcap."""
-    when = when or datetime.now(timezone.utc)
-    parts = [when.strftime("%Y%m%dT%H%M%S.%fZ"), "fly", scenario.name, f"ht{scenario.terrain.height:g}"]
+    parts = [_stamp(when), "fly", scenario.name, *_hill(scenario)]
     if wind.gust:
         parts.append(f"gust{wind.gust:+g}")
     if wind.cosine:
@@ -73,7 +91,7 @@ def flight_log_name(scenario: Scenario, wind, open_loop: bool, when: datetime | 
     if wind.turbulence != "none":
         parts.append(f"{wind.turbulence}{wind.seed}")
     parts.append("open" if open_loop else "closed")
-    return re.sub(r"[^A-Za-z0-9_.+-]", "-", "_".join(parts)) + ".mcap"
+    return _file_name(parts)
 
 
 def json_safe(value):
@@ -137,6 +155,40 @@ class RunLog:
         return [m for _, m in self.messages.get(topic, [])]
 
     @property
+    def scenario(self) -> Scenario | None:
+        """The scenario that was run, resolved (None if the log has no run identity)."""
+        ident = self.first("/run/identity")
+        return None if ident is None else Scenario.from_dict(ident["scenario"])
+
+    @property
+    def summary(self) -> dict | None:
+        """The run's summary, as `towcable solve --json` writes it (a flight log's: the
+        flight's); None if the run stopped before it."""
+        return self.first("/summary") or self.first("/flight/summary")
+
+    @property
+    def iterations(self) -> list[dict]:
+        """Every IPOPT iteration logged, in order (schemas/iteration.json)."""
+        return self.all("/solver/iteration")
+
+    @property
+    def plan(self) -> Plan | None:
+        """The solved plan (None if the run stopped before it)."""
+        solution = self.first("/solution")
+        return None if solution is None else Plan.from_dict(solution)
+
+    @property
+    def trajectory(self) -> np.ndarray | None:
+        """The plan's re-simulated trajectory, a structured array of time, the states, x_tip,
+        h_tip, tension, deflection_max and the masses' x[j], h[j] (None if not logged)."""
+        from towcable.record import trajectory_array  # on the FMI layer, which the rest of a log does without
+
+        samples, ident = self.all("/trajectory"), self.first("/run/identity")
+        if not samples or ident is None:
+            return None
+        return trajectory_array(samples, ident["state_names"], ident["n_links"])
+
+    @property
     def unknown_versions(self) -> dict[str, int]:
         return {k: v for k, v in self.versions.items() if v not in KNOWN_VERSIONS}
 
@@ -155,8 +207,20 @@ class NotAnMcapFile(ValueError):
 
 
 def read(path: str | Path, topics: set[str] | None = None) -> RunLog:
-    """Reads every complete message (of `topics` only, if given: the others are not
-    decoded); never modifies the file."""
+    """Reads every complete message of a run log (of `topics` only, if given: the others
+    are not decoded); never modifies the file. The API's `towcable.read_log`: the RunLog
+    holds the run's scenario, summary, IPOPT iterations, plan and re-simulated trajectory,
+    and says whether the file is complete, truncated or damaged.
+
+    >>> import tempfile, towcable
+    >>> s = towcable.load_scenario("paper", {"solver.intervals_per_phase": 6, "solver.mesh_tolerance": 0})
+    >>> run = towcable.solve(s, log_dir=tempfile.mkdtemp())
+    >>> log = towcable.read_log(run.log_path)
+    >>> log.state, log.scenario.name, log.summary["verified"], log.plan.event_times == run.plan.event_times
+    ('complete', 'paper', True, True)
+    >>> log.iterations[0]["iteration"], float(log.trajectory["time"][0])
+    (0, 0.0)
+    """
     path = Path(path)
     log = RunLog(path)
     schemas: dict[int, Schema] = {}

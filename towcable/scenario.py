@@ -14,6 +14,7 @@ import math
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
+from numbers import Integral, Real
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +29,7 @@ _TABLE = VariableTable(1)  # parameters and scalar states do not depend on the n
 _ELASTIC_TABLE = VariableTable(1, ELASTIC_TABLE_PATH)
 MAX_CABLE_LENGTH_M = 10_000.0  # the whole cable: beyond it, no tow aircraft carries it
 WIND_TABLE_MAX = 64
+MAX_NAME_LENGTH = 100  # characters of `name`: it goes into run logs' file names, which hold 255 bytes
 
 
 class ScenarioError(ValueError):
@@ -67,11 +69,20 @@ class Cable:
     CD_basic: float = _fmu("CD_basic", "cross-flow drag coefficient")
     EA: float = _fmu("EA", "N, axial stiffness of the elastic line (solve --verify-on elastic)", _ELASTIC_TABLE)
     damping_ratio: float = _fmu("damping_ratio", "axial damping of the elastic line's links", _ELASTIC_TABLE)
+    tensile_strength: float = _opt(1.77e9, "(0, 1e11)", "Pa, of the line's material (rope-grade steel wire, "
+                                   "EN 10264-2 grade 1770)")
+    breaking_load: float = _opt(0.0, "[0, inf]", "N, the line's breaking load, which no link's tension may reach "
+                                "(0: the full section's, tensile_strength * pi diameter^2 / 4)")
 
     @property
     def length(self) -> float:
         """Deployed length at the start, m."""
         return self.l1_initial + (self.n_links - 1) * self.link_length
+
+    @property
+    def breaking_load_N(self) -> float:
+        """The breaking load in force: breaking_load, or the full section's when that is 0."""
+        return self.breaking_load or self.tensile_strength * math.pi * self.diameter ** 2 / 4.0
 
 
 @dataclass(frozen=True)
@@ -128,8 +139,10 @@ class Solver:
     l1_min: float = _opt(1.0, "(0, inf)", "m, lower bound of l1")
     l1_dot_max: float = _opt(math.inf, "(0, inf]", "m/s, bound on |reel rate|")
     u_reel_max: float = _opt(math.inf, "(0, inf]", "m/s^2, bound on |reel acceleration|")
-    tension_min: float = _opt(-math.inf, "[-inf, inf)", "N, lower bound on the tow-point tension")
-    tension_max: float = _opt(math.inf, "(0, inf]", "N, upper bound on the tow-point tension")
+    tension_min: float = _opt(100.0, "[-inf, inf)", "N, lower bound on every link's tension along the plan: a "
+                              "cable carries no compression, and a rigid link that pushes is outside the model's "
+                              "validity, so a margin above 0 keeps the line taut")
+    tension_max: float = _opt(math.inf, "(0, inf]", "N, upper bound on every link's tension along the plan")
     phase_duration_min: float = _opt(1.0, "(0, inf)", "s")
     phase_duration_max: float = _opt(120.0, "(0, inf)", "s")
     hessian: str = _opt("auto", doc="the Hessian IPOPT works with: the cost's exact one (constraint curvature "
@@ -252,24 +265,41 @@ def _unbounded(f: dataclasses.Field) -> float | None:
         r.lower if r.lower == -math.inf and not r.lower_open else None)
 
 
+def shown(value: Any) -> str:
+    """A value as a message shows it: a number plainly (3000.0, where numpy's own repr says
+    np.float64(3000.0)), anything else as Python writes it."""
+    if isinstance(value, bool) or not isinstance(value, Real):
+        return repr(value)
+    return str(int(value)) if isinstance(value, Integral) else repr(float(value))
+
+
 def _check(path: str, value: Any, f: dataclasses.Field) -> Any:
     kind = {"float": float, "int": int, "str": str, "tuple": list}[str(f.type).split("[")[0]]
     if value is None and f.metadata.get("range") and _unbounded(f) is not None:
         value = _unbounded(f)
-    if kind is float and isinstance(value, int) and not isinstance(value, bool):
-        value = float(value)
+    if kind in (int, float) and not isinstance(value, bool) and isinstance(value, Integral if kind is int else Real):
+        value = kind(value)  # an int as a float, a numpy number as Python's own
     if isinstance(value, bool) or not isinstance(value, kind):
-        raise ScenarioError(f"{path}: expected {'a list' if kind is list else kind.__name__}, got {value!r}")
+        raise ScenarioError(f"{path}: expected {'a list' if kind is list else kind.__name__}, got {shown(value)}")
     if isinstance(value, (int, float)):
         if not math.isfinite(value) and not (f.metadata.get("range") and math.isinf(value)):
-            raise ScenarioError(f"{path} = {value!r}: must be a finite number")
+            raise ScenarioError(f"{path} = {shown(value)}: must be a finite number")
         allowed = f.metadata.get("range") or "(-inf, inf)"
         if not _in_range(value, allowed):
             why = f.metadata.get("why")
-            raise ScenarioError(f"{path} = {value!r} is out of range: allowed {allowed}" + (f" ({why})" if why else ""))
+            raise ScenarioError(f"{path} = {shown(value)} is out of range: allowed {allowed}"
+                                + (f" ({why})" if why else ""))
     if f.metadata.get("choices") and value not in f.metadata["choices"]:
         raise ScenarioError(f"{path} = {value!r}: allowed values are {', '.join(f.metadata['choices'])}")
     return value
+
+
+def check_key(key: str, value: Any, name: str) -> Any:
+    """`value` checked as the section key `key` ("cable.n_links") is, by its type and range,
+    the message naming `name` (the command-line option that stands for the key): one range
+    for both."""
+    section, _, field_name = key.partition(".")
+    return _check(name, value, {f.name: f for f in dataclasses.fields(SECTIONS[section])}[field_name])
 
 
 def _points(path: str, points: list, limit: int) -> tuple:
@@ -304,6 +334,22 @@ def _section(path: str, given: Any, cls: type) -> Any:
     return cls(**values)
 
 
+def _text(key: str, value: Any) -> str:
+    """A top-level text (name, description), which must be a string."""
+    if not isinstance(value, str):
+        raise ScenarioError(f"{key}: expected a string, got {shown(value)}")
+    return value
+
+
+def _name(value: Any) -> str:
+    """The scenario's name, at most MAX_NAME_LENGTH characters: it names the run logs' files."""
+    name = _text("name", value)
+    if len(name) > MAX_NAME_LENGTH:
+        raise ScenarioError(f"name: {len(name)} characters, allowed at most {MAX_NAME_LENGTH} (it names the run "
+                            "logs' files)")
+    return name
+
+
 def _resolve(raw: dict) -> Scenario:
     if not isinstance(raw, dict):
         raise ScenarioError("the scenario must be a table")
@@ -314,8 +360,9 @@ def _resolve(raw: dict) -> Scenario:
     pickups = raw.get("pickup")
     if not isinstance(pickups, list) or not pickups:
         raise ScenarioError("pickup: at least one [[pickup]] is required")
-    s = Scenario(name=str(raw.get("name", "scenario")), description=str(raw.get("description", "")),
-                 pickup=tuple(_section(f"pickup[{i}]", p, Pickup) for i, p in enumerate(pickups)), **sections)
+    s = Scenario(name=_name(raw.get("name", "scenario")),
+                 description=_text("description", raw.get("description", "")),
+                 pickup=tuple(_section(f"pickup.{i}", p, Pickup) for i, p in enumerate(pickups)), **sections)
     _check_consistency(s)
     _check_geometry(s)
     return s
@@ -339,7 +386,7 @@ def _check_consistency(s: Scenario) -> None:
                             "the first halving that estimates the error")
     for i, p in enumerate(s.pickup):
         if math.isfinite(p.max_impulse) and p.capture != "impulsive":
-            raise ScenarioError(f"pickup[{i}].max_impulse: needs pickup[{i}].capture = impulsive (the paper's capture "
+            raise ScenarioError(f"pickup.{i}.max_impulse: needs pickup.{i}.capture = impulsive (the paper's capture "
                                 "carries no impulse through the cable)")
     if not sv.tension_max > sv.tension_min:
         raise ScenarioError("solver.tension_max: must be greater than solver.tension_min")
@@ -356,21 +403,21 @@ def _check_geometry(s: Scenario) -> None:
     for i, p in enumerate(s.pickup):
         ground = s.terrain.height_at(p.x)
         if p.h < ground + s.terrain.clearance:
-            raise ScenarioError(f"pickup[{i}].h = {p.h:g} m: the target is below the ground or inside the terrain "
+            raise ScenarioError(f"pickup.{i}.h = {p.h:g} m: the target is below the ground or inside the terrain "
                                 f"(ground {ground:g} m at x = {p.x:g} m, plus terrain.clearance = "
                                 f"{s.terrain.clearance:g} m)")
         if p.h >= s.aircraft.altitude:
-            raise ScenarioError(f"pickup[{i}].h = {p.h:g} m: the target must be below the aircraft "
+            raise ScenarioError(f"pickup.{i}.h = {p.h:g} m: the target must be below the aircraft "
                                 f"(aircraft.altitude = {s.aircraft.altitude:g} m)")
         if p.h < reach:
-            raise ScenarioError(f"pickup[{i}].h = {p.h:g} m: the cable ({s.cable.length:g} m) cannot reach below "
+            raise ScenarioError(f"pickup.{i}.h = {p.h:g} m: the cable ({s.cable.length:g} m) cannot reach below "
                                 f"{reach:g} m from aircraft.altitude = {s.aircraft.altitude:g} m")
         if i > 0 and not p.x > s.pickup[i - 1].x:
-            raise ScenarioError(f"pickup[{i}].x = {p.x:g} m: targets must be in flight order (x increasing; "
-                                f"pickup[{i - 1}].x = {s.pickup[i - 1].x:g} m)")
+            raise ScenarioError(f"pickup.{i}.x = {p.x:g} m: targets must be in flight order (x increasing; "
+                                f"pickup.{i - 1}.x = {s.pickup[i - 1].x:g} m)")
     first = s.pickup[0]
     if first.x <= s.aircraft.x0 - s.cable.length:
-        raise ScenarioError(f"pickup[0].x = {first.x:g} m: the target is behind the tip's starting position (the tip "
+        raise ScenarioError(f"pickup.0.x = {first.x:g} m: the target is behind the tip's starting position (the tip "
                             f"starts within {s.cable.length:g} m behind aircraft.x0 = {s.aircraft.x0:g} m, "
                             "and only moves forward)")
 
@@ -395,11 +442,11 @@ def _scenario_path(name_or_path: str | Path | None) -> Path:
 def _apply(raw: dict, overrides: dict[str, Any] | None) -> dict:
     """Dotted keys ("terrain.height", "pickup.1.x"; "pickup.capture": every pickup's) set in
     TOML-shaped tables."""
-    raw = {k: (dict(v) if isinstance(v, dict) else [dict(p) for p in v] if k == "pickup" and isinstance(v, list)
-               else v) for k, v in raw.items()}
+    raw = {k: (dict(v) if isinstance(v, dict) else [dict(p) if isinstance(p, dict) else p for p in v]
+               if k == "pickup" and isinstance(v, list) else v) for k, v in raw.items()}
     for key, value in (overrides or {}).items():
         parts = key.split(".")
-        if len(parts) == 3 and parts[0] == "pickup" and parts[1].isdigit():
+        if len(parts) == 3 and parts[0] == "pickup" and parts[1].isdecimal():
             pickups = raw.get("pickup") or []
             if int(parts[1]) >= len(pickups) or not isinstance(pickups[int(parts[1])], dict):
                 raise ScenarioError(f"{key}: there is no pickup {parts[1]} (the scenario has {len(pickups)})")
@@ -430,6 +477,13 @@ def read_raw(name_or_path: str | Path | None = None, overrides: dict[str, Any] |
         raise ScenarioError(f"no scenario file at {path} (give a path or a packaged name such as 'paper')") from None
     except IsADirectoryError:
         raise ScenarioError(f"{path} is a folder, not a scenario file") from None
+    except OSError as e:
+        raise ScenarioError(f"{path}: cannot be read ({e.strerror or e})") from None
+    except UnicodeDecodeError as e:
+        raise ScenarioError(f"{path}: not a text file in UTF-8 (byte 0x{e.object[e.start]:02x} at position "
+                            f"{e.start}), so not a scenario") from None
+    except RecursionError:
+        raise ScenarioError(f"{path}: arrays or tables nested too deeply to read") from None
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError(f"{path}: not valid TOML ({e})") from None
     return _apply(raw, overrides)
@@ -443,7 +497,7 @@ def load_scenario(name_or_path: str | Path = "paper", overrides: dict[str, Any] 
 
 def reference_table() -> str:
     """Every scenario key with its default, allowed values, meaning and the reason for its
-    range, as the Markdown table README shows."""
+    range, as the Markdown table docs/scenarios.md shows."""
     rows = ["| key | default | allowed | meaning | why this range |", "|---|---|---|---|---|"]
     for section, cls in [*SECTIONS.items(), ("pickup", Pickup)]:
         for f in dataclasses.fields(cls):

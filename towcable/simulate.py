@@ -24,6 +24,29 @@ class SimulationError(RuntimeError):
 
 def reel_profile_from_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """Reads (time s, u_reel m/s^2) rows; a header line is allowed."""
+    try:
+        rows = _profile_rows(path)
+    except UnicodeDecodeError as e:
+        raise ValueError(f"{path}: not a text file in UTF-8 (byte 0x{e.object[e.start]:02x} at position {e.start}), "
+                         "so not a reel profile") from None
+    except csv.Error as e:
+        raise ValueError(f"{path}: not a CSV file ({e})") from None
+    except OSError as e:
+        raise ValueError(f"{path}: cannot be read ({e.strerror or e})") from None
+    if len(rows) < 2:
+        raise ValueError(f"{path}: a reel profile needs at least two (time, u_reel) rows")
+    t, u = np.array(rows).T
+    if not np.all(np.isfinite(t)):
+        raise ValueError(f"{path}: times must be finite")
+    if np.any(np.diff(t) < 0):
+        raise ValueError(f"{path}: times must not decrease")
+    if not np.all(np.isfinite(u)):
+        raise ValueError(f"{path}: u_reel values must be finite")
+    return t, u
+
+
+def _profile_rows(path: str | Path) -> list[tuple[float, float]]:
+    """The (time, u_reel) rows of a reel profile's CSV, its header and comments skipped."""
     rows = []
     with open(path, newline="") as f:
         for i, row in enumerate(csv.reader(f)):
@@ -35,14 +58,7 @@ def reel_profile_from_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
                 if i == 0:
                     continue  # header
                 raise ValueError(f"{path}, line {i + 1}: expected 'time, u_reel' numbers, got {row!r}") from None
-    if len(rows) < 2:
-        raise ValueError(f"{path}: a reel profile needs at least two (time, u_reel) rows")
-    t, u = np.array(rows).T
-    if np.any(np.diff(t) < 0):
-        raise ValueError(f"{path}: times must not decrease")
-    if not np.all(np.isfinite(u)):
-        raise ValueError(f"{path}: u_reel values must be finite")
-    return t, u
+    return rows
 
 
 MAX_WALL_S = 600.0  # a simulation that takes longer is stopped, and says so
@@ -58,7 +74,7 @@ def simulate(fmu_path: str | Path, n_links: int, values: dict, t: np.ndarray, u_
     named in extra_outputs), recorded also just before and after every event. Raises
     SimulationError when it fails or takes more than max_wall_s of wall time."""
     if not (np.isfinite(output_interval) and output_interval > 0):
-        raise ValueError(f"output_interval = {output_interval!r}: must be a positive number of seconds")
+        raise ValueError(f"output_interval = {float(output_interval)!r}: must be a positive number of seconds")
     messages, logger = _messages()
     zero = np.zeros_like(t)
     signals = np.array(list(zip(t, u_reel, zero, zero)),
@@ -118,7 +134,7 @@ def co_simulate(fmu_path: str | Path, n_links: int, values: dict, t: np.ndarray,
     every communication point; raises SimulationError when a step fails or more than
     max_wall_s of wall time pass."""
     if not (np.isfinite(step_s) and step_s > 0):
-        raise ValueError(f"step_s = {step_s!r}: the communication step must be a positive number of seconds")
+        raise ValueError(f"step_s = {float(step_s)!r}: the communication step must be a positive number of seconds")
     md = read_model_description(str(fmu_path))
     variables = {v.name: v for v in md.modelVariables}
     names = _recorded(n_links, extra_outputs)

@@ -87,7 +87,7 @@ def fly_standalone(s: Scenario, plan: Plan, fmu_path=None, rtol: float = 1e-10,
     if interface not in INTERFACES:
         raise ValueError(f"interface = {interface!r}: must be one of {', '.join(INTERFACES)}")
     if not (np.isfinite(output_interval) and output_interval > 0):
-        raise ValueError(f"output_interval = {output_interval!r}: must be a positive number of seconds")
+        raise ValueError(f"output_interval = {float(output_interval)!r}: must be a positive number of seconds")
     t, u = reel_table(plan)
     x0 = plan.phases[0].x[0]
     check_plan_fits(s, plan)

@@ -9,19 +9,22 @@ as data; independent chains run at once. A case that fails is retried from its n
 solved neighbours, then from the equilibrium guess, before it is reported
 failed (with a mesh tolerance, each solve also retries itself on a finer control mesh,
 see optimizer.mesh). A worker returns its case's log as bytes, which the client writes.
-A case whose verified log exists is skipped, so an interrupted sweep resumes where it
-stopped; a worker that dies loses only its task, which Dask runs again elsewhere."""
+A case whose verified log exists is skipped (unless forced), so an interrupted sweep
+resumes where it stopped; a worker that dies loses only its task, which Dask runs again elsewhere."""
 
 from __future__ import annotations
 
 import csv
 import dataclasses
 import itertools
+import math
 import os
+import re
 import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 from distributed import as_completed
@@ -40,6 +43,34 @@ SNATCH_SPEEDS = (None, 35.0, 30.0, 25.0, 20.0, 15.0, 10.0, 5.0)  # m/s, its limi
 VERIFY_ON = {"snatch": "elastic"}  # the studies whose plans are also re-simulated on the elastic line
 SECANT_LINE = 1e-9  # relative to the step between a case's two nearest: off their line beyond it, or past one step
 UNLIMITED_SPEED_M_S = 45.0  # where "no limit" sits among the limits, for the continuation's distances
+MAX_CASES = 1000  # a custom study's cases at most, a grid's included: each is a logged solve
+
+
+def _sweep_values(text: str, values: str) -> list[float]:
+    """The values of the --sweep `text`'s SPEC `values`, start:stop:step (inclusive) or
+    v1,v2,...: finite numbers, at most MAX_CASES of them, refused before any is built."""
+    ranged = ":" in values
+    try:
+        numbers = [float(v) for v in values.split(":" if ranged else ",")]
+    except ValueError:
+        numbers = []
+    if not (numbers and all(math.isfinite(v) for v in numbers)
+            and (not ranged or (len(numbers) == 3 and numbers[2] > 0 and numbers[1] >= numbers[0]))):
+        raise ValueError(f"--sweep {text!r}: the values must be start:stop:step with step > 0 and stop >= start, "
+                         "or a list of numbers, each finite")
+    if ranged:
+        start, stop, step = numbers
+        if not (stop - start) / step < MAX_CASES:  # refused before numpy is asked for them
+            raise ValueError(_too_many(f"--sweep {text!r}", (stop - start) / step + 1))
+        numbers = [float(v) for v in np.round(np.arange(start, stop + step / 2, step), 10)]
+    if len(numbers) > MAX_CASES:
+        raise ValueError(_too_many(f"--sweep {text!r}", len(numbers)))
+    return numbers
+
+
+def _too_many(what: str, count: float) -> str:
+    """The message for a custom study of more than MAX_CASES cases."""
+    return f"{what}: {count:.0f} cases, allowed at most {MAX_CASES} in a custom study (each case is a solve)"
 
 
 def parse_sweep(text: str) -> tuple[str, list[float]]:
@@ -47,38 +78,67 @@ def parse_sweep(text: str) -> tuple[str, list[float]]:
     key, sep, values = text.partition("=")
     if not sep or "." not in key:
         raise ValueError(f"--sweep {text!r}: expected section.key=start:stop:step or section.key=v1,v2,...")
-    try:
-        if ":" in values:
-            start, stop, step = (float(v) for v in values.split(":"))
-            if step <= 0 or stop < start:
-                raise ValueError
-            vals = list(np.round(np.arange(start, stop + step / 2, step), 10))
-        else:
-            vals = [float(v) for v in values.split(",")]
-    except ValueError:
-        raise ValueError(f"--sweep {text!r}: the values must be start:stop:step with step > 0, "
-                         "or a list of numbers") from None
-    section, _, name = key.partition(".")
-    fields = {f.name: f for f in dataclasses.fields(scn.SECTIONS[section])} if section in scn.SECTIONS else {}
-    if name not in fields:
+    vals = _sweep_values(text, values)
+    swept = scenario_field(key)
+    if swept is None:
         raise ValueError(f"--sweep {text!r}: {key} is not a scenario key")
-    if fields[name].type not in ("int", "float"):
+    if swept.type not in ("int", "float"):
         raise ValueError(f"--sweep {text!r}: {key} is not a number, so it cannot be swept")
-    if fields[name].type == "int":
+    if swept.type == "int":
         if any(v != int(v) for v in vals):
             raise ValueError(f"--sweep {text!r}: {key} takes whole numbers")
         vals = [int(v) for v in vals]
     return key, vals
 
 
+# The paper's problem sizes no line: its studies plan without a breaking load, and
+# REPRODUCTION.md says which of their plans a 2 mm steel line would not carry.
+PAPER_PROBLEM = {"cable.breaking_load": math.inf}
+
+
+def scenario_field(key: str) -> dataclasses.Field | None:
+    """The scenario field of a dotted key as --set takes it: section.key, pickup.key (every
+    pickup) or pickup.N.key (the N-th, from 0); None if there is none."""
+    section, _, name = key.partition(".")
+    if section == "pickup":
+        index, dot, rest = name.partition(".")
+        name = rest if dot and index.isdigit() else name
+        fields = dataclasses.fields(scn.Pickup)
+    else:
+        fields = dataclasses.fields(scn.SECTIONS[section]) if section in scn.SECTIONS else ()
+    return next((f for f in fields if f.name == name), None)
+
+
+UNIT = re.compile(r"[A-Za-z]{1,3}(\^\d)?([ /][A-Za-z]{1,3}(\^\d)?)*")  # m, m/s^2, N s, kg/m^3
+
+
+def axis_label(key: str) -> str:
+    """A swept key with its unit, for a figure's axis: the field's unit (an FMU variable's),
+    else the unit its doc starts with ("m, hill height"), else the key alone."""
+    swept = scenario_field(key)
+    meta = swept.metadata if swept is not None else {}
+    unit = meta.get("unit") or (meta.get("doc") or "").split(", ")[0]
+    return f"{key} ({unit})" if UNIT.fullmatch(unit) else key
+
+
+def study_name(kind: str, scenario_name: str, keys: list[str]) -> str:
+    """The folder of a study's results and logs: the study's own name, and for a custom
+    one its scenario's and swept keys' (so that custom studies do not overwrite each other)."""
+    if kind != "custom":
+        return kind
+    return re.sub(r"[^A-Za-z0-9_.+-]", "_", "_".join([scenario_name, *keys]))
+
+
 def paper_cases(name: str) -> list[Case]:
+    """The cases of a named study: the paper's terrain, gust or wind study, or snatch."""
     heights = [float(h) for h in range(0, 120, 10)]
-    hill = lambda h: {"terrain.kind": "hill", "terrain.height": h}  # noqa: E731
+    hill = lambda h: {**PAPER_PROBLEM, "terrain.kind": "hill", "terrain.height": h}  # noqa: E731
     if name == "terrain":  # two chains, up from flat ground and down from the highest hill, split where
         # they take about as long: the cold start at 110 m and the warm steps below it on L-BFGS
-        # cost about twice as much as the warm steps from flat ground on the cost's Hessian. The
-        # high hills' constraint curvature matters: the cold start at 110 m on L-BFGS from the
-        # first takes 36 iterations, against 53 when it tries the cost's Hessian first.
+        # cost more per case than the warm steps from flat ground on the cost's Hessian, so the
+        # downward chain has fewer cases. The high hills' constraint curvature matters: the cold
+        # start at 110 m takes fewer iterations on L-BFGS from the first than when it tries the
+        # cost's Hessian first (docs/benchmarks.md, "Studies").
         lbfgs = {"solver.hessian": "lbfgs"}
         return ([Case(f"terrain_ht{h:g}", hill(h), (h,), "up") for h in heights if h <= 70]
                 + [Case(f"terrain_ht{h:g}", {**hill(h), **lbfgs}, (h,), "down") for h in reversed(heights) if h > 70])
@@ -90,7 +150,7 @@ def paper_cases(name: str) -> list[Case]:
         return cases
     if name == "wind":
         speeds = [0.0] + [float(v) for v in range(1, 20, 2)] + [float(-v) for v in range(1, 20, 2)]
-        return [Case(f"wind_vw{v:+g}", {"terrain.kind": "hill", "terrain.height": 0.0, "wind.pulse_amplitude": v,
+        return [Case(f"wind_vw{v:+g}", {**hill(0.0), "wind.pulse_amplitude": v,
                                         "wind.pulse_x0": WIND_X[0], "wind.pulse_x1": WIND_X[1]}, (v,),
                      "head" if v < 0 else "tail")
                 for v in speeds]
@@ -114,6 +174,9 @@ def custom_cases(sweeps: list[str]) -> list[Case]:
     if not 1 <= len(sweeps) <= 2:
         raise ValueError("a custom study needs one or two --sweep options")
     axes = [parse_sweep(s) for s in sweeps]
+    if math.prod(len(vals) for _, vals in axes) > MAX_CASES:
+        raise ValueError(_too_many(" and ".join(f"--sweep {s!r}" for s in sweeps),
+                                   math.prod(len(vals) for _, vals in axes)))
     cases = []
     rows = itertools.product(*[vals for _, vals in axes[1:]]) if len(axes) > 1 else [()]
     for j, row in enumerate(rows):
@@ -132,12 +195,29 @@ def _distance(a: Case, b: Case, scale: np.ndarray) -> float:
 
 
 def run_study(cases: list[Case], out: Path, scenario_path: str | Path | None = None, base_overrides: dict | None = None,
-              say=print, log_dir: Path | None = None, verify_on: str = "rigid", scheduler: str | None = None,
-              workers: int | None = None) -> list[Outcome]:
+              say: Callable[[str], None] = print, log_dir: Path | None = None, verify_on: str = "rigid",
+              scheduler: str | None = None, workers: int | None = None, force: bool = False,
+              dashboard: bool = False) -> list[Outcome]:
     """Solves every case (continuation, retries, resume) on a Dask cluster (see
-    towcable.cluster: `scheduler`, else a local one of `workers` processes); returns their
-    outcomes in case order. Each case's run is logged in log_dir (default: out/logs) under a
-    time-first name. verify_on: as towcable.solve's, for every case."""
+    towcable.cluster: `scheduler`, else a local one of `workers` processes, serving Dask's
+    dashboard if `dashboard`); returns their outcomes in case order. The cases pose the
+    scenario of scenario_path (default: the paper's) with base_overrides and their own
+    overrides. Each case's run is logged in log_dir (default: out/logs) as
+    <time>_<scenario>_<case>.mcap; a case whose verified log of the same scenario is there
+    is reused, not solved again, unless `force`. `say` gets a line as each case ends,
+    [k/N] counting the cases finished. verify_on: as towcable.solve's, for every case.
+
+    >>> import tempfile, towcable
+    >>> from pathlib import Path
+    >>> cases = towcable.custom_cases(["terrain.height=0,10"])
+    >>> coarse = {"solver.intervals_per_phase": 6, "solver.mesh_tolerance": 0}
+    >>> outcomes = towcable.run_study(cases, Path(tempfile.mkdtemp()), "paper", coarse, say=lambda line: None,
+    ...                               workers=1)
+    >>> [(o.case.label, o.verified, o.attempts[-1]) for o in outcomes]
+    [('height0', True, 'from the equilibrium guess'), ('height10', True, 'warm from height0')]
+    >>> towcable.read_log(outcomes[1].log).summary["J"] == outcomes[1].summary["J"]
+    True
+    """
     out.mkdir(parents=True, exist_ok=True)
     log_dir = Path(log_dir) if log_dir is not None else out / "logs"
     log_dir.mkdir(parents=True, exist_ok=True)
@@ -145,10 +225,12 @@ def run_study(cases: list[Case], out: Path, scenario_path: str | Path | None = N
     scale = np.where(np.ptp(coords, axis=0) > 0, np.ptp(coords, axis=0), 1.0)
     overrides = {**(base_overrides or {}), "solver.workers": 1}  # a Dask worker is one thread
     posed = {k: _case_scenario(scenario_path, overrides, case) for k, case in enumerate(cases, start=1)}
-    done = _resumed(cases, posed, log_dir, verify_on, say)
+    done = {} if force else _resumed(cases, posed, log_dir, verify_on, say)
     t0 = time.perf_counter()
     if len(done) < len(cases):
-        with cluster.client(scheduler, workers) as c:
+        with cluster.client(scheduler, workers, dashboard) as c:
+            if dashboard:
+                say(f"Dask's dashboard: {c.dashboard_link}")
             cluster.ship(c, _built_files([s for _, s in posed.values()], verify_on))
             _solve_all(c, cases, posed, done, _Context(scale, len(cases), verify_on), log_dir, say)
     outcomes = [done[k] for k in sorted(done)]
@@ -190,7 +272,7 @@ def _resumed(cases: list[Case], posed: dict, log_dir: Path, verify_on: str, say)
         found = _verified_log(log_dir, case, posed[k][1], verify_on)
         if found is not None:
             done[k] = Outcome(case, found[1], found[0], skipped=True, plan=logged_plan(found[0]))
-            say(f"[{k}/{len(cases)}] {case.label}: verified log exists, skipped")
+            say(f"[{len(done)}/{len(cases)}] {case.label}: verified log exists, skipped")
     return done
 
 
@@ -230,7 +312,7 @@ def _solve_all(c, cases: list[Case], posed: dict, done: dict[int, Outcome], ctx:
         solved += 1
         left = (time.perf_counter() - started) / solved * (len(runs) - solved)
         sm = outcome.summary or {}
-        say(f"[{r.k}/{ctx.total}] {outcome.case.label}: {'verified' if outcome.verified else 'FAILED'} "
+        say(f"[{len(done)}/{ctx.total}] {outcome.case.label}: {'verified' if outcome.verified else 'FAILED'} "
             f"J = {sm.get('J', float('nan')):.3f} ({outcome.attempts[-1]}, {outcome.wall_s:.1f} s); "
             f"about {left:.0f} s left")
 
@@ -241,9 +323,10 @@ def _outcome_of(run: _CaseRun) -> Outcome:
 
 
 def _case_scenario(scenario_path: str | Path | None, overrides: dict, case: Case) -> tuple[dict, scn.Scenario]:
-    """The case's scenario as given and resolved (named after the case)."""
+    """The case's scenario as given and resolved (its name the scenario's: the log's name
+    adds the case's)."""
     given = scn.read_raw(scenario_path, {**overrides, **case.overrides})
-    return given, dataclasses.replace(scn.Scenario.from_dict(given), name=case_id(case))
+    return given, scn.Scenario.from_dict(given)
 
 
 def _solve_case(k: int, case: Case, given: dict, s: scn.Scenario, ctx: _Context, *earlier: Outcome) -> _CaseRun:
@@ -257,7 +340,7 @@ def _solve_case(k: int, case: Case, given: dict, s: scn.Scenario, ctx: _Context,
         attempts.insert(0, predicted)
     attempts.append(("from the equilibrium guess", None))
     with tempfile.TemporaryDirectory(prefix="towcable-case-") as tmp:
-        log = Path(tmp) / runlog.log_name(s)
+        log = Path(tmp) / runlog.log_name(s, case=case_id(case))
         outcome = Outcome(case, None, Path(log.name))
         for how, warm in attempts:
             outcome.attempts.append(how)
@@ -293,7 +376,7 @@ def _verified_log(log_dir: Path, case: Case, s: scn.Scenario, verify_on: str) ->
     from another scenario file or other overrides does not count), re-simulated on the
     elastic line too if verify_on asks for it."""
     expected = runlog.json_safe(s.to_dict())
-    for log in sorted(log_dir.glob(f"*_{case_id(case)}_*.mcap"), reverse=True):
+    for log in sorted(log_dir.glob(f"*_{case_id(case)}.mcap"), reverse=True):
         try:
             read = runlog.read(log, {"/summary", "/run/identity"})
         except runlog.NotAnMcapFile:
@@ -358,14 +441,17 @@ def _cell(v, digits: int = 4) -> str:
 
 
 def write_tables(outcomes: list[Outcome], out: Path, name: str) -> tuple[Path, Path]:
-    rows = results_rows(outcomes)
+    """The results as CSV (every column) and Markdown (the columns some case fills), a row
+    per case in the order of the swept values, not of the chains they were solved along."""
+    rows = results_rows(sorted(outcomes, key=lambda o: o.case.coords))
     csv_path, md_path = out / f"{name}_results.csv", out / f"{name}_results.md"
     with open(csv_path, "w", newline="") as f:
         w = csv.DictWriter(f, COLUMNS)
         w.writeheader()
         for r in rows:
             w.writerow({k: _cell(r[k], CSV_DIGITS) for k in COLUMNS})
-    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
-    lines += ["| " + " | ".join(_cell(r[k]) for k in COLUMNS) + " |" for r in rows]
+    shown = [k for k in COLUMNS if any(_cell(r[k]) for r in rows)]
+    lines = ["| " + " | ".join(shown) + " |", "|" + "---|" * len(shown)]
+    lines += ["| " + " | ".join(_cell(r[k]) for k in shown) + " |" for r in rows]
     md_path.write_text(f"# Study '{name}'\n\n" + "\n".join(lines) + "\n")
     return csv_path, md_path

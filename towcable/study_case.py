@@ -12,6 +12,9 @@ from towcable.optimizer.plan import Plan
 
 @dataclass
 class Case:
+    """One case of a sweep: its label (in its log's name and the results table), the scenario
+    keys it sets, where it lies in the sweep and which cases it may warm-start from."""
+
     label: str
     overrides: dict  # dotted scenario keys -> values
     coords: tuple  # position in the sweep, for the nearest-neighbour continuation
@@ -21,6 +24,9 @@ class Case:
 
 @dataclass
 class Outcome:
+    """What a case's solve gave: its summary (None if it did not run), its log, the starts it
+    tried, whether it was reused from an existing log (skipped) and its plan."""
+
     case: Case
     summary: dict | None
     log: Path
@@ -35,4 +41,5 @@ class Outcome:
 
 
 def case_id(case: Case) -> str:
+    """The case's label as it stands in its log's name."""
     return re.sub(r"[^A-Za-z0-9_.+-]", "_", case.label)

@@ -13,10 +13,15 @@ import numpy as np  # noqa: E402
 from towcable import paper, plots  # noqa: E402
 from towcable.capture import Capture  # noqa: E402
 from towcable.case_data import CaseData  # noqa: E402
+from towcable.reproduction import cost_fit  # noqa: E402
 from towcable.terrain import profile  # noqa: E402
 
 
 DPI = 130  # of the studies' PNG files
+SNAPSHOT_S = 2.0  # between the cable shapes of Figs. 7, 8 and 13
+H_T = "h_t (m)"  # the legend's title of a figure with a line per hill height
+V_W = "v_w (m/s)"  # the legend's title of a figure with a line per wind speed
+GUST_STYLES = {"head": "bs-", "none": "ko-", "tail": "r^-"}  # Fig. 9's line per chain of the gust study
 
 
 def _save(fig, out: Path, stem: str) -> list[Path]:
@@ -43,16 +48,28 @@ def _series(cases, param, key):
     return np.array([p for p, _ in pts]), np.array([v for _, v in pts], dtype=float)
 
 
-def _controls(ax, cases, label):
+def _ordered(cases, param) -> list:
+    """The verified cases in the order of param, so that a legend lists them as the
+    parameter runs (not in the order of the chains they were solved along)."""
+    return sorted((c for c in cases if c.ok), key=param)
+
+
+def _lines(ax, cases, param, curve, title: str) -> None:
+    """A line per verified case, curve(case) -> (x, y), coloured and listed in the legend
+    by param, under a legend titled with param's symbol and unit."""
+    ok = _ordered(cases, param)
+    if not ok:
+        return
     cmap = plt.get_cmap("viridis")
-    vals = [label(c) for c in cases if c.ok]
-    lo, hi = (min(vals), max(vals)) if vals else (0, 1)
-    for c in cases:
-        if c.ok:
-            t, u = c.control()
-            ax.plot(t, u, color=cmap((label(c) - lo) / ((hi - lo) or 1)), lw=1.0, label=f"{label(c):g}")
-    if vals:
-        ax.legend(fontsize=6, ncol=2)
+    lo, hi = param(ok[0]), param(ok[-1])
+    for c in ok:
+        ax.plot(*curve(c), color=cmap((param(c) - lo) / ((hi - lo) or 1)), lw=1.0, label=f"{param(c):g}")
+    ax.legend(fontsize=6, ncol=2, title=title, title_fontsize=7)
+
+
+def _controls(ax, cases, param, title: str) -> None:
+    """The plans' reel accelerations against time, a line per case, as _lines draws them."""
+    _lines(ax, cases, param, lambda c: c.control(), title)
 
 
 def _shapes(ax, c, title):
@@ -60,8 +77,9 @@ def _shapes(ax, c, title):
     tow = np.column_stack([tr["x_a"], tr["h_a"]])
     masses = np.stack([np.column_stack([tr[f"x[{j}]"], tr[f"h[{j}]"]]) for j in range(1, c.n + 1)], axis=1)
     xs = np.linspace(tr["x_tip"].min() - 20, tr["x_a"].max(), 400)
-    plots.draw_shapes(ax, tr["time"], tow, masses, 2.0, (xs, profile(c.s.terrain, xs)),
+    plots.draw_shapes(ax, tr["time"], tow, masses, SNAPSHOT_S, (xs, profile(c.s.terrain, xs)),
                       [(p.x, p.h) for p in c.s.pickup])
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_title(title)
 
 
@@ -77,10 +95,11 @@ def fig03_cost_vs_terrain(cases: list[CaseData], out: Path) -> list[Path]:
     x, J = _series(cases, _height, "J")
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(x, J, "ko-", ms=4, label="optimal cost")
-    if len(x) >= 3:
-        a, b = np.polyfit(x ** 2, J, 1)
+    fit = cost_fit(x, J)
+    if fit is not None:
         xf = np.linspace(0, x.max(), 100)
-        ax.plot(xf, a * xf ** 2 + b, "k--", lw=0.8, label="fit J0 + c h_t^2")
+        ax.plot(xf, fit(xf), "k--", lw=0.8,
+                label=f"J(0) + c h$_t^2$, c = {fit.c:.3g} s$^{{-3}}$ (R$^2$ = {fit.r2:.3f})")
     ax.legend()
     _style(ax, "terrain height h_t (m)", "J (m$^2$/s$^3$)", "Fig. 3: cost vs terrain height")
     return _save(fig, out, "fig03_cost_vs_terrain")
@@ -88,13 +107,13 @@ def fig03_cost_vs_terrain(cases: list[CaseData], out: Path) -> list[Path]:
 
 def fig04_controls(cases: list[CaseData], out: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(7, 4))
-    _controls(ax, cases, _height)
+    _controls(ax, cases, _height, H_T)
     _style(ax, "time (s)", "reel acceleration (m/s$^2$)", "Fig. 4: control for increasing terrain height")
     return _save(fig, out, "fig04_controls")
 
 
 def fig05_first_pickup(cases: list[CaseData], out: Path) -> list[Path]:
-    ok = [c for c in cases if c.ok]
+    ok = _ordered(cases, _height)
     x, t1 = np.array([_height(c) for c in ok]), np.array([c.summary["event_times"][0] for c in ok])
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(x, t1, "ko-", ms=4)
@@ -104,14 +123,8 @@ def fig05_first_pickup(cases: list[CaseData], out: Path) -> list[Path]:
 
 def fig06_tension(cases: list[CaseData], out: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(7, 4))
-    cmap = plt.get_cmap("viridis")
-    for c in cases:
-        if c.ok:
-            ax.plot(c.traj["time"], c.traj["tension"], color=cmap(_height(c) / 110.0), lw=1.0,
-                    label=f"{_height(c):g} m")
+    _lines(ax, cases, _height, lambda c: (c.traj["time"], c.traj["tension"]), H_T)
     ax.axhline(0.0, color="r", lw=0.8, ls=":")
-    if any(c.ok for c in cases):
-        ax.legend(fontsize=6, ncol=2)
     _style(ax, "time (s)", "tension at the aircraft (N)", "Fig. 6: tow-point tension")
     return _save(fig, out, "fig06_tension")
 
@@ -123,7 +136,7 @@ def _terrain_shapes(cases: list[CaseData], out: Path, number: str, heights: tupl
     fig, axes = plt.subplots(len(picks), 1, figsize=(9, 3.4 * len(picks)))
     for ax, c, panel in zip(np.atleast_1d(axes), picks, "ab"):
         _shapes(ax, c, f"{panel}) h_t = {_height(c):g} m")
-    fig.suptitle(f"Fig. {int(number)}: cable orientation during the multiple pickup")
+    fig.suptitle(f"Fig. {int(number)}: cable orientation during the multiple pickup (every {SNAPSHOT_S:g} s)")
     return _save(fig, out, f"fig{number}_cable_shapes")
 
 
@@ -147,11 +160,12 @@ def deflection_vs_terrain(cases: list[CaseData], out: Path) -> list[Path]:
 
 def fig09_cost_gust(cases: list[CaseData], out: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(6, 4))
-    for chain, style in (("none", "ko-"), ("head", "bs-"), ("tail", "r^-")):
-        sub = [c for c in cases if c.outcome.case.chain == chain]
-        x, J = _series(sub, _height, "J")
-        ax.plot(x, J, style, ms=4, label={"none": "no gust", "head": "head gust", "tail": "tail gust"}[chain])
-    ax.legend()
+    amplitude = {c.outcome.case.chain: _wind(c) for c in cases if c.ok}
+    for chain in sorted(amplitude, key=amplitude.get):
+        x, J = _series([c for c in cases if c.outcome.case.chain == chain], _height, "J")
+        ax.plot(x, J, GUST_STYLES.get(chain, "o-"), ms=4, label=f"{amplitude[chain]:g} ({chain})")
+    if amplitude:
+        ax.legend(title="gust amplitude (m/s)")
     _style(ax, "terrain height h_t (m)", "J (m$^2$/s$^3$)", "Fig. 9: cost with head and tail gusts")
     return _save(fig, out, "fig09_cost_gust")
 
@@ -159,7 +173,7 @@ def fig09_cost_gust(cases: list[CaseData], out: Path) -> list[Path]:
 def fig10_controls_gust(cases: list[CaseData], out: Path) -> list[Path]:
     fig, axes = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
     for ax, chain in zip(axes, ("tail", "head")):
-        _controls(ax, [c for c in cases if c.outcome.case.chain == chain], _height)
+        _controls(ax, [c for c in cases if c.outcome.case.chain == chain], _height, H_T)
         _style(ax, "time (s)", "reel acceleration (m/s$^2$)", f"Fig. 10: control, {chain} gust")
     return _save(fig, out, "fig10_controls_gust")
 
@@ -176,7 +190,7 @@ def fig11_cost_vs_wind(cases: list[CaseData], out: Path) -> list[Path]:
 def fig12_controls_wind(cases: list[CaseData], out: Path) -> list[Path]:
     fig, axes = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
     for ax, (name, sel) in zip(axes, (("head winds", lambda c: _wind(c) < 0), ("tail winds", lambda c: _wind(c) > 0))):
-        _controls(ax, [c for c in cases if c.ok and sel(c)], _wind)
+        _controls(ax, [c for c in cases if c.ok and sel(c)], _wind, V_W)
         _style(ax, "time (s)", "reel acceleration (m/s$^2$)", f"Fig. 12: control, {name}")
     return _save(fig, out, "fig12_controls_wind")
 
@@ -188,7 +202,8 @@ def fig13_cable_shapes_wind(cases: list[CaseData], out: Path) -> list[Path]:
     fig, axes = plt.subplots(len(picks), 1, figsize=(9, 3.4 * len(picks)))
     for ax, c in zip(np.atleast_1d(axes), sorted(picks, key=lambda c: -_wind(c))):
         _shapes(ax, c, f"v_w = {_wind(c):+g} m/s ({'tail' if _wind(c) > 0 else 'head'} wind)")
-    fig.suptitle(f"Fig. 13: cable orientation at {paper.STRONGEST_WIND_M_S:g} m/s tail and head wind")
+    fig.suptitle(f"Fig. 13: cable orientation at {paper.STRONGEST_WIND_M_S:g} m/s tail and head wind "
+                 f"(every {SNAPSHOT_S:g} s)")
     return _save(fig, out, "fig13_cable_shapes_wind")
 
 

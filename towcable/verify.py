@@ -2,7 +2,8 @@
 tight tolerance (Dormand-Prince 5(4) in compiled code, stepping to every control node),
 phase by phase with the payload captured between phases (towcable.capture), and measure
 the miss at each target, the clearance over the terrain along the whole path, what each
-capture carries and whether the scenario's limits on them and on the tension hold."""
+capture carries and whether the scenario's limits on them and on every link's tension hold
+(a cable carries no compression; its breaking load bounds the peak)."""
 
 from __future__ import annotations
 
@@ -36,15 +37,16 @@ class Verification:
     miss_m: list = field(default_factory=list)  # per target, m
     min_clearance_m: float = math.nan
     verified: bool = False
-    peak_tension_N: float = math.nan
-    min_tension_N: float = math.nan
+    peak_tension_N: float = math.nan  # of any link
+    min_tension_N: float = math.nan  # of any link
     max_deflection_m: float = math.nan
     error: str | None = None  # why the re-simulation failed
     captures: list = field(default_factory=list)  # a Capture at the end of each phase, one per target
+    failures: tuple[str, ...] = ()  # every check failed, each with its figures
 
     @classmethod
     def not_run(cls, targets: int, error: str | None = None) -> "Verification":
-        return cls(None, [math.nan] * targets, error=error)
+        return cls(None, [math.nan] * targets, error=error, failures=(error or "the plan was not re-simulated",))
 
 
 def _samples(fmu: CableFMU, t: np.ndarray, x: np.ndarray, plan: Plan, phase: int) -> np.ndarray:
@@ -80,24 +82,53 @@ def _phases(fmu: CableFMU, s: Scenario, plan: Plan) -> tuple[list[np.ndarray], l
 
 
 def limits_broken(s: Scenario, traj: np.ndarray, captures: list[Capture]) -> list[str]:
-    """The scenario's limits on the tension and the captures that the re-simulated plan
-    breaks by more than LIMIT_SLACK (relative): the constraints hold only at the points
-    where the plan enforced them."""
+    """What the re-simulated plan breaks of the scenario's limits on the link tensions, the
+    line's breaking load and the captures, by more than LIMIT_SLACK (relative), each said
+    with its figures: the constraints hold only at the points where the plan enforced them."""
+    tensions = link_tensions(traj)
     broken = []
-    if np.max(traj["tension"]) > s.solver.tension_max * (1 + LIMIT_SLACK):
-        broken.append("solver.tension_max")
+    low = np.unravel_index(np.argmin(tensions), tensions.shape)
+    if tensions[low] < s.solver.tension_min - LIMIT_SLACK * max(abs(s.solver.tension_min), 1.0):
+        broken.append(f"solver.tension_min: link {low[1] + 1} carries {tensions[low]:.1f} N at "
+                      f"t = {traj['time'][low[0]]:.2f} s, below {s.solver.tension_min:g} N"
+                      + (" (it pushes: a cable cannot)" if tensions[low] < 0.0 else ""))
+    high = np.unravel_index(np.argmax(tensions), tensions.shape)
+    for key, limit in (("solver.tension_max", s.solver.tension_max), ("cable.breaking_load", s.cable.breaking_load_N)):
+        if tensions[high] > limit * (1 + LIMIT_SLACK):
+            broken.append(f"{key}: link {high[1] + 1} carries {tensions[high]:.0f} N at "
+                          f"t = {traj['time'][high[0]]:.2f} s, above {limit:.0f} N")
     for i, (pk, c) in enumerate(zip(s.pickup, captures)):
         if c.tip_ground_speed_mps > pk.max_capture_speed * (1 + LIMIT_SLACK):
-            broken.append(f"pickup[{i}].max_capture_speed")
+            broken.append(f"pickup.{i}.max_capture_speed: the tip meets target {i} at {c.tip_ground_speed_mps:.2f} "
+                          f"m/s, above {pk.max_capture_speed:g} m/s")
         if c.impulse_links_Ns and c.largest_link_impulse_Ns > pk.max_impulse * (1 + LIMIT_SLACK):
-            broken.append(f"pickup[{i}].max_impulse")
+            broken.append(f"pickup.{i}.max_impulse: a link takes {c.largest_link_impulse_Ns:.1f} N s at target {i}, "
+                          f"above {pk.max_impulse:g} N s")
     return broken
+
+
+def link_tensions(traj: np.ndarray) -> np.ndarray:
+    """Every link's tension at every sample, (samples, links), N."""
+    names = [name for name in traj.dtype.names if name.startswith("tension_link[")]
+    return np.column_stack([traj[name] for name in names])
 
 
 def below_clearance(s: Scenario, min_clearance_m: float) -> bool:
     """Whether a re-simulated tip this close to the terrain is below the clearance (by more
     than the slack); NaN, of a re-simulation not run, is not."""
     return min_clearance_m < s.terrain.clearance - CLEARANCE_SLACK_M
+
+
+def failures(s: Scenario, traj: np.ndarray, misses: list[float], captures: list[Capture]) -> list[str]:
+    """Every check the re-simulated plan fails, each naming what and by how much."""
+    out = [f"pickup.{i}: the tip misses the target by {m:.3f} m (at most {MISS_LIMIT_M:g} m)"
+           for i, m in enumerate(misses) if not m < MISS_LIMIT_M]
+    clearance = traj["h_tip"] - profile(s.terrain, traj["x_tip"])
+    k = int(np.argmin(clearance))
+    if below_clearance(s, float(clearance[k])):
+        out.append(f"terrain.clearance: the tip passes {clearance[k]:.3f} m above the terrain at "
+                   f"x = {traj['x_tip'][k]:.1f} m, t = {traj['time'][k]:.2f} s (at least {s.terrain.clearance:g} m)")
+    return out + limits_broken(s, traj, captures)
 
 
 def resimulate(s: Scenario, plan: Plan) -> Verification:
@@ -107,11 +138,11 @@ def resimulate(s: Scenario, plan: Plan) -> Verification:
         try:
             pieces, captures = _phases(fmu, s, plan)
         except FMUError as e:
-            return Verification.not_run(len(s.pickup), str(e))
+            return Verification.not_run(len(s.pickup), f"the re-simulation failed: {e}")
     misses = [float(np.hypot(p["x_tip"][-1] - pk.x, p["h_tip"][-1] - pk.h)) for p, pk in zip(pieces, s.pickup)]
     traj = np.concatenate(pieces)
     min_clear = float(np.min(traj["h_tip"] - profile(s.terrain, traj["x_tip"])))
-    verified = (all(m < MISS_LIMIT_M for m in misses) and not below_clearance(s, min_clear)
-                and not limits_broken(s, traj, captures))
-    return Verification(traj, misses, min_clear, bool(verified), float(np.max(traj["tension"])),
-                        float(np.min(traj["tension"])), float(np.max(traj["deflection_max"])), captures=captures)
+    failed = tuple(failures(s, traj, misses, captures))
+    tensions = link_tensions(traj)
+    return Verification(traj, misses, min_clear, not failed, float(np.max(tensions)), float(np.min(tensions)),
+                        float(np.max(traj["deflection_max"])), captures=captures, failures=failed)
