@@ -1,10 +1,11 @@
-# Two entry points: `make paper` (set up, then the paper's terrain study) and `make test`.
+# Two entry points: `make paper` (set up, then the paper's terrain study) and `make test`
+# (the default suite); `make test-slow` runs the long end-to-end tests besides.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup paper test bench
+.PHONY: setup paper test test-slow bench
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -20,6 +21,9 @@ paper: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+test-slow: $(STAMP)
+	$(BIN)/python -m pytest -q -m slow
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/fmu_calls.py

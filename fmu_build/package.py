@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -22,7 +23,7 @@ from pathlib import Path
 from typing import Callable
 
 import fmpy
-from fmpy.validation import validate_fmu
+from fmpy.model_description import ValidationError
 
 from towcable import fmi, model
 from towcable.fmi.native import (CFLAGS, DOPRI5_HEADER, VECTOR_CLONES_HEADER, cache_folder, cache_root, compiler,
@@ -205,6 +206,26 @@ def derived_data(staging: Path, sources: ModelSources, identifier: str, guid: st
     return {**guesses, **computed}, deps, init_deps
 
 
+# FMI 2.0's structured variable names (its section 2.2.9) without quoted names, which no
+# variable table writes
+_IDENT = r"[A-Za-z_][A-Za-z0-9_]*(?:\[[0-9]+(?:,[0-9]+)*\])?"
+_IDENTIFIER = rf"{_IDENT}(?:\.{_IDENT})*"
+STRUCTURED_NAME = re.compile(rf"{_IDENTIFIER}|der\({_IDENTIFIER}(?:,[0-9]+)?\)")
+
+
+def validation_problems(fmu: Path) -> list[str]:
+    """fmpy's validation of the model description (schema, unique names, model structure,
+    start values, causalities, units), the names' syntax checked against STRUCTURED_NAME:
+    the rule of fmpy's own name check, which parses each name with a general grammar parser
+    at a cost that dominates a build. The tests run fmpy's full validation on the FMUs."""
+    try:
+        md = fmpy.read_model_description(str(fmu), validate=True, validate_model_structure=True)
+    except ValidationError as e:
+        return list(e.problems)
+    return [f'"{v.name}" is not a legal variable name for naming convention "structured"'
+            for v in md.modelVariables if not STRUCTURED_NAME.fullmatch(v.name)]
+
+
 def build(sources: ModelSources, identifier: str, probe: Probe = Probe(),
           initialization: Initialization = Initialization(), out: str | Path | None = None,
           force: bool = False) -> Path:
@@ -221,7 +242,7 @@ def build(sources: ModelSources, identifier: str, probe: Probe = Probe(),
             tmp = Path(tmp)
             starts, deps, init_deps = derived_data(tmp / "probe", sources, identifier, guid, probe, initialization)
             final = _stage(tmp / identifier, sources, table, guid, identifier, starts, deps, init_deps)
-            problems = validate_fmu(str(final))
+            problems = validation_problems(final)
             if problems:
                 raise BuildError("the FMU does not validate:\n" + "\n".join(problems))
             partial = target.with_suffix(".partial")

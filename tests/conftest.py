@@ -3,6 +3,8 @@ import platform
 import shutil
 import sys
 import tempfile
+from concurrent.futures import ThreadPoolExecutor
+from functools import partial
 from pathlib import Path
 
 import pytest
@@ -19,7 +21,7 @@ TEST_CACHE = Path(tempfile.mkdtemp(prefix="towcable-test-cache-"))
 os.environ[CACHE_ENV] = str(TEST_CACHE)
 
 import towcable  # noqa: E402
-from towcable.fmu_build import build_elastic_fmu, build_fmu  # noqa: E402
+from towcable.fmu_build import build_elastic_fmu, build_fmu, build_model_fmu  # noqa: E402
 from towcable.model.cable_fmu import CableFMU  # noqa: E402
 from towcable.model.elastic_fmu import ElasticFMU  # noqa: E402
 
@@ -28,9 +30,22 @@ with_vector_clones = pytest.mark.skipif(platform.machine() != "x86_64" or platfo
                                         reason="clones for AVX2 on x86-64 glibc only")
 
 
+# The FMUs most tests share, built two at a time before a run of many tests: one build keeps
+# about one core busy, so two side by side take little more than one.
+SPRING_MASS = Path(__file__).parent / "models" / "spring_mass"
+SHARED_FMUS = [partial(build_fmu, 6), partial(build_fmu, 1), partial(build_fmu, 2), partial(build_fmu, 4),
+               partial(build_elastic_fmu, 2), partial(build_elastic_fmu, 6),
+               partial(build_fmu, 6, directional_derivatives=False), partial(build_model_fmu, SPRING_MASS, "SpringMass")]
+PREBUILD_FROM_TESTS = 100
+
+
 @pytest.fixture(scope="session", autouse=True)
-def session_cache():
-    """The session's own cache (TEST_CACHE), removed at the end of the session."""
+def session_cache(request):
+    """The session's own cache (TEST_CACHE), with the shared FMUs in it for a run of many
+    tests; removed at the end of the session."""
+    if request.session.testscollected >= PREBUILD_FROM_TESTS:
+        with ThreadPoolExecutor(2) as pool:
+            list(pool.map(lambda build: build(), SHARED_FMUS))
     yield TEST_CACHE
     shutil.rmtree(TEST_CACHE, ignore_errors=True)
 

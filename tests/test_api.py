@@ -25,6 +25,7 @@ def readme_example() -> str:
     return "\n".join(re.findall(r"```python\n(.*?)```", section, re.S))
 
 
+@pytest.mark.slow
 def test_readme_scripting_example_runs_and_warm_starts_its_neighbour():
     namespace: dict = {}
     exec(compile(readme_example(), "README.md", "exec"), namespace)

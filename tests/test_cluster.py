@@ -107,10 +107,11 @@ def test_a_worker_killed_mid_study_loses_only_its_task(coarse, tmp_path, dask_cl
     assert killed, "no worker was busy when the first case ended"
     assert all(o.verified for o in outcomes)
     for case in two_chains():
-        assert len(list((tmp_path / "logs").glob(f"*_{case.label}_*.mcap"))) == 1
+        assert len(list((tmp_path / "logs").glob(f"*_{case.label}.mcap"))) == 1
     assert not list((tmp_path / "logs").glob("*.partial"))
 
 
+@pytest.mark.slow
 def test_a_scheduler_that_is_not_there_is_named_within_seconds(coarse, tmp_path):
     address = f"tcp://127.0.0.1:{free_port()}"
     started = time.perf_counter()

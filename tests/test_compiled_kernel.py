@@ -44,7 +44,7 @@ def perturbed_guess(tr: Transcription) -> np.ndarray:
     return z
 
 
-@pytest.mark.parametrize("differences", [False, True])
+@pytest.mark.parametrize("differences", [False, pytest.param(True, marks=pytest.mark.slow)])
 def test_compiled_and_python_paths_give_the_same_nlp(differences):
     python = transcription("python", differences)
     compiled = transcription("compiled", differences)

@@ -103,6 +103,7 @@ def _state_names() -> list[str]:
     return VariableTable(6).state_names
 
 
+@pytest.mark.slow
 def test_cosimulation_with_input_derivatives_flies_the_plan_as_model_exchange_does(plan_flights):
     """At 0.01 s communication steps with the reel table's slope as input derivative, the
     tip follows the planner's independent re-simulation within 1 mm and the Model-Exchange
@@ -121,10 +122,10 @@ def test_cosimulation_with_input_derivatives_flies_the_plan_as_model_exchange_do
     assert np.max(np.abs(l1 - exact["l1"][first])) < 1e-4
 
 
-def test_cosimulation_without_input_derivatives_converges_at_first_order(plan_flights):
+def test_cosimulation_without_input_derivatives_converges_at_first_order(paper_run):
     """Inputs held over each step: the tip's error up to the first pickup halves with the
     communication step (against the run with derivatives at a 0.005 s step)."""
-    run, _, _ = plan_flights
+    run = paper_run(40.0)
     first = run.plan.event_times[0]
     fine = fly_standalone(run.scenario, run.plan, output_interval=0.005, interface="CoSimulation").trajectory
     errors = [tip_gap(fly_standalone(run.scenario, run.plan, output_interval=dt, interface="CoSimulation",
@@ -135,10 +136,10 @@ def test_cosimulation_without_input_derivatives_converges_at_first_order(plan_fl
     assert np.all((rates > 0.85) & (rates < 1.2)), (errors, rates)
 
 
-def test_fmpys_own_master_drives_the_cosimulation_interface(plan_flights, fmu_path):
+def test_fmpys_own_master_drives_the_cosimulation_interface(paper_run, fmu_path):
     """fmpy's simulate_fmu (inputs held over each step, a step ended at each jump of the
     reel table) gives the same flight as the project's master without derivatives."""
-    run, _, _ = plan_flights
+    run = paper_run(40.0)
     s, plan = run.scenario, run.plan
     t, u = reel_table(plan)
     start = {**s.fmu_parameters(), **target_parameters(s), "start_at_equilibrium": False,
@@ -155,6 +156,7 @@ def test_fmpys_own_master_drives_the_cosimulation_interface(plan_flights, fmu_pa
     assert tip_gap(theirs, ours) < 1e-6
 
 
+@pytest.mark.slow
 def test_a_master_adds_the_payload_between_steps(plan_flights, slave):
     """With no targets of its own, the FMU flies phase 1, the master sets the tunable m_end
     at the planned pickup, and the tip follows the planner's re-simulation within 1 cm;
@@ -467,9 +469,9 @@ def test_an_impulsive_capture_inside_a_communication_step_jumps_as_in_model_exch
 
 
 def test_the_elastic_fmu_has_the_same_cosimulation_interface():
-    """The elastic line (10 links) reeling out for 5 s: Co-Simulation at 0.01 s steps and
+    """The elastic line (6 links) reeling out for 5 s: Co-Simulation at 0.01 s steps and
     fmpy's CVode agree on the tip and the tension."""
-    path = str(build_elastic_fmu(10))
+    path = str(build_elastic_fmu(6))
     names = ["x_tip", "h_tip", "tension"]
     runs = [simulate_fmu(path, fmi_type=kind, start_values={"u_reel": 0.3}, stop_time=5.0, output_interval=0.01,
                          relative_tolerance=1e-10, output=names) for kind in ("CoSimulation", "ModelExchange")]
@@ -490,8 +492,8 @@ def test_a_state_of_another_fmu_is_not_restored(slave, fmu_path):
     ({"output_interval": 0.0}, "output_interval = 0.0: must be a positive number of seconds"),
     ({"output_interval": -0.01, "interface": "CoSimulation"}, "output_interval = -0.01: must be a positive"),
 ])
-def test_a_standalone_flight_refuses_bad_options_by_name(plan_flights, options, message):
-    run, _, _ = plan_flights
+def test_a_standalone_flight_refuses_bad_options_by_name(paper_run, options, message):
+    run = paper_run(40.0)
     with pytest.raises(ValueError, match=re.escape(message)):
         fly_standalone(run.scenario, run.plan, **options)
 

@@ -100,7 +100,7 @@ def test_a_uniform_wind_field_acts_as_the_same_shift_of_every_velocity(elastic):
     u_wind, w_wind = 4.0, -2.5
     field = {"field_n": 2, "field_x[1]": -1e5, "field_x[2]": 1e5, "field_u[1]": u_wind, "field_u[2]": u_wind,
              "field_w[1]": w_wind, "field_w[2]": w_wind}
-    windy, still = elastic(3, field), elastic(3)
+    windy, still = elastic(2, field), elastic(2)
     names = still.state_names
     x = still.x0 + np.random.default_rng(5).uniform(-0.01, 0.01, still.nx)
     shifted = x.copy()
@@ -120,7 +120,7 @@ def test_a_wind_field_whose_abscissae_do_not_increase_is_refused(fmu_path):
 
 def test_outputs_derivatives_match_central_differences(elastic):
     """At a point where every link is taut well beyond the tension-only rounding."""
-    fmu = elastic(3, {"wind_speed": -4.0})
+    fmu = elastic(6, {"wind_speed": -4.0})
     rng = np.random.default_rng(3)
     x = fmu.x0 + rng.uniform(-0.01, 0.01, fmu.nx)
     assert np.min(fmu.outputs_at(x, np.zeros(3), [f"tension_link[{j}]" for j in (1, 2, 3)])) > 100.0

@@ -20,7 +20,7 @@ from towcable.model.cable_fmu import CableFMU
 from conftest import with_vector_clones
 
 
-@pytest.mark.parametrize("n", [1, 6, 30])
+@pytest.mark.parametrize("n", [1, 6, pytest.param(30, marks=pytest.mark.slow)])
 def test_fmu_validates_and_declares_its_capabilities(fmu_path, n):
     path = fmu_path(n)
     assert validate_fmu(str(path)) == []
@@ -79,6 +79,7 @@ def test_fmu_state_round_trip_restores_the_model(cable):
     assert np.array_equal(out, before)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake is needed by fmpy's build")
 def test_fmu_rebuilds_from_its_own_sources(fmu_path, tmp_path):
     unzipped = extract(str(fmu_path(4)), unzipdir=str(tmp_path / "fmu"))
@@ -107,6 +108,7 @@ def test_fmu_jacobian_is_compiled_for_avx2_and_for_any_cpu(fmu_path, tmp_path):
     assert b"cable_jacobian_pass.avx2\0" in binary and b"cable_jacobian_pass.default\0" in binary
 
 
+@pytest.mark.slow
 def test_the_probe_built_for_speed_of_building_gives_the_derived_data_of_a_full_build(tmp_path):
     """The probing FMU is built at -O1 for any CPU alone; its start values (the solved
     equilibrium) and dependencies are those of a probe built as the FMU itself, bit for bit."""
@@ -115,3 +117,20 @@ def test_the_probe_built_for_speed_of_building_gives_the_derived_data_of_a_full_
                   for name, flags in (("fast", PROBE_CFLAGS), ("full", CFLAGS)))
     assert fast == full
     assert fast[0]["theta[1]"] != FIRST_GUESS_THETA and fast[1]
+
+
+@pytest.mark.parametrize("name", ["x_a", "theta[3]", "der(theta[12])", "a.b[1,2].c", "der(x,2)", "_hidden",
+                                  "3x", "x[", "x[]", "x y", "der(x", "x[1]]", "x.", "der()", "x[-1]", "é"])
+def test_the_builds_name_rule_is_fmpys_structured_naming_grammar(name):
+    """The build checks names by a rule of its own (fmpy's grammar parser dominates a
+    build's time): it must accept and refuse exactly what fmpy's check does, quoted names
+    aside, which no table writes."""
+    from types import SimpleNamespace
+
+    from fmpy.validation import _validate_variable_names
+
+    from towcable.fmu_build.package import STRUCTURED_NAME
+
+    md = SimpleNamespace(variableNamingConvention="structured",
+                         modelVariables=[SimpleNamespace(name=name, sourceline=1)])
+    assert (STRUCTURED_NAME.fullmatch(name) is not None) == (_validate_variable_names(md) == [])

@@ -172,6 +172,7 @@ def test_a_re_plan_that_cannot_meet_the_terminal_conditions_flies_the_closest_pl
     assert u[(t >= r.takes_over_s) & (t < r.takes_over_s + 0.4)] == pytest.approx(0.3, abs=1e-12)
 
 
+@pytest.mark.slow
 def test_a_guided_flight_through_an_unknown_gust_captures_where_open_loop_misses():
     s = towcable.load_scenario("paper", {"terrain.height": 40.0})
     wind = ActualWind(gust=10.0)  # a tail gust: open loop, the tip sinks into the ground short of the target

@@ -68,6 +68,7 @@ def test_a_killed_campaign_resumes_without_flying_a_finished_flight_again(tmp_pa
     assert json.loads((tmp_path / "summary.json").read_text())["closed"]["flights"] == 3
 
 
+@pytest.mark.slow
 def test_a_folder_of_another_campaign_is_refused(tmp_path, fake_fly):
     s, options = towcable.load_scenario("paper"), GuidanceOptions()
     monte_carlo.run(s, monte_carlo.Campaign(1), options, tmp_path, lambda line: None)

@@ -23,6 +23,7 @@ from towcable.optimizer.mesh import halve
 from towcable.optimizer.solve import IPOPTOptions, hessian_for, initial_steps, solve_ocp, starting_steps
 from towcable.optimizer.transcription import Transcription
 from towcable.problem import discretisation, pickup_ocp
+from towcable.study import PAPER_PROBLEM
 from towcable.verify import resimulate
 
 
@@ -160,9 +161,10 @@ def test_warm_step_on_the_cost_hessian_reaches_the_l_bfgs_optimum_in_fewer_itera
 
 def test_cost_hessian_that_cannot_converge_hands_over_to_l_bfgs(paper_run):
     """From a guess at h_t = 110 m the cost's Hessian alone never converges (the terrain's
-    large multipliers curve the Lagrangian); "auto" hands over to L-BFGS and solves."""
+    large multipliers curve the Lagrangian); "auto" hands over to L-BFGS and solves (the
+    paper's problem: no breaking load, which this manoeuvre's peak tension exceeds)."""
     s = towcable.load_scenario("paper", {"terrain.height": 110.0, "solver.max_iterations": 120,
-                                         "solver.mesh_tolerance": 0.0})
+                                         "solver.mesh_tolerance": 0.0, **PAPER_PROBLEM})
     cost = towcable.solve(s.replace({"solver.hessian": "cost"}), warm_start=paper_run(0.0).plan)
     auto = towcable.solve(s, warm_start=paper_run(0.0).plan)
     assert not cost.verified and cost.status == "failed"

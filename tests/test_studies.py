@@ -298,6 +298,7 @@ def test_a_log_of_another_scenario_is_not_taken_for_a_verified_case(coarse, tmp_
     assert again[0].skipped and again[0].summary["J"] == first[0].summary["J"]
 
 
+@pytest.mark.slow
 def test_independent_chains_run_at_once_keep_their_continuation_and_the_table_of_one_worker(coarse, tmp_path):
     cases = [study.Case("up0", {"terrain.height": 0.0}, (0.0,), "up"),
              study.Case("up10", {"terrain.height": 10.0}, (10.0,), "up"),

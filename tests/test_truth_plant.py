@@ -109,7 +109,7 @@ def test_the_turbulence_fades_in_from_calm_air_at_the_start_and_gusts_add_up():
 
 @pytest.mark.parametrize("bad, match", [(dict(turbulence="stormy"), "turbulence = 'stormy'"),
                                         (dict(gust=80.0), "gust = 80 m/s"),
-                                        (dict(cosine=(5.0, 0.0, 100.0)), "length > 0 m")])
+                                        (dict(cosine=(5.0, 0.0, 100.0)), r"length in \(0, inf\) m")])
 def test_bad_wind_is_refused_naming_the_field(bad, match):
     with pytest.raises(ValueError, match=match):
         ActualWind(**bad)

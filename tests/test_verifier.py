@@ -50,6 +50,7 @@ def staircase(ph, kind: str, step: float = 0.005) -> tuple[np.ndarray, np.ndarra
     return np.repeat(edges, 2)[1:-1] - ph.t[0], np.repeat(mids, 2)
 
 
+@pytest.mark.slow
 def test_verifier_agrees_with_fmpy_cvode_on_a_paper_plan(paper_run):
     run = paper_run(40.0)
     s, plan, ours = run.scenario, run.plan, run.trajectory
