@@ -155,6 +155,7 @@ def test_plan_with_an_impulsive_capture_verifies_through_the_capture_map(paper_r
     assert run.J != pytest.approx(paper_run(0.0).J, rel=1e-3)  # another problem than the paper's
 
 
+@pytest.mark.slow
 def test_softer_snatch_plans_keep_their_limits_in_the_re_simulation(paper_run):
     """A capture speed limit costs reel effort; letting the winch pay out at the capture can
     only help; the limits hold on the independently re-simulated capture."""

@@ -215,6 +215,7 @@ def _primal_and_duals(plan: Plan) -> Plan:
     return Plan(plan.phases, plan.control_kind, None, plan.controls)
 
 
+@pytest.mark.slow
 def test_multipliers_as_functions_of_time_give_back_the_nlp_multipliers_on_the_same_mesh():
     run = towcable.solve(towcable.load_scenario("paper", {"terrain.height": 40.0, "solver.u_reel_max": 3.0,
                                                           "solver.mesh_tolerance": 0.0}))

@@ -25,6 +25,7 @@ def test_reel_acceleration_bound_holds():
     assert max(np.max(np.abs(ph.u)) for ph in run.plan.phases) <= 7.0 + 1e-6
 
 
+@pytest.mark.slow
 def test_reel_rate_bound_holds_between_nodes():
     run = solve_bounded({"solver.l1_dot_max": 10.0})  # unbounded plan peaks near 12.6
     assert run.verified

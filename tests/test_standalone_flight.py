@@ -32,6 +32,7 @@ def _state(flight, row: int, names: list[str]) -> np.ndarray:
     return np.array([flight.trajectory[name][row] for name in names])
 
 
+@pytest.mark.slow
 def test_fmu_alone_captures_both_targets_where_the_plan_does(impulsive_run):
     """Each capture at the tip's closest approach, within the capture radius, within a few
     milliseconds of the planned event; a tighter integration brings it closer."""
