@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import towcable
-from towcable import runlog, study
+from towcable import reproduction, runlog, study
 from towcable.study_figures import FIGURES
 
 def test_cases_are_solved_by_continuation_from_the_nearest_verified_neighbour(coarse, tmp_path):
@@ -384,7 +384,7 @@ def test_full_paper_study_verifies_every_case_on_a_mesh_within_the_tolerance(nam
     assert len(rows) == len(study.paper_cases(name)) and all(row["verified"] == "True" for row in rows.values())
     assert all(0.0 < float(row["J_mesh_error_rel"]) <= MESH_TOLERANCE for row in rows.values())
     assert f"{len(rows)}/{len(rows)} verified" in r.stdout
-    assert "| paper | ours | verdict |" in (tmp_path / "REPRODUCTION.md").read_text()
+    assert reproduction.TABLE_HEAD in (tmp_path / "REPRODUCTION.md").read_text()
     drawn = {p.name for p in (tmp_path / name).iterdir()}
     assert {f"{f.__name__}.{ext}" for f in FIGURES[name] for ext in ("png", "svg")} <= drawn
     if name == "terrain":  # smooth: J unchanged within the tolerance
