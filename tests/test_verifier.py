@@ -144,6 +144,7 @@ def test_a_plan_below_the_clearance_between_path_points_is_planned_again_on_more
     first = towcable.solve(s, verify=False)
     assert below_clearance(s, resimulate(s, first.plan).min_clearance_m)
     run = towcable.solve(s, warm_start=first.plan)
-    assert run.verified and run.summary["clearance_resolves"] == 1 and run.summary["rk4_steps_per_interval"] == 4
+    assert run.verified and run.summary["path_resolves"] == 1 and run.summary["rk4_steps_per_interval"] == 4
     assert run.summary["min_clearance_m"] >= s.terrain.clearance - 0.01
     assert "re-planned 1 time(s) with the RK4 steps doubled" in summary_text(run.summary)
+    assert run.summary["stages"][-1]["name"].startswith("re-plan 1 for the path constraints")

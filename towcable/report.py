@@ -22,9 +22,9 @@ def summary_text(out: dict) -> str:
         f"peak tension {_num(out['peak_tension_N'], '.1f')} N (min {_num(out['min_tension_N'], '.1f')} N); "
         f"max deflection {_num(out['max_deflection_m'], '.1f')} m",
     ]
-    if out.get("clearance_resolves"):
-        lines.insert(4, f"re-planned {out['clearance_resolves']} time(s) with the RK4 steps doubled: the re-simulated "
-                        "tip dipped below the clearance between the path constraint's points")
+    if out.get("path_resolves"):
+        lines.insert(4, f"re-planned {out['path_resolves']} time(s) with the RK4 steps doubled: the re-simulated plan "
+                        "broke the clearance or the tension margin between the path constraints' points")
     if out.get("mesh_passes"):
         lines.insert(4, f"control mesh: {' and '.join(map(str, out['intervals_per_phase']))} intervals after "
                         f"{out['mesh_passes']} refinement pass(es), J error estimate "

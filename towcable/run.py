@@ -24,10 +24,10 @@ from towcable.optimizer.solve import OCPResult, SolveStage, solve_ocp
 from towcable.problem import discretisation, ipopt_options, mesh_options, pickup_ocp
 from towcable.scenario import Scenario
 from towcable.elastic_line import ElasticRun, resimulate_elastic
-from towcable.verify import Verification, below_clearance, resimulate
+from towcable.verify import Verification, broken_between_points, resimulate
 
 VERIFY_ON = ("rigid", "elastic")  # the rigid line's re-simulation always; the elastic line's besides
-CLEARANCE_RESOLVES = 2  # re-plans with the RK4 steps doubled when the re-simulation dips below the clearance
+PATH_RESOLVES = 2  # re-plans with the RK4 steps doubled when the re-simulation breaks a path constraint between points
 
 
 @dataclass(frozen=True)
@@ -105,7 +105,7 @@ def summary(s: Scenario, planned: _Planned, elastic: ElasticRun | None = None) -
         "max_deflection_m": check.max_deflection_m,
         "intervals_per_phase": list(out.plan.intervals),
         "rk4_steps_per_interval": out.steps_per_interval,
-        "clearance_resolves": planned.resolves,
+        "path_resolves": planned.resolves,
         "integration_error_m": out.integration_error,
         "J_mesh_error_rel": mesh.error_rel if mesh else math.nan,
         "mesh_passes": len(mesh.passes) if mesh else 0,
@@ -253,10 +253,11 @@ class _Verifier:
         return self._last[1]
 
     def candidate(self, out: OCPResult) -> None:
-        """For refine's on_converged: re-simulated and handed over now, if it stays above
-        the clearance (otherwise it is planned again and the later plan handed over)."""
+        """For refine's on_converged: re-simulated and handed over now, if it keeps its path
+        constraints between points (otherwise it is planned again and the later plan handed
+        over)."""
         check = self.check(out)
-        if not below_clearance(self.s, check.min_clearance_m):
+        if not broken_between_points(self.s, check):
             self.hand(out.plan, check)
 
     def hand(self, plan: Plan, check: Verification) -> None:
@@ -289,7 +290,7 @@ def _plan(s: Scenario, fmu_path: Path, disc, start: Plan | None, progress, on_me
 @dataclass(frozen=True)
 class _Planned:
     """A plan, its re-simulation and what it took: the seconds planning (less those
-    re-simulating), the re-plans for the clearance and every IPOPT run."""
+    re-simulating), the re-plans for the path constraints and every IPOPT run."""
 
     out: OCPResult
     mesh: MeshResult | None
@@ -300,19 +301,19 @@ class _Planned:
 
 
 def _plan_and_verify(s: Scenario, fmu_path: Path, start: Plan | None, progress, on_mesh_pass, verifier: _Verifier):
-    """Plans and re-simulates; a converged plan whose re-simulated tip dips below the
-    clearance between the path constraint's points is planned again with twice the RK4
-    steps per interval (so twice the points), up to CLEARANCE_RESOLVES times."""
+    """Plans and re-simulates; a converged plan whose re-simulation breaks the clearance or
+    the tension margin between the path constraints' points is planned again with twice the
+    RK4 steps per interval (so twice the points), up to PATH_RESOLVES times."""
     solve_s, resolves, stages = 0.0, 0, ()
     disc = discretisation(s)
     while True:
         t0, verified_s = time.perf_counter(), verifier.seconds
-        stage = f"re-plan {resolves} for the clearance (RK4 steps doubled)" if resolves else ""
+        stage = f"re-plan {resolves} for the path constraints (RK4 steps doubled)" if resolves else ""
         out, mesh, more = _plan(s, fmu_path, disc, start, progress, on_mesh_pass, verifier.early, stage)
         solve_s += time.perf_counter() - t0 - (verifier.seconds - verified_s)
         stages += more
         check = verifier.check(out)
-        if not (out.ipopt.converged and below_clearance(s, check.min_clearance_m)) or resolves == CLEARANCE_RESOLVES:
+        if not (out.ipopt.converged and broken_between_points(s, check)) or resolves == PATH_RESOLVES:
             return _Planned(out, mesh, check, solve_s, resolves, stages)
         disc = dataclasses.replace(disc, steps_per_interval=2 * out.steps_per_interval)
         start = out.plan

@@ -88,7 +88,7 @@ def limits_broken(s: Scenario, traj: np.ndarray, captures: list[Capture]) -> lis
     tensions = link_tensions(traj)
     broken = []
     low = np.unravel_index(np.argmin(tensions), tensions.shape)
-    if tensions[low] < s.solver.tension_min - LIMIT_SLACK * max(abs(s.solver.tension_min), 1.0):
+    if below_tension_margin(s, float(tensions[low])):
         broken.append(f"solver.tension_min: link {low[1] + 1} carries {tensions[low]:.1f} N at "
                       f"t = {traj['time'][low[0]]:.2f} s, below {s.solver.tension_min:g} N"
                       + (" (it pushes: a cable cannot)" if tensions[low] < 0.0 else ""))
@@ -117,6 +117,18 @@ def below_clearance(s: Scenario, min_clearance_m: float) -> bool:
     """Whether a re-simulated tip this close to the terrain is below the clearance (by more
     than the slack); NaN, of a re-simulation not run, is not."""
     return min_clearance_m < s.terrain.clearance - CLEARANCE_SLACK_M
+
+
+def below_tension_margin(s: Scenario, min_tension_N: float) -> bool:
+    """Whether a re-simulated plan's lowest link tension is below solver.tension_min (by more
+    than the slack); NaN, of a re-simulation not run, is not."""
+    return min_tension_N < s.solver.tension_min - LIMIT_SLACK * max(abs(s.solver.tension_min), 1.0)
+
+
+def broken_between_points(s: Scenario, check: Verification) -> bool:
+    """Whether the re-simulated plan breaks a path constraint that the planner holds only at
+    its points: the clearance or the links' tension margin."""
+    return below_clearance(s, check.min_clearance_m) or below_tension_margin(s, check.min_tension_N)
 
 
 def failures(s: Scenario, traj: np.ndarray, misses: list[float], captures: list[Capture]) -> list[str]:
