@@ -202,11 +202,6 @@ class VariableTable:
         return self.of_kind("output")
 
     @property
-    def discretes(self) -> list[Variable]:
-        """Variables the model changes only at its events."""
-        return self.of_kind("discrete")
-
-    @property
     def event_indicators(self) -> int:
         """Number of the model's event indicators."""
         return int(self.model.get("event_indicators", 0))

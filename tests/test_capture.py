@@ -171,6 +171,7 @@ def test_softer_snatch_plans_keep_their_limits_in_the_re_simulation(paper_run):
     assert impulse.verified and max(abs(v) for v in links) <= 100.0 * (1 + 1e-4)
 
 
+@pytest.mark.slow
 def test_tow_point_tension_limit_holds_along_the_re_simulated_plan(paper_run):
     """h_t = 40 m, its peak tension cut by a tenth (at 0 m the peak is the towed body's own
     weight after the pickup, which no plan can lower)."""

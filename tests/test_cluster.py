@@ -89,6 +89,7 @@ def test_a_study_on_a_remote_cluster_sends_its_logs_back_and_the_fmu_once_to_eac
     assert not [f for cache in caches for f in cache.rglob("*.partial")]
 
 
+@pytest.mark.slow
 def test_a_worker_killed_mid_study_loses_only_its_task(coarse, tmp_path, dask_cluster):
     address, pids, _ = dask_cluster
     killed = []

@@ -159,6 +159,7 @@ def test_warm_step_on_the_cost_hessian_reaches_the_l_bfgs_optimum_in_fewer_itera
     assert auto.summary["iterations"] < lbfgs.summary["iterations"]
 
 
+@pytest.mark.slow
 def test_cost_hessian_that_cannot_converge_hands_over_to_l_bfgs(paper_run):
     """From a guess at h_t = 110 m the cost's Hessian alone never converges (the terrain's
     large multipliers curve the Lagrangian); "auto" hands over to L-BFGS and solves (the

@@ -16,6 +16,7 @@ import towcable
 from towcable import reproduction, runlog, study
 from towcable.study_figures import FIGURES
 
+@pytest.mark.slow
 def test_cases_are_solved_by_continuation_from_the_nearest_verified_neighbour(coarse, tmp_path):
     cases = study.custom_cases(["terrain.height=0:20:10"])
     outcomes = study.run_study(cases, tmp_path / "out", coarse, say=lambda m: None)
@@ -38,6 +39,7 @@ def test_cases_are_solved_by_continuation_from_the_nearest_verified_neighbour(co
     assert "| height10 |" in md_path.read_text()
 
 
+@pytest.mark.slow
 def test_a_case_on_the_line_of_its_two_nearest_starts_from_their_secant_at_the_same_optimum(coarse, tmp_path):
     fixed_mesh = {"solver.mesh_tolerance": 0.0}  # the cases' plans on one mesh
     cases = study.custom_cases(["terrain.height=10:30:10"])
@@ -287,6 +289,7 @@ def test_an_interrupted_study_resumes_by_skipping_verified_cases(coarse, tmp_pat
     assert len(list((tmp_path / "logs" / "coarse_terrain.height").glob("*_coarse_height0.mcap"))) == 1
 
 
+@pytest.mark.slow
 def test_a_log_of_another_scenario_is_not_taken_for_a_verified_case(coarse, tmp_path):
     cases = study.custom_cases(["terrain.height=0"])
     first = study.run_study(cases, tmp_path / "out", coarse, say=lambda m: None, log_dir=tmp_path / "logs")
@@ -319,6 +322,7 @@ def test_independent_chains_run_at_once_keep_their_continuation_and_the_table_of
     assert [r["attempts"] for r in tables[0]] == [r["attempts"] for r in tables[1]]
 
 
+@pytest.mark.slow
 def test_a_grid_continues_along_its_first_key_and_seeds_each_row_from_the_one_before(coarse, tmp_path):
     cases = study.custom_cases(["terrain.height=0,10", "body.mass=100,110"])
     assert [(c.label, c.chain, c.seed) for c in cases] == [

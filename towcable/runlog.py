@@ -27,7 +27,6 @@ from mcap.writer import CompressionType, Writer
 from towcable.optimizer.plan import Plan
 from towcable.scenario import Scenario
 
-SCHEMA_VERSION = 1
 KNOWN_VERSIONS = {1}
 # Messages encoded by orjson: NaN and infinities as null (as json_safe), numpy's numbers as
 # numbers, keys as strings: a solve's log (a trajectory and its scene at 20 Hz, some 1300
