@@ -19,10 +19,16 @@ paper: $(STAMP)
 	$(BIN)/towcable equilibrium
 	$(BIN)/towcable study terrain
 
+# The tests start many Python processes (the CLI, figure processes, Dask workers): the
+# sources' bytecode is compiled once here rather than in each of them.
+BYTECODE := $(BIN)/python -m compileall -q towcable optimizer fmi fmu_build model tests
+
 test: $(STAMP)
+	$(BYTECODE)
 	$(BIN)/python -m pytest -q
 
 test-slow: $(STAMP)
+	$(BYTECODE)
 	$(BIN)/python -m pytest -q -m slow
 
 bench: $(STAMP)

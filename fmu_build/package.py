@@ -16,6 +16,7 @@ import re
 import shutil
 import subprocess
 import tempfile
+import threading
 import uuid
 import zipfile
 from dataclasses import dataclass, field, replace
@@ -235,20 +236,37 @@ def build(sources: ModelSources, identifier: str, probe: Probe = Probe(),
     table = sources.table()
     key = source_key(sources, identifier)
     target = cache_dir() / f"{identifier}-{key[:16]}" / f"{identifier}.fmu"
-    if force or not target.is_file():
-        cache_folder(target.parent)  # before the build, which takes a while
-        guid = "{" + str(uuid.UUID(key[:32])) + "}"
-        with tempfile.TemporaryDirectory(prefix="towcable-build-") as tmp:
-            tmp = Path(tmp)
-            starts, deps, init_deps = derived_data(tmp / "probe", sources, identifier, guid, probe, initialization)
-            final = _stage(tmp / identifier, sources, table, guid, identifier, starts, deps, init_deps)
-            problems = validation_problems(final)
-            if problems:
-                raise BuildError("the FMU does not validate:\n" + "\n".join(problems))
-            partial = target.with_suffix(".partial")
-            shutil.copy(final, partial)
-            os.replace(partial, target)
+    with _building(target):  # a second thread asking for the same FMU waits for this build
+        if force or not target.is_file():
+            _build(sources, identifier, probe, initialization, table, key, target)
     return _deliver(target, out)
+
+
+_LOCKS: dict[Path, threading.Lock] = {}
+_LOCKS_LOCK = threading.Lock()
+
+
+def _building(target: Path) -> threading.Lock:
+    """The lock of one FMU's build in this process."""
+    with _LOCKS_LOCK:
+        return _LOCKS.setdefault(target, threading.Lock())
+
+
+def _build(sources: ModelSources, identifier: str, probe: Probe, initialization: Initialization,
+           table: VariableTable, key: str, target: Path) -> None:
+    """Builds, validates and caches the FMU at target."""
+    cache_folder(target.parent)  # before the build, which takes a while
+    guid = "{" + str(uuid.UUID(key[:32])) + "}"
+    with tempfile.TemporaryDirectory(prefix="towcable-build-") as tmp:
+        tmp = Path(tmp)
+        starts, deps, init_deps = derived_data(tmp / "probe", sources, identifier, guid, probe, initialization)
+        final = _stage(tmp / identifier, sources, table, guid, identifier, starts, deps, init_deps)
+        problems = validation_problems(final)
+        if problems:
+            raise BuildError("the FMU does not validate:\n" + "\n".join(problems))
+        partial = target.with_suffix(".partial")
+        shutil.copy(final, partial)
+        os.replace(partial, target)
 
 
 def build_model_fmu(source_dir: str | Path, identifier: str, out: str | Path | None = None, *, n: int = 1,

@@ -30,23 +30,24 @@ with_vector_clones = pytest.mark.skipif(platform.machine() != "x86_64" or platfo
                                         reason="clones for AVX2 on x86-64 glibc only")
 
 
-# The FMUs most tests share, built two at a time before a run of many tests: one build keeps
-# about one core busy, so two side by side take little more than one.
+# The FMUs most tests share, built in a thread of their own while a run of many tests starts
+# (the tests keep one core busy; a test that needs one of them waits for its build).
 SPRING_MASS = Path(__file__).parent / "models" / "spring_mass"
-SHARED_FMUS = [partial(build_fmu, 6), partial(build_fmu, 1), partial(build_fmu, 2), partial(build_fmu, 4),
-               partial(build_elastic_fmu, 2), partial(build_elastic_fmu, 6),
+SHARED_FMUS = [partial(build_fmu, 6), partial(build_fmu, 1), partial(build_fmu, 2), partial(build_elastic_fmu, 6),
+               partial(build_elastic_fmu, 2),
                partial(build_fmu, 6, directional_derivatives=False), partial(build_model_fmu, SPRING_MASS, "SpringMass")]
 PREBUILD_FROM_TESTS = 100
 
 
 @pytest.fixture(scope="session", autouse=True)
 def session_cache(request):
-    """The session's own cache (TEST_CACHE), with the shared FMUs in it for a run of many
-    tests; removed at the end of the session."""
-    if request.session.testscollected >= PREBUILD_FROM_TESTS:
-        with ThreadPoolExecutor(2) as pool:
-            list(pool.map(lambda build: build(), SHARED_FMUS))
-    yield TEST_CACHE
+    """The session's own cache (TEST_CACHE), the shared FMUs building into it for a run of
+    many tests; removed at the end of the session."""
+    with ThreadPoolExecutor(1) as pool:
+        if request.session.testscollected >= PREBUILD_FROM_TESTS:
+            for build in SHARED_FMUS:
+                pool.submit(build)
+        yield TEST_CACHE
     shutil.rmtree(TEST_CACHE, ignore_errors=True)
 
 

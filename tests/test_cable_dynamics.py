@@ -8,7 +8,7 @@ from fmpy import simulate_fmu
 import reference as ref
 from cable_states import WIND, random_state
 
-@pytest.mark.parametrize("n", [1, 2, 4, 6])
+@pytest.mark.parametrize("n", [1, 2, 6])
 def test_angular_accelerations_match_independent_mass_matrix_and_forces(cable, n):
     fmu = cable(n, WIND)
     p = ref.params(n=n, wind_speed=3.0, pulse=(-6.0, -900.0, 700.0),
@@ -57,10 +57,10 @@ def test_tip_and_mass_positions_match_kinematics(cable):
 
 
 def test_energy_is_conserved_in_vacuum(fmu_path):
-    n = 4
+    n = 6
     p = ref.params(n=n, rho_air=0.0)
-    start = {"theta[1]": 0.3, "theta[2]": 0.2, "theta[3]": -0.1, "theta[4]": 0.25,
-             "omega[1]": 0.05, "omega[3]": -0.1, "l1": 80.0}
+    start = {"theta[1]": 0.3, "theta[2]": 0.2, "theta[3]": -0.1, "theta[4]": 0.25, "theta[5]": -0.2, "theta[6]": 0.1,
+             "omega[1]": 0.05, "omega[3]": -0.1, "omega[6]": 0.08, "l1": 80.0}
     result = simulate_fmu(str(fmu_path(n)), fmi_type="ModelExchange", solver="CVode",
                           start_values={"rho_air": 0.0, "start_at_equilibrium": False, **start},
                           stop_time=60.0, relative_tolerance=1e-11, output_interval=0.1,

@@ -100,7 +100,7 @@ def test_a_uniform_wind_field_acts_as_the_same_shift_of_every_velocity(elastic):
     u_wind, w_wind = 4.0, -2.5
     field = {"field_n": 2, "field_x[1]": -1e5, "field_x[2]": 1e5, "field_u[1]": u_wind, "field_u[2]": u_wind,
              "field_w[1]": w_wind, "field_w[2]": w_wind}
-    windy, still = elastic(2, field), elastic(2)
+    windy, still = elastic(6, field), elastic(6)
     names = still.state_names
     x = still.x0 + np.random.default_rng(5).uniform(-0.01, 0.01, still.nx)
     shifted = x.copy()
@@ -115,7 +115,7 @@ def test_a_uniform_wind_field_acts_as_the_same_shift_of_every_velocity(elastic):
 
 def test_a_wind_field_whose_abscissae_do_not_increase_is_refused(fmu_path):
     with pytest.raises(FMUError, match="field_x: must be strictly increasing over its first field_n entries"):
-        ElasticFMU(build_elastic_fmu(2), {"field_n": 3, "field_x[1]": 0.0, "field_x[2]": 5.0, "field_x[3]": 5.0})
+        ElasticFMU(build_elastic_fmu(6), {"field_n": 3, "field_x[1]": 0.0, "field_x[2]": 5.0, "field_x[3]": 5.0})
 
 
 def test_outputs_derivatives_match_central_differences(elastic):

@@ -26,10 +26,10 @@ def test_equilibrium_is_at_rest_and_trails_behind_and_below(cable, params):
 
 
 def test_vacuum_equilibrium_hangs_straight_down(cable):
-    eq = towed_equilibrium(cable(4, {"rho_air": 0.0}))
-    assert eq.x[4:8] == pytest.approx(0.0, abs=1e-12)
+    eq = towed_equilibrium(cable(6, {"rho_air": 0.0}))
+    assert eq.x[4:10] == pytest.approx(0.0, abs=1e-12)
     # the lumped masses carry all the cable but the upper half of link 1, which hangs on the aircraft
-    mass = 100.0 + 7850.0 * np.pi * 0.002 ** 2 / 4 * (400.0 - 50.0)
+    mass = 100.0 + 7850.0 * np.pi * 0.002 ** 2 / 4 * (600.0 - 50.0)
     assert eq.tension == pytest.approx(mass * 9.81, rel=1e-12)
 
 

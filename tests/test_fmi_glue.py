@@ -109,6 +109,6 @@ def test_a_model_description_is_read_again_once_its_fmu_changes(fmu_path, tmp_pa
     shutil.copyfile(fmu_path(6), path)
     six = model_description(path)
     assert model_description(path) is six  # read once
-    shutil.copyfile(fmu_path(4), path)
-    four = model_description(path)
-    assert four.guid == model_description(fmu_path(4)).guid != six.guid
+    shutil.copyfile(fmu_path(2), path)
+    two = model_description(path)
+    assert two.guid == model_description(fmu_path(2)).guid != six.guid

@@ -82,7 +82,7 @@ def test_fmu_state_round_trip_restores_the_model(cable):
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake is needed by fmpy's build")
 def test_fmu_rebuilds_from_its_own_sources(fmu_path, tmp_path):
-    unzipped = extract(str(fmu_path(4)), unzipdir=str(tmp_path / "fmu"))
+    unzipped = extract(str(fmu_path(2)), unzipdir=str(tmp_path / "fmu"))
     shutil.rmtree(tmp_path / "fmu" / "binaries")
     (tmp_path / "build").mkdir()
     build_platform_binary(unzipped, build_dir=str(tmp_path / "build"))
@@ -91,7 +91,7 @@ def test_fmu_rebuilds_from_its_own_sources(fmu_path, tmp_path):
         for f in sorted((tmp_path / "fmu").rglob("*")):
             if f.is_file():
                 z.write(f, f.relative_to(tmp_path / "fmu").as_posix())
-    with CableFMU(fmu_path(4)) as original, CableFMU(rebuilt) as copy:
+    with CableFMU(fmu_path(2)) as original, CableFMU(rebuilt) as copy:
         x = original.x0.copy()
         x[9] = 0.05
         u = np.array([0.3, 0.0, 0.0])
@@ -103,7 +103,7 @@ def test_fmu_rebuilds_from_its_own_sources(fmu_path, tmp_path):
 def test_fmu_jacobian_is_compiled_for_avx2_and_for_any_cpu(fmu_path, tmp_path):
     """The loader picks the running CPU's clone; both give the same columns bit for bit
     (test_fmu_jacobian_cache compares them with single-tangent evaluations)."""
-    unzipped = Path(extract(str(fmu_path(4)), unzipdir=str(tmp_path / "fmu")))
+    unzipped = Path(extract(str(fmu_path(2)), unzipdir=str(tmp_path / "fmu")))
     binary = next((unzipped / "binaries").rglob("*.so")).read_bytes()
     assert b"cable_jacobian_pass.avx2\0" in binary and b"cable_jacobian_pass.default\0" in binary
 
