@@ -120,6 +120,7 @@ def test_a_scheduler_that_is_not_there_is_named_within_seconds(coarse, tmp_path)
         study.run_study(two_chains()[:1], tmp_path / "out", coarse, say=lambda m: None, scheduler=address)
     assert time.perf_counter() - started < 15.0
     r = subprocess.run([sys.executable, "-m", "towcable.cli", "study", "custom", str(coarse), "--sweep",
-                        "terrain.height=0", "--scheduler", "tcp://127.0.0.1:1", "--out", str(tmp_path / "o")],
+                        "terrain.height=0", "--scheduler", "tcp://127.0.0.1:1", "--out", str(tmp_path / "o"),
+                        "--log-dir", str(tmp_path / "logs")],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "towcable study: error: cannot reach the Dask scheduler" in r.stderr
