@@ -138,8 +138,10 @@ def failures(s: Scenario, traj: np.ndarray, misses: list[float], captures: list[
     clearance = traj["h_tip"] - profile(s.terrain, traj["x_tip"])
     k = int(np.argmin(clearance))
     if below_clearance(s, float(clearance[k])):
-        out.append(f"terrain.clearance: the tip passes {clearance[k]:.3f} m above the terrain at "
-                   f"x = {traj['x_tip'][k]:.1f} m, t = {traj['time'][k]:.2f} s (at least {s.terrain.clearance:g} m)")
+        side = "above" if clearance[k] >= 0.0 else "below"
+        out.append(f"terrain.clearance: the tip passes {abs(clearance[k]):.3f} m {side} the terrain at "
+                   f"x = {traj['x_tip'][k]:.1f} m, t = {traj['time'][k]:.2f} s (at least {s.terrain.clearance:g} m "
+                   "above)")
     return out + limits_broken(s, traj, captures)
 
 
