@@ -127,11 +127,11 @@ def test_a_link_below_the_tension_margin_is_named_with_its_tension_and_time(pape
 
 def test_a_tip_below_the_clearance_is_named_with_where_and_by_how_much(paper_run):
     run = paper_run(40.0)
-    check = resimulate(run.scenario.replace({"terrain.clearance": 5.0}), run.plan)
+    check = resimulate(run.scenario.replace({"terrain.clearance": 1.5}), run.plan)
     assert not check.verified and len(check.failures) == 1
     assert check.failures[0].startswith(f"terrain.clearance: the tip passes {check.min_clearance_m:.3f} m above the "
                                         "terrain at x = ")
-    assert check.failures[0].endswith("(at least 5 m above)")
+    assert check.failures[0].endswith("(at least 1.5 m above)")
 
 
 def test_the_breaking_load_is_the_full_sections_unless_given_and_bounds_every_link(paper_run):
