@@ -12,7 +12,7 @@ from towcable.optimizer.mesh import MeshOptions, control_difference, refine, spl
 from towcable.optimizer.problem import OCP, Constraint, Discretisation, Phase
 from towcable.optimizer.solve import IPOPTOptions, solve_ocp
 from towcable.report import mesh_pass_text, summary_text
-from towcable.study import WIND_X
+from towcable.paper import WIND_X_M
 
 D, T = 20.0, 10.0  # the reel double integrator l1'' = u: move l1 by D in T s, at rest at both ends
 
@@ -140,7 +140,7 @@ def strong_wind():
     """The strong-wind case on the starting mesh alone, then refined from that plan (the
     default mesh tolerance, 1e-3), with the plans handed to on_resimulated on the way."""
     s = towcable.load_scenario("paper", {"terrain.kind": "hill", "terrain.height": 0.0, "wind.pulse_amplitude": 15.0,
-                                         "wind.pulse_x0": WIND_X[0], "wind.pulse_x1": WIND_X[1]})
+                                         "wind.pulse_x0": WIND_X_M[0], "wind.pulse_x1": WIND_X_M[1]})
     today = towcable.solve(s.replace({"solver.mesh_tolerance": 0.0}), verify=False)
     handed = []
     refined = towcable.solve(s, warm_start=today.plan, on_resimulated=lambda plan, traj: handed.append((plan, traj)))

@@ -9,10 +9,10 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from towcable import paper
 from towcable.scenario import Scenario
 from towcable.turbulence import W20_KNOTS, dryden_field, one_minus_cosine
 
-PAPER_GUST_X_M = (200.0, 400.0)  # eq 68: where the paper's gust blows
 FIELD_POINTS = 512  # the elastic FMU's frozen-field table (see model/elastic/variables.toml)
 FIELD_AHEAD_S = 10.0  # the field reaches this far past the manoeuvre's planned end at the aircraft's speed
 INTENSITIES = ("none", *W20_KNOTS)
@@ -42,7 +42,7 @@ class ActualWind:
     `seed`, at `turbulence_altitude_m` (None: half the tow altitude)."""
 
     gust: float = 0.0
-    gust_x: tuple[float, float] = PAPER_GUST_X_M
+    gust_x: tuple[float, float] = paper.GUST_X_M
     cosine: tuple[float, float, float] | None = None
     turbulence: str = "none"
     seed: int = 0

@@ -166,17 +166,25 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+def _terrain_overrides(args) -> dict:
+    """The scenario overrides that --terrain-height stands for."""
+    from towcable import paper
+
+    return {} if args.terrain_height is None else paper.hill(args.terrain_height)
+
+
 def _solve_overrides(args) -> dict:
     """The scenario overrides that `solve`'s options stand for."""
+    from towcable import paper
+
     overrides = {}
     if args.gust is not None and args.wind_speed is not None:
         raise ValueError("--gust and --wind-speed both set the wind pulse: give one")
-    if args.terrain_height is not None:
-        overrides.update({"terrain.height": args.terrain_height, "terrain.kind": "hill"})
+    overrides.update(_terrain_overrides(args))
     if args.gust is not None:
-        overrides.update({"wind.pulse_amplitude": args.gust, "wind.pulse_x0": 200.0, "wind.pulse_x1": 400.0})
+        overrides.update(paper.gust(args.gust))
     if args.wind_speed is not None:
-        overrides.update({"wind.pulse_amplitude": args.wind_speed, "wind.pulse_x0": 0.0, "wind.pulse_x1": 800.0})
+        overrides.update(paper.steady_wind(args.wind_speed))
     if args.max_iterations is not None:
         overrides["solver.max_iterations"] = args.max_iterations
     if args.max_wall_s is not None:
@@ -452,8 +460,7 @@ def cmd_fly(args) -> int:
 
     _output_places(args)
     overrides = {}
-    if args.terrain_height is not None:
-        overrides.update({"terrain.height": args.terrain_height, "terrain.kind": "hill"})
+    overrides.update(_terrain_overrides(args))
     overrides.update(_settings(args.set))
     s = scn.load_scenario(args.scenario or "paper", overrides)
     options = GuidanceOptions(replan_every_s=args.replan_every, truth_links=args.truth_links,

@@ -29,15 +29,13 @@ from typing import Callable
 import numpy as np
 from distributed import as_completed
 
-from towcable import cluster, runlog, scenario as scn
+from towcable import cluster, paper, runlog, scenario as scn
 from towcable.capture import Capture
 from towcable.fmu_build import build_elastic_fmu, build_fmu
 from towcable.optimizer.plan import Plan, secant
 from towcable.run import logged_plan, solve
 from towcable.study_case import Case, Outcome, case_id
 
-GUST_X = (200.0, 400.0)  # eq 68
-WIND_X = (0.0, 800.0)  # eq 69
 SNATCH_HEIGHTS = (0.0, 50.0)  # m, the hills of the snatch study
 SNATCH_SPEEDS = (None, 35.0, 30.0, 25.0, 20.0, 15.0, 10.0, 5.0)  # m/s, its limits on the capture speed (None: none)
 VERIFY_ON = {"snatch": "elastic"}  # the studies whose plans are also re-simulated on the elastic line
@@ -132,7 +130,7 @@ def study_name(kind: str, scenario_name: str, keys: list[str]) -> str:
 def paper_cases(name: str) -> list[Case]:
     """The cases of a named study: the paper's terrain, gust or wind study, or snatch."""
     heights = [float(h) for h in range(0, 120, 10)]
-    hill = lambda h: {**PAPER_PROBLEM, "terrain.kind": "hill", "terrain.height": h}  # noqa: E731
+    hill = lambda h: {**PAPER_PROBLEM, **paper.hill(h)}  # noqa: E731
     if name == "terrain":  # two chains, up from flat ground and down from the highest hill, split where
         # they take about as long: the cold start at 110 m and the warm steps below it on L-BFGS
         # cost more per case than the warm steps from flat ground on the cost's Hessian, so the
@@ -145,14 +143,11 @@ def paper_cases(name: str) -> list[Case]:
     if name == "gust":
         cases = []
         for chain, A in (("none", 0.0), ("head", -10.0), ("tail", 10.0)):
-            gust = {"wind.pulse_amplitude": A, "wind.pulse_x0": GUST_X[0], "wind.pulse_x1": GUST_X[1]}
-            cases += [Case(f"gust_{chain}_ht{h:g}", {**hill(h), **gust}, (h,), chain) for h in heights]
+            cases += [Case(f"gust_{chain}_ht{h:g}", {**hill(h), **paper.gust(A)}, (h,), chain) for h in heights]
         return cases
     if name == "wind":
         speeds = [0.0] + [float(v) for v in range(1, 20, 2)] + [float(-v) for v in range(1, 20, 2)]
-        return [Case(f"wind_vw{v:+g}", {**hill(0.0), "wind.pulse_amplitude": v,
-                                        "wind.pulse_x0": WIND_X[0], "wind.pulse_x1": WIND_X[1]}, (v,),
-                     "head" if v < 0 else "tail")
+        return [Case(f"wind_vw{v:+g}", {**hill(0.0), **paper.steady_wind(v)}, (v,), "head" if v < 0 else "tail")
                 for v in speeds]
     if name == "snatch":  # impulsive captures, ever softer: a chain per hill and reel-rate condition
         return [_snatch_case(h, reel, v) for h in SNATCH_HEIGHTS for reel in ("zero", "free") for v in SNATCH_SPEEDS]
