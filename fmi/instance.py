@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import shutil
 import tempfile
-from ctypes import POINTER, byref, c_double, c_int, c_uint, c_void_p, cast
+from ctypes import CDLL, POINTER, byref, c_double, c_int, c_uint, c_void_p, cast
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -66,6 +66,19 @@ def _model_description(path: str, mtime_ns: int, size: int):
     return read_model_description(path)
 
 
+class _LibraryFunctions(dict):
+    """An FMU library's C functions by name, taken from fmpy's ctypes library on first use:
+    ctypes keeps one object per function, to which fmpy gave its argument and result types."""
+
+    def __init__(self, library: CDLL):
+        super().__init__()
+        self.library = library
+
+    def __missing__(self, name: str):
+        function = self[name] = getattr(self.library, name)
+        return function
+
+
 def ctypes_address(function) -> int:
     return cast(function, c_void_p).value
 
@@ -83,6 +96,30 @@ class FMUFactory:
         fmu = FMUInstance(self.path, self.instance_name)
         fmu.initialize(self.start_values)
         return fmu
+
+
+@dataclass(frozen=True, eq=False)
+class Jacobian:
+    """FMUInstance.jacobian()'s result at one point (x, u), for nx states, nu inputs (the
+    columns asked) and ny outputs (the names asked):
+    dx (nx,): the state derivatives f; A (nx, nx) = df/dx; B (nx, nu) = df/du;
+    y (ny,): the outputs; C (ny, nx) = dy/dx; D (ny, nu) = dy/du;
+    y, C and D are None when no outputs were asked."""
+
+    dx: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+    y: np.ndarray | None = None
+    C: np.ndarray | None = None
+    D: np.ndarray | None = None
+
+
+def _split(dx: np.ndarray, J: np.ndarray, nx: int, y: np.ndarray | None) -> Jacobian:
+    """The Jacobian from the stacked one J = d(f, y)/d(x, u), whose first nx rows and columns are f's and x's."""
+    A, B = J[:nx, :nx].copy(), J[:nx, nx:].copy()
+    if y is None:
+        return Jacobian(dx, A, B)
+    return Jacobian(dx, A, B, y, J[nx:, :nx].copy(), J[nx:, nx:].copy())
 
 
 class FMUInstance:
@@ -116,9 +153,9 @@ class FMUInstance:
         addLoggerProxy(byref(self._callbacks))
         self.fmu = FMU2Model(guid=md.guid, modelIdentifier=md.modelExchange.modelIdentifier,
                              unzipDirectory=self._unzipdir, instanceName=instance_name)
-        self._raw = self.fmu._functions
+        self._c_functions = _LibraryFunctions(self.fmu.dll)
         self.fmu.instantiate(callbacks=self._callbacks)
-        self._c = self.fmu.component
+        self._component = self.fmu.component
         self.start_values: dict = {}
         self._tunables: dict = {}
         self._vr_cache: dict[tuple, np.ndarray] = {}
@@ -148,7 +185,7 @@ class FMUInstance:
             raise kind(f"{function} failed ({_STATUS[status] if status < 6 else status}): {detail}")
 
     def _call(self, function: str, *args) -> None:
-        self.check(function, self._raw[function](self._c, *args))
+        self.check(function, self._c_functions[function](self._component, *args))
 
     def variable(self, name: str):
         """The modelDescription's variable of that name."""
@@ -189,11 +226,17 @@ class FMUInstance:
     @property
     def component(self) -> int:
         """The fmi2Component of the instance, for compiled code that calls the FMU."""
-        return self._c.value if hasattr(self._c, "value") else int(self._c)
+        return self._component.value if hasattr(self._component, "value") else int(self._component)
+
+    def c_function(self, name: str):
+        """The FMU's C function of that name (e.g. "fmi2GetDerivatives"), typed by fmpy: called
+        as f(component, ...) with ctypes arguments, it returns the fmi2Status for check().
+        For hot loops that pass their own buffers (e.g. an integrator's callbacks)."""
+        return self._c_functions[name]
 
     def function_address(self, name: str) -> int:
         """Address of one of the FMU's fmi2 functions, for compiled code that calls it."""
-        return ctypes_address(self._raw[name])
+        return ctypes_address(self.c_function(name))
 
     def factory(self, instance_name: str = "worker") -> FMUFactory:
         """A picklable recipe for an instance initialized as this one is."""
@@ -230,9 +273,9 @@ class FMUInstance:
         self._call("fmi2FreeFMUstate", byref(state))
 
     def close(self) -> None:
-        if getattr(self, "_c", None):
+        if getattr(self, "_component", None):
             self.fmu.freeInstance()
-            self._c = None
+            self._component = None
         if getattr(self, "_unzipdir", None):
             shutil.rmtree(self._unzipdir, ignore_errors=True)
             self._unzipdir = None
@@ -282,10 +325,10 @@ class FMUInstance:
         return self._column.copy()
 
     def jacobian(self, x: np.ndarray, u: np.ndarray, inputs: list[str] | None = None,
-                 outputs: list[str] | tuple = ()) -> tuple[np.ndarray, ...]:
-        """f(x, u) with its exact Jacobians A = df/dx (nx, nx) and B = df/du (nx, nu), one
-        directional-derivative call per state and input. With `inputs`, B has only those
-        columns; with `outputs`, also returns their values y, C = dy/dx and D = dy/du."""
+                 outputs: list[str] | tuple = ()) -> Jacobian:
+        """f(x, u) with its exact Jacobians, one directional-derivative call per state and
+        input. With `inputs`, B has only those columns; with `outputs`, also their values
+        and derivatives (see Jacobian)."""
         if not self.provides_directional_derivatives:
             return self._jacobian_by_differences(x, u, inputs, outputs)
         self.set_point(x, u)
@@ -299,18 +342,14 @@ class FMUInstance:
         p_unknowns = _uints(unknowns)
         one = _uints(self._one_vr)
         seed = _doubles(self._seed)
-        f = self._raw["fmi2GetDirectionalDerivative"]
+        f, component = self._c_functions["fmi2GetDirectionalDerivative"], self._component
         for k, vr in enumerate(knowns):
             self._one_vr[0] = vr
-            self.check("fmi2GetDirectionalDerivative", f(self._c, p_unknowns, nun, one, 1, seed, _doubles(J[k])))
-        JT = J.T
-        A, B = JT[: self.nx, : self.nx].copy(), JT[: self.nx, self.nx:].copy()
-        if not len(outputs):
-            return self._xdot.copy(), A, B
-        y = self.get(list(outputs))
-        return self._xdot.copy(), A, B, y, JT[self.nx:, : self.nx].copy(), JT[self.nx:, self.nx:].copy()
+            self.check("fmi2GetDirectionalDerivative", f(component, p_unknowns, nun, one, 1, seed, _doubles(J[k])))
+        y = self.get(list(outputs)) if len(outputs) else None
+        return _split(self._xdot.copy(), J.T, self.nx, y)
 
-    def _jacobian_by_differences(self, x, u, inputs, outputs) -> tuple[np.ndarray, ...]:
+    def _jacobian_by_differences(self, x, u, inputs, outputs) -> Jacobian:
         """jacobian() by central differences, for an FMU without directional derivatives."""
         x, u = np.array(x, dtype=float), np.array(u, dtype=float)
         columns = [self.input_names.index(name) for name in (self.input_names if inputs is None else inputs)]
@@ -331,10 +370,7 @@ class FMUInstance:
                 ends.append(np.concatenate([fk, self.get(list(outputs))]) if len(outputs) else fk)
             J[:, k] = (ends[0] - ends[1]) / (2.0 * h)
         self.set_point(x, u)
-        A, B = J[: self.nx, : self.nx].copy(), J[: self.nx, self.nx:].copy()
-        if not len(outputs):
-            return f, A, B
-        return f, A, B, y, J[self.nx:, : self.nx].copy(), J[self.nx:, self.nx:].copy()
+        return _split(f, J, self.nx, y if len(outputs) else None)
 
     def directional(self, unknowns: list[str], knowns: list[str], seed: np.ndarray) -> np.ndarray:
         """Directional derivative of the named unknowns along `seed` on the named knowns."""

@@ -16,7 +16,8 @@ import fmpy
 import numpy as np
 
 CFLAGS = ["-std=c11", "-O3", "-fPIC", "-shared", "-Wall", "-Wextra"]
-FMI_HEADERS = Path(fmpy.__file__).parent / "c-code"
+FMI_HEADER_DIR = Path(fmpy.__file__).parent / "c-code"
+"""FMI 2.0's C headers, as fmpy ships them."""
 NATIVE_DIR = Path(__file__).parent / "native"
 DOPRI5_HEADER = NATIVE_DIR / "dopri5.h"
 """The Dormand-Prince stepper, shared by the compiled integrator and the FMUs' embedded solver."""
@@ -88,7 +89,7 @@ def _key(sources: tuple[Path, ...]) -> str:
         h.update(compiler_version())
     except (OSError, subprocess.CalledProcessError) as e:
         raise NativeBuildError(f"no working C compiler ({' '.join(compiler())}): {e}") from e
-    for path in (*sources, FMI_HEADERS / "fmi2FunctionTypes.h"):
+    for path in (*sources, FMI_HEADER_DIR / "fmi2FunctionTypes.h"):
         h.update(path.name.encode())
         h.update(path.read_bytes())
     return h.hexdigest()[:16]
@@ -107,7 +108,7 @@ def built(source: Path, headers: tuple[Path, ...] = ()) -> Path:
         cache_folder(target.parent)
         with tempfile.TemporaryDirectory(prefix="towcable-native-") as tmp:
             out = Path(tmp) / target.name
-            includes = ["-I", str(FMI_HEADERS), "-I", str(NATIVE_DIR), "-I", str(source.parent)]
+            includes = ["-I", str(FMI_HEADER_DIR), "-I", str(NATIVE_DIR), "-I", str(source.parent)]
             cmd = compiler() + CFLAGS + includes + ["-o", str(out), str(source), "-lm"]
             result = subprocess.run(cmd, capture_output=True, text=True)
             if result.returncode != 0:

@@ -27,9 +27,9 @@ import fmpy
 from fmpy.model_description import ValidationError
 
 from towcable import fmi, model
-from towcable.fmi.native import (CFLAGS, DOPRI5_HEADER, VECTOR_CLONES_HEADER, cache_folder, cache_root, compiler,
-                                 compiler_version)
-from towcable.fmu_build.c_header import c_header
+from towcable.fmi.native import (CFLAGS, DOPRI5_HEADER, FMI_HEADER_DIR, VECTOR_CLONES_HEADER, cache_folder, cache_root,
+                                 compiler, compiler_version)
+from towcable.fmu_build.c_header import c_header, c_sizes
 from towcable.fmu_build.c_tables import c_tables
 from towcable.fmu_build.model_description import initial_unknowns, model_description
 from towcable.fmu_build.structure import Probe, continuous_dependencies, initial_dependencies
@@ -39,8 +39,9 @@ from towcable.model import VariableTable
 # file compiles in a fraction of the time (docs/benchmarks.md, "The FMU"), with the same
 # arithmetic (ISO C: no contraction, no reassociation), so the same derived data
 PROBE_CFLAGS = ["-O1" if flag == "-O3" else flag for flag in CFLAGS] + ["-DVECTOR_CLONES="]
-FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
-HEADER_NAME = "towcable_variables.h"
+FMI_HEADER_FILES = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")  # FMI 2.0's, from fmpy
+VARIABLES_HEADER = "towcable_variables.h"
+SIZES_HEADER = "towcable_sizes.h"
 # shared with the compiled helpers: the Co-Simulation glue's embedded solver steps as the compiled integrator,
 # and the Jacobian is vectorised as the shooting kernel
 SHARED_HEADERS = (DOPRI5_HEADER, VECTOR_CLONES_HEADER)
@@ -57,7 +58,7 @@ class ModelSources:
     c_name: str  # "cable": cable.h, CableParams, CableOutputs, CABLE_* layout macros
     table_path: Path  # its variables.toml
     c_files: tuple[Path, ...]  # compiled, the glue's among them
-    h_files: tuple[Path, ...]
+    h_files: tuple[Path, ...]  # included: headers and templates (.inc)
     n: int = 1  # length of the table's arrays of size "n"
     settings: tuple[str, ...] = ()  # parameters the adapter reads itself, not through its struct
     description: str = ""  # of the model in modelDescription.xml; "" for the table's
@@ -65,12 +66,14 @@ class ModelSources:
 
     @classmethod
     def from_folder(cls, folder: str | Path, n: int = 1, settings: tuple[str, ...] = ()) -> "ModelSources":
-        """A model folder's variables.toml and C files, with the glue; its C name is the folder's."""
+        """A model folder's variables.toml and C files (compiled: *.c; included: *.h and the
+        templates *.inc), with the glue; its C name is the folder's."""
         folder = Path(folder)
+        included = sorted([*folder.glob("*.h"), *folder.glob("*.inc")])
         return cls(
             c_name=folder.name, table_path=folder / "variables.toml",
             c_files=(*sorted(folder.glob("*.c")), *(model.SOURCE_DIR / f for f in model.GLUE_SOURCES)),
-            h_files=(*sorted(folder.glob("*.h")), *(model.SOURCE_DIR / f for f in model.GLUE_HEADERS)),
+            h_files=(*included, *(model.SOURCE_DIR / f for f in model.GLUE_HEADERS)),
             n=n, settings=tuple(settings),
         )
 
@@ -147,10 +150,10 @@ def _stage(staging: Path, sources: ModelSources, table: VariableTable, guid: str
     src.mkdir(parents=True, exist_ok=True)
     for f in (*sources.c_files, *sources.h_files, *SHARED_HEADERS):
         shutil.copy(f, src / f.name)
-    fmi_headers = Path(fmpy.__file__).parent / "c-code"
-    for name in FMI_HEADERS:
-        shutil.copy(fmi_headers / name, src / name)
-    (src / HEADER_NAME).write_text(c_header(table, guid, starts, sources.directional_derivatives))
+    for name in FMI_HEADER_FILES:
+        shutil.copy(FMI_HEADER_DIR / name, src / name)
+    (src / VARIABLES_HEADER).write_text(c_header(table, guid, starts, sources.directional_derivatives))
+    (src / SIZES_HEADER).write_text(c_sizes(table))
     try:
         (src / f"{sources.c_name}_tables.h").write_text(
             c_tables(table, sources.table_path, sources.c_name, sources.settings))

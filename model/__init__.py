@@ -14,8 +14,10 @@ GLUE_HEADERS = ("fmi2_adapter.h", "fmi2_glue.h")
 interface a model implements for it."""
 
 C_SOURCES = ("cable.c", "cable_adapter.c", *GLUE_SOURCES)
-C_HEADERS = ("cable.h", "cable_loads.h", "dense_lu.h", "dual.h", *GLUE_HEADERS)
-"""Everything the cable FMU is compiled from, besides the headers fmu_build generates."""
+C_HEADERS = ("cable.h", "cable_loads.h", "damped_newton.h", "dense_lu.h", "dual.h", "cable_equations.inc",
+             "adapter_evaluate.inc", *GLUE_HEADERS)
+"""Everything the cable FMU is compiled from, besides the headers fmu_build generates: the
+sources compiled, and the headers and templates (.inc) they include."""
 
 ELASTIC_DIR = SOURCE_DIR / "elastic"
 ELASTIC_TABLE_PATH = ELASTIC_DIR / "variables.toml"

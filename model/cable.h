@@ -13,10 +13,16 @@
 #ifndef TOWCABLE_CABLE_H
 #define TOWCABLE_CABLE_H
 
+#include "damped_newton.h"
+#include "towcable_sizes.h"
+
 #include <stddef.h>
 
-#define CABLE_MAX_LINKS 64
-#define CABLE_WIND_TABLE_MAX 64
+/* The arrays' capacities, from the variable table (max_n and the wind table's size). */
+#define CABLE_MAX_LINKS TABLE_MAX_N
+#define CABLE_WIND_TABLE_MAX TABLE_SIZE_wind_table_x
+#define CABLE_QUOTE(macro) CABLE_QUOTED(macro) /* a macro's value as a string literal */
+#define CABLE_QUOTED(text) #text
 #define CABLE_NX(n) (2 * (n) + 6)
 #define CABLE_MAX_NX CABLE_NX(CABLE_MAX_LINKS)
 #define CABLE_NU 3
@@ -78,6 +84,15 @@ typedef enum {
     CABLE_NO_CONVERGENCE
 } CableStatus;
 
+/* The status of an equilibrium solve (cable_equilibrium, elastic.h's) by damped_newton. */
+static inline CableStatus cable_status_of_newton(NewtonStatus s)
+{
+    if (s == NEWTON_CONVERGED) return CABLE_OK;
+    if (s == NEWTON_MODEL_FAILED) return CABLE_BAD_INPUT;
+    if (s == NEWTON_SINGULAR) return CABLE_SINGULAR;
+    return CABLE_NO_CONVERGENCE;
+}
+
 /* Problems a parameter set can have beyond simple ranges (which the caller checks):
  * returns NULL when consistent, else a message naming the parameter. */
 const char *cable_params_problem(const CableParams *p);
@@ -107,15 +122,15 @@ CableStatus cable_equilibrium(const CableParams *p, double *x, const double *u,
                               int *iterations, double *residual);
 
 /* Jacobians, several columns per pass. A translation unit that defines
- * CABLE_JACOBIAN_TANGENTS (the columns per pass) and then includes cable.c gets the
- * same equations over that many tangents, as static functions:
+ * CABLE_JACOBIAN_TANGENTS (the columns per pass) and then includes cable_equations.inc
+ * gets the same equations over that many tangents, as static functions:
  *   CableStatus cable_jacobian_pass(const CableParams *p, const double *x, const double *u,
- *                                   int first, int again, Chain *k)
- *     evaluates at x and u into k, with a unit seed on each of the knowns first,
- *     first + 1, ... (the states, then the inputs); again: k holds a pass at this same
- *     point already, whose factors of the mass matrices it reuses; k is large: keep it
- *     off the stack;
- *   void chain_store(const Chain *k, int which, CableOutputs *y)
+ *                                   int first, int again, Chain *chain)
+ *     evaluates at x and u into chain, with a unit seed on each of the knowns first,
+ *     first + 1, ... (the states, then the inputs); again: chain holds a pass at this
+ *     same point already, whose factors of the mass matrices it reuses; chain is large:
+ *     keep it off the stack;
+ *   void chain_store(const Chain *chain, int which, CableOutputs *y)
  *     copies out the values (which = CHAIN_VALUE) or the derivatives by known
  *     first + which.
  * Those derivatives are bit for bit what cable_eval gives for a unit seed on that known. */

@@ -19,12 +19,12 @@
 
 /* The cable's equations once more, over CABLE_JACOBIAN_TANGENTS tangents: Chain,
  * cable_jacobian_pass and chain_store for adapter_jacobian (see cable.h). A few columns
- * a pass keep a dual in registers, where one pass of all 21 or 49 columns (n = 6, 20),
- * copying its large duals through memory, takes more than one evaluation per column.
- * Eight fill two AVX2 registers (vector_clones.h): faster than four, and twelve or
- * sixteen are no faster than eight (docs/benchmarks.md, "The FMU"). */
+ * a pass keep a dual in registers, where one pass of every column, copying its large
+ * duals through memory, costs more than an evaluation per column. Eight fill two AVX2
+ * registers (vector_clones.h): the fastest of the counts measured (docs/benchmarks.md,
+ * "The FMU"). */
 #define CABLE_JACOBIAN_TANGENTS 8
-#include "cable.c"
+#include "cable_equations.inc"
 
 #define REACH_SLACK_M 1e-6 /* see captures() */
 
@@ -76,22 +76,11 @@ static AdapterStatus outside_domain(CableStatus s, const Values *v, char *messag
     return ADAPTER_DISCARD;
 }
 
-AdapterStatus adapter_evaluate(Values *v, double t, double *tangent, char message[ADAPTER_MESSAGE_SIZE])
-{
-    CableParams p;
-    CableOutputs y, dy;
-    CableStatus s;
-    (void)t; /* the cable's equations are autonomous */
-    load_params(v, &p);
-    if (tangent)
-        s = cable_eval(&p, &v->r[VR_STATES], &v->r[VR_INPUTS], &tangent[VR_STATES], &tangent[VR_INPUTS], &y, &dy);
-    else
-        s = cable_eval(&p, &v->r[VR_STATES], &v->r[VR_INPUTS], NULL, NULL, &y, NULL);
-    if (s != CABLE_OK) return outside_domain(s, v, message);
-    fields_store(v->r, CABLE_OUTPUTS, &y);
-    if (tangent) fields_store(tangent, CABLE_OUTPUTS, &dy);
-    return ADAPTER_OK;
-}
+#define MODEL_PARAMS CableParams
+#define MODEL_OUTPUTS CableOutputs
+#define MODEL_EVAL cable_eval
+#define MODEL_OUTPUT_FIELDS CABLE_OUTPUTS
+#include "adapter_evaluate.inc"
 
 size_t adapter_jacobian_workspace(void) { return sizeof(Chain); }
 
@@ -103,17 +92,17 @@ AdapterStatus adapter_jacobian(Values *v, double t, double (*jacobian)[N_REALS],
                                char message[ADAPTER_MESSAGE_SIZE])
 {
     enum { IN_PASSES = N_KNOWNS % CABLE_JACOBIAN_TANGENTS == 1 ? N_KNOWNS - 1 : N_KNOWNS };
-    Chain *k = (Chain *)workspace;
+    Chain *chain = (Chain *)workspace;
     CableParams p;
     CableOutputs y;
     CableStatus s;
     int first, i;
     load_params(v, &p);
     for (first = 0; first < IN_PASSES; first += CABLE_JACOBIAN_TANGENTS) {
-        s = cable_jacobian_pass(&p, &v->r[VR_STATES], &v->r[VR_INPUTS], first, first > 0, k);
+        s = cable_jacobian_pass(&p, &v->r[VR_STATES], &v->r[VR_INPUTS], first, first > 0, chain);
         if (s != CABLE_OK) return outside_domain(s, v, message);
         for (i = 0; i < CABLE_JACOBIAN_TANGENTS && first + i < IN_PASSES; i++) {
-            chain_store(k, i, &y);
+            chain_store(chain, i, &y);
             fields_store(jacobian[first + i], CABLE_OUTPUTS, &y);
         }
     }
@@ -122,28 +111,28 @@ AdapterStatus adapter_jacobian(Values *v, double t, double (*jacobian)[N_REALS],
         AdapterStatus a = jacobian_column(v, t, N_KNOWNS - 1, jacobian, message);
         if (a != ADAPTER_OK) return a;
     }
-    chain_store(k, CHAIN_VALUE, &y);
+    chain_store(chain, CHAIN_VALUE, &y);
     fields_store(v->r, CABLE_OUTPUTS, &y);
     return ADAPTER_OK;
 }
 
-/* The tip relative to target k (0-based): its distance, m, and the rate of half its
- * square, (r_tip - r_k) . v_tip, m^2/s, which changes sign from - to + at each closest
- * approach. */
-static void toward_target(const Values *v, int k, const CableOutputs *y, double *distance, double *rate)
+/* The tip relative to the target of index `target` (0-based): its distance, m, and the
+ * rate of half its square, (r_tip - r_target) . v_tip, m^2/s, which changes sign from -
+ * to + at each closest approach. */
+static void toward_target(const Values *v, int target, const CableOutputs *y, double *distance, double *rate)
 {
-    double dx = y->x_tip - v->r[VR_target_x + k], dh = y->h_tip - v->r[VR_target_h + k];
+    double dx = y->x_tip - v->r[VR_target_x + target], dh = y->h_tip - v->r[VR_target_h + target];
     *distance = hypot(dx, dh);
     *rate = dx * y->vx_tip + dh * y->vh_tip;
 }
 
-/* Whether target k is captured at this state: the tip within capture_radius of it at its
- * closest approach (an importer locates the event only to its tolerance, so a tip
- * REACH_SLACK_M short of it counts). */
-static int captures(const Values *v, int k, const CableOutputs *y)
+/* Whether the target of index `target` is captured at this state: the tip within
+ * capture_radius of it at its closest approach (an importer locates the event only to
+ * its tolerance, so a tip REACH_SLACK_M short of it counts). */
+static int captures(const Values *v, int target, const CableOutputs *y)
 {
     double distance, rate;
-    toward_target(v, k, y, &distance, &rate);
+    toward_target(v, target, y, &distance, &rate);
     return distance <= v->r[VR_capture_radius] && rate >= -REACH_SLACK_M * hypot(y->vx_tip, y->vh_tip);
 }
 
@@ -165,23 +154,23 @@ AdapterStatus adapter_event_indicators(const Values *v, double t, double *z, cha
     return ADAPTER_OK;
 }
 
-/* Captures target k (0-based) at the state in v: its payload joins the tip, and an
- * impulsive capture sets the link rates to those just after it. */
-static AdapterStatus capture_target(Values *v, int k, int *states_changed, char *message)
+/* Captures the target of index `target` (0-based) at the state in v: its payload joins
+ * the tip, and an impulsive capture sets the link rates to those just after it. */
+static AdapterStatus capture_target(Values *v, int target, int *states_changed, char *message)
 {
     CableParams p;
     CableOutputs y;
     CableStatus s;
     load_params(v, &p);
-    if (v->b[VR_target_impulsive + k]) {
-        p.m_capture = v->r[VR_target_m + k];
+    if (v->b[VR_target_impulsive + target]) {
+        p.m_capture = v->r[VR_target_m + target];
         s = cable_eval(&p, &v->r[VR_STATES], &v->r[VR_INPUTS], NULL, NULL, &y, NULL);
         if (s != CABLE_OK) return outside_domain(s, v, message);
         memcpy(&v->r[VR_STATES + CABLE_OMEGA(TABLE_N)], y.omega_captured, TABLE_N * sizeof(double));
         *states_changed = 1;
     }
-    v->r[VR_m_captured] += v->r[VR_target_m + k];
-    v->i[VR_captured] = k + 1;
+    v->r[VR_m_captured] += v->r[VR_target_m + target];
+    v->i[VR_captured] = target + 1;
     return ADAPTER_OK;
 }
 
@@ -196,12 +185,12 @@ AdapterStatus adapter_event(Values *v, double t, int *changed, int *states_chang
     (void)t;
     *changed = *states_changed = 0;
     while (next.i[VR_captured] < next.i[VR_target_n]) {
-        int k = next.i[VR_captured];
+        int target = next.i[VR_captured];
         load_params(&next, &p);
         s = cable_eval(&p, &next.r[VR_STATES], &next.r[VR_INPUTS], NULL, NULL, &y, NULL);
         if (s != CABLE_OK) return outside_domain(s, &next, message);
-        if (!captures(&next, k, &y)) break;
-        if (capture_target(&next, k, states_changed, message) != ADAPTER_OK) return ADAPTER_DISCARD;
+        if (!captures(&next, target, &y)) break;
+        if (capture_target(&next, target, states_changed, message) != ADAPTER_OK) return ADAPTER_DISCARD;
     }
     if (next.i[VR_captured] == first) return ADAPTER_OK;
     snprintf(message, ADAPTER_MESSAGE_SIZE, "targets %d to %d captured, %g kg carried", first + 1,

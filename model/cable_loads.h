@@ -1,7 +1,7 @@
 /* The loads on a lumped-mass cable, over dual numbers, shared by the rigid-link model
- * (cable.c) and the elastic one (elastic/elastic.c) so that both carry the same physics:
- * the cable's mass lumped to the ends of its links, the wind, each link's aerodynamic
- * force, gravity and the towed body's drag.
+ * (cable_equations.inc) and the elastic one (elastic/elastic.c) so that both carry the
+ * same physics: the cable's mass lumped to the ends of its links, the wind, each link's
+ * aerodynamic force, gravity and the towed body's drag.
  *
  * Arrays are per link j = 0..n-1 (link j's lower end is mass j) except the positions and
  * velocities, whose index 0 is the tow point and i = 1..n mass i. Include after dual.h. */
@@ -32,9 +32,9 @@ static inline double cable_wind(const CableParams *p, double x, double *slope)
 {
     double w = p->wind_speed, dw = 0.0;
     if (p->wind_pulse_A != 0.0 && x >= p->wind_pulse_x0 && x <= p->wind_pulse_x1) {
-        double k = PI / (p->wind_pulse_x1 - p->wind_pulse_x0);
-        w += p->wind_pulse_A * sin(k * (x - p->wind_pulse_x0));
-        dw += p->wind_pulse_A * k * cos(k * (x - p->wind_pulse_x0));
+        double wavenumber = PI / (p->wind_pulse_x1 - p->wind_pulse_x0); /* rad/m */
+        w += p->wind_pulse_A * sin(wavenumber * (x - p->wind_pulse_x0));
+        dw += p->wind_pulse_A * wavenumber * cos(wavenumber * (x - p->wind_pulse_x0));
     }
     if (p->wind_table_n > 0) {
         const double *tx = p->wind_table_x, *tv = p->wind_table_v;

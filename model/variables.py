@@ -115,14 +115,25 @@ def _parameter_entries(raw: dict, table_path: Path) -> list[tuple[dict, str]]:
     return [(e, model.get("parameters_field", "")) for e in other["parameter"] if e["name"] not in excluded]
 
 
+def _max_n(raw: dict, table_path: Path) -> int | None:
+    """The most elements an array of size "n" may have: the table's `max_n`, else that of the
+    table it takes its parameters from, else None (no limit)."""
+    model = raw["model"]
+    if "max_n" in model or "parameters_from" not in model:
+        return model.get("max_n")
+    source = (table_path.parent / model["parameters_from"]).resolve()
+    return _max_n(_parsed(source, source.stat().st_mtime_ns), source)
+
+
 class VariableTable:
     """The variables of the model built for n links, in modelDescription order."""
 
     def __init__(self, n: int, table_path: Path = TABLE_PATH):
-        if not 1 <= n <= 64:
-            raise ValueError(f"n_links = {n}: the number of links must be in [1, 64]")
-        self.n = n
         raw = _parsed(Path(table_path), Path(table_path).stat().st_mtime_ns)
+        self.max_n = _max_n(raw, Path(table_path))  # the most links the model may have (None: no limit)
+        if not (1 <= n and (self.max_n is None or n <= self.max_n)):
+            raise ValueError(f"n_links = {n}: the number of links must be in [1, {self.max_n or 'inf'}]")
+        self.n = n
         inherited = _parameter_entries(raw, Path(table_path))
         # the table files the variables come from
         self.source_paths = (Path(table_path), *((Path(table_path).parent / raw["model"]["parameters_from"]).resolve()
@@ -226,3 +237,11 @@ class VariableTable:
     def array(self, base: str) -> list[Variable]:
         """The scalar variables of a table entry, in index order."""
         return [v for v in self.variables if v.base == base]
+
+    def array_size(self, base: str) -> int:
+        """How many scalars the table entry `base` has (n for one of size "n"), e.g. the
+        points of a wind table."""
+        size = len(self.array(base))
+        if not size:
+            raise KeyError(f"the model has no variable {base!r}")
+        return size

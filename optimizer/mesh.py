@@ -26,10 +26,11 @@ from typing import Callable
 
 import numpy as np
 
+from towcable.optimizer.ipopt_options import IPOPTOptions
 from towcable.optimizer.nlp import IterationRecord
 from towcable.optimizer.plan import Plan
 from towcable.optimizer.problem import OCP, Discretisation
-from towcable.optimizer.solve import IPOPTOptions, OCPResult, SolveStage, solve_ocp
+from towcable.optimizer.solve import OCPResult, SolveStage, solve_ocp
 
 SPLIT_SHARE = 0.25  # intervals whose indicator is at least this share of its largest value are split
 ERROR_FACTOR = 2.0  # J_M - J* = C h^p gives |J_M - J*| = |J_M - J_M/2| / (1 - 2^-p) <= 2 |J_M - J_M/2| for p >= 1
@@ -81,8 +82,9 @@ def split(disc: Discretisation, marks: list[np.ndarray]) -> Discretisation:
     """The mesh with the marked intervals of each phase (bool per interval) halved."""
     mesh = []
     for p, mark in enumerate(marks):
-        f = disc.fractions(p)
-        mesh.append(tuple(float(v) for k, fk in enumerate(f) for v in ((fk / 2, fk / 2) if mark[k] else (fk,))))
+        fractions = disc.fractions(p)
+        mesh.append(tuple(float(v) for k, fraction in enumerate(fractions)
+                          for v in ((fraction / 2, fraction / 2) if mark[k] else (fraction,))))
     return dataclasses.replace(disc, intervals=tuple(len(m) for m in mesh), mesh=tuple(mesh))
 
 
@@ -161,10 +163,11 @@ def refine(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(
     iterations = 0
     stages: list[SolveStage] = []
 
-    def solve(d: Discretisation, plan: Plan | None, o: IPOPTOptions = options, purpose: str = "solve") -> OCPResult:
+    def solve(mesh_disc: Discretisation, plan: Plan | None, ipopt: IPOPTOptions = options,
+              purpose: str = "solve") -> OCPResult:
         nonlocal iterations
-        left = dataclasses.replace(o, max_iterations=max(1, options.max_iterations - iterations))
-        out = solve_ocp(ocp, d, left, start=plan, on_iteration=on_iteration, started=t0,
+        left = dataclasses.replace(ipopt, max_iterations=max(1, options.max_iterations - iterations))
+        out = solve_ocp(ocp, mesh_disc, left, start=plan, on_iteration=on_iteration, started=t0,
                         stage=f"{stage + ', ' if stage else ''}{purpose}")
         iterations += out.ipopt.iterations
         stages.extend(out.stages)
@@ -173,27 +176,27 @@ def refine(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(
     measuring = dataclasses.replace(options, tolerance=max(options.tolerance, ESTIMATE_SHARE * mesh.tolerance),
                                     constraint_tolerance=ESTIMATE_CONSTRAINT_TOLERANCE)
 
-    def estimate(coarse: OCPResult, d: Discretisation) -> OCPResult:
-        """The solve on d halved, with half M's RK4 steps per interval, tight enough for its J."""
+    def estimate(coarse: OCPResult, mesh_disc: Discretisation) -> OCPResult:
+        """The solve on mesh_disc halved, with half M's RK4 steps per interval, tight enough for its J."""
         steps = max(1, math.ceil(coarse.steps_per_interval / 2))
-        return solve(dataclasses.replace(halve(d), steps_per_interval=steps), coarse.plan, measuring,
+        return solve(dataclasses.replace(halve(mesh_disc), steps_per_interval=steps), coarse.plan, measuring,
                      "estimate on the mesh halved")
 
-    def fits(d: Discretisation) -> bool:
-        return max(d.intervals) <= mesh.max_intervals_per_phase
+    def fits(mesh_disc: Discretisation) -> bool:
+        return max(mesh_disc.intervals) <= mesh.max_intervals_per_phase
 
-    def done(result: OCPResult, d: Discretisation, error: float, converged: bool, reason: str,
+    def done(result: OCPResult, mesh_disc: Discretisation, error: float, converged: bool, reason: str,
              interrupted: bool = False) -> MeshResult:
-        return MeshResult(result, d, error, converged, reason, passes, iterations, retried, interrupted,
+        return MeshResult(result, mesh_disc, error, converged, reason, passes, iterations, retried, interrupted,
                           tuple(stages))
 
     passes: list[MeshPass] = []
     best: tuple[OCPResult, Discretisation, float] | None = None  # the last converged result, its mesh, estimate
 
-    def stop(failed: OCPResult, d: Discretisation) -> MeshResult:
+    def stop(failed: OCPResult, mesh_disc: Discretisation) -> MeshResult:
         """After a failed solve: the last converged result if there is one, else the failed one."""
         if best is None:
-            return done(failed, d, math.nan, False, f"a solve did not converge: {failed.ipopt.status_message}")
+            return done(failed, mesh_disc, math.nan, False, f"a solve did not converge: {failed.ipopt.status_message}")
         why = ("the user stopped it" if failed.ipopt.interrupted else "a cap ended it" if failed.ipopt.capped
                else "it did not converge")
         return done(*best, False, f"a later solve stopped ({why}: {failed.ipopt.status_message}); the last "

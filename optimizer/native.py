@@ -21,22 +21,25 @@ MESSAGE_SIZE = 256
 
 def library() -> CDLL:
     """The kernel, built unless an identical build is cached."""
-    lib = load(*SOURCES)
-    d = POINTER(c_double)
-    lib.shooting_integrate.argtypes = ([POINTER(_Model), c_int, d, d, d, d, c_int, c_int] + [d] * 4
-                                       + [POINTER(c_char), c_int])
-    lib.shooting_signals.argtypes = [POINTER(_Model), c_int, d, d, c_int, d, d, d, POINTER(c_char), c_int]
-    lib.shooting_integrate.restype = lib.shooting_signals.restype = c_int
-    return lib
+    kernel = load(*SOURCES)
+    doubles_p = POINTER(c_double)
+    kernel.shooting_integrate.argtypes = ([POINTER(_Model), c_int, doubles_p, doubles_p, doubles_p, doubles_p, c_int,
+                                           c_int] + [doubles_p] * 4 + [POINTER(c_char), c_int])
+    kernel.shooting_signals.argtypes = [POINTER(_Model), c_int, doubles_p, doubles_p, c_int, doubles_p, doubles_p,
+                                        doubles_p, POINTER(c_char), c_int]
+    kernel.shooting_integrate.restype = kernel.shooting_signals.restype = c_int
+    return kernel
 
 
 class _Model(Structure):
+    """The model as the kernel calls it (native/shooting.h): the FMU's component, its fmi2
+    functions, its sizes and value references, the controls' inputs and every input's value."""
+
     _fields_ = [("component", c_void_p), ("set_states", c_void_p), ("set_real", c_void_p),
                 ("get_derivatives", c_void_p), ("get_dd", c_void_p), ("get_real", c_void_p),
                 ("nx", c_int), ("nu", c_int), ("nc", c_int), ("ns", c_int), ("fd", c_int),
                 ("vr_states", POINTER(c_uint)), ("vr_derivatives", POINTER(c_uint)), ("vr_inputs", POINTER(c_uint)),
                 ("vr_signals", POINTER(c_uint)), ("control_index", POINTER(c_int)), ("inputs", POINTER(c_double))]
-
 
 
 class CompiledInterval(Interval):
@@ -45,28 +48,29 @@ class CompiledInterval(Interval):
     def __init__(self, fmu: FMUInstance, controls: tuple[str, ...], signals: list[str], steps: int,
                  inputs: np.ndarray | None = None):
         super().__init__(fmu, controls, signals, steps, inputs)
-        self._lib = library()
+        self._kernel = library()
         self._arrays = {"vr_states": fmu.value_references(fmu.state_names),
                         "vr_derivatives": fmu.value_references(fmu.derivative_names),
                         "vr_inputs": fmu.value_references(fmu.input_names),
                         "vr_signals": fmu.value_references(self.signals),
                         "control_index": np.ascontiguousarray(self.control_index, dtype=np.int32)}
-        a = self._arrays
+        arrays = self._arrays
         self._model = _Model(
             fmu.component, fmu.function_address("fmi2SetContinuousStates"), fmu.function_address("fmi2SetReal"),
             fmu.function_address("fmi2GetDerivatives"), fmu.function_address("fmi2GetDirectionalDerivative"),
             fmu.function_address("fmi2GetReal"), fmu.nx, fmu.nu, self.nc, len(self.signals),
             0 if fmu.provides_directional_derivatives else 1,
-            pointer(a["vr_states"], c_uint), pointer(a["vr_derivatives"], c_uint), pointer(a["vr_inputs"], c_uint),
-            pointer(a["vr_signals"], c_uint), pointer(a["control_index"], c_int), doubles(self.u))
+            pointer(arrays["vr_states"], c_uint), pointer(arrays["vr_derivatives"], c_uint),
+            pointer(arrays["vr_inputs"], c_uint), pointer(arrays["vr_signals"], c_uint),
+            pointer(arrays["control_index"], c_int), doubles(self.u))
         self._message = (c_char * MESSAGE_SIZE)()
 
-    def _rows(self, a, width: int, name: str) -> np.ndarray:
-        """a as a C-contiguous (n, width) array of floats, or a clear error."""
-        a = np.ascontiguousarray(a, dtype=float)
-        if a.ndim != 2 or a.shape[1] != width:
-            raise ValueError(f"expected {name} as rows of {width} values, got shape {a.shape}")
-        return a
+    def _rows(self, values, width: int, name: str) -> np.ndarray:
+        """values as a C-contiguous (n, width) array of floats, or a clear error."""
+        values = np.ascontiguousarray(values, dtype=float)
+        if values.ndim != 2 or values.shape[1] != width:
+            raise ValueError(f"expected {name} as rows of {width} values, got shape {values.shape}")
+        return values
 
     def _raise(self, status: int) -> None:
         self.fmu.check(f"the shooting kernel ({self._message.value.decode()})", status)
@@ -82,7 +86,7 @@ class CompiledInterval(Interval):
         X = np.empty((n, nx, nz)) if sensitivities else None
         dsig = np.empty((n, steps + 1, ns, nz)) if sensitivities else None
         none = POINTER(c_double)()
-        status = self._lib.shooting_integrate(
+        status = self._kernel.shooting_integrate(
             self._model, n, doubles(x0), doubles(ua), doubles(ub), doubles(h), steps, int(sensitivities),
             doubles(x), doubles(X) if sensitivities else none, doubles(sig), doubles(dsig) if sensitivities else none,
             self._message, MESSAGE_SIZE)
@@ -93,12 +97,12 @@ class CompiledInterval(Interval):
         return self._run(x0, u_a, u_b, h, self.steps, sensitivities)
 
     def integrate(self, x0: np.ndarray, u_a, u_b, h: float) -> IntervalResult:
-        b = self._run(np.atleast_2d(x0), np.atleast_2d(u_a), np.atleast_2d(u_b), h, self.steps, True)
-        return IntervalResult(b.x_end[0], b.dx_end[0], b.signals[0], b.dsignals[0])
+        batch = self._run(np.atleast_2d(x0), np.atleast_2d(u_a), np.atleast_2d(u_b), h, self.steps, True)
+        return IntervalResult(batch.x_end[0], batch.dx_end[0], batch.signals[0], batch.dsignals[0])
 
     def ends(self, x0, u_a, u_b, h, steps: int) -> tuple[np.ndarray, np.ndarray]:
-        b = self._run(x0, u_a, u_b, h, steps, False)
-        return b.x_end, b.signals[:, -1]
+        batch = self._run(x0, u_a, u_b, h, steps, False)
+        return batch.x_end, batch.signals[:, -1]
 
     def signals_batch(self, x, uc, derivatives: bool = True):
         nx, nc, ns = self.nx, self.nc, len(self.signals)
@@ -108,9 +112,9 @@ class CompiledInterval(Interval):
         C, D = (np.empty((n, ns, nx)), np.empty((n, ns, nc))) if derivatives else (None, None)
         if ns and n:
             none = POINTER(c_double)()
-            status = self._lib.shooting_signals(self._model, n, doubles(x), doubles(uc), int(derivatives), doubles(y),
-                                                doubles(C) if derivatives else none,
-                                                doubles(D) if derivatives else none, self._message, MESSAGE_SIZE)
+            status = self._kernel.shooting_signals(self._model, n, doubles(x), doubles(uc), int(derivatives),
+                                                   doubles(y), doubles(C) if derivatives else none,
+                                                   doubles(D) if derivatives else none, self._message, MESSAGE_SIZE)
             self._raise(status)
         return y, C, D
 

@@ -12,12 +12,17 @@ from typing import Callable
 import cyipopt
 import numpy as np
 
+from towcable.optimizer.ipopt_options import IPOPTOptions
+from towcable.optimizer.ipopt_status import IPOPTStatus
 from towcable.optimizer.problem import HESSIANS
 from towcable.optimizer.transcription import Transcription
+from towcable.optimizer.warm_start import WarmStart
 
 
-@dataclass
+@dataclass(frozen=True)
 class IterationRecord:
+    """What IPOPT reports of one iteration (its intermediate callback), and when it ended (s)."""
+
     iteration: int
     objective: float
     inf_pr: float
@@ -35,8 +40,10 @@ class IterationRecord:
 
 @dataclass
 class SolveResult:
+    """How a run of IPOPT ended: its point and multipliers, status and iterations."""
+
     z: np.ndarray
-    status: int
+    status: IPOPTStatus
     status_message: str
     iterations: int
     wall_s: float
@@ -53,19 +60,19 @@ class SolveResult:
 
     @property
     def converged(self) -> bool:
-        return self.status in (0, 1) or self.stalled  # solved, acceptable, or settled
+        """Solved, to IPOPT's tolerances or its acceptable ones, or settled."""
+        return IPOPTStatus(self.status).solved or self.stalled
 
     @property
     def interrupted(self) -> bool:
-        return self.status == 5 and not (self.stalled or self.timed_out or self.slow)  # user requested stop
+        """Stopped by the user (Ctrl-C), not by one of the solve's own stops."""
+        return self.status == IPOPTStatus.User_Requested_Stop and not (self.stalled or self.timed_out or self.slow)
 
     @property
     def capped(self) -> bool:
         """Ended by the iteration or wall-time cap, or by the user."""
-        return self.interrupted or self.timed_out or self.status == IPOPT_ITERATION_CAP
+        return self.interrupted or self.timed_out or self.status == IPOPTStatus.Maximum_Iterations_Exceeded
 
-
-IPOPT_ITERATION_CAP = -1  # IPOPT's status Maximum_Iterations_Exceeded
 
 # A nonsmooth problem (the paper's gust has slope jumps in x) can leave IPOPT's dual
 # infeasibility oscillating at a feasible point whose cost no longer moves: after this many
@@ -131,9 +138,13 @@ def _timed(callback):
 
 
 class _Callbacks:
-    def __init__(self, tr: Transcription, on_iteration: Callable[[IterationRecord], None] | None,
+    """cyipopt's problem object: the transcription's evaluations, timed, and after every
+    iteration the progress report and the checks that stop a solve (interrupted, settled,
+    slow, out of time)."""
+
+    def __init__(self, transcription: Transcription, on_iteration: Callable[[IterationRecord], None] | None,
                  deadline: float, stop_when_slow: bool = False):
-        self.tr = tr
+        self.transcription = transcription
         self.on_iteration = on_iteration
         self.history: list[IterationRecord] = []
         self.t0 = self.last_iteration_at = time.perf_counter()
@@ -155,42 +166,41 @@ class _Callbacks:
 
     @_timed
     def objective(self, z):
-        return self.tr.objective(z)
+        return self.transcription.objective(z)
 
     @_timed
     def gradient(self, z):
-        return self.tr.gradient(z)
+        return self.transcription.gradient(z)
 
     @_timed
     def constraints(self, z):
-        self.tr.evaluate(z, derivatives=self.trial_with_jacobian)
+        values = self.transcription.constraints(z, derivatives=self.trial_with_jacobian)
         self.trial_with_jacobian = False  # a second trial point in a line search: its values only
-        return self.tr.g
+        return values
 
     @_timed
     def jacobian(self, z):
-        self.tr.evaluate(z)
-        return self.tr.jac
+        return self.transcription.jacobian(z)
 
     def jacobianstructure(self):
-        return self.tr.rows, self.tr.cols
+        return self.transcription.jacobian_structure()
 
     def hessianstructure(self):
-        return self.tr.hessian_structure()
+        return self.transcription.hessian_structure()
 
     @_timed
     def hessian(self, z, lagrange, obj_factor):
-        return obj_factor * self.tr.cost_hessian(z)
+        return obj_factor * self.transcription.cost_hessian(z)
 
     def intermediate(self, alg_mod, iter_count, obj_value, inf_pr, inf_du, mu, d_norm, regularization_size,
                      alpha_du, alpha_pr, ls_trials):
-        rec = IterationRecord(int(iter_count), float(obj_value), float(inf_pr), float(inf_du), float(mu),
-                              float(d_norm), float(regularization_size), float(alpha_du), float(alpha_pr),
-                              int(ls_trials), alg_mod == 1, time.perf_counter() - self.t0)
-        self.history.append(rec)
-        self.trial_with_jacobian = rec.ls_trials == FULL_STEP_TRIALS and not rec.restoration
+        record = IterationRecord(int(iter_count), float(obj_value), float(inf_pr), float(inf_du), float(mu),
+                                 float(d_norm), float(regularization_size), float(alpha_du), float(alpha_pr),
+                                 int(ls_trials), alg_mod == 1, time.perf_counter() - self.t0)
+        self.history.append(record)
+        self.trial_with_jacobian = record.ls_trials == FULL_STEP_TRIALS and not record.restoration
         if self.on_iteration:
-            self.on_iteration(rec)
+            self.on_iteration(record)
         if self._settled():
             self.stalled = True
         elif self.stop_when_slow and converging_linearly(self.history):
@@ -202,99 +212,114 @@ class _Callbacks:
         return not (self.interrupted or self.stalled or self.timed_out or self.slow)
 
 
-def solve(tr: Transcription, z0: np.ndarray, tolerance: float = 1e-7, max_iterations: int = 300,
-          lbfgs_history: int = 6, on_iteration: Callable[[IterationRecord], None] | None = None,
-          print_level: int = 0, warm: dict | None = None, max_wall_s: float = float("inf"),
-          started: float | None = None, hessian: str = "cost", stop_when_slow: bool = False,
-          constraint_tolerance: float = 1e-4, extra_options: tuple = ()) -> SolveResult:
-    """Runs IPOPT from z0, for at most max_iterations and until max_wall_s after `started`
-    (a time.perf_counter() reading, default now): after every iteration it stops if one
-    more as long as the last would end past that cap.
-    Ctrl-C (SIGINT) stops it cleanly after the current iteration and the result says so
-    (status 5, `interrupted`). hessian: "cost" (the cost's exact Hessian) or "lbfgs";
-    stop_when_slow: stop as `slow` on linear convergence (see SLOW_RATE); constraint_tolerance:
-    the largest constraint violation of a solution (IPOPT's constr_viol_tol, unscaled);
-    extra_options: (name, value) pairs of further IPOPT options, set last."""
-    if hessian not in HESSIANS:
-        raise ValueError(f"hessian must be one of {HESSIANS}, not {hessian!r}")
-    if hessian == "cost" and tr.ocp.cost.curvature is None:
-        raise ValueError("hessian 'cost' needs the cost's curvature (IntegralCost.curvature); use 'lbfgs'")
-    lb, ub, cl, cu = tr.bounds()
-    cb = _Callbacks(tr, on_iteration, (time.perf_counter() if started is None else started) + max_wall_s,
-                    stop_when_slow)
-    nlp = cyipopt.Problem(n=tr.n, m=tr.m, problem_obj=cb, lb=lb, ub=ub, cl=cl, cu=cu)
-    xs, gs = tr.scaling()
-    nlp.set_problem_scaling(obj_scaling=1.0, x_scaling=xs, g_scaling=gs)
-    nlp.add_option("nlp_scaling_method", "user-scaling")
-    if hessian == "cost":
-        nlp.add_option("hessian_approximation", "exact")
-        nlp.add_option("recalc_y", "yes")
-        nlp.add_option("recalc_y_feas_tol", LSQ_MULTIPLIERS_INF_PR)
+def _problem(transcription: Transcription, callbacks: _Callbacks, options: IPOPTOptions,
+             warm: WarmStart | None) -> cyipopt.Problem:
+    """The cyipopt problem with the project's options, then options.extra."""
+    lower, upper, constraint_lower, constraint_upper = transcription.bounds()
+    problem = cyipopt.Problem(n=transcription.n, m=transcription.m, problem_obj=callbacks, lb=lower, ub=upper,
+                              cl=constraint_lower, cu=constraint_upper)
+    variable_scale, constraint_scale = transcription.scaling()
+    problem.set_problem_scaling(obj_scaling=1.0, x_scaling=variable_scale, g_scaling=constraint_scale)
+    problem.add_option("nlp_scaling_method", "user-scaling")
+    if options.hessian == "cost":
+        problem.add_option("hessian_approximation", "exact")
+        problem.add_option("recalc_y", "yes")
+        problem.add_option("recalc_y_feas_tol", LSQ_MULTIPLIERS_INF_PR)
     else:
-        nlp.add_option("hessian_approximation", "limited-memory")
-        nlp.add_option("limited_memory_max_history", lbfgs_history)
-    nlp.add_option("tol", tolerance)
-    nlp.add_option("constr_viol_tol", constraint_tolerance)
-    nlp.add_option("max_iter", max_iterations)
-    nlp.add_option("print_level", print_level)
-    nlp.add_option("sb", "yes")  # without IPOPT's banner: the API prints nothing
-    nlp.add_option("mu_strategy", "adaptive")
+        problem.add_option("hessian_approximation", "limited-memory")
+        problem.add_option("limited_memory_max_history", options.lbfgs_history)
+    problem.add_option("tol", options.tolerance)
+    problem.add_option("constr_viol_tol", options.constraint_tolerance)
+    problem.add_option("max_iter", options.max_iterations)
+    problem.add_option("print_level", 0)  # quiet; options.extra may raise it
+    problem.add_option("sb", "yes")  # without IPOPT's banner: the API prints nothing
+    problem.add_option("mu_strategy", "adaptive")
     # MUMPS's approximate minimum fill ordering of the KKT matrix: less of IPOPT's own time
     # per iteration than MUMPS's automatic choice, the more so with more links, at the same
     # iteration counts and J (AMD and QAMD are as fast or faster, but lead a marginal case
     # astray). Figures: docs/benchmarks.md, "Optimiser settings".
-    nlp.add_option("mumps_pivot_order", MUMPS_ORDERING)
+    problem.add_option("mumps_pivot_order", MUMPS_ORDERING)
     # The search direction without IPOPT's check of its residuals: MUMPS solves these KKT
     # systems well enough (the same J and about the same iterations), and each iteration
     # takes less of IPOPT's own time. Figures: docs/benchmarks.md, "Optimiser settings".
-    nlp.add_option("fast_step_computation", "yes")
+    problem.add_option("fast_step_computation", "yes")
     # The limited-memory Hessian converges linearly, and near a degenerate optimum can leave
     # the dual infeasibility stalled for hundreds of iterations: accept after
     # ACCEPTABLE_ITERATIONS iterations that are feasible to 1e-8, optimal to 1e-3 and no
     # longer change the cost (relative 1e-8). The plan is still checked by an independent
     # re-simulation.
-    nlp.add_option("acceptable_tol", 1e-3)
-    nlp.add_option("acceptable_iter", ACCEPTABLE_ITERATIONS)
-    nlp.add_option("acceptable_constr_viol_tol", 1e-8)
-    nlp.add_option("acceptable_obj_change_tol", 1e-8)
-    if warm:
-        nlp.add_option("warm_start_init_point", "yes")
-        nlp.add_option("warm_start_bound_push", 1e-9)
-        nlp.add_option("warm_start_mult_bound_push", 1e-9)
-        nlp.add_option("mu_init", 1e-6)
-    for name, value in extra_options:
+    problem.add_option("acceptable_tol", 1e-3)
+    problem.add_option("acceptable_iter", ACCEPTABLE_ITERATIONS)
+    problem.add_option("acceptable_constr_viol_tol", 1e-8)
+    problem.add_option("acceptable_obj_change_tol", 1e-8)
+    if warm is not None:
+        problem.add_option("warm_start_init_point", "yes")
+        problem.add_option("warm_start_bound_push", 1e-9)
+        problem.add_option("warm_start_mult_bound_push", 1e-9)
+        problem.add_option("mu_init", 1e-6)
+    for name, value in options.extra:
         try:
-            nlp.add_option(name, value)
+            problem.add_option(name, value)
         except TypeError:
             raise ValueError(f"IPOPT refused the option {name} = {value!r}: not one of its options, or a value of "
                              "another type or outside its range (IPOPT's list of options gives both)") from None
+    return problem
+
+
+def _message(info: dict, callbacks: _Callbacks, options: IPOPTOptions) -> str:
+    """IPOPT's message, or why the solve stopped it; unless solved, with where it ended."""
+    message = info["status_msg"].decode() if isinstance(info["status_msg"], bytes) else str(info["status_msg"])
+    if callbacks.stalled:
+        message = (f"settled: cost within {SETTLED_COST_REL:g} and constraint violation below {SETTLED_INF_PR:g} "
+                   f"over {SETTLED_WINDOW} iterations")
+    elif callbacks.timed_out:
+        message = (f"not solved: stopped by the wall-time cap of {options.max_wall_s:g} s (no time for another "
+                   "iteration)")
+    elif callbacks.slow:
+        message = (f"not solved: converging only linearly (dual infeasibility shrinking by less than {SLOW_RATE:g} "
+                   f"per iteration over {SLOW_WINDOW} iterations)")
+    if not IPOPTStatus(int(info["status"])).solved and not callbacks.stalled and callbacks.history:
+        message += (f" (after {len(callbacks.history) - 1} iterations, constraint violation "
+                    f"{callbacks.history[-1].inf_pr:.2e})")
+    return message
+
+
+def solve_nlp(transcription: Transcription, z0: np.ndarray, options: IPOPTOptions = IPOPTOptions(hessian="cost"),
+          on_iteration: Callable[[IterationRecord], None] | None = None, warm: WarmStart | None = None,
+          started: float | None = None, stop_when_slow: bool = False) -> SolveResult:
+    """Runs IPOPT from z0 (and warm's multipliers), for at most options.max_iterations and
+    until options.max_wall_s after `started` (a time.perf_counter() reading, default now):
+    after every iteration it stops if one more as long as the last would end past that cap.
+    Ctrl-C (SIGINT) stops it cleanly after the current iteration and the result says so
+    (User_Requested_Stop, `interrupted`). options.hessian: "cost" (the cost's exact Hessian)
+    or "lbfgs" ("auto" is chosen per solve, by optimizer.solve); stop_when_slow: stop as
+    `slow` on linear convergence (see SLOW_RATE)."""
+    if options.hessian not in HESSIANS:
+        raise ValueError(f"hessian must be one of {HESSIANS}, not {options.hessian!r}")
+    if options.hessian == "cost" and transcription.ocp.cost.curvature is None:
+        raise ValueError("hessian 'cost' needs the cost's curvature (IntegralCost.curvature); use 'lbfgs'")
+    callbacks = _Callbacks(transcription, on_iteration,
+                           (time.perf_counter() if started is None else started) + options.max_wall_s, stop_when_slow)
+    problem = _problem(transcription, callbacks, options, warm)
     t0 = time.perf_counter()
-    kwargs = {}
-    if warm:
-        kwargs = dict(lagrange=warm["lambda"], zl=warm["zl"], zu=warm["zu"])
+    multipliers = {}
+    if warm is not None:
+        multipliers = dict(lagrange=warm.multipliers_g, zl=warm.multipliers_lower, zu=warm.multipliers_upper)
+
     def stop(signum, frame):
-        cb.interrupted = True
+        callbacks.interrupted = True
 
     main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, stop) if main else None
     try:
-        z, info = nlp.solve(z0, **kwargs)
+        z, info = problem.solve(z0, **multipliers)
     finally:
         if main:
             signal.signal(signal.SIGINT, previous)
-    message = info["status_msg"].decode() if isinstance(info["status_msg"], bytes) else str(info["status_msg"])
-    if cb.stalled:
-        message = (f"settled: cost within {SETTLED_COST_REL:g} and constraint violation below {SETTLED_INF_PR:g} "
-                   f"over {SETTLED_WINDOW} iterations")
-    elif cb.timed_out:
-        message = f"not solved: stopped by the wall-time cap of {max_wall_s:g} s (no time for another iteration)"
-    elif cb.slow:
-        message = (f"not solved: converging only linearly (dual infeasibility shrinking by less than {SLOW_RATE:g} "
-                   f"per iteration over {SLOW_WINDOW} iterations)")
-    if int(info["status"]) not in (0, 1) and not cb.stalled and cb.history:
-        message += f" (after {len(cb.history) - 1} iterations, constraint violation {cb.history[-1].inf_pr:.2e})"
-    return SolveResult(z=z, status=int(info["status"]), status_message=message, stalled=cb.stalled,
-                       timed_out=cb.timed_out, slow=cb.slow, hessian=hessian, callbacks_s=cb.callbacks_s,
-                       iterations=len(cb.history) - 1 if cb.history else 0, wall_s=time.perf_counter() - t0,
+    history = callbacks.history
+    return SolveResult(z=z, status=IPOPTStatus(int(info["status"])), status_message=_message(info, callbacks, options),
+                       stalled=callbacks.stalled, timed_out=callbacks.timed_out, slow=callbacks.slow,
+                       hessian=options.hessian, callbacks_s=callbacks.callbacks_s,
+                       iterations=len(history) - 1 if history else 0, wall_s=time.perf_counter() - t0,
                        multipliers_g=np.asarray(info["mult_g"]), multipliers_lower=np.asarray(info["mult_x_L"]),
-                       multipliers_upper=np.asarray(info["mult_x_U"]), history=cb.history)
+                       multipliers_upper=np.asarray(info["mult_x_U"]), history=history)

@@ -21,7 +21,7 @@ from towcable.fmi import FMUDiscard
 from towcable.optimizer.shooting import Interval, IntervalBatch
 
 
-@dataclass
+@dataclass(frozen=True, eq=False)
 class Batch:
     """Intervals of one phase: row i starts at x0[i] with controls going from u_a[i] to u_b[i]
     over h[i] seconds."""
@@ -36,6 +36,7 @@ class Batch:
         return len(self.h)
 
     def rows(self, start: int, stop: int) -> "Batch":
+        """Rows start to stop (exclusive) of this batch."""
         return Batch(self.tunables, self.x0[start:stop], self.u_a[start:stop], self.u_b[start:stop],
                      self.h[start:stop])
 
@@ -59,10 +60,11 @@ def _blocks(batches: list[Batch], workers: int) -> list[list[Batch]]:
 
 
 def _integrate(interval: Interval, batches: list[Batch], sensitivities: bool) -> IntervalBatch:
+    """The batches' intervals on one interval's FMU instance, each batch with its tunables."""
     parts = []
-    for b in batches:
-        interval.fmu.set_tunable(b.tunables)
-        parts.append(interval.integrate_batch(b.x0, b.u_a, b.u_b, b.h, sensitivities))
+    for batch in batches:
+        interval.fmu.set_tunable(batch.tunables)
+        parts.append(interval.integrate_batch(batch.x0, batch.u_a, batch.u_b, batch.h, sensitivities))
     return IntervalBatch.concatenate(parts)
 
 
@@ -71,6 +73,8 @@ class IntegrationFailed(RuntimeError):
 
 
 class SerialIntegrator:
+    """The intervals in this thread, on the main FMU instance."""
+
     def __init__(self, interval: Interval):
         self.interval = interval
 
@@ -103,6 +107,7 @@ def _start_worker(factory, backend, controls, signals, steps, inputs) -> None:
 
 
 def _integrate_block(block: tuple[list[Batch], bool]):
+    """A worker's block of intervals, or the message of the model's failure on it."""
     try:
         return _integrate(_worker, *block)
     except (FMUDiscard, FloatingPointError) as e:  # outside the model's domain
@@ -114,9 +119,9 @@ class ProcessIntegrator:
 
     def __init__(self, interval: Interval, workers: int, backend: str):
         fmu = interval.fmu
-        ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
+        context = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
         self.workers = workers
-        self.pool = ctx.Pool(workers, _start_worker, (fmu.factory("towcable-worker"), backend, interval.controls,
+        self.pool = context.Pool(workers, _start_worker, (fmu.factory("towcable-worker"), backend, interval.controls,
                                                       interval.signals, interval.steps, interval.u.copy()))
 
     def integrate(self, batches: list[Batch], sensitivities: bool = True) -> IntervalBatch:
@@ -143,17 +148,18 @@ class ThreadIntegrator:
     def __init__(self, interval: Interval, workers: int):
         fmu = interval.fmu
         extra = [fmu.factory("towcable-thread")() for _ in range(workers - 1)]
-        self.intervals = [interval] + [type(interval)(f, interval.controls, interval.signals, interval.steps,
-                                                      interval.u.copy()) for f in extra]
+        self.intervals = [interval] + [type(interval)(instance, interval.controls, interval.signals, interval.steps,
+                                                      interval.u.copy()) for instance in extra]
         self.pool = ThreadPoolExecutor(workers, thread_name_prefix="towcable-interval")
 
     def integrate(self, batches: list[Batch], sensitivities: bool = True) -> IntervalBatch:
         blocks = _blocks(batches, len(self.intervals))
-        futures = [self.pool.submit(_integrate, iv, block, sensitivities) for iv, block in zip(self.intervals, blocks)]
+        futures = [self.pool.submit(_integrate, interval, block, sensitivities)
+                   for interval, block in zip(self.intervals, blocks)]
         wait(futures)  # a block that fails is raised once every instance is idle: the next call reuses them
         return IntervalBatch.concatenate([f.result() for f in futures])
 
     def close(self) -> None:
         self.pool.shutdown()
-        for iv in self.intervals[1:]:
-            iv.fmu.close()
+        for interval in self.intervals[1:]:
+            interval.fmu.close()

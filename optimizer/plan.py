@@ -201,10 +201,10 @@ class Plan:
             "controls": list(self.controls),
         }
         if self.point is not None:
-            pt = self.point
-            out.update({"z": pt.z.tolist(), "lambda": pt.multipliers_g.tolist(), "zl": pt.multipliers_lower.tolist(),
-                        "zu": pt.multipliers_upper.tolist()})
-            out["shape"].update({"n": pt.n, "m": pt.m, "hessian": pt.hessian})
+            point = self.point
+            out.update({"z": point.z.tolist(), "lambda": point.multipliers_g.tolist(),
+                        "zl": point.multipliers_lower.tolist(), "zu": point.multipliers_upper.tolist()})
+            out["shape"].update({"n": point.n, "m": point.m, "hessian": point.hessian})
         return out
 
     @classmethod
@@ -227,13 +227,15 @@ BOUND_DUALS = ("state_lower", "state_upper", "control_lower", "control_upper", "
 
 
 def _ahead(earlier: np.ndarray, later: np.ndarray, ratio: float) -> np.ndarray:
+    """later moved on by ratio times the step from earlier to it."""
     return later + ratio * (later - earlier)
 
 
 def _same_nlp(earlier: Plan, later: Plan) -> bool:
     """Whether two plans solved NLPs of one shape: controls, meshes, multipliers."""
-    a, b = earlier.point, later.point
-    if a is None or b is None or (a.n, a.m) != (b.n, b.m) or earlier.intervals != later.intervals \
+    first, second = earlier.point, later.point
+    if first is None or second is None or (first.n, first.m) != (second.n, second.m) \
+            or earlier.intervals != later.intervals \
             or (earlier.control_kind, earlier.controls) != (later.control_kind, later.controls):
         return False
     for pe, pl in zip(earlier.phases, later.phases):
@@ -259,10 +261,11 @@ def secant(earlier: Plan, later: Plan, ratio: float) -> Plan | None:
         raise ValueError(f"secant: ratio = {ratio!r}: must be a finite number (the next step over the last)")
     if not _same_nlp(earlier, later):
         return None
-    a, b = earlier.point, later.point
-    point = replace(b, z=_ahead(a.z, b.z, ratio), multipliers_g=_ahead(a.multipliers_g, b.multipliers_g, ratio),
-                    multipliers_lower=np.maximum(_ahead(a.multipliers_lower, b.multipliers_lower, ratio), 0.0),
-                    multipliers_upper=np.maximum(_ahead(a.multipliers_upper, b.multipliers_upper, ratio), 0.0))
+    first, second = earlier.point, later.point
+    point = replace(second, z=_ahead(first.z, second.z, ratio),
+                    multipliers_g=_ahead(first.multipliers_g, second.multipliers_g, ratio),
+                    multipliers_lower=np.maximum(_ahead(first.multipliers_lower, second.multipliers_lower, ratio), 0.0),
+                    multipliers_upper=np.maximum(_ahead(first.multipliers_upper, second.multipliers_upper, ratio), 0.0))
 
     def duals(de: PhaseDuals | None, dl: PhaseDuals | None) -> PhaseDuals | None:
         if dl is None:

@@ -12,16 +12,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from towcable.fmi.instance import Jacobian
 
-@dataclass
+
+@dataclass(frozen=True, eq=False)
 class IntervalResult:
+    """One interval's end state, signals at every step end, and their sensitivities."""
+
     x_end: np.ndarray  # (nx,)
     dx_end: np.ndarray  # (nx, nx + 2 nc + 1): d x_end / d (x0, u_a, u_b, h)
     signals: np.ndarray  # (steps + 1, ns): signals at every step end, the interval's ends included
     dsignals: np.ndarray  # (steps + 1, ns, nx + 2 nc + 1)
 
 
-@dataclass
+@dataclass(frozen=True, eq=False)
 class IntervalBatch:
     """Many intervals' results, stacked along a first axis; the sensitivities are None
     when they were not asked for."""
@@ -33,11 +37,15 @@ class IntervalBatch:
 
     @classmethod
     def concatenate(cls, parts: list["IntervalBatch"]) -> "IntervalBatch":
-        def cat(name):
-            arrays = [getattr(p, name) for p in parts]
+        def stacked(name):
+            arrays = [getattr(part, name) for part in parts]
             return None if arrays[0] is None else np.concatenate(arrays)
 
-        return cls(cat("x_end"), cat("dx_end"), cat("signals"), cat("dsignals"))
+        return cls(stacked("x_end"), stacked("dx_end"), stacked("signals"), stacked("dsignals"))
+
+
+RK4_WEIGHTS = (1.0, 2.0, 2.0, 1.0)  # of the four stages' slopes, over 6
+RK4_NODES = (0.0, 0.5, 0.5, 1.0)  # where in the step each stage is evaluated, over the step
 
 
 class Interval:
@@ -58,11 +66,13 @@ class Interval:
         self.control_index = [fmu.input_names.index(c) for c in controls]
         self.u = np.zeros(fmu.nu) if inputs is None else np.array(inputs, dtype=float)
 
-    def _eval(self, x: np.ndarray, uc: np.ndarray, need_signals: bool):
+    def _jacobian(self, x: np.ndarray, uc: np.ndarray, with_signals: bool) -> Jacobian:
+        """The model's derivatives at x with the controls at uc, and their Jacobians wrt x
+        and the controls; with_signals: also the signals' values and Jacobians."""
         self.u[self.control_index] = uc
-        if need_signals:
+        if with_signals:
             return self.fmu.jacobian(x, self.u, inputs=self.controls, outputs=self.signals)
-        return (*self.fmu.jacobian(x, self.u, inputs=self.controls), None, None, None)
+        return self.fmu.jacobian(x, self.u, inputs=self.controls)
 
     def _control_seed(self, tau: float) -> np.ndarray:
         """d u(tau) / d (x0, u_a, u_b, h): (nc, nz)."""
@@ -83,51 +93,48 @@ class Interval:
         X = np.zeros((nx, nz))
         X[:, :nx] = np.eye(nx)
         ns = len(self.signals)
-        sig = np.zeros((M + 1, ns))
-        dsig = np.zeros((M + 1, ns, nz))
-        weights = (1.0, 2.0, 2.0, 1.0)
-        cs = (0.0, 0.5, 0.5, 1.0)
+        signals = np.zeros((M + 1, ns))
+        dsignals = np.zeros((M + 1, ns, nz))
         for j in range(M):
             tau0 = j / M
             taus = (tau0, tau0 + 0.5 / M, tau0 + 0.5 / M, tau0 + 1.0 / M)
             k_prev, dk_prev = None, None
             ksum = np.zeros(nx)
             dksum = np.zeros((nx, nz))
-            for s in range(4):
-                tau = taus[s]
+            for stage in range(4):
+                tau = taus[stage]
                 uc = u_a * (1.0 - tau) + u_b * tau
-                if s == 0:
-                    xs, dXs = x, X
+                if stage == 0:
+                    x_stage, dx_stage = x, X
                 else:
-                    xs = x + cs[s] * dt * k_prev
-                    dXs = X + cs[s] * (dt * dk_prev + np.outer(k_prev, ddt))
-                want = s == 0 and ns > 0
-                f, A, B, y, C, D = self._eval(xs, uc, want)
+                    x_stage = x + RK4_NODES[stage] * dt * k_prev
+                    dx_stage = X + RK4_NODES[stage] * (dt * dk_prev + np.outer(k_prev, ddt))
+                want = stage == 0 and ns > 0
+                jacobian = self._jacobian(x_stage, uc, want)
                 seed = self._control_seed(tau)
                 if want:
-                    sig[j] = y
-                    dsig[j] = C @ dXs + D @ seed
-                dk = A @ dXs + B @ seed
-                ksum += weights[s] * f
-                dksum += weights[s] * dk
-                k_prev, dk_prev = f, dk
+                    signals[j] = jacobian.y
+                    dsignals[j] = jacobian.C @ dx_stage + jacobian.D @ seed
+                dk = jacobian.A @ dx_stage + jacobian.B @ seed
+                ksum += RK4_WEIGHTS[stage] * jacobian.dx
+                dksum += RK4_WEIGHTS[stage] * dk
+                k_prev, dk_prev = jacobian.dx, dk
             x = x + dt / 6.0 * ksum
             X = X + dt / 6.0 * dksum + np.outer(ksum / 6.0, ddt)
         if ns:
-            _, _, _, y, C, D = self._eval(x, u_b, True)
-            sig[M] = y
-            dsig[M] = C @ X + D @ self._control_seed(1.0)
-        return IntervalResult(x, X, sig, dsig)
+            jacobian = self._jacobian(x, u_b, True)
+            signals[M] = jacobian.y
+            dsignals[M] = jacobian.C @ X + jacobian.D @ self._control_seed(1.0)
+        return IntervalResult(x, X, signals, dsignals)
 
     def integrate_batch(self, x0: np.ndarray, u_a: np.ndarray, u_b: np.ndarray, h: np.ndarray,
                         sensitivities: bool = True) -> IntervalBatch:
         """Intervals i from x0[i] with controls from u_a[i] to u_b[i] (rows), for h[i]."""
         parts = [self.integrate(x, a, b, t) for x, a, b, t in zip(x0, u_a, u_b, h)]
-        out = IntervalBatch(np.array([r.x_end for r in parts]), np.array([r.dx_end for r in parts]),
-                            np.array([r.signals for r in parts]), np.array([r.dsignals for r in parts]))
-        if not sensitivities:
-            out.dx_end = out.dsignals = None
-        return out
+        return IntervalBatch(np.array([r.x_end for r in parts]),
+                             np.array([r.dx_end for r in parts]) if sensitivities else None,
+                             np.array([r.signals for r in parts]),
+                             np.array([r.dsignals for r in parts]) if sensitivities else None)
 
     def signals_batch(self, x: np.ndarray, uc: np.ndarray, derivatives: bool = True):
         """signals_at for every row of x (n, nx) and uc (n, nc): y (n, ns) and, when
@@ -143,8 +150,8 @@ class Interval:
         """The signals at state x with controls uc, and their Jacobians wrt x and the controls."""
         if not self.signals:
             return np.zeros(0), np.zeros((0, self.nx)), np.zeros((0, self.nc))
-        _, _, _, y, C, D = self._eval(x, np.atleast_1d(uc), True)
-        return y, C, D
+        jacobian = self._jacobian(x, np.atleast_1d(uc), True)
+        return jacobian.y, jacobian.C, jacobian.D
 
     def ends(self, x0: np.ndarray, u_a: np.ndarray, u_b: np.ndarray, h: np.ndarray,
              steps: int) -> tuple[np.ndarray, np.ndarray]:

@@ -12,10 +12,12 @@ from typing import Callable
 import numpy as np
 
 from towcable.fmi import FMUDiscard
-from towcable.optimizer.nlp import IterationRecord, SolveResult, solve
+from towcable.optimizer.ipopt_options import IPOPTOptions
+from towcable.optimizer.nlp import IterationRecord, SolveResult, solve_nlp
 from towcable.optimizer.plan import Plan
-from towcable.optimizer.problem import HESSIANS, OCP, Discretisation
+from towcable.optimizer.problem import OCP, Discretisation
 from towcable.optimizer.transcription import Transcription
+from towcable.optimizer.warm_start import WarmStart
 
 # RK4 is stable for |dt lambda| up to about 2.8 on the imaginary axis; the margin covers
 # modes that speed up along the path (e.g. a shortened reeled link).
@@ -23,38 +25,8 @@ STABLE_DT_LAMBDA = 1.5
 
 # With hessian "auto", a pass on the cost's Hessian that has not converged after this many
 # iterations is taken as one where the constraints' curvature matters, and goes on on
-# L-BFGS. Warm steps of the terrain study up to h_t = 80 m and re-plans converge within it.
+# L-BFGS; warm steps and re-plans where that curvature is small converge within it.
 COST_HESSIAN_ITERATIONS = 25
-
-
-@dataclass(frozen=True)
-class IPOPTOptions:
-    tolerance: float = 1e-7
-    max_iterations: int = 300  # over every refinement pass
-    max_wall_s: float = math.inf  # over every refinement pass
-    lbfgs_history: int = 6
-    hessian: str = "auto"  # "auto" or one of optimizer.problem.HESSIANS; see hessian_for()
-    constraint_tolerance: float = 1e-4  # IPOPT's constr_viol_tol: the largest constraint violation, unscaled
-    # further IPOPT options by IPOPT's own names, set after the project's (so they win), e.g.
-    # (("print_timing_statistics", "yes"), ("output_file", "ipopt.txt"))
-    extra: tuple[tuple[str, str | int | float], ...] = ()
-
-    def __post_init__(self):
-        if self.hessian not in ("auto", *HESSIANS):
-            raise ValueError(f"hessian = {self.hessian!r}: allowed values are {', '.join(('auto', *HESSIANS))}")
-        if not isinstance(self.extra, (tuple, list)) or not all(map(_is_ipopt_option, self.extra)):
-            raise ValueError(f"extra = {self.extra!r}: give (name, value) pairs, the name a str and the value a "
-                             "str, an int or a finite float")
-        object.__setattr__(self, "extra", tuple(tuple(o) for o in self.extra))
-
-
-def _is_ipopt_option(o) -> bool:
-    """Whether o is a (name, value) pair IPOPT could take: a str name, a str, int or finite float value."""
-    if not (isinstance(o, (tuple, list)) and len(o) == 2 and isinstance(o[0], str)):
-        return False
-    value = o[1]
-    return isinstance(value, str) or (isinstance(value, (int, float)) and not isinstance(value, bool)
-                                      and math.isfinite(value))
 
 
 @dataclass(frozen=True)
@@ -97,7 +69,7 @@ def initial_steps(ocp: OCP, disc: Discretisation) -> int:
     model = ocp.model
     model.set_tunable(ocp.phases[0].tunables)
     longest = max(ph.duration_guess * disc.fractions(p).max() for p, ph in enumerate(ocp.phases))
-    fastest = float(np.max(np.abs(np.linalg.eigvals(model.jacobian(ocp.x_initial, ocp.input_vector())[1]))))
+    fastest = float(np.max(np.abs(np.linalg.eigvals(model.jacobian(ocp.x_initial, ocp.input_vector()).A))))
     dt = min(disc.max_step_s, STABLE_DT_LAMBDA / fastest) if fastest > 0 else disc.max_step_s
     return max(2, math.ceil(longest / dt))
 
@@ -118,14 +90,14 @@ def starting_steps(ocp: OCP, disc: Discretisation, start: Plan | None) -> int:
     return steps
 
 
-def _integration_error(tr: Transcription, res: SolveResult, disc: Discretisation) -> float:
+def _integration_error(transcription: Transcription, result: SolveResult, disc: Discretisation) -> float:
     """The step-doubling estimate at a solution; infinite where the point cannot be integrated."""
     if not disc.error_signals:
         return 0.0
-    if not res.converged:
+    if not result.converged:
         return math.nan
     try:
-        return tr.integration_error(res.z)
+        return transcription.integration_error(result.z)
     except FMUDiscard:
         return math.inf
 
@@ -133,9 +105,9 @@ def _integration_error(tr: Transcription, res: SolveResult, disc: Discretisation
 def hessian_for(options: IPOPTOptions, ocp: OCP, start: Plan | None) -> str:
     """The Hessian a solve starts with. "auto": the cost's exact Hessian wherever the cost
     gives its curvature (fewer and cheaper iterations than IPOPT's L-BFGS while the
-    constraints' curvature it leaves out is small: the paper's cases up to h_t = 80 m and
-    the re-plans; solve_ocp hands over to L-BFGS where it is not), except from a
-    plan whose own solve ended on L-BFGS: a neighbour of a problem that needed it."""
+    constraints' curvature it leaves out is small; solve_ocp hands over to L-BFGS where it
+    is not), except from a plan whose own solve ended on L-BFGS: a neighbour of a problem
+    that needed it."""
     if options.hessian != "auto":
         return options.hessian
     if start is not None and start.point is not None and start.point.hessian == "lbfgs":
@@ -154,7 +126,22 @@ def _staged(on_iteration: Callable[[IterationRecord], None] | None,
     """on_iteration, handed each record with its stage's name."""
     if on_iteration is None:
         return None
-    return lambda rec: on_iteration(dataclasses.replace(rec, stage=name))
+    return lambda record: on_iteration(dataclasses.replace(record, stage=name))
+
+
+def _hands_over(trial: bool, result: SolveResult, iterations: int, options: IPOPTOptions) -> bool:
+    """Whether a trial pass on the cost's Hessian goes on on L-BFGS: it ended unsolved, not
+    stopped by the user or the wall-time cap, with iterations left."""
+    return (trial and not result.converged and not result.interrupted and not result.timed_out
+            and iterations < options.max_iterations)
+
+
+def _steps_final(result: SolveResult, disc: Discretisation, steps: int, error: float, iterations: int,
+                 options: IPOPTOptions) -> bool:
+    """Whether a pass ends the solve: unsolved, on fixed or the most RK4 steps, within the
+    integration tolerance, or out of iterations."""
+    return bool(not result.converged or disc.steps_per_interval or 2 * steps > disc.max_steps
+                or error <= disc.integration_tolerance or iterations >= options.max_iterations)
 
 
 def solve_ocp(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptions(), start: Plan | None = None,
@@ -172,43 +159,39 @@ def solve_ocp(ocp: OCP, disc: Discretisation, options: IPOPTOptions = IPOPTOptio
     t0 = time.perf_counter()
     started = t0 if started is None else started
     steps = starting_steps(ocp, disc, start)
-    tr = Transcription(ocp, disc, steps)
+    transcription = Transcription(ocp, disc, steps)
     hessian = hessian_for(options, ocp, start)
     try:
-        z0, warm = tr.point_from(start) if start is not None else (tr.guess(), None)
+        z0, warm = transcription.point_from(start) if start is not None else (transcription.guess(), None)
         iterations, stages = 0, []
         while True:
             if on_pass:
-                on_pass(tr)
+                on_pass(transcription)
             name = stage_name(stage, disc, hessian, steps)
             cap = max(1, options.max_iterations - iterations)
             trial = options.hessian == "auto" and hessian == "cost"  # on L-BFGS if it fails or is slow
             if trial:
                 cap = min(cap, COST_HESSIAN_ITERATIONS)
-            res = solve(tr, z0, options.tolerance, cap, options.lbfgs_history, _staged(on_iteration, name), warm=warm,
-                        max_wall_s=options.max_wall_s, started=started, hessian=hessian, stop_when_slow=trial,
-                        constraint_tolerance=options.constraint_tolerance, extra_options=options.extra)
-            iterations += res.iterations
-            stages.append(SolveStage(name, res.iterations))
-            if trial and not res.converged and not res.interrupted and not res.timed_out \
-                    and iterations < options.max_iterations:
+            result = solve_nlp(transcription, z0, dataclasses.replace(options, max_iterations=cap, hessian=hessian),
+                           _staged(on_iteration, name), warm=warm, started=started, stop_when_slow=trial)
+            iterations += result.iterations
+            stages.append(SolveStage(name, result.iterations))
+            if _hands_over(trial, result, iterations, options):
                 hessian = "lbfgs"
-                if res.history and res.history[-1].inf_pr <= res.history[0].inf_pr:  # went no worse: go on from it
-                    z0, warm = res.z, {"lambda": res.multipliers_g, "zl": res.multipliers_lower,
-                                       "zu": res.multipliers_upper}
+                if result.history and result.history[-1].inf_pr <= result.history[0].inf_pr:  # no worse: go on from it
+                    z0, warm = result.z, WarmStart.of(result)
                 continue
-            error = _integration_error(tr, res, disc)
-            if (not res.converged or disc.steps_per_interval or 2 * steps > disc.max_steps
-                    or error <= disc.integration_tolerance or iterations >= options.max_iterations):
+            error = _integration_error(transcription, result, disc)
+            if _steps_final(result, disc, steps, error, iterations, options):
                 break
             steps *= 2
-            solved = tr.plan(res.z, res)
-            tr.close()
-            tr = Transcription(ocp, disc, steps)
-            z0, warm = tr.point_from(solved)  # primal and dual, onto the finer internal points
-        res.iterations = iterations
-        res.wall_s = time.perf_counter() - t0
-        return OCPResult(tr.plan(res.z, res), tr.objective(res.z), res, steps, error, tr.n, tr.m, dict(tr.timing),
-                         hessian, tuple(stages))
+            solved = transcription.plan(result.z, result)
+            transcription.close()
+            transcription = Transcription(ocp, disc, steps)
+            z0, warm = transcription.point_from(solved)  # primal and dual, onto the finer internal points
+        result.iterations = iterations
+        result.wall_s = time.perf_counter() - t0
+        return OCPResult(transcription.plan(result.z, result), transcription.objective(result.z), result, steps, error,
+                         transcription.n, transcription.m, dict(transcription.timing), hessian, tuple(stages))
     finally:
-        tr.close()
+        transcription.close()

@@ -29,8 +29,7 @@ def transcription(backend: str, differences: bool = False) -> Transcription:
 
 
 def evaluated(tr: Transcription, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    tr.evaluate(z)
-    g, jac = tr.g.copy(), tr.jac.copy()
+    g, jac = tr.constraints(z).copy(), tr.jacobian(z).copy()
     tr.close()
     tr.ocp.model.close()
     return g, jac
@@ -39,8 +38,9 @@ def evaluated(tr: Transcription, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]
 def perturbed_guess(tr: Transcription) -> np.ndarray:
     z = tr.guess()
     rng = np.random.default_rng(3)
-    z[tr.n_nodes * tr.nx:tr.T0] = rng.uniform(-1.0, 1.0, tr.T0 - tr.n_nodes * tr.nx)
-    z[tr.nx:tr.n_nodes * tr.nx] *= 1.0 + 1e-3 * rng.standard_normal(tr.n_nodes * tr.nx - tr.nx)
+    controls = tr.layout.control_block
+    z[controls] = rng.uniform(-1.0, 1.0, controls.stop - controls.start)
+    z[tr.layout.states:controls.start] *= 1.0 + 1e-3 * rng.standard_normal(controls.start - tr.layout.states)
     return z
 
 
@@ -79,11 +79,9 @@ def test_compiled_kernel_reports_a_point_outside_the_domain(fmu_path):
 def test_constraint_values_without_sensitivities_are_those_computed_with_them(backend):
     tr = transcription(backend)
     z = perturbed_guess(tr)
-    tr.evaluate(z, derivatives=False)
-    values_only = tr.g.copy()
-    assert not tr.jac.any()
-    tr.evaluate(z)
-    assert np.array_equal(tr.g, values_only) and tr.jac.any()
+    values_only = tr.constraints(z, derivatives=False).copy()
+    assert not tr.evaluation.jacobian.any()
+    assert np.array_equal(tr.constraints(z), values_only) and tr.jacobian(z).any()
     tr.close()
     tr.ocp.model.close()
 

@@ -15,8 +15,8 @@ def test_state_and_input_jacobians_match_central_differences(cable, n):
     for _ in range(3):
         x = random_state(rng, n, fmu.x0)
         u = rng.uniform(-1, 1, 3)
-        f, A, B = fmu.jacobian(x, u)
-        J = np.hstack([A, B])
+        jac = fmu.jacobian(x, u)
+        f, J = jac.dx, np.hstack([jac.A, jac.B])
         z = np.concatenate([x, u])
         for k in range(len(z)):
             h = 1e-6 * max(1.0, abs(z[k]))
@@ -57,8 +57,8 @@ def test_jacobian_vector_product_is_one_directional_call(cable):
     x = random_state(rng, 6, fmu.x0)
     u = rng.uniform(-1, 1, 3)
     dx, du = rng.normal(size=fmu.nx), rng.normal(size=3)
-    _, A, B = fmu.jacobian(x, u)
-    assert fmu.jvp(x, u, dx, du) == pytest.approx(A @ dx + B @ du, rel=1e-12, abs=1e-12)
+    jac = fmu.jacobian(x, u)
+    assert fmu.jvp(x, u, dx, du) == pytest.approx(jac.A @ dx + jac.B @ du, rel=1e-12, abs=1e-12)
 
 
 def test_declared_dependencies_cover_every_nonzero_partial(cable):

@@ -70,17 +70,34 @@ def test_unusable_parameters_or_start_values_are_an_error(fmu_path, values, mess
     assert type(e.value) is FMUError
 
 
+def _call(fmu, function: str, *args) -> None:
+    """One fmi2 function called on the instance through the public route, its status checked."""
+    fmu.check(function, fmu.c_function(function)(fmu.component, *args))
+
+
 def test_misuse_is_an_error_and_puts_the_instance_in_the_error_state(cable):
     fmu = cable(6)
     with pytest.raises(FMUError, match="value reference 99999 does not exist") as e:
-        fmu._call("fmi2GetReal", (c_uint * 1)(99999), 1, (c_double * 1)())
+        _call(fmu, "fmi2GetReal", (c_uint * 1)(99999), 1, (c_double * 1)())
     assert type(e.value) is FMUError
     with pytest.raises(FMUError, match="fmi2SetContinuousStates: not allowed when the instance is in the error state"):
         fmu.derivatives(fmu.x0, np.zeros(3))
     fmu.initialize()
     with pytest.raises(FMUError, match="expected 18 derivatives, got 17") as e:
-        fmu._call("fmi2GetDerivatives", (c_double * 17)(), 17)
+        _call(fmu, "fmi2GetDerivatives", (c_double * 17)(), 17)
     assert type(e.value) is FMUError
+
+
+def test_the_c_functions_are_typed_and_act_on_the_instance(cable):
+    """c_function gives the FMU's functions with fmpy's argument types (a Python float is
+    a time), acting on the instance its methods act on."""
+    fmu = cable(6)
+    x, u = fmu.x0.copy(), np.array([0.5, 0.0, 0.0])
+    expected = fmu.derivatives(x, u)
+    _call(fmu, "fmi2SetTime", 1.5)
+    xdot = (c_double * fmu.nx)()
+    _call(fmu, "fmi2GetDerivatives", xdot, fmu.nx)
+    assert np.array_equal(np.array(xdot), expected)
 
 
 def test_outputs_along_points_are_the_pointwise_outputs_and_a_refused_point_is_named(cable):

@@ -22,25 +22,28 @@ from towcable.fmi import FMUError, FMUInstance
 from towcable.fmu_build import build_fmu, build_model_fmu
 from towcable.fmu_build.build import CABLE_PROBE
 from towcable.fmu_build.package import ModelSources, build
+from towcable.model import VariableTable
 from towcable.model.cable_fmu import CableFMU
 
 N = 6
 # The last commit whose FMU evaluates the model once for every directional derivative.
 ONE_EVALUATION_PER_DIRECTION = "1a52ca24bd09207f7c0b992ef06d64b7726f39ba"
+# today's equations: cable.c and the files it includes
+EQUATIONS = ("cable.c", "cable_equations.inc", "cable.h", "cable_loads.h", "damped_newton.h", "dense_lu.h", "dual.h")
 SPRING_MASS = Path(__file__).parent / "models" / "spring_mass"
 
 
 @pytest.fixture(scope="module")
 def reference_path(tmp_path_factory):
     """The cable FMU for N links with the FMI glue of ONE_EVALUATION_PER_DIRECTION around
-    today's equations (cable.c, cable.h, cable_loads.h, dense_lu.h, dual.h): what the cache must reproduce."""
+    today's equations (EQUATIONS): what the cache must reproduce."""
     folder = tmp_path_factory.mktemp("one_evaluation_per_direction")
-    names = ("cable.c", "cable_adapter.c", "fmi2.c", "cable.h", "cable_loads.h", "dense_lu.h", "dual.h",
-             "fmi2_adapter.h", "variables.toml")
-    equations = ("cable.c", "cable.h", "cable_loads.h", "dense_lu.h", "dual.h")
+    compiled = ("cable.c", "cable_adapter.c", "fmi2.c")
+    included = (*(f for f in EQUATIONS if f not in compiled), "fmi2_adapter.h")
+    names = (*compiled, *included, "variables.toml")
     commit = ONE_EVALUATION_PER_DIRECTION
     for name in names:
-        if name in equations:
+        if name in EQUATIONS:
             (folder / name).write_bytes((model.SOURCE_DIR / name).read_bytes())
             continue
         r = subprocess.run(["git", "-C", str(model.SOURCE_DIR), "show", f"{commit}:model/{name}"], capture_output=True,
@@ -50,9 +53,11 @@ def reference_path(tmp_path_factory):
         older = r.stdout.decode()
         if name == "cable_adapter.c":  # the parameters its table does not know (the capture mass) are 0
             older = older.replace("    p->n = TABLE_N;", "    *p = (CableParams){0};\n    p->n = TABLE_N;", 1)
+        if name == "variables.toml":  # today's equations size their arrays by the table's max_n
+            older = older.replace("[model]\n", f"[model]\nmax_n = {VariableTable(N).max_n}\n", 1)
         (folder / name).write_text(older)
     sources = ModelSources(c_name="cable", table_path=folder / "variables.toml",
-                           c_files=tuple(folder / f for f in names[:3]), h_files=tuple(folder / f for f in names[3:8]),
+                           c_files=tuple(folder / f for f in compiled), h_files=tuple(folder / f for f in included),
                            n=N, settings=("start_at_equilibrium",))  # that commit's adapter settings
     older = {k: v for k, v in CABLE_PROBE.parameters.items() if k != "m_capture"}  # its table has no capture
     return build(sources, "TowCableOneEvaluationPerDirection", dataclasses.replace(CABLE_PROBE, parameters=older))

@@ -2,6 +2,7 @@
 restores its state, and rebuilds from the sources it carries."""
 
 import ctypes
+import re
 import shutil
 import zipfile
 from pathlib import Path
@@ -12,7 +13,7 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.build import build_platform_binary
 from fmpy.validation import validate_fmu
 
-from towcable.fmu_build import build_fmu
+from towcable.fmu_build import build_elastic_fmu, build_fmu
 from towcable.fmu_build.build import CABLE_PROBE, FIRST_GUESS_THETA, cable_initialization, cable_sources
 from towcable.fmu_build.package import CFLAGS, PROBE_CFLAGS, derived_data
 from towcable.model.cable_fmu import CableFMU
@@ -38,6 +39,17 @@ def test_fmu_validates_and_declares_its_capabilities(fmu_path, n):
         files = set(z.namelist())
     assert {"sources/cable.c", "sources/fmi2.c", "sources/towcable_variables.h"} <= files
     assert any(f.startswith("binaries/linux64/") for f in files)
+
+
+@pytest.mark.parametrize("build", [build_fmu, build_elastic_fmu])
+def test_the_fmu_carries_every_file_its_sources_include(build):
+    """Every file a source in sources/ includes by "name" is there too (FMI's headers among
+    them): the sources alone rebuild the FMU."""
+    with zipfile.ZipFile(build(2)) as z:
+        sources = {Path(f).name: z.read(f).decode() for f in z.namelist() if f.startswith("sources/")}
+    for name, text in sources.items():
+        for included in re.findall(r'^\s*#\s*include\s+"([^"]+)"', text, re.MULTILINE):
+            assert included in sources, f"{name} includes {included}, which the FMU does not carry"
 
 
 def test_build_is_skipped_when_nothing_changed(fmu_path):

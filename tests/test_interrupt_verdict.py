@@ -6,6 +6,7 @@ import os
 import signal
 
 from towcable import cli, report
+from towcable.optimizer.ipopt_status import IPOPTStatus
 
 
 def test_a_solve_interrupted_after_a_verified_pass_says_interrupted_and_exits_130(monkeypatch, tmp_path, capsys):
@@ -23,6 +24,6 @@ def test_a_solve_interrupted_after_a_verified_pass_says_interrupted_and_exits_13
     printed = capsys.readouterr().out
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert len(starts) == 2 and summary["status"] == "interrupted"
-    assert summary["ipopt_status"] in (0, 1)  # the plan it stands on converged, in the pass before
+    assert IPOPTStatus(summary["ipopt_status"]).solved  # the plan it stands on converged, in the pass before
     assert code == 130
     assert "INTERRUPTED" in printed and "\nVERIFIED" not in printed

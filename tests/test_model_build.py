@@ -3,6 +3,7 @@ validates and computes what its equations say; and a variable table that disagre
 with the model's C layout stops the build, naming the mismatch."""
 
 import shutil
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,7 @@ from fmpy.validation import validate_fmu
 from towcable import model
 from towcable.fmi import FMUError, FMUInstance
 from towcable.fmu_build import BuildError, build_model_fmu
+from towcable.model import VariableTable
 
 SPRING_MASS = Path(__file__).parent / "models" / "spring_mass"
 OUTPUTS = ["speed", "energy", "vx_kicked"]
@@ -70,8 +72,8 @@ def test_directional_derivatives_match_central_differences(instance):
     h = 1e-6
     for _ in range(5):
         x, u = rng.uniform(-2.0, 2.0, 4), rng.uniform(-10.0, 10.0, 3)
-        _, A, B, _, C, D = instance.jacobian(x, u, outputs=OUTPUTS)
-        exact = np.hstack([np.vstack([A, C]), np.vstack([B, D])])
+        jac = instance.jacobian(x, u, outputs=OUTPUTS)
+        exact = np.hstack([np.vstack([jac.A, jac.C]), np.vstack([jac.B, jac.D])])
         z = np.concatenate([x, u])
         for j in range(len(z)):
             e = np.zeros(len(z))
@@ -148,3 +150,19 @@ def test_a_model_that_does_not_compile_names_the_file_and_the_compilers_message(
     message = str(e.value)
     assert message.startswith("compiling the model failed") and "cable.c" in message
     assert "a line that stops the compiler" in message
+
+
+def test_the_c_models_capacities_are_the_tables(fmu_path):
+    """The most links and the wind table's size, written once in variables.toml, size the C
+    model's arrays (through the generated towcable_sizes.h) and state its limits."""
+    table = VariableTable(2)
+    with zipfile.ZipFile(fmu_path(2)) as z:
+        sizes = z.read("sources/towcable_sizes.h").decode()
+        binary = next(z.read(f) for f in z.namelist() if f.startswith("binaries/"))
+    assert f"#define TABLE_MAX_N {table.max_n} " in sizes
+    assert f"#define TABLE_SIZE_wind_table_x {table.array_size('wind_table_x')}\n" in sizes
+    assert f"n: the number of links must be in [1, {table.max_n}]".encode() in binary
+    assert f"wind_table_n: must be in [0, {table.array_size('wind_table_x')}]".encode() in binary
+    with pytest.raises(ValueError, match=rf"the number of links must be in \[1, {table.max_n}\]"):
+        VariableTable(table.max_n + 1)
+    assert VariableTable(2, model.ELASTIC_TABLE_PATH).max_n == table.max_n  # its parameters' table's

@@ -133,9 +133,10 @@ def kicked_ocp(fmu: FMUInstance) -> OCP:
 def test_jump_map_of_state_and_control_has_the_exact_jacobian(spring_mass):
     tr = Transcription(kicked_ocp(spring_mass), Discretisation((3, 3), steps_per_interval=4), 4)
     z = tr.guess()
-    z[tr.n_nodes * tr.nx:tr.T0] = np.random.default_rng(3).uniform(-1.0, 1.0, tr.T0 - tr.n_nodes * tr.nx)
+    controls = tr.layout.control_block
+    z[controls] = np.random.default_rng(3).uniform(-1.0, 1.0, controls.stop - controls.start)
     J, fd, _, _ = derivatives_and_differences(tr, z)
-    for c in range(tr.nx, tr.n):
+    for c in range(tr.layout.states, tr.n):
         assert np.linalg.norm(J[:, c] - fd[:, c]) <= 1e-7 * max(np.linalg.norm(fd[:, c]), 1e-6), f"column {c}"
     tr.close()
 

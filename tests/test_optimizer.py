@@ -14,7 +14,7 @@ import towcable.fmu_build
 from nlp_checks import derivatives_and_differences
 from towcable.model.cable_fmu import CableFMU
 from towcable.optimizer import nlp
-from towcable.optimizer.nlp import IterationRecord, converging_linearly, solve
+from towcable.optimizer.nlp import IterationRecord, converging_linearly, solve_nlp
 from towcable.fmi import FMUDiscard
 from towcable.optimizer.parallel import Batch, ProcessIntegrator, ThreadIntegrator
 from towcable.optimizer.plan import PhasePlan, Plan
@@ -59,9 +59,10 @@ def test_nlp_gradient_and_constraint_jacobian_match_finite_differences(control, 
     assert len(tr.ocp.phases[0].event) == (3 if capture == "limited" else 0)
     rng = np.random.default_rng(0)
     z = tr.guess()
-    z[tr.n_nodes * tr.nx:tr.T0] = rng.uniform(-0.5, 0.5, tr.T0 - tr.n_nodes * tr.nx)
+    controls = tr.layout.control_block
+    z[controls] = rng.uniform(-0.5, 0.5, controls.stop - controls.start)
     J, fd, grad, fd_grad = derivatives_and_differences(tr, z)
-    for c in range(tr.nx, tr.n):  # the initial node is fixed
+    for c in range(tr.layout.states, tr.n):  # the initial node is fixed
         assert np.linalg.norm(J[:, c] - fd[:, c]) <= 1e-6 * max(np.linalg.norm(fd[:, c]), 1e-6), f"column {c}"
         assert grad[c] == pytest.approx(fd_grad[c], rel=1e-6, abs=1e-9)
     close(tr)
@@ -72,7 +73,8 @@ def test_cost_hessian_matches_finite_differences_of_the_gradient(control, mesh):
     tr = transcription({"cable.n_links": 2, "cable.link_length": 300.0, "cable.l1_initial": 300.0,
                         "solver.intervals_per_phase": 3, "solver.control": control, "solver.workers": 1}, mesh=mesh)
     z = tr.guess()
-    z[tr.n_nodes * tr.nx:tr.T0] = np.random.default_rng(1).uniform(-0.5, 0.5, tr.T0 - tr.n_nodes * tr.nx)
+    controls = tr.layout.control_block
+    z[controls] = np.random.default_rng(1).uniform(-0.5, 0.5, controls.stop - controls.start)
     rows, cols = tr.hessian_structure()
     assert np.all(rows >= cols)
     H = np.zeros((tr.n, tr.n))
@@ -102,7 +104,7 @@ def test_reel_double_integrator_reaches_the_closed_form_optimum(fmu_path, mesh):
                                       Constraint("l1_dot", ["l1_dot"], lambda y: (y[:, 0], np.ones_like(y)))])
         tr = Transcription(OCP(model=fmu, controls=("u_reel",), x_initial=x0, phases=[phase]),
                            Discretisation((4,), mesh=mesh), 2)
-        res = solve(tr, tr.guess(), tolerance=1e-10)
+        res = solve_nlp(tr, tr.guess(), IPOPTOptions(tolerance=1e-10, hessian="cost"))
         assert res.converged
         assert tr.objective(res.z) == pytest.approx(12 * D ** 2 / T ** 3, rel=1e-7)
         plan = tr.plan(res.z)
@@ -124,18 +126,18 @@ def test_paper_scenario_converges_and_verifies(paper_run, height):
     run = paper_run(height)
     out = run.summary
     assert run.verified and run.status == "converged"
-    assert max(out["miss_m"]) < 0.1
-    assert out["min_clearance_m"] >= 0.99
-    assert len(out["event_times"]) == 2 and out["event_times"][0] < out["event_times"][1]
+    assert max(out.miss_m) < 0.1
+    assert out.min_clearance_m >= 0.99
+    assert len(out.event_times) == 2 and out.event_times[0] < out.event_times[1]
     for key in ("J", "iterations", "wall_s", "peak_tension_N", "max_deflection_m"):
-        assert math.isfinite(out[key])
+        assert math.isfinite(getattr(out, key))
     if height == 0.0:
-        assert out["max_deflection_m"] == pytest.approx(73.0, abs=3.0)  # paper: about 73 m
+        assert out.max_deflection_m == pytest.approx(73.0, abs=3.0)  # paper: about 73 m
 
 
 def test_piecewise_constant_control_plan_verifies():
     run = towcable.solve(towcable.load_scenario("paper", {"solver.control": "constant"}))
-    assert run.verified and max(run.summary["miss_m"]) < 0.1
+    assert run.verified and max(run.summary.miss_m) < 0.1
     assert all(len(ph.u) == ph.intervals for ph in run.plan.phases)
 
 
@@ -154,9 +156,9 @@ def test_warm_step_on_the_cost_hessian_reaches_the_l_bfgs_optimum_in_fewer_itera
     auto = towcable.solve(s, warm_start=neighbour)
     lbfgs = towcable.solve(s.replace({"solver.hessian": "lbfgs"}), warm_start=neighbour)
     assert auto.verified and lbfgs.verified
-    assert auto.summary["hessian"] == "cost" and lbfgs.summary["hessian"] == "lbfgs"
+    assert auto.summary.hessian == "cost" and lbfgs.summary.hessian == "lbfgs"
     assert auto.J == pytest.approx(lbfgs.J, rel=1e-8)
-    assert auto.summary["iterations"] < lbfgs.summary["iterations"]
+    assert auto.summary.iterations < lbfgs.summary.iterations
 
 
 @pytest.mark.slow
@@ -169,7 +171,7 @@ def test_cost_hessian_that_cannot_converge_hands_over_to_l_bfgs(paper_run):
     cost = towcable.solve(s.replace({"solver.hessian": "cost"}), warm_start=paper_run(0.0).plan)
     auto = towcable.solve(s, warm_start=paper_run(0.0).plan)
     assert not cost.verified and cost.status == "failed"
-    assert auto.verified and auto.summary["hessian"] == "lbfgs"
+    assert auto.verified and auto.summary.hessian == "lbfgs"
     assert auto.J == pytest.approx(2118.012546491, rel=1e-6)
 
 
@@ -205,10 +207,10 @@ def test_a_solve_stops_when_one_more_iteration_as_long_as_the_last_would_pass_it
     ends = [3.0, 6.5, 7.0, 9.5]  # four iterations after the callbacks were made at 0: when each ended
     clock = iter([0.0, *(t for end in ends for t in (end, end))])  # an iteration reads the clock twice
     monkeypatch.setattr(nlp.time, "perf_counter", lambda: next(clock))
-    cb = nlp._Callbacks(None, None, deadline=10.0)
-    going = [cb.intermediate(0, k, 1.0, 1.0, 1.0, 0.1, 0.0, 0.0, 1.0, 1.0, 0) for k in range(4)]
+    callbacks = nlp._Callbacks(None, None, deadline=10.0)
+    going = [callbacks.intermediate(0, k, 1.0, 1.0, 1.0, 0.1, 0.0, 0.0, 1.0, 1.0, 0) for k in range(4)]
     assert going == [True, True, True, False]  # 3 + 3 and 6.5 + 3.5 end by 10, 7 + 0.5 too; 9.5 + 2.5 would not
-    assert cb.timed_out
+    assert callbacks.timed_out
 
 
 def _primal_and_duals(plan: Plan) -> Plan:
@@ -225,13 +227,13 @@ def test_multipliers_as_functions_of_time_give_back_the_nlp_multipliers_on_the_s
         tr = Transcription(pickup_ocp(s, fmu), discretisation(s), run.plan.steps_per_interval)
         z, warm = tr.point_from(_primal_and_duals(run.plan))
         tr.close()
-    free = np.arange(tr.n) >= tr.nx  # node 0 is fixed: IPOPT takes it out of the problem
+    free = np.arange(tr.n) >= tr.layout.states  # node 0 is fixed: IPOPT takes it out of the problem
     bounds = np.abs(pt.multipliers_lower[free]).max(), np.abs(pt.multipliers_upper[free]).max()
     assert np.abs(pt.multipliers_g).max() > 1.0 and min(bounds) > 1e-3  # the reel-acceleration bound is active
     assert np.allclose(z, pt.z, rtol=1e-12, atol=1e-12)
-    assert np.allclose(warm["lambda"], pt.multipliers_g, rtol=1e-10, atol=1e-10)
-    assert np.allclose(warm["zl"][free], pt.multipliers_lower[free], rtol=1e-10, atol=1e-14)
-    assert np.allclose(warm["zu"][free], pt.multipliers_upper[free], rtol=1e-10, atol=1e-14)
+    assert np.allclose(warm.multipliers_g, pt.multipliers_g, rtol=1e-10, atol=1e-10)
+    assert np.allclose(warm.multipliers_lower[free], pt.multipliers_lower[free], rtol=1e-10, atol=1e-14)
+    assert np.allclose(warm.multipliers_upper[free], pt.multipliers_upper[free], rtol=1e-10, atol=1e-14)
 
 
 def test_plan_on_unequal_intervals_verifies_and_gives_back_its_multipliers(paper_run):
@@ -251,7 +253,7 @@ def test_plan_on_unequal_intervals_verifies_and_gives_back_its_multipliers(paper
     assert out.J == pytest.approx(run.J, rel=1e-3)
     check = resimulate(s, out.plan)
     assert check.verified and max(check.miss_m) < 0.1
-    assert np.allclose(warm["lambda"], out.plan.point.multipliers_g, rtol=1e-10, atol=1e-10)
+    assert np.allclose(warm.multipliers_g, out.plan.point.multipliers_g, rtol=1e-10, atol=1e-10)
 
 
 def test_multipliers_carried_to_a_mesh_twice_as_fine_approximate_its_own(paper_run):
@@ -265,14 +267,14 @@ def test_multipliers_carried_to_a_mesh_twice_as_fine_approximate_its_own(paper_r
         _, warm = tr.point_from(_primal_and_duals(run.plan))
         tr.close()
     own = fine.plan.point.multipliers_g
-    defects = tr.defect_g.ravel()
-    terminal = np.concatenate([np.arange(r, r + len(ph.terminal))
-                               for (r, *_), ph in zip(tr.terminal_rows, tr.ocp.phases)])
+    defects = tr.constraint_rows.defect_rows.ravel()
+    terminal = np.concatenate([np.arange(rows.first_row, rows.first_row + len(ph.terminal))
+                               for rows, ph in zip(tr.constraint_rows.terminal, tr.ocp.phases)])
     path = np.setdiff1d(np.arange(tr.m), np.concatenate([defects, terminal]))
     assert abs(own[path].sum()) > 1.0  # the terrain holds the tip up
-    assert warm["lambda"][path].sum() == pytest.approx(own[path].sum(), rel=1e-3)
-    assert np.linalg.norm(warm["lambda"][defects] - own[defects]) <= 0.1 * np.linalg.norm(own[defects])
-    assert warm["lambda"][terminal] == pytest.approx(own[terminal], rel=1e-3)
+    assert warm.multipliers_g[path].sum() == pytest.approx(own[path].sum(), rel=1e-3)
+    assert np.linalg.norm(warm.multipliers_g[defects] - own[defects]) <= 0.1 * np.linalg.norm(own[defects])
+    assert warm.multipliers_g[terminal] == pytest.approx(own[terminal], rel=1e-3)
 
 
 def test_rest_of_a_plan_keeps_the_multipliers_of_what_is_left(paper_run):
@@ -322,10 +324,13 @@ def test_a_replan_keeps_the_rk4_step_length_of_its_plan_so_its_multipliers_sit_o
         tr = Transcription(ocp, disc, starting_steps(ocp, disc, rest))
         _, warm = tr.point_from(rest)
         full = Transcription(pickup_ocp(s, fmu), disc, plan.steps_per_interval)
-        mine, theirs = tr.internal_rows[tr.N[0]:], full.internal_rows[full.N[0]:]  # the second phase's intervals
-        lam = np.concatenate([warm["lambda"][r:r + len(tr.ocp.path) * tr.n_internal] for r, *_ in mine])
-        own = np.concatenate([plan.point.multipliers_g[r:r + len(full.ocp.path) * full.n_internal]
-                              for r, *_ in theirs])
+        # the first internal row of each of the second phase's intervals
+        mine, theirs = [each.constraint_rows.interval_start[each.layout.intervals[0]:] + each.layout.states
+                        for each in (tr, full)]
+        lam = np.concatenate([warm.multipliers_g[r:r + len(tr.ocp.path) * tr.constraint_rows.internal_points]
+                              for r in mine])
+        own = np.concatenate([plan.point.multipliers_g[r:r + len(full.ocp.path) * full.constraint_rows.internal_points]
+                              for r in theirs])
         tr.close()
         full.close()
     assert np.abs(own).max() > 1.0  # the terrain holds the tip up there
@@ -362,11 +367,10 @@ def test_worker_threads_and_processes_give_the_serial_constraints_and_jacobian(b
                               "solver.backend": backend})
     assert isinstance(parallel.integrator, kind)
     z = serial.guess()
-    z[serial.n_nodes * serial.nx:serial.T0] = np.linspace(-1.0, 1.0, serial.T0 - serial.n_nodes * serial.nx)
-    serial.evaluate(z)
-    parallel.evaluate(z)
-    assert np.array_equal(serial.g, parallel.g)
-    assert np.array_equal(serial.jac, parallel.jac)
+    controls = serial.layout.control_block
+    z[controls] = np.linspace(-1.0, 1.0, controls.stop - controls.start)
+    assert np.array_equal(serial.constraints(z), parallel.constraints(z))
+    assert np.array_equal(serial.jacobian(z), parallel.jacobian(z))
     close(serial)
     close(parallel)
 
@@ -378,7 +382,7 @@ def test_worker_processes_close_their_fmu_instances(monkeypatch, tmp_path):
     tr = transcription({"terrain.height": 40.0, "solver.intervals_per_phase": 3, "solver.workers": 2,
                         "solver.backend": "python"})
     assert isinstance(tr.integrator, ProcessIntegrator)
-    tr.evaluate(tr.guess(), derivatives=False)
+    tr.constraints(tr.guess(), derivatives=False)
     assert len(list(tmp_path.glob("towcable-fmu-*"))) == 3  # the main instance's and the two workers'
     close(tr)
     assert list(tmp_path.glob("towcable-fmu-*")) == []

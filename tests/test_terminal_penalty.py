@@ -27,7 +27,8 @@ def soft_and_hard(cable, paper_run):
     disc = discretisation(run.scenario, intervals=4)
     trs = [Transcription(pickup_ocp(run.scenario, fmu, soft_first=soft), disc, 4) for soft in (True, False)]
     z, _ = trs[0].point_from(run.plan)
-    z[trs[0].node_slice(trs[0].node0[1])] *= 1.0 + 1e-3  # off the solution: the penalty's residuals are not zero
+    layout = trs[0].layout
+    z[layout.node_columns(int(layout.node_start[1]))] *= 1.0 + 1e-3  # off the solution: the penalties are not zero
     yield (*trs, z)
     for tr in trs:
         tr.close()
@@ -43,26 +44,28 @@ def test_the_first_phase_has_penalties_instead_of_terminal_constraints(soft_and_
 
 def test_the_penalised_cost_gradient_matches_central_differences(soft_and_hard):
     soft, _, z = soft_and_hard
-    penalties = sum(w * r * r for _, w, r, _ in soft._penalty_terms(z, False))
+    penalties = sum(term.weight * term.residual * term.residual for term in soft.cost.penalty_terms(z, False))
     assert penalties > 1.0  # the residuals matter at this point
     _, _, grad, fd_grad = derivatives_and_differences(soft, z)
-    assert grad[soft.nx:] == pytest.approx(fd_grad[soft.nx:], rel=1e-5, abs=1e-5 * np.abs(grad).max())
+    free = soft.layout.states  # the initial node is fixed
+    assert grad[free:] == pytest.approx(fd_grad[free:], rel=1e-5, abs=1e-5 * np.abs(grad).max())
 
 
 def test_the_penalties_add_their_gauss_newton_hessian(soft_and_hard):
     soft, hard, z = soft_and_hard
     extra = dense(soft, soft.cost_hessian(z)) - dense(hard, hard.cost_hessian(z))
-    zcols = np.array(soft.terminal_rows[0][3])
+    zcols = soft.constraint_rows.terminal[0].point.columns
     expected = np.zeros((soft.n, soft.n))
-    for k, (_, w, _, _) in enumerate(soft._penalty_terms(z, False)):
+    for k, term in enumerate(soft.cost.penalty_terms(z, False)):
         dr = np.zeros(len(zcols))
         for i, c in enumerate(zcols):
             h = 1e-6 * max(1.0, abs(z[c]))
             zp, zm = z.copy(), z.copy()
             zp[c] += h
             zm[c] -= h
-            dr[i] = (soft._penalty_terms(zp, False)[k][2] - soft._penalty_terms(zm, False)[k][2]) / (2 * h)
-        expected[np.ix_(zcols, zcols)] += 2 * w * np.outer(dr, dr)
+            dr[i] = (soft.cost.penalty_terms(zp, False)[k].residual
+                     - soft.cost.penalty_terms(zm, False)[k].residual) / (2 * h)
+        expected[np.ix_(zcols, zcols)] += 2 * term.weight * np.outer(dr, dr)
     assert extra == pytest.approx(expected, rel=1e-5, abs=1e-6 * np.abs(expected).max())
 
 

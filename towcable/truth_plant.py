@@ -25,6 +25,8 @@ from towcable.terrain import terrain_function
 RTOL = 1e-8  # CVode's relative tolerance; the absolute one is RTOL times each state's nominal value
 MAX_STEPS = 20_000  # CVode steps per output interval: far more than a sound flight takes
 TIP = ("x_tip", "h_tip", "vx_tip", "vh_tip")
+CVODE_CALLS = ("fmi2GetContinuousStates", "fmi2SetContinuousStates", "fmi2GetDerivatives", "fmi2SetTime",
+               "fmi2SetReal", "fmi2GetReal")  # the FMU's functions CVode's callbacks call
 
 
 @dataclass(frozen=True)
@@ -65,7 +67,8 @@ class TruthPlant:
                  "l1": s.cable.l1_initial, "l1_dot": 0.0}
         self.fmu = ElasticFMU(build_elastic_fmu(links), params, start)
         self._ground = terrain_function(s.terrain)
-        self._raw, self._c = self.fmu._raw, self.fmu._c
+        self._component = self.fmu.component
+        self._fmi2 = {name: self.fmu.c_function(name) for name in CVODE_CALLS}  # called directly: CVode's hot path
         self._vr_tip = (c_uint * 4)(*self.fmu.value_references(list(TIP)))
         self._vr_reel = (c_uint * 1)(*self.fmu.value_references(["u_reel"]))
         self._tip = (c_double * 4)()
@@ -84,27 +87,27 @@ class TruthPlant:
     # ------------------------------------------------------------ CVode's callbacks
 
     def _get_x(self, x, nx):
-        self.fmu.check("fmi2GetContinuousStates", self._raw["fmi2GetContinuousStates"](self._c, x, nx))
+        self.fmu.check("fmi2GetContinuousStates", self._fmi2["fmi2GetContinuousStates"](self._component, x, nx))
 
     def _set_x(self, x, nx):
-        self.fmu.check("fmi2SetContinuousStates", self._raw["fmi2SetContinuousStates"](self._c, x, nx))
+        self.fmu.check("fmi2SetContinuousStates", self._fmi2["fmi2SetContinuousStates"](self._component, x, nx))
 
     def _get_dx(self, dx, nx):
-        self.fmu.check("fmi2GetDerivatives", self._raw["fmi2GetDerivatives"](self._c, dx, nx))
+        self.fmu.check("fmi2GetDerivatives", self._fmi2["fmi2GetDerivatives"](self._component, dx, nx))
 
     def _get_nominals(self, x, nx):
         np.ctypeslib.as_array(x, (nx,))[:] = self.fmu.nominals
 
     def _set_time(self, t):
-        self.fmu.check("fmi2SetTime", self._raw["fmi2SetTime"](self._c, t))
+        self.fmu.check("fmi2SetTime", self._fmi2["fmi2SetTime"](self._component, t))
         self._set_input(t)
 
     def _set_input(self, t: float) -> None:
         self._u[0] = self.control(t)
-        self.fmu.check("fmi2SetReal", self._raw["fmi2SetReal"](self._c, self._vr_reel, 1, self._u))
+        self.fmu.check("fmi2SetReal", self._fmi2["fmi2SetReal"](self._component, self._vr_reel, 1, self._u))
 
     def _get_z(self, z, nz):
-        self.fmu.check("fmi2GetReal", self._raw["fmi2GetReal"](self._c, self._vr_tip, 4, self._tip))
+        self.fmu.check("fmi2GetReal", self._fmi2["fmi2GetReal"](self._component, self._vr_tip, 4, self._tip))
         x, h, vx, vh = self._tip
         z = np.ctypeslib.as_array(z, (nz,))
         if self.target < len(self.s.pickup):

@@ -12,11 +12,9 @@
 #include "elastic.h"
 #include "dual.h"
 #include "cable_loads.h"
-#include "dense_lu.h"
+#include "damped_newton.h"
 
 #include <math.h>
-#include <stdlib.h>
-#include <string.h>
 
 static inline dual d_asinh(dual a) { return d_chain(asinh(a.v), 1.0 / sqrt(1.0 + a.v * a.v), a); }
 
@@ -30,12 +28,12 @@ static dual tension_only(dual f)
 /* The potential of the rounded spring force on stiffness k at spring force f = k d:
  * (f^2 + f sqrt(f^2 + S^2) + S^2 asinh(f / S)) / (4 k), whose derivative by d is
  * tension_only(k d). */
-static dual spring_energy(dual f, dual k)
+static dual spring_energy(dual f, dual stiffness)
 {
     const double s = ELASTIC_SLACK_ROUNDING_N;
     dual root = d_sqrt(d_add(d_mul(f, f), d_const(s * s)));
     dual sum = d_add(d_add(d_mul(f, f), d_mul(f, root)), d_scale(d_asinh(d_scale(f, 1.0 / s)), s * s));
-    return d_div(sum, d_scale(k, 4.0));
+    return d_div(sum, d_scale(stiffness, 4.0));
 }
 
 /* The field's wind at x, linear between its points, zero beyond them. */
@@ -78,155 +76,176 @@ typedef struct {
     dual energy, power_external, power_damping;
 } Net;
 
-static CableStatus load_point(Net *k, int n, const double *x, const double *u, const double *dx, const double *du)
+static CableStatus load_point(Net *net, int n, const double *x, const double *u, const double *dx, const double *du)
 {
     int i;
-    k->n = n;
+    net->n = n;
     for (i = 0; i < ELASTIC_NX(n); i++) {
         if (!isfinite(x[i])) return CABLE_BAD_INPUT;
-        k->X[i] = d_const(x[i]);
-        k->X[i].t[0] = dx ? dx[i] : 0.0;
+        net->X[i] = d_const(x[i]);
+        net->X[i].t[0] = dx ? dx[i] : 0.0;
     }
     for (i = 0; i < ELASTIC_NU; i++) {
         if (!isfinite(u[i])) return CABLE_BAD_INPUT;
-        k->U[i] = d_const(u[i]);
-        k->U[i].t[0] = du ? du[i] : 0.0;
+        net->U[i] = d_const(u[i]);
+        net->U[i].t[0] = du ? du[i] : 0.0;
     }
     return x[ELASTIC_L1(n)] > 0.0 ? CABLE_OK : CABLE_BAD_INPUT;
 }
 
 /* Positions, velocities, the links' geometry and unstretched lengths, the masses. */
-static CableStatus geometry(const ElasticParams *p, Net *k)
+static CableStatus geometry(const ElasticParams *p, Net *net)
 {
-    const int n = k->n;
-    const dual *X = k->X;
+    const int n = net->n;
+    const dual *X = net->X;
     int j;
-    k->r[0] = v_make(X[ELASTIC_X_A], X[ELASTIC_H_A]);
-    k->v[0] = v_make(X[ELASTIC_VX_A], X[ELASTIC_VH_A]);
+    net->r[0] = v_make(X[ELASTIC_X_A], X[ELASTIC_H_A]);
+    net->v[0] = v_make(X[ELASTIC_VX_A], X[ELASTIC_VH_A]);
     for (j = 0; j < n; j++) {
-        k->r[j + 1] = v_make(X[ELASTIC_X + j], X[ELASTIC_H(n) + j]);
-        k->v[j + 1] = v_make(X[ELASTIC_VX(n) + j], X[ELASTIC_VH(n) + j]);
-        k->L[j] = j == 0 ? X[ELASTIC_L1(n)] : d_const(p->cable.l);
-        k->Ldot[j] = j == 0 ? X[ELASTIC_L1_DOT(n)] : d_const(0.0);
+        net->r[j + 1] = v_make(X[ELASTIC_X + j], X[ELASTIC_H(n) + j]);
+        net->v[j + 1] = v_make(X[ELASTIC_VX(n) + j], X[ELASTIC_VH(n) + j]);
+        net->L[j] = j == 0 ? X[ELASTIC_L1(n)] : d_const(p->cable.l);
+        net->Ldot[j] = j == 0 ? X[ELASTIC_L1_DOT(n)] : d_const(0.0);
     }
     for (j = 0; j < n; j++) {
-        dvec chord = v_sub(k->r[j], k->r[j + 1]);
-        k->s[j] = v_norm(chord);
-        if (!(k->s[j].v > 0.0)) return CABLE_SINGULAR; /* both ends of a link at one point */
-        k->e[j] = v_mul(chord, d_div(d_const(1.0), k->s[j]));
+        dvec chord = v_sub(net->r[j], net->r[j + 1]);
+        net->s[j] = v_norm(chord);
+        if (!(net->s[j].v > 0.0)) return CABLE_SINGULAR; /* both ends of a link at one point */
+        net->e[j] = v_mul(chord, d_div(d_const(1.0), net->s[j]));
     }
     for (j = 0; j <= n; j++)
-        k->va[j] = v_sub(cable_air_velocity(&p->cable, k->r[j], k->v[j]), field_at(&p->field, k->r[j].x));
-    cable_lumped_masses(&p->cable, n, k->L, k->m);
+        net->va[j] = v_sub(cable_air_velocity(&p->cable, net->r[j], net->v[j]), field_at(&p->field, net->r[j].x));
+    cable_lumped_masses(&p->cable, n, net->L, net->m);
     return CABLE_OK;
 }
 
 /* Each link's tension, and the energy it stores and dissipates. */
-static void tensions(const ElasticParams *p, Net *k)
+static void tensions(const ElasticParams *p, Net *net)
 {
     int j;
-    k->energy = d_const(0.0);
-    k->power_damping = d_const(0.0);
-    for (j = 0; j < k->n; j++) {
-        dual stiffness = d_div(d_const(p->EA), k->L[j]);
-        dual damping = d_scale(d_sqrt(d_mul(stiffness, k->m[j])), 2.0 * p->damping_ratio);
-        dual rate = d_sub(v_dot(k->e[j], v_sub(k->v[j], k->v[j + 1])), k->Ldot[j]);
+    net->energy = d_const(0.0);
+    net->power_damping = d_const(0.0);
+    for (j = 0; j < net->n; j++) {
+        dual stiffness = d_div(d_const(p->EA), net->L[j]);
+        dual damping = d_scale(d_sqrt(d_mul(stiffness, net->m[j])), 2.0 * p->damping_ratio);
+        dual rate = d_sub(v_dot(net->e[j], v_sub(net->v[j], net->v[j + 1])), net->Ldot[j]);
         dual spring, spring_only;
-        k->stretch[j] = d_sub(k->s[j], k->L[j]);
-        spring = d_mul(stiffness, k->stretch[j]);
-        k->T[j] = tension_only(d_add(spring, d_mul(damping, rate)));
+        net->stretch[j] = d_sub(net->s[j], net->L[j]);
+        spring = d_mul(stiffness, net->stretch[j]);
+        net->T[j] = tension_only(d_add(spring, d_mul(damping, rate)));
         spring_only = tension_only(spring);
-        k->energy = d_add(k->energy, spring_energy(spring, stiffness));
-        k->power_damping = d_add(k->power_damping, d_mul(d_sub(k->T[j], spring_only), rate));
+        net->energy = d_add(net->energy, spring_energy(spring, stiffness));
+        net->power_damping = d_add(net->power_damping, d_mul(d_sub(net->T[j], spring_only), rate));
     }
 }
 
 /* The accelerations by Newton's law, the energy of the masses and the external power. */
-static void motion(const ElasticParams *p, Net *k)
+static void motion(const ElasticParams *p, Net *net)
 {
-    const int n = k->n;
-    const dual *X = k->X, *U = k->U;
+    const int n = net->n;
+    const dual *X = net->X, *U = net->U;
     int j;
-    cable_external_forces(&p->cable, n, k->m, k->s, k->e, k->va, k->F, k->alpha);
-    k->power_external = d_mul(k->T[0], v_dot(k->e[0], k->v[0]));
+    cable_external_forces(&p->cable, n, net->m, net->s, net->e, net->va, net->F, net->alpha);
+    net->power_external = d_mul(net->T[0], v_dot(net->e[0], net->v[0]));
     for (j = 0; j < n; j++) {
-        dvec gravity = v_make(d_const(0.0), d_scale(k->m[j], -p->cable.g));
-        dvec f = v_add(k->F[j], v_mul(k->e[j], k->T[j]));
+        dvec gravity = v_make(d_const(0.0), d_scale(net->m[j], -p->cable.g));
+        dvec f = v_add(net->F[j], v_mul(net->e[j], net->T[j]));
         dvec a;
-        if (j + 1 < n) f = v_sub(f, v_mul(k->e[j + 1], k->T[j + 1]));
-        a = v_mul(f, d_div(d_const(1.0), k->m[j]));
-        k->xdot[ELASTIC_X + j] = k->v[j + 1].x;
-        k->xdot[ELASTIC_H(n) + j] = k->v[j + 1].h;
-        k->xdot[ELASTIC_VX(n) + j] = a.x;
-        k->xdot[ELASTIC_VH(n) + j] = a.h;
-        k->power_external = d_add(k->power_external, v_dot(v_sub(k->F[j], gravity), k->v[j + 1]));
-        k->energy = d_add(k->energy, d_mul(k->m[j], d_add(d_scale(v_dot(k->v[j + 1], k->v[j + 1]), 0.5),
-                                                           d_scale(k->r[j + 1].h, p->cable.g))));
+        if (j + 1 < n) f = v_sub(f, v_mul(net->e[j + 1], net->T[j + 1]));
+        a = v_mul(f, d_div(d_const(1.0), net->m[j]));
+        net->xdot[ELASTIC_X + j] = net->v[j + 1].x;
+        net->xdot[ELASTIC_H(n) + j] = net->v[j + 1].h;
+        net->xdot[ELASTIC_VX(n) + j] = a.x;
+        net->xdot[ELASTIC_VH(n) + j] = a.h;
+        net->power_external = d_add(net->power_external, v_dot(v_sub(net->F[j], gravity), net->v[j + 1]));
+        net->energy = d_add(net->energy, d_mul(net->m[j], d_add(d_scale(v_dot(net->v[j + 1], net->v[j + 1]), 0.5),
+                                                           d_scale(net->r[j + 1].h, p->cable.g))));
     }
-    k->xdot[ELASTIC_X_A] = X[ELASTIC_VX_A];
-    k->xdot[ELASTIC_H_A] = X[ELASTIC_VH_A];
-    k->xdot[ELASTIC_VX_A] = U[ELASTIC_AX_A];
-    k->xdot[ELASTIC_VH_A] = U[ELASTIC_AH_A];
-    k->xdot[ELASTIC_L1(n)] = X[ELASTIC_L1_DOT(n)];
-    k->xdot[ELASTIC_L1_DOT(n)] = U[ELASTIC_U_REEL];
+    net->xdot[ELASTIC_X_A] = X[ELASTIC_VX_A];
+    net->xdot[ELASTIC_H_A] = X[ELASTIC_VH_A];
+    net->xdot[ELASTIC_VX_A] = U[ELASTIC_AX_A];
+    net->xdot[ELASTIC_VH_A] = U[ELASTIC_AH_A];
+    net->xdot[ELASTIC_L1(n)] = X[ELASTIC_L1_DOT(n)];
+    net->xdot[ELASTIC_L1_DOT(n)] = U[ELASTIC_U_REEL];
 }
 
 static double part(dual a, int tangent) { return tangent ? a.t[0] : a.v; }
 
-static void store(const Net *k, int tangent, ElasticOutputs *y)
+static void store(const Net *net, int tangent, ElasticOutputs *y)
 {
-    const int n = k->n;
+    const int n = net->n;
     int i;
-    for (i = 0; i < ELASTIC_NX(n); i++) y->xdot[i] = part(k->xdot[i], tangent);
-    y->x_tip = part(k->r[n].x, tangent);
-    y->h_tip = part(k->r[n].h, tangent);
-    y->vx_tip = part(k->v[n].x, tangent);
-    y->vh_tip = part(k->v[n].h, tangent);
-    y->m_tip = part(k->m[n - 1], tangent);
-    y->tension = part(k->T[0], tangent);
+    for (i = 0; i < ELASTIC_NX(n); i++) y->xdot[i] = part(net->xdot[i], tangent);
+    y->x_tip = part(net->r[n].x, tangent);
+    y->h_tip = part(net->r[n].h, tangent);
+    y->vx_tip = part(net->v[n].x, tangent);
+    y->vh_tip = part(net->v[n].h, tangent);
+    y->m_tip = part(net->m[n - 1], tangent);
+    y->tension = part(net->T[0], tangent);
     for (i = 0; i < n; i++) {
-        y->tension_link[i] = part(k->T[i], tangent);
-        y->stretch[i] = part(k->stretch[i], tangent);
+        y->tension_link[i] = part(net->T[i], tangent);
+        y->stretch[i] = part(net->stretch[i], tangent);
     }
-    y->energy = part(k->energy, tangent);
-    y->power_external = part(k->power_external, tangent);
-    y->power_damping = part(k->power_damping, tangent);
+    y->energy = part(net->energy, tangent);
+    y->power_external = part(net->power_external, tangent);
+    y->power_damping = part(net->power_damping, tangent);
 }
 
 CableStatus elastic_eval(const ElasticParams *p, const double *x, const double *u, const double *dx,
                          const double *du, ElasticOutputs *y, ElasticOutputs *dy)
 {
-    Net k;
+    Net net;
     int i;
-    CableStatus status = load_point(&k, p->cable.n, x, u, dx, du);
-    if (status == CABLE_OK) status = geometry(p, &k);
+    CableStatus status = load_point(&net, p->cable.n, x, u, dx, du);
+    if (status == CABLE_OK) status = geometry(p, &net);
     if (status != CABLE_OK) return status;
-    tensions(p, &k);
-    motion(p, &k);
-    for (i = 0; i < ELASTIC_NX(k.n); i++)
-        if (!isfinite(k.xdot[i].v) || !isfinite(k.xdot[i].t[0])) return CABLE_BAD_INPUT;
-    if (y) store(&k, 0, y);
-    if (dy) store(&k, 1, dy);
+    tensions(p, &net);
+    motion(p, &net);
+    for (i = 0; i < ELASTIC_NX(net.n); i++)
+        if (!isfinite(net.xdot[i].v) || !isfinite(net.xdot[i].t[0])) return CABLE_BAD_INPUT;
+    if (y) store(&net, 0, y);
+    if (dy) store(&net, 1, dy);
     return CABLE_OK;
 }
 
-#define EQ_MAX (2 * CABLE_MAX_LINKS)
+/* The towed equilibrium as damped_newton's problem: the unknowns are the positions x[1..n],
+ * h[1..n] (states 4 .. 4 + 2n - 1) and the residuals their accelerations, at the
+ * parameters and the inputs u. */
+typedef struct {
+    const ElasticParams *p;
+    const double *u;
+} PositionProblem;
 
-/* The unknowns of the equilibrium: the positions x[1..n], h[1..n] (states 4 .. 4 + 2n - 1),
- * and the residual: their accelerations. */
-static double acceleration_residual(const ElasticParams *p, const double *x, const double *u, double *acc)
+static double acceleration_residual(const void *model, const double *x, double *acc)
 {
-    const int n = p->cable.n;
+    const PositionProblem *a = model;
+    const int n = a->p->cable.n;
     ElasticOutputs y;
     double worst = 0.0;
     int i;
-    if (elastic_eval(p, x, u, NULL, NULL, &y, NULL) != CABLE_OK) return INFINITY;
+    if (elastic_eval(a->p, x, a->u, NULL, NULL, &y, NULL) != CABLE_OK) return INFINITY;
     for (i = 0; i < 2 * n; i++) {
         acc[i] = y.xdot[ELASTIC_VX(n) + i];
         if (fabs(acc[i]) > worst) worst = fabs(acc[i]);
     }
     return worst;
 }
+
+static int acceleration_derivative(const void *model, const double *x, const double *dx, double *dacc)
+{
+    const PositionProblem *a = model;
+    const int n = a->p->cable.n;
+    ElasticOutputs y, dy;
+    int i;
+    if (elastic_eval(a->p, x, a->u, dx, NULL, &y, &dy) != CABLE_OK) return 0;
+    for (i = 0; i < 2 * n; i++) dacc[i] = dy.xdot[ELASTIC_VX(n) + i];
+    return 1;
+}
+
+/* The elastic model's tolerances on max |a|, m/s^2: it steps on to round-off level and has
+ * converged below accept_residual. */
+static const NewtonTolerances POSITION_TOLERANCES = {.max_steps = 100, .stop_residual = 1e-10,
+                                                     .accept_residual = 1e-6};
 
 /* The rigid-link equilibrium as the first guess: the links' angles from the positions in
  * x, solved by the rigid model (cable.h) for the unstretched lengths, its masses placed
@@ -263,48 +282,22 @@ static CableStatus rigid_guess(const ElasticParams *p, double *x, const double *
 CableStatus elastic_equilibrium(const ElasticParams *p, double *x, const double *u, int *iterations,
                                 double *residual)
 {
-    double (*J)[EQ_MAX] = malloc(sizeof(double[EQ_MAX][EQ_MAX]));
-    const int n = p->cable.n, nx = ELASTIC_NX(n), m = 2 * n;
-    double acc[EQ_MAX], step[EQ_MAX], trial[ELASTIC_MAX_NX], seed[ELASTIC_MAX_NX] = {0};
-    ElasticOutputs y, dy;
-    int it, i, j;
-    double res;
+    const int n = p->cable.n;
+    const PositionProblem model = {p, u};
+    const NewtonProblem problem = {acceleration_residual, acceleration_derivative, &model, ELASTIC_NX(n), ELASTIC_X,
+                                   2 * n};
+    CableStatus status;
+    int j;
     for (j = 0; j < n; j++) {
         x[ELASTIC_VX(n) + j] = x[ELASTIC_VX_A];
         x[ELASTIC_VH(n) + j] = x[ELASTIC_VH_A];
     }
-    CableStatus status = rigid_guess(p, x, u);
-    res = acceleration_residual(p, x, u, acc);
-    *iterations = 0;
-    *residual = res;
-    if (!J) return CABLE_NO_CONVERGENCE;
-    if (status == CABLE_OK && !isfinite(res)) status = CABLE_BAD_INPUT;
-    for (it = 0; status == CABLE_OK && it < 100 && res > 1e-10; it++) {
-        for (j = 0; j < m && status == CABLE_OK; j++) {
-            seed[ELASTIC_X + j] = 1.0;
-            if (elastic_eval(p, x, u, seed, NULL, &y, &dy) != CABLE_OK) status = CABLE_BAD_INPUT;
-            seed[ELASTIC_X + j] = 0.0;
-            for (i = 0; i < m; i++) J[i][j] = dy.xdot[ELASTIC_VX(n) + i];
-        }
-        for (i = 0; i < m; i++) step[i] = -acc[i];
-        if (status != CABLE_OK || !dense_lu_solve(m, EQ_MAX, &J[0][0], step)) {
-            if (status == CABLE_OK) status = CABLE_SINGULAR;
-            break;
-        }
-        double lambda = 1.0, res_trial = INFINITY;
-        for (; lambda > 1e-6; lambda *= 0.5) {
-            memcpy(trial, x, sizeof(double) * nx);
-            for (j = 0; j < m; j++) trial[ELASTIC_X + j] += lambda * step[j];
-            res_trial = acceleration_residual(p, trial, u, acc);
-            if (res_trial < res) break;
-        }
-        if (!(res_trial < res)) break; /* no further decrease: at round-off level */
-        memcpy(x, trial, sizeof(double) * nx);
-        res = res_trial;
+    status = rigid_guess(p, x, u);
+    if (status != CABLE_OK) {
+        double acc[2 * CABLE_MAX_LINKS];
+        *iterations = 0;
+        *residual = acceleration_residual(&model, x, acc);
+        return status;
     }
-    free(J);
-    *iterations = it;
-    *residual = res;
-    if (status != CABLE_OK) return status;
-    return res < 1e-6 ? CABLE_OK : CABLE_NO_CONVERGENCE;
+    return cable_status_of_newton(damped_newton(&problem, &POSITION_TOLERANCES, x, iterations, residual));
 }

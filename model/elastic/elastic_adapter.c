@@ -54,22 +54,11 @@ static AdapterStatus outside_domain(CableStatus s, const Values *v, char *messag
     return ADAPTER_DISCARD;
 }
 
-AdapterStatus adapter_evaluate(Values *v, double t, double *tangent, char message[ADAPTER_MESSAGE_SIZE])
-{
-    ElasticParams p;
-    ElasticOutputs y, dy;
-    CableStatus s;
-    (void)t; /* autonomous */
-    load_params(v, &p);
-    if (tangent)
-        s = elastic_eval(&p, &v->r[VR_STATES], &v->r[VR_INPUTS], &tangent[VR_STATES], &tangent[VR_INPUTS], &y, &dy);
-    else
-        s = elastic_eval(&p, &v->r[VR_STATES], &v->r[VR_INPUTS], NULL, NULL, &y, NULL);
-    if (s != CABLE_OK) return outside_domain(s, v, message);
-    fields_store(v->r, ELASTIC_OUTPUTS, &y);
-    if (tangent) fields_store(tangent, ELASTIC_OUTPUTS, &dy);
-    return ADAPTER_OK;
-}
+#define MODEL_PARAMS ElasticParams
+#define MODEL_OUTPUTS ElasticOutputs
+#define MODEL_EVAL elastic_eval
+#define MODEL_OUTPUT_FIELDS ELASTIC_OUTPUTS
+#include "adapter_evaluate.inc"
 
 /* The Jacobian column by column: one evaluation along each known. */
 size_t adapter_jacobian_workspace(void) { return 0; }
