@@ -15,6 +15,7 @@ import numpy as np
 
 from towcable import load_scenario
 from towcable.actual_wind import ActualWind
+from towcable.flight_summary import FlightSummary
 from towcable.guidance import GuidanceOptions, fly
 
 CASES = (("+10 m/s gust (eq 68)", ActualWind(gust=10.0)), ("-10 m/s gust (eq 68)", ActualWind(gust=-10.0)),
@@ -25,12 +26,13 @@ def load() -> str:
     return "load average " + ", ".join(f"{v:.2f}" for v in os.getloadavg())
 
 
-def row(label: str, loop: str, sm: dict) -> str:
-    misses = ", ".join(f"{m:.3f}" for m in sm["miss_m"])
-    captured = "both" if all(sm["captured"]) else f"{sum(sm['captured'])}/{len(sm['captured'])}"
-    return (f"{label:<24} {loop:<8} {captured:>8} {misses:>16} {str(sm['ground_strike']):>7} "
-            f"{sm['min_clearance_m']:>9.2f} {sm['J_flown']:>9.1f} {sm['replans']:>4} {sm['replan_failures']:>4} "
-            f"{sm['wall_s']:>7.1f}")
+def row(label: str, loop: str, summary: FlightSummary) -> str:
+    misses = ", ".join(f"{m:.3f}" for m in summary.miss_m)
+    captured = summary.captured
+    both = "both" if all(captured) else f"{sum(captured)}/{len(captured)}"
+    return (f"{label:<24} {loop:<8} {both:>8} {misses:>16} {str(summary.ground_strike):>7} "
+            f"{summary.min_clearance_m:>9.2f} {summary.J_flown:>9.1f} {summary.replans:>4} "
+            f"{summary.replan_failures:>4} {summary.wall_s:>7.1f}")
 
 
 def main() -> None:

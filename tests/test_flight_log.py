@@ -1,8 +1,9 @@
 """A flight's log: every message valid against its schema (the scene against Foxglove's),
-written as the flight goes so that a flight cut off keeps what it wrote, and replayed from
-the log alone."""
+the flight summary's and the re-plan's schemas the records' own fields, written as the
+flight goes so that a flight cut off keeps what it wrote, and replayed from the log alone."""
 
 import json
+from dataclasses import fields
 from pathlib import Path
 
 import jsonschema
@@ -12,7 +13,9 @@ import towcable
 from towcable import runlog
 from towcable.actual_wind import ActualWind
 from towcable.flight_log import FlightLog, read_flight
-from towcable.guidance import GuidanceOptions, fly
+from towcable.flight_summary import FlightSummary
+from towcable.guidance import FlightResult, GuidanceOptions, fly
+from towcable.replan import Replan, ReplanOutcome
 from towcable.replay import replay
 from towcable.scenario import Scenario
 
@@ -44,10 +47,31 @@ def test_every_flight_message_validates_against_its_schema_and_foxglove_scene_up
     assert log.state == "complete"
 
 
+def test_the_flight_summary_schema_has_the_summary_s_fields_all_required():
+    schema = json.loads(runlog.schema_text(runlog.TOPICS["/flight/summary"]))
+    names = [f.name for f in fields(FlightSummary)]
+    assert list(schema["properties"]) == names and schema["required"] == names
+
+
+def test_the_replan_schema_has_the_record_s_fields_and_the_recorded_outcomes():
+    schema = json.loads(runlog.schema_text(runlog.TOPICS["/flight/replan"]))
+    assert set(schema["properties"]) == {f.name for f in fields(Replan)}
+    assert schema["properties"]["outcome"]["enum"] == [o.value for o in ReplanOutcome if o != ReplanOutcome.COMMITTED]
+
+
+def test_a_flight_summary_round_trips_through_json_and_the_result_through_its_dict(logged_flight):
+    _, result = logged_flight
+    written = json.loads(json.dumps(runlog.json_safe(result.summary.to_dict())))
+    assert FlightSummary.from_dict(written).to_dict() == written
+    again = FlightResult.from_dict(result.to_dict())
+    assert again.summary == result.summary and again.options == result.options
+    assert [r.outcome for r in again.replans] == [r.outcome for r in result.replans]
+
+
 def test_a_flight_read_back_from_its_log_is_the_flight(logged_flight):
     path, result = logged_flight
     _, back = read_flight(path)
-    assert {k: v for k, v in back.summary.items() if k != "log"} == runlog.json_safe(result.summary)
+    assert back.summary.to_dict() == runlog.json_safe(result.summary.to_dict())
     assert set(back.trajectory) == set(result.trajectory)
     for name, values in result.trajectory.items():
         assert back.trajectory[name] == pytest.approx(values, rel=1e-12, abs=1e-12), name
@@ -61,7 +85,7 @@ def test_a_flight_cut_off_keeps_its_re_plans_and_replays(logged_flight, tmp_path
     data = path.read_bytes()
     cut.write_bytes(data[: int(len(data) * 0.6)])
     log, back = read_flight(cut)
-    assert log.state == "truncated" and not back.summary
+    assert log.state == "truncated" and back.summary is None and not back.all_captured
     assert 0 < len(back.replans) <= len(result.replans)
     assert [r.t_s for r in back.replans] == [r.t_s for r in result.replans[:len(back.replans)]]
     _, figures = replay(cut, tmp_path / "figures")

@@ -1,6 +1,7 @@
-"""The guidance loop: its rules (a failed re-plan keeps the flown plan, a plan takes over
-only after its wall time, the fallback flies the closest plan) with the planner's solves
-stood in for, and guided flights through a gust the planner does not know."""
+"""The guidance loop: its rules (a failed re-plan keeps the flown plan and says why, a plan
+takes over only after its wall time, the fallback flies the closest plan) with the planner's
+solves stood in for by an injected planner, and guided flights through a gust the planner
+does not know."""
 
 import gc
 import math
@@ -11,11 +12,13 @@ import numpy as np
 import pytest
 
 import towcable
-import towcable.guidance as guidance
 from towcable.actual_wind import ActualWind
 from towcable.fmi import FMUError
-from towcable.guidance import GuidanceOptions, fly
+from towcable.guidance import FlightResult, GuidanceOptions, fly
+from towcable.guidance_options import END_GAME_EVERY_S
 from towcable.optimizer.plan import PhasePlan, Plan
+from towcable.planner import FMUPlanner
+from towcable.replan import END_GAME_S, Replan, ReplanOutcome
 from towcable.scenario import Scenario
 
 
@@ -39,40 +42,73 @@ def answer(plan: Plan | None, converged: bool = True, inf_pr: float = 0.0):
                                                                     status_message="stood in", history=[record]))
 
 
+class StoodIn:
+    """A planner whose solves after the first plan's are `respond(call, start, soft)`, the
+    rest the FMU planner's; with no setup time and no least solve, every attempt is made,
+    whatever the machine's load leaves of its budget."""
+
+    setup_s = 0.0
+    min_solve_s = -math.inf
+
+    def __init__(self, real: FMUPlanner, respond):
+        self.real, self.respond = real, respond
+        self.calls: list[bool] = []  # each solve's soft
+        self.closes = 0
+
+    @property
+    def state_names(self) -> list[str]:
+        return self.real.state_names
+
+    def remaining(self, *args, **kwargs):
+        return self.real.remaining(*args, **kwargs)
+
+    def tip_motion(self, x, mass):
+        return self.real.tip_motion(x, mass)
+
+    def predict(self, *args):
+        return self.real.predict(*args)
+
+    def solve(self, s, x, start, iterations, max_wall_s, soft=False):
+        self.calls.append(soft)
+        if len(self.calls) == 1:
+            return self.real.solve(s, x, start, iterations, max_wall_s, soft)
+        return self.respond(len(self.calls), start, soft)
+
+    def close(self) -> None:
+        self.closes += 1
+
+
 @pytest.fixture
-def stood_in(monkeypatch):
-    """Replaces every solve after the first plan's by `respond(call, start, soft)`; every
-    attempt is made, whatever the machine's load leaves of its budget."""
-    monkeypatch.setattr(guidance, "MIN_SOLVE_S", -math.inf)
-    monkeypatch.setattr(guidance, "SETUP_S", 0.0)
+def stood_in(one_pickup):
+    """A StoodIn planner of the one-pickup scenario answering by `respond`, closed after the test."""
+    made, defaults = [], GuidanceOptions()  # the FMU planner fly makes by default
 
-    def install(respond):
-        real, calls = guidance._Planner.solve, []
-
-        def solve(self, s, x, start, iterations, max_wall_s, soft=False):
-            calls.append(soft)
-            if len(calls) == 1:
-                return real(self, s, x, start, iterations, max_wall_s, soft)
-            return respond(len(calls), start, soft)
-
-        monkeypatch.setattr(guidance._Planner, "solve", solve)
-        return calls
-    return install
+    def planner(respond) -> StoodIn:
+        made.append(StoodIn(FMUPlanner(one_pickup, defaults.replan_intervals, defaults.u_reel_max_mps2), respond))
+        return made[-1]
+    yield planner
+    for p in made:
+        p.real.close()
 
 
-def test_a_re_plan_that_fails_keeps_the_flown_plan(one_pickup, stood_in):
+def test_a_re_plan_that_fails_keeps_the_flown_plan_and_says_why(one_pickup, stood_in):
     options = GuidanceOptions(truth_links=6)
     open_loop = fly(one_pickup, ActualWind(gust=5.0), GuidanceOptions(truth_links=6, open_loop=True))
 
     def fail(call, start, soft):
         raise FMUError("stood in: the solve fails")
-    calls = stood_in(fail)
-    guided = fly(one_pickup, ActualWind(gust=5.0), options)
-    assert len(calls) > guided.summary["replans"]  # every re-plan tried its solves
-    assert guided.summary["replans"] > 10 and guided.summary["replan_failures"] == guided.summary["replans"]
-    assert all(r.takes_over_s is None for r in guided.replans)
+    planner = stood_in(fail)
+    guided = fly(one_pickup, ActualWind(gust=5.0), options, planner=planner)
+    assert len(planner.calls) > guided.summary.replans  # every re-plan tried its solves
+    assert guided.summary.replans > 10 and guided.summary.replan_failures == guided.summary.replans
+    assert all(r.takes_over_s is None and r.outcome is ReplanOutcome.FAILED for r in guided.replans)
+    assert {r.errors for r in guided.replans} == {("hard attempt: FMUError: stood in: the solve fails",
+                                                   "fallback attempt: FMUError: stood in: the solve fails")}
+    assert [Replan.from_dict(r.to_dict()) for r in guided.replans] == list(guided.replans)
+    assert guided.replans[0].to_dict()["outcome"] == "failed" and type(guided.replans[0].to_dict()["outcome"]) is str
     assert guided.trajectory["u_reel"] == pytest.approx(open_loop.trajectory["u_reel"], abs=1e-12)
-    assert guided.summary["miss_m"] == pytest.approx(open_loop.summary["miss_m"], abs=1e-9)
+    assert guided.summary.miss_m == pytest.approx(open_loop.summary.miss_m, abs=1e-9)
+    assert planner.closes == 0  # a planner given to the flight stays its giver's
 
 
 def test_the_garbage_collector_is_off_while_a_re_plan_solves_and_on_again_after(one_pickup, stood_in):
@@ -83,9 +119,9 @@ def test_the_garbage_collector_is_off_while_a_re_plan_solves_and_on_again_after(
     def record(call, start, soft):
         seen.append(gc.isenabled())
         raise FMUError("stood in: the solve fails")
-    stood_in(record)
+    planner = stood_in(record)
     assert gc.isenabled()
-    fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6))
+    fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6), planner=planner)
     assert len(seen) > 10 and not any(seen)
     assert gc.isenabled()
 
@@ -98,8 +134,7 @@ def test_a_plan_takes_over_only_after_its_wall_time(one_pickup, stood_in):
             raise FMUError("stood in: no more plans")
         time.sleep(delay)
         return answer(constant(start, 0.1 * call))
-    stood_in(slow)
-    flight = fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6))
+    flight = fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6), planner=stood_in(slow))
     taken = [r for r in flight.replans if r.takes_over_s is not None]
     assert len(taken) == 3
     t, u = np.array(flight.trajectory["time"]), np.array(flight.trajectory["u_reel"])
@@ -120,8 +155,8 @@ def test_with_latency_timing_a_plan_takes_over_after_the_latency_whatever_its_wa
             raise FMUError("stood in: no more plans")
         time.sleep(0.3)  # more than the latency: on this machine the plan would come late
         return answer(constant(start, 0.1 * call))
-    stood_in(slow)
-    flight = fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6, replan_timing="latency"))
+    flight = fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6, replan_timing="latency"),
+                 planner=stood_in(slow))
     taken = [r for r in flight.replans if r.takes_over_s is not None]
     assert len(taken) == 3 and all(r.wall_s >= 0.3 for r in taken)
     assert [r.takes_over_s - r.t_s for r in taken] == pytest.approx([0.25] * 3, abs=1e-12)
@@ -141,21 +176,20 @@ def test_a_re_plan_stopped_short_starts_the_next_from_where_it_stopped(one_picku
         res = answer(constant(start, 0.7), False)
         res.ipopt.history = progressed if call == 2 else progressed[::-1]
         return res
-    stood_in(short)
-    flight = fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6))
+    flight = fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6), planner=stood_in(short))
     assert [r.outcome for r in flight.replans[:2]] == ["failed", "failed"]
     assert not np.allclose(starts[0], 0.7) and starts[2] == pytest.approx(0.7, abs=1e-12)
     assert not np.allclose(starts[4], 0.7)  # the second one went less feasible: the flown plan again
 
 
 def test_the_end_game_re_plans_at_its_own_cadence(one_pickup, stood_in):
-    stood_in(lambda call, start, soft: answer(start.shifted(-start.phases[0].t[0])))  # the flown plan again
-    flight = fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6, replan_timing="latency"))
+    again = stood_in(lambda call, start, soft: answer(start.shifted(-start.phases[0].t[0])))  # the flown plan
+    flight = fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6, replan_timing="latency"), planner=again)
     capture = flight.first_plan.event_times[0]
     t = np.array([r.t_s for r in flight.replans])
-    early, late = t[t < capture - guidance.END_GAME_S - 0.5], t[t > capture - guidance.END_GAME_S + 0.5]
+    early, late = t[t < capture - END_GAME_S - 0.5], t[t > capture - END_GAME_S + 0.5]
     assert len(late) > 10 and np.diff(early) == pytest.approx(0.5)
-    assert np.diff(late) == pytest.approx(guidance.END_GAME_EVERY_S)
+    assert np.diff(late) == pytest.approx(END_GAME_EVERY_S)
 
 
 def test_a_re_plan_that_cannot_meet_the_terminal_conditions_flies_the_closest_plan(one_pickup, stood_in):
@@ -163,10 +197,10 @@ def test_a_re_plan_that_cannot_meet_the_terminal_conditions_flies_the_closest_pl
         if call > 3:
             raise FMUError("stood in: no more plans")
         return answer(constant(start, 0.3), True) if soft else answer(None, False, inf_pr=1.0)
-    calls = stood_in(hard_fails)
-    flight = fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6))
-    assert flight.replans[0].outcome == "fallback"
-    assert calls[1:3] == [False, True]  # the hard problem first, then the penalised one
+    planner = stood_in(hard_fails)
+    flight = fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6), planner=planner)
+    assert flight.replans[0].outcome == "fallback" and flight.replans[0].outcome is ReplanOutcome.FALLBACK
+    assert planner.calls[1:3] == [False, True]  # the hard problem first, then the penalised one
     r = flight.replans[0]
     t, u = np.array(flight.trajectory["time"]), np.array(flight.trajectory["u_reel"])
     assert u[(t >= r.takes_over_s) & (t < r.takes_over_s + 0.4)] == pytest.approx(0.3, abs=1e-12)
@@ -179,10 +213,10 @@ def test_a_guided_flight_through_an_unknown_gust_captures_where_open_loop_misses
     options = GuidanceOptions(truth_links=10, replan_timing="latency", replan_iterations=8, fallback_iterations=8)
     guided = fly(s, wind, options)
     open_loop = fly(s, wind, GuidanceOptions(truth_links=10, open_loop=True))
-    assert guided.all_captured and not guided.summary["ground_strike"]
-    assert max(guided.summary["miss_m"]) < 0.5
-    assert not open_loop.all_captured and min(open_loop.summary["miss_m"]) > 5 * max(guided.summary["miss_m"])
-    again = guidance.FlightResult.from_dict(guided.to_dict())
+    assert guided.all_captured and not guided.summary.ground_strike
+    assert max(guided.summary.miss_m) < 0.5
+    assert not open_loop.all_captured and min(open_loop.summary.miss_m) > 5 * max(guided.summary.miss_m)
+    again = FlightResult.from_dict(guided.to_dict())
     k = next(k for k, r in enumerate(guided.replans) if r.plan is not None)
     assert again.summary == guided.summary and again.replans[k].plan.event_times == guided.replans[k].plan.event_times
     assert [r.outcome for r in again.replans] == [r.outcome for r in guided.replans]

@@ -11,7 +11,9 @@ from distributed import Client, LocalCluster
 
 import towcable
 from towcable import monte_carlo
+from towcable.flight_summary import FlightSummary
 from towcable.guidance import GuidanceOptions
+from towcable.paper import GUST_X_M
 
 
 @contextmanager
@@ -31,9 +33,12 @@ def fake_fly(monkeypatch):
     def fly(s, wind, options):
         state["calls"].append((wind.seed, options.open_loop))
         miss = wind.seed / 10.0 * (1.0 if options.open_loop else 0.1)
-        summary = {"captured": [miss <= options.capture_radius_m] * 2, "miss_m": [miss, miss / 2],
-                   "min_clearance_m": 1.0, "ground_strike": False, "J_flown": 1.0, "peak_tension_N": 1.0,
-                   "replans": 0, "replan_failures": 0, "replan_s_p95": 0.1, "realtime_ok": True}
+        summary = FlightSummary(
+            scenario=s.name, open_loop=options.open_loop, captured=(miss <= options.capture_radius_m,) * 2,
+            miss_m=(miss, miss / 2), capture_time_s=(None, None), min_clearance_m=1.0, ground_strike=False,
+            ground_strike_s=None, J_flown=1.0, peak_tension_N=1.0, peak_tension_s=1.0, peak_tension_link=1, replans=0,
+            replan_failures=0, replan_fallbacks=0, replan_feasible_only=0, replan_s_median=0.1, replan_s_p95=0.1,
+            replan_s_max=0.1, realtime_ok=True, truth_links=options.truth_links, flight_s=1.0, wall_s=0.0)
         return towcable.FlightResult(s, wind, options, summary, {"x_tip": [0.0, 1.0], "h_tip": [5.0, 2.0]})
 
     monkeypatch.setattr(monte_carlo, "fly", fly)
@@ -81,8 +86,10 @@ def test_each_flight_has_its_own_reproducible_wind():
     winds = [campaign.wind(k) for k in range(5)]
     assert winds == [campaign.wind(k) for k in range(5)]
     assert len({w.gust for w in winds}) == 5 and all(-10 <= w.gust <= 10 for w in winds)
-    assert all(150 <= w.gust_x[0] <= 250 and w.gust_x[1] - w.gust_x[0] == pytest.approx(200.0) for w in winds)
+    span = GUST_X_M[1] - GUST_X_M[0]  # the paper's gust's
+    assert all(150 <= w.gust_x[0] <= 250 and w.gust_x[1] - w.gust_x[0] == pytest.approx(span) for w in winds)
     assert [w.seed for w in winds] == [0, 1, 2, 3, 4] and {w.turbulence for w in winds} == {"moderate"}
+    assert monte_carlo.Campaign(1, gust_range=(5.0, 5.0)).wind(0).gust_x == GUST_X_M  # where the paper's blows
 
 
 def test_a_bad_campaign_is_refused_naming_the_field():

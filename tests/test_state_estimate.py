@@ -1,11 +1,14 @@
 """The state estimate: the truth cable's positions and velocities mapped onto the planner's
 links by chords. Where the truth is the planner's own discretisation, or lies on the
-planner's chain at finer material points, the map gives the planner's state back."""
+planner's chain at finer material points, the map gives the planner's state back; the
+flight's estimator adds its measurement noise, reproducibly by its seed."""
 
 import numpy as np
 import pytest
 
-from towcable.estimate import planner_state
+import towcable
+from towcable.estimate import StateEstimator, planner_state
+from towcable.guidance_options import GuidanceOptions
 
 N, L = 6, 100.0
 
@@ -62,3 +65,19 @@ def test_a_planner_cable_longer_than_the_truth_is_refused(swinging):
     fmu, x = swinging
     with pytest.raises(ValueError, match="longer than the truth"):
         planner_state(rigid_truth(fmu, x), N, L, N, L + 1.0, fmu.state_names)
+
+
+def test_the_flight_s_estimator_is_the_map_without_noise_and_its_seed_s_noise_with_it(swinging):
+    fmu, x = swinging
+    truth = rigid_truth(fmu, x)
+    names, values = list(truth), np.array(list(truth.values()))
+    measured = values.copy()
+    s = towcable.load_scenario("paper")  # its 6 links of 100 m: the truth's
+
+    def estimator(**noise) -> StateEstimator:
+        return StateEstimator(s, GuidanceOptions(truth_links=N, **noise), names, fmu.state_names)
+    assert estimator().estimate(values) == pytest.approx(x, rel=1e-7, abs=1e-8)
+    noisy = [estimator(noise_m=0.5, noise_mps=0.1, noise_seed=seed).estimate(values) for seed in (1, 1, 2)]
+    assert np.array_equal(noisy[0], noisy[1]) and not np.array_equal(noisy[0], noisy[2])
+    assert not np.allclose(noisy[0], x, atol=1e-4)
+    assert np.array_equal(values, measured)  # the truth measured is left as it is

@@ -9,6 +9,7 @@ import numpy as np
 
 from towcable.guidance import FlightResult
 from towcable.plots import draw_shapes, plt, save
+from towcable.replan import ReplanOutcome
 from towcable.terrain import profile
 
 
@@ -29,9 +30,8 @@ def path_figure(flight: FlightResult, path: Path) -> Path:
                 label="planned tip paths" if k == 0 else None)
     xs = np.linspace(min(traj["x_tip"]) - 50, max(traj["x_a"]) + 50, 400)
     draw_shapes(ax, t, tow, _masses(traj, links), 2.0, (xs, profile(s.terrain, xs)), [(p.x, p.h) for p in s.pickup])
-    sm = flight.summary
     loop = "open loop" if flight.options.open_loop else f"re-planned every {flight.options.replan_every_s:g} s"
-    misses = ", ".join(f"{m:.2f}" for m in sm.get("miss_m", []))
+    misses = ", ".join("-" if m is None else f"{m:.2f}" for m in (flight.summary.miss_m if flight.summary else ()))
     ax.set_title(f"Flight ({loop}, {links}-link truth): misses {misses} m")
     ax.legend(loc="upper right")
     return save(fig, path)
@@ -46,7 +46,8 @@ def time_figure(flight: FlightResult, path: Path) -> Path:
     axes[0].plot(t, traj["u_reel"], "-", lw=1)
     for r in flight.replans:
         if r.takes_over_s is not None:
-            axes[0].axvline(r.takes_over_s, color={"fallback": "tab:orange"}.get(r.outcome, "0.8"), lw=0.5, zorder=0)
+            axes[0].axvline(r.takes_over_s, color="tab:orange" if r.outcome == ReplanOutcome.FALLBACK else "0.8",
+                            lw=0.5, zorder=0)
         else:
             axes[0].axvline(r.t_s, color="tab:red", lw=0.8, zorder=0)
     axes[0].set_ylabel("u_reel (m/s^2)")
@@ -68,6 +69,7 @@ def time_figure(flight: FlightResult, path: Path) -> Path:
 
 
 def flight_figures(flight: FlightResult, out: Path) -> list[Path]:
+    """A flight's figures in `out`: its path and its time histories."""
     out.mkdir(parents=True, exist_ok=True)
     return [path_figure(flight, out / "flight_path.png"), time_figure(flight, out / "flight_time.png")]
 

@@ -14,14 +14,18 @@ from towcable import record, runlog
 from towcable.actual_wind import ActualWind
 from towcable.fmu_build import build_elastic_fmu
 from towcable.fmu_build.build import build_key
-from towcable.guidance import FlightResult, GuidanceOptions, Replan, field_duration_s
+from towcable.flight_summary import FlightSummary
+from towcable.guidance import FlightResult, field_duration_s
+from towcable.guidance_options import GuidanceOptions
 from towcable.model import ELASTIC_TABLE_PATH, VariableTable
 from towcable.optimizer.plan import Plan
+from towcable.replan import Replan
 from towcable.scenario import Scenario
 from towcable.terrain import profile
 
 PLAN_COLOR = (0.1, 0.7, 0.2, 1.0)
 SAMPLED = ("time", "u_reel", "clearance", "mass", "x_tip", "h_tip", "tension")  # a truth sample's own fields
+LOG_KEY = "log"  # what the logged summary adds to the flight's: the log's path
 
 
 class FlightLog:
@@ -36,7 +40,7 @@ class FlightLog:
         self.path = self.writer.path
         links = options.truth_links
         ident = record.identity(s.to_dict(), s.to_dict(), build_elastic_fmu(links), build_key(s.cable.n_links))
-        ident.update({"kind": "flight", "wind": wind.to_dict(), "options": dict(vars(options))})
+        ident.update({"kind": "flight", "wind": wind.to_dict(), "options": options.to_dict()})
         self.writer.write("/run/identity", ident, flush=True)
         x, u, w = wind.profile(s, duration_s)
         self.writer.write("/flight/wind", {"wind": wind.to_dict(), "x": x.tolist(), "u": u.tolist(),
@@ -74,7 +78,7 @@ class FlightLog:
         return {"deletions": [], "entities": entities}
 
     def finish(self, result: FlightResult) -> None:
-        self.writer.write("/flight/summary", {**result.summary, "log": str(self.path)}, flush=True)
+        self.writer.write("/flight/summary", {**result.summary.to_dict(), LOG_KEY: str(self.path)}, flush=True)
         self.close()
 
     def close(self) -> None:
@@ -82,7 +86,7 @@ class FlightLog:
 
 
 def read_flight(path: str | Path) -> tuple[runlog.RunLog, FlightResult]:
-    """A flight from its log alone (its summary empty if the flight did not end)."""
+    """A flight from its log alone (its summary None if the flight did not end)."""
     log = runlog.read(path, {"/run/identity", "/flight/truth", "/flight/replan", "/flight/summary", "/solution"})
     ident = log.first("/run/identity")
     if ident is None or ident.get("kind") != "flight":
@@ -93,9 +97,11 @@ def read_flight(path: str | Path) -> tuple[runlog.RunLog, FlightResult]:
         trajectory = {k: [r[k] for r in rows] for k in SAMPLED}
         for i, name in enumerate(truth_state_names(ident["options"]["truth_links"])):
             trajectory[name] = [r["state"][i] for r in rows]
-    first = log.first("/solution")
+    first, summary = log.first("/solution"), log.first("/flight/summary")
     result = FlightResult(Scenario.from_dict(ident["scenario"]), ActualWind.from_dict(ident["wind"]),
-                          GuidanceOptions(**ident["options"]), log.first("/flight/summary") or {}, trajectory,
+                          GuidanceOptions.from_dict(ident["options"]),
+                          None if summary is None else FlightSummary.from_dict(
+                              {k: v for k, v in summary.items() if k != LOG_KEY}), trajectory,
                           tuple(Replan.from_dict(r) for r in log.all("/flight/replan")),
                           None if first is None else Plan.from_dict(first))
     return log, result

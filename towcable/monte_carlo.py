@@ -12,7 +12,7 @@ import json
 import math
 import os
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Callable
 
@@ -22,8 +22,10 @@ from distributed import as_completed
 from towcable import cluster, runlog
 from towcable.actual_wind import GUST_MAX_MPS, ActualWind, numbers
 from towcable.flight_figures import miss_figure, paths_figure
+from towcable.flight_summary import FlightSummary
 from towcable.fmu_build import build_elastic_fmu, build_fmu
 from towcable.guidance import GuidanceOptions, fly
+from towcable.paper import GUST_X_M
 from towcable.scenario import Scenario
 
 LOOPS = ("open", "closed")
@@ -46,7 +48,8 @@ def check_range(field: str, r: tuple[float, ...] | None, name: str | None = None
 @dataclass(frozen=True)
 class Campaign:
     """The flights: seeds seed0 .. seed0 + flights - 1; gust_range (m/s) and gust_x_range
-    (m, where the 200 m gust starts) drawn uniformly per flight when given."""
+    (m, where the paper's gust starts, as long as its span paper.GUST_X_M) drawn uniformly
+    per flight when given (else none, and where the paper's starts)."""
 
     flights: int
     turbulence: str = "moderate"
@@ -75,8 +78,9 @@ class Campaign:
         seed = self.seed0 + k
         rng = np.random.default_rng([seed, 1])
         gust = float(rng.uniform(*self.gust_range)) if self.gust_range else 0.0
-        x0 = float(rng.uniform(*self.gust_x_range)) if self.gust_x_range else 200.0
-        return ActualWind(gust=gust, gust_x=(x0, x0 + 200.0), turbulence=self.turbulence, seed=seed)
+        x0 = float(rng.uniform(*self.gust_x_range)) if self.gust_x_range else GUST_X_M[0]
+        return ActualWind(gust=gust, gust_x=(x0, x0 + GUST_X_M[1] - GUST_X_M[0]), turbulence=self.turbulence,
+                          seed=seed)
 
 
 def _flight_path(out: Path, k: int, loop: str) -> Path:
@@ -109,7 +113,7 @@ def run(s: Scenario, campaign: Campaign, options: GuidanceOptions, out: Path,
     flights is refused, as are gusts the scenario's wind pulse would clash with, before the
     folder is claimed."""
     campaign.check(s)
-    _claim(out, {"scenario": s.to_dict(), "campaign": asdict(campaign), "options": asdict(options)})
+    _claim(out, {"scenario": s.to_dict(), "campaign": asdict(campaign), "options": options.to_dict()})
     records, todo = {}, []
     for k in range(campaign.flights):
         for loop in LOOPS:
@@ -130,10 +134,10 @@ def run(s: Scenario, campaign: Campaign, options: GuidanceOptions, out: Path,
 
 def _fly(s: Scenario, wind: ActualWind, options: GuidanceOptions, k: int, loop: str) -> dict:
     """One flight's task: its record."""
-    result = fly(s, wind, GuidanceOptions(**{**asdict(options), "open_loop": loop == "open"}))
-    traj = result.trajectory
-    return {"flight": k, "seed": wind.seed, "loop": loop, "wind": wind.to_dict(), "summary": result.summary,
-            "tip": {"x": traj["x_tip"][::TIP_EVERY], "h": traj["h_tip"][::TIP_EVERY]}}
+    result = fly(s, wind, replace(options, open_loop=loop == "open"))
+    tip = result.trajectory
+    return {"flight": k, "seed": wind.seed, "loop": loop, "wind": wind.to_dict(), "summary": result.summary.to_dict(),
+            "tip": {"x": tip["x_tip"][::TIP_EVERY], "h": tip["h_tip"][::TIP_EVERY]}}
 
 
 def _collect(tasks: list, records: dict, out: Path, total: int, progress: Callable[[str], None]) -> None:
@@ -147,53 +151,59 @@ def _collect(tasks: list, records: dict, out: Path, total: int, progress: Callab
         records[record["flight"], record["loop"]] = json.loads(path.read_text())  # as a resume reads it (NaN as null)
         flown += 1
         left = (time.perf_counter() - started) / flown * (len(tasks) - flown)
-        sm = record["summary"]
+        summary = FlightSummary.from_dict(record["summary"])
         progress(f"[{len(records)}/{total}] flight {record['flight']} {record['loop']}: captured "
-                 f"{sum(sm['captured'])}/{len(sm['captured'])}, miss {', '.join(f'{m:.2f}' for m in sm['miss_m'])} m, "
-                 f"ground strike {sm['ground_strike']}, re-plan p95 {sm['replan_s_p95']:.3f} s; "
-                 f"about {left / 60:.0f} min left")
+                 f"{sum(summary.captured)}/{len(summary.captured)}, miss "
+                 f"{', '.join(f'{m:.2f}' for m in summary.miss_m)} m, ground strike {summary.ground_strike}, "
+                 f"re-plan p95 {summary.replan_s_p95:.3f} s; about {left / 60:.0f} min left")
 
 
-def _stats(records: list[dict], radius_m: float, replan_every_s: float) -> dict:
-    miss = np.array([[math.inf if m is None else m for m in r["summary"]["miss_m"]] for r in records], dtype=float)
-    captured = np.array([r["summary"]["captured"] for r in records], dtype=bool)
-    p95_replan = [r["summary"]["replan_s_p95"] for r in records if r["summary"]["replan_s_p95"] is not None]
-    walls = np.array(p95_replan, dtype=float)
+def _stats(summaries: list[FlightSummary], radius_m: float, replan_every_s: float) -> dict:
+    """The flights' percentiles and counts (their summaries as read from file: NaN as None)."""
+    miss = np.array([[math.inf if m is None else m for m in flight.miss_m] for flight in summaries], dtype=float)
+    captured = np.array([flight.captured for flight in summaries], dtype=bool)
+    walls = np.array([flight.replan_s_p95 for flight in summaries if flight.replan_s_p95 is not None], dtype=float)
     return {
-        "flights": len(records),
+        "flights": len(summaries),
         "captured_fraction": float(captured.mean()) if captured.size else math.nan,
         "all_captured_fraction": float(captured.all(axis=1).mean()) if captured.size else math.nan,
         "miss_m_p50": float(np.nanpercentile(miss, 50)), "miss_m_p95": float(np.nanpercentile(miss, 95)),
         "miss_m_max": float(np.nanmax(miss)),
-        "ground_strikes": int(sum(r["summary"]["ground_strike"] for r in records)),
-        "min_clearance_m": float(min(r["summary"]["min_clearance_m"] for r in records)),
+        "ground_strikes": int(sum(flight.ground_strike for flight in summaries)),
+        "min_clearance_m": float(min(flight.min_clearance_m for flight in summaries)),
         "replan_s_p95_of_flights_p95": float(np.percentile(walls, 95)) if walls.size else math.nan,
-        "realtime_ok_fraction": float(np.mean([r["summary"]["realtime_ok"] for r in records])),
-        "replan_failures": int(sum(r["summary"]["replan_failures"] for r in records)),
+        "realtime_ok_fraction": float(np.mean([flight.realtime_ok for flight in summaries])),
+        "replan_failures": int(sum(flight.replan_failures for flight in summaries)),
         "capture_radius_m": radius_m, "replan_every_s": replan_every_s,
     }
+
+
+def _table(records: list[dict], path: Path) -> Path:
+    """A row per flight (CSV), in flight order."""
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["flight", "seed", "loop", "gust_mps", "gust_x0_m", "captured", "miss_m", "min_clearance_m",
+                    "ground_strike", "J_flown", "peak_tension_N", "replans", "replan_failures", "replan_s_p95"])
+        for record in sorted(records, key=lambda r: (r["flight"], r["loop"])):
+            flight = FlightSummary.from_dict(record["summary"])
+            w.writerow([record["flight"], record["seed"], record["loop"], record["wind"]["gust"],
+                        record["wind"]["gust_x"][0], " ".join(str(int(c)) for c in flight.captured),
+                        " ".join("-" if m is None else f"{m:.4f}" for m in flight.miss_m),
+                        f"{flight.min_clearance_m:.3f}", flight.ground_strike, f"{flight.J_flown:.3f}",
+                        f"{flight.peak_tension_N:.0f}", flight.replans, flight.replan_failures, flight.replan_s_p95])
+    return path
 
 
 def report(s: Scenario, records: list[dict], options: GuidanceOptions, out: Path) -> tuple[dict, list[Path]]:
     """The table (CSV), the summary with percentiles (JSON) and the figures."""
     out.mkdir(parents=True, exist_ok=True)
-    table = out / "flights.csv"
-    with open(table, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["flight", "seed", "loop", "gust_mps", "gust_x0_m", "captured", "miss_m", "min_clearance_m",
-                    "ground_strike", "J_flown", "peak_tension_N", "replans", "replan_failures", "replan_s_p95"])
-        for r in sorted(records, key=lambda r: (r["flight"], r["loop"])):
-            sm = r["summary"]
-            w.writerow([r["flight"], r["seed"], r["loop"], r["wind"]["gust"], r["wind"]["gust_x"][0],
-                        " ".join(str(int(c)) for c in sm["captured"]),
-                        " ".join("-" if m is None else f"{m:.4f}" for m in sm["miss_m"]),
-                        f"{sm['min_clearance_m']:.3f}", sm["ground_strike"], f"{sm['J_flown']:.3f}",
-                        f"{sm['peak_tension_N']:.0f}", sm["replans"], sm["replan_failures"], sm["replan_s_p95"]])
-    by_loop = {loop: [r for r in records if r["loop"] == loop] for loop in LOOPS}
-    summary = {loop: _stats(rs, options.capture_radius_m, options.replan_every_s) for loop, rs in by_loop.items() if rs}
+    table = _table(records, out / "flights.csv")
+    by_loop = {loop: [FlightSummary.from_dict(r["summary"]) for r in records if r["loop"] == loop] for loop in LOOPS}
+    summary = {loop: _stats(flights, options.capture_radius_m, options.replan_every_s)
+               for loop, flights in by_loop.items() if flights}
     (out / "summary.json").write_text(json.dumps(runlog.json_safe(summary), indent=2))
-    misses = {f"{loop} loop": np.array([r["summary"]["miss_m"] for r in rs], dtype=float)
-              for loop, rs in by_loop.items() if rs}
+    misses = {f"{loop} loop": np.array([flight.miss_m for flight in flights], dtype=float)
+              for loop, flights in by_loop.items() if flights}
     figs = [miss_figure(misses, options.capture_radius_m, out / "miss_distribution.png"),
             paths_figure(s, [(r["loop"] == "open", r["tip"]["x"], r["tip"]["h"]) for r in records],
                          out / "tip_paths.png")]

@@ -1,0 +1,85 @@
+"""How a guided flight's loop runs (GuidanceOptions): the re-plan cadence and latency, the
+budgets, the truth cable, the capture radius and the measurement noise. Light to import:
+the CLI takes its options' defaults from here."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+# The end game's default re-plan interval, s: in the paper's head gust faster re-plans catch the tip's
+# sink and keep it higher above the ground, but below this more of them fall back to the closest plan
+# and the first miss grows again (docs/benchmarks.md, "Guidance").
+END_GAME_EVERY_S = 0.15
+REPLAN_TIMINGS = ("wall", "latency")
+
+
+@dataclass(frozen=True)
+class GuidanceOptions:
+    """How the loop runs. latency_s None: half of replan_every_s."""
+
+    replan_every_s: float = 0.5
+    # The re-plan interval within END_GAME_S of a capture (None: END_GAME_EVERY_S, or replan_every_s
+    # if shorter): there the wind's change shows in the miss and the clearance within a second. Its
+    # latency is at most this interval.
+    end_game_every_s: float | None = None
+    truth_links: int = 20
+    capture_radius_m: float = 1.5
+    open_loop: bool = False
+    latency_s: float | None = None
+    replan_intervals: int = 10  # shooting intervals per phase of a re-plan (0: the scenario's)
+    # The winch's reel acceleration at most in a re-plan, m/s^2 (or the scenario's solver.u_reel_max if
+    # smaller): near a capture, a short phase could otherwise demand any acceleration.
+    u_reel_max_mps2: float = 10.0
+    replan_iterations: int = 40  # the hard re-plan's IPOPT budget
+    fallback_iterations: int = 40  # the fallback's
+    noise_m: float = 0.0  # standard deviation of the measured positions of the truth masses, m
+    noise_mps: float = 0.0  # and of their velocities, m/s
+    noise_seed: int = 0
+    # How a re-plan's compute time is counted. "wall": as measured on this machine (the solve is
+    # capped by the latency, and its plan takes over after its wall time); "latency": as the latency
+    # exactly, the solve capped by the iteration budgets alone (a flight computer that does them in
+    # that time): the same flight on any machine, at any load.
+    replan_timing: str = "wall"
+
+    def __post_init__(self) -> None:
+        checks = [("replan_every_s", self.replan_every_s, 0.05, 10.0), ("truth_links", self.truth_links, 2, 30),
+                  ("capture_radius_m", self.capture_radius_m, 0.01, 50.0), ("replan_iterations",
+                  self.replan_iterations, 1, 1000), ("fallback_iterations", self.fallback_iterations, 1, 1000),
+                  ("noise_m", self.noise_m, 0.0, 100.0), ("noise_mps", self.noise_mps, 0.0, 100.0),
+                  ("u_reel_max_mps2", self.u_reel_max_mps2, 0.1, math.inf), ("replan_intervals",
+                  self.replan_intervals, 0, 1000)]
+        if self.replan_timing not in REPLAN_TIMINGS:
+            raise ValueError(f"replan_timing = {self.replan_timing!r}: allowed are {', '.join(REPLAN_TIMINGS)}")
+        if self.noise_seed < 0:
+            raise ValueError(f"noise_seed = {self.noise_seed}: allowed range is [0, 2^63)")
+        if self.latency_s is not None:
+            checks.append(("latency_s", self.latency_s, 0.0, self.replan_every_s))
+        if self.end_game_every_s is not None:
+            checks.append(("end_game_every_s", self.end_game_every_s, 0.05, self.replan_every_s))
+        for name, value, lo, hi in checks:
+            if not (lo <= value <= hi):
+                raise ValueError(f"{name} = {value:g}: allowed range is [{lo:g}, {hi:g}]")
+
+    @property
+    def latency(self) -> float:
+        """A re-plan's latency before the end game, s."""
+        return 0.5 * self.replan_every_s if self.latency_s is None else self.latency_s
+
+    def cadence(self, end_game: bool) -> tuple[float, float]:
+        """The re-plan interval and latency, s, in the end game or before it."""
+        if not end_game:
+            return self.replan_every_s, self.latency
+        every = min(END_GAME_EVERY_S, self.replan_every_s) if self.end_game_every_s is None else self.end_game_every_s
+        return every, min(self.latency, every)
+
+    def compute_s(self, wall_s: float, latency: float) -> float:
+        """The flight time a re-plan of this wall time took, s (see replan_timing)."""
+        return max(latency, wall_s) if self.replan_timing == "wall" else latency
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "GuidanceOptions":
+        return cls(**d)
