@@ -32,14 +32,14 @@ def test_readme_scripting_example_runs_and_warm_starts_its_neighbour():
     run, neighbour = namespace["run"], namespace["neighbour"]
     assert run.verified and neighbour.verified
     assert neighbour.scenario.terrain.height == 50.0
-    assert neighbour.summary["iterations"] < run.summary["iterations"]
+    assert neighbour.summary.iterations < run.summary.iterations
     assert neighbour.J > run.J  # a higher hill costs more (Fig. 3)
     on_steel, flight = namespace["on_steel"], namespace["flight"]
-    assert on_steel.summary["elastic"]["peak_tension_N"] > run.summary["peak_tension_N"]
+    assert on_steel.summary.elastic.peak_tension_N > run.summary.peak_tension_N
     assert flight.all_captured and flight.capture_time_s == pytest.approx(run.plan.event_times, abs=2e-3)
     guided, baseline = namespace["guided"], namespace["baseline"]
-    assert guided.all_captured and not guided.summary["ground_strike"] and not baseline.all_captured
-    assert max(guided.summary["miss_m"]) < 0.5 and min(baseline.summary["miss_m"]) > 5.0
+    assert guided.all_captured and not guided.summary.ground_strike and not baseline.all_captured
+    assert max(guided.summary.miss_m) < 0.5 and min(baseline.summary.miss_m) > 5.0
 
 
 def two_phase_plan(kind: str) -> Plan:

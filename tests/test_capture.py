@@ -123,14 +123,14 @@ def test_paper_capture_reports_the_impulse_its_model_ignores(paper_run):
     """h_t = 0 m: the tip crosses the first target at about 42 m/s, so the paper's capture
     gives the 50 kg payload about 2.1 kN s that no part of the cable carries."""
     run = paper_run(0.0)
-    first, second = run.summary["captures"]
+    first, second = run.summary.captures
     at = np.searchsorted(run.trajectory["time"], run.plan.event_times[0])
-    assert first["tip_ground_velocity_mps"] == [run.trajectory["vx_tip"][at], run.trajectory["vh_tip"][at]]
-    assert first["model"] == "paper" and first["impulse_links_Ns"] is None
-    assert first["impulse_ignored_Ns"] == pytest.approx(M_P * first["tip_ground_speed_mps"], rel=1e-12)
-    assert 2000.0 < first["impulse_ignored_Ns"] < 2200.0
-    assert second["payload_mass_kg"] == 0.0 and second["impulse_ignored_Ns"] == 0.0
-    assert Capture.from_dict(first).to_dict() == first
+    assert first.tip_ground_velocity_mps == (run.trajectory["vx_tip"][at], run.trajectory["vh_tip"][at])
+    assert first.model == "paper" and first.impulse_links_Ns is None
+    assert first.impulse_ignored_Ns == pytest.approx(M_P * first.tip_ground_speed_mps, rel=1e-12)
+    assert 2000.0 < first.impulse_ignored_Ns < 2200.0
+    assert second.payload_mass_kg == 0.0 and second.impulse_ignored_Ns == 0.0
+    assert Capture.from_dict(first.to_dict()) == first
     assert "capture 1 (paper, 50 kg): tip at 41.77 m/s; 2088 N s" in towcable.report.summary_text(run.summary)
 
 
@@ -139,11 +139,11 @@ def test_plan_with_an_impulsive_capture_verifies_through_the_capture_map(paper_r
     both targets, the impulses reported, and the second phase starting from the jumped rates."""
     run = impulsive_run
     assert run.verified and all(p.capture == "impulsive" for p in run.scenario.pickup)
-    first = run.summary["captures"][0]
-    assert first["model"] == "impulsive" and first["impulse_ignored_Ns"] is None
-    assert first["energy_dissipated_J"] > 0.0 and len(first["impulse_links_Ns"]) == 6
-    tow = float(np.hypot(*first["impulse_tow_point_Ns"]))
-    assert (f"capture 1 (impulsive, 50 kg): tip at {first['tip_ground_speed_mps']:.2f} m/s; impulse {tow:.0f} N s "
+    first = run.summary.captures[0]
+    assert first.model == "impulsive" and first.impulse_ignored_Ns is None
+    assert first.energy_dissipated_J > 0.0 and len(first.impulse_links_Ns) == 6
+    tow = float(np.hypot(*first.impulse_tow_point_Ns))
+    assert (f"capture 1 (impulsive, 50 kg): tip at {first.tip_ground_speed_mps:.2f} m/s; impulse {tow:.0f} N s "
             "at the tow point") in towcable.report.summary_text(run.summary)
     t1, traj = run.plan.event_times[0], run.trajectory
     pre, post = np.flatnonzero(traj["time"] == t1)  # the re-simulation's last sample of phase 1, first of phase 2
@@ -163,11 +163,11 @@ def test_softer_snatch_plans_keep_their_limits_in_the_re_simulation(paper_run):
     zero = towcable.solve(s, warm_start=paper_run(0.0).plan)
     free = towcable.solve(s.replace({"pickup.0.reel_rate_at_capture": "free"}), warm_start=zero.plan)
     for run in (zero, free):
-        assert run.verified and run.summary["captures"][0]["tip_ground_speed_mps"] <= 30.0 * (1 + 1e-4)
+        assert run.verified and run.summary.captures[0].tip_ground_speed_mps <= 30.0 * (1 + 1e-4)
     assert zero.J > 5 * paper_run(0.0).J and free.J <= zero.J * (1 + 1e-6)
     impulse = towcable.solve(s.replace({"pickup.0.max_capture_speed": math.inf, "pickup.0.max_impulse": 100.0}),
                              warm_start=paper_run(0.0).plan)
-    links = impulse.summary["captures"][0]["impulse_links_Ns"]
+    links = impulse.summary.captures[0].impulse_links_Ns
     assert impulse.verified and max(abs(v) for v in links) <= 100.0 * (1 + 1e-4)
 
 
@@ -176,6 +176,6 @@ def test_tow_point_tension_limit_holds_along_the_re_simulated_plan(paper_run):
     """h_t = 40 m, its peak tension cut by a tenth (at 0 m the peak is the towed body's own
     weight after the pickup, which no plan can lower)."""
     plain = paper_run(40.0)
-    limit = 0.9 * plain.summary["peak_tension_N"]
+    limit = 0.9 * plain.summary.peak_tension_N
     run = towcable.solve(plain.scenario.replace({"solver.tension_max": limit}), warm_start=plain.plan)
-    assert run.verified and run.summary["peak_tension_N"] <= limit * (1 + 1e-4) and run.J > plain.J
+    assert run.verified and run.summary.peak_tension_N <= limit * (1 + 1e-4) and run.J > plain.J

@@ -147,7 +147,7 @@ def test_paper_plan_on_the_elastic_line_reports_its_snatch(paper_run):
     run = paper_run(0.0)
     steel = resimulate_elastic(run.scenario, run.plan)
     t_capture = run.plan.event_times[0]
-    assert steel.error is None and steel.peak_tension_N > 1.5 * run.summary["peak_tension_N"]
+    assert steel.error is None and steel.peak_tension_N > 1.5 * run.summary.peak_tension_N
     assert t_capture < steel.peak_time_s < t_capture + 1.5 and steel.peak_link == 1
     stiff = resimulate_elastic(run.scenario.replace({"cable.EA": 100 * STEEL_EA}), run.plan)
     assert stiff.miss_m[0] < 0.05 * steel.miss_m[0]
@@ -157,10 +157,10 @@ def test_paper_plan_on_the_elastic_line_reports_its_snatch(paper_run):
 def test_solve_verify_on_elastic_puts_the_elastic_run_in_the_summary(paper_run):
     s = paper_run(0.0).scenario
     run = towcable.solve(s, warm_start=paper_run(0.0).plan, verify_on="elastic")
-    e = run.summary["elastic"]
-    assert e["EA_N"] == STEEL_EA and e["peak_tension_N"] > run.summary["peak_tension_N"]
-    assert f"peak tension {e['peak_tension_N']:.0f} N" in summary_text(run.summary)
-    assert paper_run(0.0).summary["elastic"] is None
+    e = run.summary.elastic
+    assert e.EA_N == STEEL_EA and e.peak_tension_N > run.summary.peak_tension_N
+    assert f"peak tension {e.peak_tension_N:.0f} N" in summary_text(run.summary)
+    assert paper_run(0.0).summary.elastic is None
     with pytest.raises(ValueError, match="verify_on = 'stretchy': allowed values are rigid, elastic"):
         towcable.solve(s, verify_on="stretchy")
 

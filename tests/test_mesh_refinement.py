@@ -96,8 +96,8 @@ def fixed_mesh_run(paper_run):
 def test_smooth_paper_case_meets_the_default_tolerance_in_one_pass_and_keeps_its_plan(paper_run, fixed_mesh_run):
     run = paper_run(0.0)  # the default mesh tolerance, 1e-3
     out = run.summary
-    assert run.verified and out["mesh_passes"] == 1 and out["intervals_per_phase"] == [20, 20]
-    assert 0.0 < out["J_mesh_error_rel"] < 1e-4
+    assert run.verified and out.mesh_passes == 1 and out.intervals_per_phase == (20, 20)
+    assert 0.0 < out.J_mesh_error_rel < 1e-4
     assert run.J == pytest.approx(fixed_mesh_run.J, rel=1e-9)  # the estimate only measured
     assert np.all(control_difference(run.plan, run.plan)[0] < 1e-12)  # a plan against itself
 
@@ -106,12 +106,12 @@ def test_solve_with_a_mesh_tolerance_reports_the_estimate_and_the_final_mesh(pap
     run = paper_run(0.0)
     out = run.summary
     logged = towcable.runlog.read(run.log_path, {"/summary", "/solution"})
-    assert logged.first("/summary")["J_mesh_error_rel"] == out["J_mesh_error_rel"]
+    assert logged.first("/summary")["J_mesh_error_rel"] == out.J_mesh_error_rel
     assert [len(p["t"]) for p in logged.first("/solution")["phases"]] == [21, 21]
     assert "control mesh: 20 and 20 intervals after 1 refinement pass(es), J error estimate" in summary_text(out)
     assert "the error estimate meets the tolerance" in summary_text(out)
     plain = fixed_mesh_run.summary
-    assert plain["mesh_passes"] == 0 and np.isnan(plain["J_mesh_error_rel"])
+    assert plain.mesh_passes == 0 and np.isnan(plain.J_mesh_error_rel)
     assert "control mesh" not in summary_text(plain)
 
 
@@ -119,8 +119,8 @@ def test_every_refinement_pass_is_reported_as_it_ends(paper_run):
     passes = []
     run = towcable.solve(paper_run(0.0).scenario, warm_start=paper_run(0.0).plan, verify=False,
                          on_mesh_pass=passes.append)
-    assert len(passes) == run.summary["mesh_passes"] == 1
-    assert passes[0].error_rel == run.summary["J_mesh_error_rel"] and passes[0].J == run.J
+    assert len(passes) == run.summary.mesh_passes == 1
+    assert passes[0].error_rel == run.summary.J_mesh_error_rel and passes[0].J == run.J
     assert mesh_pass_text(passes[0]).startswith("  mesh pass: 20 and 20 intervals, J ")
 
 
@@ -149,8 +149,8 @@ def strong_wind():
 
 def test_each_plan_that_could_be_the_answer_is_handed_over_once_and_the_answer_last(strong_wind):
     _, refined, handed = strong_wind
-    assert refined.summary["mesh_passes"] >= 2  # the first mesh's plan was replaced
-    assert len(handed) == refined.summary["mesh_passes"]  # one plan per mesh estimated
+    assert refined.summary.mesh_passes >= 2  # the first mesh's plan was replaced
+    assert len(handed) == refined.summary.mesh_passes  # one plan per mesh estimated
     assert len({id(plan) for plan, _ in handed}) == len(handed)
     assert handed[-1][0] is refined.plan and handed[-1][1] is refined.trajectory
     assert [len(p.t) for p in handed[0][0].phases] == [21, 21]
@@ -178,9 +178,9 @@ def test_a_callback_that_is_not_a_function_is_refused_by_name_before_any_solve(f
 
 def test_strong_wind_plan_refined_costs_less_with_its_estimate_below_the_tolerance(strong_wind):
     today, refined, _ = strong_wind
-    assert refined.verified and refined.summary["mesh_passes"] >= 1
+    assert refined.verified and refined.summary.mesh_passes >= 1
     assert refined.J < today.J * (1 - 1e-3)  # the 20-interval mesh was too coarse by more than the tolerance
-    assert refined.summary["J_mesh_error_rel"] <= 1e-3
-    assert 20 < max(refined.summary["intervals_per_phase"]) < 40  # split where the control needs it
+    assert refined.summary.J_mesh_error_rel <= 1e-3
+    assert 20 < max(refined.summary.intervals_per_phase) < 40  # split where the control needs it
     h = np.diff(refined.plan.phases[0].t)
     assert h.min() < 0.75 * h.max()  # unequal intervals

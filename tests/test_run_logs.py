@@ -37,24 +37,24 @@ def test_round_trip_rebuilds_summary_and_solution_and_warm_starts(logged_run, tm
     assert log.state == "complete" and log.problems == []
     logged = log.first("/summary")
     for key in ("J", "event_times", "iterations", "miss_m", "verified", "peak_tension_N", "max_deflection_m"):
-        assert logged[key] == summary[key]
+        assert logged[key] == summary.to_dict()[key]
     solution = log.first("/solution")
     assert len(solution["z"]) == solution["shape"]["n"] and len(solution["lambda"]) == solution["shape"]["m"]
-    assert [len(p["t"]) - 1 for p in solution["phases"]] == summary["intervals_per_phase"] == [20, 20]
+    assert [len(p["t"]) - 1 for p in solution["phases"]] == list(summary.intervals_per_phase) == [20, 20]
     steps = [r for r in log.all("/solver/iteration") if r["iteration"] > 0]  # each solve logs its iteration 0 too
-    assert len(steps) == summary["iterations"]
+    assert len(steps) == summary.iterations
     assert np.isclose(log.all("/trajectory")[-1]["t"], solution["event_times"][-1], atol=0.05)
     same_mesh = {"terrain.height": 40.0, "solver.mesh_tolerance": 0.0}  # no estimate: the solve alone
     warm = towcable.solve(towcable.load_scenario("paper", same_mesh), warm_start=path, verify=False)
-    assert warm.summary["iterations"] <= 3 < summary["iterations"]
-    assert warm.J == pytest.approx(summary["J"], rel=1e-6)
+    assert warm.summary.iterations <= 3 < summary.iterations
+    assert warm.J == pytest.approx(summary.J, rel=1e-6)
 
 
 def test_warm_start_onto_another_mesh_interpolates(logged_run):
     path, summary = logged_run
     coarse = towcable.solve(towcable.load_scenario("paper", {"terrain.height": 40.0, "solver.intervals_per_phase": 10,
                                                              "solver.mesh_tolerance": 0.0}), warm_start=path)
-    assert coarse.verified and coarse.J == pytest.approx(summary["J"], rel=0.02)
+    assert coarse.verified and coarse.J == pytest.approx(summary.J, rel=0.02)
     assert coarse.plan.intervals == (10, 10)
 
 
@@ -109,13 +109,13 @@ def test_replay_redraws_every_figure_from_the_log_alone(logged_run, tmp_path):
 
 def test_resimulation_from_the_log_matches_the_logged_trajectory(logged_run):
     path, _ = logged_run
-    assert replay.resimulate(path) < replay.RESIMULATION_MATCH_M
+    assert replay.resimulate_log(path) < replay.RESIMULATION_MATCH_M
 
 
 def test_logs_table_and_compare(logged_run, tmp_path):
     path, summary = logged_run
     rows = replay.table(path.parent)
-    assert rows[0]["J"] == summary["J"] and rows[0]["verified"] is True and rows[0]["h_t"] == 40.0
+    assert rows[0]["J"] == summary.J and rows[0]["verified"] is True and rows[0]["h_t"] == 40.0
     fig = replay.compare(path, path, tmp_path)
     assert plt.imread(fig).shape[2] == 4  # a real RGBA image
 
@@ -262,7 +262,7 @@ def test_convergence_figure_draws_each_solve_of_a_run_on_one_iteration_count(log
     count = [c for c, _ in plots._solves(records)]
     assert len(count) == len(solves) and count[0][0] == 0
     assert all(b[0] == a[-1] for a, b in zip(count, count[1:]))  # each goes on where the last ended
-    assert count[-1][-1] == summary["iterations"]
+    assert count[-1][-1] == summary.iterations
 
 
 def test_logs_are_found_in_subfolders_and_named_by_their_path_there(logged_run, tmp_path):
@@ -271,7 +271,7 @@ def test_logs_are_found_in_subfolders_and_named_by_their_path_there(logged_run, 
     deep.mkdir(parents=True)
     shutil.copy(path, deep / path.name)
     rows = replay.table(tmp_path / "logs")
-    assert [r["log"] for r in rows] == [f"terrain/again/{path.name}"] and rows[0]["J"] == summary["J"]
+    assert [r["log"] for r in rows] == [f"terrain/again/{path.name}"] and rows[0]["J"] == summary.J
     r = subprocess.run([sys.executable, "-m", "towcable.cli", "logs", str(tmp_path / "logs")], capture_output=True,
                        text=True)
     assert r.returncode == 0 and f"terrain/again/{path.name}" in r.stdout and "\n1 run(s) in" in r.stdout
@@ -310,4 +310,4 @@ def test_the_log_api_reads_what_the_run_returned(logged_run, paper_run):
     assert traj["time"][0] == 0.0 and traj["time"][-1] == pytest.approx(run.trajectory["time"][-1], abs=0.05)
     assert traj["x_tip"] == pytest.approx(np.interp(traj["time"], run.trajectory["time"], run.trajectory["x_tip"]),
                                           abs=1e-6)
-    assert log.iterations[0]["iteration"] == 0 and len(log.iterations) > summary["iterations"]
+    assert log.iterations[0]["iteration"] == 0 and len(log.iterations) > summary.iterations

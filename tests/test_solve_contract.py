@@ -36,18 +36,18 @@ def test_minimum_tension_bound_holds_on_every_link(paper_run):
     """A margin 20 N above the lowest tension of any link in the plan made without it: the
     plan made with it keeps every link above it along the independent re-simulation."""
     plain = paper_run(40.0)
-    bound = plain.summary["min_tension_N"] + 20.0
+    bound = plain.summary.min_tension_N + 20.0
     run = towcable.solve(plain.scenario.replace({"solver.tension_min": bound}), warm_start=plain.plan)
     assert run.verified and run.J > plain.J
     # held at every node and step end; between samples the tension is not interpolated
-    assert run.summary["min_tension_N"] >= bound * (1 - 1e-3)
+    assert run.summary.min_tension_N >= bound * (1 - 1e-3)
 
 
 def test_iteration_cap_ends_as_failed_with_the_last_infeasibility():
     run = towcable.solve(towcable.load_scenario("paper", {"solver.max_iterations": 3}))
     assert run.status == "failed" and not run.verified
-    assert run.summary["iterations"] == 3
-    assert "after 3 iterations, constraint violation" in run.summary["ipopt_message"]
+    assert run.summary.iterations == 3
+    assert "after 3 iterations, constraint violation" in run.summary.ipopt_message
 
 
 def test_on_resimulated_is_given_the_plan_and_its_trajectory_before_the_log_holds_them(tmp_path):
@@ -73,7 +73,7 @@ def test_with_the_mesh_estimate_the_plan_is_handed_over_before_the_estimate_is_s
                          on_iteration=lambda r: events.append("iteration"),
                          on_resimulated=lambda plan, trajectory: events.append((plan, trajectory)))
     [(plan, trajectory)] = [e for e in events if e != "iteration"]
-    assert run.verified and run.summary["mesh_passes"] == 1
+    assert run.verified and run.summary.mesh_passes == 1
     assert plan is run.plan and trajectory is run.trajectory
     handed_at = events.index((plan, trajectory))
     assert 0 < handed_at < len(events) - 1  # iterations of the solve before it, of its estimate after it
@@ -83,8 +83,8 @@ def test_with_the_mesh_estimate_the_plan_is_handed_over_before_the_estimate_is_s
 def test_wall_time_cap_ends_as_failed_with_the_last_infeasibility():
     run = towcable.solve(towcable.load_scenario("paper", {"terrain.height": 110.0, "solver.max_wall_s": 0.5}))
     assert run.status == "failed" and not run.verified
-    assert "wall-time cap of 0.5 s" in run.summary["ipopt_message"]
-    assert "constraint violation" in run.summary["ipopt_message"]
+    assert "wall-time cap of 0.5 s" in run.summary.ipopt_message
+    assert "constraint violation" in run.summary.ipopt_message
     assert run.timings["solve_s"] < 10.0
 
 
@@ -125,21 +125,21 @@ def test_a_solve_interrupted_after_a_verified_plan_is_interrupted_not_verified()
 
     run = towcable.solve(towcable.load_scenario("paper", {"terrain.height": 0.0}), on_iteration=stop)
     assert run.status == "interrupted" and not run.verified and run.plan is not None
-    assert [st["name"].split(":")[0] for st in run.summary["stages"]][-1] == "estimate on the mesh halved"
+    assert [st.name.split(":")[0] for st in run.summary.stages][-1] == "estimate on the mesh halved"
     assert verdict_text(run.summary).startswith("INTERRUPTED")
 
 
 def test_every_ipopt_iteration_is_counted_and_logged_with_its_stage(paper_run):
     run = paper_run(40.0)
-    stages = run.summary["stages"]
-    assert run.summary["iterations"] == sum(st["iterations"] for st in stages) > 0
-    assert {st["name"].split(":")[0] for st in stages} >= {"solve", "estimate on the mesh halved"}
+    stages = run.summary.stages
+    assert run.summary.iterations == sum(st.iterations for st in stages) > 0
+    assert {st.name.split(":")[0] for st in stages} >= {"solve", "estimate on the mesh halved"}
     logged = runlog.read(run.log_path, {"/solver/iteration"}).all("/solver/iteration")
     # IPOPT reports its starting point (iteration 0) and then every iteration, in each stage
     for st in stages:
-        counts = [m["iteration"] for m in logged if m["stage"] == st["name"]]
-        assert counts == list(range(st["iterations"] + 1))
-    assert len(logged) == run.summary["iterations"] + len(stages)
+        counts = [m["iteration"] for m in logged if m["stage"] == st.name]
+        assert counts == list(range(st.iterations + 1))
+    assert len(logged) == run.summary.iterations + len(stages)
 
 
 @pytest.mark.parametrize("flag, value, message", [

@@ -2,6 +2,7 @@
 resume after a kill, and the results table against the logs."""
 
 import csv
+import math
 import signal
 import subprocess
 import sys
@@ -14,6 +15,7 @@ import pytest
 
 import towcable
 from towcable import reproduction, runlog, study
+from towcable.run_summary import RunStatus, RunSummary
 from towcable.study_figures import FIGURES
 
 @pytest.mark.slow
@@ -48,7 +50,7 @@ def test_a_case_on_the_line_of_its_two_nearest_starts_from_their_secant_at_the_s
     assert outcomes[2].attempts == ["secant from height10 and height20"]
     alone = towcable.solve(towcable.load_scenario(coarse, {"terrain.height": 30.0, **fixed_mesh}),
                            warm_start=outcomes[1].plan)
-    assert outcomes[2].summary["J"] == pytest.approx(alone.J, rel=1e-9)
+    assert outcomes[2].summary.J == pytest.approx(alone.J, rel=1e-9)
 
 
 def test_a_figure_series_follows_its_parameter_not_the_chains_the_cases_were_solved_along():
@@ -57,8 +59,8 @@ def test_a_figure_series_follows_its_parameter_not_the_chains_the_cases_were_sol
     from towcable.study_figures import _series
 
     chains = [(0.0, 43.0), (10.0, 45.0), (20.0, 67.0), (40.0, 197.0), (30.0, 116.0)]  # up, then down
-    cases = [SimpleNamespace(ok=True, h=h, summary={"J": J}) for h, J in chains]
-    cases.append(SimpleNamespace(ok=False, h=50.0, summary={"J": float("nan")}))
+    cases = [SimpleNamespace(ok=True, h=h, summary=SimpleNamespace(J=J)) for h, J in chains]
+    cases.append(SimpleNamespace(ok=False, h=50.0, summary=SimpleNamespace(J=float("nan"))))
     x, J = _series(cases, lambda c: c.h, "J")
     assert x.tolist() == [0.0, 10.0, 20.0, 30.0, 40.0] and J.tolist() == [43.0, 45.0, 67.0, 116.0, 197.0]
 
@@ -88,8 +90,12 @@ def _case(h: float = 0.0, J: float = 43.0, t1: float = T1, v: float = 0.0, chain
     s = towcable.load_scenario("paper", {"terrain.height": h, "wind.pulse_amplitude": v})
     phases = [SimpleNamespace(t=np.array([0.0, t1]), u=np.array([1.0, -2.0])),
               SimpleNamespace(t=np.array([t1, T_END]), u=np.array([-0.5, 0.5]))]
-    summary = {"J": J, "event_times": [t1, T_END], "max_deflection_m": deflection, "peak_tension_N": 10 * J,
-               "min_tension_N": 900.0 - h, "verified": ok, "status": "converged", "captures": []}
+    summary = RunSummary(scenario="paper", status=RunStatus.CONVERGED, ipopt_status=0, ipopt_message="solved",
+                         verified=ok, failures=(), J=J, event_times=(t1, T_END), iterations=10, stages=(),
+                         hessian="cost", wall_s=1.0, miss_m=(0.0, 0.0), min_clearance_m=1.0, peak_tension_N=10 * J,
+                         min_tension_N=900.0 - h, max_deflection_m=deflection, intervals_per_phase=(20, 20),
+                         rk4_steps_per_interval=2, path_resolves=0, integration_error_m=1e-4,
+                         J_mesh_error_rel=math.nan, mesh_passes=0, mesh_reason="", captures=())
     t = np.linspace(0.0, T_END, 7)
     return SimpleNamespace(ok=ok, s=s, summary=summary, traj=_trajectory(t1, jump), n=2,
                            plan=SimpleNamespace(control_kind="linear", phases=phases),
@@ -245,7 +251,7 @@ def test_a_failing_case_is_reported_failed_and_not_used_as_a_neighbour(coarse, t
     cases = study.custom_cases(["solver.max_iterations=2,300"])
     outcomes = study.run_study(cases, tmp_path / "out", coarse, say=lambda m: None)
     failed, ok = outcomes
-    assert not failed.verified and failed.summary["status"] == "failed"
+    assert not failed.verified and failed.summary.status == "failed"
     assert failed.attempts == ["from the equilibrium guess"]  # no neighbour yet; a capped solve is not retried
     assert ok.verified and ok.attempts == ["from the equilibrium guess"]
     rows = study.results_rows(outcomes)
@@ -297,8 +303,8 @@ def test_a_log_of_another_scenario_is_not_taken_for_a_verified_case(coarse, tmp_
                               say=lambda m: None, log_dir=tmp_path / "logs")
     again = study.run_study(cases, tmp_path / "out", coarse, say=lambda m: None, log_dir=tmp_path / "logs")
     assert first[0].verified and heavier[0].verified and not heavier[0].skipped
-    assert heavier[0].summary["J"] != first[0].summary["J"]
-    assert again[0].skipped and again[0].summary["J"] == first[0].summary["J"]
+    assert heavier[0].summary.J != first[0].summary.J
+    assert again[0].skipped and again[0].summary.J == first[0].summary.J
 
 
 @pytest.mark.slow
@@ -405,7 +411,7 @@ def test_a_sweep_takes_the_pickup_keys_that_set_takes_and_force_solves_again(coa
     cases = study.custom_cases(["pickup.0.payload_mass=40,60"])
     first = study.run_study(cases, tmp_path / "out", coarse, say=lambda m: None)
     assert all(o.verified for o in first)
-    assert [o.summary["captures"][0]["payload_mass_kg"] for o in first] == [40.0, 60.0]
+    assert [o.summary.captures[0].payload_mass_kg for o in first] == [40.0, 60.0]
     lines = []
     again = study.run_study(cases, tmp_path / "out", coarse, say=lines.append, force=True)
     assert all(o.verified and not o.skipped for o in again)

@@ -2,6 +2,7 @@
 solution, and in agreement with fmpy's CVode (the FMI tool of record) on a paper plan;
 what the verifier refuses, and the re-plan where it finds the tip below the clearance."""
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -106,8 +107,8 @@ def test_a_plan_that_breaks_a_limit_it_was_not_made_for_is_not_verified(paper_ru
     peak = float(np.max(again.trajectory["tension"]))
     assert f"link 1 carries {peak:.0f} N" in broken[0] and "above 1500 N" in broken[0]
     assert list(again.failures) == broken
-    assert "NOT VERIFIED: solver.tension_max: link 1 carries" in verdict_text({"status": "converged", "verified": False,
-                                                                               "failures": broken})
+    unverified = dataclasses.replace(run.summary, verified=False, failures=tuple(broken))
+    assert verdict_text(unverified).startswith("NOT VERIFIED: solver.tension_max: link 1 carries")
 
 
 def test_a_link_below_the_tension_margin_is_named_with_its_tension_and_time(paper_run):
@@ -137,7 +138,7 @@ def test_a_tip_below_the_clearance_is_named_with_where_and_by_how_much(paper_run
 def test_the_breaking_load_is_the_full_sections_unless_given_and_bounds_every_link(paper_run):
     s = paper_run(0.0).scenario
     assert s.cable.breaking_load_N == pytest.approx(1.77e9 * np.pi * 0.002 ** 2 / 4)  # 5.56 kN for 2 mm
-    peak = paper_run(0.0).summary["peak_tension_N"]
+    peak = paper_run(0.0).summary.peak_tension_N
     weak = s.replace({"cable.breaking_load": 0.9 * peak})
     check = resimulate(weak, paper_run(0.0).plan)
     assert [f.split(":")[0] for f in check.failures] == ["cable.breaking_load"]
@@ -153,7 +154,7 @@ def test_a_plan_below_the_clearance_between_path_points_is_planned_again_on_more
     first = towcable.solve(s, verify=False)
     assert below_clearance(s, resimulate(s, first.plan).min_clearance_m)
     run = towcable.solve(s, warm_start=first.plan)
-    assert run.verified and run.summary["path_resolves"] == 1 and run.summary["rk4_steps_per_interval"] == 4
-    assert run.summary["min_clearance_m"] >= s.terrain.clearance - 0.01
+    assert run.verified and run.summary.path_resolves == 1 and run.summary.rk4_steps_per_interval == 4
+    assert run.summary.min_clearance_m >= s.terrain.clearance - 0.01
     assert "re-planned 1 time(s) with the RK4 steps doubled" in summary_text(run.summary)
-    assert run.summary["stages"][-1]["name"].startswith("re-plan 1 for the path constraints")
+    assert run.summary.stages[-1].name.startswith("re-plan 1 for the path constraints")

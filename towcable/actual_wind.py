@@ -10,10 +10,12 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from towcable import paper
+from towcable.model import ELASTIC_TABLE_PATH
+from towcable.model.variables import VariableTable
 from towcable.scenario import Scenario
 from towcable.turbulence import W20_KNOTS, dryden_field, one_minus_cosine
 
-FIELD_POINTS = 512  # the elastic FMU's frozen-field table (see model/elastic/variables.toml)
+FIELD_POINTS = VariableTable(1, ELASTIC_TABLE_PATH).array_size("field_x")  # the elastic FMU's frozen-field table
 FIELD_AHEAD_S = 10.0  # the field reaches this far past the manoeuvre's planned end at the aircraft's speed
 INTENSITIES = ("none", *W20_KNOTS)
 TURBULENCE_RAMP_M = 200.0  # the turbulence fades in over this stretch ahead of the tow point's start

@@ -17,7 +17,7 @@ class CaseData:
 
     def __init__(self, outcome):
         self.outcome = outcome
-        self.summary = outcome.summary or {}
+        self.summary = outcome.summary
         log = runlog.read(outcome.log, TOPICS) if outcome.log.is_file() else None
         self.ok = bool(outcome.verified and log and log.first("/solution") and log.all("/trajectory"))
         if self.ok:

@@ -26,14 +26,6 @@ def _fmu_for(s: scn.Scenario) -> Path:
     return build_fmu(s.cable.n_links)
 
 
-def _equilibrium(s: scn.Scenario):
-    from towcable.equilibrium import towed_equilibrium
-    from towcable.model.cable_fmu import CableFMU
-
-    with CableFMU(_fmu_for(s), s.fmu_parameters(), s.fmu_start()) as fmu:
-        return towed_equilibrium(fmu)
-
-
 def cmd_build_fmu(args) -> int:
     from fmpy.validation import validate_fmu
 
@@ -57,9 +49,10 @@ def cmd_equilibrium(args) -> int:
     import numpy as np
 
     from towcable import paper, scenario as scn
+    from towcable.equilibrium import scenario_equilibrium
 
     s = scn.load_scenario(args.scenario or "paper")
-    eq = _equilibrium(s)
+    eq = scenario_equilibrium(s)
     x_a, h_a = eq.x[0], eq.x[1]
     print(f"Towed equilibrium of '{s.name}' ({s.cable.n_links} links, "
           f"l1 = {s.cable.l1_initial:g} m, {s.aircraft.speed:g} m/s)")
@@ -253,7 +246,7 @@ def _solve(args, given: dict, s: scn.Scenario, start: Plan | None, figures) -> i
     print(summary_text(result.summary))
     json_path = Path(args.json) if args.json else out / "summary.json"
     json_path.parent.mkdir(parents=True, exist_ok=True)
-    json_path.write_text(json.dumps(runlog.json_safe(result.summary), indent=2))
+    json_path.write_text(json.dumps(runlog.json_safe(result.summary.to_dict()), indent=2))
     figs = figures.result() if figures.started else []
     print(f"wrote {', '.join(str(f) for f in [json_path, *figs])}"
           + (f"; log {result.log_path}" if result.log_path else ""))
@@ -276,7 +269,7 @@ def cmd_replay(args) -> int:
         raise ValueError("give one log (or two with --compare)")
     log, _ = replay.replay(paths[0], Path(args.out) if args.out else None)
     if args.resimulate:
-        return 0 if replay.resimulate(paths[0]) < replay.RESIMULATION_MATCH_M else 1
+        return 0 if replay.resimulate_log(paths[0]) < replay.RESIMULATION_MATCH_M else 1
     return 0 if log.state == "complete" else 3
 
 
@@ -302,26 +295,6 @@ def _cluster_arguments(p: argparse.ArgumentParser, prefix: str = "") -> None:
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help=f"{prefix}run the tasks on this Dask scheduler "
                    "(default: $TOWCABLE_SCHEDULER, else a local cluster)")
     p.add_argument("--workers", type=int, help=f"{prefix}worker processes of the local cluster (default: one per core)")
-
-
-def _cluster_text(args) -> str:
-    from towcable import cluster
-
-    address = cluster.scheduler_address(args.scheduler)
-    return f"on the Dask scheduler {address}" if address else f"{args.workers or os.cpu_count()} local Dask workers"
-
-
-def _study_timing(args, outcomes, wall: float) -> str:
-    """The study's timing line for REPRODUCTION.md and the terminal."""
-    solved = [o for o in outcomes if not o.skipped]
-    retried = sum(len(o.attempts) > 1 for o in solved)
-    logged = sum(o.summary.get("wall_s") or 0.0 for o in outcomes if o.summary)
-    rate = f"{60 * len(solved) / wall:.1f} cases per minute" if solved and wall > 0 else "no case solved"
-    return (f"Measured on this machine ({os.cpu_count()} cores, {_cluster_text(args)}): this run solved "
-            f"{len(solved)} cases in {wall:.0f} s ({rate}), {retried} needed a retry, "
-            f"{len(outcomes) - len(solved)} resumed from existing logs; the cases' IPOPT solves took "
-            f"{logged:.0f} s in all (from their logs); "
-            f"{sum(o.verified for o in outcomes)}/{len(outcomes)} verified.\n")
 
 
 FIGURE_PROCESSES = 2  # a study's figures drawn by this many processes at once (one per core)
@@ -377,7 +350,7 @@ def _study_posed(args) -> tuple[list, dict, scn.Scenario]:
 def _study(args, posed: tuple[list, dict, scn.Scenario], figures) -> int:
     import time
 
-    from towcable import reproduction, study
+    from towcable import cluster, reproduction, study
     from towcable.case_data import CaseData
 
     cases, settings, s = posed
@@ -396,13 +369,9 @@ def _study(args, posed: tuple[list, dict, scn.Scenario], figures) -> int:
     for k, process in enumerate(figures):
         process.start("towcable.study_figures", "study_figures", args.name, data, out, axes, part=(k, len(figures)))
     tables = study.write_tables(outcomes, out, name)
-    timing = _study_timing(args, outcomes, wall)
-    if args.name in ("terrain", "gust", "wind"):
-        section = {"gust": reproduction.gust_section, "wind": reproduction.wind_section}
-        if args.name == "terrain":
-            text = reproduction.terrain_section(data, _equilibrium(s))
-        else:
-            text = section[args.name](data)
+    timing = study.timing_text(outcomes, wall, cluster.where(args.scheduler, args.workers))
+    if args.name in reproduction.SECTIONS:
+        text = reproduction.study_section(args.name, data, s)
         repro = reproduction.write_reproduction(Path(args.out), {args.name: text}, {args.name: timing})
         print(f"wrote {repro}")
     print(timing.strip())
@@ -449,6 +418,15 @@ def _campaign(args, s: scn.Scenario) -> Campaign:
     if args.workers is not None and not cluster.scheduler_address(args.scheduler):
         cluster.local_workers(args.workers)
     return campaign
+
+
+def _guidance_defaults() -> dict:
+    """GuidanceOptions' defaults by field: the fly command's options default to them."""
+    from dataclasses import fields
+
+    from towcable.guidance_options import GuidanceOptions
+
+    return {field.name: field.default for field in fields(GuidanceOptions)}
 
 
 def cmd_fly(args) -> int:
@@ -510,10 +488,10 @@ def cmd_fly(args) -> int:
         print(flight_text(result.summary))
         json_path = Path(args.json) if args.json else out / "summary.json"
         json_path.parent.mkdir(parents=True, exist_ok=True)
-        json_path.write_text(json.dumps(runlog.json_safe(result.summary), indent=2))
+        json_path.write_text(json.dumps(runlog.json_safe(result.summary.to_dict()), indent=2))
         figs = figures.result()
     print(f"wrote {', '.join(str(f) for f in [json_path, *figs])}" + (f"; log {log.path}" if log else ""))
-    return 0 if result.all_captured and not result.summary["ground_strike"] else 1
+    return 0 if result.all_captured and not result.summary.ground_strike else 1
 
 
 DESCRIPTION = ("Reel planning for an aircraft-towed flexible cable that snatches payloads, on an FMI 2.0 model. "
@@ -645,33 +623,40 @@ def build_parser() -> argparse.ArgumentParser:
                  "OUT/summary.json, its figures and an MCAP log in LOG_DIR. With --monte-carlo N, a campaign of "
                  "flights on Dask, open and closed loop. A flight exits 0 if it captures every target without a "
                  "ground strike, else 1.")
+    from towcable.guidance_options import REPLAN_TIMINGS
+    from towcable.paper import GUST_X_M
+
+    guided, (gust_x0, gust_x1) = _guidance_defaults(), GUST_X_M
     f.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's case)")
     f.add_argument("--terrain-height", type=float, help="hill height h_t of eq 67, m (default: the scenario's "
                    "terrain)")
-    f.add_argument("--gust", type=float, help="the paper's gust (eq 68) over x = 200..400 m, m/s (head < 0; "
-                   "default: none)")
+    f.add_argument("--gust", type=float, help=f"the paper's gust (eq 68) over x = {gust_x0:g}..{gust_x1:g} m, m/s "
+                   "(head < 0; default: none)")
     f.add_argument("--cosine-gust", metavar="A,L,X", help="a 1 - cosine gust: amplitude m/s, length m, start m "
                    "(default: none)")
     f.add_argument("--turbulence", choices=["light", "moderate", "severe"], help="Dryden turbulence (MIL-F-8785C; "
                    "default: none, for a Monte Carlo moderate)")
     f.add_argument("--seed", type=int, default=0, help="the turbulence's seed (Monte Carlo: the first flight's)")
-    f.add_argument("--truth-links", type=int, default=20, help="links of the truth cable (2..30)")
-    f.add_argument("--replan-every", type=float, default=0.5, help="re-plan interval, s")
-    f.add_argument("--replan-timing", choices=["wall", "latency"], default="wall",
+    f.add_argument("--truth-links", type=int, default=guided["truth_links"], help="links of the truth cable (2..30)")
+    f.add_argument("--replan-every", type=float, default=guided["replan_every_s"], help="re-plan interval, s")
+    f.add_argument("--replan-timing", choices=list(REPLAN_TIMINGS), default=guided["replan_timing"],
                    help="a re-plan's compute time: its wall time on this machine (wall), or the latency exactly, "
                         "the solve capped by --replan-iterations alone (latency: the same flight on any machine)")
-    f.add_argument("--replan-iterations", type=int, default=40,
+    f.add_argument("--replan-iterations", type=int, default=guided["replan_iterations"],
                    help="IPOPT iterations at most per attempt of a re-plan (hard, then fallback)")
-    f.add_argument("--capture-radius", type=float, default=1.5, help="the tip captures within this distance, m")
-    f.add_argument("--noise-m", type=float, default=0.0, help="measurement noise of the masses' positions, m")
-    f.add_argument("--noise-mps", type=float, default=0.0, help="measurement noise of their velocities, m/s")
+    f.add_argument("--capture-radius", type=float, default=guided["capture_radius_m"],
+                   help="the tip captures within this distance, m")
+    f.add_argument("--noise-m", type=float, default=guided["noise_m"],
+                   help="measurement noise of the masses' positions, m")
+    f.add_argument("--noise-mps", type=float, default=guided["noise_mps"],
+                   help="measurement noise of their velocities, m/s")
     f.add_argument("--open-loop", action="store_true", help="fly the first plan unchanged (the baseline)")
     f.add_argument("--monte-carlo", type=int, metavar="N", help="N flights over seeds, open and closed loop "
                    "(turbulence moderate unless given); resumes in --out (default: one flight)")
     f.add_argument("--gust-range", metavar="LO,HI", help="Monte Carlo: the paper's gust amplitude drawn in, m/s "
                    "(default: no gust)")
-    f.add_argument("--gust-x-range", metavar="LO,HI", help="Monte Carlo: where the 200 m gust starts, drawn in, m "
-                   "(default: at 200 m)")
+    f.add_argument("--gust-x-range", metavar="LO,HI", help=f"Monte Carlo: where the {gust_x1 - gust_x0:g} m gust "
+                   f"starts, drawn in, m (default: at {gust_x0:g} m)")
     f.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=SET_HELP)
     f.add_argument("--json", help="path of the summary JSON (default: OUT/summary.json)")
     _cluster_arguments(f, "Monte Carlo: ")

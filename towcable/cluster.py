@@ -46,6 +46,12 @@ def scheduler_address(given: str | None = None) -> str | None:
     return given or os.environ.get(SCHEDULER_ENV) or None
 
 
+def where(scheduler: str | None = None, workers: int | None = None) -> str:
+    """Where the tasks run, in words: the scheduler's address or the local workers."""
+    address = scheduler_address(scheduler)
+    return f"on the Dask scheduler {address}" if address else f"{workers or os.cpu_count()} local Dask workers"
+
+
 @contextmanager
 def client(scheduler: str | None = None, workers: int | None = None, dashboard: bool = False) -> Iterator[Client]:
     """A Dask client on the scheduler (see scheduler_address), or on a LocalCluster of

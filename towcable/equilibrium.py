@@ -4,10 +4,14 @@ aircraft frame (the FMU's Newton solve at initialization), checked here."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from towcable.model.cable_fmu import CableFMU
+
+if TYPE_CHECKING:
+    from towcable.scenario import Scenario
 
 
 @dataclass
@@ -37,3 +41,11 @@ def towed_equilibrium(fmu: CableFMU) -> Equilibrium:
     tip = positions[-1]
     return Equilibrium(x=x, positions=positions, tension=float(values[-1]),
                        tip_offset=(float(tip[0] - x[0]), float(tip[1] - x[1])), residual=residual)
+
+
+def scenario_equilibrium(s: Scenario) -> Equilibrium:
+    """The towed equilibrium of a scenario's rigid-link cable at its start."""
+    from towcable.fmu_build import build_fmu
+
+    with CableFMU(build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start()) as fmu:
+        return towed_equilibrium(fmu)

@@ -8,6 +8,7 @@ import numpy as np
 
 from towcable import plots, runlog
 from towcable.report import summary_text
+from towcable.run_summary import RunSummary
 from towcable.scenario import Scenario
 
 RESIMULATION_MATCH_M = 1e-3  # two runs of the verifier at rtol 1e-10 on the same control agree far better
@@ -69,7 +70,7 @@ def replay(path: Path, out_dir: Path | None = None) -> tuple[runlog.RunLog, list
     if iterations:
         figs.append(plots.convergence(iterations, out_dir / "convergence.png", f"IPOPT progress, {path.name}"))
     if summary is not None:
-        print(summary_text(summary))
+        print(summary_text(RunSummary.from_dict(summary)))
     else:
         last = iterations[-1] if iterations else None
         print(f"no summary: the run stopped after {len(iterations)} logged iterations"
@@ -81,7 +82,7 @@ def replay(path: Path, out_dir: Path | None = None) -> tuple[runlog.RunLog, list
     return log, figs
 
 
-def resimulate(path: Path) -> float:
+def resimulate_log(path: Path) -> float:
     """Re-runs the logged control through the verifier's integrator and returns the largest
     difference (m) of the tip position from the logged trajectory."""
     from fmpy import read_model_description

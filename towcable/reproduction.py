@@ -12,6 +12,8 @@ import numpy as np
 
 from towcable import paper
 from towcable.case_data import CaseData
+from towcable.equilibrium import scenario_equilibrium
+from towcable.scenario import Scenario
 
 SECTIONS = ("terrain", "gust", "wind")  # REPRODUCTION.md's sections, in this order
 MARK = "<!-- section: {} -->"  # opens a study's section, which that study's next run replaces alone
@@ -86,7 +88,7 @@ def tension_jump(c: CaseData) -> tuple[float, float]:
     side's two samples nearest the pickup extrapolated to its instant (the log samples the
     trajectory at intervals, not at the pickup's both sides)."""
     t, T = c.traj["time"], c.traj["tension"]
-    t1 = c.summary["event_times"][0]
+    t1 = c.summary.event_times[0]
     before, after = t <= t1 + EVENT_TOL_S, t > t1 + EVENT_TOL_S
     tb, Tb, ta, Ta = t[before][-2:], T[before][-2:], t[after][:2], T[after][:2]
     at_before = Tb[1] + (Tb[1] - Tb[0]) * (t1 - tb[1]) / (tb[1] - tb[0])
@@ -160,7 +162,7 @@ def _equilibrium_rows(eq) -> list[str]:
 
 def _cost_rows(ok: list[tuple[float, CaseData]], fit: CostFit | None) -> list[str]:
     h = [x for x, _ in ok]
-    J = np.array([c.summary["J"] for _, c in ok])
+    J = np.array([c.summary.J for _, c in ok])
     rising = int(np.sum(np.diff(J) > 0))
     rows = [_row("increasing the terrain height increases the cost (Fig. 3)", "rising",
                  f"J = {J[0]:.2f} at h_t = {h[0]:g} m to {J[-1]:.2f} at {h[-1]:g} m, rising at {rising} of "
@@ -178,7 +180,7 @@ def _cost_rows(ok: list[tuple[float, CaseData]], fit: CostFit | None) -> list[st
 def _pickup_rows(ok: list[tuple[float, CaseData]]) -> list[str]:
     h = [x for x, _ in ok]
     du = np.array([reel_jump(c) for _, c in ok])
-    t1 = np.array([c.summary["event_times"][0] for _, c in ok])
+    t1 = np.array([c.summary.event_times[0] for _, c in ok])
     falling = int(np.sum(np.diff(t1) < 0))
     return [_row("the controls are discontinuous at the first pickup (Fig. 4)", "a jump",
                  f"the reel acceleration jumps by {du.min():+.2f} to {du.max():+.2f} m/s^2 "
@@ -193,8 +195,8 @@ def _pickup_rows(ok: list[tuple[float, CaseData]]) -> list[str]:
 def _tension_rows(ok: list[tuple[float, CaseData]]) -> list[str]:
     h = [x for x, _ in ok]
     jumps = np.array([tension_jump(c) for _, c in ok])
-    peak = np.array([c.summary["peak_tension_N"] for _, c in ok])
-    low = np.array([c.summary["min_tension_N"] for _, c in ok])
+    peak = np.array([c.summary.peak_tension_N for _, c in ok])
+    low = np.array([c.summary.min_tension_N for _, c in ok])
     steps = np.sum(jumps[:, 1] > TENSION_JUMP_REL * jumps[:, 0])
     k = int(np.argmin(low))
     return [_row("the tension at the aircraft is discontinuous at the first pickup (Fig. 6)", "a jump",
@@ -231,7 +233,7 @@ def _deflection_rows(ok: list[tuple[float, CaseData]]) -> list[str]:
         if ht not in by:
             rows.append(_row(claim, f"{quoted:g} m", "not verified", "-", "not comparable"))
             continue
-        d = by[ht].summary["max_deflection_m"]
+        d = by[ht].summary.max_deflection_m
         rows.append(_row(claim, f"{quoted:g} m", f"{d:.1f} m", _diff(d, quoted, "m", 1),
                          "matched" if abs(d - quoted) <= DEFLECTION_REL * quoted else "not reproduced"))
     return rows
@@ -261,17 +263,17 @@ def _terrain_cases(ok: list[tuple[float, CaseData]], fit: CostFit | None) -> lis
     rows = []
     for h, c in ok:
         sm = c.summary
-        rows.append([f"{h:g}", f"{sm['J']:.2f}", "-" if fit is None else f"{float(fit(h)):.2f}",
-                     f"{sm['event_times'][0]:.2f}", f"{sm['event_times'][-1]:.2f}", f"{sm['peak_tension_N']:.0f}",
-                     f"{sm['min_tension_N']:.0f}", f"{tension_jump(c)[1]:+.0f}", f"{reel_jump(c):+.2f}",
-                     f"{sm['max_deflection_m']:.1f}"])
+        rows.append([f"{h:g}", f"{sm.J:.2f}", "-" if fit is None else f"{float(fit(h)):.2f}",
+                     f"{sm.event_times[0]:.2f}", f"{sm.event_times[-1]:.2f}", f"{sm.peak_tension_N:.0f}",
+                     f"{sm.min_tension_N:.0f}", f"{tension_jump(c)[1]:+.0f}", f"{reel_jump(c):+.2f}",
+                     f"{sm.max_deflection_m:.1f}"])
     return _table(head, rows)
 
 
 def terrain_section(cases: list[CaseData], equilibrium) -> str:
     """The terrain study's comparison with the paper, and its numbers per case."""
     ok = _ordered(cases, _height)
-    fit = cost_fit([h for h, _ in ok], [c.summary["J"] for _, c in ok])
+    fit = cost_fit([h for h, _ in ok], [c.summary.J for _, c in ok])
     lines = ["## Terrain study (Figs. 3-8)", "", TABLE_HEAD, *_equilibrium_rows(equilibrium)]
     if ok:
         lines += [*_cost_rows(ok, fit), *_pickup_rows(ok), *_tension_rows(ok)]
@@ -285,13 +287,13 @@ def terrain_section(cases: list[CaseData], equilibrium) -> str:
 def trail_at_pickup(c: CaseData) -> float:
     """How far the tip lags behind the aircraft at the first pickup, m (horizontally)."""
     t = c.traj["time"]
-    k = int(np.searchsorted(t, c.summary["event_times"][0] + EVENT_TOL_S)) - 1
+    k = int(np.searchsorted(t, c.summary.event_times[0] + EVENT_TOL_S)) - 1
     return float(c.traj["x_a"][k] - c.traj["x_tip"][k])
 
 
 def _gust_changes(by: dict, chain: str) -> dict[float, float]:
     """J with the gust over J without it, less 1, per hill height solved both ways."""
-    return {h: c.summary["J"] / by[("none", h)].summary["J"] - 1
+    return {h: c.summary.J / by[("none", h)].summary.J - 1
             for (ch, h), c in sorted(by.items()) if ch == chain and ("none", h) in by}
 
 
@@ -323,7 +325,7 @@ def _tail_gust_row(cases: list[CaseData]) -> list[str]:
     if not found:
         return []
     c = found[0]
-    ours = f"solved and verified, J = {c.summary['J']:.2f}" if c.ok else "not verified"
+    ours = f"solved and verified, J = {c.summary.J:.2f}" if c.ok else "not verified"
     verdict = (f"not reproduced: the bound l1 >= {c.s.solver.l1_min:g} m keeps the first link's length positive"
                if c.ok else "matched")
     return [_row("with a tail gust and 110 m terrain the optimizer failed to find a solution", "no solution", ours,
@@ -349,7 +351,7 @@ def _gust_cases(by: dict) -> list[str]:
     rows = []
     for h in sorted({h for _, h in by}):
         got = {ch: by.get((ch, h)) for ch in ("none", "head", "tail")}
-        J = {ch: c.summary["J"] if c else None for ch, c in got.items()}
+        J = {ch: c.summary.J if c else None for ch, c in got.items()}
 
         def vs(ch):
             return "-" if J[ch] is None or J["none"] is None else f"{100 * (J[ch] / J['none'] - 1):+.1f} %"
@@ -375,8 +377,8 @@ def gust_section(cases: list[CaseData]) -> str:
 
 def _tail_wind_rows(by: dict[float, CaseData]) -> list[str]:
     """Small tail winds against large ones, each against no wind."""
-    J0 = by[0.0].summary["J"]
-    change = {v: c.summary["J"] / J0 - 1 for v, c in by.items() if v > 0}
+    J0 = by[0.0].summary.J
+    change = {v: c.summary.J / J0 - 1 for v, c in by.items() if v > 0}
     small = {v: r for v, r in change.items() if v <= SMALL_TAIL_M_S}
     rows = []
     if small:
@@ -397,12 +399,12 @@ def _tail_wind_rows(by: dict[float, CaseData]) -> list[str]:
 
 def _head_wind_rows(by: dict[float, CaseData]) -> list[str]:
     """The head winds' longer manoeuvre and their control effort, by phase."""
-    T0 = by[0.0].summary["event_times"][-1]
+    T0 = by[0.0].summary.event_times[-1]
     head = {v: c for v, c in by.items() if v < 0}
     strongest = -paper.STRONGEST_WIND_M_S
     if strongest not in head:
         return []
-    dT = {v: c.summary["event_times"][-1] - T0 for v, c in head.items()}
+    dT = {v: c.summary.event_times[-1] - T0 for v, c in head.items()}
     share = {v: _phase_one_share(c) for v, c in head.items()}
     return [_row("in head winds the manoeuvre takes approximately 5 s longer", f"+{paper.HEAD_WIND_EXTRA_S:g} s",
                  f"{dT[strongest]:+.2f} s at v_w = {strongest:g} m/s ({min(dT.values()):+.2f} to "
@@ -442,9 +444,9 @@ def _wind_cases(ok: list[tuple[float, CaseData]], still: CaseData | None) -> lis
     rows = []
     for v, c in ok:
         sm = c.summary
-        vs = "-" if still is None else f"{100 * (sm['J'] / still.summary['J'] - 1):+.1f} %"
-        dT = "-" if still is None else f"{sm['event_times'][-1] - still.summary['event_times'][-1]:+.2f}"
-        rows.append([f"{v:+g}", f"{sm['J']:.2f}", vs, f"{sm['event_times'][0]:.2f}", f"{sm['event_times'][-1]:.2f}",
+        vs = "-" if still is None else f"{100 * (sm.J / still.summary.J - 1):+.1f} %"
+        dT = "-" if still is None else f"{sm.event_times[-1] - still.summary.event_times[-1]:+.2f}"
+        rows.append([f"{v:+g}", f"{sm.J:.2f}", vs, f"{sm.event_times[0]:.2f}", f"{sm.event_times[-1]:.2f}",
                      dT, f"{100 * _phase_one_share(c):.0f} %", f"{trail_at_pickup(c):.1f}"])
     return _table(head, rows)
 
@@ -464,6 +466,14 @@ def _sections(text: str) -> dict[str, str]:
     """The sections of a REPRODUCTION.md by study name, each as MARK opened it."""
     parts = MARK_LINE.split(text)
     return {name: body.strip() for name, body in zip(parts[1::2], parts[2::2])}
+
+
+def study_section(name: str, cases: list[CaseData], s: Scenario) -> str:
+    """The section of REPRODUCTION.md for one of the paper's studies (SECTIONS), from its
+    cases and their scenario (whose towed equilibrium the terrain section compares)."""
+    if name == "terrain":
+        return terrain_section(cases, scenario_equilibrium(s))
+    return {"gust": gust_section, "wind": wind_section}[name](cases)
 
 
 def write_reproduction(root: Path, sections: dict[str, str], timing: dict[str, str]) -> Path:

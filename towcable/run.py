@@ -22,6 +22,7 @@ from towcable.optimizer.nlp import IterationRecord
 from towcable.optimizer.plan import Plan
 from towcable.optimizer.solve import OCPResult, SolveStage, solve_ocp
 from towcable.problem import discretisation, ipopt_options, mesh_options, pickup_ocp
+from towcable.run_summary import RunStatus, RunSummary
 from towcable.scenario import Scenario
 from towcable.elastic_line import ElasticRun, resimulate_elastic
 from towcable.verify import Verification, broken_between_points, resimulate
@@ -37,7 +38,7 @@ class RunResult:
 
     scenario: Scenario
     plan: Plan
-    summary: dict
+    summary: RunSummary
     trajectory: np.ndarray | None = None  # the re-simulated plan, None when it was not re-simulated
     timings: dict = field(default_factory=dict)  # s: build, solve, verify, log, total
     log_path: Path | None = None
@@ -45,74 +46,59 @@ class RunResult:
     @property
     def J(self) -> float:
         """Cost, integral of u_reel^2 (m^2/s^3)."""
-        return self.summary["J"]
+        return self.summary.J
 
     @property
     def verified(self) -> bool:
-        return self.summary["verified"]
+        return self.summary.verified
 
     @property
-    def status(self) -> str:
+    def status(self) -> RunStatus:
         """converged, settled, interrupted or failed."""
-        return self.summary["status"]
+        return self.summary.status
 
     @property
     def interrupted(self) -> bool:
-        return self.status == "interrupted"
+        return self.summary.interrupted
 
     def to_dict(self) -> dict:
         traj = None if self.trajectory is None else to_columns(self.trajectory)
-        return {"scenario": self.scenario.to_dict(), "plan": self.plan.to_dict(), "summary": dict(self.summary),
+        return {"scenario": self.scenario.to_dict(), "plan": self.plan.to_dict(), "summary": self.summary.to_dict(),
                 "trajectory": traj, "timings": dict(self.timings),
                 "log_path": None if self.log_path is None else str(self.log_path)}
 
     @classmethod
     def from_dict(cls, d: dict) -> "RunResult":
         traj = from_columns(d["trajectory"]) if d.get("trajectory") else None
-        return cls(Scenario.from_dict(d["scenario"]), Plan.from_dict(d["plan"]), dict(d["summary"]), traj,
+        return cls(Scenario.from_dict(d["scenario"]), Plan.from_dict(d["plan"]), RunSummary.from_dict(d["summary"]), traj,
                    dict(d.get("timings", {})), Path(d["log_path"]) if d.get("log_path") else None)
 
 
-def _status(res) -> str:
+def _status(res) -> RunStatus:
     """converged, settled (cost and feasibility stopped changing), interrupted or failed."""
     if res.converged:
-        return "settled" if res.stalled else "converged"
-    return "interrupted" if res.interrupted else "failed"
+        return RunStatus.SETTLED if res.stalled else RunStatus.CONVERGED
+    return RunStatus.INTERRUPTED if res.interrupted else RunStatus.FAILED
 
 
-def summary(s: Scenario, planned: _Planned, elastic: ElasticRun | None = None) -> dict:
+def summary(s: Scenario, planned: _Planned, elastic: ElasticRun | None = None) -> RunSummary:
+    """The run's summary: how IPOPT ended, the plan's figures and every verdict's."""
     out, mesh, check = planned.out, planned.mesh, planned.check
     res = out.ipopt
-    status = "interrupted" if mesh and mesh.interrupted else _status(res)
-    failed = [*check.failures, *elastic_failures(s, elastic)]
-    return {
-        "scenario": s.name,
-        "status": status,
-        "ipopt_status": res.status,
-        "ipopt_message": res.status_message,
-        "verified": bool(res.converged and status != "interrupted" and not failed),
-        "failures": failed,
-        "J": float(out.J),
-        "event_times": list(out.plan.event_times),
-        "iterations": sum(st.iterations for st in planned.stages),
-        "stages": [st.to_dict() for st in planned.stages],
-        "hessian": out.hessian,
-        "wall_s": planned.solve_s,
-        "miss_m": check.miss_m,
-        "min_clearance_m": check.min_clearance_m,
-        "peak_tension_N": check.peak_tension_N,
-        "min_tension_N": check.min_tension_N,
-        "max_deflection_m": check.max_deflection_m,
-        "intervals_per_phase": list(out.plan.intervals),
-        "rk4_steps_per_interval": out.steps_per_interval,
-        "path_resolves": planned.resolves,
-        "integration_error_m": out.integration_error,
-        "J_mesh_error_rel": mesh.error_rel if mesh else math.nan,
-        "mesh_passes": len(mesh.passes) if mesh else 0,
-        "mesh_reason": _mesh_reason(mesh),
-        "captures": [c.to_dict() for c in check.captures],
-        "elastic": elastic.to_dict() if elastic else None,
-    }
+    status = RunStatus.INTERRUPTED if mesh and mesh.interrupted else _status(res)
+    failed = (*check.failures, *elastic_failures(s, elastic))
+    return RunSummary(
+        scenario=s.name, status=status, ipopt_status=int(res.status), ipopt_message=res.status_message,
+        verified=bool(res.converged and status is not RunStatus.INTERRUPTED and not failed), failures=failed,
+        J=float(out.J), event_times=tuple(out.plan.event_times),
+        iterations=sum(st.iterations for st in planned.stages), stages=planned.stages, hessian=out.hessian,
+        wall_s=planned.solve_s, miss_m=tuple(check.miss_m), min_clearance_m=check.min_clearance_m,
+        peak_tension_N=check.peak_tension_N, min_tension_N=check.min_tension_N,
+        max_deflection_m=check.max_deflection_m, intervals_per_phase=tuple(out.plan.intervals),
+        rk4_steps_per_interval=out.steps_per_interval, path_resolves=planned.resolves,
+        integration_error_m=out.integration_error, J_mesh_error_rel=mesh.error_rel if mesh else math.nan,
+        mesh_passes=len(mesh.passes) if mesh else 0, mesh_reason=_mesh_reason(mesh),
+        captures=tuple(check.captures), elastic=elastic)
 
 
 def elastic_failures(s: Scenario, elastic: ElasticRun | None) -> list[str]:
@@ -219,7 +205,7 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
         result_summary = summary(scenario, planned, elastic)
         t_log = time.perf_counter()
         if log:
-            result_summary["log"] = str(log.path)
+            result_summary = dataclasses.replace(result_summary, log=str(log.path))
             _log_results(log, scenario, out.plan, result_summary, check)
         timings["log_s"] = time.perf_counter() - t_log
     finally:
@@ -320,10 +306,10 @@ def _plan_and_verify(s: Scenario, fmu_path: Path, start: Plan | None, progress, 
         resolves += 1
 
 
-def _log_results(log: runlog.RunLogWriter, s: Scenario, plan: Plan, result_summary: dict,
+def _log_results(log: runlog.RunLogWriter, s: Scenario, plan: Plan, result_summary: RunSummary,
                  check: Verification) -> None:
     log.write("/solution", plan.to_dict())
-    log.write("/summary", result_summary, flush=True)
+    log.write("/summary", result_summary.to_dict(), flush=True)
     if check.trajectory is not None:
         log.write("/scene/static", record.trajectory_scene(check.trajectory, s), float(check.trajectory["time"][0]))
         for t, msg, scene in record.samples(check.trajectory, plan, s):

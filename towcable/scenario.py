@@ -28,7 +28,7 @@ from towcable.terrain import terrain_function
 _TABLE = VariableTable(1)  # parameters and scalar states do not depend on the number of links
 _ELASTIC_TABLE = VariableTable(1, ELASTIC_TABLE_PATH)
 MAX_CABLE_LENGTH_M = 10_000.0  # the whole cable: beyond it, no tow aircraft carries it
-WIND_TABLE_MAX = 64
+WIND_TABLE_MAX = _TABLE.array_size("wind_table_x")  # points the FMU's wind table holds
 MAX_NAME_LENGTH = 100  # characters of `name`: it goes into run logs' file names, which hold 255 bytes
 
 

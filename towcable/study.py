@@ -33,7 +33,9 @@ from towcable import cluster, paper, runlog, scenario as scn
 from towcable.capture import Capture
 from towcable.fmu_build import build_elastic_fmu, build_fmu
 from towcable.optimizer.plan import Plan, secant
+from towcable.elastic_line import ElasticRun
 from towcable.run import logged_plan, solve
+from towcable.run_summary import RunSummary
 from towcable.study_case import Case, Outcome, case_id
 
 SNATCH_HEIGHTS = (0.0, 50.0)  # m, the hills of the snatch study
@@ -210,7 +212,7 @@ def run_study(cases: list[Case], out: Path, scenario_path: str | Path | None = N
     ...                               workers=1)
     >>> [(o.case.label, o.verified, o.attempts[-1]) for o in outcomes]
     [('height0', True, 'from the equilibrium guess'), ('height10', True, 'warm from height0')]
-    >>> towcable.read_log(outcomes[1].log).summary["J"] == outcomes[1].summary["J"]
+    >>> towcable.read_log(outcomes[1].log).summary["J"] == outcomes[1].summary.J
     True
     """
     out.mkdir(parents=True, exist_ok=True)
@@ -306,9 +308,9 @@ def _solve_all(c, cases: list[Case], posed: dict, done: dict[int, Outcome], ctx:
         done[r.k] = outcome = dataclasses.replace(r.outcome, log=path)
         solved += 1
         left = (time.perf_counter() - started) / solved * (len(runs) - solved)
-        sm = outcome.summary or {}
+        J = outcome.summary.J if outcome.summary else math.nan
         say(f"[{len(done)}/{ctx.total}] {outcome.case.label}: {'verified' if outcome.verified else 'FAILED'} "
-            f"J = {sm.get('J', float('nan')):.3f} ({outcome.attempts[-1]}, {outcome.wall_s:.1f} s); "
+            f"J = {J:.3f} ({outcome.attempts[-1]}, {outcome.wall_s:.1f} s); "
             f"about {left:.0f} s left")
 
 
@@ -376,9 +378,13 @@ def _verified_log(log_dir: Path, case: Case, s: scn.Scenario, verify_on: str) ->
             read = runlog.read(log, {"/summary", "/run/identity"})
         except runlog.NotAnMcapFile:
             continue
-        summary, ident = read.first("/summary"), read.first("/run/identity")
-        elastic_done = verify_on != "elastic" or (summary or {}).get("elastic") is not None
-        if summary and summary.get("verified") and elastic_done and ident and ident["scenario"] == expected:
+        logged, ident = read.first("/summary"), read.first("/run/identity")
+        try:
+            summary = None if logged is None else RunSummary.from_dict(logged)
+        except ValueError:  # a summary of another version: the case is solved again
+            continue
+        elastic_done = verify_on != "elastic" or summary is not None and summary.elastic is not None
+        if summary and summary.verified and elastic_done and ident and ident["scenario"] == expected:
             return log, summary
     return None
 
@@ -391,26 +397,30 @@ COLUMNS = ["case", "status", "verified", "J", "J_mesh_error_rel", "intervals_per
 
 
 def results_rows(outcomes: list[Outcome]) -> list[dict]:
-    rows = []
-    for o in outcomes:
-        sm = o.summary or {}
-        times = sm.get("event_times", [])
-        rows.append({"case": o.case.label, "status": sm.get("status", "not run"), "verified": o.verified,
-                     "J": sm.get("J"), "J_mesh_error_rel": sm.get("J_mesh_error_rel"),
-                     "intervals_per_phase": sm.get("intervals_per_phase"), "event_times": times,
-                     "final_time": times[-1] if times else None,
-                     "iterations": sm.get("iterations"), "wall_s": sm.get("wall_s"), "miss_m": sm.get("miss_m"),
-                     "min_clearance_m": sm.get("min_clearance_m"), "peak_tension_N": sm.get("peak_tension_N"),
-                     "min_tension_N": sm.get("min_tension_N"), "max_deflection_m": sm.get("max_deflection_m"),
-                     **_capture_columns(sm.get("captures", [])), **_elastic_columns(sm.get("elastic")),
-                     "attempts": "skipped (resumed)" if o.skipped else "; ".join(o.attempts)})
-    return rows
+    """A row of COLUMNS per case."""
+    return [_results_row(o) for o in outcomes]
 
 
-def _capture_columns(captures: list[dict]) -> dict:
+def _results_row(o: Outcome) -> dict:
+    attempts = "skipped (resumed)" if o.skipped else "; ".join(o.attempts)
+    sm = o.summary
+    if sm is None:
+        return {**dict.fromkeys(COLUMNS), "case": o.case.label, "status": "not run", "verified": False,
+                "event_times": [], **_capture_columns(()), **_elastic_columns(None), "attempts": attempts}
+    times = list(sm.event_times)
+    return {"case": o.case.label, "status": sm.status.value, "verified": o.verified, "J": sm.J,
+            "J_mesh_error_rel": sm.J_mesh_error_rel, "intervals_per_phase": list(sm.intervals_per_phase),
+            "event_times": times, "final_time": times[-1] if times else None, "iterations": sm.iterations,
+            "wall_s": sm.wall_s, "miss_m": list(sm.miss_m), "min_clearance_m": sm.min_clearance_m,
+            "peak_tension_N": sm.peak_tension_N, "min_tension_N": sm.min_tension_N,
+            "max_deflection_m": sm.max_deflection_m, **_capture_columns(sm.captures),
+            **_elastic_columns(sm.elastic), "attempts": attempts}
+
+
+def _capture_columns(captures: tuple[Capture, ...]) -> dict:
     """Per capture of a payload: the tip's speed, and the impulse of its model (the paper's,
     carried by nothing, or the tow point's) and the energy it dissipates."""
-    taken = [Capture.from_dict(c) for c in captures if c["payload_mass_kg"] > 0]
+    taken = [c for c in captures if c.payload_mass_kg > 0]
 
     def each(field):
         return [getattr(c, field) for c in taken] if taken else None
@@ -419,11 +429,12 @@ def _capture_columns(captures: list[dict]) -> dict:
             "impulse_tow_point_Ns": each("tow_point_impulse_Ns"), "energy_dissipated_J": each("energy_dissipated_J")}
 
 
-def _elastic_columns(elastic: dict | None) -> dict:
+def _elastic_columns(elastic: ElasticRun | None) -> dict:
     """The plan on the elastic line: its peak tension, when, and the links that went slack."""
-    e = elastic or {}
-    return {"elastic_peak_tension_N": e.get("peak_tension_N"), "elastic_peak_time_s": e.get("peak_time_s"),
-            "elastic_slack_links": e.get("slack_links")}
+    if elastic is None:
+        return dict.fromkeys(("elastic_peak_tension_N", "elastic_peak_time_s", "elastic_slack_links"))
+    return {"elastic_peak_tension_N": elastic.peak_tension_N, "elastic_peak_time_s": elastic.peak_time_s,
+            "elastic_slack_links": list(elastic.slack_links)}
 
 
 def _cell(v, digits: int = 4) -> str:
@@ -433,6 +444,21 @@ def _cell(v, digits: int = 4) -> str:
     if isinstance(v, list):
         return " ".join(_cell(x, digits) for x in v)
     return "" if v is None else str(v)
+
+
+def timing_text(outcomes: list[Outcome], wall_s: float, where: str) -> str:
+    """A study's timing line for REPRODUCTION.md and the terminal: the cases solved, retried
+    and resumed, the rate, the IPOPT time their logs hold and the verdicts; where: the
+    machine's tasks ran on (towcable.cluster.where)."""
+    solved = [o for o in outcomes if not o.skipped]
+    retried = sum(len(o.attempts) > 1 for o in solved)
+    logged = sum(o.summary.wall_s for o in outcomes if o.summary and math.isfinite(o.summary.wall_s))
+    rate = f"{60 * len(solved) / wall_s:.1f} cases per minute" if solved and wall_s > 0 else "no case solved"
+    return (f"Measured on this machine ({os.cpu_count()} cores, {where}): this run solved "
+            f"{len(solved)} cases in {wall_s:.0f} s ({rate}), {retried} needed a retry, "
+            f"{len(outcomes) - len(solved)} resumed from existing logs; the cases' IPOPT solves took "
+            f"{logged:.0f} s in all (from their logs); "
+            f"{sum(o.verified for o in outcomes)}/{len(outcomes)} verified.\n")
 
 
 def write_tables(outcomes: list[Outcome], out: Path, name: str) -> tuple[Path, Path]:

@@ -6,8 +6,12 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from towcable.optimizer.plan import Plan
+
+if TYPE_CHECKING:
+    from towcable.run_summary import RunSummary
 
 
 @dataclass
@@ -28,7 +32,7 @@ class Outcome:
     tried, whether it was reused from an existing log (skipped) and its plan."""
 
     case: Case
-    summary: dict | None
+    summary: RunSummary | None
     log: Path
     attempts: list[str] = field(default_factory=list)
     skipped: bool = False
@@ -37,7 +41,7 @@ class Outcome:
 
     @property
     def verified(self) -> bool:
-        return bool(self.summary and self.summary.get("verified"))
+        return self.summary is not None and self.summary.verified
 
 
 def case_id(case: Case) -> str:

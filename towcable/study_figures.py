@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import matplotlib
@@ -11,7 +12,6 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from towcable import paper, plots  # noqa: E402
-from towcable.capture import Capture  # noqa: E402
 from towcable.case_data import CaseData  # noqa: E402
 from towcable.reproduction import cost_fit  # noqa: E402
 from towcable.terrain import profile  # noqa: E402
@@ -44,7 +44,7 @@ def _style(ax, xlabel, ylabel, title=None):
 def _series(cases, param, key):
     """The solved cases' `key` against `param`, in the order of `param` (not of the chains
     the cases were solved along, which a line through them would zigzag between)."""
-    pts = sorted(((param(c), c.summary.get(key)) for c in cases if c.ok), key=lambda p: p[0])
+    pts = sorted(((param(c), getattr(c.summary, key)) for c in cases if c.ok), key=lambda p: p[0])
     return np.array([p for p, _ in pts]), np.array([v for _, v in pts], dtype=float)
 
 
@@ -114,7 +114,7 @@ def fig04_controls(cases: list[CaseData], out: Path) -> list[Path]:
 
 def fig05_first_pickup(cases: list[CaseData], out: Path) -> list[Path]:
     ok = _ordered(cases, _height)
-    x, t1 = np.array([_height(c) for c in ok]), np.array([c.summary["event_times"][0] for c in ok])
+    x, t1 = np.array([_height(c) for c in ok]), np.array([c.summary.event_times[0] for c in ok])
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(x, t1, "ko-", ms=4)
     _style(ax, "terrain height h_t (m)", "time of first pickup (s)", "Fig. 5: first pickup vs terrain height")
@@ -214,16 +214,16 @@ def snatch_cost_vs_capture_speed(cases: list[CaseData], out: Path) -> list[Path]
     fig, (cost, impulse, tension) = plt.subplots(3, 1, figsize=(7, 9.5), sharex=True)
     for k, chain in enumerate(sorted({c.outcome.case.chain for c in cases})):
         ok = sorted((c for c in cases if c.ok and c.outcome.case.chain == chain),
-                    key=lambda c: c.summary["captures"][0]["tip_ground_speed_mps"])
+                    key=lambda c: c.summary.captures[0].tip_ground_speed_mps)
         if not ok:
             continue
-        first = [Capture.from_dict(c.summary["captures"][0]) for c in ok]
+        first = [c.summary.captures[0] for c in ok]
         speed = [f.tip_ground_speed_mps for f in first]
         label = chain.replace("_", ", reel rate ")
-        cost.plot(speed, [c.summary["J"] for c in ok], "o-", ms=4, color=f"C{k}", label=label)
+        cost.plot(speed, [c.summary.J for c in ok], "o-", ms=4, color=f"C{k}", label=label)
         impulse.plot(speed, [f.tow_point_impulse_Ns for f in first], "o-", ms=4, color=f"C{k}")
-        elastic = [(v, cd.summary["elastic"]["peak_tension_N"]) for v, cd in zip(speed, ok)
-                   if (cd.summary.get("elastic") or {}).get("peak_tension_N") is not None]
+        elastic = [(v, cd.summary.elastic.peak_tension_N) for v, cd in zip(speed, ok)
+                   if cd.summary.elastic is not None and math.isfinite(cd.summary.elastic.peak_tension_N)]
         if elastic:
             tension.plot(*zip(*elastic), "o-", ms=4, color=f"C{k}")
     cost.set_yscale("log")
@@ -237,7 +237,7 @@ def snatch_cost_vs_capture_speed(cases: list[CaseData], out: Path) -> list[Path]
 
 def cost_over_sweep(cases: list[CaseData], out: Path, keys: list[str]) -> list[Path]:
     """Cost against the swept key (a line for one key, a map for two)."""
-    pts = [(c.outcome.case.coords, c.summary["J"]) for c in cases if c.ok]
+    pts = [(c.outcome.case.coords, c.summary.J) for c in cases if c.ok]
     if not pts:
         return []
     fig, ax = plt.subplots(figsize=(6, 4))
