@@ -10,7 +10,7 @@ import pytest
 from distributed import Client, LocalCluster
 
 import towcable
-from towcable import monte_carlo
+from towcable import flight_figures, monte_carlo
 from towcable.flight_summary import FlightSummary
 from towcable.guidance import GuidanceOptions
 from towcable.paper import GUST_X_M
@@ -63,8 +63,9 @@ def test_a_killed_campaign_resumes_without_flying_a_finished_flight_again(tmp_pa
     assert len(fake_fly["calls"]) == 3 and flown.isdisjoint(on_file)
     assert sorted((r["flight"], r["loop"]) for r in records) == [(k, loop) for k in range(3) for loop in
                                                                   ("closed", "open")]
-    summary, files = monte_carlo.report(s, records, options, tmp_path)
-    assert all(f.is_file() for f in files)
+    summary, files = monte_carlo.report(records, options, tmp_path)
+    figures = flight_figures.campaign_figures(s, records, options.capture_radius_m, tmp_path)
+    assert all(f.is_file() for f in files + figures)
     closed = np.array([[seed / 100.0, seed / 200.0] for seed in (10, 11, 12)])
     assert summary["closed"]["miss_m_p95"] == pytest.approx(np.percentile(closed, 95))
     assert summary["open"]["miss_m_max"] == pytest.approx(1.2)

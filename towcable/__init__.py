@@ -19,10 +19,10 @@ application):
 
 from __future__ import annotations
 
-from importlib import import_module
+from importlib import import_module, metadata
 from typing import TYPE_CHECKING
 
-__version__ = "0.1.0"
+__version__ = metadata.version("towcable")  # pyproject.toml's, as installed
 
 _API = {
     "load_scenario": "towcable.scenario",

@@ -447,7 +447,7 @@ def cmd_fly(args) -> int:
                               replan_iterations=args.replan_iterations, fallback_iterations=args.replan_iterations)
     out = Path(args.out)
     if args.monte_carlo is not None:
-        from towcable import monte_carlo  # on Dask, whose import a single flight does without
+        from towcable import flight_figures, monte_carlo  # on Dask, whose import a single flight does without
 
         single = [flag for flag, given in (("--gust", args.gust is not None), ("--cosine-gust", args.cosine_gust),
                                            ("--open-loop", args.open_loop), ("--json", args.json)) if given]
@@ -459,7 +459,8 @@ def cmd_fly(args) -> int:
               f"results in {out}", flush=True)
         records = monte_carlo.run(s, campaign, options, out, lambda line: print(line, flush=True),
                                   scheduler=args.scheduler, workers=args.workers)
-        summary, files = monte_carlo.report(s, records, options, out)
+        summary, files = monte_carlo.report(records, options, out)
+        files += flight_figures.campaign_figures(s, records, options.capture_radius_m, out)
         print(json.dumps(summary, indent=2))
         print(f"wrote {', '.join(str(f) for f in files)}")
         return 0

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from towcable import monte_carlo
 from towcable.guidance import FlightResult
 from towcable.plots import draw_shapes, plt, save
 from towcable.replan import ReplanOutcome
@@ -116,3 +117,12 @@ def paths_figure(s, tips: list[tuple[bool, list, list]], path: Path) -> Path:
     opened = sum(open_loop for open_loop, _, _ in tips)
     ax.set_title(f"Tip paths of {len(tips) - opened} closed-loop and {opened} open-loop flights")
     return save(fig, path)
+
+
+def campaign_figures(s, records: list[dict], radius_m: float, out: Path) -> list[Path]:
+    """A Monte Carlo campaign's figures: the miss distribution by loop and every tip path."""
+    misses = {f"{loop} loop": np.array([flight.miss_m for flight in flights], dtype=float)
+              for loop, flights in monte_carlo.by_loop(records).items()}
+    return [miss_figure(misses, radius_m, out / "miss_distribution.png"),
+            paths_figure(s, [(r["loop"] == "open", r["tip"]["x"], r["tip"]["h"]) for r in records],
+                         out / "tip_paths.png")]

@@ -21,7 +21,6 @@ from distributed import as_completed
 
 from towcable import cluster, runlog
 from towcable.actual_wind import GUST_MAX_MPS, ActualWind, numbers
-from towcable.flight_figures import miss_figure, paths_figure
 from towcable.flight_summary import FlightSummary
 from towcable.fmu_build import build_elastic_fmu, build_fmu
 from towcable.guidance import GuidanceOptions, fly
@@ -194,17 +193,18 @@ def _table(records: list[dict], path: Path) -> Path:
     return path
 
 
-def report(s: Scenario, records: list[dict], options: GuidanceOptions, out: Path) -> tuple[dict, list[Path]]:
-    """The table (CSV), the summary with percentiles (JSON) and the figures."""
+def by_loop(records: list[dict]) -> dict[str, list[FlightSummary]]:
+    """The flights' summaries by loop (open, closed), each loop flown at least once."""
+    flights = {loop: [FlightSummary.from_dict(r["summary"]) for r in records if r["loop"] == loop] for loop in LOOPS}
+    return {loop: summaries for loop, summaries in flights.items() if summaries}
+
+
+def report(records: list[dict], options: GuidanceOptions, out: Path) -> tuple[dict, list[Path]]:
+    """The table (CSV) and the summary with percentiles (JSON); the figures are
+    towcable.flight_figures.campaign_figures'."""
     out.mkdir(parents=True, exist_ok=True)
     table = _table(records, out / "flights.csv")
-    by_loop = {loop: [FlightSummary.from_dict(r["summary"]) for r in records if r["loop"] == loop] for loop in LOOPS}
     summary = {loop: _stats(flights, options.capture_radius_m, options.replan_every_s)
-               for loop, flights in by_loop.items() if flights}
+               for loop, flights in by_loop(records).items()}
     (out / "summary.json").write_text(json.dumps(runlog.json_safe(summary), indent=2))
-    misses = {f"{loop} loop": np.array([flight.miss_m for flight in flights], dtype=float)
-              for loop, flights in by_loop.items() if flights}
-    figs = [miss_figure(misses, options.capture_radius_m, out / "miss_distribution.png"),
-            paths_figure(s, [(r["loop"] == "open", r["tip"]["x"], r["tip"]["h"]) for r in records],
-                         out / "tip_paths.png")]
-    return summary, [table, out / "summary.json", *figs]
+    return summary, [table, out / "summary.json"]
