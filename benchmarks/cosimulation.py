@@ -13,15 +13,15 @@ import statistics
 import time
 
 import towcable
-from towcable.standalone import fly_standalone, tip_gap
-from towcable.verify import resimulate
+from towcable.planning.standalone import fly_standalone, tip_gap
+from towcable.planning.verify import resimulate
 
 
 def load() -> str:
     return "load average " + ", ".join(f"{v:.2f}" for v in os.getloadavg())
 
 
-def timed(repeats: int, fly) -> tuple[float, towcable.standalone.StandaloneFlight]:
+def timed(repeats: int, fly) -> tuple[float, towcable.planning.standalone.StandaloneFlight]:
     walls, flight = [], None
     for _ in range(repeats):
         start = time.perf_counter()

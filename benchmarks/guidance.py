@@ -14,9 +14,9 @@ import statistics
 import numpy as np
 
 from towcable import load_scenario
-from towcable.actual_wind import ActualWind
-from towcable.flight_summary import FlightSummary
-from towcable.guidance import GuidanceOptions, fly
+from towcable.flight.actual_wind import ActualWind
+from towcable.flight.flight_summary import FlightSummary
+from towcable.flight.guidance import GuidanceOptions, fly
 
 CASES = (("+10 m/s gust (eq 68)", ActualWind(gust=10.0)), ("-10 m/s gust (eq 68)", ActualWind(gust=-10.0)),
          ("model mismatch alone", ActualWind()))

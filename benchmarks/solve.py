@@ -23,10 +23,10 @@ from towcable.fmu_build import build_fmu
 from towcable.model import VariableTable
 from towcable.model.cable_fmu import CableFMU
 from towcable.optimizer.plan import PhasePlan, Plan, secant
-from towcable.optimizer.solve import solve_ocp
-from towcable.problem import discretisation, ipopt_options, pickup_ocp
-from towcable.simulate import simulate
-from towcable.verify import resimulate
+from towcable.optimizer.ocp_solver import solve_ocp
+from towcable.problem.pickup import discretisation, ipopt_options, pickup_ocp
+from towcable.planning.simulate import simulate
+from towcable.planning.verify import resimulate
 
 GUST_M_S = 2.0  # the wind the planner does not know, over the 0.5 s before each re-plan
 REPLAN_EVERY_S = 0.5

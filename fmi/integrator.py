@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from towcable.fmi.instance import FMUInstance
-from towcable.fmi.native import DOPRI5_HEADER, doubles, load, pointer
+from towcable.fmi.compiled import DOPRI5_HEADER, doubles, load, pointer
 
 MAX_STEPS = 1_000_000  # per call: a cap that no sound integration of a manoeuvre reaches
 MESSAGE_SIZE = 256

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from towcable.fmi.instance import FMUInstance
-from towcable.fmi.native import doubles, load, pointer
+from towcable.fmi.compiled import doubles, load, pointer
 
 MESSAGE_SIZE = 256
 SOURCE = Path(__file__).parent / "native" / "outputs.c"

@@ -27,7 +27,7 @@ import fmpy
 from fmpy.model_description import ValidationError
 
 from towcable import fmi, model
-from towcable.fmi.native import (CFLAGS, DOPRI5_HEADER, FMI_HEADER_DIR, VECTOR_CLONES_HEADER, cache_folder, cache_root,
+from towcable.fmi.compiled import (CFLAGS, DOPRI5_HEADER, FMI_HEADER_DIR, VECTOR_CLONES_HEADER, cache_folder, cache_root,
                                  compiler, compiler_version)
 from towcable.fmu_build.c_header import c_header, c_sizes
 from towcable.fmu_build.c_tables import c_tables

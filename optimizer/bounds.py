@@ -6,7 +6,7 @@ import numpy as np
 
 from towcable.optimizer.constraint_rows import ConstraintRows
 from towcable.optimizer.layout import Layout
-from towcable.optimizer.problem import OCP
+from towcable.optimizer.ocp import OCP
 
 DURATION_SCALE = 0.1  # 1/s: IPOPT's scale factor of every phase duration
 

@@ -18,7 +18,7 @@ from towcable.optimizer.constraint_rows import ConstraintRows
 from towcable.optimizer.layout import Layout
 from towcable.optimizer.parallel import Batch, IntegrationFailed
 from towcable.optimizer.phase_model import Jump, PhaseModel, event_signals
-from towcable.optimizer.problem import OCP, Constraint
+from towcable.optimizer.ocp import OCP, Constraint
 from towcable.optimizer.shooting import IntervalBatch
 
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from towcable.optimizer.layout import Layout, NodePoint
-from towcable.optimizer.problem import OCP
+from towcable.optimizer.ocp import OCP
 from towcable.optimizer.sparsity import Sparsity, constraint_mask
 
 

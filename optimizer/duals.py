@@ -12,7 +12,7 @@ import numpy as np
 from towcable.optimizer.constraint_rows import ConstraintRows
 from towcable.optimizer.layout import Layout
 from towcable.optimizer.plan import PhaseDuals, Plan
-from towcable.optimizer.problem import OCP
+from towcable.optimizer.ocp import OCP
 from towcable.optimizer.warm_start import WarmStart
 
 if TYPE_CHECKING:

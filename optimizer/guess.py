@@ -8,7 +8,7 @@ import numpy as np
 from towcable.fmi.integrator import ControlTable, integrate
 from towcable.optimizer.layout import Layout
 from towcable.optimizer.phase_model import PhaseModel
-from towcable.optimizer.problem import OCP
+from towcable.optimizer.ocp import OCP
 
 GUESS_RTOL = 1e-6  # relative tolerance of the zero-control trajectory of the initial guess
 

@@ -6,19 +6,19 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from towcable.optimizer.problem import HESSIANS
+from towcable.optimizer.ocp import HESSIANS
 
 
 @dataclass(frozen=True)
 class IPOPTOptions:
     """tolerance: IPOPT's tol; the caps hold over every pass of a solve (s for the wall
-    time); hessian: "auto" (optimizer.solve.hessian_for chooses) or one of HESSIANS."""
+    time); hessian: "auto" (optimizer.ocp_solver.hessian_for chooses) or one of HESSIANS."""
 
     tolerance: float = 1e-7
     max_iterations: int = 300  # over every refinement pass
     max_wall_s: float = math.inf  # over every refinement pass
     lbfgs_history: int = 6
-    hessian: str = "auto"  # "auto" or one of optimizer.problem.HESSIANS; see optimizer.solve.hessian_for()
+    hessian: str = "auto"  # "auto" or one of optimizer.ocp.HESSIANS; see optimizer.ocp_solver.hessian_for()
     constraint_tolerance: float = 1e-4  # IPOPT's constr_viol_tol: the largest constraint violation, unscaled
     # further IPOPT options by IPOPT's own names, set after the project's (so they win), e.g.
     # (("print_timing_statistics", "yes"), ("output_file", "ipopt.txt"))

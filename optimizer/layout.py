@@ -11,7 +11,7 @@ from functools import cached_property
 
 import numpy as np
 
-from towcable.optimizer.problem import Discretisation
+from towcable.optimizer.ocp import Discretisation
 
 
 @dataclass(frozen=True, eq=False)

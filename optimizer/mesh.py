@@ -29,8 +29,8 @@ import numpy as np
 from towcable.optimizer.ipopt_options import IPOPTOptions
 from towcable.optimizer.nlp import IterationRecord
 from towcable.optimizer.plan import Plan
-from towcable.optimizer.problem import OCP, Discretisation
-from towcable.optimizer.solve import OCPResult, SolveStage, solve_ocp
+from towcable.optimizer.ocp import OCP, Discretisation
+from towcable.optimizer.ocp_solver import OCPResult, SolveStage, solve_ocp
 
 SPLIT_SHARE = 0.25  # intervals whose indicator is at least this share of its largest value are split
 ERROR_FACTOR = 2.0  # J_M - J* = C h^p gives |J_M - J*| = |J_M - J_M/2| / (1 - 2^-p) <= 2 |J_M - J_M/2| for p >= 1

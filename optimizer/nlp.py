@@ -14,7 +14,7 @@ import numpy as np
 
 from towcable.optimizer.ipopt_options import IPOPTOptions
 from towcable.optimizer.ipopt_status import IPOPTStatus
-from towcable.optimizer.problem import HESSIANS
+from towcable.optimizer.ocp import HESSIANS
 from towcable.optimizer.transcription import Transcription
 from towcable.optimizer.warm_start import WarmStart
 
@@ -35,7 +35,7 @@ class IterationRecord:
     ls_trials: int
     restoration: bool
     elapsed_s: float
-    stage: str = ""  # which IPOPT run of a solve this iteration belongs to (optimizer.solve.SolveStage)
+    stage: str = ""  # which IPOPT run of a solve this iteration belongs to (optimizer.ocp_solver.SolveStage)
 
 
 @dataclass
@@ -292,7 +292,7 @@ def solve_nlp(transcription: Transcription, z0: np.ndarray, options: IPOPTOption
     after every iteration it stops if one more as long as the last would end past that cap.
     Ctrl-C (SIGINT) stops it cleanly after the current iteration and the result says so
     (User_Requested_Stop, `interrupted`). options.hessian: "cost" (the cost's exact Hessian)
-    or "lbfgs" ("auto" is chosen per solve, by optimizer.solve); stop_when_slow: stop as
+    or "lbfgs" ("auto" is chosen per solve, by optimizer.ocp_solver); stop_when_slow: stop as
     `slow` on linear convergence (see SLOW_RATE)."""
     if options.hessian not in HESSIANS:
         raise ValueError(f"hessian must be one of {HESSIANS}, not {options.hessian!r}")

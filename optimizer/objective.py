@@ -12,7 +12,7 @@ import numpy as np
 from towcable.optimizer.constraint_rows import ConstraintRows
 from towcable.optimizer.layout import Layout
 from towcable.optimizer.phase_model import PhaseModel
-from towcable.optimizer.problem import OCP
+from towcable.optimizer.ocp import OCP
 
 
 @dataclass(frozen=True, eq=False)

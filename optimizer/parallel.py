@@ -91,7 +91,7 @@ _worker: Interval | None = None
 def interval_class(backend: str) -> type[Interval]:
     """The Interval that integrates in the compiled kernel, or in Python."""
     if backend == "compiled":
-        from towcable.optimizer.native import CompiledInterval
+        from towcable.optimizer.compiled_interval import CompiledInterval
 
         return CompiledInterval
     return Interval

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from towcable.optimizer.layout import Layout, NodePoint
-from towcable.optimizer.problem import OCP, Discretisation
+from towcable.optimizer.ocp import OCP, Discretisation
 from towcable.optimizer.shooting import Interval
 
 

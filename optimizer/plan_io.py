@@ -11,7 +11,7 @@ import numpy as np
 from towcable.optimizer.duals import DualMapping, at_fractions
 from towcable.optimizer.layout import Layout
 from towcable.optimizer.plan import NLPPoint, PhasePlan, Plan
-from towcable.optimizer.problem import OCP
+from towcable.optimizer.ocp import OCP
 from towcable.optimizer.warm_start import WarmStart
 
 if TYPE_CHECKING:

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from towcable.optimizer.problem import Constraint
+from towcable.optimizer.ocp import Constraint
 
 
 @dataclass(frozen=True, eq=False)

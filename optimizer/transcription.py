@@ -29,7 +29,7 @@ from towcable.optimizer.parallel import ProcessIntegrator, SerialIntegrator, Thr
 from towcable.optimizer.phase_model import PhaseModel, jumps, recorded_signals
 from towcable.optimizer.plan import Plan
 from towcable.optimizer.plan_io import PlanIO
-from towcable.optimizer.problem import OCP, Discretisation
+from towcable.optimizer.ocp import OCP, Discretisation
 from towcable.optimizer.sparsity import sparsity
 from towcable.optimizer.step_doubling import integration_error
 from towcable.optimizer.warm_start import WarmStart

@@ -11,7 +11,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from towcable.fmi.native import CACHE_ENV, cache_root  # noqa: E402
+from towcable.fmi.compiled import CACHE_ENV, cache_root  # noqa: E402
 
 # The tests build their FMUs and compiled helpers into a cache of their own, set before
 # anything builds and inherited by the subprocesses and Dask workers they start: the

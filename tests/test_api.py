@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import towcable
-import towcable.scenario
+import towcable.problem.scenario
 from towcable.optimizer.plan import PhasePlan, Plan, secant
 
 README = Path(__file__).resolve().parents[1] / "README.md"
@@ -149,7 +149,7 @@ def test_folders_install_as_towcable_subpackages_only(tmp_path):
 
 
 def test_lower_layers_import_without_the_application(tmp_path):
-    code = ("import sys, towcable.optimizer.solve, towcable.fmu_build, towcable.model.cable_fmu; "
+    code = ("import sys, towcable.optimizer.ocp_solver, towcable.fmu_build, towcable.model.cable_fmu; "
             "print(sorted(m for m in sys.modules if m.startswith('towcable.')))")
     r = run_python(code, tmp_path)
     assert r.returncode == 0, r.stderr
@@ -159,7 +159,7 @@ def test_lower_layers_import_without_the_application(tmp_path):
 
 
 def test_docs_scenario_reference_is_the_scenario_definition():
-    assert towcable.scenario.reference_table() in SCENARIOS_PAGE.read_text()
+    assert towcable.problem.scenario.reference_table() in SCENARIOS_PAGE.read_text()
 
 
 @pytest.mark.parametrize("kind", ["linear", "constant"])

@@ -6,7 +6,8 @@ import doctest
 import pytest
 
 import towcable
-from towcable import runlog, study, study_case
+from towcable.logs import runlog
+from towcable.studies import case as study_case, sweep as study
 
 
 def test_the_api_exports_reading_logs_and_running_studies():

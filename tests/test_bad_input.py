@@ -10,15 +10,19 @@ import numpy as np
 import pytest
 
 import towcable
-from towcable import cli, cluster, figure_process, runlog, scenario
-from towcable.actual_wind import ActualWind
-from towcable.run import logged_plan
+from towcable import cli
+from towcable.base import cluster
+from towcable.figures import figure_process
+from towcable.logs import runlog
+from towcable.problem import scenario
+from towcable.flight.actual_wind import ActualWind
+from towcable.planning.run import logged_plan
 from towcable.fmi import FMUError
 from towcable.model.cable_fmu import CableFMU
 from towcable.optimizer.mesh import MeshOptions
-from towcable.optimizer.problem import Discretisation
-from towcable.optimizer.solve import IPOPTOptions
-from towcable.simulate import SimulationError, simulate
+from towcable.optimizer.ocp import Discretisation
+from towcable.optimizer.ocp_solver import IPOPTOptions
+from towcable.planning.simulate import SimulationError, simulate
 
 
 @pytest.mark.parametrize("name, value, allowed", [

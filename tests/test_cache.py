@@ -9,7 +9,7 @@ import pytest
 from conftest import TEST_CACHE, USER_CACHE
 
 from towcable.fmi import integrator
-from towcable.fmi.native import CACHE_ENV, CacheError, built, cache_root
+from towcable.fmi.compiled import CACHE_ENV, CacheError, built, cache_root
 
 
 def test_the_tests_build_into_a_cache_of_their_own_not_the_users(fmu_path):
@@ -17,7 +17,7 @@ def test_the_tests_build_into_a_cache_of_their_own_not_the_users(fmu_path):
     assert TEST_CACHE.resolve() != USER_CACHE.resolve()
     fmu = fmu_path(6).resolve()
     assert fmu.is_relative_to(TEST_CACHE.resolve()) and not fmu.is_relative_to(USER_CACHE.resolve())
-    seen = subprocess.run([sys.executable, "-c", "from towcable.fmi.native import cache_root; print(cache_root())"],
+    seen = subprocess.run([sys.executable, "-c", "from towcable.fmi.compiled import cache_root; print(cache_root())"],
                           capture_output=True, text=True, check=True).stdout.strip()
     assert seen == str(TEST_CACHE)  # and so every command a test runs
 

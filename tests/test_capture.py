@@ -10,7 +10,7 @@ import pytest
 import reference as ref
 import towcable
 import towcable.report
-from towcable.capture import Capture
+from towcable.problem.capture import Capture
 from cable_states import random_state
 
 M_P = 50.0  # kg, the paper's payload

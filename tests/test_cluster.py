@@ -14,8 +14,9 @@ from pathlib import Path
 import pytest
 from distributed import Client
 
-from towcable import cluster, study
-from towcable.fmi.native import cache_root
+from towcable.base import cluster
+from towcable.studies import sweep as study
+from towcable.fmi.compiled import cache_root
 from towcable.fmu_build import build_fmu
 
 

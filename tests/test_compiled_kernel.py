@@ -10,11 +10,11 @@ import towcable
 import towcable.fmi
 from towcable.fmu_build import build_fmu
 from towcable.model.cable_fmu import CableFMU
-from towcable.fmi.native import built
-from towcable.optimizer.native import SOURCES, CompiledInterval
-from towcable.optimizer.solve import initial_steps
+from towcable.fmi.compiled import built
+from towcable.optimizer.compiled_interval import SOURCES, CompiledInterval
+from towcable.optimizer.ocp_solver import initial_steps
 from towcable.optimizer.transcription import Transcription
-from towcable.problem import discretisation, pickup_ocp
+from towcable.problem.pickup import discretisation, pickup_ocp
 
 from conftest import with_vector_clones
 

@@ -18,9 +18,9 @@ from fmpy.validation import validate_fmu
 
 from towcable.fmu_build import build_elastic_fmu, build_fmu, build_model_fmu
 from towcable.model import VariableTable
-from towcable.simulate import co_simulate
-from towcable.standalone import fly_standalone, reel_table, target_parameters, tip_gap
-from towcable.verify import resimulate
+from towcable.planning.simulate import co_simulate
+from towcable.planning.standalone import fly_standalone, reel_table, target_parameters, tip_gap
+from towcable.planning.verify import resimulate
 
 SPRING_MASS = Path(__file__).parent / "models" / "spring_mass"
 STEP_S = 0.01  # the communication step of the accuracy target

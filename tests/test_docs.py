@@ -29,7 +29,7 @@ def test_docs_build_strict_with_every_page_and_api_reference(tmp_path):
                  "scenarios", "api/solve"]:
         assert (tmp_path / "site" / page / "index.html").is_file(), page
     api = (tmp_path / "site" / "api" / "solve" / "index.html").read_text()
-    assert "Plans the reel acceleration" in api  # towcable.run.solve's docstring, rendered
+    assert "Plans the reel acceleration" in api  # towcable.planning.run.solve's docstring, rendered
 
 
 def test_readme_is_a_short_manual_without_dated_runs():

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 
 import towcable
-from towcable.elastic_line import ElasticRun, resimulate_elastic
+from towcable.planning.elastic_line import ElasticRun, resimulate_elastic
 from towcable.fmi import FMUError
 from towcable.fmi.integrator import ControlTable, integrate
 from towcable.fmu_build import build_elastic_fmu
 from towcable.model.elastic_fmu import ElasticFMU
 from towcable.report import summary_text
-from towcable.scenario import ScenarioError
+from towcable.problem.scenario import ScenarioError
 
 STEEL_EA = 6.283e5  # N: 2 mm steel wire, 200 GPa
 ROUNDING_N = 1e-2  # ELASTIC_SLACK_ROUNDING_N of elastic.h

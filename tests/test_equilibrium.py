@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from towcable import scenario
-from towcable.equilibrium import towed_equilibrium
+from towcable.problem import scenario
+from towcable.planning.equilibrium import towed_equilibrium
 
 
 def test_paper_equilibrium_trail_and_altitude_error(cable):

@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from towcable.figure_process import FigureError, FigureProcess
+from towcable.figures.figure_process import FigureError, FigureProcess
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -40,7 +40,7 @@ def test_the_figure_process_yields_the_cpu_to_the_work_beside_it_and_ignores_its
 def test_figures_are_drawn_in_a_process_of_their_own(tmp_path):
     with FigureProcess() as figures:
         assert _draw(figures, "os", "getpid") != os.getpid()
-        path = _draw(figures, "towcable.plots", "cable_shapes", *_shapes_arguments(tmp_path / "shapes.png"))
+        path = _draw(figures, "towcable.figures.plots", "cable_shapes", *_shapes_arguments(tmp_path / "shapes.png"))
     assert path == tmp_path / "shapes.png"
     assert path.read_bytes().startswith(PNG_SIGNATURE)
 
@@ -48,8 +48,8 @@ def test_figures_are_drawn_in_a_process_of_their_own(tmp_path):
 def test_a_figure_laid_out_is_drawn_once_per_file_it_is_saved_to(tmp_path, monkeypatch):
     from matplotlib.figure import Figure
 
-    from towcable import plots
-    from towcable.study_figures import _save
+    from towcable.figures import plots
+    from towcable.figures.study_figures import _save
 
     draws = []
     original = Figure.draw
@@ -94,10 +94,10 @@ def test_arguments_larger_than_the_pipe_do_not_hold_the_caller_while_the_process
 
 
 def test_the_modules_of_the_objects_a_call_will_be_given_are_imported_ahead():
-    with FigureProcess(preload=("towcable.scenario",)) as figures:
-        assert _draw(figures, "figure_calls", "imported", "towcable.scenario")
+    with FigureProcess(preload=("towcable.problem.scenario",)) as figures:
+        assert _draw(figures, "figure_calls", "imported", "towcable.problem.scenario")
     with FigureProcess() as figures:
-        assert not _draw(figures, "figure_calls", "imported", "towcable.scenario")
+        assert not _draw(figures, "figure_calls", "imported", "towcable.problem.scenario")
 
 
 def test_a_module_to_preload_that_cannot_be_imported_leaves_the_process_serving():
@@ -138,7 +138,7 @@ def test_figures_are_drawn_in_the_caller_when_the_figure_process_is_gone(tmp_pat
         figures._process.kill()
         figures._process.wait()
         assert _draw(figures, "os", "getpid") == os.getpid()
-        path = _draw(figures, "towcable.plots", "cable_shapes", *_shapes_arguments(tmp_path / "shapes.png"))
+        path = _draw(figures, "towcable.figures.plots", "cable_shapes", *_shapes_arguments(tmp_path / "shapes.png"))
     assert path.read_bytes().startswith(PNG_SIGNATURE)
 
 
@@ -158,7 +158,7 @@ def test_the_solve_command_draws_its_figures_without_matplotlib_in_its_own_proce
 def test_the_figure_process_ends_quietly_when_its_parent_is_killed():
     script = textwrap.dedent("""
         import sys, time
-        from towcable.figure_process import FigureProcess
+        from towcable.figures.figure_process import FigureProcess
         figures = FigureProcess()
         figures.start("os", "getpid")
         figures.result()

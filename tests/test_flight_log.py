@@ -10,14 +10,14 @@ import jsonschema
 import pytest
 
 import towcable
-from towcable import runlog
-from towcable.actual_wind import ActualWind
-from towcable.flight_log import FlightLog, read_flight
-from towcable.flight_summary import FlightSummary
-from towcable.guidance import FlightResult, GuidanceOptions, fly
-from towcable.replan import Replan, ReplanOutcome
+from towcable.logs import runlog
+from towcable.flight.actual_wind import ActualWind
+from towcable.flight.flight_log import FlightLog, read_flight
+from towcable.flight.flight_summary import FlightSummary
+from towcable.flight.guidance import FlightResult, GuidanceOptions, fly
+from towcable.flight.replan import Replan, ReplanOutcome
 from towcable.replay import replay
-from towcable.scenario import Scenario
+from towcable.problem.scenario import Scenario
 
 
 @pytest.fixture(scope="module")

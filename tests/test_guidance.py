@@ -12,14 +12,14 @@ import numpy as np
 import pytest
 
 import towcable
-from towcable.actual_wind import ActualWind
+from towcable.flight.actual_wind import ActualWind
 from towcable.fmi import FMUError
-from towcable.guidance import FlightResult, GuidanceOptions, fly
-from towcable.guidance_options import END_GAME_EVERY_S
+from towcable.flight.guidance import FlightResult, GuidanceOptions, fly
+from towcable.flight.guidance_options import END_GAME_EVERY_S
 from towcable.optimizer.plan import PhasePlan, Plan
-from towcable.planner import FMUPlanner
-from towcable.replan import END_GAME_S, Replan, ReplanOutcome
-from towcable.scenario import Scenario
+from towcable.flight.planner import FMUPlanner
+from towcable.flight.replan import END_GAME_S, Replan, ReplanOutcome
+from towcable.problem.scenario import Scenario
 
 
 @pytest.fixture(scope="module")

@@ -9,10 +9,10 @@ import pytest
 import towcable
 from towcable.model.cable_fmu import CableFMU
 from towcable.optimizer.mesh import MeshOptions, control_difference, refine, split
-from towcable.optimizer.problem import OCP, Constraint, Discretisation, Phase
-from towcable.optimizer.solve import IPOPTOptions, solve_ocp
+from towcable.optimizer.ocp import OCP, Constraint, Discretisation, Phase
+from towcable.optimizer.ocp_solver import IPOPTOptions, solve_ocp
 from towcable.report import mesh_pass_text, summary_text
-from towcable.paper import WIND_X_M
+from towcable.problem.paper import WIND_X_M
 
 D, T = 20.0, 10.0  # the reel double integrator l1'' = u: move l1 by D in T s, at rest at both ends
 
@@ -105,7 +105,7 @@ def test_smooth_paper_case_meets_the_default_tolerance_in_one_pass_and_keeps_its
 def test_solve_with_a_mesh_tolerance_reports_the_estimate_and_the_final_mesh(paper_run, fixed_mesh_run):
     run = paper_run(0.0)
     out = run.summary
-    logged = towcable.runlog.read(run.log_path, {"/summary", "/solution"})
+    logged = towcable.logs.runlog.read(run.log_path, {"/summary", "/solution"})
     assert logged.first("/summary")["J_mesh_error_rel"] == out.J_mesh_error_rel
     assert [len(p["t"]) for p in logged.first("/solution")["phases"]] == [21, 21]
     assert "control mesh: 20 and 20 intervals after 1 refinement pass(es), J error estimate" in summary_text(out)

@@ -10,10 +10,11 @@ import pytest
 from distributed import Client, LocalCluster
 
 import towcable
-from towcable import flight_figures, monte_carlo
-from towcable.flight_summary import FlightSummary
-from towcable.guidance import GuidanceOptions
-from towcable.paper import GUST_X_M
+from towcable.figures import flight_figures
+from towcable.flight import monte_carlo
+from towcable.flight.flight_summary import FlightSummary
+from towcable.flight.guidance import GuidanceOptions
+from towcable.problem.paper import GUST_X_M
 
 
 @contextmanager

@@ -15,8 +15,8 @@ from nlp_checks import derivatives_and_differences
 from towcable.fmi import FMUInstance
 from towcable.fmi.integrator import ControlTable, integrate
 from towcable.fmu_build import build_model_fmu
-from towcable.optimizer.problem import OCP, Constraint, Discretisation, Phase, control_effort
-from towcable.optimizer.solve import IPOPTOptions, solve_ocp
+from towcable.optimizer.ocp import OCP, Constraint, Discretisation, Phase, control_effort
+from towcable.optimizer.ocp_solver import IPOPTOptions, solve_ocp
 from towcable.optimizer.transcription import Transcription
 
 MODEL = Path(__file__).parent / "models" / "spring_mass"

@@ -18,13 +18,13 @@ from towcable.optimizer.nlp import IterationRecord, converging_linearly, solve_n
 from towcable.fmi import FMUDiscard
 from towcable.optimizer.parallel import Batch, ProcessIntegrator, ThreadIntegrator
 from towcable.optimizer.plan import PhasePlan, Plan
-from towcable.optimizer.problem import OCP, Constraint, Discretisation, Phase, control_effort
+from towcable.optimizer.ocp import OCP, Constraint, Discretisation, Phase, control_effort
 from towcable.optimizer.mesh import halve
-from towcable.optimizer.solve import IPOPTOptions, hessian_for, initial_steps, solve_ocp, starting_steps
+from towcable.optimizer.ocp_solver import IPOPTOptions, hessian_for, initial_steps, solve_ocp, starting_steps
 from towcable.optimizer.transcription import Transcription
-from towcable.problem import discretisation, pickup_ocp
-from towcable.study import PAPER_PROBLEM
-from towcable.verify import resimulate
+from towcable.problem.pickup import discretisation, pickup_ocp
+from towcable.studies.sweep import PAPER_PROBLEM
+from towcable.planning.verify import resimulate
 
 
 UNEVEN = (0.5, 0.2, 0.3)  # interval fractions of a phase: a mesh of unequal intervals

@@ -6,7 +6,7 @@ import subprocess
 import sys
 import warnings
 
-from towcable import cluster
+from towcable.base import cluster
 
 SOLVE = """
 import towcable

@@ -16,8 +16,10 @@ import numpy as np
 import pytest
 
 import towcable
-from towcable import plots, replay, runlog
-from towcable.terrain import profile
+from towcable import replay
+from towcable.figures import plots
+from towcable.logs import runlog
+from towcable.problem.terrain import profile
 
 @pytest.fixture
 def logged_run(paper_run):

@@ -10,8 +10,8 @@ import jsonschema
 import pytest
 
 import towcable
-from towcable import runlog
-from towcable.run_summary import RunStatus, RunSummary
+from towcable.logs import runlog
+from towcable.planning.run_summary import RunStatus, RunSummary
 
 OPTIONAL = {"elastic", "log"}  # absent unless asked for (--verify-on elastic, a log written)
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import towcable
-from towcable import runlog
+from towcable.logs import runlog
 from towcable.report import verdict_text
 
 
@@ -51,7 +51,7 @@ def test_iteration_cap_ends_as_failed_with_the_last_infeasibility():
 
 
 def test_on_resimulated_is_given_the_plan_and_its_trajectory_before_the_log_holds_them(tmp_path):
-    from towcable import runlog
+    from towcable.logs import runlog
 
     seen = []
 

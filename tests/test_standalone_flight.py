@@ -9,13 +9,13 @@ import pytest
 
 from fmpy import extract, instantiate_fmu, read_model_description
 
-from towcable.capture import capture_at
+from towcable.problem.capture import capture_at
 from towcable.fmu_build import build_fmu
 from towcable.optimizer.plan import PhasePlan, Plan
 from towcable.model.cable_fmu import CableFMU
-from towcable.scenario import ScenarioError
-from towcable.simulate import SimulationError, simulate
-from towcable.standalone import CAPTURE_RADIUS_M, fly_standalone, reel_table, target_parameters, tip_gap
+from towcable.problem.scenario import ScenarioError
+from towcable.planning.simulate import SimulationError, simulate
+from towcable.planning.standalone import CAPTURE_RADIUS_M, fly_standalone, reel_table, target_parameters, tip_gap
 
 RTOL = 1e-9  # CVode's; the flight's error shrinks with it (test below)
 M_P = 50.0

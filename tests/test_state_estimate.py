@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import towcable
-from towcable.estimate import StateEstimator, planner_state
-from towcable.guidance_options import GuidanceOptions
+from towcable.flight.estimate import StateEstimator, planner_state
+from towcable.flight.guidance_options import GuidanceOptions
 
 N, L = 6, 100.0
 

@@ -14,9 +14,10 @@ import numpy as np
 import pytest
 
 import towcable
-from towcable import reproduction, runlog, study
-from towcable.run_summary import RunStatus, RunSummary
-from towcable.study_figures import FIGURES
+from towcable.logs import runlog
+from towcable.studies import reproduction, sweep as study
+from towcable.planning.run_summary import RunStatus, RunSummary
+from towcable.figures.study_figures import FIGURES
 
 @pytest.mark.slow
 def test_cases_are_solved_by_continuation_from_the_nearest_verified_neighbour(coarse, tmp_path):
@@ -56,7 +57,7 @@ def test_a_case_on_the_line_of_its_two_nearest_starts_from_their_secant_at_the_s
 def test_a_figure_series_follows_its_parameter_not_the_chains_the_cases_were_solved_along():
     from types import SimpleNamespace
 
-    from towcable.study_figures import _series
+    from towcable.figures.study_figures import _series
 
     chains = [(0.0, 43.0), (10.0, 45.0), (20.0, 67.0), (40.0, 197.0), (30.0, 116.0)]  # up, then down
     cases = [SimpleNamespace(ok=True, h=h, summary=SimpleNamespace(J=J)) for h, J in chains]
@@ -111,7 +112,7 @@ def _terrain_cases() -> list:
 @pytest.fixture
 def drawn(monkeypatch):
     """The figures the study figures would save, kept open by name instead."""
-    from towcable import study_figures
+    from towcable.figures import study_figures
 
     figures = {}
 
@@ -141,7 +142,7 @@ def test_the_terrain_figures_run_along_the_hill_height_and_title_their_legends_w
 
 
 def test_the_gust_and_wind_figures_list_their_legends_by_the_swept_value(drawn, tmp_path):
-    from towcable import study_figures
+    from towcable.figures import study_figures
 
     gust = [_case(h, J=50.0 + h + v, v=v, chain=chain) for chain, v in (("none", 0.0), ("tail", 10.0), ("head", -10.0))
             for h in (20.0, 0.0, 10.0)]
@@ -158,7 +159,7 @@ def test_the_gust_and_wind_figures_list_their_legends_by_the_swept_value(drawn, 
 
 
 def test_the_cable_snapshots_say_their_interval_and_name_snapshots_and_tip_path(drawn, tmp_path):
-    from towcable import study_figures
+    from towcable.figures import study_figures
 
     study_figures.fig07_cable_shapes([_case(0.0), _case(40.0)], tmp_path)
     fig = drawn["fig07_cable_shapes"]
@@ -168,7 +169,7 @@ def test_the_cable_snapshots_say_their_interval_and_name_snapshots_and_tip_path(
 
 
 def test_the_cost_fit_is_a_parabola_up_from_the_measured_flat_ground_cost():
-    from towcable.reproduction import cost_fit
+    from towcable.studies.reproduction import cost_fit
 
     h = np.array(sorted(SOLVE_ORDER))
     J = 43.07 + 0.16 * h ** 2.6  # steeper than quadratic: a free J0 + c h^2 fit has J0 < 0
@@ -183,7 +184,7 @@ def test_the_cost_fit_is_a_parabola_up_from_the_measured_flat_ground_cost():
 
 
 def test_fig3_draws_the_fit_from_the_measured_flat_ground_cost_and_never_below_it(drawn, tmp_path):
-    from towcable import study_figures
+    from towcable.figures import study_figures
 
     cases = _terrain_cases()
     study_figures.fig03_cost_vs_terrain(cases, tmp_path)
@@ -206,7 +207,7 @@ def test_the_results_table_runs_along_the_sweep_and_leaves_out_columns_no_case_f
 
 
 def test_tension_and_reel_jumps_at_the_pickup_are_read_across_it():
-    from towcable.reproduction import phase_costs, reel_jump, tension_jump
+    from towcable.studies.reproduction import phase_costs, reel_jump, tension_jump
 
     c = _case(t1=20.02, jump=75.0)  # the pickup between two samples
     before, jump = tension_jump(c)
@@ -216,7 +217,8 @@ def test_tension_and_reel_jumps_at_the_pickup_are_read_across_it():
 
 
 def test_the_terrain_section_sets_each_number_of_the_paper_beside_ours_with_the_difference():
-    from towcable import paper, reproduction
+    from towcable.problem import paper
+    from towcable.studies import reproduction
 
     cases = _terrain_cases()
     cases[2] = _case(50.0, J=43.0 + 0.16 * 50 ** 2.6, t1=T1 - 0.5, deflection=90.0)  # 50 m in place of 20 m
@@ -235,7 +237,7 @@ def test_the_terrain_section_sets_each_number_of_the_paper_beside_ours_with_the_
 
 
 def test_reproduction_md_holds_each_studys_section_once_and_keeps_the_others(tmp_path):
-    from towcable.reproduction import write_reproduction
+    from towcable.studies.reproduction import write_reproduction
 
     write_reproduction(tmp_path, {"terrain": "## Terrain study\n\nfirst"}, {"terrain": "took 1 s\n"})
     write_reproduction(tmp_path, {"wind": "## Wind study\n\nwindy"}, {})
@@ -259,7 +261,7 @@ def test_a_failing_case_is_reported_failed_and_not_used_as_a_neighbour(coarse, t
 
 
 def test_the_parts_of_a_studys_figures_drawn_apart_are_its_figures_each_once(monkeypatch, tmp_path):
-    from towcable import study_figures
+    from towcable.figures import study_figures
 
     def stub(name):
         return lambda cases, out: [out / name]

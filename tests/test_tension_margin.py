@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from towcable.problem import KS_RHO, _soft_extreme
+from towcable.problem.pickup import KS_RHO, _soft_extreme
 
 
 @pytest.mark.parametrize("sign", [-1.0, 1.0])

@@ -7,10 +7,10 @@ import pytest
 
 import towcable
 from nlp_checks import derivatives_and_differences
-from towcable.optimizer.problem import OCP, Penalty, Phase
-from towcable.optimizer.solve import solve_ocp
+from towcable.optimizer.ocp import OCP, Penalty, Phase
+from towcable.optimizer.ocp_solver import solve_ocp
 from towcable.optimizer.transcription import Transcription
-from towcable.problem import discretisation, ipopt_options, pickup_ocp
+from towcable.problem.pickup import discretisation, ipopt_options, pickup_ocp
 
 
 def dense(tr, values):

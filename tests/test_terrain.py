@@ -4,8 +4,8 @@ maximum is the terrain, so the clearance constraint has no corners."""
 import numpy as np
 import pytest
 
-from towcable.scenario import Terrain
-from towcable.terrain import profile, smooth_pieces, terrain_function
+from towcable.problem.scenario import Terrain
+from towcable.problem.terrain import profile, smooth_pieces, terrain_function
 
 HILL = Terrain(kind="hill", height=40.0, x0=500.0, x1=900.0)
 TABLE = Terrain(kind="table", points=((0.0, 5.0), (100.0, 25.0), (300.0, 15.0)))

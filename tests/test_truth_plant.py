@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import towcable
-from towcable.actual_wind import FIELD_POINTS, ActualWind
-from towcable.truth_plant import RTOL, TIP, TruthPlant
-from towcable.turbulence import one_minus_cosine
+from towcable.flight.actual_wind import FIELD_POINTS, ActualWind
+from towcable.flight.truth_plant import RTOL, TIP, TruthPlant
+from towcable.flight.turbulence import one_minus_cosine
 
 
 @pytest.fixture(scope="module")

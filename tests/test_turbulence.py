@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from towcable.turbulence import DrydenLowAltitude, dryden_field, one_minus_cosine
+from towcable.flight.turbulence import DrydenLowAltitude, dryden_field, one_minus_cosine
 
 
 def test_low_altitude_scales_and_intensities_match_the_specification():

@@ -15,8 +15,8 @@ from towcable.fmu_build import build_fmu, build_model_fmu
 from towcable.model import VariableTable
 from towcable.model.cable_fmu import CableFMU
 from towcable.report import summary_text, verdict_text
-from towcable.simulate import simulate
-from towcable.verify import below_clearance, limits_broken, resimulate
+from towcable.planning.simulate import simulate
+from towcable.planning.verify import below_clearance, limits_broken, resimulate
 
 SPRING_MASS = Path(__file__).parent / "models" / "spring_mass"
 

@@ -25,26 +25,26 @@ from typing import TYPE_CHECKING
 __version__ = metadata.version("towcable")  # pyproject.toml's, as installed
 
 _API = {
-    "load_scenario": "towcable.scenario",
-    "Scenario": "towcable.scenario",
-    "ScenarioError": "towcable.scenario",
-    "solve": "towcable.run",
-    "RunResult": "towcable.run",
+    "load_scenario": "towcable.problem.scenario",
+    "Scenario": "towcable.problem.scenario",
+    "ScenarioError": "towcable.problem.scenario",
+    "solve": "towcable.planning.run",
+    "RunResult": "towcable.planning.run",
     "Plan": "towcable.optimizer.plan",
-    "fly_standalone": "towcable.standalone",
-    "StandaloneFlight": "towcable.standalone",
-    "ElasticRun": "towcable.elastic_line",
-    "fly": "towcable.guidance",
-    "FlightResult": "towcable.guidance",
-    "GuidanceOptions": "towcable.guidance",
-    "ActualWind": "towcable.actual_wind",
-    "read_log": "towcable.runlog",
-    "RunLog": "towcable.runlog",
-    "run_study": "towcable.study",
-    "custom_cases": "towcable.study",
-    "paper_cases": "towcable.study",
-    "Case": "towcable.study_case",
-    "Outcome": "towcable.study_case",
+    "fly_standalone": "towcable.planning.standalone",
+    "StandaloneFlight": "towcable.planning.standalone",
+    "ElasticRun": "towcable.planning.elastic_line",
+    "fly": "towcable.flight.guidance",
+    "FlightResult": "towcable.flight.guidance",
+    "GuidanceOptions": "towcable.flight.guidance",
+    "ActualWind": "towcable.flight.actual_wind",
+    "read_log": "towcable.logs.runlog",
+    "RunLog": "towcable.logs.runlog",
+    "run_study": "towcable.studies.sweep",
+    "custom_cases": "towcable.studies.sweep",
+    "paper_cases": "towcable.studies.sweep",
+    "Case": "towcable.studies.case",
+    "Outcome": "towcable.studies.case",
 }
 _RENAMED = {"read_log": "read"}  # the API's name -> the module's
 __all__ = ["load_scenario", "Scenario", "ScenarioError", "solve", "RunResult", "Plan", "fly_standalone",
@@ -52,17 +52,17 @@ __all__ = ["load_scenario", "Scenario", "ScenarioError", "solve", "RunResult", "
            "RunLog", "run_study", "custom_cases", "paper_cases", "Case", "Outcome", "__version__"]
 
 if TYPE_CHECKING:
-    from towcable.actual_wind import ActualWind
-    from towcable.elastic_line import ElasticRun
-    from towcable.guidance import FlightResult, GuidanceOptions, fly
+    from towcable.flight.actual_wind import ActualWind
+    from towcable.planning.elastic_line import ElasticRun
+    from towcable.flight.guidance import FlightResult, GuidanceOptions, fly
     from towcable.optimizer.plan import Plan
-    from towcable.standalone import StandaloneFlight, fly_standalone
-    from towcable.scenario import Scenario, ScenarioError, load_scenario
-    from towcable.run import RunResult, solve
-    from towcable.runlog import RunLog
-    from towcable.runlog import read as read_log
-    from towcable.study import custom_cases, paper_cases, run_study
-    from towcable.study_case import Case, Outcome
+    from towcable.planning.standalone import StandaloneFlight, fly_standalone
+    from towcable.problem.scenario import Scenario, ScenarioError, load_scenario
+    from towcable.planning.run import RunResult, solve
+    from towcable.logs.runlog import RunLog
+    from towcable.logs.runlog import read as read_log
+    from towcable.studies.sweep import custom_cases, paper_cases, run_study
+    from towcable.studies.case import Case, Outcome
 
 
 def __getattr__(name: str):

@@ -14,9 +14,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # numpy and the scenario are imported by the commands that use them
-    from towcable import scenario as scn
-    from towcable.actual_wind import ActualWind
-    from towcable.monte_carlo import Campaign
+    from towcable.problem import scenario as scn
+    from towcable.flight.actual_wind import ActualWind
+    from towcable.flight.monte_carlo import Campaign
     from towcable.optimizer.plan import Plan
 
 
@@ -29,7 +29,7 @@ def _fmu_for(s: scn.Scenario) -> Path:
 def cmd_build_fmu(args) -> int:
     from fmpy.validation import validate_fmu
 
-    from towcable import scenario as scn
+    from towcable.problem import scenario as scn
     from towcable.fmu_build import build_elastic_fmu, build_fmu
 
     scn.check_key("cable.n_links", args.links, "--links")  # the links a scenario may have, no other range
@@ -48,8 +48,8 @@ def cmd_build_fmu(args) -> int:
 def cmd_equilibrium(args) -> int:
     import numpy as np
 
-    from towcable import paper, scenario as scn
-    from towcable.equilibrium import scenario_equilibrium
+    from towcable.problem import paper, scenario as scn
+    from towcable.planning.equilibrium import scenario_equilibrium
 
     s = scn.load_scenario(args.scenario or "paper")
     eq = scenario_equilibrium(s)
@@ -119,9 +119,10 @@ def _settings(items: list[str]) -> dict:
 def cmd_simulate(args) -> int:
     import numpy as np
 
-    from towcable import plots, scenario as scn
-    from towcable.simulate import co_simulate, reel_profile_from_csv, simulate, write_csv
-    from towcable.standalone import target_parameters
+    from towcable.figures import plots
+    from towcable.problem import scenario as scn
+    from towcable.planning.simulate import co_simulate, reel_profile_from_csv, simulate, write_csv
+    from towcable.planning.standalone import target_parameters
 
     _input_file("--profile", args.profile)
     _output_places(args)
@@ -161,14 +162,14 @@ def cmd_simulate(args) -> int:
 
 def _terrain_overrides(args) -> dict:
     """The scenario overrides that --terrain-height stands for."""
-    from towcable import paper
+    from towcable.problem import paper
 
     return {} if args.terrain_height is None else paper.hill(args.terrain_height)
 
 
 def _solve_overrides(args) -> dict:
     """The scenario overrides that `solve`'s options stand for."""
-    from towcable import paper
+    from towcable.problem import paper
 
     overrides = {}
     if args.gust is not None and args.wind_speed is not None:
@@ -187,8 +188,8 @@ def _solve_overrides(args) -> dict:
 
 
 def cmd_solve(args) -> int:
-    from towcable import scenario as scn
-    from towcable.figure_process import FigureProcess
+    from towcable.problem import scenario as scn
+    from towcable.figures.figure_process import FigureProcess
 
     # the options checked before anything starts: the scenario they pose, the warm start's log
     _output_places(args)
@@ -197,7 +198,7 @@ def cmd_solve(args) -> int:
     start = _warm_start(args.warm_start)
     # then: matplotlib loads there beside this process's imports, and the modules of the
     # plan and the scenario it will be given
-    with FigureProcess(preload=("towcable.scenario", "towcable.optimizer.plan")) as figures:
+    with FigureProcess(preload=("towcable.problem.scenario", "towcable.optimizer.plan")) as figures:
         return _solve(args, given, s, start, figures)
 
 
@@ -205,7 +206,7 @@ def _warm_start(path: str | None) -> Plan | None:
     """The plan logged in --warm-start's log (None without one), refused by the option."""
     if path is None:
         return None
-    from towcable.run import logged_plan
+    from towcable.planning.run import logged_plan
 
     _input_file("--warm-start", path)
     return logged_plan(path)
@@ -225,9 +226,9 @@ class _IterationPrinter:
 
 
 def _solve(args, given: dict, s: scn.Scenario, start: Plan | None, figures) -> int:
-    from towcable import runlog
+    from towcable.logs import runlog
     from towcable.report import iteration_text, mesh_pass_text, stage_text, summary_text
-    from towcable.run import solve
+    from towcable.planning.run import solve
 
     print(f"solving '{s.name}': {len(s.pickup)} phases x {s.solver.intervals_per_phase} intervals"
           + (f" (warm start from {args.warm_start})" if args.warm_start else ""), flush=True)
@@ -237,7 +238,7 @@ def _solve(args, given: dict, s: scn.Scenario, start: Plan | None, figures) -> i
     def draw(plan, traj) -> None:
         if figures.started:  # the figures of a plan that a finer mesh replaced: drawn again
             figures.result()
-        figures.start("towcable.plots", "solve_figures", traj, plan, s, out)
+        figures.start("towcable.figures.plots", "solve_figures", traj, plan, s, out)
 
     result = solve(s, warm_start=start, log_dir=None if args.no_log else args.log_dir, given=given,
                    on_iteration=_IterationPrinter(iteration_text, stage_text),
@@ -303,12 +304,12 @@ FIGURE_PROCESSES = 2  # a study's figures drawn by this many processes at once (
 def cmd_study(args) -> int:
     from contextlib import ExitStack
 
-    from towcable.figure_process import FigureProcess
+    from towcable.figures.figure_process import FigureProcess
 
     posed = _study_posed(args)
     # then: each loads matplotlib and the modules of the cases it will be given while the
     # cases are solved, on what time they leave idle (the lowest priority)
-    preload = ("towcable.study_case", "towcable.study_figures")
+    preload = ("towcable.studies.case", "towcable.figures.study_figures")
     with ExitStack() as stack:
         figures = [stack.enter_context(FigureProcess(nice=19, preload=preload))
                    for _ in range(min(FIGURE_PROCESSES, os.cpu_count() or 1))]
@@ -326,7 +327,9 @@ def _study_posed(args) -> tuple[list, dict, scn.Scenario]:
     """The study's cases, its --set settings and its scenario, with every case's scenario,
     --name and --workers checked: bad input is reported before anything starts (figure
     processes, the cluster) or is written."""
-    from towcable import cluster, scenario as scn, study
+    from towcable.base import cluster
+    from towcable.problem import scenario as scn
+    from towcable.studies import sweep as study
 
     _output_places(args)
     if args.name == "custom":
@@ -350,8 +353,9 @@ def _study_posed(args) -> tuple[list, dict, scn.Scenario]:
 def _study(args, posed: tuple[list, dict, scn.Scenario], figures) -> int:
     import time
 
-    from towcable import cluster, reproduction, study
-    from towcable.case_data import CaseData
+    from towcable.base import cluster
+    from towcable.studies import reproduction, sweep as study
+    from towcable.studies.case_data import CaseData
 
     cases, settings, s = posed
     keys = [study.parse_sweep(x)[0] for x in args.sweep or []]
@@ -367,7 +371,7 @@ def _study(args, posed: tuple[list, dict, scn.Scenario], figures) -> int:
     data = [CaseData(o) for o in outcomes]
     axes = [study.axis_label(k) for k in keys]
     for k, process in enumerate(figures):
-        process.start("towcable.study_figures", "study_figures", args.name, data, out, axes, part=(k, len(figures)))
+        process.start("towcable.figures.study_figures", "study_figures", args.name, data, out, axes, part=(k, len(figures)))
     tables = study.write_tables(outcomes, out, name)
     timing = study.timing_text(outcomes, wall, cluster.where(args.scheduler, args.workers))
     if args.name in reproduction.SECTIONS:
@@ -394,7 +398,7 @@ def _pair(text: str | None, name: str, count: int = 2) -> tuple[float, ...] | No
 
 def _flight_wind(args, s: scn.Scenario) -> ActualWind:
     """One flight's wind from its options, each refused by its name."""
-    from towcable.actual_wind import ActualWind, check_cosine
+    from towcable.flight.actual_wind import ActualWind, check_cosine
 
     cosine = _pair(args.cosine_gust, "--cosine-gust", 3)
     if cosine is not None:
@@ -407,7 +411,8 @@ def _flight_wind(args, s: scn.Scenario) -> ActualWind:
 def _campaign(args, s: scn.Scenario) -> Campaign:
     """The Monte Carlo campaign from its options, each refused by its name, and the cluster's
     options checked: before the cluster starts or the folder is claimed."""
-    from towcable import cluster, monte_carlo
+    from towcable.base import cluster
+    from towcable.flight import monte_carlo
 
     named = {"gust_range": "--gust-range", "gust_x_range": "--gust-x-range"}
     ranges = {field: _pair(getattr(args, field), option) for field, option in named.items()}
@@ -424,16 +429,17 @@ def _guidance_defaults() -> dict:
     """GuidanceOptions' defaults by field: the fly command's options default to them."""
     from dataclasses import fields
 
-    from towcable.guidance_options import GuidanceOptions
+    from towcable.flight.guidance_options import GuidanceOptions
 
     return {field.name: field.default for field in fields(GuidanceOptions)}
 
 
 def cmd_fly(args) -> int:
-    from towcable import runlog, scenario as scn
-    from towcable.figure_process import FigureProcess
-    from towcable.flight_log import FlightLog
-    from towcable.guidance import GuidanceOptions, fly
+    from towcable.logs import runlog
+    from towcable.problem import scenario as scn
+    from towcable.figures.figure_process import FigureProcess
+    from towcable.flight.flight_log import FlightLog
+    from towcable.flight.guidance import GuidanceOptions, fly
     from towcable.report import flight_text
 
     _output_places(args)
@@ -447,7 +453,8 @@ def cmd_fly(args) -> int:
                               replan_iterations=args.replan_iterations, fallback_iterations=args.replan_iterations)
     out = Path(args.out)
     if args.monte_carlo is not None:
-        from towcable import flight_figures, monte_carlo  # on Dask, whose import a single flight does without
+        from towcable.figures import flight_figures  # on Dask, whose import a single flight does without
+        from towcable.flight import monte_carlo
 
         single = [flag for flag, given in (("--gust", args.gust is not None), ("--cosine-gust", args.cosine_gust),
                                            ("--open-loop", args.open_loop), ("--json", args.json)) if given]
@@ -483,7 +490,7 @@ def cmd_fly(args) -> int:
                 log.close()  # what was written stays readable
             raise
         out.mkdir(parents=True, exist_ok=True)
-        figures.start("towcable.flight_figures", "flight_figures", result, out)
+        figures.start("towcable.figures.flight_figures", "flight_figures", result, out)
         if log:
             log.finish(result)
         print(flight_text(result.summary))
@@ -624,8 +631,8 @@ def build_parser() -> argparse.ArgumentParser:
                  "OUT/summary.json, its figures and an MCAP log in LOG_DIR. With --monte-carlo N, a campaign of "
                  "flights on Dask, open and closed loop. A flight exits 0 if it captures every target without a "
                  "ground strike, else 1.")
-    from towcable.guidance_options import REPLAN_TIMINGS
-    from towcable.paper import GUST_X_M
+    from towcable.flight.guidance_options import REPLAN_TIMINGS
+    from towcable.problem.paper import GUST_X_M
 
     guided, (gust_x0, gust_x1) = _guidance_defaults(), GUST_X_M
     f.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's case)")
@@ -679,9 +686,9 @@ def _reported_errors() -> tuple[type[Exception], ...]:
     import what they need, `solve` after starting its figure process). A ValueError
     includes a ScenarioError, a replay.LogError and a runlog.NotAnMcapFile."""
     from towcable.fmi import FMUError
-    from towcable.fmi.native import NativeBuildError
+    from towcable.fmi.compiled import NativeBuildError
     from towcable.fmu_build.build import BuildError
-    from towcable.simulate import SimulationError
+    from towcable.planning.simulate import SimulationError
 
     return FMUError, BuildError, NativeBuildError, SimulationError, ValueError, FileNotFoundError
 

@@ -6,10 +6,11 @@ from pathlib import Path
 
 import numpy as np
 
-from towcable import plots, runlog
+from towcable.figures import plots
+from towcable.logs import runlog
 from towcable.report import summary_text
-from towcable.run_summary import RunSummary
-from towcable.scenario import Scenario
+from towcable.planning.run_summary import RunSummary
+from towcable.problem.scenario import Scenario
 
 RESIMULATION_MATCH_M = 1e-3  # two runs of the verifier at rtol 1e-10 on the same control agree far better
 OUT = Path("out") / "replay"  # where a log's figures go by default, in a folder named after it, as other commands'
@@ -41,8 +42,8 @@ def figures_folder(path: Path, out_dir: Path | None = None) -> Path:
 
 def replay_flight(path: Path, out_dir: Path | None = None) -> tuple[runlog.RunLog, list[Path]]:
     """A flight's log: its summary and figures, from the log alone."""
-    from towcable.flight_figures import flight_figures
-    from towcable.flight_log import read_flight
+    from towcable.figures.flight_figures import flight_figures
+    from towcable.flight.flight_log import read_flight
     from towcable.report import flight_text
 
     log, flight = read_flight(path)
@@ -88,7 +89,7 @@ def resimulate_log(path: Path) -> float:
     from fmpy import read_model_description
 
     from towcable.fmu_build import build_fmu
-    from towcable.verify import resimulate as verify
+    from towcable.planning.verify import resimulate as verify
 
     log = runlog.read(path)
     s = _scenario(log)

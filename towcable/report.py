@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from towcable.run_summary import RunStatus
+from towcable.planning.run_summary import RunStatus
 
 if TYPE_CHECKING:  # the flight's modules are imported by the commands that fly
-    from towcable.capture import Capture
-    from towcable.elastic_line import ElasticRun
-    from towcable.flight_summary import FlightSummary
-    from towcable.run_summary import RunSummary
+    from towcable.problem.capture import Capture
+    from towcable.planning.elastic_line import ElasticRun
+    from towcable.flight.flight_summary import FlightSummary
+    from towcable.planning.run_summary import RunSummary
 
 
 def _num(value, fmt: str) -> str:

@@ -1,0 +1,1 @@
+"""Figures drawn with matplotlib, in-process or in a figure process of their own."""

@@ -1,0 +1,128 @@
+"""Figures of guided flights: one flight's path and time histories, and a Monte Carlo
+campaign's miss distribution and tip paths."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from towcable.flight import monte_carlo
+from towcable.flight.guidance import FlightResult
+from towcable.figures.plots import draw_shapes, plt, save
+from towcable.flight.replan import ReplanOutcome
+from towcable.problem.terrain import profile
+
+
+def _masses(traj: dict, links: int) -> np.ndarray:
+    return np.stack([np.column_stack([traj[f"x[{j}]"], traj[f"h[{j}]"]]) for j in range(1, links + 1)], axis=1)
+
+
+def path_figure(flight: FlightResult, path: Path) -> Path:
+    """The true cable every 2 s, the tip's path, the tip paths the re-plans expected, the
+    terrain and the targets."""
+    s, traj, links = flight.scenario, flight.trajectory, flight.options.truth_links
+    t = np.array(traj["time"])
+    tow = np.column_stack([traj["x_a"], traj["h_a"]])
+    fig, ax = plt.subplots(figsize=(11, 5))
+    for k, r in enumerate(r for r in flight.replans if r.tip_path):
+        xh = np.array(r.tip_path)
+        ax.plot(xh[:, 0], xh[:, 1], "-", color="tab:green", lw=0.6, alpha=0.35,
+                label="planned tip paths" if k == 0 else None)
+    xs = np.linspace(min(traj["x_tip"]) - 50, max(traj["x_a"]) + 50, 400)
+    draw_shapes(ax, t, tow, _masses(traj, links), 2.0, (xs, profile(s.terrain, xs)), [(p.x, p.h) for p in s.pickup])
+    loop = "open loop" if flight.options.open_loop else f"re-planned every {flight.options.replan_every_s:g} s"
+    misses = ", ".join("-" if m is None else f"{m:.2f}" for m in (flight.summary.miss_m if flight.summary else ()))
+    ax.set_title(f"Flight ({loop}, {links}-link truth): misses {misses} m")
+    ax.legend(loc="upper right")
+    return save(fig, path)
+
+
+def time_figure(flight: FlightResult, path: Path) -> Path:
+    """Against time: the flown reel acceleration with the re-plans' takeovers, the tip's
+    clearance, the tow-point tension and the planner's wind estimate."""
+    traj = flight.trajectory
+    t = np.array(traj["time"])
+    fig, axes = plt.subplots(4, 1, figsize=(10, 10), sharex=True)
+    axes[0].plot(t, traj["u_reel"], "-", lw=1)
+    for r in flight.replans:
+        if r.takes_over_s is not None:
+            axes[0].axvline(r.takes_over_s, color="tab:orange" if r.outcome == ReplanOutcome.FALLBACK else "0.8",
+                            lw=0.5, zorder=0)
+        else:
+            axes[0].axvline(r.t_s, color="tab:red", lw=0.8, zorder=0)
+    axes[0].set_ylabel("u_reel (m/s^2)")
+    axes[0].set_title("flown control (grey: re-plan takes over; orange: fallback; red: failed)")
+    axes[1].plot(t, traj["clearance"], "-", lw=1)
+    axes[1].axhline(flight.scenario.terrain.clearance, color="tab:red", ls="--", lw=0.8, label="clearance")
+    axes[1].set_ylabel("tip above terrain (m)")
+    axes[1].set_yscale("symlog", linthresh=2.0)
+    axes[1].legend(loc="upper right")
+    axes[2].plot(t, traj["tension"], "-", lw=1)
+    axes[2].set_ylabel("tow-point tension (N)")
+    if flight.replans:
+        axes[3].step([r.t_s for r in flight.replans], [r.wind_estimate_mps for r in flight.replans], where="post")
+    axes[3].set_ylabel("wind estimate (m/s)")
+    axes[3].set_xlabel("t (s)")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    return save(fig, path)
+
+
+def flight_figures(flight: FlightResult, out: Path) -> list[Path]:
+    """A flight's figures in `out`: its path and its time histories."""
+    out.mkdir(parents=True, exist_ok=True)
+    return [path_figure(flight, out / "flight_path.png"), time_figure(flight, out / "flight_time.png")]
+
+
+def miss_figure(misses: dict[str, np.ndarray], radius_m: float, path: Path) -> Path:
+    """Histogram and empirical CDF of every target's miss, one series per loop (open,
+    closed); misses maps a label to an array (flights, targets)."""
+    fig, (ax_h, ax_c) = plt.subplots(1, 2, figsize=(11, 4.5))
+    finite = np.concatenate([m[np.isfinite(m)].ravel() for m in misses.values()] + [np.array([radius_m])])
+    bins = np.logspace(np.log10(max(finite.min(), 1e-3)), np.log10(finite.max() * 1.1), 30)
+    for label, m in misses.items():
+        values = np.sort(m[np.isfinite(m)].ravel())
+        ax_h.hist(values, bins=bins, alpha=0.5, label=label)
+        ax_c.step(values, np.arange(1, len(values) + 1) / max(len(values), 1), where="post", label=label)
+    for ax in (ax_h, ax_c):
+        ax.axvline(radius_m, color="tab:red", ls="--", lw=0.8, label="capture radius")
+        ax.set_xscale("log")
+        ax.set_xlabel("miss distance (m)")
+        ax.grid(True, alpha=0.3)
+        ax.legend()
+    ax_h.set_ylabel("targets")
+    ax_c.set_ylabel("fraction of targets within")
+    return save(fig, path)
+
+
+def paths_figure(s, tips: list[tuple[bool, list, list]], path: Path) -> Path:
+    """The tip's path of every flight, (open_loop, x, h) each: closed loop solid, open loop faint."""
+    fig, ax = plt.subplots(figsize=(11, 5))
+    for open_loop, x, h in tips:
+        style = dict(color="tab:orange", alpha=0.25, lw=0.5) if open_loop else dict(color="tab:blue", alpha=0.4,
+                                                                                    lw=0.6)
+        ax.plot(x, h, "-", **style)
+    xs = np.linspace(min(min(x) for _, x, _ in tips) - 20, s.pickup[-1].x + 100, 400)
+    ax.fill_between(xs, profile(s.terrain, xs), -5, color="0.8", label="terrain")
+    for i, p in enumerate(s.pickup):
+        ax.plot([p.x], [p.h], "kx", ms=8, mew=2, label="targets" if i == 0 else None)
+    ax.plot([], [], color="tab:blue", label="closed loop")
+    ax.plot([], [], color="tab:orange", label="open loop")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("h (m)")
+    ax.set_ylim(bottom=-5)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right")
+    opened = sum(open_loop for open_loop, _, _ in tips)
+    ax.set_title(f"Tip paths of {len(tips) - opened} closed-loop and {opened} open-loop flights")
+    return save(fig, path)
+
+
+def campaign_figures(s, records: list[dict], radius_m: float, out: Path) -> list[Path]:
+    """A Monte Carlo campaign's figures: the miss distribution by loop and every tip path."""
+    misses = {f"{loop} loop": np.array([flight.miss_m for flight in flights], dtype=float)
+              for loop, flights in monte_carlo.by_loop(records).items()}
+    return [miss_figure(misses, radius_m, out / "miss_distribution.png"),
+            paths_figure(s, [(r["loop"] == "open", r["tip"]["x"], r["tip"]["h"]) for r in records],
+                         out / "tip_paths.png")]

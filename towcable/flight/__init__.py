@@ -1,0 +1,1 @@
+"""Guided flight: the truth plant in the actual wind, the state estimate, re-planning, Monte Carlo campaigns and the flight's log."""

@@ -1,0 +1,135 @@
+"""The wind a flight meets, which the planner does not know: the scenario's own wind plus
+the paper's half-sine gust (eq 68), a "1 - cosine" discrete gust and frozen Dryden
+turbulence, horizontal and vertical, as the elastic truth FMU's parameters."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from towcable.problem import paper
+from towcable.model import ELASTIC_TABLE_PATH
+from towcable.model.variables import VariableTable
+from towcable.problem.scenario import Scenario
+from towcable.flight.turbulence import W20_KNOTS, dryden_field, one_minus_cosine
+
+FIELD_POINTS = VariableTable(1, ELASTIC_TABLE_PATH).array_size("field_x")  # the elastic FMU's frozen-field table
+FIELD_AHEAD_S = 10.0  # the field reaches this far past the manoeuvre's planned end at the aircraft's speed
+INTENSITIES = ("none", *W20_KNOTS)
+TURBULENCE_RAMP_M = 200.0  # the turbulence fades in over this stretch ahead of the tow point's start
+GUST_MAX_MPS = 50.0  # a gust's amplitude at most, either sign
+
+
+def numbers(values: tuple[float, ...]) -> str:
+    """Numbers as a message shows them: 8,150,nan (as the command line gives them)."""
+    return ",".join(f"{float(v):g}" for v in values)
+
+
+def check_cosine(cosine: tuple[float, ...], name: str = "cosine") -> None:
+    """Refuses, by `name`, a 1 - cosine gust (amplitude m/s, length m, start m) that could not
+    blow: each a finite number, |amplitude| at most GUST_MAX_MPS, the length positive."""
+    if not (len(cosine) == 3 and all(math.isfinite(v) for v in cosine) and abs(cosine[0]) <= GUST_MAX_MPS
+            and cosine[1] > 0.0):
+        raise ValueError(f"{name} = {numbers(cosine)}: allowed amplitude in [-{GUST_MAX_MPS:g}, {GUST_MAX_MPS:g}] "
+                         "m/s, length in (0, inf) m, start in (-inf, inf) m, each a finite number")
+
+
+@dataclass(frozen=True)
+class ActualWind:
+    """What blows on top of the scenario's wind. gust: the paper's eq-68 half-sine pulse of
+    that amplitude (m/s, along +x) over gust_x; cosine: (amplitude m/s, length m, start m)
+    of a 1 - cosine gust, or None; turbulence: a Dryden intensity (or "none"), frozen from
+    `seed`, at `turbulence_altitude_m` (None: half the tow altitude)."""
+
+    gust: float = 0.0
+    gust_x: tuple[float, float] = paper.GUST_X_M
+    cosine: tuple[float, float, float] | None = None
+    turbulence: str = "none"
+    seed: int = 0
+    turbulence_altitude_m: float | None = None
+
+    def __post_init__(self):
+        if self.turbulence not in INTENSITIES:
+            raise ValueError(f"turbulence = {self.turbulence!r}: allowed values are {', '.join(INTENSITIES)}")
+        if not math.isfinite(self.gust) or abs(self.gust) > GUST_MAX_MPS:
+            raise ValueError(f"gust = {self.gust:g} m/s: allowed range is [-{GUST_MAX_MPS:g}, {GUST_MAX_MPS:g}]")
+        if not 0 <= self.seed < 2**63:
+            raise ValueError(f"seed = {self.seed}: allowed range is [0, 2^63)")
+        if not (all(math.isfinite(x) for x in self.gust_x) and self.gust_x[1] > self.gust_x[0]):
+            raise ValueError(f"gust_x = {numbers(self.gust_x)}: the gust must end after it starts, both finite (m)")
+        if self.cosine is not None:
+            check_cosine(self.cosine)
+
+    def check(self, s: Scenario) -> None:
+        """Refuses a gust that the scenario's own wind pulse would clash with (the truth FMU
+        has one pulse), before anything is flown or written."""
+        if s.wind.pulse_amplitude and self.gust:
+            raise ValueError("gust: the scenario already has a wind pulse (wind.pulse_amplitude); the actual gust "
+                             "would replace it")
+
+    @property
+    def calm(self) -> bool:
+        return self.gust == 0.0 and self.cosine is None and self.turbulence == "none"
+
+    def field(self, s: Scenario, x0_m: float, x1_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The 1 - cosine gust and the turbulence on FIELD_POINTS points over [x0, x1]:
+        x (m), u along +x and w up (m/s). The turbulence fades in over the TURBULENCE_RAMP_M
+        ahead of the tow point's start: the flight starts from the towed equilibrium in
+        calm air, which a cable in a frozen turbulent field does not have."""
+        x = np.linspace(x0_m, x1_m, FIELD_POINTS)
+        u, w = np.zeros_like(x), np.zeros_like(x)
+        if self.cosine is not None:
+            u += one_minus_cosine(x, *self.cosine)
+        if self.turbulence != "none":
+            altitude = self.turbulence_altitude_m or 0.5 * s.aircraft.altitude
+            dx = (x1_m - x0_m) / (FIELD_POINTS - 1)
+            xt, ut, wt = dryden_field(self.turbulence, altitude, x0_m, x1_m - x0_m + dx, dx, self.seed)
+            ramp = np.clip((x - s.aircraft.x0) / TURBULENCE_RAMP_M, 0.0, 1.0)
+            ramp = 0.5 * (1.0 - np.cos(math.pi * ramp))
+            u += ramp * np.interp(x, xt, ut)
+            w += ramp * np.interp(x, xt, wt)
+        return x, u, w
+
+    @staticmethod
+    def extent(s: Scenario, duration_s: float) -> tuple[float, float]:
+        """Where the field is laid out for a flight of about duration_s, m: from a cable
+        length behind the tow point's start to FIELD_AHEAD_S past the end."""
+        return s.aircraft.x0 - s.cable.length, s.aircraft.x0 + s.aircraft.speed * (duration_s + FIELD_AHEAD_S)
+
+    def pulse(self, x: np.ndarray) -> np.ndarray:
+        """The paper's gust (eq 68) at x, m/s."""
+        x0, x1 = self.gust_x
+        inside = (x >= x0) & (x <= x1)
+        return np.where(inside, self.gust * np.sin(math.pi * (x - x0) / (x1 - x0)), 0.0)
+
+    def profile(self, s: Scenario, duration_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """All of the actual wind on the field's points: x (m), u along +x, w up (m/s)."""
+        x, u, w = self.field(s, *self.extent(s, duration_s))
+        return x, u + self.pulse(x), w
+
+    def parameters(self, s: Scenario, duration_s: float) -> dict:
+        """The truth FMU's wind parameters for a flight of about duration_s: the gust as the
+        model's pulse, the rest as its frozen field (see extent)."""
+        self.check(s)
+        values: dict = {"field_n": 0}
+        if self.gust:
+            values.update({"wind_pulse_A": self.gust, "wind_pulse_x0": self.gust_x[0],
+                           "wind_pulse_x1": self.gust_x[1]})
+        if self.cosine is None and self.turbulence == "none":
+            return values
+        x, u, w = self.field(s, *self.extent(s, duration_s))
+        values["field_n"] = FIELD_POINTS
+        for i in range(FIELD_POINTS):
+            values.update({f"field_x[{i + 1}]": x[i], f"field_u[{i + 1}]": u[i], f"field_w[{i + 1}]": w[i]})
+        return values
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        return {**d, "gust_x": list(self.gust_x), "cosine": None if self.cosine is None else list(self.cosine)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "ActualWind":
+        cosine = d.get("cosine")
+        return cls(**{**d, "gust_x": tuple(d["gust_x"]), "cosine": None if cosine is None else tuple(cosine)})

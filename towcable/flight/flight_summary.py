@@ -1,0 +1,150 @@
+"""A guided flight in numbers: what is measured on the truth as it flies (FlightTally) and
+how it ended (FlightSummary, what `towcable fly --json` writes; schemas/flight_summary.json)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Callable, Sequence
+
+import numpy as np
+
+from towcable.flight.guidance_options import GuidanceOptions
+from towcable.flight.replan import Replan, ReplanOutcome
+from towcable.problem.scenario import Scenario
+from towcable.flight.truth_plant import TargetPass, TruthPlant
+
+
+@dataclass(frozen=True)
+class FlightSummary:
+    """How a flight ended: per target whether it was captured, the miss (m; at the pass,
+    else the closest approach) and the time (s); the tip's lowest clearance (m), the ground
+    strike, the flown cost (m^2/s^3), the peak tension (N, when, in which link), the re-plans
+    by outcome and their wall times (s), the flight's length and its computing time (s)."""
+
+    scenario: str
+    open_loop: bool
+    captured: tuple[bool, ...]
+    miss_m: tuple[float | None, ...]
+    capture_time_s: tuple[float | None, ...]
+    min_clearance_m: float | None
+    ground_strike: bool
+    ground_strike_s: float | None
+    J_flown: float
+    peak_tension_N: float
+    peak_tension_s: float | None
+    peak_tension_link: int
+    replans: int
+    replan_failures: int
+    replan_fallbacks: int
+    replan_feasible_only: int
+    replan_s_median: float | None
+    replan_s_p95: float | None
+    replan_s_max: float | None
+    realtime_ok: bool
+    truth_links: int
+    flight_s: float
+    wall_s: float
+
+    @property
+    def all_captured(self) -> bool:
+        return all(self.captured)
+
+    def to_dict(self) -> dict:
+        return {f.name: list(value) if isinstance(value := getattr(self, f.name), tuple) else value
+                for f in fields(self)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "FlightSummary":
+        missing = [f.name for f in fields(cls) if f.name not in d]
+        if missing:
+            raise ValueError(f"a flight summary needs {', '.join(missing)} (written by another version?)")
+        return cls(**{name: tuple(value) if isinstance(value, list) else value for name, value in d.items()})
+
+
+class FlightTally:
+    """What is measured on the truth as the flight goes, at each call of record: the flown
+    cost, the peak tension, each target's closest approach, the lowest clearance and the
+    logged trajectory rows."""
+
+    def __init__(self, scenario: Scenario, truth_links: int, truth_states: list[str], ground: Callable):
+        self.targets, self.ground = scenario.pickup, ground
+        self.columns = trajectory_columns(truth_states)
+        self.sampled = ["x_tip", "h_tip", "tension", *[f"tension_link[{j}]" for j in range(1, truth_links + 1)]]
+        self.samples: list[np.ndarray] = []
+        self.peak_tension = (0.0, math.nan, 0)  # N, s, link
+        self.closest = [math.inf] * len(scenario.pickup)
+        self.J_flown = 0.0
+        self.min_clearance = math.inf
+        self.last_control: tuple[float, float] | None = None  # (t s, u_reel m/s^2) at the last record
+
+    def record(self, plant: TruthPlant, u_reel: float, log: bool) -> dict | None:
+        """At the plant's time, under the control u_reel (m/s^2): the flown cost since the
+        last call, the peak tension, the closest approach to the next target and (log) a
+        trajectory row, which it returns by column."""
+        if self.last_control is not None:
+            t0, u0 = self.last_control
+            self.J_flown += 0.5 * (u0 * u0 + u_reel * u_reel) * (plant.t - t0)
+        self.last_control = (plant.t, u_reel)
+        y = plant.outputs(self.sampled)
+        link = int(np.argmax(y[3:]))
+        if y[3 + link] > self.peak_tension[0]:
+            self.peak_tension = (float(y[3 + link]), plant.t, link + 1)
+        if plant.target < len(self.targets):
+            target = self.targets[plant.target]
+            self.closest[plant.target] = min(self.closest[plant.target], math.hypot(y[0] - target.x, y[1] - target.h))
+        clearance = y[1] - float(self.ground(y[0])[0])
+        self.min_clearance = min(self.min_clearance, clearance)
+        if not log:
+            return None
+        self.samples.append(np.concatenate([[plant.t, u_reel, clearance, plant.mass], y[:3], plant.x]))
+        return dict(zip(self.columns, map(float, self.samples[-1])))
+
+    def trajectory(self) -> dict[str, list[float]]:
+        """The logged rows by column."""
+        rows = np.array(self.samples)
+        return {name: rows[:, i].tolist() for i, name in enumerate(self.columns)}
+
+
+def trajectory_columns(truth_states: list[str]) -> list[str]:
+    """A flight's trajectory columns: time, u_reel, the tip's clearance, the tip's mass (kg)
+    with its payloads, its position, the tow-point tension and the truth's states."""
+    return ["time", "u_reel", "clearance", "mass", "x_tip", "h_tip", "tension", *truth_states]
+
+
+def _percentile(values: list[float], q: float) -> float:
+    return float(np.percentile(values, q)) if values else math.nan
+
+
+def summarise(scenario: Scenario, options: GuidanceOptions, tally: FlightTally, captures: Sequence[TargetPass],
+              ground_strike_s: float | None, replans: Sequence[Replan], wall_s: float) -> FlightSummary:
+    """The flight's summary from its tally, the targets passed, the ground strike (s, None:
+    none) and the re-plans recorded (every one attempted: "committed" ones are not recorded)."""
+    passed = {c.target: c for c in captures}
+    walls = [replan.wall_s for replan in replans]
+    targets = range(len(scenario.pickup))
+    return FlightSummary(
+        scenario=scenario.name,
+        open_loop=options.open_loop,
+        captured=tuple(bool(k in passed and passed[k].captured) for k in targets),
+        miss_m=tuple(passed[k].miss_m if k in passed else tally.closest[k] for k in targets),
+        capture_time_s=tuple(passed[k].time_s if k in passed else None for k in targets),
+        min_clearance_m=tally.min_clearance,
+        ground_strike=ground_strike_s is not None,
+        ground_strike_s=ground_strike_s,
+        J_flown=tally.J_flown,
+        peak_tension_N=tally.peak_tension[0],
+        peak_tension_s=tally.peak_tension[1],
+        peak_tension_link=tally.peak_tension[2],
+        replans=len(replans),
+        replan_failures=sum(replan.outcome == ReplanOutcome.FAILED for replan in replans),
+        replan_fallbacks=sum(replan.outcome == ReplanOutcome.FALLBACK for replan in replans),
+        replan_feasible_only=sum(replan.outcome == ReplanOutcome.FEASIBLE for replan in replans),
+        replan_s_median=_percentile(walls, 50),
+        replan_s_p95=_percentile(walls, 95),
+        replan_s_max=max(walls, default=math.nan),
+        realtime_ok=all(w <= options.replan_every_s for w in walls),
+        truth_links=options.truth_links,
+        flight_s=float(tally.samples[-1][0]) if tally.samples else 0.0,
+        wall_s=wall_s,
+    )

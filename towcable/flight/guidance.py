@@ -1,0 +1,270 @@
+"""In-flight guidance: the truth plant (towcable.flight.truth_plant) flown under the planner's
+reel control, re-planned (towcable.flight.replan) every replan_every_s from the estimated state
+(towcable.flight.estimate) on the planner (towcable.flight.planner: by default its rigid model in the
+nominal wind, which knows nothing of the actual one), and measured (towcable.flight.flight_summary).
+
+The rules of the loop (docs/guidance.md, "The planner and the loop's rules", says why):
+- Latency: a re-plan at t_k plans from the estimate predicted latency_s ahead along the
+  flown plan. With replan_timing "wall" its budget is latency_s of wall time and it takes
+  over at t_k + max(latency_s, its measured wall time); with "latency" it is capped by its
+  iteration budgets alone and takes over at t_k + latency_s. Until then the previous plan
+  goes on, and the next re-plan waits for it.
+- It solves the remaining manoeuvre warm from the flown plan at that time (or from where
+  the last re-plan stopped, if that one ran out of budget having made progress), with the
+  hard terminal conditions; if that fails, the same problem with the current phase's
+  terminal conditions as penalties (problem.SOFT_WEIGHTS, clearance kept hard), the plan
+  that comes closest; a solve stopped by its budget at a feasible point is flown as it is;
+  if both fail, the flown plan goes on and the re-plan counts as failed. An error that ends
+  an attempt (or the aiming) ends it alone, its message kept in the re-plan's record.
+- Aiming: the targets and the terrain move by the offset of the model's tip from the
+  truth's, extrapolated to the capture; the planner's wind is the nominal one plus a
+  uniform wind fitted to how the estimate moved; the clearance asked is no more than the
+  start can keep; the reel acceleration is bounded by the winch's limit.
+- End game: within END_GAME_S (towcable.flight.replan) of the flown plan's capture, a re-plan
+  solves the current phase alone, every end_game_every_s; none starts within
+  MIN_PHASE_LEFT_S of it (the tip is committed).
+- When the tip passes a target (captured or not), the flown plan's next phases move to
+  begin there, and a re-plan follows at once."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Protocol
+
+import numpy as np
+
+from towcable.flight.actual_wind import ActualWind
+from towcable.flight.estimate import StateEstimator
+from towcable.flight.flight_summary import FlightSummary, FlightTally, summarise
+from towcable.flight.guidance_options import GuidanceOptions
+from towcable.optimizer.plan import Plan
+from towcable.flight.planner import FMUPlanner, Planner
+from towcable.flight.replan import Replan, Replanner, ReplanOutcome
+from towcable.problem.scenario import Scenario
+from towcable.planning.standalone import reel_table
+from towcable.flight.truth_plant import TargetPass, TruthPlant
+
+# The snatch's peak tension is sampled this finely: a third of the period of the 20-link line's
+# fastest axial mode, so a peak may be under-read.
+TENSION_SAMPLE_S = 0.005
+LOG_SAMPLE_S = 0.05  # the truth trajectory as logged: 20 Hz
+AFTER_LAST_S = 5.0  # a target not passed this long after the flown plan's end is missed
+
+
+def field_duration_s(scenario: Scenario) -> float:
+    """How long a flight of the scenario may last, for the extent of its wind field: the
+    tip's way to the last target at the aircraft's speed, and a margin."""
+    aircraft = scenario.aircraft
+    return (scenario.pickup[-1].x - aircraft.x0 + scenario.cable.length) / aircraft.speed + AFTER_LAST_S + 10.0
+
+
+@dataclass(frozen=True)
+class FlightResult:
+    """A guided (or open-loop) flight: its summary (None: the flight did not end, as read
+    from a log cut short), the truth trajectory at 20 Hz and every re-plan."""
+
+    scenario: Scenario
+    wind: ActualWind
+    options: GuidanceOptions
+    summary: FlightSummary | None
+    trajectory: dict  # column name -> values at LOG_SAMPLE_S
+    replans: tuple[Replan, ...] = ()
+    first_plan: Plan | None = None
+
+    @property
+    def all_captured(self) -> bool:
+        return self.summary is not None and self.summary.all_captured
+
+    def to_dict(self) -> dict:
+        return {"scenario": self.scenario.to_dict(), "wind": self.wind.to_dict(), "options": self.options.to_dict(),
+                "summary": None if self.summary is None else self.summary.to_dict(),
+                "trajectory": dict(self.trajectory), "replans": [r.to_dict() for r in self.replans],
+                "first_plan": None if self.first_plan is None else self.first_plan.to_dict()}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "FlightResult":
+        summary = None if d.get("summary") is None else FlightSummary.from_dict(d["summary"])
+        return cls(Scenario.from_dict(d["scenario"]), ActualWind.from_dict(d["wind"]),
+                   GuidanceOptions.from_dict(d["options"]), summary, dict(d["trajectory"]),
+                   tuple(Replan.from_dict(r) for r in d["replans"]),
+                   None if d.get("first_plan") is None else Plan.from_dict(d["first_plan"]))
+
+
+class FlightObserver(Protocol):
+    """What a flight tells as it goes (a log writer, a display)."""
+
+    def first_plan(self, plan: Plan, tip_path: tuple) -> None: ...
+
+    def sample(self, row: dict) -> None: ...
+
+    def replan(self, replan: Replan) -> None: ...
+
+
+@dataclass(frozen=True)
+class _Setup:
+    """A flight's fixed setup: what is flown, through which wind, how, and whom it tells."""
+
+    scenario: Scenario
+    wind: ActualWind
+    options: GuidanceOptions
+    progress: Callable[[str], None] | None = None
+    observer: FlightObserver | None = None
+
+    def tell(self, line: str) -> None:
+        """A line of progress, to whoever listens."""
+        if self.progress:
+            self.progress(line)
+
+
+@dataclass
+class _Plans:
+    """A flight's plans as it goes: the first, the one flown, one made that takes over at
+    its time (s), when the next re-plan is due (s), and the re-plans recorded."""
+
+    first: Plan
+    flown: Plan
+    next_replan_s: float
+    pending: tuple[float, Plan] | None = None
+    replans: list[Replan] = field(default_factory=list)
+
+
+class _Flight:
+    """One flight: its fixed setup, the truth plant and the re-planner, and its evolving
+    state in parts of their own: what has been measured (tally), the plans (see fly)."""
+
+    def __init__(self, setup: _Setup, planner: Planner):
+        scenario, options = setup.scenario, setup.options
+        self.setup = setup
+        self.plant = TruthPlant(scenario, setup.wind, options.truth_links, field_duration_s(scenario),
+                                options.capture_radius_m)
+        estimator = StateEstimator(scenario, options, self.plant.fmu.state_names, planner.state_names)
+        self.replanner = Replanner(scenario, options, planner, self.plant, estimator)
+        self.tally = FlightTally(scenario, options.truth_links, self.plant.fmu.state_names, self.replanner.ground)
+
+    def fly(self) -> _Plans:
+        """Flies until every target is passed (or AFTER_LAST_S past the flown plan's end);
+        returns its plans."""
+        plant, targets = self.plant, len(self.setup.scenario.pickup)
+        first = self._first_plan()
+        plans = _Plans(first, first, self.setup.options.replan_every_s)
+        self._record(log=True)
+        step, per_log = 0, round(LOG_SAMPLE_S / TENSION_SAMPLE_S)  # tension samples so far, and per logged row
+        while plant.target < targets and plant.t < plans.flown.event_times[-1] + AFTER_LAST_S:
+            t_next = (step + 1) * TENSION_SAMPLE_S
+            if plans.pending is not None:
+                t_next = min(t_next, plans.pending[0])
+            passed = plant.advance(t_next)
+            if passed is not None:
+                self._passed(plans, passed)
+            if plans.pending is not None and plant.t >= plans.pending[0] - 1e-12:
+                self._take_over(plans, plans.pending[1])
+            if plant.t >= t_next - 1e-12:
+                step += 1
+                self._record(log=step % per_log == 0)
+            if self._replan_due(plans):
+                self._replan(plans)
+        self._record(log=True)
+        return plans
+
+    def _first_plan(self) -> Plan:
+        """The first plan, told to the observer with the tip path it expects, and flown."""
+        plan, offset = self.replanner.first_plan()
+        if self.setup.observer:
+            self.setup.observer.first_plan(plan, self.replanner.tip_path(plan, offset))
+        self.plant.set_control(_control(plan))
+        return plan
+
+    def _record(self, log: bool) -> None:
+        """The control flown now, to the tally and the wind fit; a logged row to the observer."""
+        u = float(self.plant.control(self.plant.t))
+        row = self.tally.record(self.plant, u, log)
+        self.replanner.wind.flown(self.plant.t, u)
+        if row is not None and self.setup.observer:
+            self.setup.observer.sample(row)
+
+    def _passed(self, plans: _Plans, passed: TargetPass) -> None:
+        """The tip passed a target: the flown plan's next phases begin now, a plan made for
+        the last one is dropped, and a re-plan is due at once."""
+        plans.pending, plans.next_replan_s = None, self.plant.t
+        self.replanner.passed_target()
+        self._take_over(plans, _after_pass(plans.flown, passed))
+        self.setup.tell(f"t = {self.plant.t:6.2f} s: target {passed.target + 1} "
+                        f"{'captured' if passed.captured else 'missed'}, {passed.miss_m:.3f} m")
+
+    def _take_over(self, plans: _Plans, plan: Plan) -> None:
+        """The plan flown from now on, in place of any pending."""
+        plans.flown, plans.pending = plan, None
+        self.plant.set_control(_control(plan))
+
+    def _replan_due(self, plans: _Plans) -> bool:
+        """Guided, no plan pending, a target left and the re-plan's time come."""
+        return (not self.setup.options.open_loop and plans.pending is None
+                and self.plant.target < len(self.setup.scenario.pickup) and self.plant.t >= plans.next_replan_s - 1e-12)
+
+    def _replan(self, plans: _Plans) -> None:
+        """A re-plan now: recorded (unless committed), its plan pending until it takes over,
+        and the next one due after as many intervals as it took."""
+        options, replan = self.setup.options, self.replanner.replan(plans.flown)
+        if replan.outcome != ReplanOutcome.COMMITTED:
+            self._record_replan(plans, replan)
+        if replan.takes_over_s is not None:
+            plans.pending = (replan.takes_over_s, replan.plan)
+        every, latency = options.cadence(self.replanner.in_end_game(plans.flown))
+        taken = math.ceil(options.compute_s(replan.wall_s, latency) / every - 1e-9)  # intervals, rounded up
+        plans.next_replan_s = replan.t_s + every * max(1, taken)
+
+    def _record_replan(self, plans: _Plans, replan: Replan) -> None:
+        """A re-plan made: recorded, told to the observer, and a line of progress (with IPOPT's
+        last word and the errors unless it was optimal)."""
+        plans.replans.append(replan)
+        if self.setup.observer:
+            self.setup.observer.replan(replan)
+        detail = "; ".join(filter(None, (replan.message, *replan.errors)))
+        self.setup.tell(f"t = {replan.t_s:6.2f} s: re-plan {replan.outcome}, {replan.iterations} iterations, "
+                        f"{replan.wall_s:.3f} s, wind {replan.wind_estimate_mps:+.2f} m/s"
+                        + ("" if replan.outcome == ReplanOutcome.OPTIMAL or not detail else f" ({detail})"))
+
+
+def _after_pass(flown: Plan, capture: TargetPass) -> Plan:
+    """The flown plan after the tip passed its next target: the next phases, moved to begin
+    at that time (the last phase's end control held if none is left)."""
+    if len(flown.phases) == 1:
+        return flown
+    rest = flown.from_phase(1)
+    return rest.shifted(capture.time_s - rest.phases[0].t[0])
+
+
+def _control(plan: Plan) -> Callable[[float], float]:
+    """u_reel(t) of the plan, fast for one time at a time (the plant asks at every step)."""
+    t, u = reel_table(plan)
+    return lambda at: float(np.interp(at, t, u))
+
+
+def fly(scenario: Scenario, wind: ActualWind = ActualWind(), options: GuidanceOptions = GuidanceOptions(),
+        progress: Callable[[str], None] | None = None, observer: FlightObserver | None = None, *,
+        planner: Planner | None = None) -> FlightResult:
+    """Flies the scenario's manoeuvre through the actual wind on the truth plant, guided
+    (or open loop), and measures it; progress gets a line per event and re-plan, the
+    observer every logged sample and re-plan as they happen. planner: what re-plans
+    (default: an FMUPlanner of the scenario, closed at the end; one given stays open,
+    its giver's to close)."""
+    given = (("scenario", scenario, Scenario), ("wind", wind, ActualWind), ("options", options, GuidanceOptions))
+    for name, value, kind in given:
+        if not isinstance(value, kind):
+            raise TypeError(f"fly: {name} must be a towcable.{kind.__name__}, got {type(value).__name__}")
+    started = time.perf_counter()
+    own = FMUPlanner(scenario, options.replan_intervals, options.u_reel_max_mps2) if planner is None else None
+    try:
+        flight = _Flight(_Setup(scenario, wind, options, progress, observer), own if planner is None else planner)
+        try:
+            plans = flight.fly()
+        finally:
+            flight.plant.close()
+    finally:
+        if own is not None:
+            own.close()
+    summary = summarise(scenario, options, flight.tally, flight.plant.captures, flight.plant.ground_strike_s,
+                        plans.replans, time.perf_counter() - started)
+    return FlightResult(scenario, wind, options, summary, flight.tally.trajectory(), tuple(plans.replans), plans.first)

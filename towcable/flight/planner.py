@@ -1,0 +1,133 @@
+"""The planner a guided flight re-plans with: what the flight needs of one (Planner), and
+the default, the scenario's rigid model on its FMU in the nominal wind (FMUPlanner)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, replace
+from typing import Protocol
+
+import numpy as np
+
+from towcable.fmi.integrator import ControlTable, integrate
+from towcable.fmu_build import build_fmu
+from towcable.model.cable_fmu import CableFMU
+from towcable.optimizer.plan import Plan
+from towcable.optimizer.ocp_solver import OCPResult, solve_ocp
+from towcable.problem.pickup import discretisation, ipopt_options, pickup_ocp
+from towcable.problem.scenario import Scenario
+from towcable.flight.truth_plant import TIP
+
+REPLAN_DURATION_MIN_S = 0.05  # a re-plan's phases may be this short
+PREDICT_RTOL = 1e-8
+MIN_SOLVE_S = 0.05  # an attempt with less time left is not started
+SETUP_S = 0.03  # of an attempt, the time outside IPOPT's wall-time cap (stating and transcribing it)
+
+
+class Planner(Protocol):
+    """What a flight needs of its planner: the remaining manoeuvre posed and solved, the
+    model's tip and its prediction of the state, and how long a solve takes outside its
+    cap. The flight owns none it is given: their closing is the giver's."""
+
+    setup_s: float  # of an attempt, the wall time outside the solve's cap, s
+    min_solve_s: float  # an attempt with less wall time left than this is not started, s
+
+    @property
+    def state_names(self) -> list[str]:
+        """The model's states, in the order of its state vectors."""
+        ...
+
+    def remaining(self, target: int, mass: float, at_capture: np.ndarray, now: np.ndarray,
+                  wind_mps: float = 0.0, count: int | None = None, clearance_cap: float = math.inf) -> Scenario:
+        """The scenario of the pickups from `target` on, aimed for the model's tip offset."""
+        ...
+
+    def tip_motion(self, x: np.ndarray, mass: float) -> np.ndarray:
+        """The model's tip position and velocity (x, h, vx, vh; m, m/s) at state x."""
+        ...
+
+    def solve(self, problem: Scenario, x: np.ndarray, start: Plan | None, iterations: int, max_wall_s: float,
+              soft: bool = False) -> OCPResult:
+        """The problem's manoeuvre from state x, warm from `start`, within the budgets."""
+        ...
+
+    def predict(self, x: np.ndarray, table: ControlTable, t0: float, t1: float, mass: float,
+                wind: float) -> np.ndarray:
+        """The state at t1 from x at t0 under the control table, in a uniform extra wind (m/s)."""
+        ...
+
+    def close(self) -> None:
+        """Frees what the planner holds."""
+        ...
+
+
+class FMUPlanner:
+    """The scenario's rigid model on its FMU and its solves of the manoeuvre that remains,
+    in shooting intervals per phase (0: the scenario's), the reel acceleration at most
+    u_reel_max (m/s^2, or the scenario's limit if smaller)."""
+
+    setup_s = SETUP_S
+    min_solve_s = MIN_SOLVE_S
+
+    def __init__(self, scenario: Scenario, intervals: int = 0, u_reel_max: float = math.inf):
+        self.scenario, self.intervals, self.u_reel_max = scenario, intervals, u_reel_max
+        self.fmu = CableFMU(build_fmu(scenario.cable.n_links), scenario.fmu_parameters(), scenario.fmu_start())
+
+    @property
+    def state_names(self) -> list[str]:
+        return self.fmu.state_names
+
+    def remaining(self, target: int, mass: float, at_capture: np.ndarray, now: np.ndarray,
+                  wind_mps: float = 0.0, count: int | None = None, clearance_cap: float = math.inf) -> Scenario:
+        """The scenario of the pickups from `target` on, the tip carrying `mass`, for a model
+        whose tip is offset (x, h; m) from the truth's: `now`, and `at_capture` expected at
+        the coming capture. The targets move by the offset at the capture, so that the
+        model's tip on a moved target is the truth's on the real one (the offset-free
+        correction of a measured output); the terrain by the offset now along x, and its
+        clearance by the larger of the two heights (as far as the targets stay above it).
+        wind_mps: the estimated wind, added to the scenario's; count: how many pickups (None:
+        all that remain); clearance_cap: the clearance at most."""
+        scenario, solver, terrain = self.scenario, self.scenario.solver, self.scenario.terrain
+        pickups = scenario.pickup[target:] if count is None else scenario.pickup[target:target + count]
+        dx, dh = map(float, at_capture)
+        room = min(pickup.h - terrain.height_at(pickup.x) - terrain.clearance for pickup in pickups)
+        dh_terrain = min(max(dh, float(now[1])), dh + room)
+        raw = {**scenario.to_dict(),
+               "pickup": [{**asdict(pickup), "x": pickup.x + dx, "h": pickup.h + dh} for pickup in pickups]}
+        dx, dh = float(now[0]), dh_terrain
+        raw["body"] = {**raw["body"], "mass": mass}
+        raw["wind"] = {**raw["wind"], "speed": scenario.wind.speed + wind_mps}
+        raw["solver"] = {**raw["solver"], "phase_duration_min": min(solver.phase_duration_min, REPLAN_DURATION_MIN_S),
+                         "intervals_per_phase": self.intervals or solver.intervals_per_phase, "mesh_tolerance": 0.0,
+                         "u_reel_max": min(solver.u_reel_max, self.u_reel_max)}
+        ground = raw["terrain"]
+        raw["terrain"] = {**ground, "x0": ground["x0"] + dx, "x1": ground["x1"] + dx,
+                          "points": [[x + dx, h] for x, h in ground["points"]],
+                          "clearance": max(0.0, min(ground["clearance"] + dh, clearance_cap))}
+        return Scenario.from_dict(raw)
+
+    def tip_motion(self, x: np.ndarray, mass: float) -> np.ndarray:
+        """The model's tip position and velocity (x, h, vx, vh) at state x."""
+        self.fmu.set_tunable({"m_end": mass})
+        return self.fmu.outputs_at(x, np.zeros(self.fmu.nu), list(TIP))
+
+    def solve(self, problem: Scenario, x: np.ndarray, start: Plan | None, iterations: int, max_wall_s: float,
+              soft: bool = False) -> OCPResult:
+        """The problem's manoeuvre from state x by IPOPT, warm from `start`, within
+        `iterations` and max_wall_s (s); soft: the first phase's terminal conditions as
+        penalties (problem.SOFT_WEIGHTS)."""
+        options = replace(ipopt_options(problem), max_iterations=iterations, max_wall_s=max_wall_s)
+        return solve_ocp(pickup_ocp(problem, self.fmu, x, soft_first=soft), discretisation(problem), options,
+                         start=start)
+
+    def predict(self, x: np.ndarray, table: ControlTable, t0: float, t1: float, mass: float,
+                wind: float) -> np.ndarray:
+        """The state at t1 from x at t0 under the control table, on the planner's model in
+        the scenario's wind plus a uniform one (m/s)."""
+        if t1 <= t0:
+            return x
+        self.fmu.set_tunable({"m_end": mass, "wind_speed": self.scenario.wind.speed + wind})
+        return integrate(self.fmu, x, np.array([t0, t1]), table, np.zeros(self.fmu.nu), PREDICT_RTOL)[0][-1]
+
+    def close(self) -> None:
+        self.fmu.close()

@@ -1,0 +1,298 @@
+"""The re-plans of a guided flight: how one ended (ReplanOutcome), its record (Replan), and
+the re-planner that makes the flight's plans by the loop's rules (towcable.flight.guidance says
+them): from the estimate, aimed for the tip's offset, in the fitted wind, the hard
+problem first and the closest plan after."""
+
+from __future__ import annotations
+
+import gc
+import math
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, fields
+from enum import StrEnum
+from typing import Iterator
+
+import numpy as np
+
+from towcable.flight.estimate import StateEstimator, WindFit
+from towcable.fmi import FMUError
+from towcable.fmi.integrator import ControlTable
+from towcable.flight.guidance_options import GuidanceOptions
+from towcable.optimizer.plan import Plan
+from towcable.optimizer.ocp_solver import OCPResult
+from towcable.flight.planner import Planner
+from towcable.problem.scenario import Scenario, ScenarioError
+from towcable.problem.terrain import terrain_function
+from towcable.flight.truth_plant import TIP, TruthPlant
+
+MIN_PHASE_LEFT_S = 0.2
+# Of an end-game re-plan's wall-time budget (the latency), the hard attempt's; the fallback has the rest.
+# Before the end game the hard attempt has it all (the fallback only what an infeasible one leaves):
+# there the hard conditions can be met, and a re-plan stopped short carries its progress over.
+HARD_SHARE = 0.7
+END_GAME_S = 6.0  # this close to the flown plan's capture a re-plan solves the current phase alone
+FEASIBLE_INF_PR = 1e-4  # IPOPT's (scaled) constraint violation at most, for a stopped solve's plan to be flown
+CLEARANCE_LOOKAHEAD_S = 0.5  # see Replanner._start_clearance
+CLEARANCE_MARGIN_M = 0.05
+OFFSET_HORIZON_S = 2.0  # the tip offset's rate is trusted this far ahead
+SWALLOWED = (ScenarioError, FMUError, ValueError)  # what ends an attempt, not the flight
+
+
+class ReplanOutcome(StrEnum):
+    """How a re-plan ended, as its logs and JSON say it."""
+
+    OPTIMAL = "optimal"  # the terminal conditions met, converged
+    FEASIBLE = "feasible"  # the terminal conditions met, stopped by its budget at a feasible point
+    FALLBACK = "fallback"  # the closest plan (the current phase's terminal conditions as penalties)
+    FAILED = "failed"  # no plan: the flown one goes on
+    COMMITTED = "committed"  # none made, the tip being too near its capture (not recorded)
+
+
+@dataclass(frozen=True)
+class Replan:
+    """One re-plan: when it was asked for, when its plan took over (None: it did not), its
+    wall time (s), IPOPT iterations over both attempts, how it ended, and the errors that
+    stopped any of its attempts (or its aiming), each with its message."""
+
+    t_s: float
+    takes_over_s: float | None
+    wall_s: float
+    iterations: int
+    outcome: ReplanOutcome
+    J: float = math.nan
+    plan: Plan | None = None
+    message: str = ""  # IPOPT's last word
+    wind_estimate_mps: float = 0.0  # the uniform wind the planner assumed
+    tip_path: tuple = ()  # ((x, h), ...) m: the tip the plan expects at its nodes
+    errors: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict:
+        d = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("plan", "tip_path", "errors")}
+        return {**d, "outcome": self.outcome.value, "plan": None if self.plan is None else self.plan.to_dict(),
+                "tip_path": [list(p) for p in self.tip_path], "errors": list(self.errors)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Replan":
+        return cls(**{**d, "outcome": ReplanOutcome(d["outcome"]),
+                      "plan": None if d.get("plan") is None else Plan.from_dict(d["plan"]),
+                      "tip_path": tuple(tuple(p) for p in d.get("tip_path", ())),
+                      "errors": tuple(d.get("errors", ()))})
+
+
+@dataclass(frozen=True)
+class _Attempts:
+    """What a re-plan's attempts came to: the solve to fly (None: none) and how it ended,
+    IPOPT's iterations over all and its last word, and the errors that stopped any."""
+
+    result: OCPResult | None
+    outcome: ReplanOutcome
+    iterations: int
+    message: str
+    errors: tuple[str, ...]
+
+
+class Replanner:
+    """Makes a flight's plans on the planner: the first, and each re-plan at the plant's
+    time. It holds what one re-plan hands the next: the wind fit, and the iterate of a
+    solve stopped short (carried)."""
+
+    def __init__(self, scenario: Scenario, options: GuidanceOptions, planner: Planner, plant: TruthPlant,
+                 estimator: StateEstimator):
+        self.scenario, self.options, self.planner, self.plant = scenario, options, planner, plant
+        self.estimator = estimator
+        self.ground = terrain_function(scenario.terrain)
+        self.wind = WindFit(planner)
+        self.carried: Plan | None = None  # a failed re-plan's last iterate, the next one's start
+
+    def first_plan(self) -> tuple[Plan, np.ndarray]:
+        """The plan from the start, and the offset (x, h; m) of the model's tip it aims for."""
+        x_hat = self.estimator.estimate(self.plant.x)
+        problem, offset = self._aimed(x_hat, x_hat, 0.0)
+        solver = self.scenario.solver
+        solved = self.planner.solve(problem, x_hat, None, solver.max_iterations, solver.max_wall_s)
+        if not solved.ipopt.converged:
+            raise RuntimeError(f"the first plan failed: {solved.ipopt.status_message}")
+        return solved.plan, offset
+
+    def passed_target(self) -> None:
+        """The tip passed a target: an iterate carried over no longer fits what remains."""
+        self.carried = None
+
+    def replan(self, flown: Plan) -> Replan:
+        """A re-plan at the plant's time (see the loop's rules), the cyclic garbage collector
+        held off while it runs (see _collector_held)."""
+        with _collector_held():
+            return self._replan(flown)
+
+    def in_end_game(self, flown: Plan) -> bool:
+        """Whether the flown plan's capture is within END_GAME_S."""
+        return flown.phases[0].t[-1] - self.plant.t < END_GAME_S
+
+    def tip_path(self, plan: Plan, offset: np.ndarray) -> tuple[tuple[float, float], ...]:
+        """The truth's tip as the plan expects it at its nodes: the model's, less the aim
+        offset (x, h; m)."""
+        path = []
+        for phase, mass in zip(plan.phases, self._masses_from(self.plant.target)):
+            path += [tuple(map(float, self.planner.tip_motion(x, mass)[:2] - offset)) for x in phase.x]
+        return tuple(path)
+
+    def _replan(self, flown: Plan) -> Replan:
+        plant = self.plant
+        end_game = self.in_end_game(flown)
+        latency = self.options.cadence(end_game)[1]
+        t_k, t_plan = plant.t, plant.t + latency
+        event = flown.phases[0].t[-1]
+        if event - t_plan < MIN_PHASE_LEFT_S:
+            return Replan(t_k, None, 0.0, 0, ReplanOutcome.COMMITTED)
+        started = time.perf_counter()
+        x_hat = self.estimator.estimate(plant.x)
+        self.wind.update(plant.t, x_hat, plant.target, plant.mass)
+        x = self._predicted(x_hat, flown, t_k, t_plan)
+        try:
+            problem, offset = self._aimed(x_hat, x, event - t_k, 1 if end_game else None)
+        except ScenarioError as e:
+            return Replan(t_k, None, time.perf_counter() - started, 0, ReplanOutcome.FAILED,
+                          wind_estimate_mps=self.wind.mps, errors=(f"cannot aim: {e}",))
+        start = self._start(flown, t_plan, end_game)
+        self.carried = None
+        tried = self._attempts(problem, x, start, t_plan, (latency, end_game), started)
+        wall = time.perf_counter() - started
+        if tried.result is None:
+            return Replan(t_k, None, wall, tried.iterations, ReplanOutcome.FAILED, message=tried.message,
+                          wind_estimate_mps=self.wind.mps, errors=tried.errors)
+        plan = tried.result.plan.shifted(t_plan)
+        if end_game:
+            plan = _spliced(plan, flown)
+        return Replan(t_k, t_k + self.options.compute_s(wall, latency), wall, tried.iterations, tried.outcome,
+                      float(tried.result.J), plan, tried.message, self.wind.mps, self.tip_path(plan, offset),
+                      tried.errors)
+
+    def _predicted(self, x_hat: np.ndarray, flown: Plan, t_k: float, t_plan: float) -> np.ndarray:
+        """The estimate at t_k predicted to t_plan (s) along the flown plan, in the fitted wind."""
+        ahead = np.linspace(t_k, t_plan, 9)
+        table = ControlTable(("u_reel",), ahead, np.asarray(flown.control(ahead))[:, None])
+        return self.planner.predict(x_hat, table, t_k, t_plan, self.plant.mass, self.wind.mps)
+
+    def _start(self, flown: Plan, t_plan: float, end_game: bool) -> Plan:
+        """A re-plan's start from t_plan (s): the iterate carried over if it still fits
+        (its capture after t_plan, its phases the flown plan's, or the end game's one),
+        else the flown plan; in the end game its current phase alone."""
+        carried = self.carried
+        if carried is not None and (carried.event_times[0] <= t_plan or
+                                    not (end_game or len(carried.phases) == len(flown.phases))):
+            carried = None
+        start = (carried or flown).after(t_plan)
+        if end_game:
+            start = Plan(start.phases[:1], start.control_kind, None, start.controls, start.steps_per_interval)
+        return start
+
+    def _attempts(self, problem: Scenario, x: np.ndarray, start: Plan, t_plan: float, cadence: tuple[float, bool],
+                  started: float) -> _Attempts:
+        """The hard attempt, then (if it gave no plan to fly) the fallback, each within its
+        share of the latency; a hard one stopped short with progress is carried over to the
+        next re-plan. cadence: the latency (s) and whether in the end game."""
+        options, (latency, end_game) = self.options, cadence
+        iterations, message, errors = 0, "", []
+        shares = ((False, options.replan_iterations, HARD_SHARE if end_game else 1.0),
+                  (True, options.fallback_iterations, 1.0))
+        for soft, cap, share in shares:
+            left = self._time_left(share * latency, started)
+            if left is None:
+                break
+            try:
+                trial = self.planner.solve(problem, x, start, cap, left, soft)
+            except SWALLOWED as e:
+                errors.append(f"{'fallback' if soft else 'hard'} attempt: {type(e).__name__}: {e}")
+                continue
+            iterations += trial.ipopt.iterations
+            message = trial.ipopt.status_message
+            if _usable(trial):
+                outcome = (ReplanOutcome.FALLBACK if soft else
+                           ReplanOutcome.OPTIMAL if trial.ipopt.converged else ReplanOutcome.FEASIBLE)
+                return _Attempts(trial, outcome, iterations, message, tuple(errors))
+            if not soft and _progressed(trial):
+                self.carried = trial.plan.shifted(t_plan)
+        return _Attempts(None, ReplanOutcome.FAILED, iterations, message, tuple(errors))
+
+    def _time_left(self, budget_s: float, started: float) -> float | None:
+        """An attempt's wall-time cap (s) within budget_s of the re-plan started at
+        `started` (perf_counter), or None if too little is left to start one; with latency
+        timing, the scenario's cap (the iteration budgets bound it)."""
+        if self.options.replan_timing == "latency":
+            return self.scenario.solver.max_wall_s
+        left = budget_s - (time.perf_counter() - started) - self.planner.setup_s
+        return None if left < self.planner.min_solve_s else left
+
+    def _aimed(self, x_hat: np.ndarray, x_start: np.ndarray, to_capture_s: float,
+               count: int | None = None) -> tuple[Scenario, np.ndarray]:
+        """The remaining problem from x_start aimed for the offset between the model's tip
+        at the estimate and the truth's, extrapolated at its present rate (the tips'
+        velocity difference) to the coming capture, for at most OFFSET_HORIZON_S; its
+        clearance no more than the start can keep (see _start_clearance). With it, that
+        offset (x, h; m)."""
+        model = self.planner.tip_motion(x_hat, self.plant.mass)
+        offset = model - self.plant.outputs(list(TIP))
+        ahead = offset[:2] + offset[2:] * min(max(to_capture_s, 0.0), OFFSET_HORIZON_S)
+        problem = self.planner.remaining(self.plant.target, self.plant.mass, ahead, offset[:2], self.wind.mps, count,
+                                         self._start_clearance(x_start, offset[0]))
+        return problem, ahead
+
+    def _start_clearance(self, x_start: np.ndarray, dx: float) -> float:
+        """The clearance the model's tip has at the start, less what it loses in
+        CLEARANCE_LOOKAHEAD_S at its present sink rate and CLEARANCE_MARGIN_M: a problem
+        that asks more is infeasible from its first point (a tip pushed down by wind the
+        planner does not know), so its clearance is lowered to this, and kept hard."""
+        x, h, _, vh = self.planner.tip_motion(x_start, self.plant.mass)
+        ground = float(self.ground(x - dx)[0])
+        return h - ground + min(vh, 0.0) * CLEARANCE_LOOKAHEAD_S - CLEARANCE_MARGIN_M
+
+    def _masses_from(self, target: int) -> list[float]:
+        """The tip's mass in each phase from `target` on, kg."""
+        masses, m = [], self.plant.mass
+        for pickup in self.scenario.pickup[target:]:
+            masses.append(m)
+            m += pickup.payload_mass
+        return masses
+
+
+def _usable(res: OCPResult) -> bool:
+    """Converged, or stopped by its budget at a feasible point (a plan that flies, if not
+    the best one)."""
+    last = res.ipopt.history[-1] if res.ipopt.history else None
+    return res.ipopt.converged or (last is not None and not last.restoration and last.inf_pr <= FEASIBLE_INF_PR)
+
+
+def _progressed(res: OCPResult) -> bool:
+    """A solve stopped short that ended no less feasible than it began, outside restoration:
+    its iterate is a better start for the next re-plan than the flown plan (the work of a
+    re-plan that ran out of time is not lost)."""
+    h = res.ipopt.history
+    return len(h) > 1 and not h[-1].restoration and h[-1].inf_pr <= h[0].inf_pr
+
+
+def _spliced(first: Plan, flown: Plan) -> Plan:
+    """A plan of the current phase alone, followed by the flown plan's next phases, moved to
+    begin where it ends."""
+    rest = flown.from_phase(1)
+    if not rest.phases:
+        return first
+    rest = rest.shifted(first.phases[0].t[-1] - rest.phases[0].t[0])
+    return Plan((first.phases[0], *rest.phases), first.control_kind, None, first.controls,
+                first.steps_per_interval)  # the steps the next re-plan of the current phase starts from
+
+
+@contextmanager
+def _collector_held() -> Iterator[None]:
+    """The cyclic garbage collector off for the block, on again after it (if it was on): a
+    full collection in a flight's process, with its many objects, takes a good part of a
+    re-plan's budget (docs/benchmarks.md, "Guidance") and would land in the measured time of
+    whichever re-plan it fell in. It runs at the next allocation after the block instead,
+    outside the re-plans' budgets."""
+    was_on = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_on:
+            gc.enable()

@@ -1,0 +1,186 @@
+"""The truth plant of a guided flight: the elastic line at a finer discretisation than the
+planner's (the reeled first link as the planner's, the rest of the cable in equal links),
+in the actual wind, integrated by SUNDIALS' CVode (as fmpy ships it) with two event
+functions: the tip's closest approach to the next target, where it captures the payload
+if within the capture radius, and its crossing of the ground."""
+
+from __future__ import annotations
+
+import math
+from ctypes import POINTER, c_double, c_uint
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+from fmpy.sundials import CVodeSolver
+
+from towcable.flight.actual_wind import ActualWind
+from towcable.planning.elastic_line import momentum_capture
+from towcable.fmi import FMUError
+from towcable.fmu_build import build_elastic_fmu
+from towcable.model.elastic_fmu import ElasticFMU
+from towcable.problem.scenario import Scenario
+from towcable.problem.terrain import terrain_function
+
+RTOL = 1e-8  # CVode's relative tolerance; the absolute one is RTOL times each state's nominal value
+MAX_STEPS = 20_000  # CVode steps per output interval: far more than a sound flight takes
+TIP = ("x_tip", "h_tip", "vx_tip", "vh_tip")
+CVODE_CALLS = ("fmi2GetContinuousStates", "fmi2SetContinuousStates", "fmi2GetDerivatives", "fmi2SetTime",
+               "fmi2SetReal", "fmi2GetReal")  # the FMU's functions CVode's callbacks call
+
+
+@dataclass(frozen=True)
+class TargetPass:
+    """A target passed: when the tip came closest, how close, and whether it took the payload."""
+
+    target: int  # 0-based
+    time_s: float
+    miss_m: float
+    captured: bool
+
+
+def truth_parameters(s: Scenario, links: int) -> dict:
+    """The elastic FMU's parameters for the scenario's cable in `links` links: link 1 reeled
+    as the planner's, the rest of the cable in links - 1 equal links."""
+    if links < 2:
+        raise ValueError(f"truth_links = {links}: allowed range is [2, 30]")
+    rest = (s.cable.n_links - 1) * s.cable.link_length
+    return {**s.elastic_parameters(), "l": rest / (links - 1)}
+
+
+class _Input:
+    """What fmpy's CVode calls before each event-function evaluation, right after setting
+    the time, which sets the control already."""
+
+    def apply(self, t: float) -> None:
+        pass
+
+
+class TruthPlant:
+    """The elastic line flown from its towed equilibrium at t = 0 under u_reel = control(t)."""
+
+    def __init__(self, s: Scenario, wind: ActualWind, links: int = 20, duration_s: float = 60.0,
+                 capture_radius: float = 1.5, rtol: float = RTOL):
+        self.s, self.links, self.capture_radius = s, links, capture_radius
+        params = {**truth_parameters(s, links), **wind.parameters(s, duration_s)}
+        start = {"x_a": s.aircraft.x0, "h_a": s.aircraft.altitude, "vx_a": s.aircraft.speed, "vh_a": 0.0,
+                 "l1": s.cable.l1_initial, "l1_dot": 0.0}
+        self.fmu = ElasticFMU(build_elastic_fmu(links), params, start)
+        self._ground = terrain_function(s.terrain)
+        self._component = self.fmu.component
+        self._fmi2 = {name: self.fmu.c_function(name) for name in CVODE_CALLS}  # called directly: CVode's hot path
+        self._vr_tip = (c_uint * 4)(*self.fmu.value_references(list(TIP)))
+        self._vr_reel = (c_uint * 1)(*self.fmu.value_references(["u_reel"]))
+        self._tip = (c_double * 4)()
+        self._u = (c_double * 1)()
+        self.control: Callable[[float], float] = lambda t: 0.0
+        self.t = 0.0
+        self.mass = s.body.mass
+        self.target = 0  # the next target
+        self.captures: list[TargetPass] = []
+        self.ground_strike_s: float | None = None
+        self._solver = CVodeSolver(nx=self.fmu.nx, nz=2, get_x=self._get_x, set_x=self._set_x, get_dx=self._get_dx,
+                                   get_z=self._get_z, get_nominals=self._get_nominals, set_time=self._set_time,
+                                   input=_Input(), startTime=0.0, relativeTolerance=rtol,
+                                   maxNumSteps=MAX_STEPS)
+
+    # ------------------------------------------------------------ CVode's callbacks
+
+    def _get_x(self, x, nx):
+        self.fmu.check("fmi2GetContinuousStates", self._fmi2["fmi2GetContinuousStates"](self._component, x, nx))
+
+    def _set_x(self, x, nx):
+        self.fmu.check("fmi2SetContinuousStates", self._fmi2["fmi2SetContinuousStates"](self._component, x, nx))
+
+    def _get_dx(self, dx, nx):
+        self.fmu.check("fmi2GetDerivatives", self._fmi2["fmi2GetDerivatives"](self._component, dx, nx))
+
+    def _get_nominals(self, x, nx):
+        np.ctypeslib.as_array(x, (nx,))[:] = self.fmu.nominals
+
+    def _set_time(self, t):
+        self.fmu.check("fmi2SetTime", self._fmi2["fmi2SetTime"](self._component, t))
+        self._set_input(t)
+
+    def _set_input(self, t: float) -> None:
+        self._u[0] = self.control(t)
+        self.fmu.check("fmi2SetReal", self._fmi2["fmi2SetReal"](self._component, self._vr_reel, 1, self._u))
+
+    def _get_z(self, z, nz):
+        self.fmu.check("fmi2GetReal", self._fmi2["fmi2GetReal"](self._component, self._vr_tip, 4, self._tip))
+        x, h, vx, vh = self._tip
+        z = np.ctypeslib.as_array(z, (nz,))
+        if self.target < len(self.s.pickup):
+            pk = self.s.pickup[self.target]
+            z[0] = (x - pk.x) * vx + (h - pk.h) * vh
+        else:
+            z[0] = 1.0
+        z[1] = h - float(self._ground(x)[0])
+
+    # ------------------------------------------------------------ flight
+
+    @property
+    def x(self) -> np.ndarray:
+        """The FMU's states now."""
+        out = np.zeros(self.fmu.nx)
+        self._get_x(out.ctypes.data_as(POINTER(c_double)), self.fmu.nx)
+        return out
+
+    def outputs(self, names: list[str]) -> np.ndarray:
+        """Outputs at the current state and time."""
+        self._set_input(self.t)
+        return self.fmu.get(names)
+
+    def set_control(self, control: Callable[[float], float]) -> None:
+        """u_reel(t) from now on; the integrator restarts here, where the control may jump."""
+        self.control = control
+        self._solver.reset(self.t)
+
+    def advance(self, t_end: float) -> TargetPass | None:
+        """Integrates to t_end, recording ground strikes on the way; stops early where the
+        tip passes the next target (capturing it if within the radius) and says so."""
+        while self.t < t_end:
+            try:
+                event, roots, t = self._solver.step(self.t, t_end)
+            except RuntimeError as e:  # CVode's own failure, e.g. its step cap (MAX_STEPS)
+                raise FMUError(f"the truth plant stopped at t = {self.t:.3f} s: {e}") from e
+            self.t = t
+            if event:
+                passed = self._event(roots)
+                if passed:
+                    return passed
+        return None
+
+    def _event(self, roots: np.ndarray) -> TargetPass | None:
+        x, h, _, _ = self.outputs(list(TIP))
+        passed = None
+        if roots[0] > 0 and self.target < len(self.s.pickup):
+            pk = self.s.pickup[self.target]
+            miss = math.hypot(x - pk.x, h - pk.h)
+            passed = TargetPass(self.target, self.t, miss, miss <= self.capture_radius)
+            self.captures.append(passed)
+            if passed.captured:
+                self._capture(pk)
+            self.target += 1
+        if roots[1] < 0 and self.ground_strike_s is None:
+            self.ground_strike_s = self.t
+        self._solver.reset(self.t)
+        return passed
+
+    def _capture(self, pk) -> None:
+        """The payload joins the tip: its mass at once; with an impulsive capture the tip
+        mass's velocity drops so that its momentum is conserved."""
+        if pk.capture == "impulsive":
+            x = momentum_capture(self.fmu, self.x, pk.payload_mass)
+            self._set_x(x.ctypes.data_as(POINTER(c_double)), self.fmu.nx)
+        self.mass += pk.payload_mass
+        self.fmu.set_tunable({"m_end": self.mass})
+
+    def close(self) -> None:
+        self.fmu.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

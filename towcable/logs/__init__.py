@@ -1,0 +1,1 @@
+"""Run logs: MCAP files with JSON-schema messages, written as a run goes and read back."""

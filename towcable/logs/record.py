@@ -1,0 +1,127 @@
+"""The messages of a run log, built from a run's objects (and back, for replay)."""
+
+from __future__ import annotations
+
+import os
+import sys
+from datetime import datetime, timezone
+from importlib import metadata
+
+import cyipopt
+import fmpy
+import numpy as np
+
+from towcable.fmi import model_description
+from towcable.model import VariableTable
+from towcable.optimizer.plan import Plan
+from towcable.problem.scenario import Scenario
+from towcable.problem.terrain import profile
+
+TRAJECTORY_RATE_HZ = 20.0
+
+
+def identity(given: dict, scenario: dict, fmu_path, sources_sha256: str) -> dict:
+    n = scenario["cable"]["n_links"]
+    return {
+        "scenario_given": given, "scenario": scenario, "fmu_guid": model_description(fmu_path).guid,
+        "fmu_sources_sha256": sources_sha256, "n_links": n, "state_names": VariableTable(n).state_names,
+        "versions": {"towcable": metadata.version("towcable"), "fmpy": fmpy.__version__, "cyipopt": cyipopt.__version__,
+                     "ipopt": ".".join(str(v) for v in cyipopt.IPOPT_VERSION), "numpy": np.__version__,
+                     "python": sys.version.split()[0]},
+        "command_line": list(sys.argv), "start_time_utc": datetime.now(timezone.utc).isoformat(),
+        "host_cores": os.cpu_count() or 1,
+    }
+
+
+def iteration(rec) -> dict:
+    return {"iteration": rec.iteration, "objective": rec.objective, "inf_pr": rec.inf_pr, "inf_du": rec.inf_du,
+            "mu": rec.mu, "d_norm": rec.d_norm, "regularization": rec.regularization, "alpha_du": rec.alpha_du,
+            "alpha_pr": rec.alpha_pr, "ls_trials": rec.ls_trials, "restoration": rec.restoration,
+            "elapsed_s": rec.elapsed_s, "stage": rec.stage}
+
+
+def _time(t: float) -> dict:
+    sec = int(np.floor(t))
+    return {"sec": sec, "nsec": int(round((t - sec) * 1e9)) % 1_000_000_000}
+
+
+def entity(t: float, ident: str, lines=(), spheres=()) -> dict:
+    return {"timestamp": _time(t), "frame_id": "world", "id": ident, "lifetime": _time(0.0), "frame_locked": False,
+            "metadata": [], "arrows": [], "cubes": [], "spheres": list(spheres), "cylinders": [], "lines": list(lines),
+            "triangles": [], "texts": [], "models": []}
+
+
+_POSE = {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}
+
+
+def line(points, color, thickness) -> dict:
+    return {"type": 0, "pose": _POSE, "thickness": thickness, "scale_invariant": True,
+            "points": [{"x": float(x), "y": 0.0, "z": float(h)} for x, h in points],
+            "color": dict(zip("rgba", color)), "colors": [], "indices": []}
+
+
+def sphere(x, h, size, color) -> dict:
+    return {"pose": {"position": {"x": float(x), "y": 0.0, "z": float(h)}, "orientation": _POSE["orientation"]},
+            "size": {"x": size, "y": size, "z": size}, "color": dict(zip("rgba", color))}
+
+
+TERRAIN_COLOR = (0.4, 0.3, 0.2, 1.0)
+TARGET_COLOR = (0.9, 0.1, 0.1, 1.0)
+CABLE_COLOR = (0.1, 0.3, 0.9, 1.0)
+
+
+def static_scene(t: float, ground: list, s: Scenario) -> dict:
+    """The SceneUpdate of what does not move, the terrain line and the targets: written once,
+    on a topic of its own, which Foxglove keeps shown (it shows each topic's last message)."""
+    targets = [sphere(p.x, p.h, 8.0, TARGET_COLOR) for p in s.pickup]
+    return {"deletions": [], "entities": [entity(t, "terrain", lines=[line(ground, TERRAIN_COLOR, 2.0)]),
+                                          entity(t, "targets", spheres=targets)]}
+
+
+def trajectory_scene(traj: np.ndarray, s: Scenario) -> dict:
+    """The static scene of a trajectory, stamped at its start: the terrain 50 m either side."""
+    xs = np.linspace(min(traj["x_tip"].min(), traj["x_a"].min()) - 50, traj["x_a"].max() + 50, 80)
+    return static_scene(float(traj["time"][0]), list(zip(xs.tolist(), profile(s.terrain, xs).tolist())), s)
+
+
+def samples(traj: np.ndarray, plan: Plan, s: Scenario):
+    """Trajectory and cable-scene messages at TRAJECTORY_RATE_HZ: (t, trajectory message, SceneUpdate)."""
+    n = s.cable.n_links
+    state_names = VariableTable(n).state_names
+    t_all = traj["time"]
+    times = np.arange(t_all[0], t_all[-1] + 1e-9, 1.0 / TRAJECTORY_RATE_HZ)
+    rows = traj[np.unique(np.clip(np.searchsorted(t_all, times - 1e-9), 0, len(t_all) - 1))]
+    named = ("x_tip", "h_tip", "tension", "deflection_max", "l1", "l1_dot")
+    t = rows["time"]
+    columns = {name: rows[name].tolist() for name in named}
+    phase, u = plan.phase_index(t).tolist(), np.asarray(plan.control(t), dtype=float).tolist()
+    clearance = (rows["h_tip"] - profile(s.terrain, rows["x_tip"])).tolist()
+    xm = np.column_stack([rows[f"x[{j}]"] for j in range(1, n + 1)]).tolist()
+    hm = np.column_stack([rows[f"h[{j}]"] for j in range(1, n + 1)]).tolist()
+    state = np.column_stack([rows[name] for name in state_names]).tolist()
+    x_a, h_a = rows["x_a"].tolist(), rows["h_a"].tolist()
+    for i, ti in enumerate(t.tolist()):
+        msg = {"t": ti, "phase": phase[i], "u_reel": u[i], **{name: columns[name][i] for name in named},
+               "clearance": clearance[i], "x": xm[i], "h": hm[i], "state": state[i]}
+        cable = [(x_a[i], h_a[i])] + list(zip(xm[i], hm[i]))
+        scene = {"deletions": [], "entities": [
+            entity(ti, "cable", lines=[line(cable, CABLE_COLOR, 3.0)],
+                   spheres=[sphere(x, h, 4.0, CABLE_COLOR) for x, h in cable[1:]])]}
+        yield ti, msg, scene
+
+
+def trajectory_array(messages: list[dict], state_names: list[str], n: int) -> np.ndarray:
+    """The logged trajectory as a structured array like a simulation result."""
+    names = ["time", *state_names, "x_tip", "h_tip", "tension", "deflection_max"]
+    names += [f"x[{j}]" for j in range(1, n + 1)] + [f"h[{j}]" for j in range(1, n + 1)]
+    out = np.zeros(len(messages), dtype=[(name, float) for name in dict.fromkeys(names)])
+    for k, m in enumerate(messages):
+        out["time"][k] = m["t"]
+        for name, v in zip(state_names, m["state"]):
+            out[name][k] = v
+        for name in ("x_tip", "h_tip", "tension", "deflection_max"):
+            out[name][k] = m[name]
+        for j in range(n):
+            out[f"x[{j + 1}]"][k] = m["x"][j]
+            out[f"h[{j + 1}]"][k] = m["h"][j]
+    return out

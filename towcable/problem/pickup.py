@@ -1,0 +1,192 @@
+"""The paper's snatch-pickup problem as an OCP on the cable FMU, built from a scenario.
+
+One phase per pickup, free durations; at each phase end the tip is on the target with
+zero reel rate (or a free one); the payload is added to the tip mass at the event (and with
+an impulsive capture the link rates jump by the FMU's capture map), within the pickup's
+limits on the capture speed and impulse; the tip stays above
+terrain + clearance (at nodes, RK4 step ends and step midpoints); l1 >= l1_min; the
+cost is the integral of u_reel squared."""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+from towcable.problem.capture import impulsive_jump
+from towcable.model import VariableTable
+from towcable.model.cable_fmu import CableFMU
+from towcable.optimizer.mesh import MeshOptions
+from towcable.optimizer.plan import Plan
+from towcable.optimizer.ocp import OCP, Constraint, Discretisation, Penalty, Phase, control_effort
+from towcable.optimizer.ocp_solver import IPOPTOptions
+from towcable.problem.scenario import Scenario, ScenarioError
+from towcable.problem.terrain import smooth_pieces
+
+TIP_SIGNALS = ("x_tip", "h_tip")  # whose integration error the step doubling bounds
+# Penalty weights of soft terminal conditions, per unit squared: a 1 cm miss costs 10
+# (m^2/s^3), about 5 % of the paper's J; a reel rate of 0.1 m/s at the capture the same.
+SOFT_WEIGHTS = {"x_tip": 1e5, "h_tip": 1e5, "l1_dot": 1e3}
+KS_RHO = 0.2  # 1/N: the links' tension bounds are conservative by at most ln(n) / KS_RHO (9 N at 6 links)
+
+
+def _identity(y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return y[:, 0], np.ones_like(y)
+
+
+def _equal(signal: str, target: float, scale: float) -> Constraint:
+    return Constraint(f"{signal} = {target:g}", [signal], lambda y: (y[:, 0] - target, np.ones_like(y)), 0.0, 0.0,
+                      scale)
+
+
+def _above(piece):
+    """h_tip - height(x_tip) for the signals (x_tip, h_tip) at many points."""
+    def g(y):
+        h, slope = piece(y[:, 0])
+        return y[:, 1] - h, np.column_stack([-slope, np.ones(len(y))])
+    return g
+
+
+def _soft(c: Constraint, weight: float) -> Penalty:
+    """An equality constraint as the penalty weight * (g - its value)^2."""
+    def r(y):
+        v, dv = c.g(y)
+        return v - c.lower, dv
+    return Penalty(c.name, c.signals, r, weight)
+
+
+def _phases(s: Scenario, tip_x: float, soft_first: bool) -> list[Phase]:
+    sv = s.solver
+    phases, mass, prev_x = [], s.body.mass, tip_x
+    for p, pk in enumerate(s.pickup):
+        guess = max((pk.x - prev_x) / s.aircraft.speed, sv.phase_duration_min * 1.5)
+        guess = min(guess, sv.phase_duration_max * 0.9)
+        terminal = [_equal("x_tip", pk.x, 10.0), _equal("h_tip", pk.h, 10.0)]
+        if pk.reel_rate_at_capture == "zero":
+            terminal.append(_equal("l1_dot", 0.0, 1.0))
+        penalties = []
+        if soft_first and p == 0:
+            penalties = [_soft(c, SOFT_WEIGHTS[c.signals[0]]) for c in terminal]
+            terminal = []
+        jump, jump_tunables = impulsive_jump(s.cable.n_links, pk.payload_mass) if _impulsive(pk) else ({}, {})
+        tunables = {"m_end": mass, "wind_speed": s.wind.speed}
+        phases.append(Phase(guess, (sv.phase_duration_min, sv.phase_duration_max), tunables, terminal, jump,
+                            jump_tunables, _capture_limits(s, pk), penalties))
+        mass += pk.payload_mass
+        prev_x = pk.x
+    return phases
+
+
+def _speed_squared(y):
+    return y[:, 0] ** 2 + y[:, 1] ** 2, 2.0 * y
+
+
+def _impulsive(pk) -> bool:
+    """Whether the pickup's capture makes the link rates jump."""
+    return pk.capture == "impulsive" and pk.payload_mass > 0.0
+
+
+def _capture_limits(s: Scenario, pk) -> list[Constraint]:
+    """Constraints on the state just before a capture: the tip's ground speed, and in an
+    impulsive capture every link's tension impulse."""
+    limits = []
+    if math.isfinite(pk.max_capture_speed):
+        limits.append(Constraint("tip ground speed at capture <= max", ["vx_tip", "vh_tip"], _speed_squared,
+                                 -math.inf, pk.max_capture_speed ** 2, 100.0))
+    if math.isfinite(pk.max_impulse) and _impulsive(pk):
+        limits += [Constraint(f"|link {j} impulse| <= max", [f"impulse_link[{j}]"], _identity, -pk.max_impulse,
+                              pk.max_impulse, 100.0) for j in range(1, s.cable.n_links + 1)]
+    return limits
+
+
+def _path(s: Scenario) -> list[Constraint]:
+    sv = s.solver
+    path = [Constraint(f"tip above terrain ({i + 1})", ["x_tip", "h_tip"], _above(piece), s.terrain.clearance,
+                       math.inf, 10.0) for i, piece in enumerate(smooth_pieces(s.terrain))]
+    path.append(Constraint("l1 >= l1_min", ["l1"], _identity, sv.l1_min, math.inf, 10.0))
+    if math.isfinite(sv.l1_dot_max):
+        path.append(Constraint("|l1_dot| <= max", ["l1_dot"], _identity, -sv.l1_dot_max, sv.l1_dot_max, 1.0))
+    links = [f"tension_link[{j}]" for j in range(1, s.cable.n_links + 1)]
+    if math.isfinite(sv.tension_min):
+        path.append(Constraint("every link's tension >= min", links, _soft_extreme(-1.0), sv.tension_min, math.inf,
+                               100.0))
+    if math.isfinite(sv.tension_max):
+        path.append(Constraint("every link's tension <= max", links, _soft_extreme(1.0), -math.inf, sv.tension_max,
+                               100.0))
+    return path
+
+
+def _soft_extreme(sign: float):
+    """The links' tensions at many points to a smooth bound of their extreme: the
+    Kreisselmeier-Steinhauser function m + sign ln(sum exp(sign KS_RHO (T_j - m))) / KS_RHO,
+    m the extreme itself. It lies beyond the extreme by at most ln(n) / KS_RHO, so bounding
+    it bounds every link, in one constraint row per point instead of one per link (many rows
+    of inequalities far from their bounds slow IPOPT's adaptive barrier)."""
+    def g(y):
+        m = np.max(sign * y, axis=1) * sign
+        e = np.exp(sign * KS_RHO * (y - m[:, None]))
+        total = np.sum(e, axis=1)
+        return m + sign * np.log(total) / KS_RHO, e / total[:, None]
+    return g
+
+
+def pickup_ocp(s: Scenario, fmu: CableFMU, x_initial: np.ndarray | None = None, soft_first: bool = False) -> OCP:
+    """The OCP of scenario s on an initialized cable FMU, from x_initial (default: the
+    FMU's start, the towed equilibrium). soft_first: the first pickup's terminal
+    conditions as penalties (SOFT_WEIGHTS) instead of constraints, for the plan that comes
+    closest when they cannot all be met."""
+    x0 = fmu.x0.copy() if x_initial is None else np.asarray(x_initial, dtype=float)
+    tip_x = fmu.outputs_at(x0, np.zeros(fmu.nu), ["x_tip"])[0]
+    if s.pickup[0].x <= tip_x:
+        raise ScenarioError(f"pickup.0.x = {s.pickup[0].x:g} m: the target is behind the tip's starting position "
+                            f"(x = {tip_x:.2f} m); the tip only moves forward")
+    bounds = {"l1": (s.solver.l1_min, math.inf)}
+    if math.isfinite(s.solver.l1_dot_max):
+        bounds["l1_dot"] = (-s.solver.l1_dot_max, s.solver.l1_dot_max)
+    return OCP(model=fmu, controls=("u_reel",), x_initial=x0, phases=_phases(s, tip_x, soft_first),
+               cost=control_effort(), fixed_inputs={"ax_a": 0.0, "ah_a": 0.0}, path=_path(s),
+               control_bounds={"u_reel": (-s.solver.u_reel_max, s.solver.u_reel_max)}, state_bounds=bounds,
+               rates={"x_tip": "vx_tip", "h_tip": "vh_tip", "l1": "l1_dot", "l1_dot": "u_reel"})
+
+
+def discretisation(s: Scenario, intervals: int | None = None) -> Discretisation:
+    """The scenario's solver options as a discretisation (`intervals` overrides theirs)."""
+    sv = s.solver
+    n = intervals or sv.intervals_per_phase
+    return Discretisation(intervals=(n,) * len(s.pickup), control_kind=sv.control,
+                          steps_per_interval=sv.steps_per_interval, integration_tolerance=sv.integration_tolerance,
+                          error_signals=TIP_SIGNALS, workers=sv.workers or default_workers(sv.backend, s.cable.n_links),
+                          backend=sv.backend)
+
+
+def ipopt_options(s: Scenario) -> IPOPTOptions:
+    """The scenario's IPOPT options."""
+    sv = s.solver
+    return IPOPTOptions(tolerance=sv.tolerance, max_iterations=sv.max_iterations, max_wall_s=sv.max_wall_s,
+                        lbfgs_history=sv.lbfgs_history, hessian=sv.hessian)
+
+
+def mesh_options(s: Scenario) -> MeshOptions:
+    """The scenario's mesh refinement options (its tolerance must be above 0)."""
+    return MeshOptions(s.solver.mesh_tolerance, s.solver.max_intervals_per_phase)
+
+
+def default_workers(backend: str, n_links: int) -> int:
+    """Workers where they pay. The compiled kernel's are threads: two pay from 10 links on,
+    where an evaluation is long enough to share, the more so the more links; below, one,
+    where an evaluation is too short to share (docs/benchmarks.md, "Where workers pay").
+    The Python path's are processes, one per core up to 4."""
+    cores = os.cpu_count() or 1
+    if backend == "compiled":
+        return min(2, cores) if n_links >= 10 else 1
+    return min(4, cores)
+
+
+def check_plan_fits(s: Scenario, plan: Plan) -> None:
+    """Raises ValueError unless the plan is one of this scenario's problem: a phase per
+    pickup, the states of its cable."""
+    nx = len(VariableTable(s.cable.n_links).states)
+    if len(plan.phases) != len(s.pickup) or any(ph.x.shape[1] != nx for ph in plan.phases):
+        raise ValueError(f"plan: {len(plan.phases)} phases of {plan.phases[0].x.shape[1]} states do not fit the "
+                         f"scenario ({len(s.pickup)} pickups, {nx} states for {s.cable.n_links} links)")

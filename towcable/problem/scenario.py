@@ -1,0 +1,508 @@
+"""A problem statement as data: the scenario, a frozen dataclass tree read from TOML.
+
+Every field has a type, a default and an allowed range. Fields that are FMU
+parameters or state start values take their default, range and FMI name from
+model/variables.toml (its `plan_range` where the model's own range is wider than a
+pickup can use); the others are declared here. A file with an unknown key, a missing
+field, a value out of range or a geometry that cannot be a pickup is rejected with a
+ScenarioError naming the key and why."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from numbers import Integral, Real
+from pathlib import Path
+from typing import Any
+
+from towcable.problem.capture import CAPTURE_MODELS
+from towcable.model import ELASTIC_TABLE_PATH
+from towcable.model.variables import Range, VariableTable
+from towcable.optimizer.plan import CONTROL_KINDS
+from towcable.optimizer.ocp import BACKENDS, HESSIANS
+from towcable.problem.terrain import terrain_function
+
+_TABLE = VariableTable(1)  # parameters and scalar states do not depend on the number of links
+_ELASTIC_TABLE = VariableTable(1, ELASTIC_TABLE_PATH)
+MAX_CABLE_LENGTH_M = 10_000.0  # the whole cable: beyond it, no tow aircraft carries it
+WIND_TABLE_MAX = _TABLE.array_size("wind_table_x")  # points the FMU's wind table holds
+MAX_NAME_LENGTH = 100  # characters of `name`: it goes into run logs' file names, which hold 255 bytes
+
+
+class ScenarioError(ValueError):
+    """The scenario is not valid; the message names the offending key."""
+
+
+def _fmu(name: str, doc: str = "", table: VariableTable = _TABLE) -> Any:
+    """A field that is the FMU variable `name` (parameter or state start value) of the
+    cable model, or of its elastic variant's own table (metadata "fmu_elastic")."""
+    v = table[name]
+    key = "fmu" if table is _TABLE else "fmu_elastic"
+    return field(default=v.start, metadata={key: name, "range": str(v.scenario_range), "why": v.plan_why,
+                                            "unit": v.unit or "", "doc": doc or v.description})
+
+
+def _opt(default: Any, range: str | None = None, doc: str = "", choices: tuple = (), why: str = "") -> Any:
+    """A field of the scenario's own (not an FMU variable)."""
+    return field(default=default, metadata={"range": range, "doc": doc, "choices": choices, "why": why})
+
+
+@dataclass(frozen=True)
+class Aircraft:
+    speed: float = _fmu("vx_a", "m/s, straight and level")
+    altitude: float = _fmu("h_a", "m, of the tow point")
+    x0: float = _fmu("x_a", "m, initial position of the tow point")
+
+
+@dataclass(frozen=True)
+class Cable:
+    n_links: int = _opt(6, "[1, 30]", "number of links (one FMU per value)",
+                        why="the optimiser's cost grows with the square of the links; 30 resolve any cable shape seen")
+    link_length: float = _fmu("l", "m, links 2..n")
+    l1_initial: float = _fmu("l1", "m, initial length of the reeled link 1")
+    diameter: float = _fmu("d", "m")
+    density: float = _fmu("rho_cable", "kg/m^3")
+    CD_f: float = _fmu("CD_f", "skin-friction drag coefficient")
+    CD_basic: float = _fmu("CD_basic", "cross-flow drag coefficient")
+    EA: float = _fmu("EA", "N, axial stiffness of the elastic line (solve --verify-on elastic)", _ELASTIC_TABLE)
+    damping_ratio: float = _fmu("damping_ratio", "axial damping of the elastic line's links", _ELASTIC_TABLE)
+    tensile_strength: float = _opt(1.77e9, "(0, 1e11)", "Pa, of the line's material (rope-grade steel wire, "
+                                   "EN 10264-2 grade 1770)")
+    breaking_load: float = _opt(0.0, "[0, inf]", "N, the line's breaking load, which no link's tension may reach "
+                                "(0: the full section's, tensile_strength * pi diameter^2 / 4)")
+
+    @property
+    def length(self) -> float:
+        """Deployed length at the start, m."""
+        return self.l1_initial + (self.n_links - 1) * self.link_length
+
+    @property
+    def breaking_load_N(self) -> float:
+        """The breaking load in force: breaking_load, or the full section's when that is 0."""
+        return self.breaking_load or self.tensile_strength * math.pi * self.diameter ** 2 / 4.0
+
+
+@dataclass(frozen=True)
+class Body:
+    mass: float = _fmu("m_end", "kg, towed body")
+    area: float = _fmu("A_end", "m^2, projected area")
+    CD: float = _fmu("CD_end", "drag coefficient")
+
+
+@dataclass(frozen=True)
+class Environment:
+    rho_air: float = _fmu("rho_air", "kg/m^3")
+    g: float = _fmu("g", "m/s^2")
+
+
+@dataclass(frozen=True)
+class Terrain:
+    kind: str = _opt("none", choices=("none", "hill", "table"))
+    height: float = _opt(0.0, "[0, 2000]", "m, hill height h_t (eq 67)", why="hills below the tow altitude")
+    x0: float = _opt(500.0, doc="m, hill start")
+    x1: float = _opt(900.0, doc="m, hill end")
+    points: tuple = _opt((), doc="[[x, height], ...] in m, x increasing")
+    clearance: float = _opt(1.0, "[0, 100]", "m, safety margin y_tol of the tip above the terrain")
+
+    def height_at(self, x: float) -> float:
+        """Ground height at x, m."""
+        return float(terrain_function(self)(x)[0])
+
+
+@dataclass(frozen=True)
+class Wind:
+    speed: float = _fmu("wind_speed", "m/s, constant wind along +x (negative: head wind)")
+    pulse_amplitude: float = _fmu("wind_pulse_A", "m/s, half-sine pulse (eqs 68-69)")
+    pulse_x0: float = _fmu("wind_pulse_x0", "m, pulse start")
+    pulse_x1: float = _fmu("wind_pulse_x1", "m, pulse end")
+    points: tuple = _opt((), doc=f"[[x, wind], ...] in m and m/s, x increasing, up to {WIND_TABLE_MAX}")
+
+
+@dataclass(frozen=True)
+class Solver:
+    intervals_per_phase: int = _opt(20, "[1, 1000]", "shooting intervals per phase to start from")
+    mesh_tolerance: float = _opt(1e-3, "[0, 1)", "relative error of J the control mesh must meet, estimated by a "
+                                 "re-solve on the mesh halved; refined where the control needs it (0: the "
+                                 "starting mesh alone, no estimate)")
+    max_intervals_per_phase: int = _opt(160, "[1, 10000]", "the refinement's largest mesh, the estimate's "
+                                        "halved one included")
+    control: str = _opt("linear", choices=CONTROL_KINDS)
+    tolerance: float = _opt(1e-7, "(0, 1)", "IPOPT tolerance")
+    max_iterations: int = _opt(300, "[1, 10000]", "IPOPT iterations in all, over every refinement pass")
+    max_wall_s: float = _opt(600.0, "(0, 86400]", "s, wall time of the whole solve; it stops as failed beyond")
+    steps_per_interval: int = _opt(0, "[0, 10000]", "RK4 steps per interval (0: chosen by accuracy)")
+    integration_tolerance: float = _opt(1e-3, "(0, 1)", "m, largest tip-position error of the shooting "
+                                        "integrator (step-doubling estimate); steps are doubled until met")
+    l1_min: float = _opt(1.0, "(0, inf)", "m, lower bound of l1")
+    l1_dot_max: float = _opt(math.inf, "(0, inf]", "m/s, bound on |reel rate|")
+    u_reel_max: float = _opt(math.inf, "(0, inf]", "m/s^2, bound on |reel acceleration|")
+    tension_min: float = _opt(100.0, "[-inf, inf)", "N, lower bound on every link's tension along the plan: a "
+                              "cable carries no compression, and a rigid link that pushes is outside the model's "
+                              "validity, so a margin above 0 keeps the line taut")
+    tension_max: float = _opt(math.inf, "(0, inf]", "N, upper bound on every link's tension along the plan")
+    phase_duration_min: float = _opt(1.0, "(0, inf)", "s")
+    phase_duration_max: float = _opt(120.0, "(0, inf)", "s")
+    hessian: str = _opt("auto", doc="the Hessian IPOPT works with: the cost's exact one (constraint curvature "
+                        "left out), IPOPT's limited-memory BFGS, or auto: the cost's, handing over to L-BFGS "
+                        "where it fails or converges slowly", choices=("auto", *HESSIANS))
+    lbfgs_history: int = _opt(6, "[1, 100]", "pairs kept by IPOPT's limited-memory Hessian (hessian = lbfgs)")
+    workers: int = _opt(0, "[0, 64]", "workers integrating shooting intervals: threads for the compiled backend, "
+                        "processes for the Python one (0: where they pay: 2 threads from 10 links on, else 1; one "
+                        "process per core up to 4)")
+    backend: str = _opt("compiled", doc="where the RK4 stages run: the compiled kernel or Python",
+                        choices=BACKENDS)
+
+
+@dataclass(frozen=True)
+class Pickup:
+    x: float = _opt(None, doc="m, target position")
+    h: float = _opt(2.0, doc="m, target altitude")
+    payload_mass: float = _opt(0.0, "[0, 10000]", "kg, added to the tip at the pickup")
+    capture: str = _opt("paper", doc="how the payload joins the tip: as in the paper (the states continuous, the "
+                        "payload taken to the tip's speed for free) or impulsive (momentum conserved, the link rates "
+                        "jump, the cable carries the impulse)", choices=CAPTURE_MODELS)
+    max_capture_speed: float = _opt(math.inf, "(0, inf]", "m/s, the tip's ground speed just before the capture at "
+                                    "most (a softer snatch)")
+    max_impulse: float = _opt(math.inf, "(0, inf]", "N s, every link's tension impulse in an impulsive capture at "
+                              "most (either sign)")
+    reel_rate_at_capture: str = _opt("zero", doc="the reel rate at the capture: zero, as in the paper, or free, so "
+                                     "that the winch may pay out to soften the snatch", choices=("zero", "free"))
+
+
+SECTIONS = {"aircraft": Aircraft, "cable": Cable, "body": Body, "environment": Environment, "terrain": Terrain,
+            "wind": Wind, "solver": Solver}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A whole problem: the system, its environment, the targets and the solver options."""
+
+    name: str = "scenario"
+    description: str = ""
+    aircraft: Aircraft = field(default_factory=Aircraft)
+    cable: Cable = field(default_factory=Cable)
+    body: Body = field(default_factory=Body)
+    environment: Environment = field(default_factory=Environment)
+    terrain: Terrain = field(default_factory=Terrain)
+    wind: Wind = field(default_factory=Wind)
+    solver: Solver = field(default_factory=Solver)
+    pickup: tuple[Pickup, ...] = ()
+
+    def to_dict(self) -> dict:
+        """The scenario as TOML-shaped tables (what logs store)."""
+        out: dict[str, Any] = {"name": self.name, "description": self.description}
+        for section in SECTIONS:
+            out[section] = _plain(dataclasses.asdict(getattr(self, section)))
+        out["pickup"] = [dataclasses.asdict(p) for p in self.pickup]
+        return out
+
+    @classmethod
+    def from_dict(cls, raw: dict) -> "Scenario":
+        """Checks TOML-shaped tables and fills in every default."""
+        return _resolve(raw)
+
+    def replace(self, overrides: dict[str, Any]) -> "Scenario":
+        """A copy with dotted keys ("terrain.height", "pickup.0.x") set, checked again."""
+        return _resolve(_apply(self.to_dict(), overrides))
+
+    def fmu_parameters(self) -> dict[str, float]:
+        """FMU parameter values (the tip mass is the body's, before any pickup)."""
+        values: dict[str, float] = {}
+        for section in SECTIONS:
+            for f in dataclasses.fields(SECTIONS[section]):
+                name = f.metadata.get("fmu")
+                if name and _TABLE[name].kind == "parameter":
+                    values[name] = getattr(getattr(self, section), f.name)
+        values["wind_table_n"] = len(self.wind.points)
+        for i, (x, v) in enumerate(self.wind.points):
+            values[f"wind_table_x[{i + 1}]"] = x
+            values[f"wind_table_v[{i + 1}]"] = v
+        return values
+
+    def elastic_parameters(self) -> dict[str, float]:
+        """Parameter values of the elastic cable FMU: the cable's and its own."""
+        values = self.fmu_parameters()
+        for section in SECTIONS:
+            for f in dataclasses.fields(SECTIONS[section]):
+                if "fmu_elastic" in f.metadata:
+                    values[f.metadata["fmu_elastic"]] = getattr(getattr(self, section), f.name)
+        return values
+
+    def fmu_start(self) -> dict[str, float]:
+        """Start values of the FMU's states (the angles come from the equilibrium)."""
+        values = {"vh_a": 0.0, "l1_dot": 0.0}
+        for section in SECTIONS:
+            for f in dataclasses.fields(SECTIONS[section]):
+                name = f.metadata.get("fmu")
+                if name and _TABLE[name].kind == "state":
+                    values[name] = getattr(getattr(self, section), f.name)
+        return values
+
+
+def _plain(d: dict) -> dict:
+    return {k: [list(p) for p in v] if isinstance(v, tuple) else v for k, v in d.items()}
+
+
+# ---------------------------------------------------------------- checking
+
+
+def _in_range(value: float, text: str) -> bool:
+    """Range membership; an infinite value is allowed only at a closed infinite end ("inf]")."""
+    r = Range.parse(text)
+    if math.isinf(value):
+        return (value == r.upper and not r.upper_open) or (value == r.lower and not r.lower_open)
+    return r.contains(value)
+
+
+def _unbounded(f: dataclasses.Field) -> float | None:
+    """The infinite value a field allows (a bound left open), if any: JSON, and so a run
+    log, writes it as null."""
+    r = Range.parse(f.metadata.get("range"))
+    return r.upper if r.upper == math.inf and not r.upper_open else (
+        r.lower if r.lower == -math.inf and not r.lower_open else None)
+
+
+def shown(value: Any) -> str:
+    """A value as a message shows it: a number plainly (3000.0, where numpy's own repr says
+    np.float64(3000.0)), anything else as Python writes it."""
+    if isinstance(value, bool) or not isinstance(value, Real):
+        return repr(value)
+    return str(int(value)) if isinstance(value, Integral) else repr(float(value))
+
+
+def _check(path: str, value: Any, f: dataclasses.Field) -> Any:
+    kind = {"float": float, "int": int, "str": str, "tuple": list}[str(f.type).split("[")[0]]
+    if value is None and f.metadata.get("range") and _unbounded(f) is not None:
+        value = _unbounded(f)
+    if kind in (int, float) and not isinstance(value, bool) and isinstance(value, Integral if kind is int else Real):
+        value = kind(value)  # an int as a float, a numpy number as Python's own
+    if isinstance(value, bool) or not isinstance(value, kind):
+        raise ScenarioError(f"{path}: expected {'a list' if kind is list else kind.__name__}, got {shown(value)}")
+    if isinstance(value, (int, float)):
+        if not math.isfinite(value) and not (f.metadata.get("range") and math.isinf(value)):
+            raise ScenarioError(f"{path} = {shown(value)}: must be a finite number")
+        allowed = f.metadata.get("range") or "(-inf, inf)"
+        if not _in_range(value, allowed):
+            why = f.metadata.get("why")
+            raise ScenarioError(f"{path} = {shown(value)} is out of range: allowed {allowed}"
+                                + (f" ({why})" if why else ""))
+    if f.metadata.get("choices") and value not in f.metadata["choices"]:
+        raise ScenarioError(f"{path} = {value!r}: allowed values are {', '.join(f.metadata['choices'])}")
+    return value
+
+
+def check_key(key: str, value: Any, name: str) -> Any:
+    """`value` checked as the section key `key` ("cable.n_links") is, by its type and range,
+    the message naming `name` (the command-line option that stands for the key): one range
+    for both."""
+    section, _, field_name = key.partition(".")
+    return _check(name, value, {f.name: f for f in dataclasses.fields(SECTIONS[section])}[field_name])
+
+
+def _points(path: str, points: list, limit: int) -> tuple:
+    if len(points) > limit:
+        raise ScenarioError(f"{path}: at most {limit} points allowed, got {len(points)}")
+    out: list[tuple[float, float]] = []
+    for i, p in enumerate(points):
+        if not (isinstance(p, (list, tuple)) and len(p) == 2
+                and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in p)):
+            raise ScenarioError(f"{path}[{i}]: expected a pair [x, value] of finite numbers, got {p!r}")
+        if out and not p[0] > out[-1][0]:
+            raise ScenarioError(f"{path}[{i}]: x must be strictly increasing")
+        out.append((float(p[0]), float(p[1])))
+    return tuple(out)
+
+
+def _section(path: str, given: Any, cls: type) -> Any:
+    if not isinstance(given, dict):
+        raise ScenarioError(f"{path}: expected a table")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(given) - set(fields))
+    if unknown:
+        raise ScenarioError(f"{path}.{unknown[0]}: unknown key (known: {', '.join(fields)})")
+    values = {}
+    for key, f in fields.items():
+        if key in given:
+            values[key] = _check(f"{path}.{key}", given[key], f)
+        elif f.default is None:
+            raise ScenarioError(f"{path}.{key}: missing (required)")
+    if "points" in values:
+        values["points"] = _points(f"{path}.points", values["points"], 10_000 if cls is Terrain else WIND_TABLE_MAX)
+    return cls(**values)
+
+
+def _text(key: str, value: Any) -> str:
+    """A top-level text (name, description), which must be a string."""
+    if not isinstance(value, str):
+        raise ScenarioError(f"{key}: expected a string, got {shown(value)}")
+    return value
+
+
+def _name(value: Any) -> str:
+    """The scenario's name, at most MAX_NAME_LENGTH characters: it names the run logs' files."""
+    name = _text("name", value)
+    if len(name) > MAX_NAME_LENGTH:
+        raise ScenarioError(f"name: {len(name)} characters, allowed at most {MAX_NAME_LENGTH} (it names the run "
+                            "logs' files)")
+    return name
+
+
+def _resolve(raw: dict) -> Scenario:
+    if not isinstance(raw, dict):
+        raise ScenarioError("the scenario must be a table")
+    unknown = sorted(set(raw) - set(SECTIONS) - {"pickup", "name", "description"})
+    if unknown:
+        raise ScenarioError(f"{unknown[0]}: unknown section (known: {', '.join([*SECTIONS, 'pickup'])})")
+    sections = {name: _section(name, raw.get(name, {}), cls) for name, cls in SECTIONS.items()}
+    pickups = raw.get("pickup")
+    if not isinstance(pickups, list) or not pickups:
+        raise ScenarioError("pickup: at least one [[pickup]] is required")
+    s = Scenario(name=_name(raw.get("name", "scenario")),
+                 description=_text("description", raw.get("description", "")),
+                 pickup=tuple(_section(f"pickup.{i}", p, Pickup) for i, p in enumerate(pickups)), **sections)
+    _check_consistency(s)
+    _check_geometry(s)
+    return s
+
+
+def _check_consistency(s: Scenario) -> None:
+    t, w, sv = s.terrain, s.wind, s.solver
+    if t.kind == "hill" and not t.x1 > t.x0:
+        raise ScenarioError("terrain.x1: must be greater than terrain.x0")
+    if t.kind == "table" and len(t.points) < 2:
+        raise ScenarioError("terrain.points: a table terrain needs at least 2 points")
+    if w.pulse_amplitude != 0.0 and not w.pulse_x1 > w.pulse_x0:
+        raise ScenarioError("wind.pulse_x1: must be greater than wind.pulse_x0")
+    if any(abs(v) > 40.0 for _, v in w.points):
+        raise ScenarioError("wind.points: wind values must be in [-40, 40] m/s, as wind.speed")
+    if not sv.phase_duration_max > sv.phase_duration_min:
+        raise ScenarioError("solver.phase_duration_max: must be greater than solver.phase_duration_min")
+    if sv.mesh_tolerance > 0.0 and sv.max_intervals_per_phase < 2 * sv.intervals_per_phase:
+        raise ScenarioError(f"solver.max_intervals_per_phase = {sv.max_intervals_per_phase}: with a mesh tolerance it "
+                            f"must be at least twice solver.intervals_per_phase ({2 * sv.intervals_per_phase}), "
+                            "the first halving that estimates the error")
+    for i, p in enumerate(s.pickup):
+        if math.isfinite(p.max_impulse) and p.capture != "impulsive":
+            raise ScenarioError(f"pickup.{i}.max_impulse: needs pickup.{i}.capture = impulsive (the paper's capture "
+                                "carries no impulse through the cable)")
+    if not sv.tension_max > sv.tension_min:
+        raise ScenarioError("solver.tension_max: must be greater than solver.tension_min")
+    if s.cable.l1_initial < sv.l1_min:
+        raise ScenarioError("cable.l1_initial: must be at least solver.l1_min")
+    if s.cable.length > MAX_CABLE_LENGTH_M:
+        raise ScenarioError(f"cable.l1_initial: the whole cable (l1_initial + (n_links - 1) link_length = "
+                            f"{s.cable.length:g} m) must be at most {MAX_CABLE_LENGTH_M:g} m")
+
+
+def _check_geometry(s: Scenario) -> None:
+    """Targets that no reel plan can reach are rejected before any solve."""
+    reach = s.aircraft.altitude - s.cable.length
+    for i, p in enumerate(s.pickup):
+        ground = s.terrain.height_at(p.x)
+        if p.h < ground + s.terrain.clearance:
+            raise ScenarioError(f"pickup.{i}.h = {p.h:g} m: the target is below the ground or inside the terrain "
+                                f"(ground {ground:g} m at x = {p.x:g} m, plus terrain.clearance = "
+                                f"{s.terrain.clearance:g} m)")
+        if p.h >= s.aircraft.altitude:
+            raise ScenarioError(f"pickup.{i}.h = {p.h:g} m: the target must be below the aircraft "
+                                f"(aircraft.altitude = {s.aircraft.altitude:g} m)")
+        if p.h < reach:
+            raise ScenarioError(f"pickup.{i}.h = {p.h:g} m: the cable ({s.cable.length:g} m) cannot reach below "
+                                f"{reach:g} m from aircraft.altitude = {s.aircraft.altitude:g} m")
+        if i > 0 and not p.x > s.pickup[i - 1].x:
+            raise ScenarioError(f"pickup.{i}.x = {p.x:g} m: targets must be in flight order (x increasing; "
+                                f"pickup.{i - 1}.x = {s.pickup[i - 1].x:g} m)")
+    first = s.pickup[0]
+    if first.x <= s.aircraft.x0 - s.cable.length:
+        raise ScenarioError(f"pickup.0.x = {first.x:g} m: the target is behind the tip's starting position (the tip "
+                            f"starts within {s.cable.length:g} m behind aircraft.x0 = {s.aircraft.x0:g} m, "
+                            "and only moves forward)")
+
+
+# ---------------------------------------------------------------- reading
+
+
+def paper_path() -> Path:
+    """The paper's two-pickup case (Table 1), shipped with the package."""
+    return Path(str(resources.files("towcable") / "scenarios" / "paper.toml"))
+
+
+def _scenario_path(name_or_path: str | Path | None) -> Path:
+    if name_or_path is None:
+        return paper_path()
+    packaged = Path(str(resources.files("towcable") / "scenarios" / f"{name_or_path}.toml"))
+    if isinstance(name_or_path, str) and "/" not in name_or_path and packaged.is_file():
+        return packaged
+    return Path(name_or_path)
+
+
+def _apply(raw: dict, overrides: dict[str, Any] | None) -> dict:
+    """Dotted keys ("terrain.height", "pickup.1.x"; "pickup.capture": every pickup's) set in
+    TOML-shaped tables."""
+    raw = {k: (dict(v) if isinstance(v, dict) else [dict(p) if isinstance(p, dict) else p for p in v]
+               if k == "pickup" and isinstance(v, list) else v) for k, v in raw.items()}
+    for key, value in (overrides or {}).items():
+        parts = key.split(".")
+        if len(parts) == 3 and parts[0] == "pickup" and parts[1].isdecimal():
+            pickups = raw.get("pickup") or []
+            if int(parts[1]) >= len(pickups) or not isinstance(pickups[int(parts[1])], dict):
+                raise ScenarioError(f"{key}: there is no pickup {parts[1]} (the scenario has {len(pickups)})")
+            pickups[int(parts[1])][parts[2]] = value
+            continue
+        if len(parts) == 2 and parts[0] == "pickup":
+            for pickup in raw.get("pickup") or []:
+                if isinstance(pickup, dict):
+                    pickup[parts[1]] = value
+            continue
+        if len(parts) != 2 or parts[0] not in SECTIONS:
+            raise ScenarioError(f"{key}: unknown key (expected section.key, pickup.<i>.key or pickup.key, "
+                                f"sections: {', '.join(SECTIONS)})")
+        section = raw.setdefault(parts[0], {})
+        if not isinstance(section, dict):
+            raise ScenarioError(f"{parts[0]}: expected a table")
+        section[parts[1]] = value
+    return raw
+
+
+def read_raw(name_or_path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> dict:
+    """The scenario as given: the file's tables with `overrides` applied, not yet checked."""
+    path = _scenario_path(name_or_path)
+    try:
+        with open(path, "rb") as f:
+            raw = tomllib.load(f)
+    except FileNotFoundError:
+        raise ScenarioError(f"no scenario file at {path} (give a path or a packaged name such as 'paper')") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"{path} is a folder, not a scenario file") from None
+    except OSError as e:
+        raise ScenarioError(f"{path}: cannot be read ({e.strerror or e})") from None
+    except UnicodeDecodeError as e:
+        raise ScenarioError(f"{path}: not a text file in UTF-8 (byte 0x{e.object[e.start]:02x} at position "
+                            f"{e.start}), so not a scenario") from None
+    except RecursionError:
+        raise ScenarioError(f"{path}: arrays or tables nested too deeply to read") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ScenarioError(f"{path}: not valid TOML ({e})") from None
+    return _apply(raw, overrides)
+
+
+def load_scenario(name_or_path: str | Path = "paper", overrides: dict[str, Any] | None = None) -> Scenario:
+    """Reads and checks a scenario: a packaged name ("paper") or a TOML file, with
+    `overrides` as dotted keys, e.g. {"terrain.height": 40}."""
+    return _resolve(read_raw(name_or_path, overrides))
+
+
+def reference_table() -> str:
+    """Every scenario key with its default, allowed values, meaning and the reason for its
+    range, as the Markdown table docs/scenarios.md shows."""
+    rows = ["| key | default | allowed | meaning | why this range |", "|---|---|---|---|---|"]
+    for section, cls in [*SECTIONS.items(), ("pickup", Pickup)]:
+        for f in dataclasses.fields(cls):
+            default = "required" if f.default is None else "[]" if f.default == () else repr(f.default)
+            allowed = f.metadata.get("range") or " / ".join(f.metadata.get("choices") or ())
+            rows.append(f"| `{section}.{f.name}` | {default} | {allowed} | {f.metadata.get('doc', '')} | "
+                        f"{f.metadata.get('why', '')} |")
+    return "\n".join(rows) + "\n"

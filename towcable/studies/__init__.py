@@ -1,0 +1,1 @@
+"""Parameter sweeps, their cases and the paper's reproduction verdicts."""
