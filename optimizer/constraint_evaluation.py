@@ -10,6 +10,8 @@ linearly."""
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -47,25 +49,27 @@ def to_variables(layout: Layout, derivatives: np.ndarray, fractions: np.ndarray 
     return derivatives
 
 
+@dataclass(eq=False)
 class ConstraintEvaluation:
     """The constraints' values (`values`, (m,)) and Jacobian entries (`jacobian`, on the
     rows' sparsity) at the last point evaluated, with the time spent (`timing`)."""
 
-    def __init__(self, ocp: OCP, layout: Layout, rows: ConstraintRows, phase_model: PhaseModel, integrator,
-                 jumps: tuple[Jump, ...], steps: int):
-        self.ocp = ocp
-        self.layout = layout
-        self.rows = rows
-        self.phase_model = phase_model
-        self.integrator = integrator
-        self.jumps = jumps
-        self.steps = steps
-        self.event_signals = event_signals(ocp)
-        self.values: np.ndarray | None = None
-        self.jacobian: np.ndarray | None = None
-        self._cached_at: np.ndarray | None = None
-        self._cached_with_jacobian = False
-        self.timing = {"evaluations": 0, "intervals_s": 0.0, "assembly_s": 0.0}
+    ocp: OCP
+    layout: Layout
+    rows: ConstraintRows
+    phase_model: PhaseModel
+    integrator: Any  # integrates a phase's batch of intervals (optimizer.parallel)
+    jumps: tuple[Jump, ...]
+    steps: int  # RK4 steps per interval
+    values: np.ndarray | None = field(default=None, init=False)
+    jacobian: np.ndarray | None = field(default=None, init=False)
+    timing: dict = field(default_factory=lambda: {"evaluations": 0, "intervals_s": 0.0, "assembly_s": 0.0},
+                         init=False)
+    _cached_at: np.ndarray | None = field(default=None, init=False)
+    _cached_with_jacobian: bool = field(default=False, init=False)
+
+    def __post_init__(self) -> None:
+        self.event_signals = event_signals(self.ocp)
 
     def evaluate(self, z: np.ndarray, derivatives: bool = True) -> None:
         """Computes the constraints at z, and their Jacobian when derivatives (cached: the

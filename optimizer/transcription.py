@@ -77,16 +77,8 @@ class Transcription:
         self.cost = Objective(ocp, self.layout, self.constraint_rows, self.phase_model)
         self.plan_io = PlanIO(ocp, self.layout, DualMapping(ocp, self.layout, self.constraint_rows),
                               self.constraint_rows.count, steps)
-
-    @property
-    def n(self) -> int:
-        """The number of decision variables."""
-        return self.layout.size
-
-    @property
-    def m(self) -> int:
-        """The number of constraints."""
-        return self.constraint_rows.count
+        self.n = self.layout.size  # decision variables
+        self.m = self.constraint_rows.count  # constraints
 
     @property
     def timing(self) -> dict:

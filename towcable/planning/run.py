@@ -43,23 +43,10 @@ class RunResult:
     timings: dict = field(default_factory=dict)  # s: build, solve, verify, log, total
     log_path: Path | None = None
 
-    @property
-    def J(self) -> float:
-        """Cost, integral of u_reel^2 (m^2/s^3)."""
-        return self.summary.J
-
-    @property
-    def verified(self) -> bool:
-        return self.summary.verified
-
-    @property
-    def status(self) -> RunStatus:
-        """converged, settled, interrupted or failed."""
-        return self.summary.status
-
-    @property
-    def interrupted(self) -> bool:
-        return self.summary.interrupted
+    J = property(lambda self: self.summary.J, doc="Cost, integral of u_reel^2 (m^2/s^3).")
+    verified = property(lambda self: self.summary.verified, doc="On target, clear and within limits, re-simulated.")
+    status = property(lambda self: self.summary.status, doc="A RunStatus: converged, settled, interrupted or failed.")
+    interrupted = property(lambda self: self.summary.interrupted, doc="Stopped (Ctrl-C) before it finished.")
 
     def to_dict(self) -> dict:
         traj = None if self.trajectory is None else to_columns(self.trajectory)
