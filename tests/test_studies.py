@@ -98,7 +98,7 @@ def _case(h: float = 0.0, J: float = 43.0, t1: float = T1, v: float = 0.0, chain
                          rk4_steps_per_interval=2, path_resolves=0, integration_error_m=1e-4,
                          J_mesh_error_rel=math.nan, mesh_passes=0, mesh_reason="", captures=())
     t = np.linspace(0.0, T_END, 7)
-    return SimpleNamespace(ok=ok, s=s, summary=summary, traj=_trajectory(t1, jump), n=2,
+    return SimpleNamespace(ok=ok, scenario=s, summary=summary, traj=_trajectory(t1, jump), n=2,
                            plan=SimpleNamespace(control_kind="linear", phases=phases),
                            control=lambda: (t, np.sin(t) * (1 + h)),
                            outcome=study.Outcome(study.Case(f"{chain}ht{h:g}v{v:g}", {}, (h,), chain), summary,

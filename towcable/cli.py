@@ -20,10 +20,10 @@ if TYPE_CHECKING:  # numpy and the scenario are imported by the commands that us
     from towcable.optimizer.plan import Plan
 
 
-def _fmu_for(s: scn.Scenario) -> Path:
+def _fmu_for(scenario: scn.Scenario) -> Path:
     from towcable.fmu_build import build_fmu
 
-    return build_fmu(s.cable.n_links)
+    return build_fmu(scenario.cable.n_links)
 
 
 def cmd_build_fmu(args) -> int:
@@ -51,15 +51,15 @@ def cmd_equilibrium(args) -> int:
     from towcable.problem import paper, scenario as scn
     from towcable.planning.equilibrium import scenario_equilibrium
 
-    s = scn.load_scenario(args.scenario or "paper")
-    eq = scenario_equilibrium(s)
+    scenario = scn.load_scenario(args.scenario or "paper")
+    eq = scenario_equilibrium(scenario)
     x_a, h_a = eq.x[0], eq.x[1]
-    print(f"Towed equilibrium of '{s.name}' ({s.cable.n_links} links, "
-          f"l1 = {s.cable.l1_initial:g} m, {s.aircraft.speed:g} m/s)")
+    print(f"Towed equilibrium of '{scenario.name}' ({scenario.cable.n_links} links, "
+          f"l1 = {scenario.cable.l1_initial:g} m, {scenario.aircraft.speed:g} m/s)")
     print(f"{'mass':>5} {'x (m)':>10} {'h (m)':>10} {'theta (deg)':>12}")
     for j, (x, h) in enumerate(eq.positions, start=1):
         print(f"{j:>5} {x:>10.3f} {h:>10.3f} {np.degrees(eq.x[3 + j]):>12.3f}")
-    target = s.pickup[0]
+    target = scenario.pickup[0]
     dx, dh = eq.tip_offset
     print(f"tension at the tow point: {eq.tension:.2f} N")
     print(f"tip relative to the tow point: dx = {dx:.2f} m, dh = {dh:.2f} m")
@@ -131,7 +131,7 @@ def cmd_simulate(args) -> int:
         _positive("--duration", args.duration)
     if not math.isfinite(args.u_reel):
         raise ValueError(f"--u-reel = {args.u_reel:g}: must be a finite number (m/s^2)")
-    s = scn.load_scenario(args.scenario or "paper")
+    scenario = scn.load_scenario(args.scenario or "paper")
     if args.profile:
         t, u = reel_profile_from_csv(args.profile)
         stop = float(t[-1]) if args.duration is None else args.duration
@@ -140,22 +140,23 @@ def cmd_simulate(args) -> int:
     else:
         stop = 30.0 if args.duration is None else args.duration
         t, u = np.array([0.0, stop]), np.array([args.u_reel, args.u_reel])
-    n, extra = s.cable.n_links, ("captured", "m_captured")
-    values = {**s.fmu_parameters(), **s.fmu_start(), **target_parameters(s)}
+    n, extra = scenario.cable.n_links, ("captured", "m_captured")
+    values = {**scenario.fmu_parameters(), **scenario.fmu_start(), **target_parameters(scenario)}
     if args.co_simulation:
-        result = co_simulate(_fmu_for(s), n, values, t, u, stop, step_s=args.interval, extra_outputs=extra)
+        result = co_simulate(_fmu_for(scenario), n, values, t, u, stop, step_s=args.interval, extra_outputs=extra)
     else:
-        result = simulate(_fmu_for(s), n, values, t, u, stop, output_interval=args.interval, extra_outputs=extra)
+        result = simulate(_fmu_for(scenario), n, values, t, u, stop, output_interval=args.interval, extra_outputs=extra)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     write_csv(result, out / "simulation.csv")
     tow = np.column_stack([result["x_a"], result["h_a"]])
     masses = np.stack([np.column_stack([result[f"x[{j}]"], result[f"h[{j}]"]]) for j in range(1, n + 1)], axis=1)
     fig = plots.cable_shapes(result["time"], tow, masses, out / "cable_shapes.png",
-                             f"Cable shapes every 2 s, '{s.name}'", targets=[(p.x, p.h) for p in s.pickup])
+                             f"Cable shapes every 2 s, '{scenario.name}'",
+                             targets=[(p.x, p.h) for p in scenario.pickup])
     print(f"simulated {stop:g} s: tip from ({masses[0, -1, 0]:.2f}, {masses[0, -1, 1]:.2f}) m "
           f"to ({masses[-1, -1, 0]:.2f}, {masses[-1, -1, 1]:.2f}) m, l1 {result['l1'][-1]:.2f} m; "
-          f"{int(result['captured'][-1])} of {len(s.pickup)} targets captured")
+          f"{int(result['captured'][-1])} of {len(scenario.pickup)} targets captured")
     print(f"wrote {out / 'simulation.csv'} and {fig}")
     return 0
 
@@ -194,12 +195,12 @@ def cmd_solve(args) -> int:
     # the options checked before anything starts: the scenario they pose, the warm start's log
     _output_places(args)
     given = scn.read_raw(args.scenario or "paper", _solve_overrides(args))
-    s = scn.Scenario.from_dict(given)
+    scenario = scn.Scenario.from_dict(given)
     start = _warm_start(args.warm_start)
     # then: matplotlib loads there beside this process's imports, and the modules of the
     # plan and the scenario it will be given
     with FigureProcess(preload=("towcable.problem.scenario", "towcable.optimizer.plan")) as figures:
-        return _solve(args, given, s, start, figures)
+        return _solve(args, given, scenario, start, figures)
 
 
 def _warm_start(path: str | None) -> Plan | None:
@@ -225,12 +226,12 @@ class _IterationPrinter:
         print(self.line(rec), flush=True)
 
 
-def _solve(args, given: dict, s: scn.Scenario, start: Plan | None, figures) -> int:
+def _solve(args, given: dict, scenario: scn.Scenario, start: Plan | None, figures) -> int:
     from towcable.logs import runlog
     from towcable.report import iteration_text, mesh_pass_text, stage_text, summary_text
     from towcable.planning.run import solve
 
-    print(f"solving '{s.name}': {len(s.pickup)} phases x {s.solver.intervals_per_phase} intervals"
+    print(f"solving '{scenario.name}': {len(scenario.pickup)} phases x {scenario.solver.intervals_per_phase} intervals"
           + (f" (warm start from {args.warm_start})" if args.warm_start else ""), flush=True)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -238,9 +239,9 @@ def _solve(args, given: dict, s: scn.Scenario, start: Plan | None, figures) -> i
     def draw(plan, traj) -> None:
         if figures.started:  # the figures of a plan that a finer mesh replaced: drawn again
             figures.result()
-        figures.start("towcable.figures.plots", "solve_figures", traj, plan, s, out)
+        figures.start("towcable.figures.plots", "solve_figures", traj, plan, scenario, out)
 
-    result = solve(s, warm_start=start, log_dir=None if args.no_log else args.log_dir, given=given,
+    result = solve(scenario, warm_start=start, log_dir=None if args.no_log else args.log_dir, given=given,
                    on_iteration=_IterationPrinter(iteration_text, stage_text),
                    on_mesh_pass=lambda p: print(mesh_pass_text(p), flush=True), verify_on=args.verify_on,
                    on_resimulated=draw)
@@ -341,13 +342,13 @@ def _study_posed(args) -> tuple[list, dict, scn.Scenario]:
             raise ValueError(f"--sweep is for custom studies; '{args.name}' has its own cases")
         cases = study.paper_cases(args.name)
     settings = _settings(args.set)
-    s = scn.load_scenario(args.scenario or "paper", settings)
+    scenario = scn.load_scenario(args.scenario or "paper", settings)
     for case in cases:
-        s.replace(case.overrides)
+        scenario.replace(case.overrides)
     _study_folder(args.study_name)
     if args.workers is not None and not cluster.scheduler_address(args.scheduler):
         cluster.local_workers(args.workers)
-    return cases, settings, s
+    return cases, settings, scenario
 
 
 def _study(args, posed: tuple[list, dict, scn.Scenario], figures) -> int:
@@ -368,7 +369,7 @@ def _study(args, posed: tuple[list, dict, scn.Scenario], figures) -> int:
                                verify_on=verify_on, scheduler=args.scheduler, workers=args.workers,
                                force=args.force, dashboard=args.dashboard)
     wall = time.perf_counter() - t0
-    data = [CaseData(o) for o in outcomes]
+    data = [CaseData(outcome) for outcome in outcomes]
     axes = [study.axis_label(k) for k in keys]
     for k, process in enumerate(figures):
         process.start("towcable.figures.study_figures", "study_figures", args.name, data, out, axes, part=(k, len(figures)))
@@ -381,7 +382,7 @@ def _study(args, posed: tuple[list, dict, scn.Scenario], figures) -> int:
     print(timing.strip())
     figs = [path for process in figures for path in process.result()]
     print(f"wrote {tables[0]}, {tables[1]} and {len(figs)} figure files in {out}")
-    return 0 if all(o.verified for o in outcomes) else 1
+    return 0 if all(outcome.verified for outcome in outcomes) else 1
 
 
 def _pair(text: str | None, name: str, count: int = 2) -> tuple[float, ...] | None:
@@ -396,7 +397,7 @@ def _pair(text: str | None, name: str, count: int = 2) -> tuple[float, ...] | No
     return values
 
 
-def _flight_wind(args, s: scn.Scenario) -> ActualWind:
+def _flight_wind(args, scenario: scn.Scenario) -> ActualWind:
     """One flight's wind from its options, each refused by its name."""
     from towcable.flight.actual_wind import ActualWind, check_cosine
 
@@ -404,11 +405,11 @@ def _flight_wind(args, s: scn.Scenario) -> ActualWind:
     if cosine is not None:
         check_cosine(cosine, "--cosine-gust")
     wind = ActualWind(gust=args.gust or 0.0, cosine=cosine, turbulence=args.turbulence or "none", seed=args.seed)
-    wind.check(s)
+    wind.check(scenario)
     return wind
 
 
-def _campaign(args, s: scn.Scenario) -> Campaign:
+def _campaign(args, scenario: scn.Scenario) -> Campaign:
     """The Monte Carlo campaign from its options, each refused by its name, and the cluster's
     options checked: before the cluster starts or the folder is claimed."""
     from towcable.base import cluster
@@ -419,7 +420,7 @@ def _campaign(args, s: scn.Scenario) -> Campaign:
     for field, option in named.items():
         monte_carlo.check_range(field, ranges[field], option)
     campaign = monte_carlo.Campaign(args.monte_carlo, args.turbulence or "moderate", args.seed, **ranges)
-    campaign.check(s, "--gust-range")
+    campaign.check(scenario, "--gust-range")
     if args.workers is not None and not cluster.scheduler_address(args.scheduler):
         cluster.local_workers(args.workers)
     return campaign
@@ -446,7 +447,7 @@ def cmd_fly(args) -> int:
     overrides = {}
     overrides.update(_terrain_overrides(args))
     overrides.update(_settings(args.set))
-    s = scn.load_scenario(args.scenario or "paper", overrides)
+    scenario = scn.load_scenario(args.scenario or "paper", overrides)
     options = GuidanceOptions(replan_every_s=args.replan_every, truth_links=args.truth_links,
                               capture_radius_m=args.capture_radius, open_loop=args.open_loop, noise_m=args.noise_m,
                               noise_mps=args.noise_mps, replan_timing=args.replan_timing,
@@ -461,13 +462,13 @@ def cmd_fly(args) -> int:
         if single:
             raise ValueError(f"{', '.join(single)}: for one flight; a Monte Carlo flies open and closed loop, draws "
                              "its gusts with --gust-range and --gust-x-range and writes OUT/summary.json")
-        campaign = _campaign(args, s)
+        campaign = _campaign(args, scenario)
         print(f"Monte Carlo: {campaign.flights} flights, open and closed loop, {campaign.turbulence} turbulence; "
               f"results in {out}", flush=True)
-        records = monte_carlo.run(s, campaign, options, out, lambda line: print(line, flush=True),
+        records = monte_carlo.run(scenario, campaign, options, out, lambda line: print(line, flush=True),
                                   scheduler=args.scheduler, workers=args.workers)
         summary, files = monte_carlo.report(records, options, out)
-        files += flight_figures.campaign_figures(s, records, options.capture_radius_m, out)
+        files += flight_figures.campaign_figures(scenario, records, options.capture_radius_m, out)
         print(json.dumps(summary, indent=2))
         print(f"wrote {', '.join(str(f) for f in files)}")
         return 0
@@ -476,15 +477,16 @@ def cmd_fly(args) -> int:
     if cluster_flags:
         raise ValueError(f"{', '.join(cluster_flags)}: for a Monte Carlo campaign (--monte-carlo N); one flight "
                          "runs here")
-    wind = _flight_wind(args, s)
+    wind = _flight_wind(args, scenario)
     log = None
     if not args.no_log:
-        log = FlightLog(Path(args.log_dir) / runlog.flight_log_name(s, wind, options.open_loop), s, wind, options)
-    print(f"flying '{s.name}' ({'open loop' if options.open_loop else 'guided'}) on a {options.truth_links}-link "
-          f"elastic truth", flush=True)
+        log = FlightLog(Path(args.log_dir) / runlog.flight_log_name(scenario, wind, options.open_loop), scenario,
+                        wind, options)
+    loop = "open loop" if options.open_loop else "guided"
+    print(f"flying '{scenario.name}' ({loop}) on a {options.truth_links}-link elastic truth", flush=True)
     with FigureProcess() as figures:  # yielding to the flight, whose re-plans may be timed
         try:
-            result = fly(s, wind, options, progress=lambda line: print(line, flush=True), observer=log)
+            result = fly(scenario, wind, options, progress=lambda line: print(line, flush=True), observer=log)
         except BaseException:
             if log:
                 log.close()  # what was written stays readable

@@ -29,10 +29,10 @@ def describe(log: runlog.RunLog) -> str:
 
 
 def _scenario(log: runlog.RunLog) -> Scenario:
-    s = log.scenario
-    if s is None:
+    scenario = log.scenario
+    if scenario is None:
         raise LogError(f"{log.path} has no run identity message: it is not a towcable run log")
-    return s
+    return scenario
 
 
 def figures_folder(path: Path, out_dir: Path | None = None) -> Path:

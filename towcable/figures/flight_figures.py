@@ -96,16 +96,16 @@ def miss_figure(misses: dict[str, np.ndarray], radius_m: float, path: Path) -> P
     return save(fig, path)
 
 
-def paths_figure(s, tips: list[tuple[bool, list, list]], path: Path) -> Path:
+def paths_figure(scenario, tips: list[tuple[bool, list, list]], path: Path) -> Path:
     """The tip's path of every flight, (open_loop, x, h) each: closed loop solid, open loop faint."""
     fig, ax = plt.subplots(figsize=(11, 5))
     for open_loop, x, h in tips:
         style = dict(color="tab:orange", alpha=0.25, lw=0.5) if open_loop else dict(color="tab:blue", alpha=0.4,
                                                                                     lw=0.6)
         ax.plot(x, h, "-", **style)
-    xs = np.linspace(min(min(x) for _, x, _ in tips) - 20, s.pickup[-1].x + 100, 400)
-    ax.fill_between(xs, profile(s.terrain, xs), -5, color="0.8", label="terrain")
-    for i, p in enumerate(s.pickup):
+    xs = np.linspace(min(min(x) for _, x, _ in tips) - 20, scenario.pickup[-1].x + 100, 400)
+    ax.fill_between(xs, profile(scenario.terrain, xs), -5, color="0.8", label="terrain")
+    for i, p in enumerate(scenario.pickup):
         ax.plot([p.x], [p.h], "kx", ms=8, mew=2, label="targets" if i == 0 else None)
     ax.plot([], [], color="tab:blue", label="closed loop")
     ax.plot([], [], color="tab:orange", label="open loop")

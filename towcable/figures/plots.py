@@ -74,9 +74,9 @@ def save(fig, path: Path) -> Path:
     return Path(path)
 
 
-def _named(s) -> str:
+def _named(scenario) -> str:
     """A figure's scenario, in its title: its name, and h_t for a hill (not for a table terrain)."""
-    return f"'{s.name}'" + (f" (h_t = {s.terrain.height:g} m)" if s.terrain.kind == "hill" else "")
+    return f"'{scenario.name}'" + (f" (h_t = {scenario.terrain.height:g} m)" if scenario.terrain.kind == "hill" else "")
 
 
 def control_figure(traj: np.ndarray, plan, s):
@@ -109,17 +109,18 @@ def tension_figure(traj: np.ndarray):
     return fig
 
 
-def shapes_figure(traj: np.ndarray, s):
+def shapes_figure(traj: np.ndarray, scenario):
     """The paper's Fig. 7 for one solve: cable shapes every 2 s over the terrain."""
     from towcable.problem.terrain import profile
 
     xs = np.linspace(min(traj["x_tip"].min(), 0), traj["x_a"].max(), 600)
-    n = s.cable.n_links
+    n = scenario.cable.n_links
     tow = np.column_stack([traj["x_a"], traj["h_a"]])
     masses = np.stack([np.column_stack([traj[f"x[{j}]"], traj[f"h[{j}]"]]) for j in range(1, n + 1)], axis=1)
     fig, ax = plt.subplots(figsize=(10, 5))
-    draw_shapes(ax, traj["time"], tow, masses, 2.0, (xs, profile(s.terrain, xs)), [(p.x, p.h) for p in s.pickup])
-    ax.set_title(f"Cable shapes every 2 s, {_named(s)}")
+    draw_shapes(ax, traj["time"], tow, masses, 2.0, (xs, profile(scenario.terrain, xs)),
+                [(p.x, p.h) for p in scenario.pickup])
+    ax.set_title(f"Cable shapes every 2 s, {_named(scenario)}")
     ax.legend(loc="upper right")
     return fig
 

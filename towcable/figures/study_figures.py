@@ -78,18 +78,18 @@ def _shapes(ax, c, title):
     tow = np.column_stack([tr["x_a"], tr["h_a"]])
     masses = np.stack([np.column_stack([tr[f"x[{j}]"], tr[f"h[{j}]"]]) for j in range(1, c.n + 1)], axis=1)
     xs = np.linspace(tr["x_tip"].min() - 20, tr["x_a"].max(), 400)
-    plots.draw_shapes(ax, tr["time"], tow, masses, SNAPSHOT_S, (xs, profile(c.s.terrain, xs)),
-                      [(p.x, p.h) for p in c.s.pickup])
+    plots.draw_shapes(ax, tr["time"], tow, masses, SNAPSHOT_S, (xs, profile(c.scenario.terrain, xs)),
+                      [(p.x, p.h) for p in c.scenario.pickup])
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_title(title)
 
 
 def _height(c: CaseData) -> float:
-    return c.s.terrain.height
+    return c.scenario.terrain.height
 
 
 def _wind(c: CaseData) -> float:
-    return c.s.wind.pulse_amplitude
+    return c.scenario.wind.pulse_amplitude
 
 
 def fig03_cost_vs_terrain(cases: list[CaseData], out: Path) -> list[Path]:

@@ -62,10 +62,10 @@ class ActualWind:
         if self.cosine is not None:
             check_cosine(self.cosine)
 
-    def check(self, s: Scenario) -> None:
+    def check(self, scenario: Scenario) -> None:
         """Refuses a gust that the scenario's own wind pulse would clash with (the truth FMU
         has one pulse), before anything is flown or written."""
-        if s.wind.pulse_amplitude and self.gust:
+        if scenario.wind.pulse_amplitude and self.gust:
             raise ValueError("gust: the scenario already has a wind pulse (wind.pulse_amplitude); the actual gust "
                              "would replace it")
 
@@ -73,7 +73,7 @@ class ActualWind:
     def calm(self) -> bool:
         return self.gust == 0.0 and self.cosine is None and self.turbulence == "none"
 
-    def field(self, s: Scenario, x0_m: float, x1_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def field(self, scenario: Scenario, x0_m: float, x1_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The 1 - cosine gust and the turbulence on FIELD_POINTS points over [x0, x1]:
         x (m), u along +x and w up (m/s). The turbulence fades in over the TURBULENCE_RAMP_M
         ahead of the tow point's start: the flight starts from the towed equilibrium in
@@ -83,20 +83,21 @@ class ActualWind:
         if self.cosine is not None:
             u += one_minus_cosine(x, *self.cosine)
         if self.turbulence != "none":
-            altitude = self.turbulence_altitude_m or 0.5 * s.aircraft.altitude
+            altitude = self.turbulence_altitude_m or 0.5 * scenario.aircraft.altitude
             dx = (x1_m - x0_m) / (FIELD_POINTS - 1)
             xt, ut, wt = dryden_field(self.turbulence, altitude, x0_m, x1_m - x0_m + dx, dx, self.seed)
-            ramp = np.clip((x - s.aircraft.x0) / TURBULENCE_RAMP_M, 0.0, 1.0)
+            ramp = np.clip((x - scenario.aircraft.x0) / TURBULENCE_RAMP_M, 0.0, 1.0)
             ramp = 0.5 * (1.0 - np.cos(math.pi * ramp))
             u += ramp * np.interp(x, xt, ut)
             w += ramp * np.interp(x, xt, wt)
         return x, u, w
 
     @staticmethod
-    def extent(s: Scenario, duration_s: float) -> tuple[float, float]:
+    def extent(scenario: Scenario, duration_s: float) -> tuple[float, float]:
         """Where the field is laid out for a flight of about duration_s, m: from a cable
         length behind the tow point's start to FIELD_AHEAD_S past the end."""
-        return s.aircraft.x0 - s.cable.length, s.aircraft.x0 + s.aircraft.speed * (duration_s + FIELD_AHEAD_S)
+        aircraft = scenario.aircraft
+        return aircraft.x0 - scenario.cable.length, aircraft.x0 + aircraft.speed * (duration_s + FIELD_AHEAD_S)
 
     def pulse(self, x: np.ndarray) -> np.ndarray:
         """The paper's gust (eq 68) at x, m/s."""
@@ -104,22 +105,22 @@ class ActualWind:
         inside = (x >= x0) & (x <= x1)
         return np.where(inside, self.gust * np.sin(math.pi * (x - x0) / (x1 - x0)), 0.0)
 
-    def profile(self, s: Scenario, duration_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def profile(self, scenario: Scenario, duration_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """All of the actual wind on the field's points: x (m), u along +x, w up (m/s)."""
-        x, u, w = self.field(s, *self.extent(s, duration_s))
+        x, u, w = self.field(scenario, *self.extent(scenario, duration_s))
         return x, u + self.pulse(x), w
 
-    def parameters(self, s: Scenario, duration_s: float) -> dict:
+    def parameters(self, scenario: Scenario, duration_s: float) -> dict:
         """The truth FMU's wind parameters for a flight of about duration_s: the gust as the
         model's pulse, the rest as its frozen field (see extent)."""
-        self.check(s)
+        self.check(scenario)
         values: dict = {"field_n": 0}
         if self.gust:
             values.update({"wind_pulse_A": self.gust, "wind_pulse_x0": self.gust_x[0],
                            "wind_pulse_x1": self.gust_x[1]})
         if self.cosine is None and self.turbulence == "none":
             return values
-        x, u, w = self.field(s, *self.extent(s, duration_s))
+        x, u, w = self.field(scenario, *self.extent(scenario, duration_s))
         values["field_n"] = FIELD_POINTS
         for i in range(FIELD_POINTS):
             values.update({f"field_x[{i + 1}]": x[i], f"field_u[{i + 1}]": u[i], f"field_w[{i + 1}]": w[i]})

@@ -32,24 +32,26 @@ class FlightLog:
     """Writes one flight's log at `path`; scene False leaves the 3-D scene out (smaller
     logs, e.g. for Monte Carlo flights)."""
 
-    def __init__(self, path: str | Path, s: Scenario, wind: ActualWind, options: GuidanceOptions,
+    def __init__(self, path: str | Path, scenario: Scenario, wind: ActualWind, options: GuidanceOptions,
                  scene: bool = True):
-        duration_s = field_duration_s(s)
-        self.s, self.scene, self.tip_path = s, scene, ()
+        duration_s = field_duration_s(scenario)
+        self.scene, self.tip_path = scene, ()
         self.writer = runlog.RunLogWriter(path)
         self.path = self.writer.path
         links = options.truth_links
-        ident = record.identity(s.to_dict(), s.to_dict(), build_elastic_fmu(links), build_key(s.cable.n_links))
+        ident = record.identity(scenario.to_dict(), scenario.to_dict(), build_elastic_fmu(links),
+                                build_key(scenario.cable.n_links))
         ident.update({"kind": "flight", "wind": wind.to_dict(), "options": options.to_dict()})
         self.writer.write("/run/identity", ident, flush=True)
-        x, u, w = wind.profile(s, duration_s)
+        x, u, w = wind.profile(scenario, duration_s)
         self.writer.write("/flight/wind", {"wind": wind.to_dict(), "x": x.tolist(), "u": u.tolist(),
                                            "w": w.tolist()}, flush=True)
         self.links, self.state_names = links, truth_state_names(links)
         if scene:
-            xs = np.linspace(s.aircraft.x0 - s.cable.length, s.aircraft.x0 + s.aircraft.speed * duration_s, 120)
-            ground = list(zip(xs.tolist(), profile(s.terrain, xs).tolist()))
-            self.writer.write("/scene/static", record.static_scene(0.0, ground, s), 0.0, flush=True)
+            xs = np.linspace(scenario.aircraft.x0 - scenario.cable.length,
+                             scenario.aircraft.x0 + scenario.aircraft.speed * duration_s, 120)
+            ground = list(zip(xs.tolist(), profile(scenario.terrain, xs).tolist()))
+            self.writer.write("/scene/static", record.static_scene(0.0, ground, scenario), 0.0, flush=True)
 
     def first_plan(self, plan: Plan, tip_path: tuple) -> None:
         self.tip_path = tip_path

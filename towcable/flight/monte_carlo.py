@@ -66,10 +66,10 @@ class Campaign:
         for name in RANGE_BOUNDS:
             check_range(name, getattr(self, name))
 
-    def check(self, s: Scenario, name: str = "gust_range") -> None:
+    def check(self, scenario: Scenario, name: str = "gust_range") -> None:
         """Refuses, by `name`, drawn gusts that the scenario's own wind pulse would clash with
         (the truth FMU has one pulse), before anything is flown or written."""
-        if s.wind.pulse_amplitude and self.gust_range and any(self.gust_range):
+        if scenario.wind.pulse_amplitude and self.gust_range and any(self.gust_range):
             raise ValueError(f"{name}: the scenario already has a wind pulse (wind.pulse_amplitude); the drawn "
                              "gusts would replace it")
 
@@ -105,15 +105,15 @@ def _claim(out: Path, settings: dict) -> None:
     _write_atomically(path, settings)
 
 
-def run(s: Scenario, campaign: Campaign, options: GuidanceOptions, out: Path,
+def run(scenario: Scenario, campaign: Campaign, options: GuidanceOptions, out: Path,
         progress: Callable[[str], None] = print, scheduler: str | None = None,
         workers: int | None = None) -> list[dict]:
     """Flies every flight not already on file, on the cluster (see towcable.base.cluster);
     returns the records of all, in flight order. A folder that holds another campaign's
     flights is refused, as are gusts the scenario's wind pulse would clash with, before the
     folder is claimed."""
-    campaign.check(s)
-    _claim(out, {"scenario": s.to_dict(), "campaign": asdict(campaign), "options": options.to_dict()})
+    campaign.check(scenario)
+    _claim(out, {"scenario": scenario.to_dict(), "campaign": asdict(campaign), "options": options.to_dict()})
     records, todo = {}, []
     for k in range(campaign.flights):
         for loop in LOOPS:
@@ -124,17 +124,17 @@ def run(s: Scenario, campaign: Campaign, options: GuidanceOptions, out: Path,
                 todo.append((k, loop))
     if todo:
         with cluster.client(scheduler, workers) as c:
-            cluster.ship(c, [build_fmu(s.cable.n_links), build_elastic_fmu(options.truth_links),
+            cluster.ship(c, [build_fmu(scenario.cable.n_links), build_elastic_fmu(options.truth_links),
                              *cluster.native_libraries()])
-            tasks = [c.submit(_fly, s, campaign.wind(k), options, k, loop, key=f"flight-{k}-{loop}", pure=False)
+            tasks = [c.submit(_fly, scenario, campaign.wind(k), options, k, loop, key=f"flight-{k}-{loop}", pure=False)
                      for k, loop in todo]
             _collect(tasks, records, out, campaign.flights * len(LOOPS), progress)
     return [records[k, loop] for k in range(campaign.flights) for loop in LOOPS]
 
 
-def _fly(s: Scenario, wind: ActualWind, options: GuidanceOptions, k: int, loop: str) -> dict:
+def _fly(scenario: Scenario, wind: ActualWind, options: GuidanceOptions, k: int, loop: str) -> dict:
     """One flight's task: its record."""
-    result = fly(s, wind, replace(options, open_loop=loop == "open"))
+    result = fly(scenario, wind, replace(options, open_loop=loop == "open"))
     tip = result.trajectory
     return {"flight": k, "seed": wind.seed, "loop": loop, "wind": wind.to_dict(), "summary": result.summary.to_dict(),
             "tip": {"x": tip["x_tip"][::TIP_EVERY], "h": tip["h_tip"][::TIP_EVERY]}}

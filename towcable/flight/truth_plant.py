@@ -39,13 +39,13 @@ class TargetPass:
     captured: bool
 
 
-def truth_parameters(s: Scenario, links: int) -> dict:
+def truth_parameters(scenario: Scenario, links: int) -> dict:
     """The elastic FMU's parameters for the scenario's cable in `links` links: link 1 reeled
     as the planner's, the rest of the cable in links - 1 equal links."""
     if links < 2:
         raise ValueError(f"truth_links = {links}: allowed range is [2, 30]")
-    rest = (s.cable.n_links - 1) * s.cable.link_length
-    return {**s.elastic_parameters(), "l": rest / (links - 1)}
+    rest = (scenario.cable.n_links - 1) * scenario.cable.link_length
+    return {**scenario.elastic_parameters(), "l": rest / (links - 1)}
 
 
 class _Input:
@@ -59,14 +59,15 @@ class _Input:
 class TruthPlant:
     """The elastic line flown from its towed equilibrium at t = 0 under u_reel = control(t)."""
 
-    def __init__(self, s: Scenario, wind: ActualWind, links: int = 20, duration_s: float = 60.0,
+    def __init__(self, scenario: Scenario, wind: ActualWind, links: int = 20, duration_s: float = 60.0,
                  capture_radius: float = 1.5, rtol: float = RTOL):
-        self.s, self.links, self.capture_radius = s, links, capture_radius
-        params = {**truth_parameters(s, links), **wind.parameters(s, duration_s)}
-        start = {"x_a": s.aircraft.x0, "h_a": s.aircraft.altitude, "vx_a": s.aircraft.speed, "vh_a": 0.0,
-                 "l1": s.cable.l1_initial, "l1_dot": 0.0}
+        self.scenario, self.links, self.capture_radius = scenario, links, capture_radius
+        params = {**truth_parameters(scenario, links), **wind.parameters(scenario, duration_s)}
+        start = {"x_a": scenario.aircraft.x0, "h_a": scenario.aircraft.altitude, "vx_a": scenario.aircraft.speed,
+                 "vh_a": 0.0,
+                 "l1": scenario.cable.l1_initial, "l1_dot": 0.0}
         self.fmu = ElasticFMU(build_elastic_fmu(links), params, start)
-        self._ground = terrain_function(s.terrain)
+        self._ground = terrain_function(scenario.terrain)
         self._component = self.fmu.component
         self._fmi2 = {name: self.fmu.c_function(name) for name in CVODE_CALLS}  # called directly: CVode's hot path
         self._vr_tip = (c_uint * 4)(*self.fmu.value_references(list(TIP)))
@@ -75,7 +76,7 @@ class TruthPlant:
         self._u = (c_double * 1)()
         self.control: Callable[[float], float] = lambda t: 0.0
         self.t = 0.0
-        self.mass = s.body.mass
+        self.mass = scenario.body.mass
         self.target = 0  # the next target
         self.captures: list[TargetPass] = []
         self.ground_strike_s: float | None = None
@@ -110,9 +111,9 @@ class TruthPlant:
         self.fmu.check("fmi2GetReal", self._fmi2["fmi2GetReal"](self._component, self._vr_tip, 4, self._tip))
         x, h, vx, vh = self._tip
         z = np.ctypeslib.as_array(z, (nz,))
-        if self.target < len(self.s.pickup):
-            pk = self.s.pickup[self.target]
-            z[0] = (x - pk.x) * vx + (h - pk.h) * vh
+        if self.target < len(self.scenario.pickup):
+            pickup = self.scenario.pickup[self.target]
+            z[0] = (x - pickup.x) * vx + (h - pickup.h) * vh
         else:
             z[0] = 1.0
         z[1] = h - float(self._ground(x)[0])
@@ -154,26 +155,26 @@ class TruthPlant:
     def _event(self, roots: np.ndarray) -> TargetPass | None:
         x, h, _, _ = self.outputs(list(TIP))
         passed = None
-        if roots[0] > 0 and self.target < len(self.s.pickup):
-            pk = self.s.pickup[self.target]
-            miss = math.hypot(x - pk.x, h - pk.h)
+        if roots[0] > 0 and self.target < len(self.scenario.pickup):
+            pickup = self.scenario.pickup[self.target]
+            miss = math.hypot(x - pickup.x, h - pickup.h)
             passed = TargetPass(self.target, self.t, miss, miss <= self.capture_radius)
             self.captures.append(passed)
             if passed.captured:
-                self._capture(pk)
+                self._capture(pickup)
             self.target += 1
         if roots[1] < 0 and self.ground_strike_s is None:
             self.ground_strike_s = self.t
         self._solver.reset(self.t)
         return passed
 
-    def _capture(self, pk) -> None:
+    def _capture(self, pickup) -> None:
         """The payload joins the tip: its mass at once; with an impulsive capture the tip
         mass's velocity drops so that its momentum is conserved."""
-        if pk.capture == "impulsive":
-            x = momentum_capture(self.fmu, self.x, pk.payload_mass)
+        if pickup.capture == "impulsive":
+            x = momentum_capture(self.fmu, self.x, pickup.payload_mass)
             self._set_x(x.ctypes.data_as(POINTER(c_double)), self.fmu.nx)
-        self.mass += pk.payload_mass
+        self.mass += pickup.payload_mass
         self.fmu.set_tunable({"m_end": self.mass})
 
     def close(self) -> None:

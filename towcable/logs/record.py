@@ -70,23 +70,24 @@ TARGET_COLOR = (0.9, 0.1, 0.1, 1.0)
 CABLE_COLOR = (0.1, 0.3, 0.9, 1.0)
 
 
-def static_scene(t: float, ground: list, s: Scenario) -> dict:
+def static_scene(t: float, ground: list, scenario: Scenario) -> dict:
     """The SceneUpdate of what does not move, the terrain line and the targets: written once,
     on a topic of its own, which Foxglove keeps shown (it shows each topic's last message)."""
-    targets = [sphere(p.x, p.h, 8.0, TARGET_COLOR) for p in s.pickup]
+    targets = [sphere(p.x, p.h, 8.0, TARGET_COLOR) for p in scenario.pickup]
     return {"deletions": [], "entities": [entity(t, "terrain", lines=[line(ground, TERRAIN_COLOR, 2.0)]),
                                           entity(t, "targets", spheres=targets)]}
 
 
-def trajectory_scene(traj: np.ndarray, s: Scenario) -> dict:
+def trajectory_scene(traj: np.ndarray, scenario: Scenario) -> dict:
     """The static scene of a trajectory, stamped at its start: the terrain 50 m either side."""
     xs = np.linspace(min(traj["x_tip"].min(), traj["x_a"].min()) - 50, traj["x_a"].max() + 50, 80)
-    return static_scene(float(traj["time"][0]), list(zip(xs.tolist(), profile(s.terrain, xs).tolist())), s)
+    return static_scene(float(traj["time"][0]), list(zip(xs.tolist(), profile(scenario.terrain, xs).tolist())),
+                        scenario)
 
 
-def samples(traj: np.ndarray, plan: Plan, s: Scenario):
+def samples(traj: np.ndarray, plan: Plan, scenario: Scenario):
     """Trajectory and cable-scene messages at TRAJECTORY_RATE_HZ: (t, trajectory message, SceneUpdate)."""
-    n = s.cable.n_links
+    n = scenario.cable.n_links
     state_names = VariableTable(n).state_names
     t_all = traj["time"]
     times = np.arange(t_all[0], t_all[-1] + 1e-9, 1.0 / TRAJECTORY_RATE_HZ)
@@ -95,7 +96,7 @@ def samples(traj: np.ndarray, plan: Plan, s: Scenario):
     t = rows["time"]
     columns = {name: rows[name].tolist() for name in named}
     phase, u = plan.phase_index(t).tolist(), np.asarray(plan.control(t), dtype=float).tolist()
-    clearance = (rows["h_tip"] - profile(s.terrain, rows["x_tip"])).tolist()
+    clearance = (rows["h_tip"] - profile(scenario.terrain, rows["x_tip"])).tolist()
     xm = np.column_stack([rows[f"x[{j}]"] for j in range(1, n + 1)]).tolist()
     hm = np.column_stack([rows[f"h[{j}]"] for j in range(1, n + 1)]).tolist()
     state = np.column_stack([rows[name] for name in state_names]).tolist()

@@ -46,12 +46,12 @@ class ElasticRun:
         return cls(**{**d, "slack_links": tuple(d["slack_links"]), "miss_m": tuple(d["miss_m"])})
 
 
-def _start(s: Scenario, plan: Plan) -> dict:
+def _start(scenario: Scenario, plan: Plan) -> dict:
     """The elastic line's start values: the plan's initial tow point, reel and masses (the
     rigid positions, the first guess of the elastic equilibrium)."""
     x0 = plan.phases[0].x[0]
-    n = s.cable.n_links
-    with CableFMU(build_fmu(n), s.fmu_parameters(), equilibrium=False) as rigid:
+    n = scenario.cable.n_links
+    with CableFMU(build_fmu(n), scenario.fmu_parameters(), equilibrium=False) as rigid:
         masses = rigid.outputs_at(x0, np.zeros(rigid.nu), [f"{c}[{j}]" for c in "xh" for j in range(1, n + 1)])
         start = {name: float(x0[rigid.state_names.index(name)]) for name in ("x_a", "h_a", "vx_a", "vh_a", "l1",
                                                                                "l1_dot")}
@@ -71,15 +71,15 @@ def momentum_capture(fmu: ElasticFMU, x: np.ndarray, payload_mass: float) -> np.
     return after
 
 
-def _fly(fmu: ElasticFMU, s: Scenario, plan: Plan) -> tuple[np.ndarray, np.ndarray, list[float]]:
+def _fly(fmu: ElasticFMU, scenario: Scenario, plan: Plan) -> tuple[np.ndarray, np.ndarray, list[float]]:
     """Times, link tensions and stretches at every sample, and the miss at each event."""
     n = fmu.n
     names = [f"tension_link[{j}]" for j in range(1, n + 1)] + [f"stretch[{j}]" for j in range(1, n + 1)]
-    x, mass = fmu.x0.copy(), s.body.mass
+    x, mass = fmu.x0.copy(), scenario.body.mass
     times, values, misses = [], [], []
     u = np.zeros(fmu.nu)
     reel = fmu.input_names.index("u_reel")
-    for ph, pk in zip(plan.phases, s.pickup):
+    for ph, pickup in zip(plan.phases, scenario.pickup):
         fmu.set_tunable({"m_end": mass})
         t = np.append(np.arange(ph.t[0], ph.t[-1], SAMPLE_S), ph.t[-1])
         states, _ = integrate(fmu, x, t, ControlTable(("u_reel",), ph.t, ph.u, plan.control_kind == "constant"),
@@ -90,24 +90,25 @@ def _fly(fmu: ElasticFMU, s: Scenario, plan: Plan) -> tuple[np.ndarray, np.ndarr
             values.append(fmu.outputs_at(states[k], u, names))
         times.append(t)
         tip = fmu.outputs_at(states[-1], u, ["x_tip", "h_tip"])
-        misses.append(float(np.hypot(tip[0] - pk.x, tip[1] - pk.h)))
-        x = momentum_capture(fmu, states[-1], pk.payload_mass)
-        mass += pk.payload_mass
+        misses.append(float(np.hypot(tip[0] - pickup.x, tip[1] - pickup.h)))
+        x = momentum_capture(fmu, states[-1], pickup.payload_mass)
+        mass += pickup.payload_mass
     return np.concatenate(times), np.array(values), misses
 
 
-def resimulate_elastic(s: Scenario, plan: Plan) -> ElasticRun:
+def resimulate_elastic(scenario: Scenario, plan: Plan) -> ElasticRun:
     """Re-runs the plan on the elastic line of the scenario's cable.EA and damping_ratio; a
     failed simulation is reported, not raised (a plan of another problem is refused)."""
-    check_plan_fits(s, plan)
-    n = s.cable.n_links
+    check_plan_fits(scenario, plan)
+    n = scenario.cable.n_links
     try:
-        with ElasticFMU(build_elastic_fmu(n), s.elastic_parameters(), _start(s, plan)) as fmu:
-            t, y, misses = _fly(fmu, s, plan)
+        with ElasticFMU(build_elastic_fmu(n), scenario.elastic_parameters(), _start(scenario, plan)) as fmu:
+            t, y, misses = _fly(fmu, scenario, plan)
     except FMUError as e:
-        return ElasticRun(s.cable.EA, s.cable.damping_ratio, error=str(e))
+        return ElasticRun(scenario.cable.EA, scenario.cable.damping_ratio, error=str(e))
     tension, stretch = y[:, :n], y[:, n:]
     k, link = np.unravel_index(np.argmax(tension), tension.shape)
     slack = tuple(int(j) + 1 for j in np.flatnonzero(np.any(stretch < 0.0, axis=0)))
-    return ElasticRun(s.cable.EA, s.cable.damping_ratio, float(tension[k, link]), float(t[k]), int(link) + 1, slack,
+    return ElasticRun(scenario.cable.EA, scenario.cable.damping_ratio, float(tension[k, link]), float(t[k]),
+                      int(link) + 1, slack,
                       tuple(misses))

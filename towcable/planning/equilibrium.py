@@ -43,9 +43,9 @@ def towed_equilibrium(fmu: CableFMU) -> Equilibrium:
                        tip_offset=(float(tip[0] - x[0]), float(tip[1] - x[1])), residual=residual)
 
 
-def scenario_equilibrium(s: Scenario) -> Equilibrium:
+def scenario_equilibrium(scenario: Scenario) -> Equilibrium:
     """The towed equilibrium of a scenario's rigid-link cable at its start."""
     from towcable.fmu_build import build_fmu
 
-    with CableFMU(build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start()) as fmu:
+    with CableFMU(build_fmu(scenario.cable.n_links), scenario.fmu_parameters(), scenario.fmu_start()) as fmu:
         return towed_equilibrium(fmu)

@@ -68,14 +68,14 @@ def _status(res) -> RunStatus:
     return RunStatus.INTERRUPTED if res.interrupted else RunStatus.FAILED
 
 
-def summary(s: Scenario, planned: _Planned, elastic: ElasticRun | None = None) -> RunSummary:
+def summary(scenario: Scenario, planned: _Planned, elastic: ElasticRun | None = None) -> RunSummary:
     """The run's summary: how IPOPT ended, the plan's figures and every verdict's."""
     out, mesh, check = planned.out, planned.mesh, planned.check
     res = out.ipopt
     status = RunStatus.INTERRUPTED if mesh and mesh.interrupted else _status(res)
-    failed = (*check.failures, *elastic_failures(s, elastic))
+    failed = (*check.failures, *elastic_failures(scenario, elastic))
     return RunSummary(
-        scenario=s.name, status=status, ipopt_status=int(res.status), ipopt_message=res.status_message,
+        scenario=scenario.name, status=status, ipopt_status=int(res.status), ipopt_message=res.status_message,
         verified=bool(res.converged and status is not RunStatus.INTERRUPTED and not failed), failures=failed,
         J=float(out.J), event_times=tuple(out.plan.event_times),
         iterations=sum(st.iterations for st in planned.stages), stages=planned.stages, hessian=out.hessian,
@@ -88,17 +88,17 @@ def summary(s: Scenario, planned: _Planned, elastic: ElasticRun | None = None) -
         captures=tuple(check.captures), elastic=elastic)
 
 
-def elastic_failures(s: Scenario, elastic: ElasticRun | None) -> list[str]:
+def elastic_failures(scenario: Scenario, elastic: ElasticRun | None) -> list[str]:
     """What the elastic line's re-simulation of the plan fails: it could not be run, or a
     link's snatch reaches the line's breaking load."""
     if elastic is None:
         return []
     if elastic.error:
         return [f"the elastic line could not be run: {elastic.error}"]
-    if elastic.peak_tension_N >= s.cable.breaking_load_N:
+    if elastic.peak_tension_N >= scenario.cable.breaking_load_N:
         return [f"cable.breaking_load: on the elastic line link {elastic.peak_link} carries "
                 f"{elastic.peak_tension_N:.0f} N at t = {elastic.peak_time_s:.2f} s, at or above "
-                f"{s.cable.breaking_load_N:.0f} N"]
+                f"{scenario.cable.breaking_load_N:.0f} N"]
     return []
 
 
@@ -209,8 +209,8 @@ class _Verifier:
     re-simulated and handed over before its estimate is solved, so that its figures can be
     drawn meanwhile; it is the answer unless the estimate refines the mesh."""
 
-    def __init__(self, s: Scenario, verify: bool, on_resimulated: Callable[[Plan, np.ndarray], None] | None):
-        self.s, self.verify, self.on_resimulated = s, verify, on_resimulated
+    def __init__(self, scenario: Scenario, verify: bool, on_resimulated: Callable[[Plan, np.ndarray], None] | None):
+        self.scenario, self.verify, self.on_resimulated = scenario, verify, on_resimulated
         self.seconds = 0.0  # spent re-simulating
         self._last: tuple[Plan, Verification] | None = None
         self._handed: Plan | None = None
@@ -218,10 +218,10 @@ class _Verifier:
     def check(self, out: OCPResult) -> Verification:
         """The re-simulation of out's plan (none if not verifying or J is not finite)."""
         if not (self.verify and math.isfinite(out.J)):
-            return Verification.not_run(len(self.s.pickup))
+            return Verification.not_run(len(self.scenario.pickup))
         if self._last is None or self._last[0] is not out.plan:
             t0 = time.perf_counter()
-            self._last = (out.plan, resimulate(self.s, out.plan))
+            self._last = (out.plan, resimulate(self.scenario, out.plan))
             self.seconds += time.perf_counter() - t0
         return self._last[1]
 
@@ -230,7 +230,7 @@ class _Verifier:
         constraints between points (otherwise it is planned again and the later plan handed
         over)."""
         check = self.check(out)
-        if not broken_between_points(self.s, check):
+        if not broken_between_points(self.scenario, check):
             self.hand(out.plan, check)
 
     def hand(self, plan: Plan, check: Verification) -> None:
@@ -245,15 +245,15 @@ class _Verifier:
         return self.candidate if self.on_resimulated and self.verify else None
 
 
-def _plan(s: Scenario, fmu_path: Path, disc, start: Plan | None, progress, on_mesh_pass, on_converged,
+def _plan(scenario: Scenario, fmu_path: Path, disc, start: Plan | None, progress, on_mesh_pass, on_converged,
           stage: str) -> tuple[OCPResult, MeshResult | None, tuple[SolveStage, ...]]:
     """The optimal plan on this discretisation (refined to the mesh tolerance unless 0), and
     every IPOPT run it took."""
-    with CableFMU(fmu_path, s.fmu_parameters(), s.fmu_start()) as fmu:
-        ocp = pickup_ocp(s, fmu)
-        options = ipopt_options(s)
-        if s.solver.mesh_tolerance > 0.0:
-            mesh = refine(ocp, disc, options, mesh_options(s), start=start, on_pass=on_mesh_pass,
+    with CableFMU(fmu_path, scenario.fmu_parameters(), scenario.fmu_start()) as fmu:
+        ocp = pickup_ocp(scenario, fmu)
+        options = ipopt_options(scenario)
+        if scenario.solver.mesh_tolerance > 0.0:
+            mesh = refine(ocp, disc, options, mesh_options(scenario), start=start, on_pass=on_mesh_pass,
                           on_iteration=progress, on_converged=on_converged, stage=stage)
             return mesh.result, mesh, mesh.stages
         out = solve_ocp(ocp, disc, options, start=start, on_iteration=progress, stage=stage or "solve")
@@ -273,32 +273,34 @@ class _Planned:
     stages: tuple[SolveStage, ...]
 
 
-def _plan_and_verify(s: Scenario, fmu_path: Path, start: Plan | None, progress, on_mesh_pass, verifier: _Verifier):
+def _plan_and_verify(scenario: Scenario, fmu_path: Path, start: Plan | None, progress, on_mesh_pass,
+                     verifier: _Verifier):
     """Plans and re-simulates; a converged plan whose re-simulation breaks the clearance or
     the tension margin between the path constraints' points is planned again with twice the
     RK4 steps per interval (so twice the points), up to PATH_RESOLVES times."""
     solve_s, resolves, stages = 0.0, 0, ()
-    disc = discretisation(s)
+    disc = discretisation(scenario)
     while True:
         t0, verified_s = time.perf_counter(), verifier.seconds
         stage = f"re-plan {resolves} for the path constraints (RK4 steps doubled)" if resolves else ""
-        out, mesh, more = _plan(s, fmu_path, disc, start, progress, on_mesh_pass, verifier.early, stage)
+        out, mesh, more = _plan(scenario, fmu_path, disc, start, progress, on_mesh_pass, verifier.early, stage)
         solve_s += time.perf_counter() - t0 - (verifier.seconds - verified_s)
         stages += more
         check = verifier.check(out)
-        if not (out.ipopt.converged and broken_between_points(s, check)) or resolves == PATH_RESOLVES:
+        if not (out.ipopt.converged and broken_between_points(scenario, check)) or resolves == PATH_RESOLVES:
             return _Planned(out, mesh, check, solve_s, resolves, stages)
         disc = dataclasses.replace(disc, steps_per_interval=2 * out.steps_per_interval)
         start = out.plan
         resolves += 1
 
 
-def _log_results(log: runlog.RunLogWriter, s: Scenario, plan: Plan, result_summary: RunSummary,
+def _log_results(log: runlog.RunLogWriter, scenario: Scenario, plan: Plan, result_summary: RunSummary,
                  check: Verification) -> None:
     log.write("/solution", plan.to_dict())
     log.write("/summary", result_summary.to_dict(), flush=True)
     if check.trajectory is not None:
-        log.write("/scene/static", record.trajectory_scene(check.trajectory, s), float(check.trajectory["time"][0]))
-        for t, msg, scene in record.samples(check.trajectory, plan, s):
+        log.write("/scene/static", record.trajectory_scene(check.trajectory, scenario),
+                  float(check.trajectory["time"][0]))
+        for t, msg, scene in record.samples(check.trajectory, plan, scenario):
             log.write("/trajectory", msg, t)
             log.write("/scene", scene, t)

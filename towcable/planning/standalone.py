@@ -24,13 +24,13 @@ TIP_COLUMNS = ("time", "x_tip", "h_tip")  # what tip_gap compares
 AFTER_END_S = 0.1  # flown past the plan's end (its control held) so the last target's closest approach is passed
 
 
-def target_parameters(s: Scenario, capture_radius: float = CAPTURE_RADIUS_M) -> dict:
+def target_parameters(scenario: Scenario, capture_radius: float = CAPTURE_RADIUS_M) -> dict:
     """The FMU parameters that make it capture the scenario's pickups itself, in order."""
     most = len(VariableTable(1).array("target_x"))
-    if len(s.pickup) > most:
-        raise ScenarioError(f"pickup: {len(s.pickup)} pickups, but the FMU captures at most {most} itself")
-    values: dict = {"target_n": len(s.pickup), "capture_radius": capture_radius}
-    for i, p in enumerate(s.pickup, start=1):
+    if len(scenario.pickup) > most:
+        raise ScenarioError(f"pickup: {len(scenario.pickup)} pickups, but the FMU captures at most {most} itself")
+    values: dict = {"target_n": len(scenario.pickup), "capture_radius": capture_radius}
+    for i, p in enumerate(scenario.pickup, start=1):
         values.update({f"target_x[{i}]": p.x, f"target_h[{i}]": p.h, f"target_m[{i}]": p.payload_mass,
                        f"target_impulsive[{i}]": p.capture == "impulsive"})
     return values
@@ -77,7 +77,7 @@ class StandaloneFlight:
 INTERFACES = ("ModelExchange", "CoSimulation")
 
 
-def fly_standalone(s: Scenario, plan: Plan, fmu_path=None, rtol: float = 1e-10,
+def fly_standalone(scenario: Scenario, plan: Plan, fmu_path=None, rtol: float = 1e-10,
                    output_interval: float = 0.02, interface: str = "ModelExchange",
                    input_derivatives: bool = True) -> StandaloneFlight:
     """Flies the plan's reel table from its initial state on the FMU alone: through
@@ -90,21 +90,22 @@ def fly_standalone(s: Scenario, plan: Plan, fmu_path=None, rtol: float = 1e-10,
         raise ValueError(f"output_interval = {float(output_interval)!r}: must be a positive number of seconds")
     t, u = reel_table(plan)
     x0 = plan.phases[0].x[0]
-    check_plan_fits(s, plan)
-    table = VariableTable(s.cable.n_links)
-    start = {**s.fmu_parameters(), **target_parameters(s), "start_at_equilibrium": False,
+    check_plan_fits(scenario, plan)
+    table = VariableTable(scenario.cable.n_links)
+    start = {**scenario.fmu_parameters(), **target_parameters(scenario), "start_at_equilibrium": False,
              **dict(zip(table.state_names, map(float, x0)))}
-    fmu, stop, extra = fmu_path or build_fmu(s.cable.n_links), float(t[-1]) + AFTER_END_S, ("captured", "m_captured")
+    fmu, stop, extra = fmu_path or build_fmu(scenario.cable.n_links), float(t[-1]) + AFTER_END_S, ("captured",
+                                                                                                   "m_captured")
     if interface == "CoSimulation":
-        result = co_simulate(fmu, s.cable.n_links, start, t, u, stop, step_s=output_interval,
+        result = co_simulate(fmu, scenario.cable.n_links, start, t, u, stop, step_s=output_interval,
                              input_derivatives=input_derivatives, rtol=rtol, extra_outputs=extra)
     else:
-        result = simulate(fmu, s.cable.n_links, start, t, u, stop, output_interval=output_interval, rtol=rtol,
+        result = simulate(fmu, scenario.cable.n_links, start, t, u, stop, output_interval=output_interval, rtol=rtol,
                           extra_outputs=extra)
     captured = result["captured"]
     times = tuple(float(result["time"][np.argmax(captured > k)]) if np.any(captured > k) else None
-                  for k in range(len(s.pickup)))
-    closest = tuple(float(np.min(np.hypot(result["x_tip"] - p.x, result["h_tip"] - p.h))) for p in s.pickup)
+                  for k in range(len(scenario.pickup)))
+    closest = tuple(float(np.min(np.hypot(result["x_tip"] - p.x, result["h_tip"] - p.h))) for p in scenario.pickup)
     return StandaloneFlight(result, times, closest)
 
 

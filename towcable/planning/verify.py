@@ -65,11 +65,11 @@ def _samples(fmu: CableFMU, t: np.ndarray, x: np.ndarray, plan: Plan, phase: int
     return out
 
 
-def _phases(fmu: CableFMU, s: Scenario, plan: Plan) -> tuple[list[np.ndarray], list[Capture]]:
+def _phases(fmu: CableFMU, scenario: Scenario, plan: Plan) -> tuple[list[np.ndarray], list[Capture]]:
     """The samples of every phase and the capture at its end (which sets the next phase's start)."""
     x = plan.phases[0].x[0].copy()
-    mass, pieces, captures = s.body.mass, [], []
-    for p, (ph, pk) in enumerate(zip(plan.phases, s.pickup)):
+    mass, pieces, captures = scenario.body.mass, [], []
+    for p, (ph, pk) in enumerate(zip(plan.phases, scenario.pickup)):
         fmu.set_tunable({"m_end": mass})
         t = np.append(np.arange(ph.t[0], ph.t[-1], SAMPLE_S), ph.t[-1])
         table = ControlTable(("u_reel",), ph.t, ph.u, plan.control_kind == "constant")
@@ -81,23 +81,24 @@ def _phases(fmu: CableFMU, s: Scenario, plan: Plan) -> tuple[list[np.ndarray], l
     return pieces, captures
 
 
-def limits_broken(s: Scenario, traj: np.ndarray, captures: list[Capture]) -> list[str]:
+def limits_broken(scenario: Scenario, traj: np.ndarray, captures: list[Capture]) -> list[str]:
     """What the re-simulated plan breaks of the scenario's limits on the link tensions, the
     line's breaking load and the captures, by more than LIMIT_SLACK (relative), each said
     with its figures: the constraints hold only at the points where the plan enforced them."""
     tensions = link_tensions(traj)
     broken = []
     low = np.unravel_index(np.argmin(tensions), tensions.shape)
-    if below_tension_margin(s, float(tensions[low])):
+    if below_tension_margin(scenario, float(tensions[low])):
         broken.append(f"solver.tension_min: link {low[1] + 1} carries {tensions[low]:.1f} N at "
-                      f"t = {traj['time'][low[0]]:.2f} s, below {s.solver.tension_min:g} N"
+                      f"t = {traj['time'][low[0]]:.2f} s, below {scenario.solver.tension_min:g} N"
                       + (" (it pushes: a cable cannot)" if tensions[low] < 0.0 else ""))
     high = np.unravel_index(np.argmax(tensions), tensions.shape)
-    for key, limit in (("solver.tension_max", s.solver.tension_max), ("cable.breaking_load", s.cable.breaking_load_N)):
+    for key, limit in (("solver.tension_max", scenario.solver.tension_max), ("cable.breaking_load",
+                                                                             scenario.cable.breaking_load_N)):
         if tensions[high] > limit * (1 + LIMIT_SLACK):
             broken.append(f"{key}: link {high[1] + 1} carries {tensions[high]:.0f} N at "
                           f"t = {traj['time'][high[0]]:.2f} s, above {limit:.0f} N")
-    for i, (pk, c) in enumerate(zip(s.pickup, captures)):
+    for i, (pk, c) in enumerate(zip(scenario.pickup, captures)):
         if c.tip_ground_speed_mps > pk.max_capture_speed * (1 + LIMIT_SLACK):
             broken.append(f"pickup.{i}.max_capture_speed: the tip meets target {i} at {c.tip_ground_speed_mps:.2f} "
                           f"m/s, above {pk.max_capture_speed:g} m/s")
@@ -113,50 +114,52 @@ def link_tensions(traj: np.ndarray) -> np.ndarray:
     return np.column_stack([traj[name] for name in names])
 
 
-def below_clearance(s: Scenario, min_clearance_m: float) -> bool:
+def below_clearance(scenario: Scenario, min_clearance_m: float) -> bool:
     """Whether a re-simulated tip this close to the terrain is below the clearance (by more
     than the slack); NaN, of a re-simulation not run, is not."""
-    return min_clearance_m < s.terrain.clearance - CLEARANCE_SLACK_M
+    return min_clearance_m < scenario.terrain.clearance - CLEARANCE_SLACK_M
 
 
-def below_tension_margin(s: Scenario, min_tension_N: float) -> bool:
+def below_tension_margin(scenario: Scenario, min_tension_N: float) -> bool:
     """Whether a re-simulated plan's lowest link tension is below solver.tension_min (by more
     than the slack); NaN, of a re-simulation not run, is not."""
-    return min_tension_N < s.solver.tension_min - LIMIT_SLACK * max(abs(s.solver.tension_min), 1.0)
+    return min_tension_N < scenario.solver.tension_min - LIMIT_SLACK * max(abs(scenario.solver.tension_min), 1.0)
 
 
-def broken_between_points(s: Scenario, check: Verification) -> bool:
+def broken_between_points(scenario: Scenario, check: Verification) -> bool:
     """Whether the re-simulated plan breaks a path constraint that the planner holds only at
     its points: the clearance or the links' tension margin."""
-    return below_clearance(s, check.min_clearance_m) or below_tension_margin(s, check.min_tension_N)
+    return below_clearance(scenario, check.min_clearance_m) or below_tension_margin(scenario, check.min_tension_N)
 
 
-def failures(s: Scenario, traj: np.ndarray, misses: list[float], captures: list[Capture]) -> list[str]:
+def failures(scenario: Scenario, traj: np.ndarray, misses: list[float], captures: list[Capture]) -> list[str]:
     """Every check the re-simulated plan fails, each naming what and by how much."""
     out = [f"pickup.{i}: the tip misses the target by {m:.3f} m (at most {MISS_LIMIT_M:g} m)"
            for i, m in enumerate(misses) if not m < MISS_LIMIT_M]
-    clearance = traj["h_tip"] - profile(s.terrain, traj["x_tip"])
+    clearance = traj["h_tip"] - profile(scenario.terrain, traj["x_tip"])
     k = int(np.argmin(clearance))
-    if below_clearance(s, float(clearance[k])):
+    if below_clearance(scenario, float(clearance[k])):
         side = "above" if clearance[k] >= 0.0 else "below"
         out.append(f"terrain.clearance: the tip passes {abs(clearance[k]):.3f} m {side} the terrain at "
-                   f"x = {traj['x_tip'][k]:.1f} m, t = {traj['time'][k]:.2f} s (at least {s.terrain.clearance:g} m "
-                   "above)")
-    return out + limits_broken(s, traj, captures)
+                   f"x = {traj['x_tip'][k]:.1f} m, t = {traj['time'][k]:.2f} s "
+                   f"(at least {scenario.terrain.clearance:g} m above)")
+    return out + limits_broken(scenario, traj, captures)
 
 
-def resimulate(s: Scenario, plan: Plan) -> Verification:
+def resimulate(scenario: Scenario, plan: Plan) -> Verification:
     """Re-runs the plan's control from its initial state on an instance of its own; a
     failed simulation is reported, not raised."""
-    with CableFMU(build_fmu(s.cable.n_links), s.fmu_parameters(), s.fmu_start(), equilibrium=False) as fmu:
+    with CableFMU(build_fmu(scenario.cable.n_links), scenario.fmu_parameters(), scenario.fmu_start(),
+                  equilibrium=False) as fmu:
         try:
-            pieces, captures = _phases(fmu, s, plan)
+            pieces, captures = _phases(fmu, scenario, plan)
         except FMUError as e:
-            return Verification.not_run(len(s.pickup), f"the re-simulation failed: {e}")
-    misses = [float(np.hypot(p["x_tip"][-1] - pk.x, p["h_tip"][-1] - pk.h)) for p, pk in zip(pieces, s.pickup)]
+            return Verification.not_run(len(scenario.pickup), f"the re-simulation failed: {e}")
+    misses = [float(np.hypot(p["x_tip"][-1] - pickup.x, p["h_tip"][-1] - pickup.h))
+              for p, pickup in zip(pieces, scenario.pickup)]
     traj = np.concatenate(pieces)
-    min_clear = float(np.min(traj["h_tip"] - profile(s.terrain, traj["x_tip"])))
-    failed = tuple(failures(s, traj, misses, captures))
+    min_clear = float(np.min(traj["h_tip"] - profile(scenario.terrain, traj["x_tip"])))
+    failed = tuple(failures(scenario, traj, misses, captures))
     tensions = link_tensions(traj)
     return Verification(traj, misses, min_clear, not failed, float(np.max(tensions)), float(np.min(tensions)),
                         float(np.max(traj["deflection_max"])), captures=captures, failures=failed)

@@ -56,25 +56,26 @@ def _soft(c: Constraint, weight: float) -> Penalty:
     return Penalty(c.name, c.signals, r, weight)
 
 
-def _phases(s: Scenario, tip_x: float, soft_first: bool) -> list[Phase]:
-    sv = s.solver
-    phases, mass, prev_x = [], s.body.mass, tip_x
-    for p, pk in enumerate(s.pickup):
-        guess = max((pk.x - prev_x) / s.aircraft.speed, sv.phase_duration_min * 1.5)
-        guess = min(guess, sv.phase_duration_max * 0.9)
-        terminal = [_equal("x_tip", pk.x, 10.0), _equal("h_tip", pk.h, 10.0)]
-        if pk.reel_rate_at_capture == "zero":
+def _phases(scenario: Scenario, tip_x: float, soft_first: bool) -> list[Phase]:
+    solver = scenario.solver
+    phases, mass, prev_x = [], scenario.body.mass, tip_x
+    for p, pickup in enumerate(scenario.pickup):
+        guess = max((pickup.x - prev_x) / scenario.aircraft.speed, solver.phase_duration_min * 1.5)
+        guess = min(guess, solver.phase_duration_max * 0.9)
+        terminal = [_equal("x_tip", pickup.x, 10.0), _equal("h_tip", pickup.h, 10.0)]
+        if pickup.reel_rate_at_capture == "zero":
             terminal.append(_equal("l1_dot", 0.0, 1.0))
         penalties = []
         if soft_first and p == 0:
             penalties = [_soft(c, SOFT_WEIGHTS[c.signals[0]]) for c in terminal]
             terminal = []
-        jump, jump_tunables = impulsive_jump(s.cable.n_links, pk.payload_mass) if _impulsive(pk) else ({}, {})
-        tunables = {"m_end": mass, "wind_speed": s.wind.speed}
-        phases.append(Phase(guess, (sv.phase_duration_min, sv.phase_duration_max), tunables, terminal, jump,
-                            jump_tunables, _capture_limits(s, pk), penalties))
-        mass += pk.payload_mass
-        prev_x = pk.x
+        jump, jump_tunables = impulsive_jump(scenario.cable.n_links,
+                                             pickup.payload_mass) if _impulsive(pickup) else ({}, {})
+        tunables = {"m_end": mass, "wind_speed": scenario.wind.speed}
+        phases.append(Phase(guess, (solver.phase_duration_min, solver.phase_duration_max), tunables, terminal, jump,
+                            jump_tunables, _capture_limits(scenario, pickup), penalties))
+        mass += pickup.payload_mass
+        prev_x = pickup.x
     return phases
 
 
@@ -82,37 +83,37 @@ def _speed_squared(y):
     return y[:, 0] ** 2 + y[:, 1] ** 2, 2.0 * y
 
 
-def _impulsive(pk) -> bool:
+def _impulsive(pickup) -> bool:
     """Whether the pickup's capture makes the link rates jump."""
-    return pk.capture == "impulsive" and pk.payload_mass > 0.0
+    return pickup.capture == "impulsive" and pickup.payload_mass > 0.0
 
 
-def _capture_limits(s: Scenario, pk) -> list[Constraint]:
+def _capture_limits(scenario: Scenario, pickup) -> list[Constraint]:
     """Constraints on the state just before a capture: the tip's ground speed, and in an
     impulsive capture every link's tension impulse."""
     limits = []
-    if math.isfinite(pk.max_capture_speed):
+    if math.isfinite(pickup.max_capture_speed):
         limits.append(Constraint("tip ground speed at capture <= max", ["vx_tip", "vh_tip"], _speed_squared,
-                                 -math.inf, pk.max_capture_speed ** 2, 100.0))
-    if math.isfinite(pk.max_impulse) and _impulsive(pk):
-        limits += [Constraint(f"|link {j} impulse| <= max", [f"impulse_link[{j}]"], _identity, -pk.max_impulse,
-                              pk.max_impulse, 100.0) for j in range(1, s.cable.n_links + 1)]
+                                 -math.inf, pickup.max_capture_speed ** 2, 100.0))
+    if math.isfinite(pickup.max_impulse) and _impulsive(pickup):
+        limits += [Constraint(f"|link {j} impulse| <= max", [f"impulse_link[{j}]"], _identity, -pickup.max_impulse,
+                              pickup.max_impulse, 100.0) for j in range(1, scenario.cable.n_links + 1)]
     return limits
 
 
-def _path(s: Scenario) -> list[Constraint]:
-    sv = s.solver
-    path = [Constraint(f"tip above terrain ({i + 1})", ["x_tip", "h_tip"], _above(piece), s.terrain.clearance,
-                       math.inf, 10.0) for i, piece in enumerate(smooth_pieces(s.terrain))]
-    path.append(Constraint("l1 >= l1_min", ["l1"], _identity, sv.l1_min, math.inf, 10.0))
-    if math.isfinite(sv.l1_dot_max):
-        path.append(Constraint("|l1_dot| <= max", ["l1_dot"], _identity, -sv.l1_dot_max, sv.l1_dot_max, 1.0))
-    links = [f"tension_link[{j}]" for j in range(1, s.cable.n_links + 1)]
-    if math.isfinite(sv.tension_min):
-        path.append(Constraint("every link's tension >= min", links, _soft_extreme(-1.0), sv.tension_min, math.inf,
+def _path(scenario: Scenario) -> list[Constraint]:
+    solver = scenario.solver
+    path = [Constraint(f"tip above terrain ({i + 1})", ["x_tip", "h_tip"], _above(piece), scenario.terrain.clearance,
+                       math.inf, 10.0) for i, piece in enumerate(smooth_pieces(scenario.terrain))]
+    path.append(Constraint("l1 >= l1_min", ["l1"], _identity, solver.l1_min, math.inf, 10.0))
+    if math.isfinite(solver.l1_dot_max):
+        path.append(Constraint("|l1_dot| <= max", ["l1_dot"], _identity, -solver.l1_dot_max, solver.l1_dot_max, 1.0))
+    links = [f"tension_link[{j}]" for j in range(1, scenario.cable.n_links + 1)]
+    if math.isfinite(solver.tension_min):
+        path.append(Constraint("every link's tension >= min", links, _soft_extreme(-1.0), solver.tension_min, math.inf,
                                100.0))
-    if math.isfinite(sv.tension_max):
-        path.append(Constraint("every link's tension <= max", links, _soft_extreme(1.0), -math.inf, sv.tension_max,
+    if math.isfinite(solver.tension_max):
+        path.append(Constraint("every link's tension <= max", links, _soft_extreme(1.0), -math.inf, solver.tension_max,
                                100.0))
     return path
 
@@ -131,45 +132,48 @@ def _soft_extreme(sign: float):
     return g
 
 
-def pickup_ocp(s: Scenario, fmu: CableFMU, x_initial: np.ndarray | None = None, soft_first: bool = False) -> OCP:
+def pickup_ocp(scenario: Scenario, fmu: CableFMU, x_initial: np.ndarray | None = None, soft_first: bool = False) -> OCP:
     """The OCP of scenario s on an initialized cable FMU, from x_initial (default: the
     FMU's start, the towed equilibrium). soft_first: the first pickup's terminal
     conditions as penalties (SOFT_WEIGHTS) instead of constraints, for the plan that comes
     closest when they cannot all be met."""
     x0 = fmu.x0.copy() if x_initial is None else np.asarray(x_initial, dtype=float)
     tip_x = fmu.outputs_at(x0, np.zeros(fmu.nu), ["x_tip"])[0]
-    if s.pickup[0].x <= tip_x:
-        raise ScenarioError(f"pickup.0.x = {s.pickup[0].x:g} m: the target is behind the tip's starting position "
-                            f"(x = {tip_x:.2f} m); the tip only moves forward")
-    bounds = {"l1": (s.solver.l1_min, math.inf)}
-    if math.isfinite(s.solver.l1_dot_max):
-        bounds["l1_dot"] = (-s.solver.l1_dot_max, s.solver.l1_dot_max)
-    return OCP(model=fmu, controls=("u_reel",), x_initial=x0, phases=_phases(s, tip_x, soft_first),
-               cost=control_effort(), fixed_inputs={"ax_a": 0.0, "ah_a": 0.0}, path=_path(s),
-               control_bounds={"u_reel": (-s.solver.u_reel_max, s.solver.u_reel_max)}, state_bounds=bounds,
+    if scenario.pickup[0].x <= tip_x:
+        raise ScenarioError(f"pickup.0.x = {scenario.pickup[0].x:g} m: the target is behind the tip's starting "
+                            f"position (x = {tip_x:.2f} m); the tip only moves forward")
+    bounds = {"l1": (scenario.solver.l1_min, math.inf)}
+    if math.isfinite(scenario.solver.l1_dot_max):
+        bounds["l1_dot"] = (-scenario.solver.l1_dot_max, scenario.solver.l1_dot_max)
+    return OCP(model=fmu, controls=("u_reel",), x_initial=x0, phases=_phases(scenario, tip_x, soft_first),
+               cost=control_effort(), fixed_inputs={"ax_a": 0.0, "ah_a": 0.0}, path=_path(scenario),
+               control_bounds={"u_reel": (-scenario.solver.u_reel_max, scenario.solver.u_reel_max)},
+               state_bounds=bounds,
                rates={"x_tip": "vx_tip", "h_tip": "vh_tip", "l1": "l1_dot", "l1_dot": "u_reel"})
 
 
-def discretisation(s: Scenario, intervals: int | None = None) -> Discretisation:
+def discretisation(scenario: Scenario, intervals: int | None = None) -> Discretisation:
     """The scenario's solver options as a discretisation (`intervals` overrides theirs)."""
-    sv = s.solver
-    n = intervals or sv.intervals_per_phase
-    return Discretisation(intervals=(n,) * len(s.pickup), control_kind=sv.control,
-                          steps_per_interval=sv.steps_per_interval, integration_tolerance=sv.integration_tolerance,
-                          error_signals=TIP_SIGNALS, workers=sv.workers or default_workers(sv.backend, s.cable.n_links),
-                          backend=sv.backend)
+    solver = scenario.solver
+    n = intervals or solver.intervals_per_phase
+    return Discretisation(intervals=(n,) * len(scenario.pickup), control_kind=solver.control,
+                          steps_per_interval=solver.steps_per_interval,
+                          integration_tolerance=solver.integration_tolerance,
+                          error_signals=TIP_SIGNALS, workers=solver.workers or default_workers(solver.backend,
+                                                                                               scenario.cable.n_links),
+                          backend=solver.backend)
 
 
-def ipopt_options(s: Scenario) -> IPOPTOptions:
+def ipopt_options(scenario: Scenario) -> IPOPTOptions:
     """The scenario's IPOPT options."""
-    sv = s.solver
-    return IPOPTOptions(tolerance=sv.tolerance, max_iterations=sv.max_iterations, max_wall_s=sv.max_wall_s,
-                        lbfgs_history=sv.lbfgs_history, hessian=sv.hessian)
+    solver = scenario.solver
+    return IPOPTOptions(tolerance=solver.tolerance, max_iterations=solver.max_iterations, max_wall_s=solver.max_wall_s,
+                        lbfgs_history=solver.lbfgs_history, hessian=solver.hessian)
 
 
-def mesh_options(s: Scenario) -> MeshOptions:
+def mesh_options(scenario: Scenario) -> MeshOptions:
     """The scenario's mesh refinement options (its tolerance must be above 0)."""
-    return MeshOptions(s.solver.mesh_tolerance, s.solver.max_intervals_per_phase)
+    return MeshOptions(scenario.solver.mesh_tolerance, scenario.solver.max_intervals_per_phase)
 
 
 def default_workers(backend: str, n_links: int) -> int:
@@ -183,10 +187,10 @@ def default_workers(backend: str, n_links: int) -> int:
     return min(4, cores)
 
 
-def check_plan_fits(s: Scenario, plan: Plan) -> None:
+def check_plan_fits(scenario: Scenario, plan: Plan) -> None:
     """Raises ValueError unless the plan is one of this scenario's problem: a phase per
     pickup, the states of its cable."""
-    nx = len(VariableTable(s.cable.n_links).states)
-    if len(plan.phases) != len(s.pickup) or any(ph.x.shape[1] != nx for ph in plan.phases):
+    nx = len(VariableTable(scenario.cable.n_links).states)
+    if len(plan.phases) != len(scenario.pickup) or any(ph.x.shape[1] != nx for ph in plan.phases):
         raise ValueError(f"plan: {len(plan.phases)} phases of {plan.phases[0].x.shape[1]} states do not fit the "
-                         f"scenario ({len(s.pickup)} pickups, {nx} states for {s.cable.n_links} links)")
+                         f"scenario ({len(scenario.pickup)} pickups, {nx} states for {scenario.cable.n_links} links)")

@@ -368,8 +368,8 @@ def _resolve(raw: dict) -> Scenario:
     return s
 
 
-def _check_consistency(s: Scenario) -> None:
-    t, w, sv = s.terrain, s.wind, s.solver
+def _check_consistency(scenario: Scenario) -> None:
+    t, w, sv = scenario.terrain, scenario.wind, scenario.solver
     if t.kind == "hill" and not t.x1 > t.x0:
         raise ScenarioError("terrain.x1: must be greater than terrain.x0")
     if t.kind == "table" and len(t.points) < 2:
@@ -384,42 +384,42 @@ def _check_consistency(s: Scenario) -> None:
         raise ScenarioError(f"solver.max_intervals_per_phase = {sv.max_intervals_per_phase}: with a mesh tolerance it "
                             f"must be at least twice solver.intervals_per_phase ({2 * sv.intervals_per_phase}), "
                             "the first halving that estimates the error")
-    for i, p in enumerate(s.pickup):
+    for i, p in enumerate(scenario.pickup):
         if math.isfinite(p.max_impulse) and p.capture != "impulsive":
             raise ScenarioError(f"pickup.{i}.max_impulse: needs pickup.{i}.capture = impulsive (the paper's capture "
                                 "carries no impulse through the cable)")
     if not sv.tension_max > sv.tension_min:
         raise ScenarioError("solver.tension_max: must be greater than solver.tension_min")
-    if s.cable.l1_initial < sv.l1_min:
+    if scenario.cable.l1_initial < sv.l1_min:
         raise ScenarioError("cable.l1_initial: must be at least solver.l1_min")
-    if s.cable.length > MAX_CABLE_LENGTH_M:
+    if scenario.cable.length > MAX_CABLE_LENGTH_M:
         raise ScenarioError(f"cable.l1_initial: the whole cable (l1_initial + (n_links - 1) link_length = "
-                            f"{s.cable.length:g} m) must be at most {MAX_CABLE_LENGTH_M:g} m")
+                            f"{scenario.cable.length:g} m) must be at most {MAX_CABLE_LENGTH_M:g} m")
 
 
-def _check_geometry(s: Scenario) -> None:
+def _check_geometry(scenario: Scenario) -> None:
     """Targets that no reel plan can reach are rejected before any solve."""
-    reach = s.aircraft.altitude - s.cable.length
-    for i, p in enumerate(s.pickup):
-        ground = s.terrain.height_at(p.x)
-        if p.h < ground + s.terrain.clearance:
+    reach = scenario.aircraft.altitude - scenario.cable.length
+    for i, p in enumerate(scenario.pickup):
+        ground = scenario.terrain.height_at(p.x)
+        if p.h < ground + scenario.terrain.clearance:
             raise ScenarioError(f"pickup.{i}.h = {p.h:g} m: the target is below the ground or inside the terrain "
                                 f"(ground {ground:g} m at x = {p.x:g} m, plus terrain.clearance = "
-                                f"{s.terrain.clearance:g} m)")
-        if p.h >= s.aircraft.altitude:
+                                f"{scenario.terrain.clearance:g} m)")
+        if p.h >= scenario.aircraft.altitude:
             raise ScenarioError(f"pickup.{i}.h = {p.h:g} m: the target must be below the aircraft "
-                                f"(aircraft.altitude = {s.aircraft.altitude:g} m)")
+                                f"(aircraft.altitude = {scenario.aircraft.altitude:g} m)")
         if p.h < reach:
-            raise ScenarioError(f"pickup.{i}.h = {p.h:g} m: the cable ({s.cable.length:g} m) cannot reach below "
-                                f"{reach:g} m from aircraft.altitude = {s.aircraft.altitude:g} m")
-        if i > 0 and not p.x > s.pickup[i - 1].x:
+            raise ScenarioError(f"pickup.{i}.h = {p.h:g} m: the cable ({scenario.cable.length:g} m) cannot reach below "
+                                f"{reach:g} m from aircraft.altitude = {scenario.aircraft.altitude:g} m")
+        if i > 0 and not p.x > scenario.pickup[i - 1].x:
             raise ScenarioError(f"pickup.{i}.x = {p.x:g} m: targets must be in flight order (x increasing; "
-                                f"pickup.{i - 1}.x = {s.pickup[i - 1].x:g} m)")
-    first = s.pickup[0]
-    if first.x <= s.aircraft.x0 - s.cable.length:
+                                f"pickup.{i - 1}.x = {scenario.pickup[i - 1].x:g} m)")
+    first = scenario.pickup[0]
+    if first.x <= scenario.aircraft.x0 - scenario.cable.length:
         raise ScenarioError(f"pickup.0.x = {first.x:g} m: the target is behind the tip's starting position (the tip "
-                            f"starts within {s.cable.length:g} m behind aircraft.x0 = {s.aircraft.x0:g} m, "
-                            "and only moves forward)")
+                            f"starts within {scenario.cable.length:g} m behind aircraft.x0 = "
+                            f"{scenario.aircraft.x0:g} m, and only moves forward)")
 
 
 # ---------------------------------------------------------------- reading

@@ -22,7 +22,7 @@ class CaseData:
         self.ok = bool(outcome.verified and log and log.first("/solution") and log.all("/trajectory"))
         if self.ok:
             ident = log.first("/run/identity")
-            self.s = Scenario.from_dict(ident["scenario"])
+            self.scenario = Scenario.from_dict(ident["scenario"])
             self.plan = Plan.from_dict(log.first("/solution"))
             self.traj = record.trajectory_array(log.all("/trajectory"), ident["state_names"], ident["n_links"])
             self.n = ident["n_links"]

@@ -115,11 +115,11 @@ def phase_costs(c: CaseData) -> list[float]:
 
 
 def _height(c: CaseData) -> float:
-    return c.s.terrain.height
+    return c.scenario.terrain.height
 
 
 def _wind(c: CaseData) -> float:
-    return c.s.wind.pulse_amplitude
+    return c.scenario.wind.pulse_amplitude
 
 
 def _ordered(cases: list[CaseData], param) -> list[tuple[float, CaseData]]:
@@ -215,13 +215,13 @@ def _tension_rows(ok: list[tuple[float, CaseData]]) -> list[str]:
 def _breaking_row(h: list[float], peak: np.ndarray, c: CaseData) -> str:
     """The paper sizes no line: its peaks beside the full-section breaking load of the
     scenario's line (its diameter and cable.tensile_strength)."""
-    load = dataclasses.replace(c.s.cable, breaking_load=0.0).breaking_load_N
+    load = dataclasses.replace(c.scenario.cable, breaking_load=0.0).breaking_load_N
     over = [f"{x:g} m ({p:.0f} N)" for x, p in zip(h, peak) if p >= load]
-    d_mm = 1e3 * c.s.cable.diameter
+    d_mm = 1e3 * c.scenario.cable.diameter
     ours = (f"above it at h_t = {', '.join(over)}" if over else "below it in every case") + \
         f"; the highest peak is {peak.max() / load:.2f} of it"
     return _row(f"(the paper sizes no line) the tension peaks against a {d_mm:g} mm line's breaking load, "
-                f"{load:.0f} N at {c.s.cable.tensile_strength / 1e6:.0f} MPa", "-", ours, "-",
+                f"{load:.0f} N at {c.scenario.cable.tensile_strength / 1e6:.0f} MPa", "-", ours, "-",
                 "a finding: these plans need a stronger line" if over else "within the line's strength")
 
 
@@ -326,7 +326,7 @@ def _tail_gust_row(cases: list[CaseData]) -> list[str]:
         return []
     c = found[0]
     ours = f"solved and verified, J = {c.summary.J:.2f}" if c.ok else "not verified"
-    verdict = (f"not reproduced: the bound l1 >= {c.s.solver.l1_min:g} m keeps the first link's length positive"
+    verdict = (f"not reproduced: the bound l1 >= {c.scenario.solver.l1_min:g} m keeps the first link's length positive"
                if c.ok else "matched")
     return [_row("with a tail gust and 110 m terrain the optimizer failed to find a solution", "no solution", ours,
                  "-", verdict)]
@@ -468,11 +468,11 @@ def _sections(text: str) -> dict[str, str]:
     return {name: body.strip() for name, body in zip(parts[1::2], parts[2::2])}
 
 
-def study_section(name: str, cases: list[CaseData], s: Scenario) -> str:
+def study_section(name: str, cases: list[CaseData], scenario: Scenario) -> str:
     """The section of REPRODUCTION.md for one of the paper's studies (SECTIONS), from its
     cases and their scenario (whose towed equilibrium the terrain section compares)."""
     if name == "terrain":
-        return terrain_section(cases, scenario_equilibrium(s))
+        return terrain_section(cases, scenario_equilibrium(scenario))
     return {"gust": gust_section, "wind": wind_section}[name](cases)
 
 

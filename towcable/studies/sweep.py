@@ -233,7 +233,7 @@ def run_study(cases: list[Case], out: Path, scenario_path: str | Path | None = N
             cluster.ship(c, _built_files([s for _, s in posed.values()], verify_on))
             _solve_all(c, cases, posed, done, _Context(scale, len(cases), verify_on), log_dir, say)
     outcomes = [done[k] for k in sorted(done)]
-    say(f"{sum(o.verified for o in outcomes)}/{len(cases)} verified in {time.perf_counter() - t0:.0f} s")
+    say(f"{sum(outcome.verified for outcome in outcomes)}/{len(cases)} verified in {time.perf_counter() - t0:.0f} s")
     return outcomes
 
 
@@ -328,7 +328,7 @@ def _case_scenario(scenario_path: str | Path | None, overrides: dict, case: Case
     return given, scn.Scenario.from_dict(given)
 
 
-def _solve_case(k: int, case: Case, given: dict, s: scn.Scenario, ctx: _Context, *earlier: Outcome) -> _CaseRun:
+def _solve_case(k: int, case: Case, given: dict, scenario: scn.Scenario, ctx: _Context, *earlier: Outcome) -> _CaseRun:
     """A case's task: solved from its nearest verified sources, then from the equilibrium
     guess, logged in a folder of the worker's own."""
     started = time.perf_counter()
@@ -339,11 +339,11 @@ def _solve_case(k: int, case: Case, given: dict, s: scn.Scenario, ctx: _Context,
         attempts.insert(0, predicted)
     attempts.append(("from the equilibrium guess", None))
     with tempfile.TemporaryDirectory(prefix="towcable-case-") as tmp:
-        log = Path(tmp) / runlog.log_name(s, case=case_id(case))
+        log = Path(tmp) / runlog.log_name(scenario, case=case_id(case))
         outcome = Outcome(case, None, Path(log.name))
         for how, warm in attempts:
             outcome.attempts.append(how)
-            result = solve(s, warm_start=warm, log_path=log, given=given, verify_on=ctx.verify_on)
+            result = solve(scenario, warm_start=warm, log_path=log, given=given, verify_on=ctx.verify_on)
             if result.interrupted:
                 raise KeyboardInterrupt
             outcome.summary, outcome.plan = result.summary, result.plan
@@ -370,11 +370,11 @@ def _secant_start(case: Case, nearest: list[Outcome], scale: np.ndarray) -> tupl
     return None if plan is None else (f"secant from {far.case.label} and {near.case.label}", plan)
 
 
-def _verified_log(log_dir: Path, case: Case, s: scn.Scenario, verify_on: str) -> tuple[Path, dict] | None:
+def _verified_log(log_dir: Path, case: Case, scenario: scn.Scenario, verify_on: str) -> tuple[Path, dict] | None:
     """The newest verified log of this case, of this very scenario (a log of the same label
     from another scenario file or other overrides does not count), re-simulated on the
     elastic line too if verify_on asks for it."""
-    expected = runlog.json_safe(s.to_dict())
+    expected = runlog.json_safe(scenario.to_dict())
     for log in sorted(log_dir.glob(f"*_{case_id(case)}.mcap"), reverse=True):
         try:
             read = runlog.read(log, {"/summary", "/run/identity"})
@@ -400,17 +400,17 @@ COLUMNS = ["case", "status", "verified", "J", "J_mesh_error_rel", "intervals_per
 
 def results_rows(outcomes: list[Outcome]) -> list[dict]:
     """A row of COLUMNS per case."""
-    return [_results_row(o) for o in outcomes]
+    return [_results_row(outcome) for outcome in outcomes]
 
 
-def _results_row(o: Outcome) -> dict:
-    attempts = "skipped (resumed)" if o.skipped else "; ".join(o.attempts)
-    sm = o.summary
+def _results_row(outcome: Outcome) -> dict:
+    attempts = "skipped (resumed)" if outcome.skipped else "; ".join(outcome.attempts)
+    sm = outcome.summary
     if sm is None:
-        return {**dict.fromkeys(COLUMNS), "case": o.case.label, "status": "not run", "verified": False,
+        return {**dict.fromkeys(COLUMNS), "case": outcome.case.label, "status": "not run", "verified": False,
                 "event_times": [], **_capture_columns(()), **_elastic_columns(None), "attempts": attempts}
     times = list(sm.event_times)
-    return {"case": o.case.label, "status": sm.status.value, "verified": o.verified, "J": sm.J,
+    return {"case": outcome.case.label, "status": sm.status.value, "verified": outcome.verified, "J": sm.J,
             "J_mesh_error_rel": sm.J_mesh_error_rel, "intervals_per_phase": list(sm.intervals_per_phase),
             "event_times": times, "final_time": times[-1] if times else None, "iterations": sm.iterations,
             "wall_s": sm.wall_s, "miss_m": list(sm.miss_m), "min_clearance_m": sm.min_clearance_m,
@@ -452,15 +452,16 @@ def timing_text(outcomes: list[Outcome], wall_s: float, where: str) -> str:
     """A study's timing line for REPRODUCTION.md and the terminal: the cases solved, retried
     and resumed, the rate, the IPOPT time their logs hold and the verdicts; where: the
     machine's tasks ran on (towcable.base.cluster.where)."""
-    solved = [o for o in outcomes if not o.skipped]
-    retried = sum(len(o.attempts) > 1 for o in solved)
-    logged = sum(o.summary.wall_s for o in outcomes if o.summary and math.isfinite(o.summary.wall_s))
+    solved = [outcome for outcome in outcomes if not outcome.skipped]
+    retried = sum(len(outcome.attempts) > 1 for outcome in solved)
+    logged = sum(outcome.summary.wall_s for outcome in outcomes
+                 if outcome.summary and math.isfinite(outcome.summary.wall_s))
     rate = f"{60 * len(solved) / wall_s:.1f} cases per minute" if solved and wall_s > 0 else "no case solved"
     return (f"Measured on this machine ({os.cpu_count()} cores, {where}): this run solved "
             f"{len(solved)} cases in {wall_s:.0f} s ({rate}), {retried} needed a retry, "
             f"{len(outcomes) - len(solved)} resumed from existing logs; the cases' IPOPT solves took "
             f"{logged:.0f} s in all (from their logs); "
-            f"{sum(o.verified for o in outcomes)}/{len(outcomes)} verified.\n")
+            f"{sum(outcome.verified for outcome in outcomes)}/{len(outcomes)} verified.\n")
 
 
 def write_tables(outcomes: list[Outcome], out: Path, name: str) -> tuple[Path, Path]:
