@@ -25,9 +25,20 @@ from towcable.fmu_build import build_elastic_fmu, build_fmu, build_model_fmu  # 
 from towcable.model.cable_fmu import CableFMU  # noqa: E402
 from towcable.model.elastic_fmu import ElasticFMU  # noqa: E402
 
-# the hot functions are compiled for AVX2 and for any CPU on x86-64 glibc only (vector_clones.h)
-with_vector_clones = pytest.mark.skipif(platform.machine() != "x86_64" or platform.libc_ver()[0] != "glibc",
-                                        reason="clones for AVX2 on x86-64 glibc only")
+VECTOR_CLONES = platform.machine() == "x86_64" and platform.libc_ver()[0] == "glibc"
+
+
+def pytest_runtest_setup(item):
+    """A test marked vector_clones needs the hot functions' AVX2 clones, which are compiled
+    on x86-64 glibc only (vector_clones.h)."""
+    if item.get_closest_marker("vector_clones") and not VECTOR_CLONES:
+        pytest.skip("clones for AVX2 on x86-64 glibc only")
+
+
+@pytest.fixture(scope="session")
+def user_cache() -> Path:
+    """The user's cache, where the tests never build."""
+    return USER_CACHE
 
 
 # The FMUs most tests share, built in a thread of their own while a run of many tests starts

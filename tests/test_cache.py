@@ -6,20 +6,19 @@ import subprocess
 import sys
 
 import pytest
-from conftest import TEST_CACHE, USER_CACHE
 
 from towcable.fmi import integrator
 from towcable.fmi.compiled import CACHE_ENV, CacheError, built, cache_root
 
 
-def test_the_tests_build_into_a_cache_of_their_own_not_the_users(fmu_path):
-    assert os.environ[CACHE_ENV] == str(TEST_CACHE) and cache_root() == TEST_CACHE
-    assert TEST_CACHE.resolve() != USER_CACHE.resolve()
+def test_the_tests_build_into_a_cache_of_their_own_not_the_users(fmu_path, session_cache, user_cache):
+    assert os.environ[CACHE_ENV] == str(session_cache) and cache_root() == session_cache
+    assert session_cache.resolve() != user_cache.resolve()
     fmu = fmu_path(6).resolve()
-    assert fmu.is_relative_to(TEST_CACHE.resolve()) and not fmu.is_relative_to(USER_CACHE.resolve())
+    assert fmu.is_relative_to(session_cache.resolve()) and not fmu.is_relative_to(user_cache.resolve())
     seen = subprocess.run([sys.executable, "-c", "from towcable.fmi.compiled import cache_root; print(cache_root())"],
                           capture_output=True, text=True, check=True).stdout.strip()
-    assert seen == str(TEST_CACHE)  # and so every command a test runs
+    assert seen == str(session_cache)  # and so every command a test runs
 
 
 def test_an_unwritable_cache_is_named_with_its_variable(monkeypatch):

@@ -16,7 +16,6 @@ from towcable.optimizer.ocp_solver import initial_steps
 from towcable.optimizer.transcription import Transcription
 from towcable.problem.pickup import discretisation, pickup_ocp
 
-from conftest import with_vector_clones
 
 
 def transcription(backend: str, differences: bool = False) -> Transcription:
@@ -86,7 +85,7 @@ def test_constraint_values_without_sensitivities_are_those_computed_with_them(ba
     tr.ocp.model.close()
 
 
-@with_vector_clones
+@pytest.mark.vector_clones
 def test_kernel_sensitivities_are_compiled_for_avx2_and_for_any_cpu():
     binary = built(*SOURCES).read_bytes()
     assert b"propagate_sensitivity.avx2\0" in binary and b"propagate_sensitivity.default\0" in binary

@@ -18,7 +18,6 @@ from towcable.fmu_build.build import CABLE_PROBE, FIRST_GUESS_THETA, cable_initi
 from towcable.fmu_build.package import CFLAGS, PROBE_CFLAGS, derived_data
 from towcable.model.cable_fmu import CableFMU
 
-from conftest import with_vector_clones
 
 
 @pytest.mark.parametrize("n", [1, 6, pytest.param(30, marks=pytest.mark.slow)])
@@ -111,7 +110,7 @@ def test_fmu_rebuilds_from_its_own_sources(fmu_path, tmp_path):
         assert copy.derivatives(x, u) == pytest.approx(original.derivatives(x, u), rel=1e-13, abs=1e-15)
 
 
-@with_vector_clones
+@pytest.mark.vector_clones
 def test_fmu_jacobian_is_compiled_for_avx2_and_for_any_cpu(fmu_path, tmp_path):
     """The loader picks the running CPU's clone; both give the same columns bit for bit
     (test_fmu_jacobian_cache compares them with single-tangent evaluations)."""
