@@ -19,10 +19,10 @@ application):
 
 from __future__ import annotations
 
-from importlib import import_module, metadata
+from importlib import import_module
 from typing import TYPE_CHECKING
 
-__version__ = metadata.version("towcable")  # pyproject.toml's, as installed
+from towcable.base.version import VERSION as __version__
 
 _API = {
     "load_scenario": "towcable.problem.scenario",

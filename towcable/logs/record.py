@@ -5,12 +5,12 @@ from __future__ import annotations
 import os
 import sys
 from datetime import datetime, timezone
-from importlib import metadata
 
 import cyipopt
 import fmpy
 import numpy as np
 
+from towcable.base.version import VERSION
 from towcable.fmi import model_description
 from towcable.model import VariableTable
 from towcable.optimizer.plan import Plan
@@ -25,7 +25,7 @@ def identity(given: dict, scenario: dict, fmu_path, sources_sha256: str) -> dict
     return {
         "scenario_given": given, "scenario": scenario, "fmu_guid": model_description(fmu_path).guid,
         "fmu_sources_sha256": sources_sha256, "n_links": n, "state_names": VariableTable(n).state_names,
-        "versions": {"towcable": metadata.version("towcable"), "fmpy": fmpy.__version__, "cyipopt": cyipopt.__version__,
+        "versions": {"towcable": VERSION, "fmpy": fmpy.__version__, "cyipopt": cyipopt.__version__,
                      "ipopt": ".".join(str(v) for v in cyipopt.IPOPT_VERSION), "numpy": np.__version__,
                      "python": sys.version.split()[0]},
         "command_line": list(sys.argv), "start_time_utc": datetime.now(timezone.utc).isoformat(),
