@@ -52,14 +52,23 @@ class PhaseDuals:
     # (n_event,): the event constraints' (on the state just before the phase's event)
     event: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
-    def after(self, t: float, node_t: np.ndarray, control_t: np.ndarray) -> "PhaseDuals":
+    def after(self, t: float, node_t: np.ndarray, control_t: np.ndarray,
+              control_from: int | None = None) -> "PhaseDuals":
         """From time t on, for a phase whose nodes and control values were at node_t and
-        control_t and now begin at t."""
+        control_t and now begin at t. control_from: for a constant control, the interval
+        holding t, whose value (and its bounds' multipliers) the rest keeps whole."""
         keep = self.path_t > t
         return PhaseDuals(_cut(node_t, self.defect, t), np.concatenate([[t], self.path_t[keep]]),
                           _cut(self.path_t, self.path, t), _cut(node_t, self.state_lower, t),
-                          _cut(node_t, self.state_upper, t), _cut(control_t, self.control_lower, t),
-                          _cut(control_t, self.control_upper, t), self.terminal, self.duration, self.event)
+                          _cut(node_t, self.state_upper, t), *self._control_after(t, control_t, control_from),
+                          self.terminal, self.duration, self.event)
+
+    def _control_after(self, t: float, control_t: np.ndarray, control_from: int | None):
+        """The control bounds' multipliers from t on: interpolated at t (a linear control's
+        node values) or from the interval holding t (a constant control's)."""
+        if control_from is None:
+            return _cut(control_t, self.control_lower, t), _cut(control_t, self.control_upper, t)
+        return self.control_lower[control_from:], self.control_upper[control_from:]
 
     def to_dict(self) -> dict:
         return {name: np.asarray(getattr(self, name)).tolist() for name in self.__dataclass_fields__}
@@ -167,13 +176,11 @@ class Plan:
         ph = self.phases[p]
         keep = ph.t > t
         times = np.concatenate([[t], ph.t[keep]])
-        if self.control_kind == "linear":
-            u = _cut(ph.t, ph.u, t)
-        else:
-            u = ph.u[np.searchsorted(ph.t, t, side="right") - 1:]
+        interval = None if self.control_kind == "linear" else int(np.searchsorted(ph.t, t, side="right") - 1)
+        u = _cut(ph.t, ph.u, t) if interval is None else ph.u[interval:]
         duals = None
         if ph.duals is not None:
-            duals = ph.duals.after(t, ph.t, ph.control_times(self.control_kind))
+            duals = ph.duals.after(t, ph.t, ph.control_times(self.control_kind), interval)
         cut = PhasePlan(times, _cut(ph.t, ph.x, t), u, duals)
         return Plan((cut, *self.phases[p + 1:]), self.control_kind, None, self.controls, self.steps_per_interval)
 

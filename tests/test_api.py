@@ -12,7 +12,7 @@ import pytest
 
 import towcable
 import towcable.problem.scenario
-from towcable.optimizer.plan import PhasePlan, Plan, secant
+from towcable.optimizer.plan import PhaseDuals, PhasePlan, Plan, secant
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 SCENARIOS_PAGE = Path(__file__).resolve().parents[1] / "docs" / "scenarios.md"
@@ -171,6 +171,20 @@ def test_the_rest_of_a_plan_keeps_its_control_and_states(kind):
     assert rest.control(t) == pytest.approx(plan.control(t))
     later = plan.after(2.5)
     assert len(later.phases) == 1 and later.control(4.0) == plan.control(4.0)
+
+
+@pytest.mark.parametrize("t", [1.2, 1.8])  # in the first and the second half of an interval
+def test_the_rest_of_a_constant_control_keeps_one_bound_multiplier_per_control_value(t):
+    """A constant control's rest keeps the interval holding t whole, and with it that
+    interval's bound multipliers: one per control value, as the NLP point needs."""
+    nodes = np.array([0.0, 1.0, 2.0, 3.0])
+    lower, upper = np.array([[10.0], [20.0], [30.0]]), np.array([[1.0], [2.0], [3.0]])
+    duals = PhaseDuals(np.zeros((4, 2)), nodes[1:], np.zeros((3, 1)), np.zeros((4, 2)), np.zeros((4, 2)),
+                       lower, upper, np.zeros(1), np.zeros(2))
+    plan = Plan((PhasePlan(nodes, np.zeros((4, 2)), np.array([1.0, -1.0, 2.0]), duals),), "constant")
+    rest = plan.after(t).phases[0]
+    assert rest.u.tolist() == [-1.0, 2.0]
+    assert rest.duals.control_lower.tolist() == [[20.0], [30.0]] and rest.duals.control_upper.tolist() == [[2.0], [3.0]]
 
 
 def test_the_rest_of_a_plan_from_an_event_begins_with_the_next_phase():
