@@ -155,7 +155,8 @@ def test_lower_layers_import_without_the_application(tmp_path):
     assert r.returncode == 0, r.stderr
     loaded = eval(r.stdout)
     lower = ("towcable.fmi", "towcable.model", "towcable.fmu_build", "towcable.optimizer")
-    assert all(m.startswith(lower) for m in loaded), loaded
+    package = {"towcable.base", "towcable.base.version"}  # what `import towcable` loads: its version alone
+    assert all(m.startswith(lower) or m in package for m in loaded), loaded
 
 
 def test_docs_scenario_reference_is_the_scenario_definition():
