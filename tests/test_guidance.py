@@ -4,6 +4,7 @@ solves stood in for by an injected planner, and guided flights through a gust th
 does not know."""
 
 import gc
+import json
 import math
 import time
 from types import SimpleNamespace
@@ -14,6 +15,7 @@ import pytest
 import towcable
 from towcable.flight.actual_wind import ActualWind
 from towcable.fmi import FMUError
+from towcable.logs import runlog
 from towcable.flight.guidance import FlightResult, GuidanceOptions, fly
 from towcable.flight.guidance_options import END_GAME_EVERY_S
 from towcable.optimizer.plan import PhasePlan, Plan
@@ -228,10 +230,18 @@ def test_a_guided_flight_through_an_unknown_gust_captures_where_open_loop_misses
                                         (dict(end_game_every_s=0.6), r"end_game_every_s = 0.6: allowed range is "
                                                                      r"\[0.05, 0.5\]"),
                                         (dict(replan_timing="cpu"), "replan_timing = 'cpu': allowed are wall, "
-                                                                    "latency")])
+                                                                    "latency"),
+                                        (dict(reel_rate_max_mps=0.0), r"reel_rate_max_mps = 0: allowed range is "
+                                                                      r"\[0.01, inf\]")])
 def test_bad_guidance_options_are_refused_naming_the_field(bad, match):
     with pytest.raises(ValueError, match=match):
         GuidanceOptions(**bad)
+
+
+def test_guidance_options_with_their_unbounded_limits_come_back_from_a_log():
+    options = GuidanceOptions(u_reel_max_mps2=math.inf)
+    logged = json.loads(json.dumps(runlog.json_safe(options.to_dict())))  # JSON has no infinity: null
+    assert logged["reel_rate_max_mps"] is None and GuidanceOptions.from_dict(logged) == options
 
 
 def test_fly_names_what_it_was_given_instead_of_a_scenario():

@@ -71,18 +71,18 @@ def test_an_impulsive_capture_conserves_the_tip_masss_momentum(paper40):
         assert sorted(names[k] for k in moved) == ["vh[6]", "vx[6]"]
 
 
-def test_a_tip_that_goes_into_the_ground_is_recorded_where_it_crosses(paper40):
+def test_a_tip_that_goes_into_the_ground_stops_the_truth_where_it_crosses(paper40):
     s, _ = paper40
     with TruthPlant(s, ActualWind(), 6) as plant:
         plant.set_control(lambda t: 2.0)  # paying out without end: the tip sinks into the ground
         plant.advance(25.0)
-        assert plant.ground_strike_s is not None
-        t_strike = plant.ground_strike_s
-    with TruthPlant(s, ActualWind(), 6) as plant:
-        plant.set_control(lambda t: 2.0)
-        plant.advance(t_strike)
-        x, h = plant.outputs(["x_tip", "h_tip"])
+        strike = plant.ground_strike
+        assert strike is not None and plant.t == strike.time_s < 25.0
+        x, h, vx, vh = plant.outputs(list(TIP))
+        assert (strike.x_m, strike.h_m, strike.speed_mps) == (x, h, math.hypot(vx, vh))
         assert h == pytest.approx(s.terrain.height_at(x), abs=1e-6)
+        plant.advance(26.0)
+        assert plant.t == strike.time_s  # never integrated on underground
 
 
 def test_the_same_seed_gives_the_same_turbulence_and_another_seed_another():

@@ -399,14 +399,31 @@ def _pair(text: str | None, name: str, count: int = 2) -> tuple[float, ...] | No
 
 def _flight_wind(args, scenario: scn.Scenario) -> ActualWind:
     """One flight's wind from its options, each refused by its name."""
-    from towcable.flight.actual_wind import ActualWind, check_cosine
+    from towcable.flight.actual_wind import ActualWind, check_cosine, check_steady
 
     cosine = _pair(args.cosine_gust, "--cosine-gust", 3)
     if cosine is not None:
         check_cosine(cosine, "--cosine-gust")
-    wind = ActualWind(gust=args.gust or 0.0, cosine=cosine, turbulence=args.turbulence or "none", seed=args.seed)
+    steady = (0.0, 0.0)
+    if args.steady_wind is not None:  # U alone: no vertical wind
+        text = args.steady_wind if "," in args.steady_wind else f"{args.steady_wind},0"
+        steady = _pair(text, "--steady-wind")
+        check_steady(steady, "--steady-wind")
+    wind = ActualWind(gust=args.gust or 0.0, cosine=cosine, turbulence=args.turbulence or "none", seed=args.seed,
+                      steady=steady)
     wind.check(scenario)
     return wind
+
+
+def _truth(args, scenario: scn.Scenario) -> scn.Scenario:
+    """The truth's scenario: the planning one with the --truth-set keys, each a physical
+    key (refused by its name otherwise)."""
+    from towcable.flight.truth_plant import check_truth_key
+
+    settings = _settings(args.truth_set)
+    for key in settings:
+        check_truth_key(key)
+    return scenario.replace(settings) if settings else scenario
 
 
 def _campaign(args, scenario: scn.Scenario) -> Campaign:
@@ -451,13 +468,16 @@ def cmd_fly(args) -> int:
     options = GuidanceOptions(replan_every_s=args.replan_every, truth_links=args.truth_links,
                               capture_radius_m=args.capture_radius, open_loop=args.open_loop, noise_m=args.noise_m,
                               noise_mps=args.noise_mps, replan_timing=args.replan_timing,
-                              replan_iterations=args.replan_iterations, fallback_iterations=args.replan_iterations)
+                              replan_iterations=args.replan_iterations, fallback_iterations=args.replan_iterations,
+                              u_reel_max_mps2=args.u_reel_max, reel_rate_max_mps=args.reel_rate_max)
+    truth = _truth(args, scenario)
     out = Path(args.out)
     if args.monte_carlo is not None:
         from towcable.figures import flight_figures  # on Dask, whose import a single flight does without
         from towcable.flight import monte_carlo
 
         single = [flag for flag, given in (("--gust", args.gust is not None), ("--cosine-gust", args.cosine_gust),
+                                           ("--steady-wind", args.steady_wind), ("--truth-set", args.truth_set),
                                            ("--open-loop", args.open_loop), ("--json", args.json)) if given]
         if single:
             raise ValueError(f"{', '.join(single)}: for one flight; a Monte Carlo flies open and closed loop, draws "
@@ -481,12 +501,13 @@ def cmd_fly(args) -> int:
     log = None
     if not args.no_log:
         log = FlightLog(Path(args.log_dir) / runlog.flight_log_name(scenario, wind, options.open_loop), scenario,
-                        wind, options)
+                        wind, options, truth=None if truth is scenario else truth)
     loop = "open loop" if options.open_loop else "guided"
     print(f"flying '{scenario.name}' ({loop}) on a {options.truth_links}-link elastic truth", flush=True)
     with FigureProcess() as figures:  # yielding to the flight, whose re-plans may be timed
         try:
-            result = fly(scenario, wind, options, progress=lambda line: print(line, flush=True), observer=log)
+            result = fly(scenario, wind, options, progress=lambda line: print(line, flush=True), observer=log,
+                         truth=truth)
         except BaseException:
             if log:
                 log.close()  # what was written stays readable
@@ -644,6 +665,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "(head < 0; default: none)")
     f.add_argument("--cosine-gust", metavar="A,L,X", help="a 1 - cosine gust: amplitude m/s, length m, start m "
                    "(default: none)")
+    f.add_argument("--steady-wind", metavar="U[,W]", help="a steady wind the planner does not know: along +x "
+                   "(head < 0) and up, m/s; the truth starts from its towed equilibrium in it (default: none)")
     f.add_argument("--turbulence", choices=["light", "moderate", "severe"], help="Dryden turbulence (MIL-F-8785C; "
                    "default: none, for a Monte Carlo moderate)")
     f.add_argument("--seed", type=int, default=0, help="the turbulence's seed (Monte Carlo: the first flight's)")
@@ -660,6 +683,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="measurement noise of the masses' positions, m")
     f.add_argument("--noise-mps", type=float, default=guided["noise_mps"],
                    help="measurement noise of their velocities, m/s")
+    f.add_argument("--u-reel-max", type=float, default=guided["u_reel_max_mps2"],
+                   help="the winch's reel acceleration at most in every plan, m/s^2")
+    f.add_argument("--reel-rate-max", type=float, default=guided["reel_rate_max_mps"],
+                   help="the winch's reel rate at most in every plan, m/s (default: none but the scenario's)")
+    f.add_argument("--truth-set", action="append", default=[], metavar="KEY=VALUE",
+                   help="a physical scenario key of the truth alone (cable.CD_basic, body.mass, "
+                        "pickup.N.payload_mass, environment.rho_air, ...): the planner keeps the scenario's")
     f.add_argument("--open-loop", action="store_true", help="fly the first plan unchanged (the baseline)")
     f.add_argument("--monte-carlo", type=int, metavar="N", help="N flights over seeds, open and closed loop "
                    "(turbulence moderate unless given); resumes in --out (default: one flight)")
@@ -695,7 +725,7 @@ def _reported_errors() -> tuple[type[Exception], ...]:
     return FMUError, BuildError, NativeBuildError, SimulationError, ValueError, FileNotFoundError
 
 
-NUMBER_LIST_OPTIONS = ("--cosine-gust", "--gust-range", "--gust-x-range")  # values such as -8,150,150
+NUMBER_LIST_OPTIONS = ("--cosine-gust", "--steady-wind", "--gust-range", "--gust-x-range")  # values such as -8,150,150
 NEGATIVE = re.compile(r"-(\.?\d|inf|nan)", re.IGNORECASE)
 
 

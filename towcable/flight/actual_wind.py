@@ -1,6 +1,6 @@
 """The wind a flight meets, which the planner does not know: the scenario's own wind plus
-the paper's half-sine gust (eq 68), a "1 - cosine" discrete gust and frozen Dryden
-turbulence, horizontal and vertical, as the elastic truth FMU's parameters."""
+a steady wind, the paper's half-sine gust (eq 68), a "1 - cosine" discrete gust and frozen
+Dryden turbulence, horizontal and vertical, as the elastic truth FMU's parameters."""
 
 from __future__ import annotations
 
@@ -36,10 +36,19 @@ def check_cosine(cosine: tuple[float, ...], name: str = "cosine") -> None:
                          "m/s, length in (0, inf) m, start in (-inf, inf) m, each a finite number")
 
 
+def check_steady(steady: tuple[float, ...], name: str = "steady") -> None:
+    """Refuses, by `name`, a steady wind (u along +x, w up; m/s) that is not two finite
+    numbers each of size at most GUST_MAX_MPS."""
+    if not (len(steady) == 2 and all(math.isfinite(v) and abs(v) <= GUST_MAX_MPS for v in steady)):
+        raise ValueError(f"{name} = {numbers(steady)}: allowed u and w in [-{GUST_MAX_MPS:g}, {GUST_MAX_MPS:g}] m/s, "
+                         "each a finite number")
+
+
 @dataclass(frozen=True)
 class ActualWind:
-    """What blows on top of the scenario's wind. gust: the paper's eq-68 half-sine pulse of
-    that amplitude (m/s, along +x) over gust_x; cosine: (amplitude m/s, length m, start m)
+    """What blows on top of the scenario's wind. steady: (u along +x, w up; m/s) everywhere,
+    the truth's towed equilibrium at the start in it; gust: the paper's eq-68 half-sine
+    pulse of that amplitude (m/s, along +x) over gust_x; cosine: (amplitude m/s, length m, start m)
     of a 1 - cosine gust, or None; turbulence: a Dryden intensity (or "none"), frozen from
     `seed`, at `turbulence_altitude_m` (None: half the tow altitude)."""
 
@@ -49,6 +58,7 @@ class ActualWind:
     turbulence: str = "none"
     seed: int = 0
     turbulence_altitude_m: float | None = None
+    steady: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self):
         if self.turbulence not in INTENSITIES:
@@ -61,6 +71,7 @@ class ActualWind:
             raise ValueError(f"gust_x = {numbers(self.gust_x)}: the gust must end after it starts, both finite (m)")
         if self.cosine is not None:
             check_cosine(self.cosine)
+        check_steady(self.steady)
 
     def check(self, scenario: Scenario) -> None:
         """Refuses a gust that the scenario's own wind pulse would clash with (the truth FMU
@@ -71,15 +82,15 @@ class ActualWind:
 
     @property
     def calm(self) -> bool:
-        return self.gust == 0.0 and self.cosine is None and self.turbulence == "none"
+        return self.gust == 0.0 and self.cosine is None and self.turbulence == "none" and not any(self.steady)
 
     def field(self, scenario: Scenario, x0_m: float, x1_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The 1 - cosine gust and the turbulence on FIELD_POINTS points over [x0, x1]:
-        x (m), u along +x and w up (m/s). The turbulence fades in over the TURBULENCE_RAMP_M
-        ahead of the tow point's start: the flight starts from the towed equilibrium in
-        calm air, which a cable in a frozen turbulent field does not have."""
+        """The 1 - cosine gust, the turbulence and the steady vertical wind on FIELD_POINTS
+        points over [x0, x1]: x (m), u along +x and w up (m/s). The turbulence fades in over
+        the TURBULENCE_RAMP_M ahead of the tow point's start: the flight starts from the
+        towed equilibrium, which a cable in a frozen turbulent field does not have."""
         x = np.linspace(x0_m, x1_m, FIELD_POINTS)
-        u, w = np.zeros_like(x), np.zeros_like(x)
+        u, w = np.zeros_like(x), np.full_like(x, self.steady[1])
         if self.cosine is not None:
             u += one_minus_cosine(x, *self.cosine)
         if self.turbulence != "none":
@@ -108,17 +119,21 @@ class ActualWind:
     def profile(self, scenario: Scenario, duration_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """All of the actual wind on the field's points: x (m), u along +x, w up (m/s)."""
         x, u, w = self.field(scenario, *self.extent(scenario, duration_s))
-        return x, u + self.pulse(x), w
+        return x, u + self.pulse(x) + self.steady[0], w
 
     def parameters(self, scenario: Scenario, duration_s: float) -> dict:
-        """The truth FMU's wind parameters for a flight of about duration_s: the gust as the
-        model's pulse, the rest as its frozen field (see extent)."""
+        """The truth FMU's wind parameters for a flight of about duration_s: the steady
+        along-track wind added to the cable's own (which the towed equilibrium's first guess
+        sees, so that the truth starts from the equilibrium in it), the gust as the model's
+        pulse, the rest as its frozen field (see extent)."""
         self.check(scenario)
         values: dict = {"field_n": 0}
+        if self.steady[0]:
+            values["wind_speed"] = scenario.wind.speed + self.steady[0]
         if self.gust:
             values.update({"wind_pulse_A": self.gust, "wind_pulse_x0": self.gust_x[0],
                            "wind_pulse_x1": self.gust_x[1]})
-        if self.cosine is None and self.turbulence == "none":
+        if self.cosine is None and self.turbulence == "none" and not self.steady[1]:
             return values
         x, u, w = self.field(scenario, *self.extent(scenario, duration_s))
         values["field_n"] = FIELD_POINTS
@@ -128,9 +143,11 @@ class ActualWind:
 
     def to_dict(self) -> dict:
         d = asdict(self)
-        return {**d, "gust_x": list(self.gust_x), "cosine": None if self.cosine is None else list(self.cosine)}
+        return {**d, "gust_x": list(self.gust_x), "cosine": None if self.cosine is None else list(self.cosine),
+                "steady": list(self.steady)}
 
     @classmethod
     def from_dict(cls, d: dict) -> "ActualWind":
         cosine = d.get("cosine")
-        return cls(**{**d, "gust_x": tuple(d["gust_x"]), "cosine": None if cosine is None else tuple(cosine)})
+        return cls(**{**d, "gust_x": tuple(d["gust_x"]), "cosine": None if cosine is None else tuple(cosine),
+                      "steady": tuple(d.get("steady", (0.0, 0.0)))})

@@ -16,7 +16,7 @@ from towcable.fmi.integrator import ControlTable
 from towcable.flight.guidance_options import GuidanceOptions
 from towcable.flight.planner import Planner
 from towcable.problem.scenario import Scenario
-from towcable.flight.truth_plant import truth_parameters
+from towcable.flight.truth_plant import Measurement, truth_parameters
 
 AIRCRAFT = ("x_a", "h_a", "vx_a", "vh_a")
 WIND_STEP_MPS = 1.0  # the wind fit's finite-difference step
@@ -69,12 +69,26 @@ class StateEstimator:
         self.noise = [([truth_states.index(f"{prefix}{j}]") for j in range(1, self.links + 1)], sigma)
                       for prefix, sigma in (("x[", options.noise_m), ("h[", options.noise_m),
                                             ("vx[", options.noise_mps), ("vh[", options.noise_mps)) if sigma > 0]
+        self.tip = [truth_states.index(f"{c}[{self.links}]") for c in ("x", "h", "vx", "vh")]  # the last mass
 
     def estimate(self, truth_x: np.ndarray) -> np.ndarray:
         """The planner's state from the truth's state vector, measured with the noise."""
+        return self._mapped(self._noisy(truth_x))
+
+    def measure(self, truth_x: np.ndarray) -> Measurement:
+        """The truth's state measured once: the planner's state from it, and the tip (the
+        last mass) as measured."""
+        x = self._noisy(truth_x)
+        return Measurement(self._mapped(x), x[self.tip])
+
+    def _noisy(self, truth_x: np.ndarray) -> np.ndarray:
+        """The truth's state vector as the sensors read it."""
         x = np.array(truth_x, dtype=float)
         for idx, sigma in self.noise:
             x[idx] += self.rng.normal(0.0, sigma, self.links)
+        return x
+
+    def _mapped(self, x: np.ndarray) -> np.ndarray:
         return planner_state(dict(zip(self.truth_states, x)), self.links, self.truth_l, self.planner_links,
                              self.planner_l, self.planner_states)
 

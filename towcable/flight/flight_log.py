@@ -30,10 +30,10 @@ LOG_KEY = "log"  # what the logged summary adds to the flight's: the log's path
 
 class FlightLog:
     """Writes one flight's log at `path`; scene False leaves the 3-D scene out (smaller
-    logs, e.g. for Monte Carlo flights)."""
+    logs, e.g. for Monte Carlo flights); truth: the truth's scenario, if not the planning one."""
 
     def __init__(self, path: str | Path, scenario: Scenario, wind: ActualWind, options: GuidanceOptions,
-                 scene: bool = True):
+                 scene: bool = True, truth: Scenario | None = None):
         duration_s = field_duration_s(scenario)
         self.scene, self.tip_path = scene, ()
         self.writer = runlog.RunLogWriter(path)
@@ -41,7 +41,8 @@ class FlightLog:
         links = options.truth_links
         ident = record.identity(scenario.to_dict(), scenario.to_dict(), build_elastic_fmu(links),
                                 build_key(scenario.cable.n_links))
-        ident.update({"kind": "flight", "wind": wind.to_dict(), "options": options.to_dict()})
+        ident.update({"kind": "flight", "wind": wind.to_dict(), "options": options.to_dict(),
+                      "truth": None if truth is None else truth.to_dict()})
         self.writer.write("/run/identity", ident, flush=True)
         x, u, w = wind.profile(scenario, duration_s)
         self.writer.write("/flight/wind", {"wind": wind.to_dict(), "x": x.tolist(), "u": u.tolist(),
@@ -105,7 +106,8 @@ def read_flight(path: str | Path) -> tuple[runlog.RunLog, FlightResult]:
                           None if summary is None else FlightSummary.from_dict(
                               {k: v for k, v in summary.items() if k != LOG_KEY}), trajectory,
                           tuple(Replan.from_dict(r) for r in log.all("/flight/replan")),
-                          None if first is None else Plan.from_dict(first))
+                          None if first is None else Plan.from_dict(first),
+                          None if ident.get("truth") is None else Scenario.from_dict(ident["truth"]))
     return log, result
 
 

@@ -4,7 +4,7 @@ how it ended (FlightSummary, what `towcable fly --json` writes; schemas/flight_s
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import MISSING, dataclass, fields
 from typing import Callable, Sequence
 
 import numpy as np
@@ -12,15 +12,15 @@ import numpy as np
 from towcable.flight.guidance_options import GuidanceOptions
 from towcable.flight.replan import Replan, ReplanOutcome
 from towcable.problem.scenario import Scenario
-from towcable.flight.truth_plant import TargetPass, TruthPlant
+from towcable.flight.truth_plant import GroundStrike, TargetPass, TruthPlant
 
 
 @dataclass(frozen=True)
 class FlightSummary:
     """How a flight ended: per target whether it was captured, the miss (m; at the pass,
     else the closest approach) and the time (s); the tip's lowest clearance (m), the ground
-    strike, the flown cost (m^2/s^3), the peak tension (N, when, in which link), the re-plans
-    by outcome and their wall times (s), the flight's length and its computing time (s)."""
+    strike that ended the flight (when, where, how fast), the flown cost (m^2/s^3), the peak
+    tension (N, when, in which link), the re-plans by outcome and their wall times (s), the flight's length and its computing time (s)."""
 
     scenario: str
     open_loop: bool
@@ -45,6 +45,9 @@ class FlightSummary:
     truth_links: int
     flight_s: float
     wall_s: float
+    ground_strike_x_m: float | None = None  # the tip where it struck, m (None: no strike)
+    ground_strike_h_m: float | None = None
+    ground_strike_speed_mps: float | None = None  # its speed there, m/s
 
     @property
     def all_captured(self) -> bool:
@@ -56,7 +59,7 @@ class FlightSummary:
 
     @classmethod
     def from_dict(cls, d: dict) -> "FlightSummary":
-        missing = [f.name for f in fields(cls) if f.name not in d]
+        missing = [f.name for f in fields(cls) if f.name not in d and f.default is MISSING]
         if missing:
             raise ValueError(f"a flight summary needs {', '.join(missing)} (written by another version?)")
         return cls(**{name: tuple(value) if isinstance(value, list) else value for name, value in d.items()})
@@ -117,8 +120,8 @@ def _percentile(values: list[float], q: float) -> float:
 
 
 def summarise(scenario: Scenario, options: GuidanceOptions, tally: FlightTally, captures: Sequence[TargetPass],
-              ground_strike_s: float | None, replans: Sequence[Replan], wall_s: float) -> FlightSummary:
-    """The flight's summary from its tally, the targets passed, the ground strike (s, None:
+              strike: GroundStrike | None, replans: Sequence[Replan], wall_s: float) -> FlightSummary:
+    """The flight's summary from its tally, the targets passed, the ground strike (None:
     none) and the re-plans recorded (every one attempted: "committed" ones are not recorded)."""
     passed = {c.target: c for c in captures}
     walls = [replan.wall_s for replan in replans]
@@ -130,8 +133,8 @@ def summarise(scenario: Scenario, options: GuidanceOptions, tally: FlightTally, 
         miss_m=tuple(passed[k].miss_m if k in passed else tally.closest[k] for k in targets),
         capture_time_s=tuple(passed[k].time_s if k in passed else None for k in targets),
         min_clearance_m=tally.min_clearance,
-        ground_strike=ground_strike_s is not None,
-        ground_strike_s=ground_strike_s,
+        ground_strike=strike is not None,
+        ground_strike_s=None if strike is None else strike.time_s,
         J_flown=tally.J_flown,
         peak_tension_N=tally.peak_tension[0],
         peak_tension_s=tally.peak_tension[1],
@@ -147,4 +150,7 @@ def summarise(scenario: Scenario, options: GuidanceOptions, tally: FlightTally, 
         truth_links=options.truth_links,
         flight_s=float(tally.samples[-1][0]) if tally.samples else 0.0,
         wall_s=wall_s,
+        ground_strike_x_m=None if strike is None else strike.x_m,
+        ground_strike_h_m=None if strike is None else strike.h_m,
+        ground_strike_speed_mps=None if strike is None else strike.speed_mps,
     )

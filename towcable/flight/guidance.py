@@ -24,7 +24,10 @@ The rules of the loop (docs/guidance.md, "The planner and the loop's rules", say
   solves the current phase alone, every end_game_every_s; none starts within
   MIN_PHASE_LEFT_S of it (the tip is committed).
 - When the tip passes a target (captured or not), the flown plan's next phases move to
-  begin there, and a re-plan follows at once."""
+  begin there, and a re-plan follows at once. When it strikes the ground, the flight ends.
+- Truth and belief: the truth plant is built from the truth's scenario, the planner and
+  every re-plan from the planning one; the guidance knows the truth through its readout
+  alone (the measured state and the targets passed), the tip's mass by its own belief."""
 
 from __future__ import annotations
 
@@ -44,7 +47,7 @@ from towcable.flight.planner import FMUPlanner, Planner
 from towcable.flight.replan import Replan, Replanner, ReplanOutcome
 from towcable.problem.scenario import Scenario
 from towcable.planning.standalone import reel_table
-from towcable.flight.truth_plant import TargetPass, TruthPlant
+from towcable.flight.truth_plant import TargetPass, TruthPlant, check_truth
 
 # The snatch's peak tension is sampled this finely: a third of the period of the 20-link line's
 # fastest axial mode, so a peak may be under-read.
@@ -63,7 +66,8 @@ def field_duration_s(scenario: Scenario) -> float:
 @dataclass(frozen=True)
 class FlightResult:
     """A guided (or open-loop) flight: its summary (None: the flight did not end, as read
-    from a log cut short), the truth trajectory at 20 Hz and every re-plan."""
+    from a log cut short), the truth trajectory at 20 Hz, every re-plan, and the truth's
+    scenario where it differs from the planning one (None: it does not)."""
 
     scenario: Scenario
     wind: ActualWind
@@ -72,6 +76,7 @@ class FlightResult:
     trajectory: dict  # column name -> values at LOG_SAMPLE_S
     replans: tuple[Replan, ...] = ()
     first_plan: Plan | None = None
+    truth: Scenario | None = None
 
     @property
     def all_captured(self) -> bool:
@@ -81,7 +86,8 @@ class FlightResult:
         return {"scenario": self.scenario.to_dict(), "wind": self.wind.to_dict(), "options": self.options.to_dict(),
                 "summary": None if self.summary is None else self.summary.to_dict(),
                 "trajectory": dict(self.trajectory), "replans": [r.to_dict() for r in self.replans],
-                "first_plan": None if self.first_plan is None else self.first_plan.to_dict()}
+                "first_plan": None if self.first_plan is None else self.first_plan.to_dict(),
+                "truth": None if self.truth is None else self.truth.to_dict()}
 
     @classmethod
     def from_dict(cls, d: dict) -> "FlightResult":
@@ -89,7 +95,8 @@ class FlightResult:
         return cls(Scenario.from_dict(d["scenario"]), ActualWind.from_dict(d["wind"]),
                    GuidanceOptions.from_dict(d["options"]), summary, dict(d["trajectory"]),
                    tuple(Replan.from_dict(r) for r in d["replans"]),
-                   None if d.get("first_plan") is None else Plan.from_dict(d["first_plan"]))
+                   None if d.get("first_plan") is None else Plan.from_dict(d["first_plan"]),
+                   None if d.get("truth") is None else Scenario.from_dict(d["truth"]))
 
 
 class FlightObserver(Protocol):
@@ -104,9 +111,11 @@ class FlightObserver(Protocol):
 
 @dataclass(frozen=True)
 class _Setup:
-    """A flight's fixed setup: what is flown, through which wind, how, and whom it tells."""
+    """A flight's fixed setup: what is planned and what is truly flown, through which wind,
+    how, and whom it tells."""
 
     scenario: Scenario
+    truth: Scenario
     wind: ActualWind
     options: GuidanceOptions
     progress: Callable[[str], None] | None = None
@@ -131,31 +140,37 @@ class _Plans:
 
 
 class _Flight:
-    """One flight: its fixed setup, the truth plant and the re-planner, and its evolving
-    state in parts of their own: what has been measured (tally), the plans (see fly)."""
+    """One flight: its fixed setup, the truth plant (of the truth's scenario), what the
+    guidance reads of it (readout) and the re-planner (of the planning scenario), and its
+    evolving state in parts of their own: what has been measured (tally), the plans (see fly)."""
 
     def __init__(self, setup: _Setup, planner: Planner):
-        scenario, options = setup.scenario, setup.options
+        scenario, truth, options = setup.scenario, setup.truth, setup.options
         self.setup = setup
-        self.plant = TruthPlant(scenario, setup.wind, options.truth_links, field_duration_s(scenario),
+        self.plant = TruthPlant(truth, setup.wind, options.truth_links, field_duration_s(scenario),
                                 options.capture_radius_m)
         estimator = StateEstimator(scenario, options, self.plant.fmu.state_names, planner.state_names)
-        self.replanner = Replanner(scenario, options, planner, self.plant, estimator)
-        self.tally = FlightTally(scenario, options.truth_links, self.plant.fmu.state_names, self.replanner.ground)
+        self.readout = self.plant.readout(estimator.measure)
+        self.replanner = Replanner(scenario, options, planner, self.readout)
+        self.tally = FlightTally(truth, options.truth_links, self.plant.fmu.state_names, self.replanner.ground)
 
     def fly(self) -> _Plans:
-        """Flies until every target is passed (or AFTER_LAST_S past the flown plan's end);
-        returns its plans."""
+        """Flies until every target is passed (or AFTER_LAST_S past the flown plan's end),
+        or the tip strikes the ground; returns its plans."""
         plant, targets = self.plant, len(self.setup.scenario.pickup)
         first = self._first_plan()
         plans = _Plans(first, first, self.setup.options.replan_every_s)
         self._record(log=True)
         step, per_log = 0, round(LOG_SAMPLE_S / TENSION_SAMPLE_S)  # tension samples so far, and per logged row
-        while plant.target < targets and plant.t < plans.flown.event_times[-1] + AFTER_LAST_S:
+        while self.readout.target < targets and plant.t < plans.flown.event_times[-1] + AFTER_LAST_S:
             t_next = (step + 1) * TENSION_SAMPLE_S
             if plans.pending is not None:
                 t_next = min(t_next, plans.pending[0])
             passed = plant.advance(t_next)
+            if plant.ground_strike is not None:
+                self.setup.tell(f"t = {plant.t:6.2f} s: GROUND STRIKE at x = {plant.ground_strike.x_m:.1f} m, "
+                                f"{plant.ground_strike.speed_mps:.1f} m/s: the flight ends")
+                break
             if passed is not None:
                 self._passed(plans, passed)
             if plans.pending is not None and plant.t >= plans.pending[0] - 1e-12:
@@ -201,7 +216,8 @@ class _Flight:
     def _replan_due(self, plans: _Plans) -> bool:
         """Guided, no plan pending, a target left and the re-plan's time come."""
         return (not self.setup.options.open_loop and plans.pending is None
-                and self.plant.target < len(self.setup.scenario.pickup) and self.plant.t >= plans.next_replan_s - 1e-12)
+                and self.readout.target < len(self.setup.scenario.pickup)
+                and self.readout.t >= plans.next_replan_s - 1e-12)
 
     def _replan(self, plans: _Plans) -> None:
         """A re-plan now: recorded (unless committed), its plan pending until it takes over,
@@ -244,20 +260,26 @@ def _control(plan: Plan) -> Callable[[float], float]:
 
 def fly(scenario: Scenario, wind: ActualWind = ActualWind(), options: GuidanceOptions = GuidanceOptions(),
         progress: Callable[[str], None] | None = None, observer: FlightObserver | None = None, *,
-        planner: Planner | None = None) -> FlightResult:
+        planner: Planner | None = None, truth: Scenario | None = None) -> FlightResult:
     """Flies the scenario's manoeuvre through the actual wind on the truth plant, guided
     (or open loop), and measures it; progress gets a line per event and re-plan, the
     observer every logged sample and re-plan as they happen. planner: what re-plans
     (default: an FMUPlanner of the scenario, closed at the end; one given stays open,
-    its giver's to close)."""
-    given = (("scenario", scenario, Scenario), ("wind", wind, ActualWind), ("options", options, GuidanceOptions))
+    its giver's to close). truth: the scenario the truth plant is built from (default: the
+    planning one), apart from it in the physical keys alone (truth_plant.TRUTH_KEYS)."""
+    truth = scenario if truth is None else truth
+    given = (("scenario", scenario, Scenario), ("wind", wind, ActualWind), ("options", options, GuidanceOptions),
+             ("truth", truth, Scenario))
     for name, value, kind in given:
         if not isinstance(value, kind):
             raise TypeError(f"fly: {name} must be a towcable.{kind.__name__}, got {type(value).__name__}")
+    check_truth(scenario, truth)
     started = time.perf_counter()
-    own = FMUPlanner(scenario, options.replan_intervals, options.u_reel_max_mps2) if planner is None else None
+    own = (FMUPlanner(scenario, options.replan_intervals, options.u_reel_max_mps2, options.reel_rate_max_mps)
+           if planner is None else None)
     try:
-        flight = _Flight(_Setup(scenario, wind, options, progress, observer), own if planner is None else planner)
+        flight = _Flight(_Setup(scenario, truth, wind, options, progress, observer),
+                         own if planner is None else planner)
         try:
             plans = flight.fly()
         finally:
@@ -265,6 +287,7 @@ def fly(scenario: Scenario, wind: ActualWind = ActualWind(), options: GuidanceOp
     finally:
         if own is not None:
             own.close()
-    summary = summarise(scenario, options, flight.tally, flight.plant.captures, flight.plant.ground_strike_s,
+    summary = summarise(scenario, options, flight.tally, flight.plant.captures, flight.plant.ground_strike,
                         plans.replans, time.perf_counter() - started)
-    return FlightResult(scenario, wind, options, summary, flight.tally.trajectory(), tuple(plans.replans), plans.first)
+    return FlightResult(scenario, wind, options, summary, flight.tally.trajectory(), tuple(plans.replans), plans.first,
+                        None if truth == scenario else truth)

@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass
 # and the first miss grows again (docs/benchmarks.md, "Guidance").
 END_GAME_EVERY_S = 0.15
 REPLAN_TIMINGS = ("wall", "latency")
+UNBOUNDED = ("u_reel_max_mps2", "reel_rate_max_mps")  # limits that may be infinite
 
 
 @dataclass(frozen=True)
@@ -28,9 +29,10 @@ class GuidanceOptions:
     open_loop: bool = False
     latency_s: float | None = None
     replan_intervals: int = 10  # shooting intervals per phase of a re-plan (0: the scenario's)
-    # The winch's reel acceleration at most in a re-plan, m/s^2 (or the scenario's solver.u_reel_max if
+    # The winch's reel acceleration at most in every plan, m/s^2 (or the scenario's solver.u_reel_max if
     # smaller): near a capture, a short phase could otherwise demand any acceleration.
     u_reel_max_mps2: float = 10.0
+    reel_rate_max_mps: float = math.inf  # the winch's reel rate at most in every plan, m/s (or the scenario's)
     replan_iterations: int = 40  # the hard re-plan's IPOPT budget
     fallback_iterations: int = 40  # the fallback's
     noise_m: float = 0.0  # standard deviation of the measured positions of the truth masses, m
@@ -47,7 +49,8 @@ class GuidanceOptions:
                   ("capture_radius_m", self.capture_radius_m, 0.01, 50.0), ("replan_iterations",
                   self.replan_iterations, 1, 1000), ("fallback_iterations", self.fallback_iterations, 1, 1000),
                   ("noise_m", self.noise_m, 0.0, 100.0), ("noise_mps", self.noise_mps, 0.0, 100.0),
-                  ("u_reel_max_mps2", self.u_reel_max_mps2, 0.1, math.inf), ("replan_intervals",
+                  ("u_reel_max_mps2", self.u_reel_max_mps2, 0.1, math.inf),
+                  ("reel_rate_max_mps", self.reel_rate_max_mps, 0.01, math.inf), ("replan_intervals",
                   self.replan_intervals, 0, 1000)]
         if self.replan_timing not in REPLAN_TIMINGS:
             raise ValueError(f"replan_timing = {self.replan_timing!r}: allowed are {', '.join(REPLAN_TIMINGS)}")
@@ -82,4 +85,5 @@ class GuidanceOptions:
 
     @classmethod
     def from_dict(cls, d: dict) -> "GuidanceOptions":
-        return cls(**d)
+        """The options as to_dict gave them; a limit logged as null (JSON has no infinity) is none."""
+        return cls(**{k: math.inf if v is None and k in UNBOUNDED else v for k, v in d.items()})

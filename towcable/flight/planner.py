@@ -64,13 +64,15 @@ class Planner(Protocol):
 class FMUPlanner:
     """The scenario's rigid model on its FMU and its solves of the manoeuvre that remains,
     in shooting intervals per phase (0: the scenario's), the reel acceleration at most
-    u_reel_max (m/s^2, or the scenario's limit if smaller)."""
+    u_reel_max (m/s^2) and the reel rate at most l1_dot_max (m/s), or the scenario's limits
+    if smaller."""
 
     setup_s = SETUP_S
     min_solve_s = MIN_SOLVE_S
 
-    def __init__(self, scenario: Scenario, intervals: int = 0, u_reel_max: float = math.inf):
-        self.scenario, self.intervals, self.u_reel_max = scenario, intervals, u_reel_max
+    def __init__(self, scenario: Scenario, intervals: int = 0, u_reel_max: float = math.inf,
+                 l1_dot_max: float = math.inf):
+        self.scenario, self.intervals, self.u_reel_max, self.l1_dot_max = scenario, intervals, u_reel_max, l1_dot_max
         self.fmu = CableFMU(build_fmu(scenario.cable.n_links), scenario.fmu_parameters(), scenario.fmu_start())
 
     @property
@@ -99,7 +101,8 @@ class FMUPlanner:
         raw["wind"] = {**raw["wind"], "speed": scenario.wind.speed + wind_mps}
         raw["solver"] = {**raw["solver"], "phase_duration_min": min(solver.phase_duration_min, REPLAN_DURATION_MIN_S),
                          "intervals_per_phase": self.intervals or solver.intervals_per_phase, "mesh_tolerance": 0.0,
-                         "u_reel_max": min(solver.u_reel_max, self.u_reel_max)}
+                         "u_reel_max": min(solver.u_reel_max, self.u_reel_max),
+                         "l1_dot_max": min(solver.l1_dot_max, self.l1_dot_max)}
         ground = raw["terrain"]
         raw["terrain"] = {**ground, "x0": ground["x0"] + dx, "x1": ground["x1"] + dx,
                           "points": [[x + dx, h] for x, h in ground["points"]],

@@ -15,7 +15,7 @@ from typing import Iterator
 
 import numpy as np
 
-from towcable.flight.estimate import StateEstimator, WindFit
+from towcable.flight.estimate import WindFit
 from towcable.fmi import FMUError
 from towcable.fmi.integrator import ControlTable
 from towcable.flight.guidance_options import GuidanceOptions
@@ -24,7 +24,8 @@ from towcable.optimizer.ocp_solver import OCPResult
 from towcable.flight.planner import Planner
 from towcable.problem.scenario import Scenario, ScenarioError
 from towcable.problem.terrain import terrain_function
-from towcable.flight.truth_plant import TIP, TruthPlant
+from towcable.planning.standalone import reel_table
+from towcable.flight.truth_plant import Measurement, Readout
 
 MIN_PHASE_LEFT_S = 0.2
 # Of an end-game re-plan's wall-time budget (the latency), the hard attempt's; the fallback has the rest.
@@ -93,64 +94,85 @@ class _Attempts:
 
 
 class Replanner:
-    """Makes a flight's plans on the planner: the first, and each re-plan at the plant's
-    time. It holds what one re-plan hands the next: the wind fit, and the iterate of a
-    solve stopped short (carried)."""
+    """Makes a flight's plans on the planner: the first, and each re-plan at the readout's
+    time. It knows the truth by the readout alone, and the tip's mass by its own belief
+    (the planning scenario's). It holds what one re-plan hands the next: the wind fit, and
+    the iterate of a solve stopped short (carried)."""
 
-    def __init__(self, scenario: Scenario, options: GuidanceOptions, planner: Planner, plant: TruthPlant,
-                 estimator: StateEstimator):
-        self.scenario, self.options, self.planner, self.plant = scenario, options, planner, plant
-        self.estimator = estimator
+    def __init__(self, scenario: Scenario, options: GuidanceOptions, planner: Planner, readout: Readout):
+        self.scenario, self.options, self.planner, self.readout = scenario, options, planner, readout
         self.ground = terrain_function(scenario.terrain)
         self.wind = WindFit(planner)
         self.carried: Plan | None = None  # a failed re-plan's last iterate, the next one's start
 
     def first_plan(self) -> tuple[Plan, np.ndarray]:
-        """The plan from the start, and the offset (x, h; m) of the model's tip it aims for."""
-        x_hat = self.estimator.estimate(self.plant.x)
-        problem, offset = self._aimed(x_hat, x_hat, 0.0)
+        """The plan from the start, and the offset (x, h; m) of the model's tip it aims for;
+        one that fails within the winch's limits is refused with what it would need."""
+        measured = self.readout.measure()
+        problem, offset = self._aimed(measured, measured.x_hat, 0.0)
         solver = self.scenario.solver
-        solved = self.planner.solve(problem, x_hat, None, solver.max_iterations, solver.max_wall_s)
+        solved = self.planner.solve(problem, measured.x_hat, None, solver.max_iterations, solver.max_wall_s)
         if not solved.ipopt.converged:
+            self._refuse_limits(problem, measured.x_hat)
             raise RuntimeError(f"the first plan failed: {solved.ipopt.status_message}")
         return solved.plan, offset
+
+    def _refuse_limits(self, problem: Scenario, x: np.ndarray) -> None:
+        """Refuses, naming the limit and what the plan would need, a first plan that the
+        winch's limits alone keep from being made: the same problem without them is solved,
+        and its peak reel acceleration and rate compared with them."""
+        solver = self.scenario.solver
+        free = problem.replace({"solver.u_reel_max": math.inf, "solver.l1_dot_max": math.inf})
+        solved = self.planner.solve(free, x, None, solver.max_iterations, solver.max_wall_s)
+        if not solved.ipopt.converged:
+            return
+        rate = self.planner.state_names.index("l1_dot")
+        needs = (("u_reel_max_mps2 (--u-reel-max)", "|u_reel|", "m/s^2", problem.solver.u_reel_max,
+                  float(np.max(np.abs(reel_table(solved.plan)[1])))),
+                 ("reel_rate_max_mps (--reel-rate-max)", "|reel rate|", "m/s", problem.solver.l1_dot_max,
+                  max(float(np.max(np.abs(phase.x[:, rate]))) for phase in solved.plan.phases)))
+        over = [f"{name} = {limit:g} {unit}: the plan needs {what} up to {peak:.1f} {unit}"
+                for name, what, unit, limit, peak in needs if peak > limit]
+        if over:
+            raise ValueError(f"the first plan cannot be made within the winch's limits: {'; '.join(over)}")
 
     def passed_target(self) -> None:
         """The tip passed a target: an iterate carried over no longer fits what remains."""
         self.carried = None
 
     def replan(self, flown: Plan) -> Replan:
-        """A re-plan at the plant's time (see the loop's rules), the cyclic garbage collector
+        """A re-plan at the readout's time (see the loop's rules), the cyclic garbage collector
         held off while it runs (see _collector_held)."""
         with _collector_held():
             return self._replan(flown)
 
     def in_end_game(self, flown: Plan) -> bool:
         """Whether the flown plan's capture is within END_GAME_S."""
-        return flown.phases[0].t[-1] - self.plant.t < END_GAME_S
+        return flown.phases[0].t[-1] - self.readout.t < END_GAME_S
 
     def tip_path(self, plan: Plan, offset: np.ndarray) -> tuple[tuple[float, float], ...]:
         """The truth's tip as the plan expects it at its nodes: the model's, less the aim
         offset (x, h; m)."""
         path = []
-        for phase, mass in zip(plan.phases, self._masses_from(self.plant.target)):
+        for phase, mass in zip(plan.phases, self._masses_from(self.readout.target)):
             path += [tuple(map(float, self.planner.tip_motion(x, mass)[:2] - offset)) for x in phase.x]
         return tuple(path)
 
     def _replan(self, flown: Plan) -> Replan:
-        plant = self.plant
+        readout = self.readout
         end_game = self.in_end_game(flown)
         latency = self.options.cadence(end_game)[1]
-        t_k, t_plan = plant.t, plant.t + latency
+        t_k, t_plan = readout.t, readout.t + latency
         event = flown.phases[0].t[-1]
         if event - t_plan < MIN_PHASE_LEFT_S:
             return Replan(t_k, None, 0.0, 0, ReplanOutcome.COMMITTED)
         started = time.perf_counter()
-        x_hat = self.estimator.estimate(plant.x)
-        self.wind.update(plant.t, x_hat, plant.target, plant.mass)
+        measured = readout.measure()
+        x_hat = measured.x_hat
+        self.wind.update(t_k, x_hat, readout.target, self.mass)
         x = self._predicted(x_hat, flown, t_k, t_plan)
         try:
-            problem, offset = self._aimed(x_hat, x, event - t_k, 1 if end_game else None)
+            problem, offset = self._aimed(measured, x, event - t_k, 1 if end_game else None)
         except ScenarioError as e:
             return Replan(t_k, None, time.perf_counter() - started, 0, ReplanOutcome.FAILED,
                           wind_estimate_mps=self.wind.mps, errors=(f"cannot aim: {e}",))
@@ -172,7 +194,7 @@ class Replanner:
         """The estimate at t_k predicted to t_plan (s) along the flown plan, in the fitted wind."""
         ahead = np.linspace(t_k, t_plan, 9)
         table = ControlTable(("u_reel",), ahead, np.asarray(flown.control(ahead))[:, None])
-        return self.planner.predict(x_hat, table, t_k, t_plan, self.plant.mass, self.wind.mps)
+        return self.planner.predict(x_hat, table, t_k, t_plan, self.mass, self.wind.mps)
 
     def _start(self, flown: Plan, t_plan: float, end_game: bool) -> Plan:
         """A re-plan's start from t_plan (s): the iterate carried over if it still fits
@@ -224,17 +246,17 @@ class Replanner:
         left = budget_s - (time.perf_counter() - started) - self.planner.setup_s
         return None if left < self.planner.min_solve_s else left
 
-    def _aimed(self, x_hat: np.ndarray, x_start: np.ndarray, to_capture_s: float,
+    def _aimed(self, measured: Measurement, x_start: np.ndarray, to_capture_s: float,
                count: int | None = None) -> tuple[Scenario, np.ndarray]:
         """The remaining problem from x_start aimed for the offset between the model's tip
-        at the estimate and the truth's, extrapolated at its present rate (the tips'
-        velocity difference) to the coming capture, for at most OFFSET_HORIZON_S; its
+        at the estimate and the truth's as measured, extrapolated at its present rate (the
+        tips' velocity difference) to the coming capture, for at most OFFSET_HORIZON_S; its
         clearance no more than the start can keep (see _start_clearance). With it, that
         offset (x, h; m)."""
-        model = self.planner.tip_motion(x_hat, self.plant.mass)
-        offset = model - self.plant.outputs(list(TIP))
+        model = self.planner.tip_motion(measured.x_hat, self.mass)
+        offset = model - measured.tip
         ahead = offset[:2] + offset[2:] * min(max(to_capture_s, 0.0), OFFSET_HORIZON_S)
-        problem = self.planner.remaining(self.plant.target, self.plant.mass, ahead, offset[:2], self.wind.mps, count,
+        problem = self.planner.remaining(self.readout.target, self.mass, ahead, offset[:2], self.wind.mps, count,
                                          self._start_clearance(x_start, offset[0]))
         return problem, ahead
 
@@ -243,13 +265,23 @@ class Replanner:
         CLEARANCE_LOOKAHEAD_S at its present sink rate and CLEARANCE_MARGIN_M: a problem
         that asks more is infeasible from its first point (a tip pushed down by wind the
         planner does not know), so its clearance is lowered to this, and kept hard."""
-        x, h, _, vh = self.planner.tip_motion(x_start, self.plant.mass)
+        x, h, _, vh = self.planner.tip_motion(x_start, self.mass)
         ground = float(self.ground(x - dx)[0])
         return h - ground + min(vh, 0.0) * CLEARANCE_LOOKAHEAD_S - CLEARANCE_MARGIN_M
 
+    @property
+    def mass(self) -> float:
+        """The tip's mass as the planner believes it, kg: the planning scenario's body and
+        the payloads of the targets captured (never the truth's)."""
+        m = self.scenario.body.mass
+        for passed in self.readout.passes:
+            if passed.captured:
+                m += self.scenario.pickup[passed.target].payload_mass
+        return m
+
     def _masses_from(self, target: int) -> list[float]:
-        """The tip's mass in each phase from `target` on, kg."""
-        masses, m = [], self.plant.mass
+        """The tip's belief mass in each phase from `target` on, kg."""
+        masses, m = [], self.mass
         for pickup in self.scenario.pickup[target:]:
             masses.append(m)
             m += pickup.payload_mass

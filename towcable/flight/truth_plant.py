@@ -2,7 +2,11 @@
 planner's (the reeled first link as the planner's, the rest of the cable in equal links),
 in the actual wind, integrated by SUNDIALS' CVode (as fmpy ships it) with two event
 functions: the tip's closest approach to the next target, where it captures the payload
-if within the capture radius, and its crossing of the ground."""
+if within the capture radius, and its crossing of the ground, where its flight ends. What
+the guidance may know of it goes through a Readout: the measured state and the passes.
+
+Its scenario is the truth's, which may differ from the planner's in the physical keys
+(TRUTH_KEYS, PICKUP_TRUTH_KEYS) alone: the planner flies on its own belief of them."""
 
 from __future__ import annotations
 
@@ -27,6 +31,50 @@ MAX_STEPS = 20_000  # CVode steps per output interval: far more than a sound fli
 TIP = ("x_tip", "h_tip", "vx_tip", "vh_tip")
 CVODE_CALLS = ("fmi2GetContinuousStates", "fmi2SetContinuousStates", "fmi2GetDerivatives", "fmi2SetTime",
                "fmi2SetReal", "fmi2GetReal")  # the FMU's functions CVode's callbacks call
+
+
+# The scenario keys the truth may hold apart from the plan: the physics of the cable, the body, the
+# payloads and the air. The cable's geometry, the targets, the terrain and the aircraft are shared:
+# the estimate reads the truth's masses at the planner's material coordinates.
+TRUTH_KEYS = ("cable.diameter", "cable.density", "cable.CD_f", "cable.CD_basic", "cable.EA", "cable.damping_ratio",
+              "body.mass", "body.area", "body.CD", "environment.rho_air", "environment.g")
+PICKUP_TRUTH_KEYS = ("payload_mass",)
+
+
+def check_truth_key(key: str) -> None:
+    """Refuses a key the truth may not hold apart from the plan, naming the ones it may."""
+    parts = key.split(".")
+    pickup = parts[0] == "pickup" and len(parts) in (2, 3) and parts[-1] in PICKUP_TRUTH_KEYS and (
+        len(parts) == 2 or parts[1].isdecimal())
+    if key not in TRUTH_KEYS and not pickup:
+        raise ValueError(f"truth key {key}: not a physical key the truth may hold apart from the plan; allowed are "
+                         f"{', '.join(TRUTH_KEYS)}, pickup.N.payload_mass and pickup.payload_mass")
+
+
+def check_truth(plan: Scenario, truth: Scenario) -> None:
+    """Refuses a truth that differs from the plan's scenario outside the physical keys."""
+    for section in ("aircraft", "cable", "body", "environment", "terrain", "wind", "solver"):
+        ours, theirs = vars(getattr(plan, section)), vars(getattr(truth, section))
+        for name in ours:
+            if ours[name] != theirs[name]:
+                check_truth_key(f"{section}.{name}")
+    if len(plan.pickup) != len(truth.pickup):
+        raise ValueError(f"truth: {len(truth.pickup)} pickups, the plan's scenario has {len(plan.pickup)}")
+    for k, (ours, theirs) in enumerate(zip(plan.pickup, truth.pickup)):
+        for name, value in vars(ours).items():
+            if value != vars(theirs)[name]:
+                check_truth_key(f"pickup.{k}.{name}")
+
+
+@dataclass(frozen=True)
+class GroundStrike:
+    """Where the tip struck the ground, ending the truth's flight: when (s), where (x, h; m)
+    and how fast it went (m/s)."""
+
+    time_s: float
+    x_m: float
+    h_m: float
+    speed_mps: float
 
 
 @dataclass(frozen=True)
@@ -57,7 +105,8 @@ class _Input:
 
 
 class TruthPlant:
-    """The elastic line flown from its towed equilibrium at t = 0 under u_reel = control(t)."""
+    """The elastic line flown from its towed equilibrium at t = 0 under u_reel = control(t),
+    until its tip strikes the ground."""
 
     def __init__(self, scenario: Scenario, wind: ActualWind, links: int = 20, duration_s: float = 60.0,
                  capture_radius: float = 1.5, rtol: float = RTOL):
@@ -79,7 +128,7 @@ class TruthPlant:
         self.mass = scenario.body.mass
         self.target = 0  # the next target
         self.captures: list[TargetPass] = []
-        self.ground_strike_s: float | None = None
+        self.ground_strike: GroundStrike | None = None
         self._solver = CVodeSolver(nx=self.fmu.nx, nz=2, get_x=self._get_x, set_x=self._set_x, get_dx=self._get_dx,
                                    get_z=self._get_z, get_nominals=self._get_nominals, set_time=self._set_time,
                                    input=_Input(), startTime=0.0, relativeTolerance=rtol,
@@ -138,9 +187,10 @@ class TruthPlant:
         self._solver.reset(self.t)
 
     def advance(self, t_end: float) -> TargetPass | None:
-        """Integrates to t_end, recording ground strikes on the way; stops early where the
-        tip passes the next target (capturing it if within the radius) and says so."""
-        while self.t < t_end:
+        """Integrates to t_end; stops early where the tip passes the next target (capturing
+        it if within the radius), and says so, or strikes the ground, past which it never
+        integrates."""
+        while self.t < t_end and self.ground_strike is None:
             try:
                 event, roots, t = self._solver.step(self.t, t_end)
             except RuntimeError as e:  # CVode's own failure, e.g. its step cap (MAX_STEPS)
@@ -153,7 +203,7 @@ class TruthPlant:
         return None
 
     def _event(self, roots: np.ndarray) -> TargetPass | None:
-        x, h, _, _ = self.outputs(list(TIP))
+        x, h, vx, vh = self.outputs(list(TIP))
         passed = None
         if roots[0] > 0 and self.target < len(self.scenario.pickup):
             pickup = self.scenario.pickup[self.target]
@@ -163,8 +213,8 @@ class TruthPlant:
             if passed.captured:
                 self._capture(pickup)
             self.target += 1
-        if roots[1] < 0 and self.ground_strike_s is None:
-            self.ground_strike_s = self.t
+        if roots[1] < 0:
+            self.ground_strike = GroundStrike(self.t, x, h, math.hypot(vx, vh))
         self._solver.reset(self.t)
         return passed
 
@@ -180,8 +230,48 @@ class TruthPlant:
     def close(self) -> None:
         self.fmu.close()
 
+    def readout(self, measure: Callable[[np.ndarray], "Measurement"]) -> "Readout":
+        """What the guidance may know of this plant: its state through `measure` (the
+        sensors), the clock and the targets passed."""
+        return Readout(self, measure)
+
     def __enter__(self):
         return self
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """The state as the sensors give it: the planner's state estimated from it, and the
+    truth's tip measured (x, h, vx, vh; m, m/s)."""
+
+    x_hat: np.ndarray
+    tip: np.ndarray
+
+
+class Readout:
+    """The guidance's one window on the truth: the clock, the measured state and the
+    targets passed (when, and whether captured). Nothing else of the plant is read."""
+
+    def __init__(self, plant: TruthPlant, measure: Callable[[np.ndarray], Measurement]):
+        self._plant, self._measure = plant, measure
+
+    @property
+    def t(self) -> float:
+        return self._plant.t
+
+    def measure(self) -> Measurement:
+        """The sensors' reading now."""
+        return self._measure(self._plant.x)
+
+    @property
+    def passes(self) -> tuple[TargetPass, ...]:
+        """The targets passed so far, in order."""
+        return tuple(self._plant.captures)
+
+    @property
+    def target(self) -> int:
+        """The next target (0-based)."""
+        return len(self._plant.captures)
