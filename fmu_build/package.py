@@ -35,16 +35,24 @@ from towcable.fmu_build.model_description import initial_unknowns, model_descrip
 from towcable.fmu_build.structure import Probe, continuous_dependencies, initial_dependencies
 from towcable.model import VariableTable
 
+# the FMU's: it exports its fmi2 functions only (fmi2Functions.h declares them FMI2_Export), so that
+# FMUs of different sizes loaded into one process, even with RTLD_GLOBAL, never bind to each other's
+# model functions; and it asks for the oldest versions of glibc's math functions (glibc_versions.h), which
+# needs the math library linked, as _compile does
+FMU_CFLAGS = [*CFLAGS, "-fvisibility=hidden", "-DPIN_GLIBC_VERSIONS"]
 # the FMU probed for its derived data: at -O1 and without the clones for AVX2 its Jacobian's
 # file compiles in a fraction of the time (docs/benchmarks.md, "The FMU"), with the same
 # arithmetic (ISO C: no contraction, no reassociation), so the same derived data
-PROBE_CFLAGS = ["-O1" if flag == "-O3" else flag for flag in CFLAGS] + ["-DVECTOR_CLONES="]
+PROBE_CFLAGS = ["-O1" if flag == "-O3" else flag for flag in FMU_CFLAGS] + ["-DVECTOR_CLONES="]
 FMI_HEADER_FILES = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")  # FMI 2.0's, from fmpy
 VARIABLES_HEADER = "towcable_variables.h"
 SIZES_HEADER = "towcable_sizes.h"
 # shared with the compiled helpers: the Co-Simulation glue's embedded solver steps as the compiled integrator,
 # and the Jacobian is vectorised as the shooting kernel
 SHARED_HEADERS = (DOPRI5_HEADER, VECTOR_CLONES_HEADER)
+# included by the glue's adapter interface and the cable's header, for every model: the C library's
+# symbol versions the binary needs
+GLIBC_VERSIONS_HEADER = model.SOURCE_DIR / "glibc_versions.h"
 
 
 class BuildError(RuntimeError):
@@ -101,13 +109,13 @@ def source_key(sources: ModelSources, identifier: str) -> str:
     h = hashlib.sha256()
     h.update(f"id={identifier};c={sources.c_name};n={sources.n};settings={','.join(sources.settings)};"
              f"description={sources.description};directional={sources.directional_derivatives};"
-             f"flags={' '.join(CFLAGS)};probe={' '.join(PROBE_CFLAGS)};fmpy={fmpy.__version__}".encode())
+             f"flags={' '.join(FMU_CFLAGS)};probe={' '.join(PROBE_CFLAGS)};fmpy={fmpy.__version__}".encode())
     try:
         h.update(compiler_version())
     except (OSError, subprocess.CalledProcessError) as e:
         raise BuildError(f"no working C compiler ({' '.join(compiler())}): {e}") from e
-    files = [*sources.c_files, *sources.h_files, *SHARED_HEADERS, *sources.table().source_paths,
-             model.SOURCE_DIR / "variables.py"]
+    files = [*sources.c_files, *sources.h_files, *SHARED_HEADERS, GLIBC_VERSIONS_HEADER,
+             *sources.table().source_paths, model.SOURCE_DIR / "variables.py"]
     files += sorted(Path(__file__).parent.glob("*.py"))
     files += sorted(Path(fmi.__file__).parent.glob("*.py"))  # the probing runtime shapes the derived data
     for f in files:
@@ -144,11 +152,11 @@ def _zip(staging: Path, target: Path) -> None:
 
 
 def _stage(staging: Path, sources: ModelSources, table: VariableTable, guid: str, ident: str, starts: dict,
-           deps: dict, init_deps: dict, flags: list[str] = CFLAGS) -> Path:
+           deps: dict, init_deps: dict, flags: list[str] = FMU_CFLAGS) -> Path:
     """Writes and compiles the FMU's tree in staging; returns the zipped FMU."""
     src = staging / "sources"
     src.mkdir(parents=True, exist_ok=True)
-    for f in (*sources.c_files, *sources.h_files, *SHARED_HEADERS):
+    for f in (*sources.c_files, *sources.h_files, *SHARED_HEADERS, GLIBC_VERSIONS_HEADER):
         shutil.copy(f, src / f.name)
     for name in FMI_HEADER_FILES:
         shutil.copy(FMI_HEADER_DIR / name, src / name)

@@ -14,6 +14,7 @@
 #define TOWCABLE_CABLE_H
 
 #include "damped_newton.h"
+#include "glibc_versions.h"
 #include "towcable_sizes.h"
 
 #include <stddef.h>

@@ -24,7 +24,8 @@
 typedef struct {
     unsigned magic;
     unsigned size;
-    char guid[sizeof MODEL_GUID]; /* a state is restored only into an instance of this FMU */
+    int n;                        /* TABLE_N: a state is restored only into an instance of this size */
+    char guid[sizeof MODEL_GUID]; /* and of this FMU */
     fmi2Type type;                /* and of the same interface */
     Data data;
 } Snapshot;
@@ -139,18 +140,31 @@ static void range_text(const VarInfo *v, char *buf, size_t len)
     snprintf(buf, len, "%c%g, %g%c", v->lo_open ? '(' : '[', v->lo, v->hi, v->hi_open ? ')' : ']');
 }
 
+/* Whether value is finite and in the variable's range. */
+static int in_range(const VarInfo *v, double value)
+{
+    int below = v->lo_open ? !(value > v->lo) : !(value >= v->lo);
+    int above = v->hi_open ? !(value < v->hi) : !(value <= v->hi);
+    return isfinite(value) && !below && !above;
+}
+
+/* Why value is not allowed for the variable, into why. */
+static void out_of_range(const VarInfo *v, double value, char *why, size_t len)
+{
+    char range[96];
+    range_text(v, range, sizeof range);
+    snprintf(why, len, "%s = %g is not allowed: %s must be finite and in %s%s%s", v->name, value, v->name, range,
+             v->unit[0] ? " " : "", v->unit);
+}
+
 /* Non-finite values and values outside the variable's range are refused: a state or
  * an input while running is outside the model's domain, anything else is misuse. */
 fmi2Status check_value(Instance *c, const VarInfo *v, double value)
 {
-    char range[96], why[512];
-    int below = v->lo_open ? !(value > v->lo) : !(value >= v->lo);
-    int above = v->hi_open ? !(value < v->hi) : !(value <= v->hi);
+    char why[512];
     int running = (c->data.mode & (MODES_RUNNING | MODE_STEP_COMPLETE)) != 0;
-    if (isfinite(value) && !below && !above) return fmi2OK;
-    range_text(v, range, sizeof range);
-    snprintf(why, sizeof why, "%s = %g is not allowed: %s must be finite and in %s%s%s", v->name, value, v->name,
-             range, v->unit[0] ? " " : "", v->unit);
+    if (in_range(v, value)) return fmi2OK;
+    out_of_range(v, value, why, sizeof why);
     if (running && (v->kind == KIND_STATE || v->kind == KIND_INPUT)) return discard(c, "%s", why);
     return fail(c, "%s", why);
 }
@@ -165,6 +179,7 @@ static int settable(const Instance *c, const VarInfo *v)
     case KIND_PARAMETER:
         return (m & (MODE_INSTANTIATED | MODE_INITIALIZATION)) || (v->tunable && (m & (MODE_EVENT | MODE_STEP_COMPLETE)));
     case KIND_STATE:
+    case KIND_DISCRETE: /* initial="exact": its start value, until the model's events update it */
         return (m & (MODE_INSTANTIATED | MODE_INITIALIZATION)) != 0;
     default:
         return 0;
@@ -193,6 +208,22 @@ static fmi2Status refused(Instance *c, AdapterStatus s, const char *why)
     return s == ADAPTER_DISCARD ? discard(c, "%s", why) : fail(c, "%s", why);
 }
 
+/* Whether a derivative or an output in r is not finite (finite states can make the
+ * model's results overflow); if so, why. */
+static int not_finite(const double *r, char *why, size_t len)
+{
+    int k;
+    for (k = 0; k < N_REALS; k++) {
+        const int kind = REAL_VARS[k].kind;
+        if ((kind == KIND_DERIVATIVE || kind == KIND_OUTPUT) && !isfinite(r[k])) {
+            snprintf(why, len, "%s = %g: the model's result is not finite (the state has diverged)",
+                     REAL_VARS[k].name, r[k]);
+            return 1;
+        }
+    }
+    return 0;
+}
+
 fmi2Status update(Instance *c)
 {
     char why[ADAPTER_MESSAGE_SIZE] = "";
@@ -200,6 +231,7 @@ fmi2Status update(Instance *c)
     if (c->data.valid) return fmi2OK;
     s = adapter_evaluate(&c->data.v, c->data.time, NULL, why);
     if (s != ADAPTER_OK) return refused(c, s, why);
+    if (not_finite(c->data.v.r, why, sizeof why)) return discard(c, "%s", why);
     c->data.valid = 1;
     return fmi2OK;
 }
@@ -327,6 +359,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp)
 fmi2Status fmi2Terminate(fmi2Component comp)
 {
     Instance *c = (Instance *)comp;
+    if (c && c->data.mode == MODE_ERROR) return fmi2OK; /* an importer may terminate after an error: it stays there */
     if (!allowed(c, "fmi2Terminate", MODES_RUNNING | MODE_STEP_COMPLETE | MODE_STEP_FAILED)) return fmi2Error;
     enter_mode(c, MODE_TERMINATED);
     return fmi2OK;
@@ -470,6 +503,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate)
     }
     s->magic = STATE_MAGIC;
     s->size = sizeof(Snapshot);
+    s->n = TABLE_N;
     memcpy(s->guid, MODEL_GUID, sizeof MODEL_GUID);
     s->type = c->type;
     s->data = c->data;
@@ -477,21 +511,126 @@ fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate)
     return fmi2OK;
 }
 
-static int snapshot_ok(const Snapshot *s)
+static const char *interface_name(fmi2Type type)
 {
-    return s && s->magic == STATE_MAGIC && s->size == sizeof(Snapshot) &&
-           memcmp(s->guid, MODEL_GUID, sizeof MODEL_GUID) == 0;
+    return type == fmi2ModelExchange ? "Model Exchange" : "Co-Simulation";
+}
+
+/* Whether the state's header is of this FMU, of the instance's interface; if not, why. */
+static int header_problem(const Instance *c, const Snapshot *s, char *why, size_t len)
+{
+    if (s->magic != STATE_MAGIC || s->size != sizeof(Snapshot))
+        snprintf(why, len, "not a state of this FMU (magic %#x, size %u; this FMU's are %#x, %u)", s->magic,
+                 s->size, STATE_MAGIC, (unsigned)sizeof(Snapshot));
+    else if (s->n != TABLE_N)
+        snprintf(why, len, "n = %d is not allowed: the state is of an FMU with arrays of %d, this one's have %d",
+                 s->n, s->n, TABLE_N);
+    else if (memcmp(s->guid, MODEL_GUID, sizeof MODEL_GUID) != 0)
+        snprintf(why, len, "guid: the state is of another FMU (this FMU's GUID is %s)", MODEL_GUID);
+    else if (s->type != fmi2ModelExchange && s->type != fmi2CoSimulation)
+        snprintf(why, len, "type = %d is not allowed: must be fmi2ModelExchange (0) or fmi2CoSimulation (1)",
+                 (int)s->type);
+    else if (s->type != c->type)
+        snprintf(why, len, "type: the state is of a %s instance, this one is for %s", interface_name(s->type),
+                 interface_name(c->type));
+    else
+        return 0;
+    return 1;
+}
+
+/* The modes an instance of each interface can be in. */
+#define MODES_ME (MODE_INSTANTIATED | MODE_INITIALIZATION | MODES_RUNNING | MODE_TERMINATED | MODE_ERROR)
+#define MODES_CS (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP_COMPLETE | MODE_STEP_FAILED | MODE_TERMINATED \
+                  | MODE_ERROR)
+
+static int is_flag(int x) { return x == 0 || x == 1; }
+
+/* Whether a Real of a state cannot be: a parameter or a discrete variable outside its
+ * range (they are only set within it), a state or an input not finite (an input is
+ * extrapolated, a state integrated, beyond its range), a derivative or an output not
+ * finite while they are up to date. */
+static int real_problem(const Data *d, int k, char *why, size_t len)
+{
+    const VarInfo *v = &REAL_VARS[k];
+    const double x = d->v.r[k];
+    if (v->kind == KIND_PARAMETER || v->kind == KIND_DISCRETE) {
+        if (in_range(v, x)) return 0;
+        out_of_range(v, x, why, len);
+        return 1;
+    }
+    if (isfinite(x) || ((v->kind == KIND_DERIVATIVE || v->kind == KIND_OUTPUT) && !d->valid)) return 0;
+    snprintf(why, len, "%s = %g is not allowed: %s must be finite", v->name, x, v->name);
+    return 1;
+}
+
+/* Whether the values of a state cannot be this instance's (a state from elsewhere is
+ * untrusted data); if so, why, naming the field. */
+static int data_problem(const Instance *c, const Data *d, char *why, size_t len)
+{
+    const int modes = c->type == fmi2ModelExchange ? MODES_ME : MODES_CS;
+    int k;
+    if (!(d->mode & modes) || (d->mode & (d->mode - 1))) {
+        snprintf(why, len, "mode = %d is not allowed: must be one of the modes of a %s instance", (int)d->mode,
+                 interface_name(c->type));
+        return 1;
+    }
+    if (!isfinite(d->time)) {
+        snprintf(why, len, "time = %g is not allowed: must be finite", d->time);
+        return 1;
+    }
+    if (!is_flag(d->valid)) {
+        snprintf(why, len, "valid = %d is not allowed: must be 0 or 1", d->valid);
+        return 1;
+    }
+    for (k = 0; k < N_REALS; k++)
+        if (real_problem(d, k, why, len)) return 1;
+    for (k = 0; k < N_INTEGERS; k++)
+        if (!in_range(&INTEGER_VARS[k], (double)d->v.i[k])) {
+            out_of_range(&INTEGER_VARS[k], (double)d->v.i[k], why, len);
+            return 1;
+        }
+    for (k = 0; k < N_BOOLEANS; k++)
+        if (!is_flag(d->v.b[k])) {
+            snprintf(why, len, "%s = %d is not allowed: must be 0 (false) or 1 (true)", BOOLEAN_VARS[k].name,
+                     (int)d->v.b[k]);
+            return 1;
+        }
+    for (k = 0; k < NU; k++)
+        if (!isfinite(d->input_derivative[k])) {
+            snprintf(why, len, "the derivative of %s = %g is not allowed: must be finite",
+                     REAL_VARS[VR_INPUTS + k].name, d->input_derivative[k]);
+            return 1;
+        }
+    if (!(isfinite(d->step_guess) && d->step_guess >= 0.0))
+        snprintf(why, len, "step_guess = %g is not allowed: must be finite and at least 0 s", d->step_guess);
+    else if (!isfinite(d->last_successful_time))
+        snprintf(why, len, "last_successful_time = %g is not allowed: must be finite", d->last_successful_time);
+    else if (!(d->last_step_status >= fmi2OK && d->last_step_status <= fmi2Pending))
+        snprintf(why, len, "last_step_status = %d is not allowed: must be an fmi2Status, 0 to 5",
+                 (int)d->last_step_status);
+    else if (!is_flag(d->tolerance_defined))
+        snprintf(why, len, "tolerance_defined = %d is not allowed: must be 0 or 1", d->tolerance_defined);
+    else if (c->type == fmi2CoSimulation && d->tolerance_defined && !(d->tolerance > 0.0 && d->tolerance < 1.0))
+        snprintf(why, len, "tolerance = %g is not allowed: must be in (0, 1)", d->tolerance);
+    else
+        return 0;
+    return 1;
+}
+
+/* Whether a state cannot be restored into this instance; if so, why. */
+static int snapshot_problem(const Instance *c, const Snapshot *s, char *why, size_t len)
+{
+    return header_problem(c, s, why, len) || data_problem(c, &s->data, why, len);
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstate)
 {
     Instance *c = (Instance *)comp;
+    char why[512];
     if (!allowed(c, "fmi2SetFMUstate", MODES_ANY)) return fmi2Error;
-    if (!snapshot_ok((const Snapshot *)FMUstate)) return fail(c, "fmi2SetFMUstate: not a state of this FMU");
-    if (((const Snapshot *)FMUstate)->type != c->type)
-        return fail(c, "fmi2SetFMUstate: the state is of a %s instance, this one is for %s",
-                    c->type == fmi2ModelExchange ? "Co-Simulation" : "Model Exchange",
-                    c->type == fmi2ModelExchange ? "Model Exchange" : "Co-Simulation");
+    if (!FMUstate) return fail(c, "fmi2SetFMUstate: null argument");
+    if (snapshot_problem(c, (const Snapshot *)FMUstate, why, sizeof why))
+        return fail(c, "fmi2SetFMUstate: %s", why);
     c->data = ((const Snapshot *)FMUstate)->data;
     forget_jacobian(c);
     return fmi2OK;
@@ -521,23 +660,32 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUstate FMUstate,
 fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size)
 {
     Instance *c = (Instance *)comp;
+    char why[512];
     if (!allowed(c, "fmi2SerializeFMUstate", MODES_ANY)) return fmi2Error;
-    if (!snapshot_ok((const Snapshot *)FMUstate)) return fail(c, "fmi2SerializeFMUstate: not a state of this FMU");
-    if (!serializedState || size < sizeof(Snapshot)) return fail(c, "fmi2SerializeFMUstate: buffer too small");
+    if (!FMUstate) return fail(c, "fmi2SerializeFMUstate: null argument");
+    if (header_problem(c, (const Snapshot *)FMUstate, why, sizeof why))
+        return fail(c, "fmi2SerializeFMUstate: %s", why);
+    if (!serializedState || size < sizeof(Snapshot))
+        return fail(c, "fmi2SerializeFMUstate: the buffer holds %u bytes, a state %u", (unsigned)size,
+                    (unsigned)sizeof(Snapshot));
     memcpy(serializedState, FMUstate, sizeof(Snapshot));
     return fmi2OK;
 }
 
+/* A serialized state is untrusted data: every field is checked before it is taken. */
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate)
 {
     Instance *c = (Instance *)comp;
+    char why[512];
     Snapshot s;
     if (!allowed(c, "fmi2DeSerializeFMUstate", MODES_ANY)) return fmi2Error;
-    if (!serializedState || !FMUstate || size != sizeof(Snapshot))
-        return fail(c, "fmi2DeSerializeFMUstate: not a serialized state of this FMU");
+    if (!serializedState || !FMUstate) return fail(c, "fmi2DeSerializeFMUstate: null argument");
+    if (size != sizeof(Snapshot))
+        return fail(c, "fmi2DeSerializeFMUstate: size = %u is not allowed: a serialized state of this FMU has %u bytes",
+                    (unsigned)size, (unsigned)sizeof(Snapshot));
     memcpy(&s, serializedState, sizeof s);
-    if (!snapshot_ok(&s)) return fail(c, "fmi2DeSerializeFMUstate: not a serialized state of this FMU");
+    if (snapshot_problem(c, &s, why, sizeof why)) return fail(c, "fmi2DeSerializeFMUstate: %s", why);
     if (!*FMUstate) {
         *FMUstate = c->cb.allocateMemory(1, sizeof(Snapshot));
         if (!*FMUstate) return fail(c, "fmi2DeSerializeFMUstate: out of memory");
@@ -569,15 +717,20 @@ static int have_columns(Instance *c)
     return j->columns && j->workspace;
 }
 
-/* The adapter's Jacobian at the current point. Should it fail, the directions
- * at this point are left to single evaluations, which report why. */
+/* The adapter's Jacobian at the current point. Should it fail, or give a result that
+ * is not finite, the directions at this point are left to single evaluations, which
+ * report why. */
 static void compute_jacobian(Instance *c)
 {
     char why[ADAPTER_MESSAGE_SIZE] = "";
     Jacobian *j = &c->jacobian;
+    int k;
     j->state = JACOBIAN_FAILED;
     if (!have_columns(c)) return;
     if (adapter_jacobian(&c->data.v, c->data.time, j->columns, j->workspace, why) != ADAPTER_OK) return;
+    if (not_finite(c->data.v.r, why, sizeof why)) return;
+    for (k = 0; k < N_KNOWNS; k++)
+        if (not_finite(j->columns[k], why, sizeof why)) return;
     c->data.valid = 1;
     j->state = JACOBIAN_KNOWN;
 }
@@ -656,6 +809,7 @@ static fmi2Status evaluate_along(Instance *c, const double *seed, const fmi2Valu
     for (k = 0; k < N_KNOWNS; k++) direction[known_vr(k)] = seed[k];
     s = adapter_evaluate(&c->data.v, c->data.time, direction, why);
     if (s != ADAPTER_OK) return refused(c, s, why);
+    if (not_finite(c->data.v.r, why, sizeof why)) return discard(c, "%s", why);
     c->data.valid = 1;
     if (c->jacobian.state == JACOBIAN_UNASKED) c->jacobian.state = JACOBIAN_ASKED;
     for (i = 0; i < n; i++) value[i] = direction[unknown[i]];
@@ -669,17 +823,29 @@ static int asks_a_column(size_t nKnown, const fmi2Real dvKnown[])
     return nKnown == 1 && dvKnown[0] == 1.0;
 }
 
+/* Directional derivatives that are not finite (the seeds or the state too large) are
+ * outside the model's domain. */
+static fmi2Status finite_products(Instance *c, fmi2Status status, const fmi2ValueReference unknown[], size_t n,
+                                  const fmi2Real value[])
+{
+    size_t i;
+    if (status != fmi2OK) return status;
+    for (i = 0; i < n; i++)
+        if (!isfinite(value[i]))
+            return discard(c, "fmi2GetDirectionalDerivative: the directional derivative of %s = %g is not finite",
+                           REAL_VARS[unknown[i]].name, value[i]);
+    return fmi2OK;
+}
+
 /* An unknown that is a state or an input is its seed. The first call at a point is one
  * evaluation along its seeds, unless it asks a column; from the second call, or a
  * column, on, they come from the Jacobian there (see JacobianState). */
-fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueReference vUnknown_ref[],
-                                        size_t nUnknown, const fmi2ValueReference vKnown_ref[], size_t nKnown,
-                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[])
+static fmi2Status directional_derivative(Instance *c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
+                                         const fmi2ValueReference vKnown_ref[], size_t nKnown,
+                                         const fmi2Real dvKnown[], fmi2Real dvUnknown[])
 {
-    Instance *c = (Instance *)comp;
     double seed[N_KNOWNS] = {0};
     size_t k;
-    if (!allowed(c, "fmi2GetDirectionalDerivative", MODES_GET)) return fmi2Error;
     if (c->type == fmi2CoSimulation)
         return fail(c, "fmi2GetDirectionalDerivative: not provided in Co-Simulation "
                        "(providesDirectionalDerivative=\"false\" there)");
@@ -710,6 +876,17 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
         return fmi2OK;
     }
     return evaluate_along(c, seed, vUnknown_ref, nUnknown, dvUnknown);
+}
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueReference vUnknown_ref[],
+                                        size_t nUnknown, const fmi2ValueReference vKnown_ref[], size_t nKnown,
+                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[])
+{
+    Instance *c = (Instance *)comp;
+    if (!allowed(c, "fmi2GetDirectionalDerivative", MODES_GET)) return fmi2Error;
+    return finite_products(c, directional_derivative(c, vUnknown_ref, nUnknown, vKnown_ref, nKnown, dvKnown,
+                                                     dvUnknown),
+                           vUnknown_ref, nUnknown, dvUnknown);
 }
 
 /* ---------------------------------------------------------------- model exchange */
@@ -816,8 +993,13 @@ fmi2Status fmi2GetEventIndicators(fmi2Component comp, fmi2Real eventIndicators[]
         char why[ADAPTER_MESSAGE_SIZE] = "";
         AdapterStatus s;
         if (!eventIndicators) return fail(c, "fmi2GetEventIndicators: null argument");
+        size_t i;
         s = adapter_event_indicators(&c->data.v, c->data.time, eventIndicators, why);
         if (s != ADAPTER_OK) return refused(c, s, why);
+        for (i = 0; i < ni; i++)
+            if (!isfinite(eventIndicators[i]))
+                return discard(c, "fmi2GetEventIndicators: event indicator %u = %g is not finite (the state has "
+                                  "diverged)", (unsigned)i, eventIndicators[i]);
     }
 #else
     (void)eventIndicators;

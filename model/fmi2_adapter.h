@@ -12,6 +12,7 @@
 #define FMI2_ADAPTER_H
 
 #include "fmi2TypesPlatform.h"
+#include "glibc_versions.h"
 #include "towcable_variables.h"
 
 #include <stddef.h>

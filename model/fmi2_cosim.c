@@ -314,6 +314,7 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp, const fmi2ValueRefere
                                        const fmi2Integer order[], const fmi2Real value[])
 {
     Instance *c = (Instance *)comp;
+    fmi2Status status = fmi2OK;
     size_t k;
     if (!cs_allowed(c, "fmi2SetRealInputDerivatives", MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP_COMPLETE))
         return fmi2Error;
@@ -321,15 +322,25 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp, const fmi2ValueRefere
     for (k = 0; k < nvr; k++) {
         if (vr[k] >= N_REALS || REAL_VARS[vr[k]].kind != KIND_INPUT)
             return fail(c, "fmi2SetRealInputDerivatives: value reference %u is not a Real input", (unsigned)vr[k]);
-        if (order[k] != 1)
-            return fail(c, "fmi2SetRealInputDerivatives: order %d of %s is not allowed: only first derivatives "
-                           "are used (the inputs are extrapolated linearly)", (int)order[k], REAL_VARS[vr[k]].name);
+        if (order[k] < 1)
+            return fail(c, "fmi2SetRealInputDerivatives: order %d of %s is not allowed: must be at least 1",
+                        (int)order[k], REAL_VARS[vr[k]].name);
         if (!isfinite(value[k]))
             return fail(c, "fmi2SetRealInputDerivatives: the derivative of %s must be finite, not %g",
                         REAL_VARS[vr[k]].name, value[k]);
     }
-    for (k = 0; k < nvr; k++) c->data.input_derivative[vr[k] - VR_INPUTS] = value[k];
-    return fmi2OK;
+    for (k = 0; k < nvr; k++) {
+        if (order[k] == 1) {
+            c->data.input_derivative[vr[k] - VR_INPUTS] = value[k];
+            continue;
+        }
+        log_message(c, fmi2Warning, "logStatusWarning",
+                    "fmi2SetRealInputDerivatives: the derivative of order %d of %s is ignored: only first "
+                    "derivatives are used (the inputs are extrapolated linearly)", (int)order[k],
+                    REAL_VARS[vr[k]].name);
+        status = fmi2Warning;
+    }
+    return status;
 }
 
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,

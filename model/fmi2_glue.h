@@ -1,14 +1,12 @@
 /* What the two halves of the FMI 2.0 glue share: the instance, its modes and the
  * helpers every function uses. fmi2.c holds what both interfaces have in common and
- * Model Exchange; fmi2_cosim.c holds Co-Simulation and its embedded solver. The helpers
- * are hidden, so the FMU exports nothing but the fmi2 functions. */
+ * Model Exchange; fmi2_cosim.c holds Co-Simulation and its embedded solver. The FMU is
+ * compiled with hidden visibility: it exports nothing but the fmi2 functions. */
 #ifndef FMI2_GLUE_H
 #define FMI2_GLUE_H
 
 #include "fmi2Functions.h"
 #include "fmi2_adapter.h"
-
-#define GLUE_HIDDEN __attribute__((visibility("hidden")))
 
 /* The states of the standard's state machines (FMI 2.0, sections 3.2.3 and 4.2.4): the
  * two Model-Exchange modes and the two Co-Simulation step states reached here (fmi2DoStep
@@ -78,21 +76,21 @@ typedef struct {
 } Instance;
 
 /* Logs a message; fmi2OK messages only with debug logging on. */
-GLUE_HIDDEN void log_message(Instance *c, fmi2Status status, const char *category, const char *fmt, ...);
+void log_message(Instance *c, fmi2Status status, const char *category, const char *fmt, ...);
 /* Misuse: logged, and the instance goes to the error state. */
-GLUE_HIDDEN fmi2Status fail(Instance *c, const char *fmt, ...);
+fmi2Status fail(Instance *c, const char *fmt, ...);
 /* A point outside the model's domain: logged with the time, the instance unchanged. */
-GLUE_HIDDEN fmi2Status discard(Instance *c, const char *fmt, ...);
+fmi2Status discard(Instance *c, const char *fmt, ...);
 /* Whether the call is allowed in the current mode; logs and refuses if not. */
-GLUE_HIDDEN int allowed(Instance *c, const char *function, int modes);
+int allowed(Instance *c, const char *function, int modes);
 /* Whether the instance is of the interface a function belongs to; logs and refuses if not. */
-GLUE_HIDDEN int of_interface(Instance *c, const char *function, fmi2Type type);
+int of_interface(Instance *c, const char *function, fmi2Type type);
 /* Checks one value of a Real variable against its range (see fmi2.c). */
-GLUE_HIDDEN fmi2Status check_value(Instance *c, const VarInfo *v, double value);
-GLUE_HIDDEN void enter_mode(Instance *c, Mode mode);
+fmi2Status check_value(Instance *c, const VarInfo *v, double value);
+void enter_mode(Instance *c, Mode mode);
 /* A state, input, parameter or the time was set: nothing computed is up to date. */
-GLUE_HIDDEN void point_changed(Instance *c);
+void point_changed(Instance *c);
 /* Brings derivatives and outputs up to date with the current states and inputs. */
-GLUE_HIDDEN fmi2Status update(Instance *c);
+fmi2Status update(Instance *c);
 
 #endif

@@ -247,7 +247,7 @@ def test_calls_outside_the_cosimulation_state_machine_are_refused(slave):
     for method, args, match in [
         ("doStep", (0.0, 0.0), "communicationStepSize = 0 is not allowed"),
         ("setRealInputDerivatives", ([vr["x_tip"]], [1], [1.0]), "is not a Real input"),
-        ("setRealInputDerivatives", ([vr["u_reel"]], [2], [1.0]), "order 2 of u_reel is not allowed"),
+        ("setRealInputDerivatives", ([vr["u_reel"]], [0], [1.0]), "order 0 of u_reel is not allowed"),
         ("getRealOutputDerivatives", ([vr["x_tip"]], [1]), "provides no output derivatives"),
         ("cancelStep", (), "no step is in progress"),
         ("getDirectionalDerivative", ([vr["x_tip"]], [vr["u_reel"]], [1.0]), "not provided in Co-Simulation"),
@@ -413,7 +413,7 @@ ILLEGAL = {
         "at a completed step": ["fmi2SetupExperiment", "fmi2EnterInitializationMode", "fmi2ExitInitializationMode"],
         "at a failed step": ["fmi2DoStep", "fmi2SetReal", "fmi2SetRealInputDerivatives", "fmi2ExitInitializationMode"],
         "terminated": ["fmi2DoStep", "fmi2SetReal", "fmi2Terminate", "fmi2SetRealInputDerivatives"],
-        "in the error state": ["fmi2DoStep", "fmi2SetReal", "fmi2Terminate", "fmi2GetStatus"],
+        "in the error state": ["fmi2DoStep", "fmi2SetReal", "fmi2GetStatus"],
     },
     "ModelExchange": {
         "instantiated": ["fmi2GetReal", "fmi2EnterEventMode", "fmi2SetTime", "fmi2GetDerivatives", "fmi2Terminate",
@@ -425,7 +425,7 @@ ILLEGAL = {
         "in continuous-time mode": ["fmi2NewDiscreteStates", "fmi2EnterContinuousTimeMode",
                                     "fmi2EnterInitializationMode"],
         "terminated": ["fmi2SetTime", "fmi2EnterEventMode", "fmi2SetReal", "fmi2Terminate", "fmi2NewDiscreteStates"],
-        "in the error state": ["fmi2SetTime", "fmi2SetReal", "fmi2Terminate", "fmi2EnterEventMode"],
+        "in the error state": ["fmi2SetTime", "fmi2SetReal", "fmi2EnterEventMode"],
     },
 }
 
@@ -484,7 +484,7 @@ def test_a_state_of_another_fmu_is_not_restored(slave, fmu_path):
     cable = slave().start()
     blob = cable.fmu.serializeFMUstate(cable.fmu.getFMUstate())
     other = slave(path=build_fmu(6, directional_derivatives=False)).start()
-    other.refused(other.fmu.deSerializeFMUstate, blob, match="not a serialized state of this FMU")
+    other.refused(other.fmu.deSerializeFMUstate, blob, match="guid: the state is of another FMU")
 
 
 @pytest.mark.parametrize("options, message", [

@@ -15,7 +15,7 @@ from fmpy.validation import validate_fmu
 
 from towcable.fmu_build import build_elastic_fmu, build_fmu
 from towcable.fmu_build.build import CABLE_PROBE, FIRST_GUESS_THETA, cable_initialization, cable_sources
-from towcable.fmu_build.package import CFLAGS, PROBE_CFLAGS, derived_data
+from towcable.fmu_build.package import FMU_CFLAGS, PROBE_CFLAGS, derived_data
 from towcable.model.cable_fmu import CableFMU
 
 
@@ -125,7 +125,7 @@ def test_the_probe_built_for_speed_of_building_gives_the_derived_data_of_a_full_
     equilibrium) and dependencies are those of a probe built as the FMU itself, bit for bit."""
     sources, initialization = cable_sources(2), cable_initialization(2)
     fast, full = (derived_data(tmp_path / name, sources, "TowCable_n2", "{0}", CABLE_PROBE, initialization, flags)
-                  for name, flags in (("fast", PROBE_CFLAGS), ("full", CFLAGS)))
+                  for name, flags in (("fast", PROBE_CFLAGS), ("full", FMU_CFLAGS)))
     assert fast == full
     assert fast[0]["theta[1]"] != FIRST_GUESS_THETA and fast[1]
 
