@@ -35,9 +35,9 @@ def libcosim_flight(fmu_path, values: dict, t: np.ndarray, u: np.ndarray, stop: 
     execution.add_manipulator(override)
     execution.add_observer(observer)
     tip = [variables[n].valueReference for n in ("x_tip", "h_tip")]
-    rows = []
+    rows, reel = [], variables["u_reel"].valueReference
     for tc in np.arange(0.0, stop - 0.5 * STEP_S, STEP_S):
-        override.slave_real_values(slave, [variables["u_reel"].valueReference], [float(np.interp(tc + STEP_S / 2, t, u))])
+        override.slave_real_values(slave, [reel], [float(np.interp(tc + STEP_S / 2, t, u))])
         assert execution.step(), f"libcosim's step from t = {tc:.2f} s failed"
         captured = observer.last_integer_values(slave, [variables["captured"].valueReference])[0]
         rows.append([tc + STEP_S, *observer.last_real_values(slave, tip), captured])
