@@ -469,7 +469,8 @@ def cmd_fly(args) -> int:
                               capture_radius_m=args.capture_radius, open_loop=args.open_loop, noise_m=args.noise_m,
                               noise_mps=args.noise_mps, replan_timing=args.replan_timing,
                               replan_iterations=args.replan_iterations, fallback_iterations=args.replan_iterations,
-                              u_reel_max_mps2=args.u_reel_max, reel_rate_max_mps=args.reel_rate_max)
+                              u_reel_max_mps2=args.u_reel_max, reel_rate_max_mps=args.reel_rate_max,
+                              estimator=args.estimator, gnss=args.gnss, noise_seed=args.noise_seed)
     truth = _truth(args, scenario)
     out = Path(args.out)
     if args.monte_carlo is not None:
@@ -654,7 +655,7 @@ def build_parser() -> argparse.ArgumentParser:
                  "OUT/summary.json, its figures and an MCAP log in LOG_DIR. With --monte-carlo N, a campaign of "
                  "flights on Dask, open and closed loop. A flight exits 0 if it captures every target without a "
                  "ground strike, else 1.")
-    from towcable.flight.guidance_options import REPLAN_TIMINGS
+    from towcable.flight.guidance_options import ESTIMATORS, GNSS_PRESETS, REPLAN_TIMINGS
     from towcable.problem.paper import GUST_X_M
 
     guided, (gust_x0, gust_x1) = _guidance_defaults(), GUST_X_M
@@ -683,6 +684,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="measurement noise of the masses' positions, m")
     f.add_argument("--noise-mps", type=float, default=guided["noise_mps"],
                    help="measurement noise of their velocities, m/s")
+    f.add_argument("--noise-seed", type=int, default=guided["noise_seed"],
+                   help="the seed of the measurement noise (truth-map) or of the sensors' noise and biases (ekf)")
+    f.add_argument("--estimator", choices=list(ESTIMATORS), default=guided["estimator"],
+                   help="what the planner is handed: the truth's state with --noise-m/--noise-mps mapped onto its "
+                        "model (truth-map), or the sensors fused by an extended Kalman filter on its model (ekf)")
+    f.add_argument("--gnss", choices=list(GNSS_PRESETS), default=guided["gnss"],
+                   help="with --estimator ekf: the tip's GNSS receiver, standalone (standard, 2.5 m CEP) or RTK")
     f.add_argument("--u-reel-max", type=float, default=guided["u_reel_max_mps2"],
                    help="the winch's reel acceleration at most in every plan, m/s^2")
     f.add_argument("--reel-rate-max", type=float, default=guided["reel_rate_max_mps"],

@@ -2,7 +2,8 @@
 the actual wind first (and the Foxglove scene's terrain and targets), then the first
 plan, every re-plan (flushed as it happens, so a killed flight keeps every re-plan
 written so far), the truth at 20 Hz with a Foxglove scene of the true cable and the
-planned tip path, and the summary at the end. Read back, it gives the flight for replay."""
+planned tip path, the filter's tip against the truth's (if a filter flew) and the summary
+at the end. Read back, it gives the flight for replay."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from towcable.logs import record, runlog
 from towcable.flight.actual_wind import ActualWind
 from towcable.fmu_build import build_elastic_fmu
 from towcable.fmu_build.build import build_key
+from towcable.flight.filter_estimate import TipTrack
 from towcable.flight.flight_summary import FlightSummary
 from towcable.flight.guidance import FlightResult, field_duration_s
 from towcable.flight.guidance_options import GuidanceOptions
@@ -81,6 +83,8 @@ class FlightLog:
         return {"deletions": [], "entities": entities}
 
     def finish(self, result: FlightResult) -> None:
+        if result.estimate is not None:
+            self.writer.write("/flight/estimate", result.estimate.to_dict())
         self.writer.write("/flight/summary", {**result.summary.to_dict(), LOG_KEY: str(self.path)}, flush=True)
         self.close()
 
@@ -90,7 +94,8 @@ class FlightLog:
 
 def read_flight(path: str | Path) -> tuple[runlog.RunLog, FlightResult]:
     """A flight from its log alone (its summary None if the flight did not end)."""
-    log = runlog.read(path, {"/run/identity", "/flight/truth", "/flight/replan", "/flight/summary", "/solution"})
+    log = runlog.read(path, {"/run/identity", "/flight/truth", "/flight/replan", "/flight/summary", "/solution",
+                             "/flight/estimate"})
     ident = log.first("/run/identity")
     if ident is None or ident.get("kind") != "flight":
         raise ValueError(f"{path} is not a flight log (towcable fly)")
@@ -100,14 +105,15 @@ def read_flight(path: str | Path) -> tuple[runlog.RunLog, FlightResult]:
         trajectory = {k: [r[k] for r in rows] for k in SAMPLED}
         for i, name in enumerate(truth_state_names(ident["options"]["truth_links"])):
             trajectory[name] = [r["state"][i] for r in rows]
-    first, summary = log.first("/solution"), log.first("/flight/summary")
+    first, summary, estimate = log.first("/solution"), log.first("/flight/summary"), log.first("/flight/estimate")
     result = FlightResult(Scenario.from_dict(ident["scenario"]), ActualWind.from_dict(ident["wind"]),
                           GuidanceOptions.from_dict(ident["options"]),
                           None if summary is None else FlightSummary.from_dict(
                               {k: v for k, v in summary.items() if k != LOG_KEY}), trajectory,
                           tuple(Replan.from_dict(r) for r in log.all("/flight/replan")),
                           None if first is None else Plan.from_dict(first),
-                          None if ident.get("truth") is None else Scenario.from_dict(ident["truth"]))
+                          None if ident.get("truth") is None else Scenario.from_dict(ident["truth"]),
+                          None if estimate is None else TipTrack.from_dict(estimate))
     return log, result
 
 

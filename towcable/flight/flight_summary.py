@@ -9,6 +9,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from towcable.flight.filter_estimate import TipTrack
 from towcable.flight.guidance_options import GuidanceOptions
 from towcable.flight.replan import Replan, ReplanOutcome
 from towcable.problem.scenario import Scenario
@@ -20,7 +21,9 @@ class FlightSummary:
     """How a flight ended: per target whether it was captured, the miss (m; at the pass,
     else the closest approach) and the time (s); the tip's lowest clearance (m), the ground
     strike that ended the flight (when, where, how fast), the flown cost (m^2/s^3), the peak
-    tension (N, when, in which link), the re-plans by outcome and their wall times (s), the flight's length and its computing time (s)."""
+    tension (N, when, in which link), the re-plans by outcome and their wall times (s), the
+    flight's length and its computing time (s); with the filter, its tip's error against the
+    truth's."""
 
     scenario: str
     open_loop: bool
@@ -48,6 +51,10 @@ class FlightSummary:
     ground_strike_x_m: float | None = None  # the tip where it struck, m (None: no strike)
     ground_strike_h_m: float | None = None
     ground_strike_speed_mps: float | None = None  # its speed there, m/s
+    # The filter's tip against the truth's over the flight (None: no filter flew): the largest
+    # distance, m, and the largest |error| / its 1-sigma on either axis.
+    estimate_tip_error_max_m: float | None = None
+    estimate_tip_error_sigma_max: float | None = None
 
     @property
     def all_captured(self) -> bool:
@@ -120,9 +127,11 @@ def _percentile(values: list[float], q: float) -> float:
 
 
 def summarise(scenario: Scenario, options: GuidanceOptions, tally: FlightTally, captures: Sequence[TargetPass],
-              strike: GroundStrike | None, replans: Sequence[Replan], wall_s: float) -> FlightSummary:
+              strike: GroundStrike | None, replans: Sequence[Replan], wall_s: float,
+              track: TipTrack | None = None) -> FlightSummary:
     """The flight's summary from its tally, the targets passed, the ground strike (None:
-    none) and the re-plans recorded (every one attempted: "committed" ones are not recorded)."""
+    none), the re-plans recorded (every one attempted: "committed" ones are not recorded)
+    and the filter's tip track (None: no filter flew)."""
     passed = {c.target: c for c in captures}
     walls = [replan.wall_s for replan in replans]
     targets = range(len(scenario.pickup))
@@ -153,4 +162,6 @@ def summarise(scenario: Scenario, options: GuidanceOptions, tally: FlightTally, 
         ground_strike_x_m=None if strike is None else strike.x_m,
         ground_strike_h_m=None if strike is None else strike.h_m,
         ground_strike_speed_mps=None if strike is None else strike.speed_mps,
+        estimate_tip_error_max_m=None if track is None else track.error_max_m,
+        estimate_tip_error_sigma_max=None if track is None else track.error_sigma_max,
     )

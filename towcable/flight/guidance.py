@@ -27,7 +27,9 @@ The rules of the loop (docs/guidance.md, "The planner and the loop's rules", say
   begin there, and a re-plan follows at once. When it strikes the ground, the flight ends.
 - Truth and belief: the truth plant is built from the truth's scenario, the planner and
   every re-plan from the planning one; the guidance knows the truth through its readout
-  alone (the measured state and the targets passed), the tip's mass by its own belief."""
+  alone (the measured state, or with options.estimator "ekf" the signals its sensors sample
+  for the filter (towcable.flight.filter_estimate), and the targets passed), the tip's mass
+  by its own belief."""
 
 from __future__ import annotations
 
@@ -40,6 +42,7 @@ import numpy as np
 
 from towcable.flight.actual_wind import ActualWind
 from towcable.flight.estimate import StateEstimator
+from towcable.flight.filter_estimate import FilterEstimator, TipTrack
 from towcable.flight.flight_summary import FlightSummary, FlightTally, summarise
 from towcable.flight.guidance_options import GuidanceOptions
 from towcable.optimizer.plan import Plan
@@ -67,7 +70,8 @@ def field_duration_s(scenario: Scenario) -> float:
 class FlightResult:
     """A guided (or open-loop) flight: its summary (None: the flight did not end, as read
     from a log cut short), the truth trajectory at 20 Hz, every re-plan, and the truth's
-    scenario where it differs from the planning one (None: it does not)."""
+    scenario where it differs from the planning one (None: it does not), and the filter's
+    tip against the truth's (None: no filter flew)."""
 
     scenario: Scenario
     wind: ActualWind
@@ -77,6 +81,7 @@ class FlightResult:
     replans: tuple[Replan, ...] = ()
     first_plan: Plan | None = None
     truth: Scenario | None = None
+    estimate: TipTrack | None = None  # the filter's tip against the truth's
 
     @property
     def all_captured(self) -> bool:
@@ -87,7 +92,8 @@ class FlightResult:
                 "summary": None if self.summary is None else self.summary.to_dict(),
                 "trajectory": dict(self.trajectory), "replans": [r.to_dict() for r in self.replans],
                 "first_plan": None if self.first_plan is None else self.first_plan.to_dict(),
-                "truth": None if self.truth is None else self.truth.to_dict()}
+                "truth": None if self.truth is None else self.truth.to_dict(),
+                "estimate": None if self.estimate is None else self.estimate.to_dict()}
 
     @classmethod
     def from_dict(cls, d: dict) -> "FlightResult":
@@ -96,7 +102,8 @@ class FlightResult:
                    GuidanceOptions.from_dict(d["options"]), summary, dict(d["trajectory"]),
                    tuple(Replan.from_dict(r) for r in d["replans"]),
                    None if d.get("first_plan") is None else Plan.from_dict(d["first_plan"]),
-                   None if d.get("truth") is None else Scenario.from_dict(d["truth"]))
+                   None if d.get("truth") is None else Scenario.from_dict(d["truth"]),
+                   None if d.get("estimate") is None else TipTrack.from_dict(d["estimate"]))
 
 
 class FlightObserver(Protocol):
@@ -149,10 +156,22 @@ class _Flight:
         self.setup = setup
         self.plant = TruthPlant(truth, setup.wind, options.truth_links, field_duration_s(scenario),
                                 options.capture_radius_m)
-        estimator = StateEstimator(scenario, options, self.plant.fmu.state_names, planner.state_names)
-        self.readout = self.plant.readout(estimator.measure)
-        self.replanner = Replanner(scenario, options, planner, self.readout)
+        self.filter: FilterEstimator | None = None
+        if options.estimator == "ekf":
+            self.readout = self.plant.readout()
+            self.filter = FilterEstimator(scenario, options, self.readout)
+            self.replanner = Replanner(scenario, options, planner, self.readout, self.filter.measure)
+        else:
+            estimator = StateEstimator(scenario, options, self.plant.fmu.state_names, planner.state_names)
+            self.readout = self.plant.readout(estimator.measure)
+            self.replanner = Replanner(scenario, options, planner, self.readout)
         self.tally = FlightTally(truth, options.truth_links, self.plant.fmu.state_names, self.replanner.ground)
+
+    def close(self) -> None:
+        """Frees the truth plant and the filter's instances."""
+        self.plant.close()
+        if self.filter is not None:
+            self.filter.close()
 
     def fly(self) -> _Plans:
         """Flies until every target is passed (or AFTER_LAST_S past the flown plan's end),
@@ -192,10 +211,14 @@ class _Flight:
         return plan
 
     def _record(self, log: bool) -> None:
-        """The control flown now, to the tally and the wind fit; a logged row to the observer."""
+        """The control flown now, to the tally and the wind fit (or the filter, with the
+        truth's signals for its sensors); a logged row to the observer."""
         u = float(self.plant.control(self.plant.t))
         row = self.tally.record(self.plant, u, log)
-        self.replanner.wind.flown(self.plant.t, u)
+        if self.filter is None:
+            self.replanner.wind.flown(self.plant.t, u)
+        else:
+            self.filter.record(self.plant.t, u)
         if row is not None and self.setup.observer:
             self.setup.observer.sample(row)
 
@@ -204,6 +227,8 @@ class _Flight:
         the last one is dropped, and a re-plan is due at once."""
         plans.pending, plans.next_replan_s = None, self.plant.t
         self.replanner.passed_target()
+        if self.filter is not None and passed.captured:
+            self.filter.captured(passed.time_s, self.replanner.mass)
         self._take_over(plans, _after_pass(plans.flown, passed))
         self.setup.tell(f"t = {self.plant.t:6.2f} s: target {passed.target + 1} "
                         f"{'captured' if passed.captured else 'missed'}, {passed.miss_m:.3f} m")
@@ -282,12 +307,13 @@ def fly(scenario: Scenario, wind: ActualWind = ActualWind(), options: GuidanceOp
                          own if planner is None else planner)
         try:
             plans = flight.fly()
+            track = None if flight.filter is None else flight.filter.tip_track()
         finally:
-            flight.plant.close()
+            flight.close()
     finally:
         if own is not None:
             own.close()
     summary = summarise(scenario, options, flight.tally, flight.plant.captures, flight.plant.ground_strike,
-                        plans.replans, time.perf_counter() - started)
+                        plans.replans, time.perf_counter() - started, track)
     return FlightResult(scenario, wind, options, summary, flight.tally.trajectory(), tuple(plans.replans), plans.first,
-                        None if truth == scenario else truth)
+                        None if truth == scenario else truth, track)

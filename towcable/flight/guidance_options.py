@@ -1,5 +1,5 @@
 """How a guided flight's loop runs (GuidanceOptions): the re-plan cadence and latency, the
-budgets, the truth cable, the capture radius and the measurement noise. Light to import:
+budgets, the truth cable, the capture radius, the measurement noise and the estimator. Light to import:
 the CLI takes its options' defaults from here."""
 
 from __future__ import annotations
@@ -12,6 +12,8 @@ from dataclasses import asdict, dataclass
 # and the first miss grows again (docs/benchmarks.md, "Guidance").
 END_GAME_EVERY_S = 0.15
 REPLAN_TIMINGS = ("wall", "latency")
+ESTIMATORS = ("truth-map", "ekf")
+GNSS_PRESETS = ("standard", "rtk")
 UNBOUNDED = ("u_reel_max_mps2", "reel_rate_max_mps")  # limits that may be infinite
 
 
@@ -43,6 +45,12 @@ class GuidanceOptions:
     # exactly, the solve capped by the iteration budgets alone (a flight computer that does them in
     # that time): the same flight on any machine, at any load.
     replan_timing: str = "wall"
+    # What the planner is handed. "truth-map": the truth's state with the noise above, mapped onto the
+    # planner's coordinates, and a wind fitted to how it moves (estimate.py); "ekf": the sensors
+    # (sensors.default_suite, the tip's GNSS of preset `gnss`, seeded by noise_seed) fused by the
+    # extended Kalman filter on the planner's model (filter_estimate.py), noise_m and noise_mps unused.
+    estimator: str = "truth-map"
+    gnss: str = "standard"
 
     def __post_init__(self) -> None:
         checks = [("replan_every_s", self.replan_every_s, 0.05, 10.0), ("truth_links", self.truth_links, 2, 30),
@@ -54,6 +62,9 @@ class GuidanceOptions:
                   self.replan_intervals, 0, 1000)]
         if self.replan_timing not in REPLAN_TIMINGS:
             raise ValueError(f"replan_timing = {self.replan_timing!r}: allowed are {', '.join(REPLAN_TIMINGS)}")
+        for name, value, allowed in (("estimator", self.estimator, ESTIMATORS), ("gnss", self.gnss, GNSS_PRESETS)):
+            if value not in allowed:
+                raise ValueError(f"{name} = {value!r}: allowed are {', '.join(allowed)}")
         if self.noise_seed < 0:
             raise ValueError(f"noise_seed = {self.noise_seed}: allowed range is [0, 2^63)")
         if self.latency_s is not None:

@@ -11,7 +11,7 @@ import time
 from contextlib import contextmanager
 from dataclasses import dataclass, fields
 from enum import StrEnum
-from typing import Iterator
+from typing import Callable, Iterator
 
 import numpy as np
 
@@ -67,9 +67,11 @@ class Replan:
     wind_estimate_mps: float = 0.0  # the uniform wind the planner assumed
     tip_path: tuple = ()  # ((x, h), ...) m: the tip the plan expects at its nodes
     errors: tuple[str, ...] = ()
+    wind_sigma_mps: float | None = None  # the estimator's 1-sigma of that wind (None: a fit, without one)
 
     def to_dict(self) -> dict:
-        d = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("plan", "tip_path", "errors")}
+        d = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("plan", "tip_path", "errors")
+             and not (f.name == "wind_sigma_mps" and self.wind_sigma_mps is None)}
         return {**d, "outcome": self.outcome.value, "plan": None if self.plan is None else self.plan.to_dict(),
                 "tip_path": [list(p) for p in self.tip_path], "errors": list(self.errors)}
 
@@ -96,19 +98,23 @@ class _Attempts:
 class Replanner:
     """Makes a flight's plans on the planner: the first, and each re-plan at the readout's
     time. It knows the truth by the readout alone, and the tip's mass by its own belief
-    (the planning scenario's). It holds what one re-plan hands the next: the wind fit, and
-    the iterate of a solve stopped short (carried)."""
+    (the planning scenario's). It holds what one re-plan hands the next: the wind fit (of
+    an estimator that finds no wind), and the iterate of a solve stopped short (carried).
+    measure: the estimate (default: the readout's measured state)."""
 
-    def __init__(self, scenario: Scenario, options: GuidanceOptions, planner: Planner, readout: Readout):
+    def __init__(self, scenario: Scenario, options: GuidanceOptions, planner: Planner, readout: Readout,
+                 measure: Callable[[], Measurement] | None = None):
         self.scenario, self.options, self.planner, self.readout = scenario, options, planner, readout
+        self.measure = readout.measure if measure is None else measure
         self.ground = terrain_function(scenario.terrain)
-        self.wind = WindFit(planner)
+        self.wind = WindFit(planner) if measure is None else None
+        self.wind_mps, self.wind_sigma_mps = 0.0, None  # the wind the planner assumes, and its 1-sigma (m/s)
         self.carried: Plan | None = None  # a failed re-plan's last iterate, the next one's start
 
     def first_plan(self) -> tuple[Plan, np.ndarray]:
         """The plan from the start, and the offset (x, h; m) of the model's tip it aims for;
         one that fails within the winch's limits is refused with what it would need."""
-        measured = self.readout.measure()
+        measured = self.measure()
         problem, offset = self._aimed(measured, measured.x_hat, 0.0)
         solver = self.scenario.solver
         solved = self.planner.solve(problem, measured.x_hat, None, solver.max_iterations, solver.max_wall_s)
@@ -167,34 +173,44 @@ class Replanner:
         if event - t_plan < MIN_PHASE_LEFT_S:
             return Replan(t_k, None, 0.0, 0, ReplanOutcome.COMMITTED)
         started = time.perf_counter()
-        measured = readout.measure()
+        measured = self.measure()
         x_hat = measured.x_hat
-        self.wind.update(t_k, x_hat, readout.target, self.mass)
+        self._estimate_wind(t_k, measured)
         x = self._predicted(x_hat, flown, t_k, t_plan)
         try:
             problem, offset = self._aimed(measured, x, event - t_k, 1 if end_game else None)
         except ScenarioError as e:
             return Replan(t_k, None, time.perf_counter() - started, 0, ReplanOutcome.FAILED,
-                          wind_estimate_mps=self.wind.mps, errors=(f"cannot aim: {e}",))
+                          wind_estimate_mps=self.wind_mps, errors=(f"cannot aim: {e}",),
+                          wind_sigma_mps=self.wind_sigma_mps)
         start = self._start(flown, t_plan, end_game)
         self.carried = None
         tried = self._attempts(problem, x, start, t_plan, (latency, end_game), started)
         wall = time.perf_counter() - started
         if tried.result is None:
             return Replan(t_k, None, wall, tried.iterations, ReplanOutcome.FAILED, message=tried.message,
-                          wind_estimate_mps=self.wind.mps, errors=tried.errors)
+                          wind_estimate_mps=self.wind_mps, errors=tried.errors, wind_sigma_mps=self.wind_sigma_mps)
         plan = tried.result.plan.shifted(t_plan)
         if end_game:
             plan = _spliced(plan, flown)
         return Replan(t_k, t_k + self.options.compute_s(wall, latency), wall, tried.iterations, tried.outcome,
-                      float(tried.result.J), plan, tried.message, self.wind.mps, self.tip_path(plan, offset),
-                      tried.errors)
+                      float(tried.result.J), plan, tried.message, self.wind_mps, self.tip_path(plan, offset),
+                      tried.errors, self.wind_sigma_mps)
+
+    def _estimate_wind(self, t: float, measured: Measurement) -> None:
+        """The uniform wind (m/s, on the nominal) the planner assumes from time t (s): the
+        estimator's with its sigma, or if it finds none the fit to how the estimate moved."""
+        if measured.wind_mps is None:
+            self.wind.update(t, measured.x_hat, self.readout.target, self.mass)
+            self.wind_mps = self.wind.mps
+        else:
+            self.wind_mps, self.wind_sigma_mps = measured.wind_mps, measured.wind_sigma_mps
 
     def _predicted(self, x_hat: np.ndarray, flown: Plan, t_k: float, t_plan: float) -> np.ndarray:
         """The estimate at t_k predicted to t_plan (s) along the flown plan, in the fitted wind."""
         ahead = np.linspace(t_k, t_plan, 9)
         table = ControlTable(("u_reel",), ahead, np.asarray(flown.control(ahead))[:, None])
-        return self.planner.predict(x_hat, table, t_k, t_plan, self.mass, self.wind.mps)
+        return self.planner.predict(x_hat, table, t_k, t_plan, self.mass, self.wind_mps)
 
     def _start(self, flown: Plan, t_plan: float, end_game: bool) -> Plan:
         """A re-plan's start from t_plan (s): the iterate carried over if it still fits
@@ -256,7 +272,7 @@ class Replanner:
         model = self.planner.tip_motion(measured.x_hat, self.mass)
         offset = model - measured.tip
         ahead = offset[:2] + offset[2:] * min(max(to_capture_s, 0.0), OFFSET_HORIZON_S)
-        problem = self.planner.remaining(self.readout.target, self.mass, ahead, offset[:2], self.wind.mps, count,
+        problem = self.planner.remaining(self.readout.target, self.mass, ahead, offset[:2], self.wind_mps, count,
                                          self._start_clearance(x_start, offset[0]))
         return problem, ahead
 

@@ -3,7 +3,8 @@ planner's (the reeled first link as the planner's, the rest of the cable in equa
 in the actual wind, integrated by SUNDIALS' CVode (as fmpy ships it) with two event
 functions: the tip's closest approach to the next target, where it captures the payload
 if within the capture radius, and its crossing of the ground, where its flight ends. What
-the guidance may know of it goes through a Readout: the measured state and the passes.
+the guidance may know of it goes through a Readout: the measured state (or the true
+signals its sensors sample) and the passes.
 
 Its scenario is the truth's, which may differ from the planner's in the physical keys
 (TRUTH_KEYS, PICKUP_TRUTH_KEYS) alone: the planner flies on its own belief of them."""
@@ -230,9 +231,9 @@ class TruthPlant:
     def close(self) -> None:
         self.fmu.close()
 
-    def readout(self, measure: Callable[[np.ndarray], "Measurement"]) -> "Readout":
-        """What the guidance may know of this plant: its state through `measure` (the
-        sensors), the clock and the targets passed."""
+    def readout(self, measure: Callable[[np.ndarray], "Measurement"] | None = None) -> "Readout":
+        """What the guidance may know of this plant: its state through `measure` (None: the
+        true signals alone, for the sensors to sample), the clock and the targets passed."""
         return Readout(self, measure)
 
     def __enter__(self):
@@ -244,18 +245,21 @@ class TruthPlant:
 
 @dataclass(frozen=True)
 class Measurement:
-    """The state as the sensors give it: the planner's state estimated from it, and the
-    truth's tip measured (x, h, vx, vh; m, m/s)."""
+    """The state as the estimator gives it: the planner's state, the truth's tip as
+    estimated (x, h, vx, vh; m, m/s) and, if the estimator finds it, the uniform wind along
+    +x and its 1-sigma (m/s; None: the re-planner fits its own)."""
 
     x_hat: np.ndarray
     tip: np.ndarray
+    wind_mps: float | None = None
+    wind_sigma_mps: float | None = None
 
 
 class Readout:
     """The guidance's one window on the truth: the clock, the measured state and the
     targets passed (when, and whether captured). Nothing else of the plant is read."""
 
-    def __init__(self, plant: TruthPlant, measure: Callable[[np.ndarray], Measurement]):
+    def __init__(self, plant: TruthPlant, measure: Callable[[np.ndarray], Measurement] | None):
         self._plant, self._measure = plant, measure
 
     @property
@@ -263,8 +267,21 @@ class Readout:
         return self._plant.t
 
     def measure(self) -> Measurement:
-        """The sensors' reading now."""
+        """The sensors' reading now (of a readout given a measure of the truth's state)."""
+        if self._measure is None:
+            raise RuntimeError("this readout measures no state: its estimator reads the sensors' signals")
         return self._measure(self._plant.x)
+
+    def signals(self, names: tuple[str, ...]) -> dict[str, float]:
+        """The true values now of the plant's states and outputs `names` (SI units), for
+        the sensor layer (sensors.SignalHistory) to sample: the guidance reads them through
+        the sensors alone."""
+        states = self._plant.fmu.state_names
+        values = dict(zip(states, map(float, self._plant.x)))
+        outputs = [name for name in names if name not in values]
+        if outputs:
+            values.update(zip(outputs, map(float, self._plant.outputs(outputs))))
+        return {name: values[name] for name in names}
 
     @property
     def passes(self) -> tuple[TargetPass, ...]:

@@ -45,6 +45,7 @@ TOPICS = {
     "/flight/replan": "replan.json",
     "/flight/truth": "truth_sample.json",
     "/flight/wind": "wind_field.json",
+    "/flight/estimate": "flight_estimate.json",
 }
 
 

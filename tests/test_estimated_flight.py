@@ -1,0 +1,87 @@
+"""The guidance on the sensors and the extended Kalman filter (GuidanceOptions.estimator
+"ekf"): the filter's tip against the truth's within its 3 sigma, the planner handed the
+filter's states and wind (never the truth's state), and a flight on RTK GNSS capturing."""
+
+import json
+
+import jsonschema
+import pytest
+
+import towcable
+from towcable.logs import runlog
+from towcable.flight.actual_wind import ActualWind
+from towcable.flight.filter_estimate import FilterEstimator
+from towcable.flight.guidance import GuidanceOptions, fly
+from towcable.flight.planner import FMUPlanner
+from towcable.flight.truth_plant import TruthPlant
+
+EKF = dict(estimator="ekf", gnss="rtk", truth_links=6)
+
+
+@pytest.fixture(scope="module")
+def paper40():
+    return towcable.load_scenario("paper", {"terrain.height": 40.0})
+
+
+class WindSpy(FMUPlanner):
+    """The FMU planner, noting the wind of every problem it is asked to pose."""
+
+    def __init__(self, *args):
+        super().__init__(*args)
+        self.winds: list[float] = []
+
+    def remaining(self, target, mass, at_capture, now, wind_mps=0.0, *args, **kwargs):
+        self.winds.append(wind_mps)
+        return super().remaining(target, mass, at_capture, now, wind_mps, *args, **kwargs)
+
+
+def test_the_filter_tracks_the_truth_s_tip_within_three_sigma_from_the_sensors_alone(paper40):
+    options = GuidanceOptions(**EKF)
+    with TruthPlant(paper40, ActualWind(steady=(-3.0, 0.0)), options.truth_links, 10.0) as plant:
+        plant.set_control(lambda t: 0.5 if t < 2.0 else -0.5)
+        readout = plant.readout()
+        estimator = FilterEstimator(paper40, options, readout)
+        try:
+            with pytest.raises(RuntimeError, match="sensors"):
+                readout.measure()  # the filter's readout hands no state of the truth
+            for k in range(1, 801):
+                plant.advance(0.005 * k)
+                estimator.record(plant.t, plant.control(plant.t))
+                if k % 100 == 0:
+                    measured = estimator.measure()
+            track = estimator.tip_track()
+        finally:
+            estimator.close()
+    print(f"tip error at most {track.error_max_m:.3f} m, {track.error_sigma_max:.2f} sigma; wind "
+          f"{measured.wind_mps:+.2f} +- {measured.wind_sigma_mps:.2f} m/s")
+    assert len(track.t_s) > 30 and track.error_sigma_max < 3.0
+    assert measured.wind_sigma_mps < 5.0  # below the prior's
+    assert abs(measured.wind_mps + 3.0) < 3.0 * measured.wind_sigma_mps
+
+
+@pytest.mark.slow
+def test_a_flight_on_rtk_gnss_and_the_filter_captures_with_the_filter_s_states(paper40):
+    options = GuidanceOptions(replan_every_s=2.0, replan_timing="latency", replan_iterations=8,
+                              fallback_iterations=8, **EKF)
+    planner = WindSpy(paper40, options.replan_intervals, options.u_reel_max_mps2)
+    try:
+        flight = fly(paper40, ActualWind(), options, planner=planner)
+    finally:
+        planner.close()
+    summary = flight.summary
+    print(f"misses {summary.miss_m}, tip error at most {summary.estimate_tip_error_max_m:.3f} m, "
+          f"{summary.estimate_tip_error_sigma_max:.2f} sigma")
+    assert summary.captured[0] and summary.replans > 5
+    assert all(r.wind_sigma_mps is not None for r in flight.replans)
+    assert set(planner.winds[1:]) <= {r.wind_estimate_mps for r in flight.replans}  # the filter's, re-plan by re-plan
+    assert flight.estimate is not None and summary.estimate_tip_error_sigma_max is not None
+    jsonschema.validate(flight.estimate.to_dict(), json.loads(runlog.schema_text(runlog.TOPICS["/flight/estimate"])))
+    restored = type(flight).from_dict(flight.to_dict())
+    assert restored.estimate == flight.estimate
+    assert restored.replans[0].wind_sigma_mps == flight.replans[0].wind_sigma_mps
+
+
+@pytest.mark.parametrize("change, field", [({"estimator": "kalman"}, "estimator"), ({"gnss": "dgps"}, "gnss")])
+def test_an_unknown_estimator_or_gnss_names_the_option(change, field):
+    with pytest.raises(ValueError, match=field):
+        GuidanceOptions(**change)
