@@ -5,6 +5,7 @@ filter's states and wind (never the truth's state), and a flight on RTK GNSS cap
 import json
 
 import jsonschema
+import numpy as np
 import pytest
 
 import towcable
@@ -85,3 +86,25 @@ def test_a_flight_on_rtk_gnss_and_the_filter_captures_with_the_filter_s_states(p
 def test_an_unknown_estimator_or_gnss_names_the_option(change, field):
     with pytest.raises(ValueError, match=field):
         GuidanceOptions(**change)
+
+
+def test_the_estimate_figure_draws_the_error_inside_its_three_sigma_band(tmp_path):
+    """A synthetic track: the error drawn is estimate - truth, the band +-3 sigma, per axis."""
+    from types import SimpleNamespace
+
+    import matplotlib.pyplot as plt
+
+    from towcable.figures import flight_figures
+    from towcable.flight.filter_estimate import TipTrack
+
+    t = np.linspace(0.0, 10.0, 51)
+    truth = np.column_stack([45.0 * t, np.full_like(t, 2.0)])
+    sigma = np.column_stack([np.full_like(t, 0.1), np.full_like(t, 0.2)])
+    track = TipTrack(t, truth + 0.5 * sigma, sigma, truth)
+    flight = SimpleNamespace(estimate=track, summary=SimpleNamespace(capture_time_s=(5.0, None)))
+    assert plt.imread(flight_figures.estimate_figure(flight, tmp_path / "estimate.png")).ndim == 3
+    for ax, k in zip(flight_figures.estimate_plot(flight).axes, (0, 1)):
+        line = ax.lines[0]
+        assert np.allclose(line.get_ydata(), 0.5 * sigma[:, k])
+        band = ax.collections[0].get_paths()[0].vertices[:, 1]
+        assert np.isclose(band.max(), 3 * sigma[0, k]) and np.isclose(band.min(), -3 * sigma[0, k])

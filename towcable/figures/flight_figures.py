@@ -69,10 +69,40 @@ def time_figure(flight: FlightResult, path: Path) -> Path:
     return save(fig, path)
 
 
+def estimate_figure(flight: FlightResult, path: Path) -> Path:
+    """estimate_plot, saved at path."""
+    return save(estimate_plot(flight), path)
+
+
+def estimate_plot(flight: FlightResult):
+    """The filter's tip error against the truth's on each axis, with its +-3 sigma band:
+    where the error leaves the band the filter is overconfident."""
+    track = flight.estimate
+    fig, axes = plt.subplots(2, 1, figsize=(11, 6), sharex=True)
+    for k, (ax, axis) in enumerate(zip(axes, ("x (along track)", "h (up)"))):
+        error, band = track.estimate_m[:, k] - track.truth_m[:, k], 3.0 * track.sigma_m[:, k]
+        ax.fill_between(track.t_s, -band, band, color="tab:blue", alpha=0.2, label="+-3 sigma")
+        ax.plot(track.t_s, error, color="tab:blue", lw=0.8, label="estimate - truth")
+        ax.set_ylabel(f"tip {axis} error (m)")
+        ax.grid(True, alpha=0.3)
+    for t in (flight.summary.capture_time_s if flight.summary else ()):
+        for ax in axes:
+            if t is not None:
+                ax.axvline(t, color="tab:red", ls="--", lw=0.8)
+    axes[0].legend(loc="upper right")
+    axes[1].set_xlabel("time (s); dashed: captures")
+    axes[0].set_title(f"The filter's tip: at most {track.error_max_m:.2f} m and {track.error_sigma_max:.1f} sigma off")
+    return fig
+
+
 def flight_figures(flight: FlightResult, out: Path) -> list[Path]:
-    """A flight's figures in `out`: its path and its time histories."""
+    """A flight's figures in `out`: its path and its time histories, and with a filter its
+    tip error against its 3 sigma."""
     out.mkdir(parents=True, exist_ok=True)
-    return [path_figure(flight, out / "flight_path.png"), time_figure(flight, out / "flight_time.png")]
+    figures = [path_figure(flight, out / "flight_path.png"), time_figure(flight, out / "flight_time.png")]
+    if flight.estimate is not None and len(flight.estimate.t_s):
+        figures.append(estimate_figure(flight, out / "flight_estimate.png"))
+    return figures
 
 
 def miss_figure(misses: dict[str, np.ndarray], radius_m: float, path: Path) -> Path:
