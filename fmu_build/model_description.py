@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
+from datetime import datetime, timezone
 
 from towcable.model import Variable, VariableTable
 
@@ -53,6 +54,11 @@ def _initial(v: Variable) -> str | None:
     return "exact" if v.kind == "discrete" else None
 
 
+def _now() -> str:
+    """The build's time as FMI writes it: UTC, to the second (xs:dateTime)."""
+    return datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+
+
 def model_description(
     table: VariableTable,
     guid: str,
@@ -71,7 +77,7 @@ def model_description(
     root = ET.Element(
         "fmiModelDescription",
         fmiVersion="2.0", modelName=table.model["name"], guid=guid, description=description,
-        generationTool="TowCable fmu_build", variableNamingConvention="structured",
+        generationTool="TowCable fmu_build", generationDateAndTime=_now(), variableNamingConvention="structured",
         numberOfEventIndicators=str(table.event_indicators),
     )
     common = {"modelIdentifier": model_identifier, "needsExecutionTool": "false",

@@ -92,6 +92,11 @@ class Variable:
         return "discrete" if self.kind == "discrete" else "continuous"
 
 
+def _described(description: str, index: int | None, element: str, count: int | None) -> str:
+    """An array element's description names its element, so no two variables share one."""
+    return description if index is None else f"{description} ({element} {index} of {count})"
+
+
 @functools.lru_cache(maxsize=8)
 def _parsed(table_path: Path, mtime_ns: int) -> dict:
     """The table file parsed, once per version of it (read only by VariableTable)."""
@@ -155,7 +160,8 @@ class VariableTable:
                     Variable(
                         name=name, base=entry["name"], index=i, kind=kind, type=vtype,
                         vr=counters[vtype], unit=entry.get("unit"),
-                        description=entry["description"], start=start,
+                        description=_described(entry["description"], i, "link" if size == "n" else "entry", count),
+                        start=start,
                         range=Range.parse(entry.get("range")),
                         tunable=entry.get("variability") == "tunable",
                         nominal=float(entry.get("nominal", 1.0)),

@@ -51,6 +51,18 @@ def test_the_fmu_carries_every_file_its_sources_include(build):
             assert included in sources, f"{name} includes {included}, which the FMU does not carry"
 
 
+@pytest.mark.parametrize("build", [build_fmu, build_elastic_fmu])
+def test_every_variable_has_a_description_of_its_own_and_the_fmu_its_build_time(build):
+    from collections import Counter
+    from datetime import datetime, timedelta, timezone
+
+    md = read_model_description(str(build(2)))
+    shared = [d for d, count in Counter(v.description for v in md.modelVariables).items() if count > 1]
+    assert not shared, shared
+    built = datetime.strptime(md.generationDateAndTime, "%Y-%m-%dT%H:%M:%SZ").replace(tzinfo=timezone.utc)
+    assert timedelta(0) <= datetime.now(timezone.utc) - built < timedelta(days=3650)
+
+
 def test_build_is_skipped_when_nothing_changed(fmu_path):
     first = fmu_path(6)
     stamp = first.stat().st_mtime_ns
