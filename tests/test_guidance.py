@@ -22,6 +22,7 @@ from towcable.optimizer.plan import PhasePlan, Plan
 from towcable.flight.planner import FMUPlanner
 from towcable.flight.replan import END_GAME_S, Replan, ReplanOutcome
 from towcable.problem.scenario import Scenario
+from stand_in_planner import StoodIn, answer
 
 
 @pytest.fixture(scope="module")
@@ -38,48 +39,6 @@ def constant(plan: Plan, u: float) -> Plan:
     return Plan(tuple(PhasePlan(ph.t, ph.x, np.full_like(ph.u, u)) for ph in plan.phases), plan.control_kind)
 
 
-def answer(plan: Plan | None, converged: bool = True, inf_pr: float = 0.0):
-    record = SimpleNamespace(inf_pr=inf_pr, restoration=False)
-    return SimpleNamespace(plan=plan, J=1.0, ipopt=SimpleNamespace(converged=converged, iterations=1,
-                                                                    status_message="stood in", history=[record]))
-
-
-class StoodIn:
-    """A planner whose solves after the first plan's are `respond(call, start, soft)`, the
-    rest the FMU planner's; with no setup time and no least solve, every attempt is made,
-    whatever the machine's load leaves of its budget."""
-
-    setup_s = 0.0
-    min_solve_s = -math.inf
-
-    def __init__(self, real: FMUPlanner, respond):
-        self.real, self.respond = real, respond
-        self.calls: list[bool] = []  # each solve's soft
-        self.closes = 0
-
-    @property
-    def state_names(self) -> list[str]:
-        return self.real.state_names
-
-    def remaining(self, *args, **kwargs):
-        return self.real.remaining(*args, **kwargs)
-
-    def tip_motion(self, x, mass):
-        return self.real.tip_motion(x, mass)
-
-    def predict(self, *args):
-        return self.real.predict(*args)
-
-    def solve(self, s, x, start, iterations, max_wall_s, soft=False):
-        self.calls.append(soft)
-        if len(self.calls) == 1:
-            return self.real.solve(s, x, start, iterations, max_wall_s, soft)
-        return self.respond(len(self.calls), start, soft)
-
-    def close(self) -> None:
-        self.closes += 1
-
-
 @pytest.fixture
 def stood_in(one_pickup):
     """A StoodIn planner of the one-pickup scenario answering by `respond`, closed after the test."""
@@ -94,7 +53,7 @@ def stood_in(one_pickup):
 
 
 def test_a_re_plan_that_fails_keeps_the_flown_plan_and_says_why(one_pickup, stood_in):
-    options = GuidanceOptions(truth_links=6)
+    options = GuidanceOptions(truth_links=6, abort_after_failures=0)  # never given up (tests/test_abort.py)
     open_loop = fly(one_pickup, ActualWind(gust=5.0), GuidanceOptions(truth_links=6, open_loop=True))
 
     def fail(call, start, soft):
@@ -123,7 +82,7 @@ def test_the_garbage_collector_is_off_while_a_re_plan_solves_and_on_again_after(
         raise FMUError("stood in: the solve fails")
     planner = stood_in(record)
     assert gc.isenabled()
-    fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6), planner=planner)
+    fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6, abort_after_failures=0), planner=planner)
     assert len(seen) > 10 and not any(seen)
     assert gc.isenabled()
 
@@ -136,7 +95,8 @@ def test_a_plan_takes_over_only_after_its_wall_time(one_pickup, stood_in):
             raise FMUError("stood in: no more plans")
         time.sleep(delay)
         return answer(constant(start, 0.1 * call))
-    flight = fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6), planner=stood_in(slow))
+    flight = fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6, abort_after_failures=0),
+                 planner=stood_in(slow))
     taken = [r for r in flight.replans if r.takes_over_s is not None]
     assert len(taken) == 3
     t, u = np.array(flight.trajectory["time"]), np.array(flight.trajectory["u_reel"])
@@ -157,7 +117,8 @@ def test_with_latency_timing_a_plan_takes_over_after_the_latency_whatever_its_wa
             raise FMUError("stood in: no more plans")
         time.sleep(0.3)  # more than the latency: on this machine the plan would come late
         return answer(constant(start, 0.1 * call))
-    flight = fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6, replan_timing="latency"),
+    flight = fly(one_pickup, ActualWind(),
+                 GuidanceOptions(truth_links=6, replan_timing="latency", abort_after_failures=0),
                  planner=stood_in(slow))
     taken = [r for r in flight.replans if r.takes_over_s is not None]
     assert len(taken) == 3 and all(r.wall_s >= 0.3 for r in taken)

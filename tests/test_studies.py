@@ -279,6 +279,7 @@ def test_the_parts_of_a_studys_figures_drawn_apart_are_its_figures_each_once(mon
         study_figures.study_figures("terrain", [], tmp_path, part=(2, 2))
 
 
+@pytest.mark.slow
 def test_an_interrupted_study_resumes_by_skipping_verified_cases(coarse, tmp_path):
     out = tmp_path / "out"
     cmd = [sys.executable, "-u", "-m", "towcable.cli", "study", "custom", str(coarse),
@@ -407,6 +408,7 @@ def test_full_paper_study_verifies_every_case_on_a_mesh_within_the_tolerance(nam
             assert float(rows[case]["J"]) < j * (1 - 1e-5)
 
 
+@pytest.mark.slow
 def test_a_sweep_takes_the_pickup_keys_that_set_takes_and_force_solves_again(coarse, tmp_path):
     assert study.parse_sweep("pickup.0.payload_mass=40,60") == ("pickup.0.payload_mass", [40.0, 60.0])
     assert study.parse_sweep("pickup.max_capture_speed=30")[0] == "pickup.max_capture_speed"

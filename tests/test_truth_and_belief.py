@@ -78,6 +78,7 @@ def test_the_command_line_refuses_a_truth_key_that_is_not_physical(capsys):
     assert "truth key solver.tolerance: not a physical key" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_an_open_loop_flight_in_the_paper_s_tail_gust_ends_at_its_ground_strike():
     s = towcable.load_scenario("paper")
     flight = fly(s, ActualWind(gust=10.0), GuidanceOptions(open_loop=True))

@@ -470,7 +470,8 @@ def cmd_fly(args) -> int:
                               noise_mps=args.noise_mps, replan_timing=args.replan_timing,
                               replan_iterations=args.replan_iterations, fallback_iterations=args.replan_iterations,
                               u_reel_max_mps2=args.u_reel_max, reel_rate_max_mps=args.reel_rate_max,
-                              estimator=args.estimator, gnss=args.gnss, noise_seed=args.noise_seed)
+                              estimator=args.estimator, gnss=args.gnss, noise_seed=args.noise_seed,
+                              abort_after_failures=args.abort_after, abort_margin_m=args.abort_margin)
     truth = _truth(args, scenario)
     out = Path(args.out)
     if args.monte_carlo is not None:
@@ -695,6 +696,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the winch's reel acceleration at most in every plan, m/s^2")
     f.add_argument("--reel-rate-max", type=float, default=guided["reel_rate_max_mps"],
                    help="the winch's reel rate at most in every plan, m/s (default: none but the scenario's)")
+    f.add_argument("--abort-after", type=int, default=guided["abort_after_failures"],
+                   help="give the pickup up (a go-around) after this many failed re-plans in a row (0: never)")
+    f.add_argument("--abort-margin", type=float, default=guided["abort_margin_m"],
+                   help="give the pickup up when the best plan's predicted tip clearance above terrain + clearance, "
+                        "less this margin (m; with the filter plus 3 sigma of the tip height), is negative "
+                        "(default: no such check)")
     f.add_argument("--truth-set", action="append", default=[], metavar="KEY=VALUE",
                    help="a physical scenario key of the truth alone (cable.CD_basic, body.mass, "
                         "pickup.N.payload_mass, environment.rho_air, ...): the planner keeps the scenario's")

@@ -98,21 +98,27 @@ def elastic_text(elastic: ElasticRun) -> str:
 def flight_text(summary: FlightSummary) -> str:
     """A flight's summary in a few lines, ending with its verdict."""
     loop = "open loop" if summary.open_loop else "guided"
-    targets = zip(summary.captured, summary.miss_m)
+    aborted = summary.aborted or (False,) * len(summary.captured)
+    targets = zip(summary.captured, summary.miss_m, aborted)
     strike = f"; GROUND STRIKE at {summary.ground_strike_s:.2f} s" if summary.ground_strike else ", no ground strike"
     lines = [
         f"{loop} flight on a {summary.truth_links}-link elastic truth, {summary.flight_s:.2f} s flown "
         f"({summary.wall_s:.1f} s of computing)",
-        "targets: " + "; ".join(f"{k}: {'captured' if captured else 'missed'}, closest {_num(miss, '.3f')} m"
-                                 for k, (captured, miss) in enumerate(targets, start=1)),
+        "targets: " + "; ".join(f"{k}: {_target_word(captured, gave_up)}, closest {_num(miss, '.3f')} m"
+                                 for k, (captured, miss, gave_up) in enumerate(targets, start=1)),
         f"tip clearance at least {_num(summary.min_clearance_m, '.2f')} m" + strike,
         f"J flown {summary.J_flown:.3f} m^2/s^3; peak tension {summary.peak_tension_N:.0f} N",
     ]
     if not summary.open_loop:
         lines.append(replans_text(summary))
     verdict = "ALL CAPTURED" if summary.all_captured else "NOT ALL CAPTURED"
-    lines.append(verdict + (", GROUND STRIKE" if summary.ground_strike else ""))
+    gave_up = ", ABORTED SAFELY" if any(aborted) and not summary.ground_strike else ""
+    lines.append(verdict + gave_up + (", GROUND STRIKE" if summary.ground_strike else ""))
     return "\n".join(lines)
+
+
+def _target_word(captured: bool, aborted: bool) -> str:
+    return "captured" if captured else "aborted (go-around)" if aborted else "missed"
 
 
 def replans_text(summary: FlightSummary) -> str:

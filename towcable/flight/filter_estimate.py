@@ -138,7 +138,8 @@ class FilterEstimator:
     def measure(self) -> Measurement:
         """The measurements arrived by now assimilated up to the filter's cut (now less the
         largest latency), the estimate extrapolated to now: the planner's state, the tip
-        as aimed for (the model's less the offset), the wind on the nominal and its sigma."""
+        as aimed for (the model's less the offset), the wind on the nominal and its sigma,
+        and the tip height's sigma at the last GNSS update."""
         t = self.readout.t
         self.waiting += self.stream.measure(t, self.history)
         cut = t - self.lag
@@ -153,7 +154,9 @@ class FilterEstimator:
         z, P = self.ekf.extrapolated(t, self._inputs)
         nx, index = self.model.nx, self.model.index["wind_x"]
         tip = self.model.measurement(z, self._inputs(t), GNSS_TIP)[0] - self.offset
-        return Measurement(z[:nx].copy(), tip, float(z[index]) - self.nominal_wind, math.sqrt(P[index, index]))
+        sigma_h = self.track[-1][4] if self.track else None  # the tip's, at the last GNSS update
+        return Measurement(z[:nx].copy(), tip, float(z[index]) - self.nominal_wind, math.sqrt(P[index, index]),
+                           sigma_h)
 
     def tip_track(self) -> TipTrack:
         """The filter's tip after each GNSS update against the truth's (for the record)."""

@@ -23,7 +23,7 @@ class FlightSummary:
     strike that ended the flight (when, where, how fast), the flown cost (m^2/s^3), the peak
     tension (N, when, in which link), the re-plans by outcome and their wall times (s), the
     flight's length and its computing time (s); with the filter, its tip's error against the
-    truth's."""
+    truth's; per target whether a safe abort gave it up."""
 
     scenario: str
     open_loop: bool
@@ -55,6 +55,8 @@ class FlightSummary:
     # distance, m, and the largest |error| / its 1-sigma on either axis.
     estimate_tip_error_max_m: float | None = None
     estimate_tip_error_sigma_max: float | None = None
+    # Per target: given up by a safe abort (a go-around) before its pass; () in a summary from before aborts.
+    aborted: tuple[bool, ...] = ()
 
     @property
     def all_captured(self) -> bool:
@@ -128,12 +130,14 @@ def _percentile(values: list[float], q: float) -> float:
 
 def summarise(scenario: Scenario, options: GuidanceOptions, tally: FlightTally, captures: Sequence[TargetPass],
               strike: GroundStrike | None, replans: Sequence[Replan], wall_s: float,
-              track: TipTrack | None = None) -> FlightSummary:
+              track: TipTrack | None = None, aborted_from: int | None = None) -> FlightSummary:
     """The flight's summary from its tally, the targets passed, the ground strike (None:
     none), the re-plans recorded (every one attempted: "committed" ones are not recorded)
-    and the filter's tip track (None: no filter flew)."""
+    the filter's tip track (None: no filter flew) and the target from which the pickups were
+    given up (None: none were)."""
     passed = {c.target: c for c in captures}
-    walls = [replan.wall_s for replan in replans]
+    attempted = [replan for replan in replans if replan.outcome != ReplanOutcome.ABORTED]  # a go-around solves none
+    walls = [replan.wall_s for replan in attempted]
     targets = range(len(scenario.pickup))
     return FlightSummary(
         scenario=scenario.name,
@@ -148,10 +152,10 @@ def summarise(scenario: Scenario, options: GuidanceOptions, tally: FlightTally, 
         peak_tension_N=tally.peak_tension[0],
         peak_tension_s=tally.peak_tension[1],
         peak_tension_link=tally.peak_tension[2],
-        replans=len(replans),
-        replan_failures=sum(replan.outcome == ReplanOutcome.FAILED for replan in replans),
-        replan_fallbacks=sum(replan.outcome == ReplanOutcome.FALLBACK for replan in replans),
-        replan_feasible_only=sum(replan.outcome == ReplanOutcome.FEASIBLE for replan in replans),
+        replans=len(attempted),
+        replan_failures=sum(replan.outcome == ReplanOutcome.FAILED for replan in attempted),
+        replan_fallbacks=sum(replan.outcome == ReplanOutcome.FALLBACK for replan in attempted),
+        replan_feasible_only=sum(replan.outcome == ReplanOutcome.FEASIBLE for replan in attempted),
         replan_s_median=_percentile(walls, 50),
         replan_s_p95=_percentile(walls, 95),
         replan_s_max=max(walls, default=math.nan),
@@ -164,4 +168,5 @@ def summarise(scenario: Scenario, options: GuidanceOptions, tally: FlightTally, 
         ground_strike_speed_mps=None if strike is None else strike.speed_mps,
         estimate_tip_error_max_m=None if track is None else track.error_max_m,
         estimate_tip_error_sigma_max=None if track is None else track.error_sigma_max,
+        aborted=tuple(aborted_from is not None and k >= aborted_from for k in targets),
     )

@@ -25,6 +25,10 @@ The rules of the loop (docs/guidance.md, "The planner and the loop's rules", say
   MIN_PHASE_LEFT_S of it (the tip is committed).
 - When the tip passes a target (captured or not), the flown plan's next phases move to
   begin there, and a re-plan follows at once. When it strikes the ground, the flight ends.
+- Abort: after abort_after_failures consecutive failed re-plans, or a plan whose predicted
+  tip clearance less the margin is negative (Replanner.abort), the pickup and those after
+  it are given up: the go-around (towcable.flight.abort) takes over when that re-plan's
+  plan would have, no re-plan follows, and the flight ends after it.
 - Truth and belief: the truth plant is built from the truth's scenario, the planner and
   every re-plan from the planning one; the guidance knows the truth through its readout
   alone (the measured state, or with options.estimator "ekf" the signals its sensors sample
@@ -40,6 +44,7 @@ from typing import Callable, Protocol
 
 import numpy as np
 
+from towcable.flight.abort import Abort
 from towcable.flight.actual_wind import ActualWind
 from towcable.flight.estimate import StateEstimator
 from towcable.flight.filter_estimate import FilterEstimator, TipTrack
@@ -137,13 +142,15 @@ class _Setup:
 @dataclass
 class _Plans:
     """A flight's plans as it goes: the first, the one flown, one made that takes over at
-    its time (s), when the next re-plan is due (s), and the re-plans recorded."""
+    its time (s), when the next re-plan is due (s), the re-plans recorded, and the target
+    from which the pickups were given up (None: none were)."""
 
     first: Plan
     flown: Plan
     next_replan_s: float
     pending: tuple[float, Plan] | None = None
     replans: list[Replan] = field(default_factory=list)
+    aborted_from: int | None = None
 
 
 class _Flight:
@@ -224,8 +231,10 @@ class _Flight:
 
     def _passed(self, plans: _Plans, passed: TargetPass) -> None:
         """The tip passed a target: the flown plan's next phases begin now, a plan made for
-        the last one is dropped, and a re-plan is due at once."""
-        plans.pending, plans.next_replan_s = None, self.plant.t
+        the last one is dropped (a go-around is not), and a re-plan is due at once."""
+        plans.next_replan_s = self.plant.t
+        if plans.aborted_from is None:
+            plans.pending = None
         self.replanner.passed_target()
         if self.filter is not None and passed.captured:
             self.filter.captured(passed.time_s, self.replanner.mass)
@@ -239,19 +248,32 @@ class _Flight:
         self.plant.set_control(_control(plan))
 
     def _replan_due(self, plans: _Plans) -> bool:
-        """Guided, no plan pending, a target left and the re-plan's time come."""
-        return (not self.setup.options.open_loop and plans.pending is None
+        """Guided, not aborted, no plan pending, a target left and the re-plan's time come."""
+        return (not self.setup.options.open_loop and plans.aborted_from is None and plans.pending is None
                 and self.readout.target < len(self.setup.scenario.pickup)
                 and self.readout.t >= plans.next_replan_s - 1e-12)
 
     def _replan(self, plans: _Plans) -> None:
-        """A re-plan now: recorded (unless committed), its plan pending until it takes over,
-        and the next one due after as many intervals as it took."""
-        options, replan = self.setup.options, self.replanner.replan(plans.flown)
-        if replan.outcome != ReplanOutcome.COMMITTED:
+        """A re-plan now: recorded (unless committed), its plan (or the go-around, if it gives
+        the pickup up) pending until it takes over, and the next one due after as many
+        intervals as it took."""
+        replan = self.replanner.replan(plans.flown)
+        if replan.outcome == ReplanOutcome.COMMITTED:
+            self._next_replan(plans, replan)
+            return
+        self._record_replan(plans, replan)
+        abort = self.replanner.abort(replan)
+        if abort is not None:
+            replan = self.replanner.go_around(replan, plans.flown, abort)
             self._record_replan(plans, replan)
+            plans.aborted_from = self.readout.target
         if replan.takes_over_s is not None:
             plans.pending = (replan.takes_over_s, replan.plan)
+        self._next_replan(plans, replan)
+
+    def _next_replan(self, plans: _Plans, replan: Replan) -> None:
+        """The next re-plan due after as many intervals as this one took."""
+        options = self.setup.options
         every, latency = options.cadence(self.replanner.in_end_game(plans.flown))
         taken = math.ceil(options.compute_s(replan.wall_s, latency) / every - 1e-9)  # intervals, rounded up
         plans.next_replan_s = replan.t_s + every * max(1, taken)
@@ -265,7 +287,19 @@ class _Flight:
         detail = "; ".join(filter(None, (replan.message, *replan.errors)))
         self.setup.tell(f"t = {replan.t_s:6.2f} s: re-plan {replan.outcome}, {replan.iterations} iterations, "
                         f"{replan.wall_s:.3f} s, wind {replan.wind_estimate_mps:+.2f} m/s"
-                        + ("" if replan.outcome == ReplanOutcome.OPTIMAL or not detail else f" ({detail})"))
+                        + ("" if replan.outcome == ReplanOutcome.OPTIMAL or not detail else f" ({detail})")
+                        + ("" if replan.abort is None else f": PICKUP ABORTED ({_abort_text(replan.abort)})"))
+
+
+def _abort_text(abort: Abort) -> str:
+    """Why a pickup was given up, in figures."""
+    figures = [f"{abort.failures} failed re-plans in a row"]
+    if abort.predicted_clearance_m is not None:
+        figures.append(f"predicted clearance {abort.predicted_clearance_m:+.2f} m")
+    if abort.margin_m is not None:
+        figures.append(f"margin {abort.margin_m:.2f} m")
+    figures.append(f"the go-around expects the tip {abort.go_around_clearance_m:.1f} m above the terrain at least")
+    return f"{abort.reason}: " + ", ".join(figures)
 
 
 def _after_pass(flown: Plan, capture: TargetPass) -> Plan:
@@ -314,6 +348,6 @@ def fly(scenario: Scenario, wind: ActualWind = ActualWind(), options: GuidanceOp
         if own is not None:
             own.close()
     summary = summarise(scenario, options, flight.tally, flight.plant.captures, flight.plant.ground_strike,
-                        plans.replans, time.perf_counter() - started, track)
+                        plans.replans, time.perf_counter() - started, track, plans.aborted_from)
     return FlightResult(scenario, wind, options, summary, flight.tally.trajectory(), tuple(plans.replans), plans.first,
                         None if truth == scenario else truth, track)

@@ -51,6 +51,13 @@ class GuidanceOptions:
     # extended Kalman filter on the planner's model (filter_estimate.py), noise_m and noise_mps unused.
     estimator: str = "truth-map"
     gnss: str = "standard"
+    # The safe abort (a go-around, towcable.flight.abort): the pickup is given up after this many
+    # consecutive failed re-plans (0: never), or when the best plan's predicted tip clearance above
+    # terrain + terrain.clearance less the margin is negative. The margin: abort_margin_m (None: no
+    # clearance check), plus abort_sigmas times the filter's tip-height 1-sigma when the filter flies.
+    abort_after_failures: int = 3
+    abort_margin_m: float | None = None
+    abort_sigmas: float = 3.0
 
     def __post_init__(self) -> None:
         checks = [("replan_every_s", self.replan_every_s, 0.05, 10.0), ("truth_links", self.truth_links, 2, 30),
@@ -59,7 +66,8 @@ class GuidanceOptions:
                   ("noise_m", self.noise_m, 0.0, 100.0), ("noise_mps", self.noise_mps, 0.0, 100.0),
                   ("u_reel_max_mps2", self.u_reel_max_mps2, 0.1, math.inf),
                   ("reel_rate_max_mps", self.reel_rate_max_mps, 0.01, math.inf), ("replan_intervals",
-                  self.replan_intervals, 0, 1000)]
+                  self.replan_intervals, 0, 1000), ("abort_after_failures", self.abort_after_failures, 0, 1000),
+                  ("abort_sigmas", self.abort_sigmas, 0.0, 10.0)]
         if self.replan_timing not in REPLAN_TIMINGS:
             raise ValueError(f"replan_timing = {self.replan_timing!r}: allowed are {', '.join(REPLAN_TIMINGS)}")
         for name, value, allowed in (("estimator", self.estimator, ESTIMATORS), ("gnss", self.gnss, GNSS_PRESETS)):
@@ -69,6 +77,8 @@ class GuidanceOptions:
             raise ValueError(f"noise_seed = {self.noise_seed}: allowed range is [0, 2^63)")
         if self.latency_s is not None:
             checks.append(("latency_s", self.latency_s, 0.0, self.replan_every_s))
+        if self.abort_margin_m is not None:
+            checks.append(("abort_margin_m", self.abort_margin_m, -100.0, 100.0))
         if self.end_game_every_s is not None:
             checks.append(("end_game_every_s", self.end_game_every_s, 0.05, self.replan_every_s))
         for name, value, lo, hi in checks:

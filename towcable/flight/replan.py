@@ -9,12 +9,13 @@ import gc
 import math
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from enum import StrEnum
 from typing import Callable, Iterator
 
 import numpy as np
 
+from towcable.flight.abort import Abort, go_around
 from towcable.flight.estimate import WindFit
 from towcable.fmi import FMUError
 from towcable.fmi.integrator import ControlTable
@@ -48,6 +49,7 @@ class ReplanOutcome(StrEnum):
     FALLBACK = "fallback"  # the closest plan (the current phase's terminal conditions as penalties)
     FAILED = "failed"  # no plan: the flown one goes on
     COMMITTED = "committed"  # none made, the tip being too near its capture (not recorded)
+    ABORTED = "aborted"  # the pickup given up: its plan the go-around (towcable.flight.abort), `abort` says why
 
 
 @dataclass(frozen=True)
@@ -68,16 +70,20 @@ class Replan:
     tip_path: tuple = ()  # ((x, h), ...) m: the tip the plan expects at its nodes
     errors: tuple[str, ...] = ()
     wind_sigma_mps: float | None = None  # the estimator's 1-sigma of that wind (None: a fit, without one)
+    abort: Abort | None = None  # why the pickup was given up (outcome ABORTED alone)
 
     def to_dict(self) -> dict:
-        d = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("plan", "tip_path", "errors")
+        apart = ("plan", "tip_path", "errors", "abort")
+        d = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in apart
              and not (f.name == "wind_sigma_mps" and self.wind_sigma_mps is None)}
         return {**d, "outcome": self.outcome.value, "plan": None if self.plan is None else self.plan.to_dict(),
-                "tip_path": [list(p) for p in self.tip_path], "errors": list(self.errors)}
+                "tip_path": [list(p) for p in self.tip_path], "errors": list(self.errors),
+                **({} if self.abort is None else {"abort": self.abort.to_dict()})}
 
     @classmethod
     def from_dict(cls, d: dict) -> "Replan":
         return cls(**{**d, "outcome": ReplanOutcome(d["outcome"]),
+                      "abort": None if d.get("abort") is None else Abort.from_dict(d["abort"]),
                       "plan": None if d.get("plan") is None else Plan.from_dict(d["plan"]),
                       "tip_path": tuple(tuple(p) for p in d.get("tip_path", ())),
                       "errors": tuple(d.get("errors", ()))})
@@ -110,6 +116,8 @@ class Replanner:
         self.wind = WindFit(planner) if measure is None else None
         self.wind_mps, self.wind_sigma_mps = 0.0, None  # the wind the planner assumes, and its 1-sigma (m/s)
         self.carried: Plan | None = None  # a failed re-plan's last iterate, the next one's start
+        self.failures = 0  # consecutive failed re-plans
+        self.estimate: tuple[float, Measurement] | None = None  # the last re-plan's time (s) and estimate
 
     def first_plan(self) -> tuple[Plan, np.ndarray]:
         """The plan from the start, and the offset (x, h; m) of the model's tip it aims for;
@@ -150,7 +158,56 @@ class Replanner:
         """A re-plan at the readout's time (see the loop's rules), the cyclic garbage collector
         held off while it runs (see _collector_held)."""
         with _collector_held():
-            return self._replan(flown)
+            replan = self._replan(flown)
+        if replan.outcome == ReplanOutcome.FAILED:
+            self.failures += 1
+        elif replan.outcome != ReplanOutcome.COMMITTED:
+            self.failures = 0
+        return replan
+
+    def abort(self, replan: Replan) -> Abort | None:
+        """Why the pickup should be given up after this re-plan (None: it should not): too many
+        consecutive failures (options.abort_after_failures), or its plan's predicted tip
+        clearance above terrain + terrain.clearance, along the current phase, less the margin
+        (options.abort_margin_m, plus abort_sigmas times the tip height's 1-sigma if the
+        estimator gives one) negative."""
+        options = self.options
+        predicted = None if replan.plan is None else self._predicted_clearance(replan)
+        margin = None
+        if options.abort_margin_m is not None and self.estimate is not None:
+            sigma = self.estimate[1].tip_sigma_h_m
+            margin = options.abort_margin_m + (0.0 if sigma is None else options.abort_sigmas * sigma)
+        if 0 < options.abort_after_failures <= self.failures:
+            return Abort("failures", self.failures, predicted, margin)
+        if predicted is not None and margin is not None and predicted - margin < 0.0:
+            return Abort("clearance", self.failures, predicted, margin)
+        return None
+
+    def go_around(self, replan: Replan, flown: Plan, abort: Abort) -> Replan:
+        """The go-around's record after the re-plan that gave up the pickup: it takes over
+        when that re-plan's plan would have (the flown plan going on until then), from the
+        estimate predicted there, the reel back to the scenario's initial length at the
+        winch's limits; its abort with the lowest tip height above the terrain it expects."""
+        t_k, measured = self.estimate
+        latency = self.options.cadence(self.in_end_game(flown))[1]
+        t_go = t_k + self.options.compute_s(replan.wall_s, latency)
+        x = self._predicted(measured.x_hat, flown, t_k, t_go)
+        solver, options = self.scenario.solver, self.options
+        limits = (min(solver.u_reel_max, options.u_reel_max_mps2), min(solver.l1_dot_max, options.reel_rate_max_mps))
+        plan = go_around(self.planner, x, t_go, self.mass, self.wind_mps, self.scenario.cable.l1_initial, limits)
+        offset = self.planner.tip_motion(measured.x_hat, self.mass)[:2] - measured.tip[:2]
+        path = self.tip_path(plan, offset)
+        lowest = min(h - float(self.ground(xt)[0]) for xt, h in path)
+        return Replan(t_k, t_go, replan.wall_s, 0, ReplanOutcome.ABORTED, plan=plan, wind_estimate_mps=self.wind_mps,
+                      tip_path=path, wind_sigma_mps=self.wind_sigma_mps,
+                      abort=replace(abort, go_around_clearance_m=lowest))
+
+    def _predicted_clearance(self, replan: Replan) -> float:
+        """The lowest tip clearance above terrain + terrain.clearance along the current phase
+        of the re-plan's expected tip path, m."""
+        nodes = len(replan.plan.phases[0].x)
+        terrain = self.scenario.terrain
+        return min(h - float(self.ground(x)[0]) for x, h in replan.tip_path[:nodes]) - terrain.clearance
 
     def in_end_game(self, flown: Plan) -> bool:
         """Whether the flown plan's capture is within END_GAME_S."""
@@ -174,6 +231,7 @@ class Replanner:
             return Replan(t_k, None, 0.0, 0, ReplanOutcome.COMMITTED)
         started = time.perf_counter()
         measured = self.measure()
+        self.estimate = (t_k, measured)
         x_hat = measured.x_hat
         self._estimate_wind(t_k, measured)
         x = self._predicted(x_hat, flown, t_k, t_plan)

@@ -247,12 +247,14 @@ class TruthPlant:
 class Measurement:
     """The state as the estimator gives it: the planner's state, the truth's tip as
     estimated (x, h, vx, vh; m, m/s) and, if the estimator finds it, the uniform wind along
-    +x and its 1-sigma (m/s; None: the re-planner fits its own)."""
+    +x and its 1-sigma (m/s; None: the re-planner fits its own), and the 1-sigma of the
+    tip's height (m; None: the estimator gives none)."""
 
     x_hat: np.ndarray
     tip: np.ndarray
     wind_mps: float | None = None
     wind_sigma_mps: float | None = None
+    tip_sigma_h_m: float | None = None
 
 
 class Readout:

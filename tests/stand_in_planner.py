@@ -1,0 +1,50 @@
+"""A planner for the guidance's tests: its solves after the first stood in for by the
+test's own answers, the rest the FMU planner's."""
+
+import math
+from types import SimpleNamespace
+
+from towcable.flight.planner import FMUPlanner
+from towcable.optimizer.plan import Plan
+
+
+def answer(plan: Plan | None, converged: bool = True, inf_pr: float = 0.0):
+    record = SimpleNamespace(inf_pr=inf_pr, restoration=False)
+    return SimpleNamespace(plan=plan, J=1.0, ipopt=SimpleNamespace(converged=converged, iterations=1,
+                                                                    status_message="stood in", history=[record]))
+
+
+class StoodIn:
+    """A planner whose solves after the first plan's are `respond(call, start, soft)`, the
+    rest the FMU planner's; with no setup time and no least solve, every attempt is made,
+    whatever the machine's load leaves of its budget."""
+
+    setup_s = 0.0
+    min_solve_s = -math.inf
+
+    def __init__(self, real: FMUPlanner, respond):
+        self.real, self.respond = real, respond
+        self.calls: list[bool] = []  # each solve's soft
+        self.closes = 0
+
+    @property
+    def state_names(self) -> list[str]:
+        return self.real.state_names
+
+    def remaining(self, *args, **kwargs):
+        return self.real.remaining(*args, **kwargs)
+
+    def tip_motion(self, x, mass):
+        return self.real.tip_motion(x, mass)
+
+    def predict(self, *args):
+        return self.real.predict(*args)
+
+    def solve(self, s, x, start, iterations, max_wall_s, soft=False):
+        self.calls.append(soft)
+        if len(self.calls) == 1:
+            return self.real.solve(s, x, start, iterations, max_wall_s, soft)
+        return self.respond(len(self.calls), start, soft)
+
+    def close(self) -> None:
+        self.closes += 1

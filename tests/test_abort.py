@@ -1,0 +1,110 @@
+"""The safe abort (a go-around): a pickup whose re-plans keep failing, flown into the
+terrain by its stale plan without an abort, is given up and flown clear with one; the
+go-around's reel profile keeps within the winch's limits and never reels out; the
+summary and the re-plan's record say so."""
+
+import json
+
+import jsonschema
+import numpy as np
+import pytest
+
+import towcable
+from towcable.flight.abort import reel_in_profile
+from towcable.flight.actual_wind import ActualWind
+from towcable.flight.guidance import GuidanceOptions, fly
+from towcable.flight.planner import FMUPlanner
+from towcable.flight.replan import Replan, ReplanOutcome
+from towcable.logs import runlog
+from towcable.problem.scenario import Scenario
+from towcable.report import flight_text
+from stand_in_planner import StoodIn, answer
+
+
+@pytest.fixture(scope="module")
+def paper_one():
+    """The paper's first pickup alone on its flat ground (h_t = 0), where open loop strikes in the +10 m/s gust."""
+    raw = towcable.load_scenario("paper").to_dict()
+    return Scenario.from_dict({**raw, "pickup": raw["pickup"][:1]})
+
+
+def _failing_flight(scenario: Scenario, options: GuidanceOptions):
+    """The flight in the paper's +10 m/s gust with every re-plan failing: the first plan flown on."""
+    real = FMUPlanner(scenario, options.replan_intervals, options.u_reel_max_mps2)
+    try:
+        return fly(scenario, ActualWind(gust=10.0), options,
+                   planner=StoodIn(real, lambda call, start, soft: answer(None, converged=False, inf_pr=1.0)))
+    finally:
+        real.close()
+
+
+@pytest.mark.parametrize("l1, l1_dot, target", [(130.0, 5.0, 100.0), (130.0, -5.0, 100.0), (100.5, -5.0, 100.0),
+                                                (90.0, 2.0, 100.0), (90.0, -2.0, 100.0)])
+def test_the_go_around_reels_in_within_the_winch_s_limits_and_never_reels_out(l1, l1_dot, target):
+    accel, rate = 10.0, 8.0
+    t, u = reel_in_profile(l1, l1_dot, target, accel, rate)
+    assert np.all(np.abs(u) <= accel) and np.all(np.diff(t) >= -1e-12)
+    length, speed = l1, l1_dot
+    for dt, a in zip(np.diff(t), u):
+        length += speed * dt + 0.5 * a * dt * dt
+        speed += a * dt
+        assert abs(speed) <= max(rate, abs(l1_dot)) + 1e-9
+    assert speed == pytest.approx(0.0, abs=1e-9)
+    assert length <= max(target, l1 + (l1_dot * abs(l1_dot) / (2 * accel) if l1_dot > 0 else 0)) + 1e-9
+    if l1 > target and not (l1_dot < 0 and l1 - target < l1_dot ** 2 / (2 * accel)):
+        assert length == pytest.approx(target)
+
+
+def test_a_pickup_whose_re_plans_keep_failing_strikes_without_an_abort_and_flies_clear_with_one(paper_one):
+    # The 29th failure comes 2.5 s before the strike the first plan flies into.
+    options = GuidanceOptions(truth_links=6, replan_timing="latency", abort_after_failures=29)
+    unaborted = _failing_flight(paper_one, GuidanceOptions(**{**options.to_dict(), "abort_after_failures": 0}))
+    assert unaborted.summary.ground_strike and unaborted.summary.aborted == (False,)
+    flight = _failing_flight(paper_one, options)
+    summary = flight.summary
+    assert not summary.ground_strike and summary.min_clearance_m > 0.0
+    assert summary.aborted == (True,) and summary.captured == (False,)
+    aborted = [r for r in flight.replans if r.outcome == ReplanOutcome.ABORTED]
+    assert len(aborted) == 1 and aborted[0].abort.reason == "failures" and aborted[0].abort.failures == 29
+    assert aborted[0].abort.go_around_clearance_m > 0.0
+    assert [r.outcome for r in flight.replans] == [ReplanOutcome.FAILED] * 29 + [ReplanOutcome.ABORTED]
+    again = Replan.from_dict(aborted[0].to_dict())
+    assert again.abort == aborted[0].abort and again.outcome == ReplanOutcome.ABORTED
+    assert type(summary).from_dict(summary.to_dict()) == summary
+    text = flight_text(summary)
+    assert "1: aborted (go-around)" in text and text.endswith("NOT ALL CAPTURED, ABORTED SAFELY")
+    for record, topic in ((aborted[0].to_dict(), "/flight/replan"), (summary.to_dict(), "/flight/summary")):
+        jsonschema.validate(runlog.json_safe(record), json.loads(runlog.schema_text(runlog.TOPICS[topic])))
+
+
+def test_a_clearance_margin_out_of_range_is_refused_by_name():
+    with pytest.raises(ValueError, match=r"abort_margin_m = 1000: allowed range is \[-100, 100\]"):
+        GuidanceOptions(abort_margin_m=1000.0)
+    with pytest.raises(ValueError, match=r"abort_after_failures = -1"):
+        GuidanceOptions(abort_after_failures=-1)
+
+
+@pytest.mark.parametrize("estimator", ["truth-map", "ekf"])
+def test_a_plan_whose_predicted_clearance_is_within_the_margin_gives_the_pickup_up(paper_one, estimator):
+    options = GuidanceOptions(truth_links=6, replan_timing="latency", replan_iterations=8, abort_margin_m=50.0,
+                              estimator=estimator)
+    flight = fly(paper_one, ActualWind(), options)
+    aborted = [r for r in flight.replans if r.outcome == ReplanOutcome.ABORTED]
+    assert len(aborted) == 1 and flight.summary.aborted == (True,) and not flight.summary.ground_strike
+    abort = aborted[0].abort
+    assert abort.reason == "clearance" and abort.failures == 0
+    assert abort.predicted_clearance_m - abort.margin_m < 0.0
+    if estimator == "ekf":  # the filter's tip-height sigma, three times, on top of the fixed margin
+        assert abort.margin_m > options.abort_margin_m
+    else:
+        assert abort.margin_m == options.abort_margin_m
+
+
+@pytest.mark.slow
+def test_a_flight_that_needs_no_abort_flies_as_it_did_before_aborts(paper_one):
+    options = GuidanceOptions(truth_links=6, replan_timing="latency", replan_iterations=8)
+    never = GuidanceOptions(**{**options.to_dict(), "abort_after_failures": 0})
+    flights = [fly(paper_one, ActualWind(gust=-10.0), o) for o in (options, never)]
+    assert flights[0].summary.aborted == (False,) and flights[0].summary.captured == (True,)
+    assert flights[0].trajectory == flights[1].trajectory
+    assert ReplanOutcome.ABORTED not in [r.outcome for r in flights[0].replans]

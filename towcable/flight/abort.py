@@ -1,0 +1,77 @@
+"""The safe abort of a pickup (a go-around): when to give up the current target (Abort says
+why) and the go-around flown instead (go_around): the reel brought back to the towed length
+the flight started from, at the winch's limits, then held. The towed equilibrium at that
+length is where the flight began, clear of the terrain; the go-around's states are the
+planner's prediction, so its record says what tip clearance the planner's model expects."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from towcable.fmi.integrator import ControlTable
+from towcable.flight.planner import Planner
+from towcable.optimizer.plan import PhasePlan, Plan
+
+GO_AROUND_HOLD_S = 5.0  # the reel held at the towed length this long after it gets there
+NODES_PER_SEGMENT = 4  # the predicted states per segment of constant reel acceleration
+ABORT_REASONS = ("failures", "clearance")
+
+
+@dataclass(frozen=True)
+class Abort:
+    """Why a pickup was given up: the reason (ABORT_REASONS), the consecutive failed re-plans,
+    the best plan's predicted tip clearance above terrain + terrain.clearance (m; None: no
+    plan) and the margin it was held to (m); the lowest tip height above the terrain the
+    planner's model expects on the go-around (m)."""
+
+    reason: str
+    failures: int
+    predicted_clearance_m: float | None
+    margin_m: float | None
+    go_around_clearance_m: float | None = None
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Abort":
+        return cls(**d)
+
+
+def reel_in_profile(l1: float, l1_dot: float, l1_target: float, accel: float,
+                    rate: float) -> tuple[np.ndarray, np.ndarray]:
+    """The fastest reel-in profile (|u| <= accel m/s^2, |reel rate| <= rate m/s) from length
+    l1 (m) and rate l1_dot (m/s) to l1_target at rest: its switch times from 0 (s) and the
+    constant u_reel between them (m/s^2). It never reels out: a cable already no longer than
+    the target, or reeling in too fast to stop at it, is stopped at once (the cable ends
+    shorter, the tip higher)."""
+    d, w0 = l1 - l1_target, -l1_dot  # the length to reel in and the rate of reeling in
+    if d <= 0.0 or (w0 > 0.0 and d < w0 * w0 / (2.0 * accel)):
+        return np.array([0.0, abs(w0) / accel]), np.array([math.copysign(accel, w0)])
+    peak = min(rate, math.sqrt(accel * d + 0.5 * w0 * w0))
+    cruise = (d - (2.0 * peak * peak - w0 * w0) / (2.0 * accel)) / peak if peak > 0.0 else 0.0
+    durations = np.array([(peak - w0) / accel, max(cruise, 0.0), peak / accel])
+    return np.concatenate([[0.0], np.cumsum(durations)]), np.array([-accel, 0.0, accel])
+
+
+def go_around(planner: Planner, x: np.ndarray, t0: float, mass: float, wind_mps: float, l1_target: float,
+              limits: tuple[float, float]) -> Plan:
+    """The go-around from state x at t0 (s): the reel back to l1_target (m) within the
+    limits (reel acceleration m/s^2, reel rate m/s), then held for GO_AROUND_HOLD_S; its
+    states predicted on the planner's model for the tip mass (kg) in the uniform extra wind
+    (m/s)."""
+    names = planner.state_names
+    times, u = reel_in_profile(float(x[names.index("l1")]), float(x[names.index("l1_dot")]), l1_target, *limits)
+    t, u = t0 + np.append(times, times[-1] + GO_AROUND_HOLD_S), np.append(u, 0.0)
+    kept = np.append(np.diff(t) > 1e-9, True)  # the segments of no length dropped
+    t, u = t[kept], u[kept[:-1]]
+    node_t = np.unique(np.concatenate([np.linspace(a, b, NODES_PER_SEGMENT + 1) for a, b in zip(t[:-1], t[1:])]))
+    table = ControlTable(("u_reel",), t, u[:, None], constant=True)
+    states = [x]
+    for a, b in zip(node_t[:-1], node_t[1:]):
+        states.append(planner.predict(states[-1], table, float(a), float(b), mass, wind_mps))
+    node_u = u[np.searchsorted(t, node_t[:-1], side="right") - 1]
+    return Plan((PhasePlan(node_t, np.array(states), node_u[:, None]),), "constant", None, ("u_reel",))
