@@ -1,7 +1,9 @@
-"""One Model-Exchange instance of any FMI 2.0 FMU, driven through fmpy's raw fmi2 calls.
+"""One Model-Exchange instance of any FMI 2.0 or 3.0 FMU, driven through fmpy's raw fmi2
+calls, or an FMI 3.0 FMU's behind the same calls (fmi3_calls.py).
 
 Names, value references, types and nominal values come from the FMU's own
-modelDescription.xml, so nothing here knows what the model is. The hot paths
+modelDescription.xml (an FMI 3.0 one seen as scalars, scalar_view.py), so nothing here
+knows what the model is, nor which FMI version it has. The hot paths
 (derivatives, Jacobians) reuse preallocated buffers and call the C functions
 directly; every call's status is checked, and a failure raises FMUError (FMUDiscard
 for fmi2Discard, after which the instance is still usable) carrying the messages the
@@ -26,7 +28,11 @@ from fmpy.fmi2 import (
     fmi2CallbackLoggerTYPE,
     fmi2EventInfo,
 )
+from fmpy.fmi3 import FMU3Model
 from fmpy.logging import addLoggerProxy
+
+from towcable.fmi.fmi3_calls import Fmi3Calls
+from towcable.fmi.scalar_view import scalar_view
 
 _STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
 _DISCARD = 2
@@ -132,9 +138,13 @@ class FMUInstance:
         self.path = Path(path)
         if not self.path.is_file():
             raise FileNotFoundError(f"no FMU at {self.path}")
-        self.model_description = md = model_description(self.path)
+        md = model_description(self.path)
         if md.modelExchange is None:
             raise FMUError(f"{self.path} has no Model-Exchange interface")
+        self.fmi_version = int(md.fmiVersion.split(".")[0])
+        if self.fmi_version == 3:
+            md = scalar_view(md, self.path)
+        self.model_description = md
         self.guid = md.guid
         self._variables = {v.name: v for v in md.modelVariables}
         self.state_names = [d.variable.derivative.name for d in md.derivatives]
@@ -142,20 +152,28 @@ class FMUInstance:
         self.input_names = [v.name for v in md.modelVariables if v.causality == "input"]
         self.output_names = [o.variable.name for o in md.outputs]
         self.nominals = np.array([float(self._variables[s].nominal or 1.0) for s in self.state_names])
-        self.provides_directional_derivatives = bool(md.modelExchange.providesDirectionalDerivative)
+        self.provides_directional_derivatives = (md.provides_directional_derivatives if self.fmi_version == 3
+                                                 else bool(md.modelExchange.providesDirectionalDerivative))
         self.nx, self.nu = len(self.state_names), len(self.input_names)
         self.messages: list[str] = []
         self._unzipdir = extract(str(self.path), unzipdir=tempfile.mkdtemp(prefix="towcable-fmu-"))
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(self._callbacks))
-        self.fmu = FMU2Model(guid=md.guid, modelIdentifier=md.modelExchange.modelIdentifier,
-                             unzipDirectory=self._unzipdir, instanceName=instance_name)
-        self._c_functions = _LibraryFunctions(self.fmu.dll)
-        self.fmu.instantiate(callbacks=self._callbacks)
-        self._component = self.fmu.component
+        if self.fmi_version == 3:
+            self.fmu = FMU3Model(guid=md.guid, modelIdentifier=md.modelExchange.modelIdentifier,
+                                 unzipDirectory=self._unzipdir, instanceName=instance_name)
+            self.fmu.instantiate(logMessage=self._log3)
+            self._c_functions = Fmi3Calls(self.fmu.dll, self.fmu.component, md)
+            self._component = self._c_functions.component
+        else:
+            self._callbacks = fmi2CallbackFunctions()
+            self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
+            self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+            self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+            addLoggerProxy(byref(self._callbacks))
+            self.fmu = FMU2Model(guid=md.guid, modelIdentifier=md.modelExchange.modelIdentifier,
+                                 unzipDirectory=self._unzipdir, instanceName=instance_name)
+            self._c_functions = _LibraryFunctions(self.fmu.dll)
+            self.fmu.instantiate(callbacks=self._callbacks)
+            self._component = self.fmu.component
         self.start_values: dict = {}
         self._tunables: dict = {}
         self._vr_cache: dict[tuple, np.ndarray] = {}
@@ -176,6 +194,10 @@ class FMUInstance:
 
     def _log(self, env, instance, status, category, message):
         self.messages.append(f"[{_STATUS[status] if 0 <= status < 6 else status}] {message.decode('utf-8', 'replace')}")
+
+    def _log3(self, env, status, category, message):
+        """FMI 3.0's logger: no instance name."""
+        self._log(env, None, status, category, message)
 
     def check(self, function: str, status: int) -> None:
         """Raises for a status worse than warning, with what the FMU logged."""
@@ -215,9 +237,14 @@ class FMUInstance:
         self._tunables = {}
         self._call("fmi2Reset")
         self.messages.clear()
-        self.set_values(self.start_values)
-        self._call("fmi2SetupExperiment", 0, 0.0, 0.0, 0, 0.0)
-        self._call("fmi2EnterInitializationMode")
+        if self.fmi_version == 3:  # an array's element is set through its array, which is got from Initialization Mode on
+            self._call("fmi2SetupExperiment", 0, 0.0, 0.0, 0, 0.0)
+            self._call("fmi2EnterInitializationMode")
+            self.set_values(self.start_values)
+        else:
+            self.set_values(self.start_values)
+            self._call("fmi2SetupExperiment", 0, 0.0, 0.0, 0, 0.0)
+            self._call("fmi2EnterInitializationMode")
         self._call("fmi2ExitInitializationMode")
         self._enter_continuous()
         self._call("fmi2GetContinuousStates", _doubles(self._x), self.nx)
@@ -225,13 +252,15 @@ class FMUInstance:
 
     @property
     def component(self) -> int:
-        """The fmi2Component of the instance, for compiled code that calls the FMU."""
+        """The fmi2Component of the instance, for compiled code that calls the FMU (of an FMI
+        3.0 FMU, what its fmi2 calls take)."""
         return self._component.value if hasattr(self._component, "value") else int(self._component)
 
     def c_function(self, name: str):
-        """The FMU's C function of that name (e.g. "fmi2GetDerivatives"), typed by fmpy: called
-        as f(component, ...) with ctypes arguments, it returns the fmi2Status for check().
-        For hot loops that pass their own buffers (e.g. an integrator's callbacks)."""
+        """The FMU's C function of that name (e.g. "fmi2GetDerivatives"), typed by fmpy (of an
+        FMI 3.0 FMU, the fmi2 call on it): called as f(component, ...) with ctypes arguments,
+        it returns the fmi2Status for check(). For hot loops that pass their own buffers
+        (e.g. an integrator's callbacks)."""
         return self._c_functions[name]
 
     def function_address(self, name: str) -> int:

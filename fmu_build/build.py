@@ -74,19 +74,22 @@ def cable_initialization(n_links: int) -> Initialization:
     return Initialization(guesses={name: FIRST_GUESS_THETA for name in theta}, computed=solved)
 
 
-def build_key(n_links: int, directional_derivatives: bool = True) -> str:
+def build_key(n_links: int, directional_derivatives: bool = True, fmi_version: int = 2) -> str:
     """Hash of everything the cable FMU for n_links is made from."""
-    return source_key(cable_sources(n_links, directional_derivatives), model_identifier(n_links))
+    return source_key(cable_sources(n_links, directional_derivatives).for_fmi(fmi_version), model_identifier(n_links))
 
 
 def build_fmu(n_links: int = 6, out: str | Path | None = None, force: bool = False, *,
-              directional_derivatives: bool = True) -> Path:
+              directional_derivatives: bool = True, fmi_version: int = 2) -> Path:
     """Path of the FMU for n_links links, building it unless an identical build is cached;
     with `out`, a copy is also placed there. With directional_derivatives=False the FMU
     declares providesDirectionalDerivative="false" and refuses them, so that importers'
-    finite-difference fallbacks can be tested; it is cached apart from the other."""
-    return build(cable_sources(n_links, directional_derivatives), model_identifier(n_links), CABLE_PROBE,
-                 cable_initialization(n_links), out, force)
+    finite-difference fallbacks can be tested; it is cached apart from the other. With
+    fmi_version=3, an FMI 3.0 FMU of the same model (arrays, adjoint derivatives)."""
+    if fmi_version != 2 and not directional_derivatives:
+        raise ValueError("an FMU without directional derivatives is built for FMI 2.0 only")
+    return build(cable_sources(n_links, directional_derivatives).for_fmi(fmi_version), model_identifier(n_links),
+                 CABLE_PROBE, cable_initialization(n_links), out, force)
 
 
 ELASTIC_SETTINGS = ("start_at_equilibrium", "field_n", "field_x", "field_u", "field_w")
@@ -141,7 +144,8 @@ def elastic_model_identifier(n_links: int) -> str:
     return f"TowCableElastic_n{n_links}"
 
 
-def build_elastic_fmu(n_links: int = 6, out: str | Path | None = None, force: bool = False) -> Path:
+def build_elastic_fmu(n_links: int = 6, out: str | Path | None = None, force: bool = False, *,
+                      fmi_version: int = 2) -> Path:
     """Path of the elastic cable FMU for n_links links, built unless cached (see build_fmu)."""
-    return build(elastic_sources(n_links), elastic_model_identifier(n_links), _elastic_probe(n_links),
-                 _elastic_equilibrium(n_links), out, force)
+    return build(elastic_sources(n_links).for_fmi(fmi_version), elastic_model_identifier(n_links),
+                 _elastic_probe(n_links), _elastic_equilibrium(n_links), out, force)

@@ -49,6 +49,10 @@ def _assert(condition: str, message: str) -> str:
     return f'_Static_assert({condition}, "{message}");'
 
 
+# the C type the glue keeps each FMI type in (model_adapter.h's Values)
+_C_TYPES = {"Real": "double", "Integer": "int", "Boolean": "int"}
+
+
 def _parameter_rows(table: VariableTable, struct: str, settings: tuple[str, ...]) -> tuple[list[str], list[str]]:
     rows, checks = [], []
     for entry in _entries(table, "parameter"):
@@ -58,7 +62,7 @@ def _parameter_rows(table: VariableTable, struct: str, settings: tuple[str, ...]
         member = v.field or v.base
         field = f"(({struct} *)0)->{member}"
         rows.append(f"    {{{_FIELD_TYPES[v.type]}, VR_{v.base}, {count}, offsetof({struct}, {member})}},")
-        checks.append(_assert(f"sizeof({field}) == {count} * sizeof(fmi2{v.type})",
+        checks.append(_assert(f"sizeof({field}) == {count} * sizeof({_C_TYPES[v.type]})",
                               f"{struct}.{member} does not hold the {_count_of(count, v.type)} of parameter {v.base} "
                               f"in variables.toml"))
     return rows, checks
@@ -66,14 +70,14 @@ def _parameter_rows(table: VariableTable, struct: str, settings: tuple[str, ...]
 
 def _output_rows(table: VariableTable, struct: str) -> tuple[list[str], list[str]]:
     rows = [f"    {{FIELD_REAL, VR_DERIVATIVES, NX, offsetof({struct}, xdot)}},"]
-    checks = [_assert(f"sizeof((({struct} *)0)->xdot) >= NX * sizeof(fmi2Real)",
+    checks = [_assert(f"sizeof((({struct} *)0)->xdot) >= NX * sizeof(double)",
                       f"{struct}.xdot cannot hold the derivatives of the {len(table.states)} states in variables.toml")]
     for entry in _entries(table, "output"):
         v, count = entry[0], len(entry)
         if v.type != "Real":
             raise ValueError(f"output {v.base}: outputs must be Real, not {v.type}")
         rows.append(f"    {{FIELD_REAL, VR_{v.base}, {count}, offsetof({struct}, {v.base})}},")
-        checks.append(_assert(f"sizeof((({struct} *)0)->{v.base}) >= {count} * sizeof(fmi2Real)",
+        checks.append(_assert(f"sizeof((({struct} *)0)->{v.base}) >= {count} * sizeof(double)",
                               f"{struct}.{v.base} cannot hold the {_count_of(count)} of output {v.base} "
                               "in variables.toml"))
     return rows, checks
@@ -125,7 +129,6 @@ def c_tables(table: VariableTable, table_path: Path, c_name: str, settings: tupl
         f"#define {guard}",
         "",
         f'#include "{header}"',
-        '#include "fmi2_adapter.h"',
         "",
         "#include <stddef.h>",
         "",

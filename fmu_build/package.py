@@ -1,10 +1,11 @@
-"""Builds an FMI 2.0 Model-Exchange FMU for any model behind the generic FMI glue:
-generate, compile, probe, package, validate.
+"""Builds an FMI 2.0 or 3.0 FMU (Model Exchange and Co-Simulation) for any model behind
+the generic FMI glue: generate, compile, probe, package, validate.
 
 A model is a folder with its variables.toml and its C sources: a header <name>.h with
 the parameter and output structs and the layout macros (see c_tables.py), the model
-itself and an adapter implementing fmi2_adapter.h. The glue (model/fmi2.c) and the
-generated headers are added here. The result is cached under a key of everything that
+itself and an adapter implementing model_adapter.h. The glue (model/glue.h, behind its
+FMI 2.0 or 3.0 front) and the generated headers are added here. A 3.0 FMU is probed as
+its 2.0 build is (the same model and arithmetic), so both declare the same structure. The result is cached under a key of everything that
 goes into it (sources, table, generators, compiler and flags), so a build with nothing
 changed is skipped."""
 
@@ -29,9 +30,11 @@ from fmpy.model_description import ValidationError
 from towcable import fmi, model
 from towcable.fmi.compiled import (CFLAGS, DOPRI5_HEADER, FMI_HEADER_DIR, VECTOR_CLONES_HEADER, cache_folder, cache_root,
                                  compiler, compiler_version)
+from towcable.fmu_build.arrays import array_variables
 from towcable.fmu_build.c_header import c_header, c_sizes
 from towcable.fmu_build.c_tables import c_tables
 from towcable.fmu_build.model_description import initial_unknowns, model_description
+from towcable.fmu_build.model_description3 import build_description, model_description3
 from towcable.fmu_build.structure import Probe, continuous_dependencies, initial_dependencies
 from towcable.model import VariableTable
 
@@ -44,7 +47,9 @@ FMU_CFLAGS = [*CFLAGS, "-fvisibility=hidden", "-DPIN_GLIBC_VERSIONS"]
 # file compiles in a fraction of the time (docs/benchmarks.md, "The FMU"), with the same
 # arithmetic (ISO C: no contraction, no reassociation), so the same derived data
 PROBE_CFLAGS = ["-O1" if flag == "-O3" else flag for flag in FMU_CFLAGS] + ["-DVECTOR_CLONES="]
-FMI_HEADER_FILES = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")  # FMI 2.0's, from fmpy
+FMI_HEADER_FILES = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
+                    3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}  # by FMI version, from fmpy
+FMI_VERSIONS = (2, 3)
 VARIABLES_HEADER = "towcable_variables.h"
 SIZES_HEADER = "towcable_sizes.h"
 # shared with the compiled helpers: the Co-Simulation glue's embedded solver steps as the compiled integrator,
@@ -71,6 +76,7 @@ class ModelSources:
     settings: tuple[str, ...] = ()  # parameters the adapter reads itself, not through its struct
     description: str = ""  # of the model in modelDescription.xml; "" for the table's
     directional_derivatives: bool = True  # False: an FMU that refuses them, to test importers' fallbacks
+    fmi_version: int = 2  # 2 or 3: the FMI front compiled in, and the model description's version
 
     @classmethod
     def from_folder(cls, folder: str | Path, n: int = 1, settings: tuple[str, ...] = ()) -> "ModelSources":
@@ -87,6 +93,21 @@ class ModelSources:
 
     def table(self) -> VariableTable:
         return VariableTable(self.n, self.table_path)
+
+    def for_fmi(self, version: int) -> "ModelSources":
+        """The same model behind the glue's front for FMI `version` (2 or 3); itself, with
+        the files it was given, for its own version."""
+        if version not in FMI_VERSIONS:
+            raise ValueError(f"fmi_version = {version}: must be one of {FMI_VERSIONS}")
+        if version == self.fmi_version:
+            return self
+        glue = {2: (model.GLUE_SOURCES, model.GLUE_HEADERS), 3: (model.FMI3_GLUE_SOURCES, model.FMI3_GLUE_HEADERS)}
+        every_glue_file = {*model.GLUE_SOURCES, *model.GLUE_HEADERS, *model.FMI3_GLUE_SOURCES, *model.FMI3_GLUE_HEADERS}
+        sources, headers = glue[version]
+        own_c = tuple(f for f in self.c_files if f.name not in every_glue_file)
+        own_h = tuple(f for f in self.h_files if f.name not in every_glue_file)
+        return replace(self, fmi_version=version, c_files=(*own_c, *(model.SOURCE_DIR / f for f in sources)),
+                       h_files=(*own_h, *(model.SOURCE_DIR / f for f in headers)))
 
 
 @dataclass(frozen=True)
@@ -109,12 +130,15 @@ def source_key(sources: ModelSources, identifier: str) -> str:
     h = hashlib.sha256()
     h.update(f"id={identifier};c={sources.c_name};n={sources.n};settings={','.join(sources.settings)};"
              f"description={sources.description};directional={sources.directional_derivatives};"
+             f"fmi={sources.fmi_version};"
              f"flags={' '.join(FMU_CFLAGS)};probe={' '.join(PROBE_CFLAGS)};fmpy={fmpy.__version__}".encode())
     try:
         h.update(compiler_version())
     except (OSError, subprocess.CalledProcessError) as e:
         raise BuildError(f"no working C compiler ({' '.join(compiler())}): {e}") from e
-    files = [*sources.c_files, *sources.h_files, *SHARED_HEADERS, GLIBC_VERSIONS_HEADER,
+    probed = sources.for_fmi(2) if sources.fmi_version != 2 else None  # the build the derived data come from
+    files = [*sources.c_files, *sources.h_files, *(probed.c_files + probed.h_files if probed else ()),
+             *SHARED_HEADERS, GLIBC_VERSIONS_HEADER,
              *sources.table().source_paths, model.SOURCE_DIR / "variables.py"]
     files += sorted(Path(__file__).parent.glob("*.py"))
     files += sorted(Path(fmi.__file__).parent.glob("*.py"))  # the probing runtime shapes the derived data
@@ -127,7 +151,8 @@ def source_key(sources: ModelSources, identifier: str) -> str:
 def _compile(staging: Path, sources: ModelSources, ident: str, flags: list[str]) -> None:
     """The C files compiled side by side (the model's Jacobian, vectorised twice, takes
     longest), then linked into the FMU's shared library."""
-    out = staging / "binaries" / fmpy.platform / f"{ident}{fmpy.sharedLibraryExtension}"
+    platform = fmpy.platform_tuple if sources.fmi_version == 3 else fmpy.platform  # x86_64-linux, linux64
+    out = staging / "binaries" / platform / f"{ident}{fmpy.sharedLibraryExtension}"
     out.parent.mkdir(parents=True, exist_ok=True)
     src, objects = staging / "sources", staging.with_name(f"{staging.name}-objects")  # not in the FMU
     objects.mkdir()
@@ -158,17 +183,23 @@ def _stage(staging: Path, sources: ModelSources, table: VariableTable, guid: str
     src.mkdir(parents=True, exist_ok=True)
     for f in (*sources.c_files, *sources.h_files, *SHARED_HEADERS, GLIBC_VERSIONS_HEADER):
         shutil.copy(f, src / f.name)
-    for name in FMI_HEADER_FILES:
+    for name in FMI_HEADER_FILES[sources.fmi_version]:
         shutil.copy(FMI_HEADER_DIR / name, src / name)
-    (src / VARIABLES_HEADER).write_text(c_header(table, guid, starts, sources.directional_derivatives))
+    arrays = array_variables(table) if sources.fmi_version == 3 else None
+    (src / VARIABLES_HEADER).write_text(c_header(table, guid, starts, sources.directional_derivatives, arrays))
     (src / SIZES_HEADER).write_text(c_sizes(table))
     try:
         (src / f"{sources.c_name}_tables.h").write_text(
             c_tables(table, sources.table_path, sources.c_name, sources.settings))
         description = sources.description or table.model["description"]
-        (staging / "modelDescription.xml").write_bytes(model_description(
-            table, guid, ident, description, [f.name for f in sources.c_files], starts, deps, init_deps,
-            sources.directional_derivatives))
+        c_names = [f.name for f in sources.c_files]
+        if arrays is None:
+            md = model_description(table, guid, ident, description, c_names, starts, deps, init_deps,
+                                   sources.directional_derivatives)
+        else:
+            md = model_description3(table, arrays, guid, ident, description, starts, deps, init_deps)
+            (src / "buildDescription.xml").write_bytes(build_description(ident, c_names))
+        (staging / "modelDescription.xml").write_bytes(md)
     except ValueError as e:
         raise BuildError(f"{sources.table_path}: {e}") from e
     _compile(staging, sources, ident, flags)
@@ -202,14 +233,14 @@ def _deliver(target: Path, out: str | Path | None) -> Path:
 def derived_data(staging: Path, sources: ModelSources, identifier: str, guid: str, probe: Probe,
                  initialization: Initialization, flags: list[str] = PROBE_CFLAGS) -> tuple[dict, dict, dict]:
     """The start values, continuous-time and initial dependencies of the model, from a
-    first FMU without them (always with directional derivatives, which the probe uses)
-    built in staging with `flags`."""
+    first FMI 2.0 FMU without them (always with directional derivatives, which the probe
+    uses) built in staging with `flags`."""
     table = sources.table()
     empty = {v.name: [] for v in table.outputs + table.derivatives}
     no_init = {v.name: [] for v in initial_unknowns(table)}
     unsolved = {v.name: 0.0 for v in table.states if v.start == "equilibrium"}
     guesses = {**unsolved, **initialization.guesses}
-    probing = replace(sources, directional_derivatives=True)
+    probing = replace(sources.for_fmi(2), directional_derivatives=True)
     first = _stage(staging, probing, table, guid, identifier, guesses, empty, no_init, flags)
     try:
         computed, deps, init_deps = _probe(first, table, probe, initialization)
@@ -282,9 +313,9 @@ def _build(sources: ModelSources, identifier: str, probe: Probe, initialization:
 
 def build_model_fmu(source_dir: str | Path, identifier: str, out: str | Path | None = None, *, n: int = 1,
                     settings: tuple[str, ...] = (), force: bool = False,
-                    directional_derivatives: bool = True) -> Path:
+                    directional_derivatives: bool = True, fmi_version: int = 2) -> Path:
     """The FMU of the model in source_dir (its variables.toml and C files, C name the
-    folder's name) with this modelIdentifier; see ModelSources for n, settings and
-    directional_derivatives."""
-    sources = ModelSources.from_folder(source_dir, n, settings)
+    folder's name) with this modelIdentifier; see ModelSources for n, settings,
+    directional_derivatives and fmi_version."""
+    sources = ModelSources.from_folder(source_dir, n, settings).for_fmi(fmi_version)
     return build(replace(sources, directional_derivatives=directional_derivatives), identifier, out=out, force=force)

@@ -1,5 +1,5 @@
 """The cable model: its C sources and the table that describes its variables; and the
-model-agnostic FMI 2.0 glue that fmu_build compiles with any model."""
+model-agnostic FMI glue (2.0 and 3.0) that fmu_build compiles with any model."""
 
 from pathlib import Path
 
@@ -8,10 +8,15 @@ from towcable.model.variables import TABLE_PATH, Variable, VariableTable
 SOURCE_DIR = Path(__file__).parent
 """Folder with the C sources and variables.toml."""
 
-GLUE_SOURCES = ("fmi2.c", "fmi2_cosim.c")
-GLUE_HEADERS = ("fmi2_adapter.h", "fmi2_glue.h")
-"""The generic FMI glue (common and Model Exchange; Co-Simulation), and the adapter
-interface a model implements for it."""
+SHARED_GLUE_SOURCES = ("glue.c", "glue_jacobian.c", "glue_solver.c")
+GLUE_SOURCES = ("fmi2.c", "fmi2_cosim.c", *SHARED_GLUE_SOURCES)
+GLUE_HEADERS = ("model_adapter.h", "glue.h", "fmi2_front.h")
+"""The generic FMI glue: its FMI 2.0 front (common and Model Exchange; Co-Simulation) on
+the shared instance, Jacobian and embedded solver, and the adapter contract a model
+implements for it."""
+FMI3_GLUE_SOURCES = ("fmi3.c", *SHARED_GLUE_SOURCES)
+FMI3_GLUE_HEADERS = ("model_adapter.h", "glue.h")
+"""The same glue behind its FMI 3.0 front, which replaces the 2.0 one in a 3.0 FMU."""
 
 C_SOURCES = ("cable.c", "cable_adapter.c", *GLUE_SOURCES)
 C_HEADERS = ("cable.h", "cable_loads.h", "damped_newton.h", "dense_lu.h", "dual.h", "cable_equations.inc",
@@ -32,5 +37,5 @@ ADAPTER_SETTINGS = ("start_at_equilibrium", "target_n", "target_x", "target_h", 
 initialization, and the targets it captures at its events."""
 
 __all__ = ["SOURCE_DIR", "TABLE_PATH", "ELASTIC_DIR", "ELASTIC_TABLE_PATH", "ELASTIC_SOURCES", "ELASTIC_HEADERS",
-           "GLUE_SOURCES", "GLUE_HEADERS", "C_SOURCES", "C_HEADERS",
+           "GLUE_SOURCES", "GLUE_HEADERS", "FMI3_GLUE_SOURCES", "FMI3_GLUE_HEADERS", "SHARED_GLUE_SOURCES", "C_SOURCES", "C_HEADERS",
            "ADAPTER_SETTINGS", "Variable", "VariableTable"]

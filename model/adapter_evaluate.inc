@@ -1,4 +1,4 @@
-/* adapter_evaluate (fmi2_adapter.h) for a model evaluated as cable_eval is: one call
+/* adapter_evaluate (model_adapter.h) for a model evaluated as cable_eval is: one call
  * gives its outputs and, along a direction, their directional derivatives. The adapter
  * that includes this file defines first
  *   MODEL_PARAMS, MODEL_OUTPUTS  its parameter and output structs,

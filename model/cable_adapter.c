@@ -1,4 +1,4 @@
-/* The cable model behind the generic FMI glue (fmi2_adapter.h): parameters in,
+/* The cable model behind the generic FMI glue (model_adapter.h): parameters in,
  * outputs out, the towed equilibrium at initialization, and the capture of targets.
  *
  * Which variable feeds which CableParams field, and which CableOutputs field feeds
@@ -9,7 +9,7 @@
  * next one, and at that event, if the tip is within capture_radius, the payload joins
  * the tip (m_captured), with the link rates jumping as cable_eval's impulsive capture
  * gives when the target's capture is impulsive. */
-#include "fmi2_adapter.h"
+#include "model_adapter.h"
 #include "cable.h"
 #include "cable_tables.h"
 

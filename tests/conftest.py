@@ -144,3 +144,18 @@ def coarse(tmp_path):
     path = tmp_path / "coarse.toml"
     path.write_text(COARSE_STUDY)
     return path
+
+
+@pytest.fixture(scope="session")
+def fmi_pair():
+    """The FMI 2.0 and 3.0 FMUs of one model ("rigid" or "elastic") for n links, built once
+    a session: (path 2.0, path 3.0)."""
+    pairs = {}
+
+    def get(which: str = "rigid", n: int = 2) -> tuple[Path, Path]:
+        if (which, n) not in pairs:
+            build = build_fmu if which == "rigid" else build_elastic_fmu
+            pairs[which, n] = (build(n), build(n, fmi_version=3))
+        return pairs[which, n]
+
+    return get

@@ -1,9 +1,9 @@
-/* The elastic cable model behind the generic FMI glue (fmi2_adapter.h): parameters in,
+/* The elastic cable model behind the generic FMI glue (model_adapter.h): parameters in,
  * outputs out, the towed equilibrium at initialization; no events. Which variable feeds
  * which ElasticParams field (the cable's own in its member cable), and which
  * ElasticOutputs field feeds which variable, come from the generated elastic_tables.h;
  * start_at_equilibrium and the wind field are read here by name. */
-#include "fmi2_adapter.h"
+#include "model_adapter.h"
 #include "elastic.h"
 #include "elastic_tables.h"
 

@@ -1,6 +1,6 @@
-/* The spring-mass model behind the generic FMI glue (fmi2_adapter.h). Its field
+/* The spring-mass model behind the generic FMI glue (model_adapter.h). Its field
  * tables and layout checks are generated into spring_mass_tables.h by fmu_build. */
-#include "fmi2_adapter.h"
+#include "model_adapter.h"
 #include "spring_mass.h"
 #include "spring_mass_tables.h"
 

@@ -1,5 +1,6 @@
-/* The contract between the model-agnostic FMI 2.0 Model-Exchange glue (fmi2.c) and
- * one model, whose adapter (e.g. cable_adapter.c) implements the two functions below.
+/* The contract between the model-agnostic FMI glue (glue.h, and its FMI 2.0 and 3.0
+ * fronts fmi2.c and fmi3.c) and one model, whose adapter (e.g. cable_adapter.c)
+ * implements the functions below. It knows no FMI version: values are C doubles and ints.
  *
  * The glue owns everything FMI: the instance and its modes, the values of all
  * variables, argument and range checks, FMU states and logging. It keeps the values
@@ -8,10 +9,9 @@
  * runs of Reals from VR_STATES, VR_DERIVATIVES and VR_INPUTS, in the order of the
  * model's variables.toml. The adapter moves values between these arrays and the
  * model's own structs through the field tables fmu_build generates for it. */
-#ifndef FMI2_ADAPTER_H
-#define FMI2_ADAPTER_H
+#ifndef MODEL_ADAPTER_H
+#define MODEL_ADAPTER_H
 
-#include "fmi2TypesPlatform.h"
 #include "glibc_versions.h"
 #include "towcable_variables.h"
 
@@ -23,9 +23,9 @@
 
 /* The values of every variable, by type, indexed by value reference. */
 typedef struct {
-    fmi2Real r[AT_LEAST_ONE(N_REALS)];
-    fmi2Integer i[AT_LEAST_ONE(N_INTEGERS)];
-    fmi2Boolean b[AT_LEAST_ONE(N_BOOLEANS)];
+    double r[AT_LEAST_ONE(N_REALS)];
+    int i[AT_LEAST_ONE(N_INTEGERS)];
+    int b[AT_LEAST_ONE(N_BOOLEANS)]; /* 0 or 1 */
 } Values;
 
 typedef enum {
@@ -112,7 +112,7 @@ typedef enum { FIELD_REAL, FIELD_INTEGER, FIELD_BOOLEAN } FieldType;
 
 typedef struct {
     FieldType type;
-    fmi2ValueReference vr;
+    unsigned vr;
     size_t count;
     size_t offset;
 } FieldMap;
@@ -122,16 +122,16 @@ static inline void fields_load(void *s, const FieldMap *t, const Values *v)
 {
     for (; t->count; t++) {
         char *field = (char *)s + t->offset;
-        if (t->type == FIELD_REAL) memcpy(field, &v->r[t->vr], t->count * sizeof(fmi2Real));
-        else if (t->type == FIELD_INTEGER) memcpy(field, &v->i[t->vr], t->count * sizeof(fmi2Integer));
-        else memcpy(field, &v->b[t->vr], t->count * sizeof(fmi2Boolean));
+        if (t->type == FIELD_REAL) memcpy(field, &v->r[t->vr], t->count * sizeof(double));
+        else if (t->type == FIELD_INTEGER) memcpy(field, &v->i[t->vr], t->count * sizeof(int));
+        else memcpy(field, &v->b[t->vr], t->count * sizeof(int));
     }
 }
 
 /* Copies the fields of the struct s into the Real variables r of each row. */
-static inline void fields_store(fmi2Real *r, const FieldMap *t, const void *s)
+static inline void fields_store(double *r, const FieldMap *t, const void *s)
 {
-    for (; t->count; t++) memcpy(&r[t->vr], (const char *)s + t->offset, t->count * sizeof(fmi2Real));
+    for (; t->count; t++) memcpy(&r[t->vr], (const char *)s + t->offset, t->count * sizeof(double));
 }
 
 #endif
