@@ -1,5 +1,5 @@
-"""A planner for the guidance's tests: its solves after the first stood in for by the
-test's own answers, the rest the FMU planner's."""
+"""A planner for the guidance's tests: its warm solves stood in for by the test's own
+answers (where it gives one), the rest the FMU planner's."""
 
 import math
 from types import SimpleNamespace
@@ -15,9 +15,10 @@ def answer(plan: Plan | None, converged: bool = True, inf_pr: float = 0.0):
 
 
 class StoodIn:
-    """A planner whose solves after the first plan's are `respond(call, start, soft)`, the
-    rest the FMU planner's; with no setup time and no least solve, every attempt is made,
-    whatever the machine's load leaves of its budget."""
+    """A planner whose warm solves (the re-plans') are `respond(call, start, soft)` unless that
+    is None, the rest (and its cold ones: the first plan's, a rejoin's) the FMU planner's;
+    with no setup time and no least solve, every attempt is made, whatever the machine's
+    load leaves of its budget."""
 
     setup_s = 0.0
     min_solve_s = -math.inf
@@ -25,6 +26,7 @@ class StoodIn:
     def __init__(self, real: FMUPlanner, respond):
         self.real, self.respond = real, respond
         self.calls: list[bool] = []  # each solve's soft
+        self.cold = 0  # the cold solves so far
         self.closes = 0
 
     @property
@@ -42,9 +44,9 @@ class StoodIn:
 
     def solve(self, s, x, start, iterations, max_wall_s, soft=False):
         self.calls.append(soft)
-        if len(self.calls) == 1:
-            return self.real.solve(s, x, start, iterations, max_wall_s, soft)
-        return self.respond(len(self.calls), start, soft)
+        self.cold += start is None
+        stood = None if start is None else self.respond(len(self.calls), start, soft)
+        return self.real.solve(s, x, start, iterations, max_wall_s, soft) if stood is None else stood
 
     def close(self) -> None:
         self.closes += 1

@@ -108,3 +108,27 @@ def test_a_flight_that_needs_no_abort_flies_as_it_did_before_aborts(paper_one):
     assert flights[0].summary.aborted == (False,) and flights[0].summary.captured == (True,)
     assert flights[0].trajectory == flights[1].trajectory
     assert ReplanOutcome.ABORTED not in [r.outcome for r in flights[0].replans]
+
+
+def test_after_a_go_around_the_flight_rejoins_and_captures_the_next_pickup():
+    # Every re-plan for the first pickup fails in the +10 m/s gust, so it is given up; past it
+    # the rejoin plans the second cold, and its re-plans are the FMU planner's own.
+    scenario = towcable.load_scenario("paper")
+    options = GuidanceOptions(truth_links=6, replan_timing="latency", replan_iterations=8)
+    real = FMUPlanner(scenario, options.replan_intervals, options.u_reel_max_mps2)
+    failing = answer(None, converged=False, inf_pr=1.0)
+    try:
+        planner = StoodIn(real, lambda call, start, soft: failing if planner.cold < 2 else None)
+        flight = fly(scenario, ActualWind(gust=10.0), options, planner=planner)
+    finally:
+        real.close()
+    summary, outcomes = flight.summary, [r.outcome for r in flight.replans]
+    assert summary.aborted == (True, False) and summary.captured == (False, True)
+    assert not summary.ground_strike and summary.min_clearance_m > 0.0
+    assert outcomes.count(ReplanOutcome.ABORTED) == 1 and outcomes.count(ReplanOutcome.REJOINED) == 1
+    aborted, rejoined = outcomes.index(ReplanOutcome.ABORTED), outcomes.index(ReplanOutcome.REJOINED)
+    assert aborted < rejoined and ReplanOutcome.OPTIMAL in outcomes[rejoined:]
+    rejoin = flight.replans[rejoined]
+    assert rejoin.takes_over_s == pytest.approx(rejoin.t_s + 2.0) and len(rejoin.plan.phases) == 1
+    assert summary.miss_m[1] < options.capture_radius_m
+    jsonschema.validate(runlog.json_safe(rejoin.to_dict()), json.loads(runlog.schema_text(runlog.TOPICS["/flight/replan"])))

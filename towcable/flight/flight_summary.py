@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import MISSING, dataclass, fields
-from typing import Callable, Sequence
+from typing import Callable, Collection, Sequence
 
 import numpy as np
 
@@ -130,14 +130,13 @@ def _percentile(values: list[float], q: float) -> float:
 
 def summarise(scenario: Scenario, options: GuidanceOptions, tally: FlightTally, captures: Sequence[TargetPass],
               strike: GroundStrike | None, replans: Sequence[Replan], wall_s: float,
-              track: TipTrack | None = None, aborted_from: int | None = None) -> FlightSummary:
+              track: TipTrack | None = None, aborted: Collection[int] = ()) -> FlightSummary:
     """The flight's summary from its tally, the targets passed, the ground strike (None:
     none), the re-plans recorded (every one attempted: "committed" ones are not recorded)
-    the filter's tip track (None: no filter flew) and the target from which the pickups were
-    given up (None: none were)."""
+    the filter's tip track (None: no filter flew) and the targets given up."""
     passed = {c.target: c for c in captures}
     attempted = [replan for replan in replans if replan.outcome != ReplanOutcome.ABORTED]  # a go-around solves none
-    walls = [replan.wall_s for replan in attempted]
+    walls = [replan.wall_s for replan in attempted if replan.outcome != ReplanOutcome.REJOINED]  # its own budget
     targets = range(len(scenario.pickup))
     return FlightSummary(
         scenario=scenario.name,
@@ -168,5 +167,5 @@ def summarise(scenario: Scenario, options: GuidanceOptions, tally: FlightTally, 
         ground_strike_speed_mps=None if strike is None else strike.speed_mps,
         estimate_tip_error_max_m=None if track is None else track.error_max_m,
         estimate_tip_error_sigma_max=None if track is None else track.error_sigma_max,
-        aborted=tuple(aborted_from is not None and k >= aborted_from for k in targets),
+        aborted=tuple(k in aborted for k in targets),
     )

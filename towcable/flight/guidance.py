@@ -26,9 +26,11 @@ The rules of the loop (docs/guidance.md, "The planner and the loop's rules", say
 - When the tip passes a target (captured or not), the flown plan's next phases move to
   begin there, and a re-plan follows at once. When it strikes the ground, the flight ends.
 - Abort: after abort_after_failures consecutive failed re-plans, or a plan whose predicted
-  tip clearance less the margin is negative (Replanner.abort), the pickup and those after
-  it are given up: the go-around (towcable.flight.abort) takes over when that re-plan's
-  plan would have, no re-plan follows, and the flight ends after it.
+  tip clearance less the margin is negative (Replanner.abort), the pickup is given up: the
+  go-around (towcable.flight.abort) takes over when that re-plan's plan would have, and no
+  re-plan follows until the tip has passed that target. Then, if pickups remain, a rejoin
+  (Replanner.rejoin) plans them cold; if it converges the flight goes on re-planning, else
+  they are given up too and the flight ends after the go-around.
 - Truth and belief: the truth plant is built from the truth's scenario, the planner and
   every re-plan from the planning one; the guidance knows the truth through its readout
   alone (the measured state, or with options.estimator "ekf" the signals its sensors sample
@@ -142,15 +144,17 @@ class _Setup:
 @dataclass
 class _Plans:
     """A flight's plans as it goes: the first, the one flown, one made that takes over at
-    its time (s), when the next re-plan is due (s), the re-plans recorded, and the target
-    from which the pickups were given up (None: none were)."""
+    its time (s), when the next re-plan is due (s), the re-plans recorded, the targets given up
+    and whether a go-around is flown (no re-plan is made then)."""
 
     first: Plan
     flown: Plan
     next_replan_s: float
     pending: tuple[float, Plan] | None = None
     replans: list[Replan] = field(default_factory=list)
-    aborted_from: int | None = None
+    aborted: set[int] = field(default_factory=set)
+    going_around: bool = False
+    rejoining: bool = False  # the pending plan is a rejoin's: the go-around ends when it takes over
 
 
 class _Flight:
@@ -181,14 +185,15 @@ class _Flight:
             self.filter.close()
 
     def fly(self) -> _Plans:
-        """Flies until every target is passed (or AFTER_LAST_S past the flown plan's end),
-        or the tip strikes the ground; returns its plans."""
+        """Flies until every target is passed (or AFTER_LAST_S past the flown plan's end, and
+        past the first plan's on a go-around that may rejoin), or the tip strikes the ground;
+        returns its plans."""
         plant, targets = self.plant, len(self.setup.scenario.pickup)
         first = self._first_plan()
         plans = _Plans(first, first, self.setup.options.replan_every_s)
         self._record(log=True)
         step, per_log = 0, round(LOG_SAMPLE_S / TENSION_SAMPLE_S)  # tension samples so far, and per logged row
-        while self.readout.target < targets and plant.t < plans.flown.event_times[-1] + AFTER_LAST_S:
+        while self.readout.target < targets and plant.t < self._flight_end(plans):
             t_next = (step + 1) * TENSION_SAMPLE_S
             if plans.pending is not None:
                 t_next = min(t_next, plans.pending[0])
@@ -208,6 +213,15 @@ class _Flight:
                 self._replan(plans)
         self._record(log=True)
         return plans
+
+    def _flight_end(self, plans: _Plans) -> float:
+        """When the flight ends if a target is still ahead, s: AFTER_LAST_S past the flown plan,
+        or on a go-around that may rejoin (a pickup left after the one given up), past the
+        first plan's end, as the aircraft flies there."""
+        end = plans.flown.event_times[-1]
+        if plans.going_around and set(range(self.readout.target, len(self.setup.scenario.pickup))) - plans.aborted:
+            end = max(end, plans.first.event_times[-1])
+        return end + AFTER_LAST_S
 
     def _first_plan(self) -> Plan:
         """The first plan, told to the observer with the tip path it expects, and flown."""
@@ -231,9 +245,10 @@ class _Flight:
 
     def _passed(self, plans: _Plans, passed: TargetPass) -> None:
         """The tip passed a target: the flown plan's next phases begin now, a plan made for
-        the last one is dropped (a go-around is not), and a re-plan is due at once."""
+        the last one is dropped (a go-around is not), and a re-plan is due at once (past a
+        target given up, the rejoin)."""
         plans.next_replan_s = self.plant.t
-        if plans.aborted_from is None:
+        if not plans.going_around:
             plans.pending = None
         self.replanner.passed_target()
         if self.filter is not None and passed.captured:
@@ -241,15 +256,30 @@ class _Flight:
         self._take_over(plans, _after_pass(plans.flown, passed))
         self.setup.tell(f"t = {self.plant.t:6.2f} s: target {passed.target + 1} "
                         f"{'captured' if passed.captured else 'missed'}, {passed.miss_m:.3f} m")
+        if plans.going_around and passed.target in plans.aborted and self.readout.target < len(self.setup.scenario.pickup):
+            self._rejoin(plans)
+
+    def _rejoin(self, plans: _Plans) -> None:
+        """Past the pickup given up: the rejoin's plan pending (re-plans resume when it takes
+        over), or if it fails the pickups that remain given up too."""
+        replan = self.replanner.rejoin(plans.flown)
+        self._record_replan(plans, replan)
+        if replan.outcome == ReplanOutcome.REJOINED:
+            plans.pending, plans.rejoining = (replan.takes_over_s, replan.plan), True
+            plans.next_replan_s = replan.takes_over_s
+        else:
+            plans.aborted.update(range(self.readout.target, len(self.setup.scenario.pickup)))
 
     def _take_over(self, plans: _Plans, plan: Plan) -> None:
-        """The plan flown from now on, in place of any pending."""
+        """The plan flown from now on, in place of any pending (a rejoin's ends the go-around)."""
+        if plans.rejoining and plans.pending is not None and plan is plans.pending[1]:
+            plans.going_around = plans.rejoining = False
         plans.flown, plans.pending = plan, None
         self.plant.set_control(_control(plan))
 
     def _replan_due(self, plans: _Plans) -> bool:
         """Guided, not aborted, no plan pending, a target left and the re-plan's time come."""
-        return (not self.setup.options.open_loop and plans.aborted_from is None and plans.pending is None
+        return (not self.setup.options.open_loop and not plans.going_around and plans.pending is None
                 and self.readout.target < len(self.setup.scenario.pickup)
                 and self.readout.t >= plans.next_replan_s - 1e-12)
 
@@ -266,7 +296,8 @@ class _Flight:
         if abort is not None:
             replan = self.replanner.go_around(replan, plans.flown, abort)
             self._record_replan(plans, replan)
-            plans.aborted_from = self.readout.target
+            plans.aborted.add(self.readout.target)
+            plans.going_around = True
         if replan.takes_over_s is not None:
             plans.pending = (replan.takes_over_s, replan.plan)
         self._next_replan(plans, replan)
@@ -348,6 +379,6 @@ def fly(scenario: Scenario, wind: ActualWind = ActualWind(), options: GuidanceOp
         if own is not None:
             own.close()
     summary = summarise(scenario, options, flight.tally, flight.plant.captures, flight.plant.ground_strike,
-                        plans.replans, time.perf_counter() - started, track, plans.aborted_from)
+                        plans.replans, time.perf_counter() - started, track, plans.aborted)
     return FlightResult(scenario, wind, options, summary, flight.tally.trajectory(), tuple(plans.replans), plans.first,
                         None if truth == scenario else truth, track)

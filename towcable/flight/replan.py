@@ -39,6 +39,7 @@ CLEARANCE_LOOKAHEAD_S = 0.5  # see Replanner._start_clearance
 CLEARANCE_MARGIN_M = 0.05
 OFFSET_HORIZON_S = 2.0  # the tip offset's rate is trusted this far ahead
 SWALLOWED = (ScenarioError, FMUError, ValueError)  # what ends an attempt, not the flight
+REJOIN_LEAD_S = 2.0  # a rejoin plans from the estimate this far ahead, the go-around flown meanwhile
 
 
 class ReplanOutcome(StrEnum):
@@ -50,6 +51,7 @@ class ReplanOutcome(StrEnum):
     FAILED = "failed"  # no plan: the flown one goes on
     COMMITTED = "committed"  # none made, the tip being too near its capture (not recorded)
     ABORTED = "aborted"  # the pickup given up: its plan the go-around (towcable.flight.abort), `abort` says why
+    REJOINED = "rejoined"  # after a go-around, a plan for the pickups that remain, solved cold
 
 
 @dataclass(frozen=True)
@@ -201,6 +203,40 @@ class Replanner:
         return Replan(t_k, t_go, replan.wall_s, 0, ReplanOutcome.ABORTED, plan=plan, wind_estimate_mps=self.wind_mps,
                       tip_path=path, wind_sigma_mps=self.wind_sigma_mps,
                       abort=replace(abort, go_around_clearance_m=lowest))
+
+    def rejoin(self, flown: Plan) -> Replan:
+        """After a go-around, the tip past the pickup given up: a plan for the pickups that
+        remain from the estimate predicted REJOIN_LEAD_S ahead along the go-around, solved cold
+        (no plan of these phases exists) with the iterations a flight computer makes in that
+        lead at the re-plans' rate; FAILED if it does not converge (the go-around goes on)."""
+        with _collector_held():
+            t_k, started = self.readout.t, time.perf_counter()
+            measured = self.measure()
+            self.estimate = (t_k, measured)
+            self._estimate_wind(t_k, measured)
+            t_plan = t_k + REJOIN_LEAD_S
+            x = self._predicted(measured.x_hat, flown, t_k, t_plan)
+            latency = self.options.cadence(False)[1]
+            iterations = min(self.scenario.solver.max_iterations,
+                             math.floor(REJOIN_LEAD_S / max(latency, 1e-3) * self.options.replan_iterations))
+            budget = REJOIN_LEAD_S if self.options.replan_timing == "wall" else self.scenario.solver.max_wall_s
+            errors: tuple[str, ...] = ()
+            try:
+                problem, offset = self._aimed(measured, x, math.inf)
+                solved = self.planner.solve(problem, x, None, iterations, budget)
+            except SWALLOWED as e:
+                solved, errors = None, (f"rejoin: {type(e).__name__}: {e}",)
+        wall = time.perf_counter() - started
+        if solved is None or not solved.ipopt.converged:
+            self.failures += 1
+            return Replan(t_k, None, wall, 0 if solved is None else solved.ipopt.iterations, ReplanOutcome.FAILED,
+                          message="" if solved is None else solved.ipopt.status_message,
+                          wind_estimate_mps=self.wind_mps, errors=errors, wind_sigma_mps=self.wind_sigma_mps)
+        self.failures = 0
+        plan = solved.plan.shifted(t_plan)
+        return Replan(t_k, t_k + self.options.compute_s(wall, REJOIN_LEAD_S), wall, solved.ipopt.iterations,
+                      ReplanOutcome.REJOINED, float(solved.J), plan, solved.ipopt.status_message, self.wind_mps,
+                      self.tip_path(plan, offset), (), self.wind_sigma_mps)
 
     def _predicted_clearance(self, replan: Replan) -> float:
         """The lowest tip clearance above terrain + terrain.clearance along the current phase
