@@ -4,6 +4,7 @@ another campaign is refused; the report's percentiles are those of the flights."
 
 import json
 from contextlib import contextmanager
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -31,8 +32,9 @@ def fake_fly(monkeypatch):
     that, flown on a cluster in this process."""
     state = {"calls": []}
 
-    def fly(s, wind, options):
+    def fly(s, wind, options, truth=None):
         state["calls"].append((wind.seed, options.open_loop))
+        state.setdefault("truths", []).append((wind.seed, options.noise_seed, truth))
         miss = wind.seed / 10.0 * (1.0 if options.open_loop else 0.1)
         summary = FlightSummary(
             scenario=s.name, open_loop=options.open_loop, captured=(miss <= options.capture_radius_m,) * 2,
@@ -99,3 +101,30 @@ def test_a_bad_campaign_is_refused_naming_the_field():
         monte_carlo.Campaign(0)
     with pytest.raises(ValueError, match="gust_range"):
         monte_carlo.Campaign(2, gust_range=(5.0, -5.0))
+
+
+def test_each_flight_has_its_own_reproducible_truth_steady_wind_and_sensor_noise(tmp_path, fake_fly):
+    s = towcable.load_scenario("paper")
+    spread = (("cable.CD_basic", 0.2), ("body.mass", 0.1), ("pickup.payload_mass", 0.2))
+    campaign = monte_carlo.Campaign(4, seed0=3, steady_range=(-5.0, 5.0), truth_spread=spread)
+    truths = [campaign.truth(k, s) for k in range(4)]
+    assert truths == [campaign.truth(k, s) for k in range(4)] and len({t["body.mass"] for t in truths}) == 4
+    for t in truths:
+        assert set(t) == {"cable.CD_basic", "body.mass", "pickup.0.payload_mass", "pickup.1.payload_mass"}
+        assert abs(t["cable.CD_basic"] / s.cable.CD_basic - 1) <= 0.2 and abs(t["body.mass"] / s.body.mass - 1) <= 0.1
+        assert abs(t["pickup.0.payload_mass"] / 50.0 - 1) <= 0.2 and t["pickup.1.payload_mass"] == 0.0
+    steady = [campaign.wind(k).steady for k in range(4)]
+    assert len({u for u, _ in steady}) == 4 and all(-5 <= u <= 5 and w == 0.0 for u, w in steady)
+    assert monte_carlo.Campaign(4, seed0=3).wind(2) == replace(campaign.wind(2), steady=(0.0, 0.0))  # the draws before
+    monte_carlo.run(s, campaign, GuidanceOptions(truth_links=6), tmp_path, lambda line: None)
+    for seed, noise_seed, truth in fake_fly["truths"]:
+        assert noise_seed == seed and truth == s.replace(truths[seed - 3])
+    record = json.loads((tmp_path / "flights" / "00001_closed.json").read_text())
+    assert record["truth"] == truths[1]
+
+
+def test_a_bad_truth_spread_is_refused_naming_the_key():
+    with pytest.raises(ValueError, match="truth key aircraft.speed: not a physical key"):
+        monte_carlo.Campaign(1, truth_spread=(("aircraft.speed", 0.1),))
+    with pytest.raises(ValueError, match=r"truth_spread body.mass = 1.5: allowed range is \(0, 0.9\]"):
+        monte_carlo.Campaign(1, truth_spread=(("body.mass", 1.5),))

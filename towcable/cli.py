@@ -432,15 +432,25 @@ def _campaign(args, scenario: scn.Scenario) -> Campaign:
     from towcable.base import cluster
     from towcable.flight import monte_carlo
 
-    named = {"gust_range": "--gust-range", "gust_x_range": "--gust-x-range"}
+    named = {"gust_range": "--gust-range", "gust_x_range": "--gust-x-range", "steady_range": "--steady-range"}
     ranges = {field: _pair(getattr(args, field), option) for field, option in named.items()}
     for field, option in named.items():
         monte_carlo.check_range(field, ranges[field], option)
-    campaign = monte_carlo.Campaign(args.monte_carlo, args.turbulence or "moderate", args.seed, **ranges)
+    spread = tuple((key, _spread_fraction(key, value)) for key, value in _settings(args.truth_spread).items())
+    monte_carlo.check_spread(spread, "--truth-spread")
+    campaign = monte_carlo.Campaign(args.monte_carlo, args.turbulence or "moderate", args.seed, **ranges,
+                                    truth_spread=spread)
     campaign.check(scenario, "--gust-range")
     if args.workers is not None and not cluster.scheduler_address(args.scheduler):
         cluster.local_workers(args.workers)
     return campaign
+
+
+def _spread_fraction(key: str, value) -> float:
+    """A --truth-spread fraction, refused by its key if it is not a number."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"--truth-spread {key} = {value!r}: give a fraction of the plan's value, e.g. 0.2")
+    return float(value)
 
 
 def _guidance_defaults() -> dict:
@@ -483,7 +493,8 @@ def cmd_fly(args) -> int:
                                            ("--open-loop", args.open_loop), ("--json", args.json)) if given]
         if single:
             raise ValueError(f"{', '.join(single)}: for one flight; a Monte Carlo flies open and closed loop, draws "
-                             "its gusts with --gust-range and --gust-x-range and writes OUT/summary.json")
+                             "its gusts with --gust-range and --gust-x-range, its steady wind with --steady-range, "
+                             "its truth with --truth-spread and writes OUT/summary.json")
         campaign = _campaign(args, scenario)
         print(f"Monte Carlo: {campaign.flights} flights, open and closed loop, {campaign.turbulence} turbulence; "
               f"results in {out}", flush=True)
@@ -494,8 +505,10 @@ def cmd_fly(args) -> int:
         print(json.dumps(summary, indent=2))
         print(f"wrote {', '.join(str(f) for f in files)}")
         return 0
-    cluster_flags = [flag for flag, given in (("--scheduler", args.scheduler), ("--workers", args.workers is not None))
-                     if given]
+    cluster_flags = [flag for flag, given in (("--scheduler", args.scheduler), ("--workers", args.workers is not None),
+                                              ("--gust-range", args.gust_range), ("--gust-x-range", args.gust_x_range),
+                                              ("--steady-range", args.steady_range),
+                                              ("--truth-spread", args.truth_spread)) if given]
     if cluster_flags:
         raise ValueError(f"{', '.join(cluster_flags)}: for a Monte Carlo campaign (--monte-carlo N); one flight "
                          "runs here")
@@ -712,6 +725,11 @@ def build_parser() -> argparse.ArgumentParser:
                    "(default: no gust)")
     f.add_argument("--gust-x-range", metavar="LO,HI", help=f"Monte Carlo: where the {gust_x1 - gust_x0:g} m gust "
                    f"starts, drawn in, m (default: at {gust_x0:g} m)")
+    f.add_argument("--steady-range", metavar="LO,HI", help="Monte Carlo: a steady wind along +x drawn in, m/s "
+                   "(default: none)")
+    f.add_argument("--truth-spread", action="append", default=[], metavar="KEY=FRACTION",
+                   help="Monte Carlo: the truth's KEY (as --truth-set) drawn within FRACTION of the plan's value, "
+                        "apart for each flight (pickup.payload_mass: every pickup's by one factor)")
     f.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=SET_HELP)
     f.add_argument("--json", help="path of the summary JSON (default: OUT/summary.json)")
     _cluster_arguments(f, "Monte Carlo: ")
@@ -740,7 +758,7 @@ def _reported_errors() -> tuple[type[Exception], ...]:
     return FMUError, BuildError, NativeBuildError, SimulationError, ValueError, FileNotFoundError
 
 
-NUMBER_LIST_OPTIONS = ("--cosine-gust", "--steady-wind", "--gust-range", "--gust-x-range")  # values such as -8,150,150
+NUMBER_LIST_OPTIONS = ("--cosine-gust", "--steady-wind", "--gust-range", "--gust-x-range", "--steady-range")  # values such as -8,150,150
 NEGATIVE = re.compile(r"-(\.?\d|inf|nan)", re.IGNORECASE)
 
 
