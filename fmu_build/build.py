@@ -104,7 +104,8 @@ def default_link_length(n_links: int) -> float:
 
 def _elastic_probe(n_links: int) -> Probe:
     return Probe(parameters={**{k: v for k, v in PROBE_PARAMETERS.items() if k != "m_capture"},
-                             "l": default_link_length(n_links)}, starts={"l1_dot": 0.5})
+                             "l": default_link_length(n_links), "shear_law": 1, "shear_u_ref": 3.0},
+                 starts={"l1_dot": 0.5})  # the shear on, so that its altitude dependence shows
 
 
 def elastic_sources(n_links: int) -> ModelSources:

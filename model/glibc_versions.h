@@ -13,6 +13,7 @@
 #if defined(PIN_GLIBC_VERSIONS) && defined(__x86_64__) && defined(__GLIBC__)
 __asm__(".symver pow, pow@GLIBC_2.2.5");
 __asm__(".symver hypot, hypot@GLIBC_2.2.5");
+__asm__(".symver log, log@GLIBC_2.2.5");
 #endif
 
 #endif

@@ -3,6 +3,7 @@ model's masses and loads. It must become the rigid cable as EA grows, hold the r
 tension at rest, carry nothing when slack, and account for every joule."""
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -175,3 +176,68 @@ def test_a_plan_of_another_problem_is_refused_naming_it(paper_run):
 def test_bad_elastic_line_values_are_refused_naming_the_key(key, value):
     with pytest.raises(ScenarioError, match=rf"{key} = {value!r} is out of range"):
         towcable.load_scenario("paper", {key: value})
+
+
+SHEARS = {"power": {"shear_law": 1, "shear_u_ref": 5.0, "shear_h_ref": 10.0, "shear_alpha": 0.143},
+          "log": {"shear_law": 2, "shear_u_ref": 5.0, "shear_h_ref": 10.0, "shear_z0": 0.03}}
+
+
+def _shear_wind(law: str, h: float) -> float:
+    """The shear's wind at altitude h, m/s, by its law (elastic.h)."""
+    p = SHEARS[law]
+    if law == "power":
+        return p["shear_u_ref"] * (max(h, 0.1) / p["shear_h_ref"]) ** p["shear_alpha"]
+    return p["shear_u_ref"] * math.log(max(h, p["shear_z0"]) / p["shear_z0"]) / math.log(p["shear_h_ref"] / p["shear_z0"])
+
+
+@pytest.mark.parametrize("law", ["power", "log"])
+def test_a_wind_shear_blows_at_each_mass_by_its_law_at_the_mass_s_own_altitude(elastic, law):
+    """Without damping, the springs see positions alone and the loads the air-relative
+    velocities: in a shear, the masses accelerate as in still air with each point's velocity
+    (the tow point's too) less the shear's wind at that point's altitude, by its law."""
+    sheared, still = elastic(6, {**SHEARS[law], "damping_ratio": 0.0}), elastic(6, {"damping_ratio": 0.0})
+    names = sheared.state_names
+    x = sheared.x0 + np.random.default_rng(6).uniform(-0.01, 0.01, sheared.nx)
+    shifted = x.copy()
+    for k, name in enumerate(names):
+        if name in ("vx_a",) or name.startswith("vx["):
+            height = "h_a" if name == "vx_a" else f"h[{name[3:-1]}]"
+            shifted[k] -= _shear_wind(law, x[names.index(height)])
+    assert len({round(_shear_wind(law, x[k]), 6) for k, n in enumerate(names) if n.startswith("h")}) == 7
+    rates = [k for k, name in enumerate(names) if name.startswith(("vx[", "vh["))]
+    u = np.array([0.3, 0.0, 0.0])
+    assert sheared.derivatives(x, u)[rates] == pytest.approx(still.derivatives(shifted, u)[rates], rel=1e-11,
+                                                             abs=1e-11)
+    assert np.max(np.abs(sheared.derivatives(x, u)[rates] - still.derivatives(x, u)[rates])) > 1e-2  # it blows
+
+
+def test_a_power_law_of_exponent_zero_is_the_uniform_wind(elastic):
+    sheared = elastic(4, {**SHEARS["power"], "shear_alpha": 0.0})
+    uniform = elastic(4, {"wind_speed": SHEARS["power"]["shear_u_ref"]})
+    x = sheared.x0 + np.random.default_rng(2).uniform(-0.01, 0.01, sheared.nx)
+    u = np.array([0.3, 0.1, -0.1])
+    assert sheared.derivatives(x, u) == pytest.approx(uniform.derivatives(x, u), rel=1e-12, abs=1e-10)
+
+
+@pytest.mark.parametrize("law", ["power", "log"])
+def test_the_sheared_derivatives_match_central_differences(elastic, law):
+    """The wind's altitude dependence enters the exact directional derivatives."""
+    fmu = elastic(4, SHEARS[law])
+    rng = np.random.default_rng(4)
+    x = fmu.x0 + rng.uniform(-0.01, 0.01, fmu.nx)
+    u = rng.uniform(-1.0, 1.0, 3)
+    heights = [k for k, name in enumerate(fmu.state_names) if name.startswith("h")]
+    for k in heights:
+        fmu.set_point(x, u)
+        exact = fmu.directional(fmu.derivative_names, [fmu.state_names[k]], np.ones(1))
+        h = 1e-6 * max(1.0, abs(x[k]))
+        xp, xm = x.copy(), x.copy()
+        xp[k] += h
+        xm[k] -= h
+        fd = (fmu.derivatives(xp, u) - fmu.derivatives(xm, u)) / (2 * h)
+        assert np.linalg.norm(exact - fd) <= 1e-6 * max(np.linalg.norm(fd), 1.0), fmu.state_names[k]
+
+
+def test_a_log_law_whose_reference_is_not_above_its_roughness_is_refused(fmu_path):
+    with pytest.raises(FMUError, match="shear_h_ref: must be above shear_z0 for the log law"):
+        ElasticFMU(build_elastic_fmu(4), {**SHEARS["log"], "shear_h_ref": 0.01})

@@ -134,3 +134,34 @@ def test_a_guided_flight_in_a_steady_wind_the_forecast_lacks_captures(paper40, u
     options = GuidanceOptions(truth_links=10, replan_timing="latency", replan_iterations=8, fallback_iterations=8)
     flight = fly(paper40, ActualWind(steady=(u, 0.0)), options)
     assert flight.all_captured and not flight.summary.ground_strike
+
+
+@pytest.mark.parametrize("shear", [("power", 10.0, 0.143), ("log", 10.0, 0.03)])
+def test_the_truth_starts_from_its_towed_equilibrium_in_a_sheared_wind_stronger_aloft(paper40, shear):
+    sheared = ActualWind(steady=(5.0, 0.0), shear=shear)
+    with TruthPlant(paper40, sheared, 20) as plant:
+        names = plant.fmu.state_names
+        accelerations = plant.fmu.derivatives(plant.x, np.zeros(plant.fmu.nu))
+        masses = [k for k, name in enumerate(names) if name.startswith(("vx[", "vh["))]
+        assert np.max(np.abs(accelerations[masses])) < 1e-6
+        (x_sheared,) = plant.outputs(["x_tip"])
+    with TruthPlant(paper40, ActualWind(steady=(5.0, 0.0)), 20) as plant:
+        (x_uniform,) = plant.outputs(["x_tip"])
+    assert x_sheared > x_uniform + 1.0  # the cable hangs hundreds of metres above H_REF, where the wind is stronger
+
+
+def test_a_shear_out_of_its_range_or_without_a_steady_wind_is_refused_by_name(capsys):
+    with pytest.raises(ValueError, match=r"shear exponent alpha = 2 1: allowed range is \[0, 1\]"):
+        ActualWind(steady=(5.0, 0.0), shear=("power", 10.0, 2.0))
+    with pytest.raises(ValueError, match=r"shear roughness length z0 = 20 m: allowed range is \[1e-06, 10\]"):
+        ActualWind(steady=(5.0, 0.0), shear=("log", 30.0, 20.0))
+    with pytest.raises(ValueError, match="give LAW,H_REF,PARAMETER with LAW power or log"):
+        ActualWind(shear=("cubic", 10.0, 0.1))
+    assert main(["fly", "--shear", "power,10,0.143", "--no-log"]) == 2
+    assert "--shear: shears the steady wind along +x; give it with --steady-wind U" in capsys.readouterr().err
+    assert main(["fly", "--steady-wind", "5", "--shear", "log,1,3", "--no-log"]) == 2
+    assert "--shear roughness length z0 = 3 m: allowed range is [1e-06, 10] and below the reference" in \
+        capsys.readouterr().err
+    args = build_parser().parse_args(["fly", "--steady-wind", "5", "--shear", "power,10,0.143"])
+    wind = _flight_wind(args, towcable.load_scenario("paper"))
+    assert wind.shear == ("power", 10.0, 0.143) and ActualWind.from_dict(wind.to_dict()) == wind

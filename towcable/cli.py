@@ -399,7 +399,7 @@ def _pair(text: str | None, name: str, count: int = 2) -> tuple[float, ...] | No
 
 def _flight_wind(args, scenario: scn.Scenario) -> ActualWind:
     """One flight's wind from its options, each refused by its name."""
-    from towcable.flight.actual_wind import ActualWind, check_cosine, check_steady
+    from towcable.flight.actual_wind import ActualWind, check_cosine, check_shear, check_steady
 
     cosine = _pair(args.cosine_gust, "--cosine-gust", 3)
     if cosine is not None:
@@ -409,8 +409,15 @@ def _flight_wind(args, scenario: scn.Scenario) -> ActualWind:
         text = args.steady_wind if "," in args.steady_wind else f"{args.steady_wind},0"
         steady = _pair(text, "--steady-wind")
         check_steady(steady, "--steady-wind")
+    shear = None
+    if args.shear is not None:
+        law, _, rest = args.shear.partition(",")
+        shear = (law, *(_pair(rest, "--shear") or ()))
+        check_shear(shear, "--shear")
+        if not steady[0]:
+            raise ValueError("--shear: shears the steady wind along +x; give it with --steady-wind U (at H_REF)")
     wind = ActualWind(gust=args.gust or 0.0, cosine=cosine, turbulence=args.turbulence or "none", seed=args.seed,
-                      steady=steady)
+                      steady=steady, shear=shear)
     wind.check(scenario)
     return wind
 
@@ -489,7 +496,7 @@ def cmd_fly(args) -> int:
         from towcable.flight import monte_carlo
 
         single = [flag for flag, given in (("--gust", args.gust is not None), ("--cosine-gust", args.cosine_gust),
-                                           ("--steady-wind", args.steady_wind), ("--truth-set", args.truth_set),
+                                           ("--steady-wind", args.steady_wind), ("--shear", args.shear), ("--truth-set", args.truth_set),
                                            ("--open-loop", args.open_loop), ("--json", args.json)) if given]
         if single:
             raise ValueError(f"{', '.join(single)}: for one flight; a Monte Carlo flies open and closed loop, draws "
@@ -682,6 +689,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "(default: none)")
     f.add_argument("--steady-wind", metavar="U[,W]", help="a steady wind the planner does not know: along +x "
                    "(head < 0) and up, m/s; the truth starts from its towed equilibrium in it (default: none)")
+    f.add_argument("--shear", metavar="LAW,H_REF,P", help="the steady wind along +x changing with altitude: LAW power "
+                   "(P: exponent alpha, e.g. 0.143) or log (P: roughness length z0, m, e.g. 0.03), --steady-wind's U "
+                   "at the altitude H_REF (m)")
     f.add_argument("--turbulence", choices=["light", "moderate", "severe"], help="Dryden turbulence (MIL-F-8785C; "
                    "default: none, for a Monte Carlo moderate)")
     f.add_argument("--seed", type=int, default=0, help="the turbulence's seed (Monte Carlo: the first flight's)")

@@ -17,6 +17,8 @@
 #include <math.h>
 
 static inline dual d_asinh(dual a) { return d_chain(asinh(a.v), 1.0 / sqrt(1.0 + a.v * a.v), a); }
+static inline dual d_log(dual a) { return d_chain(log(a.v), 1.0 / a.v, a); }
+static inline dual d_pow(dual a, double e) { return d_chain(pow(a.v, e), e * pow(a.v, e - 1.0), a); }
 
 /* The tension-only rounding of a force f (elastic.h). */
 static dual tension_only(dual f)
@@ -59,6 +61,27 @@ const char *elastic_field_problem(const WindField *f)
     for (i = 1; i < f->n; i++)
         if (!(f->x[i] > f->x[i - 1])) return "field_x: must be strictly increasing over its first field_n entries";
     return NULL;
+}
+
+const char *elastic_shear_problem(const ElasticParams *p)
+{
+    if (p->shear_law == SHEAR_LOG && !(p->shear_h_ref > p->shear_z0))
+        return "shear_h_ref: must be above shear_z0 for the log law (shear_law = 2)";
+    return NULL;
+}
+
+/* The steady wind along +x at altitude h by the shear's law (elastic.h). */
+static dual shear_at(const ElasticParams *p, dual h)
+{
+    if (p->shear_law == SHEAR_POWER) {
+        if (h.v <= ELASTIC_SHEAR_FLOOR_M) h = d_const(ELASTIC_SHEAR_FLOOR_M);
+        return d_scale(d_pow(d_scale(h, 1.0 / p->shear_h_ref), p->shear_alpha), p->shear_u_ref);
+    }
+    if (p->shear_law == SHEAR_LOG) {
+        if (h.v <= p->shear_z0) return d_const(0.0);
+        return d_scale(d_log(d_scale(h, 1.0 / p->shear_z0)), p->shear_u_ref / log(p->shear_h_ref / p->shear_z0));
+    }
+    return d_const(0.0);
 }
 
 /* The working values of one evaluation; r, v, va have index 0 for the tow point. */
@@ -113,8 +136,11 @@ static CableStatus geometry(const ElasticParams *p, Net *net)
         if (!(net->s[j].v > 0.0)) return CABLE_SINGULAR; /* both ends of a link at one point */
         net->e[j] = v_mul(chord, d_div(d_const(1.0), net->s[j]));
     }
-    for (j = 0; j <= n; j++)
-        net->va[j] = v_sub(cable_air_velocity(&p->cable, net->r[j], net->v[j]), field_at(&p->field, net->r[j].x));
+    for (j = 0; j <= n; j++) {
+        dvec wind = field_at(&p->field, net->r[j].x);
+        wind.x = d_add(wind.x, shear_at(p, net->r[j].h));
+        net->va[j] = v_sub(cable_air_velocity(&p->cable, net->r[j], net->v[j]), wind);
+    }
     cable_lumped_masses(&p->cable, n, net->L, net->m);
     return CABLE_OK;
 }
@@ -249,7 +275,8 @@ static const NewtonTolerances POSITION_TOLERANCES = {.max_steps = 100, .stop_res
 
 /* The rigid-link equilibrium as the first guess: the links' angles from the positions in
  * x, solved by the rigid model (cable.h) for the unstretched lengths, its masses placed
- * back into x. The elastic equilibrium is near it (stretched by tension / stiffness). */
+ * back into x. The elastic equilibrium is near it (stretched by tension / stiffness). The
+ * rigid model's wind is uniform: a shear's enters it as its wind halfway down the cable. */
 static CableStatus rigid_guess(const ElasticParams *p, double *x, const double *u)
 {
     const int n = p->cable.n;
@@ -257,6 +284,8 @@ static CableStatus rigid_guess(const ElasticParams *p, double *x, const double *
     int j, it;
     double res;
     CableStatus status;
+    CableParams cable = p->cable;
+    cable.wind_speed += shear_at(p, d_const(0.5 * (x[ELASTIC_H_A] + x[ELASTIC_H(n) + n - 1]))).v;
     for (j = 0; j < 4; j++) rigid[j] = x[j];
     for (j = 0; j < n; j++) {
         rigid[CABLE_THETA + j] = atan2(up_x - x[ELASTIC_X + j], up_h - x[ELASTIC_H(n) + j]);
@@ -265,7 +294,7 @@ static CableStatus rigid_guess(const ElasticParams *p, double *x, const double *
     }
     rigid[CABLE_L1(n)] = x[ELASTIC_L1(n)];
     rigid[CABLE_L1_DOT(n)] = x[ELASTIC_L1_DOT(n)];
-    status = cable_equilibrium(&p->cable, rigid, u, &it, &res);
+    status = cable_equilibrium(&cable, rigid, u, &it, &res);
     if (status != CABLE_OK) return status;
     up_x = x[ELASTIC_X_A];
     up_h = x[ELASTIC_H_A];

@@ -38,10 +38,22 @@ typedef struct {
     const double *x, *u, *w;
 } WindField;
 
+/* The steady wind's profile with altitude, along +x: shear_u_ref at the altitude shear_h_ref,
+ * by the power law (h / h_ref)^alpha or the log law ln(h / z0) / ln(h_ref / z0), added to
+ * the cable's wind at each mass's altitude h (above the datum h = 0). Below
+ * ELASTIC_SHEAR_FLOOR_M the power law holds its value there; the log law is zero below z0. */
+enum { SHEAR_NONE = 0, SHEAR_POWER = 1, SHEAR_LOG = 2 };
+#define ELASTIC_SHEAR_FLOOR_M 0.1
+
 typedef struct {
     CableParams cable;    /* the masses, loads and geometry, as the rigid model's */
     double EA;            /* axial stiffness, N */
     double damping_ratio; /* of each link's lower mass on its spring */
+    int shear_law;        /* SHEAR_NONE, SHEAR_POWER or SHEAR_LOG */
+    double shear_u_ref;   /* m/s, along +x */
+    double shear_h_ref;   /* m */
+    double shear_alpha;   /* the power law's exponent */
+    double shear_z0;      /* the log law's roughness length, m */
     WindField field;      /* held by the caller (n = 0: none) */
 } ElasticParams;
 
@@ -59,6 +71,9 @@ typedef struct {
 
 /* Problems a field has (NULL when it can be used), naming its parameter. */
 const char *elastic_field_problem(const WindField *f);
+
+/* Problems the shear's parameters have together (NULL when they can be used), naming them. */
+const char *elastic_shear_problem(const ElasticParams *p);
 
 /* Evaluate at state x and input u; with dx/du (either may be NULL = zero) and dy
  * non-NULL, also the exact directional derivative of every output along (dx, du). */

@@ -28,6 +28,7 @@ AdapterStatus adapter_initialize(Values *v, char message[ADAPTER_MESSAGE_SIZE])
     load_params(v, &p);
     problem = cable_params_problem(&p.cable);
     if (!problem) problem = elastic_field_problem(&p.field);
+    if (!problem) problem = elastic_shear_problem(&p);
     if (problem) {
         snprintf(message, ADAPTER_MESSAGE_SIZE, "%s", problem);
         return ADAPTER_ERROR;

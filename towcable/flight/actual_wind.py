@@ -1,6 +1,7 @@
 """The wind a flight meets, which the planner does not know: the scenario's own wind plus
-a steady wind, the paper's half-sine gust (eq 68), a "1 - cosine" discrete gust and frozen
-Dryden turbulence, horizontal and vertical, as the elastic truth FMU's parameters."""
+a steady wind (uniform, or along +x changing with altitude by a power or log law), the
+paper's half-sine gust (eq 68), a "1 - cosine" discrete gust and frozen Dryden turbulence,
+horizontal and vertical, as the elastic truth FMU's parameters."""
 
 from __future__ import annotations
 
@@ -20,6 +21,8 @@ FIELD_AHEAD_S = 10.0  # the field reaches this far past the manoeuvre's planned 
 INTENSITIES = ("none", *W20_KNOTS)
 TURBULENCE_RAMP_M = 200.0  # the turbulence fades in over this stretch ahead of the tow point's start
 GUST_MAX_MPS = 50.0  # a gust's amplitude at most, either sign
+SHEAR_LAWS = {"power": 1, "log": 2}  # the elastic FMU's shear_law
+SHEAR_LIMITS = {"power": (0.0, 1.0, "exponent alpha", "1"), "log": (1e-6, 10.0, "roughness length z0", "m")}
 
 
 def numbers(values: tuple[float, ...]) -> str:
@@ -44,13 +47,33 @@ def check_steady(steady: tuple[float, ...], name: str = "steady") -> None:
                          "each a finite number")
 
 
+def check_shear(shear: tuple, name: str = "shear") -> None:
+    """Refuses, by `name`, a shear that is not (law, reference altitude m, parameter): the
+    law "power" (parameter: exponent alpha in [0, 1]) or "log" (roughness length z0 in
+    (0, 10] m, below the reference altitude), the reference altitude positive and finite."""
+    law = shear[0] if shear else None
+    if law not in SHEAR_LAWS or len(shear) != 3:
+        raise ValueError(f"{name} = {numbers(shear[1:]) if law in SHEAR_LAWS else shear!r}: give LAW,H_REF,PARAMETER "
+                         f"with LAW {' or '.join(SHEAR_LAWS)}")
+    lo, hi, what, unit = SHEAR_LIMITS[law]
+    h_ref, parameter = shear[1], shear[2]
+    if not (math.isfinite(h_ref) and h_ref > 0.0):
+        raise ValueError(f"{name} reference altitude = {h_ref:g} m: allowed range is (0, inf)")
+    if not (math.isfinite(parameter) and lo <= parameter <= hi and (law == "power" or parameter < h_ref)):
+        raise ValueError(f"{name} {what} = {parameter:g} {unit}: allowed range is [{lo:g}, {hi:g}]"
+                         + ("" if law == "power" else " and below the reference altitude"))
+
+
 @dataclass(frozen=True)
 class ActualWind:
     """What blows on top of the scenario's wind. steady: (u along +x, w up; m/s) everywhere,
     the truth's towed equilibrium at the start in it; gust: the paper's eq-68 half-sine
     pulse of that amplitude (m/s, along +x) over gust_x; cosine: (amplitude m/s, length m, start m)
     of a 1 - cosine gust, or None; turbulence: a Dryden intensity (or "none"), frozen from
-    `seed`, at `turbulence_altitude_m` (None: half the tow altitude)."""
+    `seed`, at `turbulence_altitude_m` (None: half the tow altitude); shear: (law "power" or
+    "log", reference altitude m, exponent alpha or roughness length z0 m), the steady u then
+    the wind at the reference altitude and at each mass's altitude by that law, or None
+    (uniform)."""
 
     gust: float = 0.0
     gust_x: tuple[float, float] = paper.GUST_X_M
@@ -59,6 +82,7 @@ class ActualWind:
     seed: int = 0
     turbulence_altitude_m: float | None = None
     steady: tuple[float, float] = (0.0, 0.0)
+    shear: tuple[str, float, float] | None = None
 
     def __post_init__(self):
         if self.turbulence not in INTENSITIES:
@@ -72,6 +96,8 @@ class ActualWind:
         if self.cosine is not None:
             check_cosine(self.cosine)
         check_steady(self.steady)
+        if self.shear is not None:
+            check_shear(self.shear)
 
     def check(self, scenario: Scenario) -> None:
         """Refuses a gust that the scenario's own wind pulse would clash with (the truth FMU
@@ -117,7 +143,8 @@ class ActualWind:
         return np.where(inside, self.gust * np.sin(math.pi * (x - x0) / (x1 - x0)), 0.0)
 
     def profile(self, scenario: Scenario, duration_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """All of the actual wind on the field's points: x (m), u along +x, w up (m/s)."""
+        """All of the actual wind on the field's points: x (m), u along +x, w up (m/s); with a shear, the
+        steady u at its reference altitude."""
         x, u, w = self.field(scenario, *self.extent(scenario, duration_s))
         return x, u + self.pulse(x) + self.steady[0], w
 
@@ -128,7 +155,11 @@ class ActualWind:
         pulse, the rest as its frozen field (see extent)."""
         self.check(scenario)
         values: dict = {"field_n": 0}
-        if self.steady[0]:
+        if self.shear is not None:
+            law, h_ref, parameter = self.shear
+            values.update({"shear_law": SHEAR_LAWS[law], "shear_u_ref": self.steady[0], "shear_h_ref": h_ref,
+                           "shear_alpha" if law == "power" else "shear_z0": parameter})
+        elif self.steady[0]:
             values["wind_speed"] = scenario.wind.speed + self.steady[0]
         if self.gust:
             values.update({"wind_pulse_A": self.gust, "wind_pulse_x0": self.gust_x[0],
@@ -144,10 +175,10 @@ class ActualWind:
     def to_dict(self) -> dict:
         d = asdict(self)
         return {**d, "gust_x": list(self.gust_x), "cosine": None if self.cosine is None else list(self.cosine),
-                "steady": list(self.steady)}
+                "steady": list(self.steady), "shear": None if self.shear is None else list(self.shear)}
 
     @classmethod
     def from_dict(cls, d: dict) -> "ActualWind":
-        cosine = d.get("cosine")
+        cosine, shear = d.get("cosine"), d.get("shear")
         return cls(**{**d, "gust_x": tuple(d["gust_x"]), "cosine": None if cosine is None else tuple(cosine),
-                      "steady": tuple(d.get("steady", (0.0, 0.0)))})
+                      "steady": tuple(d.get("steady", (0.0, 0.0))), "shear": None if shear is None else tuple(shear)})
