@@ -1,6 +1,7 @@
 """The extended Kalman filter on the rigid cable: its augmented model against the FMU
-(wind by Galilean invariance, drag scale by linearity), its Jacobians against finite
-differences, convergence on a wind it was not told, and NEES consistency over seeded runs."""
+(wind by Galilean invariance, drag scale by linearity, the tip's mass as m_end), its
+Jacobians against finite differences, convergence on a wind and a tip mass it was not told,
+and NEES consistency over seeded runs."""
 
 import math
 from dataclasses import replace
@@ -22,8 +23,8 @@ def model(cable):
     m.close()
 
 
-def augmented(model, x, wind_x=0.0, wind_h=0.0, drag=1.0):
-    return np.concatenate([x, [wind_x, wind_h, drag]])
+def augmented(model, x, wind_x=0.0, wind_h=0.0, drag=1.0, mass=None):
+    return np.concatenate([x, [wind_x, wind_h, drag, model.m_tip if mass is None else mass]])
 
 
 def differences(function, z, h=1e-6):
@@ -39,17 +40,18 @@ def differences(function, z, h=1e-6):
 
 
 def moving_state(model):
-    z = augmented(model, model.nominal.x0, 2.5, -0.7, 1.3)
+    z = augmented(model, model.nominal.x0, 2.5, -0.7, 1.3, 1.1 * model.m_tip)
     z[model.index["omega[1]"]], z[model.index["l1_dot"]] = 0.05, 2.0
     return z
 
 
-def test_wind_and_drag_scale_reproduce_the_fmu_with_those_parameters(model, cable):
-    """Galilean invariance (a horizontal wind as the FMU's wind_speed) and the loads'
-    linearity (the drag scale as scaled CD_f, CD_basic) hold to rounding."""
+def test_wind_drag_scale_and_tip_mass_reproduce_the_fmu_with_those_parameters(model, cable):
+    """Galilean invariance (a horizontal wind as the FMU's wind_speed), the loads'
+    linearity (the drag scale as scaled CD_f, CD_basic) and the tip mass as m_end hold to rounding."""
     z = moving_state(model)
     z[model.index["wind_h"]] = 0.0
-    truth = cable(2, {"wind_speed": 2.5, "CD_f": 0.022 * 1.3, "CD_basic": 1.1 * 1.3}, equilibrium=False)
+    truth = cable(2, {"wind_speed": 2.5, "CD_f": 0.022 * 1.3, "CD_basic": 1.1 * 1.3, "m_end": 1.1 * model.m_tip},
+                  equilibrium=False)
     x = z[: model.nx]
     assert np.allclose(model.derivatives(z, U)[: model.nx], truth.derivatives(x, U), rtol=1e-12, atol=1e-12)
     outputs = ["x_tip", "h_tip", "vx_tip", "vh_tip", "tension"]
@@ -100,7 +102,8 @@ def fly(model, filter_, z_true, rng, suite, t1, dt, noise=None):
 
 
 PRIOR_SIGMA = {"theta[1]": 0.01, "theta[2]": 0.01, "omega[1]": 0.01, "omega[2]": 0.01, "x_a": 1.0, "h_a": 1.0,
-               "vx_a": 0.1, "vh_a": 0.1, "l1": 0.1, "l1_dot": 0.05, "wind_x": 2.0, "wind_h": 1.0, "drag_scale": 0.1}
+               "vx_a": 0.1, "vh_a": 0.1, "l1": 0.1, "l1_dot": 0.05, "wind_x": 2.0, "wind_h": 1.0, "drag_scale": 0.1,
+               "m_tip": 5.0}
 
 
 def prior(model, scale=None):
@@ -131,7 +134,7 @@ def chi_square_band(dof: int, z: float = 1.959964) -> tuple[float, float]:
 
 def test_nees_is_consistent_over_seeded_runs(model):
     """Truth = model + the process noise the filter assumes; over 20 seeds the average
-    NEES at the end lies in its chi-square band (20 x 13 dof, divided by 20)."""
+    NEES at the end lies in its chi-square band (20 x 14 dof, divided by 20)."""
     noise = ProcessNoise()
     suite = SensorSuite((replace(gnss(), rate_hz=5.0), winch_encoder(rate_hz=10.0), load_cell(rate_hz=10.0),
                          aircraft_ins(5.0)))
@@ -165,3 +168,18 @@ def test_measurements_older_than_the_filter_are_refused_and_extrapolation_leaves
     late = SensorSuite((aircraft_ins(10.0),)).start(np.random.default_rng(0)).measure(0.5, history)
     with pytest.raises(ValueError, match="behind by the largest latency"):
         ekf.assimilate(late, lambda t: U)
+
+
+def test_the_filter_finds_a_tip_mass_it_was_not_told(model):
+    """The tension at the tow point and the tip's GNSS tell a heavier tip from the belief."""
+    rng = np.random.default_rng(4)
+    z_true = augmented(model, model.nominal.x0, mass=1.1 * model.m_tip)
+    z0 = augmented(model, model.nominal.x0)  # the belief: 10 % lighter than the truth, +- 10 %
+    P0 = prior(model, {**PRIOR_SIGMA, "m_tip": 0.1 * model.m_tip})
+    suite = SensorSuite((gnss("rtk"), winch_encoder(rate_hz=20.0), load_cell(rate_hz=20.0), aircraft_ins(10.0)))
+    ekf = CableEKF(model, z0, P0, ProcessNoise(wind_x=1e-4, wind_h=1e-4, drag=1e-6, mass=1e-4), max_step=0.05)
+    fly(model, ekf, z_true, rng, suite, 4.0, 0.05)
+    mass, sigma = ekf.value("m_tip"), ekf.sigma("m_tip")
+    print(f"tip mass {mass:.2f} +- {sigma:.2f} kg against {z_true[model.index['m_tip']]:.2f} kg")
+    assert sigma < 0.1 * model.m_tip / 3.0
+    assert abs(mass - 1.1 * model.m_tip) < 3.0 * sigma

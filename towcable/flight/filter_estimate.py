@@ -9,10 +9,12 @@ estimates (less the scenario's nominal wind, which the planner has already) with
 and the tip as the GNSS sees it against the filter's model tip: the residual after each
 GNSS update, estimated per channel as a random walk (MODEL_ERROR over OFFSET_TAU_S) seen
 through the fix's noise, is the aim offset: with RTK it follows the residual within a fix or
-two, with a standalone receiver it averages many. At a capture the filter's
-instances take the believed payload mass at the capture's time and the link rates' variance
-grows by CAPTURE_OMEGA_SIGMA_RADPS^2: the payload's weight starts the elastic truth's
-bounce, which the rigid model cannot follow."""
+two, with a standalone receiver it averages many. The filter estimates the tip's mass too
+(from the belief, MASS_SIGMA_FRACTION of the body's mass 1-sigma), and hands it with its
+sigma. At a capture the believed payload is added to the estimate at the capture's time,
+with PAYLOAD_SIGMA_FRACTION of it as its 1-sigma, and the link rates' variance grows by
+CAPTURE_OMEGA_SIGMA_RADPS^2: the payload's weight starts the elastic truth's bounce, which
+the rigid model cannot follow."""
 
 from __future__ import annotations
 
@@ -36,7 +38,7 @@ from towcable.problem.scenario import Scenario
 # that changes by some m/s within a second (a gust), a vertical one slowly; and a drag scale held
 # nearly fixed, since it and the wind both change the cable's drag and would else trade off
 # (docs/guidance.md, "The filter in flight").
-FLIGHT_NOISE = ProcessNoise(omega=1e-4, reel=1e-4, aircraft=1e-3, wind_x=10.0, wind_h=1e-2, drag=1e-6)
+FLIGHT_NOISE = ProcessNoise(omega=1e-4, reel=1e-4, aircraft=1e-3, wind_x=10.0, wind_h=1e-2, drag=1e-6, mass=1e-2)
 # The prior's 1-sigma about the planner's towed equilibrium in the nominal wind, by state (or prefix).
 PRIOR_SIGMA = {"theta[": 0.05, "omega[": 0.01, "x_a": 1.0, "h_a": 1.5, "vx_a": 0.05, "vh_a": 0.05, "l1": 0.01,
                "l1_dot": 0.01, "wind_x": 5.0, "wind_h": 1.0, "drag_scale": 0.05}
@@ -46,6 +48,13 @@ PRIOR_SIGMA = {"theta[": 0.05, "omega[": 0.01, "x_a": 1.0, "h_a": 1.5, "vx_a": 0
 MODEL_ERROR = {"x_tip": 0.5, "h_tip": 0.5, "vx_tip": 0.1, "vh_tip": 0.1, "tension": 100.0}
 OFFSET_TAU_S = 1.0  # the offset, a random walk, changes by its MODEL_ERROR in this time
 CAPTURE_OMEGA_SIGMA_RADPS = 0.02  # the link rates' extra 1-sigma at a capture
+MASS_SIGMA_FRACTION = 0.1  # the prior's 1-sigma of the tip's mass, of the body's believed mass
+PAYLOAD_SIGMA_FRACTION = 0.2  # a payload's 1-sigma, of its believed mass
+# For this long after a capture the elastic truth's snatch rings, in the tension by up to about its
+# peak (thousands of N) and in the tip by the line's stretch under it (metres), which the rigid model
+# cannot follow: its representation error is SNATCH_ERROR then, by signal (m, m/s, N).
+SNATCH_SETTLE_S = 4.0
+SNATCH_ERROR = {"x_tip": 5.0, "h_tip": 5.0, "vx_tip": 2.0, "vh_tip": 2.0, "tension": 2000.0}
 TIP_CHANNELS = ("x_tip", "h_tip")
 
 
@@ -104,14 +113,16 @@ class FilterEstimator:
         template = CableFMU(build_fmu(scenario.cable.n_links), scenario.fmu_parameters(), scenario.fmu_start())
         try:
             self.model = AugmentedCable(template)
-            z0 = np.concatenate([template.x0, [scenario.wind.speed, 0.0, 1.0]])
+            z0 = np.concatenate([template.x0, [scenario.wind.speed, 0.0, 1.0, scenario.body.mass]])
         finally:
             template.close()
-        self.ekf = CableEKF(self.model, z0, np.diag(_prior_sigma(self.model.state_names) ** 2), noise)
+        sigma = _prior_sigma(self.model.state_names, MASS_SIGMA_FRACTION * scenario.body.mass)
+        self.ekf = CableEKF(self.model, z0, np.diag(sigma ** 2), noise)
         self.inputs = np.zeros(len(self.model.input_names))
         self.controls: tuple[list[float], list[float]] = ([], [])  # (t s, u_reel m/s^2) flown
         self.waiting: list[SensorMeasurement] = []  # measurements arrived, sampled after the filter's cut
-        self.masses: list[tuple[float, float]] = []  # (t s, kg): the tip's mass from then, not yet applied
+        self.payloads: list[tuple[float, float]] = []  # (t s, kg): the believed payloads captured, not yet applied
+        self.captures: list[float] = []  # the times of the captures, s
         self.offset = np.zeros(4)  # the aim offset: model tip less the GNSS tip (x, h, vx, vh)
         self.offset_drift = np.array([MODEL_ERROR[name] ** 2 for name in GNSS_TIP]) / OFFSET_TAU_S
         self.offset_var = self.offset_drift * OFFSET_TAU_S  # its variance, from the model error's
@@ -131,15 +142,21 @@ class FilterEstimator:
             times.append(t)
             u.append(u_reel)
 
-    def captured(self, t: float, mass: float) -> None:
-        """The tip carries `mass` (kg, the belief) from time t (s) on."""
-        self.masses.append((t, mass))
+    def captured(self, t: float, payload_kg: float) -> None:
+        """The tip carries a payload of (believed) mass payload_kg more from time t (s) on."""
+        self.payloads.append((t, payload_kg))
+        self.captures.append(t)
+
+    def _ringing(self, t: float) -> bool:
+        """Whether the snatch of a capture still rings at time t (s)."""
+        return any(0.0 <= t - at < SNATCH_SETTLE_S for at in self.captures)
 
     def measure(self) -> Measurement:
         """The measurements arrived by now assimilated up to the filter's cut (now less the
         largest latency), the estimate extrapolated to now: the planner's state, the tip
         as aimed for (the model's less the offset), the wind on the nominal and its sigma,
-        and the tip height's sigma at the last GNSS update."""
+        the tip height's sigma at the last GNSS update, and the tip's mass with its sigma (a
+        payload captured since the filter's cut added as believed)."""
         t = self.readout.t
         self.waiting += self.stream.measure(t, self.history)
         cut = t - self.lag
@@ -147,7 +164,7 @@ class FilterEstimator:
         self.waiting = [m for m in self.waiting if m.t_sample > cut]
         for m in due:
             self._advance(m.t_sample)
-            self.ekf.update(_with_model_error(m), self._inputs(self.ekf.t))
+            self.ekf.update(_with_model_error(m, self._ringing(m.t_sample)), self._inputs(self.ekf.t))
             if m.sensor == "gnss":
                 self._gnss_residual(m.t_sample, m.values, m.sigma)
         self._advance(max(cut, self.ekf.t))
@@ -155,8 +172,10 @@ class FilterEstimator:
         nx, index = self.model.nx, self.model.index["wind_x"]
         tip = self.model.measurement(z, self._inputs(t), GNSS_TIP)[0] - self.offset
         sigma_h = self.track[-1][4] if self.track else None  # the tip's, at the last GNSS update
+        m = self.model.index["m_tip"]
+        mass = float(z[m]) + sum(payload for at, payload in self.payloads if at <= t)
         return Measurement(z[:nx].copy(), tip, float(z[index]) - self.nominal_wind, math.sqrt(P[index, index]),
-                           sigma_h)
+                           sigma_h, mass, math.sqrt(P[m, m]))
 
     def tip_track(self) -> TipTrack:
         """The filter's tip after each GNSS update against the truth's (for the record)."""
@@ -181,12 +200,14 @@ class FilterEstimator:
         return inputs
 
     def _advance(self, t: float) -> None:
-        """The filter predicted to time t (s), the tip's mass changed on the way where it did."""
-        while self.masses and self.masses[0][0] <= t:
-            at, mass = self.masses.pop(0)
+        """The filter predicted to time t (s), the payloads captured on the way added to the
+        tip's mass where they were (module docstring)."""
+        while self.payloads and self.payloads[0][0] <= t:
+            at, payload = self.payloads.pop(0)
             self.ekf.advance(max(at, self.ekf.t), self._inputs)
-            for instance in (self.model.nominal, self.model.dragless):
-                instance.set_tunable({"m_end": mass})
+            m = self.model.index["m_tip"]
+            self.ekf.z[m] += payload
+            self.ekf.P[m, m] += (PAYLOAD_SIGMA_FRACTION * payload) ** 2
             omega = [k for k, name in enumerate(self.model.state_names) if name.startswith("omega[")]
             self.ekf.P[omega, omega] += CAPTURE_OMEGA_SIGMA_RADPS ** 2
         self.ekf.advance(t, self._inputs)
@@ -206,13 +227,16 @@ class FilterEstimator:
         self.track.append((t, float(aimed[0]), float(aimed[1]), float(sigma[0]), float(sigma[1])))
 
 
-def _with_model_error(m: SensorMeasurement) -> SensorMeasurement:
-    """The measurement with the model's representation error (MODEL_ERROR) in its sigma."""
-    extra = np.array([MODEL_ERROR.get(name, 0.0) for name in m.signals])
+def _with_model_error(m: SensorMeasurement, ringing: bool = False) -> SensorMeasurement:
+    """The measurement with the model's representation error (MODEL_ERROR) in its sigma,
+    SNATCH_ERROR while a snatch rings."""
+    error = {**MODEL_ERROR, **SNATCH_ERROR} if ringing else MODEL_ERROR
+    extra = np.array([error.get(name, 0.0) for name in m.signals])
     return replace(m, sigma=np.hypot(m.sigma, extra))
 
 
-def _prior_sigma(names: list[str]) -> np.ndarray:
-    """PRIOR_SIGMA over the augmented states `names`."""
-    return np.array([next(v for k, v in PRIOR_SIGMA.items() if name == k or (k.endswith("[") and name.startswith(k)))
+def _prior_sigma(names: list[str], mass_sigma_kg: float) -> np.ndarray:
+    """PRIOR_SIGMA over the augmented states `names`, the tip mass's mass_sigma_kg."""
+    sigma = {**PRIOR_SIGMA, "m_tip": mass_sigma_kg}
+    return np.array([next(v for k, v in sigma.items() if name == k or (k.endswith("[") and name.startswith(k)))
                      for name in names])

@@ -252,7 +252,7 @@ class _Flight:
             plans.pending = None
         self.replanner.passed_target()
         if self.filter is not None and passed.captured:
-            self.filter.captured(passed.time_s, self.replanner.mass)
+            self.filter.captured(passed.time_s, self.setup.scenario.pickup[passed.target].payload_mass)
         self._take_over(plans, _after_pass(plans.flown, passed))
         self.setup.tell(f"t = {self.plant.t:6.2f} s: target {passed.target + 1} "
                         f"{'captured' if passed.captured else 'missed'}, {passed.miss_m:.3f} m")

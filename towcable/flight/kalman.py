@@ -1,9 +1,10 @@
 """An extended Kalman filter on the planner's rigid-cable model (CableEKF).
 
 The state z is the cable FMU's continuous states augmented with a uniform wind (wind_x
-along +x, wind_h upward, m/s) and a scale of the cable's drag coefficients (drag_scale, 1
-nominal), all three random walks. Two physical facts make the augmented model exact on the
-FMU with no parameter set during a flight:
+along +x, wind_h upward, m/s), a scale of the cable's drag coefficients (drag_scale, 1
+nominal) and the tip's mass (m_tip, kg: the FMU's m_end), all four random walks. Two
+physical facts make the augmented model exact on the FMU with the wind and the drag
+scale, no parameter of theirs set during a flight:
 
 - Galilean invariance: the equations of motion depend on the velocities only through the
   air-relative ones (gravity is uniform, the aircraft's accelerations are inputs), so the
@@ -14,6 +15,9 @@ FMU with no parameter set during a flight:
   cable's aerodynamic force is linear in CD_f and CD_basic, so with s the drag scale
   f(s) = (1 - s) f(cable drag off) + s f(nominal), exactly; likewise the tension. The
   filter holds two instances (nominal, and CD_f = CD_basic = 0) and combines them.
+
+The tip's mass enters the mass matrix, so it is set into both instances (m_end) at each
+evaluation, and its Jacobian column is the central difference over MASS_STEP of it.
 
 Prediction integrates dz/dt by RK4 and propagates the covariance with Phi, the exact
 Jacobian of that RK4 step (the chain rule through its four stages, each stage's Jacobian
@@ -34,7 +38,8 @@ import numpy as np
 from towcable.flight.sensors import Measurement
 from towcable.model.cable_fmu import CableFMU
 
-AUGMENTED = ("wind_x", "wind_h", "drag_scale")
+AUGMENTED = ("wind_x", "wind_h", "drag_scale", "m_tip")
+MASS_STEP = 1e-4  # the tip mass's central-difference step, relative to max(1 kg, m_tip)
 CABLE_DRAG = ("CD_f", "CD_basic")
 # Outputs whose values are the same in the frame moving with the wind (positions, the
 # air-relative quantities, the loads); the tip's velocity outputs get the wind added back.
@@ -46,8 +51,8 @@ WIND_VELOCITY_OUTPUTS = {"vx_tip": 0, "vh_tip": 1}
 class ProcessNoise:
     """Spectral densities of the white noise driving the augmented state: on each link's
     rate omega (rad^2/s^3), on the reel rate (m^2/s^3), on the aircraft's velocity
-    (m^2/s^3, each axis), on the wind's random walks (m^2/s^3) and on the drag scale's
-    (1/s)."""
+    (m^2/s^3, each axis), on the wind's random walks (m^2/s^3), on the drag scale's (1/s)
+    and on the tip mass's (kg^2/s)."""
 
     omega: float = 1e-6
     reel: float = 1e-4
@@ -55,9 +60,10 @@ class ProcessNoise:
     wind_x: float = 1e-2
     wind_h: float = 1e-2
     drag: float = 1e-4
+    mass: float = 1e-2
 
     def __post_init__(self):
-        for name in ("omega", "reel", "aircraft", "wind_x", "wind_h", "drag"):
+        for name in ("omega", "reel", "aircraft", "wind_x", "wind_h", "drag", "mass"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"ProcessNoise.{name} must be in [0, inf), got {value}")
@@ -65,7 +71,7 @@ class ProcessNoise:
     def density(self, state_names: list[str]) -> np.ndarray:
         """The diagonal of Qc over the augmented states `state_names`."""
         q = {"l1_dot": self.reel, "vx_a": self.aircraft, "vh_a": self.aircraft, "wind_x": self.wind_x,
-             "wind_h": self.wind_h, "drag_scale": self.drag}
+             "wind_h": self.wind_h, "drag_scale": self.drag, "m_tip": self.mass}
         return np.array([self.omega if name.startswith("omega[") else q.get(name, 0.0) for name in state_names])
 
 
@@ -83,6 +89,7 @@ class AugmentedCable:
         self.nominal = type(template)(template.path, still, equilibrium=False)
         self.dragless = type(template)(template.path, {**still, **{k: 0.0 for k in CABLE_DRAG}}, equilibrium=False)
         self.nx = self.nominal.nx
+        self.m_tip = float(parameters.get("m_end", self.nominal.table["m_end"].start))  # the template's tip mass, kg
         self.state_names = [*self.nominal.state_names, *AUGMENTED]
         self.input_names = list(self.nominal.input_names)
         self.index = {name: k for k, name in enumerate(self.state_names)}
@@ -92,17 +99,38 @@ class AugmentedCable:
         self.dragless.close()
 
     def _still_air(self, z: np.ndarray) -> tuple[np.ndarray, float]:
-        """The FMU's state in the frame moving with the wind, and the drag scale."""
+        """The FMU's state in the frame moving with the wind, and the drag scale; the tip's
+        mass set into both instances."""
         x = np.array(z[: self.nx], dtype=float)
         x[self.index["vx_a"]] -= z[self.index["wind_x"]]
         x[self.index["vh_a"]] -= z[self.index["wind_h"]]
+        self._set_mass(float(z[self.index["m_tip"]]))
         return x, float(z[self.index["drag_scale"]])
+
+    def _set_mass(self, m_tip: float) -> None:
+        for instance in (self.nominal, self.dragless):
+            instance.set_tunable({"m_end": m_tip})
+
+    def _mass_column(self, z: np.ndarray, evaluate: Callable[[np.ndarray, float], np.ndarray]) -> np.ndarray:
+        """d/dm_tip of evaluate(x, s) (on the instances) by central differences, the mass
+        left as z has it."""
+        x, s = self._still_air(z)
+        m = float(z[self.index["m_tip"]])
+        step = MASS_STEP * max(1.0, abs(m))
+        self._set_mass(m + step)
+        ahead = evaluate(x, s)
+        self._set_mass(m - step)
+        behind = evaluate(x, s)
+        self._set_mass(m)
+        return (ahead - behind) / (2.0 * step)
+
+    def _combined(self, x: np.ndarray, u: np.ndarray, s: float) -> np.ndarray:
+        return (1.0 - s) * self.dragless.derivatives(x, u) + s * self.nominal.derivatives(x, u)
 
     def derivatives(self, z: np.ndarray, u: np.ndarray) -> np.ndarray:
         """dz/dt at the augmented state z and the FMU's inputs u."""
         x, s = self._still_air(z)
-        f = (1.0 - s) * self.dragless.derivatives(x, u) + s * self.nominal.derivatives(x, u)
-        return self._add_tow_motion(f, z)
+        return self._add_tow_motion(self._combined(x, u, s), z)
 
     def _add_tow_motion(self, f: np.ndarray, z: np.ndarray) -> np.ndarray:
         """f padded with the parameters' zero rates, the tow point moving at its ground speed."""
@@ -121,6 +149,7 @@ class AugmentedCable:
             A[:, self.index[wind]] = -A[:, self.index[velocity]]
             A[self.index[position], self.index[wind]] += 1.0
         A[: self.nx, self.index["drag_scale"]] = j1.dx - j0.dx
+        A[: self.nx, self.index["m_tip"]] = self._mass_column(z, lambda x, s: self._combined(x, u, s))
         return self._add_tow_motion((1.0 - s) * j0.dx + s * j1.dx, z), A
 
     def measurement(self, z: np.ndarray, u: np.ndarray, signals: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
@@ -158,6 +187,8 @@ class AugmentedCable:
                 y[row] += z[self.index[wind]]
                 H[row, self.index[wind]] += 1.0
         H[:, self.index["drag_scale"]] = j1.y - j0.y
+        H[:, self.index["m_tip"]] = self._mass_column(z, lambda x, s: (1.0 - s) * self.dragless.outputs_at(x, u, names)
+                                                      + s * self.nominal.outputs_at(x, u, names))
         return y, H
 
     def step(self, z: np.ndarray, u: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:

@@ -73,11 +73,12 @@ class Replan:
     errors: tuple[str, ...] = ()
     wind_sigma_mps: float | None = None  # the estimator's 1-sigma of that wind (None: a fit, without one)
     abort: Abort | None = None  # why the pickup was given up (outcome ABORTED alone)
+    tip_mass_kg: float | None = None  # the tip's mass the plan was made for, the estimator's (None: the belief)
 
     def to_dict(self) -> dict:
         apart = ("plan", "tip_path", "errors", "abort")
         d = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in apart
-             and not (f.name == "wind_sigma_mps" and self.wind_sigma_mps is None)}
+             and not (f.name in ("wind_sigma_mps", "tip_mass_kg") and getattr(self, f.name) is None)}
         return {**d, "outcome": self.outcome.value, "plan": None if self.plan is None else self.plan.to_dict(),
                 "tip_path": [list(p) for p in self.tip_path], "errors": list(self.errors),
                 **({} if self.abort is None else {"abort": self.abort.to_dict()})}
@@ -117,6 +118,7 @@ class Replanner:
         self.ground = terrain_function(scenario.terrain)
         self.wind = WindFit(planner) if measure is None else None
         self.wind_mps, self.wind_sigma_mps = 0.0, None  # the wind the planner assumes, and its 1-sigma (m/s)
+        self.mass_estimate: float | None = None  # the estimator's tip mass, kg (None: it gives none)
         self.carried: Plan | None = None  # a failed re-plan's last iterate, the next one's start
         self.failures = 0  # consecutive failed re-plans
         self.estimate: tuple[float, Measurement] | None = None  # the last re-plan's time (s) and estimate
@@ -125,6 +127,7 @@ class Replanner:
         """The plan from the start, and the offset (x, h; m) of the model's tip it aims for;
         one that fails within the winch's limits is refused with what it would need."""
         measured = self.measure()
+        self.mass_estimate = measured.tip_mass_kg
         problem, offset = self._aimed(measured, measured.x_hat, 0.0)
         solver = self.scenario.solver
         solved = self.planner.solve(problem, measured.x_hat, None, solver.max_iterations, solver.max_wall_s)
@@ -236,7 +239,7 @@ class Replanner:
         plan = solved.plan.shifted(t_plan)
         return Replan(t_k, t_k + self.options.compute_s(wall, REJOIN_LEAD_S), wall, solved.ipopt.iterations,
                       ReplanOutcome.REJOINED, float(solved.J), plan, solved.ipopt.status_message, self.wind_mps,
-                      self.tip_path(plan, offset), (), self.wind_sigma_mps)
+                      self.tip_path(plan, offset), (), self.wind_sigma_mps, tip_mass_kg=self.mass_estimate)
 
     def _predicted_clearance(self, replan: Replan) -> float:
         """The lowest tip clearance above terrain + terrain.clearance along the current phase
@@ -289,11 +292,13 @@ class Replanner:
             plan = _spliced(plan, flown)
         return Replan(t_k, t_k + self.options.compute_s(wall, latency), wall, tried.iterations, tried.outcome,
                       float(tried.result.J), plan, tried.message, self.wind_mps, self.tip_path(plan, offset),
-                      tried.errors, self.wind_sigma_mps)
+                      tried.errors, self.wind_sigma_mps, tip_mass_kg=self.mass_estimate)
 
     def _estimate_wind(self, t: float, measured: Measurement) -> None:
         """The uniform wind (m/s, on the nominal) the planner assumes from time t (s): the
-        estimator's with its sigma, or if it finds none the fit to how the estimate moved."""
+        estimator's with its sigma, or if it finds none the fit to how the estimate moved;
+        and the tip's mass, the estimator's if it gives one."""
+        self.mass_estimate = measured.tip_mass_kg
         if measured.wind_mps is None:
             self.wind.update(t, measured.x_hat, self.readout.target, self.mass)
             self.wind_mps = self.wind.mps
@@ -381,8 +386,11 @@ class Replanner:
 
     @property
     def mass(self) -> float:
-        """The tip's mass as the planner believes it, kg: the planning scenario's body and
-        the payloads of the targets captured (never the truth's)."""
+        """The tip's mass the planner plans with, kg: the estimator's at the last estimate if
+        it gives one, else the belief: the planning scenario's body and the payloads of the
+        targets captured (never the truth's)."""
+        if self.mass_estimate is not None:
+            return self.mass_estimate
         m = self.scenario.body.mass
         for passed in self.readout.passes:
             if passed.captured:

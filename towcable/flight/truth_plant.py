@@ -247,14 +247,17 @@ class TruthPlant:
 class Measurement:
     """The state as the estimator gives it: the planner's state, the truth's tip as
     estimated (x, h, vx, vh; m, m/s) and, if the estimator finds it, the uniform wind along
-    +x and its 1-sigma (m/s; None: the re-planner fits its own), and the 1-sigma of the
-    tip's height (m; None: the estimator gives none)."""
+    +x and its 1-sigma (m/s; None: the re-planner fits its own), the 1-sigma of the tip's
+    height (m), and the tip's mass with its 1-sigma (kg; None: the estimator gives none, the
+    planner flies on its belief)."""
 
     x_hat: np.ndarray
     tip: np.ndarray
     wind_mps: float | None = None
     wind_sigma_mps: float | None = None
     tip_sigma_h_m: float | None = None
+    tip_mass_kg: float | None = None
+    tip_mass_sigma_kg: float | None = None
 
 
 class Readout:
