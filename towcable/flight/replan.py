@@ -39,6 +39,7 @@ CLEARANCE_LOOKAHEAD_S = 0.5  # see Replanner._start_clearance
 CLEARANCE_MARGIN_M = 0.05
 OFFSET_HORIZON_S = 2.0  # the tip offset's rate is trusted this far ahead
 SWALLOWED = (ScenarioError, FMUError, ValueError)  # what ends an attempt, not the flight
+REJOIN_LEAD_S = 2.0  # a rejoin plans from the estimate this far ahead, the go-around flown meanwhile
 
 
 class ReplanOutcome(StrEnum):
@@ -50,6 +51,7 @@ class ReplanOutcome(StrEnum):
     FAILED = "failed"  # no plan: the flown one goes on
     COMMITTED = "committed"  # none made, the tip being too near its capture (not recorded)
     ABORTED = "aborted"  # the pickup given up: its plan the go-around (towcable.flight.abort), `abort` says why
+    REJOINED = "rejoined"  # after a go-around, a plan for the pickups that remain, solved cold
 
 
 @dataclass(frozen=True)
@@ -71,11 +73,12 @@ class Replan:
     errors: tuple[str, ...] = ()
     wind_sigma_mps: float | None = None  # the estimator's 1-sigma of that wind (None: a fit, without one)
     abort: Abort | None = None  # why the pickup was given up (outcome ABORTED alone)
+    tip_mass_kg: float | None = None  # the tip's mass the plan was made for, the estimator's (None: the belief)
 
     def to_dict(self) -> dict:
         apart = ("plan", "tip_path", "errors", "abort")
         d = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in apart
-             and not (f.name == "wind_sigma_mps" and self.wind_sigma_mps is None)}
+             and not (f.name in ("wind_sigma_mps", "tip_mass_kg") and getattr(self, f.name) is None)}
         return {**d, "outcome": self.outcome.value, "plan": None if self.plan is None else self.plan.to_dict(),
                 "tip_path": [list(p) for p in self.tip_path], "errors": list(self.errors),
                 **({} if self.abort is None else {"abort": self.abort.to_dict()})}
@@ -115,6 +118,7 @@ class Replanner:
         self.ground = terrain_function(scenario.terrain)
         self.wind = WindFit(planner) if measure is None else None
         self.wind_mps, self.wind_sigma_mps = 0.0, None  # the wind the planner assumes, and its 1-sigma (m/s)
+        self.mass_estimate: float | None = None  # the estimator's tip mass, kg (None: it gives none)
         self.carried: Plan | None = None  # a failed re-plan's last iterate, the next one's start
         self.failures = 0  # consecutive failed re-plans
         self.estimate: tuple[float, Measurement] | None = None  # the last re-plan's time (s) and estimate
@@ -123,6 +127,7 @@ class Replanner:
         """The plan from the start, and the offset (x, h; m) of the model's tip it aims for;
         one that fails within the winch's limits is refused with what it would need."""
         measured = self.measure()
+        self.mass_estimate = measured.tip_mass_kg
         problem, offset = self._aimed(measured, measured.x_hat, 0.0)
         solver = self.scenario.solver
         solved = self.planner.solve(problem, measured.x_hat, None, solver.max_iterations, solver.max_wall_s)
@@ -202,6 +207,40 @@ class Replanner:
                       tip_path=path, wind_sigma_mps=self.wind_sigma_mps,
                       abort=replace(abort, go_around_clearance_m=lowest))
 
+    def rejoin(self, flown: Plan) -> Replan:
+        """After a go-around, the tip past the pickup given up: a plan for the pickups that
+        remain from the estimate predicted REJOIN_LEAD_S ahead along the go-around, solved cold
+        (no plan of these phases exists) with the iterations a flight computer makes in that
+        lead at the re-plans' rate; FAILED if it does not converge (the go-around goes on)."""
+        with _collector_held():
+            t_k, started = self.readout.t, time.perf_counter()
+            measured = self.measure()
+            self.estimate = (t_k, measured)
+            self._estimate_wind(t_k, measured)
+            t_plan = t_k + REJOIN_LEAD_S
+            x = self._predicted(measured.x_hat, flown, t_k, t_plan)
+            latency = self.options.cadence(False)[1]
+            iterations = min(self.scenario.solver.max_iterations,
+                             math.floor(REJOIN_LEAD_S / max(latency, 1e-3) * self.options.replan_iterations))
+            budget = REJOIN_LEAD_S if self.options.replan_timing == "wall" else self.scenario.solver.max_wall_s
+            errors: tuple[str, ...] = ()
+            try:
+                problem, offset = self._aimed(measured, x, math.inf)
+                solved = self.planner.solve(problem, x, None, iterations, budget)
+            except SWALLOWED as e:
+                solved, errors = None, (f"rejoin: {type(e).__name__}: {e}",)
+        wall = time.perf_counter() - started
+        if solved is None or not solved.ipopt.converged:
+            self.failures += 1
+            return Replan(t_k, None, wall, 0 if solved is None else solved.ipopt.iterations, ReplanOutcome.FAILED,
+                          message="" if solved is None else solved.ipopt.status_message,
+                          wind_estimate_mps=self.wind_mps, errors=errors, wind_sigma_mps=self.wind_sigma_mps)
+        self.failures = 0
+        plan = solved.plan.shifted(t_plan)
+        return Replan(t_k, t_k + self.options.compute_s(wall, REJOIN_LEAD_S), wall, solved.ipopt.iterations,
+                      ReplanOutcome.REJOINED, float(solved.J), plan, solved.ipopt.status_message, self.wind_mps,
+                      self.tip_path(plan, offset), (), self.wind_sigma_mps, tip_mass_kg=self.mass_estimate)
+
     def _predicted_clearance(self, replan: Replan) -> float:
         """The lowest tip clearance above terrain + terrain.clearance along the current phase
         of the re-plan's expected tip path, m."""
@@ -253,11 +292,13 @@ class Replanner:
             plan = _spliced(plan, flown)
         return Replan(t_k, t_k + self.options.compute_s(wall, latency), wall, tried.iterations, tried.outcome,
                       float(tried.result.J), plan, tried.message, self.wind_mps, self.tip_path(plan, offset),
-                      tried.errors, self.wind_sigma_mps)
+                      tried.errors, self.wind_sigma_mps, tip_mass_kg=self.mass_estimate)
 
     def _estimate_wind(self, t: float, measured: Measurement) -> None:
         """The uniform wind (m/s, on the nominal) the planner assumes from time t (s): the
-        estimator's with its sigma, or if it finds none the fit to how the estimate moved."""
+        estimator's with its sigma, or if it finds none the fit to how the estimate moved;
+        and the tip's mass, the estimator's if it gives one."""
+        self.mass_estimate = measured.tip_mass_kg
         if measured.wind_mps is None:
             self.wind.update(t, measured.x_hat, self.readout.target, self.mass)
             self.wind_mps = self.wind.mps
@@ -345,8 +386,11 @@ class Replanner:
 
     @property
     def mass(self) -> float:
-        """The tip's mass as the planner believes it, kg: the planning scenario's body and
-        the payloads of the targets captured (never the truth's)."""
+        """The tip's mass the planner plans with, kg: the estimator's at the last estimate if
+        it gives one, else the belief: the planning scenario's body and the payloads of the
+        targets captured (never the truth's)."""
+        if self.mass_estimate is not None:
+            return self.mass_estimate
         m = self.scenario.body.mass
         for passed in self.readout.passes:
             if passed.captured:
