@@ -1,6 +1,7 @@
 """The sensor models: noise and bias statistics, latency, rates, seeding and the presets'
 conversions (CEP to sigma, quantisation to noise)."""
 
+import json
 import math
 from dataclasses import replace
 
@@ -9,6 +10,7 @@ import pytest
 
 from towcable.flight.sensors import (CEP_PER_SIGMA, Sensor, SensorSuite, SignalHistory, default_suite, gnss,
                                      load_cell, winch_encoder)
+from towcable.flight.guidance_options import GuidanceOptions
 
 Z = 3.29  # two-sided 99.9 % normal quantile: the statistical tests' band
 
@@ -109,3 +111,15 @@ def test_history_refuses_times_outside_its_span():
         history(t1=1.0).at(("a",), 1.5)
     with pytest.raises(ValueError, match="preset"):
         gnss("dgps")
+
+
+def test_a_gnss_noise_given_replaces_the_preset_s_on_every_axis_at_its_rate():
+    rtk, custom = gnss("rtk"), gnss("rtk", noise=(0.5, 0.1))
+    assert custom.noise == (0.5, 0.5, 0.1, 0.1) and custom.rate_hz == rtk.rate_hz
+    assert custom.latency_s == rtk.latency_s and custom.signals == rtk.signals
+    suite = default_suite("standard", gnss_noise=(2.0, 0.5))
+    assert next(s for s in suite.sensors if s.name == "gnss").noise == (2.0, 2.0, 0.5, 0.5)
+    with pytest.raises(ValueError, match=r"gnss_noise = \(0.5, -1.0\): allowed position and velocity 1-sigma"):
+        GuidanceOptions(gnss_noise=(0.5, -1.0))
+    options = GuidanceOptions(estimator="ekf", gnss_noise=(0.5, 0.1))
+    assert GuidanceOptions.from_dict(json.loads(json.dumps(options.to_dict()))) == options

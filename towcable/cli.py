@@ -35,13 +35,13 @@ def cmd_build_fmu(args) -> int:
     scn.check_key("cable.n_links", args.links, "--links")  # the links a scenario may have, no other range
 
     build = build_elastic_fmu if args.elastic else build_fmu
-    path = build(args.links, out=args.out, force=args.force)
+    path = build(args.links, out=args.out, force=args.force, fmi_version=args.fmi)
     problems = validate_fmu(str(path))
     if problems:
         print("the FMU does not validate:\n" + "\n".join(problems), file=sys.stderr)
         return 1
-    print(f"{'elastic ' if args.elastic else ''}FMU for {args.links} links, Model Exchange and Co-Simulation "
-          f"(validated): {path}")
+    print(f"{'elastic ' if args.elastic else ''}FMI {args.fmi}.0 FMU for {args.links} links, Model Exchange and "
+          f"Co-Simulation (validated): {path}")
     return 0
 
 
@@ -488,6 +488,7 @@ def cmd_fly(args) -> int:
                               replan_iterations=args.replan_iterations, fallback_iterations=args.replan_iterations,
                               u_reel_max_mps2=args.u_reel_max, reel_rate_max_mps=args.reel_rate_max,
                               estimator=args.estimator, gnss=args.gnss, noise_seed=args.noise_seed,
+                              gnss_noise=_pair(args.gnss_noise, "--gnss-noise"),
                               abort_after_failures=args.abort_after, abort_margin_m=args.abort_margin)
     truth = _truth(args, scenario)
     out = Path(args.out)
@@ -584,6 +585,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--force", action="store_true", help="rebuild even if an identical build is cached")
     b.add_argument("--elastic", action="store_true",
                    help="the elastic variant: each link an axial spring-damper carrying tension only")
+    b.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                   help="the FMI version: 2 (default) or 3 (the link arrays as arrays, adjoint derivatives)")
     b.set_defaults(func=cmd_build_fmu)
 
     e = _command(sub, "equilibrium", "the steady towed configuration of a scenario",
@@ -715,6 +718,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "model (truth-map), or the sensors fused by an extended Kalman filter on its model (ekf)")
     f.add_argument("--gnss", choices=list(GNSS_PRESETS), default=guided["gnss"],
                    help="with --estimator ekf: the tip's GNSS receiver, standalone (standard, 2.5 m CEP) or RTK")
+    f.add_argument("--gnss-noise", metavar="M,MPS", help="with --estimator ekf: the tip GNSS's 1-sigma, position m "
+                   "and velocity m/s on every axis, in place of its preset's (at the preset's rate)")
     f.add_argument("--u-reel-max", type=float, default=guided["u_reel_max_mps2"],
                    help="the winch's reel acceleration at most in every plan, m/s^2")
     f.add_argument("--reel-rate-max", type=float, default=guided["reel_rate_max_mps"],

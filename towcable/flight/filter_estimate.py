@@ -104,7 +104,7 @@ class FilterEstimator:
     def __init__(self, scenario: Scenario, options: GuidanceOptions, readout: Readout,
                  noise: ProcessNoise = FLIGHT_NOISE):
         self.readout, self.nominal_wind = readout, scenario.wind.speed
-        self.suite = default_suite(options.gnss)
+        self.suite = default_suite(options.gnss, gnss_noise=options.gnss_noise)
         self.signals = tuple(dict.fromkeys(name for s in self.suite.sensors for name in s.signals))
         self.lag = max(s.latency_s for s in self.suite.sensors)
         self.history = SignalHistory()

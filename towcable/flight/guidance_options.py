@@ -51,6 +51,7 @@ class GuidanceOptions:
     # extended Kalman filter on the planner's model (filter_estimate.py), noise_m and noise_mps unused.
     estimator: str = "truth-map"
     gnss: str = "standard"
+    gnss_noise: tuple[float, float] | None = None  # the tip GNSS's 1-sigma (m, m/s) in place of its preset's
     # The safe abort (a go-around, towcable.flight.abort): the pickup is given up after this many
     # consecutive failed re-plans (0: never), or when the best plan's predicted tip clearance above
     # terrain + terrain.clearance less the margin is negative. The margin: abort_margin_m (None: no
@@ -73,6 +74,10 @@ class GuidanceOptions:
         for name, value, allowed in (("estimator", self.estimator, ESTIMATORS), ("gnss", self.gnss, GNSS_PRESETS)):
             if value not in allowed:
                 raise ValueError(f"{name} = {value!r}: allowed are {', '.join(allowed)}")
+        if self.gnss_noise is not None and not (len(self.gnss_noise) == 2 and all(
+                math.isfinite(v) and 0.0 < v <= 100.0 for v in self.gnss_noise)):
+            raise ValueError(f"gnss_noise = {self.gnss_noise}: allowed position and velocity 1-sigma in (0, 100] m "
+                             "and m/s")
         if self.noise_seed < 0:
             raise ValueError(f"noise_seed = {self.noise_seed}: allowed range is [0, 2^63)")
         if self.latency_s is not None:
@@ -107,4 +112,7 @@ class GuidanceOptions:
     @classmethod
     def from_dict(cls, d: dict) -> "GuidanceOptions":
         """The options as to_dict gave them; a limit logged as null (JSON has no infinity) is none."""
-        return cls(**{k: math.inf if v is None and k in UNBOUNDED else v for k, v in d.items()})
+        values = {k: math.inf if v is None and k in UNBOUNDED else v for k, v in d.items()}
+        if values.get("gnss_noise") is not None:
+            values["gnss_noise"] = tuple(values["gnss_noise"])
+        return cls(**values)

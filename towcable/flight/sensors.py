@@ -148,7 +148,7 @@ class SensorStream:
         return sorted(out, key=lambda m: (m.t_arrival, m.sensor))
 
 
-def gnss(preset: str = "standard", baseline_m: float = 10_000.0) -> Sensor:
+def gnss(preset: str = "standard", baseline_m: float = 10_000.0, noise: tuple[float, float] | None = None) -> Sensor:
     """The towed body's GNSS receiver (tip position x, h in m and velocity in m/s).
 
     "standard": u-blox NEO-M8 datasheet (UBX-15031086): 2.5 m CEP horizontal, velocity
@@ -156,7 +156,14 @@ def gnss(preset: str = "standard", baseline_m: float = 10_000.0) -> Sensor:
     horizontal (the usual VDOP/HDOP ratio; the datasheet gives none).
     "rtk": u-blox ZED-F9P datasheet (UBX-17051259): RTK 0.01 m + 1 ppm of the baseline
     (baseline_m, m) CEP horizontal, the same vertical, velocity 0.05 m/s, here 10 Hz.
-    Latency 50 ms for both: the order of a u-blox fix's output delay at these rates."""
+    Latency 50 ms for both: the order of a u-blox fix's output delay at these rates.
+    noise: (position m, velocity m/s) 1-sigma on every axis in place of the preset's."""
+    if noise is not None:
+        if not (len(noise) == 2 and all(math.isfinite(v) and v > 0 for v in noise)):
+            raise ValueError(f"noise must be two sigmas in (0, inf), position m and velocity m/s, got {noise}")
+        preset_sensor = gnss(preset, baseline_m)
+        return Sensor(preset_sensor.name, preset_sensor.signals, preset_sensor.rate_hz, (noise[0],) * 2 + (noise[1],) * 2,
+                      preset_sensor.latency_s)
     if preset == "standard":
         horizontal = 2.5 / CEP_PER_SIGMA
         return Sensor("gnss", GNSS_TIP, 5.0, (horizontal, 2.0 * horizontal, 0.05, 0.05), 0.05)
@@ -203,10 +210,11 @@ def tow_angle(sigma_rad: float = math.radians(0.5), rate_hz: float = 50.0) -> Se
     return Sensor("tow_angle", ("theta[1]",), rate_hz, (sigma_rad,), 0.01)
 
 
-def default_suite(gnss_preset: str = "standard", angle: bool = False) -> SensorSuite:
-    """The tip's GNSS (gnss_preset), the winch encoder, the load cell and the aircraft's
-    GNSS/INS, with the tow-point angle sensor if `angle`."""
-    sensors = (gnss(gnss_preset), winch_encoder(), load_cell(), aircraft_ins())
+def default_suite(gnss_preset: str = "standard", angle: bool = False,
+                  gnss_noise: tuple[float, float] | None = None) -> SensorSuite:
+    """The tip's GNSS (gnss_preset, its noise gnss_noise if given: see gnss), the winch
+    encoder, the load cell and the aircraft's GNSS/INS, with the tow-point angle sensor if `angle`."""
+    sensors = (gnss(gnss_preset, noise=gnss_noise), winch_encoder(), load_cell(), aircraft_ins())
     return SensorSuite(sensors + ((tow_angle(),) if angle else ()))
 
 
