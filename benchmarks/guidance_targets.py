@@ -4,7 +4,8 @@ filter on the sensors, `latency` timing, 8 iterations a re-plan) beside open loo
 +-10 m/s gust; a truth apart from the plan in one physical key, or a steady wind the
 forecast lacks, alone and in moderate turbulence; the paper's gust at +-15 m/s, at h_t =
 40 and 100 m. Prints a Markdown table with the date, the machine and its load; --only
-flies the cases whose label contains the text."""
+flies the cases whose label contains the text, --shard K/N every N-th case from the K-th
+(N processes fly them all)."""
 
 from __future__ import annotations
 
@@ -83,13 +84,17 @@ def flown(label: str, h_t: float, wind: ActualWind, truth: dict, options: Guidan
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--only", default="", help="fly only the cases whose label contains this text")
+    parser.add_argument("--shard", default="1/1", help="K/N: every N-th case from the K-th (1 <= K <= N)")
     args = parser.parse_args()
+    k, n = (int(v) for v in args.shard.split("/"))
+    if not 1 <= k <= n:
+        parser.error(f"--shard {args.shard}: K/N with 1 <= K <= N")
     load = ", ".join(f"{v:.2f}" for v in os.getloadavg())
     print(f"{datetime.date.today()}, {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"load average {load} at the start")
     print("\n| case | closed loop (filter, RTK unless said) | open loop |\n|---|---|---|")
-    for label, h_t, wind, truth, options in cases():
-        if args.only in label:
+    for i, (label, h_t, wind, truth, options) in enumerate(cases()):
+        if args.only in label and i % n == k - 1:
             closed, open_ = flown(label, h_t, wind, truth, options)
             print(f"| {label} | {closed} | {open_} |", flush=True)
     print(f"\nload average {', '.join(f'{v:.2f}' for v in os.getloadavg())} at the end")

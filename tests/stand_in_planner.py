@@ -42,6 +42,9 @@ class StoodIn:
     def predict(self, *args):
         return self.real.predict(*args)
 
+    def tensions(self, *args):
+        return self.real.tensions(*args)
+
     def solve(self, s, x, start, iterations, max_wall_s, soft=False):
         self.calls.append(soft)
         self.cold += start is None

@@ -4,13 +4,14 @@ go-around's reel profile keeps within the winch's limits and never reels out; th
 summary and the re-plan's record say so."""
 
 import json
+import math
 
 import jsonschema
 import numpy as np
 import pytest
 
 import towcable
-from towcable.flight.abort import reel_in_profile
+from towcable.flight.abort import go_around, reel_in_profile
 from towcable.flight.actual_wind import ActualWind
 from towcable.flight.guidance import GuidanceOptions, fly
 from towcable.flight.planner import FMUPlanner
@@ -132,3 +133,22 @@ def test_after_a_go_around_the_flight_rejoins_and_captures_the_next_pickup():
     assert rejoin.takes_over_s == pytest.approx(rejoin.t_s + 2.0) and len(rejoin.plan.phases) == 1
     assert summary.miss_m[1] < options.capture_radius_m
     jsonschema.validate(runlog.json_safe(rejoin.to_dict()), json.loads(runlog.schema_text(runlog.TOPICS["/flight/replan"])))
+
+
+def test_a_go_around_whose_tensions_would_leave_their_bounds_reels_in_gentler():
+    scenario = towcable.load_scenario("paper")
+    planner = FMUPlanner(scenario, 10, 10.0)
+    try:
+        x = planner.fmu.x0.copy()
+        names = planner.state_names
+        x[names.index("l1")], x[names.index("l1_dot")] = 160.0, 4.0  # reeled out 60 m, still reeling out
+        free = go_around(planner, x, 0.0, 100.0, 0.0, 100.0, (10.0, 20.0), (-math.inf, math.inf))
+        assert free.u_reel_mps2 == 10.0 and free.peak_tension_N > 1000.0
+        bound = 0.8 * free.peak_tension_N
+        gentle = go_around(planner, x, 0.0, 100.0, 0.0, 100.0, (10.0, 20.0), (-math.inf, bound))
+        assert gentle.u_reel_mps2 < 10.0 and gentle.peak_tension_N <= bound
+        assert gentle.plan.phases[0].t[-1] > free.plan.phases[0].t[-1]  # slower back
+        l1 = names.index("l1")
+        assert gentle.plan.phases[0].x[-1, l1] == pytest.approx(100.0, abs=1e-6)
+    finally:
+        planner.close()

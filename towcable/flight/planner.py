@@ -56,6 +56,11 @@ class Planner(Protocol):
         """The state at t1 from x at t0 under the control table, in a uniform extra wind (m/s)."""
         ...
 
+    def tensions(self, x: np.ndarray, u_reel: float, mass: float, wind: float) -> np.ndarray:
+        """Every link's tension (N) at state x under the reel acceleration u_reel (m/s^2), in
+        a uniform extra wind (m/s)."""
+        ...
+
     def close(self) -> None:
         """Frees what the planner holds."""
         ...
@@ -131,6 +136,14 @@ class FMUPlanner:
             return x
         self.fmu.set_tunable({"m_end": mass, "wind_speed": self.scenario.wind.speed + wind})
         return integrate(self.fmu, x, np.array([t0, t1]), table, np.zeros(self.fmu.nu), PREDICT_RTOL)[0][-1]
+
+    def tensions(self, x: np.ndarray, u_reel: float, mass: float, wind: float) -> np.ndarray:
+        """Every link's tension (N) at state x under u_reel (m/s^2), on the planner's model in
+        the scenario's wind plus a uniform one (m/s)."""
+        self.fmu.set_tunable({"m_end": mass, "wind_speed": self.scenario.wind.speed + wind})
+        u = np.zeros(self.fmu.nu)
+        u[self.fmu.input_names.index("u_reel")] = u_reel
+        return self.fmu.outputs_at(x, u, [f"tension_link[{j + 1}]" for j in range(self.scenario.cable.n_links)])
 
     def close(self) -> None:
         self.fmu.close()

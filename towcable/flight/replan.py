@@ -192,20 +192,25 @@ class Replanner:
         """The go-around's record after the re-plan that gave up the pickup: it takes over
         when that re-plan's plan would have (the flown plan going on until then), from the
         estimate predicted there, the reel back to the scenario's initial length at the
-        winch's limits; its abort with the lowest tip height above the terrain it expects."""
+        winch's limits (gentler if its predicted tensions leave the scenario's bounds); its
+        abort with the lowest tip height above the terrain and the peak tension it expects."""
         t_k, measured = self.estimate
         latency = self.options.cadence(self.in_end_game(flown))[1]
         t_go = t_k + self.options.compute_s(replan.wall_s, latency)
         x = self._predicted(measured.x_hat, flown, t_k, t_go)
         solver, options = self.scenario.solver, self.options
         limits = (min(solver.u_reel_max, options.u_reel_max_mps2), min(solver.l1_dot_max, options.reel_rate_max_mps))
-        plan = go_around(self.planner, x, t_go, self.mass, self.wind_mps, self.scenario.cable.l1_initial, limits)
+        bounds = (solver.tension_min, min(solver.tension_max, self.scenario.cable.breaking_load_N))
+        flown_back = go_around(self.planner, x, t_go, self.mass, self.wind_mps, self.scenario.cable.l1_initial, limits,
+                               bounds)
         offset = self.planner.tip_motion(measured.x_hat, self.mass)[:2] - measured.tip[:2]
-        path = self.tip_path(plan, offset)
+        path = self.tip_path(flown_back.plan, offset)
         lowest = min(h - float(self.ground(xt)[0]) for xt, h in path)
-        return Replan(t_k, t_go, replan.wall_s, 0, ReplanOutcome.ABORTED, plan=plan, wind_estimate_mps=self.wind_mps,
-                      tip_path=path, wind_sigma_mps=self.wind_sigma_mps,
-                      abort=replace(abort, go_around_clearance_m=lowest))
+        return Replan(t_k, t_go, replan.wall_s, 0, ReplanOutcome.ABORTED, plan=flown_back.plan,
+                      wind_estimate_mps=self.wind_mps, tip_path=path, wind_sigma_mps=self.wind_sigma_mps,
+                      abort=replace(abort, go_around_clearance_m=lowest,
+                                    go_around_peak_tension_N=flown_back.peak_tension_N,
+                                    go_around_u_reel_mps2=flown_back.u_reel_mps2), tip_mass_kg=self.mass_estimate)
 
     def rejoin(self, flown: Plan) -> Replan:
         """After a go-around, the tip past the pickup given up: a plan for the pickups that
