@@ -41,6 +41,59 @@ def _start_text(v: Variable, start) -> str:
     return _number(start)
 
 
+def variable_attributes(v: Variable, name: str, vr: int, description: str) -> dict[str, str]:
+    """What both FMI versions say of a variable, whose first scalar is v: its name, value
+    reference, description, causality, variability and initial."""
+    attrs = {"name": name, "valueReference": str(vr), "description": description,
+             "causality": v.causality, "variability": v.variability}
+    initial = _initial(v)
+    if initial:
+        attrs["initial"] = initial
+    return attrs
+
+
+def type_attributes(v: Variable, members: list[Variable] | tuple[Variable, ...], starts: dict,
+                    vr_of: dict[str, int]) -> dict[str, str]:
+    """What both FMI versions say of the values of a variable whose scalars are `members`,
+    the first v: unit, nominal, the state a derivative is of (its reference in vr_of), min,
+    max and the start values (`starts` overriding the table's), one per member."""
+    attrs = {}
+    if v.type == "Real":
+        if v.unit:
+            attrs["unit"] = v.unit
+        if v.kind == "state":
+            attrs["nominal"] = _number(v.nominal)
+        if v.kind == "derivative":
+            attrs["derivative"] = str(vr_of[v.state])
+    if v.type != "Boolean":
+        if math.isfinite(v.range.lower):
+            attrs["min"] = _start_text(v, v.range.lower)
+        if math.isfinite(v.range.upper):
+            attrs["max"] = _start_text(v, v.range.upper)
+    if v.kind in ("parameter", "state", "input", "discrete"):
+        attrs["start"] = " ".join(_start_text(m, starts.get(m.name, m.start)) for m in members)
+    return attrs
+
+
+def definitions(root: ET.Element, table: VariableTable, units: set[str]) -> None:
+    """UnitDefinitions (of `units`), LogCategories and DefaultExperiment, as both FMI
+    versions write them."""
+    unit_definitions = ET.SubElement(root, "UnitDefinitions")
+    for name in sorted(units):
+        unit = ET.SubElement(unit_definitions, "Unit", name=name)
+        ET.SubElement(unit, "BaseUnit", **{k: str(e) for k, e in _base_unit(name).items()})
+
+    cats = ET.SubElement(root, "LogCategories")
+    ET.SubElement(cats, "Category", name="logStatusDiscard",
+                  description="Points outside the model's domain, always reported; the instance stays usable")
+    ET.SubElement(cats, "Category", name="logStatusError", description="Errors, always reported")
+    ET.SubElement(cats, "Category", name="logAll", description="Informational messages when debug logging is on")
+    experiment = table.model.get("default_experiment")
+    if experiment:
+        ET.SubElement(root, "DefaultExperiment",
+                      **{attr: _number(experiment[key]) for attr, key in EXPERIMENT_KEYS.items()})
+
+
 def initial_unknowns(table: VariableTable) -> list[Variable]:
     """Variables computed at initialization: outputs, derivatives, and the states whose
     start is "equilibrium" (solved for by the model)."""
@@ -54,7 +107,7 @@ def _initial(v: Variable) -> str | None:
     return "exact" if v.kind == "discrete" else None
 
 
-def _now() -> str:
+def now() -> str:
     """The build's time as FMI writes it: UTC, to the second (xs:dateTime)."""
     return datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
 
@@ -77,7 +130,7 @@ def model_description(
     root = ET.Element(
         "fmiModelDescription",
         fmiVersion="2.0", modelName=table.model["name"], guid=guid, description=description,
-        generationTool="TowCable fmu_build", generationDateAndTime=_now(), variableNamingConvention="structured",
+        generationTool="TowCable fmu_build", generationDateAndTime=now(), variableNamingConvention="structured",
         numberOfEventIndicators=str(table.event_indicators),
     )
     common = {"modelIdentifier": model_identifier, "needsExecutionTool": "false",
@@ -95,46 +148,13 @@ def model_description(
         for name in source_files:
             ET.SubElement(files, "File", name=name)
 
-    units = ET.SubElement(root, "UnitDefinitions")
-    for name in sorted({v.unit for v in table.variables if v.unit}):
-        unit = ET.SubElement(units, "Unit", name=name)
-        ET.SubElement(unit, "BaseUnit", **{k: str(e) for k, e in _base_unit(name).items()})
-
-    cats = ET.SubElement(root, "LogCategories")
-    ET.SubElement(cats, "Category", name="logStatusDiscard",
-                  description="Points outside the model's domain, always reported; the instance stays usable")
-    ET.SubElement(cats, "Category", name="logStatusError", description="Errors, always reported")
-    ET.SubElement(cats, "Category", name="logAll", description="Informational messages when debug logging is on")
-    experiment = table.model.get("default_experiment")
-    if experiment:
-        attributes = {attr: _number(experiment[key]) for attr, key in EXPERIMENT_KEYS.items()}
-        ET.SubElement(root, "DefaultExperiment", **attributes)
+    definitions(root, table, {v.unit for v in table.variables if v.unit})
 
     index = {v.name: i + 1 for i, v in enumerate(table.variables)}
     mv = ET.SubElement(root, "ModelVariables")
     for v in table.variables:
-        attrs = {"name": v.name, "valueReference": str(v.vr), "description": v.description,
-                 "causality": v.causality, "variability": v.variability}
-        initial = _initial(v)
-        if initial:
-            attrs["initial"] = initial
-        sv = ET.SubElement(mv, "ScalarVariable", **attrs)
-        t = {}
-        if v.type == "Real":
-            if v.unit:
-                t["unit"] = v.unit
-            if v.kind == "state":
-                t["nominal"] = _number(v.nominal)
-            if v.kind == "derivative":
-                t["derivative"] = str(index[v.state])
-        if v.type != "Boolean":
-            if math.isfinite(v.range.lower):
-                t["min"] = _start_text(v, v.range.lower)
-            if math.isfinite(v.range.upper):
-                t["max"] = _start_text(v, v.range.upper)
-        if v.kind in ("parameter", "state", "input", "discrete"):
-            t["start"] = _start_text(v, starts.get(v.name, v.start))
-        ET.SubElement(sv, v.type, **t)
+        sv = ET.SubElement(mv, "ScalarVariable", **variable_attributes(v, v.name, v.vr, v.description))
+        ET.SubElement(sv, v.type, **type_attributes(v, [v], starts, index))
 
     ms = ET.SubElement(root, "ModelStructure")
 

@@ -5,12 +5,11 @@ variables, units, experiment and dependencies, declared as FMI 3.0 scalars and a
 
 from __future__ import annotations
 
-import math
 import xml.etree.ElementTree as ET
 
 from towcable.fmu_build.arrays import EVENT_INDICATORS, TIME_VR, ArrayVariable, by_scalar
-from towcable.fmu_build.model_description import (EXPERIMENT_KEYS, _base_unit, _initial, _now, _number,
-                                                  _start_text, initial_unknowns)
+from towcable.fmu_build.model_description import (definitions, initial_unknowns, now, type_attributes,
+                                                  variable_attributes)
 from towcable.model import VariableTable
 
 TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
@@ -24,25 +23,7 @@ def _description(a: ArrayVariable) -> str:
 
 def _variable(parent: ET.Element, a: ArrayVariable, starts: dict, vr_of: dict[str, int]) -> None:
     v = a.first
-    attrs = {"name": a.name, "valueReference": str(a.vr), "description": _description(a),
-             "causality": v.causality, "variability": v.variability}
-    initial = _initial(v)
-    if initial:
-        attrs["initial"] = initial
-    if v.type == "Real":
-        if v.unit:
-            attrs["unit"] = v.unit
-        if v.kind == "state":
-            attrs["nominal"] = _number(v.nominal)
-        if v.kind == "derivative":
-            attrs["derivative"] = str(vr_of[v.state])
-    if v.type != "Boolean":
-        if math.isfinite(v.range.lower):
-            attrs["min"] = _start_text(v, v.range.lower)
-        if math.isfinite(v.range.upper):
-            attrs["max"] = _start_text(v, v.range.upper)
-    if v.kind in ("parameter", "state", "input", "discrete"):
-        attrs["start"] = " ".join(_start_text(m, starts.get(m.name, m.start)) for m in a.members)
+    attrs = {**variable_attributes(v, a.name, a.vr, _description(a)), **type_attributes(v, a.members, starts, vr_of)}
     element = ET.SubElement(parent, TYPES[v.type], **attrs)
     if a.is_array:
         ET.SubElement(element, "Dimension", start=str(a.size))
@@ -63,7 +44,7 @@ def model_description3(
     scalars'."""
     root = ET.Element(
         "fmiModelDescription", fmiVersion="3.0", modelName=table.model["name"], instantiationToken=token,
-        description=description, generationTool="TowCable fmu_build", generationDateAndTime=_now(),
+        description=description, generationTool="TowCable fmu_build", generationDateAndTime=now(),
         variableNamingConvention="structured",
     )
     common = {"modelIdentifier": model_identifier, "canGetAndSetFMUState": "true", "canSerializeFMUState": "true"}
@@ -74,20 +55,7 @@ def model_description3(
     ET.SubElement(root, "CoSimulation", **common, canHandleVariableCommunicationStepSize="true",
                   hasEventMode="false", maxOutputDerivativeOrder="0")
 
-    units = ET.SubElement(root, "UnitDefinitions")
-    for name in sorted({v.unit for v in table.variables if v.unit} | {"s"}):
-        unit = ET.SubElement(units, "Unit", name=name)
-        ET.SubElement(unit, "BaseUnit", **{k: str(e) for k, e in _base_unit(name).items()})
-
-    cats = ET.SubElement(root, "LogCategories")
-    ET.SubElement(cats, "Category", name="logStatusDiscard",
-                  description="Points outside the model's domain, always reported; the instance stays usable")
-    ET.SubElement(cats, "Category", name="logStatusError", description="Errors, always reported")
-    ET.SubElement(cats, "Category", name="logAll", description="Informational messages when debug logging is on")
-    experiment = table.model.get("default_experiment")
-    if experiment:
-        ET.SubElement(root, "DefaultExperiment",
-                      **{attr: _number(experiment[key]) for attr, key in EXPERIMENT_KEYS.items()})
+    definitions(root, table, {v.unit for v in table.variables if v.unit} | {"s"})
 
     owner = by_scalar(arrays)
     vr_of = {name: a.vr for name, a in owner.items()}

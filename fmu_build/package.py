@@ -5,13 +5,16 @@ A model is a folder with its variables.toml and its C sources: a header <name>.h
 the parameter and output structs and the layout macros (see c_tables.py), the model
 itself and an adapter implementing model_adapter.h. The glue (model/glue.h, behind its
 FMI 2.0 or 3.0 front) and the generated headers are added here. A 3.0 FMU is probed as
-its 2.0 build is (the same model and arithmetic), so both declare the same structure. The result is cached under a key of everything that
-goes into it (sources, table, generators, compiler and flags), so a build with nothing
-changed is skipped."""
+its 2.0 build is (the same model and arithmetic), so both declare the same structure.
+The result is cached under a key of everything that goes into it (sources, table,
+generators, compiler and flags), so a build with nothing changed is skipped; the derived
+data probed are cached beside the 2.0 build, so that the other version's build of the
+same model reuses them."""
 
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import re
 import shutil
@@ -52,6 +55,7 @@ FMI_HEADER_FILES = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlat
 FMI_VERSIONS = (2, 3)
 VARIABLES_HEADER = "towcable_variables.h"
 SIZES_HEADER = "towcable_sizes.h"
+DERIVED_DATA = "derived_data.json"  # beside the FMI 2.0 build probed: its start values and dependencies
 # shared with the compiled helpers: the Co-Simulation glue's embedded solver steps as the compiled integrator,
 # and the Jacobian is vectorised as the shooting kernel
 SHARED_HEADERS = (DOPRI5_HEADER, VECTOR_CLONES_HEADER)
@@ -269,18 +273,25 @@ def validation_problems(fmu: Path) -> list[str]:
             for v in md.modelVariables if not STRUCTURED_NAME.fullmatch(v.name)]
 
 
+def _folder(sources: ModelSources, identifier: str) -> tuple[str, Path]:
+    """The build's key, and the cache folder its FMU is kept in."""
+    key = source_key(sources, identifier)
+    return key, cache_dir() / f"{identifier}-{key[:16]}"
+
+
 def build(sources: ModelSources, identifier: str, probe: Probe = Probe(),
           initialization: Initialization = Initialization(), out: str | Path | None = None,
           force: bool = False) -> Path:
     """Path of the model's FMU, building it unless an identical build is cached; with
     `out`, a copy is also placed there. Built twice: a first FMU without the derived data
-    is probed for it (derived_data), then the final one is made."""
+    is probed for it (derived_data), then the final one is made; the derived data of a
+    cached build of the same model, of either FMI version, are reused unless `force`."""
     table = sources.table()
-    key = source_key(sources, identifier)
-    target = cache_dir() / f"{identifier}-{key[:16]}" / f"{identifier}.fmu"
+    key, folder = _folder(sources, identifier)
+    target = folder / f"{identifier}.fmu"
     with _building(target):  # a second thread asking for the same FMU waits for this build
         if force or not target.is_file():
-            _build(sources, identifier, probe, initialization, table, key, target)
+            _build(sources, identifier, probe, initialization, table, key, target, force)
     return _deliver(target, out)
 
 
@@ -294,20 +305,38 @@ def _building(target: Path) -> threading.Lock:
         return _LOCKS.setdefault(target, threading.Lock())
 
 
+def _cached_derived_data(staging: Path, sources: ModelSources, identifier: str, guid: str, probe: Probe,
+                         initialization: Initialization, force: bool) -> tuple[dict, dict, dict]:
+    """derived_data, kept in the cache folder of the FMI 2.0 build probed (DERIVED_DATA,
+    under that build's key): probed once for a model's 2.0 and 3.0 builds alike."""
+    _, folder = _folder(replace(sources.for_fmi(2), directional_derivatives=True), identifier)
+    path = folder / DERIVED_DATA
+    if not force and path.is_file():
+        starts, deps, init_deps = json.loads(path.read_text())
+        return starts, deps, init_deps
+    derived = derived_data(staging, sources, identifier, guid, probe, initialization)
+    partial = cache_folder(folder) / f"{DERIVED_DATA}.{uuid.uuid4().hex}.partial"
+    partial.write_text(json.dumps(derived))  # floats as repr writes them: read back to the bit
+    os.replace(partial, path)
+    return derived
+
+
 def _build(sources: ModelSources, identifier: str, probe: Probe, initialization: Initialization,
-           table: VariableTable, key: str, target: Path) -> None:
+           table: VariableTable, key: str, target: Path, force: bool) -> None:
     """Builds, validates and caches the FMU at target."""
     cache_folder(target.parent)  # before the build, which takes a while
     guid = "{" + str(uuid.UUID(key[:32])) + "}"
     with tempfile.TemporaryDirectory(prefix="towcable-build-") as tmp:
         tmp = Path(tmp)
-        starts, deps, init_deps = derived_data(tmp / "probe", sources, identifier, guid, probe, initialization)
+        starts, deps, init_deps = _cached_derived_data(tmp / "probe", sources, identifier, guid, probe,
+                                                       initialization, force)
         final = _stage(tmp / identifier, sources, table, guid, identifier, starts, deps, init_deps)
         problems = validation_problems(final)
         if problems:
             raise BuildError("the FMU does not validate:\n" + "\n".join(problems))
-        partial = target.with_suffix(".partial")
-        shutil.copy(final, partial)
+        handle, partial = tempfile.mkstemp(prefix=f"{target.stem}-", suffix=".partial", dir=target.parent)
+        os.close(handle)
+        shutil.copy(final, partial)  # a file of this process's own: builds in other processes may race it
         os.replace(partial, target)
 
 

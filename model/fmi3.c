@@ -495,48 +495,28 @@ fmi3Status fmi3GetIntervalFraction(fmi3Instance instance, const fmi3ValueReferen
     return not_provided(instance, "fmi3GetIntervalFraction", NO_CLOCKS);
 }
 
-fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                               size_t nValueReferences, fmi3Float64 shifts[])
-{
-    (void)valueReferences, (void)nValueReferences, (void)shifts;
-    return not_provided(instance, "fmi3GetShiftDecimal", NO_CLOCKS);
-}
+/* The clock calls of one shape: values, or counters and resolutions, per clock. */
+#define NO_CLOCK_VALUES(Function, Type)                                                                         \
+    fmi3Status Function(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, \
+                        Type values[])                                                                          \
+    {                                                                                                           \
+        (void)valueReferences, (void)nValueReferences, (void)values;                                            \
+        return not_provided(instance, #Function, NO_CLOCKS);                                                    \
+    }
+#define NO_CLOCK_FRACTIONS(Function, Type)                                                                      \
+    fmi3Status Function(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, \
+                        Type counters[], Type resolutions[])                                                    \
+    {                                                                                                           \
+        (void)valueReferences, (void)nValueReferences, (void)counters, (void)resolutions;                       \
+        return not_provided(instance, #Function, NO_CLOCKS);                                                    \
+    }
 
-fmi3Status fmi3GetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[])
-{
-    (void)valueReferences, (void)nValueReferences, (void)counters, (void)resolutions;
-    return not_provided(instance, "fmi3GetShiftFraction", NO_CLOCKS);
-}
-
-fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                  size_t nValueReferences, const fmi3Float64 intervals[])
-{
-    (void)valueReferences, (void)nValueReferences, (void)intervals;
-    return not_provided(instance, "fmi3SetIntervalDecimal", NO_CLOCKS);
-}
-
-fmi3Status fmi3SetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                   size_t nValueReferences, const fmi3UInt64 counters[],
-                                   const fmi3UInt64 resolutions[])
-{
-    (void)valueReferences, (void)nValueReferences, (void)counters, (void)resolutions;
-    return not_provided(instance, "fmi3SetIntervalFraction", NO_CLOCKS);
-}
-
-fmi3Status fmi3SetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                               size_t nValueReferences, const fmi3Float64 shifts[])
-{
-    (void)valueReferences, (void)nValueReferences, (void)shifts;
-    return not_provided(instance, "fmi3SetShiftDecimal", NO_CLOCKS);
-}
-
-fmi3Status fmi3SetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                size_t nValueReferences, const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])
-{
-    (void)valueReferences, (void)nValueReferences, (void)counters, (void)resolutions;
-    return not_provided(instance, "fmi3SetShiftFraction", NO_CLOCKS);
-}
+NO_CLOCK_VALUES(fmi3GetShiftDecimal, fmi3Float64)
+NO_CLOCK_VALUES(fmi3SetIntervalDecimal, const fmi3Float64)
+NO_CLOCK_VALUES(fmi3SetShiftDecimal, const fmi3Float64)
+NO_CLOCK_FRACTIONS(fmi3GetShiftFraction, fmi3UInt64)
+NO_CLOCK_FRACTIONS(fmi3SetIntervalFraction, const fmi3UInt64)
+NO_CLOCK_FRACTIONS(fmi3SetShiftFraction, const fmi3UInt64)
 
 fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance)
 {
@@ -669,13 +649,17 @@ static size_t elements(const fmi3ValueReference vr[], size_t nvr)
     return total;
 }
 
-/* What both derivative functions check first: the mode, the interface, the arguments;
- * the unknowns' and knowns' scalars into newly allocated arrays (freed by the caller). */
-static fmi3Status derivative_arguments(Instance *c, const char *function, const fmi3ValueReference unknowns[],
-                                       size_t nUnknowns, const fmi3ValueReference knowns[], size_t nKnowns,
-                                       const void *seed, const void *sensitivity, unsigned **unknown, size_t *nu,
-                                       unsigned **known, size_t *nk)
+/* What both derivative functions check first: the mode, the interface, the arguments, and
+ * that the seed and the sensitivity have the elements of the knowns and the unknowns (the
+ * other way round for the adjoint); the unknowns' and knowns' scalars into newly allocated
+ * arrays (freed by the caller). */
+static fmi3Status derivative_arguments(Instance *c, const char *function, int adjoint,
+                                       const fmi3ValueReference unknowns[], size_t nUnknowns,
+                                       const fmi3ValueReference knowns[], size_t nKnowns, const void *seed,
+                                       size_t nSeed, const void *sensitivity, size_t nSensitivity,
+                                       unsigned **unknown, size_t *nu, unsigned **known, size_t *nk)
 {
+    size_t n_seeded, n_sensed;
     if (!allowed(c, function, MODES_GET)) return fmi3Error;
     if (c->type == INTERFACE_CS)
         return (fmi3Status)fail(c, "%s: not provided in Co-Simulation (providesDirectionalDerivatives and "
@@ -690,6 +674,12 @@ static fmi3Status derivative_arguments(Instance *c, const char *function, const 
     if (!scalars_of(c, function, unknowns, nUnknowns, 0, *unknown) ||
         !scalars_of(c, function, knowns, nKnowns, 1, *known))
         return fmi3Error;
+    n_seeded = adjoint ? *nu : *nk;
+    n_sensed = adjoint ? *nk : *nu;
+    if (nSeed != n_seeded || nSensitivity != n_sensed)
+        return (fmi3Status)fail(c, "%s: nSeed = %u and nSensitivity = %u, but the %s have %u elements and the %s %u",
+                                function, (unsigned)nSeed, (unsigned)nSensitivity, adjoint ? "unknowns" : "knowns",
+                                (unsigned)n_seeded, adjoint ? "knowns" : "unknowns", (unsigned)n_sensed);
     return fmi3OK;
 }
 
@@ -717,12 +707,8 @@ fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueRe
     unsigned *unknown = NULL, *known = NULL;
     size_t nu = 0, nk = 0, k;
     double dense[N_KNOWNS] = {0};
-    fmi3Status s = derivative_arguments(c, function, unknowns, nUnknowns, knowns, nKnowns, seed, sensitivity,
-                                        &unknown, &nu, &known, &nk);
-    if (s == fmi3OK && (nSeed != nk || nSensitivity != nu))
-        s = (fmi3Status)fail(c, "%s: nSeed = %u and nSensitivity = %u, but the knowns have %u elements and the "
-                                "unknowns %u", function, (unsigned)nSeed, (unsigned)nSensitivity, (unsigned)nk,
-                             (unsigned)nu);
+    fmi3Status s = derivative_arguments(c, function, 0, unknowns, nUnknowns, knowns, nKnowns, seed, nSeed,
+                                        sensitivity, nSensitivity, &unknown, &nu, &known, &nk);
     if (s == fmi3OK) {
         for (k = 0; k < nk; k++) dense[known_index(known[k])] += seed[k];
         s = (fmi3Status)directional_derivative(c, function, dense, unit_seed(known, nk, seed), unknown, nu,
@@ -744,12 +730,8 @@ fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueRefere
     unsigned *unknown = NULL, *known = NULL;
     double *J = NULL;
     size_t nu = 0, nk = 0, i, k;
-    fmi3Status s = derivative_arguments(c, function, unknowns, nUnknowns, knowns, nKnowns, seed, sensitivity,
-                                        &unknown, &nu, &known, &nk);
-    if (s == fmi3OK && (nSeed != nu || nSensitivity != nk))
-        s = (fmi3Status)fail(c, "%s: nSeed = %u and nSensitivity = %u, but the unknowns have %u elements and the "
-                                "knowns %u", function, (unsigned)nSeed, (unsigned)nSensitivity, (unsigned)nu,
-                             (unsigned)nk);
+    fmi3Status s = derivative_arguments(c, function, 1, unknowns, nUnknowns, knowns, nKnowns, seed, nSeed,
+                                        sensitivity, nSensitivity, &unknown, &nu, &known, &nk);
     if (s == fmi3OK && !(J = (double *)calloc(nu * nk + 1, sizeof(double))))
         s = (fmi3Status)fail(c, "%s: out of memory", function);
     if (s == fmi3OK) s = (fmi3Status)jacobian_entries(c, function, unknown, nu, known, nk, J);

@@ -75,38 +75,46 @@ void point_changed(Instance *c)
 
 /* ---------------------------------------------------------------- logging */
 
-void log_message(Instance *c, Status status, const char *category, const char *fmt, ...)
+/* The message fmt formats from ap, after prefix, to the importer's logger; GLUE_OK
+ * messages only with debug logging on. */
+static void log_va(Instance *c, Status status, const char *category, const char *prefix, const char *fmt,
+                   va_list ap)
 {
     char buf[1024];
-    va_list ap;
+    int n;
     if (!c->host.log) return;
     if (status == GLUE_OK && !c->logging) return;
-    va_start(ap, fmt);
-    vsnprintf(buf, sizeof buf, fmt, ap);
-    va_end(ap);
+    n = snprintf(buf, sizeof buf, "%s", prefix);
+    vsnprintf(buf + n, sizeof buf - n, fmt, ap);
     c->host.log(c, status, category, buf);
+}
+
+void log_message(Instance *c, Status status, const char *category, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    log_va(c, status, category, "", fmt, ap);
+    va_end(ap);
 }
 
 Status fail(Instance *c, const char *fmt, ...)
 {
-    char buf[1024];
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(buf, sizeof buf, fmt, ap);
+    log_va(c, GLUE_ERROR, "logStatusError", "", fmt, ap);
     va_end(ap);
-    log_message(c, GLUE_ERROR, "logStatusError", "%s", buf);
     enter_mode(c, MODE_ERROR);
     return GLUE_ERROR;
 }
 
 Status discard(Instance *c, const char *fmt, ...)
 {
-    char buf[1024];
+    char at[64];
     va_list ap;
+    snprintf(at, sizeof at, "at t = %g: ", c->data.time);
     va_start(ap, fmt);
-    vsnprintf(buf, sizeof buf, fmt, ap);
+    log_va(c, GLUE_DISCARD, "logStatusDiscard", at, fmt, ap);
     va_end(ap);
-    log_message(c, GLUE_DISCARD, "logStatusDiscard", "at t = %g: %s", c->data.time, buf);
     return GLUE_DISCARD;
 }
 

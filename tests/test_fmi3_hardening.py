@@ -3,31 +3,30 @@
 refused or accepted, never a crash; they export their fmi3 functions alone and need no
 glibc newer than 2.17."""
 
-import json
 import platform
 import re
 import shutil
 import subprocess
-import sys
 import textwrap
 from pathlib import Path
 
 import fmpy
 import pytest
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
+
+import state_fuzz
 
 
 def _binary(fmu: Path, folder: Path) -> Path:
-    unzipped = Path(extract(str(fmu), unzipdir=str(folder)))
-    return next((unzipped / "binaries" / fmpy.platform_tuple).glob(f"*{fmpy.sharedLibraryExtension}"))
+    return state_fuzz.binary(fmu, folder, fmpy.platform_tuple)
 
 
-# In a subprocess of its own, so that a crash fails the test naming what was being done: an
-# FMU state a few steps in, serialized, then every byte flipped and every truncation of it
-# restored into a fresh instance, which runs its model where the state is accepted.
+# The fuzz's FMI 3.0 calls (state_fuzz.fuzz): an FMU state a few steps in, serialized; each
+# state restored, the model's calls made where it is accepted.
 FUZZ = textwrap.dedent(r'''
-    import json, sys
-    from ctypes import CDLL, CFUNCTYPE, byref, c_bool, c_char, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p
+    import sys
+    from ctypes import CDLL, CFUNCTYPE, byref, c_bool, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p
+    from state_fuzz import fuzz
 
     so, token = sys.argv[1], sys.argv[2].encode()
     interface, nx, nz, n_vars, known, unknown = map(int, sys.argv[3:9])
@@ -90,51 +89,21 @@ FUZZ = textwrap.dedent(r'''
     else:
         for k in range(5):
             assert lib.fmi3DoStep(c, 1e-2 * k, 1e-2, True, *(byref(o) for o in step_out)) == 0, messages
-    state, size = c_void_p(), c_size_t()
-    assert lib.fmi3GetFMUState(c, byref(state)) == 0 and lib.fmi3SerializedFMUStateSize(c, state, byref(size)) == 0
-    good = (c_char * size.value)()
-    assert lib.fmi3SerializeFMUState(c, state, good, size.value) == 0
-    lib.fmi3FreeFMUState(c, byref(state))
-    lib.fmi3FreeInstance(c)
-    good = bytes(good)
     t_saved = 1e-3 * 5 if interface == 0 else 1e-2 * 5
 
-    def use(data, what):
-        """Restores the state into a fresh instance and runs the model there; whether it was accepted."""
-        print(what, flush=True)  # the last line before a crash says which
-        c = instance()
-        restored = c_void_p()
-        accepted = (lib.fmi3DeserializeFMUState(c, data, len(data), byref(restored)) == 0
-                    and lib.fmi3SetFMUState(c, restored) == 0)
-        if accepted:
-            for vr in range(1, n_vars):  # each variable alone: a refused one leaves the instance in error
-                lib.fmi3GetFloat64(c, (c_uint * 1)(vr), 1, values, 100000)
-            if interface == 0:
-                lib.fmi3GetContinuousStateDerivatives(c, dx, nx)
-                lib.fmi3GetEventIndicators(c, z, nz)
-                lib.fmi3GetDirectionalDerivative(c, (c_uint * 1)(unknown), 1, (c_uint * 1)(known), 1, one, 1,
-                                                 out, 100000)
-                update(c)
-                lib.fmi3GetContinuousStateDerivatives(c, dx, nx)
-            else:
-                lib.fmi3DoStep(c, t_saved, 1e-3, True, *(byref(o) for o in step_out))
-        elif messages:
-            fields.add(messages[-1].decode().split(": ", 1)[-1].split(" ")[0])
-        if restored:
-            lib.fmi3FreeFMUState(c, byref(restored))
-        lib.fmi3FreeInstance(c)
-        return accepted
+    def exercise(c):
+        for vr in range(1, n_vars):  # each variable alone: a refused one leaves the instance in error
+            lib.fmi3GetFloat64(c, (c_uint * 1)(vr), 1, values, 100000)
+        if interface == 0:
+            lib.fmi3GetContinuousStateDerivatives(c, dx, nx)
+            lib.fmi3GetEventIndicators(c, z, nz)
+            lib.fmi3GetDirectionalDerivative(c, (c_uint * 1)(unknown), 1, (c_uint * 1)(known), 1, one, 1, out, 100000)
+            update(c)
+            lib.fmi3GetContinuousStateDerivatives(c, dx, nx)
+        else:
+            lib.fmi3DoStep(c, t_saved, 1e-3, True, *(byref(o) for o in step_out))
 
-    fields = set()  # what the refusals named first
-    counts = {"size": len(good), "unchanged": use(good, "unchanged"), "accepted": 0, "refused": 0,
-              "truncated_accepted": 0}
-    for i in range(len(good)):
-        flipped = bytearray(good)
-        flipped[i] ^= 0xFF
-        counts["accepted" if use(bytes(flipped), f"byte {i} flipped") else "refused"] += 1
-    for length in range(len(good)):
-        counts["truncated_accepted"] += use(good[:length], f"truncated to {length} bytes")
-    print(json.dumps({**counts, "fields": sorted(fields)}))
+    fuzz(lib, 3, c, messages, instance, exercise)
 ''')
 
 
@@ -145,11 +114,7 @@ def _fuzz(fmu: Path, folder: Path, interface: int) -> dict:
     args = [str(_binary(fmu, folder)), md.guid, str(interface), str(sum(
         int(d.variable.dimensions[0].start) if d.variable.dimensions else 1 for d in md.derivatives)),
         str(md.numberOfEventIndicators), str(len(md.modelVariables)), str(known), str(unknown)]
-    result = subprocess.run([sys.executable, "-c", FUZZ, *args], capture_output=True, text=True, timeout=300)
-    lines = result.stdout.strip().splitlines()
-    assert result.returncode == 0, (f"the FMU crashed (exit {result.returncode}) at: {lines[-1] if lines else ''}"
-                                    f"\n{result.stderr[-2000:]}")
-    return json.loads(lines[-1])
+    return state_fuzz.run(FUZZ, args)
 
 
 @pytest.mark.slow

@@ -19,23 +19,22 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import fmi2Error, fmi2OK, fmi2Warning
 
 from towcable.fmi import FMUDiscard, FMUError
+import state_fuzz
 
 
 def _binary(fmu: Path, folder: Path) -> Path:
-    unzipped = Path(extract(str(fmu), unzipdir=str(folder)))
-    return next((unzipped / "binaries" / fmpy.platform).glob(f"*{fmpy.sharedLibraryExtension}"))
+    return state_fuzz.binary(fmu, folder, fmpy.platform)
 
 
-# Runs in a subprocess of its own, so that a crash of the FMU fails the test with what was
-# being done rather than killing pytest. It takes an FMU state a few steps into a
-# simulation, then hands the instance every serialized state with one byte flipped, and
-# every truncation of it, each into a fresh instance, using the state where it is accepted.
+# The fuzz's FMI 2.0 calls (state_fuzz.fuzz): an FMU state a few steps into a simulation,
+# serialized; each state restored, the model's calls made where it is accepted.
 FUZZ = textwrap.dedent(r'''
-    import json, sys
+    import sys
     from ctypes import (CDLL, CFUNCTYPE, Structure, byref, c_char, c_char_p, c_double, c_int, c_size_t,
                         c_uint, c_void_p)
     from fmpy import calloc, free
     from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2StepFinishedTYPE
+    from state_fuzz import fuzz
 
     so, guid = sys.argv[1], sys.argv[2].encode()
     interface, nx, nz, n_reals, known = map(int, sys.argv[3:8])
@@ -92,51 +91,22 @@ FUZZ = textwrap.dedent(r'''
     else:
         for k in range(5):
             assert lib.fmi2DoStep(c, 1e-2 * k, 1e-2, 1) == 0, messages
-    state, size = c_void_p(), c_size_t()
-    assert lib.fmi2GetFMUstate(c, byref(state)) == 0 and lib.fmi2SerializedFMUstateSize(c, state, byref(size)) == 0
-    good = (c_char * size.value)()
-    assert lib.fmi2SerializeFMUstate(c, state, good, size.value) == 0
-    lib.fmi2FreeFMUstate(c, byref(state))
-    lib.fmi2FreeInstance(c)
-    good = bytes(good)
     t_saved = 1e-3 * 5 if interface == 0 else 1e-2 * 5
 
-    def use(data, what):
-        """Restores the state into a fresh instance and runs the model there; whether it was accepted."""
-        print(what, flush=True)  # the last line before a crash says which
-        c = instance()
-        restored = c_void_p()
-        accepted = (lib.fmi2DeSerializeFMUstate(c, data, len(data), byref(restored)) == 0
-                    and lib.fmi2SetFMUstate(c, restored) == 0)
-        if accepted:
+    def exercise(c):
+        lib.fmi2GetReal(c, every_real, n_reals, reals)
+        lib.fmi2GetInteger(c, (c_uint * 1)(0), 1, (c_int * 1)())
+        if interface == 0:
+            lib.fmi2GetDerivatives(c, dx, nx)
+            lib.fmi2GetEventIndicators(c, z, nz)
+            lib.fmi2GetDirectionalDerivative(c, every_real, n_reals, seed_vr, 1, one, out)
+            lib.fmi2NewDiscreteStates(c, event_info)
+            lib.fmi2GetDerivatives(c, dx, nx)
+        else:
+            lib.fmi2DoStep(c, t_saved, 1e-3, 1)
             lib.fmi2GetReal(c, every_real, n_reals, reals)
-            lib.fmi2GetInteger(c, (c_uint * 1)(0), 1, (c_int * 1)())
-            if interface == 0:
-                lib.fmi2GetDerivatives(c, dx, nx)
-                lib.fmi2GetEventIndicators(c, z, nz)
-                lib.fmi2GetDirectionalDerivative(c, every_real, n_reals, seed_vr, 1, one, out)
-                lib.fmi2NewDiscreteStates(c, event_info)
-                lib.fmi2GetDerivatives(c, dx, nx)
-            else:
-                lib.fmi2DoStep(c, t_saved, 1e-3, 1)
-                lib.fmi2GetReal(c, every_real, n_reals, reals)
-        elif messages:
-            fields.add(messages[-1].decode().split(": ", 1)[-1].split(" ")[0])
-        if restored:
-            lib.fmi2FreeFMUstate(c, byref(restored))
-        lib.fmi2FreeInstance(c)
-        return accepted
 
-    fields = set()  # what the refusals named first
-    counts = {"size": len(good), "unchanged": use(good, "unchanged"), "accepted": 0, "refused": 0,
-              "truncated_accepted": 0}
-    for i in range(len(good)):
-        flipped = bytearray(good)
-        flipped[i] ^= 0xFF
-        counts["accepted" if use(bytes(flipped), f"byte {i} flipped") else "refused"] += 1
-    for length in range(len(good)):
-        counts["truncated_accepted"] += use(good[:length], f"truncated to {length} bytes")
-    print(json.dumps({**counts, "fields": sorted(fields)}))
+    fuzz(lib, 2, c, messages, instance, exercise)
 ''')
 
 
@@ -147,11 +117,7 @@ def _fuzz(fmu: Path, folder: Path, interface: int) -> dict:
                  and any(d.variable is v for d in md.derivatives))
     args = [str(_binary(fmu, folder)), md.guid, str(interface), str(len(md.derivatives)),
             str(md.numberOfEventIndicators), str(len(reals)), str(known)]
-    result = subprocess.run([sys.executable, "-c", FUZZ, *args], capture_output=True, text=True, timeout=300)
-    lines = result.stdout.strip().splitlines()
-    assert result.returncode == 0, (f"the FMU crashed (exit {result.returncode}) at: {lines[-1] if lines else ''}"
-                                    f"\n{result.stderr[-2000:]}")
-    return json.loads(lines[-1])
+    return state_fuzz.run(FUZZ, args)
 
 
 @pytest.mark.parametrize("which, interface", [("rigid", 0), ("rigid", 1), ("elastic", 0)])

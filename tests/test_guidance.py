@@ -208,3 +208,33 @@ def test_guidance_options_with_their_unbounded_limits_come_back_from_a_log():
 def test_fly_names_what_it_was_given_instead_of_a_scenario():
     with pytest.raises(TypeError, match="fly: scenario must be a towcable.Scenario, got str"):
         fly("paper")
+
+
+def test_a_planner_on_the_fmi3_fmu_solves_the_plan_of_the_fmi2_one_to_the_bit(one_pickup):
+    solved = []
+    for version in (2, 3):
+        planner = FMUPlanner(one_pickup, 6, 10.0, fmi_version=version)
+        try:
+            problem = planner.remaining(0, one_pickup.body.mass, np.zeros(2), np.zeros(2))
+            solved.append(planner.solve(problem, planner.fmu.x0, None, 100, 60.0))
+        finally:
+            planner.close()
+    assert solved[0].ipopt.converged and solved[1].J == solved[0].J
+    assert np.array_equal(solved[1].plan.phases[0].x, solved[0].plan.phases[0].x)
+
+
+@pytest.mark.slow
+def test_a_planner_on_the_fmi3_fmu_flies_the_flight_of_the_fmi2_one(one_pickup):
+    """The 3.0 FMU's model is the 2.0 one's to the bit, so the re-plans and the flight are."""
+    options = GuidanceOptions(truth_links=6, replan_every_s=2.0, replan_timing="latency", replan_iterations=8,
+                              fallback_iterations=8)
+    flights = []
+    for version in (2, 3):
+        planner = FMUPlanner(one_pickup, options.replan_intervals, options.u_reel_max_mps2, fmi_version=version)
+        try:
+            flights.append(fly(one_pickup, ActualWind(gust=-5.0), options, planner=planner))
+        finally:
+            planner.close()
+    assert flights[0].summary.replans > 5 and flights[0].summary.captured == (True,)
+    assert [r.J for r in flights[1].replans] == [r.J for r in flights[0].replans]
+    assert flights[1].trajectory == flights[0].trajectory

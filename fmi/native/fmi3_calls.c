@@ -90,120 +90,66 @@ fmi2Status SetFMUstate(Calls *c, fmi2FMUstate state) { return (fmi2Status)c->set
 fmi2Status FreeFMUstate(Calls *c, fmi2FMUstate *state) { return (fmi2Status)c->free_state(c->instance, state); }
 fmi2Status SetTime(Calls *c, fmi2Real t) { return (fmi2Status)c->set_time(c->instance, t); }
 
-fmi2Status SetContinuousStates(Calls *c, const fmi2Real x[], size_t nx)
-{
-    return (fmi2Status)c->set_states(c->instance, x, nx);
-}
+/* An fmi2 call on an array of Reals, passed through to its fmi3 twin c->member. */
+#define REALS_CALL(name, member, Real)                                                                      \
+    fmi2Status name(Calls *c, Real v[], size_t n) { return (fmi2Status)c->member(c->instance, v, n); }
 
-fmi2Status GetContinuousStates(Calls *c, fmi2Real x[], size_t nx)
-{
-    return (fmi2Status)c->get_states(c->instance, x, nx);
-}
+REALS_CALL(SetContinuousStates, set_states, const fmi2Real)
+REALS_CALL(GetContinuousStates, get_states, fmi2Real)
+REALS_CALL(GetDerivatives, get_derivatives, fmi2Real)
+REALS_CALL(GetEventIndicators, get_event_indicators, fmi2Real)
 
-fmi2Status GetDerivatives(Calls *c, fmi2Real dx[], size_t nx)
-{
-    return (fmi2Status)c->get_derivatives(c->instance, dx, nx);
-}
+/* Moves the k-th scalar of a get or set call between its values and its FMI 3.0 variable r. */
+typedef fmi3Status Move(Calls *c, const ScalarRef *r, void *values, size_t k);
 
-fmi2Status GetEventIndicators(Calls *c, fmi2Real z[], size_t nz)
-{
-    return (fmi2Status)c->get_event_indicators(c->instance, z, nz);
-}
-
-fmi2Status GetReal(Calls *c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+/* A get or set call of one type: each value reference checked (against the count of refs),
+ * its scalar moved; the first error returned. */
+static fmi2Status each_scalar(Calls *c, const ScalarRef *refs, size_t count, const fmi2ValueReference vr[],
+                              size_t nvr, Move *move, void *values)
 {
     size_t k;
     for (k = 0; k < nvr; k++) {
-        const ScalarRef *r;
         fmi3Status s;
-        if (bad(vr[k], c->n_reals)) return fmi2Error;
-        r = &c->reals[vr[k]];
-        s = c->get_float64(c->instance, &r->vr, 1, c->buffer, r->size);
-        if (s > fmi3Warning) return (fmi2Status)s;
-        value[k] = c->buffer[r->element];
+        if (bad(vr[k], count)) return fmi2Error;
+        if ((s = move(c, &refs[vr[k]], values, k)) > fmi3Warning) return (fmi2Status)s;
     }
     return fmi2OK;
 }
 
-fmi2Status SetReal(Calls *c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
-{
-    size_t k;
-    for (k = 0; k < nvr; k++) {
-        const ScalarRef *r;
-        fmi3Status s;
-        if (bad(vr[k], c->n_reals)) return fmi2Error;
-        r = &c->reals[vr[k]];
-        if (r->size > 1 && (s = c->get_float64(c->instance, &r->vr, 1, c->buffer, r->size)) > fmi3Warning)
-            return (fmi2Status)s;
-        c->buffer[r->element] = value[k];
-        if ((s = c->set_float64(c->instance, &r->vr, 1, c->buffer, r->size)) > fmi3Warning) return (fmi2Status)s;
+/* fmi2Get<Type> and fmi2Set<Type> (their names less the prefix) on the fmi3 calls of type T3,
+ * c->get_<name> and c->set_<name>: a scalar is read from its whole variable, or set by getting
+ * the variable (an array), changing the element and setting the variable back. */
+#define SCALAR_CALLS(Type, T3, name, refs, count)                                                         \
+    static fmi3Status get_##name##_scalar(Calls *c, const ScalarRef *r, void *values, size_t k)         \
+    {                                                                                                     \
+        T3 *buffer = (T3 *)c->buffer;                                                                     \
+        fmi3Status s = c->get_##name(c->instance, &r->vr, 1, buffer, r->size);                            \
+        if (s <= fmi3Warning) ((fmi2##Type *)values)[k] = buffer[r->element];                             \
+        return s;                                                                                         \
+    }                                                                                                     \
+                                                                                                          \
+    static fmi3Status set_##name##_scalar(Calls *c, const ScalarRef *r, void *values, size_t k)         \
+    {                                                                                                     \
+        T3 *buffer = (T3 *)c->buffer;                                                                     \
+        fmi3Status s = r->size > 1 ? c->get_##name(c->instance, &r->vr, 1, buffer, r->size) : fmi3OK;     \
+        if (s > fmi3Warning) return s;                                                                    \
+        buffer[r->element] = (T3)((const fmi2##Type *)values)[k];                                         \
+        return c->set_##name(c->instance, &r->vr, 1, buffer, r->size);                                    \
+    }                                                                                                     \
+                                                                                                          \
+    fmi2Status Get##Type(Calls *c, const fmi2ValueReference vr[], size_t nvr, fmi2##Type value[])         \
+    {                                                                                                     \
+        return each_scalar(c, c->refs, c->count, vr, nvr, get_##name##_scalar, value);                    \
+    }                                                                                                     \
+                                                                                                          \
+    fmi2Status Set##Type(Calls *c, const fmi2ValueReference vr[], size_t nvr, const fmi2##Type value[])   \
+    {                                                                                                     \
+        return each_scalar(c, c->refs, c->count, vr, nvr, set_##name##_scalar, (void *)value);            \
     }
-    return fmi2OK;
-}
 
-fmi2Status GetInteger(Calls *c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
-{
-    fmi3Int32 *buffer = (fmi3Int32 *)c->buffer;
-    size_t k;
-    for (k = 0; k < nvr; k++) {
-        const ScalarRef *r;
-        fmi3Status s;
-        if (bad(vr[k], c->n_integers)) return fmi2Error;
-        r = &c->integers[vr[k]];
-        if ((s = c->get_int32(c->instance, &r->vr, 1, buffer, r->size)) > fmi3Warning) return (fmi2Status)s;
-        value[k] = buffer[r->element];
-    }
-    return fmi2OK;
-}
-
-fmi2Status SetInteger(Calls *c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
-{
-    fmi3Int32 *buffer = (fmi3Int32 *)c->buffer;
-    size_t k;
-    for (k = 0; k < nvr; k++) {
-        const ScalarRef *r;
-        fmi3Status s;
-        if (bad(vr[k], c->n_integers)) return fmi2Error;
-        r = &c->integers[vr[k]];
-        if (r->size > 1 && (s = c->get_int32(c->instance, &r->vr, 1, buffer, r->size)) > fmi3Warning)
-            return (fmi2Status)s;
-        buffer[r->element] = value[k];
-        if ((s = c->set_int32(c->instance, &r->vr, 1, buffer, r->size)) > fmi3Warning) return (fmi2Status)s;
-    }
-    return fmi2OK;
-}
-
-fmi2Status GetBoolean(Calls *c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
-{
-    fmi3Boolean *buffer = (fmi3Boolean *)c->buffer;
-    size_t k;
-    for (k = 0; k < nvr; k++) {
-        const ScalarRef *r;
-        fmi3Status s;
-        if (bad(vr[k], c->n_booleans)) return fmi2Error;
-        r = &c->booleans[vr[k]];
-        if ((s = c->get_boolean(c->instance, &r->vr, 1, buffer, r->size)) > fmi3Warning) return (fmi2Status)s;
-        value[k] = buffer[r->element];
-    }
-    return fmi2OK;
-}
-
-fmi2Status SetBoolean(Calls *c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
-{
-    fmi3Boolean *buffer = (fmi3Boolean *)c->buffer;
-    size_t k;
-    for (k = 0; k < nvr; k++) {
-        const ScalarRef *r;
-        fmi3Status s;
-        if (bad(vr[k], c->n_booleans)) return fmi2Error;
-        r = &c->booleans[vr[k]];
-        if (r->size > 1 && (s = c->get_boolean(c->instance, &r->vr, 1, buffer, r->size)) > fmi3Warning)
-            return (fmi2Status)s;
-        buffer[r->element] = value[k] != 0;
-        if ((s = c->set_boolean(c->instance, &r->vr, 1, buffer, r->size)) > fmi3Warning) return (fmi2Status)s;
-    }
-    return fmi2OK;
-}
+SCALAR_CALLS(Real, fmi3Float64, float64, reals, n_reals)
+SCALAR_CALLS(Integer, fmi3Int32, int32, integers, n_integers)
+SCALAR_CALLS(Boolean, fmi3Boolean, boolean, booleans, n_booleans) /* the cast to bool: any nonzero is true */
 
 /* The distinct FMI 3.0 variables of the scalars asked, in order of first appearance, into
  * vrs (n of them); the offset of each scalar in their elements laid end to end into at.

@@ -70,15 +70,16 @@ class FMUPlanner:
     """The scenario's rigid model on its FMU and its solves of the manoeuvre that remains,
     in shooting intervals per phase (0: the scenario's), the reel acceleration at most
     u_reel_max (m/s^2) and the reel rate at most l1_dot_max (m/s), or the scenario's limits
-    if smaller."""
+    if smaller; on the FMU of FMI version fmi_version (2 or 3)."""
 
     setup_s = SETUP_S
     min_solve_s = MIN_SOLVE_S
 
     def __init__(self, scenario: Scenario, intervals: int = 0, u_reel_max: float = math.inf,
-                 l1_dot_max: float = math.inf):
+                 l1_dot_max: float = math.inf, fmi_version: int = 2):
         self.scenario, self.intervals, self.u_reel_max, self.l1_dot_max = scenario, intervals, u_reel_max, l1_dot_max
-        self.fmu = CableFMU(build_fmu(scenario.cable.n_links), scenario.fmu_parameters(), scenario.fmu_start())
+        self.fmu = CableFMU(build_fmu(scenario.cable.n_links, fmi_version=fmi_version), scenario.fmu_parameters(),
+                            scenario.fmu_start())
 
     @property
     def state_names(self) -> list[str]:
