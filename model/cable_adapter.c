@@ -36,15 +36,21 @@ static void load_params(const Values *v, CableParams *p)
     p->m_end += v->r[VR_m_captured]; /* the payloads captured so far ride on the tip */
 }
 
+const char *adapter_parameters_problem(const Values *v)
+{
+    CableParams p;
+    load_params(v, &p);
+    return cable_params_problem(&p);
+}
+
 AdapterStatus adapter_initialize(Values *v, char message[ADAPTER_MESSAGE_SIZE])
 {
     static const double at_rest[CABLE_NU] = {0.0, 0.0, 0.0}; /* no reel or aircraft acceleration */
     CableParams p;
-    const char *problem;
+    const char *problem = adapter_parameters_problem(v);
     int iterations;
     double residual;
     load_params(v, &p);
-    problem = cable_params_problem(&p);
     if (problem) {
         snprintf(message, ADAPTER_MESSAGE_SIZE, "%s", problem);
         return ADAPTER_ERROR;

@@ -389,7 +389,11 @@ static int real_problem(const Data *d, int k, char *why, size_t len)
     return 1;
 }
 
-/* Whether the values of a state cannot be this instance's; if so, why, naming the field. */
+/* The modes of an instance whose parameters were checked at the end of initialization. */
+#define MODES_INITIALIZED (MODES_RUNNING | MODE_STEP_COMPLETE | MODE_STEP_FAILED | MODE_TERMINATED)
+
+/* Whether the values of a state cannot be this instance's; if so, why, naming the field
+ * (the model's own checks of its parameters too, once they were made). */
 static int data_problem(const Instance *c, const Data *d, char *why, size_t len)
 {
     const int modes = c->type == INTERFACE_ME ? MODES_ME : MODES_CS;
@@ -437,6 +441,8 @@ static int data_problem(const Instance *c, const Data *d, char *why, size_t len)
         snprintf(why, len, "tolerance_defined = %d is not allowed: must be 0 or 1", d->tolerance_defined);
     else if (c->type == INTERFACE_CS && d->tolerance_defined && !(d->tolerance > 0.0 && d->tolerance < 1.0))
         snprintf(why, len, "tolerance = %g is not allowed: must be in (0, 1)", d->tolerance);
+    else if ((d->mode & MODES_INITIALIZED) && adapter_parameters_problem(&d->v))
+        snprintf(why, len, "%s", adapter_parameters_problem(&d->v));
     else
         return 0;
     return 1;

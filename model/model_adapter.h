@@ -43,6 +43,11 @@ typedef enum {
  * a note there for the debug log. */
 AdapterStatus adapter_initialize(Values *v, char message[ADAPTER_MESSAGE_SIZE]);
 
+/* The parameters' problems beyond their ranges (NULL when they can be used), naming the
+ * parameter: what adapter_initialize refuses, checked again on every restored FMU state
+ * of an initialized instance (a restored state is untrusted input, like a parameter). */
+const char *adapter_parameters_problem(const Values *v);
+
 /* Computes the derivatives and outputs at time t and the states and inputs in v, and
  * writes them into v->r. With tangent non-NULL (N_REALS entries), a direction is given
  * at the state and input value references of tangent; the adapter also writes there,

@@ -6,6 +6,7 @@ import json
 import platform
 import re
 import shutil
+import struct
 import subprocess
 import sys
 import textwrap
@@ -18,7 +19,7 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import fmi2Error, fmi2OK, fmi2Warning
 
-from towcable.fmi import FMUDiscard, FMUError
+from towcable.fmi import FMUDiscard, FMUError, FMUInstance
 import state_fuzz
 
 
@@ -287,3 +288,25 @@ def test_the_binary_needs_no_glibc_newer_than_2_17(fmu_path, tmp_path):
         needs = {(tuple(int(p) for p in m.group(1).split(".")), m.group(2))
                  for m in re.finditer(r"GLIBC_([0-9.]+)\)?\s+(\S+)$", dump, re.MULTILINE)}
         assert needs and {(version, name) for version, name in needs if version > (2, 17)} == set()
+
+
+def test_a_restored_state_whose_wind_table_does_not_increase_is_refused_naming_it(fmu_path):
+    """The model's own checks of its parameters (here a strictly increasing wind table),
+    made at initialization, are made again on a restored state: every value in range, but
+    the table out of order."""
+    fmu = FMUInstance(fmu_path(2))
+    try:
+        fmu.initialize({"wind_table_n": 3, "wind_table_x[1]": 1234.5, "wind_table_x[2]": 2345.5,
+                        "wind_table_x[3]": 3456.5})
+        state = fmu.get_state()
+        data = bytes(fmu.fmu.serializeFMUstate(state))
+        fmu.free_state(state)
+        middle = struct.pack("<d", 2345.5)
+        assert data.count(middle) == 1
+        fmu.set_state(fmu.fmu.deSerializeFMUstate(data))  # as it was: accepted
+        shuffled = data.replace(middle, struct.pack("<d", 9999.5))  # in range, but after 3456.5
+        with pytest.raises(Exception):
+            fmu.fmu.deSerializeFMUstate(shuffled)
+        assert "wind_table_x: must be strictly increasing over its first wind_table_n entries" in fmu.messages[-1]
+    finally:
+        fmu.close()

@@ -18,17 +18,24 @@ static void load_params(const Values *v, ElasticParams *p)
     p->field = (WindField){v->i[VR_field_n], &v->r[VR_field_x], &v->r[VR_field_u], &v->r[VR_field_w]};
 }
 
+const char *adapter_parameters_problem(const Values *v)
+{
+    ElasticParams p;
+    const char *problem;
+    load_params(v, &p);
+    problem = cable_params_problem(&p.cable);
+    if (!problem) problem = elastic_field_problem(&p.field);
+    return problem ? problem : elastic_shear_problem(&p);
+}
+
 AdapterStatus adapter_initialize(Values *v, char message[ADAPTER_MESSAGE_SIZE])
 {
     static const double at_rest[ELASTIC_NU] = {0.0, 0.0, 0.0};
     ElasticParams p;
-    const char *problem;
+    const char *problem = adapter_parameters_problem(v);
     int iterations;
     double residual;
     load_params(v, &p);
-    problem = cable_params_problem(&p.cable);
-    if (!problem) problem = elastic_field_problem(&p.field);
-    if (!problem) problem = elastic_shear_problem(&p);
     if (problem) {
         snprintf(message, ADAPTER_MESSAGE_SIZE, "%s", problem);
         return ADAPTER_ERROR;

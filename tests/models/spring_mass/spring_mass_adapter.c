@@ -7,6 +7,12 @@
 #include <stdio.h>
 
 /* Nothing to solve for: every start value is given, and the glue has checked k's range. */
+const char *adapter_parameters_problem(const Values *v)
+{
+    (void)v;
+    return NULL; /* its ranges say all */
+}
+
 AdapterStatus adapter_initialize(Values *v, char message[ADAPTER_MESSAGE_SIZE])
 {
     (void)v;
