@@ -56,6 +56,7 @@ def test_the_go_around_reels_in_within_the_winch_s_limits_and_never_reels_out(l1
         assert length == pytest.approx(target)
 
 
+@pytest.mark.slow
 def test_a_pickup_whose_re_plans_keep_failing_strikes_without_an_abort_and_flies_clear_with_one(paper_one):
     # The 29th failure comes 2.5 s before the strike the first plan flies into.
     options = GuidanceOptions(truth_links=6, replan_timing="latency", abort_after_failures=29)

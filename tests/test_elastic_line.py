@@ -212,8 +212,8 @@ def test_a_wind_shear_blows_at_each_mass_by_its_law_at_the_mass_s_own_altitude(e
 
 
 def test_a_power_law_of_exponent_zero_is_the_uniform_wind(elastic):
-    sheared = elastic(4, {**SHEARS["power"], "shear_alpha": 0.0})
-    uniform = elastic(4, {"wind_speed": SHEARS["power"]["shear_u_ref"]})
+    sheared = elastic(6, {**SHEARS["power"], "shear_alpha": 0.0})
+    uniform = elastic(6, {"wind_speed": SHEARS["power"]["shear_u_ref"]})
     x = sheared.x0 + np.random.default_rng(2).uniform(-0.01, 0.01, sheared.nx)
     u = np.array([0.3, 0.1, -0.1])
     assert sheared.derivatives(x, u) == pytest.approx(uniform.derivatives(x, u), rel=1e-12, abs=1e-10)
@@ -222,7 +222,7 @@ def test_a_power_law_of_exponent_zero_is_the_uniform_wind(elastic):
 @pytest.mark.parametrize("law", ["power", "log"])
 def test_the_sheared_derivatives_match_central_differences(elastic, law):
     """The wind's altitude dependence enters the exact directional derivatives."""
-    fmu = elastic(4, SHEARS[law])
+    fmu = elastic(6, SHEARS[law])
     rng = np.random.default_rng(4)
     x = fmu.x0 + rng.uniform(-0.01, 0.01, fmu.nx)
     u = rng.uniform(-1.0, 1.0, 3)
@@ -240,4 +240,4 @@ def test_the_sheared_derivatives_match_central_differences(elastic, law):
 
 def test_a_log_law_whose_reference_is_not_above_its_roughness_is_refused(fmu_path):
     with pytest.raises(FMUError, match="shear_h_ref: must be above shear_z0 for the log law"):
-        ElasticFMU(build_elastic_fmu(4), {**SHEARS["log"], "shear_h_ref": 0.01})
+        ElasticFMU(build_elastic_fmu(6), {**SHEARS["log"], "shear_h_ref": 0.01})

@@ -210,6 +210,7 @@ def test_fly_names_what_it_was_given_instead_of_a_scenario():
         fly("paper")
 
 
+@pytest.mark.slow
 def test_a_planner_on_the_fmi3_fmu_solves_the_plan_of_the_fmi2_one_to_the_bit(one_pickup):
     solved = []
     for version in (2, 3):
