@@ -19,8 +19,8 @@ typedef struct {
 typedef struct {
     fmi3Instance instance;
     fmi3ResetTYPE *reset;
-    fmi3EnterInitializationModeTYPE *enter_initialization;
-    fmi3ExitInitializationModeTYPE *exit_initialization;
+    fmi3EnterInitializationModeTYPE *enter_initialization_mode;
+    fmi3ExitInitializationModeTYPE *exit_initialization_mode;
     fmi3UpdateDiscreteStatesTYPE *update_discrete_states;
     fmi3EnterContinuousTimeModeTYPE *enter_continuous;
     fmi3EnterEventModeTYPE *enter_event;
@@ -63,11 +63,11 @@ fmi2Status SetupExperiment(Calls *c, fmi2Boolean toleranceDefined, fmi2Real tole
 
 fmi2Status EnterInitializationMode(Calls *c)
 {
-    return (fmi2Status)c->enter_initialization(c->instance, c->tolerance_defined != 0, c->tolerance, c->start_time,
+    return (fmi2Status)c->enter_initialization_mode(c->instance, c->tolerance_defined != 0, c->tolerance, c->start_time,
                                                false, 0.0);
 }
 
-fmi2Status ExitInitializationMode(Calls *c) { return (fmi2Status)c->exit_initialization(c->instance); }
+fmi2Status ExitInitializationMode(Calls *c) { return (fmi2Status)c->exit_initialization_mode(c->instance); }
 
 fmi2Status NewDiscreteStates(Calls *c, fmi2EventInfo *info)
 {
