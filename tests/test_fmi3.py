@@ -1,7 +1,8 @@
 """The FMI 3.0 FMUs beside the 2.0 ones: built from the same table, they validate, and at
 random points they give the same derivatives, outputs, event indicators and directional
 derivatives; their adjoint derivatives are the transposed products; a Co-Simulation with a
-capture steps through the same event to the same tip; the optimizer solves on either."""
+capture steps through the same event to the same tip; fmpy flies the paper's plan on either
+the same; the optimizer solves on either."""
 
 import zipfile
 from ctypes import POINTER, c_double, c_size_t, c_uint, c_void_p
@@ -209,3 +210,46 @@ def test_the_optimizer_solves_on_the_fmi3_fmu_as_on_the_fmi2_one():
     assert results[1].J == pytest.approx(results[0].J, rel=1e-10)
     for p, q in zip(results[0].plan.phases, results[1].plan.phases):
         assert np.max(np.abs(p.u - q.u)) <= 1e-8 and np.max(np.abs(p.x - q.x)) <= 1e-8
+
+
+def _as_arrays(start: dict, fmu2) -> dict:
+    """2.0 start values by scalar name ("theta[2]") as 3.0 ones by array ("theta": every
+    element, the 2.0 FMU's start where none is given)."""
+    defaults = {v.name: (v.start in ("true", "1")) if v.type == "Boolean" else float(v.start)
+                for v in read_model_description(str(fmu2)).modelVariables if v.start is not None and "[" in v.name}
+    given = {name.split("[")[0] for name in start if "[" in name}
+    arrays, scalars = {}, {}
+    for name, value in {**{k: v for k, v in defaults.items() if k.split("[")[0] in given}, **start}.items():
+        if "[" in name:
+            base, index = name[:-1].split("[")
+            arrays.setdefault(base, {})[int(index)] = value
+        else:
+            scalars[name] = value
+    return {**scalars, **{base: [elements[i] for i in sorted(elements)] for base, elements in arrays.items()}}
+
+
+@pytest.mark.parametrize("interface", ["CoSimulation", pytest.param("ModelExchange", marks=pytest.mark.slow)])
+def test_fmpy_flies_the_paper_s_plan_on_the_fmi3_fmu_as_on_the_fmi2_one(paper_run, interface):
+    """The paper's plan (h_t = 40 m) through fmpy's own master, inputs held over each step
+    (which the plan's tip, made for inputs linear in time, passes within metres of its
+    targets, so the FMU captures within 10 m): the same captures (at least one) at the same
+    output times, the tip the same to AGREE, both versions."""
+    from towcable.fmu_build import build_fmu
+    from towcable.planning.standalone import reel_table, target_parameters
+
+    run = paper_run(40.0)
+    s, plan = run.scenario, run.plan
+    fmu2, fmu3 = build_fmu(6), build_fmu(6, fmi_version=3)
+    names = CableFMU(fmu2, equilibrium=False).state_names
+    start = {**s.fmu_parameters(), **target_parameters(s, capture_radius=10.0), "start_at_equilibrium": False,
+             **dict(zip(names, plan.phases[0].x[0]))}
+    t, u = reel_table(plan)
+    zero = np.zeros_like(t)
+    signals = np.array(list(zip(t, u, zero, zero)), dtype=[("time", float), ("u_reel", float), ("ax_a", float),
+                                                            ("ah_a", float)])
+    runs = [fmpy.simulate_fmu(str(path), fmi_type=interface, start_values=values, input=signals,
+                              output=["x_tip", "h_tip", "captured"], stop_time=float(t[-1]), output_interval=0.01)
+            for path, values in ((fmu2, start), (fmu3, _as_arrays(start, fmu2)))]
+    assert runs[0]["captured"][-1] >= 1 and np.array_equal(runs[1]["captured"], runs[0]["captured"])
+    for name in ("x_tip", "h_tip"):
+        assert np.max(np.abs(runs[1][name] - runs[0][name])) <= AGREE
