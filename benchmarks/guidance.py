@@ -3,7 +3,10 @@ paper's +-10 m/s gust (eq 68) and model mismatch alone, each closed loop `--repe
 with the re-plan time distribution over every closed-loop flight. With --timing wall
 (default) re-plans honour their measured wall time, so a loaded machine flies differently;
 with --timing latency a re-plan takes exactly the latency and is capped by --iterations
-(the same flights on any machine). Prints a table with the machine load."""
+(the same flights on any machine). The planner is handed the truth's state mapped onto its
+model (estimator "truth-map"): the planner's loop apart from the estimate, as measured in
+docs/benchmarks.md; benchmarks/guidance_targets.py flies the filter. Prints a table with the
+machine load."""
 
 from __future__ import annotations
 
@@ -42,14 +45,15 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=40, help="IPOPT iterations per attempt of a re-plan")
     args = parser.parse_args()
     closed = GuidanceOptions(replan_timing=args.timing, replan_iterations=args.iterations,
-                             fallback_iterations=args.iterations)
+                             fallback_iterations=args.iterations, estimator="truth-map")
     s = load_scenario("paper", {"terrain.height": 40.0})
     print(f"{os.cpu_count()} cores, {load()}; re-plans timed by {args.timing}, {args.iterations} iterations")
     print(f"{'case':<24} {'loop':<8} {'captured':>8} {'miss m':>16} {'strike':>7} {'clear. m':>9} {'J flown':>9} "
           f"{'plan':>4} {'fail':>4} {'wall s':>7}")
     walls = []
     for label, wind in CASES:
-        print(row(label, "open", fly(s, wind, GuidanceOptions(open_loop=True)).summary), flush=True)
+        print(row(label, "open", fly(s, wind, GuidanceOptions(open_loop=True, estimator="truth-map")).summary),
+              flush=True)
         for _ in range(args.repeats):
             flight = fly(s, wind, closed)
             walls += [r.wall_s for r in flight.replans]

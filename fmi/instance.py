@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import shutil
 import tempfile
-from ctypes import CDLL, POINTER, byref, c_double, c_int, c_uint, c_void_p, cast
+from ctypes import CDLL, POINTER, Structure, addressof, byref, c_double, c_int, c_uint, c_void_p, cast
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -29,14 +29,27 @@ from fmpy.fmi2 import (
     fmi2EventInfo,
 )
 from fmpy.fmi3 import FMU3Model
-from fmpy.logging import addLoggerProxy
 
+from towcable.fmi.compiled import NATIVE_DIR, load
 from towcable.fmi.fmi3_calls import Fmi3Calls
 from towcable.fmi.scalar_view import scalar_view
 
 _STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
 _DISCARD = 2
 FD_STEP = 1e-6  # central-difference step, relative to max(1, |value|), where the FMU has no derivatives
+
+
+class _Forward(Structure):
+    """What an FMI 2.0 instance's componentEnvironment points to: its receiver of the
+    messages native/logger.c formats (see there why not one for the process)."""
+
+    _fields_ = [("receive", fmi2CallbackLoggerTYPE)]
+
+
+@lru_cache(maxsize=None)
+def _logger() -> CDLL:
+    """The compiled logger (native/logger.c)."""
+    return load(NATIVE_DIR / "logger.c")
 
 
 class FMUError(RuntimeError):
@@ -164,11 +177,13 @@ class FMUInstance:
             self._c_functions = Fmi3Calls(self.fmu.dll, self.fmu.component, md)
             self._component = self._c_functions.component
         else:
+            self._receiver = fmi2CallbackLoggerTYPE(self._log)  # held as long as the instance
+            self._forward = _Forward(self._receiver)
             self._callbacks = fmi2CallbackFunctions()
-            self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
+            self._callbacks.logger = cast(_logger().logger_forward, fmi2CallbackLoggerTYPE)
+            self._callbacks.componentEnvironment = addressof(self._forward)
             self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
             self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-            addLoggerProxy(byref(self._callbacks))
             self.fmu = FMU2Model(guid=md.guid, modelIdentifier=md.modelExchange.modelIdentifier,
                                  unzipDirectory=self._unzipdir, instanceName=instance_name)
             self._c_functions = _LibraryFunctions(self.fmu.dll)

@@ -4,6 +4,8 @@ goes to the error state); the runtime around it evaluates many points in one cal
 reads a model description once per version of its FMU."""
 
 import shutil
+import subprocess
+import sys
 from ctypes import c_double, c_uint
 
 import numpy as np
@@ -129,3 +131,25 @@ def test_a_model_description_is_read_again_once_its_fmu_changes(fmu_path, tmp_pa
     shutil.copyfile(fmu_path(2), path)
     two = model_description(path)
     assert two.guid == model_description(fmu_path(2)).guid != six.guid
+
+
+def test_an_instance_s_messages_reach_it_alone_once_a_later_one_is_gone(fmu_path):
+    """Each instance's log reaches its own receiver (through its componentEnvironment), not
+    that of the instance made last: which, freed, a process-wide receiver would call into
+    (a crash, so in a subprocess)."""
+    script = f"""
+import gc, numpy as np
+from towcable.fmi import FMUDiscard, FMUInstance
+first = FMUInstance({str(fmu_path(2))!r}); first.initialize({{}})
+later = FMUInstance({str(fmu_path(2))!r}); later.initialize({{}})
+later.close(); del later; gc.collect()
+x = first.x0.copy(); x[first.state_names.index("l1")] = -1.0
+try:
+    first.derivatives(x, np.zeros(first.nu))
+except FMUDiscard:
+    pass
+print(first.messages[-1])
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "l1 = -1 is not allowed" in done.stdout

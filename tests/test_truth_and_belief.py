@@ -15,17 +15,19 @@ from towcable.flight.guidance import GuidanceOptions, fly
 from towcable.flight.planner import FMUPlanner
 from towcable.flight.truth_plant import Readout, TruthPlant
 
-READABLE = {"t", "x", "captures"}  # what the readout reads of the plant: the clock, the sensors, the passes
+READABLE = {"t", "x", "captures"}  # what the readout reads of the plant: the clock, the state measured, the passes
+SIGNALS = {"state_names", "outputs"}  # and for the sensors to sample (Readout.signals), its states' names and outputs
 
 
 class Guarded:
-    """The truth plant as the readout sees it: a read of anything but READABLE fails."""
+    """The truth plant as the readout sees it: a read of anything but READABLE (and SIGNALS,
+    for a readout of no measure: the sensors' own) fails."""
 
-    def __init__(self, plant: TruthPlant):
-        self._plant = plant
+    def __init__(self, plant: TruthPlant, sensors: bool):
+        self._plant, self._readable = plant, READABLE | (SIGNALS if sensors else set())
 
     def __getattr__(self, name: str):
-        if name not in READABLE:
+        if name not in self._readable:
             raise AssertionError(f"the guidance read the truth plant's {name}")
         return getattr(self._plant, name)
 
@@ -47,20 +49,28 @@ def paper40():
     return towcable.load_scenario("paper", {"terrain.height": 40.0})
 
 
-def test_the_guidance_knows_the_truth_by_its_readout_and_the_mass_by_its_belief(paper40, monkeypatch):
+@pytest.mark.parametrize("estimator", ["truth-map", "ekf"])
+def test_the_guidance_knows_the_truth_by_its_readout_and_the_mass_by_its_own_estimate(paper40, monkeypatch,
+                                                                                       estimator):
     s = paper40
     truth = s.replace({"body.mass": s.body.mass + 5.0, "pickup.0.payload_mass": s.pickup[0].payload_mass + 20.0,
                        "cable.CD_basic": 1.1 * s.cable.CD_basic})
-    monkeypatch.setattr(TruthPlant, "readout", lambda plant, measure: Readout(Guarded(plant), measure))
+    monkeypatch.setattr(TruthPlant, "readout",
+                        lambda plant, measure=None: Readout(Guarded(plant, measure is None), measure))
     options = GuidanceOptions(truth_links=6, replan_every_s=2.0, replan_timing="latency", replan_iterations=8,
-                              fallback_iterations=8)
+                              fallback_iterations=8, estimator=estimator)
     planner = MassSpy(s, options.replan_intervals, options.u_reel_max_mps2)
     try:
         flight = fly(s, ActualWind(), options, planner=planner, truth=truth)
     finally:
         planner.close()
     assert flight.summary.captured[0] and flight.summary.replans > 5
-    assert planner.masses == {s.body.mass, s.body.mass + s.pickup[0].payload_mass}  # never the truth's
+    if estimator == "truth-map":  # the belief: the planning scenario's masses, never the truth's
+        assert planner.masses == {s.body.mass, s.body.mass + s.pickup[0].payload_mass}
+    else:  # the filter's estimate, from the belief at the start
+        estimates = {r.tip_mass_kg for r in flight.replans if r.tip_mass_kg is not None}
+        assert planner.masses <= estimates | {s.body.mass} and len(estimates) > 3
+        assert not planner.masses & {truth.body.mass, truth.body.mass + truth.pickup[0].payload_mass}
     flown = set(flight.trajectory["mass"])
     assert flown == {truth.body.mass, truth.body.mass + truth.pickup[0].payload_mass}
     assert flight.truth == truth and type(flight).from_dict(flight.to_dict()).truth == truth

@@ -714,10 +714,12 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--noise-seed", type=int, default=guided["noise_seed"],
                    help="the seed of the measurement noise (truth-map) or of the sensors' noise and biases (ekf)")
     f.add_argument("--estimator", choices=list(ESTIMATORS), default=guided["estimator"],
-                   help="what the planner is handed: the truth's state with --noise-m/--noise-mps mapped onto its "
-                        "model (truth-map), or the sensors fused by an extended Kalman filter on its model (ekf)")
+                   help="what the planner is handed: the sensors fused by an extended Kalman filter on its model "
+                        "(ekf, the default), or what no flight has, the truth's state with --noise-m/--noise-mps mapped "
+                        "onto its model (truth-map)")
     f.add_argument("--gnss", choices=list(GNSS_PRESETS), default=guided["gnss"],
-                   help="with --estimator ekf: the tip's GNSS receiver, standalone (standard, 2.5 m CEP) or RTK")
+                   help="with --estimator ekf: the tip's GNSS receiver, RTK (the default) or standalone (standard, "
+                        "2.5 m CEP)")
     f.add_argument("--gnss-noise", metavar="M,MPS", help="with --estimator ekf: the tip GNSS's 1-sigma, position m "
                    "and velocity m/s on every axis, in place of its preset's (at the preset's rate)")
     f.add_argument("--u-reel-max", type=float, default=guided["u_reel_max_mps2"],

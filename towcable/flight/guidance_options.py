@@ -45,12 +45,13 @@ class GuidanceOptions:
     # exactly, the solve capped by the iteration budgets alone (a flight computer that does them in
     # that time): the same flight on any machine, at any load.
     replan_timing: str = "wall"
-    # What the planner is handed. "truth-map": the truth's state with the noise above, mapped onto the
-    # planner's coordinates, and a wind fitted to how it moves (estimate.py); "ekf": the sensors
-    # (sensors.default_suite, the tip's GNSS of preset `gnss`, seeded by noise_seed) fused by the
-    # extended Kalman filter on the planner's model (filter_estimate.py), noise_m and noise_mps unused.
-    estimator: str = "truth-map"
-    gnss: str = "standard"
+    # What the planner is handed. "ekf" (the default): the sensors (sensors.default_suite, the tip's
+    # GNSS of preset `gnss`, seeded by noise_seed) fused by the extended Kalman filter on the planner's
+    # model (filter_estimate.py), noise_m and noise_mps unused; "truth-map": what no flight has, the
+    # truth's state with the noise above mapped onto the planner's coordinates, and a wind fitted to how
+    # it moves (estimate.py), for studies of the planner apart from the estimate.
+    estimator: str = "ekf"
+    gnss: str = "rtk"
     gnss_noise: tuple[float, float] | None = None  # the tip GNSS's 1-sigma (m, m/s) in place of its preset's
     # The safe abort (a go-around, towcable.flight.abort): the pickup is given up after this many
     # consecutive failed re-plans (0: never), or when the best plan's predicted tip clearance above

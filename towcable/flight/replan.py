@@ -239,7 +239,8 @@ class Replanner:
             self.failures += 1
             return Replan(t_k, None, wall, 0 if solved is None else solved.ipopt.iterations, ReplanOutcome.FAILED,
                           message="" if solved is None else solved.ipopt.status_message,
-                          wind_estimate_mps=self.wind_mps, errors=errors, wind_sigma_mps=self.wind_sigma_mps)
+                          wind_estimate_mps=self.wind_mps, errors=errors, wind_sigma_mps=self.wind_sigma_mps,
+                          tip_mass_kg=self.mass_estimate)
         self.failures = 0
         plan = solved.plan.shifted(t_plan)
         return Replan(t_k, t_k + self.options.compute_s(wall, REJOIN_LEAD_S), wall, solved.ipopt.iterations,
@@ -284,14 +285,15 @@ class Replanner:
         except ScenarioError as e:
             return Replan(t_k, None, time.perf_counter() - started, 0, ReplanOutcome.FAILED,
                           wind_estimate_mps=self.wind_mps, errors=(f"cannot aim: {e}",),
-                          wind_sigma_mps=self.wind_sigma_mps)
+                          wind_sigma_mps=self.wind_sigma_mps, tip_mass_kg=self.mass_estimate)
         start = self._start(flown, t_plan, end_game)
         self.carried = None
         tried = self._attempts(problem, x, start, t_plan, (latency, end_game), started)
         wall = time.perf_counter() - started
         if tried.result is None:
             return Replan(t_k, None, wall, tried.iterations, ReplanOutcome.FAILED, message=tried.message,
-                          wind_estimate_mps=self.wind_mps, errors=tried.errors, wind_sigma_mps=self.wind_sigma_mps)
+                          wind_estimate_mps=self.wind_mps, errors=tried.errors, wind_sigma_mps=self.wind_sigma_mps,
+                          tip_mass_kg=self.mass_estimate)
         plan = tried.result.plan.shifted(t_plan)
         if end_game:
             plan = _spliced(plan, flown)

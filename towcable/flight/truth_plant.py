@@ -171,6 +171,11 @@ class TruthPlant:
     # ------------------------------------------------------------ flight
 
     @property
+    def state_names(self) -> list[str]:
+        """The FMU's states, in the order of x."""
+        return self.fmu.state_names
+
+    @property
     def x(self) -> np.ndarray:
         """The FMU's states now."""
         out = np.zeros(self.fmu.nx)
@@ -281,8 +286,7 @@ class Readout:
         """The true values now of the plant's states and outputs `names` (SI units), for
         the sensor layer (sensors.SignalHistory) to sample: the guidance reads them through
         the sensors alone."""
-        states = self._plant.fmu.state_names
-        values = dict(zip(states, map(float, self._plant.x)))
+        values = dict(zip(self._plant.state_names, map(float, self._plant.x)))
         outputs = [name for name in names if name not in values]
         if outputs:
             values.update(zip(outputs, map(float, self._plant.outputs(outputs))))
