@@ -59,7 +59,7 @@ def test_the_go_around_reels_in_within_the_winch_s_limits_and_never_reels_out(l1
 @pytest.mark.slow
 def test_a_pickup_whose_re_plans_keep_failing_strikes_without_an_abort_and_flies_clear_with_one(paper_one):
     # The 29th failure comes 2.5 s before the strike the first plan flies into.
-    options = GuidanceOptions(truth_links=6, replan_timing="latency", abort_after_failures=29)
+    options = GuidanceOptions(estimator="truth-map", truth_links=6, replan_timing="latency", abort_after_failures=29)
     unaborted = _failing_flight(paper_one, GuidanceOptions(**{**options.to_dict(), "abort_after_failures": 0}))
     assert unaborted.summary.ground_strike and unaborted.summary.aborted == (False,)
     flight = _failing_flight(paper_one, options)
@@ -104,7 +104,7 @@ def test_a_plan_whose_predicted_clearance_is_within_the_margin_gives_the_pickup_
 
 @pytest.mark.slow
 def test_a_flight_that_needs_no_abort_flies_as_it_did_before_aborts(paper_one):
-    options = GuidanceOptions(truth_links=6, replan_timing="latency", replan_iterations=8)
+    options = GuidanceOptions(estimator="truth-map", truth_links=6, replan_timing="latency", replan_iterations=8)
     never = GuidanceOptions(**{**options.to_dict(), "abort_after_failures": 0})
     flights = [fly(paper_one, ActualWind(gust=-10.0), o) for o in (options, never)]
     assert flights[0].summary.aborted == (False,) and flights[0].summary.captured == (True,)
@@ -116,7 +116,7 @@ def test_after_a_go_around_the_flight_rejoins_and_captures_the_next_pickup():
     # Every re-plan for the first pickup fails in the +10 m/s gust, so it is given up; past it
     # the rejoin plans the second cold, and its re-plans are the FMU planner's own.
     scenario = towcable.load_scenario("paper")
-    options = GuidanceOptions(truth_links=6, replan_timing="latency", replan_iterations=8)
+    options = GuidanceOptions(estimator="truth-map", truth_links=6, replan_timing="latency", replan_iterations=8)
     real = FMUPlanner(scenario, options.replan_intervals, options.u_reel_max_mps2)
     failing = answer(None, converged=False, inf_pr=1.0)
     try:
@@ -133,7 +133,8 @@ def test_after_a_go_around_the_flight_rejoins_and_captures_the_next_pickup():
     rejoin = flight.replans[rejoined]
     assert rejoin.takes_over_s == pytest.approx(rejoin.t_s + 2.0) and len(rejoin.plan.phases) == 1
     assert summary.miss_m[1] < options.capture_radius_m
-    jsonschema.validate(runlog.json_safe(rejoin.to_dict()), json.loads(runlog.schema_text(runlog.TOPICS["/flight/replan"])))
+    schema = json.loads(runlog.schema_text(runlog.TOPICS["/flight/replan"]))
+    jsonschema.validate(runlog.json_safe(rejoin.to_dict()), schema)
 
 
 def test_a_go_around_whose_tensions_would_leave_their_bounds_reels_in_gentler():

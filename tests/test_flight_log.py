@@ -25,7 +25,8 @@ def logged_flight(tmp_path_factory):
     s = towcable.load_scenario("paper", {"terrain.height": 40.0})
     raw = s.to_dict()
     s = Scenario.from_dict({**raw, "pickup": raw["pickup"][:1]})
-    wind, options = ActualWind(turbulence="light", seed=2), GuidanceOptions(truth_links=6, replan_every_s=2.0)
+    wind, options = ActualWind(turbulence="light", seed=2), GuidanceOptions(estimator="truth-map", truth_links=6,
+                                                                            replan_every_s=2.0)
     log = FlightLog(tmp_path_factory.mktemp("flight") / "flight.mcap", s, wind, options)
     result = fly(s, wind, options, observer=log)
     log.finish(result)

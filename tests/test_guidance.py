@@ -53,8 +53,10 @@ def stood_in(one_pickup):
 
 
 def test_a_re_plan_that_fails_keeps_the_flown_plan_and_says_why(one_pickup, stood_in):
-    options = GuidanceOptions(truth_links=6, abort_after_failures=0)  # never given up (tests/test_abort.py)
-    open_loop = fly(one_pickup, ActualWind(gust=5.0), GuidanceOptions(truth_links=6, open_loop=True))
+    options = GuidanceOptions(estimator="truth-map", truth_links=6,
+                              abort_after_failures=0)  # never given up (tests/test_abort.py)
+    open_loop = fly(one_pickup, ActualWind(gust=5.0), GuidanceOptions(estimator="truth-map", truth_links=6,
+                                                                      open_loop=True))
 
     def fail(call, start, soft):
         raise FMUError("stood in: the solve fails")
@@ -82,7 +84,8 @@ def test_the_garbage_collector_is_off_while_a_re_plan_solves_and_on_again_after(
         raise FMUError("stood in: the solve fails")
     planner = stood_in(record)
     assert gc.isenabled()
-    fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6, abort_after_failures=0), planner=planner)
+    fly(one_pickup, ActualWind(), GuidanceOptions(estimator="truth-map", truth_links=6,
+                                                  abort_after_failures=0), planner=planner)
     assert len(seen) > 10 and not any(seen)
     assert gc.isenabled()
 
@@ -95,7 +98,8 @@ def test_a_plan_takes_over_only_after_its_wall_time(one_pickup, stood_in):
             raise FMUError("stood in: no more plans")
         time.sleep(delay)
         return answer(constant(start, 0.1 * call))
-    flight = fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6, abort_after_failures=0),
+    flight = fly(one_pickup, ActualWind(), GuidanceOptions(estimator="truth-map", truth_links=6,
+                                                           abort_after_failures=0),
                  planner=stood_in(slow))
     taken = [r for r in flight.replans if r.takes_over_s is not None]
     assert len(taken) == 3
@@ -118,7 +122,7 @@ def test_with_latency_timing_a_plan_takes_over_after_the_latency_whatever_its_wa
         time.sleep(0.3)  # more than the latency: on this machine the plan would come late
         return answer(constant(start, 0.1 * call))
     flight = fly(one_pickup, ActualWind(),
-                 GuidanceOptions(truth_links=6, replan_timing="latency", abort_after_failures=0),
+                 GuidanceOptions(estimator="truth-map", truth_links=6, replan_timing="latency", abort_after_failures=0),
                  planner=stood_in(slow))
     taken = [r for r in flight.replans if r.takes_over_s is not None]
     assert len(taken) == 3 and all(r.wall_s >= 0.3 for r in taken)
@@ -139,7 +143,8 @@ def test_a_re_plan_stopped_short_starts_the_next_from_where_it_stopped(one_picku
         res = answer(constant(start, 0.7), False)
         res.ipopt.history = progressed if call == 2 else progressed[::-1]
         return res
-    flight = fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6), planner=stood_in(short))
+    flight = fly(one_pickup, ActualWind(), GuidanceOptions(estimator="truth-map",
+                                                           truth_links=6), planner=stood_in(short))
     assert [r.outcome for r in flight.replans[:2]] == ["failed", "failed"]
     assert not np.allclose(starts[0], 0.7) and starts[2] == pytest.approx(0.7, abs=1e-12)
     assert not np.allclose(starts[4], 0.7)  # the second one went less feasible: the flown plan again
@@ -147,7 +152,8 @@ def test_a_re_plan_stopped_short_starts_the_next_from_where_it_stopped(one_picku
 
 def test_the_end_game_re_plans_at_its_own_cadence(one_pickup, stood_in):
     again = stood_in(lambda call, start, soft: answer(start.shifted(-start.phases[0].t[0])))  # the flown plan
-    flight = fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6, replan_timing="latency"), planner=again)
+    flight = fly(one_pickup, ActualWind(), GuidanceOptions(estimator="truth-map", truth_links=6,
+                                                           replan_timing="latency"), planner=again)
     capture = flight.first_plan.event_times[0]
     t = np.array([r.t_s for r in flight.replans])
     early, late = t[t < capture - END_GAME_S - 0.5], t[t > capture - END_GAME_S + 0.5]
@@ -161,7 +167,7 @@ def test_a_re_plan_that_cannot_meet_the_terminal_conditions_flies_the_closest_pl
             raise FMUError("stood in: no more plans")
         return answer(constant(start, 0.3), True) if soft else answer(None, False, inf_pr=1.0)
     planner = stood_in(hard_fails)
-    flight = fly(one_pickup, ActualWind(), GuidanceOptions(truth_links=6), planner=planner)
+    flight = fly(one_pickup, ActualWind(), GuidanceOptions(estimator="truth-map", truth_links=6), planner=planner)
     assert flight.replans[0].outcome == "fallback" and flight.replans[0].outcome is ReplanOutcome.FALLBACK
     assert planner.calls[1:3] == [False, True]  # the hard problem first, then the penalised one
     r = flight.replans[0]
@@ -173,9 +179,10 @@ def test_a_re_plan_that_cannot_meet_the_terminal_conditions_flies_the_closest_pl
 def test_a_guided_flight_through_an_unknown_gust_captures_where_open_loop_misses():
     s = towcable.load_scenario("paper", {"terrain.height": 40.0})
     wind = ActualWind(gust=10.0)  # a tail gust: open loop, the tip sinks into the ground short of the target
-    options = GuidanceOptions(truth_links=10, replan_timing="latency", replan_iterations=8, fallback_iterations=8)
+    options = GuidanceOptions(estimator="truth-map", truth_links=10, replan_timing="latency", replan_iterations=8,
+                              fallback_iterations=8)
     guided = fly(s, wind, options)
-    open_loop = fly(s, wind, GuidanceOptions(truth_links=10, open_loop=True))
+    open_loop = fly(s, wind, GuidanceOptions(estimator="truth-map", truth_links=10, open_loop=True))
     assert guided.all_captured and not guided.summary.ground_strike
     assert max(guided.summary.miss_m) < 0.5
     assert not open_loop.all_captured and min(open_loop.summary.miss_m) > 5 * max(guided.summary.miss_m)
@@ -227,7 +234,8 @@ def test_a_planner_on_the_fmi3_fmu_solves_the_plan_of_the_fmi2_one_to_the_bit(on
 @pytest.mark.slow
 def test_a_planner_on_the_fmi3_fmu_flies_the_flight_of_the_fmi2_one(one_pickup):
     """The 3.0 FMU's model is the 2.0 one's to the bit, so the re-plans and the flight are."""
-    options = GuidanceOptions(truth_links=6, replan_every_s=2.0, replan_timing="latency", replan_iterations=8,
+    options = GuidanceOptions(estimator="truth-map", truth_links=6, replan_every_s=2.0, replan_timing="latency",
+                              replan_iterations=8,
                               fallback_iterations=8)
     flights = []
     for version in (2, 3):

@@ -91,7 +91,7 @@ def test_the_command_line_refuses_a_truth_key_that_is_not_physical(capsys):
 @pytest.mark.slow
 def test_an_open_loop_flight_in_the_paper_s_tail_gust_ends_at_its_ground_strike():
     s = towcable.load_scenario("paper")
-    flight = fly(s, ActualWind(gust=10.0), GuidanceOptions(open_loop=True))
+    flight = fly(s, ActualWind(gust=10.0), GuidanceOptions(estimator="truth-map", open_loop=True))
     summary = flight.summary
     assert summary.ground_strike and summary.ground_strike_s == pytest.approx(17.1, abs=0.1)
     assert summary.ground_strike_h_m == pytest.approx(s.terrain.height_at(summary.ground_strike_x_m), abs=1e-6)
@@ -106,7 +106,7 @@ def test_a_first_plan_beyond_the_winch_s_acceleration_is_refused_with_what_it_ne
     s = towcable.load_scenario("paper", {"terrain.height": 100.0})
     with pytest.raises(ValueError, match=r"u_reel_max_mps2 \(--u-reel-max\) = 10 m/s\^2: the plan needs \|u_reel\| "
                                          r"up to 2\d\.\d m/s\^2"):
-        fly(s, ActualWind(), GuidanceOptions(truth_links=6))
+        fly(s, ActualWind(), GuidanceOptions(estimator="truth-map", truth_links=6))
 
 
 @pytest.mark.parametrize("argv", [["--cosine-gust=-8,150,150", "--steady-wind=-5,1"],
@@ -141,7 +141,8 @@ def test_the_truth_starts_from_its_towed_equilibrium_in_a_steady_wind(paper40, s
 @pytest.mark.slow
 @pytest.mark.parametrize("u", [5.0, -5.0])
 def test_a_guided_flight_in_a_steady_wind_the_forecast_lacks_captures(paper40, u):
-    options = GuidanceOptions(truth_links=10, replan_timing="latency", replan_iterations=8, fallback_iterations=8)
+    options = GuidanceOptions(estimator="truth-map", truth_links=10, replan_timing="latency", replan_iterations=8,
+                              fallback_iterations=8)
     flight = fly(paper40, ActualWind(steady=(u, 0.0)), options)
     assert flight.all_captured and not flight.summary.ground_strike
 
