@@ -49,7 +49,7 @@ def paper40():
     return towcable.load_scenario("paper", {"terrain.height": 40.0})
 
 
-@pytest.mark.parametrize("estimator", ["truth-map", "ekf"])
+@pytest.mark.parametrize("estimator", ["truth-map", pytest.param("ekf", marks=pytest.mark.slow)])
 def test_the_guidance_knows_the_truth_by_its_readout_and_the_mass_by_its_own_estimate(paper40, monkeypatch,
                                                                                        estimator):
     s = paper40
