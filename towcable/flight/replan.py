@@ -219,9 +219,7 @@ class Replanner:
         lead at the re-plans' rate; FAILED if it does not converge (the go-around goes on)."""
         with _collector_held():
             t_k, started = self.readout.t, time.perf_counter()
-            measured = self.measure()
-            self.estimate = (t_k, measured)
-            self._estimate_wind(t_k, measured)
+            measured = self._take_estimate(t_k)
             t_plan = t_k + REJOIN_LEAD_S
             x = self._predicted(measured.x_hat, flown, t_k, t_plan)
             latency = self.options.cadence(False)[1]
@@ -275,10 +273,8 @@ class Replanner:
         if event - t_plan < MIN_PHASE_LEFT_S:
             return Replan(t_k, None, 0.0, 0, ReplanOutcome.COMMITTED)
         started = time.perf_counter()
-        measured = self.measure()
-        self.estimate = (t_k, measured)
+        measured = self._take_estimate(t_k)
         x_hat = measured.x_hat
-        self._estimate_wind(t_k, measured)
         x = self._predicted(x_hat, flown, t_k, t_plan)
         try:
             problem, offset = self._aimed(measured, x, event - t_k, 1 if end_game else None)
@@ -301,16 +297,20 @@ class Replanner:
                       float(tried.result.J), plan, tried.message, self.wind_mps, self.tip_path(plan, offset),
                       tried.errors, self.wind_sigma_mps, tip_mass_kg=self.mass_estimate)
 
-    def _estimate_wind(self, t: float, measured: Measurement) -> None:
-        """The uniform wind (m/s, on the nominal) the planner assumes from time t (s): the
-        estimator's with its sigma, or if it finds none the fit to how the estimate moved;
-        and the tip's mass, the estimator's if it gives one."""
+    def _take_estimate(self, t: float) -> Measurement:
+        """The estimate at time t (s), kept as the last one, and what the planner assumes from
+        it: the uniform wind (m/s, on the nominal), the estimator's with its sigma or if it
+        finds none the fit to how the estimate moved; and the tip's mass, the estimator's if
+        it gives one."""
+        measured = self.measure()
+        self.estimate = (t, measured)
         self.mass_estimate = measured.tip_mass_kg
         if measured.wind_mps is None:
             self.wind.update(t, measured.x_hat, self.readout.target, self.mass)
             self.wind_mps = self.wind.mps
         else:
             self.wind_mps, self.wind_sigma_mps = measured.wind_mps, measured.wind_sigma_mps
+        return measured
 
     def _predicted(self, x_hat: np.ndarray, flown: Plan, t_k: float, t_plan: float) -> np.ndarray:
         """The estimate at t_k predicted to t_plan (s) along the flown plan, in the fitted wind."""
