@@ -228,7 +228,8 @@ def _as_arrays(start: dict, fmu2) -> dict:
     return {**scalars, **{base: [elements[i] for i in sorted(elements)] for base, elements in arrays.items()}}
 
 
-@pytest.mark.parametrize("interface", ["CoSimulation", pytest.param("ModelExchange", marks=pytest.mark.slow)])
+@pytest.mark.slow
+@pytest.mark.parametrize("interface", ["CoSimulation", "ModelExchange"])
 def test_fmpy_flies_the_paper_s_plan_on_the_fmi3_fmu_as_on_the_fmi2_one(paper_run, interface):
     """The paper's plan (h_t = 40 m) through fmpy's own master, inputs held over each step
     (which the plan's tip, made for inputs linear in time, passes within metres of its
