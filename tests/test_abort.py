@@ -1,10 +1,12 @@
 """The safe abort (a go-around): a pickup whose re-plans keep failing, flown into the
-terrain by its stale plan without an abort, is given up and flown clear with one; the
+terrain by its stale plan without an abort, is given up at the last re-plan from which a
+go-around still clears it, and flown clear; failures alone give it up in the end game; the
 go-around's reel profile keeps within the winch's limits and never reels out; the
 summary and the re-plan's record say so."""
 
 import json
 import math
+from dataclasses import replace
 
 import jsonschema
 import numpy as np
@@ -15,7 +17,7 @@ from towcable.flight.abort import go_around, reel_in_profile
 from towcable.flight.actual_wind import ActualWind
 from towcable.flight.guidance import GuidanceOptions, fly
 from towcable.flight.planner import FMUPlanner
-from towcable.flight.replan import Replan, ReplanOutcome
+from towcable.flight.replan import END_GAME_S, Replan, ReplanOutcome
 from towcable.logs import runlog
 from towcable.problem.scenario import Scenario
 from towcable.report import flight_text
@@ -57,19 +59,23 @@ def test_the_go_around_reels_in_within_the_winch_s_limits_and_never_reels_out(l1
 
 
 @pytest.mark.slow
-def test_a_pickup_whose_re_plans_keep_failing_strikes_without_an_abort_and_flies_clear_with_one(paper_one):
-    # The 29th failure comes 2.5 s before the strike the first plan flies into.
-    options = GuidanceOptions(estimator="truth-map", truth_links=6, replan_timing="latency", abort_after_failures=29)
-    unaborted = _failing_flight(paper_one, GuidanceOptions(**{**options.to_dict(), "abort_after_failures": 0}))
+def test_a_pickup_whose_re_plans_keep_failing_strikes_without_an_abort_and_goes_around_at_the_last_safe_re_plan(
+        paper_one):
+    options = GuidanceOptions(estimator="truth-map", truth_links=6, replan_timing="latency", abort_after_failures=0)
+    unaborted = _failing_flight(paper_one, replace(options, last_safe_go_around=False))
     assert unaborted.summary.ground_strike and unaborted.summary.aborted == (False,)
     flight = _failing_flight(paper_one, options)
     summary = flight.summary
     assert not summary.ground_strike and summary.min_clearance_m > 0.0
     assert summary.aborted == (True,) and summary.captured == (False,)
     aborted = [r for r in flight.replans if r.outcome == ReplanOutcome.ABORTED]
-    assert len(aborted) == 1 and aborted[0].abort.reason == "failures" and aborted[0].abort.failures == 29
-    assert aborted[0].abort.go_around_clearance_m > 0.0
-    assert [r.outcome for r in flight.replans] == [ReplanOutcome.FAILED] * 29 + [ReplanOutcome.ABORTED]
+    assert len(aborted) == 1 and aborted[0].abort.reason == "last-safe"
+    failed = aborted[0].abort.failures
+    assert [r.outcome for r in flight.replans] == [ReplanOutcome.FAILED] * failed + [ReplanOutcome.ABORTED]
+    # one re-plan later it would have gone around below the floor; now it clears it
+    assert aborted[0].abort.go_around_clearance_m >= aborted[0].abort.margin_m == paper_one.terrain.clearance
+    strike_s = unaborted.summary.ground_strike_s
+    assert strike_s - 6.0 < aborted[0].t_s < strike_s  # not long before it was needed
     again = Replan.from_dict(aborted[0].to_dict())
     assert again.abort == aborted[0].abort and again.outcome == ReplanOutcome.ABORTED
     assert type(summary).from_dict(summary.to_dict()) == summary
@@ -77,6 +83,19 @@ def test_a_pickup_whose_re_plans_keep_failing_strikes_without_an_abort_and_flies
     assert "1: aborted (go-around)" in text and text.endswith("NOT ALL CAPTURED, ABORTED SAFELY")
     for record, topic in ((aborted[0].to_dict(), "/flight/replan"), (summary.to_dict(), "/flight/summary")):
         jsonschema.validate(runlog.json_safe(record), json.loads(runlog.schema_text(runlog.TOPICS[topic])))
+
+
+@pytest.mark.slow
+def test_failed_re_plans_give_the_pickup_up_only_in_the_end_game(paper_one):
+    options = GuidanceOptions(estimator="truth-map", truth_links=6, replan_timing="latency", abort_after_failures=3,
+                              last_safe_go_around=False)
+    flight = _failing_flight(paper_one, options)
+    aborted = [r for r in flight.replans if r.outcome == ReplanOutcome.ABORTED]
+    assert len(aborted) == 1 and aborted[0].abort.reason == "failures"
+    assert aborted[0].abort.failures > 3  # the failures before the end game did not count toward it
+    capture_s = flight.first_plan.event_times[0]
+    assert capture_s - END_GAME_S <= aborted[0].t_s < capture_s
+    assert flight.replans[-2].outcome == ReplanOutcome.FAILED and flight.replans[-2].t_s >= capture_s - END_GAME_S
 
 
 def test_a_clearance_margin_out_of_range_is_refused_by_name():
@@ -118,6 +137,7 @@ def test_after_a_go_around_the_flight_rejoins_and_captures_the_next_pickup():
     scenario = towcable.load_scenario("paper")
     options = GuidanceOptions(estimator="truth-map", truth_links=6, replan_timing="latency", replan_iterations=8)
     real = FMUPlanner(scenario, options.replan_intervals, options.u_reel_max_mps2)
+    rate = real.state_names.index("l1_dot")
     failing = answer(None, converged=False, inf_pr=1.0)
     try:
         planner = StoodIn(real, lambda call, start, soft: failing if planner.cold < 2 else None)
@@ -131,7 +151,10 @@ def test_after_a_go_around_the_flight_rejoins_and_captures_the_next_pickup():
     aborted, rejoined = outcomes.index(ReplanOutcome.ABORTED), outcomes.index(ReplanOutcome.REJOINED)
     assert aborted < rejoined and ReplanOutcome.OPTIMAL in outcomes[rejoined:]
     rejoin = flight.replans[rejoined]
-    assert rejoin.takes_over_s == pytest.approx(rejoin.t_s + 2.0) and len(rejoin.plan.phases) == 1
+    # it plans from 2 s ahead, or from where the go-around's reel is at rest if later
+    lead, reel_rate = rejoin.takes_over_s - rejoin.t_s, rejoin.plan.phases[0].x[0][rate]
+    assert lead >= 2.0 - 1e-9 and (lead == pytest.approx(2.0) or abs(reel_rate) < 1e-3)
+    assert len(rejoin.plan.phases) == 1
     assert summary.miss_m[1] < options.capture_radius_m
     schema = json.loads(runlog.schema_text(runlog.TOPICS["/flight/replan"]))
     jsonschema.validate(runlog.json_safe(rejoin.to_dict()), schema)

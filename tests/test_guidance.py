@@ -54,7 +54,7 @@ def stood_in(one_pickup):
 
 def test_a_re_plan_that_fails_keeps_the_flown_plan_and_says_why(one_pickup, stood_in):
     options = GuidanceOptions(estimator="truth-map", truth_links=6,
-                              abort_after_failures=0)  # never given up (tests/test_abort.py)
+                              abort_after_failures=0, last_safe_go_around=False)  # never given up (tests/test_abort.py)
     open_loop = fly(one_pickup, ActualWind(gust=5.0), GuidanceOptions(estimator="truth-map", truth_links=6,
                                                                       open_loop=True))
 
@@ -85,7 +85,7 @@ def test_the_garbage_collector_is_off_while_a_re_plan_solves_and_on_again_after(
     planner = stood_in(record)
     assert gc.isenabled()
     fly(one_pickup, ActualWind(), GuidanceOptions(estimator="truth-map", truth_links=6,
-                                                  abort_after_failures=0), planner=planner)
+                                                  abort_after_failures=0, last_safe_go_around=False), planner=planner)
     assert len(seen) > 10 and not any(seen)
     assert gc.isenabled()
 
@@ -99,7 +99,7 @@ def test_a_plan_takes_over_only_after_its_wall_time(one_pickup, stood_in):
         time.sleep(delay)
         return answer(constant(start, 0.1 * call))
     flight = fly(one_pickup, ActualWind(), GuidanceOptions(estimator="truth-map", truth_links=6,
-                                                           abort_after_failures=0),
+                                                           abort_after_failures=0, last_safe_go_around=False),
                  planner=stood_in(slow))
     taken = [r for r in flight.replans if r.takes_over_s is not None]
     assert len(taken) == 3
@@ -122,7 +122,8 @@ def test_with_latency_timing_a_plan_takes_over_after_the_latency_whatever_its_wa
         time.sleep(0.3)  # more than the latency: on this machine the plan would come late
         return answer(constant(start, 0.1 * call))
     flight = fly(one_pickup, ActualWind(),
-                 GuidanceOptions(estimator="truth-map", truth_links=6, replan_timing="latency", abort_after_failures=0),
+                 GuidanceOptions(estimator="truth-map", truth_links=6, replan_timing="latency", abort_after_failures=0,
+                                 last_safe_go_around=False),
                  planner=stood_in(slow))
     taken = [r for r in flight.replans if r.takes_over_s is not None]
     assert len(taken) == 3 and all(r.wall_s >= 0.3 for r in taken)

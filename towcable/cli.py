@@ -489,7 +489,8 @@ def cmd_fly(args) -> int:
                               u_reel_max_mps2=args.u_reel_max, reel_rate_max_mps=args.reel_rate_max,
                               estimator=args.estimator, gnss=args.gnss, noise_seed=args.noise_seed,
                               gnss_noise=_pair(args.gnss_noise, "--gnss-noise"),
-                              abort_after_failures=args.abort_after, abort_margin_m=args.abort_margin)
+                              abort_after_failures=args.abort_after, abort_margin_m=args.abort_margin,
+                              last_safe_go_around=args.last_safe)
     truth = _truth(args, scenario)
     out = Path(args.out)
     if args.monte_carlo is not None:
@@ -727,7 +728,11 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--reel-rate-max", type=float, default=guided["reel_rate_max_mps"],
                    help="the winch's reel rate at most in every plan, m/s (default: none but the scenario's)")
     f.add_argument("--abort-after", type=int, default=guided["abort_after_failures"],
-                   help="give the pickup up (a go-around) after this many failed re-plans in a row (0: never)")
+                   help="give the pickup up (a go-around) after this many failed re-plans in a row in the end game "
+                        "(0: never)")
+    f.add_argument("--last-safe", action=argparse.BooleanOptionalAction, default=guided["last_safe_go_around"],
+                   help="after a failed re-plan, give the pickup up if it is the last re-plan from which a "
+                        "go-around keeps the tip terrain.clearance above the terrain (default: on)")
     f.add_argument("--abort-margin", type=float, default=guided["abort_margin_m"],
                    help="give the pickup up when the best plan's predicted tip clearance above terrain + clearance, "
                         "less this margin (m; with the filter plus 3 sigma of the tip height), is negative "

@@ -25,8 +25,9 @@ The rules of the loop (docs/guidance.md, "The planner and the loop's rules", say
   MIN_PHASE_LEFT_S of it (the tip is committed).
 - When the tip passes a target (captured or not), the flown plan's next phases move to
   begin there, and a re-plan follows at once. When it strikes the ground, the flight ends.
-- Abort: after abort_after_failures consecutive failed re-plans, or a plan whose predicted
-  tip clearance less the margin is negative (Replanner.abort), the pickup is given up: the
+- Abort: after abort_after_failures consecutive failed re-plans in the end game, a plan
+  whose predicted tip clearance less the margin is negative, or a failed re-plan after which
+  a go-around would come too late (Replanner.abort), the pickup is given up: the
   go-around (towcable.flight.abort) takes over when that re-plan's plan would have, and no
   re-plan follows until the tip has passed that target. Then, if pickups remain, a rejoin
   (Replanner.rejoin) plans them cold; if it converges the flight goes on re-planning, else
@@ -292,7 +293,7 @@ class _Flight:
             self._next_replan(plans, replan)
             return
         self._record_replan(plans, replan)
-        abort = self.replanner.abort(replan)
+        abort = self.replanner.abort(replan, plans.flown)
         if abort is not None:
             replan = self.replanner.go_around(replan, plans.flown, abort)
             self._record_replan(plans, replan)

@@ -54,12 +54,17 @@ class GuidanceOptions:
     gnss: str = "rtk"
     gnss_noise: tuple[float, float] | None = None  # the tip GNSS's 1-sigma (m, m/s) in place of its preset's
     # The safe abort (a go-around, towcable.flight.abort): the pickup is given up after this many
-    # consecutive failed re-plans (0: never), or when the best plan's predicted tip clearance above
-    # terrain + terrain.clearance less the margin is negative. The margin: abort_margin_m (None: no
-    # clearance check), plus abort_sigmas times the filter's tip-height 1-sigma when the filter flies.
+    # consecutive failed re-plans (0: never) once in the end game (before it, the flown plan still
+    # leads to the target and a failed re-plan hands its iterate on), or when the best plan's predicted
+    # tip clearance above terrain + terrain.clearance less the margin is negative. The margin:
+    # abort_margin_m (None: no clearance check), plus abort_sigmas times the filter's tip-height
+    # 1-sigma when the filter flies. last_safe_go_around: after any failed re-plan, the pickup is given
+    # up if a go-around begun now keeps the tip terrain.clearance (plus that sigma margin) above the
+    # terrain and one begun a re-plan later would not: the last re-plan from which it goes around safely.
     abort_after_failures: int = 3
     abort_margin_m: float | None = None
     abort_sigmas: float = 3.0
+    last_safe_go_around: bool = True
 
     def __post_init__(self) -> None:
         checks = [("replan_every_s", self.replan_every_s, 0.05, 10.0), ("truth_links", self.truth_links, 2, 30),

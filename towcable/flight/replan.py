@@ -15,7 +15,7 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from towcable.flight.abort import Abort, go_around
+from towcable.flight.abort import Abort, GoAround, go_around
 from towcable.flight.estimate import WindFit
 from towcable.fmi import FMUError
 from towcable.fmi.integrator import ControlTable
@@ -39,7 +39,9 @@ CLEARANCE_LOOKAHEAD_S = 0.5  # see Replanner._start_clearance
 CLEARANCE_MARGIN_M = 0.05
 OFFSET_HORIZON_S = 2.0  # the tip offset's rate is trusted this far ahead
 SWALLOWED = (ScenarioError, FMUError, ValueError)  # what ends an attempt, not the flight
-REJOIN_LEAD_S = 2.0  # a rejoin plans from the estimate this far ahead, the go-around flown meanwhile
+REJOIN_LEAD_S = 2.0  # a rejoin plans from the estimate at least this far ahead, the go-around flown meanwhile
+REST_RATE_MPS = 1e-3  # a reel rate below this is at rest
+TIME_EPS_S = 1e-9  # node times closer than this are one
 
 
 class ReplanOutcome(StrEnum):
@@ -102,6 +104,15 @@ class _Attempts:
     iterations: int
     message: str
     errors: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class _GoAroundPath:
+    """A go-around, the truth's tip path it expects (x, h; m) and that path's lowest height above the terrain, m."""
+
+    go: GoAround
+    tip_path: tuple[tuple[float, float], ...]
+    lowest_m: float
 
 
 class Replanner:
@@ -170,62 +181,96 @@ class Replanner:
             self.failures = 0
         return replan
 
-    def abort(self, replan: Replan) -> Abort | None:
-        """Why the pickup should be given up after this re-plan (None: it should not): too many
-        consecutive failures (options.abort_after_failures), or its plan's predicted tip
-        clearance above terrain + terrain.clearance, along the current phase, less the margin
-        (options.abort_margin_m, plus abort_sigmas times the tip height's 1-sigma if the
-        estimator gives one) negative."""
+    def abort(self, replan: Replan, flown: Plan) -> Abort | None:
+        """Why the pickup should be given up after this re-plan (None: it should not): in the
+        end game, too many consecutive failures (options.abort_after_failures); its plan's
+        predicted tip clearance above terrain + terrain.clearance, along the current phase,
+        less the margin (options.abort_margin_m, plus abort_sigmas times the tip height's
+        1-sigma if the estimator gives one) negative; or, after a failure, the last re-plan
+        from which a go-around clears the terrain (options.last_safe_go_around, _last_safe)."""
         options = self.options
         predicted = None if replan.plan is None else self._predicted_clearance(replan)
         margin = None
-        if options.abort_margin_m is not None and self.estimate is not None:
-            sigma = self.estimate[1].tip_sigma_h_m
-            margin = options.abort_margin_m + (0.0 if sigma is None else options.abort_sigmas * sigma)
-        if 0 < options.abort_after_failures <= self.failures:
+        if options.abort_margin_m is not None:
+            margin = options.abort_margin_m + self._sigma_margin()
+        if 0 < options.abort_after_failures <= self.failures and self.in_end_game(flown):
             return Abort("failures", self.failures, predicted, margin)
         if predicted is not None and margin is not None and predicted - margin < 0.0:
             return Abort("clearance", self.failures, predicted, margin)
+        if options.last_safe_go_around and replan.outcome == ReplanOutcome.FAILED and self._last_safe(replan, flown):
+            return Abort("last-safe", self.failures, predicted, self._go_around_floor())
         return None
+
+    def _go_around_floor(self) -> float:
+        """The lowest tip height above the terrain a go-around may expect, m: terrain.clearance
+        plus the sigma margin."""
+        return self.scenario.terrain.clearance + self._sigma_margin()
+
+    def _last_safe(self, replan: Replan, flown: Plan) -> bool:
+        """Whether a go-around after this re-plan keeps the tip above the floor
+        (_go_around_floor) and one begun a re-plan interval later would not: the last chance
+        to go around safely. (Past it, where neither would, going around buys nothing the
+        flown plan does not.)"""
+        t_go, floor = self._go_around_start(replan, flown), self._go_around_floor()
+        every = self.options.cadence(self.in_end_game(flown))[0]
+        return (self._go_around_from(t_go + every, flown).lowest_m < floor
+                and self._go_around_from(t_go, flown).lowest_m >= floor)
+
+    def _sigma_margin(self) -> float:
+        """abort_sigmas times the last estimate's tip-height 1-sigma, m (0 without one)."""
+        sigma = None if self.estimate is None else self.estimate[1].tip_sigma_h_m
+        return 0.0 if sigma is None else self.options.abort_sigmas * sigma
 
     def go_around(self, replan: Replan, flown: Plan, abort: Abort) -> Replan:
         """The go-around's record after the re-plan that gave up the pickup: it takes over
-        when that re-plan's plan would have (the flown plan going on until then), from the
-        estimate predicted there, the reel back to the scenario's initial length at the
-        winch's limits (gentler if its predicted tensions leave the scenario's bounds); its
-        abort with the lowest tip height above the terrain and the peak tension it expects."""
-        t_k, measured = self.estimate
+        when that re-plan's plan would have (the flown plan going on until then); its abort
+        with the lowest tip height above the terrain and the peak tension it expects."""
+        t_go = self._go_around_start(replan, flown)
+        back = self._go_around_from(t_go, flown)
+        return Replan(self.estimate[0], t_go, replan.wall_s, 0, ReplanOutcome.ABORTED, plan=back.go.plan,
+                      wind_estimate_mps=self.wind_mps, tip_path=back.tip_path, wind_sigma_mps=self.wind_sigma_mps,
+                      abort=replace(abort, go_around_clearance_m=back.lowest_m,
+                                    go_around_peak_tension_N=back.go.peak_tension_N,
+                                    go_around_u_reel_mps2=back.go.u_reel_mps2), tip_mass_kg=self.mass_estimate)
+
+    def _go_around_start(self, replan: Replan, flown: Plan) -> float:
+        """When a go-around after this re-plan takes over, s: when its plan would have."""
         latency = self.options.cadence(self.in_end_game(flown))[1]
-        t_go = t_k + self.options.compute_s(replan.wall_s, latency)
+        return self.estimate[0] + self.options.compute_s(replan.wall_s, latency)
+
+    def _go_around_from(self, t_go: float, flown: Plan) -> "_GoAroundPath":
+        """The go-around begun at t_go (s), the flown plan going on until then from the last
+        estimate: the reel back to the scenario's initial length at the winch's limits (gentler
+        if its predicted tensions leave the scenario's bounds), the truth's tip path it expects
+        and that path's lowest height above the terrain (m)."""
+        t_k, measured = self.estimate
         x = self._predicted(measured.x_hat, flown, t_k, t_go)
         solver, options = self.scenario.solver, self.options
         limits = (min(solver.u_reel_max, options.u_reel_max_mps2), min(solver.l1_dot_max, options.reel_rate_max_mps))
         bounds = (solver.tension_min, min(solver.tension_max, self.scenario.cable.breaking_load_N))
-        flown_back = go_around(self.planner, x, t_go, self.mass, self.wind_mps, self.scenario.cable.l1_initial, limits,
-                               bounds)
+        back = go_around(self.planner, x, t_go, self.mass, self.wind_mps, self.scenario.cable.l1_initial, limits,
+                         bounds)
         offset = self.planner.tip_motion(measured.x_hat, self.mass)[:2] - measured.tip[:2]
-        path = self.tip_path(flown_back.plan, offset)
-        lowest = min(h - float(self.ground(xt)[0]) for xt, h in path)
-        return Replan(t_k, t_go, replan.wall_s, 0, ReplanOutcome.ABORTED, plan=flown_back.plan,
-                      wind_estimate_mps=self.wind_mps, tip_path=path, wind_sigma_mps=self.wind_sigma_mps,
-                      abort=replace(abort, go_around_clearance_m=lowest,
-                                    go_around_peak_tension_N=flown_back.peak_tension_N,
-                                    go_around_u_reel_mps2=flown_back.u_reel_mps2), tip_mass_kg=self.mass_estimate)
+        path = self.tip_path(back.plan, offset)
+        return _GoAroundPath(back, path, min(h - float(self.ground(xt)[0]) for xt, h in path))
 
     def rejoin(self, flown: Plan) -> Replan:
         """After a go-around, the tip past the pickup given up: a plan for the pickups that
-        remain from the estimate predicted REJOIN_LEAD_S ahead along the go-around, solved cold
-        (no plan of these phases exists) with the iterations a flight computer makes in that
-        lead at the re-plans' rate; FAILED if it does not converge (the go-around goes on)."""
+        remain from the estimate predicted along the go-around REJOIN_LEAD_S ahead, or to where
+        its reel comes to rest if later (a cold start holds the reel rate it starts with, which
+        would reel the cable in to nothing), solved cold (no plan of these phases exists) with
+        the iterations a flight computer makes in that lead at the re-plans' rate; FAILED if it
+        does not converge (the go-around goes on)."""
         with _collector_held():
             t_k, started = self.readout.t, time.perf_counter()
             measured = self._take_estimate(t_k)
-            t_plan = t_k + REJOIN_LEAD_S
+            t_plan = max(t_k + REJOIN_LEAD_S, _reel_at_rest_s(flown, self.planner.state_names.index("l1_dot")))
+            lead = t_plan - t_k
             x = self._predicted(measured.x_hat, flown, t_k, t_plan)
             latency = self.options.cadence(False)[1]
             iterations = min(self.scenario.solver.max_iterations,
-                             math.floor(REJOIN_LEAD_S / max(latency, 1e-3) * self.options.replan_iterations))
-            budget = REJOIN_LEAD_S if self.options.replan_timing == "wall" else self.scenario.solver.max_wall_s
+                             math.floor(lead / max(latency, 1e-3) * self.options.replan_iterations))
+            budget = lead if self.options.replan_timing == "wall" else self.scenario.solver.max_wall_s
             errors: tuple[str, ...] = ()
             try:
                 problem, offset = self._aimed(measured, x, math.inf)
@@ -241,7 +286,7 @@ class Replanner:
                           tip_mass_kg=self.mass_estimate)
         self.failures = 0
         plan = solved.plan.shifted(t_plan)
-        return Replan(t_k, t_k + self.options.compute_s(wall, REJOIN_LEAD_S), wall, solved.ipopt.iterations,
+        return Replan(t_k, t_k + self.options.compute_s(wall, lead), wall, solved.ipopt.iterations,
                       ReplanOutcome.REJOINED, float(solved.J), plan, solved.ipopt.status_message, self.wind_mps,
                       self.tip_path(plan, offset), (), self.wind_sigma_mps, tip_mass_kg=self.mass_estimate)
 
@@ -314,9 +359,10 @@ class Replanner:
 
     def _predicted(self, x_hat: np.ndarray, flown: Plan, t_k: float, t_plan: float) -> np.ndarray:
         """The estimate at t_k predicted to t_plan (s) along the flown plan, in the fitted wind."""
-        ahead = np.linspace(t_k, t_plan, 9)
-        table = ControlTable(("u_reel",), ahead, np.asarray(flown.control(ahead))[:, None])
-        return self.planner.predict(x_hat, table, t_k, t_plan, self.mass, self.wind_mps)
+        if t_plan <= t_k:
+            return x_hat
+        return self.planner.predict(x_hat, _control_between(flown, t_k, t_plan), t_k, t_plan, self.mass,
+                                    self.wind_mps)
 
     def _start(self, flown: Plan, t_plan: float, end_game: bool) -> Plan:
         """A re-plan's start from t_plan (s): the iterate carried over if it still fits
@@ -411,6 +457,26 @@ class Replanner:
             masses.append(m)
             m += pickup.payload_mass
         return masses
+
+
+def _control_between(plan: Plan, t0: float, t1: float) -> ControlTable:
+    """The plan's u_reel from t0 to t1 (s) exactly: on its own nodes between them, linear
+    or constant per interval as the plan's control is."""
+    inner = [t for phase in plan.phases for t in phase.t if t0 + TIME_EPS_S < t < t1 - TIME_EPS_S]
+    t = np.unique(np.concatenate([[t0, t1], inner]))
+    t = t[np.append(True, np.diff(t) > TIME_EPS_S)]  # one node where phases meet
+    if plan.control_kind == "linear":
+        return ControlTable(("u_reel",), t, np.asarray(plan.control(t)).reshape(len(t), -1))
+    middle = 0.5 * (t[:-1] + t[1:])
+    return ControlTable(("u_reel",), t, np.asarray(plan.control(middle)).reshape(len(middle), -1), constant=True)
+
+
+def _reel_at_rest_s(plan: Plan, rate: int) -> float:
+    """When the plan's reel comes to rest for good, s: its last phase's first node after
+    which the reel rate (state column `rate`) stays below REST_RATE_MPS (its end if never)."""
+    phase = plan.phases[-1]
+    moving = np.flatnonzero(np.abs(phase.x[:, rate]) > REST_RATE_MPS)
+    return float(phase.t[min(moving[-1] + 1, len(phase.t) - 1)] if moving.size else phase.t[0])
 
 
 def _usable(res: OCPResult) -> bool:
