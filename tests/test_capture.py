@@ -10,6 +10,7 @@ import pytest
 import reference as ref
 import towcable
 import towcable.report
+from towcable.planning.verify import limits_broken, resimulate
 from towcable.problem.capture import Capture
 from cable_states import random_state
 
@@ -179,3 +180,17 @@ def test_tow_point_tension_limit_holds_along_the_re_simulated_plan(paper_run):
     limit = 0.9 * plain.summary.peak_tension_N
     run = towcable.solve(plain.scenario.replace({"solver.tension_max": limit}), warm_start=plain.plan)
     assert run.verified and run.summary.peak_tension_N <= limit * (1 + 1e-4) and run.J > plain.J
+
+
+def test_a_sink_rate_limit_holds_at_the_re_simulated_capture_and_a_plan_made_without_it_breaks_it(paper_run):
+    """At h_t = 40 m the paper's plan meets its second target sinking at about 5.7 m/s; held to
+    2 m/s it arrives flatter, at a cost, and the limit holds on the independent re-simulation."""
+    plain = paper_run(40.0)
+    sink = -plain.summary.captures[1].tip_ground_velocity_mps[1]
+    assert sink > 4.0
+    limited = plain.scenario.replace({"pickup.1.max_sink_rate": 2.0})
+    broken = limits_broken(limited, resimulate(limited, plain.plan).trajectory, plain.summary.captures)
+    assert [b.split(":")[0] for b in broken] == ["pickup.1.max_sink_rate"] and f"{sink:.2f} m/s" in broken[0]
+    run = towcable.solve(limited, warm_start=plain.plan)
+    assert run.verified and -run.summary.captures[1].tip_ground_velocity_mps[1] <= 2.0 * (1 + 1e-4)
+    assert run.J > plain.J

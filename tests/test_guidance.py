@@ -248,3 +248,17 @@ def test_a_planner_on_the_fmi3_fmu_flies_the_flight_of_the_fmi2_one(one_pickup):
     assert flights[0].summary.replans > 5 and flights[0].summary.captured == (True,)
     assert [r.J for r in flights[1].replans] == [r.J for r in flights[0].replans]
     assert flights[1].trajectory == flights[0].trajectory
+
+
+def test_the_guidance_s_capture_sink_limit_reaches_every_re_planned_pickup_unless_the_scenario_s_is_tighter(
+        one_pickup):
+    scenario = one_pickup.replace({"pickup.0.max_sink_rate": 3.0})
+    for sink_max, expected in ((1.5, 1.5), (5.0, 3.0)):
+        planner = FMUPlanner(scenario, 6, 10.0, sink_max=sink_max)
+        try:
+            problem = planner.remaining(0, scenario.body.mass, np.zeros(2), np.zeros(2))
+        finally:
+            planner.close()
+        assert [p.max_sink_rate for p in problem.pickup] == [expected]
+    with pytest.raises(ValueError, match=r"capture_sink_max_mps = 0: allowed range is \[0.01, inf\]"):
+        GuidanceOptions(capture_sink_max_mps=0.0)

@@ -487,7 +487,8 @@ def cmd_fly(args) -> int:
                               noise_mps=args.noise_mps, replan_timing=args.replan_timing,
                               replan_iterations=args.replan_iterations, fallback_iterations=args.replan_iterations,
                               u_reel_max_mps2=args.u_reel_max, reel_rate_max_mps=args.reel_rate_max,
-                              estimator=args.estimator, gnss=args.gnss, noise_seed=args.noise_seed,
+                              capture_sink_max_mps=args.capture_sink_max, estimator=args.estimator, gnss=args.gnss,
+                              noise_seed=args.noise_seed,
                               gnss_noise=_pair(args.gnss_noise, "--gnss-noise"),
                               abort_after_failures=args.abort_after, abort_margin_m=args.abort_margin,
                               last_safe_go_around=args.last_safe)
@@ -727,6 +728,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the winch's reel acceleration at most in every plan, m/s^2")
     f.add_argument("--reel-rate-max", type=float, default=guided["reel_rate_max_mps"],
                    help="the winch's reel rate at most in every plan, m/s (default: none but the scenario's)")
+    f.add_argument("--capture-sink-max", type=float, default=guided["capture_sink_max_mps"],
+                   help="the tip's sink rate just before each capture at most in every plan, m/s (default: "
+                        "%(default)s; the scenario's pickup.max_sink_rate if smaller)")
     f.add_argument("--abort-after", type=int, default=guided["abort_after_failures"],
                    help="give the pickup up (a go-around) after this many failed re-plans in a row in the end game "
                         "(0: never)")

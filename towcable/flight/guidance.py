@@ -366,7 +366,8 @@ def fly(scenario: Scenario, wind: ActualWind = ActualWind(), options: GuidanceOp
             raise TypeError(f"fly: {name} must be a towcable.{kind.__name__}, got {type(value).__name__}")
     check_truth(scenario, truth)
     started = time.perf_counter()
-    own = (FMUPlanner(scenario, options.replan_intervals, options.u_reel_max_mps2, options.reel_rate_max_mps)
+    own = (FMUPlanner(scenario, options.replan_intervals, options.u_reel_max_mps2, options.reel_rate_max_mps,
+                      sink_max=options.capture_sink_max_mps)
            if planner is None else None)
     try:
         flight = _Flight(_Setup(scenario, truth, wind, options, progress, observer),

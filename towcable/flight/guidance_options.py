@@ -14,7 +14,7 @@ END_GAME_EVERY_S = 0.15
 REPLAN_TIMINGS = ("wall", "latency")
 ESTIMATORS = ("truth-map", "ekf")
 GNSS_PRESETS = ("standard", "rtk")
-UNBOUNDED = ("u_reel_max_mps2", "reel_rate_max_mps")  # limits that may be infinite
+UNBOUNDED = ("u_reel_max_mps2", "reel_rate_max_mps", "capture_sink_max_mps")  # limits that may be infinite
 
 
 @dataclass(frozen=True)
@@ -35,6 +35,9 @@ class GuidanceOptions:
     # smaller): near a capture, a short phase could otherwise demand any acceleration.
     u_reel_max_mps2: float = 10.0
     reel_rate_max_mps: float = math.inf  # the winch's reel rate at most in every plan, m/s (or the scenario's)
+    # The tip's sink rate just before each capture at most in every plan, m/s (or the scenario's
+    # pickup.max_sink_rate): a tip that meets its target sinking sinks on under the payload's weight.
+    capture_sink_max_mps: float = math.inf
     replan_iterations: int = 40  # the hard re-plan's IPOPT budget
     fallback_iterations: int = 40  # the fallback's
     noise_m: float = 0.0  # standard deviation of the measured positions of the truth masses, m
@@ -72,7 +75,8 @@ class GuidanceOptions:
                   self.replan_iterations, 1, 1000), ("fallback_iterations", self.fallback_iterations, 1, 1000),
                   ("noise_m", self.noise_m, 0.0, 100.0), ("noise_mps", self.noise_mps, 0.0, 100.0),
                   ("u_reel_max_mps2", self.u_reel_max_mps2, 0.1, math.inf),
-                  ("reel_rate_max_mps", self.reel_rate_max_mps, 0.01, math.inf), ("replan_intervals",
+                  ("reel_rate_max_mps", self.reel_rate_max_mps, 0.01, math.inf),
+                  ("capture_sink_max_mps", self.capture_sink_max_mps, 0.01, math.inf), ("replan_intervals",
                   self.replan_intervals, 0, 1000), ("abort_after_failures", self.abort_after_failures, 0, 1000),
                   ("abort_sigmas", self.abort_sigmas, 0.0, 10.0)]
         if self.replan_timing not in REPLAN_TIMINGS:

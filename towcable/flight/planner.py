@@ -69,15 +69,17 @@ class Planner(Protocol):
 class FMUPlanner:
     """The scenario's rigid model on its FMU and its solves of the manoeuvre that remains,
     in shooting intervals per phase (0: the scenario's), the reel acceleration at most
-    u_reel_max (m/s^2) and the reel rate at most l1_dot_max (m/s), or the scenario's limits
-    if smaller; on the FMU of FMI version fmi_version (2 or 3)."""
+    u_reel_max (m/s^2), the reel rate at most l1_dot_max (m/s) and the tip's sink rate at each
+    capture at most sink_max (m/s), or the scenario's limits if smaller; on the FMU of FMI
+    version fmi_version (2 or 3)."""
 
     setup_s = SETUP_S
     min_solve_s = MIN_SOLVE_S
 
     def __init__(self, scenario: Scenario, intervals: int = 0, u_reel_max: float = math.inf,
-                 l1_dot_max: float = math.inf, fmi_version: int = 2):
+                 l1_dot_max: float = math.inf, fmi_version: int = 2, sink_max: float = math.inf):
         self.scenario, self.intervals, self.u_reel_max, self.l1_dot_max = scenario, intervals, u_reel_max, l1_dot_max
+        self.sink_max = sink_max
         self.fmu = CableFMU(build_fmu(scenario.cable.n_links, fmi_version=fmi_version), scenario.fmu_parameters(),
                             scenario.fmu_start())
 
@@ -101,7 +103,8 @@ class FMUPlanner:
         room = min(pickup.h - terrain.height_at(pickup.x) - terrain.clearance for pickup in pickups)
         dh_terrain = min(max(dh, float(now[1])), dh + room)
         raw = {**scenario.to_dict(),
-               "pickup": [{**asdict(pickup), "x": pickup.x + dx, "h": pickup.h + dh} for pickup in pickups]}
+               "pickup": [{**asdict(pickup), "x": pickup.x + dx, "h": pickup.h + dh,
+                           "max_sink_rate": min(pickup.max_sink_rate, self.sink_max)} for pickup in pickups]}
         dx, dh = float(now[0]), dh_terrain
         raw["body"] = {**raw["body"], "mass": mass}
         raw["wind"] = {**raw["wind"], "speed": scenario.wind.speed + wind_mps}

@@ -102,6 +102,10 @@ def limits_broken(scenario: Scenario, traj: np.ndarray, captures: list[Capture])
         if c.tip_ground_speed_mps > pk.max_capture_speed * (1 + LIMIT_SLACK):
             broken.append(f"pickup.{i}.max_capture_speed: the tip meets target {i} at {c.tip_ground_speed_mps:.2f} "
                           f"m/s, above {pk.max_capture_speed:g} m/s")
+        sink = -c.tip_ground_velocity_mps[1]
+        if sink > pk.max_sink_rate * (1 + LIMIT_SLACK):
+            broken.append(f"pickup.{i}.max_sink_rate: the tip meets target {i} sinking at {sink:.2f} m/s, above "
+                          f"{pk.max_sink_rate:g} m/s")
         if c.impulse_links_Ns and c.largest_link_impulse_Ns > pk.max_impulse * (1 + LIMIT_SLACK):
             broken.append(f"pickup.{i}.max_impulse: a link takes {c.largest_link_impulse_Ns:.1f} N s at target {i}, "
                           f"above {pk.max_impulse:g} N s")

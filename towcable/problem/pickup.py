@@ -89,12 +89,15 @@ def _impulsive(pickup) -> bool:
 
 
 def _capture_limits(scenario: Scenario, pickup) -> list[Constraint]:
-    """Constraints on the state just before a capture: the tip's ground speed, and in an
-    impulsive capture every link's tension impulse."""
+    """Constraints on the state just before a capture: the tip's ground speed and sink
+    rate, and in an impulsive capture every link's tension impulse."""
     limits = []
     if math.isfinite(pickup.max_capture_speed):
         limits.append(Constraint("tip ground speed at capture <= max", ["vx_tip", "vh_tip"], _speed_squared,
                                  -math.inf, pickup.max_capture_speed ** 2, 100.0))
+    if math.isfinite(pickup.max_sink_rate):
+        limits.append(Constraint("tip sink rate at capture <= max", ["vh_tip"], _identity, -pickup.max_sink_rate,
+                                 math.inf, 10.0))
     if math.isfinite(pickup.max_impulse) and _impulsive(pickup):
         limits += [Constraint(f"|link {j} impulse| <= max", [f"impulse_link[{j}]"], _identity, -pickup.max_impulse,
                               pickup.max_impulse, 100.0) for j in range(1, scenario.cable.n_links + 1)]

@@ -168,6 +168,8 @@ class Pickup:
                                     "most (a softer snatch)")
     max_impulse: float = _opt(math.inf, "(0, inf]", "N s, every link's tension impulse in an impulsive capture at "
                               "most (either sign)")
+    max_sink_rate: float = _opt(math.inf, "(0, inf]", "m/s, the tip's descent rate just before the capture at most "
+                                "(a tip that meets its target sinking sinks on with the payload, toward the ground)")
     reel_rate_at_capture: str = _opt("zero", doc="the reel rate at the capture: zero, as in the paper, or free, so "
                                      "that the winch may pay out to soften the snatch", choices=("zero", "free"))
 
