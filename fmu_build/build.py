@@ -1,7 +1,7 @@
 """Builds the cable FMUs for n links on the generic build (package.py), with what only
 the cable needs: a probe with every wind profile active, and the towed equilibrium as
-the start values (the angles theta of the rigid-link model; the positions and
-velocities of the elastic one's masses)."""
+the start values (the angles theta of the rigid-link model, theta and phi of its
+three-dimensional variant; the positions and velocities of the elastic one's masses)."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from towcable.fmu_build.package import BuildError, Initialization, ModelSources,
 from towcable.fmu_build.structure import Probe
 from towcable.model import VariableTable
 
-__all__ = ["BuildError", "build_elastic_fmu", "build_fmu", "build_key", "model_identifier"]
+__all__ = ["BuildError", "build_cable3d_fmu", "build_elastic_fmu", "build_fmu", "build_key", "model_identifier"]
 
 DEFAULT_CABLE_M = 600.0  # the elastic FMU's longest default cable (the paper's): see default_link_length
 FIRST_GUESS_THETA = 0.5  # rad: a trailing cable, Newton's start for the equilibrium start values
@@ -150,3 +150,56 @@ def build_elastic_fmu(n_links: int = 6, out: str | Path | None = None, force: bo
     """Path of the elastic cable FMU for n_links links, built unless cached (see build_fmu)."""
     return build(elastic_sources(n_links).for_fmi(fmi_version), elastic_model_identifier(n_links),
                  _elastic_probe(n_links), _elastic_equilibrium(n_links), out, force)
+
+
+def _cable3d_point(rng: np.random.Generator, fmu: FMUInstance) -> tuple[np.ndarray, np.ndarray]:
+    """A cable moving in space, swinging both ways and reeling, somewhere along the wind profiles."""
+    n = (fmu.nx - 8) // 4
+    x = fmu.x0.copy()
+    x[0:2] += rng.uniform(-500.0, 500.0, 2)
+    x[3:6] += rng.uniform(-5.0, 5.0, 3)
+    x[6:6 + 2 * n] += rng.uniform(-0.3, 0.3, 2 * n)
+    x[6 + 2 * n:6 + 4 * n] = rng.uniform(-0.1, 0.1, 2 * n)
+    x[6 + 4 * n] = rng.uniform(50.0, 150.0)
+    x[7 + 4 * n] = rng.uniform(-3.0, 3.0)
+    return x, rng.uniform(-1.0, 1.0, fmu.nu)
+
+
+# The planar probe's winds and capture mass with the cross-track and vertical winds on too,
+# constant and tabulated over the same points.
+CABLE3D_PROBE = Probe(parameters={
+    **PROBE_PARAMETERS, "wind_cross": 1.5, "wind_vertical": -0.5,
+    **{f"wind_table_cross[{i + 1}]": v for i, v in enumerate([0.5, -1.0, 2.0, 1.0, -0.5])},
+    **{f"wind_table_vertical[{i + 1}]": v for i, v in enumerate([-0.3, 0.2, 0.4, -0.1, 0.3])},
+}, starts={"l1_dot": 0.5}, sample=_cable3d_point)
+
+
+def cable3d_model_identifier(n_links: int) -> str:
+    return f"TowCable3D_n{n_links}"
+
+
+def cable3d_sources(n_links: int) -> ModelSources:
+    table = VariableTable(n_links, model.CABLE3D_TABLE_PATH)  # checks n_links
+    return ModelSources(c_name="cable3d", table_path=model.CABLE3D_TABLE_PATH, c_files=model.CABLE3D_SOURCES,
+                        h_files=model.CABLE3D_HEADERS, n=n_links, settings=model.CABLE3D_SETTINGS,
+                        description=f"{table.model['description']}; {n_links} links")
+
+
+def cable3d_initialization(n_links: int) -> Initialization:
+    """Newton starts from a trailing cable in the vertical plane (theta FIRST_GUESS_THETA,
+    phi 0); the solved angles become the start values of theta and phi."""
+    table = VariableTable(n_links, model.CABLE3D_TABLE_PATH)
+    theta = [v.name for v in table.array("theta")]
+    angles = {*theta, *(v.name for v in table.array("phi"))}
+
+    def solved(fmu: FMUInstance) -> dict:
+        return {name: float(x) for name, x in zip(fmu.state_names, fmu.x0) if name in angles}
+
+    return Initialization(guesses={name: FIRST_GUESS_THETA for name in theta}, computed=solved)
+
+
+def build_cable3d_fmu(n_links: int = 6, out: str | Path | None = None, force: bool = False, *,
+                      fmi_version: int = 2) -> Path:
+    """Path of the three-dimensional cable FMU for n_links links, built unless cached (see build_fmu)."""
+    return build(cable3d_sources(n_links).for_fmi(fmi_version), cable3d_model_identifier(n_links), CABLE3D_PROBE,
+                 cable3d_initialization(n_links), out, force)

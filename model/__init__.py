@@ -31,11 +31,24 @@ ELASTIC_SOURCES = (ELASTIC_DIR / "elastic.c", ELASTIC_DIR / "elastic_adapter.c",
 ELASTIC_HEADERS = (ELASTIC_DIR / "elastic.h", *(SOURCE_DIR / f for f in C_HEADERS))
 """The elastic variant: its own equations and table on the rigid model's loads and parameters."""
 
+CABLE3D_DIR = SOURCE_DIR / "cable3d"
+CABLE3D_TABLE_PATH = CABLE3D_DIR / "variables.toml"
+CABLE3D_SOURCES = (CABLE3D_DIR / "cable3d.c", CABLE3D_DIR / "cable3d_adapter.c", SOURCE_DIR / "cable.c",
+                   *(SOURCE_DIR / f for f in GLUE_SOURCES))
+CABLE3D_HEADERS = (*(CABLE3D_DIR / f for f in ("cable3d.h", "cable3d_equations.inc", "cable3d_loads.h", "dvec3.h")),
+                   *(SOURCE_DIR / f for f in C_HEADERS))
+"""The three-dimensional variant: its own equations and table on the planar model's loads
+and parameters (cable.c checks those)."""
+CABLE3D_SETTINGS = ("start_at_equilibrium", "target_n", "target_x", "target_y", "target_h", "target_m",
+                    "target_impulsive", "capture_radius")
+"""Parameters the 3-D adapter reads itself: its initialization, and the targets in space."""
+
 ADAPTER_SETTINGS = ("start_at_equilibrium", "target_n", "target_x", "target_h", "target_m", "target_impulsive",
                     "capture_radius")
 """Parameters the cable adapter reads itself rather than as CableParams fields: its
 initialization, and the targets it captures at its events."""
 
 __all__ = ["SOURCE_DIR", "TABLE_PATH", "ELASTIC_DIR", "ELASTIC_TABLE_PATH", "ELASTIC_SOURCES", "ELASTIC_HEADERS",
+           "CABLE3D_DIR", "CABLE3D_TABLE_PATH", "CABLE3D_SOURCES", "CABLE3D_HEADERS", "CABLE3D_SETTINGS",
            "GLUE_SOURCES", "GLUE_HEADERS", "FMI3_GLUE_SOURCES", "FMI3_GLUE_HEADERS", "SHARED_GLUE_SOURCES", "C_SOURCES", "C_HEADERS",
            "ADAPTER_SETTINGS", "Variable", "VariableTable"]

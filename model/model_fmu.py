@@ -1,7 +1,7 @@
 """The cable's FMUs as the application sees them: the generic instance, checked against
 its model's variable table, initialized from parameters and start values, optionally at
 the towed equilibrium. One class for every model of the cable, told apart by its
-ModelSpec (CableFMU and ElasticFMU name the two)."""
+ModelSpec (CableFMU, ElasticFMU and Cable3dFMU name the three)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import ClassVar
 
 from towcable.fmi import FMUError, FMUInstance
-from towcable.model import ELASTIC_TABLE_PATH, TABLE_PATH
+from towcable.model import CABLE3D_TABLE_PATH, ELASTIC_TABLE_PATH, TABLE_PATH
 from towcable.model.variables import VariableTable
 
 
@@ -26,6 +26,7 @@ class ModelSpec:
 
 RIGID_CABLE = ModelSpec(TABLE_PATH, "theta", "the model table", "towcable")
 ELASTIC_CABLE = ModelSpec(ELASTIC_TABLE_PATH, "vx", "the elastic model's table", "towcable-elastic")
+CABLE3D = ModelSpec(CABLE3D_TABLE_PATH, "theta", "the 3-D model's table", "towcable-3d")
 
 
 class ModelFMU(FMUInstance):

@@ -30,18 +30,21 @@ def cmd_build_fmu(args) -> int:
     from fmpy.validation import validate_fmu
 
     from towcable.problem import scenario as scn
-    from towcable.fmu_build import build_elastic_fmu, build_fmu
+    from towcable.fmu_build import build_cable3d_fmu, build_elastic_fmu, build_fmu
 
     scn.check_key("cable.n_links", args.links, "--links")  # the links a scenario may have, no other range
+    if args.dims == 3 and args.elastic:
+        raise ValueError("--dims 3 with --elastic: the elastic line is built in two dimensions only (the 3-D "
+                         "elastic line is not built yet); drop --elastic for the 3-D rigid-link FMU")
 
-    build = build_elastic_fmu if args.elastic else build_fmu
+    build = build_cable3d_fmu if args.dims == 3 else build_elastic_fmu if args.elastic else build_fmu
     path = build(args.links, out=args.out, force=args.force, fmi_version=args.fmi)
     problems = validate_fmu(str(path))
     if problems:
         print("the FMU does not validate:\n" + "\n".join(problems), file=sys.stderr)
         return 1
-    print(f"{'elastic ' if args.elastic else ''}FMI {args.fmi}.0 FMU for {args.links} links, Model Exchange and "
-          f"Co-Simulation (validated): {path}")
+    kind = "3-D " if args.dims == 3 else "elastic " if args.elastic else ""
+    print(f"{kind}FMI {args.fmi}.0 FMU for {args.links} links, Model Exchange and Co-Simulation (validated): {path}")
     return 0
 
 
@@ -589,6 +592,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the elastic variant: each link an axial spring-damper carrying tension only")
     b.add_argument("--fmi", type=int, choices=(2, 3), default=2,
                    help="the FMI version: 2 (default) or 3 (the link arrays as arrays, adjoint derivatives)")
+    b.add_argument("--dims", type=int, choices=(2, 3), default=2,
+                   help="the cable's dimensions: 2 (default), in the vertical plane of the flight path, or 3, "
+                        "each link also free to swing across the track (rigid links only)")
     b.set_defaults(func=cmd_build_fmu)
 
     e = _command(sub, "equilibrium", "the steady towed configuration of a scenario",

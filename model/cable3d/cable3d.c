@@ -24,7 +24,9 @@ CableStatus cable3d_eval(const Cable3dParams *p, const double *x, const double *
                          const double *dx, const double *du,
                          Cable3dOutputs *y, Cable3dOutputs *dy)
 {
-    Chain3 chain;
+    /* ~0.6 MB at CABLE_MAX_LINKS = 64: one per thread rather than on the stack, which an
+     * FMU's importer may give a small one (co-simulation masters run FMUs on threads) */
+    static _Thread_local Chain3 chain;
     int i;
     CableStatus status = load_point3(&chain, p->cable.n, x, u);
     if (status != CABLE_OK) return status;

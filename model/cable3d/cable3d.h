@@ -106,8 +106,9 @@ const char *cable3d_params_problem(const Cable3dParams *p);
 /* Evaluate the model at state x and input u. With dx/du (either may be NULL = zero) and
  * dy non-NULL, also returns in dy the exact directional derivative of every output and
  * state derivative along (dx, du). Non-finite x or u, or l1 <= 0: CABLE_BAD_INPUT; a
- * link along the cross-track axis (cos phi = 0): CABLE_SINGULAR. The working values take
- * about 0.6 MB of stack at CABLE_MAX_LINKS = 64. */
+ * link along the cross-track axis (cos phi = 0): CABLE_SINGULAR. The working values, about
+ * 0.6 MB at CABLE_MAX_LINKS = 64, are thread-local, not on the stack: one evaluation at a
+ * time per thread. */
 CableStatus cable3d_eval(const Cable3dParams *p, const double *x, const double *u,
                          const double *dx, const double *du,
                          Cable3dOutputs *y, Cable3dOutputs *dy);
