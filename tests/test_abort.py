@@ -7,6 +7,7 @@ summary and the re-plan's record say so."""
 import json
 import math
 from dataclasses import replace
+from types import SimpleNamespace
 
 import jsonschema
 import numpy as np
@@ -17,7 +18,7 @@ from towcable.flight.abort import go_around, reel_in_profile
 from towcable.flight.actual_wind import ActualWind
 from towcable.flight.guidance import GuidanceOptions, fly
 from towcable.flight.planner import FMUPlanner
-from towcable.flight.replan import END_GAME_S, Replan, ReplanOutcome
+from towcable.flight.replan import END_GAME_S, Replan, Replanner, ReplanOutcome
 from towcable.logs import runlog
 from towcable.problem.scenario import Scenario
 from towcable.report import flight_text
@@ -177,3 +178,38 @@ def test_a_go_around_whose_tensions_would_leave_their_bounds_reels_in_gentler():
         assert gentle.plan.phases[0].x[-1, l1] == pytest.approx(100.0, abs=1e-6)
     finally:
         planner.close()
+
+
+class _Decided(Replanner):
+    """A re-planner whose go-arounds and flown plan are expected at the given lowest heights
+    above the terrain (m): a go-around taking over now (t = 10 s), one a re-plan later, and
+    the flown plan's current phase."""
+
+    def __init__(self, scenario: Scenario, now: float, later: float, flown: float):
+        self.scenario, self.options, self.estimate = scenario, GuidanceOptions(estimator="truth-map"), None
+        self.heights = {10.0: now, 10.0 + self.options.replan_every_s: later}
+        self.flown = flown
+
+    def in_end_game(self, flown) -> bool:
+        return False
+
+    def _go_around_start(self, replan, flown) -> float:
+        return 10.0
+
+    def _go_around_from(self, t_go, flown):
+        return SimpleNamespace(lowest_m=self.heights[t_go])
+
+    def _flown_lowest(self, flown, t_from) -> float:
+        return self.flown
+
+
+@pytest.mark.parametrize("now, later, flown, due", [
+    (5.0, 3.0, 0.2, None),  # both go-arounds clear the floor (1 m): not yet
+    (5.0, 0.5, 9.0, "last-safe"),  # the last re-plan from which one does
+    (0.5, 0.2, 0.1, "unsafe-plan"),  # too late for a safe one, but the flown plan comes lower still
+    (0.5, 0.2, 0.8, None),  # too late, and the flown plan stays higher: going around buys nothing
+])
+def test_a_failed_re_plan_goes_around_at_the_last_safe_moment_or_when_the_flown_plan_is_lower(paper_one, now, later,
+                                                                                               flown, due):
+    assert paper_one.terrain.clearance == 1.0
+    assert _Decided(paper_one, now, later, flown)._go_around_due(None, None) == due

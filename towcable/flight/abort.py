@@ -19,7 +19,7 @@ from towcable.optimizer.plan import PhasePlan, Plan
 GO_AROUND_HOLD_S = 5.0  # the reel held at the towed length this long after it gets there
 NODES_PER_SEGMENT = 4  # the predicted states per segment of constant reel acceleration
 GO_AROUND_HALVINGS = 4  # the reel acceleration is halved at most this often to keep the tensions in bounds
-ABORT_REASONS = ("failures", "clearance", "last-safe")
+ABORT_REASONS = ("failures", "clearance", "last-safe", "unsafe-plan")
 
 
 @dataclass(frozen=True)

@@ -187,7 +187,8 @@ class Replanner:
         predicted tip clearance above terrain + terrain.clearance, along the current phase,
         less the margin (options.abort_margin_m, plus abort_sigmas times the tip height's
         1-sigma if the estimator gives one) negative; or, after a failure, the last re-plan
-        from which a go-around clears the terrain (options.last_safe_go_around, _last_safe)."""
+        from which a go-around clears the terrain, or a flown plan expected lower than a
+        go-around (options.last_safe_go_around, _go_around_due)."""
         options = self.options
         predicted = None if replan.plan is None else self._predicted_clearance(replan)
         margin = None
@@ -197,8 +198,10 @@ class Replanner:
             return Abort("failures", self.failures, predicted, margin)
         if predicted is not None and margin is not None and predicted - margin < 0.0:
             return Abort("clearance", self.failures, predicted, margin)
-        if options.last_safe_go_around and replan.outcome == ReplanOutcome.FAILED and self._last_safe(replan, flown):
-            return Abort("last-safe", self.failures, predicted, self._go_around_floor())
+        if options.last_safe_go_around and replan.outcome == ReplanOutcome.FAILED:
+            reason = self._go_around_due(replan, flown)
+            if reason is not None:
+                return Abort(reason, self.failures, predicted, self._go_around_floor())
         return None
 
     def _go_around_floor(self) -> float:
@@ -206,15 +209,31 @@ class Replanner:
         plus the sigma margin."""
         return self.scenario.terrain.clearance + self._sigma_margin()
 
-    def _last_safe(self, replan: Replan, flown: Plan) -> bool:
-        """Whether a go-around after this re-plan keeps the tip above the floor
-        (_go_around_floor) and one begun a re-plan interval later would not: the last chance
-        to go around safely. (Past it, where neither would, going around buys nothing the
-        flown plan does not.)"""
+    def _go_around_due(self, replan: Replan, flown: Plan) -> str | None:
+        """Whether to go around after this failed re-plan, and why: "last-safe" if a
+        go-around now keeps the tip above the floor (_go_around_floor) and one begun a re-plan
+        interval later would not; "unsafe-plan" if neither would and the flown plan's current
+        phase is expected lower still than the go-around now (else going around buys nothing)."""
         t_go, floor = self._go_around_start(replan, flown), self._go_around_floor()
         every = self.options.cadence(self.in_end_game(flown))[0]
-        return (self._go_around_from(t_go + every, flown).lowest_m < floor
-                and self._go_around_from(t_go, flown).lowest_m >= floor)
+        now = self._go_around_from(t_go, flown).lowest_m
+        if now >= floor:
+            return "last-safe" if self._go_around_from(t_go + every, flown).lowest_m < floor else None
+        return "unsafe-plan" if self._flown_lowest(flown, t_go) < now else None
+
+    def _flown_lowest(self, flown: Plan, t_from: float) -> float:
+        """The lowest tip height above the terrain the truth's tip is expected at, at the
+        flown plan's current-phase nodes from t_from (s) on, from the last estimate, m."""
+        t_k, measured = self.estimate
+        times = [t_from, *(t for t in flown.phases[0].t if t > t_from + TIME_EPS_S)]
+        offset = self.planner.tip_motion(measured.x_hat, self.mass)[:2] - measured.tip[:2]
+        x, lowest = self._predicted(measured.x_hat, flown, t_k, t_from), math.inf
+        for a, b in zip(times, [*times[1:], None]):
+            tip_x, tip_h = self.planner.tip_motion(x, self.mass)[:2] - offset
+            lowest = min(lowest, float(tip_h - self.ground(tip_x)[0]))
+            if b is not None:
+                x = self._predicted(x, flown, a, b)
+        return lowest
 
     def _sigma_margin(self) -> float:
         """abort_sigmas times the last estimate's tip-height 1-sigma, m (0 without one)."""
