@@ -153,11 +153,14 @@ def build_elastic_fmu(n_links: int = 6, out: str | Path | None = None, force: bo
 
 
 def _cable3d_point(rng: np.random.Generator, fmu: FMUInstance) -> tuple[np.ndarray, np.ndarray]:
-    """A cable moving in space, swinging both ways and reeling, somewhere along the wind profiles."""
+    """A cable moving in space, swinging both ways and reeling, somewhere along the wind
+    profiles; the aircraft off the track's direction, climbing or sinking, and turning."""
     n = (fmu.nx - 8) // 4
     x = fmu.x0.copy()
     x[0:2] += rng.uniform(-500.0, 500.0, 2)
-    x[3:6] += rng.uniform(-5.0, 5.0, 3)
+    x[3] += rng.uniform(-5.0, 5.0)  # V_a, m/s
+    x[4] = rng.uniform(-0.5, 0.5)  # psi_a, rad
+    x[5] += rng.uniform(-5.0, 5.0)  # vh_a, m/s
     x[6:6 + 2 * n] += rng.uniform(-0.3, 0.3, 2 * n)
     x[6 + 2 * n:6 + 4 * n] = rng.uniform(-0.1, 0.1, 2 * n)
     x[6 + 4 * n] = rng.uniform(50.0, 150.0)
@@ -180,7 +183,7 @@ def cable3d_model_identifier(n_links: int) -> str:
 
 def cable3d_sources(n_links: int) -> ModelSources:
     table = VariableTable(n_links, model.CABLE3D_TABLE_PATH)  # checks n_links
-    return ModelSources(c_name="cable3d", table_path=model.CABLE3D_TABLE_PATH, c_files=model.CABLE3D_SOURCES,
+    return ModelSources(c_name="aircraft_cable3d", table_path=model.CABLE3D_TABLE_PATH, c_files=model.CABLE3D_SOURCES,
                         h_files=model.CABLE3D_HEADERS, n=n_links, settings=model.CABLE3D_SETTINGS,
                         description=f"{table.model['description']}; {n_links} links")
 

@@ -4,7 +4,8 @@ checks that the model's C layout matches its variable table.
 Everything goes by name. For a model whose C name is `spring_mass` (header
 spring_mass.h), a parameter feeds the field of its name in SpringMassParams, the field
 of an output's name in SpringMassOutputs feeds that output, and its field `xdot` feeds
-the state derivatives. The index macros SPRING_MASS_<STATE> and SPRING_MASS_<INPUT> (of
+the state derivatives (a variable's `field`, when the table gives one, names the member
+instead, e.g. cable.m_end). The index macros SPRING_MASS_<STATE> and SPRING_MASS_<INPUT> (of
 the first element of an array) and the counts SPRING_MASS_NX and SPRING_MASS_NU must
 agree with the table's order; a macro takes the argument (n) when its value depends on
 the arrays of size "n", as CABLE_OMEGA(n) and CABLE_NX(n) do."""
@@ -76,9 +77,10 @@ def _output_rows(table: VariableTable, struct: str) -> tuple[list[str], list[str
         v, count = entry[0], len(entry)
         if v.type != "Real":
             raise ValueError(f"output {v.base}: outputs must be Real, not {v.type}")
-        rows.append(f"    {{FIELD_REAL, VR_{v.base}, {count}, offsetof({struct}, {v.base})}},")
-        checks.append(_assert(f"sizeof((({struct} *)0)->{v.base}) >= {count} * sizeof(double)",
-                              f"{struct}.{v.base} cannot hold the {_count_of(count)} of output {v.base} "
+        member = v.field or v.base
+        rows.append(f"    {{FIELD_REAL, VR_{v.base}, {count}, offsetof({struct}, {member})}},")
+        checks.append(_assert(f"sizeof((({struct} *)0)->{member}) >= {count} * sizeof(double)",
+                              f"{struct}.{member} cannot hold the {_count_of(count)} of output {v.base} "
                               "in variables.toml"))
     return rows, checks
 

@@ -35,10 +35,12 @@ CABLE3D_DIR = SOURCE_DIR / "cable3d"
 CABLE3D_TABLE_PATH = CABLE3D_DIR / "variables.toml"
 CABLE3D_SOURCES = (CABLE3D_DIR / "cable3d.c", CABLE3D_DIR / "cable3d_adapter.c", SOURCE_DIR / "cable.c",
                    *(SOURCE_DIR / f for f in GLUE_SOURCES))
-CABLE3D_HEADERS = (*(CABLE3D_DIR / f for f in ("cable3d.h", "cable3d_equations.inc", "cable3d_loads.h", "dvec3.h")),
+CABLE3D_HEADERS = (*(CABLE3D_DIR / f for f in ("cable3d.h", "cable3d_equations.inc", "cable3d_loads.h", "dvec3.h",
+                                                "aircraft.h", "aircraft_cable3d.h")),
                    *(SOURCE_DIR / f for f in C_HEADERS))
 """The three-dimensional variant: its own equations and table on the planar model's loads
-and parameters (cable.c checks those)."""
+and parameters (cable.c checks those); its FMU's tow point flown by an aircraft's flight
+path (aircraft_cable3d.h)."""
 CABLE3D_SETTINGS = ("start_at_equilibrium", "target_n", "target_x", "target_y", "target_h", "target_m",
                     "target_impulsive", "capture_radius")
 """Parameters the 3-D adapter reads itself: its initialization, and the targets in space."""

@@ -120,6 +120,15 @@ def _parameter_entries(raw: dict, table_path: Path) -> list[tuple[dict, str]]:
     return [(e, model.get("parameters_field", "")) for e in other["parameter"] if e["name"] not in excluded]
 
 
+def _output_field(entry: dict, model: dict) -> str:
+    """The C member of the model's outputs struct that holds an output: the entry's
+    `field`, else its name in the member `outputs_field` of the table's [model] (a model
+    around another's outputs keeps them whole there), else its name ("")."""
+    if "field" in entry:
+        return entry["field"]
+    return f"{model['outputs_field']}.{entry['name']}" if "outputs_field" in model else ""
+
+
 def _max_n(raw: dict, table_path: Path) -> int | None:
     """The most elements an array of size "n" may have: the table's `max_n`, else that of the
     table it takes its parameters from, else None (no limit)."""
@@ -189,7 +198,7 @@ class VariableTable:
         for entry in raw["input"]:
             add(entry, "input")
         for entry in raw["output"]:
-            add(entry, "output")
+            add(entry, "output", field=_output_field(entry, self.model))
         for entry in raw.get("discrete", []):
             add(entry, "discrete")
         for entry in _parsed(GLUE_TABLE_PATH, GLUE_TABLE_PATH.stat().st_mtime_ns)["parameter"]:

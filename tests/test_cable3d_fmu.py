@@ -1,10 +1,15 @@
-"""The three-dimensional cable FMU (model/cable3d behind the FMI glue): it validates for FMI
-2.0 and 3.0 with the 3-D states; its towed equilibrium is the planar FMU's in still air and
-the core's in a cross wind; its derivatives are the core's and its directional derivatives
-central differences of them; fmpy (Model Exchange and Co-Simulation) and OSP's libcosim fly
-it, and it captures a target off the track, impulsively (both angles' rates jump by the
-core's capture map) or by the paper's model; `towcable build-fmu --dims 3` builds it."""
+"""The three-dimensional cable FMU (model/cable3d behind the FMI glue), its tow point flown
+by an aircraft's flight path (V_a, psi_a, vh_a; inputs a_speed, turn_rate, a_climb): it
+validates for FMI 2.0 and 3.0 with the 3-D states; its towed equilibrium is the planar
+FMU's in still air and the core's in a cross wind; its derivatives are the core's at the
+Cartesian point the flight path maps to, and its directional derivatives central
+differences of them; fmpy (Model Exchange and Co-Simulation) and OSP's libcosim fly it, and
+it captures a target off the track, impulsively (both angles' rates jump by the core's
+capture map) or by the paper's model; a constant turn flies a circle at the coordinated
+bank angle, the speed and climb rate integrate their controls, and with every aircraft
+input 0 it flies the planar FMU's flight; `towcable build-fmu --dims 3` builds it."""
 
+import math
 import re
 import subprocess
 import sys
@@ -75,9 +80,24 @@ def table() -> VariableTable:
     return VariableTable(N, CABLE3D_TABLE_PATH)
 
 
-# the state layout of cable3d.h, the per-link entries n long
-STATE_BASES = ["x_a", "y_a", "h_a", "vx_a", "vy_a", "vh_a", "theta", "phi", "omega", "omega_phi", "l1", "l1_dot"]
+# the FMU's state layout (aircraft_cable3d.h), the per-link entries n long
+STATE_BASES = ["x_a", "y_a", "h_a", "V_a", "psi_a", "vh_a", "theta", "phi", "omega", "omega_phi", "l1", "l1_dot"]
 PER_LINK = {"theta", "phi", "omega", "omega_phi"}
+PATH = slice(3, 6)  # the flight path (V_a, psi_a, vh_a) in the FMU's state
+CONTROLS = slice(1, 4)  # its rates (a_speed, turn_rate, a_climb) in the FMU's input
+
+
+def cartesian(x, u) -> tuple[np.ndarray, np.ndarray]:
+    """The core's state and input (cable3d.h's Cartesian tow point) of the FMU's, by
+    aircraft.h's map, in its operations and the C library's cos and sin:
+    (vx, vy) = R(psi) (V, 0), (ax, ay) = R(psi) (a_speed, V turn_rate)."""
+    xc, uc = np.array(x, dtype=float), np.array(u, dtype=float)
+    V, psi, vh = xc[PATH]
+    a, r, a_climb = uc[CONTROLS]
+    c, s = math.cos(psi), math.sin(psi)
+    xc[PATH] = [c * V - s * 0.0, s * V + c * 0.0, vh]
+    uc[CONTROLS] = [c * a - s * (V * r), s * a + c * (V * r), a_climb]
+    return xc, uc
 
 
 # ------------------------------------------------------------------ the FMUs
@@ -124,9 +144,9 @@ def test_a_cross_wind_moves_the_tip_toward_plus_y_to_the_cores_equilibrium(built
     guess = instance(params, equilibrium=False).x0  # the start values the FMU's Newton starts from
     fmu = instance(params)
     core_params = {**core.default_params(N), **params}
-    want, _, residual = built["core"].equilibrium(core_params, guess, np.zeros(4))
+    want, _, residual = built["core"].equilibrium(core_params, *cartesian(guess, np.zeros(4)))
     assert residual < 1e-9
-    assert np.max(np.abs(fmu.x0 - want)) < 1e-9
+    assert np.max(np.abs(cartesian(fmu.x0, np.zeros(4))[0] - want)) < 1e-9
     tip, core_tip = fmu.tip(fmu.x0, np.zeros(4)), built["core"].eval(core_params, want, np.zeros(4))
     assert tip["y_tip"] > 1.0  # m: downwind, toward +y
     assert max(abs(tip[name] - core_tip[name]) for name in ("x_tip", "y_tip", "h_tip")) < 1e-9
@@ -146,11 +166,12 @@ WIND_3D = {"wind_speed": -3.0, "wind_cross": 2.5, "wind_vertical": -0.7, "m_capt
 
 def random_point(rng, fmu) -> tuple[np.ndarray, np.ndarray]:
     """A state out of the vertical plane: both angles off their equilibrium, swinging both
-    ways, reeling, the tow point moving in space; random inputs."""
+    ways, reeling, the aircraft off the track's direction and climbing or sinking; random
+    inputs, the aircraft speeding up or slowing, turning and pitching."""
     s = Layout(N)
     x = fmu.x0.copy()
     x[0:2] += rng.uniform(-200.0, 200.0, 2)
-    x[3:6] += rng.uniform(-5.0, 5.0, 3)
+    x[PATH] += [rng.uniform(-5.0, 5.0), rng.uniform(-0.8, 0.8), rng.uniform(-5.0, 5.0)]
     x[s.theta] += rng.uniform(-0.3, 0.3, N)
     x[s.phi] = rng.uniform(-0.6, 0.6, N)
     x[s.omega] = rng.uniform(-0.2, 0.2, N)
@@ -160,11 +181,17 @@ def random_point(rng, fmu) -> tuple[np.ndarray, np.ndarray]:
 
 
 @pytest.mark.parametrize("version", VERSIONS)
-def test_the_fmus_derivatives_and_outputs_are_the_cores(built, instance, version):
+def test_the_fmus_derivatives_and_outputs_are_the_cores_at_the_mapped_point(built, instance, version):
+    """At a random state with random aircraft inputs: the cable's derivatives and outputs are
+    the core's at the Cartesian point the flight path maps to, bit for bit; the tow point's
+    derivatives are that point's velocity and the flight path's controls."""
     fmu = instance(WIND_3D, fmi_version=version)
     x, u = random_point(np.random.default_rng(3), fmu)
-    want = built["core"].eval({**core.default_params(N), **WIND_3D}, x, u)
-    assert np.array_equal(fmu.derivatives(x, u), want["xdot"])
+    xc, uc = cartesian(x, u)
+    want = built["core"].eval({**core.default_params(N), **WIND_3D}, xc, uc)
+    xdot = fmu.derivatives(x, u)
+    assert np.array_equal(xdot[6:], want["xdot"][6:])  # the cable's states
+    assert np.array_equal(xdot[:3], xc[PATH]) and np.array_equal(xdot[PATH], u[CONTROLS])
     for name in ("y", "omega_captured", "omega_phi_captured"):
         assert np.array_equal(fmu.get([f"{name}[{j + 1}]" for j in range(N)]), want[name]), name
     assert fmu.tip(x, u) == {name: want[name] for name in TIP_OUTPUTS}
@@ -192,14 +219,120 @@ def test_the_fmus_directional_derivatives_are_central_differences_of_its_derivat
     assert np.linalg.norm(along - J @ np.concatenate([dx, du])) <= 1e-12 * np.linalg.norm(along)
 
 
+# ------------------------------------------------------------------ the aircraft's flight path
+
+TURN_RATE = 0.2  # rad/s: a circle of 225 m radius at 45 m/s in 31.4 s, banked 42.5 degrees
+G = VariableTable(N, CABLE3D_TABLE_PATH)["g"].start  # m/s^2, the model's gravity
+
+
+def test_the_tow_points_derivatives_and_outputs_are_its_flight_paths(built, instance):
+    """x_a' = V cos psi, y_a' = V sin psi, h_a' = vh; the flight path's rates its controls;
+    bank = atan(V r / g) and the ground velocity V (cos psi, sin psi), at a random point;
+    the model description says what each of these outputs depends on, the input turn_rate
+    among them."""
+    outputs = {o.variable.name: sorted(d.name for d in o.dependencies)
+               for o in read_model_description(str(built[2])).outputs}
+    assert outputs["bank"] == ["V_a", "turn_rate"]
+    assert outputs["vx_a"] == outputs["vy_a"] == ["V_a", "psi_a"]
+    fmu = instance(WIND_3D)
+    x, u = random_point(np.random.default_rng(5), fmu)
+    V, psi, vh = x[PATH]
+    xdot = fmu.derivatives(x, u)
+    ground = V * np.array([np.cos(psi), np.sin(psi)])
+    assert np.max(np.abs(xdot[:2] - ground)) <= 1e-15 * V and xdot[2] == vh
+    assert np.array_equal(xdot[PATH], u[CONTROLS])
+    flight = fmu.aircraft(x, u)
+    assert abs(flight["bank"] - math.atan(V * u[2] / G)) <= 1e-15
+    assert np.array_equal([flight["vx_a"], flight["vy_a"]], xdot[:2])
+
+
+AIRCRAFT_KNOWNS = ["V_a", "psi_a", "a_speed", "turn_rate", "a_climb"]
+WATCHED = ["bank", "vx_a", "vy_a", *TIP_OUTPUTS, "tension", "deflection_max"]
+
+
+def test_the_directional_derivatives_along_the_flight_path_are_central_differences(instance):
+    """Along seeds in V_a, psi_a and the aircraft's controls, and a random one: the
+    derivatives and the outputs' directional derivatives are central differences of them."""
+    fmu = instance(WIND_3D)
+    rng = np.random.default_rng(6)
+    x, u = random_point(rng, fmu)
+    unknowns = [*(v.name for v in fmu.table.derivatives), *WATCHED]
+    knowns = [*fmu.state_names, *(v.name for v in fmu.table.inputs)]
+    z = np.concatenate([x, u])
+
+    def values(at):
+        fmu.set_point(at[:fmu.nx], at[fmu.nx:])
+        return np.concatenate([fmu.derivatives(at[:fmu.nx], at[fmu.nx:]), fmu.get(WATCHED)])
+
+    seeds = [np.eye(len(z))[knowns.index(name)] for name in AIRCRAFT_KNOWNS] + [rng.normal(size=len(z))]
+    for name, seed in zip([*AIRCRAFT_KNOWNS, "random"], seeds):
+        seed = seed / np.linalg.norm(seed)
+        # steps past the rounding noise of the tensions (sums of loads far larger than they):
+        # 1e-4 of the known a unit seed moves, 1e-4 along the random unit seed
+        h = 1e-4 * (max(1.0, abs(z @ seed)) if name != "random" else 1.0)
+        fd = (values(z + h * seed) - values(z - h * seed)) / (2 * h)
+        fmu.set_point(x, u)
+        exact = fmu.directional(unknowns, knowns, seed)
+        assert np.linalg.norm(exact - fd) <= 1e-6 * np.linalg.norm(fd), name
+
+
+def fly_inputs(path, stop: float, inputs: dict, output: list[str], **options) -> np.ndarray:
+    """fmpy's Model Exchange flight in still air, the inputs held at these values."""
+    return simulate_fmu(str(path), fmi_type="ModelExchange", stop_time=stop, start_values=inputs, output=output,
+                        **options)
+
+
+def test_a_constant_turn_flies_a_circle_of_radius_v_over_r_at_the_coordinated_bank(built):
+    """Reel held, speed V, turn rate r: over a full circle the tow point stays V/r from the
+    centre V/r to its left and returns to its start; the bank is atan(V r / g) throughout."""
+    V = VariableTable(N, CABLE3D_TABLE_PATH)["V_a"].start
+    radius, period = V / TURN_RATE, 2 * np.pi / TURN_RATE
+    flown = fly_inputs(built[2], period, {"turn_rate": TURN_RATE}, ["x_a", "y_a", "psi_a", "bank", "y_tip"],
+                       relative_tolerance=1e-12, output_interval=period / 200)
+    off_centre = np.hypot(flown["x_a"], flown["y_a"] - radius)  # the centre (0, V/r): +y is to the left
+    assert np.max(np.abs(off_centre - radius)) <= 1e-6 * radius
+    assert np.hypot(flown["x_a"][-1], flown["y_a"][-1]) <= 1e-6 * radius
+    assert abs(flown["psi_a"][-1] - 2 * np.pi) <= 1e-9
+    assert np.max(np.abs(flown["bank"] - math.atan(V * TURN_RATE / G))) <= 1e-15
+    assert np.ptp(flown["y_tip"]) > radius  # the cable follows the aircraft round
+
+
+def test_the_speed_and_climb_rate_integrate_their_controls(built):
+    """a_speed and a_climb held: V_a = V0 + a t, h_a = h0 + a_climb t^2 / 2, along +x."""
+    table = VariableTable(N, CABLE3D_TABLE_PATH)
+    V0, h0 = table["V_a"].start, table["h_a"].start
+    a, a_climb = 0.5, 0.4  # m/s^2
+    flown = fly_inputs(built[2], 5.0, {"a_speed": a, "a_climb": a_climb}, ["V_a", "vh_a", "h_a", "x_a", "y_a"],
+                       relative_tolerance=1e-12, output_interval=0.05)
+    t = flown["time"]
+    assert np.max(np.abs(flown["V_a"] - (V0 + a * t))) <= 1e-9
+    assert np.max(np.abs(flown["vh_a"] - a_climb * t)) <= 1e-9
+    assert np.max(np.abs(flown["h_a"] - (h0 + a_climb * t ** 2 / 2))) <= 1e-9
+    assert np.max(np.abs(flown["x_a"] - (V0 * t + a * t ** 2 / 2))) <= 1e-9
+    assert np.all(flown["y_a"] == 0.0)
+
+
+def test_with_every_aircraft_input_zero_it_flies_the_planar_fmus_flight(built):
+    """Straight and level at constant speed along +x, reeling out: 5 s of fmpy's flight of
+    the 3-D FMU give the planar FMU's tip trajectory."""
+    common = dict(stop=5.0, inputs={"u_reel": U_REEL}, relative_tolerance=1e-12, output_interval=0.05)
+    flat = fly_inputs(built["planar"], output=["x_tip", "h_tip"], **common)
+    spatial = fly_inputs(built[2], output=["x_tip", "y_tip", "h_tip"], **common)
+    assert np.array_equal(flat["time"], spatial["time"])
+    assert np.all(spatial["y_tip"] == 0.0)
+    for name in ("x_tip", "h_tip"):
+        assert np.max(np.abs(spatial[name] - flat[name])) <= 1e-9, name
+
+
 # ------------------------------------------------------------------ flights and captures
 
 
 def reel_plan() -> np.ndarray:
     """Reel out at a steady U_REEL m/s^2 from rest, the aircraft flying straight and level
-    (its accelerations zero): the same inputs to Model Exchange, which interpolates a table,
-    and Co-Simulation, which holds it over each step."""
-    plan = np.zeros(2, dtype=[("time", float), ("u_reel", float), ("ax_a", float), ("ay_a", float), ("ah_a", float)])
+    (every aircraft input zero): the same inputs to Model Exchange, which interpolates a
+    table, and Co-Simulation, which holds it over each step."""
+    plan = np.zeros(2, dtype=[("time", float), ("u_reel", float), ("a_speed", float), ("turn_rate", float),
+                              ("a_climb", float)])
     plan["time"], plan["u_reel"] = [0.0, FLIGHT_S], U_REEL
     return plan
 
@@ -254,7 +387,7 @@ def test_model_exchange_captures_the_target_off_the_track(built, free_flight, im
     s = Layout(N)
     if impulsive:  # the core's capture map at the state before: both angles' rates jump to it
         params = {**core.default_params(N), "wind_cross": CROSS_WIND, "m_capture": M_P}
-        jump = built["core"].eval(params, before, [U_REEL, 0.0, 0.0, 0.0])
+        jump = built["core"].eval(params, *cartesian(before, [U_REEL, 0.0, 0.0, 0.0]))
         assert np.max(np.abs(after[s.omega_phi] - before[s.omega_phi])) > 1e-3
         assert np.array_equal(after[s.omega], jump["omega_captured"])
         assert np.array_equal(after[s.omega_phi], jump["omega_phi_captured"])
@@ -367,10 +500,10 @@ def libcosim_flight(path, values: dict, inputs: dict, stop: float) -> np.ndarray
 
 @pytest.mark.slow
 def test_libcosim_flies_the_3d_fmu_as_fmpy_does(built):
-    """Reeling out in a cross wind while the aircraft turns across the track: libcosim's and
+    """Reeling out in a cross wind while the aircraft turns left off the track: libcosim's and
     fmpy's masters step the same embedded solver over the same steps."""
     pytest.importorskip("libcosimpy", reason="OSP's libcosim ships wheels for Linux x86-64 only")
-    inputs = {"u_reel": U_REEL, "ay_a": 2.0}
+    inputs = {"u_reel": U_REEL, "turn_rate": 0.05}
     rows = libcosim_flight(built[2], {"wind_cross": CROSS_WIND}, inputs, FLIGHT_S)
     ref = simulate_fmu(str(built[2]), fmi_type="CoSimulation", stop_time=FLIGHT_S, output_interval=STEP_S,
                        start_values={"wind_cross": CROSS_WIND, **inputs}, output=list(TIP_OUTPUTS))

@@ -187,8 +187,14 @@ def _solve_overrides(args) -> dict:
         overrides["solver.max_iterations"] = args.max_iterations
     if args.max_wall_s is not None:
         overrides["solver.max_wall_s"] = args.max_wall_s
+    overrides.update(_dims(args))
     overrides.update(_settings(args.set))
     return overrides
+
+
+def _dims(args) -> dict:
+    """--dims as the scenario key it sets (none when not given)."""
+    return {} if args.dims is None else {"cable.dims": args.dims}
 
 
 def cmd_solve(args) -> int:
@@ -344,7 +350,7 @@ def _study_posed(args) -> tuple[list, dict, scn.Scenario]:
         if args.sweep:
             raise ValueError(f"--sweep is for custom studies; '{args.name}' has its own cases")
         cases = study.paper_cases(args.name)
-    settings = _settings(args.set)
+    settings = {**_dims(args), **_settings(args.set)}
     scenario = scn.load_scenario(args.scenario or "paper", settings)
     for case in cases:
         scenario.replace(case.overrides)
@@ -642,6 +648,8 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument("--verify-on", choices=["rigid", "elastic"], default="rigid",
                    help="elastic: also re-simulate the plan on the elastic line (cable.EA, cable.damping_ratio) and "
                         "report its peak snatch tension")
+    o.add_argument("--dims", type=int, choices=(2, 3), help="the cable's dimensions (cable.dims): 2, in the "
+                   "vertical plane of the flight path, or 3 (default: the scenario's)")
     o.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=SET_HELP)
     o.set_defaults(func=cmd_solve)
 
@@ -667,6 +675,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's case)")
     t.add_argument("--sweep", action="append", metavar="KEY=SPEC",
                    help="custom studies: a scenario key over start:stop:step or v1,v2,... (twice for a grid)")
+    t.add_argument("--dims", type=int, choices=(2, 3), help="the cable's dimensions (cable.dims): 2, in the "
+                   "vertical plane of the flight path, or 3 (default: the scenario's)")
     t.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=SET_HELP + ", for every case")
     t.add_argument("--verify-on", choices=["rigid", "elastic"],
                    help="also re-simulate every case on the elastic line (default: elastic for snatch, else rigid)")

@@ -12,7 +12,7 @@ import numpy as np
 
 from towcable.base.version import VERSION
 from towcable.fmi import model_description
-from towcable.model import VariableTable
+from towcable.model import CABLE3D_TABLE_PATH, TABLE_PATH, VariableTable
 from towcable.optimizer.plan import Plan
 from towcable.problem.scenario import Scenario
 from towcable.problem.terrain import profile
@@ -20,11 +20,17 @@ from towcable.problem.terrain import profile
 TRAJECTORY_RATE_HZ = 20.0
 
 
+def _table(scenario: dict) -> VariableTable:
+    """The variable table of the cable FMU of a scenario (as to_dict gives it)."""
+    cable = scenario["cable"]
+    return VariableTable(cable["n_links"], CABLE3D_TABLE_PATH if cable.get("dims", 2) == 3 else TABLE_PATH)
+
+
 def identity(given: dict, scenario: dict, fmu_path, sources_sha256: str) -> dict:
     n = scenario["cable"]["n_links"]
     return {
         "scenario_given": given, "scenario": scenario, "fmu_guid": model_description(fmu_path).guid,
-        "fmu_sources_sha256": sources_sha256, "n_links": n, "state_names": VariableTable(n).state_names,
+        "fmu_sources_sha256": sources_sha256, "n_links": n, "state_names": _table(scenario).state_names,
         "versions": {"towcable": VERSION, "fmpy": fmpy.__version__, "cyipopt": cyipopt.__version__,
                      "ipopt": ".".join(str(v) for v in cyipopt.IPOPT_VERSION), "numpy": np.__version__,
                      "python": sys.version.split()[0]},

@@ -14,14 +14,12 @@ import numpy as np
 
 from towcable.logs import record, runlog
 from towcable.base.columns import from_columns, to_columns
-from towcable.fmu_build import build_fmu
-from towcable.fmu_build.build import build_key
-from towcable.model.cable_fmu import CableFMU
 from towcable.optimizer.mesh import MeshPass, MeshResult, refine
 from towcable.optimizer.nlp import IterationRecord
 from towcable.optimizer.plan import Plan
 from towcable.optimizer.ocp_solver import OCPResult, SolveStage, solve_ocp
 from towcable.problem.pickup import discretisation, ipopt_options, mesh_options, pickup_ocp
+from towcable.planning.cable_model import model_build_key, model_fmu_path, open_model
 from towcable.planning.run_summary import RunStatus, RunSummary
 from towcable.problem.scenario import Scenario
 from towcable.planning.elastic_line import ElasticRun, resimulate_elastic
@@ -162,7 +160,7 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
         if callback is not None and not callable(callback):
             raise TypeError(f"solve: {name} must be a function or None, got {type(callback).__name__}")
     t0 = time.perf_counter()
-    fmu_path = build_fmu(scenario.cable.n_links)
+    fmu_path = model_fmu_path(scenario)
     start = _warm_plan(warm_start)
     if log_path is None and log_dir is not None:
         log_path = Path(log_dir) / runlog.log_name(scenario)
@@ -171,7 +169,7 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
     try:
         if log:
             log.write("/run/identity", record.identity(given or scenario.to_dict(), scenario.to_dict(), fmu_path,
-                                                       build_key(scenario.cable.n_links)), flush=True)
+                                                       model_build_key(scenario)), flush=True)
 
         def progress(rec: IterationRecord) -> None:
             if log:
@@ -249,7 +247,7 @@ def _plan(scenario: Scenario, fmu_path: Path, disc, start: Plan | None, progress
           stage: str) -> tuple[OCPResult, MeshResult | None, tuple[SolveStage, ...]]:
     """The optimal plan on this discretisation (refined to the mesh tolerance unless 0), and
     every IPOPT run it took."""
-    with CableFMU(fmu_path, scenario.fmu_parameters(), scenario.fmu_start()) as fmu:
+    with open_model(scenario, fmu_path) as fmu:
         ocp = pickup_ocp(scenario, fmu)
         options = ipopt_options(scenario)
         if scenario.solver.mesh_tolerance > 0.0:

@@ -16,9 +16,9 @@ from towcable.problem.capture import Capture, capture_at
 from towcable.fmi import FMUError
 from towcable.fmi.integrator import ControlTable, integrate
 from towcable.fmi.outputs import outputs_along
-from towcable.fmu_build import build_fmu
-from towcable.model.cable_fmu import CableFMU
+from towcable.model.model_fmu import ModelFMU
 from towcable.optimizer.plan import Plan
+from towcable.planning.cable_model import open_model
 from towcable.problem.scenario import Scenario
 from towcable.problem.terrain import profile
 
@@ -49,7 +49,7 @@ class Verification:
         return cls(None, [math.nan] * targets, error=error, failures=(error or "the plan was not re-simulated",))
 
 
-def _samples(fmu: CableFMU, t: np.ndarray, x: np.ndarray, plan: Plan, phase: int) -> np.ndarray:
+def _samples(fmu: ModelFMU, t: np.ndarray, x: np.ndarray, plan: Plan, phase: int) -> np.ndarray:
     """Every state and output at the sample times, as a structured array with "time"."""
     states = fmu.table.state_names
     outputs = [v.name for v in fmu.table.outputs]
@@ -58,21 +58,22 @@ def _samples(fmu: CableFMU, t: np.ndarray, x: np.ndarray, plan: Plan, phase: int
     for name, column in zip(states, np.asarray(x).T):
         out[name] = column
     u = np.zeros((len(t), fmu.nu))
-    u[:, fmu.input_names.index("u_reel")] = plan.phases[phase].control(t, plan.control_kind)
+    u[:, [fmu.input_names.index(c) for c in plan.controls]] = np.asarray(
+        plan.phases[phase].control(t, plan.control_kind)).reshape(len(t), -1)
     y = outputs_along(fmu, x, u, outputs)
     for name, column in zip(outputs, y.T):
         out[name] = column
     return out
 
 
-def _phases(fmu: CableFMU, scenario: Scenario, plan: Plan) -> tuple[list[np.ndarray], list[Capture]]:
+def _phases(fmu: ModelFMU, scenario: Scenario, plan: Plan) -> tuple[list[np.ndarray], list[Capture]]:
     """The samples of every phase and the capture at its end (which sets the next phase's start)."""
     x = plan.phases[0].x[0].copy()
     mass, pieces, captures = scenario.body.mass, [], []
     for p, (ph, pk) in enumerate(zip(plan.phases, scenario.pickup)):
         fmu.set_tunable({"m_end": mass})
         t = np.append(np.arange(ph.t[0], ph.t[-1], SAMPLE_S), ph.t[-1])
-        table = ControlTable(("u_reel",), ph.t, ph.u, plan.control_kind == "constant")
+        table = ControlTable(tuple(plan.controls), ph.t, ph.u, plan.control_kind == "constant")
         states, _ = integrate(fmu, x, t, table, np.zeros(fmu.nu), RTOL)
         pieces.append(_samples(fmu, t, states, plan, p))
         capture, x = capture_at(fmu, states[-1], pk.payload_mass, pk.capture)
@@ -102,7 +103,7 @@ def limits_broken(scenario: Scenario, traj: np.ndarray, captures: list[Capture])
         if c.tip_ground_speed_mps > pk.max_capture_speed * (1 + LIMIT_SLACK):
             broken.append(f"pickup.{i}.max_capture_speed: the tip meets target {i} at {c.tip_ground_speed_mps:.2f} "
                           f"m/s, above {pk.max_capture_speed:g} m/s")
-        sink = -c.tip_ground_velocity_mps[1]
+        sink = -c.tip_ground_velocity_mps[-1]
         if sink > pk.max_sink_rate * (1 + LIMIT_SLACK):
             broken.append(f"pickup.{i}.max_sink_rate: the tip meets target {i} sinking at {sink:.2f} m/s, above "
                           f"{pk.max_sink_rate:g} m/s")
@@ -150,16 +151,21 @@ def failures(scenario: Scenario, traj: np.ndarray, misses: list[float], captures
     return out + limits_broken(scenario, traj, captures)
 
 
+def _tip_at_end(samples: np.ndarray) -> np.ndarray:
+    """The tip's position (x, y, h) at a phase's last sample; y 0 for a planar cable."""
+    y = samples["y_tip"][-1] if "y_tip" in samples.dtype.names else 0.0
+    return np.array([samples["x_tip"][-1], y, samples["h_tip"][-1]])
+
+
 def resimulate(scenario: Scenario, plan: Plan) -> Verification:
     """Re-runs the plan's control from its initial state on an instance of its own; a
     failed simulation is reported, not raised."""
-    with CableFMU(build_fmu(scenario.cable.n_links), scenario.fmu_parameters(), scenario.fmu_start(),
-                  equilibrium=False) as fmu:
+    with open_model(scenario, equilibrium=False) as fmu:
         try:
             pieces, captures = _phases(fmu, scenario, plan)
         except FMUError as e:
             return Verification.not_run(len(scenario.pickup), f"the re-simulation failed: {e}")
-    misses = [float(np.hypot(p["x_tip"][-1] - pickup.x, p["h_tip"][-1] - pickup.h))
+    misses = [float(np.linalg.norm(_tip_at_end(p) - (pickup.x, pickup.y, pickup.h)))
               for p, pickup in zip(pieces, scenario.pickup)]
     traj = np.concatenate(pieces)
     min_clear = float(np.min(traj["h_tip"] - profile(scenario.terrain, traj["x_tip"])))

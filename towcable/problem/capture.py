@@ -23,22 +23,22 @@ class Capture:
 
     model: str
     payload_mass_kg: float
-    tip_ground_velocity_mps: tuple[float, float]  # (vx, vh)
+    tip_ground_velocity_mps: tuple[float, ...]  # (vx, vh), or in 3-D (vx, vy, vh)
     relative_speed_mps: float  # of the tip to the payload at rest
     impulse_links_Ns: tuple[float, ...] | None = None  # tension impulse of each link (impulsive)
     impulse_winch_Ns: float | None = None
-    impulse_tow_point_Ns: tuple[float, float] | None = None  # (x, h), on the cable
+    impulse_tow_point_Ns: tuple[float, ...] | None = None  # (x, h), or in 3-D (x, y, h), on the cable
     energy_dissipated_J: float | None = None
     impulse_ignored_Ns: float | None = None  # the paper's: m_p |v_tip|, carried by nothing
 
     @property
     def tip_ground_speed_mps(self) -> float:
-        return float(np.hypot(*self.tip_ground_velocity_mps))
+        return float(np.linalg.norm(self.tip_ground_velocity_mps))
 
     @property
     def tow_point_impulse_Ns(self) -> float | None:
         """The magnitude of the tow point's impulse (impulsive)."""
-        return None if self.impulse_tow_point_Ns is None else float(np.hypot(*self.impulse_tow_point_Ns))
+        return None if self.impulse_tow_point_Ns is None else float(np.linalg.norm(self.impulse_tow_point_Ns))
 
     @property
     def largest_link_impulse_Ns(self) -> float | None:
@@ -59,35 +59,40 @@ class Capture:
         return cls(**fields)
 
 
-def impulsive_jump(n_links: int, payload_mass: float) -> tuple[dict[str, str], dict[str, float]]:
-    """The impulsive capture as an event map of the cable FMU: the link rates that jump to
-    its capture outputs, and the tunable that makes them the capture of payload_mass."""
-    return ({f"omega[{j}]": f"omega_captured[{j}]" for j in range(1, n_links + 1)},
+def impulsive_jump(n_links: int, payload_mass: float, dims: int = 2) -> tuple[dict[str, str], dict[str, float]]:
+    """The impulsive capture as an event map of the cable FMU of `dims` dimensions: the link
+    rates that jump to its capture outputs (in 3-D those of both angles), and the tunable
+    that makes them the capture of payload_mass."""
+    rates = ("omega", "omega_phi") if dims == 3 else ("omega",)
+    return ({f"{r}[{j}]": f"{r}_captured[{j}]" for r in rates for j in range(1, n_links + 1)},
             {"m_capture": payload_mass})
 
 
 def capture_at(fmu, x: np.ndarray, payload_mass: float, model: str) -> tuple[Capture, np.ndarray]:
     """The capture of payload_mass at rest by the tip at state x (the FMU's tip mass is the
     one before it), and the state just after it: x itself for the paper's model, the link
-    rates jumped for the impulsive one."""
+    rates jumped for the impulsive one. A 3-D FMU (one with y_tip) gives 3-D vectors."""
     if model not in CAPTURE_MODELS:
         raise ValueError(f"capture model {model!r}: allowed values are {', '.join(CAPTURE_MODELS)}")
-    n = fmu.n
+    n, dims = fmu.n, 3 if "y_tip" in fmu.output_names else 2
     u = np.zeros(fmu.nu)
-    vx, vh = fmu.outputs_at(x, u, ["vx_tip", "vh_tip"])
-    speed = float(np.hypot(vx, vh))
+    axes = ("x", "y", "h") if dims == 3 else ("x", "h")
+    velocity = tuple(float(v) for v in fmu.outputs_at(x, u, [f"v{a}_tip" for a in axes]))
+    speed = float(np.linalg.norm(velocity))
     if model == "paper":
-        return Capture(model, payload_mass, (float(vx), float(vh)), speed,
-                       impulse_ignored_Ns=payload_mass * speed), x.copy()
-    jump, tunables = impulsive_jump(n, payload_mass)
-    names = ([*jump.values()] + [f"impulse_link[{j}]" for j in range(1, n + 1)]
-             + ["impulse_winch", "impulse_tow_x", "impulse_tow_h", "capture_energy_loss"])
+        return Capture(model, payload_mass, velocity, speed, impulse_ignored_Ns=payload_mass * speed), x.copy()
+    jump, tunables = impulsive_jump(n, payload_mass, dims)
+    tow = [f"impulse_tow_{a}" for a in axes]
+    names = [*jump.values(), *(f"impulse_link[{j}]" for j in range(1, n + 1)), "impulse_winch", *tow,
+             "capture_energy_loss"]
     fmu.set_tunable(tunables)
     try:
         y = fmu.outputs_at(x, u, names)
     finally:
         fmu.set_tunable({name: 0.0 for name in tunables})
     after = x.copy()
-    after[[fmu.state_names.index(state) for state in jump]] = y[:n]
-    return Capture(model, payload_mass, (float(vx), float(vh)), speed, tuple(float(v) for v in y[n:2 * n]),
-                   float(y[2 * n]), (float(y[2 * n + 1]), float(y[2 * n + 2])), float(y[-1])), after
+    after[[fmu.state_names.index(state) for state in jump]] = y[:len(jump)]
+    links = y[len(jump):len(jump) + n]
+    rest = y[len(jump) + n:]
+    return Capture(model, payload_mass, velocity, speed, tuple(float(v) for v in links), float(rest[0]),
+                   tuple(float(v) for v in rest[1:1 + dims]), float(rest[-1])), after

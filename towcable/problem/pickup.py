@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import math
 import os
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from towcable.problem.capture import impulsive_jump
-from towcable.model import VariableTable
+from towcable.model import CABLE3D_TABLE_PATH, TABLE_PATH, VariableTable
 from towcable.model.cable_fmu import CableFMU
 from towcable.optimizer.mesh import MeshOptions
 from towcable.optimizer.plan import Plan
@@ -27,7 +28,9 @@ from towcable.problem.terrain import smooth_pieces
 TIP_SIGNALS = ("x_tip", "h_tip")  # whose integration error the step doubling bounds
 # Penalty weights of soft terminal conditions, per unit squared: a 1 cm miss costs 10
 # (m^2/s^3), about 5 % of the paper's J; a reel rate of 0.1 m/s at the capture the same.
-SOFT_WEIGHTS = {"x_tip": 1e5, "h_tip": 1e5, "l1_dot": 1e3}
+SOFT_WEIGHTS = {"x_tip": 1e5, "y_tip": 1e5, "h_tip": 1e5, "l1_dot": 1e3}
+PLANAR_TOW_INPUTS = ("ax_a", "ah_a")  # the planar FMU's tow point accelerations, held at 0
+AIRCRAFT_INPUTS = ("a_speed", "turn_rate", "a_climb")  # the 3-D FMU's flight path rates
 KS_RHO = 0.2  # 1/N: the links' tension bounds are conservative by at most ln(n) / KS_RHO (9 N at 6 links)
 
 
@@ -63,14 +66,16 @@ def _phases(scenario: Scenario, tip_x: float, soft_first: bool) -> list[Phase]:
         guess = max((pickup.x - prev_x) / scenario.aircraft.speed, solver.phase_duration_min * 1.5)
         guess = min(guess, solver.phase_duration_max * 0.9)
         terminal = [_equal("x_tip", pickup.x, 10.0), _equal("h_tip", pickup.h, 10.0)]
+        if scenario.cable.dims == 3:
+            terminal.insert(1, _equal("y_tip", pickup.y, 10.0))
         if pickup.reel_rate_at_capture == "zero":
             terminal.append(_equal("l1_dot", 0.0, 1.0))
         penalties = []
         if soft_first and p == 0:
             penalties = [_soft(c, SOFT_WEIGHTS[c.signals[0]]) for c in terminal]
             terminal = []
-        jump, jump_tunables = impulsive_jump(scenario.cable.n_links,
-                                             pickup.payload_mass) if _impulsive(pickup) else ({}, {})
+        jump, jump_tunables = impulsive_jump(scenario.cable.n_links, pickup.payload_mass,
+                                             scenario.cable.dims) if _impulsive(pickup) else ({}, {})
         tunables = {"m_end": mass, "wind_speed": scenario.wind.speed}
         phases.append(Phase(guess, (solver.phase_duration_min, solver.phase_duration_max), tunables, terminal, jump,
                             jump_tunables, _capture_limits(scenario, pickup), penalties))
@@ -80,7 +85,7 @@ def _phases(scenario: Scenario, tip_x: float, soft_first: bool) -> list[Phase]:
 
 
 def _speed_squared(y):
-    return y[:, 0] ** 2 + y[:, 1] ** 2, 2.0 * y
+    return np.sum(y * y, axis=1), 2.0 * y
 
 
 def _impulsive(pickup) -> bool:
@@ -93,7 +98,8 @@ def _capture_limits(scenario: Scenario, pickup) -> list[Constraint]:
     rate, and in an impulsive capture every link's tension impulse."""
     limits = []
     if math.isfinite(pickup.max_capture_speed):
-        limits.append(Constraint("tip ground speed at capture <= max", ["vx_tip", "vh_tip"], _speed_squared,
+        velocity = ["vx_tip", "vy_tip", "vh_tip"] if scenario.cable.dims == 3 else ["vx_tip", "vh_tip"]
+        limits.append(Constraint("tip ground speed at capture <= max", velocity, _speed_squared,
                                  -math.inf, pickup.max_capture_speed ** 2, 100.0))
     if math.isfinite(pickup.max_sink_rate):
         limits.append(Constraint("tip sink rate at capture <= max", ["vh_tip"], _identity, -pickup.max_sink_rate,
@@ -148,11 +154,50 @@ def pickup_ocp(scenario: Scenario, fmu: CableFMU, x_initial: np.ndarray | None =
     bounds = {"l1": (scenario.solver.l1_min, math.inf)}
     if math.isfinite(scenario.solver.l1_dot_max):
         bounds["l1_dot"] = (-scenario.solver.l1_dot_max, scenario.solver.l1_dot_max)
-    return OCP(model=fmu, controls=("u_reel",), x_initial=x0, phases=_phases(scenario, tip_x, soft_first),
-               cost=control_effort(), fixed_inputs={"ax_a": 0.0, "ah_a": 0.0}, path=_path(scenario),
-               control_bounds={"u_reel": (-scenario.solver.u_reel_max, scenario.solver.u_reel_max)},
-               state_bounds=bounds,
-               rates={"x_tip": "vx_tip", "h_tip": "vh_tip", "l1": "l1_dot", "l1_dot": "u_reel"})
+    path = _flight_path(scenario)
+    rates = {"x_tip": "vx_tip", "h_tip": "vh_tip", "l1": "l1_dot", "l1_dot": "u_reel"}
+    if scenario.cable.dims == 3:
+        rates["y_tip"] = "vy_tip"
+    return OCP(model=fmu, controls=path.controls, x_initial=x0, phases=_phases(scenario, tip_x, soft_first),
+               cost=control_effort(path.weights), fixed_inputs=path.fixed, path=_path(scenario) + path.path,
+               control_bounds={"u_reel": (-scenario.solver.u_reel_max, scenario.solver.u_reel_max),
+                               **path.control_bounds},
+               state_bounds={**bounds, **path.state_bounds}, rates=rates)
+
+
+@dataclass(frozen=True)
+class _FlightPath:
+    """How the aircraft flies in the problem: the controls beside the reel and their cost
+    weights, the tow point inputs held, and the aircraft's limits as bounds and constraints."""
+
+    controls: tuple[str, ...] = ("u_reel",)
+    weights: tuple[float, ...] = (1.0,)
+    fixed: dict = field(default_factory=dict)
+    control_bounds: dict = field(default_factory=dict)
+    state_bounds: dict = field(default_factory=dict)
+    path: list = field(default_factory=list)
+
+
+def _flight_path(scenario: Scenario) -> _FlightPath:
+    """Planar, or aircraft.path fixed: the reel alone, the tow point straight and level.
+    Free: the 3-D FMU's flight path rates are controls too, bounded by the aircraft's limits
+    (speed change, the turn rate of the bank limit at the lowest speed, the climb rate's
+    change), its speed band and climb rate bounds at the nodes and the bank angle along the
+    path; each weighted in the cost beside u_reel^2 (the turn by its centripetal
+    acceleration at the aircraft's speed)."""
+    a = scenario.aircraft
+    if scenario.cable.dims == 2:
+        return _FlightPath(fixed=dict.fromkeys(PLANAR_TOW_INPUTS, 0.0))
+    if a.path == "fixed":
+        return _FlightPath(fixed=dict.fromkeys(AIRCRAFT_INPUTS, 0.0))
+    bank = math.radians(a.bank_max)
+    turn_max = scenario.environment.g * math.tan(bank) / a.speed_min
+    weights = (1.0, a.weight_speed, a.weight_turn * a.speed ** 2, a.weight_climb)
+    return _FlightPath(("u_reel", *AIRCRAFT_INPUTS), weights,
+                       control_bounds={"a_speed": (-a.accel_max, a.accel_max), "turn_rate": (-turn_max, turn_max),
+                                       "a_climb": (-a.climb_accel_max, a.climb_accel_max)},
+                       state_bounds={"V_a": (a.speed_min, a.speed_max), "vh_a": (-a.climb_rate_max, a.climb_rate_max)},
+                       path=[Constraint("|bank| <= aircraft.bank_max", ["bank"], _identity, -bank, bank, 1.0)])
 
 
 def discretisation(scenario: Scenario, intervals: int | None = None) -> Discretisation:
@@ -193,7 +238,8 @@ def default_workers(backend: str, n_links: int) -> int:
 def check_plan_fits(scenario: Scenario, plan: Plan) -> None:
     """Raises ValueError unless the plan is one of this scenario's problem: a phase per
     pickup, the states of its cable."""
-    nx = len(VariableTable(scenario.cable.n_links).states)
+    table = CABLE3D_TABLE_PATH if scenario.cable.dims == 3 else TABLE_PATH
+    nx = len(VariableTable(scenario.cable.n_links, table).states)
     if len(plan.phases) != len(scenario.pickup) or any(ph.x.shape[1] != nx for ph in plan.phases):
         raise ValueError(f"plan: {len(plan.phases)} phases of {plan.phases[0].x.shape[1]} states do not fit the "
                          f"scenario ({len(scenario.pickup)} pickups, {nx} states for {scenario.cable.n_links} links)")

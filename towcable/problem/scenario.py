@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from towcable.problem.capture import CAPTURE_MODELS
-from towcable.model import ELASTIC_TABLE_PATH
+from towcable.model import CABLE3D_TABLE_PATH, ELASTIC_TABLE_PATH
 from towcable.model.variables import Range, VariableTable
 from towcable.optimizer.plan import CONTROL_KINDS
 from towcable.optimizer.ocp import BACKENDS, HESSIANS
@@ -27,6 +27,9 @@ from towcable.problem.terrain import terrain_function
 
 _TABLE = VariableTable(1)  # parameters and scalar states do not depend on the number of links
 _ELASTIC_TABLE = VariableTable(1, ELASTIC_TABLE_PATH)
+_CABLE3D_TABLE = VariableTable(1, CABLE3D_TABLE_PATH)
+_TABLE_KEYS = {id(_ELASTIC_TABLE): "fmu_elastic", id(_CABLE3D_TABLE): "fmu_3d"}  # metadata keys of the other tables
+AIRCRAFT_PATHS = ("fixed", "free")
 MAX_CABLE_LENGTH_M = 10_000.0  # the whole cable: beyond it, no tow aircraft carries it
 WIND_TABLE_MAX = _TABLE.array_size("wind_table_x")  # points the FMU's wind table holds
 MAX_NAME_LENGTH = 100  # characters of `name`: it goes into run logs' file names, which hold 255 bytes
@@ -38,9 +41,10 @@ class ScenarioError(ValueError):
 
 def _fmu(name: str, doc: str = "", table: VariableTable = _TABLE) -> Any:
     """A field that is the FMU variable `name` (parameter or state start value) of the
-    cable model, or of its elastic variant's own table (metadata "fmu_elastic")."""
+    cable model, or of its elastic or 3-D variant's own table (metadata "fmu_elastic",
+    "fmu_3d")."""
     v = table[name]
-    key = "fmu" if table is _TABLE else "fmu_elastic"
+    key = "fmu" if table is _TABLE else _TABLE_KEYS[id(table)]
     return field(default=v.start, metadata={key: name, "range": str(v.scenario_range), "why": v.plan_why,
                                             "unit": v.unit or "", "doc": doc or v.description})
 
@@ -55,12 +59,28 @@ class Aircraft:
     speed: float = _fmu("vx_a", "m/s, straight and level")
     altitude: float = _fmu("h_a", "m, of the tow point")
     x0: float = _fmu("x_a", "m, initial position of the tow point")
+    heading: float = _opt(0.0, "[-180, 180]", "deg, the tow point's initial track from +x toward +y (3-D)")
+    path: str = _opt("fixed", doc="the flight path: fixed, straight and level at `speed` as in the paper, or free, "
+                     "a control within the limits below (3-D)", choices=AIRCRAFT_PATHS)
+    bank_max: float = _opt(30.0, "(0, 60]", "deg, the coordinated turn's bank angle at most (path = free)")
+    speed_min: float = _opt(35.0, "(0, 150]", "m/s, the tow point's ground speed at least (path = free)")
+    speed_max: float = _opt(60.0, "(0, 150]", "m/s, the tow point's ground speed at most (path = free)")
+    accel_max: float = _opt(1.0, "(0, 10]", "m/s^2, |speed change| at most (path = free)")
+    climb_rate_max: float = _opt(5.0, "[0, 30]", "m/s, |climb rate| at most (path = free)")
+    climb_accel_max: float = _opt(1.0, "(0, 10]", "m/s^2, |climb rate's change| at most (path = free)")
+    weight_speed: float = _opt(1.0, "[0, 1e6]", "cost weight of the speed change squared, beside u_reel's "
+                               "(path = free)")
+    weight_turn: float = _opt(1.0, "[0, 1e6]", "cost weight of the turn's centripetal acceleration (speed times "
+                              "turn rate) squared (path = free)")
+    weight_climb: float = _opt(1.0, "[0, 1e6]", "cost weight of the climb rate's change squared (path = free)")
 
 
 @dataclass(frozen=True)
 class Cable:
     n_links: int = _opt(6, "[1, 30]", "number of links (one FMU per value)",
                         why="the optimiser's cost grows with the square of the links; 30 resolve any cable shape seen")
+    dims: int = _opt(2, "[2, 3]", "2: the cable in the vertical plane of the flight path, as the paper; 3: each "
+                     "link also free to swing across it (the 3-D FMU)")
     link_length: float = _fmu("l", "m, links 2..n")
     l1_initial: float = _fmu("l1", "m, initial length of the reeled link 1")
     diameter: float = _fmu("d", "m")
@@ -119,6 +139,8 @@ class Wind:
     pulse_x0: float = _fmu("wind_pulse_x0", "m, pulse start")
     pulse_x1: float = _fmu("wind_pulse_x1", "m, pulse end")
     points: tuple = _opt((), doc=f"[[x, wind], ...] in m and m/s, x increasing, up to {WIND_TABLE_MAX}")
+    cross_speed: float = _fmu("wind_cross", "m/s, constant wind along +y, across the track (3-D)", _CABLE3D_TABLE)
+    vertical_speed: float = _fmu("wind_vertical", "m/s, constant vertical wind, up (3-D)", _CABLE3D_TABLE)
 
 
 @dataclass(frozen=True)
@@ -159,6 +181,7 @@ class Solver:
 @dataclass(frozen=True)
 class Pickup:
     x: float = _opt(None, doc="m, target position")
+    y: float = _opt(0.0, doc="m, target position across the track (3-D)")
     h: float = _opt(2.0, doc="m, target altitude")
     payload_mass: float = _opt(0.0, "[0, 10000]", "kg, added to the tip at the pickup")
     capture: str = _opt("paper", doc="how the payload joins the tip: as in the paper (the states continuous, the "
@@ -232,6 +255,31 @@ class Scenario:
                 if "fmu_elastic" in f.metadata:
                     values[f.metadata["fmu_elastic"]] = getattr(getattr(self, section), f.name)
         return values
+
+    def model_parameters(self) -> dict[str, float]:
+        """Parameter values of the cable FMU of the scenario's dimensions: the planar one's,
+        and in 3-D its own too (the wind across the track and vertical; their table columns 0)."""
+        values = self.fmu_parameters()
+        if self.cable.dims == 3:
+            values.update(self._fields_of("fmu_3d"))
+            for i in range(len(self.wind.points)):
+                values[f"wind_table_cross[{i + 1}]"] = values[f"wind_table_vertical[{i + 1}]"] = 0.0
+        return values
+
+    def model_start(self) -> dict[str, float]:
+        """Start values of the states of the cable FMU of the scenario's dimensions (the
+        angles come from the equilibrium); in 3-D the tow point's flight path: its ground
+        speed, its track (aircraft.heading) and a climb rate of 0."""
+        if self.cable.dims == 2:
+            return self.fmu_start()
+        a = self.aircraft
+        return {"x_a": a.x0, "y_a": 0.0, "h_a": a.altitude, "V_a": a.speed, "psi_a": math.radians(a.heading),
+                "vh_a": 0.0, "l1": self.cable.l1_initial, "l1_dot": 0.0}
+
+    def _fields_of(self, key: str) -> dict[str, float]:
+        """The FMU values of the fields whose metadata `key` names their variable."""
+        return {f.metadata[key]: getattr(getattr(self, section), f.name) for section in SECTIONS
+                for f in dataclasses.fields(SECTIONS[section]) if key in f.metadata}
 
     def fmu_start(self) -> dict[str, float]:
         """Start values of the FMU's states (the angles come from the equilibrium)."""
@@ -386,6 +434,7 @@ def _check_consistency(scenario: Scenario) -> None:
         raise ScenarioError(f"solver.max_intervals_per_phase = {sv.max_intervals_per_phase}: with a mesh tolerance it "
                             f"must be at least twice solver.intervals_per_phase ({2 * sv.intervals_per_phase}), "
                             "the first halving that estimates the error")
+    _check_dims(scenario)
     for i, p in enumerate(scenario.pickup):
         if math.isfinite(p.max_impulse) and p.capture != "impulsive":
             raise ScenarioError(f"pickup.{i}.max_impulse: needs pickup.{i}.capture = impulsive (the paper's capture "
@@ -397,6 +446,23 @@ def _check_consistency(scenario: Scenario) -> None:
     if scenario.cable.length > MAX_CABLE_LENGTH_M:
         raise ScenarioError(f"cable.l1_initial: the whole cable (l1_initial + (n_links - 1) link_length = "
                             f"{scenario.cable.length:g} m) must be at most {MAX_CABLE_LENGTH_M:g} m")
+
+
+def _check_dims(scenario: Scenario) -> None:
+    """The keys of the third dimension need cable.dims = 3; a free flight path needs its
+    speed band to hold the aircraft's speed."""
+    a, w = scenario.aircraft, scenario.wind
+    if scenario.cable.dims == 2:
+        given = [("aircraft.heading", a.heading, 0.0), ("aircraft.path", a.path, "fixed"),
+                 ("wind.cross_speed", w.cross_speed, 0.0), ("wind.vertical_speed", w.vertical_speed, 0.0),
+                 *((f"pickup.{i}.y", p.y, 0.0) for i, p in enumerate(scenario.pickup))]
+        for key, value, planar in given:
+            if value != planar:
+                raise ScenarioError(f"{key} = {shown(value)}: needs cable.dims = 3 (the planar model keeps it at "
+                                    f"{shown(planar)})")
+    if a.path == "free" and not a.speed_min <= a.speed <= a.speed_max:
+        raise ScenarioError(f"aircraft.speed = {a.speed:g} m/s: with aircraft.path = free it must lie in "
+                            f"[aircraft.speed_min, aircraft.speed_max] = [{a.speed_min:g}, {a.speed_max:g}] m/s")
 
 
 def _check_geometry(scenario: Scenario) -> None:

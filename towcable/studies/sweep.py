@@ -33,7 +33,8 @@ from towcable.base import cluster
 from towcable.logs import runlog
 from towcable.problem import paper, scenario as scn
 from towcable.problem.capture import Capture
-from towcable.fmu_build import build_elastic_fmu, build_fmu
+from towcable.fmu_build import build_elastic_fmu
+from towcable.planning.cable_model import model_fmu_path
 from towcable.optimizer.plan import Plan, secant
 from towcable.planning.elastic_line import ElasticRun
 from towcable.planning.run import logged_plan, solve
@@ -261,7 +262,8 @@ def _built_files(scenarios: list[scn.Scenario], verify_on: str) -> list[Path]:
     workers."""
     links = sorted({s.cable.n_links for s in scenarios})
     elastic = [build_elastic_fmu(n) for n in links] if verify_on == "elastic" else []
-    return [*map(build_fmu, links), *elastic, *cluster.native_libraries()]
+    models = {model_fmu_path(s) for s in scenarios}
+    return [*sorted(models), *elastic, *cluster.native_libraries()]
 
 
 def _resumed(cases: list[Case], posed: dict, log_dir: Path, verify_on: str, say) -> dict[int, Outcome]:

@@ -1,0 +1,55 @@
+"""Planning on the 3-D cable: the third dimension's scenario keys, the planar problem
+reproduced by the 3-D planner in the vertical plane, and a cross-wind pickup that only a
+free flight path makes."""
+
+import math
+
+import numpy as np
+import pytest
+
+import towcable
+from towcable.problem.scenario import ScenarioError
+
+
+@pytest.mark.parametrize("key, value", [("pickup.0.y", 10.0), ("wind.cross_speed", 5.0), ("aircraft.heading", 30.0),
+                                        ("aircraft.path", "free"), ("wind.vertical_speed", 1.0)])
+def test_a_key_of_the_third_dimension_needs_dims_3_and_says_so(key, value):
+    with pytest.raises(ScenarioError, match=rf"{key} = .*: needs cable.dims = 3"):
+        towcable.load_scenario("paper", {key: value})
+    assert towcable.load_scenario("paper", {key: value, "cable.dims": 3}).cable.dims == 3
+
+
+def test_a_free_flight_path_needs_its_speed_band_to_hold_the_aircraft_s_speed():
+    with pytest.raises(ScenarioError, match=r"aircraft.speed = 45 m/s: with aircraft.path = free it must lie in "
+                                            r"\[aircraft.speed_min, aircraft.speed_max\] = \[50, 60\] m/s"):
+        towcable.load_scenario("paper", {"cable.dims": 3, "aircraft.path": "free", "aircraft.speed_min": 50.0})
+
+
+def test_the_3d_fmu_starts_on_the_scenario_s_flight_path():
+    s = towcable.load_scenario("paper", {"cable.dims": 3, "aircraft.heading": 90.0, "wind.cross_speed": 5.0})
+    start = s.model_start()
+    assert start["V_a"] == s.aircraft.speed and start["psi_a"] == pytest.approx(math.pi / 2) and start["vh_a"] == 0.0
+    assert s.model_parameters()["wind_cross"] == 5.0
+    assert towcable.load_scenario("paper").model_parameters() == towcable.load_scenario("paper").fmu_parameters()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("height", [0.0, 40.0])
+def test_the_3d_planner_in_the_vertical_plane_reproduces_the_planar_plan(paper_run, height):
+    planar = paper_run(height)
+    run = towcable.solve(planar.scenario.replace({"cable.dims": 3}))
+    assert run.verified and run.J == pytest.approx(planar.J, rel=1e-6)
+    assert np.max(np.abs(run.trajectory["y_tip"])) == 0.0  # no force ever leaves the plane
+    assert run.summary.miss_m == pytest.approx(planar.summary.miss_m, abs=1e-4)
+
+
+@pytest.mark.slow
+def test_in_a_cross_wind_the_free_flight_path_puts_the_tip_on_the_track_within_the_aircraft_s_limits():
+    scenario = towcable.load_scenario("paper", {"terrain.height": 40.0, "cable.dims": 3, "wind.cross_speed": 5.0,
+                                                "aircraft.path": "free"})
+    run = towcable.solve(scenario)
+    assert run.verified  # tip on both targets (y = 0) after the independent re-simulation
+    traj, a = run.trajectory, scenario.aircraft
+    assert np.max(np.abs(traj["bank"])) <= math.radians(a.bank_max) * (1 + 1e-3)
+    assert a.speed_min * (1 - 1e-3) <= np.min(traj["V_a"]) and np.max(traj["V_a"]) <= a.speed_max * (1 + 1e-3)
+    assert np.min(traj["y_a"]) < -20.0  # it flies upwind of the track to put the tip on it
