@@ -64,6 +64,7 @@ nav:
       - Studies: studies.md
       - Run logs: logs.md
       - The FMU for other tools: fmu.md
+      - The cable in three dimensions: three-d.md
       - Architecture: architecture.md
       - Tests: tests.md
   - Benchmarks: benchmarks.md

@@ -206,8 +206,9 @@ class _Decided(Replanner):
 @pytest.mark.parametrize("now, later, flown, due", [
     (5.0, 3.0, 0.2, None),  # both go-arounds clear the floor (1 m): not yet
     (5.0, 0.5, 9.0, "last-safe"),  # the last re-plan from which one does
-    (0.5, 0.2, 0.1, "unsafe-plan"),  # too late for a safe one, but the flown plan comes lower still
-    (0.5, 0.2, 0.8, None),  # too late, and the flown plan stays higher: going around buys nothing
+    (0.5, 0.2, -0.1, "unsafe-plan"),  # too late for a safe one, but the flown plan strikes the ground
+    (0.5, 0.2, 0.1, None),  # too late, and the flown plan, if lower, clears the ground: going around buys nothing
+    (-0.5, -0.6, -0.2, None),  # the flown plan strikes, but a go-around would strike lower
 ])
 def test_a_failed_re_plan_goes_around_at_the_last_safe_moment_or_when_the_flown_plan_is_lower(paper_one, now, later,
                                                                                                flown, due):

@@ -213,13 +213,14 @@ class Replanner:
         """Whether to go around after this failed re-plan, and why: "last-safe" if a
         go-around now keeps the tip above the floor (_go_around_floor) and one begun a re-plan
         interval later would not; "unsafe-plan" if neither would and the flown plan's current
-        phase is expected lower still than the go-around now (else going around buys nothing)."""
+        phase is expected to bring the tip to the ground (within the sigma margin) and lower
+        than the go-around now (else going around buys nothing)."""
         t_go, floor = self._go_around_start(replan, flown), self._go_around_floor()
         every = self.options.cadence(self.in_end_game(flown))[0]
         now = self._go_around_from(t_go, flown).lowest_m
         if now >= floor:
             return "last-safe" if self._go_around_from(t_go + every, flown).lowest_m < floor else None
-        return "unsafe-plan" if self._flown_lowest(flown, t_go) < now else None
+        return "unsafe-plan" if self._flown_lowest(flown, t_go) < min(now, self._sigma_margin()) else None
 
     def _flown_lowest(self, flown: Plan, t_from: float) -> float:
         """The lowest tip height above the terrain the truth's tip is expected at, at the
