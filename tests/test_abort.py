@@ -18,7 +18,7 @@ from towcable.flight.abort import go_around, reel_in_profile
 from towcable.flight.actual_wind import ActualWind
 from towcable.flight.guidance import GuidanceOptions, fly
 from towcable.flight.planner import FMUPlanner
-from towcable.flight.replan import END_GAME_S, Replan, Replanner, ReplanOutcome
+from towcable.flight.replan import END_GAME_S, UNSAFE_HORIZON_S, Replan, Replanner, ReplanOutcome
 from towcable.logs import runlog
 from towcable.problem.scenario import Scenario
 from towcable.report import flight_text
@@ -199,7 +199,8 @@ class _Decided(Replanner):
     def _go_around_from(self, t_go, flown):
         return SimpleNamespace(lowest_m=self.heights[t_go])
 
-    def _flown_lowest(self, flown, t_from) -> float:
+    def _flown_lowest(self, flown, t_from, t_to) -> float:
+        assert t_to == t_from + UNSAFE_HORIZON_S
         return self.flown
 
 

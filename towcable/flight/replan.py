@@ -42,6 +42,7 @@ SWALLOWED = (ScenarioError, FMUError, ValueError)  # what ends an attempt, not t
 REJOIN_LEAD_S = 2.0  # a rejoin plans from the estimate at least this far ahead, the go-around flown meanwhile
 REST_RATE_MPS = 1e-3  # a reel rate below this is at rest
 TIME_EPS_S = 1e-9  # node times closer than this are one
+UNSAFE_HORIZON_S = 2.0  # how far ahead a flown plan that strikes the ground is given up for (see _go_around_due)
 
 
 class ReplanOutcome(StrEnum):
@@ -212,21 +213,26 @@ class Replanner:
     def _go_around_due(self, replan: Replan, flown: Plan) -> str | None:
         """Whether to go around after this failed re-plan, and why: "last-safe" if a
         go-around now keeps the tip above the floor (_go_around_floor) and one begun a re-plan
-        interval later would not; "unsafe-plan" if neither would and the flown plan's current
-        phase is expected to bring the tip to the ground (within the sigma margin) and lower
-        than the go-around now (else going around buys nothing)."""
+        interval later would not; "unsafe-plan" if neither would and the flown plan is expected
+        to bring the tip to the ground (within the sigma margin) within UNSAFE_HORIZON_S and
+        lower than the go-around now (else going around buys nothing, and later re-plans may
+        still find a plan)."""
         t_go, floor = self._go_around_start(replan, flown), self._go_around_floor()
         every = self.options.cadence(self.in_end_game(flown))[0]
         now = self._go_around_from(t_go, flown).lowest_m
         if now >= floor:
             return "last-safe" if self._go_around_from(t_go + every, flown).lowest_m < floor else None
-        return "unsafe-plan" if self._flown_lowest(flown, t_go) < min(now, self._sigma_margin()) else None
+        soon = self._flown_lowest(flown, t_go, t_go + UNSAFE_HORIZON_S)
+        return "unsafe-plan" if soon < min(now, self._sigma_margin()) else None
 
-    def _flown_lowest(self, flown: Plan, t_from: float) -> float:
+    def _flown_lowest(self, flown: Plan, t_from: float, t_to: float) -> float:
         """The lowest tip height above the terrain the truth's tip is expected at, at the
-        flown plan's current-phase nodes from t_from (s) on, from the last estimate, m."""
+        flown plan's current-phase nodes from t_from to t_to (s, and at both), from the last
+        estimate, m."""
         t_k, measured = self.estimate
-        times = [t_from, *(t for t in flown.phases[0].t if t > t_from + TIME_EPS_S)]
+        t_to = min(t_to, float(flown.phases[0].t[-1]))
+        inner = [t for t in flown.phases[0].t if t_from + TIME_EPS_S < t < t_to - TIME_EPS_S]
+        times = [t_from, *inner, *([t_to] if t_to > t_from + TIME_EPS_S else [])]
         offset = self.planner.tip_motion(measured.x_hat, self.mass)[:2] - measured.tip[:2]
         x, lowest = self._predicted(measured.x_hat, flown, t_k, t_from), math.inf
         for a, b in zip(times, [*times[1:], None]):
