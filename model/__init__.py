@@ -20,7 +20,7 @@ FMI3_GLUE_HEADERS = ("model_adapter.h", "glue.h")
 
 C_SOURCES = ("cable.c", "cable_adapter.c", *GLUE_SOURCES)
 C_HEADERS = ("cable.h", "cable_loads.h", "damped_newton.h", "dense_lu.h", "dual.h", "cable_equations.inc",
-             "adapter_evaluate.inc", *GLUE_HEADERS)
+             "adapter_evaluate.inc", "adapter_targets.inc", *GLUE_HEADERS)
 """Everything the cable FMU is compiled from, besides the headers fmu_build generates: the
 sources compiled, and the headers and templates (.inc) they include."""
 

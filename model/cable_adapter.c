@@ -4,18 +4,14 @@
  * Which variable feeds which CableParams field, and which CableOutputs field feeds
  * which variable, come from the generated cable_tables.h. The parameters read here by
  * name (start_at_equilibrium, the targets and capture_radius) are settings of the
- * adapter: the cable's equations know nothing of targets. The targets are taken in
- * order; the event indicator changes sign at each closest approach of the tip to the
- * next one, and at that event, if the tip is within capture_radius, the payload joins
- * the tip (m_captured), with the link rates jumping as cable_eval's impulsive capture
- * gives when the target's capture is impulsive. */
+ * adapter: the cable's equations know nothing of targets. Their capture in the plane
+ * (adapter_targets.inc) takes the tip's x and h, and an impulsive capture sets the link
+ * rates omega to those cable_eval gives just after it. */
 #include "model_adapter.h"
 #include "cable.h"
 #include "cable_tables.h"
 
-#include <math.h>
 #include <stdio.h>
-#include <string.h>
 
 /* The cable's equations once more, over CABLE_JACOBIAN_TANGENTS tangents: Chain,
  * cable_jacobian_pass and chain_store for adapter_jacobian (see cable.h). A few columns
@@ -25,8 +21,6 @@
  * "The FMU"). */
 #define CABLE_JACOBIAN_TANGENTS 8
 #include "cable_equations.inc"
-
-#define REACH_SLACK_M 1e-6 /* see captures() */
 
 static void load_params(const Values *v, CableParams *p)
 {
@@ -122,86 +116,9 @@ AdapterStatus adapter_jacobian(Values *v, double t, double (*jacobian)[N_REALS],
     return ADAPTER_OK;
 }
 
-/* The tip relative to the target of index `target` (0-based): its distance, m, and the
- * rate of half its square, (r_tip - r_target) . v_tip, m^2/s, which changes sign from -
- * to + at each closest approach. */
-static void toward_target(const Values *v, int target, const CableOutputs *y, double *distance, double *rate)
-{
-    double dx = y->x_tip - v->r[VR_target_x + target], dh = y->h_tip - v->r[VR_target_h + target];
-    *distance = hypot(dx, dh);
-    *rate = dx * y->vx_tip + dh * y->vh_tip;
-}
-
-/* Whether the target of index `target` is captured at this state: the tip within
- * capture_radius of it at its closest approach (an importer locates the event only to
- * its tolerance, so a tip REACH_SLACK_M short of it counts). */
-static int captures(const Values *v, int target, const CableOutputs *y)
-{
-    double distance, rate;
-    toward_target(v, target, y, &distance, &rate);
-    return distance <= v->r[VR_capture_radius] && rate >= -REACH_SLACK_M * hypot(y->vx_tip, y->vh_tip);
-}
-
-AdapterStatus adapter_event_indicators(const Values *v, double t, double *z, char message[ADAPTER_MESSAGE_SIZE])
-{
-    CableParams p;
-    CableOutputs y;
-    CableStatus s;
-    double distance;
-    (void)t;
-    if (v->i[VR_captured] >= v->i[VR_target_n]) {
-        z[0] = 1.0; /* no target left: never a sign change */
-        return ADAPTER_OK;
-    }
-    load_params(v, &p);
-    s = cable_eval(&p, &v->r[VR_STATES], &v->r[VR_INPUTS], NULL, NULL, &y, NULL);
-    if (s != CABLE_OK) return outside_domain(s, v, message);
-    toward_target(v, v->i[VR_captured], &y, &distance, &z[0]);
-    return ADAPTER_OK;
-}
-
-/* Captures the target of index `target` (0-based) at the state in v: its payload joins
- * the tip, and an impulsive capture sets the link rates to those just after it. */
-static AdapterStatus capture_target(Values *v, int target, int *states_changed, char *message)
-{
-    CableParams p;
-    CableOutputs y;
-    CableStatus s;
-    load_params(v, &p);
-    if (v->b[VR_target_impulsive + target]) {
-        p.m_capture = v->r[VR_target_m + target];
-        s = cable_eval(&p, &v->r[VR_STATES], &v->r[VR_INPUTS], NULL, NULL, &y, NULL);
-        if (s != CABLE_OK) return outside_domain(s, v, message);
-        memcpy(&v->r[VR_STATES + CABLE_OMEGA(TABLE_N)], y.omega_captured, TABLE_N * sizeof(double));
-        *states_changed = 1;
-    }
-    v->r[VR_m_captured] += v->r[VR_target_m + target];
-    v->i[VR_captured] = target + 1;
-    return ADAPTER_OK;
-}
-
-AdapterStatus adapter_event(Values *v, double t, int *changed, int *states_changed,
-                            char message[ADAPTER_MESSAGE_SIZE])
-{
-    Values next = *v; /* v is written only if every capture succeeds */
-    CableParams p;
-    CableOutputs y;
-    CableStatus s;
-    int first = v->i[VR_captured];
-    (void)t;
-    *changed = *states_changed = 0;
-    while (next.i[VR_captured] < next.i[VR_target_n]) {
-        int target = next.i[VR_captured];
-        load_params(&next, &p);
-        s = cable_eval(&p, &next.r[VR_STATES], &next.r[VR_INPUTS], NULL, NULL, &y, NULL);
-        if (s != CABLE_OK) return outside_domain(s, &next, message);
-        if (!captures(&next, target, &y)) break;
-        if (capture_target(&next, target, states_changed, message) != ADAPTER_OK) return ADAPTER_DISCARD;
-    }
-    if (next.i[VR_captured] == first) return ADAPTER_OK;
-    snprintf(message, ADAPTER_MESSAGE_SIZE, "targets %d to %d captured, %g kg carried", first + 1,
-             next.i[VR_captured], next.r[VR_m_captured]);
-    *changed = 1;
-    *v = next;
-    return ADAPTER_OK;
-}
+#define TARGET_OUTPUTS CableOutputs
+#define TARGET_EVAL(p, v, y) cable_eval(p, &(v)->r[VR_STATES], &(v)->r[VR_INPUTS], NULL, NULL, y, NULL)
+#define TARGET_M_CAPTURE(p) (p).m_capture
+#define TARGET_AXES(AXIS) AXIS(x) AXIS(h)
+#define TARGET_RATES(RATE) RATE(CABLE_OMEGA, omega)
+#include "adapter_targets.inc"

@@ -13,11 +13,10 @@
  * cable), and which AircraftCable3dOutputs field feeds which variable, come from the
  * generated aircraft_cable3d_tables.h. The parameters read here by name
  * (start_at_equilibrium, the targets and capture_radius) are settings of the adapter: the
- * cable's equations know nothing of targets. The targets are taken in order; the event
- * indicator changes sign at each closest approach of the tip to the next one, and at that
- * event, if the tip is within capture_radius of it in space, the payload joins the tip
- * (m_captured), with the rates of both link angles jumping as cable3d_eval's impulsive
- * capture gives when the target's capture is impulsive.
+ * cable's equations know nothing of targets. Their capture in space
+ * (adapter_targets.inc) takes the tip's x, y and h, and an impulsive capture sets the
+ * rates of both link angles, omega and omega_phi, to those cable3d_eval gives just after
+ * it.
  *
  * No working values of the equations live on the stack (an importer may run the FMU on a
  * thread with a small one): cable3d_eval keeps its own per thread, and the Jacobian's
@@ -38,11 +37,8 @@
 #define DUAL_TANGENTS JACOBIAN_TANGENTS
 #include "cable3d_equations.inc"
 
-#include <math.h>
 #include <stdio.h>
 #include <string.h>
-
-#define REACH_SLACK_M 1e-6 /* see captures() */
 
 static void load_params(const Values *v, Cable3dParams *p)
 {
@@ -263,89 +259,9 @@ static CableStatus cable_at(const Cable3dParams *p, const Values *v, Cable3dOutp
     return cable3d_eval(p, cable.x, cable.u, NULL, NULL, y, NULL);
 }
 
-/* The tip relative to the target of index `target` (0-based): its distance in space, m,
- * and the rate of half its square, (r_tip - r_target) . v_tip, m^2/s, which changes sign
- * from - to + at each closest approach. */
-static void toward_target(const Values *v, int target, const Cable3dOutputs *y, double *distance, double *rate)
-{
-    const double dx = y->x_tip - v->r[VR_target_x + target], dy = y->y_tip - v->r[VR_target_y + target],
-                 dh = y->h_tip - v->r[VR_target_h + target];
-    *distance = sqrt(dx * dx + dy * dy + dh * dh);
-    *rate = dx * y->vx_tip + dy * y->vy_tip + dh * y->vh_tip;
-}
-
-/* Whether the target of index `target` is captured at this state: the tip within
- * capture_radius of it at its closest approach (an importer locates the event only to
- * its tolerance, so a tip REACH_SLACK_M short of it counts). */
-static int captures(const Values *v, int target, const Cable3dOutputs *y)
-{
-    const double speed = sqrt(y->vx_tip * y->vx_tip + y->vy_tip * y->vy_tip + y->vh_tip * y->vh_tip);
-    double distance, rate;
-    toward_target(v, target, y, &distance, &rate);
-    return distance <= v->r[VR_capture_radius] && rate >= -REACH_SLACK_M * speed;
-}
-
-AdapterStatus adapter_event_indicators(const Values *v, double t, double *z, char message[ADAPTER_MESSAGE_SIZE])
-{
-    Cable3dParams p;
-    Cable3dOutputs y;
-    CableStatus s;
-    double distance;
-    (void)t;
-    if (v->i[VR_captured] >= v->i[VR_target_n]) {
-        z[0] = 1.0; /* no target left: never a sign change */
-        return ADAPTER_OK;
-    }
-    load_params(v, &p);
-    s = cable_at(&p, v, &y);
-    if (s != CABLE_OK) return outside_domain(s, v, message);
-    toward_target(v, v->i[VR_captured], &y, &distance, &z[0]);
-    return ADAPTER_OK;
-}
-
-/* Captures the target of index `target` (0-based) at the state in v: its payload joins
- * the tip, and an impulsive capture sets the rates of theta and phi to those just after it. */
-static AdapterStatus capture_target(Values *v, int target, int *states_changed, char *message)
-{
-    Cable3dParams p;
-    Cable3dOutputs y;
-    CableStatus s;
-    load_params(v, &p);
-    if (v->b[VR_target_impulsive + target]) {
-        p.cable.m_capture = v->r[VR_target_m + target];
-        s = cable_at(&p, v, &y);
-        if (s != CABLE_OK) return outside_domain(s, v, message);
-        memcpy(&v->r[VR_STATES + CABLE3D_OMEGA(TABLE_N)], y.omega_captured, TABLE_N * sizeof(double));
-        memcpy(&v->r[VR_STATES + CABLE3D_OMEGA_PHI(TABLE_N)], y.omega_phi_captured, TABLE_N * sizeof(double));
-        *states_changed = 1;
-    }
-    v->r[VR_m_captured] += v->r[VR_target_m + target];
-    v->i[VR_captured] = target + 1;
-    return ADAPTER_OK;
-}
-
-AdapterStatus adapter_event(Values *v, double t, int *changed, int *states_changed,
-                            char message[ADAPTER_MESSAGE_SIZE])
-{
-    Values next = *v; /* v is written only if every capture succeeds */
-    Cable3dParams p;
-    Cable3dOutputs y;
-    CableStatus s;
-    int first = v->i[VR_captured];
-    (void)t;
-    *changed = *states_changed = 0;
-    while (next.i[VR_captured] < next.i[VR_target_n]) {
-        int target = next.i[VR_captured];
-        load_params(&next, &p);
-        s = cable_at(&p, &next, &y);
-        if (s != CABLE_OK) return outside_domain(s, &next, message);
-        if (!captures(&next, target, &y)) break;
-        if (capture_target(&next, target, states_changed, message) != ADAPTER_OK) return ADAPTER_DISCARD;
-    }
-    if (next.i[VR_captured] == first) return ADAPTER_OK;
-    snprintf(message, ADAPTER_MESSAGE_SIZE, "targets %d to %d captured, %g kg carried", first + 1,
-             next.i[VR_captured], next.r[VR_m_captured]);
-    *changed = 1;
-    *v = next;
-    return ADAPTER_OK;
-}
+#define TARGET_OUTPUTS Cable3dOutputs
+#define TARGET_EVAL cable_at
+#define TARGET_M_CAPTURE(p) (p).cable.m_capture
+#define TARGET_AXES(AXIS) AXIS(x) AXIS(y) AXIS(h)
+#define TARGET_RATES(RATE) RATE(CABLE3D_OMEGA, omega) RATE(CABLE3D_OMEGA_PHI, omega_phi)
+#include "adapter_targets.inc"
