@@ -106,7 +106,7 @@ def test_a_clearance_margin_out_of_range_is_refused_by_name():
         GuidanceOptions(abort_after_failures=-1)
 
 
-@pytest.mark.parametrize("estimator", ["truth-map", "ekf"])
+@pytest.mark.parametrize("estimator", [pytest.param("truth-map", marks=pytest.mark.slow), "ekf"])
 def test_a_plan_whose_predicted_clearance_is_within_the_margin_gives_the_pickup_up(paper_one, estimator):
     options = GuidanceOptions(truth_links=6, replan_timing="latency", replan_iterations=8, abort_margin_m=50.0,
                               estimator=estimator)
@@ -132,6 +132,7 @@ def test_a_flight_that_needs_no_abort_flies_as_it_did_before_aborts(paper_one):
     assert ReplanOutcome.ABORTED not in [r.outcome for r in flights[0].replans]
 
 
+@pytest.mark.slow
 def test_after_a_go_around_the_flight_rejoins_and_captures_the_next_pickup():
     # Every re-plan for the first pickup fails in the +10 m/s gust, so it is given up; past it
     # the rejoin plans the second cold, and its re-plans are the FMU planner's own.

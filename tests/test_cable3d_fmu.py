@@ -32,13 +32,15 @@ from towcable.model import CABLE3D_TABLE_PATH, VariableTable
 from towcable.model.cable3d_fmu import TIP_OUTPUTS, Cable3dFMU
 from towcable.model.cable_fmu import CableFMU
 
+pytestmark = pytest.mark.slow  # each build of the 3-D FMU takes ~15 s; its core is checked in the default suite
+
 N = 6  # links: every build here is of this one size (its time does not depend on it), as other tests' planar FMU
 M_P = 50.0  # kg, the paper's payload
 CROSS_WIND = 5.0  # m/s along +y
 FLIGHT_S = 2.0  # s flown by the reel plan
 STEP_S = 0.01  # s between output points and Co-Simulation communication points
 U_REEL = 3.0  # m/s^2, the reel plan's acceleration
-VERSIONS = [2, pytest.param(3, marks=pytest.mark.slow)]  # FMI versions: 3.0 in the slow suite
+VERSIONS = [2, 3]  # FMI versions
 
 
 class _Builds(dict):

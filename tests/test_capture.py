@@ -182,6 +182,7 @@ def test_tow_point_tension_limit_holds_along_the_re_simulated_plan(paper_run):
     assert run.verified and run.summary.peak_tension_N <= limit * (1 + 1e-4) and run.J > plain.J
 
 
+@pytest.mark.slow
 def test_a_sink_rate_limit_holds_at_the_re_simulated_capture_and_a_plan_made_without_it_breaks_it(paper_run):
     """At h_t = 40 m the paper's plan meets its second target sinking at about 5.7 m/s; held to
     2 m/s it arrives flatter, at a cost, and the limit holds on the independent re-simulation."""
