@@ -106,7 +106,7 @@ def test_a_clearance_margin_out_of_range_is_refused_by_name():
         GuidanceOptions(abort_after_failures=-1)
 
 
-@pytest.mark.parametrize("estimator", [pytest.param("truth-map", marks=pytest.mark.slow), "ekf"])
+@pytest.mark.parametrize("estimator", ["truth-map", pytest.param("ekf", marks=pytest.mark.slow)])
 def test_a_plan_whose_predicted_clearance_is_within_the_margin_gives_the_pickup_up(paper_one, estimator):
     options = GuidanceOptions(truth_links=6, replan_timing="latency", replan_iterations=8, abort_margin_m=50.0,
                               estimator=estimator)

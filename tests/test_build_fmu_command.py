@@ -9,6 +9,7 @@ from fmpy import read_model_description
 from towcable.cli import main
 
 
+@pytest.mark.slow
 def test_build_fmu_builds_the_fmi_version_asked_for(tmp_path, capsys):
     for version in (2, 3):
         out = tmp_path / f"cable_fmi{version}.fmu"

@@ -145,6 +145,7 @@ def test_the_breaking_load_is_the_full_sections_unless_given_and_bounds_every_li
     assert f"carries {peak:.0f} N" in check.failures[0]
 
 
+@pytest.mark.slow
 def test_a_plan_below_the_clearance_between_path_points_is_planned_again_on_more_steps():
     """Twelve intervals of two RK4 steps over the 40 m hill hold the clearance only at their
     points: the re-simulated tip dips below between them (by about 0.12 m), and the solve
