@@ -73,8 +73,8 @@ def test_a_pickup_whose_re_plans_keep_failing_strikes_without_an_abort_and_goes_
     assert len(aborted) == 1 and aborted[0].abort.reason == "last-safe"
     failed = aborted[0].abort.failures
     assert [r.outcome for r in flight.replans] == [ReplanOutcome.FAILED] * failed + [ReplanOutcome.ABORTED]
-    # one re-plan later it would have gone around below the floor; now it clears it
-    assert aborted[0].abort.go_around_clearance_m >= aborted[0].abort.margin_m == paper_one.terrain.clearance
+    # one re-plan later it would have gone around into the ground; now it clears it
+    assert aborted[0].abort.go_around_clearance_m >= aborted[0].abort.margin_m == 0.0
     strike_s = unaborted.summary.ground_strike_s
     assert strike_s - 6.0 < aborted[0].t_s < strike_s  # not long before it was needed
     again = Replan.from_dict(aborted[0].to_dict())
@@ -206,13 +206,12 @@ class _Decided(Replanner):
 
 
 @pytest.mark.parametrize("now, later, flown, due", [
-    (5.0, 3.0, 0.2, None),  # both go-arounds clear the floor (1 m): not yet
-    (5.0, 0.5, 9.0, "last-safe"),  # the last re-plan from which one does
-    (0.5, 0.2, -0.1, "unsafe-plan"),  # too late for a safe one, but the flown plan strikes the ground
-    (0.5, 0.2, 0.1, None),  # too late, and the flown plan, if lower, clears the ground: going around buys nothing
+    (5.0, 0.5, -1.0, None),  # both go-arounds clear the floor (the ground, without a sigma): not yet
+    (5.0, -0.5, 9.0, "last-safe"),  # the last re-plan from which one does
+    (-0.5, -0.8, -0.9, "unsafe-plan"),  # too late for a safe one, but the flown plan strikes lower still
+    (-0.5, -0.8, 0.1, None),  # too late, and the flown plan clears the ground: going around buys nothing
     (-0.5, -0.6, -0.2, None),  # the flown plan strikes, but a go-around would strike lower
 ])
 def test_a_failed_re_plan_goes_around_at_the_last_safe_moment_or_when_the_flown_plan_is_lower(paper_one, now, later,
                                                                                                flown, due):
-    assert paper_one.terrain.clearance == 1.0
     assert _Decided(paper_one, now, later, flown)._go_around_due(None, None) == due

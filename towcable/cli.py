@@ -752,7 +752,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "(0: never)")
     f.add_argument("--last-safe", action=argparse.BooleanOptionalAction, default=guided["last_safe_go_around"],
                    help="after a failed re-plan, give the pickup up if it is the last re-plan from which a "
-                        "go-around keeps the tip terrain.clearance above the terrain (default: on)")
+                        "go-around keeps the tip above the terrain (default: on)")
     f.add_argument("--abort-margin", type=float, default=guided["abort_margin_m"],
                    help="give the pickup up when the best plan's predicted tip clearance above terrain + clearance, "
                         "less this margin (m; with the filter plus 3 sigma of the tip height), is negative "

@@ -62,8 +62,8 @@ class GuidanceOptions:
     # tip clearance above terrain + terrain.clearance less the margin is negative. The margin:
     # abort_margin_m (None: no clearance check), plus abort_sigmas times the filter's tip-height
     # 1-sigma when the filter flies. last_safe_go_around: after any failed re-plan, the pickup is given
-    # up if a go-around begun now keeps the tip terrain.clearance (plus that sigma margin) above the
-    # terrain and one begun a re-plan later would not: the last re-plan from which it goes around safely.
+    # up if a go-around begun now keeps the tip above the terrain (by that sigma margin) and one begun
+    # a re-plan later would not: the last re-plan from which it goes around safely.
     abort_after_failures: int = 3
     abort_margin_m: float | None = None
     abort_sigmas: float = 3.0

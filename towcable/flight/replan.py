@@ -206,9 +206,10 @@ class Replanner:
         return None
 
     def _go_around_floor(self) -> float:
-        """The lowest tip height above the terrain a go-around may expect, m: terrain.clearance
-        plus the sigma margin."""
-        return self.scenario.terrain.clearance + self._sigma_margin()
+        """The lowest tip height above the terrain a go-around may expect, m: the sigma
+        margin (a plan flies along terrain + terrain.clearance on purpose, and so does a
+        go-around begun there; what it must not do is strike)."""
+        return self._sigma_margin()
 
     def _go_around_due(self, replan: Replan, flown: Plan) -> str | None:
         """Whether to go around after this failed re-plan, and why: "last-safe" if a
