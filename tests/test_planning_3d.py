@@ -53,3 +53,9 @@ def test_in_a_cross_wind_the_free_flight_path_puts_the_tip_on_the_track_within_t
     assert np.max(np.abs(traj["bank"])) <= math.radians(a.bank_max) * (1 + 1e-3)
     assert a.speed_min * (1 - 1e-3) <= np.min(traj["V_a"]) and np.max(traj["V_a"]) <= a.speed_max * (1 + 1e-3)
     assert np.min(traj["y_a"]) < -20.0  # it flies upwind of the track to put the tip on it
+
+
+def test_a_guided_flight_in_3d_is_refused_by_name_before_anything_is_built():
+    scenario = towcable.load_scenario("paper", {"cable.dims": 3})
+    with pytest.raises(ValueError, match=r"cable.dims = 3: guided flight is planar only"):
+        towcable.fly(scenario)

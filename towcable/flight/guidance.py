@@ -364,6 +364,9 @@ def fly(scenario: Scenario, wind: ActualWind = ActualWind(), options: GuidanceOp
     for name, value, kind in given:
         if not isinstance(value, kind):
             raise TypeError(f"fly: {name} must be a towcable.{kind.__name__}, got {type(value).__name__}")
+    if scenario.cable.dims != 2:
+        raise ValueError(f"cable.dims = {scenario.cable.dims}: guided flight is planar only (the 3-D truth cable is "
+                         "not built yet); fly with cable.dims = 2, or plan in 3-D with towcable solve")
     check_truth(scenario, truth)
     started = time.perf_counter()
     own = (FMUPlanner(scenario, options.replan_intervals, options.u_reel_max_mps2, options.reel_rate_max_mps,
