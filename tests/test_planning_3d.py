@@ -92,3 +92,46 @@ def test_a_guided_flight_in_3d_is_refused_by_name_before_anything_is_built():
     scenario = towcable.load_scenario("paper", {"cable.dims": 3})
     with pytest.raises(ValueError, match=r"cable.dims = 3: guided flight is planar only"):
         towcable.fly(scenario)
+
+
+def _grid_map(f, xs, ys) -> dict:
+    """Scenario keys of a grid map of f(x, y) (rows per y)."""
+    heights = f(np.asarray(xs)[None, :], np.asarray(ys)[:, None])
+    return {"terrain.kind": "grid", "terrain.grid_x": list(xs), "terrain.grid_y": list(ys),
+            "terrain.grid_height": heights.tolist()}
+
+
+def _paper_hill(x, y):
+    return np.where((x > 500.0) & (x < 900.0), 40.0 * np.sin(np.pi * (x - 500.0) / 400.0), 0.0) + 0.0 * y
+
+
+def test_the_paper_s_hill_as_a_grid_map_gives_the_hill_s_plan_on_the_3d_planner(paper_run):
+    """The hill sampled every 10 m, flat across the track: the plan of the hill itself, to
+    the spline's error of its corners, and still in the vertical plane."""
+    grid = _grid_map(_paper_hill, np.arange(0.0, 2001.0, 10.0), np.array([-600.0, -200.0, 200.0, 600.0]))
+    run = towcable.solve(towcable.load_scenario("paper", {"cable.dims": 3, **grid}))
+    assert run.verified and run.J == pytest.approx(paper_run(40.0).J, rel=1e-6)
+    assert np.max(np.abs(run.trajectory["y_tip"])) == 0.0
+
+
+@pytest.mark.slow
+def test_by_a_mound_off_the_track_the_tip_clears_the_ground_it_passes_and_the_free_path_is_cheaper(tmp_path):
+    """A 40 m mound at x = 700 m, its top 60 m left of the track (+y); the clearance
+    re-checked on the mound itself (not its grid) along the re-simulated tip path, and the
+    free path cheaper than the reel alone (it slows and climbs, J 44 against 144), the
+    mound's slope across the track drawing the tip out of the plane."""
+    def mound(x, y):
+        return 40.0 * np.exp(-((x - 700.0) / 150.0) ** 2 - ((y - 60.0) / 150.0) ** 2)
+
+    keys = {"cable.dims": 3, **_grid_map(mound, np.arange(0.0, 2001.0, 20.0), np.arange(-400.0, 401.0, 20.0))}
+    runs = {path: towcable.solve(towcable.load_scenario("paper", {**keys, "aircraft.path": path}), log_dir=tmp_path)
+            for path in ("fixed", "free")}
+    for run in runs.values():
+        traj = run.trajectory
+        assert run.verified
+        assert np.min(traj["h_tip"] - mound(traj["x_tip"], traj["y_tip"])) > 1.0 - 0.02  # the grid's error, 20 m cells
+    assert runs["free"].J < runs["fixed"].J
+    assert np.max(np.abs(runs["free"].trajectory["y_tip"])) > 0.1  # the slope across the track moves it out of the plane
+    log = runlog.read(runs["free"].log_path)
+    terrain = log.first("/scene/static")["entities"][0]["lines"]
+    assert len(terrain) > 1 and any(p["y"] != 0.0 for p in terrain[1]["points"])  # the map's profiles across the track

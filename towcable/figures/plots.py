@@ -112,17 +112,40 @@ def tension_figure(traj: np.ndarray):
     return fig
 
 
-def shapes_figure(traj: np.ndarray, scenario):
-    """The paper's Fig. 7 for one solve: cable shapes every 2 s over the terrain."""
-    from towcable.problem.terrain import profile
+def side_ground(traj: np.ndarray, scenario) -> tuple[np.ndarray, np.ndarray]:
+    """The ground a side view draws, (x, h): a 3-D cable's over a height map, the ground
+    under the tip's path; otherwise the track's profile."""
+    from towcable.problem.terrain import MAP_KINDS, ground_under_tip, profile
 
+    if scenario.terrain.kind in MAP_KINDS and "y_tip" in traj.dtype.names:
+        order = np.argsort(traj["x_tip"], kind="stable")
+        return traj["x_tip"][order], ground_under_tip(scenario.terrain, traj)[order]
     xs = np.linspace(min(traj["x_tip"].min(), 0), traj["x_a"].max(), 600)
+    return xs, profile(scenario.terrain, xs)
+
+
+def draw_map(ax, traj: np.ndarray, scenario) -> None:
+    """A height map's contours under a plan view, over the trajectory's extent."""
+    from towcable.problem.terrain import MAP_KINDS, profile
+
+    if scenario.terrain.kind not in MAP_KINDS:
+        return
+    xs = np.linspace(min(traj["x_tip"].min(), traj["x_a"].min()), traj["x_a"].max(), 200)
+    ys = np.linspace(min(traj["y_tip"].min(), traj["y_a"].min()) - 300, max(traj["y_tip"].max(), traj["y_a"].max()) + 300,
+                     160)
+    gx, gy = np.meshgrid(xs, ys)
+    lines = ax.contour(gx, gy, profile(scenario.terrain, gx, gy), levels=6, cmap="Greys", linewidths=0.7)
+    ax.clabel(lines, lines.levels[1::2], fontsize=7, fmt="%.0f m")
+
+
+def shapes_figure(traj: np.ndarray, scenario):
+    """The paper's Fig. 7 for one solve: cable shapes every 2 s over the terrain (in 3-D
+    over a height map, the ground under the tip's path)."""
     n = scenario.cable.n_links
     tow = np.column_stack([traj["x_a"], traj["h_a"]])
     masses = np.stack([np.column_stack([traj[f"x[{j}]"], traj[f"h[{j}]"]]) for j in range(1, n + 1)], axis=1)
     fig, ax = plt.subplots(figsize=(10, 5))
-    draw_shapes(ax, traj["time"], tow, masses, 2.0, (xs, profile(scenario.terrain, xs)),
-                [(p.x, p.h) for p in scenario.pickup])
+    draw_shapes(ax, traj["time"], tow, masses, 2.0, side_ground(traj, scenario), [(p.x, p.h) for p in scenario.pickup])
     ax.set_title(f"Cable shapes every 2 s, {_named(scenario)}")
     ax.legend(loc="upper right")
     return fig
@@ -130,11 +153,12 @@ def shapes_figure(traj: np.ndarray, scenario):
 
 def plan_view_figure(traj: np.ndarray, scenario):
     """A 3-D solve from above: cable shapes every 2 s (x, y), the tip's and the tow point's
-    paths and the targets."""
+    paths and the targets, over a height map's contours."""
     n = scenario.cable.n_links
     tow = np.column_stack([traj["x_a"], traj["y_a"]])
     masses = np.stack([np.column_stack([traj[f"x[{j}]"], traj[f"y[{j}]"]]) for j in range(1, n + 1)], axis=1)
     fig, ax = plt.subplots(figsize=(10, 5))
+    draw_map(ax, traj, scenario)
     draw_shapes(ax, traj["time"], tow, masses, 2.0, targets=[(p.x, p.y) for p in scenario.pickup])
     ax.plot(tow[:, 0], tow[:, 1], ":", color="0.3", lw=1, label="tow point path")
     ax.set_ylabel("y (m), across the track")

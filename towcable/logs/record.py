@@ -15,7 +15,7 @@ from towcable.fmi import model_description
 from towcable.model import CABLE3D_TABLE_PATH, TABLE_PATH, VariableTable
 from towcable.optimizer.plan import Plan
 from towcable.problem.scenario import Scenario
-from towcable.problem.terrain import profile
+from towcable.problem.terrain import MAP_KINDS, ground_under_tip, profile
 
 TRAJECTORY_RATE_HZ = 20.0
 
@@ -78,23 +78,32 @@ def sphere(x, h, size, color, y: float = 0.0) -> dict:
 
 
 TERRAIN_COLOR = (0.4, 0.3, 0.2, 1.0)
+MAP_LINE_SPACING_M = 50.0  # a height map's profiles in the scene, across the track
 TARGET_COLOR = (0.9, 0.1, 0.1, 1.0)
 CABLE_COLOR = (0.1, 0.3, 0.9, 1.0)
 
 
-def static_scene(t: float, ground: list, scenario: Scenario) -> dict:
-    """The SceneUpdate of what does not move, the terrain line and the targets: written once,
-    on a topic of its own, which Foxglove keeps shown (it shows each topic's last message)."""
+def static_scene(t: float, ground: list, scenario: Scenario, more_ground: tuple[list, ...] = ()) -> dict:
+    """The SceneUpdate of what does not move, the terrain line (and a height map's further
+    lines, more_ground) and the targets: written once, on a topic of its own, which
+    Foxglove keeps shown (it shows each topic's last message)."""
     targets = [sphere(p.x, p.h, 8.0, TARGET_COLOR, p.y) for p in scenario.pickup]
-    return {"deletions": [], "entities": [entity(t, "terrain", lines=[line(ground, TERRAIN_COLOR, 2.0)]),
-                                          entity(t, "targets", spheres=targets)]}
+    terrain = [line(points, TERRAIN_COLOR, 2.0) for points in (ground, *more_ground)]
+    return {"deletions": [], "entities": [entity(t, "terrain", lines=terrain), entity(t, "targets", spheres=targets)]}
 
 
 def trajectory_scene(traj: np.ndarray, scenario: Scenario) -> dict:
-    """The static scene of a trajectory, stamped at its start: the terrain 50 m either side."""
+    """The static scene of a trajectory, stamped at its start: the terrain 50 m either side;
+    over a height map in 3-D, its profiles every MAP_LINE_SPACING_M across the paths too."""
     xs = np.linspace(min(traj["x_tip"].min(), traj["x_a"].min()) - 50, traj["x_a"].max() + 50, 80)
+    more: tuple[list, ...] = ()
+    if scenario.terrain.kind in MAP_KINDS and "y_tip" in traj.dtype.names:
+        low, high = min(traj["y_tip"].min(), traj["y_a"].min()), max(traj["y_tip"].max(), traj["y_a"].max())
+        ys = np.arange(np.floor(low / MAP_LINE_SPACING_M) - 1, np.ceil(high / MAP_LINE_SPACING_M) + 2) * MAP_LINE_SPACING_M
+        more = tuple(list(zip(xs.tolist(), [float(y)] * len(xs), profile(scenario.terrain, xs, y).tolist()))
+                     for y in ys if y != 0.0)
     return static_scene(float(traj["time"][0]), list(zip(xs.tolist(), profile(scenario.terrain, xs).tolist())),
-                        scenario)
+                        scenario, more)
 
 
 def samples(traj: np.ndarray, plan: Plan, scenario: Scenario):
@@ -108,7 +117,7 @@ def samples(traj: np.ndarray, plan: Plan, scenario: Scenario):
     t = rows["time"]
     columns = {name: rows[name].tolist() for name in named}
     phase, u = plan.phase_index(t).tolist(), np.asarray(plan.control(t), dtype=float).tolist()
-    clearance = (rows["h_tip"] - profile(scenario.terrain, rows["x_tip"])).tolist()
+    clearance = (rows["h_tip"] - ground_under_tip(scenario.terrain, rows)).tolist()
     xm = np.column_stack([rows[f"x[{j}]"] for j in range(1, n + 1)]).tolist()
     hm = np.column_stack([rows[f"h[{j}]"] for j in range(1, n + 1)]).tolist()
     three_d = scenario.cable.dims == 3

@@ -20,7 +20,7 @@ from towcable.model.model_fmu import ModelFMU
 from towcable.optimizer.plan import Plan
 from towcable.planning.cable_model import open_model
 from towcable.problem.scenario import Scenario
-from towcable.problem.terrain import profile
+from towcable.problem.terrain import ground_under_tip
 
 SAMPLE_S = 0.02  # the trajectory's output interval
 MISS_LIMIT_M = 0.1
@@ -141,7 +141,7 @@ def failures(scenario: Scenario, traj: np.ndarray, misses: list[float], captures
     """Every check the re-simulated plan fails, each naming what and by how much."""
     out = [f"pickup.{i}: the tip misses the target by {m:.3f} m (at most {MISS_LIMIT_M:g} m)"
            for i, m in enumerate(misses) if not m < MISS_LIMIT_M]
-    clearance = traj["h_tip"] - profile(scenario.terrain, traj["x_tip"])
+    clearance = traj["h_tip"] - ground_under_tip(scenario.terrain, traj)
     k = int(np.argmin(clearance))
     if below_clearance(scenario, float(clearance[k])):
         side = "above" if clearance[k] >= 0.0 else "below"
@@ -168,7 +168,7 @@ def resimulate(scenario: Scenario, plan: Plan) -> Verification:
     misses = [float(np.linalg.norm(_tip_at_end(p) - (pickup.x, pickup.y, pickup.h)))
               for p, pickup in zip(pieces, scenario.pickup)]
     traj = np.concatenate(pieces)
-    min_clear = float(np.min(traj["h_tip"] - profile(scenario.terrain, traj["x_tip"])))
+    min_clear = float(np.min(traj["h_tip"] - ground_under_tip(scenario.terrain, traj)))
     failed = tuple(failures(scenario, traj, misses, captures))
     tensions = link_tensions(traj)
     return Verification(traj, misses, min_clear, not failed, float(np.max(tensions)), float(np.min(tensions)),

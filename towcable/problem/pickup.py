@@ -23,7 +23,7 @@ from towcable.optimizer.plan import Plan
 from towcable.optimizer.ocp import OCP, Constraint, Discretisation, Penalty, Phase, control_effort
 from towcable.optimizer.ocp_solver import IPOPTOptions
 from towcable.problem.scenario import Scenario, ScenarioError
-from towcable.problem.terrain import smooth_pieces
+from towcable.problem.terrain import MAP_KINDS, smooth_pieces, terrain_surface
 
 TIP_SIGNALS = ("x_tip", "h_tip")  # whose integration error the step doubling bounds
 # Penalty weights of soft terminal conditions, per unit squared: a 1 cm miss costs 10
@@ -49,6 +49,25 @@ def _above(piece):
         h, slope = piece(y[:, 0])
         return y[:, 1] - h, np.column_stack([-slope, np.ones(len(y))])
     return g
+
+
+def _above_map(surface):
+    """h_tip - height(x_tip, y_tip) for the signals (x_tip, y_tip, h_tip) at many points."""
+    def g(y):
+        h, dx, dy = surface(y[:, 0], y[:, 1])
+        return y[:, 2] - h, np.column_stack([-dx, -dy, np.ones(len(y))])
+    return g
+
+
+def _terrain(scenario: Scenario) -> list[Constraint]:
+    """The tip above terrain + clearance: a height map's in 3-D over the tip's (x, y), else
+    the track's profile over its x."""
+    t = scenario.terrain
+    if t.kind in MAP_KINDS and scenario.cable.dims == 3:
+        return [Constraint("tip above terrain", ["x_tip", "y_tip", "h_tip"], _above_map(terrain_surface(t)),
+                           t.clearance, math.inf, 10.0)]
+    return [Constraint(f"tip above terrain ({i + 1})", ["x_tip", "h_tip"], _above(piece), t.clearance, math.inf, 10.0)
+            for i, piece in enumerate(smooth_pieces(t))]
 
 
 def _soft(c: Constraint, weight: float) -> Penalty:
@@ -112,8 +131,7 @@ def _capture_limits(scenario: Scenario, pickup) -> list[Constraint]:
 
 def _path(scenario: Scenario) -> list[Constraint]:
     solver = scenario.solver
-    path = [Constraint(f"tip above terrain ({i + 1})", ["x_tip", "h_tip"], _above(piece), scenario.terrain.clearance,
-                       math.inf, 10.0) for i, piece in enumerate(smooth_pieces(scenario.terrain))]
+    path = _terrain(scenario)
     path.append(Constraint("l1 >= l1_min", ["l1"], _identity, solver.l1_min, math.inf, 10.0))
     if math.isfinite(solver.l1_dot_max):
         path.append(Constraint("|l1_dot| <= max", ["l1_dot"], _identity, -solver.l1_dot_max, solver.l1_dot_max, 1.0))

@@ -18,12 +18,14 @@ from numbers import Integral, Real
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from towcable.problem.capture import CAPTURE_MODELS
 from towcable.model import CABLE3D_TABLE_PATH, ELASTIC_TABLE_PATH
 from towcable.model.variables import Range, VariableTable
 from towcable.optimizer.plan import CONTROL_KINDS
 from towcable.optimizer.ocp import BACKENDS, HESSIANS
-from towcable.problem.terrain import terrain_function
+from towcable.problem.terrain import MAP_KINDS, profile
 
 _TABLE = VariableTable(1)  # parameters and scalar states do not depend on the number of links
 _ELASTIC_TABLE = VariableTable(1, ELASTIC_TABLE_PATH)
@@ -32,6 +34,9 @@ _TABLE_KEYS = {id(_ELASTIC_TABLE): "fmu_elastic", id(_CABLE3D_TABLE): "fmu_3d"} 
 AIRCRAFT_PATHS = ("fixed", "free")
 MAX_CABLE_LENGTH_M = 10_000.0  # the whole cable: beyond it, no tow aircraft carries it
 WIND_TABLE_MAX = _TABLE.array_size("wind_table_x")  # points the FMU's wind table holds
+MAP_POINTS_MAX = 2000  # scattered terrain heights: their spline's solve is dense
+MAP_GRID_MAX = 250_000  # heights of a grid map
+MAP_HEIGHT_RANGE = "[-500, 9000]"  # m, a map's heights: the Dead Sea's shore to the highest summits
 MAX_NAME_LENGTH = 100  # characters of `name`: it goes into run logs' file names, which hold 255 bytes
 
 
@@ -123,16 +128,22 @@ class Environment:
 
 @dataclass(frozen=True)
 class Terrain:
-    kind: str = _opt("none", choices=("none", "hill", "table"))
+    kind: str = _opt("none", doc="the ground: flat, the paper's hill, a table along the track, or a height map "
+                     "(a grid, or scattered points)", choices=("none", "hill", "table", *MAP_KINDS))
     height: float = _opt(0.0, "[0, 2000]", "m, hill height h_t (eq 67)", why="hills below the tow altitude")
     x0: float = _opt(500.0, doc="m, hill start")
     x1: float = _opt(900.0, doc="m, hill end")
-    points: tuple = _opt((), doc="[[x, height], ...] in m, x increasing")
+    points: tuple = _opt((), doc="table: [[x, height], ...] in m, x increasing; scattered: [[x, y, height], ...] "
+                         f"in m, at least 3 not on one line, up to {MAP_POINTS_MAX}, heights in {MAP_HEIGHT_RANGE}")
+    grid_x: tuple = _opt((), doc="m, the grid map's x, increasing, at least 2")
+    grid_y: tuple = _opt((), doc="m, the grid map's y, increasing, at least 2")
+    grid_height: tuple = _opt((), doc=f"m, the grid map's heights, one row per grid_y of one height per grid_x, "
+                              f"each in {MAP_HEIGHT_RANGE}, up to {MAP_GRID_MAX} in all")
     clearance: float = _opt(1.0, "[0, 100]", "m, safety margin y_tol of the tip above the terrain")
 
-    def height_at(self, x: float) -> float:
-        """Ground height at x, m."""
-        return float(terrain_function(self)(x)[0])
+    def height_at(self, x: float, y: float = 0.0) -> float:
+        """Ground height at (x, y), m."""
+        return float(profile(self, x, y))
 
 
 @dataclass(frozen=True)
@@ -297,7 +308,12 @@ class Scenario:
 
 
 def _plain(d: dict) -> dict:
-    return {k: [list(p) for p in v] if isinstance(v, tuple) else v for k, v in d.items()}
+    return {k: _listed(v) for k, v in d.items()}
+
+
+def _listed(value: Any) -> Any:
+    """Tuples, nested or not, as lists (TOML's arrays)."""
+    return [_listed(v) for v in value] if isinstance(value, tuple) else value
 
 
 # ---------------------------------------------------------------- checking
@@ -399,10 +415,56 @@ def _section(path: str, given: Any, cls: type) -> Any:
             values[key] = _check(f"{path}.{key}", given[key], f)
         elif f.default is None:
             raise ScenarioError(f"{path}.{key}: missing (required)")
-    if "points" in values:
-        values["points"] = (_points(f"{path}.points", values["points"], 10_000) if cls is Terrain else
-                            _points(f"{path}.points", values["points"], WIND_TABLE_MAX, (2, 4)))
+    if cls is Terrain:
+        values.update(_terrain_tables(path, values))
+    elif "points" in values:
+        values["points"] = _points(f"{path}.points", values["points"], WIND_TABLE_MAX, (2, 4))
     return cls(**values)
+
+
+def _numbers(path: str, row: Any, width: int | None = None) -> tuple[float, ...]:
+    """A list of finite numbers (of `width` of them, if given)."""
+    if not (isinstance(row, (list, tuple)) and (width is None or len(row) == width)
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in row)):
+        raise ScenarioError(f"{path}: expected {'a list' if width is None else f'a list of {width}'} of finite "
+                            f"numbers, got {shown(row) if not isinstance(row, list) else row!r}")
+    return tuple(float(v) for v in row)
+
+
+def _terrain_tables(path: str, values: dict) -> dict:
+    """The terrain's points and grid, each checked as its kind reads it."""
+    out = {}
+    if "points" in values:
+        out["points"] = (_scattered_points(f"{path}.points", values["points"]) if values.get("kind") == "scattered"
+                         else _points(f"{path}.points", values["points"], 10_000))
+    for axis in ("grid_x", "grid_y"):
+        if axis in values:
+            out[axis] = _numbers(f"{path}.{axis}", values[axis])
+            if any(not b > a for a, b in zip(out[axis], out[axis][1:])):
+                raise ScenarioError(f"{path}.{axis}: must be strictly increasing")
+    if "grid_height" in values:
+        out["grid_height"] = tuple(_numbers(f"{path}.grid_height[{j}]", row) for j, row in
+                                   enumerate(values["grid_height"]))
+        _heights_in_range(f"{path}.grid_height", [h for row in out["grid_height"] for h in row])
+    return out
+
+
+def _scattered_points(path: str, points: list) -> tuple:
+    """Scattered heights [x, y, height]: finite, at most MAP_POINTS_MAX, no two at one place."""
+    if len(points) > MAP_POINTS_MAX:
+        raise ScenarioError(f"{path}: at most {MAP_POINTS_MAX} points allowed, got {len(points)}")
+    out = tuple(_numbers(f"{path}[{i}]", p, 3) for i, p in enumerate(points))
+    if len({p[:2] for p in out}) < len(out):
+        raise ScenarioError(f"{path}: two points share one (x, y)")
+    _heights_in_range(path, [p[2] for p in out])
+    return out
+
+
+def _heights_in_range(path: str, heights: list[float]) -> None:
+    r = Range.parse(MAP_HEIGHT_RANGE)
+    bad = [h for h in heights if not r.contains(h)]
+    if bad:
+        raise ScenarioError(f"{path}: height {shown(bad[0])} m is out of range: allowed {MAP_HEIGHT_RANGE} m")
 
 
 def _text(key: str, value: Any) -> str:
@@ -445,6 +507,10 @@ def _check_consistency(scenario: Scenario) -> None:
         raise ScenarioError("terrain.x1: must be greater than terrain.x0")
     if t.kind == "table" and len(t.points) < 2:
         raise ScenarioError("terrain.points: a table terrain needs at least 2 points")
+    if t.kind == "grid":
+        _check_grid(t)
+    if t.kind == "scattered":
+        _check_scattered(t)
     if w.pulse_amplitude != 0.0 and not w.pulse_x1 > w.pulse_x0:
         raise ScenarioError("wind.pulse_x1: must be greater than wind.pulse_x0")
     if any(abs(v) > 40.0 for row in w.points for v in row[1:]):
@@ -467,6 +533,29 @@ def _check_consistency(scenario: Scenario) -> None:
     if scenario.cable.length > MAX_CABLE_LENGTH_M:
         raise ScenarioError(f"cable.l1_initial: the whole cable (l1_initial + (n_links - 1) link_length = "
                             f"{scenario.cable.length:g} m) must be at most {MAX_CABLE_LENGTH_M:g} m")
+
+
+def _check_grid(t: Terrain) -> None:
+    """A grid map has 2 or more points on each axis and a height at every node."""
+    for axis in ("grid_x", "grid_y"):
+        if len(getattr(t, axis)) < 2:
+            raise ScenarioError(f"terrain.{axis}: a grid terrain needs at least 2 values, got {len(getattr(t, axis))}")
+    if len(t.grid_x) * len(t.grid_y) > MAP_GRID_MAX:
+        raise ScenarioError(f"terrain.grid_height: at most {MAP_GRID_MAX} heights allowed, got "
+                            f"{len(t.grid_x) * len(t.grid_y)}")
+    if len(t.grid_height) != len(t.grid_y) or any(len(row) != len(t.grid_x) for row in t.grid_height):
+        raise ScenarioError(f"terrain.grid_height: expected {len(t.grid_y)} rows (one per grid_y) of "
+                            f"{len(t.grid_x)} heights (one per grid_x)")
+
+
+def _check_scattered(t: Terrain) -> None:
+    """Scattered heights span an area: 3 or more, not all on one line."""
+    if len(t.points) < 3:
+        raise ScenarioError(f"terrain.points: a scattered terrain needs at least 3 points [x, y, height], got "
+                            f"{len(t.points)}")
+    xy = np.array(t.points)[:, :2]
+    if np.linalg.matrix_rank(xy - xy.mean(axis=0), tol=1e-9 * max(1.0, float(np.ptp(xy)))) < 2:
+        raise ScenarioError("terrain.points: the scattered points lie on one line; they must span an area")
 
 
 def _check_dims(scenario: Scenario) -> None:
@@ -495,10 +584,10 @@ def _check_geometry(scenario: Scenario) -> None:
     """Targets that no reel plan can reach are rejected before any solve."""
     reach = scenario.aircraft.altitude - scenario.cable.length
     for i, p in enumerate(scenario.pickup):
-        ground = scenario.terrain.height_at(p.x)
+        ground = scenario.terrain.height_at(p.x, p.y)
         if p.h < ground + scenario.terrain.clearance:
             raise ScenarioError(f"pickup.{i}.h = {p.h:g} m: the target is below the ground or inside the terrain "
-                                f"(ground {ground:g} m at x = {p.x:g} m, plus terrain.clearance = "
+                                f"(ground {ground:g} m at x = {p.x:g} m, y = {p.y:g} m, plus terrain.clearance = "
                                 f"{scenario.terrain.clearance:g} m)")
         if p.h >= scenario.aircraft.altitude:
             raise ScenarioError(f"pickup.{i}.h = {p.h:g} m: the target must be below the aircraft "
