@@ -20,6 +20,7 @@ from towcable.optimizer.plan import Plan
 from towcable.optimizer.ocp_solver import OCPResult, SolveStage, solve_ocp
 from towcable.problem.pickup import discretisation, ipopt_options, mesh_options, pickup_ocp
 from towcable.planning.cable_model import model_build_key, model_fmu_path, open_model
+from towcable.planning.orbit import SteadyOrbit, steady_orbit
 from towcable.planning.run_summary import RunStatus, RunSummary
 from towcable.problem.scenario import Scenario
 from towcable.planning.elastic_line import ElasticRun, resimulate_elastic
@@ -66,7 +67,8 @@ def _status(res) -> RunStatus:
     return RunStatus.INTERRUPTED if res.interrupted else RunStatus.FAILED
 
 
-def summary(scenario: Scenario, planned: _Planned, elastic: ElasticRun | None = None) -> RunSummary:
+def summary(scenario: Scenario, planned: _Planned, elastic: ElasticRun | None = None,
+            orbit: SteadyOrbit | None = None) -> RunSummary:
     """The run's summary: how IPOPT ended, the plan's figures and every verdict's."""
     out, mesh, check = planned.out, planned.mesh, planned.check
     res = out.ipopt
@@ -83,7 +85,7 @@ def summary(scenario: Scenario, planned: _Planned, elastic: ElasticRun | None = 
         rk4_steps_per_interval=out.steps_per_interval, path_resolves=planned.resolves,
         integration_error_m=out.integration_error, J_mesh_error_rel=mesh.error_rel if mesh else math.nan,
         mesh_passes=len(mesh.passes) if mesh else 0, mesh_reason=_mesh_reason(mesh),
-        captures=tuple(check.captures), elastic=elastic)
+        captures=tuple(check.captures), elastic=elastic, orbit=orbit)
 
 
 def elastic_failures(scenario: Scenario, elastic: ElasticRun | None) -> list[str]:
@@ -178,7 +180,10 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
                 on_iteration(rec)
 
         verifier = _Verifier(scenario, verify, on_resimulated)
-        planned = _plan_and_verify(scenario, fmu_path, start, progress, on_mesh_pass, verifier)
+        orbit = settled_orbit(scenario, fmu_path) if scenario.aircraft.path == "orbit" else None
+        timings["orbit_s"] = time.perf_counter() - t0 - timings["build_s"]
+        planned = _plan_and_verify(scenario, fmu_path, start, progress, on_mesh_pass, verifier,
+                                   None if orbit is None else orbit.state)
         out, check, timings["solve_s"] = planned.out, planned.check, planned.solve_s
         timings["verify_s"] = verifier.seconds
         elastic = None
@@ -187,7 +192,7 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
             elastic = resimulate_elastic(scenario, out.plan)
             timings["elastic_s"] = time.perf_counter() - t_elastic
         verifier.hand(out.plan, check)
-        result_summary = summary(scenario, planned, elastic)
+        result_summary = summary(scenario, planned, elastic, orbit)
         t_log = time.perf_counter()
         if log:
             result_summary = dataclasses.replace(result_summary, log=str(log.path))
@@ -243,12 +248,18 @@ class _Verifier:
         return self.candidate if self.on_resimulated and self.verify else None
 
 
-def _plan(scenario: Scenario, fmu_path: Path, disc, start: Plan | None, progress, on_mesh_pass, on_converged,
-          stage: str) -> tuple[OCPResult, MeshResult | None, tuple[SolveStage, ...]]:
-    """The optimal plan on this discretisation (refined to the mesh tolerance unless 0), and
-    every IPOPT run it took."""
+def settled_orbit(scenario: Scenario, fmu_path: Path) -> SteadyOrbit:
+    """The steady orbit of the scenario's aircraft, the cable settled into it."""
     with open_model(scenario, fmu_path) as fmu:
-        ocp = pickup_ocp(scenario, fmu)
+        return steady_orbit(fmu, scenario)
+
+
+def _plan(scenario: Scenario, fmu_path: Path, disc, start: Plan | None, progress, on_mesh_pass, on_converged,
+          stage: str, x_initial: np.ndarray | None) -> tuple[OCPResult, MeshResult | None, tuple[SolveStage, ...]]:
+    """The optimal plan on this discretisation (refined to the mesh tolerance unless 0) from
+    x_initial (default: the towed equilibrium), and every IPOPT run it took."""
+    with open_model(scenario, fmu_path) as fmu:
+        ocp = pickup_ocp(scenario, fmu, x_initial)
         options = ipopt_options(scenario)
         if scenario.solver.mesh_tolerance > 0.0:
             mesh = refine(ocp, disc, options, mesh_options(scenario), start=start, on_pass=on_mesh_pass,
@@ -272,7 +283,7 @@ class _Planned:
 
 
 def _plan_and_verify(scenario: Scenario, fmu_path: Path, start: Plan | None, progress, on_mesh_pass,
-                     verifier: _Verifier):
+                     verifier: _Verifier, x_initial: np.ndarray | None = None):
     """Plans and re-simulates; a converged plan whose re-simulation breaks the clearance or
     the tension margin between the path constraints' points is planned again with twice the
     RK4 steps per interval (so twice the points), up to PATH_RESOLVES times."""
@@ -281,7 +292,8 @@ def _plan_and_verify(scenario: Scenario, fmu_path: Path, start: Plan | None, pro
     while True:
         t0, verified_s = time.perf_counter(), verifier.seconds
         stage = f"re-plan {resolves} for the path constraints (RK4 steps doubled)" if resolves else ""
-        out, mesh, more = _plan(scenario, fmu_path, disc, start, progress, on_mesh_pass, verifier.early, stage)
+        out, mesh, more = _plan(scenario, fmu_path, disc, start, progress, on_mesh_pass, verifier.early, stage,
+                                x_initial)
         solve_s += time.perf_counter() - t0 - (verifier.seconds - verified_s)
         stages += more
         check = verifier.check(out)

@@ -10,6 +10,7 @@ from typing import Any
 
 from towcable.problem.capture import Capture
 from towcable.planning.elastic_line import ElasticRun
+from towcable.planning.orbit import SteadyOrbit
 from towcable.optimizer.ocp_solver import SolveStage
 
 
@@ -63,6 +64,7 @@ class RunSummary:
     mesh_reason: str
     captures: tuple[Capture, ...]  # one per target, at the end of its phase
     elastic: ElasticRun | None = None  # the elastic line's re-simulation, when asked
+    orbit: SteadyOrbit | None = None  # the steady orbit the plan starts from (aircraft.path = orbit)
     log: str | None = None  # the run log's path, when one was written
 
     def to_dict(self) -> dict[str, Any]:
@@ -70,13 +72,13 @@ class RunSummary:
         out: dict[str, Any] = {}
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name == "log" and value is None:
+            if f.name in ("log", "orbit") and value is None:
                 continue
             if f.name == "status":
                 value = value.value
             elif f.name in ("stages", "captures"):
                 value = [item.to_dict() for item in value]
-            elif f.name == "elastic":
+            elif f.name in ("elastic", "orbit"):
                 value = None if value is None else value.to_dict()
             elif isinstance(value, tuple):
                 value = list(value)
@@ -86,7 +88,7 @@ class RunSummary:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "RunSummary":
         """A summary as a log or `--json` holds it; one lacking a field is refused, by name."""
-        missing = [f.name for f in fields(cls) if f.name not in d and f.name not in ("elastic", "log")]
+        missing = [f.name for f in fields(cls) if f.name not in d and f.name not in ("elastic", "orbit", "log")]
         if missing:
             raise ValueError(f"the run summary lacks {', '.join(missing)} (written by another version?)")
         return cls(
@@ -104,7 +106,7 @@ class RunSummary:
             mesh_passes=int(d["mesh_passes"]), mesh_reason=str(d["mesh_reason"]),
             captures=tuple(Capture.from_dict(c) for c in d["captures"]),
             elastic=None if d.get("elastic") is None else ElasticRun.from_dict(d["elastic"]),
-            log=d.get("log"))
+            orbit=None if d.get("orbit") is None else SteadyOrbit.from_dict(d["orbit"]), log=d.get("log"))
 
     @property
     def interrupted(self) -> bool:

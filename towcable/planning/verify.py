@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from towcable.problem.capture import Capture, capture_at
+from towcable.problem.pickup import held_inputs
 from towcable.fmi import FMUError
 from towcable.fmi.integrator import ControlTable, integrate
 from towcable.fmi.outputs import outputs_along
@@ -49,21 +50,30 @@ class Verification:
         return cls(None, [math.nan] * targets, error=error, failures=(error or "the plan was not re-simulated",))
 
 
-def _samples(fmu: ModelFMU, t: np.ndarray, x: np.ndarray, plan: Plan, phase: int) -> np.ndarray:
-    """Every state and output at the sample times, as a structured array with "time"."""
+def _samples(fmu: ModelFMU, t: np.ndarray, x: np.ndarray, plan: Plan, phase: int, held: np.ndarray) -> np.ndarray:
+    """Every state and output at the sample times, as a structured array with "time"; the
+    inputs the plan's controls and those it holds (held)."""
     states = fmu.table.state_names
     outputs = [v.name for v in fmu.table.outputs]
     out = np.zeros(len(t), dtype=[("time", float)] + [(name, float) for name in states + outputs])
     out["time"] = t
     for name, column in zip(states, np.asarray(x).T):
         out[name] = column
-    u = np.zeros((len(t), fmu.nu))
+    u = np.tile(held, (len(t), 1))
     u[:, [fmu.input_names.index(c) for c in plan.controls]] = np.asarray(
         plan.phases[phase].control(t, plan.control_kind)).reshape(len(t), -1)
     y = outputs_along(fmu, x, u, outputs)
     for name, column in zip(outputs, y.T):
         out[name] = column
     return out
+
+
+def _held(fmu: ModelFMU, scenario: Scenario) -> np.ndarray:
+    """The model's inputs with those the plan holds set (an orbit's turn rate), the rest 0."""
+    u = np.zeros(fmu.nu)
+    for name, value in held_inputs(scenario).items():
+        u[fmu.input_names.index(name)] = value
+    return u
 
 
 def _phases(fmu: ModelFMU, scenario: Scenario, plan: Plan) -> tuple[list[np.ndarray], list[Capture]]:
@@ -74,8 +84,9 @@ def _phases(fmu: ModelFMU, scenario: Scenario, plan: Plan) -> tuple[list[np.ndar
         fmu.set_tunable({"m_end": mass})
         t = np.append(np.arange(ph.t[0], ph.t[-1], SAMPLE_S), ph.t[-1])
         table = ControlTable(tuple(plan.controls), ph.t, ph.u, plan.control_kind == "constant")
-        states, _ = integrate(fmu, x, t, table, np.zeros(fmu.nu), RTOL)
-        pieces.append(_samples(fmu, t, states, plan, p))
+        held = _held(fmu, scenario)
+        states, _ = integrate(fmu, x, t, table, held, RTOL)
+        pieces.append(_samples(fmu, t, states, plan, p, held))
         capture, x = capture_at(fmu, states[-1], pk.payload_mass, pk.capture)
         captures.append(capture)
         mass += pk.payload_mass

@@ -83,6 +83,8 @@ def _phases(scenario: Scenario, tip_x: float, soft_first: bool) -> list[Phase]:
     phases, mass, prev_x = [], scenario.body.mass, tip_x
     for p, pickup in enumerate(scenario.pickup):
         guess = max((pickup.x - prev_x) / scenario.aircraft.speed, solver.phase_duration_min * 1.5)
+        if scenario.aircraft.path == "orbit":  # one turn of the orbit
+            guess = 2.0 * math.pi * scenario.aircraft.orbit_radius / scenario.aircraft.speed
         guess = min(guess, solver.phase_duration_max * 0.9)
         terminal = [_equal("x_tip", pickup.x, 10.0), _equal("h_tip", pickup.h, 10.0)]
         if scenario.cable.dims == 3:
@@ -166,7 +168,7 @@ def pickup_ocp(scenario: Scenario, fmu: CableFMU, x_initial: np.ndarray | None =
     closest when they cannot all be met."""
     x0 = fmu.x0.copy() if x_initial is None else np.asarray(x_initial, dtype=float)
     tip_x = fmu.outputs_at(x0, np.zeros(fmu.nu), ["x_tip"])[0]
-    if scenario.pickup[0].x <= tip_x:
+    if scenario.pickup[0].x <= tip_x and scenario.aircraft.path != "orbit":
         raise ScenarioError(f"pickup.0.x = {scenario.pickup[0].x:g} m: the target is behind the tip's starting "
                             f"position (x = {tip_x:.2f} m); the tip only moves forward")
     bounds = {"l1": (scenario.solver.l1_min, math.inf)}
@@ -198,8 +200,20 @@ class _FlightPath:
     rates: dict = field(default_factory=dict)  # the controls' rate bounds, per s
 
 
+def orbit_turn_rate(scenario: Scenario) -> float:
+    """The turn rate of the scenario's orbit, speed / radius, rad/s (left: positive)."""
+    return scenario.aircraft.speed / scenario.aircraft.orbit_radius
+
+
+def held_inputs(scenario: Scenario) -> dict[str, float]:
+    """The model's inputs that the plan holds, not controls, at their values: the tow
+    point's in the plane, the aircraft's on a fixed path or an orbit."""
+    return dict(_flight_path(scenario).fixed)
+
+
 def _flight_path(scenario: Scenario) -> _FlightPath:
     """Planar, or aircraft.path fixed: the reel alone, the tow point straight and level.
+    Orbit: the reel alone, the aircraft in its steady turn.
     Free: the 3-D FMU's flight path rates are controls too, bounded by the aircraft's limits
     (speed change, the turn rate of the bank limit at the lowest speed, the climb rate's
     change), its speed band and climb rate bounds at the nodes and the bank angle along the
@@ -213,6 +227,8 @@ def _flight_path(scenario: Scenario) -> _FlightPath:
         return _FlightPath(fixed=dict.fromkeys(PLANAR_TOW_INPUTS, 0.0))
     if a.path == "fixed":
         return _FlightPath(fixed=dict.fromkeys(AIRCRAFT_INPUTS, 0.0))
+    if a.path == "orbit":
+        return _FlightPath(fixed={**dict.fromkeys(AIRCRAFT_INPUTS, 0.0), "turn_rate": orbit_turn_rate(scenario)})
     bank = math.radians(a.bank_max)
     turn_max = scenario.environment.g * math.tan(bank) / a.speed_min
     turn_accel_max = scenario.environment.g * math.radians(a.bank_rate_max) / a.speed_max  # rad/s^2

@@ -31,7 +31,7 @@ _TABLE = VariableTable(1)  # parameters and scalar states do not depend on the n
 _ELASTIC_TABLE = VariableTable(1, ELASTIC_TABLE_PATH)
 _CABLE3D_TABLE = VariableTable(1, CABLE3D_TABLE_PATH)
 _TABLE_KEYS = {id(_ELASTIC_TABLE): "fmu_elastic", id(_CABLE3D_TABLE): "fmu_3d"}  # metadata keys of the other tables
-AIRCRAFT_PATHS = ("fixed", "free")
+AIRCRAFT_PATHS = ("fixed", "free", "orbit")
 MAX_CABLE_LENGTH_M = 10_000.0  # the whole cable: beyond it, no tow aircraft carries it
 WIND_TABLE_MAX = _TABLE.array_size("wind_table_x")  # points the FMU's wind table holds
 MAP_POINTS_MAX = 2000  # scattered terrain heights: their spline's solve is dense
@@ -65,8 +65,11 @@ class Aircraft:
     altitude: float = _fmu("h_a", "m, of the tow point")
     x0: float = _fmu("x_a", "m, initial position of the tow point")
     heading: float = _opt(0.0, "[-180, 180]", "deg, the tow point's initial track from +x toward +y (3-D)")
-    path: str = _opt("fixed", doc="the flight path: fixed, straight and level at `speed` as in the paper, or free, "
-                     "a control within the limits below (3-D)", choices=AIRCRAFT_PATHS)
+    path: str = _opt("fixed", doc="the flight path: fixed, straight and level at `speed` as in the paper; free, "
+                     "a control within the limits below; or orbit, a steady left turn at `speed` around the one "
+                     "target, the cable settled into it (3-D)", choices=AIRCRAFT_PATHS)
+    orbit_radius: float = _opt(150.0, "(0, 10000]", "m, the orbit's radius (path = orbit): its bank "
+                               "atan(speed^2 / (g radius)) at most bank_max")
     bank_max: float = _opt(30.0, "(0, 60]", "deg, the coordinated turn's bank angle at most (path = free)")
     bank_rate_max: float = _opt(10.0, "(0, 90]", "deg/s, the roll rate at most (path = free): the turn rate's "
                                 "change is held to g times it over speed_max, a bound on the bank's rate at any speed "
@@ -284,11 +287,13 @@ class Scenario:
     def model_start(self) -> dict[str, float]:
         """Start values of the states of the cable FMU of the scenario's dimensions (the
         angles come from the equilibrium); in 3-D the tow point's flight path: its ground
-        speed, its track (aircraft.heading) and a climb rate of 0."""
+        speed, its track (aircraft.heading) and a climb rate of 0; in an orbit, due south of
+        the target on the orbit (its left turn then circles the target)."""
         if self.cable.dims == 2:
             return self.fmu_start()
         a = self.aircraft
-        return {"x_a": a.x0, "y_a": 0.0, "h_a": a.altitude, "V_a": a.speed, "psi_a": math.radians(a.heading),
+        x, y = (self.pickup[0].x, self.pickup[0].y - a.orbit_radius) if a.path == "orbit" else (a.x0, 0.0)
+        return {"x_a": x, "y_a": y, "h_a": a.altitude, "V_a": a.speed, "psi_a": math.radians(a.heading),
                 "vh_a": 0.0, "l1": self.cable.l1_initial, "l1_dot": 0.0}
 
     def _fields_of(self, key: str) -> dict[str, float]:
@@ -572,12 +577,42 @@ def _check_dims(scenario: Scenario) -> None:
             if value != planar:
                 raise ScenarioError(f"{key} = {shown(value)}: needs cable.dims = 3 (the planar model keeps it at "
                                     f"{shown(planar)})")
+    if a.path == "orbit":
+        _check_orbit(scenario)
     if a.path == "free" and scenario.solver.control != "linear":
         raise ScenarioError(f"solver.control = {scenario.solver.control}: with aircraft.path = free it must be linear "
                             "(the turn rate's rate is bounded, aircraft.bank_rate_max)")
     if a.path == "free" and not a.speed_min <= a.speed <= a.speed_max:
         raise ScenarioError(f"aircraft.speed = {a.speed:g} m/s: with aircraft.path = free it must lie in "
                             f"[aircraft.speed_min, aircraft.speed_max] = [{a.speed_min:g}, {a.speed_max:g}] m/s")
+
+
+def orbit_bank_deg(scenario: Scenario) -> float:
+    """The coordinated turn's bank angle of the scenario's orbit, deg."""
+    a = scenario.aircraft
+    return math.degrees(math.atan(a.speed ** 2 / (scenario.environment.g * a.orbit_radius)))
+
+
+def _check_orbit(scenario: Scenario) -> None:
+    """An orbit circles one target in still air, within the bank limit, from its start."""
+    a, w = scenario.aircraft, scenario.wind
+    if len(scenario.pickup) != 1:
+        raise ScenarioError(f"pickup: aircraft.path = orbit circles one target, got {len(scenario.pickup)}")
+    bank = orbit_bank_deg(scenario)
+    if bank > a.bank_max:
+        raise ScenarioError(f"aircraft.orbit_radius = {a.orbit_radius:g} m: at aircraft.speed = {a.speed:g} m/s the "
+                            f"orbit banks {bank:.1f} deg, above aircraft.bank_max = {a.bank_max:g} deg (at least "
+                            f"{a.speed ** 2 / (scenario.environment.g * math.tan(math.radians(a.bank_max))):.1f} m)")
+    windy = [(k, v) for k, v in (("wind.speed", w.speed), ("wind.pulse_amplitude", w.pulse_amplitude),
+                                 ("wind.cross_speed", w.cross_speed), ("wind.vertical_speed", w.vertical_speed))
+             if v != 0.0] + ([("wind.points", "a table")] if w.points else [])
+    if windy:
+        raise ScenarioError(f"{windy[0][0]} = {shown(windy[0][1])}: aircraft.path = orbit needs still air (in a wind "
+                            "the cable settles into no steady orbit)")
+    for key, value, default in (("aircraft.heading", a.heading, 0.0), ("aircraft.x0", a.x0, Aircraft.x0)):
+        if value != default:
+            raise ScenarioError(f"{key} = {shown(value)}: with aircraft.path = orbit the aircraft starts on its "
+                                "orbit, heading +x due south of the target")
 
 
 def _check_geometry(scenario: Scenario) -> None:
@@ -599,7 +634,7 @@ def _check_geometry(scenario: Scenario) -> None:
             raise ScenarioError(f"pickup.{i}.x = {p.x:g} m: targets must be in flight order (x increasing; "
                                 f"pickup.{i - 1}.x = {scenario.pickup[i - 1].x:g} m)")
     first = scenario.pickup[0]
-    if first.x <= scenario.aircraft.x0 - scenario.cable.length:
+    if scenario.aircraft.path != "orbit" and first.x <= scenario.aircraft.x0 - scenario.cable.length:
         raise ScenarioError(f"pickup.0.x = {first.x:g} m: the target is behind the tip's starting position (the tip "
                             f"starts within {scenario.cable.length:g} m behind aircraft.x0 = "
                             f"{scenario.aircraft.x0:g} m, and only moves forward)")
