@@ -11,9 +11,11 @@ import pytest
 
 import towcable
 from towcable.logs import runlog
+from towcable import report
+from towcable.planning.orbit import SteadyOrbit
 from towcable.planning.run_summary import RunStatus, RunSummary
 
-OPTIONAL = {"elastic", "log"}  # absent unless asked for (--verify-on elastic, a log written)
+OPTIONAL = {"elastic", "orbit", "log"}  # absent unless asked for (--verify-on elastic, an orbit, a log written)
 
 
 def summary_schema() -> dict:
@@ -48,3 +50,11 @@ def test_a_figure_not_measured_is_null_in_json_and_nan_when_read_back(paper_run)
     logged = towcable.read_log(paper_run(40.0).log_path).first("/summary")
     logged["J_mesh_error_rel"] = None
     assert math.isnan(RunSummary.from_dict(logged).J_mesh_error_rel)
+
+
+def test_an_orbit_s_summary_round_trips_and_says_how_the_tip_circles(paper_run):
+    orbit = SteadyOrbit(125.0, 44.97, 22.44, 38.82, 10.87, 24.23, 1142.7, 493.7, 22)
+    summary = dataclasses.replace(paper_run(40.0).summary, orbit=orbit)
+    assert RunSummary.from_dict(json.loads(json.dumps(summary.to_dict()))).orbit == orbit
+    assert ("steady orbit: 125 m at 45.0 deg of bank; the tip circles 38.8 m from the centre at 10.87 m/s, 24.2 m up "
+            "(settled after 22 turns, 494 s)") in report.summary_text(summary)

@@ -40,6 +40,11 @@ def summary_text(summary: RunSummary) -> str:
     lines += [capture_text(k, c) for k, c in enumerate(summary.captures, start=1) if c.payload_mass_kg > 0]
     if summary.elastic:
         lines.append(elastic_text(summary.elastic))
+    if summary.orbit:
+        o = summary.orbit
+        lines.insert(0, f"steady orbit: {o.radius_m:g} m at {o.bank_deg:.1f} deg of bank; the tip circles "
+                        f"{o.tip_radius_m:.1f} m from the centre at {o.tip_speed_mps:.2f} m/s, {o.tip_height_m:.1f} m "
+                        f"up (settled after {o.turns} turns, {o.settle_s:.0f} s)")
     lines.append(verdict_text(summary))
     return "\n".join(lines)
 
