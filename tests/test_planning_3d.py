@@ -105,6 +105,7 @@ def _paper_hill(x, y):
     return np.where((x > 500.0) & (x < 900.0), 40.0 * np.sin(np.pi * (x - 500.0) / 400.0), 0.0) + 0.0 * y
 
 
+@pytest.mark.slow
 def test_the_paper_s_hill_as_a_grid_map_gives_the_hill_s_plan_on_the_3d_planner(paper_run):
     """The hill sampled every 10 m, flat across the track: the plan of the hill itself, to
     the spline's error of its corners, and still in the vertical plane."""
