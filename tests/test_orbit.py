@@ -9,7 +9,8 @@ import pytest
 import towcable
 from towcable.planning.cable_model import open_model
 from towcable.planning.orbit import steady_orbit
-from towcable.problem.scenario import ScenarioError
+from towcable.problem.scenario import ScenarioError, orbit_bank_deg
+from towcable.studies import sweep as study
 
 
 @pytest.fixture(scope="module")
@@ -62,3 +63,27 @@ def test_an_orbit_circles_one_target():
     raw["pickup"] = raw["pickup"] * 2
     with pytest.raises(ScenarioError, match="pickup: aircraft.path = orbit circles one target, got 2"):
         towcable.Scenario.from_dict(raw)
+
+
+def test_the_orbit_study_circles_ever_tighter_at_the_orbit_scenario_s_speed():
+    cases = study.paper_cases("orbit")
+    assert study.study_scenario("orbit") == "orbit" and study.study_scenario("terrain") == "paper"
+    scenario = towcable.load_scenario("orbit")
+    for case in cases:
+        posed = scenario.replace(case.overrides)
+        assert orbit_bank_deg(posed) == pytest.approx(case.coords[0], abs=1e-9)
+    assert [c.coords[0] for c in cases] == [30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 60.0]
+
+
+@pytest.mark.slow
+def test_from_the_settled_orbit_the_reel_alone_puts_the_tip_on_the_target_at_its_centre():
+    """Verified (the tip on the target after the independent re-simulation), the aircraft
+    on its circle and at its bank all along, the plan starting from the settled orbit."""
+    run = towcable.solve(towcable.load_scenario("orbit"))
+    assert run.verified and run.summary.orbit is not None
+    traj, a, target = run.trajectory, run.scenario.aircraft, run.scenario.pickup[0]
+    assert np.hypot(traj["x_a"] - target.x, traj["y_a"] - target.y) == pytest.approx(
+        np.full(len(traj), a.orbit_radius), rel=1e-6)
+    assert np.degrees(traj["bank"]) == pytest.approx(np.full(len(traj), run.summary.orbit.bank_deg), abs=1e-9)
+    tip0 = np.hypot(traj["x_tip"][0] - target.x, traj["y_tip"][0] - target.y)
+    assert tip0 == pytest.approx(run.summary.orbit.tip_radius_m, abs=1e-6)

@@ -2,6 +2,7 @@
 resume after a kill, and the results table against the logs."""
 
 import csv
+import dataclasses
 import math
 import signal
 import subprocess
@@ -518,3 +519,26 @@ def test_custom_studies_go_to_folders_of_their_own_name(coarse, tmp_path, monkey
                      (tmp_path / "out" / "heavier", tmp_path / "logs" / "heavier", True, True)]
     assert (tmp_path / "out" / "heavier" / "heavier_results.csv").is_file()
     assert cli.main([*base, "--name", "../elsewhere"]) == 2 and len(calls) == 2
+
+
+def test_the_orbit_figure_draws_every_settled_orbit_by_bank_verified_or_not(drawn, tmp_path):
+    """The tip's circle and speed against the bank, in bank order, for each case whose orbit
+    settled (a failed reel plan's too); the aircraft's circle and speed beside."""
+    from towcable.figures import study_figures
+    from towcable.planning.orbit import SteadyOrbit
+
+    cases = []
+    for bank, tip_radius, ok in ((50.0, 21.6, True), (30.0, 237.4, False), (60.0, 7.1, True)):
+        case = _case(0.0, ok=ok)
+        radius = 35.0 ** 2 / (9.81 * math.tan(math.radians(bank)))
+        orbit = SteadyOrbit(radius, bank, 2 * math.pi * radius / 35.0, tip_radius, tip_radius * 35.0 / radius, 10.0,
+                            1000.0, 300.0, 10)
+        case.summary = dataclasses.replace(case.summary, orbit=orbit)
+        case.outcome.case.coords = (bank,)
+        cases.append(case)
+    study_figures.orbit_stillness(cases, tmp_path)
+    radius, speed = drawn["orbit_stillness"].axes
+    tip, aircraft = radius.lines
+    assert tip.get_xdata().tolist() == [30.0, 50.0, 60.0] and tip.get_ydata().tolist() == [237.4, 21.6, 7.1]
+    assert aircraft.get_ydata()[0] == pytest.approx(35.0 ** 2 / (9.81 * math.tan(math.radians(30.0))))
+    assert speed.lines[1].get_ydata().tolist() == pytest.approx([35.0] * 3)

@@ -351,7 +351,8 @@ def _study_posed(args) -> tuple[list, dict, scn.Scenario]:
             raise ValueError(f"--sweep is for custom studies; '{args.name}' has its own cases")
         cases = study.paper_cases(args.name)
     settings = {**_dims(args), **_settings(args.set)}
-    scenario = scn.load_scenario(args.scenario or "paper", settings)
+    args.scenario = args.scenario or study.study_scenario(args.name)
+    scenario = scn.load_scenario(args.scenario, settings)
     for case in cases:
         scenario.replace(case.overrides)
     _study_folder(args.study_name)

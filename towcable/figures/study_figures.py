@@ -353,6 +353,49 @@ def offset_controls(cases: list[CaseData], out: Path) -> list[Path]:
                         "offset_controls")
 
 
+def _bank(c: CaseData) -> float:
+    return c.outcome.case.coords[0]
+
+
+def orbit_stillness(cases: list[CaseData], out: Path) -> list[Path]:
+    """How still the tip hangs: its circle's radius about the orbit's centre and its ground
+    speed against the bank (every case whose orbit settled, verified or not)."""
+    settled = sorted((c for c in cases if c.summary is not None and c.summary.orbit), key=_bank)
+    fig, (radius, speed) = plt.subplots(2, 1, figsize=(6.5, 6), sharex=True)
+    banks = [_bank(c) for c in settled]
+    radius.semilogy(banks, [c.summary.orbit.tip_radius_m for c in settled], "ko-", ms=4, label="the tip's circle")
+    radius.semilogy(banks, [c.summary.orbit.radius_m for c in settled], "--", color="0.5", label="the aircraft's")
+    speed.semilogy(banks, [c.summary.orbit.tip_speed_mps for c in settled], "ko-", ms=4, label="the tip")
+    speed.semilogy(banks, [2.0 * np.pi * c.summary.orbit.radius_m / c.summary.orbit.period_s for c in settled], "--",
+                   color="0.5", label="the aircraft")
+    radius.legend(fontsize=8)
+    speed.legend(fontsize=8)
+    _style(radius, "", "radius about the centre (m)", "The settled orbit: how still the tip hangs")
+    _style(speed, "bank (deg)", "ground speed (m/s)")
+    return _save(fig, out, "orbit_stillness")
+
+
+def orbit_views(cases: list[CaseData], out: Path) -> list[Path]:
+    """The reel plans from each settled orbit onto the target at its centre: the tip's path
+    from above and its height against time."""
+    fig, (top, side) = plt.subplots(1, 2, figsize=(11, 4.8))
+    _lines(top, cases, _bank, lambda c: (c.traj["x_tip"] - c.scenario.pickup[0].x,
+                                         c.traj["y_tip"] - c.scenario.pickup[0].y), "bank (deg)")
+    _lines(side, cases, _bank, lambda c: (c.traj["time"], c.traj["h_tip"]), "bank (deg)")
+    top.plot([0.0], [0.0], "rv", ms=7)
+    top.set_aspect("equal", adjustable="datalim")
+    _style(top, "x from the target (m)", "y from the target (m)", "Reel plans from the orbit: the tip from above")
+    _style(side, "t (s)", "tip altitude h (m)", "the tip's height")
+    return _save(fig, out, "orbit_paths")
+
+
+def orbit_controls(cases: list[CaseData], out: Path) -> list[Path]:
+    fig, ax = plt.subplots(figsize=(7, 4))
+    _lines(ax, cases, _bank, _reel, "bank (deg)")
+    _style(ax, "t (s)", "u_reel (m/s$^2$)", "Reel plans from the orbit onto its centre")
+    return _save(fig, out, "orbit_controls")
+
+
 FIGURES = {  # each study's figures
     "terrain": (fig03_cost_vs_terrain, fig04_controls, fig05_first_pickup, fig06_tension, fig07_cable_shapes,
                 fig08_cable_shapes, deflection_vs_terrain),
@@ -361,6 +404,7 @@ FIGURES = {  # each study's figures
     "snatch": (snatch_cost_vs_capture_speed,),
     "crosswind": (crosswind_cost, crosswind_views, crosswind_controls),
     "offset": (offset_cost, offset_views, offset_controls),
+    "orbit": (orbit_stillness, orbit_views, orbit_controls),
 }
 
 

@@ -136,6 +136,13 @@ def study_name(kind: str, scenario_name: str, keys: list[str]) -> str:
 CROSS_WINDS = (0.0, 5.0, 10.0, 15.0)  # m/s, the crosswind study's cross-track winds, either sign
 OFFSETS = tuple(float(y) for y in range(0, 225, 25))  # m, the offset study's first targets across the track
 THREE_D = {**PAPER_PROBLEM, "terrain.height": 40.0, "cable.dims": 3}  # the 3-D studies' problem: the paper's at 40 m
+ORBIT_BANKS = tuple(float(b) for b in range(30, 65, 5))  # deg, the orbit study's banks at the orbit scenario's speed
+STUDY_SCENARIOS = {"orbit": "orbit"}  # the studies whose cases are posed on a packaged scenario other than the paper's
+
+
+def study_scenario(kind: str) -> str:
+    """The packaged scenario a named study's cases are posed on by default."""
+    return STUDY_SCENARIOS.get(kind, "paper")
 
 
 def paper_cases(name: str) -> list[Case]:
@@ -169,7 +176,16 @@ def paper_cases(name: str) -> list[Case]:
     if name == "offset":  # the first target ever farther off the track, the flight path free
         return [Case(f"offset_y{y:g}", {**THREE_D, "aircraft.path": "free", "pickup.0.y": y}, (y,), "offset")
                 for y in OFFSETS]
+    if name == "orbit":  # ever tighter turns at one speed, each case cold (its own start: its settled orbit)
+        return [Case(f"orbit_bank{b:g}", {"aircraft.orbit_radius": _orbit_radius(b)}, (b,), f"bank{b:g}")
+                for b in ORBIT_BANKS]
     raise ValueError(f"unknown study {name!r}: {', '.join(STUDIES)} or custom")
+
+
+def _orbit_radius(bank_deg: float) -> float:
+    """The radius of a coordinated turn at the orbit scenario's speed and this bank, m."""
+    orbit = scn.load_scenario("orbit")
+    return orbit.aircraft.speed ** 2 / (orbit.environment.g * math.tan(math.radians(bank_deg)))
 
 
 def _crosswind_case(path: str, v: float) -> Case:
@@ -419,7 +435,8 @@ CSV_DIGITS = 12  # the CSV keeps J to compare runs; the Markdown table is for re
 COLUMNS = ["case", "status", "verified", "J", "J_mesh_error_rel", "intervals_per_phase", "event_times", "final_time",
            "iterations", "wall_s", "miss_m", "min_clearance_m", "peak_tension_N", "min_tension_N", "max_deflection_m",
            "capture_speed_mps", "impulse_ignored_Ns", "impulse_tow_point_Ns", "energy_dissipated_J",
-           "elastic_peak_tension_N", "elastic_peak_time_s", "elastic_slack_links", "attempts"]
+           "elastic_peak_tension_N", "elastic_peak_time_s", "elastic_slack_links", "orbit_radius_m", "orbit_bank_deg",
+           "tip_orbit_radius_m", "tip_orbit_speed_mps", "attempts"]
 
 
 def results_rows(outcomes: list[Outcome]) -> list[dict]:
@@ -432,7 +449,8 @@ def _results_row(outcome: Outcome) -> dict:
     sm = outcome.summary
     if sm is None:
         return {**dict.fromkeys(COLUMNS), "case": outcome.case.label, "status": "not run", "verified": False,
-                "event_times": [], **_capture_columns(()), **_elastic_columns(None), "attempts": attempts}
+                "event_times": [], **_capture_columns(()), **_elastic_columns(None), **_orbit_columns(None),
+                "attempts": attempts}
     times = list(sm.event_times)
     return {"case": outcome.case.label, "status": sm.status.value, "verified": outcome.verified, "J": sm.J,
             "J_mesh_error_rel": sm.J_mesh_error_rel, "intervals_per_phase": list(sm.intervals_per_phase),
@@ -440,7 +458,13 @@ def _results_row(outcome: Outcome) -> dict:
             "wall_s": sm.wall_s, "miss_m": list(sm.miss_m), "min_clearance_m": sm.min_clearance_m,
             "peak_tension_N": sm.peak_tension_N, "min_tension_N": sm.min_tension_N,
             "max_deflection_m": sm.max_deflection_m, **_capture_columns(sm.captures),
-            **_elastic_columns(sm.elastic), "attempts": attempts}
+            **_elastic_columns(sm.elastic), **_orbit_columns(sm.orbit), "attempts": attempts}
+
+
+def _orbit_columns(orbit) -> dict:
+    """The steady orbit a plan starts from: the aircraft's circle and the tip's."""
+    return {"orbit_radius_m": orbit and orbit.radius_m, "orbit_bank_deg": orbit and orbit.bank_deg,
+            "tip_orbit_radius_m": orbit and orbit.tip_radius_m, "tip_orbit_speed_mps": orbit and orbit.tip_speed_mps}
 
 
 def _capture_columns(captures: tuple[Capture, ...]) -> dict:
