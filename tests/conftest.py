@@ -21,7 +21,7 @@ TEST_CACHE = Path(tempfile.mkdtemp(prefix="towcable-test-cache-"))
 os.environ[CACHE_ENV] = str(TEST_CACHE)
 
 import towcable  # noqa: E402
-from towcable.fmu_build import build_elastic_fmu, build_fmu, build_model_fmu  # noqa: E402
+from towcable.fmu_build import build_cable3d_fmu, build_elastic_fmu, build_fmu, build_model_fmu  # noqa: E402
 from towcable.model.cable_fmu import CableFMU  # noqa: E402
 from towcable.model.elastic_fmu import ElasticFMU  # noqa: E402
 
@@ -46,7 +46,8 @@ def user_cache() -> Path:
 SPRING_MASS = Path(__file__).parent / "models" / "spring_mass"
 SHARED_FMUS = [partial(build_fmu, 6), partial(build_fmu, 1), partial(build_fmu, 2), partial(build_elastic_fmu, 6),
                partial(build_elastic_fmu, 2),
-               partial(build_fmu, 6, directional_derivatives=False), partial(build_model_fmu, SPRING_MASS, "SpringMass")]
+               partial(build_fmu, 6, directional_derivatives=False), partial(build_model_fmu, SPRING_MASS, "SpringMass"),
+               partial(build_cable3d_fmu, 6)]
 PREBUILD_FROM_TESTS = 100
 
 
