@@ -248,8 +248,9 @@ def discretisation(scenario: Scenario, intervals: int | None = None) -> Discreti
     return Discretisation(intervals=(n,) * len(scenario.pickup), control_kind=solver.control,
                           steps_per_interval=solver.steps_per_interval,
                           integration_tolerance=solver.integration_tolerance,
-                          error_signals=TIP_SIGNALS, workers=solver.workers or default_workers(solver.backend,
-                                                                                               scenario.cable.n_links),
+                          error_signals=TIP_SIGNALS,
+                          workers=solver.workers or default_workers(solver.backend, scenario.cable.n_links,
+                                                                    scenario.cable.dims),
                           backend=solver.backend)
 
 
@@ -265,14 +266,15 @@ def mesh_options(scenario: Scenario) -> MeshOptions:
     return MeshOptions(scenario.solver.mesh_tolerance, scenario.solver.max_intervals_per_phase)
 
 
-def default_workers(backend: str, n_links: int) -> int:
-    """Workers where they pay. The compiled kernel's are threads: two pay from 10 links on,
-    where an evaluation is long enough to share, the more so the more links; below, one,
-    where an evaluation is too short to share (docs/benchmarks.md, "Where workers pay").
-    The Python path's are processes, one per core up to 4."""
+def default_workers(backend: str, n_links: int, dims: int = 2) -> int:
+    """Workers where they pay. The compiled kernel's are threads: two pay from 10 links on
+    in the plane and from 6 in 3-D (whose evaluation is the longer), where an evaluation is
+    long enough to share, the more so the more links; below, one, where an evaluation is too
+    short to share (docs/benchmarks.md, "Where workers pay"). The Python path's are
+    processes, one per core up to 4."""
     cores = os.cpu_count() or 1
     if backend == "compiled":
-        return min(2, cores) if n_links >= 10 else 1
+        return min(2, cores) if n_links >= (6 if dims == 3 else 10) else 1
     return min(4, cores)
 
 

@@ -190,7 +190,7 @@ class Solver:
                         "where it fails or converges slowly", choices=("auto", *HESSIANS))
     lbfgs_history: int = _opt(6, "[1, 100]", "pairs kept by IPOPT's limited-memory Hessian (hessian = lbfgs)")
     workers: int = _opt(0, "[0, 64]", "workers integrating shooting intervals: threads for the compiled backend, "
-                        "processes for the Python one (0: where they pay: 2 threads from 10 links on, else 1; one "
+                        "processes for the Python one (0: where they pay: 2 threads from 10 links on, 6 in 3-D, else 1; one "
                         "process per core up to 4)")
     backend: str = _opt("compiled", doc="where the RK4 stages run: the compiled kernel or Python",
                         choices=BACKENDS)
