@@ -39,7 +39,7 @@ class RunResult:
     plan: Plan
     summary: RunSummary
     trajectory: np.ndarray | None = None  # the re-simulated plan, None when it was not re-simulated
-    timings: dict = field(default_factory=dict)  # s: build, solve, verify, log, total
+    timings: dict = field(default_factory=dict)  # s: build, orbit (settling one), solve, verify, log, total
     log_path: Path | None = None
 
     J = property(lambda self: self.summary.J, doc="Cost, integral of u_reel^2 (m^2/s^3).")
@@ -180,8 +180,11 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
                 on_iteration(rec)
 
         verifier = _Verifier(scenario, verify, on_resimulated)
-        orbit = settled_orbit(scenario, fmu_path) if scenario.aircraft.path == "orbit" else None
-        timings["orbit_s"] = time.perf_counter() - t0 - timings["build_s"]
+        orbit = None
+        if scenario.aircraft.path == "orbit":
+            t_orbit = time.perf_counter()
+            orbit = settled_orbit(scenario, fmu_path)
+            timings["orbit_s"] = time.perf_counter() - t_orbit
         planned = _plan_and_verify(scenario, fmu_path, start, progress, on_mesh_pass, verifier,
                                    None if orbit is None else orbit.state)
         out, check, timings["solve_s"] = planned.out, planned.check, planned.solve_s
