@@ -73,6 +73,8 @@ def test_the_orbit_study_circles_ever_tighter_at_the_orbit_scenario_s_speed():
         posed = scenario.replace(case.overrides)
         assert orbit_bank_deg(posed) == pytest.approx(case.coords[0], abs=1e-9)
     assert [c.coords[0] for c in cases] == [30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 60.0]
+    with pytest.raises(ScenarioError, match="aircraft.path = 'orbit': needs cable.dims = 3"):
+        towcable.load_scenario("paper").replace(cases[0].overrides)  # posed on the paper's case, refused by name
 
 
 @pytest.mark.slow

@@ -54,9 +54,7 @@ def steady_orbit(fmu: Cable3dFMU, scenario: Scenario) -> SteadyOrbit:
     Raises ScenarioError if it has not settled within MAX_TURNS."""
     a, centre = scenario.aircraft, np.array([scenario.pickup[0].x, scenario.pickup[0].y])
     period = 2.0 * math.pi * a.orbit_radius / a.speed
-    u = np.zeros(fmu.nu)
-    for name, value in held_inputs(scenario).items():
-        u[fmu.input_names.index(name)] = value
+    u = held_inputs(scenario, fmu)
     reel = ControlTable(("u_reel",), np.array([0.0, period]), np.zeros((2, 1)))
     x, radius = fmu.x0.copy(), math.inf
     for turn in range(1, MAX_TURNS + 1):

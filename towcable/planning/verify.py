@@ -68,14 +68,6 @@ def _samples(fmu: ModelFMU, t: np.ndarray, x: np.ndarray, plan: Plan, phase: int
     return out
 
 
-def _held(fmu: ModelFMU, scenario: Scenario) -> np.ndarray:
-    """The model's inputs with those the plan holds set (an orbit's turn rate), the rest 0."""
-    u = np.zeros(fmu.nu)
-    for name, value in held_inputs(scenario).items():
-        u[fmu.input_names.index(name)] = value
-    return u
-
-
 def _phases(fmu: ModelFMU, scenario: Scenario, plan: Plan) -> tuple[list[np.ndarray], list[Capture]]:
     """The samples of every phase and the capture at its end (which sets the next phase's start)."""
     x = plan.phases[0].x[0].copy()
@@ -84,7 +76,7 @@ def _phases(fmu: ModelFMU, scenario: Scenario, plan: Plan) -> tuple[list[np.ndar
         fmu.set_tunable({"m_end": mass})
         t = np.append(np.arange(ph.t[0], ph.t[-1], SAMPLE_S), ph.t[-1])
         table = ControlTable(tuple(plan.controls), ph.t, ph.u, plan.control_kind == "constant")
-        held = _held(fmu, scenario)
+        held = held_inputs(scenario, fmu)
         states, _ = integrate(fmu, x, t, table, held, RTOL)
         pieces.append(_samples(fmu, t, states, plan, p, held))
         capture, x = capture_at(fmu, states[-1], pk.payload_mass, pk.capture)

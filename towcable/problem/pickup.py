@@ -205,10 +205,13 @@ def orbit_turn_rate(scenario: Scenario) -> float:
     return scenario.aircraft.speed / scenario.aircraft.orbit_radius
 
 
-def held_inputs(scenario: Scenario) -> dict[str, float]:
-    """The model's inputs that the plan holds, not controls, at their values: the tow
-    point's in the plane, the aircraft's on a fixed path or an orbit."""
-    return dict(_flight_path(scenario).fixed)
+def held_inputs(scenario: Scenario, fmu: CableFMU) -> np.ndarray:
+    """The model's inputs with those the plan holds, not controls, at their values (the tow
+    point's in the plane, the aircraft's on a fixed path or an orbit), the rest 0."""
+    u = np.zeros(fmu.nu)
+    for name, value in _flight_path(scenario).fixed.items():
+        u[fmu.input_names.index(name)] = value
+    return u
 
 
 def _flight_path(scenario: Scenario) -> _FlightPath:

@@ -136,7 +136,8 @@ def study_name(kind: str, scenario_name: str, keys: list[str]) -> str:
 CROSS_WINDS = (0.0, 5.0, 10.0, 15.0)  # m/s, the crosswind study's cross-track winds, either sign
 OFFSETS = tuple(float(y) for y in range(0, 225, 25))  # m, the offset study's first targets across the track
 THREE_D = {**PAPER_PROBLEM, "terrain.height": 40.0, "cable.dims": 3}  # the 3-D studies' problem: the paper's at 40 m
-ORBIT_BANKS = tuple(float(b) for b in range(30, 65, 5))  # deg, the orbit study's banks at the orbit scenario's speed
+ORBIT_BANKS = tuple(float(b) for b in range(30, 65, 5))  # deg, the orbit study's banks
+ORBIT_SPEED_MPS = 35.0  # the orbit study's aircraft speed, the lowest of the default speed band
 STUDY_SCENARIOS = {"orbit": "orbit"}  # the studies whose cases are posed on a packaged scenario other than the paper's
 
 
@@ -177,15 +178,16 @@ def paper_cases(name: str) -> list[Case]:
         return [Case(f"offset_y{y:g}", {**THREE_D, "aircraft.path": "free", "pickup.0.y": y}, (y,), "offset")
                 for y in OFFSETS]
     if name == "orbit":  # ever tighter turns at one speed, each case cold (its own start: its settled orbit)
-        return [Case(f"orbit_bank{b:g}", {"aircraft.orbit_radius": _orbit_radius(b)}, (b,), f"bank{b:g}")
+        return [Case(f"orbit_bank{b:g}", {"aircraft.path": "orbit", "aircraft.speed": ORBIT_SPEED_MPS,
+                                          "aircraft.orbit_radius": _orbit_radius(b)}, (b,), f"bank{b:g}")
                 for b in ORBIT_BANKS]
     raise ValueError(f"unknown study {name!r}: {', '.join(STUDIES)} or custom")
 
 
 def _orbit_radius(bank_deg: float) -> float:
-    """The radius of a coordinated turn at the orbit scenario's speed and this bank, m."""
-    orbit = scn.load_scenario("orbit")
-    return orbit.aircraft.speed ** 2 / (orbit.environment.g * math.tan(math.radians(bank_deg)))
+    """The radius of a coordinated turn at ORBIT_SPEED_MPS and this bank in standard
+    gravity, m."""
+    return ORBIT_SPEED_MPS ** 2 / (scn.Environment.g * math.tan(math.radians(bank_deg)))
 
 
 def _crosswind_case(path: str, v: float) -> Case:
