@@ -501,7 +501,8 @@ def cmd_fly(args) -> int:
                               noise_seed=args.noise_seed,
                               gnss_noise=_pair(args.gnss_noise, "--gnss-noise"),
                               abort_after_failures=args.abort_after, abort_margin_m=args.abort_margin,
-                              last_safe_go_around=args.last_safe, wind_preview=args.wind_preview)
+                              last_safe_go_around=args.last_safe, wind_preview=args.wind_preview,
+                              end_game_wind_hold=args.end_game_wind_hold)
     truth = _truth(args, scenario)
     out = Path(args.out)
     if args.monte_carlo is not None:
@@ -758,6 +759,10 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--wind-preview", action=argparse.BooleanOptionalAction, default=guided["wind_preview"],
                    help="with the filter, plan in the wind the aircraft's air data measured along its track, which "
                         "the cable meets seconds later (default: on)")
+    f.add_argument("--end-game-wind-hold", action=argparse.BooleanOptionalAction,
+                   default=guided["end_game_wind_hold"],
+                   help="in the last seconds before a capture, plan in the wind estimated on entering them rather "
+                        "than chase the estimate's swings (default: on)")
     f.add_argument("--abort-margin", type=float, default=guided["abort_margin_m"],
                    help="give the pickup up when the best plan's predicted tip clearance above terrain + clearance, "
                         "less this margin (m; with the filter plus 3 sigma of the tip height), is negative "

@@ -59,6 +59,11 @@ class GuidanceOptions:
     # With the filter: the aircraft's air-data wind (sensors.air_data) binned along its track into a wind
     # table that the filter's model and every plan hold on top of the uniform wind (wind_preview.py).
     wind_preview: bool = True
+    # In the end game the planner keeps the wind it entered it with (its 1-sigma too), until the
+    # capture or until the flown plan's capture leaves END_GAME_S: there the filter's uniform wind
+    # swings with the tip's local air (a gust's edge under the tip, the capture's mass), and re-plans
+    # chasing it stop short of their budget (docs/guidance.md, "The end game").
+    end_game_wind_hold: bool = True
     # The safe abort (a go-around, towcable.flight.abort): the pickup is given up after this many
     # consecutive failed re-plans (0: never) once in the end game (before it, the flown plan still
     # leads to the target and a failed re-plan hands its iterate on), or when the best plan's predicted

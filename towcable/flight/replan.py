@@ -130,6 +130,7 @@ class Replanner:
         self.ground = terrain_function(scenario.terrain)
         self.wind = WindFit(planner) if measure is None else None
         self.wind_mps, self.wind_sigma_mps = 0.0, None  # the wind the planner assumes, and its 1-sigma (m/s)
+        self.held_wind: tuple[int, float, float | None] | None = None  # the end game's: target, m/s, 1-sigma
         self.mass_estimate: float | None = None  # the estimator's tip mass, kg (None: it gives none)
         self.carried: Plan | None = None  # a failed re-plan's last iterate, the next one's start
         self.failures = 0  # consecutive failed re-plans
@@ -345,7 +346,7 @@ class Replanner:
         if event - t_plan < MIN_PHASE_LEFT_S:
             return Replan(t_k, None, 0.0, 0, ReplanOutcome.COMMITTED)
         started = time.perf_counter()
-        measured = self._take_estimate(t_k)
+        measured = self._take_estimate(t_k, end_game)
         x_hat = measured.x_hat
         x = self._predicted(x_hat, flown, t_k, t_plan)
         try:
@@ -369,11 +370,12 @@ class Replanner:
                       float(tried.result.J), plan, tried.message, self.wind_mps, self.tip_path(plan, offset),
                       tried.errors, self.wind_sigma_mps, tip_mass_kg=self.mass_estimate)
 
-    def _take_estimate(self, t: float) -> Measurement:
+    def _take_estimate(self, t: float, end_game: bool = False) -> Measurement:
         """The estimate at time t (s), kept as the last one, and what the planner assumes from
         it: the uniform wind (m/s, on the nominal), the estimator's with its sigma or if it
-        finds none the fit to how the estimate moved; the wind preview's table, if it gives
-        one; and the tip's mass, the estimator's if it gives one."""
+        finds none the fit to how the estimate moved, held through an end game
+        (GuidanceOptions.end_game_wind_hold); the wind preview's table, if it gives one; and
+        the tip's mass, the estimator's if it gives one."""
         measured = self.measure()
         self.estimate = (t, measured)
         self.mass_estimate = measured.tip_mass_kg
@@ -382,9 +384,20 @@ class Replanner:
             self.wind_mps = self.wind.mps
         else:
             self.wind_mps, self.wind_sigma_mps = measured.wind_mps, measured.wind_sigma_mps
+        self._hold_wind(end_game and self.options.end_game_wind_hold)
         if measured.wind_preview:
             self.planner.preview(measured.wind_preview)
         return measured
+
+    def _hold_wind(self, hold: bool) -> None:
+        """Keeps the wind (and its sigma) taken on entering the end game of the present target
+        while `hold`; lets it go otherwise."""
+        if not hold:
+            self.held_wind = None
+            return
+        if self.held_wind is None or self.held_wind[0] != self.readout.target:
+            self.held_wind = (self.readout.target, self.wind_mps, self.wind_sigma_mps)
+        _, self.wind_mps, self.wind_sigma_mps = self.held_wind
 
     def _predicted(self, x_hat: np.ndarray, flown: Plan, t_k: float, t_plan: float) -> np.ndarray:
         """The estimate at t_k predicted to t_plan (s) along the flown plan, in the fitted wind."""
