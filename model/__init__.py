@@ -28,7 +28,7 @@ ELASTIC_DIR = SOURCE_DIR / "elastic"
 ELASTIC_TABLE_PATH = ELASTIC_DIR / "variables.toml"
 ELASTIC_SOURCES = (ELASTIC_DIR / "elastic.c", ELASTIC_DIR / "elastic_adapter.c", SOURCE_DIR / "cable.c",
                    *(SOURCE_DIR / f for f in GLUE_SOURCES))
-ELASTIC_HEADERS = (ELASTIC_DIR / "elastic.h", *(SOURCE_DIR / f for f in C_HEADERS))
+ELASTIC_HEADERS = (ELASTIC_DIR / "elastic.h", ELASTIC_DIR / "elastic_laws.h", *(SOURCE_DIR / f for f in C_HEADERS))
 """The elastic variant: its own equations and table on the rigid model's loads and parameters."""
 
 CABLE3D_DIR = SOURCE_DIR / "cable3d"

@@ -13,76 +13,24 @@
 #include "dual.h"
 #include "cable_loads.h"
 #include "damped_newton.h"
+#include "elastic_laws.h"
 
 #include <math.h>
 
-static inline dual d_asinh(dual a) { return d_chain(asinh(a.v), 1.0 / sqrt(1.0 + a.v * a.v), a); }
-static inline dual d_log(dual a) { return d_chain(log(a.v), 1.0 / a.v, a); }
-static inline dual d_pow(dual a, double e) { return d_chain(pow(a.v, e), e * pow(a.v, e - 1.0), a); }
-
-/* The tension-only rounding of a force f (elastic.h). */
-static dual tension_only(dual f)
+static Shear shear_of(const ElasticParams *p)
 {
-    const double s = ELASTIC_SLACK_ROUNDING_N;
-    return d_scale(d_add(f, d_sqrt(d_add(d_mul(f, f), d_const(s * s)))), 0.5);
-}
-
-/* The potential of the rounded spring force on stiffness k at spring force f = k d:
- * (f^2 + f sqrt(f^2 + S^2) + S^2 asinh(f / S)) / (4 k), whose derivative by d is
- * tension_only(k d). */
-static dual spring_energy(dual f, dual stiffness)
-{
-    const double s = ELASTIC_SLACK_ROUNDING_N;
-    dual root = d_sqrt(d_add(d_mul(f, f), d_const(s * s)));
-    dual sum = d_add(d_add(d_mul(f, f), d_mul(f, root)), d_scale(d_asinh(d_scale(f, 1.0 / s)), s * s));
-    return d_div(sum, d_scale(stiffness, 4.0));
+    return (Shear){p->shear_law, p->shear_u_ref, p->shear_h_ref, p->shear_alpha, p->shear_z0};
 }
 
 /* The field's wind at x, linear between its points, zero beyond them. */
 static dvec field_at(const WindField *f, dual x)
 {
-    int lo = 0, hi = f->n - 1;
-    double s, u_slope, w_slope;
-    if (f->n < 2 || x.v <= f->x[0] || x.v >= f->x[hi]) return v_make(d_const(0.0), d_const(0.0));
-    while (hi - lo > 1) {
-        int mid = (lo + hi) / 2;
-        if (f->x[mid] <= x.v) lo = mid; else hi = mid;
-    }
-    s = (x.v - f->x[lo]) / (f->x[hi] - f->x[lo]);
-    u_slope = (f->u[hi] - f->u[lo]) / (f->x[hi] - f->x[lo]);
-    w_slope = (f->w[hi] - f->w[lo]) / (f->x[hi] - f->x[lo]);
-    return v_make(d_chain(f->u[lo] + s * (f->u[hi] - f->u[lo]), u_slope, x),
-                  d_chain(f->w[lo] + s * (f->w[hi] - f->w[lo]), w_slope, x));
+    return v_make(field_column(f->n, f->x, f->u, x), field_column(f->n, f->x, f->w, x));
 }
 
-const char *elastic_field_problem(const WindField *f)
-{
-    int i;
-    for (i = 1; i < f->n; i++)
-        if (!(f->x[i] > f->x[i - 1])) return "field_x: must be strictly increasing over its first field_n entries";
-    return NULL;
-}
+const char *elastic_field_problem(const WindField *f) { return field_abscissae_problem(f->n, f->x); }
 
-const char *elastic_shear_problem(const ElasticParams *p)
-{
-    if (p->shear_law == SHEAR_LOG && !(p->shear_h_ref > p->shear_z0))
-        return "shear_h_ref: must be above shear_z0 for the log law (shear_law = 2)";
-    return NULL;
-}
-
-/* The steady wind along +x at altitude h by the shear's law (elastic.h). */
-static dual shear_at(const ElasticParams *p, dual h)
-{
-    if (p->shear_law == SHEAR_POWER) {
-        if (h.v <= ELASTIC_SHEAR_FLOOR_M) h = d_const(ELASTIC_SHEAR_FLOOR_M);
-        return d_scale(d_pow(d_scale(h, 1.0 / p->shear_h_ref), p->shear_alpha), p->shear_u_ref);
-    }
-    if (p->shear_law == SHEAR_LOG) {
-        if (h.v <= p->shear_z0) return d_const(0.0);
-        return d_scale(d_log(d_scale(h, 1.0 / p->shear_z0)), p->shear_u_ref / log(p->shear_h_ref / p->shear_z0));
-    }
-    return d_const(0.0);
-}
+const char *elastic_shear_problem(const ElasticParams *p) { return shear_problem(shear_of(p)); }
 
 /* The working values of one evaluation; r, v, va have index 0 for the tow point. */
 typedef struct {
@@ -138,7 +86,7 @@ static CableStatus geometry(const ElasticParams *p, Net *net)
     }
     for (j = 0; j <= n; j++) {
         dvec wind = field_at(&p->field, net->r[j].x);
-        wind.x = d_add(wind.x, shear_at(p, net->r[j].h));
+        wind.x = d_add(wind.x, shear_at(shear_of(p), net->r[j].h));
         net->va[j] = v_sub(cable_air_velocity(&p->cable, net->r[j], net->v[j]), wind);
     }
     cable_lumped_masses(&p->cable, n, net->L, net->m);
@@ -287,7 +235,7 @@ static CableStatus rigid_guess(const ElasticParams *p, double *x, const double *
     double res;
     CableStatus status;
     CableParams cable = p->cable;
-    cable.wind_speed += shear_at(p, d_const(0.5 * (x[ELASTIC_H_A] + x[ELASTIC_H(n) + n - 1]))).v;
+    cable.wind_speed += shear_at(shear_of(p), d_const(0.5 * (x[ELASTIC_H_A] + x[ELASTIC_H(n) + n - 1]))).v;
     for (j = 0; j < 4; j++) rigid[j] = x[j];
     for (j = 0; j < n; j++) {
         rigid[CABLE_THETA + j] = atan2(up_x - x[ELASTIC_X + j], up_h - x[ELASTIC_H(n) + j]);
