@@ -15,7 +15,7 @@ from towcable.fmu_build.package import BuildError, Initialization, ModelSources,
 from towcable.fmu_build.structure import Probe
 from towcable.model import VariableTable
 
-__all__ = ["BuildError", "build_cable3d_fmu", "build_elastic_fmu", "build_fmu", "build_key", "model_identifier"]
+__all__ = ["BuildError", "build_cable3d_fmu", "build_elastic3d_fmu", "build_elastic_fmu", "build_fmu", "build_key", "model_identifier"]
 
 DEFAULT_CABLE_M = 600.0  # the elastic FMU's longest default cable (the paper's): see default_link_length
 FIRST_GUESS_THETA = 0.5  # rad: a trailing cable, Newton's start for the equilibrium start values
@@ -206,3 +206,49 @@ def build_cable3d_fmu(n_links: int = 6, out: str | Path | None = None, force: bo
     """Path of the three-dimensional cable FMU for n_links links, built unless cached (see build_fmu)."""
     return build(cable3d_sources(n_links).for_fmi(fmi_version), cable3d_model_identifier(n_links), CABLE3D_PROBE,
                  cable3d_initialization(n_links), out, force)
+
+
+def elastic3d_model_identifier(n_links: int) -> str:
+    return f"TowCableElastic3D_n{n_links}"
+
+
+def elastic3d_sources(n_links: int) -> ModelSources:
+    table = VariableTable(n_links, model.ELASTIC3D_TABLE_PATH)  # checks n_links
+    return ModelSources(c_name="elastic3d", table_path=model.ELASTIC3D_TABLE_PATH, c_files=model.ELASTIC3D_SOURCES,
+                        h_files=model.ELASTIC3D_HEADERS, n=n_links, settings=model.ELASTIC3D_SETTINGS,
+                        description=f"{table.model['description']}; {n_links} links")
+
+
+# The 3-D probe's winds without its capture, the shear on (as the planar elastic probe's).
+ELASTIC3D_PROBE_PARAMETERS = {**{k: v for k, v in CABLE3D_PROBE.parameters.items() if k != "m_capture"},
+                              "shear_law": 1, "shear_u_ref": 3.0}
+
+
+def _elastic3d_equilibrium(n_links: int) -> Initialization:
+    """Newton starts from the unstretched cable trailing straight at FIRST_GUESS_THETA from
+    the default tow point in its vertical plane; the solved positions and velocities become
+    the start values."""
+    start = {v.name: v.start for v in VariableTable(n_links, model.ELASTIC3D_TABLE_PATH).states}
+    link = default_link_length(n_links)
+    reach = np.cumsum(np.concatenate([[start["l1"]], np.full(n_links - 1, link)]))
+    guesses = {"l": float(link)}
+    for j in range(n_links):
+        guesses.update({f"x[{j + 1}]": start["x_a"] - reach[j] * np.sin(FIRST_GUESS_THETA), f"y[{j + 1}]": start["y_a"],
+                        f"h[{j + 1}]": start["h_a"] - reach[j] * np.cos(FIRST_GUESS_THETA),
+                        f"vx[{j + 1}]": start["vx_a"], f"vy[{j + 1}]": start["vy_a"], f"vh[{j + 1}]": start["vh_a"]})
+    solved_names = set(guesses)
+
+    def solved(fmu: FMUInstance) -> dict:
+        return {name: float(x) for name, x in zip(fmu.state_names, fmu.x0) if name in solved_names}
+
+    return Initialization(guesses=guesses, computed=solved)
+
+
+def build_elastic3d_fmu(n_links: int = 6, out: str | Path | None = None, force: bool = False, *,
+                        fmi_version: int = 2) -> Path:
+    """Path of the three-dimensional elastic cable FMU for n_links links, built unless
+    cached (see build_fmu)."""
+    probe = Probe(parameters={**ELASTIC3D_PROBE_PARAMETERS, "l": default_link_length(n_links)},
+                  starts={"l1_dot": 0.5})
+    return build(elastic3d_sources(n_links).for_fmi(fmi_version), elastic3d_model_identifier(n_links), probe,
+                 _elastic3d_equilibrium(n_links), out, force)

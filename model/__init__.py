@@ -41,6 +41,17 @@ CABLE3D_HEADERS = (*(CABLE3D_DIR / f for f in ("cable3d.h", "cable3d_equations.i
 """The three-dimensional variant: its own equations and table on the planar model's loads
 and parameters (cable.c checks those); its FMU's tow point flown by an aircraft's flight
 path (aircraft_cable3d.h)."""
+ELASTIC3D_DIR = SOURCE_DIR / "elastic3d"
+ELASTIC3D_TABLE_PATH = ELASTIC3D_DIR / "variables.toml"
+ELASTIC3D_SOURCES = (ELASTIC3D_DIR / "elastic3d.c", ELASTIC3D_DIR / "elastic3d_adapter.c", CABLE3D_DIR / "cable3d.c",
+                     SOURCE_DIR / "cable.c", *(SOURCE_DIR / f for f in GLUE_SOURCES))
+ELASTIC3D_HEADERS = (ELASTIC3D_DIR / "elastic3d.h", ELASTIC_DIR / "elastic.h", ELASTIC_DIR / "elastic_laws.h",
+                     *(CABLE3D_DIR / f for f in ("cable3d.h", "cable3d_equations.inc", "cable3d_loads.h", "dvec3.h")),
+                     *(SOURCE_DIR / f for f in C_HEADERS))
+"""The elastic line in three dimensions: the planar elastic laws on the 3-D model's loads,
+its equilibrium from the rigid 3-D one's (cable3d.c)."""
+ELASTIC3D_SETTINGS = ("start_at_equilibrium", "field_n", "field_x", "field_u", "field_v", "field_w")
+"""Parameters the 3-D elastic adapter reads itself: its initialization, and the field by reference."""
 CABLE3D_SETTINGS = ("start_at_equilibrium", "target_n", "target_x", "target_y", "target_h", "target_m",
                     "target_impulsive", "capture_radius")
 """Parameters the 3-D adapter reads itself: its initialization, and the targets in space."""
@@ -52,5 +63,6 @@ initialization, and the targets it captures at its events."""
 
 __all__ = ["SOURCE_DIR", "TABLE_PATH", "ELASTIC_DIR", "ELASTIC_TABLE_PATH", "ELASTIC_SOURCES", "ELASTIC_HEADERS",
            "CABLE3D_DIR", "CABLE3D_TABLE_PATH", "CABLE3D_SOURCES", "CABLE3D_HEADERS", "CABLE3D_SETTINGS",
+           "ELASTIC3D_DIR", "ELASTIC3D_TABLE_PATH", "ELASTIC3D_SOURCES", "ELASTIC3D_HEADERS", "ELASTIC3D_SETTINGS",
            "GLUE_SOURCES", "GLUE_HEADERS", "FMI3_GLUE_SOURCES", "FMI3_GLUE_HEADERS", "SHARED_GLUE_SOURCES", "C_SOURCES", "C_HEADERS",
            "ADAPTER_SETTINGS", "Variable", "VariableTable"]

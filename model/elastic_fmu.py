@@ -1,8 +1,9 @@
-"""The elastic cable FMU as the application sees it (model_fmu.ModelFMU)."""
+"""The elastic cable FMUs, planar and in three dimensions, as the application sees them
+(model_fmu.ModelFMU)."""
 
 from __future__ import annotations
 
-from towcable.model.model_fmu import ELASTIC_CABLE, ModelFMU
+from towcable.model.model_fmu import ELASTIC3D, ELASTIC_CABLE, ModelFMU
 
 
 class ElasticFMU(ModelFMU):
@@ -11,3 +12,10 @@ class ElasticFMU(ModelFMU):
     solve's first guess) and equilibrium."""
 
     spec = ELASTIC_CABLE
+
+
+class Elastic3dFMU(ModelFMU):
+    """An instance of the three-dimensional elastic cable FMU for its number of links n
+    (its tow point driven by ax_a, ay_a, ah_a); as ElasticFMU otherwise."""
+
+    spec = ELASTIC3D

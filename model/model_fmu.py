@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import ClassVar
 
 from towcable.fmi import FMUError, FMUInstance
-from towcable.model import CABLE3D_TABLE_PATH, ELASTIC_TABLE_PATH, TABLE_PATH
+from towcable.model import CABLE3D_TABLE_PATH, ELASTIC3D_TABLE_PATH, ELASTIC_TABLE_PATH, TABLE_PATH
 from towcable.model.variables import VariableTable
 
 
@@ -27,6 +27,7 @@ class ModelSpec:
 RIGID_CABLE = ModelSpec(TABLE_PATH, "theta", "the model table", "towcable")
 ELASTIC_CABLE = ModelSpec(ELASTIC_TABLE_PATH, "vx", "the elastic model's table", "towcable-elastic")
 CABLE3D = ModelSpec(CABLE3D_TABLE_PATH, "theta", "the 3-D model's table", "towcable-3d")
+ELASTIC3D = ModelSpec(ELASTIC3D_TABLE_PATH, "vy", "the 3-D elastic model's table", "towcable-elastic-3d")
 
 
 class ModelFMU(FMUInstance):

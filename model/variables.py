@@ -104,20 +104,40 @@ def _parsed(table_path: Path, mtime_ns: int) -> dict:
         return tomllib.load(f)
 
 
-def _parameter_entries(raw: dict, table_path: Path) -> list[tuple[dict, str]]:
-    """The parameters a table takes from another (`parameters_from`, a path relative to it,
-    less `parameters_excluded`), each with the struct member that holds them
-    (`parameters_field`): a variant of a model shares its parameters, described once."""
-    model = raw["model"]
-    if "parameters_from" not in model:
+def _shared_tables(model: dict) -> list[dict]:
+    """The tables a model takes parameters from: `parameters_from`, a path relative to its
+    own (with `parameters_field` and `parameters_excluded`), or a list of them, each
+    {table, field, excluded, only}: a variant of models shares their parameters, each
+    described once."""
+    shared = model.get("parameters_from")
+    if shared is None:
         return []
-    source = (table_path.parent / model["parameters_from"]).resolve()
-    other = _parsed(source, source.stat().st_mtime_ns)
-    excluded = set(model.get("parameters_excluded", []))
-    unknown = excluded - {e["name"] for e in other["parameter"]}
-    if unknown:
-        raise ValueError(f"{table_path}: parameters_excluded {sorted(unknown)} are not parameters of {source}")
-    return [(e, model.get("parameters_field", "")) for e in other["parameter"] if e["name"] not in excluded]
+    if isinstance(shared, str):
+        return [{"table": shared, "field": model.get("parameters_field", ""),
+                 "excluded": model.get("parameters_excluded", [])}]
+    return shared
+
+
+def _parameter_entries(raw: dict, table_path: Path) -> list[tuple[dict, str]]:
+    """The parameters a table takes from others (_shared_tables): each table's own, less
+    its `excluded` (or only its `only`), with the struct member that holds them (`field`)."""
+    entries = []
+    for shared in _shared_tables(raw["model"]):
+        source = (table_path.parent / shared["table"]).resolve()
+        own = _parsed(source, source.stat().st_mtime_ns)["parameter"]
+        names = {e["name"] for e in own}
+        excluded, only = set(shared.get("excluded", [])), shared.get("only")
+        unknown = (excluded | set(only or ())) - names
+        if unknown:
+            raise ValueError(f"{table_path}: {sorted(unknown)} are not parameters of {source}")
+        entries += [(e, shared.get("field", "")) for e in own
+                    if e["name"] not in excluded and (only is None or e["name"] in only)]
+    return entries
+
+
+def _shared_paths(raw: dict, table_path: Path) -> tuple[Path, ...]:
+    """The table files a table takes parameters from."""
+    return tuple((table_path.parent / shared["table"]).resolve() for shared in _shared_tables(raw["model"]))
 
 
 def _output_field(entry: dict, model: dict) -> str:
@@ -131,12 +151,12 @@ def _output_field(entry: dict, model: dict) -> str:
 
 def _max_n(raw: dict, table_path: Path) -> int | None:
     """The most elements an array of size "n" may have: the table's `max_n`, else that of the
-    table it takes its parameters from, else None (no limit)."""
+    first table it takes parameters from, else None (no limit)."""
     model = raw["model"]
-    if "max_n" in model or "parameters_from" not in model:
+    sources = _shared_paths(raw, table_path)
+    if "max_n" in model or not sources:
         return model.get("max_n")
-    source = (table_path.parent / model["parameters_from"]).resolve()
-    return _max_n(_parsed(source, source.stat().st_mtime_ns), source)
+    return _max_n(_parsed(sources[0], sources[0].stat().st_mtime_ns), sources[0])
 
 
 class VariableTable:
@@ -150,8 +170,7 @@ class VariableTable:
         self.n = n
         inherited = _parameter_entries(raw, Path(table_path))
         # the table files the variables come from
-        self.source_paths = (Path(table_path), *((Path(table_path).parent / raw["model"]["parameters_from"]).resolve()
-                                                 for _ in inherited[:1]), GLUE_TABLE_PATH)
+        self.source_paths = (Path(table_path), *_shared_paths(raw, Path(table_path)), GLUE_TABLE_PATH)
         self.model = raw["model"]
         counters = {"Real": 0, "Integer": 0, "Boolean": 0}
         variables: list[Variable] = []

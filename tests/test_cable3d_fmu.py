@@ -24,6 +24,7 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 import cable3d_core as core
+from libcosim_master import libcosim_flight
 from cable3d_core import Layout
 from towcable.cli import main
 from towcable.fmi import FMUError
@@ -463,41 +464,7 @@ def test_build_fmu_dims_3_writes_the_3d_fmu(built, tmp_path, capsys, version):
         assert fmu.tip(fmu.x0, np.zeros(4))["y_tip"] > 1.0
 
 
-def test_build_fmu_refuses_a_3d_elastic_line_naming_dims(capsys):
-    assert main(["build-fmu", "--dims", "3", "--elastic"]) == 2
-    out, err = capsys.readouterr()
-    assert out == "" and err.count("\n") == 1
-    assert "--dims 3 with --elastic" in err and "the 3-D elastic line is not built yet" in err
-
-
 # ------------------------------------------------------------------ OSP's libcosim
-
-
-def libcosim_flight(path, values: dict, inputs: dict, stop: float) -> np.ndarray:
-    """(time, tip outputs) at every communication point of libcosim's master, the start
-    values set by libcosim and the inputs held by an override."""
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-    from libcosimpy.CosimManipulator import CosimManipulator
-    from libcosimpy.CosimObserver import CosimObserver
-    from libcosimpy.CosimSlave import CosimLocalSlave
-
-    log_output_level(CosimLogLevel.ERROR)
-    variables = {v.name: v for v in read_model_description(str(path)).modelVariables}
-    execution = CosimExecution.from_step_size(step_size=round(STEP_S * 1e9))  # ns
-    slave = execution.add_local_slave(CosimLocalSlave(fmu_path=str(path), instance_name="cable3d"))
-    for name, value in values.items():
-        assert execution.real_initial_value(slave, variables[name].valueReference, value), name
-    override, observer = CosimManipulator.create_override(), CosimObserver.create_last_value()
-    execution.add_manipulator(override)
-    execution.add_observer(observer)
-    override.slave_real_values(slave, [variables[n].valueReference for n in inputs], list(inputs.values()))
-    tip = [variables[n].valueReference for n in TIP_OUTPUTS]
-    rows = []
-    for k in range(round(stop / STEP_S)):
-        assert execution.step(), f"libcosim's step from t = {k * STEP_S:.2f} s failed"
-        rows.append([(k + 1) * STEP_S, *observer.last_real_values(slave, tip)])
-    return np.array(rows)
 
 
 @pytest.mark.slow
@@ -506,7 +473,7 @@ def test_libcosim_flies_the_3d_fmu_as_fmpy_does(built):
     fmpy's masters step the same embedded solver over the same steps."""
     pytest.importorskip("libcosimpy", reason="OSP's libcosim ships wheels for Linux x86-64 only")
     inputs = {"u_reel": U_REEL, "turn_rate": 0.05}
-    rows = libcosim_flight(built[2], {"wind_cross": CROSS_WIND}, inputs, FLIGHT_S)
+    rows = libcosim_flight(built[2], {"wind_cross": CROSS_WIND}, inputs, FLIGHT_S, STEP_S, TIP_OUTPUTS)
     ref = simulate_fmu(str(built[2]), fmi_type="CoSimulation", stop_time=FLIGHT_S, output_interval=STEP_S,
                        start_values={"wind_cross": CROSS_WIND, **inputs}, output=list(TIP_OUTPUTS))
     assert np.ptp(rows[:, 2]) > 0.1  # m: the tip follows the tow point across the track

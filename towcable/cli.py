@@ -30,20 +30,17 @@ def cmd_build_fmu(args) -> int:
     from fmpy.validation import validate_fmu
 
     from towcable.problem import scenario as scn
-    from towcable.fmu_build import build_cable3d_fmu, build_elastic_fmu, build_fmu
+    from towcable.fmu_build import build_cable3d_fmu, build_elastic3d_fmu, build_elastic_fmu, build_fmu
 
     scn.check_key("cable.n_links", args.links, "--links")  # the links a scenario may have, no other range
-    if args.dims == 3 and args.elastic:
-        raise ValueError("--dims 3 with --elastic: the elastic line is built in two dimensions only (the 3-D "
-                         "elastic line is not built yet); drop --elastic for the 3-D rigid-link FMU")
-
-    build = build_cable3d_fmu if args.dims == 3 else build_elastic_fmu if args.elastic else build_fmu
+    builds = {(2, False): (build_fmu, ""), (2, True): (build_elastic_fmu, "elastic "),
+              (3, False): (build_cable3d_fmu, "3-D "), (3, True): (build_elastic3d_fmu, "3-D elastic ")}
+    build, kind = builds[args.dims, args.elastic]
     path = build(args.links, out=args.out, force=args.force, fmi_version=args.fmi)
     problems = validate_fmu(str(path))
     if problems:
         print("the FMU does not validate:\n" + "\n".join(problems), file=sys.stderr)
         return 1
-    kind = "3-D " if args.dims == 3 else "elastic " if args.elastic else ""
     print(f"{kind}FMI {args.fmi}.0 FMU for {args.links} links, Model Exchange and Co-Simulation (validated): {path}")
     return 0
 
