@@ -14,7 +14,7 @@ import numpy as np
 
 from towcable.fmi.compiled import compiler
 from towcable.fmu_build.c_header import c_sizes
-from towcable.model import SOURCE_DIR, TABLE_PATH, VariableTable
+from towcable.model import ELASTIC3D_DIR, ELASTIC_DIR, SOURCE_DIR, TABLE_PATH, VariableTable
 
 HERE = Path(__file__).parent
 NATIVE = HERE / "cable3d_native"
@@ -86,21 +86,24 @@ def _sizes_header(folder: Path, table_path: Path) -> None:
 
 def _objects(folder: Path, sources: list[tuple[Path, list[str]]]) -> list[subprocess.Popen]:
     """Starts compiling each source (with its own extra flags) to an object in folder."""
-    includes = ["-I", str(folder), "-I", str(CABLE3D_DIR), "-I", str(SOURCE_DIR), "-I", str(VECTOR_CLONES_DIR),
-                "-I", str(NATIVE)]
+    includes = [f"-I{d}" for d in (folder, ELASTIC3D_DIR, ELASTIC_DIR, CABLE3D_DIR, SOURCE_DIR, VECTOR_CLONES_DIR,
+                                   NATIVE)]
     return [subprocess.Popen([*compiler(), *CFLAGS, *extra, *includes, "-c", str(src),
                               "-o", str(folder / f"{src.stem}.o")],
                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) for src, extra in sources]
 
 
 def build(root: Path) -> tuple["Cable3d", "Planar"]:
-    """Compiles both cores and their entry points under root (in parallel) and loads them."""
+    """Compiles both cores and their entry points under root (in parallel) and loads them;
+    the elastic lines' beside them, in the same libraries (elastic3d_core)."""
     planar_dir, core_dir = root / "planar", root / "cable3d"
     _sizes_header(planar_dir, TABLE_PATH)
     _sizes_header(core_dir, TABLE3D_PATH)
-    jobs = {planar_dir: _objects(planar_dir, [(SOURCE_DIR / "cable.c", []), (NATIVE / "planar_flat.c", [])]),
+    jobs = {planar_dir: _objects(planar_dir, [(SOURCE_DIR / "cable.c", []), (NATIVE / "planar_flat.c", []),
+                                              (ELASTIC_DIR / "elastic.c", []), (NATIVE / "elastic_flat.c", [])]),
             core_dir: _objects(core_dir, [(CABLE3D_DIR / "cable3d.c", []), (SOURCE_DIR / "cable.c", []),
-                                          (NATIVE / "cable3d_flat.c", []),
+                                          (NATIVE / "cable3d_flat.c", []), (ELASTIC3D_DIR / "elastic3d.c", []),
+                                          (NATIVE / "elastic3d_flat.c", []),
                                           (NATIVE / "cable3d_passes.c",
                                            [f"-DCABLE3D_JACOBIAN_TANGENTS={JACOBIAN_TANGENTS}"])])}
     libs = {}

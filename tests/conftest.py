@@ -103,6 +103,15 @@ def elastic():
 
 
 @pytest.fixture(scope="session")
+def native_cores(tmp_path_factory):
+    """The 3-D and planar cores (rigid and elastic) compiled on their own, once a session:
+    (cable3d_core.Cable3d, cable3d_core.Planar)."""
+    import cable3d_core
+
+    return cable3d_core.build(tmp_path_factory.mktemp("native_cores"))
+
+
+@pytest.fixture(scope="session")
 def paper_run(tmp_path_factory):
     """The paper's case at hill height h_t (m), solved and logged once per test session,
     for the tests that only read it."""

@@ -1,23 +1,17 @@
 """The three-dimensional elastic cable core (model/elastic3d) and the planar elastic one
-(model/elastic) compiled on their own, without FMI, and called by ctypes through the
-flat-array entry points of tests/cable3d_native, beside the rigid 3-D core for its
-equilibrium (cable3d_core's flat parameters)."""
+(model/elastic), compiled on their own beside the rigid cores (cable3d_core.build) and
+called by ctypes through the flat-array entry points of tests/cable3d_native, with
+cable3d_core's flat parameters."""
 
 from __future__ import annotations
 
-import subprocess
 from ctypes import CDLL, byref, c_char_p, c_double, c_int
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from cable3d_core import CABLE3D_DIR, CFLAGS, NATIVE, TABLE3D_PATH, VECTOR_CLONES_DIR, Cable3d, _Library, _ptr, \
-    _sizes_header
-from towcable.fmi.compiled import compiler
-from towcable.model import ELASTIC_DIR, SOURCE_DIR, TABLE_PATH
+from cable3d_core import Cable3d, Planar, _Library, _ptr
 
-ELASTIC3D_DIR = SOURCE_DIR / "elastic3d"
 # The elastic parameters in the order of the entry points' extra array; the field's
 # columns follow it, each field_n long: x, u (along +x), v (+y), w (up).
 ELASTIC_PARAMETERS = ["EA", "damping_ratio", "shear_law", "shear_u_ref", "shear_h_ref", "shear_alpha", "shear_z0",
@@ -42,29 +36,10 @@ def unpack(flat: np.ndarray, n: int) -> dict[str, np.ndarray | float]:
     return out
 
 
-def _compile(folder: Path, sources: list[Path], table_path: Path) -> CDLL:
-    """Compiles the sources in parallel against the table's sizes and links them."""
-    _sizes_header(folder, table_path)
-    includes = [f"-I{d}" for d in (folder, ELASTIC3D_DIR, ELASTIC_DIR, CABLE3D_DIR, SOURCE_DIR, VECTOR_CLONES_DIR,
-                                   NATIVE)]
-    jobs = [subprocess.Popen([*compiler(), *CFLAGS, *includes, "-c", str(src), "-o", str(folder / f"{src.stem}.o")],
-                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) for src in sources]
-    for job in jobs:
-        output = job.communicate()[0]
-        if job.returncode != 0:
-            raise RuntimeError(f"compiling {' '.join(job.args)} failed:\n{output}")
-    lib = folder / "lib.so"
-    subprocess.run([*compiler(), "-shared", "-o", str(lib), *map(str, sorted(folder.glob("*.o"))), "-lm"], check=True)
-    return CDLL(str(lib))
-
-
-def build(root: Path) -> tuple["Elastic3d", "ElasticPlanar"]:
-    """Compiles both elastic cores and their entry points under root and loads them."""
-    planar = _compile(root / "planar", [ELASTIC_DIR / "elastic.c", SOURCE_DIR / "cable.c", NATIVE / "elastic_flat.c"],
-                      TABLE_PATH)
-    space = _compile(root / "space", [ELASTIC3D_DIR / "elastic3d.c", CABLE3D_DIR / "cable3d.c", SOURCE_DIR / "cable.c",
-                                      NATIVE / "elastic3d_flat.c", NATIVE / "cable3d_flat.c"], TABLE3D_PATH)
-    return Elastic3d(space), ElasticPlanar(planar)
+def cores(rigid: Cable3d, planar: Planar) -> tuple["Elastic3d", "ElasticPlanar"]:
+    """The elastic cores in the libraries cable3d_core.build made: the 3-D one beside the
+    rigid 3-D core (for its equilibrium), the planar one beside the planar rigid core."""
+    return Elastic3d(rigid.lib), ElasticPlanar(planar.lib)
 
 
 def _extra(params: dict) -> tuple[np.ndarray, np.ndarray]:

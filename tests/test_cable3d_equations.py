@@ -16,19 +16,13 @@ PAPER_SPEED = 45.0  # m/s, the paper's tow speed
 
 
 @pytest.fixture(scope="session")
-def models(tmp_path_factory):
-    """The 3-D core and the planar one, each built once per session."""
-    return core.build(tmp_path_factory.mktemp("cable3d"))
+def cable3d(native_cores):
+    return native_cores[0]
 
 
 @pytest.fixture(scope="session")
-def cable3d(models):
-    return models[0]
-
-
-@pytest.fixture(scope="session")
-def planar(models):
-    return models[1]
+def planar(native_cores):
+    return native_cores[1]
 
 
 def with_wind(params: dict) -> dict:

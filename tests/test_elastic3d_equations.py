@@ -15,8 +15,8 @@ from elastic3d_core import Layout3
 
 
 @pytest.fixture(scope="module")
-def cores(tmp_path_factory):
-    return core.build(tmp_path_factory.mktemp("elastic3d"))
+def cores(native_cores):
+    return core.cores(*native_cores)
 
 
 def _params(n: int, **extra) -> dict:
