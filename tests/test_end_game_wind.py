@@ -1,7 +1,8 @@
 """The end game's wind hold: within END_GAME_S of a capture the planner keeps the wind it
-entered the end game with (its 1-sigma too) and lets it go when the end game ends or the
-target changes; on a campaign flight whose filtered wind swings as the tip leaves a gust at
-its target, the hold turns a ground strike into two captures."""
+entered the end game with (its 1-sigma too), through the capture and for
+WIND_HOLD_AFTER_CAPTURE_S after it, and lets it go then (at once after a target passed
+without its payload); on a campaign flight whose filtered wind swings as the tip leaves a
+gust at its target, the hold turns a ground strike into two captures."""
 
 from dataclasses import replace
 from types import SimpleNamespace
@@ -12,28 +13,44 @@ import pytest
 import towcable
 from towcable.flight.guidance import GuidanceOptions, fly
 from towcable.flight.monte_carlo import Campaign
-from towcable.flight.replan import Replanner
-from towcable.flight.truth_plant import Measurement
+from towcable.flight.replan import WIND_HOLD_AFTER_CAPTURE_S, Replanner
+from towcable.flight.truth_plant import Measurement, TargetPass
 
 
 def _replanner(scenario, hold: bool, winds: list[tuple[float, float]]) -> Replanner:
     """A re-planner whose estimates give the winds (m/s, 1-sigma) in turn."""
     estimates = iter(Measurement(np.zeros(3), np.zeros(4), wind, sigma) for wind, sigma in winds)
-    readout = SimpleNamespace(target=0, t=0.0)
+    readout = SimpleNamespace(target=0, t=0.0, passes=())
     return Replanner(scenario, GuidanceOptions(end_game_wind_hold=hold), SimpleNamespace(), readout,
                      measure=lambda: next(estimates))
 
 
-def test_the_end_game_plans_in_the_wind_it_entered_with_and_lets_it_go_after_the_capture():
-    scenario = towcable.load_scenario("paper")
-    winds = [(3.0, 1.0), (4.0, 1.2), (-2.0, 1.5), (16.0, 2.0), (6.0, 1.1), (1.0, 0.9)]
-    replanner = _replanner(scenario, True, winds)
+def _winds_seen(replanner: Replanner, steps) -> list[tuple[float, float]]:
+    """The planner's wind after each estimate taken at (t s, in the end game, targets passed)."""
     seen = []
-    for end_game, target in [(False, 0), (True, 0), (True, 0), (True, 0), (True, 1), (False, 1)]:
-        replanner.readout.target = target
-        replanner._take_estimate(0.0, end_game)
+    for t, end_game, passes in steps:
+        replanner.readout.t, replanner.readout.passes, replanner.readout.target = t, passes, len(passes)
+        replanner._take_estimate(t, end_game)
         seen.append((replanner.wind_mps, replanner.wind_sigma_mps))
-    assert seen == [(3.0, 1.0), (4.0, 1.2), (4.0, 1.2), (4.0, 1.2), (6.0, 1.1), (1.0, 0.9)]
+    return seen
+
+
+def test_the_end_game_plans_in_the_wind_it_entered_with_until_after_its_capture():
+    winds = [(3.0, 1.0), (4.0, 1.2), (-2.0, 1.5), (16.0, 2.0), (9.0, 3.0), (1.0, 0.9), (6.0, 1.1), (7.0, 1.3)]
+    captured = (TargetPass(0, 10.0, 0.1, True),)
+    steps = [(4.0, False, ()), (5.0, True, ()), (7.0, True, ()), (9.9, True, ()),
+             (10.0 + WIND_HOLD_AFTER_CAPTURE_S - 0.5, False, captured),  # the snatch rings on: still held
+             (10.0 + WIND_HOLD_AFTER_CAPTURE_S + 0.5, False, captured),  # let go
+             (20.0, True, captured), (21.0, True, captured)]  # the next end game holds its own
+    seen = _winds_seen(_replanner(towcable.load_scenario("paper"), True, winds), steps)
+    assert seen == [(3.0, 1.0), (4.0, 1.2), (4.0, 1.2), (4.0, 1.2), (4.0, 1.2), (1.0, 0.9), (6.0, 1.1), (6.0, 1.1)]
+
+
+def test_a_target_passed_without_its_payload_lets_the_wind_go_at_once():
+    missed = (TargetPass(0, 10.0, 3.0, False),)
+    steps = [(5.0, True, ()), (10.5, False, missed)]
+    seen = _winds_seen(_replanner(towcable.load_scenario("paper"), True, [(4.0, 1.2), (-2.0, 1.5)]), steps)
+    assert seen == [(4.0, 1.2), (-2.0, 1.5)]
 
 
 def test_without_the_hold_the_end_game_follows_every_estimate():

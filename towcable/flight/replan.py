@@ -34,6 +34,9 @@ MIN_PHASE_LEFT_S = 0.2
 # there the hard conditions can be met, and a re-plan stopped short carries its progress over.
 HARD_SHARE = 0.7
 END_GAME_S = 6.0  # this close to the flown plan's capture a re-plan solves the current phase alone
+# The end game's wind is held this long after its capture, s: the snatch rings the elastic line and the
+# filter reads it as wind (in a campaign flight its uniform wind ran from +2.5 to +9.6 m/s in 1.5 s).
+WIND_HOLD_AFTER_CAPTURE_S = 4.0
 FEASIBLE_INF_PR = 1e-4  # IPOPT's (scaled) constraint violation at most, for a stopped solve's plan to be flown
 CLEARANCE_LOOKAHEAD_S = 0.5  # see Replanner._start_clearance
 CLEARANCE_MARGIN_M = 0.05
@@ -130,7 +133,7 @@ class Replanner:
         self.ground = terrain_function(scenario.terrain)
         self.wind = WindFit(planner) if measure is None else None
         self.wind_mps, self.wind_sigma_mps = 0.0, None  # the wind the planner assumes, and its 1-sigma (m/s)
-        self.held_wind: tuple[int, float, float | None] | None = None  # the end game's: target, m/s, 1-sigma
+        self.held_wind: tuple[float, float | None] | None = None  # the end game's wind, m/s, and 1-sigma
         self.mass_estimate: float | None = None  # the estimator's tip mass, kg (None: it gives none)
         self.carried: Plan | None = None  # a failed re-plan's last iterate, the next one's start
         self.failures = 0  # consecutive failed re-plans
@@ -384,20 +387,23 @@ class Replanner:
             self.wind_mps = self.wind.mps
         else:
             self.wind_mps, self.wind_sigma_mps = measured.wind_mps, measured.wind_sigma_mps
-        self._hold_wind(end_game and self.options.end_game_wind_hold)
+        self._hold_wind(end_game)
         if measured.wind_preview:
             self.planner.preview(measured.wind_preview)
         return measured
 
-    def _hold_wind(self, hold: bool) -> None:
-        """Keeps the wind (and its sigma) taken on entering the end game of the present target
-        while `hold`; lets it go otherwise."""
-        if not hold:
+    def _hold_wind(self, end_game: bool) -> None:
+        """Keeps the wind (and its sigma) taken on entering an end game through it and for
+        WIND_HOLD_AFTER_CAPTURE_S after its capture (GuidanceOptions.end_game_wind_hold);
+        lets it go otherwise."""
+        passes = self.readout.passes
+        after = bool(passes) and passes[-1].captured and self.readout.t - passes[-1].time_s < WIND_HOLD_AFTER_CAPTURE_S
+        if not (self.options.end_game_wind_hold and (end_game or (after and self.held_wind is not None))):
             self.held_wind = None
             return
-        if self.held_wind is None or self.held_wind[0] != self.readout.target:
-            self.held_wind = (self.readout.target, self.wind_mps, self.wind_sigma_mps)
-        _, self.wind_mps, self.wind_sigma_mps = self.held_wind
+        if self.held_wind is None:
+            self.held_wind = (self.wind_mps, self.wind_sigma_mps)
+        self.wind_mps, self.wind_sigma_mps = self.held_wind
 
     def _predicted(self, x_hat: np.ndarray, flown: Plan, t_k: float, t_plan: float) -> np.ndarray:
         """The estimate at t_k predicted to t_plan (s) along the flown plan, in the fitted wind."""
