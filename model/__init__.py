@@ -28,7 +28,8 @@ ELASTIC_DIR = SOURCE_DIR / "elastic"
 ELASTIC_TABLE_PATH = ELASTIC_DIR / "variables.toml"
 ELASTIC_SOURCES = (ELASTIC_DIR / "elastic.c", ELASTIC_DIR / "elastic_adapter.c", SOURCE_DIR / "cable.c",
                    *(SOURCE_DIR / f for f in GLUE_SOURCES))
-ELASTIC_HEADERS = (ELASTIC_DIR / "elastic.h", ELASTIC_DIR / "elastic_laws.h", *(SOURCE_DIR / f for f in C_HEADERS))
+ELASTIC_HEADERS = (*(ELASTIC_DIR / f for f in ("elastic.h", "elastic_laws.h", "elastic_adapter.inc")),
+                   *(SOURCE_DIR / f for f in C_HEADERS))
 """The elastic variant: its own equations and table on the rigid model's loads and parameters."""
 
 CABLE3D_DIR = SOURCE_DIR / "cable3d"
@@ -41,11 +42,13 @@ CABLE3D_HEADERS = (*(CABLE3D_DIR / f for f in ("cable3d.h", "cable3d_equations.i
 """The three-dimensional variant: its own equations and table on the planar model's loads
 and parameters (cable.c checks those); its FMU's tow point flown by an aircraft's flight
 path (aircraft_cable3d.h)."""
+
 ELASTIC3D_DIR = SOURCE_DIR / "elastic3d"
 ELASTIC3D_TABLE_PATH = ELASTIC3D_DIR / "variables.toml"
 ELASTIC3D_SOURCES = (ELASTIC3D_DIR / "elastic3d.c", ELASTIC3D_DIR / "elastic3d_adapter.c", CABLE3D_DIR / "cable3d.c",
                      SOURCE_DIR / "cable.c", *(SOURCE_DIR / f for f in GLUE_SOURCES))
-ELASTIC3D_HEADERS = (ELASTIC3D_DIR / "elastic3d.h", ELASTIC_DIR / "elastic.h", ELASTIC_DIR / "elastic_laws.h",
+ELASTIC3D_HEADERS = (ELASTIC3D_DIR / "elastic3d.h",
+                     *(ELASTIC_DIR / f for f in ("elastic.h", "elastic_laws.h", "elastic_adapter.inc")),
                      *(CABLE3D_DIR / f for f in ("cable3d.h", "cable3d_equations.inc", "cable3d_loads.h", "dvec3.h")),
                      *(SOURCE_DIR / f for f in C_HEADERS))
 """The elastic line in three dimensions: the planar elastic laws on the 3-D model's loads,
