@@ -105,17 +105,10 @@ def _parsed(table_path: Path, mtime_ns: int) -> dict:
 
 
 def _shared_tables(model: dict) -> list[dict]:
-    """The tables a model takes parameters from: `parameters_from`, a path relative to its
-    own (with `parameters_field` and `parameters_excluded`), or a list of them, each
-    {table, field, excluded, only}: a variant of models shares their parameters, each
-    described once."""
-    shared = model.get("parameters_from")
-    if shared is None:
-        return []
-    if isinstance(shared, str):
-        return [{"table": shared, "field": model.get("parameters_field", ""),
-                 "excluded": model.get("parameters_excluded", [])}]
-    return shared
+    """The tables a model takes parameters from (`parameters_from`): each {table (a path
+    relative to its own), field (the struct member that holds them), excluded, only}: a
+    variant of models shares their parameters, each described once."""
+    return model.get("parameters_from", [])
 
 
 def _parameter_entries(raw: dict, table_path: Path) -> list[tuple[dict, str]]:
