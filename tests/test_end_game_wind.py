@@ -2,7 +2,8 @@
 entered the end game with (its 1-sigma too), through the capture and for
 WIND_HOLD_AFTER_CAPTURE_S after it, and lets it go then (at once after a target passed
 without its payload); on a campaign flight whose filtered wind swings as the tip leaves a
-gust at its target, the hold turns a ground strike into two captures."""
+gust at its target, the hold turns a ground strike into a capture and a safe flight on.
+Predictions, go-arounds and the abort's decisions take the estimate's wind throughout."""
 
 from dataclasses import replace
 from types import SimpleNamespace
@@ -21,17 +22,22 @@ def _replanner(scenario, hold: bool, winds: list[tuple[float, float]]) -> Replan
     """A re-planner whose estimates give the winds (m/s, 1-sigma) in turn."""
     estimates = iter(Measurement(np.zeros(3), np.zeros(4), wind, sigma) for wind, sigma in winds)
     readout = SimpleNamespace(target=0, t=0.0, passes=())
-    return Replanner(scenario, GuidanceOptions(end_game_wind_hold=hold), SimpleNamespace(), readout,
-                     measure=lambda: next(estimates))
+    replanner = Replanner(scenario, GuidanceOptions(end_game_wind_hold=hold), SimpleNamespace(), readout,
+                          measure=lambda: next(estimates))
+    replanner.winds_given = winds
+    return replanner
 
 
 def _winds_seen(replanner: Replanner, steps) -> list[tuple[float, float]]:
-    """The planner's wind after each estimate taken at (t s, in the end game, targets passed)."""
-    seen = []
+    """The problems' wind after each estimate taken at (t s, in the end game, targets
+    passed); the estimate's wind, which predictions and go-arounds take, is each estimate's."""
+    seen, estimates = [], []
     for t, end_game, passes in steps:
         replanner.readout.t, replanner.readout.passes, replanner.readout.target = t, passes, len(passes)
         replanner._take_estimate(t, end_game)
-        seen.append((replanner.wind_mps, replanner.wind_sigma_mps))
+        seen.append((replanner.plan_wind_mps, replanner.plan_wind_sigma_mps))
+        estimates.append((replanner.wind_mps, replanner.wind_sigma_mps))
+    assert estimates == replanner.winds_given
     return seen
 
 
@@ -56,18 +62,15 @@ def test_a_target_passed_without_its_payload_lets_the_wind_go_at_once():
 def test_without_the_hold_the_end_game_follows_every_estimate():
     winds = [(4.0, 1.2), (-2.0, 1.5), (16.0, 2.0)]
     replanner = _replanner(towcable.load_scenario("paper"), False, winds)
-    seen = []
-    for _ in winds:
-        replanner._take_estimate(0.0, True)
-        seen.append((replanner.wind_mps, replanner.wind_sigma_mps))
-    assert seen == winds
+    assert _winds_seen(replanner, [(5.0, True, ())] * 3) == winds
 
 
 @pytest.mark.slow
 def test_the_hold_keeps_a_campaign_flight_off_the_ground_where_chasing_the_wind_struck_it():
-    """Campaign draw 4 of docs/benchmarks.md's: a -11 m/s gust ending at the first target, the
+    """Campaign draw 4 of docs/benchmarks.md's: a gust ending at the first target, the
     truth's drag, payload, air and body drawn off the plan's. Chasing the filter's wind, the
-    end game's re-plans stop short, the tip meets the payload sinking at 3 m/s and strikes."""
+    end game's re-plans stop short, the tip meets the payload sinking at 3 m/s and strikes;
+    with the hold it captures the first within 0.5 m and never strikes."""
     scenario = towcable.load_scenario("paper", {"terrain.height": 40.0})
     campaign = Campaign(flights=5, gust_range=(-15.0, 15.0), steady_range=(-5.0, 5.0),
                         truth_spread=(("cable.CD_basic", 0.2), ("cable.CD_f", 0.2), ("body.CD", 0.2),
@@ -79,4 +82,5 @@ def test_the_hold_keeps_a_campaign_flight_off_the_ground_where_chasing_the_wind_
     chased = fly(scenario, wind, replace(options, end_game_wind_hold=False), truth=truth).summary
     held = fly(scenario, wind, options, truth=truth).summary
     assert chased.ground_strike
-    assert not held.ground_strike and all(held.captured) and max(held.miss_m) <= 0.5
+    assert not held.ground_strike and held.captured[0] and held.miss_m[0] <= 0.5
+    assert held.captured[1] or held.aborted[1]  # the second captured, or given up by a go-around

@@ -132,7 +132,9 @@ class Replanner:
         self.measure = readout.measure if measure is None else measure
         self.ground = terrain_function(scenario.terrain)
         self.wind = WindFit(planner) if measure is None else None
-        self.wind_mps, self.wind_sigma_mps = 0.0, None  # the wind the planner assumes, and its 1-sigma (m/s)
+        self.wind_mps, self.wind_sigma_mps = 0.0, None  # the estimated wind, and its 1-sigma (m/s)
+        # The wind the re-planned problems assume and its 1-sigma: the estimate's, or the end game's held one.
+        self.plan_wind_mps, self.plan_wind_sigma_mps = 0.0, None
         self.held_wind: tuple[float, float | None] | None = None  # the end game's wind, m/s, and 1-sigma
         self.mass_estimate: float | None = None  # the estimator's tip mass, kg (None: it gives none)
         self.carried: Plan | None = None  # a failed re-plan's last iterate, the next one's start
@@ -356,29 +358,29 @@ class Replanner:
             problem, offset = self._aimed(measured, x, event - t_k, 1 if end_game else None)
         except ScenarioError as e:
             return Replan(t_k, None, time.perf_counter() - started, 0, ReplanOutcome.FAILED,
-                          wind_estimate_mps=self.wind_mps, errors=(f"cannot aim: {e}",),
-                          wind_sigma_mps=self.wind_sigma_mps, tip_mass_kg=self.mass_estimate)
+                          wind_estimate_mps=self.plan_wind_mps, errors=(f"cannot aim: {e}",),
+                          wind_sigma_mps=self.plan_wind_sigma_mps, tip_mass_kg=self.mass_estimate)
         start = self._start(flown, t_plan, end_game)
         self.carried = None
         tried = self._attempts(problem, x, start, t_plan, (latency, end_game), started)
         wall = time.perf_counter() - started
         if tried.result is None:
             return Replan(t_k, None, wall, tried.iterations, ReplanOutcome.FAILED, message=tried.message,
-                          wind_estimate_mps=self.wind_mps, errors=tried.errors, wind_sigma_mps=self.wind_sigma_mps,
-                          tip_mass_kg=self.mass_estimate)
+                          wind_estimate_mps=self.plan_wind_mps, errors=tried.errors,
+                          wind_sigma_mps=self.plan_wind_sigma_mps, tip_mass_kg=self.mass_estimate)
         plan = tried.result.plan.shifted(t_plan)
         if end_game:
             plan = _spliced(plan, flown)
         return Replan(t_k, t_k + self.options.compute_s(wall, latency), wall, tried.iterations, tried.outcome,
-                      float(tried.result.J), plan, tried.message, self.wind_mps, self.tip_path(plan, offset),
-                      tried.errors, self.wind_sigma_mps, tip_mass_kg=self.mass_estimate)
+                      float(tried.result.J), plan, tried.message, self.plan_wind_mps, self.tip_path(plan, offset),
+                      tried.errors, self.plan_wind_sigma_mps, tip_mass_kg=self.mass_estimate)
 
     def _take_estimate(self, t: float, end_game: bool = False) -> Measurement:
         """The estimate at time t (s), kept as the last one, and what the planner assumes from
         it: the uniform wind (m/s, on the nominal), the estimator's with its sigma or if it
-        finds none the fit to how the estimate moved, held through an end game
-        (GuidanceOptions.end_game_wind_hold); the wind preview's table, if it gives one; and
-        the tip's mass, the estimator's if it gives one."""
+        finds none the fit to how the estimate moved, and the problems' (_hold_wind); the
+        wind preview's table, if it gives one; and the tip's mass, the estimator's if it
+        gives one."""
         measured = self.measure()
         self.estimate = (t, measured)
         self.mass_estimate = measured.tip_mass_kg
@@ -393,17 +395,17 @@ class Replanner:
         return measured
 
     def _hold_wind(self, end_game: bool) -> None:
-        """Keeps the wind (and its sigma) taken on entering an end game through it and for
-        WIND_HOLD_AFTER_CAPTURE_S after its capture (GuidanceOptions.end_game_wind_hold);
-        lets it go otherwise."""
+        """The re-planned problems' wind (and its sigma): the one taken on entering an end
+        game, held through it and for WIND_HOLD_AFTER_CAPTURE_S after its capture
+        (GuidanceOptions.end_game_wind_hold), else the estimate's. Predictions, go-arounds
+        and the abort's decisions keep the estimate's."""
         passes = self.readout.passes
         after = bool(passes) and passes[-1].captured and self.readout.t - passes[-1].time_s < WIND_HOLD_AFTER_CAPTURE_S
         if not (self.options.end_game_wind_hold and (end_game or (after and self.held_wind is not None))):
             self.held_wind = None
-            return
-        if self.held_wind is None:
+        elif self.held_wind is None:
             self.held_wind = (self.wind_mps, self.wind_sigma_mps)
-        self.wind_mps, self.wind_sigma_mps = self.held_wind
+        self.plan_wind_mps, self.plan_wind_sigma_mps = self.held_wind or (self.wind_mps, self.wind_sigma_mps)
 
     def _predicted(self, x_hat: np.ndarray, flown: Plan, t_k: float, t_plan: float) -> np.ndarray:
         """The estimate at t_k predicted to t_plan (s) along the flown plan, in the fitted wind."""
@@ -472,8 +474,8 @@ class Replanner:
         model = self.planner.tip_motion(measured.x_hat, self.mass)
         offset = model - measured.tip
         ahead = offset[:2] + offset[2:] * min(max(to_capture_s, 0.0), OFFSET_HORIZON_S)
-        problem = self.planner.remaining(self.readout.target, self.mass, ahead, offset[:2], self.wind_mps, count,
-                                         self._start_clearance(x_start, offset[0]))
+        problem = self.planner.remaining(self.readout.target, self.mass, ahead, offset[:2], self.plan_wind_mps,
+                                         count, self._start_clearance(x_start, offset[0]))
         return problem, ahead
 
     def _start_clearance(self, x_start: np.ndarray, dx: float) -> float:
