@@ -23,9 +23,10 @@ paper: $(STAMP)
 # sources' bytecode is compiled once here rather than in each of them.
 BYTECODE := $(BIN)/python -m compileall -q towcable optimizer fmi fmu_build model tests
 
+# The default suite runs on every core, a test file to a worker (its module fixtures built once).
 test: $(STAMP)
 	$(BYTECODE)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --dist loadfile
 
 test-slow: $(STAMP)
 	$(BYTECODE)

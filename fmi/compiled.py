@@ -106,7 +106,7 @@ def built(source: Path, headers: tuple[Path, ...] = ()) -> Path:
     target = cache_root() / "native" / f"{source.stem}-{_key((source, *headers))}.so"
     if not target.is_file():
         cache_folder(target.parent)
-        with tempfile.TemporaryDirectory(prefix="towcable-native-") as tmp:
+        with tempfile.TemporaryDirectory(prefix="towcable-native-", dir=target.parent) as tmp:  # os.replace: one filesystem
             out = Path(tmp) / target.name
             includes = ["-I", str(FMI_HEADER_DIR), "-I", str(NATIVE_DIR), "-I", str(source.parent)]
             cmd = compiler() + CFLAGS + includes + ["-o", str(out), str(source), "-lm"]

@@ -13,6 +13,7 @@ same model reuses them."""
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
 import os
@@ -23,9 +24,10 @@ import tempfile
 import threading
 import uuid
 import zipfile
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Iterator
 
 import fmpy
 from fmpy.model_description import ValidationError
@@ -289,7 +291,7 @@ def build(sources: ModelSources, identifier: str, probe: Probe = Probe(),
     table = sources.table()
     key, folder = _folder(sources, identifier)
     target = folder / f"{identifier}.fmu"
-    with _building(target):  # a second thread asking for the same FMU waits for this build
+    with _building(target):  # another thread or process asking for the same FMU waits for this build
         if force or not target.is_file():
             _build(sources, identifier, probe, initialization, table, key, target, force)
     return _deliver(target, out)
@@ -299,10 +301,16 @@ _LOCKS: dict[Path, threading.Lock] = {}
 _LOCKS_LOCK = threading.Lock()
 
 
-def _building(target: Path) -> threading.Lock:
-    """The lock of one FMU's build in this process."""
+@contextmanager
+def _building(target: Path) -> Iterator[None]:
+    """Held while one FMU is built: a lock against this process's other threads, and an
+    advisory lock on a file beside the FMU against other processes (Dask workers, a second
+    command, test workers), so that one builds and the others take its result."""
     with _LOCKS_LOCK:
-        return _LOCKS.setdefault(target, threading.Lock())
+        lock = _LOCKS.setdefault(target, threading.Lock())
+    with lock, open(cache_folder(target.parent) / f"{target.name}.lock", "w") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        yield
 
 
 def _cached_derived_data(staging: Path, sources: ModelSources, identifier: str, guid: str, probe: Probe,

@@ -3,6 +3,7 @@ import platform
 import shutil
 import sys
 import tempfile
+import uuid
 from concurrent.futures import ThreadPoolExecutor
 from functools import partial
 from pathlib import Path
@@ -15,10 +16,31 @@ from towcable.fmi.compiled import CACHE_ENV, cache_root  # noqa: E402
 
 # The tests build their FMUs and compiled helpers into a cache of their own, set before
 # anything builds and inherited by the subprocesses and Dask workers they start: the
-# user's cache never sees the test models.
+# user's cache never sees the test models. A run's parallel workers (pytest -n) share one,
+# named by the run, and the controller removes it at the end.
 USER_CACHE = cache_root()
-TEST_CACHE = Path(tempfile.mkdtemp(prefix="towcable-test-cache-"))
+XDIST_RUN = os.environ.get("PYTEST_XDIST_TESTRUNUID")
+
+
+def _run_cache(run: str) -> Path:
+    return Path(tempfile.gettempdir()) / f"towcable-test-cache-{run}"
+
+
+TEST_CACHE = Path(tempfile.mkdtemp(prefix="towcable-test-cache-")) if XDIST_RUN is None else _run_cache(XDIST_RUN)
+TEST_CACHE.mkdir(exist_ok=True)
 os.environ[CACHE_ENV] = str(TEST_CACHE)
+
+
+def pytest_configure(config):
+    """The controller of parallel workers names their run, so that it knows their cache."""
+    if getattr(config.option, "numprocesses", None) and not hasattr(config, "workerinput"):
+        config.option.testrunuid = config.option.testrunuid or uuid.uuid4().hex
+
+
+def pytest_unconfigure(config):
+    if getattr(config.option, "numprocesses", None) and not hasattr(config, "workerinput"):
+        shutil.rmtree(_run_cache(config.option.testrunuid), ignore_errors=True)
+        shutil.rmtree(TEST_CACHE, ignore_errors=True)
 
 import towcable  # noqa: E402
 from towcable.fmu_build import build_cable3d_fmu, build_elastic_fmu, build_fmu, build_model_fmu  # noqa: E402
@@ -54,13 +76,14 @@ PREBUILD_FROM_TESTS = 100
 @pytest.fixture(scope="session", autouse=True)
 def session_cache(request):
     """The session's own cache (TEST_CACHE), the shared FMUs building into it for a run of
-    many tests; removed at the end of the session."""
+    many tests; removed at the end of the session (by the controller, for parallel workers)."""
     with ThreadPoolExecutor(1) as pool:
         if request.session.testscollected >= PREBUILD_FROM_TESTS:
             for build in SHARED_FMUS:
                 pool.submit(build)
         yield TEST_CACHE
-    shutil.rmtree(TEST_CACHE, ignore_errors=True)
+    if XDIST_RUN is None:
+        shutil.rmtree(TEST_CACHE, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")
