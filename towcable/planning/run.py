@@ -157,6 +157,9 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
                         f"got {type(scenario).__name__}")
     if verify_on not in VERIFY_ON:
         raise ValueError(f"verify_on = {verify_on!r}: allowed values are {', '.join(VERIFY_ON)}")
+    if verify_on == "elastic" and scenario.aircraft.path == "orbit":
+        raise ValueError("verify_on = 'elastic': the elastic line starts towed in straight flight; "
+                         "aircraft.path = 'orbit' allows rigid")
     for name, callback in (("on_iteration", on_iteration), ("on_mesh_pass", on_mesh_pass),
                            ("on_resimulated", on_resimulated)):
         if callback is not None and not callable(callback):

@@ -268,8 +268,9 @@ class Scenario:
         return wind_table_parameters(self.wind.points, dims or self.cable.dims)
 
     def elastic_parameters(self) -> dict[str, float]:
-        """Parameter values of the elastic cable FMU: the cable's and its own."""
-        values = self.fmu_parameters()
+        """Parameter values of the elastic cable FMU of the scenario's dimensions: the rigid
+        cable's (model_parameters) and its own."""
+        values = self.model_parameters()
         for section in SECTIONS:
             for f in dataclasses.fields(SECTIONS[section]):
                 if "fmu_elastic" in f.metadata:
