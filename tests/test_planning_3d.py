@@ -136,3 +136,51 @@ def test_by_a_mound_off_the_track_the_tip_clears_the_ground_it_passes_and_the_fr
     log = runlog.read(runs["free"].log_path)
     terrain = log.first("/scene/static")["entities"][0]["lines"]
     assert len(terrain) > 1 and any(p["y"] != 0.0 for p in terrain[1]["points"])  # the map's profiles across the track
+
+
+def _terminal_signals(scenario: towcable.Scenario, x0=None) -> list[set[str]]:
+    from towcable.planning.cable_model import open_model
+    from towcable.problem.pickup import pickup_ocp
+    with open_model(scenario) as fmu:
+        ocp = pickup_ocp(scenario, fmu, None if x0 is None else x0(fmu))
+    return [{s for c in ph.terminal for s in c.signals} for ph in ocp.phases]
+
+
+def _tilted(fmu) -> np.ndarray:
+    x = fmu.x0.copy()
+    x[fmu.state_names.index("phi[3]")] = 1e-3
+    return x
+
+
+@pytest.mark.parametrize("overrides, start, held", [
+    ({}, None, False), ({"wind.cross_speed": 2.0}, None, True), ({"pickup.1.y": 5.0}, None, True),
+    ({"aircraft.path": "free"}, None, True), ({"aircraft.heading": 10.0}, None, True),
+    ({"wind.points": [[0.0, 0.0, 0.0, 0.0], [500.0, 1.0, 1.0, 0.0]]}, None, True), ({}, _tilted, True)])
+def test_the_tip_s_cross_track_target_is_held_unless_nothing_can_move_the_tip_off_the_plane(overrides, start, held):
+    """In the vertical plane (path fixed, no wind across, targets and start in the plane)
+    y_tip = 0 holds of itself; a constraint for it would be dependent on the others."""
+    scenario = towcable.load_scenario("paper", {"cable.dims": 3, **overrides})
+    for signals in _terminal_signals(scenario, start):
+        assert {"x_tip", "h_tip"} <= signals and ("y_tip" in signals) == held
+
+
+def test_in_the_vertical_plane_a_3d_re_plan_converges_as_the_planar_one_does():
+    """Warm from the rest of the plan after a gust along the track: the same iterations
+    and the same J as the planar planner (with the dependent constraint IPOPT regularised
+    its KKT matrix at every iteration and took about twice as many)."""
+    from towcable.optimizer.ocp_solver import solve_ocp
+    from towcable.planning.cable_model import open_model
+    from towcable.problem.pickup import discretisation, ipopt_options, pickup_ocp
+    results = []
+    for dims in (2, 3):
+        s = towcable.load_scenario("paper", {"terrain.height": 40.0, "cable.dims": dims})
+        with open_model(s) as fmu:
+            nominal = solve_ocp(pickup_ocp(s, fmu), discretisation(s), ipopt_options(s))
+            start = nominal.plan.after(2.0)
+            x = start.phases[0].x[0].copy()
+            x[fmu.state_names.index("omega[6]")] += 0.01  # the tip swinging a little faster than planned
+            results.append(solve_ocp(pickup_ocp(s, fmu, x), discretisation(s), ipopt_options(s), start=start))
+    planar, spatial = results
+    assert planar.ipopt.converged and spatial.ipopt.converged
+    assert spatial.ipopt.iterations == planar.ipopt.iterations
+    assert spatial.J == pytest.approx(planar.J, rel=1e-9)

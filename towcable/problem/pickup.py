@@ -78,7 +78,21 @@ def _soft(c: Constraint, weight: float) -> Penalty:
     return Penalty(c.name, c.signals, r, weight)
 
 
-def _phases(scenario: Scenario, tip_x: float, soft_first: bool) -> list[Phase]:
+def in_plane(scenario: Scenario, fmu: CableFMU, x0: np.ndarray) -> bool:
+    """Whether a 3-D problem keeps the cable in the vertical plane y = 0 of itself: the
+    aircraft flying straight along +x (its path fixed), no wind across the track, every
+    target and the start in that plane. Nothing then pushes a link out of it (the
+    out-of-plane terms vanish at phi = 0, docs/three-d.md), so y_tip = 0 holds of itself."""
+    if scenario.cable.dims != 3 or scenario.aircraft.path != "fixed" or scenario.wind.cross_speed != 0.0:
+        return False
+    state = dict(zip(fmu.state_names, x0))
+    out_of_plane = [value for name, value in state.items() if name.startswith(("y_a", "psi_a", "phi[", "omega_phi["))]
+    return (not any(out_of_plane) and all(len(point) < 3 or point[2] == 0.0 for point in scenario.wind.points)
+            and all(pickup.y == 0.0 for pickup in scenario.pickup))
+
+
+def _phases(scenario: Scenario, tip_x: float, soft_first: bool, planar_tip: bool) -> list[Phase]:
+    """The phases, one per pickup; planar_tip: the tip's y left to itself (see in_plane)."""
     solver = scenario.solver
     phases, mass, prev_x = [], scenario.body.mass, tip_x
     for p, pickup in enumerate(scenario.pickup):
@@ -87,7 +101,7 @@ def _phases(scenario: Scenario, tip_x: float, soft_first: bool) -> list[Phase]:
             guess = 2.0 * math.pi * scenario.aircraft.orbit_radius / scenario.aircraft.speed
         guess = min(guess, solver.phase_duration_max * 0.9)
         terminal = [_equal("x_tip", pickup.x, 10.0), _equal("h_tip", pickup.h, 10.0)]
-        if scenario.cable.dims == 3:
+        if scenario.cable.dims == 3 and not planar_tip:  # in the plane the constraint would be dependent
             terminal.insert(1, _equal("y_tip", pickup.y, 10.0))
         if pickup.reel_rate_at_capture == "zero":
             terminal.append(_equal("l1_dot", 0.0, 1.0))
@@ -178,7 +192,8 @@ def pickup_ocp(scenario: Scenario, fmu: CableFMU, x_initial: np.ndarray | None =
     rates = {"x_tip": "vx_tip", "h_tip": "vh_tip", "l1": "l1_dot", "l1_dot": "u_reel"}
     if scenario.cable.dims == 3:
         rates["y_tip"] = "vy_tip"
-    return OCP(model=fmu, controls=path.controls, x_initial=x0, phases=_phases(scenario, tip_x, soft_first),
+    phases = _phases(scenario, tip_x, soft_first, in_plane(scenario, fmu, x0))
+    return OCP(model=fmu, controls=path.controls, x_initial=x0, phases=phases,
                cost=control_effort(path.weights), fixed_inputs=path.fixed, path=_path(scenario) + path.path,
                control_bounds={"u_reel": (-scenario.solver.u_reel_max, scenario.solver.u_reel_max),
                                **path.control_bounds}, initial_controls=path.initial, control_rate_bounds=path.rates,
