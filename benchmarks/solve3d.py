@@ -75,7 +75,7 @@ def perturbed_state(scenario: Scenario, plan, t: float, gust_key: str) -> np.nda
     """The state at t after flying the plan's first phase from its start, its last
     REPLAN_EVERY_S through a gust of GUST_M_S along gust_key that the planner does not know."""
     first = plan.phases[0]
-    table = ControlTable(("u_reel",), first.t, first.u, plan.control_kind == "constant")
+    table = ControlTable(plan.controls or ("u_reel",), first.t, first.u, plan.control_kind == "constant")
     x = first.x[0]
     for wind, (t0, t1) in ((0.0, (0.0, t - REPLAN_EVERY_S)), (GUST_M_S, (t - REPLAN_EVERY_S, t))):
         with open_model(scenario.replace({gust_key: wind}), equilibrium=False) as fmu:

@@ -112,6 +112,10 @@ def c_header(table: VariableTable, guid: str, starts: dict[str, float], directio
             )
         rows = rows or ['    {"", "", 0, 0, 0.0, 0.0, 0.0, 0.0, 0, 0}, /* none: ISO C has no empty arrays */']
         lines += ["", f"static const VarInfo {array}[{len(rows)}] = {{", *rows, "};"]
+    results = [str(v.vr) for v in table.variables if v.type == "Real" and v.kind in ("derivative", "output")]
+    lines += ["", "/* The value references of what the model computes, its derivatives and outputs. */",
+              f"#define N_RESULTS {len(results)}",
+              f"static const int RESULT_VRS[{max(len(results), 1)}] = {{{', '.join(results) or '0'}}};"]
     if arrays is not None:
         lines += _fmi3_table(arrays)
     lines += ["", "#endif", ""]

@@ -241,10 +241,10 @@ Status refused(Instance *c, AdapterStatus s, const char *why)
 
 int not_finite(const double *r, char *why, size_t len)
 {
-    int k;
-    for (k = 0; k < N_REALS; k++) {
-        const int kind = REAL_VARS[k].kind;
-        if ((kind == KIND_DERIVATIVE || kind == KIND_OUTPUT) && !isfinite(r[k])) {
+    int i;
+    for (i = 0; i < N_RESULTS; i++) {
+        const int k = RESULT_VRS[i];
+        if (!isfinite(r[k])) {
             snprintf(why, len, "%s = %g: the model's result is not finite (the state has diverged)",
                      REAL_VARS[k].name, r[k]);
             return 1;
@@ -253,16 +253,24 @@ int not_finite(const double *r, char *why, size_t len)
     return 0;
 }
 
+const char *tunables_problem(Instance *c)
+{
+    const char *problem = NULL;
+    if (c->tunables_unchecked) { /* tunables set one call at a time must agree once they are used */
+        problem = adapter_parameters_problem(&c->data.v);
+        if (!problem) c->tunables_unchecked = 0;
+    }
+    return problem;
+}
+
 Status update(Instance *c)
 {
     char why[ADAPTER_MESSAGE_SIZE] = "";
     AdapterStatus s;
+    const char *problem;
     if (c->data.valid) return GLUE_OK;
-    if (c->tunables_unchecked) { /* tunables set one call at a time must agree once they are used */
-        const char *problem = adapter_parameters_problem(&c->data.v);
-        if (problem) return fail(c, "%s", problem);
-        c->tunables_unchecked = 0;
-    }
+    problem = tunables_problem(c);
+    if (problem) return fail(c, "%s", problem);
     s = adapter_evaluate(&c->data.v, c->data.time, NULL, why);
     if (s != ADAPTER_OK) return refused(c, s, why);
     if (not_finite(c->data.v.r, why, sizeof why)) return discard(c, "%s", why);

@@ -132,6 +132,9 @@ void forget_jacobian(Instance *c);
 Status refused(Instance *c, AdapterStatus s, const char *why);
 /* Whether a derivative or an output in r is not finite; if so, why. */
 int not_finite(const double *r, char *why, size_t len);
+/* The model's complaint about the tunables set since it last checked them (they are set
+ * one call at a time and must agree once they are used), or NULL: they agree, now checked. */
+const char *tunables_problem(Instance *c);
 /* Brings derivatives and outputs up to date with the current states and inputs. */
 Status update(Instance *c);
 /* The model's event at the current point (the discrete variables, the states if they

@@ -27,15 +27,15 @@ static int have_columns(Instance *c)
 }
 
 /* The adapter's Jacobian at the current point. Should it fail, or give a result that
- * is not finite, or tunables wait to be checked, the directions at this point are left to
- * single evaluations, which report why. */
+ * is not finite, or the tunables set since the last check disagree, the directions at this
+ * point are left to single evaluations, which report why. */
 static void compute_jacobian(Instance *c)
 {
     char why[ADAPTER_MESSAGE_SIZE] = "";
     Jacobian *j = &c->jacobian;
     int k;
     j->state = JACOBIAN_FAILED;
-    if (c->tunables_unchecked || !have_columns(c)) return; /* update() checks the tunables first */
+    if (tunables_problem(c) || !have_columns(c)) return; /* update() reports a problem of the tunables */
     if (adapter_jacobian(&c->data.v, c->data.time, j->columns, j->workspace, why) != ADAPTER_OK) return;
     if (not_finite(c->data.v.r, why, sizeof why)) return;
     for (k = 0; k < N_KNOWNS; k++)
