@@ -291,9 +291,10 @@ def build(sources: ModelSources, identifier: str, probe: Probe = Probe(),
     table = sources.table()
     key, folder = _folder(sources, identifier)
     target = folder / f"{identifier}.fmu"
-    with _building(target):  # another thread or process asking for the same FMU waits for this build
-        if force or not target.is_file():
-            _build(sources, identifier, probe, initialization, table, key, target, force)
+    if force or not target.is_file():  # a cached FMU needs no lock: a cache may be read-only
+        with _building(target):  # another thread or process asking for the same FMU waits for this build
+            if force or not target.is_file():
+                _build(sources, identifier, probe, initialization, table, key, target, force)
     return _deliver(target, out)
 
 

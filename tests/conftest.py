@@ -18,11 +18,14 @@ from towcable.fmi.compiled import CACHE_ENV, cache_root  # noqa: E402
 # anything builds and inherited by the subprocesses and Dask workers they start: the
 # user's cache never sees the test models. A run's parallel workers (pytest -n) share one,
 # named by the run, and the controller removes it at the end.
-USER_CACHE = cache_root()
+USER_CACHE_ENV = "TOWCABLE_TESTS_USER_CACHE"  # the user's cache, as the first process of the run saw it
+os.environ.setdefault(USER_CACHE_ENV, str(cache_root()))
+USER_CACHE = Path(os.environ[USER_CACHE_ENV])
 XDIST_RUN = os.environ.get("PYTEST_XDIST_TESTRUNUID")
 
 
 def _run_cache(run: str) -> Path:
+    """The cache shared by the workers of the run named `run`."""
     return Path(tempfile.gettempdir()) / f"towcable-test-cache-{run}"
 
 
@@ -38,6 +41,7 @@ def pytest_configure(config):
 
 
 def pytest_unconfigure(config):
+    """The controller of parallel workers removes their cache and its own."""
     if getattr(config.option, "numprocesses", None) and not hasattr(config, "workerinput"):
         shutil.rmtree(_run_cache(config.option.testrunuid), ignore_errors=True)
         shutil.rmtree(TEST_CACHE, ignore_errors=True)

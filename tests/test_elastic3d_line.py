@@ -4,7 +4,6 @@ the plan's flight path however the aircraft turns, and a capture must keep the t
 momentum along all three axes."""
 
 import dataclasses
-import math
 
 import numpy as np
 import pytest
@@ -92,10 +91,12 @@ def test_a_capture_keeps_the_tip_mass_s_momentum_along_every_axis():
         tip = [fmu.state_names.index(f"{c}[6]") for c in ("vx", "vy", "vh")]
         assert (m_tip + 50.0) * after[tip] == pytest.approx(m_tip * x[tip], rel=1e-14)
         rest = np.setdiff1d(np.arange(fmu.nx), tip)
-        assert np.array_equal(after[rest], x[rest])
-        assert math.isfinite(m_tip) and np.all(x[tip] != 0.0)
+        assert np.array_equal(after[rest], x[rest]) and np.all(x[tip] != 0.0)
 
 
-def test_the_elastic_line_is_refused_under_an_orbit_by_name_before_anything_is_solved():
+def test_the_elastic_line_is_refused_under_an_orbit_by_name_before_anything_is_solved(spatial):
+    orbit = towcable.load_scenario("orbit")
     with pytest.raises(ValueError, match=r"verify_on = 'elastic': .* aircraft.path = 'orbit' allows rigid"):
-        towcable.solve(towcable.load_scenario("orbit"), verify_on="elastic")
+        towcable.solve(orbit, verify_on="elastic")
+    with pytest.raises(ValueError, match=r"aircraft.path = 'orbit' allows rigid"):
+        resimulate_elastic(orbit, spatial[2])

@@ -9,6 +9,9 @@ import pytest
 
 import towcable
 from towcable.logs import runlog
+from towcable.optimizer.ocp_solver import solve_ocp
+from towcable.planning.cable_model import open_model
+from towcable.problem.pickup import discretisation, ipopt_options, pickup_ocp
 from towcable.problem.scenario import ScenarioError
 
 
@@ -139,8 +142,6 @@ def test_by_a_mound_off_the_track_the_tip_clears_the_ground_it_passes_and_the_fr
 
 
 def _terminal_signals(scenario: towcable.Scenario, x0=None) -> list[set[str]]:
-    from towcable.planning.cable_model import open_model
-    from towcable.problem.pickup import pickup_ocp
     with open_model(scenario) as fmu:
         ocp = pickup_ocp(scenario, fmu, None if x0 is None else x0(fmu))
     return [{s for c in ph.terminal for s in c.signals} for ph in ocp.phases]
@@ -153,7 +154,8 @@ def _tilted(fmu) -> np.ndarray:
 
 
 @pytest.mark.parametrize("overrides, start, held", [
-    ({}, None, False), ({"wind.cross_speed": 2.0}, None, True), ({"pickup.1.y": 5.0}, None, True),
+    ({}, None, False), ({"wind.vertical_speed": 1.0}, None, False), ({"pickup.capture": "impulsive"}, None, False),
+    ({"wind.points": [[0.0, 0.0, 0.0, 0.0], [500.0, 1.0, 0.0, 0.5]]}, None, False), ({"wind.cross_speed": 2.0}, None, True), ({"pickup.1.y": 5.0}, None, True),
     ({"aircraft.path": "free"}, None, True), ({"aircraft.heading": 10.0}, None, True),
     ({"wind.points": [[0.0, 0.0, 0.0, 0.0], [500.0, 1.0, 1.0, 0.0]]}, None, True), ({}, _tilted, True)])
 def test_the_tip_s_cross_track_target_is_held_unless_nothing_can_move_the_tip_off_the_plane(overrides, start, held):
@@ -168,9 +170,6 @@ def test_in_the_vertical_plane_a_3d_re_plan_converges_as_the_planar_one_does():
     """Warm from the rest of the plan after a gust along the track: the same iterations
     and the same J as the planar planner (with the dependent constraint IPOPT regularised
     its KKT matrix at every iteration and took about twice as many)."""
-    from towcable.optimizer.ocp_solver import solve_ocp
-    from towcable.planning.cable_model import open_model
-    from towcable.problem.pickup import discretisation, ipopt_options, pickup_ocp
     results = []
     for dims in (2, 3):
         s = towcable.load_scenario("paper", {"terrain.height": 40.0, "cable.dims": dims})

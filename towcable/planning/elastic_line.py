@@ -59,7 +59,7 @@ class _Line:
     position: tuple[str, ...]  # the tip's position outputs
     velocity: tuple[str, ...]  # the tip mass's velocity states (names without the [n])
     tow: tuple[str, ...]  # the tow point's position states, in the rigid plan's and the line's
-    plan_states: list[str]  # the rigid plan's state names (known once open)
+    plan_states: list[str]  # the rigid plan's state names, known once open() has run
 
     def __init__(self, scenario: Scenario):
         self.scenario, self.n = scenario, scenario.cable.n_links
@@ -79,6 +79,8 @@ class _Line:
 
 
 class _PlanarLine(_Line):
+    """The planar line: its tow point flies as the plan's, at the aircraft's constant speed."""
+
     position, velocity, tow = ("x_tip", "h_tip"), ("vx", "vh"), ("x_a", "h_a")
 
     def open(self, plan: Plan) -> ModelFMU:
@@ -93,10 +95,11 @@ class _PlanarLine(_Line):
 
 class _SpatialLine(_Line):
     """In 3-D the elastic line's tow point is driven by its Cartesian accelerations: those
-    of the plan's flight path (aircraft.h's map), exact at a sample's end (linear control)
-    or middle (constant control) and interpolated between, SAMPLE_S apart."""
+    of the plan's flight path (aircraft.h's map), exact at samples SAMPLE_S apart and linear
+    between (a free flight path's controls are linear: the scenario refuses constant ones)."""
 
     position, velocity, tow = ("x_tip", "y_tip", "h_tip"), ("vx", "vy", "vh"), ("x_a", "y_a", "h_a")
+    path_index: list[int]  # V_a and psi_a among the rigid plan's states, known once open() has run
 
     def open(self, plan: Plan) -> ModelFMU:
         x0, scenario = plan.phases[0].x[0], self.scenario
@@ -112,17 +115,17 @@ class _SpatialLine(_Line):
     def inputs(self, plan: Plan, phase: PhasePlan) -> ControlTable:
         if not set(AIRCRAFT_CONTROLS) <= set(plan.controls):
             return super().inputs(plan, phase)  # the flight path held: straight, level, at constant speed
-        constant = plan.control_kind == "constant"
+        if plan.control_kind != "linear":
+            raise ValueError(f"plan: a free flight path's controls are linear, not {plan.control_kind}")
         grid = np.union1d(phase.t, np.arange(phase.t[0], phase.t[-1], SAMPLE_S))
-        rows = 0.5 * (grid[:-1] + grid[1:]) if constant else grid
-        u = phase.control(rows, plan.control_kind)
+        u = phase.control(grid, "linear")
         controls = {name: u[:, plan.controls.index(name)] for name in ("u_reel", *AIRCRAFT_CONTROLS)}
-        speed, track = _flown(phase, plan, rows, self.path_index)
+        speed, track = _flown(phase, plan, grid, self.path_index)
         a, r = controls["a_speed"], controls["turn_rate"]
         c, s = np.cos(track), np.sin(track)
         values = np.column_stack([controls["u_reel"], a * c - speed * r * s, a * s + speed * r * c,
                                   controls["a_climb"]])
-        return ControlTable(("u_reel", "ax_a", "ay_a", "ah_a"), grid, values, constant)
+        return ControlTable(("u_reel", "ax_a", "ay_a", "ah_a"), grid, values)
 
 
 def _reel(plan: Plan, u: np.ndarray) -> np.ndarray:
@@ -130,20 +133,15 @@ def _reel(plan: Plan, u: np.ndarray) -> np.ndarray:
     return u if u.ndim == 1 else u[:, plan.controls.index("u_reel")]
 
 
-def _flown(phase: PhasePlan, plan: Plan, rows: np.ndarray, path_index: list[int]) -> tuple[np.ndarray, np.ndarray]:
+def _flown(phase: PhasePlan, plan: Plan, times: np.ndarray, path_index: list[int]) -> tuple[np.ndarray, np.ndarray]:
     """The flight path's ground speed and track (m/s, rad; the states at path_index) at the
-    times `rows`, integrated exactly from the phase's start under its piecewise linear or
-    constant controls."""
-    times = np.union1d(np.append(phase.t, rows), [phase.t[-1]])
-    u = phase.control(times, plan.control_kind)
+    increasing times from the phase's start, integrated exactly under its linear controls
+    (the phase's nodes among the times)."""
+    u = phase.control(times, "linear")
     rates = u[:, [plan.controls.index("a_speed"), plan.controls.index("turn_rate")]]
-    if plan.control_kind == "constant":
-        steps = rates[:-1] * np.diff(times)[:, None]  # an interval's own value from its start
-    else:
-        steps = 0.5 * (rates[:-1] + rates[1:]) * np.diff(times)[:, None]
+    steps = 0.5 * (rates[:-1] + rates[1:]) * np.diff(times)[:, None]
     path = phase.x[0][path_index] + np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])
-    at = np.searchsorted(times, rows)
-    return path[at, 0], path[at, 1]
+    return path[:, 0], path[:, 1]
 
 
 def momentum_capture(fmu: ModelFMU, x: np.ndarray, payload_mass: float, velocity: tuple[str, ...] = ("vx", "vh")
@@ -195,10 +193,19 @@ def _table_at(table: ControlTable, t: float) -> np.ndarray:
     return np.array([np.interp(t, table.t, column) for column in u.T])
 
 
+def check_line(scenario: Scenario) -> None:
+    """Refuses, by name, a scenario whose plans the elastic line cannot fly: an orbit (the
+    line starts towed in straight flight)."""
+    if scenario.aircraft.path == "orbit":
+        raise ValueError("verify_on = 'elastic': the elastic line starts towed in straight flight; "
+                         "aircraft.path = 'orbit' allows rigid")
+
+
 def resimulate_elastic(scenario: Scenario, plan: Plan) -> ElasticRun:
     """Re-runs the plan on the elastic line of the scenario's cable.EA and damping_ratio, in
     the scenario's dimensions; a failed simulation is reported, not raised (a plan of
-    another problem is refused)."""
+    another problem, or of an orbit, is refused)."""
+    check_line(scenario)
     check_plan_fits(scenario, plan)
     n = scenario.cable.n_links
     line = _SpatialLine(scenario) if scenario.cable.dims == 3 else _PlanarLine(scenario)

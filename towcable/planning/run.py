@@ -23,7 +23,7 @@ from towcable.planning.cable_model import model_build_key, model_fmu_path, open_
 from towcable.planning.orbit import SteadyOrbit, steady_orbit
 from towcable.planning.run_summary import RunStatus, RunSummary
 from towcable.problem.scenario import Scenario
-from towcable.planning.elastic_line import ElasticRun, resimulate_elastic
+from towcable.planning.elastic_line import ElasticRun, check_line, resimulate_elastic
 from towcable.planning.verify import Verification, broken_between_points, resimulate
 
 VERIFY_ON = ("rigid", "elastic")  # the rigid line's re-simulation always; the elastic line's besides
@@ -157,9 +157,8 @@ def solve(scenario: Scenario, *, warm_start: Plan | str | Path | None = None, lo
                         f"got {type(scenario).__name__}")
     if verify_on not in VERIFY_ON:
         raise ValueError(f"verify_on = {verify_on!r}: allowed values are {', '.join(VERIFY_ON)}")
-    if verify_on == "elastic" and scenario.aircraft.path == "orbit":
-        raise ValueError("verify_on = 'elastic': the elastic line starts towed in straight flight; "
-                         "aircraft.path = 'orbit' allows rigid")
+    if verify_on == "elastic":
+        check_line(scenario)
     for name, callback in (("on_iteration", on_iteration), ("on_mesh_pass", on_mesh_pass),
                            ("on_resimulated", on_resimulated)):
         if callback is not None and not callable(callback):

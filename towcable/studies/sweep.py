@@ -33,7 +33,7 @@ from towcable.base import cluster
 from towcable.logs import runlog
 from towcable.problem import paper, scenario as scn
 from towcable.problem.capture import Capture
-from towcable.fmu_build import build_elastic_fmu
+from towcable.fmu_build import build_elastic3d_fmu, build_elastic_fmu
 from towcable.planning.cable_model import model_fmu_path
 from towcable.optimizer.plan import Plan, secant
 from towcable.planning.elastic_line import ElasticRun
@@ -300,8 +300,9 @@ class _CaseRun:
 def _built_files(scenarios: list[scn.Scenario], verify_on: str) -> list[Path]:
     """The FMUs and compiled helpers the cases' tasks need, built here once, to ship to the
     workers."""
-    links = sorted({s.cable.n_links for s in scenarios})
-    elastic = [build_elastic_fmu(n) for n in links] if verify_on == "elastic" else []
+    lines = sorted({(s.cable.dims, s.cable.n_links) for s in scenarios})
+    build = {2: build_elastic_fmu, 3: build_elastic3d_fmu}
+    elastic = [build[dims](n) for dims, n in lines] if verify_on == "elastic" else []
     models = {model_fmu_path(s) for s in scenarios}
     return [*sorted(models), *elastic, *cluster.native_libraries()]
 
