@@ -171,9 +171,9 @@ def _fly(line: _Line, fmu: ModelFMU, plan: Plan) -> tuple[np.ndarray, np.ndarray
         table = line.inputs(plan, ph)
         u = np.zeros(fmu.nu)
         states, _ = integrate(fmu, x, t, table, u, RTOL)
-        columns = [fmu.input_names.index(name) for name in table.names]
+        columns, inputs = [fmu.input_names.index(name) for name in table.names], _table_values(table, t)
         for k in range(len(t)):
-            u[columns] = _table_at(table, t[k])
+            u[columns] = inputs[k]
             values.append(fmu.outputs_at(states[k], u, names))
         times.append(t)
         tip = fmu.outputs_at(states[-1], u, list(line.position))
@@ -185,12 +185,13 @@ def _fly(line: _Line, fmu: ModelFMU, plan: Plan) -> tuple[np.ndarray, np.ndarray
     return np.concatenate(times), np.array(values), misses, tow_offset
 
 
-def _table_at(table: ControlTable, t: float) -> np.ndarray:
-    """The table's inputs at time t (an interval owns its start, the last one also its end)."""
-    u = np.atleast_2d(np.asarray(table.u, dtype=float).reshape(len(table.u), -1))
+def _table_values(table: ControlTable, t: np.ndarray) -> np.ndarray:
+    """The table's inputs at the times t, a row each (an interval owns its start, the last
+    one also its end)."""
+    u = np.asarray(table.u, dtype=float).reshape(len(table.u), -1)
     if table.constant:
-        return u[min(max(int(np.searchsorted(table.t, t, side="right")) - 1, 0), len(u) - 1)]
-    return np.array([np.interp(t, table.t, column) for column in u.T])
+        return u[np.clip(np.searchsorted(table.t, t, side="right") - 1, 0, len(u) - 1)]
+    return np.column_stack([np.interp(t, table.t, column) for column in u.T])
 
 
 def check_line(scenario: Scenario) -> None:
