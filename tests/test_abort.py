@@ -18,8 +18,9 @@ from towcable.flight.abort import go_around, reel_in_profile
 from towcable.flight.actual_wind import ActualWind
 from towcable.flight.guidance import GuidanceOptions, fly
 from towcable.flight.planner import FMUPlanner
-from towcable.flight.replan import END_GAME_S, UNSAFE_HORIZON_S, Replan, Replanner, ReplanOutcome
+from towcable.flight.replan import END_GAME_S, UNSAFE_HORIZON_S, Replan, Replanner, ReplanOutcome, rejoin_start
 from towcable.logs import runlog
+from towcable.optimizer.plan import PhasePlan, Plan
 from towcable.problem.scenario import Scenario
 from towcable.report import flight_text
 from stand_in_planner import StoodIn, answer
@@ -72,7 +73,10 @@ def test_a_pickup_whose_re_plans_keep_failing_strikes_without_an_abort_and_goes_
     aborted = [r for r in flight.replans if r.outcome == ReplanOutcome.ABORTED]
     assert len(aborted) == 1 and aborted[0].abort.reason == "last-safe"
     failed = aborted[0].abort.failures
-    assert [r.outcome for r in flight.replans] == [ReplanOutcome.FAILED] * failed + [ReplanOutcome.ABORTED]
+    outcomes = [r.outcome for r in flight.replans]
+    # after it only the rejoins that fail as every solve here does, while the capture is not too near
+    assert outcomes[:failed + 1] == [ReplanOutcome.FAILED] * failed + [ReplanOutcome.ABORTED]
+    assert set(outcomes[failed + 1:]) <= {ReplanOutcome.FAILED}
     # one re-plan later it would have gone around into the ground; now it clears it
     assert aborted[0].abort.go_around_clearance_m >= aborted[0].abort.margin_m == 0.0
     strike_s = unaborted.summary.ground_strike_s
@@ -107,19 +111,43 @@ def test_a_clearance_margin_out_of_range_is_refused_by_name():
 
 
 @pytest.mark.parametrize("estimator", ["truth-map", pytest.param("ekf", marks=pytest.mark.slow)])
-def test_a_plan_whose_predicted_clearance_is_within_the_margin_gives_the_pickup_up(paper_one, estimator):
+def test_a_plan_whose_predicted_clearance_is_within_the_margin_gives_the_pickup_up_once_retried(paper_one, estimator):
     options = GuidanceOptions(truth_links=6, replan_timing="latency", replan_iterations=8, abort_margin_m=50.0,
                               estimator=estimator)
     flight = fly(paper_one, ActualWind(), options)
-    aborted = [r for r in flight.replans if r.outcome == ReplanOutcome.ABORTED]
-    assert len(aborted) == 1 and flight.summary.aborted == (True,) and not flight.summary.ground_strike
-    abort = aborted[0].abort
+    outcomes = [r.outcome for r in flight.replans]
+    # given up, aimed at again by a rejoin from the go-around (the capture far enough ahead),
+    # given up again by the first re-plan after it, and then for good
+    first_abort = outcomes.index(ReplanOutcome.ABORTED)
+    assert outcomes.count(ReplanOutcome.ABORTED) == 2 and outcomes.count(ReplanOutcome.REJOINED) == 1
+    assert first_abort < outcomes.index(ReplanOutcome.REJOINED) < len(outcomes) - 1 - outcomes[::-1].index(
+        ReplanOutcome.ABORTED)
+    assert flight.summary.aborted == (True,) and flight.summary.rejoined == (True,)
+    assert not flight.summary.ground_strike
+    abort = flight.replans[first_abort].abort
     assert abort.reason == "clearance" and abort.failures == 0
     assert abort.predicted_clearance_m - abort.margin_m < 0.0
     if estimator == "ekf":  # the filter's tip-height sigma, three times, on top of the fixed margin
         assert abort.margin_m > options.abort_margin_m
     else:
         assert abort.margin_m == options.abort_margin_m
+
+
+def test_a_rejoin_starts_from_the_go_around_up_to_the_next_capture_then_the_first_plan():
+    n, nx = 4, 3
+    go = Plan((PhasePlan(np.linspace(10.0, 16.0, n + 1), np.arange((n + 1) * nx, dtype=float).reshape(n + 1, nx),
+                         np.array([[-8.0], [-8.0], [0.0], [8.0]])),), "constant", None, ("u_reel",))
+    phases = tuple(PhasePlan(np.linspace(a, b, 3), np.full((3, nx), float(a)), np.zeros(3))
+                   for a, b in ((0.0, 12.0), (12.0, 20.0), (20.0, 30.0)))
+    first = Plan(phases, "linear", None, ("u_reel",))
+    start = rejoin_start(go, first, 1, 10.75)  # the second pickup next: its capture at 20 s, past the go-around
+    head = start.phases[0]
+    assert head.t[0] == 10.75 and head.t[-1] == 20.0 and list(head.t[1:-1]) == [11.5, 13.0, 14.5, 16.0]
+    assert np.allclose(head.x[0], go.phases[0].x[0] + 0.5 * (go.phases[0].x[1] - go.phases[0].x[0]))
+    assert np.array_equal(head.x[-1], go.phases[0].x[-1])  # held past the go-around's end
+    assert start.control_kind == "linear" and head.u.shape == (len(head.t),)
+    assert list(head.u) == [-8.0, -8.0, 0.0, 8.0, 8.0, 8.0]  # the go-around's reel acceleration at each node
+    assert start.phases[1] is first.phases[2] and len(start.phases) == 2
 
 
 @pytest.mark.slow
@@ -134,28 +162,29 @@ def test_a_flight_that_needs_no_abort_flies_as_it_did_before_aborts(paper_one):
 
 @pytest.mark.slow
 def test_after_a_go_around_the_flight_rejoins_and_captures_the_next_pickup():
-    # Every re-plan for the first pickup fails in the +10 m/s gust, so it is given up; past it
-    # the rejoin plans the second cold, and its re-plans are the FMU planner's own.
+    # Every re-plan for the first pickup fails in the +10 m/s gust (a rejoin's for it too), so
+    # it is given up; a rejoin then plans the second warm from the go-around, and its re-plans
+    # are the FMU planner's own.
     scenario = towcable.load_scenario("paper")
     options = GuidanceOptions(estimator="truth-map", truth_links=6, replan_timing="latency", replan_iterations=8)
     real = FMUPlanner(scenario, options.replan_intervals, options.u_reel_max_mps2)
-    rate = real.state_names.index("l1_dot")
     failing = answer(None, converged=False, inf_pr=1.0)
     try:
-        planner = StoodIn(real, lambda call, start, soft: failing if planner.cold < 2 else None)
+        first = real.solve(scenario, real.fmu.x0, None, scenario.solver.max_iterations, 60.0).plan
+        second_only = first.event_times[0] + 2.0  # a start whose first phase ends after this aims at the second
+        planner = StoodIn(real, lambda call, start, soft: failing if start.event_times[0] < second_only else None)
         flight = fly(scenario, ActualWind(gust=10.0), options, planner=planner)
     finally:
         real.close()
     summary, outcomes = flight.summary, [r.outcome for r in flight.replans]
     assert summary.aborted == (True, False) and summary.captured == (False, True)
+    assert summary.rejoined == (False, False)
     assert not summary.ground_strike and summary.min_clearance_m > 0.0
     assert outcomes.count(ReplanOutcome.ABORTED) == 1 and outcomes.count(ReplanOutcome.REJOINED) == 1
     aborted, rejoined = outcomes.index(ReplanOutcome.ABORTED), outcomes.index(ReplanOutcome.REJOINED)
     assert aborted < rejoined and ReplanOutcome.OPTIMAL in outcomes[rejoined:]
     rejoin = flight.replans[rejoined]
-    # it plans from 2 s ahead, or from where the go-around's reel is at rest if later
-    lead, reel_rate = rejoin.takes_over_s - rejoin.t_s, rejoin.plan.phases[0].x[0][rate]
-    assert lead >= 2.0 - 1e-9 and (lead == pytest.approx(2.0) or abs(reel_rate) < 1e-3)
+    assert rejoin.takes_over_s - rejoin.t_s == pytest.approx(2.0)  # it plans from 2 s ahead on the go-around
     assert len(rejoin.plan.phases) == 1
     assert summary.miss_m[1] < options.capture_radius_m
     schema = json.loads(runlog.schema_text(runlog.TOPICS["/flight/replan"]))

@@ -104,13 +104,14 @@ def flight_text(summary: FlightSummary) -> str:
     """A flight's summary in a few lines, ending with its verdict."""
     loop = "open loop" if summary.open_loop else "guided"
     aborted = summary.aborted or (False,) * len(summary.captured)
-    targets = zip(summary.captured, summary.miss_m, aborted)
+    rejoined = summary.rejoined or (False,) * len(summary.captured)
+    targets = zip(summary.captured, summary.miss_m, aborted, rejoined)
     strike = f"; GROUND STRIKE at {summary.ground_strike_s:.2f} s" if summary.ground_strike else ", no ground strike"
     lines = [
         f"{loop} flight on a {summary.truth_links}-link elastic truth, {summary.flight_s:.2f} s flown "
         f"({summary.wall_s:.1f} s of computing)",
-        "targets: " + "; ".join(f"{k}: {_target_word(captured, gave_up)}, closest {_num(miss, '.3f')} m"
-                                 for k, (captured, miss, gave_up) in enumerate(targets, start=1)),
+        "targets: " + "; ".join(f"{k}: {_target_word(captured, gave_up, again)}, closest {_num(miss, '.3f')} m"
+                                 for k, (captured, miss, gave_up, again) in enumerate(targets, start=1)),
         f"tip clearance at least {_num(summary.min_clearance_m, '.2f')} m" + strike,
         f"J flown {summary.J_flown:.3f} m^2/s^3; peak tension {summary.peak_tension_N:.0f} N",
     ]
@@ -122,8 +123,9 @@ def flight_text(summary: FlightSummary) -> str:
     return "\n".join(lines)
 
 
-def _target_word(captured: bool, aborted: bool) -> str:
-    return "captured" if captured else "aborted (go-around)" if aborted else "missed"
+def _target_word(captured: bool, aborted: bool, rejoined: bool) -> str:
+    word = "captured" if captured else "aborted (go-around)" if aborted else "missed"
+    return word + (" after a go-around and a rejoin" if rejoined and not aborted else "")
 
 
 def replans_text(summary: FlightSummary) -> str:

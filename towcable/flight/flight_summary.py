@@ -57,6 +57,8 @@ class FlightSummary:
     estimate_tip_error_sigma_max: float | None = None
     # Per target: given up by a safe abort (a go-around) before its pass; () in a summary from before aborts.
     aborted: tuple[bool, ...] = ()
+    # Per target: given up by a go-around, then aimed at again by a rejoin; () in a summary from before rejoins.
+    rejoined: tuple[bool, ...] = ()
 
     @property
     def all_captured(self) -> bool:
@@ -130,10 +132,12 @@ def _percentile(values: list[float], q: float) -> float:
 
 def summarise(scenario: Scenario, options: GuidanceOptions, tally: FlightTally, captures: Sequence[TargetPass],
               strike: GroundStrike | None, replans: Sequence[Replan], wall_s: float,
-              track: TipTrack | None = None, aborted: Collection[int] = ()) -> FlightSummary:
+              track: TipTrack | None = None, aborted: Collection[int] = (),
+              rejoined: Collection[int] = ()) -> FlightSummary:
     """The flight's summary from its tally, the targets passed, the ground strike (None:
     none), the re-plans recorded (every one attempted: "committed" ones are not recorded)
-    the filter's tip track (None: no filter flew) and the targets given up."""
+    the filter's tip track (None: no filter flew), the targets given up and those aimed at
+    again by a rejoin after a go-around."""
     passed = {c.target: c for c in captures}
     attempted = [replan for replan in replans if replan.outcome != ReplanOutcome.ABORTED]  # a go-around solves none
     walls = [replan.wall_s for replan in attempted if replan.outcome != ReplanOutcome.REJOINED]  # its own budget
@@ -168,4 +172,5 @@ def summarise(scenario: Scenario, options: GuidanceOptions, tally: FlightTally, 
         estimate_tip_error_max_m=None if track is None else track.error_max_m,
         estimate_tip_error_sigma_max=None if track is None else track.error_sigma_max,
         aborted=tuple(k in aborted for k in targets),
+        rejoined=tuple(k in rejoined for k in targets),
     )

@@ -29,9 +29,14 @@ The rules of the loop (docs/guidance.md, "The planner and the loop's rules", say
   whose predicted tip clearance less the margin is negative, or a failed re-plan after which
   a go-around would come too late (Replanner.abort), the pickup is given up: the
   go-around (towcable.flight.abort) takes over when that re-plan's plan would have, and no
-  re-plan follows until the tip has passed that target. Then, if pickups remain, a rejoin
-  (Replanner.rejoin) plans them cold; if it converges the flight goes on re-planning, else
-  they are given up too and the flight ends after the go-around.
+  re-plan follows while it flies.
+- Rejoin: while a go-around flies, from when it takes over, a rejoin (Replanner.rejoin)
+  plans the pickups from the next one on, the one given up included while the tip has not
+  passed it; each attempt is due when the last one would have ended. The first that
+  converges takes over and ends the go-around, the pickup it aims at no longer given up
+  (but a pickup given up again after a rejoin stays given up). A pickup whose capture comes
+  too soon for a rejoin (Replanner.may_rejoin) is given up, and the rejoins go on for the
+  next once the tip has passed it.
 - Truth and belief: the truth plant is built from the truth's scenario, the planner and
   every re-plan from the planning one; the guidance knows the truth through its readout
   alone (the measured state, or with options.estimator "ekf" the signals its sensors sample
@@ -56,7 +61,7 @@ from towcable.flight.flight_summary import FlightSummary, FlightTally, summarise
 from towcable.flight.guidance_options import GuidanceOptions
 from towcable.optimizer.plan import Plan
 from towcable.flight.planner import FMUPlanner, Planner
-from towcable.flight.replan import Replan, Replanner, ReplanOutcome
+from towcable.flight.replan import REJOIN_LEAD_S, Replan, Replanner, ReplanOutcome
 from towcable.problem.scenario import Scenario
 from towcable.planning.standalone import reel_table
 from towcable.flight.truth_plant import TargetPass, TruthPlant, check_truth
@@ -159,6 +164,7 @@ class _Plans:
     pending: tuple[float, Plan] | None = None
     replans: list[Replan] = field(default_factory=list)
     aborted: set[int] = field(default_factory=set)
+    rejoined: set[int] = field(default_factory=set)  # pickups a rejoin aimed at again after they were given up
     going_around: bool = False
     rejoining: bool = False  # the pending plan is a rejoin's: the go-around ends when it takes over
 
@@ -217,6 +223,8 @@ class _Flight:
                 self._record(log=step % per_log == 0)
             if self._replan_due(plans):
                 self._replan(plans)
+            elif self._rejoin_due(plans):
+                self._rejoin(plans)
         self._record(log=True)
         return plans
 
@@ -251,8 +259,8 @@ class _Flight:
 
     def _passed(self, plans: _Plans, passed: TargetPass) -> None:
         """The tip passed a target: the flown plan's next phases begin now, a plan made for
-        the last one is dropped (a go-around is not), and a re-plan is due at once (past a
-        target given up, the rejoin)."""
+        the last one is dropped (a go-around is not), and a re-plan (or on a go-around, a
+        rejoin) is due at once."""
         plans.next_replan_s = self.plant.t
         if not plans.going_around:
             plans.pending = None
@@ -262,19 +270,36 @@ class _Flight:
         self._take_over(plans, _after_pass(plans.flown, passed))
         self.setup.tell(f"t = {self.plant.t:6.2f} s: target {passed.target + 1} "
                         f"{'captured' if passed.captured else 'missed'}, {passed.miss_m:.3f} m")
-        if plans.going_around and passed.target in plans.aborted and self.readout.target < len(self.setup.scenario.pickup):
-            self._rejoin(plans)
+
+    def _rejoin_due(self, plans: _Plans) -> bool:
+        """Guided, on a go-around that has taken over (no rejoin pending), the next pickup one a
+        rejoin may aim at, and the rejoin's time come."""
+        target = self.readout.target
+        return (not self.setup.options.open_loop and plans.going_around and plans.pending is None
+                and target < len(self.setup.scenario.pickup)
+                and not (target in plans.aborted and target in plans.rejoined)
+                and self.readout.t >= plans.next_replan_s - 1e-12)
 
     def _rejoin(self, plans: _Plans) -> None:
-        """Past the pickup given up: the rejoin's plan pending (re-plans resume when it takes
-        over), or if it fails the pickups that remain given up too."""
-        replan = self.replanner.rejoin(plans.flown)
+        """A rejoin for the pickups from the next one on: its plan pending (it ends the
+        go-around when it takes over), or if it fails the next attempt due when this one would
+        have ended; the next pickup given up if its capture is too near to aim at."""
+        target = self.readout.target
+        if not self.replanner.may_rejoin(plans.first):
+            plans.aborted.add(target)
+            plans.next_replan_s = math.inf  # until the tip has passed it (_passed)
+            self.setup.tell(f"t = {self.readout.t:6.2f} s: target {target + 1} given up: too near for a rejoin")
+            return
+        replan = self.replanner.rejoin(plans.flown, plans.first)
         self._record_replan(plans, replan)
         if replan.outcome == ReplanOutcome.REJOINED:
             plans.pending, plans.rejoining = (replan.takes_over_s, replan.plan), True
             plans.next_replan_s = replan.takes_over_s
+            if target in plans.aborted:
+                plans.aborted.discard(target)
+                plans.rejoined.add(target)
         else:
-            plans.aborted.update(range(self.readout.target, len(self.setup.scenario.pickup)))
+            plans.next_replan_s = replan.t_s + self.setup.options.compute_s(replan.wall_s, REJOIN_LEAD_S)
 
     def _take_over(self, plans: _Plans, plan: Plan) -> None:
         """The plan flown from now on, in place of any pending (a rejoin's ends the go-around)."""
@@ -390,6 +415,6 @@ def fly(scenario: Scenario, wind: ActualWind = ActualWind(), options: GuidanceOp
         if own is not None:
             own.close()
     summary = summarise(scenario, options, flight.tally, flight.plant.captures, flight.plant.ground_strike,
-                        plans.replans, time.perf_counter() - started, track, plans.aborted)
+                        plans.replans, time.perf_counter() - started, track, plans.aborted, plans.rejoined)
     return FlightResult(scenario, wind, options, summary, flight.tally.trajectory(), tuple(plans.replans), plans.first,
                         None if truth == scenario else truth, track, preview)

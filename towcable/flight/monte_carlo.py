@@ -211,6 +211,7 @@ def _stats(summaries: list[FlightSummary], radius_m: float, replan_every_s: floa
     captured = np.array([flight.captured for flight in summaries], dtype=bool)
     walls = np.array([flight.replan_s_p95 for flight in summaries if flight.replan_s_p95 is not None], dtype=float)
     aborted = np.array([flight.aborted or (False,) * len(flight.captured) for flight in summaries], dtype=bool)
+    rejoined = np.array([flight.rejoined or (False,) * len(flight.captured) for flight in summaries], dtype=bool)
     safe = np.array([not flight.ground_strike for flight in summaries])[:, None] if summaries else np.zeros((0, 1))
     tried = miss[~aborted] if miss.size else miss
     return {
@@ -220,6 +221,8 @@ def _stats(summaries: list[FlightSummary], radius_m: float, replan_every_s: floa
         "miss_m_p50": float(np.nanpercentile(miss, 50)), "miss_m_p95": float(np.nanpercentile(miss, 95)),
         "miss_m_max": float(np.nanmax(miss)),
         "aborted_fraction": float(aborted.mean()) if aborted.size else math.nan,
+        # captured after a go-around gave the target up and a rejoin aimed at it again
+        "captured_after_rejoin_fraction": float((captured & rejoined).mean()) if captured.size else math.nan,
         # every target captured or given up on a flight that never struck the ground
         "captured_or_aborted_safely_fraction": float(((captured | aborted) & safe).mean()) if captured.size else math.nan,
         "miss_m_p95_not_aborted": float(np.nanpercentile(tried, 95)) if tried.size else math.nan,

@@ -20,7 +20,7 @@ from towcable.flight.estimate import WindFit
 from towcable.fmi import FMUError
 from towcable.fmi.integrator import ControlTable
 from towcable.flight.guidance_options import GuidanceOptions
-from towcable.optimizer.plan import Plan
+from towcable.optimizer.plan import PhasePlan, Plan
 from towcable.optimizer.ocp_solver import OCPResult
 from towcable.flight.planner import Planner
 from towcable.problem.scenario import Scenario, ScenarioError
@@ -42,8 +42,8 @@ CLEARANCE_LOOKAHEAD_S = 0.5  # see Replanner._start_clearance
 CLEARANCE_MARGIN_M = 0.05
 OFFSET_HORIZON_S = 2.0  # the tip offset's rate is trusted this far ahead
 SWALLOWED = (ScenarioError, FMUError, ValueError)  # what ends an attempt, not the flight
-REJOIN_LEAD_S = 2.0  # a rejoin plans from the estimate at least this far ahead, the go-around flown meanwhile
-REST_RATE_MPS = 1e-3  # a reel rate below this is at rest
+REJOIN_LEAD_S = 2.0  # a rejoin plans from the estimate this far ahead, the go-around flown meanwhile
+REJOIN_MIN_LEAD_S = 4.0  # nor for a capture less than this after where it would plan from: too late to aim there
 TIME_EPS_S = 1e-9  # node times closer than this are one
 UNSAFE_HORIZON_S = 2.0  # how far ahead a flown plan that strikes the ground is given up for (see _go_around_due)
 
@@ -57,7 +57,7 @@ class ReplanOutcome(StrEnum):
     FAILED = "failed"  # no plan: the flown one goes on
     COMMITTED = "committed"  # none made, the tip being too near its capture (not recorded)
     ABORTED = "aborted"  # the pickup given up: its plan the go-around (towcable.flight.abort), `abort` says why
-    REJOINED = "rejoined"  # after a go-around, a plan for the pickups that remain, solved cold
+    REJOINED = "rejoined"  # during a go-around, a plan for the pickups from the next one on
 
 
 @dataclass(frozen=True)
@@ -287,27 +287,33 @@ class Replanner:
         path = self.tip_path(back.plan, offset)
         return _GoAroundPath(back, path, min(h - float(self.ground(xt)[0]) for xt, h in path))
 
-    def rejoin(self, flown: Plan) -> Replan:
-        """After a go-around, the tip past the pickup given up: a plan for the pickups that
-        remain from the estimate predicted along the go-around REJOIN_LEAD_S ahead, or to where
-        its reel comes to rest if later (a cold start holds the reel rate it starts with, which
-        would reel the cable in to nothing), solved cold (no plan of these phases exists) with
-        the iterations a flight computer makes in that lead at the re-plans' rate; FAILED if it
-        does not converge (the go-around goes on)."""
+    def may_rejoin(self, first: Plan) -> bool:
+        """Whether a rejoin may still aim at the next pickup: its capture, as the first plan
+        times it (the aircraft flies the same track at the same speed), at least
+        REJOIN_MIN_LEAD_S after where the rejoin would plan from."""
+        return first.event_times[self.readout.target] - (self.readout.t + REJOIN_LEAD_S) >= REJOIN_MIN_LEAD_S
+
+    def rejoin(self, flown: Plan, first: Plan) -> Replan:
+        """During a go-around (the flown plan): a plan for the pickups from the next one on,
+        from the estimate predicted REJOIN_LEAD_S ahead along the go-around, warm from the
+        go-around's own prediction up to that pickup's capture as the first plan times it,
+        then the first plan's later phases (rejoin_start), with the iterations a flight
+        computer makes in that lead at the re-plans' rate; FAILED if it does not converge
+        (the go-around goes on)."""
         with _collector_held():
             t_k, started = self.readout.t, time.perf_counter()
             measured = self._take_estimate(t_k)
-            t_plan = max(t_k + REJOIN_LEAD_S, _reel_at_rest_s(flown, self.planner.state_names.index("l1_dot")))
-            lead = t_plan - t_k
+            t_plan = t_k + REJOIN_LEAD_S
             x = self._predicted(measured.x_hat, flown, t_k, t_plan)
             latency = self.options.cadence(False)[1]
             iterations = min(self.scenario.solver.max_iterations,
-                             math.floor(lead / max(latency, 1e-3) * self.options.replan_iterations))
-            budget = lead if self.options.replan_timing == "wall" else self.scenario.solver.max_wall_s
+                             math.floor(REJOIN_LEAD_S / max(latency, 1e-3) * self.options.replan_iterations))
+            budget = REJOIN_LEAD_S if self.options.replan_timing == "wall" else self.scenario.solver.max_wall_s
             errors: tuple[str, ...] = ()
             try:
                 problem, offset = self._aimed(measured, x, math.inf)
-                solved = self.planner.solve(problem, x, None, iterations, budget)
+                start = rejoin_start(flown, first, self.readout.target, t_plan)
+                solved = self.planner.solve(problem, x, start, iterations, budget)
             except SWALLOWED as e:
                 solved, errors = None, (f"rejoin: {type(e).__name__}: {e}",)
         wall = time.perf_counter() - started
@@ -319,7 +325,7 @@ class Replanner:
                           tip_mass_kg=self.mass_estimate)
         self.failures = 0
         plan = solved.plan.shifted(t_plan)
-        return Replan(t_k, t_k + self.options.compute_s(wall, lead), wall, solved.ipopt.iterations,
+        return Replan(t_k, t_k + self.options.compute_s(wall, REJOIN_LEAD_S), wall, solved.ipopt.iterations,
                       ReplanOutcome.REJOINED, float(solved.J), plan, solved.ipopt.status_message, self.wind_mps,
                       self.tip_path(plan, offset), (), self.wind_sigma_mps, tip_mass_kg=self.mass_estimate)
 
@@ -521,12 +527,21 @@ def _control_between(plan: Plan, t0: float, t1: float) -> ControlTable:
     return ControlTable(("u_reel",), t, np.asarray(plan.control(middle)).reshape(len(middle), -1), constant=True)
 
 
-def _reel_at_rest_s(plan: Plan, rate: int) -> float:
-    """When the plan's reel comes to rest for good, s: its last phase's first node after
-    which the reel rate (state column `rate`) stays below REST_RATE_MPS (its end if never)."""
-    phase = plan.phases[-1]
-    moving = np.flatnonzero(np.abs(phase.x[:, rate]) > REST_RATE_MPS)
-    return float(phase.t[min(moving[-1] + 1, len(phase.t) - 1)] if moving.size else phase.t[0])
+def rejoin_start(go: Plan, first: Plan, target: int, t_from: float) -> Plan:
+    """A rejoin's start from t_from (s) for the pickups from `target` on: the go-around's
+    prediction up to that pickup's capture as the first plan times it (its state held past the
+    go-around's end), in the first plan's control kind, then the first plan's later phases. A
+    cold start would hold the reel rate it starts from, and at a go-around's 40 m/s reel the
+    cable in to nothing within seconds."""
+    phase, like = go.phases[0], first.phases[target].u
+    t_to = first.event_times[target]
+    inner = phase.t[(phase.t > t_from + TIME_EPS_S) & (phase.t < t_to - TIME_EPS_S)]
+    t = np.concatenate([[t_from], inner, [t_to]])
+    held = np.minimum(t, phase.t[-1])
+    x = np.column_stack([np.interp(held, phase.t, column) for column in phase.x.T])
+    at = t if first.control_kind == "linear" else 0.5 * (t[:-1] + t[1:])
+    u = np.asarray(go.control(at), dtype=float).reshape((len(at),) + like.shape[1:])
+    return Plan((PhasePlan(t, x, u), *first.phases[target + 1:]), first.control_kind, None, first.controls)
 
 
 def _usable(res: OCPResult) -> bool:
