@@ -1,12 +1,12 @@
 """The wind the planner does not know: Dryden turbulence of MIL-F-8785C (low altitude) as
-frozen fields, and the 1 - cosine gust."""
+frozen fields (along-track, vertical and lateral), and the 1 - cosine gust."""
 
 import math
 
 import numpy as np
 import pytest
 
-from towcable.flight.turbulence import DrydenLowAltitude, dryden_field, one_minus_cosine
+from towcable.flight.turbulence import DrydenLowAltitude, dryden_field, dryden_lateral, one_minus_cosine
 
 
 def test_low_altitude_scales_and_intensities_match_the_specification():
@@ -20,11 +20,11 @@ def test_low_altitude_scales_and_intensities_match_the_specification():
     assert m.sigma_u == pytest.approx(m.sigma_w / k**0.4, rel=1e-12) and 2.6 < m.sigma_u < 2.7
 
 
-@pytest.mark.parametrize("component", ["u", "w"])
+@pytest.mark.parametrize("component", ["u", "w", "v"])
 def test_each_spectrum_integrates_to_its_intensity_squared(component):
     m = DrydenLowAltitude.at("severe", 60.0)
-    L, sigma = (m.L_u, m.sigma_u) if component == "u" else (m.L_w, m.sigma_w)
-    psd = m.psd_u if component == "u" else m.psd_w
+    L, sigma = (m.L_w, m.sigma_w) if component == "w" else (m.L_u, m.sigma_u)  # lateral: the along-track's
+    psd = {"u": m.psd_u, "w": m.psd_w, "v": m.psd_v}[component]
     omega = np.concatenate([[0.0], np.geomspace(1e-6 / L, 1e6 / L, 200001)])
     tail = 2 * sigma**2 / (math.pi * L * omega[-1]) if component == "u" else 3 * sigma**2 / (math.pi * L * omega[-1])
     assert np.trapezoid(psd(omega), omega) + tail == pytest.approx(sigma**2, rel=1e-6)
@@ -44,6 +44,20 @@ def test_a_field_has_exactly_the_spectrum_s_power_at_every_frequency_and_its_var
     # 8 % of u's (L_u = 152 m)
     assert np.var(w) == pytest.approx(m.sigma_w**2, rel=0.03)
     assert np.var(u) == pytest.approx(m.sigma_u**2, rel=0.1)
+
+
+def test_the_lateral_component_has_exactly_its_spectrum_s_power_from_a_stream_of_its_own():
+    m = DrydenLowAltitude.at("moderate", 30.0)
+    x, u, w = dryden_field("moderate", 30.0, 0.0, 4000.0, 1.0, seed=7)
+    v = dryden_lateral("moderate", 30.0, 0.0, 4000.0, 1.0, seed=7)
+    n, d_omega = len(x), 2 * math.pi / (len(x) * 1.0)
+    omega = d_omega * np.arange(1, n // 2)
+    amplitude = 2 * np.abs(np.fft.rfft(v))[1:n // 2] / n
+    assert len(v) == n and amplitude == pytest.approx(np.sqrt(2 * m.psd_v(omega) * d_omega), rel=1e-9)
+    # the transverse form on the along-track scale: more power than u's at the short waves
+    assert m.psd_v(10.0 / m.L_u) > 1.4 * m.psd_u(10.0 / m.L_u)
+    assert abs(np.corrcoef(u, v)[0, 1]) < 0.2 and abs(np.corrcoef(w, v)[0, 1]) < 0.2
+    assert np.array_equal(v, dryden_lateral("moderate", 30.0, 0.0, 4000.0, 1.0, seed=7))
 
 
 def test_the_same_seed_gives_the_same_field_and_another_seed_another():

@@ -1,7 +1,9 @@
 """The wind a flight meets, which the planner does not know: the scenario's own wind plus
 a steady wind (uniform, or along +x changing with altitude by a power or log law), the
 paper's half-sine gust (eq 68), a "1 - cosine" discrete gust and frozen Dryden turbulence,
-horizontal and vertical, as the elastic truth FMU's parameters."""
+horizontal and vertical, as the elastic truth FMU's parameters. In a flight in three
+dimensions the steady wind may blow across the track, the paper's gust from any direction
+and the turbulence has its lateral component too."""
 
 from __future__ import annotations
 
@@ -14,7 +16,7 @@ from towcable.problem import paper
 from towcable.model import ELASTIC_TABLE_PATH
 from towcable.model.variables import VariableTable
 from towcable.problem.scenario import Scenario
-from towcable.flight.turbulence import W20_KNOTS, dryden_field, one_minus_cosine
+from towcable.flight.turbulence import W20_KNOTS, dryden_field, dryden_lateral, one_minus_cosine
 
 FIELD_POINTS = VariableTable(1, ELASTIC_TABLE_PATH).array_size("field_x")  # the elastic FMU's frozen-field table
 FIELD_AHEAD_S = 10.0  # the field reaches this far past the manoeuvre's planned end at the aircraft's speed
@@ -73,7 +75,9 @@ class ActualWind:
     `seed`, at `turbulence_altitude_m` (None: half the tow altitude); shear: (law "power" or
     "log", reference altitude m, exponent alpha or roughness length z0 m), the steady u then
     the wind at the reference altitude and at each mass's altitude by that law, or None
-    (uniform)."""
+    (uniform). In 3-D alone: gust_direction_deg, the direction the paper's gust blows
+    toward, from +x toward +y (90: the gust across the track, along +y); cross, a steady
+    wind along +y (m/s); and the turbulence's lateral component."""
 
     gust: float = 0.0
     gust_x: tuple[float, float] = paper.GUST_X_M
@@ -83,6 +87,8 @@ class ActualWind:
     turbulence_altitude_m: float | None = None
     steady: tuple[float, float] = (0.0, 0.0)
     shear: tuple[str, float, float] | None = None
+    gust_direction_deg: float = 0.0
+    cross: float = 0.0
 
     def __post_init__(self):
         if self.turbulence not in INTENSITIES:
@@ -98,17 +104,28 @@ class ActualWind:
         check_steady(self.steady)
         if self.shear is not None:
             check_shear(self.shear)
+        if not (math.isfinite(self.gust_direction_deg) and -180.0 <= self.gust_direction_deg <= 180.0):
+            raise ValueError(f"gust_direction_deg = {self.gust_direction_deg:g}: allowed range is [-180, 180]")
+        if not (math.isfinite(self.cross) and abs(self.cross) <= GUST_MAX_MPS):
+            raise ValueError(f"cross = {self.cross:g} m/s: allowed range is [-{GUST_MAX_MPS:g}, {GUST_MAX_MPS:g}]")
 
     def check(self, scenario: Scenario) -> None:
         """Refuses a gust that the scenario's own wind pulse would clash with (the truth FMU
-        has one pulse), before anything is flown or written."""
+        has one pulse), and in a planar flight a wind across the track, before anything is
+        flown or written."""
         if scenario.wind.pulse_amplitude and self.gust:
             raise ValueError("gust: the scenario already has a wind pulse (wind.pulse_amplitude); the actual gust "
                              "would replace it")
+        if scenario.cable.dims == 2:
+            for name, value in (("gust_direction_deg", self.gust_direction_deg), ("cross", self.cross)):
+                if value:
+                    raise ValueError(f"{name} = {value:g}: a planar flight's wind blows along the track and up "
+                                     "alone (0 allowed); fly with cable.dims = 3")
 
     @property
     def calm(self) -> bool:
-        return self.gust == 0.0 and self.cosine is None and self.turbulence == "none" and not any(self.steady)
+        return (self.gust == 0.0 and self.cosine is None and self.turbulence == "none" and not any(self.steady)
+                and not self.cross)
 
     def field(self, scenario: Scenario, x0_m: float, x1_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The 1 - cosine gust, the turbulence and the steady vertical wind on FIELD_POINTS
@@ -123,8 +140,7 @@ class ActualWind:
             altitude = self.turbulence_altitude_m or 0.5 * scenario.aircraft.altitude
             dx = (x1_m - x0_m) / (FIELD_POINTS - 1)
             xt, ut, wt = dryden_field(self.turbulence, altitude, x0_m, x1_m - x0_m + dx, dx, self.seed)
-            ramp = np.clip((x - scenario.aircraft.x0) / TURBULENCE_RAMP_M, 0.0, 1.0)
-            ramp = 0.5 * (1.0 - np.cos(math.pi * ramp))
+            ramp = _ramp(scenario, x)
             u += ramp * np.interp(x, xt, ut)
             w += ramp * np.interp(x, xt, wt)
         return x, u, w
@@ -141,6 +157,25 @@ class ActualWind:
         x0, x1 = self.gust_x
         inside = (x >= x0) & (x <= x1)
         return np.where(inside, self.gust * np.sin(math.pi * (x - x0) / (x1 - x0)), 0.0)
+
+    @property
+    def gust_parts(self) -> tuple[float, float]:
+        """The paper's gust's parts along +x and along +y, as fractions of it (exact on the axes)."""
+        angle = math.radians(self.gust_direction_deg)
+        return tuple(0.0 if abs(c) < 1e-12 else c for c in (math.cos(angle), math.sin(angle)))
+
+    def lateral(self, scenario: Scenario, x: np.ndarray) -> np.ndarray:
+        """The wind along +y on the field's points x (m) of a flight in 3-D, m/s: the paper's
+        gust's part across the track and the turbulence's lateral component (faded in as
+        the rest of it is; see field); the steady cross wind is the FMU's uniform one."""
+        v = self.gust_parts[1] * self.pulse(x)
+        if self.turbulence != "none":
+            altitude = self.turbulence_altitude_m or 0.5 * scenario.aircraft.altitude
+            dx = (x[-1] - x[0]) / (len(x) - 1)
+            vt = dryden_lateral(self.turbulence, altitude, x[0], x[-1] - x[0] + dx, dx, self.seed)
+            xt = x[0] + dx * np.arange(len(vt))
+            v = v + _ramp(scenario, x) * np.interp(x, xt, vt)
+        return v
 
     def profile(self, scenario: Scenario, duration_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """All of the actual wind on the field's points: x (m), u along +x, w up (m/s); with a shear, the
@@ -161,15 +196,22 @@ class ActualWind:
                            "shear_alpha" if law == "power" else "shear_z0": parameter})
         elif self.steady[0]:
             values["wind_speed"] = scenario.wind.speed + self.steady[0]
-        if self.gust:
-            values.update({"wind_pulse_A": self.gust, "wind_pulse_x0": self.gust_x[0],
+        spatial = scenario.cable.dims == 3
+        if self.cross:
+            values["wind_cross"] = scenario.wind.cross_speed + self.cross
+        along, across = self.gust_parts
+        if self.gust and along:
+            values.update({"wind_pulse_A": self.gust * along, "wind_pulse_x0": self.gust_x[0],
                            "wind_pulse_x1": self.gust_x[1]})
-        if self.cosine is None and self.turbulence == "none" and not self.steady[1]:
+        across = spatial and (self.turbulence != "none" or bool(self.gust and across))
+        if self.cosine is None and self.turbulence == "none" and not self.steady[1] and not across:
             return values
         x, u, w = self.field(scenario, *self.extent(scenario, duration_s))
         values["field_n"] = FIELD_POINTS
         for i in range(FIELD_POINTS):
             values.update({f"field_x[{i + 1}]": x[i], f"field_u[{i + 1}]": u[i], f"field_w[{i + 1}]": w[i]})
+        if spatial:
+            values.update({f"field_v[{i + 1}]": v for i, v in enumerate(self.lateral(scenario, x))})
         return values
 
     def to_dict(self) -> dict:
@@ -182,3 +224,10 @@ class ActualWind:
         cosine, shear = d.get("cosine"), d.get("shear")
         return cls(**{**d, "gust_x": tuple(d["gust_x"]), "cosine": None if cosine is None else tuple(cosine),
                       "steady": tuple(d.get("steady", (0.0, 0.0))), "shear": None if shear is None else tuple(shear)})
+
+
+def _ramp(scenario: Scenario, x: np.ndarray) -> np.ndarray:
+    """The turbulence's fade-in at x (m): 0 at the tow point's start, 1 from
+    TURBULENCE_RAMP_M ahead of it on, half a cosine between."""
+    ramp = np.clip((x - scenario.aircraft.x0) / TURBULENCE_RAMP_M, 0.0, 1.0)
+    return 0.5 * (1.0 - np.cos(math.pi * ramp))

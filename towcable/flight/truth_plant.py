@@ -1,10 +1,12 @@
-"""The truth plant of a guided flight: the elastic line at a finer discretisation than the
-planner's (the reeled first link as the planner's, the rest of the cable in equal links),
-in the actual wind, integrated by SUNDIALS' CVode (as fmpy ships it) with two event
-functions: the tip's closest approach to the next target, where it captures the payload
-if within the capture radius, and its crossing of the ground, where its flight ends. What
-the guidance may know of it goes through a Readout: the measured state (or the true
-signals its sensors sample) and the passes.
+"""The truth plant of a guided flight: the elastic line of the scenario's dimensions at a
+finer discretisation than the planner's (the reeled first link as the planner's, the rest
+of the cable in equal links), in the actual wind, integrated by SUNDIALS' CVode (as fmpy
+ships it) with two event functions: the tip's closest approach to the next target, where it
+captures the payload if within the capture radius, and its crossing of the ground (under
+the tip's x, and in 3-D its y too), where its flight ends. In 3-D the tow point flies
+straight and level along aircraft.heading at the aircraft's speed. What the guidance may
+know of it goes through a Readout: the measured state (or the true signals its sensors
+sample) and the passes.
 
 Its scenario is the truth's, which may differ from the planner's in the physical keys
 (TRUTH_KEYS, PICKUP_TRUTH_KEYS) alone: the planner flies on its own belief of them."""
@@ -22,14 +24,15 @@ from fmpy.sundials import CVodeSolver
 from towcable.flight.actual_wind import ActualWind
 from towcable.planning.elastic_line import momentum_capture
 from towcable.fmi import FMUError
-from towcable.fmu_build import build_elastic_fmu
-from towcable.model.elastic_fmu import ElasticFMU
+from towcable.fmu_build import build_elastic3d_fmu, build_elastic_fmu
+from towcable.model.elastic_fmu import Elastic3dFMU, ElasticFMU
 from towcable.problem.scenario import Scenario
-from towcable.problem.terrain import terrain_function
+from towcable.problem.terrain import terrain_function, terrain_surface
 
 RTOL = 1e-8  # CVode's relative tolerance; the absolute one is RTOL times each state's nominal value
 MAX_STEPS = 20_000  # CVode steps per output interval: far more than a sound flight takes
 TIP = ("x_tip", "h_tip", "vx_tip", "vh_tip")
+TIP_3D = ("x_tip", "y_tip", "h_tip", "vx_tip", "vy_tip", "vh_tip")
 CVODE_CALLS = ("fmi2GetContinuousStates", "fmi2SetContinuousStates", "fmi2GetDerivatives", "fmi2SetTime",
                "fmi2SetReal", "fmi2GetReal")  # the FMU's functions CVode's callbacks call
 
@@ -69,13 +72,14 @@ def check_truth(plan: Scenario, truth: Scenario) -> None:
 
 @dataclass(frozen=True)
 class GroundStrike:
-    """Where the tip struck the ground, ending the truth's flight: when (s), where (x, h; m)
-    and how fast it went (m/s)."""
+    """Where the tip struck the ground, ending the truth's flight: when (s), where (x, h and
+    in 3-D y; m) and how fast it went (m/s)."""
 
     time_s: float
     x_m: float
     h_m: float
     speed_mps: float
+    y_m: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -105,24 +109,48 @@ class _Input:
         pass
 
 
+def truth_start(scenario: Scenario) -> dict:
+    """The truth's start values: the tow point at the aircraft's start, flying level at its
+    speed (in 3-D along aircraft.heading), the cable reeled out to l1_initial, at rest."""
+    a = scenario.aircraft
+    start = {"x_a": a.x0, "h_a": a.altitude, "vx_a": a.speed, "vh_a": 0.0, "l1": scenario.cable.l1_initial,
+             "l1_dot": 0.0}
+    if scenario.cable.dims == 3:
+        heading = math.radians(a.heading)
+        start.update(y_a=0.0, vx_a=a.speed * math.cos(heading), vy_a=a.speed * math.sin(heading))
+    return start
+
+
+def _ground(scenario: Scenario) -> Callable[[float, float], float]:
+    """The ground's height (m) under (x, y), m: in a planar flight at y = 0 whatever y is."""
+    if scenario.cable.dims == 3:
+        surface = terrain_surface(scenario.terrain)
+        return lambda x, y: float(surface(x, y)[0])
+    along = terrain_function(scenario.terrain)
+    return lambda x, y: float(along(x)[0])
+
+
 class TruthPlant:
     """The elastic line flown from its towed equilibrium at t = 0 under u_reel = control(t),
-    until its tip strikes the ground."""
+    until its tip strikes the ground; tip: its position and velocity outputs (TIP, or TIP_3D
+    in 3-D)."""
 
     def __init__(self, scenario: Scenario, wind: ActualWind, links: int = 20, duration_s: float = 60.0,
                  capture_radius: float = 1.5, rtol: float = RTOL):
         self.scenario, self.links, self.capture_radius = scenario, links, capture_radius
         params = {**truth_parameters(scenario, links), **wind.parameters(scenario, duration_s)}
-        start = {"x_a": scenario.aircraft.x0, "h_a": scenario.aircraft.altitude, "vx_a": scenario.aircraft.speed,
-                 "vh_a": 0.0,
-                 "l1": scenario.cable.l1_initial, "l1_dot": 0.0}
-        self.fmu = ElasticFMU(build_elastic_fmu(links), params, start)
-        self._ground = terrain_function(scenario.terrain)
+        spatial = scenario.cable.dims == 3
+        line, build = (Elastic3dFMU, build_elastic3d_fmu) if spatial else (ElasticFMU, build_elastic_fmu)
+        self.fmu = line(build(links), params, truth_start(scenario))
+        self.tip = TIP_3D if spatial else TIP
+        self._axes = len(self.tip) // 2  # the tip's position components
+        self._targets = [(p.x, p.y, p.h) if spatial else (p.x, p.h) for p in scenario.pickup]
+        self._ground = _ground(scenario)
         self._component = self.fmu.component
         self._fmi2 = {name: self.fmu.c_function(name) for name in CVODE_CALLS}  # called directly: CVode's hot path
-        self._vr_tip = (c_uint * 4)(*self.fmu.value_references(list(TIP)))
+        self._vr_tip = (c_uint * len(self.tip))(*self.fmu.value_references(list(self.tip)))
         self._vr_reel = (c_uint * 1)(*self.fmu.value_references(["u_reel"]))
-        self._tip = (c_double * 4)()
+        self._tip = (c_double * len(self.tip))()
         self._u = (c_double * 1)()
         self.control: Callable[[float], float] = lambda t: 0.0
         self.t = 0.0
@@ -158,15 +186,16 @@ class TruthPlant:
         self.fmu.check("fmi2SetReal", self._fmi2["fmi2SetReal"](self._component, self._vr_reel, 1, self._u))
 
     def _get_z(self, z, nz):
-        self.fmu.check("fmi2GetReal", self._fmi2["fmi2GetReal"](self._component, self._vr_tip, 4, self._tip))
-        x, h, vx, vh = self._tip
+        self.fmu.check("fmi2GetReal", self._fmi2["fmi2GetReal"](self._component, self._vr_tip, len(self.tip),
+                                                                self._tip))
+        tip, k = self._tip, self._axes
         z = np.ctypeslib.as_array(z, (nz,))
-        if self.target < len(self.scenario.pickup):
-            pickup = self.scenario.pickup[self.target]
-            z[0] = (x - pickup.x) * vx + (h - pickup.h) * vh
+        if self.target < len(self._targets):
+            target = self._targets[self.target]
+            z[0] = sum((tip[i] - target[i]) * tip[k + i] for i in range(k))  # closing on it while negative
         else:
             z[0] = 1.0
-        z[1] = h - float(self._ground(x)[0])
+        z[1] = tip[k - 1] - self._ground(tip[0], tip[1])
 
     # ------------------------------------------------------------ flight
 
@@ -209,18 +238,20 @@ class TruthPlant:
         return None
 
     def _event(self, roots: np.ndarray) -> TargetPass | None:
-        x, h, vx, vh = self.outputs(list(TIP))
+        tip = [float(v) for v in self.outputs(list(self.tip))]
+        position, velocity = tip[:self._axes], tip[self._axes:]
         passed = None
         if roots[0] > 0 and self.target < len(self.scenario.pickup):
             pickup = self.scenario.pickup[self.target]
-            miss = math.hypot(x - pickup.x, h - pickup.h)
+            miss = math.hypot(*(a - b for a, b in zip(position, self._targets[self.target])))
             passed = TargetPass(self.target, self.t, miss, miss <= self.capture_radius)
             self.captures.append(passed)
             if passed.captured:
                 self._capture(pickup)
             self.target += 1
         if roots[1] < 0:
-            self.ground_strike = GroundStrike(self.t, x, h, math.hypot(vx, vh))
+            self.ground_strike = GroundStrike(self.t, position[0], position[-1], math.hypot(*velocity),
+                                              position[1] if self._axes == 3 else 0.0)
         self._solver.reset(self.t)
         return passed
 
@@ -228,7 +259,8 @@ class TruthPlant:
         """The payload joins the tip: its mass at once; with an impulsive capture the tip
         mass's velocity drops so that its momentum is conserved."""
         if pickup.capture == "impulsive":
-            x = momentum_capture(self.fmu, self.x, pickup.payload_mass)
+            velocity = ("vx", "vy", "vh") if self._axes == 3 else ("vx", "vh")
+            x = momentum_capture(self.fmu, self.x, pickup.payload_mass, velocity)
             self._set_x(x.ctypes.data_as(POINTER(c_double)), self.fmu.nx)
         self.mass += pickup.payload_mass
         self.fmu.set_tunable({"m_end": self.mass})

@@ -1,13 +1,15 @@
 """Wind the planner does not know, as frozen fields along the flight path: the Dryden
-turbulence of MIL-F-8785C at low altitude (horizontal and vertical components,
-reproducible from a seed) and the standard "1 - cosine" discrete gust.
+turbulence of MIL-F-8785C at low altitude (along-track and vertical components, and for a
+flight in three dimensions the lateral one, reproducible from a seed) and the standard
+"1 - cosine" discrete gust.
 
 The Dryden spectra over the spatial frequency Omega (rad/m), each integrating to its
 intensity squared over [0, inf):
   Phi_u(Omega) = sigma_u^2 (2 L_u / pi) / (1 + (L_u Omega)^2)
   Phi_w(Omega) = sigma_w^2 (L_w / pi) (1 + 3 (L_w Omega)^2) / (1 + (L_w Omega)^2)^2
-with, below 1000 ft, h in ft: L_w = h, L_u = h / (0.177 + 0.000823 h)^1.2,
-sigma_w = 0.1 W20, sigma_u = sigma_w / (0.177 + 0.000823 h)^0.4, W20 the wind at 20 ft.
+  Phi_v(Omega) = sigma_v^2 (L_v / pi) (1 + 3 (L_v Omega)^2) / (1 + (L_v Omega)^2)^2
+with, below 1000 ft, h in ft: L_w = h, L_u = L_v = h / (0.177 + 0.000823 h)^1.2,
+sigma_w = 0.1 W20, sigma_u = sigma_v = sigma_w / (0.177 + 0.000823 h)^0.4, W20 the wind at 20 ft.
 A field is synthesised on a uniform grid as a sum of cosines at the grid's frequencies,
 each of the spectrum's power in its band and a random phase."""
 
@@ -52,8 +54,18 @@ class DrydenLowAltitude:
 
     def psd_w(self, omega: np.ndarray) -> np.ndarray:
         """Phi_w, (m/s)^2 per rad/m."""
-        z2 = (self.L_w * omega) ** 2
-        return self.sigma_w**2 * (self.L_w / math.pi) * (1.0 + 3.0 * z2) / (1.0 + z2) ** 2
+        return _transverse(self.sigma_w, self.L_w, omega)
+
+    def psd_v(self, omega: np.ndarray) -> np.ndarray:
+        """Phi_v, the lateral component's, (m/s)^2 per rad/m: the transverse form on the
+        along-track scale and intensity."""
+        return _transverse(self.sigma_u, self.L_u, omega)
+
+
+def _transverse(sigma: float, scale: float, omega: np.ndarray) -> np.ndarray:
+    """The Dryden spectrum of a component across the flight path, (m/s)^2 per rad/m."""
+    z2 = (scale * omega) ** 2
+    return sigma**2 * (scale / math.pi) * (1.0 + 3.0 * z2) / (1.0 + z2) ** 2
 
 
 def _synthesise(psd, n: int, dx: float, rng: np.random.Generator) -> np.ndarray:
@@ -70,14 +82,29 @@ def dryden_field(intensity: str, altitude_m: float, x0_m: float, length_m: float
                  seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A frozen Dryden field over [x0, x0 + length): the grid x (m), the horizontal
     component u along +x and the vertical one w (up), m/s; the same seed, the same field."""
-    if not (length_m > 0 and dx_m > 0 and length_m >= 4 * dx_m):
-        raise ValueError(f"length_m = {length_m:g}, dx_m = {dx_m:g}: need dx_m > 0 and length_m >= 4 dx_m")
+    n = _points(length_m, dx_m)
     model = DrydenLowAltitude.at(intensity, altitude_m)
-    n = int(math.ceil(length_m / dx_m))
     rng = np.random.default_rng(seed)
     u = _synthesise(model.psd_u, n, dx_m, rng)
     w = _synthesise(model.psd_w, n, dx_m, rng)
     return x0_m + dx_m * np.arange(n), u, w
+
+
+def dryden_lateral(intensity: str, altitude_m: float, x0_m: float, length_m: float, dx_m: float,
+                   seed: int) -> np.ndarray:
+    """The lateral component v (along +y, m/s) of the frozen Dryden field dryden_field gives
+    for the same arguments, on its grid: from a stream of its own, so that the along-track
+    and vertical components of a seed stay what they are."""
+    n = _points(length_m, dx_m)
+    model = DrydenLowAltitude.at(intensity, altitude_m)
+    return _synthesise(model.psd_v, n, dx_m, np.random.default_rng((seed, 1)))
+
+
+def _points(length_m: float, dx_m: float) -> int:
+    """How many grid points dx_m apart cover length_m; refuses a grid of fewer than 4."""
+    if not (length_m > 0 and dx_m > 0 and length_m >= 4 * dx_m):
+        raise ValueError(f"length_m = {length_m:g}, dx_m = {dx_m:g}: need dx_m > 0 and length_m >= 4 dx_m")
+    return int(math.ceil(length_m / dx_m))
 
 
 def one_minus_cosine(x: np.ndarray, amplitude_mps: float, length_m: float, x0_m: float) -> np.ndarray:
