@@ -1,7 +1,8 @@
 """The state estimate: the truth cable's positions and velocities mapped onto the planner's
 links by chords. Where the truth is the planner's own discretisation, or lies on the
-planner's chain at finer material points, the map gives the planner's state back; the
-flight's estimator adds its measurement noise, reproducibly by its seed."""
+planner's chain at finer material points, the map gives the planner's state back, in the
+plane and in space; the flight's estimator adds its measurement noise, reproducibly by its
+seed."""
 
 import numpy as np
 import pytest
@@ -9,6 +10,8 @@ import pytest
 import towcable
 from towcable.flight.estimate import StateEstimator, planner_state
 from towcable.flight.guidance_options import GuidanceOptions
+from towcable.fmu_build import build_cable3d_fmu
+from towcable.model.cable3d_fmu import Cable3dFMU
 
 N, L = 6, 100.0
 
@@ -59,6 +62,57 @@ def test_a_finer_truth_lying_on_the_planners_chain_maps_back_to_its_state(swingi
         fine.update({f"{c}[{k + 1}]": v for k, v in enumerate(np.interp(s_fine, s_coarse, along))})
     estimate = planner_state(fine, links, l_fine, N, L, fmu.state_names)
     assert estimate == pytest.approx(x, rel=1e-7, abs=1e-8)
+
+
+def rigid_truth_3d(fmu, x: np.ndarray) -> dict:
+    """The rigid 3-D cable at x as a truth of point masses, as rigid_truth: the tow point's
+    velocity from its ground speed, track and climb rate."""
+    u = np.zeros(fmu.nu)
+    names = [f"{c}[{j}]" for c in "xyh" for j in range(1, N + 1)]
+    f, eps = fmu.derivatives(x, u), 1e-6
+    r = fmu.outputs_at(x, u, names)
+    v = (fmu.outputs_at(x + eps * f, u, names) - fmu.outputs_at(x - eps * f, u, names)) / (2 * eps)
+    state = dict(zip(fmu.state_names, x))
+    truth = {name: state[name] for name in ("x_a", "y_a", "h_a", "vh_a", "l1", "l1_dot")}
+    truth.update(vx_a=state["V_a"] * np.cos(state["psi_a"]), vy_a=state["V_a"] * np.sin(state["psi_a"]))
+    truth.update(dict(zip(names, r)))
+    truth.update({f"v{name}": value for name, value in zip(names, v)})
+    return truth
+
+
+@pytest.fixture(scope="module")
+def swinging_in_space():
+    """A reeling 3-D cable swinging both ways, out of the vertical plane, the aircraft turned."""
+    with Cable3dFMU(build_cable3d_fmu(N), {"wind_cross": 4.0}) as fmu:
+        x = fmu.x0.copy()
+        names = fmu.state_names
+        rng = np.random.default_rng(5)
+        for j in range(1, N + 1):
+            x[names.index(f"theta[{j}]")] += rng.uniform(-0.2, 0.2)
+            x[names.index(f"phi[{j}]")] += rng.uniform(-0.3, 0.3)
+            x[names.index(f"omega[{j}]")] = rng.uniform(-0.05, 0.05)
+            x[names.index(f"omega_phi[{j}]")] = rng.uniform(-0.05, 0.05)
+        x[names.index("l1_dot")], x[names.index("psi_a")], x[names.index("vh_a")] = 1.5, 0.4, -1.0
+        yield fmu, x
+
+
+def test_the_estimate_of_a_3d_truth_that_is_the_planners_discretisation_is_exact(swinging_in_space):
+    fmu, x = swinging_in_space
+    estimate = planner_state(rigid_truth_3d(fmu, x), N, L, N, L, fmu.state_names)
+    assert estimate == pytest.approx(x, rel=1e-7, abs=1e-8)
+
+
+def test_a_finer_3d_truth_lying_on_the_planners_chain_maps_back_to_its_state(swinging_in_space):
+    fmu, x = swinging_in_space
+    coarse = rigid_truth_3d(fmu, x)
+    links, l_fine = 21, (N - 1) * L / 20
+    s_coarse = np.concatenate([[0.0], coarse["l1"] + L * np.arange(N)])
+    s_fine = coarse["l1"] + l_fine * np.arange(links)
+    fine = {name: coarse[name] for name in ("x_a", "y_a", "h_a", "vx_a", "vy_a", "vh_a", "l1", "l1_dot")}
+    for c in ("x", "y", "h", "vx", "vy", "vh"):
+        along = np.concatenate([[coarse[f"{c}_a"]], [coarse[f"{c}[{j}]"] for j in range(1, N + 1)]])
+        fine.update({f"{c}[{k + 1}]": v for k, v in enumerate(np.interp(s_fine, s_coarse, along))})
+    assert planner_state(fine, links, l_fine, N, L, fmu.state_names) == pytest.approx(x, rel=1e-7, abs=1e-8)
 
 
 def test_a_planner_cable_longer_than_the_truth_is_refused(swinging):

@@ -6,7 +6,10 @@ The planner's nodes sit at material coordinates (unstretched arc length from the
 point) l1, l1 + l, ..., l1 + (n-1) l; the truth's masses at l1, l1 + l', ... Positions and
 velocities are interpolated linearly in material coordinate between the truth masses at
 the planner's nodes; each planner link's angle is that of the chord between its end
-nodes, and its rate the chord's rate of turn."""
+nodes, and its rate the chord's rate of turn. In three dimensions the chord gives both
+of the link's angles (theta in the vertical x-h plane, phi out of it) and the rotational
+part of its rate both of their rates, and the tow point's velocity its ground speed and
+track."""
 
 from __future__ import annotations
 
@@ -36,7 +39,10 @@ def planner_state(truth: dict, truth_links: int, truth_l: float, planner_links: 
                   planner_states: list[str]) -> np.ndarray:
     """The planner's state vector (in the order of planner_states) from the truth's states
     by name: a cable of truth_links links (2..n of length truth_l) onto planner_links
-    links (2..n of length planner_l), the reeled first link shared."""
+    links (2..n of length planner_l), the reeled first link shared; a planner in three
+    dimensions (its states have psi_a) from a truth in three."""
+    if "psi_a" in planner_states:
+        return _spatial_state(truth, truth_links, truth_l, planner_links, planner_l, planner_states)
     l1 = truth["l1"]
     r, v = _nodes(truth, truth_links)
     s_truth = np.concatenate([[0.0], l1 + truth_l * np.arange(truth_links)])
@@ -52,6 +58,40 @@ def planner_state(truth: dict, truth_links: int, truth_l: float, planner_links: 
     values = {**{name: truth[name] for name in (*AIRCRAFT, "l1", "l1_dot")}}
     values.update({f"theta[{j + 1}]": theta[j] for j in range(planner_links)})
     values.update({f"omega[{j + 1}]": omega[j] for j in range(planner_links)})
+    return np.array([values[name] for name in planner_states])
+
+
+def _chords(truth: dict, truth_links: int, truth_l: float, planner_links: int,
+            planner_l: float) -> tuple[np.ndarray, np.ndarray]:
+    """In 3-D, each planner link's chord (upper end less lower, x y h; m) and its rate (m/s)."""
+    s_truth = np.concatenate([[0.0], truth["l1"] + truth_l * np.arange(truth_links)])
+    s_plan = np.concatenate([[0.0], truth["l1"] + planner_l * np.arange(planner_links)])
+    if s_plan[-1] > s_truth[-1] * (1 + 1e-9):
+        raise ValueError(f"the planner's cable ({s_plan[-1]:.3f} m) is longer than the truth's ({s_truth[-1]:.3f} m)")
+    nodes = [[truth[f"{c}_a"]] + [truth[f"{c}[{j}]"] for j in range(1, truth_links + 1)]
+             for c in ("x", "y", "h", "vx", "vy", "vh")]
+    at = np.column_stack([np.interp(s_plan, s_truth, along) for along in nodes])
+    return at[:-1, :3] - at[1:, :3], at[:-1, 3:] - at[1:, 3:]
+
+
+def _spatial_state(truth: dict, truth_links: int, truth_l: float, planner_links: int, planner_l: float,
+                   planner_states: list[str]) -> np.ndarray:
+    """planner_state for a 3-D planner: each link's direction e = (cos phi sin theta,
+    -sin phi, cos phi cos theta) the chord's, and its rates from the chord's rate of turn
+    de/dt = e_theta omega + e_phi omega_phi, the two partials orthogonal (|e_theta| = cos phi)."""
+    d, dd = _chords(truth, truth_links, truth_l, planner_links, planner_l)
+    length = np.linalg.norm(d, axis=1)
+    e = d / length[:, None]
+    theta, phi = np.arctan2(e[:, 0], e[:, 2]), np.arctan2(-e[:, 1], np.hypot(e[:, 0], e[:, 2]))
+    turn = (dd - e * np.sum(e * dd, axis=1)[:, None]) / length[:, None]
+    st, ct, sp, cp = np.sin(theta), np.cos(theta), np.sin(phi), np.cos(phi)
+    e_theta = np.column_stack([cp * ct, np.zeros_like(cp), -cp * st])
+    e_phi = np.column_stack([-sp * st, -cp, -sp * ct])
+    values = {name: truth[name] for name in ("x_a", "y_a", "h_a", "vh_a", "l1", "l1_dot")}
+    values.update(V_a=float(np.hypot(truth["vx_a"], truth["vy_a"])), psi_a=float(np.arctan2(truth["vy_a"], truth["vx_a"])))
+    rates = (np.sum(turn * e_theta, axis=1) / cp**2, np.sum(turn * e_phi, axis=1))
+    for name, column in (("theta", theta), ("phi", phi), ("omega", rates[0]), ("omega_phi", rates[1])):
+        values.update({f"{name}[{j + 1}]": float(column[j]) for j in range(planner_links)})
     return np.array([values[name] for name in planner_states])
 
 
