@@ -1,5 +1,6 @@
 """The planner a guided flight re-plans with: what the flight needs of one (Planner), and
-the default, the scenario's rigid model on its FMU in the nominal wind (FMUPlanner)."""
+the default, the scenario's rigid model (planar or in three dimensions) on its FMU in the
+nominal wind (FMUPlanner)."""
 
 from __future__ import annotations
 
@@ -10,13 +11,13 @@ from typing import Protocol
 import numpy as np
 
 from towcable.fmi.integrator import ControlTable, integrate
-from towcable.fmu_build import build_fmu
-from towcable.model.cable_fmu import CableFMU
+from towcable.fmu_build import build_cable3d_fmu, build_fmu
 from towcable.optimizer.plan import Plan
 from towcable.optimizer.ocp_solver import OCPResult, solve_ocp
+from towcable.planning.cable_model import open_model
 from towcable.problem.pickup import discretisation, ipopt_options, pickup_ocp
 from towcable.problem.scenario import Scenario
-from towcable.flight.truth_plant import TIP
+from towcable.flight.truth_plant import TIP, TIP_3D
 
 REPLAN_DURATION_MIN_S = 0.05  # a re-plan's phases may be this short
 PREDICT_RTOL = 1e-8
@@ -43,7 +44,8 @@ class Planner(Protocol):
         ...
 
     def tip_motion(self, x: np.ndarray, mass: float) -> np.ndarray:
-        """The model's tip position and velocity (x, h, vx, vh; m, m/s) at state x."""
+        """The model's tip position and velocity at state x (x, h, vx, vh; in 3-D x, y, h,
+        vx, vy, vh; m, m/s)."""
         ...
 
     def preview(self, points: tuple[tuple[float, float], ...]) -> None:
@@ -86,8 +88,10 @@ class FMUPlanner:
                  l1_dot_max: float = math.inf, fmi_version: int = 2, sink_max: float = math.inf):
         self.scenario, self.intervals, self.u_reel_max, self.l1_dot_max = scenario, intervals, u_reel_max, l1_dot_max
         self.sink_max = sink_max
-        self.fmu = CableFMU(build_fmu(scenario.cable.n_links, fmi_version=fmi_version), scenario.fmu_parameters(),
-                            scenario.fmu_start())
+        self.spatial = scenario.cable.dims == 3
+        build = build_cable3d_fmu if self.spatial else build_fmu
+        self.fmu = open_model(scenario, build(scenario.cable.n_links, fmi_version=fmi_version))
+        self.tip = TIP_3D if self.spatial else TIP
 
     @property
     def state_names(self) -> list[str]:
@@ -97,37 +101,35 @@ class FMUPlanner:
                   wind_mps: float = 0.0, count: int | None = None, clearance_cap: float = math.inf) -> Scenario:
         """The scenario of the pickups from `target` on, the tip carrying `mass`, for a model
         whose tip is offset (x, h; m) from the truth's: `now`, and `at_capture` expected at
-        the coming capture. The targets move by the offset at the capture, so that the
-        model's tip on a moved target is the truth's on the real one (the offset-free
-        correction of a measured output); the terrain by the offset now along x, and its
-        clearance by the larger of the two heights (as far as the targets stay above it).
-        wind_mps: the estimated wind, added to the scenario's; count: how many pickups (None:
-        all that remain); clearance_cap: the clearance at most."""
+        the coming capture (x, h; in 3-D x, y, h). The targets move by the offset at the
+        capture, so that the model's tip on a moved target is the truth's on the real one (the
+        offset-free correction of a measured output); the terrain by the offset now across
+        the ground, and its clearance by the larger of the two heights (as far as the targets
+        stay above it). wind_mps: the estimated wind, added to the scenario's; count: how many
+        pickups (None: all that remain); clearance_cap: the clearance at most."""
         scenario, solver, terrain = self.scenario, self.scenario.solver, self.scenario.terrain
         pickups = scenario.pickup[target:] if count is None else scenario.pickup[target:target + count]
-        dx, dh = map(float, at_capture)
-        room = min(pickup.h - terrain.height_at(pickup.x) - terrain.clearance for pickup in pickups)
-        dh_terrain = min(max(dh, float(now[1])), dh + room)
+        dx, dy, dh = _across(at_capture, self.spatial)
+        room = min(pickup.h - terrain.height_at(pickup.x, pickup.y) - terrain.clearance for pickup in pickups)
+        dh_terrain = min(max(dh, float(now[-1])), dh + room)
         raw = {**scenario.to_dict(),
-               "pickup": [{**asdict(pickup), "x": pickup.x + dx, "h": pickup.h + dh,
+               "pickup": [{**asdict(pickup), "x": pickup.x + dx, "y": pickup.y + dy, "h": pickup.h + dh,
                            "max_sink_rate": min(pickup.max_sink_rate, self.sink_max)} for pickup in pickups]}
-        dx, dh = float(now[0]), dh_terrain
+        dx, dy, _ = _across(now, self.spatial)
         raw["body"] = {**raw["body"], "mass": mass}
         raw["wind"] = {**raw["wind"], "speed": scenario.wind.speed + wind_mps}
         raw["solver"] = {**raw["solver"], "phase_duration_min": min(solver.phase_duration_min, REPLAN_DURATION_MIN_S),
                          "intervals_per_phase": self.intervals or solver.intervals_per_phase, "mesh_tolerance": 0.0,
                          "u_reel_max": min(solver.u_reel_max, self.u_reel_max),
                          "l1_dot_max": min(solver.l1_dot_max, self.l1_dot_max)}
-        ground = raw["terrain"]
-        raw["terrain"] = {**ground, "x0": ground["x0"] + dx, "x1": ground["x1"] + dx,
-                          "points": [[x + dx, h] for x, h in ground["points"]],
-                          "clearance": max(0.0, min(ground["clearance"] + dh, clearance_cap))}
+        raw["terrain"] = {**_moved(raw["terrain"], dx, dy),
+                          "clearance": max(0.0, min(raw["terrain"]["clearance"] + dh_terrain, clearance_cap))}
         return Scenario.from_dict(raw)
 
     def tip_motion(self, x: np.ndarray, mass: float) -> np.ndarray:
-        """The model's tip position and velocity (x, h, vx, vh) at state x."""
+        """The model's tip position and velocity at state x (self.tip: TIP, or TIP_3D)."""
         self.fmu.set_tunable({"m_end": mass})
-        return self.fmu.outputs_at(x, np.zeros(self.fmu.nu), list(TIP))
+        return self.fmu.outputs_at(x, np.zeros(self.fmu.nu), list(self.tip))
 
     def preview(self, points: tuple[tuple[float, float], ...]) -> None:
         """The wind preview's table (points: (x m, m/s), ...) as the scenario's wind table."""
@@ -166,3 +168,16 @@ class FMUPlanner:
 
     def close(self) -> None:
         self.fmu.close()
+
+
+def _across(offset: np.ndarray, spatial: bool) -> tuple[float, float, float]:
+    """An offset (x, h; in 3-D x, y, h; m) as (x, y, h), y 0 in the plane."""
+    return float(offset[0]), float(offset[1]) if spatial else 0.0, float(offset[-1])
+
+
+def _moved(ground: dict, dx: float, dy: float) -> dict:
+    """A terrain section (as to_dict gives it) moved by dx along the track and dy across it
+    (m): a hill's ends, a table's or scattered map's points and a grid map's axes."""
+    points = [[p[0] + dx, p[1]] if len(p) == 2 else [p[0] + dx, p[1] + dy, p[2]] for p in ground["points"]]
+    return {**ground, "x0": ground["x0"] + dx, "x1": ground["x1"] + dx, "points": points,
+            "grid_x": [x + dx for x in ground["grid_x"]], "grid_y": [y + dy for y in ground["grid_y"]]}
