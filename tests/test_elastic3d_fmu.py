@@ -10,7 +10,7 @@ from fmpy import read_model_description, simulate_fmu
 
 from libcosim_master import libcosim_flight
 from towcable.cli import main
-from towcable.fmu_build import build_cable3d_fmu, build_elastic3d_fmu, build_elastic_fmu
+from towcable.fmu_build import build_cable3d_fmu, build_elastic_fmu
 from towcable.model.cable3d_fmu import Cable3dFMU
 from towcable.model.elastic_fmu import Elastic3dFMU, ElasticFMU
 

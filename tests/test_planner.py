@@ -1,12 +1,18 @@
 """The flight's planner on the scenario's rigid model: the remaining problem aimed for the
 tip's offset, in the plane and in space, the terrain moved with it whatever its kind; the
-tip's motion on the model of the scenario's dimensions."""
+tip's motion on the model of the scenario's dimensions; in space, the estimate of the
+truth on that model and the tally of the truth's flight."""
 
 import numpy as np
 import pytest
 
 import towcable
+from towcable.flight.actual_wind import ActualWind
+from towcable.flight.estimate import StateEstimator
+from towcable.flight.flight_summary import FlightTally
+from towcable.flight.guidance_options import GuidanceOptions
 from towcable.flight.planner import FMUPlanner
+from towcable.flight.truth_plant import TIP_3D, TruthPlant
 from towcable.problem.scenario import Scenario
 
 
@@ -60,3 +66,30 @@ def test_the_tip_s_motion_is_the_model_s_tip_in_the_scenario_s_dimensions():
             assert np.array_equal(planner.tip_motion(x, 100.0), expected) and len(expected) == 2 * dims
         finally:
             planner.close()
+
+
+def test_in_space_the_estimate_maps_the_truth_onto_the_planner_and_the_tally_measures_in_space():
+    raw = _over(GRID, 3).to_dict()
+    scenario = Scenario.from_dict({**raw, "wind": {**raw["wind"], "cross_speed": 5.0}})
+    links = scenario.cable.n_links
+    with TruthPlant(scenario, ActualWind(), links, 30.0) as plant:
+        planner = FMUPlanner(scenario, 6)
+        try:
+            estimator = StateEstimator(scenario, GuidanceOptions(truth_links=links), plant.state_names,
+                                       planner.state_names)
+            measured = estimator.measure(plant.x)
+            tally = FlightTally(scenario, links, plant.state_names)
+            row = tally.record(plant, 0.0, True)
+            rigid = dict(zip(planner.state_names, planner.fmu.x0))
+        finally:
+            planner.close()
+        tip = plant.outputs(list(TIP_3D))
+    assert np.array_equal(measured.tip, tip)  # the last mass is the tip
+    estimate = dict(zip(planner.state_names, measured.x_hat))
+    # the elastic truth blown aside in its equilibrium, as the rigid planner's own is
+    for j in range(1, links + 1):
+        assert estimate[f"phi[{j}]"] == pytest.approx(rigid[f"phi[{j}]"], abs=2e-3) and rigid[f"phi[{j}]"] > 0.03
+        assert estimate[f"theta[{j}]"] == pytest.approx(rigid[f"theta[{j}]"], abs=2e-3)
+    target = scenario.pickup[0]
+    assert row["y_tip"] == tip[1] and row["clearance"] == tip[2] - scenario.terrain.height_at(tip[0], tip[1])
+    assert tally.closest[0] == pytest.approx(np.linalg.norm(tip[:3] - [target.x, target.y, target.h]), rel=1e-12)

@@ -97,8 +97,9 @@ def _spatial_state(truth: dict, truth_links: int, truth_l: float, planner_links:
 
 class StateEstimator:
     """The flight's sensors and state estimate: the truth's states measured, each mass's
-    position and velocity with Gaussian noise (options.noise_m, m; noise_mps, m/s; seeded by
-    options.noise_seed), and mapped onto the planner's state (planner_state)."""
+    position and velocity (in 3-D, y and vy too) with Gaussian noise (options.noise_m, m;
+    noise_mps, m/s; seeded by options.noise_seed), and mapped onto the planner's state
+    (planner_state)."""
 
     def __init__(self, scenario: Scenario, options: GuidanceOptions, truth_states: list[str],
                  planner_states: list[str]):
@@ -106,10 +107,11 @@ class StateEstimator:
         self.planner_links, self.planner_l = scenario.cable.n_links, scenario.cable.link_length
         self.truth_states, self.planner_states = truth_states, planner_states
         self.rng = np.random.default_rng(options.noise_seed)
-        self.noise = [([truth_states.index(f"{prefix}{j}]") for j in range(1, self.links + 1)], sigma)
-                      for prefix, sigma in (("x[", options.noise_m), ("h[", options.noise_m),
-                                            ("vx[", options.noise_mps), ("vh[", options.noise_mps)) if sigma > 0]
-        self.tip = [truth_states.index(f"{c}[{self.links}]") for c in ("x", "h", "vx", "vh")]  # the last mass
+        axes = "xyh" if scenario.cable.dims == 3 else "xh"
+        sigmas = [(c, options.noise_m) for c in axes] + [(f"v{c}", options.noise_mps) for c in axes]
+        self.noise = [([truth_states.index(f"{name}[{j}]") for j in range(1, self.links + 1)], sigma)
+                      for name, sigma in sigmas if sigma > 0]
+        self.tip = [truth_states.index(f"{name}[{self.links}]") for name, _ in sigmas]  # the last mass
 
     def estimate(self, truth_x: np.ndarray) -> np.ndarray:
         """The planner's state from the truth's state vector, measured with the noise."""

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import MISSING, dataclass, fields
-from typing import Callable, Collection, Sequence
+from typing import Collection, Sequence
 
 import numpy as np
 
@@ -13,6 +13,7 @@ from towcable.flight.filter_estimate import TipTrack
 from towcable.flight.guidance_options import GuidanceOptions
 from towcable.flight.replan import Replan, ReplanOutcome
 from towcable.problem.scenario import Scenario
+from towcable.problem.terrain import ground_height
 from towcable.flight.truth_plant import GroundStrike, TargetPass, TruthPlant
 
 
@@ -79,12 +80,16 @@ class FlightSummary:
 class FlightTally:
     """What is measured on the truth as the flight goes, at each call of record: the flown
     cost, the peak tension, each target's closest approach, the lowest clearance and the
-    logged trajectory rows."""
+    logged trajectory rows (in 3-D the tip's y too)."""
 
-    def __init__(self, scenario: Scenario, truth_links: int, truth_states: list[str], ground: Callable):
-        self.targets, self.ground = scenario.pickup, ground
+    def __init__(self, scenario: Scenario, truth_links: int, truth_states: list[str]):
+        spatial = scenario.cable.dims == 3
+        self.targets = [(p.x, p.y, p.h) if spatial else (p.x, p.h) for p in scenario.pickup]
+        self.ground = ground_height(scenario.terrain, scenario.cable.dims)
+        self.axes = 3 if spatial else 2  # the tip's position components
         self.columns = trajectory_columns(truth_states)
-        self.sampled = ["x_tip", "h_tip", "tension", *[f"tension_link[{j}]" for j in range(1, truth_links + 1)]]
+        self.sampled = [*tip_position(truth_states), "tension",
+                        *[f"tension_link[{j}]" for j in range(1, truth_links + 1)]]
         self.samples: list[np.ndarray] = []
         self.peak_tension = (0.0, math.nan, 0)  # N, s, link
         self.closest = [math.inf] * len(scenario.pickup)
@@ -101,17 +106,20 @@ class FlightTally:
             self.J_flown += 0.5 * (u0 * u0 + u_reel * u_reel) * (plant.t - t0)
         self.last_control = (plant.t, u_reel)
         y = plant.outputs(self.sampled)
-        link = int(np.argmax(y[3:]))
-        if y[3 + link] > self.peak_tension[0]:
-            self.peak_tension = (float(y[3 + link]), plant.t, link + 1)
+        k = self.axes
+        links = y[k + 1:]
+        link = int(np.argmax(links))
+        if links[link] > self.peak_tension[0]:
+            self.peak_tension = (float(links[link]), plant.t, link + 1)
         if plant.target < len(self.targets):
             target = self.targets[plant.target]
-            self.closest[plant.target] = min(self.closest[plant.target], math.hypot(y[0] - target.x, y[1] - target.h))
-        clearance = y[1] - float(self.ground(y[0])[0])
+            self.closest[plant.target] = min(self.closest[plant.target],
+                                             math.hypot(*(a - b for a, b in zip(y[:k], target))))
+        clearance = y[k - 1] - self.ground(y[0], y[1])
         self.min_clearance = min(self.min_clearance, clearance)
         if not log:
             return None
-        self.samples.append(np.concatenate([[plant.t, u_reel, clearance, plant.mass], y[:3], plant.x]))
+        self.samples.append(np.concatenate([[plant.t, u_reel, clearance, plant.mass], y[:k + 1], plant.x]))
         return dict(zip(self.columns, map(float, self.samples[-1])))
 
     def trajectory(self) -> dict[str, list[float]]:
@@ -120,10 +128,15 @@ class FlightTally:
         return {name: rows[:, i].tolist() for i, name in enumerate(self.columns)}
 
 
+def tip_position(truth_states: list[str]) -> list[str]:
+    """The tip's position outputs of the truth whose states these are (in 3-D, with y)."""
+    return ["x_tip", "y_tip", "h_tip"] if "y_a" in truth_states else ["x_tip", "h_tip"]
+
+
 def trajectory_columns(truth_states: list[str]) -> list[str]:
     """A flight's trajectory columns: time, u_reel, the tip's clearance, the tip's mass (kg)
     with its payloads, its position, the tow-point tension and the truth's states."""
-    return ["time", "u_reel", "clearance", "mass", "x_tip", "h_tip", "tension", *truth_states]
+    return ["time", "u_reel", "clearance", "mass", *tip_position(truth_states), "tension", *truth_states]
 
 
 def _percentile(values: list[float], q: float) -> float:

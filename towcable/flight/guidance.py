@@ -188,7 +188,7 @@ class _Flight:
             estimator = StateEstimator(scenario, options, self.plant.fmu.state_names, planner.state_names)
             self.readout = self.plant.readout(estimator.measure)
             self.replanner = Replanner(scenario, options, planner, self.readout)
-        self.tally = FlightTally(truth, options.truth_links, self.plant.fmu.state_names, self.replanner.ground)
+        self.tally = FlightTally(truth, options.truth_links, self.plant.fmu.state_names)
 
     def close(self) -> None:
         """Frees the truth plant and the filter's instances."""

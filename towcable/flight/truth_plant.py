@@ -27,7 +27,7 @@ from towcable.fmi import FMUError
 from towcable.fmu_build import build_elastic3d_fmu, build_elastic_fmu
 from towcable.model.elastic_fmu import Elastic3dFMU, ElasticFMU
 from towcable.problem.scenario import Scenario
-from towcable.problem.terrain import terrain_function, terrain_surface
+from towcable.problem.terrain import ground_height
 
 RTOL = 1e-8  # CVode's relative tolerance; the absolute one is RTOL times each state's nominal value
 MAX_STEPS = 20_000  # CVode steps per output interval: far more than a sound flight takes
@@ -121,15 +121,6 @@ def truth_start(scenario: Scenario) -> dict:
     return start
 
 
-def _ground(scenario: Scenario) -> Callable[[float, float], float]:
-    """The ground's height (m) under (x, y), m: in a planar flight at y = 0 whatever y is."""
-    if scenario.cable.dims == 3:
-        surface = terrain_surface(scenario.terrain)
-        return lambda x, y: float(surface(x, y)[0])
-    along = terrain_function(scenario.terrain)
-    return lambda x, y: float(along(x)[0])
-
-
 class TruthPlant:
     """The elastic line flown from its towed equilibrium at t = 0 under u_reel = control(t),
     until its tip strikes the ground; tip: its position and velocity outputs (TIP, or TIP_3D
@@ -145,7 +136,7 @@ class TruthPlant:
         self.tip = TIP_3D if spatial else TIP
         self._axes = len(self.tip) // 2  # the tip's position components
         self._targets = [(p.x, p.y, p.h) if spatial else (p.x, p.h) for p in scenario.pickup]
-        self._ground = _ground(scenario)
+        self._ground = ground_height(scenario.terrain, scenario.cable.dims)
         self._component = self.fmu.component
         self._fmi2 = {name: self.fmu.c_function(name) for name in CVODE_CALLS}  # called directly: CVode's hot path
         self._vr_tip = (c_uint * len(self.tip))(*self.fmu.value_references(list(self.tip)))

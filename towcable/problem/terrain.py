@@ -133,6 +133,16 @@ def smooth_pieces(t):
     return [terrain_function(t)]
 
 
+def ground_height(t, dims: int):
+    """height(x, y) -> h (m) at one point, for a flight of `dims` dimensions: in 3-D the
+    section's own at (x, y), in the plane the track's at x whatever y is."""
+    if dims == 3:
+        surface = terrain_surface(t)
+        return lambda x, y: float(surface(x, y)[0])
+    along = terrain_function(t)
+    return lambda x, y: float(along(x)[0])
+
+
 def profile(t, x: np.ndarray, y: np.ndarray | float = 0.0) -> np.ndarray:
     """Ground height at every (x, y), m (y 0: on the track)."""
     return terrain_surface(t)(x, y)[0]
