@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 
 import towcable
+from towcable.flight.actual_wind import ActualWind
+from towcable.flight.guidance_options import GuidanceOptions
 from towcable.logs import runlog
 from towcable.optimizer.ocp_solver import solve_ocp
 from towcable.planning.cable_model import open_model
@@ -91,10 +93,22 @@ def test_in_a_cross_wind_the_free_flight_path_puts_the_tip_on_the_track_within_t
     assert len(cable) == 7 and max(abs(p["y"]) for p in cable) > 1.0
 
 
-def test_a_guided_flight_in_3d_is_refused_by_name_before_anything_is_built():
+def test_a_guided_flight_in_3d_on_the_filter_or_a_free_path_is_refused_by_name_before_anything_is_built():
     scenario = towcable.load_scenario("paper", {"cable.dims": 3})
-    with pytest.raises(ValueError, match=r"cable.dims = 3: guided flight is planar only"):
-        towcable.fly(scenario)
+    with pytest.raises(ValueError, match=r"estimator = ekf: the filter is planar only"):
+        towcable.fly(scenario, options=GuidanceOptions(estimator="ekf"))
+    with pytest.raises(ValueError, match=r"aircraft.path = free: in guided flight the aircraft flies straight"):
+        towcable.fly(scenario.replace({"aircraft.path": "free"}), options=GuidanceOptions(estimator="truth-map"))
+
+
+def test_the_3d_plan_flown_open_loop_on_the_3d_truth_in_calm_air_takes_both_payloads():
+    scenario = towcable.load_scenario("paper", {"cable.dims": 3})
+    flight = towcable.fly(scenario, ActualWind(), GuidanceOptions(estimator="truth-map", truth_links=10,
+                                                                  open_loop=True))
+    summary = flight.summary
+    assert summary.captured == (True, True) and not summary.ground_strike
+    assert max(summary.miss_m) < 1.0  # the 10-link elastic truth against the 6-link rigid plan
+    assert np.max(np.abs(flight.trajectory["y_tip"])) < 1e-6  # in calm air it never leaves the plane
 
 
 def _grid_map(f, xs, ys) -> dict:

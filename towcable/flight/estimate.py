@@ -164,7 +164,8 @@ class WindFit:
         w = self.mps
         tips = [self.planner.tip_motion(self.planner.predict(last[1], table, last[0], t, mass, wind), mass)
                 for wind in (w, w + WIND_STEP_MPS)]
-        weight = np.array([1.0, 1.0, t - last[0], t - last[0]])
+        axes = len(tips[0]) // 2  # positions, then velocities (x, h; in 3-D x, y, h)
+        weight = np.concatenate([np.ones(axes), np.full(axes, t - last[0])])
         sensitivity = (tips[1] - tips[0]) / WIND_STEP_MPS * weight
         innovation = (self.planner.tip_motion(x_hat, mass) - tips[0]) * weight
         dw = float(sensitivity @ innovation / max(sensitivity @ sensitivity, 1e-12))

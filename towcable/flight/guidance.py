@@ -394,9 +394,12 @@ def fly(scenario: Scenario, wind: ActualWind = ActualWind(), options: GuidanceOp
     for name, value, kind in given:
         if not isinstance(value, kind):
             raise TypeError(f"fly: {name} must be a towcable.{kind.__name__}, got {type(value).__name__}")
-    if scenario.cable.dims != 2:
-        raise ValueError(f"cable.dims = {scenario.cable.dims}: guided flight is planar only (the 3-D truth cable is "
-                         "not built yet); fly with cable.dims = 2, or plan in 3-D with towcable solve")
+    if scenario.cable.dims == 3 and options.estimator == "ekf":
+        raise ValueError("estimator = ekf: the filter is planar only; fly in 3-D with estimator truth-map "
+                         "(--estimator truth-map)")
+    if scenario.cable.dims == 3 and scenario.aircraft.path != "fixed":
+        raise ValueError(f"aircraft.path = {scenario.aircraft.path}: in guided flight the aircraft flies straight "
+                         "and level (fixed)")
     check_truth(scenario, truth)
     started = time.perf_counter()
     own = (FMUPlanner(scenario, options.replan_intervals, options.u_reel_max_mps2, options.reel_rate_max_mps,

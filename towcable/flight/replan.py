@@ -24,7 +24,7 @@ from towcable.optimizer.plan import PhasePlan, Plan
 from towcable.optimizer.ocp_solver import OCPResult
 from towcable.flight.planner import Planner
 from towcable.problem.scenario import Scenario, ScenarioError
-from towcable.problem.terrain import terrain_function
+from towcable.problem.terrain import ground_height
 from towcable.planning.standalone import reel_table
 from towcable.flight.truth_plant import Measurement, Readout
 
@@ -75,7 +75,7 @@ class Replan:
     plan: Plan | None = None
     message: str = ""  # IPOPT's last word
     wind_estimate_mps: float = 0.0  # the uniform wind the planner assumed
-    tip_path: tuple = ()  # ((x, h), ...) m: the tip the plan expects at its nodes
+    tip_path: tuple = ()  # ((x, h), ...) m, in 3-D ((x, y, h), ...): the tip the plan expects at its nodes
     errors: tuple[str, ...] = ()
     wind_sigma_mps: float | None = None  # the estimator's 1-sigma of that wind (None: a fit, without one)
     abort: Abort | None = None  # why the pickup was given up (outcome ABORTED alone)
@@ -115,7 +115,7 @@ class _GoAroundPath:
     """A go-around, the truth's tip path it expects (x, h; m) and that path's lowest height above the terrain, m."""
 
     go: GoAround
-    tip_path: tuple[tuple[float, float], ...]
+    tip_path: tuple[tuple[float, ...], ...]
     lowest_m: float
 
 
@@ -130,7 +130,8 @@ class Replanner:
                  measure: Callable[[], Measurement] | None = None):
         self.scenario, self.options, self.planner, self.readout = scenario, options, planner, readout
         self.measure = readout.measure if measure is None else measure
-        self.ground = terrain_function(scenario.terrain)
+        self.ground = ground_height(scenario.terrain, scenario.cable.dims)  # (x, y) -> m
+        self.axes = 3 if scenario.cable.dims == 3 else 2  # the tip's position components: x, h or x, y, h
         self.wind = WindFit(planner) if measure is None else None
         self.wind_mps, self.wind_sigma_mps = 0.0, None  # the estimated wind, and its 1-sigma (m/s)
         # The wind the re-planned problems assume and its 1-sigma: the estimate's, or the end game's held one.
@@ -240,11 +241,10 @@ class Replanner:
         t_to = min(t_to, float(flown.phases[0].t[-1]))
         inner = [t for t in flown.phases[0].t if t_from + TIME_EPS_S < t < t_to - TIME_EPS_S]
         times = [t_from, *inner, *([t_to] if t_to > t_from + TIME_EPS_S else [])]
-        offset = self.planner.tip_motion(measured.x_hat, self.mass)[:2] - measured.tip[:2]
+        offset = self._offset(measured)
         x, lowest = self._predicted(measured.x_hat, flown, t_k, t_from), math.inf
         for a, b in zip(times, [*times[1:], None]):
-            tip_x, tip_h = self.planner.tip_motion(x, self.mass)[:2] - offset
-            lowest = min(lowest, float(tip_h - self.ground(tip_x)[0]))
+            lowest = min(lowest, self.above_ground(self.planner.tip_motion(x, self.mass)[:self.axes] - offset))
             if b is not None:
                 x = self._predicted(x, flown, a, b)
         return lowest
@@ -283,9 +283,16 @@ class Replanner:
         bounds = (solver.tension_min, min(solver.tension_max, self.scenario.cable.breaking_load_N))
         back = go_around(self.planner, x, t_go, self.mass, self.wind_mps, self.scenario.cable.l1_initial, limits,
                          bounds)
-        offset = self.planner.tip_motion(measured.x_hat, self.mass)[:2] - measured.tip[:2]
-        path = self.tip_path(back.plan, offset)
-        return _GoAroundPath(back, path, min(h - float(self.ground(xt)[0]) for xt, h in path))
+        path = self.tip_path(back.plan, self._offset(measured))
+        return _GoAroundPath(back, path, min(map(self.above_ground, path)))
+
+    def _offset(self, measured: Measurement) -> np.ndarray:
+        """The model's tip less the truth's as measured, now (x, h; in 3-D x, y, h; m)."""
+        return self.planner.tip_motion(measured.x_hat, self.mass)[:self.axes] - measured.tip[:self.axes]
+
+    def above_ground(self, position) -> float:
+        """A tip position's height above the ground under it, m (x, h; in 3-D x, y, h)."""
+        return float(position[-1]) - self.ground(position[0], position[1] if self.axes == 3 else 0.0)
 
     def may_rejoin(self, first: Plan) -> bool:
         """Whether a rejoin may still aim at the next pickup: its capture, as the first plan
@@ -334,18 +341,18 @@ class Replanner:
         of the re-plan's expected tip path, m."""
         nodes = len(replan.plan.phases[0].x)
         terrain = self.scenario.terrain
-        return min(h - float(self.ground(x)[0]) for x, h in replan.tip_path[:nodes]) - terrain.clearance
+        return min(map(self.above_ground, replan.tip_path[:nodes])) - terrain.clearance
 
     def in_end_game(self, flown: Plan) -> bool:
         """Whether the flown plan's capture is within END_GAME_S."""
         return flown.phases[0].t[-1] - self.readout.t < END_GAME_S
 
-    def tip_path(self, plan: Plan, offset: np.ndarray) -> tuple[tuple[float, float], ...]:
+    def tip_path(self, plan: Plan, offset: np.ndarray) -> tuple[tuple[float, ...], ...]:
         """The truth's tip as the plan expects it at its nodes: the model's, less the aim
-        offset (x, h; m)."""
+        offset (x, h; in 3-D x, y, h; m)."""
         path = []
         for phase, mass in zip(plan.phases, self._masses_from(self.readout.target)):
-            path += [tuple(map(float, self.planner.tip_motion(x, mass)[:2] - offset)) for x in phase.x]
+            path += [tuple(map(float, self.planner.tip_motion(x, mass)[:self.axes] - offset)) for x in phase.x]
         return tuple(path)
 
     def _replan(self, flown: Plan) -> Replan:
@@ -476,22 +483,23 @@ class Replanner:
         at the estimate and the truth's as measured, extrapolated at its present rate (the
         tips' velocity difference) to the coming capture, for at most OFFSET_HORIZON_S; its
         clearance no more than the start can keep (see _start_clearance). With it, that
-        offset (x, h; m)."""
+        offset (x, h; in 3-D x, y, h; m)."""
         model = self.planner.tip_motion(measured.x_hat, self.mass)
-        offset = model - measured.tip
-        ahead = offset[:2] + offset[2:] * min(max(to_capture_s, 0.0), OFFSET_HORIZON_S)
-        problem = self.planner.remaining(self.readout.target, self.mass, ahead, offset[:2], self.plan_wind_mps,
-                                         count, self._start_clearance(x_start, offset[0]))
+        offset, k = model - measured.tip, self.axes
+        ahead = offset[:k] + offset[k:] * min(max(to_capture_s, 0.0), OFFSET_HORIZON_S)
+        problem = self.planner.remaining(self.readout.target, self.mass, ahead, offset[:k], self.plan_wind_mps,
+                                         count, self._start_clearance(x_start, offset[:k]))
         return problem, ahead
 
-    def _start_clearance(self, x_start: np.ndarray, dx: float) -> float:
-        """The clearance the model's tip has at the start, less what it loses in
-        CLEARANCE_LOOKAHEAD_S at its present sink rate and CLEARANCE_MARGIN_M: a problem
-        that asks more is infeasible from its first point (a tip pushed down by wind the
-        planner does not know), so its clearance is lowered to this, and kept hard."""
-        x, h, _, vh = self.planner.tip_motion(x_start, self.mass)
-        ground = float(self.ground(x - dx)[0])
-        return h - ground + min(vh, 0.0) * CLEARANCE_LOOKAHEAD_S - CLEARANCE_MARGIN_M
+    def _start_clearance(self, x_start: np.ndarray, offset: np.ndarray) -> float:
+        """The clearance the model's tip has at the start above the ground under it (the
+        terrain moved by the offset now), less what it loses in CLEARANCE_LOOKAHEAD_S at its
+        present sink rate and CLEARANCE_MARGIN_M: a problem that asks more is infeasible from
+        its first point (a tip pushed down by wind the planner does not know), so its
+        clearance is lowered to this, and kept hard."""
+        tip, k = self.planner.tip_motion(x_start, self.mass), self.axes
+        moved = tip[:k] - np.append(offset[:k - 1], 0.0)  # the terrain moves across the ground alone
+        return self.above_ground(moved) + min(float(tip[-1]), 0.0) * CLEARANCE_LOOKAHEAD_S - CLEARANCE_MARGIN_M
 
     @property
     def mass(self) -> float:
