@@ -16,18 +16,35 @@ from towcable.model.cable3d_fmu import Cable3dFMU
 N, L = 6, 100.0
 
 
-def rigid_truth(fmu, x: np.ndarray) -> dict:
-    """The rigid cable at x as a truth of point masses: positions from the FMU, velocities
-    by central differences along its motion."""
+def _masses(fmu, x: np.ndarray, axes: str) -> dict:
+    """The rigid cable's masses at x: positions from the FMU, velocities by central
+    differences along its motion."""
     u = np.zeros(fmu.nu)
-    names = [f"{c}[{j}]" for c in "xh" for j in range(1, N + 1)]
+    names = [f"{c}[{j}]" for c in axes for j in range(1, N + 1)]
     f, eps = fmu.derivatives(x, u), 1e-6
     r = fmu.outputs_at(x, u, names)
     v = (fmu.outputs_at(x + eps * f, u, names) - fmu.outputs_at(x - eps * f, u, names)) / (2 * eps)
+    return {**dict(zip(names, r)), **{f"v{name}": value for name, value in zip(names, v)}}
+
+
+def rigid_truth(fmu, x: np.ndarray) -> dict:
+    """The rigid cable at x as a truth of point masses."""
     truth = {name: value for name, value in zip(fmu.state_names, x) if not name.startswith(("theta", "omega"))}
-    truth.update(dict(zip(names, r)))
-    truth.update({f"v{name}": value for name, value in zip(names, v)})
-    return truth
+    return {**truth, **_masses(fmu, x, "xh")}
+
+
+def finer(coarse: dict, axes: str) -> tuple[int, float, dict]:
+    """A truth of 20 links of 25 m lying on a coarse one's chain of five 100 m links (as
+    rigid_truth gives it): its links, their length and its states."""
+    links, l_fine = 21, (N - 1) * L / 20
+    s_coarse = np.concatenate([[0.0], coarse["l1"] + L * np.arange(N)])
+    s_fine = coarse["l1"] + l_fine * np.arange(links)
+    components = [*axes, *(f"v{c}" for c in axes)]
+    fine = {name: coarse[name] for name in (*(f"{c}_a" for c in components), "l1", "l1_dot")}
+    for c in components:
+        along = np.concatenate([[coarse[f"{c}_a"]], [coarse[f"{c}[{j}]"] for j in range(1, N + 1)]])
+        fine.update({f"{c}[{k + 1}]": v for k, v in enumerate(np.interp(s_fine, s_coarse, along))})
+    return links, l_fine, fine
 
 
 @pytest.fixture
@@ -44,40 +61,13 @@ def swinging(cable):
     return fmu, x
 
 
-def test_the_estimate_of_a_truth_that_is_the_planners_discretisation_is_exact(swinging):
-    fmu, x = swinging
-    estimate = planner_state(rigid_truth(fmu, x), N, L, N, L, fmu.state_names)
-    assert estimate == pytest.approx(x, rel=1e-7, abs=1e-8)
-
-
-def test_a_finer_truth_lying_on_the_planners_chain_maps_back_to_its_state(swinging):
-    fmu, x = swinging
-    coarse = rigid_truth(fmu, x)
-    links, l_fine = 21, (N - 1) * L / 20  # 20 links of 25 m over the planner's five 100 m links
-    s_coarse = np.concatenate([[0.0], coarse["l1"] + L * np.arange(N)])
-    s_fine = coarse["l1"] + l_fine * np.arange(links)
-    fine = {name: coarse[name] for name in ("x_a", "h_a", "vx_a", "vh_a", "l1", "l1_dot")}
-    for c in ("x", "h", "vx", "vh"):
-        along = np.concatenate([[coarse[f"{c}_a"]], [coarse[f"{c}[{j}]"] for j in range(1, N + 1)]])
-        fine.update({f"{c}[{k + 1}]": v for k, v in enumerate(np.interp(s_fine, s_coarse, along))})
-    estimate = planner_state(fine, links, l_fine, N, L, fmu.state_names)
-    assert estimate == pytest.approx(x, rel=1e-7, abs=1e-8)
-
-
 def rigid_truth_3d(fmu, x: np.ndarray) -> dict:
-    """The rigid 3-D cable at x as a truth of point masses, as rigid_truth: the tow point's
-    velocity from its ground speed, track and climb rate."""
-    u = np.zeros(fmu.nu)
-    names = [f"{c}[{j}]" for c in "xyh" for j in range(1, N + 1)]
-    f, eps = fmu.derivatives(x, u), 1e-6
-    r = fmu.outputs_at(x, u, names)
-    v = (fmu.outputs_at(x + eps * f, u, names) - fmu.outputs_at(x - eps * f, u, names)) / (2 * eps)
+    """The rigid 3-D cable at x as a truth of point masses, the tow point's velocity from
+    its ground speed, track and climb rate."""
     state = dict(zip(fmu.state_names, x))
     truth = {name: state[name] for name in ("x_a", "y_a", "h_a", "vh_a", "l1", "l1_dot")}
     truth.update(vx_a=state["V_a"] * np.cos(state["psi_a"]), vy_a=state["V_a"] * np.sin(state["psi_a"]))
-    truth.update(dict(zip(names, r)))
-    truth.update({f"v{name}": value for name, value in zip(names, v)})
-    return truth
+    return {**truth, **_masses(fmu, x, "xyh")}
 
 
 @pytest.fixture(scope="module")
@@ -96,22 +86,24 @@ def swinging_in_space():
         yield fmu, x
 
 
-def test_the_estimate_of_a_3d_truth_that_is_the_planners_discretisation_is_exact(swinging_in_space):
-    fmu, x = swinging_in_space
-    estimate = planner_state(rigid_truth_3d(fmu, x), N, L, N, L, fmu.state_names)
-    assert estimate == pytest.approx(x, rel=1e-7, abs=1e-8)
+@pytest.fixture(params=["plane", "space"])
+def cable_and_truth(request):
+    """A swinging cable state in the plane or in space, and the truth of point masses it is."""
+    if request.param == "plane":
+        fmu, x = request.getfixturevalue("swinging")
+        return fmu, x, rigid_truth(fmu, x), "xh"
+    fmu, x = request.getfixturevalue("swinging_in_space")
+    return fmu, x, rigid_truth_3d(fmu, x), "xyh"
 
 
-def test_a_finer_3d_truth_lying_on_the_planners_chain_maps_back_to_its_state(swinging_in_space):
-    fmu, x = swinging_in_space
-    coarse = rigid_truth_3d(fmu, x)
-    links, l_fine = 21, (N - 1) * L / 20
-    s_coarse = np.concatenate([[0.0], coarse["l1"] + L * np.arange(N)])
-    s_fine = coarse["l1"] + l_fine * np.arange(links)
-    fine = {name: coarse[name] for name in ("x_a", "y_a", "h_a", "vx_a", "vy_a", "vh_a", "l1", "l1_dot")}
-    for c in ("x", "y", "h", "vx", "vy", "vh"):
-        along = np.concatenate([[coarse[f"{c}_a"]], [coarse[f"{c}[{j}]"] for j in range(1, N + 1)]])
-        fine.update({f"{c}[{k + 1}]": v for k, v in enumerate(np.interp(s_fine, s_coarse, along))})
+def test_the_estimate_of_a_truth_that_is_the_planners_discretisation_is_exact(cable_and_truth):
+    fmu, x, truth, _ = cable_and_truth
+    assert planner_state(truth, N, L, N, L, fmu.state_names) == pytest.approx(x, rel=1e-7, abs=1e-8)
+
+
+def test_a_finer_truth_lying_on_the_planners_chain_maps_back_to_its_state(cable_and_truth):
+    fmu, x, truth, axes = cable_and_truth
+    links, l_fine, fine = finer(truth, axes)
     assert planner_state(fine, links, l_fine, N, L, fmu.state_names) == pytest.approx(x, rel=1e-7, abs=1e-8)
 
 
