@@ -115,7 +115,7 @@ class FlightTally:
             target = self.targets[plant.target]
             self.closest[plant.target] = min(self.closest[plant.target],
                                              math.hypot(*(a - b for a, b in zip(y[:k], target))))
-        clearance = y[k - 1] - self.ground(y[0], y[1])
+        clearance = y[k - 1] - self.ground(y[0], y[1] if k == 3 else 0.0)
         self.min_clearance = min(self.min_clearance, clearance)
         if not log:
             return None

@@ -186,7 +186,7 @@ class TruthPlant:
             z[0] = sum((tip[i] - target[i]) * tip[k + i] for i in range(k))  # closing on it while negative
         else:
             z[0] = 1.0
-        z[1] = tip[k - 1] - self._ground(tip[0], tip[1])
+        z[1] = tip[k - 1] - self._ground(tip[0], tip[1] if k == 3 else 0.0)
 
     # ------------------------------------------------------------ flight
 
