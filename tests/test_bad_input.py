@@ -210,6 +210,12 @@ def test_bad_optimizer_options_name_the_field_and_the_allowed_values():
     (["--monte-carlo", "1", "--workers", "0"], "workers = 0: allowed range is [1, 256]"),
     (["--replan-timing", "cpu"], "argument --replan-timing: invalid choice: 'cpu'"),
     (["--replan-iterations", "0"], "replan_iterations = 0: allowed range is [1, 1000]"),
+    (["--gust", "5", "--gust-direction", "90"], "gust_direction_deg = 90: a planar flight's wind blows along"),
+    (["--cross-wind", "3"], "cross = 3: a planar flight's wind blows along the track and up alone"),
+    (["--dims", "3"], "estimator = ekf: the filter is planar only; fly in 3-D with estimator truth-map"),
+    (["--dims", "3", "--monte-carlo", "2"], "estimator = ekf: the filter is planar only"),
+    (["--dims", "3", "--estimator", "truth-map", "--gust-direction", "200"],
+     "gust_direction_deg = 200: allowed range is [-180, 180]"),
 ])
 def test_fly_reports_bad_input_without_a_traceback(args, message, tmp_path):
     r = subprocess.run([sys.executable, "-m", "towcable.cli", "fly", "--out", str(tmp_path), "--no-log", *args],

@@ -424,7 +424,7 @@ def _flight_wind(args, scenario: scn.Scenario) -> ActualWind:
         if not steady[0]:
             raise ValueError("--shear: shears the steady wind along +x; give it with --steady-wind U (at H_REF)")
     wind = ActualWind(gust=args.gust or 0.0, cosine=cosine, turbulence=args.turbulence or "none", seed=args.seed,
-                      steady=steady, shear=shear)
+                      steady=steady, shear=shear, gust_direction_deg=args.gust_direction, cross=args.cross_wind)
     wind.check(scenario)
     return wind
 
@@ -481,12 +481,13 @@ def cmd_fly(args) -> int:
     from towcable.problem import scenario as scn
     from towcable.figures.figure_process import FigureProcess
     from towcable.flight.flight_log import FlightLog
-    from towcable.flight.guidance import GuidanceOptions, fly
+    from towcable.flight.guidance import GuidanceOptions, check_flight, fly
     from towcable.report import flight_text
 
     _output_places(args)
     overrides = {}
     overrides.update(_terrain_overrides(args))
+    overrides.update(_dims(args))
     overrides.update(_settings(args.set))
     scenario = scn.load_scenario(args.scenario or "paper", overrides)
     options = GuidanceOptions(replan_every_s=args.replan_every, truth_links=args.truth_links,
@@ -500,6 +501,7 @@ def cmd_fly(args) -> int:
                               abort_after_failures=args.abort_after, abort_margin_m=args.abort_margin,
                               last_safe_go_around=args.last_safe, wind_preview=args.wind_preview,
                               end_game_wind_hold=args.end_game_wind_hold)
+    check_flight(scenario, options)
     truth = _truth(args, scenario)
     out = Path(args.out)
     if args.monte_carlo is not None:
@@ -706,6 +708,12 @@ def build_parser() -> argparse.ArgumentParser:
                    "terrain)")
     f.add_argument("--gust", type=float, help=f"the paper's gust (eq 68) over x = {gust_x0:g}..{gust_x1:g} m, m/s "
                    "(head < 0; default: none)")
+    f.add_argument("--gust-direction", type=float, default=0.0, metavar="DEG", help="in 3-D, the direction "
+                   "--gust blows toward, degrees from +x toward +y (90: across the track; default: 0, along it)")
+    f.add_argument("--cross-wind", type=float, default=0.0, metavar="V", help="in 3-D, a steady wind across the "
+                   "track the planner does not know, m/s along +y (default: none)")
+    f.add_argument("--dims", type=int, choices=(2, 3), help="the cable's dimensions (cable.dims): 2, in the "
+                   "vertical plane, or 3 (with --estimator truth-map)")
     f.add_argument("--cosine-gust", metavar="A,L,X", help="a 1 - cosine gust: amplitude m/s, length m, start m "
                    "(default: none)")
     f.add_argument("--steady-wind", metavar="U[,W]", help="a steady wind the planner does not know: along +x "

@@ -379,6 +379,17 @@ def _control(plan: Plan) -> Callable[[float], float]:
     return lambda at: float(np.interp(at, t, u))
 
 
+def check_flight(scenario: Scenario, options: GuidanceOptions) -> None:
+    """Refuses, by name, what the guidance does not fly: a 3-D flight on the filter (it is
+    planar), or with the aircraft's path anything but fixed (straight and level)."""
+    if scenario.cable.dims == 3 and options.estimator == "ekf":
+        raise ValueError("estimator = ekf: the filter is planar only; fly in 3-D with estimator truth-map "
+                         "(--estimator truth-map)")
+    if scenario.cable.dims == 3 and scenario.aircraft.path != "fixed":
+        raise ValueError(f"aircraft.path = {scenario.aircraft.path}: in guided flight the aircraft flies straight "
+                         "and level (fixed)")
+
+
 def fly(scenario: Scenario, wind: ActualWind = ActualWind(), options: GuidanceOptions = GuidanceOptions(),
         progress: Callable[[str], None] | None = None, observer: FlightObserver | None = None, *,
         planner: Planner | None = None, truth: Scenario | None = None) -> FlightResult:
@@ -394,12 +405,7 @@ def fly(scenario: Scenario, wind: ActualWind = ActualWind(), options: GuidanceOp
     for name, value, kind in given:
         if not isinstance(value, kind):
             raise TypeError(f"fly: {name} must be a towcable.{kind.__name__}, got {type(value).__name__}")
-    if scenario.cable.dims == 3 and options.estimator == "ekf":
-        raise ValueError("estimator = ekf: the filter is planar only; fly in 3-D with estimator truth-map "
-                         "(--estimator truth-map)")
-    if scenario.cable.dims == 3 and scenario.aircraft.path != "fixed":
-        raise ValueError(f"aircraft.path = {scenario.aircraft.path}: in guided flight the aircraft flies straight "
-                         "and level (fixed)")
+    check_flight(scenario, options)
     check_truth(scenario, truth)
     started = time.perf_counter()
     own = (FMUPlanner(scenario, options.replan_intervals, options.u_reel_max_mps2, options.reel_rate_max_mps,
