@@ -197,3 +197,12 @@ def test_in_the_vertical_plane_a_3d_re_plan_converges_as_the_planar_one_does():
     assert planar.ipopt.converged and spatial.ipopt.converged
     assert spatial.ipopt.iterations == planar.ipopt.iterations
     assert spatial.J == pytest.approx(planar.J, rel=1e-9)
+
+
+@pytest.mark.slow
+def test_the_3d_flight_guided_in_calm_air_puts_the_tip_on_both_targets():
+    scenario = towcable.load_scenario("paper", {"cable.dims": 3})
+    options = GuidanceOptions(estimator="truth-map", truth_links=10, replan_timing="latency", replan_iterations=8)
+    summary = towcable.fly(scenario, ActualWind(), options).summary
+    assert summary.captured == (True, True) and not summary.ground_strike and summary.aborted == (False, False)
+    assert max(summary.miss_m) < 0.05 and summary.min_clearance_m > 0.5
