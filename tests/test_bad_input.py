@@ -211,7 +211,6 @@ def test_bad_optimizer_options_name_the_field_and_the_allowed_values():
     (["--replan-timing", "cpu"], "argument --replan-timing: invalid choice: 'cpu'"),
     (["--replan-iterations", "0"], "replan_iterations = 0: allowed range is [1, 1000]"),
     (["--gust", "5", "--gust-direction", "90"], "gust_direction_deg = 90: a planar flight's wind blows along"),
-    (["--cross-wind", "3"], "cross = 3: a planar flight's wind blows along the track and up alone"),
     (["--dims", "3"], "estimator = ekf: the filter is planar only; fly in 3-D with estimator truth-map"),
     (["--dims", "3", "--monte-carlo", "2"], "estimator = ekf: the filter is planar only"),
     (["--dims", "3", "--estimator", "truth-map", "--gust-direction", "200"],

@@ -2,13 +2,16 @@
 reproduced by the 3-D planner in the vertical plane, and a cross-wind pickup that only a
 free flight path makes."""
 
+import json
 import math
 
 import numpy as np
 import pytest
 
 import towcable
+from towcable.cli import main
 from towcable.flight.actual_wind import ActualWind
+from towcable.flight.flight_log import read_flight
 from towcable.flight.guidance_options import GuidanceOptions
 from towcable.logs import runlog
 from towcable.optimizer.ocp_solver import solve_ocp
@@ -101,14 +104,29 @@ def test_a_guided_flight_in_3d_on_the_filter_or_a_free_path_is_refused_by_name_b
         towcable.fly(scenario.replace({"aircraft.path": "free"}), options=GuidanceOptions(estimator="truth-map"))
 
 
-def test_the_3d_plan_flown_open_loop_on_the_3d_truth_in_calm_air_takes_both_payloads():
-    scenario = towcable.load_scenario("paper", {"cable.dims": 3})
-    flight = towcable.fly(scenario, ActualWind(), GuidanceOptions(estimator="truth-map", truth_links=10,
-                                                                  open_loop=True))
+def test_the_3d_plan_flown_open_loop_in_a_cross_gust_is_blown_off_its_targets_and_logged_in_space(tmp_path):
+    # the paper's gust turned across the track, 2 m/s, over the stretch the tip flies before its first target
+    argv = ["fly", "--dims", "3", "--estimator", "truth-map", "--open-loop", "--gust", "2", "--gust-direction", "90",
+            "--truth-links", "10", "--out", str(tmp_path / "out"), "--log-dir", str(tmp_path / "logs"), "--json",
+            str(tmp_path / "summary.json")]
+    assert main(argv) == 1  # not all captured
+    (path,) = (tmp_path / "logs").glob("*.mcap")
+    _, flight = read_flight(path)
     summary = flight.summary
-    assert summary.captured == (True, True) and not summary.ground_strike
-    assert max(summary.miss_m) < 1.0  # the 10-link elastic truth against the 6-link rigid plan
-    assert np.max(np.abs(flight.trajectory["y_tip"])) < 1e-6  # in calm air it never leaves the plane
+    assert summary.captured == (False, False) and min(summary.miss_m) > 1.5  # beyond the capture radius
+    assert not summary.ground_strike and json.loads((tmp_path / "summary.json").read_text())["miss_m"] == list(
+        summary.miss_m)
+    y_tip = np.array(flight.trajectory["y_tip"])
+    assert y_tip.max() > 0.5 and np.array_equal(y_tip, flight.trajectory["y[10]"])  # blown aside; the tip the last mass
+    cables = [m["entities"][0]["lines"][0]["points"] for m in runlog.read(path, {"/scene"}).all("/scene")]
+    assert len(cables[-1]) == 11 and cables[-1][-1]["y"] == pytest.approx(y_tip[-1])  # the scene in space
+    assert max(abs(p["y"]) for cable in cables for p in cable) > 0.5
+
+
+def test_a_steady_wind_across_the_track_is_refused_in_guided_flight_by_name():
+    scenario = towcable.load_scenario("paper", {"cable.dims": 3})
+    with pytest.raises(ValueError, match=r"cross = 2 m/s: a steady wind across the track blows the truth aside"):
+        towcable.fly(scenario, ActualWind(cross=2.0), GuidanceOptions(estimator="truth-map"))
 
 
 def _grid_map(f, xs, ys) -> dict:

@@ -424,7 +424,7 @@ def _flight_wind(args, scenario: scn.Scenario) -> ActualWind:
         if not steady[0]:
             raise ValueError("--shear: shears the steady wind along +x; give it with --steady-wind U (at H_REF)")
     wind = ActualWind(gust=args.gust or 0.0, cosine=cosine, turbulence=args.turbulence or "none", seed=args.seed,
-                      steady=steady, shear=shear, gust_direction_deg=args.gust_direction, cross=args.cross_wind)
+                      steady=steady, shear=shear, gust_direction_deg=args.gust_direction)
     wind.check(scenario)
     return wind
 
@@ -710,8 +710,6 @@ def build_parser() -> argparse.ArgumentParser:
                    "(head < 0; default: none)")
     f.add_argument("--gust-direction", type=float, default=0.0, metavar="DEG", help="in 3-D, the direction "
                    "--gust blows toward, degrees from +x toward +y (90: across the track; default: 0, along it)")
-    f.add_argument("--cross-wind", type=float, default=0.0, metavar="V", help="in 3-D, a steady wind across the "
-                   "track the planner does not know, m/s along +y (default: none)")
     f.add_argument("--dims", type=int, choices=(2, 3), help="the cable's dimensions (cable.dims): 2, in the "
                    "vertical plane, or 3 (with --estimator truth-map)")
     f.add_argument("--cosine-gust", metavar="A,L,X", help="a 1 - cosine gust: amplitude m/s, length m, start m "

@@ -3,7 +3,8 @@ the actual wind first (and the Foxglove scene's terrain and targets), then the f
 plan, every re-plan (flushed as it happens, so a killed flight keeps every re-plan
 written so far), the truth at 20 Hz with a Foxglove scene of the true cable and the
 planned tip path, the filter's tip against the truth's (if a filter flew) and the summary
-at the end. Read back, it gives the flight for replay."""
+at the end; a flight in 3-D with the truth's y too. Read back, it gives the flight for
+replay."""
 
 from __future__ import annotations
 
@@ -13,14 +14,14 @@ import numpy as np
 
 from towcable.logs import record, runlog
 from towcable.flight.actual_wind import ActualWind
-from towcable.fmu_build import build_elastic_fmu
+from towcable.fmu_build import build_elastic3d_fmu, build_elastic_fmu
 from towcable.fmu_build.build import build_key
 from towcable.flight.filter_estimate import TipTrack
 from towcable.flight.wind_preview import WindTrack
 from towcable.flight.flight_summary import FlightSummary
 from towcable.flight.guidance import FlightResult, field_duration_s
 from towcable.flight.guidance_options import GuidanceOptions
-from towcable.model import ELASTIC_TABLE_PATH, VariableTable
+from towcable.model import ELASTIC3D_TABLE_PATH, ELASTIC_TABLE_PATH, VariableTable
 from towcable.optimizer.plan import Plan
 from towcable.flight.replan import Replan
 from towcable.problem.scenario import Scenario
@@ -41,16 +42,16 @@ class FlightLog:
         self.scene, self.tip_path = scene, ()
         self.writer = runlog.RunLogWriter(path)
         self.path = self.writer.path
-        links = options.truth_links
-        ident = record.identity(scenario.to_dict(), scenario.to_dict(), build_elastic_fmu(links),
-                                build_key(scenario.cable.n_links))
+        links, self.spatial = options.truth_links, scenario.cable.dims == 3
+        truth_fmu = (build_elastic3d_fmu if self.spatial else build_elastic_fmu)(links)
+        ident = record.identity(scenario.to_dict(), scenario.to_dict(), truth_fmu, build_key(scenario.cable.n_links))
         ident.update({"kind": "flight", "wind": wind.to_dict(), "options": options.to_dict(),
                       "truth": None if truth is None else truth.to_dict()})
         self.writer.write("/run/identity", ident, flush=True)
         x, u, w = wind.profile(scenario, duration_s)
         self.writer.write("/flight/wind", {"wind": wind.to_dict(), "x": x.tolist(), "u": u.tolist(),
                                            "w": w.tolist()}, flush=True)
-        self.links, self.state_names = links, truth_state_names(links)
+        self.links, self.state_names = links, truth_state_names(links, scenario.cable.dims)
         if scene:
             xs = np.linspace(scenario.aircraft.x0 - scenario.cable.length,
                              scenario.aircraft.x0 + scenario.aircraft.speed * duration_s, 120)
@@ -68,17 +69,20 @@ class FlightLog:
 
     def sample(self, row: dict) -> None:
         t, n = row["time"], self.links
-        xm = [row[f"x[{j}]"] for j in range(1, n + 1)]
-        hm = [row[f"h[{j}]"] for j in range(1, n + 1)]
+        axes = "xyh" if self.spatial else "xh"
+        masses = {c: [row[f"{c}[{j}]"] for j in range(1, n + 1)] for c in axes}
         state = [row[name] for name in self.state_names]
-        msg = {k: row[k] for k in SAMPLED}
-        self.writer.write("/flight/truth", {**msg, "x": xm, "h": hm, "state": state}, t)
+        msg = {k: row[k] for k in (*SAMPLED, "y_tip") if k in row}
+        self.writer.write("/flight/truth", {**msg, **masses, "state": state}, t)
         if self.scene:
-            self.writer.write("/scene", self._scene(t, [(row["x_a"], row["h_a"])] + list(zip(xm, hm))), t)
+            cable = [tuple(row[f"{c}_a"] for c in axes)] + list(zip(*(masses[c] for c in axes)))
+            self.writer.write("/scene", self._scene(t, cable), t)
 
     def _scene(self, t: float, cable: list) -> dict:
+        """The true cable (its points (x, h) or (x, y, h)) and the planned tip path at time t."""
         entities = [record.entity(t, "cable", lines=[record.line(cable, record.CABLE_COLOR, 3.0)],
-                                  spheres=[record.sphere(x, h, 3.0, record.CABLE_COLOR) for x, h in cable[1:]])]
+                                  spheres=[record.sphere(p[0], p[-1], 3.0, record.CABLE_COLOR,
+                                                         p[1] if len(p) == 3 else 0.0) for p in cable[1:]])]
         if self.tip_path:
             entities.append(record.entity(t, "planned tip path", lines=[record.line(self.tip_path, PLAN_COLOR, 2.0)]))
         return {"deletions": [], "entities": entities}
@@ -105,8 +109,9 @@ def read_flight(path: str | Path) -> tuple[runlog.RunLog, FlightResult]:
     rows = log.all("/flight/truth")
     trajectory: dict = {}
     if rows:
-        trajectory = {k: [r[k] for r in rows] for k in SAMPLED}
-        for i, name in enumerate(truth_state_names(ident["options"]["truth_links"])):
+        trajectory = {k: [r[k] for r in rows] for k in (*SAMPLED, "y_tip") if k in rows[0]}
+        dims = ident["scenario"]["cable"].get("dims", 2)
+        for i, name in enumerate(truth_state_names(ident["options"]["truth_links"], dims)):
             trajectory[name] = [r["state"][i] for r in rows]
     first, summary, estimate = log.first("/solution"), log.first("/flight/summary"), log.first("/flight/estimate")
     preview = log.first("/flight/wind_preview")
@@ -122,5 +127,6 @@ def read_flight(path: str | Path) -> tuple[runlog.RunLog, FlightResult]:
     return log, result
 
 
-def truth_state_names(links: int) -> list[str]:
-    return VariableTable(links, ELASTIC_TABLE_PATH).state_names
+def truth_state_names(links: int, dims: int = 2) -> list[str]:
+    """The states of the truth's elastic line of `links` links in `dims` dimensions."""
+    return VariableTable(links, ELASTIC3D_TABLE_PATH if dims == 3 else ELASTIC_TABLE_PATH).state_names

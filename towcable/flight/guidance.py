@@ -406,6 +406,11 @@ def fly(scenario: Scenario, wind: ActualWind = ActualWind(), options: GuidanceOp
         if not isinstance(value, kind):
             raise TypeError(f"fly: {name} must be a towcable.{kind.__name__}, got {type(value).__name__}")
     check_flight(scenario, options)
+    if wind.cross:
+        raise ValueError(f"cross = {wind.cross:g} m/s: a steady wind across the track blows the truth aside before "
+                         "the flight starts, and the planner, whose model has none and whose flight path is fixed, "
+                         "cannot steer its tip there; the guided flight meets wind across the track as a gust "
+                         "(gust_direction_deg)")
     check_truth(scenario, truth)
     started = time.perf_counter()
     own = (FMUPlanner(scenario, options.replan_intervals, options.u_reel_max_mps2, options.reel_rate_max_mps,
