@@ -26,8 +26,8 @@ def path_figure(flight: FlightResult, path: Path) -> Path:
     tow = np.column_stack([traj["x_a"], traj["h_a"]])
     fig, ax = plt.subplots(figsize=(11, 5))
     for k, r in enumerate(r for r in flight.replans if r.tip_path):
-        path = np.array(r.tip_path)  # (x, h) or (x, y, h): the height last
-        ax.plot(path[:, 0], path[:, -1], "-", color="tab:green", lw=0.6, alpha=0.35,
+        tip = np.array(r.tip_path)  # (x, h) or (x, y, h): the height last
+        ax.plot(tip[:, 0], tip[:, -1], "-", color="tab:green", lw=0.6, alpha=0.35,
                 label="planned tip paths" if k == 0 else None)
     xs = np.linspace(min(traj["x_tip"]) - 50, max(traj["x_a"]) + 50, 400)
     draw_shapes(ax, t, tow, _masses(traj, links), 2.0, (xs, profile(s.terrain, xs)), [(p.x, p.h) for p in s.pickup])
