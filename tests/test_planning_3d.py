@@ -123,6 +123,15 @@ def test_the_3d_plan_flown_open_loop_in_a_cross_gust_is_blown_off_its_targets_an
     assert max(abs(p["y"]) for cable in cables for p in cable) > 0.5
 
 
+def test_a_3d_flight_whose_first_plan_cannot_be_made_says_so_in_a_line(tmp_path, capsys):
+    # a target 60 m off the track: the reel alone, the flight path fixed, cannot swing the tip there
+    argv = ["fly", "--dims", "3", "--estimator", "truth-map", "--open-loop", "--set", "pickup.0.y=60",
+            "--set", "solver.max_iterations=30", "--no-log", "--out", str(tmp_path)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "towcable fly: error: the first plan failed" in err and "Traceback" not in err
+
+
 def test_a_steady_wind_across_the_track_is_refused_in_guided_flight_by_name():
     scenario = towcable.load_scenario("paper", {"cable.dims": 3})
     with pytest.raises(ValueError, match=r"cross = 2 m/s: a steady wind across the track blows the truth aside"):

@@ -48,6 +48,10 @@ TIME_EPS_S = 1e-9  # node times closer than this are one
 UNSAFE_HORIZON_S = 2.0  # how far ahead a flown plan that strikes the ground is given up for (see _go_around_due)
 
 
+class FirstPlanError(ValueError):
+    """No plan from the start could be made: the flight cannot begin (said in a line)."""
+
+
 class ReplanOutcome(StrEnum):
     """How a re-plan ended, as its logs and JSON say it."""
 
@@ -152,7 +156,7 @@ class Replanner:
         solved = self.planner.solve(problem, measured.x_hat, None, solver.max_iterations, solver.max_wall_s)
         if not solved.ipopt.converged:
             self._refuse_limits(problem, measured.x_hat)
-            raise RuntimeError(f"the first plan failed: {solved.ipopt.status_message}")
+            raise FirstPlanError(f"the first plan failed: {solved.ipopt.status_message}")
         return solved.plan, offset
 
     def _refuse_limits(self, problem: Scenario, x: np.ndarray) -> None:
